@@ -1,0 +1,99 @@
+#pragma once
+/// ZeroMQ transport for the coupling protocol. cosim owns a Hub (one ROUTER socket it binds);
+/// each participant owns a Link (a DEALER socket that connects), whose background thread keeps
+/// heartbeats going while the solver computes, so a slow peer is never taken for a dead one.
+
+#include "coupler/codec.hpp"
+#include "coupler/message.hpp"
+
+#include <chrono>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+
+namespace coupler {
+
+struct TransportOptions {
+  double heartbeat_interval = 0.5; ///< s between heartbeats when nothing else is sent
+  double peer_timeout = 30.0;      ///< s of silence after which a peer is declared dead
+  Limits limits;
+};
+
+/// Peer silent past TransportOptions::peer_timeout.
+class TimeoutError : public std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+/// The peer sent ERROR; what() holds its code and text.
+class PeerError : public std::runtime_error {
+public:
+  PeerError(std::string code, const std::string& what)
+      : std::runtime_error(what), code_(std::move(code)) {}
+  const std::string& code() const { return code_; }
+
+private:
+  std::string code_;
+};
+
+/// `ipc://PATH` or `tcp://HOST:PORT` (PORT 0: any free port; see Hub::endpoint()).
+/// Throws std::invalid_argument for anything else, or for an ipc path too long for a socket.
+void check_endpoint(const std::string& endpoint);
+
+class Hub {
+public:
+  Hub(const std::string& endpoint, TransportOptions options = {});
+  ~Hub();
+  Hub(const Hub&) = delete;
+  Hub& operator=(const Hub&) = delete;
+
+  /// The bound endpoint, with the real port when tcp port 0 was asked for.
+  const std::string& endpoint() const;
+
+  struct Incoming {
+    std::string peer; ///< participant name from its HELLO (routing identity until then)
+    Message message;
+  };
+  /// The next non-heartbeat message from any peer, or nothing after `timeout`. Heartbeats only
+  /// refresh liveness. A malformed message is answered with ERROR to its sender and returned as
+  /// an Incoming of type Error with fields code/text, so cosim can decide.
+  std::optional<Incoming> receive(std::chrono::milliseconds timeout);
+  void send(const std::string& peer, const Message& m);
+  /// Sends HEARTBEAT to each known peer whose last message from us is older than the interval.
+  void send_heartbeats();
+  /// s since anything (heartbeat included) was heard from `peer`; infinity if never.
+  double silence(const std::string& peer) const;
+  bool knows(const std::string& peer) const;
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+class Link {
+public:
+  /// Connects to cosim at `endpoint` and starts the heartbeat thread.
+  Link(const std::string& endpoint, const std::string& name, const std::string& role,
+       TransportOptions options = {});
+  ~Link();
+  Link(const Link&) = delete;
+  Link& operator=(const Link&) = delete;
+
+  /// Sends HELLO (name, role, version, capabilities) and waits for WELCOME, which it returns.
+  Message handshake(const std::map<std::string, std::string>& capabilities = {});
+  void send(const Message& m);
+  /// The next non-heartbeat message. Throws TimeoutError when cosim is silent past the peer
+  /// timeout, PeerError when it sends ERROR, ProtocolError for a malformed message (after
+  /// answering it with ERROR).
+  Message receive();
+  /// As receive(), but gives up (returns nothing) after `timeout` even if cosim is alive.
+  std::optional<Message> receive_for(std::chrono::milliseconds timeout);
+  /// Sends ERROR(code, text) to cosim.
+  void send_error(const std::string& code, const std::string& text);
+  const std::string& name() const;
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+} // namespace coupler

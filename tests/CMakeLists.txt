@@ -1,0 +1,20 @@
+# Test suite. ctest labels are the folder names; every test has a timeout.
+#   unit/          one component at a time
+#   protocol/      codec + transport conformance, C++ <-> Python, solver dummies
+#   case_files/    the bad-case corpus, run against the C++ and the Python reader
+#   integration/   cosim with real or fake participants, fault injection
+#   verification/  solvers against analytic answers and convergence rates
+#   style/         formatting and project hygiene
+include(${CMAKE_CURRENT_SOURCE_DIR}/TestHelpers.cmake)
+# Tests link every project library that exists.
+set(SANDCOSIM_TEST_LIBRARIES "")
+foreach(lib sandcosim_coupler sandcosim_cosim sandcosim_flow sandcosim_dem)
+  if(TARGET ${lib})
+    list(APPEND SANDCOSIM_TEST_LIBRARIES ${lib})
+  endif()
+endforeach()
+foreach(folder unit protocol case_files integration verification style)
+  if(IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${folder})
+    sandcosim_add_test_folder(${folder})
+  endif()
+endforeach()
