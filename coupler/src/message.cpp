@@ -1,0 +1,2 @@
+#include "coupler/message.hpp"
+// Implemented with the codec (see coupler/PROTOCOL.md).
