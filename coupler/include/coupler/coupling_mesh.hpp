@@ -5,6 +5,7 @@
 #include "coupler/message.hpp"
 
 #include <cstdint>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -12,11 +13,11 @@ namespace coupler {
 
 /// Linear triangles in 2-D. Owned by whoever holds it; copied into messages on send.
 struct CouplingMesh {
-  std::vector<double> xy;                  ///< m, node coordinates, 2 per node
-  std::vector<std::int32_t> triangles;     ///< 3 node indices per triangle, counter-clockwise
-  std::vector<std::int32_t> boundary_edges;///< 2 node indices per tagged boundary edge
-  std::vector<std::int32_t> edge_tags;     ///< one tag index per boundary edge
-  std::vector<std::string> tag_names;      ///< tag index -> name ("outer", "well", ...)
+  std::vector<double> xy;                   ///< m, node coordinates, 2 per node
+  std::vector<std::int32_t> triangles;      ///< 3 node indices per triangle, counter-clockwise
+  std::vector<std::int32_t> boundary_edges; ///< 2 node indices per tagged boundary edge
+  std::vector<std::int32_t> edge_tags;      ///< one tag index per boundary edge
+  std::vector<std::string> tag_names;       ///< tag index -> name ("outer", "well", ...)
 
   std::size_t n_nodes() const { return xy.size() / 2; }
   std::size_t n_triangles() const { return triangles.size() / 3; }
@@ -30,18 +31,26 @@ struct CouplingMesh {
   void validate() const;
 };
 
+/// CouplingMesh::hash() as the MESH and READY messages carry it: 16 lowercase hex digits.
+std::string mesh_hash_hex(const CouplingMesh& mesh);
+
+/// Validates the mesh (throws ProtocolError(bad_mesh)) and packs it with its hash.
 Message make_mesh_message(const CouplingMesh& mesh, const std::string& sender);
-/// Checks the arrays and the hash field; throws ProtocolError.
+/// Checks type (unexpected), arrays and dtypes (bad_array), n_nodes / n_triangles against the
+/// arrays (length_mismatch), the mesh itself and the hash field (bad_mesh).
 CouplingMesh read_mesh_message(const Message& m);
 
 /// What the DEM sends each window (DESIGN.md §2 step 1).
 struct PorosityData {
-  std::vector<double> porosity; ///< per triangle, 1 - S_e/A_e, in [0, 1]
+  std::vector<double> porosity;         ///< per triangle, 1 - S_e/A_e, in [0, 1]
   std::map<std::string, double> ledger; ///< named figures (solid_area, removed_area, ...)
 };
+/// The make_* functions check nothing about the values (the receiver does), so a test double
+/// can send a bad field on purpose.
 Message make_porosity_message(const PorosityData& d, std::int64_t window, double time,
                               const std::string& sender);
-/// Throws ProtocolError(length_mismatch | non_finite | out_of_range) naming the triangle.
+/// Throws ProtocolError(unexpected | bad_array | length_mismatch | non_finite | out_of_range)
+/// naming the triangle; ledger.<name> fields become ledger[name] (must be finite numbers).
 PorosityData read_porosity_message(const Message& m, std::size_t n_triangles);
 
 /// What a fluid model answers (DESIGN.md §2 step 3).
@@ -52,6 +61,8 @@ struct PressureData {
 };
 Message make_pressure_message(const PressureData& d, std::int64_t window, double time,
                               const std::string& sender);
+/// Throws ProtocolError(unexpected | bad_array | length_mismatch | non_finite) naming the node
+/// or tag; stats.<name> fields become stats[name].
 PressureData read_pressure_message(const Message& m, std::size_t n_nodes, std::size_t n_tags);
 
 } // namespace coupler

@@ -3,6 +3,7 @@
 /// truth for the wire layout). A message is a type, the window index and simulated time it
 /// belongs to, a flat set of scalar header fields, and named little-endian arrays.
 
+#include <bit>
 #include <cstddef>
 #include <cstdint>
 #include <map>
@@ -41,7 +42,8 @@ std::optional<DType> dtype_from_string(std::string_view s);
 std::size_t dtype_size(DType d);
 
 /// Raised for anything wrong with a message: `code` is the short token carried by ERROR
-/// (bad_version, malformed, oversize, bad_array, length_mismatch, non_finite, unexpected, ...).
+/// (bad_version, malformed, oversize, bad_array, length_mismatch, non_finite, out_of_range,
+/// bad_mesh, unexpected; cosim adds its own, e.g. mesh_mismatch). PROTOCOL.md lists them.
 class ProtocolError : public std::runtime_error {
 public:
   ProtocolError(std::string code, const std::string& what)
@@ -63,17 +65,19 @@ struct Array {
   static Array f64(std::string name, std::span<const double> v);
   static Array i32(std::string name, std::span<const std::int32_t> v);
   static Array i64(std::string name, std::span<const std::int64_t> v);
+  static Array u8(std::string name, std::span<const std::uint8_t> v);
   /// Copies out; throws ProtocolError(bad_array) when the dtype differs.
   std::vector<double> to_f64() const;
   std::vector<std::int32_t> to_i32() const;
   std::vector<std::int64_t> to_i64() const;
+  std::vector<std::uint8_t> to_u8() const;
 };
 
 struct Message {
   MessageType type = MessageType::Heartbeat;
-  std::int64_t window = -1; ///< exchange window k; -1 outside the window loop
-  double time = 0.0;        ///< s, simulated time at the start of window k
-  std::string sender;       ///< participant name ("cosim" for the coupler)
+  std::int64_t window = -1;                  ///< exchange window k; -1 outside the window loop
+  double time = 0.0;                         ///< s, simulated time at the start of window k
+  std::string sender;                        ///< participant name ("cosim" for the coupler)
   std::map<std::string, std::string> fields; ///< scalar header fields, as text
   std::vector<Array> arrays;
 

@@ -10,8 +10,8 @@
 namespace coupler {
 
 struct ParticipantArgs {
-  std::string endpoint;           ///< where cosim's Hub listens
-  std::string name;               ///< participant name, as the case's [participants] names it
+  std::string endpoint; ///< where cosim's Hub listens
+  std::string name;     ///< participant name, as the case's [participants] names it
   std::filesystem::path case_file;
   std::filesystem::path out_dir;
 };

@@ -7,10 +7,12 @@
 #include "coupler/message.hpp"
 
 #include <chrono>
+#include <filesystem>
 #include <map>
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace coupler {
 
@@ -39,6 +41,10 @@ private:
 /// Throws std::invalid_argument for anything else, or for an ipc path too long for a socket.
 void check_endpoint(const std::string& endpoint);
 
+/// The default endpoint for a run folder: ipc://DIR/cosim.ipc, or, when that path is too long
+/// for a unix socket, ipc:///tmp/sandcosim-<FNV-1a of the absolute DIR>.ipc.
+std::string ipc_endpoint_in(const std::filesystem::path& dir);
+
 class Hub {
 public:
   Hub(const std::string& endpoint, TransportOptions options = {});
@@ -53,16 +59,24 @@ public:
     std::string peer; ///< participant name from its HELLO (routing identity until then)
     Message message;
   };
-  /// The next non-heartbeat message from any peer, or nothing after `timeout`. Heartbeats only
-  /// refresh liveness. A malformed message is answered with ERROR to its sender and returned as
-  /// an Incoming of type Error with fields code/text, so cosim can decide.
+  /// The next non-heartbeat message from any peer, or nothing after `timeout` (0: just poll).
+  /// Heartbeats only refresh liveness. While waiting it calls send_heartbeats(). A HELLO
+  /// binds its `name` field to the sender's connection unless that name is taken (then the
+  /// peer stays "#<hex routing id>" so cosim can answer duplicate_participant). A malformed
+  /// message is answered with ERROR to its sender and returned as an Incoming of type Error
+  /// with fields code, text and source=hub, so cosim can decide.
   std::optional<Incoming> receive(std::chrono::milliseconds timeout);
+  /// To a name or a "#<hex>" label; throws std::invalid_argument for a peer never heard from.
   void send(const std::string& peer, const Message& m);
   /// Sends HEARTBEAT to each known peer whose last message from us is older than the interval.
   void send_heartbeats();
   /// s since anything (heartbeat included) was heard from `peer`; infinity if never.
   double silence(const std::string& peer) const;
   bool knows(const std::string& peer) const;
+  /// Names bound by HELLO, sorted.
+  std::vector<std::string> peers() const;
+  /// Drops a name (e.g. after its process died), so a restarted participant may take it.
+  void forget(const std::string& peer);
 
 private:
   struct Impl;
@@ -78,7 +92,9 @@ public:
   Link(const Link&) = delete;
   Link& operator=(const Link&) = delete;
 
-  /// Sends HELLO (name, role, version, capabilities) and waits for WELCOME, which it returns.
+  /// Sends HELLO (name, role, protocol, pid, capabilities = comma list of the keys, and one
+  /// capability.KEY=VALUE field each) and waits for WELCOME, which it returns. Adopts the
+  /// WELCOME's heartbeat_interval and peer_timeout. Throws PeerError on ERROR.
   Message handshake(const std::map<std::string, std::string>& capabilities = {});
   void send(const Message& m);
   /// The next non-heartbeat message. Throws TimeoutError when cosim is silent past the peer

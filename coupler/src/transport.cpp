@@ -1,0 +1,486 @@
+#include "coupler/transport.hpp"
+
+#include <zmq.hpp>
+
+#include <sys/un.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <stdexcept>
+#include <thread>
+
+namespace coupler {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Long enough to flush a BYE on a local socket, short enough that exit never waits on a dead
+// peer.
+constexpr int kLingerMs = 200;
+
+double seconds_since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+std::chrono::milliseconds to_ms(double seconds) {
+  return std::chrono::milliseconds(static_cast<std::int64_t>(std::ceil(seconds * 1000.0)));
+}
+
+void set_common_options(zmq::socket_t& s, const TransportOptions& o) {
+  s.set(zmq::sockopt::linger, kLingerMs);
+  // The first line of defence: libzmq drops a connection that sends a larger frame before the
+  // frame is allocated. decode() then checks the whole message against the Limits.
+  s.set(zmq::sockopt::maxmsgsize,
+        static_cast<int64_t>(std::min<std::size_t>(o.limits.max_message_bytes,
+                                                   std::numeric_limits<int64_t>::max())));
+}
+
+// Receives every part of one message. Parts beyond the size limit are drained and dropped, so
+// the caller sees an oversize error instead of a huge allocation.
+std::vector<zmq::message_t> recv_parts(zmq::socket_t& s) {
+  std::vector<zmq::message_t> parts;
+  do {
+    zmq::message_t part;
+    if (!s.recv(part, zmq::recv_flags::dontwait))
+      break;
+    parts.push_back(std::move(part));
+  } while (parts.back().more());
+  return parts;
+}
+
+std::vector<std::string> to_strings(const std::vector<zmq::message_t>& parts, std::size_t from) {
+  std::vector<std::string> frames;
+  frames.reserve(parts.size() - std::min(from, parts.size()));
+  for (std::size_t i = from; i < parts.size(); ++i)
+    frames.emplace_back(static_cast<const char*>(parts[i].data()), parts[i].size());
+  return frames;
+}
+
+Message error_message(const std::string& sender, const std::string& code, const std::string& text) {
+  Message e(MessageType::Error, sender);
+  e.set("code", code);
+  std::string one_line = text;
+  for (char& c : one_line)
+    if (c == '\n')
+      c = ' ';
+  e.set("text", one_line);
+  return e;
+}
+
+std::string hex_identity(const std::string& id) {
+  std::string out = "#";
+  char buf[3];
+  for (unsigned char c : id) {
+    std::snprintf(buf, sizeof buf, "%02x", c);
+    out += buf;
+  }
+  return out;
+}
+
+// Frames of a canonical HEARTBEAT (the only kind our encoders write): tag, header, no arrays.
+bool is_heartbeat(const std::vector<zmq::message_t>& parts, std::size_t from) {
+  static constexpr std::string_view prefix = "type=HEARTBEAT\n";
+  if (parts.size() != from + 2 || parts[from].to_string_view() != kProtocolTag)
+    return false;
+  return parts[from + 1].to_string_view().substr(0, prefix.size()) == prefix;
+}
+
+std::string bind_address(const std::string& endpoint) {
+  // libzmq spells "any port" as '*'; the protocol lets a case say 0.
+  if (endpoint.rfind("tcp://", 0) == 0 && endpoint.size() > 2 &&
+      endpoint.compare(endpoint.size() - 2, 2, ":0") == 0)
+    return endpoint.substr(0, endpoint.size() - 1) + "*";
+  return endpoint;
+}
+
+} // namespace
+
+void check_endpoint(const std::string& endpoint) {
+  if (endpoint.rfind("ipc://", 0) == 0) {
+    const std::string path = endpoint.substr(6);
+    if (path.empty())
+      throw std::invalid_argument("endpoint '" + endpoint + "': empty ipc path");
+    constexpr std::size_t max_path = sizeof(sockaddr_un::sun_path) - 1;
+    if (path.size() > max_path)
+      throw std::invalid_argument(
+          "endpoint '" + endpoint + "': ipc path of " + std::to_string(path.size()) +
+          " bytes is too long for a unix socket (at most " + std::to_string(max_path) + ")");
+    return;
+  }
+  if (endpoint.rfind("tcp://", 0) == 0) {
+    const std::string rest = endpoint.substr(6);
+    const auto colon = rest.rfind(':');
+    if (colon == std::string::npos || colon == 0)
+      throw std::invalid_argument("endpoint '" + endpoint + "': expected tcp://HOST:PORT");
+    const std::string port = rest.substr(colon + 1);
+    bool ok = port == "*" || (!port.empty() && port.size() <= 5 &&
+                              port.find_first_not_of("0123456789") == std::string::npos &&
+                              std::stoi(port) <= 65535);
+    if (!ok)
+      throw std::invalid_argument("endpoint '" + endpoint + "': port '" + port +
+                                  "' is not 0..65535");
+    return;
+  }
+  throw std::invalid_argument("endpoint '" + endpoint +
+                              "': expected ipc://PATH or tcp://HOST:PORT");
+}
+
+std::string ipc_endpoint_in(const std::filesystem::path& dir) {
+  const std::string preferred = "ipc://" + (dir / "cosim.ipc").string();
+  try {
+    check_endpoint(preferred);
+    return preferred;
+  } catch (const std::invalid_argument&) {
+    const std::string p = std::filesystem::absolute(dir).string();
+    const auto h = fnv1a64(p.data(), p.size());
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "ipc:///tmp/sandcosim-%016llx.ipc",
+                  static_cast<unsigned long long>(h));
+    return buf;
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Hub
+
+struct Hub::Impl {
+  struct Peer {
+    std::string name; ///< empty until HELLO
+    Clock::time_point last_heard;
+    Clock::time_point last_sent;
+  };
+
+  TransportOptions options;
+  zmq::context_t context{1};
+  zmq::socket_t router{context, zmq::socket_type::router};
+  std::string endpoint;
+  std::map<std::string, Peer> by_identity;
+  std::map<std::string, std::string> identity_of; ///< name -> routing identity
+
+  std::string label(const std::string& identity) const {
+    auto it = by_identity.find(identity);
+    if (it != by_identity.end() && !it->second.name.empty())
+      return it->second.name;
+    return hex_identity(identity);
+  }
+
+  const std::string* resolve(const std::string& peer) const {
+    auto it = identity_of.find(peer);
+    if (it != identity_of.end())
+      return &it->second;
+    for (const auto& [id, p] : by_identity)
+      if (hex_identity(id) == peer)
+        return &id;
+    return nullptr;
+  }
+
+  void send_to(const std::string& identity, const Message& m) {
+    auto frames = encode(m);
+    router.send(zmq::buffer(identity), zmq::send_flags::sndmore);
+    for (std::size_t i = 0; i < frames.size(); ++i)
+      router.send(zmq::buffer(frames[i]),
+                  i + 1 < frames.size() ? zmq::send_flags::sndmore : zmq::send_flags::none);
+    auto& p = by_identity[identity];
+    p.last_sent = Clock::now();
+  }
+};
+
+Hub::Hub(const std::string& endpoint, TransportOptions options) : impl_(std::make_unique<Impl>()) {
+  check_endpoint(endpoint);
+  impl_->options = options;
+  set_common_options(impl_->router, options);
+  try {
+    impl_->router.bind(bind_address(endpoint));
+  } catch (const zmq::error_t& e) {
+    throw std::runtime_error("cannot bind '" + endpoint + "': " + e.what());
+  }
+  impl_->endpoint = impl_->router.get(zmq::sockopt::last_endpoint);
+}
+
+Hub::~Hub() = default;
+
+const std::string& Hub::endpoint() const {
+  return impl_->endpoint;
+}
+
+std::optional<Hub::Incoming> Hub::receive(std::chrono::milliseconds timeout) {
+  auto& I = *impl_;
+  const auto deadline = Clock::now() + timeout;
+  const auto slice = to_ms(I.options.heartbeat_interval / 2);
+  while (true) {
+    send_heartbeats();
+    const auto now = Clock::now();
+    if (now >= deadline && timeout.count() > 0)
+      return std::nullopt;
+    auto wait =
+        std::min(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - now), slice);
+    zmq::pollitem_t item{static_cast<void*>(I.router), 0, ZMQ_POLLIN, 0};
+    zmq::poll(&item, 1, std::max(wait, std::chrono::milliseconds(0)));
+    if (!(item.revents & ZMQ_POLLIN)) {
+      if (timeout.count() <= 0)
+        return std::nullopt;
+      continue;
+    }
+    auto parts = recv_parts(I.router);
+    if (parts.empty())
+      continue;
+    const std::string identity = parts[0].to_string();
+    auto& peer = I.by_identity[identity];
+    peer.last_heard = Clock::now();
+    if (is_heartbeat(parts, 1))
+      continue;
+    Message m;
+    try {
+      m = decode(to_strings(parts, 1), I.options.limits);
+    } catch (const ProtocolError& e) {
+      I.send_to(identity, error_message("cosim", e.code(), e.what()));
+      Message report = error_message(I.label(identity), e.code(), e.what());
+      report.set("source", "hub");
+      return Incoming{I.label(identity), std::move(report)};
+    }
+    if (m.type == MessageType::Heartbeat)
+      continue;
+    if (m.type == MessageType::Hello && peer.name.empty()) {
+      const std::string name = m.has("name") ? m.get("name") : m.sender;
+      if (!I.identity_of.count(name)) {
+        peer.name = name;
+        I.identity_of[name] = identity;
+      }
+    }
+    return Incoming{I.label(identity), std::move(m)};
+  }
+}
+
+void Hub::send(const std::string& peer, const Message& m) {
+  const std::string* id = impl_->resolve(peer);
+  if (!id)
+    throw std::invalid_argument("Hub: no peer named '" + peer + "'");
+  impl_->send_to(std::string(*id), m);
+}
+
+void Hub::send_heartbeats() {
+  auto& I = *impl_;
+  const auto now = Clock::now();
+  for (auto& [identity, p] : I.by_identity) {
+    if (p.name.empty())
+      continue;
+    if (std::chrono::duration<double>(now - p.last_sent).count() >= I.options.heartbeat_interval)
+      I.send_to(identity, Message(MessageType::Heartbeat, "cosim"));
+  }
+}
+
+double Hub::silence(const std::string& peer) const {
+  const std::string* id = impl_->resolve(peer);
+  if (!id)
+    return std::numeric_limits<double>::infinity();
+  return seconds_since(impl_->by_identity.at(*id).last_heard);
+}
+
+bool Hub::knows(const std::string& peer) const {
+  return impl_->identity_of.count(peer) != 0;
+}
+
+std::vector<std::string> Hub::peers() const {
+  std::vector<std::string> names;
+  for (const auto& [name, id] : impl_->identity_of)
+    names.push_back(name);
+  return names;
+}
+
+void Hub::forget(const std::string& peer) {
+  auto it = impl_->identity_of.find(peer);
+  if (it == impl_->identity_of.end())
+    return;
+  impl_->by_identity.erase(it->second);
+  impl_->identity_of.erase(it);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Link
+
+struct Link::Impl {
+  std::string endpoint, name, role;
+  TransportOptions options;
+  zmq::context_t context{1};
+  zmq::socket_t pipe{context, zmq::socket_type::pair}; ///< caller's end
+  std::thread io;
+  std::atomic<std::int64_t> last_heard_ns{0}; ///< steady clock, from the I/O thread
+  std::atomic<std::int64_t> heartbeat_ms{500};
+  std::atomic<std::int64_t> timeout_ms{30000};
+
+  static std::int64_t now_ns() {
+    return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch())
+        .count();
+  }
+  double silence() const { return (now_ns() - last_heard_ns.load()) * 1e-9; }
+
+  // The I/O thread owns the DEALER: it forwards the caller's messages out, everything but
+  // heartbeats in, and sends HEARTBEAT whenever it has sent nothing for a heartbeat interval.
+  void run(const std::string& pipe_address) {
+    zmq::socket_t peer_pipe(context, zmq::socket_type::pair);
+    peer_pipe.set(zmq::sockopt::linger, 0);
+    peer_pipe.connect(pipe_address);
+    zmq::socket_t dealer(context, zmq::socket_type::dealer);
+    set_common_options(dealer, options);
+    dealer.connect(endpoint);
+    const auto heartbeat = encode(Message(MessageType::Heartbeat, name));
+    bool heartbeats_on = false; // from the first message on: HELLO opens the conversation
+    auto last_sent = Clock::now();
+    while (true) {
+      const auto interval = std::chrono::milliseconds(heartbeat_ms.load());
+      auto wait = std::chrono::milliseconds(100);
+      if (heartbeats_on) {
+        auto due = std::chrono::duration_cast<std::chrono::milliseconds>(last_sent + interval -
+                                                                         Clock::now());
+        wait = std::clamp(due, std::chrono::milliseconds(0), wait);
+      }
+      zmq::pollitem_t items[] = {{static_cast<void*>(peer_pipe), 0, ZMQ_POLLIN, 0},
+                                 {static_cast<void*>(dealer), 0, ZMQ_POLLIN, 0}};
+      zmq::poll(items, 2, wait);
+      if (items[0].revents & ZMQ_POLLIN) {
+        auto parts = recv_parts(peer_pipe);
+        if (parts.empty() || parts[0].to_string_view() == "Q")
+          break;
+        for (std::size_t i = 1; i < parts.size(); ++i)
+          dealer.send(parts[i],
+                      i + 1 < parts.size() ? zmq::send_flags::sndmore : zmq::send_flags::none);
+        last_sent = Clock::now();
+        heartbeats_on = true;
+      }
+      if (items[1].revents & ZMQ_POLLIN) {
+        auto parts = recv_parts(dealer);
+        last_heard_ns = now_ns();
+        if (!parts.empty() && !is_heartbeat(parts, 0))
+          for (std::size_t i = 0; i < parts.size(); ++i)
+            peer_pipe.send(parts[i],
+                           i + 1 < parts.size() ? zmq::send_flags::sndmore : zmq::send_flags::none);
+      }
+      if (heartbeats_on && Clock::now() - last_sent >= interval) {
+        for (std::size_t i = 0; i < heartbeat.size(); ++i)
+          dealer.send(zmq::buffer(heartbeat[i]),
+                      i + 1 < heartbeat.size() ? zmq::send_flags::sndmore : zmq::send_flags::none);
+        last_sent = Clock::now();
+      }
+    }
+  }
+};
+
+Link::Link(const std::string& endpoint, const std::string& name, const std::string& role,
+           TransportOptions options)
+    : impl_(std::make_unique<Impl>()) {
+  check_endpoint(endpoint);
+  auto& I = *impl_;
+  I.endpoint = endpoint;
+  I.name = name;
+  I.role = role;
+  I.options = options;
+  I.heartbeat_ms = to_ms(options.heartbeat_interval).count();
+  I.timeout_ms = to_ms(options.peer_timeout).count();
+  I.last_heard_ns = Impl::now_ns(); // the peer timeout runs from the moment we connect
+  I.pipe.set(zmq::sockopt::linger, 0);
+  char address[64];
+  std::snprintf(address, sizeof address, "inproc://scp-link-%p", static_cast<void*>(impl_.get()));
+  I.pipe.bind(address);
+  I.io = std::thread([&I, a = std::string(address)] { I.run(a); });
+}
+
+Link::~Link() {
+  try {
+    impl_->pipe.send(zmq::str_buffer("Q"), zmq::send_flags::none);
+  } catch (...) {
+  }
+  if (impl_->io.joinable())
+    impl_->io.join();
+}
+
+const std::string& Link::name() const {
+  return impl_->name;
+}
+
+void Link::send(const Message& m) {
+  auto frames = encode(m);
+  impl_->pipe.send(zmq::str_buffer("S"), zmq::send_flags::sndmore);
+  for (std::size_t i = 0; i < frames.size(); ++i)
+    impl_->pipe.send(zmq::buffer(frames[i]),
+                     i + 1 < frames.size() ? zmq::send_flags::sndmore : zmq::send_flags::none);
+}
+
+void Link::send_error(const std::string& code, const std::string& text) {
+  send(error_message(impl_->name, code, text));
+}
+
+std::optional<Message> Link::receive_for(std::chrono::milliseconds timeout) {
+  auto& I = *impl_;
+  const auto deadline = Clock::now() + timeout;
+  while (true) {
+    const double limit = I.timeout_ms.load() * 1e-3;
+    zmq::pollitem_t item{static_cast<void*>(I.pipe), 0, ZMQ_POLLIN, 0};
+    auto wait =
+        std::min(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()),
+                 std::chrono::milliseconds(50));
+    zmq::poll(&item, 1, std::max(wait, std::chrono::milliseconds(0)));
+    if (item.revents & ZMQ_POLLIN) {
+      auto parts = recv_parts(I.pipe);
+      Message m;
+      try {
+        m = decode(to_strings(parts, 0), I.options.limits);
+      } catch (const ProtocolError& e) {
+        send_error(e.code(), e.what());
+        throw;
+      }
+      if (m.type == MessageType::Heartbeat)
+        continue;
+      if (m.type == MessageType::Error) {
+        const std::string code = m.has("code") ? m.get("code") : "unknown";
+        const std::string text = m.has("text") ? m.get("text") : "";
+        throw PeerError(code, "'" + m.sender + "' sent ERROR " + code + ": " + text);
+      }
+      return m;
+    }
+    const double quiet = I.silence();
+    if (quiet > limit)
+      throw TimeoutError("no message from cosim at " + I.endpoint + " for " +
+                         std::to_string(quiet) + " s (peer_timeout " + std::to_string(limit) +
+                         " s)");
+    if (Clock::now() >= deadline)
+      return std::nullopt;
+  }
+}
+
+Message Link::receive() {
+  while (true)
+    if (auto m = receive_for(std::chrono::hours(24)))
+      return *m;
+}
+
+Message Link::handshake(const std::map<std::string, std::string>& capabilities) {
+  auto& I = *impl_;
+  Message hello(MessageType::Hello, I.name);
+  hello.set("name", I.name);
+  hello.set("role", I.role);
+  hello.set("protocol", static_cast<std::int64_t>(kProtocolVersion));
+  hello.set("pid", static_cast<std::int64_t>(::getpid()));
+  std::string list;
+  for (const auto& [key, value] : capabilities) {
+    list += (list.empty() ? "" : ",") + key;
+    hello.set("capability." + key, value);
+  }
+  hello.set("capabilities", list);
+  send(hello);
+  Message welcome = receive();
+  if (welcome.type != MessageType::Welcome)
+    throw ProtocolError("unexpected", std::string(to_string(welcome.type)) + " from '" +
+                                          welcome.sender + "' where WELCOME was expected");
+  // cosim's settings win: both ends then use the same clock for liveness.
+  if (welcome.has("heartbeat_interval"))
+    I.heartbeat_ms = to_ms(welcome.get_f64("heartbeat_interval")).count();
+  if (welcome.has("peer_timeout"))
+    I.timeout_ms = to_ms(welcome.get_f64("peer_timeout")).count();
+  return welcome;
+}
+
+} // namespace coupler
