@@ -1,0 +1,73 @@
+#pragma once
+/// Linear-cell broad phase and a half Verlet list with a skin. Entries of particle i are the
+/// pairs (i, j) found in i's cell (j after i) and in the four "forward" neighbour cells, so
+/// each pair appears once. Contact history (the tangential spring) lives beside the entry and
+/// is carried across rebuilds by particle-id pair, so storage order never leaks into physics.
+
+#include "dem/particles.hpp"
+#include "dem/wall.hpp"
+
+#include <cstdint>
+#include <vector>
+
+namespace dem {
+
+/// Simulation box. A periodic direction spans [min, max); in an open direction the bounds are
+/// only an input check (particles must start inside) and the cells follow the particles.
+struct Domain {
+  double xmin = 0.0, xmax = 1.0; ///< m
+  double ymin = 0.0, ymax = 1.0; ///< m
+  bool periodic_x = false;
+  bool periodic_y = false;
+  double lx() const { return xmax - xmin; }
+  double ly() const { return ymax - ymin; }
+};
+
+class NeighborList {
+public:
+  /// Entries of particle i: [offset[i], offset[i+1]).
+  std::vector<std::uint32_t> offset;
+  std::vector<std::uint32_t> other; ///< index j of the second particle of each entry
+  std::vector<std::uint8_t> image;  ///< periodic image code of j (see image_shift), if periodic
+  std::vector<double> shear;        ///< m, tangential spring elongation of each entry
+  /// For the deterministic parallel gather: the entries where particle i is the second one,
+  /// in entry order, at [gather_offset[i], gather_offset[i+1]); those before gather_split[i]
+  /// come before i's own entries. Summing in that order repeats the serial scatter exactly.
+  std::vector<std::uint32_t> gather_offset;
+  std::vector<std::uint32_t> gather_split;
+  std::vector<std::uint32_t> gather;
+
+  /// Particle-wall entries, sorted by particle index.
+  std::vector<std::uint32_t> wall_particle;
+  std::vector<std::uint32_t> wall_index;
+  std::vector<double> wall_shear; ///< m
+
+  /// Positions at the last build, for the skin/2 displacement check.
+  std::vector<double> x_ref, y_ref;
+
+  std::size_t n_entries() const { return other.size(); }
+  std::size_t n_builds() const { return n_builds_; }
+
+  /// Sorts `p` by cell (permuting every array), wraps periodic coordinates, rebuilds the list
+  /// with cutoff r_i + r_j + skin, and carries contact history over by id pair.
+  void build(Particles& p, const Domain& domain, const std::vector<Wall>& walls, double skin,
+             bool keep_gather);
+
+  /// m, displacement of (dx, dy) shift for image code c, so that dx = x_i - x_j - sx.
+  double shift_x(std::uint8_t c) const { return shift_x_[c]; }
+  double shift_y(std::uint8_t c) const { return shift_y_[c]; }
+
+private:
+  std::size_t n_builds_ = 0;
+  double shift_x_[9] = {}, shift_y_[9] = {};
+  // Scratch buffers kept across rebuilds so a rebuild allocates only when N grows.
+  std::vector<std::uint32_t> cell_of_, cell_start_, perm_, count_;
+  std::vector<double> scratch_;
+  struct Saved {
+    std::uint64_t key;
+    double shear;
+  };
+  std::vector<Saved> saved_, saved_wall_;
+};
+
+} // namespace dem

@@ -1,0 +1,127 @@
+#pragma once
+/// A DEM run: particles, walls, contact law, integrator. One step is
+///   integrate_first_half -> update_neighbors -> compute_forces -> integrate_second_half
+/// (velocity Verlet). No global state: several Systems may live in one process.
+
+#include "dem/contact_law.hpp"
+#include "dem/energy_ledger.hpp"
+#include "dem/neighbor_list.hpp"
+#include "dem/particles.hpp"
+#include "dem/wall.hpp"
+
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace dem {
+
+struct Settings {
+  double thickness = 1.0;           ///< m, out-of-plane thickness t of every disc
+  double gravity_x = 0.0;           ///< m/s^2
+  double gravity_y = 0.0;           ///< m/s^2
+  double dt = 0.0;                  ///< s; 0 = safety * dt_crit
+  double safety = 0.2;              ///< dt = safety * dt_crit when dt is not given
+  bool allow_supercritical = false; ///< run with dt > dt_crit anyway (stability tests)
+  double skin = 0.0;                ///< m; 0 = 0.1 * smallest radius
+  double local_damping = 0.0;       ///< Cundall's alpha in [0, 1)
+  double overlap_tolerance = 0.01;  ///< largest initial overlap / smaller radius accepted
+  double reference_velocity = 1.0; ///< m/s, Hertz: impact speed that sets the stiffness for dt_crit
+  int threads = 0;                 ///< OpenMP threads; 0 = OpenMP's default
+  int energy_check_every = 10;     ///< steps between energy-growth checks
+  double energy_growth_tolerance = 0; ///< relative; 0 = from dt/dt_crit (see check_energy)
+};
+
+/// The run was stopped because energy grew without a source (dt too large, or forced).
+class InstabilityError : public std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+/// Invalid particles, walls, law or settings; what() names the quantity and the value.
+class InputError : public std::invalid_argument {
+  using std::invalid_argument::invalid_argument;
+};
+
+/// One particle-particle or particle-wall contact, for output.
+struct ContactRecord {
+  std::int64_t id_i, id_j; ///< id_j = -(wall index + 1) for a wall
+  double fn;               ///< N, normal force on i (positive: compressive)
+  double ft;               ///< N, tangential force on i along t = (-n_y, n_x)
+  double nx, ny;           ///< unit normal from j to i
+  double px, py;           ///< m, contact point
+  double overlap;          ///< m
+};
+
+class System {
+public:
+  System(Particles particles, std::vector<Wall> walls, Domain domain, ContactLaw law,
+         Settings settings);
+
+  /// Checks the input, picks dt and the force kernel, builds the neighbour list and computes
+  /// the initial forces and energy. Throws InputError.
+  void setup();
+  void step();
+  void run(std::int64_t n_steps);
+
+  double time() const { return time_; } ///< s
+  std::int64_t step_index() const { return step_; }
+  double dt() const { return dt_; }           ///< s
+  double dt_crit() const { return dt_crit_; } ///< s, single-contact critical step
+  /// The ledger at the current step (kinetic energy is computed on the call).
+  EnergyLedger ledger() const;
+  /// Throws InstabilityError when energy has grown past the tolerance without a source.
+  void check_energy() const;
+
+  const Particles& particles() const { return p_; }
+  /// Mutable access between steps (e.g. to set velocities); call refresh() afterwards if
+  /// positions or radii changed.
+  Particles& particles() { return p_; }
+  void refresh();
+  const std::vector<Wall>& walls() const { return walls_; }
+  const Domain& domain() const { return domain_; }
+  const ContactLaw& law() const { return law_; }
+  const Settings& settings() const { return settings_; }
+  const NeighborList& neighbors() const { return nl_; }
+  /// Active contacts at the current state (evaluated with the plain reference routine).
+  std::vector<ContactRecord> contacts() const;
+  /// Forces from a plain all-pairs loop with the same law, without touching the state or
+  /// history (for testing the fast kernel): fx, fy, torque per particle in storage order.
+  void reference_forces(std::vector<double>& fx, std::vector<double>& fy,
+                        std::vector<double>& torque) const;
+  /// Total solid area of the particles, m^2.
+  double solid_area() const;
+  int threads() const { return threads_; }
+  /// Seconds spent in each phase (neighbours, forces, integration) since setup.
+  double seconds_neighbors = 0.0, seconds_forces = 0.0, seconds_integrate = 0.0;
+
+private:
+  void validate_input() const;
+  void choose_time_step();
+  void choose_kernel();
+  void integrate_first_half();
+  void update_neighbors(bool force);
+  void compute_forces();
+  void integrate_second_half();
+  double kinetic_energy() const;
+
+  template <class Law, bool Periodic, bool Parallel> friend struct ForceKernel;
+
+  Particles p_;
+  std::vector<Wall> walls_;
+  Domain domain_;
+  ContactLaw law_;
+  Settings settings_;
+  NeighborList nl_;
+  EnergyLedger ledger_;
+  double dt_ = 0.0, dt_crit_ = 0.0, skin_ = 0.0, growth_tolerance_ = 0.0;
+  double force_dt_ = 0.0; // s, the history increment of the next force evaluation
+  double time_ = 0.0;
+  std::int64_t step_ = 0;
+  int threads_ = 1;
+  bool set_up_ = false;
+  double max_disp2_ = 0.0;
+  // Per-entry force buffers for the deterministic parallel gather (empty on one thread).
+  std::vector<double> pair_fx_, pair_fy_, pair_ti_, pair_tj_;
+  void (*kernel_)(System&) = nullptr;
+};
+
+} // namespace dem

@@ -1,0 +1,100 @@
+#pragma once
+// A contact law composed of one normal, damping, tangential and rolling sub-model. The same
+// evaluate() serves particle pairs and particle-wall contacts (wall: r_j = 0, w_j = 0).
+
+#include "contact/damping.hpp"
+#include "contact/normal_hertz.hpp"
+#include "contact/normal_hooke.hpp"
+#include "contact/rolling_constant.hpp"
+#include "contact/tally.hpp"
+#include "contact/tangential_linear_history.hpp"
+#include "dem/contact_law.hpp"
+
+namespace dem::contact {
+
+template <class Normal, class Damping, class Tangential, class Rolling> struct Law {
+  using tangential_type = Tangential;
+  Normal normal;
+  Damping damping;
+  Tangential tangential;
+  Rolling rolling;
+
+  /// n = (nx, ny) unit from j to i; delta > 0 overlap (m); dv = v_i - v_j (m/s); w angular
+  /// velocities (rad/s). Outputs the force on i (N) and the torques on i and j (N m).
+  inline void evaluate(double nx, double ny, double delta, double r_eff, double m_eff, double ri,
+                       double rj, double dvx, double dvy, double wi, double wj, double dt,
+                       double& shear, double& fx, double& fy, double& ti, double& tj,
+                       Tally& tally) const {
+    double stiffness, energy;
+    double fn = normal.force(delta, r_eff, stiffness, energy);
+    tally.elastic_normal += energy;
+    if constexpr (Damping::active) {
+      const double vn = dvx * nx + dvy * ny;
+      const double c = damping.coefficient(m_eff, stiffness);
+      fn -= c * vn;
+      tally.dissipated_normal += c * vn * vn * dt;
+    }
+    fx = fn * nx;
+    fy = fn * ny;
+    ti = 0.0;
+    tj = 0.0;
+    if constexpr (Tangential::active) {
+      // Relative velocity of the contact points along t = (-ny, nx).
+      const double vt = (nx * dvy - ny * dvx) - (wi * ri + wj * rj);
+      const double ft = tangential.force(vt, fn, m_eff, dt, shear, tally.elastic_tangential,
+                                         tally.dissipated_tangential);
+      fx -= ft * ny;
+      fy += ft * nx;
+      ti = -ri * ft;
+      tj = -rj * ft;
+    }
+    if constexpr (Rolling::active) {
+      const double m = rolling.torque(wi - wj, fn, r_eff, dt, tally.dissipated_rolling);
+      ti += m;
+      tj -= m;
+    }
+  }
+
+  /// Energy lost when a contact with tangential displacement `shear` opens.
+  double released(double shear) const {
+    if constexpr (Tangential::active)
+      return 0.5 * tangential.kt * shear * shear;
+    else
+      return 0.0;
+  }
+};
+
+inline void init(NormalHooke& m, const ContactLaw& c) {
+  m.kn = c.kn;
+}
+inline void init(NormalHertz& m, const ContactLaw& c) {
+  m.coefficient = 4.0 / 3.0 * c.hertz_effective_modulus();
+}
+inline void init(DampingNone&, const ContactLaw&) {}
+inline void init(DampingGamma& m, const ContactLaw& c) {
+  m.gamma_n = c.gamma_n;
+}
+inline void init(DampingRestitution& m, const ContactLaw& c) {
+  m.factor = c.restitution_factor();
+}
+inline void init(TangentialNone&, const ContactLaw&) {}
+inline void init(TangentialLinearHistory& m, const ContactLaw& c) {
+  m.kt = c.kt;
+  m.gamma_t = c.gamma_t;
+  m.mu = c.mu;
+}
+inline void init(RollingNone&, const ContactLaw&) {}
+inline void init(RollingConstant& m, const ContactLaw& c) {
+  m.mu_roll = c.mu_roll;
+}
+
+template <class L> L make_law(const ContactLaw& c) {
+  L law{};
+  init(law.normal, c);
+  init(law.damping, c);
+  init(law.tangential, c);
+  init(law.rolling, c);
+  return law;
+}
+
+} // namespace dem::contact

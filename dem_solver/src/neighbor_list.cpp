@@ -1,0 +1,248 @@
+#include "dem/neighbor_list.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace dem {
+
+namespace {
+
+std::uint64_t pair_key(std::int64_t a, std::int64_t b) {
+  const auto lo = static_cast<std::uint64_t>(std::min(a, b));
+  const auto hi = static_cast<std::uint64_t>(std::max(a, b));
+  return (lo << 32) | hi;
+}
+
+std::uint64_t wall_key(std::int64_t a, std::uint32_t wall) {
+  return (static_cast<std::uint64_t>(a) << 16) | wall;
+}
+
+double wrap(double v, double lo, double len) {
+  if (v >= lo && v < lo + len)
+    return v;
+  double w = lo + std::fmod(v - lo, len);
+  if (w < lo)
+    w += len;
+  if (w >= lo + len) // fmod round-off at the upper end
+    w = lo;
+  return w;
+}
+
+struct Axis {
+  double origin = 0.0, width = 1.0;
+  int n = 1;
+  bool periodic = false;
+};
+
+Axis make_axis(bool periodic, double lo, double hi, const std::vector<double>& v, double cutoff,
+               const char* name) {
+  Axis a;
+  a.periodic = periodic;
+  if (periodic) {
+    const double len = hi - lo;
+    a.n = static_cast<int>(std::floor(len / cutoff));
+    if (a.n < 3)
+      throw std::invalid_argument(std::string("periodic ") + name + " length " +
+                                  std::to_string(len) + " m is shorter than 3 neighbour cutoffs (" +
+                                  std::to_string(3 * cutoff) + " m)");
+    a.origin = lo;
+    a.width = len / a.n;
+    return a;
+  }
+  double mn = v.empty() ? 0.0 : v[0], mx = mn;
+  for (double q : v) {
+    mn = std::min(mn, q);
+    mx = std::max(mx, q);
+  }
+  a.origin = mn;
+  a.n = static_cast<int>(std::floor((mx - mn) / cutoff)) + 1;
+  a.width = cutoff;
+  return a;
+}
+
+int cell_coord(const Axis& a, double v) {
+  int c = static_cast<int>((v - a.origin) / a.width);
+  return std::clamp(c, 0, a.n - 1);
+}
+
+} // namespace
+
+void NeighborList::build(Particles& p, const Domain& domain, const std::vector<Wall>& walls,
+                         double skin, bool keep_gather) {
+  const std::size_t n = p.size();
+
+  // 1. Keep the history of live contacts by id pair: storage order is about to change.
+  saved_.clear();
+  saved_wall_.clear();
+  if (offset.size() == n + 1) {
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::uint32_t e = offset[i]; e < offset[i + 1]; ++e)
+        if (shear[e] != 0.0)
+          saved_.push_back({pair_key(p.id[i], p.id[other[e]]), shear[e]});
+    for (std::size_t k = 0; k < wall_particle.size(); ++k)
+      if (wall_shear[k] != 0.0)
+        saved_wall_.push_back({wall_key(p.id[wall_particle[k]], wall_index[k]), wall_shear[k]});
+  }
+  auto by_key = [](const Saved& a, const Saved& b) { return a.key < b.key; };
+  std::sort(saved_.begin(), saved_.end(), by_key);
+  std::sort(saved_wall_.begin(), saved_wall_.end(), by_key);
+
+  // 2. Periodic coordinates back into the box; image codes below assume it.
+  if (domain.periodic_x)
+    for (auto& v : p.x)
+      v = wrap(v, domain.xmin, domain.lx());
+  if (domain.periodic_y)
+    for (auto& v : p.y)
+      v = wrap(v, domain.ymin, domain.ly());
+
+  // 3. Cells at least one cutoff wide (cap their number so a stray particle cannot explode it).
+  double rmax = 0.0;
+  for (double r : p.radius)
+    rmax = std::max(rmax, r);
+  double cutoff = 2.0 * rmax + skin;
+  Axis ax = make_axis(domain.periodic_x, domain.xmin, domain.xmax, p.x, cutoff, "x");
+  Axis ay = make_axis(domain.periodic_y, domain.ymin, domain.ymax, p.y, cutoff, "y");
+  const double max_cells = std::max<double>(4.0 * static_cast<double>(n), 64.0);
+  while (static_cast<double>(ax.n) * ay.n > max_cells) {
+    cutoff *= 1.5;
+    ax = make_axis(domain.periodic_x, domain.xmin, domain.xmax, p.x, cutoff, "x");
+    ay = make_axis(domain.periodic_y, domain.ymin, domain.ymax, p.y, cutoff, "y");
+  }
+  const std::size_t n_cells = static_cast<std::size_t>(ax.n) * static_cast<std::size_t>(ay.n);
+  for (int c = 0; c < 9; ++c) {
+    shift_x_[c] = (c % 3 - 1) * domain.lx();
+    shift_y_[c] = (c / 3 - 1) * domain.ly();
+  }
+
+  // 4. Stable counting sort by cell (row-major), then reorder every particle array.
+  cell_of_.resize(n);
+  for (std::size_t i = 0; i < n; ++i)
+    cell_of_[i] =
+        static_cast<std::uint32_t>(cell_coord(ay, p.y[i]) * ax.n + cell_coord(ax, p.x[i]));
+  cell_start_.assign(n_cells + 1, 0);
+  for (std::size_t i = 0; i < n; ++i)
+    ++cell_start_[cell_of_[i] + 1];
+  for (std::size_t c = 0; c < n_cells; ++c)
+    cell_start_[c + 1] += cell_start_[c];
+  count_.assign(cell_start_.begin(), cell_start_.end() - 1);
+  perm_.resize(n);
+  for (std::size_t i = 0; i < n; ++i)
+    perm_[count_[cell_of_[i]]++] = static_cast<std::uint32_t>(i);
+  p.permute(perm_, scratch_);
+  {
+    std::vector<std::uint32_t>& sorted_cell = count_;
+    sorted_cell.resize(n);
+    for (std::size_t k = 0; k < n; ++k)
+      sorted_cell[k] = cell_of_[perm_[k]];
+    cell_of_.swap(sorted_cell);
+  }
+
+  // 5. Half stencil: own cell (j > i) and E, NW, N, NE.
+  static constexpr int kStencil[5][2] = {{0, 0}, {1, 0}, {-1, 1}, {0, 1}, {1, 1}};
+  const bool periodic = domain.periodic_x || domain.periodic_y;
+  offset.resize(n + 1);
+  other.clear();
+  image.clear();
+  offset[0] = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const int cx = static_cast<int>(cell_of_[i] % static_cast<std::uint32_t>(ax.n));
+    const int cy = static_cast<int>(cell_of_[i] / static_cast<std::uint32_t>(ax.n));
+    const double xi = p.x[i], yi = p.y[i], ri = p.radius[i];
+    for (const auto& s : kStencil) {
+      int nx = cx + s[0], ny = cy + s[1], ix = 0, iy = 0;
+      if (nx < 0 || nx >= ax.n) {
+        if (!ax.periodic)
+          continue;
+        ix = nx < 0 ? -1 : 1;
+        nx -= ix * ax.n;
+      }
+      if (ny >= ay.n) {
+        if (!ay.periodic)
+          continue;
+        iy = 1;
+        ny -= ay.n;
+      }
+      const std::uint8_t code = static_cast<std::uint8_t>((ix + 1) + 3 * (iy + 1));
+      const double sx = shift_x_[code], sy = shift_y_[code];
+      const std::size_t c = static_cast<std::size_t>(ny) * ax.n + nx;
+      std::size_t first = cell_start_[c];
+      if (s[0] == 0 && s[1] == 0)
+        first = i + 1;
+      for (std::size_t j = first; j < cell_start_[c + 1]; ++j) {
+        const double dx = xi - p.x[j] - sx, dy = yi - p.y[j] - sy;
+        const double reach = ri + p.radius[j] + skin;
+        if (dx * dx + dy * dy < reach * reach) {
+          other.push_back(static_cast<std::uint32_t>(j));
+          if (periodic)
+            image.push_back(code);
+        }
+      }
+    }
+    offset[i + 1] = static_cast<std::uint32_t>(other.size());
+  }
+
+  // 6. History back by id pair.
+  shear.assign(other.size(), 0.0);
+  if (!saved_.empty())
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::uint32_t e = offset[i]; e < offset[i + 1]; ++e) {
+        const auto key = pair_key(p.id[i], p.id[other[e]]);
+        auto it = std::lower_bound(saved_.begin(), saved_.end(), Saved{key, 0.0}, by_key);
+        if (it != saved_.end() && it->key == key)
+          shear[e] = it->shear;
+      }
+
+  // 7. Reverse lists for the parallel gather.
+  gather_offset.clear();
+  gather_split.clear();
+  gather.clear();
+  if (keep_gather) {
+    gather_offset.assign(n + 1, 0);
+    for (std::uint32_t j : other)
+      ++gather_offset[j + 1];
+    for (std::size_t i = 0; i < n; ++i)
+      gather_offset[i + 1] += gather_offset[i];
+    gather.resize(other.size());
+    count_.assign(gather_offset.begin(), gather_offset.end() - 1);
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::uint32_t e = offset[i]; e < offset[i + 1]; ++e)
+        gather[count_[other[e]]++] = e;
+    gather_split.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      auto b = gather.begin() + gather_offset[i], en = gather.begin() + gather_offset[i + 1];
+      gather_split[i] =
+          static_cast<std::uint32_t>(std::lower_bound(b, en, offset[i]) - gather.begin());
+    }
+  }
+
+  // 8. Wall entries, by particle then wall.
+  wall_particle.clear();
+  wall_index.clear();
+  wall_shear.clear();
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::uint32_t w = 0; w < walls.size(); ++w) {
+      double d, wnx, wny;
+      walls[w].closest(p.x[i], p.y[i], d, wnx, wny);
+      if (d < p.radius[i] + skin) {
+        wall_particle.push_back(static_cast<std::uint32_t>(i));
+        wall_index.push_back(w);
+        double s = 0.0;
+        if (!saved_wall_.empty()) {
+          const auto key = wall_key(p.id[i], w);
+          auto it =
+              std::lower_bound(saved_wall_.begin(), saved_wall_.end(), Saved{key, 0.0}, by_key);
+          if (it != saved_wall_.end() && it->key == key)
+            s = it->shear;
+        }
+        wall_shear.push_back(s);
+      }
+    }
+
+  x_ref = p.x;
+  y_ref = p.y;
+  ++n_builds_;
+}
+
+} // namespace dem

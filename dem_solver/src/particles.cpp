@@ -1,0 +1,67 @@
+#include "dem/particles.hpp"
+
+#include <algorithm>
+#include <numbers>
+
+namespace dem {
+
+void Particles::add_disc(std::int64_t pid, double px, double py, double r, double density,
+                         double thickness, double pvx, double pvy, double pomega) {
+  const double m = density * std::numbers::pi * r * r * thickness;
+  const double inertia = 0.5 * m * r * r;
+  id.push_back(pid);
+  shape.push_back(ShapeKind::Disc);
+  x.push_back(px);
+  y.push_back(py);
+  vx.push_back(pvx);
+  vy.push_back(pvy);
+  theta.push_back(0.0);
+  omega.push_back(pomega);
+  fx.push_back(0.0);
+  fy.push_back(0.0);
+  torque.push_back(0.0);
+  radius.push_back(r);
+  mass.push_back(m);
+  // A non-positive mass is caught by System::setup with the particle's id; keep it finite here.
+  inv_mass.push_back(m > 0.0 ? 1.0 / m : 0.0);
+  inv_inertia.push_back(inertia > 0.0 ? 1.0 / inertia : 0.0);
+}
+
+namespace {
+template <class T>
+void apply(std::vector<T>& v, const std::vector<std::uint32_t>& perm, std::vector<T>& tmp) {
+  tmp.resize(v.size());
+  for (std::size_t k = 0; k < perm.size(); ++k)
+    tmp[k] = v[perm[k]];
+  v.swap(tmp);
+}
+} // namespace
+
+void Particles::permute(const std::vector<std::uint32_t>& perm, std::vector<double>& scratch) {
+  for (auto* v : {&x, &y, &vx, &vy, &theta, &omega, &fx, &fy, &torque, &radius, &mass, &inv_mass,
+                  &inv_inertia})
+    apply(*v, perm, scratch);
+  std::vector<std::int64_t> tmp_id;
+  apply(id, perm, tmp_id);
+  std::vector<ShapeKind> tmp_shape;
+  apply(shape, perm, tmp_shape);
+}
+
+std::vector<std::size_t> Particles::index_of_ids() const {
+  std::int64_t max_id = 0;
+  for (auto i : id)
+    max_id = std::max(max_id, i);
+  std::vector<std::size_t> index(static_cast<std::size_t>(max_id) + 1, size());
+  for (std::size_t k = 0; k < size(); ++k)
+    index[static_cast<std::size_t>(id[k])] = k;
+  return index;
+}
+
+std::int64_t Particles::next_id() const {
+  std::int64_t next = 0;
+  for (auto i : id)
+    next = std::max(next, i + 1);
+  return next;
+}
+
+} // namespace dem

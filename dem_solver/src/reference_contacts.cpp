@@ -1,0 +1,153 @@
+// The plain reference: one contact evaluated straight from the ContactLaw with run-time
+// switches, an all-pairs loop, and the contact list for output. The fast kernels are tested
+// against it (tests/unit/dem_kernel_test.cpp).
+
+#include "dem/system.hpp"
+
+#include <cmath>
+#include <unordered_map>
+
+namespace dem {
+
+namespace {
+
+struct Plain {
+  double fn = 0, ft = 0, fx = 0, fy = 0, ti = 0, tj = 0;
+};
+
+Plain plain_contact(const ContactLaw& law, double nx, double ny, double delta, double r_eff,
+                    double m_eff, double ri, double rj, double dvx, double dvy, double wi,
+                    double wj, double shear) {
+  Plain out;
+  double fel, stiffness;
+  if (law.normal == NormalModel::Hooke) {
+    fel = law.kn * delta;
+    stiffness = law.kn;
+  } else {
+    const double e_star = law.hertz_effective_modulus();
+    fel = 4.0 / 3.0 * e_star * std::sqrt(r_eff) * std::pow(delta, 1.5);
+    stiffness = 2.0 * e_star * std::sqrt(r_eff * delta);
+  }
+  double c = 0.0;
+  if (law.damping == DampingModel::Gamma)
+    c = law.gamma_n * m_eff;
+  else if (law.damping == DampingModel::Restitution)
+    c = law.restitution_factor() * std::sqrt(m_eff * stiffness);
+  const double vn = dvx * nx + dvy * ny;
+  out.fn = fel - c * vn;
+  if (law.tangential == TangentialModel::LinearHistory) {
+    const double tx = -ny, ty = nx;
+    const double vt = dvx * tx + dvy * ty - (wi * ri + wj * rj);
+    double ft = -law.kt * shear - law.gamma_t * m_eff * vt;
+    if (std::abs(ft) > law.mu * std::abs(out.fn))
+      ft = std::copysign(law.mu * std::abs(out.fn), ft);
+    out.ft = ft;
+  }
+  out.fx = out.fn * nx - out.ft * ny;
+  out.fy = out.fn * ny + out.ft * nx;
+  out.ti = -ri * out.ft;
+  out.tj = -rj * out.ft;
+  if (law.rolling == RollingModel::Constant && wi != wj) {
+    const double m = -std::copysign(law.mu_roll * r_eff * std::abs(out.fn), wi - wj);
+    out.ti += m;
+    out.tj -= m;
+  }
+  return out;
+}
+
+std::uint64_t key_of(std::int64_t a, std::int64_t b) {
+  return (static_cast<std::uint64_t>(std::min(a, b)) << 32) |
+         static_cast<std::uint64_t>(std::max(a, b));
+}
+
+} // namespace
+
+void System::reference_forces(std::vector<double>& fx, std::vector<double>& fy,
+                              std::vector<double>& torque) const {
+  const std::size_t n = p_.size();
+  std::unordered_map<std::uint64_t, double> shear;
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::uint32_t e = nl_.offset[i]; e < nl_.offset[i + 1]; ++e)
+      shear[key_of(p_.id[i], p_.id[nl_.other[e]])] = nl_.shear[e];
+  fx.assign(n, 0.0);
+  fy.assign(n, 0.0);
+  torque.assign(n, 0.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    fx[i] = p_.mass[i] * settings_.gravity_x;
+    fy[i] = p_.mass[i] * settings_.gravity_y;
+  }
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t j = i + 1; j < n; ++j) {
+      double dx = p_.x[i] - p_.x[j], dy = p_.y[i] - p_.y[j];
+      if (domain_.periodic_x)
+        dx -= domain_.lx() * std::round(dx / domain_.lx());
+      if (domain_.periodic_y)
+        dy -= domain_.ly() * std::round(dy / domain_.ly());
+      const double r = std::hypot(dx, dy), rsum = p_.radius[i] + p_.radius[j];
+      if (r >= rsum)
+        continue;
+      auto it = shear.find(key_of(p_.id[i], p_.id[j]));
+      const Plain c = plain_contact(
+          law_, dx / r, dy / r, rsum - r, p_.radius[i] * p_.radius[j] / rsum,
+          1.0 / (p_.inv_mass[i] + p_.inv_mass[j]), p_.radius[i], p_.radius[j], p_.vx[i] - p_.vx[j],
+          p_.vy[i] - p_.vy[j], p_.omega[i], p_.omega[j], it == shear.end() ? 0.0 : it->second);
+      fx[i] += c.fx;
+      fy[i] += c.fy;
+      torque[i] += c.ti;
+      fx[j] -= c.fx;
+      fy[j] -= c.fy;
+      torque[j] += c.tj;
+    }
+  for (std::size_t k = 0; k < nl_.wall_particle.size(); ++k) {
+    const std::uint32_t i = nl_.wall_particle[k];
+    double d, nx, ny;
+    walls_[nl_.wall_index[k]].closest(p_.x[i], p_.y[i], d, nx, ny);
+    if (d >= p_.radius[i])
+      continue;
+    const Plain c =
+        plain_contact(law_, nx, ny, p_.radius[i] - d, p_.radius[i], p_.mass[i], p_.radius[i], 0.0,
+                      p_.vx[i], p_.vy[i], p_.omega[i], 0.0, nl_.wall_shear[k]);
+    fx[i] += c.fx;
+    fy[i] += c.fy;
+    torque[i] += c.ti;
+  }
+}
+
+std::vector<ContactRecord> System::contacts() const {
+  std::vector<ContactRecord> out;
+  for (std::size_t i = 0; i < p_.size(); ++i)
+    for (std::uint32_t e = nl_.offset[i]; e < nl_.offset[i + 1]; ++e) {
+      const std::uint32_t j = nl_.other[e];
+      double dx = p_.x[i] - p_.x[j], dy = p_.y[i] - p_.y[j];
+      if (!nl_.image.empty()) {
+        dx -= nl_.shift_x(nl_.image[e]);
+        dy -= nl_.shift_y(nl_.image[e]);
+      }
+      const double r = std::hypot(dx, dy), rsum = p_.radius[i] + p_.radius[j];
+      if (r >= rsum)
+        continue;
+      const double nx = dx / r, ny = dy / r, delta = rsum - r;
+      const Plain c = plain_contact(law_, nx, ny, delta, p_.radius[i] * p_.radius[j] / rsum,
+                                    1.0 / (p_.inv_mass[i] + p_.inv_mass[j]), p_.radius[i],
+                                    p_.radius[j], p_.vx[i] - p_.vx[j], p_.vy[i] - p_.vy[j],
+                                    p_.omega[i], p_.omega[j], nl_.shear[e]);
+      const double reach = p_.radius[i] - 0.5 * delta;
+      out.push_back({p_.id[i], p_.id[j], c.fn, c.ft, nx, ny, p_.x[i] - reach * nx,
+                     p_.y[i] - reach * ny, delta});
+    }
+  for (std::size_t k = 0; k < nl_.wall_particle.size(); ++k) {
+    const std::uint32_t i = nl_.wall_particle[k];
+    double d, nx, ny;
+    walls_[nl_.wall_index[k]].closest(p_.x[i], p_.y[i], d, nx, ny);
+    if (d >= p_.radius[i])
+      continue;
+    const Plain c =
+        plain_contact(law_, nx, ny, p_.radius[i] - d, p_.radius[i], p_.mass[i], p_.radius[i], 0.0,
+                      p_.vx[i], p_.vy[i], p_.omega[i], 0.0, nl_.wall_shear[k]);
+    out.push_back({p_.id[i], -static_cast<std::int64_t>(nl_.wall_index[k]) - 1, c.fn, c.ft, nx, ny,
+                   p_.x[i] - d * nx, p_.y[i] - d * ny, p_.radius[i] - d});
+  }
+  return out;
+}
+
+} // namespace dem

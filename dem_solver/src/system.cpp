@@ -1,0 +1,374 @@
+#include "dem/system.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <numbers>
+#include <sstream>
+#include <unordered_set>
+
+#include <omp.h>
+
+namespace dem {
+
+namespace {
+
+std::string num(double v) {
+  std::ostringstream s;
+  s.precision(6);
+  s << v;
+  return s.str();
+}
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+} // namespace
+
+System::System(Particles particles, std::vector<Wall> walls, Domain domain, ContactLaw law,
+               Settings settings)
+    : p_(std::move(particles)), walls_(std::move(walls)), domain_(domain), law_(law),
+      settings_(settings) {}
+
+void System::validate_input() const {
+  const Settings& s = settings_;
+  if (!(s.thickness > 0.0))
+    throw InputError("thickness = " + num(s.thickness) + " m: must be positive");
+  if (!(s.safety > 0.0 && s.safety <= 1.0))
+    throw InputError("safety = " + num(s.safety) + ": must be in (0, 1]");
+  if (!(s.local_damping >= 0.0 && s.local_damping < 1.0))
+    throw InputError("local_damping = " + num(s.local_damping) + ": must be in [0, 1)");
+  if (!(s.dt >= 0.0) || !std::isfinite(s.dt))
+    throw InputError("dt = " + num(s.dt) + " s: must be positive (or 0 for automatic)");
+  if (!(s.skin >= 0.0))
+    throw InputError("skin = " + num(s.skin) + " m: must be >= 0");
+  if (!(domain_.xmax > domain_.xmin) || !(domain_.ymax > domain_.ymin))
+    throw InputError("domain [" + num(domain_.xmin) + ", " + num(domain_.xmax) + "] x [" +
+                     num(domain_.ymin) + ", " + num(domain_.ymax) + "] m: empty");
+  try {
+    law_.validate();
+  } catch (const std::invalid_argument& e) {
+    throw InputError(e.what());
+  }
+  std::unordered_set<std::int64_t> ids;
+  for (std::size_t i = 0; i < p_.size(); ++i) {
+    const std::string who = "particle id " + std::to_string(p_.id[i]);
+    if (!ids.insert(p_.id[i]).second)
+      throw InputError(who + ": id used twice");
+    if (!(p_.radius[i] > 0.0) || !std::isfinite(p_.radius[i]))
+      throw InputError(who + ": radius = " + num(p_.radius[i]) + " m: must be positive");
+    if (!(p_.mass[i] > 0.0) || !std::isfinite(p_.mass[i]))
+      throw InputError(who + ": mass = " + num(p_.mass[i]) +
+                       " kg: must be positive (density and thickness must be positive)");
+    const double px = p_.x[i], py = p_.y[i];
+    if (!std::isfinite(px) || !std::isfinite(py) || px < domain_.xmin || px > domain_.xmax ||
+        py < domain_.ymin || py > domain_.ymax)
+      throw InputError(who + ": centre (" + num(px) + ", " + num(py) +
+                       ") m is outside the domain [" + num(domain_.xmin) + ", " +
+                       num(domain_.xmax) + "] x [" + num(domain_.ymin) + ", " + num(domain_.ymax) +
+                       "]");
+    if (!std::isfinite(p_.vx[i]) || !std::isfinite(p_.vy[i]) || !std::isfinite(p_.omega[i]))
+      throw InputError(who + ": velocity is not finite");
+  }
+  for (std::size_t w = 0; w < walls_.size(); ++w) {
+    const Wall& wall = walls_[w];
+    const bool bad = wall.kind == Wall::Kind::Line
+                         ? std::hypot(wall.x1, wall.y1) == 0.0
+                         : std::hypot(wall.x1 - wall.x0, wall.y1 - wall.y0) == 0.0;
+    if (bad)
+      throw InputError("wall " + std::to_string(w) +
+                       (wall.kind == Wall::Kind::Line ? ": zero normal" : ": zero length"));
+  }
+}
+
+void System::choose_time_step() {
+  double m_min = std::numeric_limits<double>::infinity(), r_max = 0.0;
+  for (std::size_t i = 0; i < p_.size(); ++i) {
+    if (p_.inv_mass[i] > 0.0)
+      m_min = std::min(m_min, p_.mass[i]);
+    r_max = std::max(r_max, p_.radius[i]);
+  }
+  if (!std::isfinite(m_min)) { // nothing moves
+    dt_crit_ = std::numeric_limits<double>::infinity();
+  } else {
+    // The stiffest single contact between two of the lightest particles (a wall contact,
+    // m_eff = m, is softer). Normal mode: omega^2 = S / (m/2). Tangential mode with rotation:
+    // each disc adds 1/m + r^2/I = 3/m, so m_t = m/6.
+    const double m_n = 0.5 * m_min, m_t = m_min / 6.0;
+    double stiffness = law_.kn;
+    if (law_.normal == NormalModel::Hertz) {
+      const double e_star = law_.hertz_effective_modulus(), r_eff = 0.5 * r_max;
+      const double v = settings_.reference_velocity;
+      const double delta = std::pow(15.0 * m_n * v * v / (16.0 * e_star * std::sqrt(r_eff)), 0.4);
+      stiffness = 2.0 * e_star * std::sqrt(r_eff * delta);
+    }
+    const double w_n = std::sqrt(stiffness / m_n);
+    double zeta = 0.0;
+    if (law_.damping == DampingModel::Gamma)
+      zeta = law_.gamma_n / (2.0 * w_n);
+    else if (law_.damping == DampingModel::Restitution)
+      zeta = 0.5 * law_.restitution_factor();
+    // Central-difference limit of a damped oscillator: (2/w)(sqrt(1 + zeta^2) - zeta).
+    dt_crit_ = 2.0 / w_n * (std::sqrt(1.0 + zeta * zeta) - zeta);
+    if (law_.tangential == TangentialModel::LinearHistory) {
+      const double w_t = std::sqrt(law_.kt / m_t);
+      const double zeta_t = law_.gamma_t * m_n / (2.0 * std::sqrt(law_.kt * m_t));
+      dt_crit_ = std::min(dt_crit_, 2.0 / w_t * (std::sqrt(1.0 + zeta_t * zeta_t) - zeta_t));
+    }
+  }
+  dt_ = settings_.dt > 0.0 ? settings_.dt : settings_.safety * dt_crit_;
+  if (!std::isfinite(dt_))
+    throw InputError("dt: no contact stiffness to derive it from; give dt in the case");
+  const double h = dt_ / dt_crit_;
+  if (h > 1.0 && !settings_.allow_supercritical)
+    throw InputError(
+        "dt = " + num(dt_) + " s is above the critical time step dt_crit = " + num(dt_crit_) +
+        " s (dt/dt_crit = " + num(h) + "); lower dt or set allow_supercritical = true to force it");
+  // A stable velocity-Verlet oscillator's measured energy overshoots by 1/(1 - h^2)
+  // (h = omega dt / 2); allow that much plus the sources before calling it growth.
+  growth_tolerance_ = settings_.energy_growth_tolerance > 0.0 ? settings_.energy_growth_tolerance
+                      : h < 0.95                              ? 1.0 + h * h / (1.0 - h * h)
+                                                              : 10.0;
+}
+
+void System::setup() {
+  threads_ = settings_.threads > 0 ? settings_.threads : omp_get_max_threads();
+  validate_input();
+  double r_min = std::numeric_limits<double>::infinity();
+  for (double r : p_.radius)
+    r_min = std::min(r_min, r);
+  skin_ = settings_.skin > 0.0 ? settings_.skin : (std::isfinite(r_min) ? 0.2 * r_min : 0.0);
+  choose_time_step();
+  choose_kernel();
+  try {
+    update_neighbors(true);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(e.what());
+  }
+  // Initial overlaps beyond the tolerance are input errors, not a force to explode with.
+  for (std::size_t i = 0; i < p_.size(); ++i)
+    for (std::uint32_t e = nl_.offset[i]; e < nl_.offset[i + 1]; ++e) {
+      const std::uint32_t j = nl_.other[e];
+      double dx = p_.x[i] - p_.x[j], dy = p_.y[i] - p_.y[j];
+      if (!nl_.image.empty()) {
+        dx -= nl_.shift_x(nl_.image[e]);
+        dy -= nl_.shift_y(nl_.image[e]);
+      }
+      const double overlap = p_.radius[i] + p_.radius[j] - std::hypot(dx, dy);
+      const double rmin = std::min(p_.radius[i], p_.radius[j]);
+      if (overlap > settings_.overlap_tolerance * rmin)
+        throw InputError("particles id " + std::to_string(p_.id[i]) + " and " +
+                         std::to_string(p_.id[j]) + " overlap by " + num(overlap) +
+                         " m = " + num(overlap / rmin) + " of the smaller radius (tolerance " +
+                         num(settings_.overlap_tolerance) + ")");
+    }
+  for (std::size_t k = 0; k < nl_.wall_particle.size(); ++k) {
+    const std::uint32_t i = nl_.wall_particle[k];
+    double d, nx, ny;
+    walls_[nl_.wall_index[k]].closest(p_.x[i], p_.y[i], d, nx, ny);
+    const double overlap = p_.radius[i] - d;
+    if (overlap > settings_.overlap_tolerance * p_.radius[i])
+      throw InputError("particle id " + std::to_string(p_.id[i]) + " overlaps wall " +
+                       std::to_string(nl_.wall_index[k]) + " by " + num(overlap) + " m");
+  }
+  force_dt_ = 0.0; // the set-up evaluation must not advance the tangential history
+  ledger_ = EnergyLedger{};
+  kernel_(*this);
+  ledger_.dissipated_normal = ledger_.dissipated_tangential = ledger_.dissipated_rolling = 0.0;
+  ledger_.kinetic = kinetic_energy();
+  ledger_.initial = ledger_.total();
+  force_dt_ = dt_;
+  time_ = 0.0;
+  step_ = 0;
+  set_up_ = true;
+}
+
+void System::refresh() {
+  update_neighbors(true);
+  const EnergyLedger keep = ledger_;
+  force_dt_ = 0.0;
+  kernel_(*this);
+  force_dt_ = dt_;
+  const double en = ledger_.elastic_normal, et = ledger_.elastic_tangential;
+  ledger_ = keep;
+  ledger_.elastic_normal = en;
+  ledger_.elastic_tangential = et;
+}
+
+void System::update_neighbors(bool force) {
+  if (!force && 4.0 * max_disp2_ <= skin_ * skin_)
+    return;
+  const auto t0 = std::chrono::steady_clock::now();
+  nl_.build(p_, domain_, walls_, skin_, threads_ > 1);
+  if (threads_ > 1) {
+    const std::size_t m = nl_.n_entries();
+    for (auto* v : {&pair_fx_, &pair_fy_, &pair_ti_, &pair_tj_})
+      if (v->size() < m)
+        v->resize(m + m / 4); // headroom, so growth rarely reallocates
+  }
+  max_disp2_ = 0.0;
+  seconds_neighbors += seconds_since(t0);
+}
+
+void System::compute_forces() {
+  const auto t0 = std::chrono::steady_clock::now();
+  kernel_(*this);
+  seconds_forces += seconds_since(t0);
+}
+
+void System::integrate_first_half() {
+  const auto t0 = std::chrono::steady_clock::now();
+  const long n = static_cast<long>(p_.size());
+  const double h = 0.5 * dt_, dt = dt_, gx = settings_.gravity_x, gy = settings_.gravity_y;
+  const double alpha = settings_.local_damping;
+  double* __restrict x = p_.x.data();
+  double* __restrict y = p_.y.data();
+  double* __restrict vx = p_.vx.data();
+  double* __restrict vy = p_.vy.data();
+  double* __restrict th = p_.theta.data();
+  double* __restrict w = p_.omega.data();
+  const double* __restrict fx = p_.fx.data();
+  const double* __restrict fy = p_.fy.data();
+  const double* __restrict tq = p_.torque.data();
+  const double* __restrict im = p_.inv_mass.data();
+  const double* __restrict ii = p_.inv_inertia.data();
+  const double* __restrict m = p_.mass.data();
+  const double* __restrict xr = nl_.x_ref.data();
+  const double* __restrict yr = nl_.y_ref.data();
+  double work = 0.0, local = 0.0, disp2 = 0.0;
+  if (alpha == 0.0) {
+#pragma omp parallel for num_threads(threads_) schedule(static) reduction(+ : work)             \
+    reduction(max : disp2)
+    for (long i = 0; i < n; ++i) {
+      vx[i] += h * fx[i] * im[i];
+      vy[i] += h * fy[i] * im[i];
+      w[i] += h * tq[i] * ii[i];
+      const double dx = dt * vx[i], dy = dt * vy[i];
+      x[i] += dx;
+      y[i] += dy;
+      th[i] += dt * w[i];
+      work += m[i] * (gx * dx + gy * dy) * (im[i] > 0.0 ? 1.0 : 0.0);
+      const double ex = x[i] - xr[i], ey = y[i] - yr[i];
+      disp2 = std::max(disp2, ex * ex + ey * ey);
+    }
+  } else {
+    // Cundall: each force component loses alpha |F| against the velocity's sign.
+#pragma omp parallel for num_threads(threads_) schedule(static) reduction(+ : work, local)      \
+    reduction(max : disp2)
+    for (long i = 0; i < n; ++i) {
+      const double dfx = -alpha * std::abs(fx[i]) * ((vx[i] > 0) - (vx[i] < 0));
+      const double dfy = -alpha * std::abs(fy[i]) * ((vy[i] > 0) - (vy[i] < 0));
+      const double dtq = -alpha * std::abs(tq[i]) * ((w[i] > 0) - (w[i] < 0));
+      local -= h * (dfx * vx[i] + dfy * vy[i] + dtq * w[i]);
+      vx[i] += h * (fx[i] + dfx) * im[i];
+      vy[i] += h * (fy[i] + dfy) * im[i];
+      w[i] += h * (tq[i] + dtq) * ii[i];
+      const double dx = dt * vx[i], dy = dt * vy[i];
+      x[i] += dx;
+      y[i] += dy;
+      th[i] += dt * w[i];
+      work += m[i] * (gx * dx + gy * dy) * (im[i] > 0.0 ? 1.0 : 0.0);
+      const double ex = x[i] - xr[i], ey = y[i] - yr[i];
+      disp2 = std::max(disp2, ex * ex + ey * ey);
+    }
+  }
+  ledger_.external_work += work;
+  ledger_.dissipated_local += local;
+  max_disp2_ = disp2;
+  seconds_integrate += seconds_since(t0);
+}
+
+void System::integrate_second_half() {
+  const auto t0 = std::chrono::steady_clock::now();
+  const long n = static_cast<long>(p_.size());
+  const double h = 0.5 * dt_, alpha = settings_.local_damping;
+  double* __restrict vx = p_.vx.data();
+  double* __restrict vy = p_.vy.data();
+  double* __restrict w = p_.omega.data();
+  const double* __restrict fx = p_.fx.data();
+  const double* __restrict fy = p_.fy.data();
+  const double* __restrict tq = p_.torque.data();
+  const double* __restrict im = p_.inv_mass.data();
+  const double* __restrict ii = p_.inv_inertia.data();
+  if (alpha == 0.0) {
+#pragma omp parallel for num_threads(threads_) schedule(static)
+    for (long i = 0; i < n; ++i) {
+      vx[i] += h * fx[i] * im[i];
+      vy[i] += h * fy[i] * im[i];
+      w[i] += h * tq[i] * ii[i];
+    }
+  } else {
+    double local = 0.0;
+#pragma omp parallel for num_threads(threads_) schedule(static) reduction(+ : local)
+    for (long i = 0; i < n; ++i) {
+      const double dfx = -alpha * std::abs(fx[i]) * ((vx[i] > 0) - (vx[i] < 0));
+      const double dfy = -alpha * std::abs(fy[i]) * ((vy[i] > 0) - (vy[i] < 0));
+      const double dtq = -alpha * std::abs(tq[i]) * ((w[i] > 0) - (w[i] < 0));
+      local -= h * (dfx * vx[i] + dfy * vy[i] + dtq * w[i]);
+      vx[i] += h * (fx[i] + dfx) * im[i];
+      vy[i] += h * (fy[i] + dfy) * im[i];
+      w[i] += h * (tq[i] + dtq) * ii[i];
+    }
+    ledger_.dissipated_local += local;
+  }
+  seconds_integrate += seconds_since(t0);
+}
+
+void System::step() {
+  if (!set_up_)
+    setup();
+  integrate_first_half();
+  update_neighbors(false);
+  compute_forces();
+  integrate_second_half();
+  time_ += dt_;
+  ++step_;
+  if (settings_.energy_check_every > 0 && step_ % settings_.energy_check_every == 0)
+    check_energy();
+}
+
+void System::run(std::int64_t n_steps) {
+  for (std::int64_t k = 0; k < n_steps; ++k)
+    step();
+}
+
+double System::kinetic_energy() const {
+  double e = 0.0;
+  for (std::size_t i = 0; i < p_.size(); ++i) {
+    const double inertia = p_.inv_inertia[i] > 0.0 ? 1.0 / p_.inv_inertia[i] : 0.0;
+    e += 0.5 * p_.mass[i] * (p_.vx[i] * p_.vx[i] + p_.vy[i] * p_.vy[i]) +
+         0.5 * inertia * p_.omega[i] * p_.omega[i];
+  }
+  return e;
+}
+
+EnergyLedger System::ledger() const {
+  EnergyLedger l = ledger_;
+  l.kinetic = kinetic_energy();
+  return l;
+}
+
+void System::check_energy() const {
+  const EnergyLedger l = ledger();
+  const double growth = l.balance() / l.scale();
+  if (!std::isfinite(l.total()) || growth > growth_tolerance_)
+    throw InstabilityError("energy grew without a source at step " + std::to_string(step_) +
+                           " (t = " + num(time_) + " s): kinetic + elastic = " + num(l.total()) +
+                           " J, but initial + external work - "
+                           "dissipated = " +
+                           num(l.initial + l.external_work - l.dissipated()) +
+                           " J; relative growth " + num(growth) + " > " + num(growth_tolerance_) +
+                           ". dt/dt_crit = " + num(dt_ / dt_crit_) + ": lower dt. Run stopped.");
+}
+
+double System::solid_area() const {
+  double a = 0.0;
+  for (double r : p_.radius)
+    a += std::numbers::pi * r * r;
+  return a;
+}
+
+} // namespace dem
