@@ -1,8 +1,28 @@
 # flow_solver/: the C++ finite-element Darcy model (the default fluid participant).
+# Debian's libhypre-dev ships no pkg-config file, so look for it directly when
+# cmake/Dependencies.cmake did not find PkgConfig::HYPRE.
+if(TARGET PkgConfig::HYPRE)
+  set(flow_hypre PkgConfig::HYPRE)
+else()
+  find_library(HYPRE_LIBRARY HYPRE REQUIRED)
+  find_path(HYPRE_INCLUDE_DIR HYPRE.h PATH_SUFFIXES hypre REQUIRED)
+  set(flow_hypre ${HYPRE_LIBRARY})
+  set(HYPRE_INCLUDE_DIRS ${HYPRE_INCLUDE_DIR})
+endif()
+
 file(GLOB flow_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 if(flow_sources)
   add_library(sandcosim_flow STATIC ${flow_sources})
   add_library(sandcosim::flow ALIAS sandcosim_flow)
   target_include_directories(sandcosim_flow PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-  target_link_libraries(sandcosim_flow PUBLIC sandcosim_coupler Eigen3::Eigen PRIVATE sandcosim_flags)
+  target_include_directories(sandcosim_flow SYSTEM PRIVATE ${GMSH_INCLUDE_DIR} ${CHOLMOD_INCLUDE_DIR}
+                             ${HYPRE_INCLUDE_DIRS})
+  target_link_libraries(sandcosim_flow PUBLIC sandcosim_coupler Eigen3::Eigen
+    PRIVATE sandcosim_flags sandcosim_hdf5 ${flow_hypre} MPI::MPI_CXX ${GMSH_LIBRARY}
+            ${CHOLMOD_LIBRARY})
+endif()
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/app/flow_main.cpp)
+  add_executable(flow_solver app/flow_main.cpp)
+  target_link_libraries(flow_solver PRIVATE sandcosim_flow sandcosim_hdf5 sandcosim_flags)
 endif()

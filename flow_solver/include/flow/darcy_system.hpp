@@ -1,0 +1,100 @@
+#pragma once
+/// The P1 finite-element system of steady Darcy flow, -div( m grad p ) = f with m = k/mu per
+/// triangle, Dirichlet pressure on tagged boundaries and zero flux elsewhere.
+///
+/// The sparsity pattern of the full stiffness K, a map from each element entry to its value
+/// slot in K, and the free-free block A (constrained dofs eliminated into the right-hand side,
+/// so A stays symmetric positive definite) are built once in the constructor. assemble_system()
+/// then only refreshes values. Boundary fluxes come from the reactions K p - f at the
+/// constrained nodes, which makes them discretely conservative.
+
+#include "coupler/coupling_mesh.hpp"
+
+#include <Eigen/Sparse>
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace flow {
+
+using SparseMatrix = Eigen::SparseMatrix<double, Eigen::RowMajor, int>;
+
+class DarcySystem {
+public:
+  /// `dirichlet_tags`: names of the boundaries whose nodes are constrained. The mesh must have
+  /// passed check_mesh(). `thickness` (m) multiplies the fluxes.
+  DarcySystem(const coupler::CouplingMesh& mesh, const std::vector<std::string>& dirichlet_tags,
+              double thickness);
+
+  std::size_t n_nodes() const { return free_index_.size(); }
+  std::size_t n_free() const { return free_nodes_.size(); }
+  std::size_t n_triangles() const { return triangles_.size() / 3; }
+  std::size_t n_tags() const { return tag_names_.size(); }
+  const std::vector<std::string>& tag_names() const { return tag_names_; }
+  /// -1 for constrained nodes.
+  std::int32_t free_index(std::size_t node) const { return free_index_[node]; }
+
+  /// Pressure (Pa) held on every node of a Dirichlet tag.
+  void set_boundary_pressure(const std::string& tag, double pressure);
+  /// Pressure (Pa) per node; only constrained nodes are read (manufactured solutions).
+  void set_dirichlet_values(std::span<const double> nodal_pressure);
+  /// Load vector per node, int f phi_i dA (m^2/s per metre of thickness); zero by default.
+  void set_load(std::span<const double> nodal_load);
+
+  /// Refreshes K, A and the rhs from the mobility m = k/mu per triangle (m^2/(Pa s)).
+  void assemble_system(std::span<const double> mobility);
+
+  /// The free-free block (symmetric positive definite). Its pattern never changes.
+  const SparseMatrix& matrix() const { return a_; }
+  const Eigen::VectorXd& rhs() const { return b_; }
+
+  /// Nodal pressure from the free values plus the Dirichlet values.
+  void expand(const Eigen::VectorXd& x_free, std::vector<double>& pressure) const;
+  /// The free values of a nodal field (warm starts).
+  Eigen::VectorXd restrict_to_free(std::span<const double> pressure) const;
+
+  /// Flux per tag, m^3/s, positive out of the domain: t * -(K p - f) summed over the
+  /// constrained nodes of each Dirichlet tag (a node on two tags counts for the first one the
+  /// constructor was given). Tags without a pressure carry zero flux by construction.
+  std::vector<double> boundary_fluxes(std::span<const double> pressure) const;
+  /// Darcy velocity -m grad p per triangle, (u_x, u_y) pairs, m/s.
+  std::vector<double> darcy_velocity(std::span<const double> pressure,
+                                     std::span<const double> mobility) const;
+  /// grad p per triangle, (d/dx, d/dy) pairs, Pa/m.
+  std::vector<double> pressure_gradient(std::span<const double> pressure) const;
+  /// Total load t * sum f (m^3/s), the source term of the mass balance.
+  double total_source() const;
+
+private:
+  std::vector<double> xy_;
+  std::vector<std::int32_t> triangles_;
+  std::vector<std::string> tag_names_;
+  double thickness_; // m
+
+  std::vector<std::int32_t> free_index_; // node -> free dof, -1 if constrained
+  std::vector<std::int32_t> free_nodes_; // free dof -> node
+  std::vector<std::int32_t> node_tag_;   // constrained node -> tag index (else -1)
+  std::vector<double> dirichlet_;        // Pa per node (constrained nodes only)
+  std::vector<double> load_;             // per node
+
+  // Full stiffness K in CSR and the element-entry -> slot map (9 per triangle).
+  std::vector<std::int64_t> k_row_;
+  std::vector<std::int32_t> k_col_;
+  std::vector<double> k_val_;
+  std::vector<std::int32_t> element_slot_;
+  // A's values are K's values at these slots; the coupling list feeds the rhs.
+  std::vector<std::int32_t> a_source_;
+  struct Coupling {
+    std::int32_t free_row;
+    std::int32_t k_slot;
+    std::int32_t node;
+  };
+  std::vector<Coupling> coupling_;
+
+  SparseMatrix a_;
+  Eigen::VectorXd b_;
+};
+
+} // namespace flow

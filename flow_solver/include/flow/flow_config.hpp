@@ -1,0 +1,72 @@
+#pragma once
+/// The [flow] section of a case (coupler/schema/flow.toml documents every key), and the mesh
+/// and porosity it describes.
+
+#include "coupler/coupling_mesh.hpp"
+#include "flow/linear_solver.hpp"
+#include "flow/mesh_builder.hpp"
+#include "flow/permeability_law.hpp"
+
+#include <filesystem>
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace flow {
+
+/// A [flow] value that cannot be used: names the file, the key and the value.
+class ConfigError : public std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+struct MeshConfig {
+  std::string kind = "perforation"; ///< perforation | file | rings | rectangle
+  std::filesystem::path file;       ///< kind = file: the .msh, absolute
+  PerforationSpec perforation;
+  int n_rings = 32, n_sectors = 64; ///< kind = rings
+  double width = 1.0, height = 1.0; ///< m, kind = rectangle
+  int nx = 32, ny = 32;             ///< kind = rectangle
+};
+
+struct PorosityConfig {
+  std::string source = "uniform";   ///< uniform | hdf5 | layers
+  double value = 0.3;               ///< uniform porosity
+  std::filesystem::path file;       ///< hdf5: file, absolute
+  std::string dataset = "porosity"; ///< hdf5: dataset with one value per triangle
+  std::string direction = "x";      ///< layers: the coordinate that crosses the layers
+  std::vector<double> bounds;       ///< layers: m, n+1 increasing interface positions
+  std::vector<double> values;       ///< layers: n porosities
+};
+
+struct FlowConfig {
+  std::filesystem::path case_file;
+  double thickness = 1.0;  ///< m, out-of-plane thickness t
+  double viscosity = 1e-3; ///< Pa s, mu
+  std::size_t max_nodes = 2000000;
+  std::string update = "every_window"; ///< once | every_window | on_change
+  double update_tolerance = 1e-3;      ///< on_change: max |delta phi| that triggers a re-solve
+  MeshConfig mesh;
+  std::map<std::string, double> boundary_pressure; ///< Pa per Dirichlet tag
+  PermeabilityLaw permeability;
+  PorosityConfig porosity;
+  SolverOptions solver;
+
+  std::vector<std::string> dirichlet_tags() const;
+};
+
+/// Reads [flow] from a case file with toml++ (the key checks the schema also makes, and the
+/// cross-key ones it cannot). Throws ConfigError "FILE: key 'flow.X' = VALUE: why".
+FlowConfig read_flow_config(const std::filesystem::path& case_file);
+/// As above, from text (tests); `name` stands for the file in messages, `dir` resolves paths.
+FlowConfig parse_flow_config(const std::string& text, const std::string& name,
+                             const std::filesystem::path& dir);
+
+/// Generates (writing out_dir/mesh.msh for kind = perforation) or reads the mesh, then runs
+/// check_mesh() against the case's boundaries and limits.
+coupler::CouplingMesh build_mesh(const FlowConfig& config, const std::filesystem::path& out_dir);
+
+/// The standalone porosity per triangle (uniform, an HDF5 dataset, or layers by centroid).
+std::vector<double> initial_porosity(const FlowConfig& config, const coupler::CouplingMesh& mesh);
+
+} // namespace flow

@@ -1,0 +1,67 @@
+#pragma once
+/// Linear solvers for the SPD free-free Darcy block. The pattern of A never changes, so each
+/// solver does its symbolic work once; update() gives it new values per exchange.
+///
+///  * "direct":    CHOLMOD supernodal Cholesky (through Eigen's CholmodSupport): the ordering
+///                 and symbolic factorisation once, a numeric refactorisation per update.
+///  * "cg_amg":    CG preconditioned by one hypre BoomerAMG V-cycle. The hierarchy is rebuilt
+///                 only when update() is told to (the model decides from how far k moved), so
+///                 small permeability changes reuse it: CG stays correct with any fixed SPD
+///                 preconditioner, it just needs a few more iterations.
+///  * "cg_jacobi": plain diagonally preconditioned CG, the reference the others are tested against.
+///  * "auto":      direct below SolverOptions::auto_threshold unknowns, cg_amg above.
+///
+/// Convergence is checked on the true residual ||b - A x|| <= rtol ||b||; a solve that does
+/// not get there throws SolverError.
+
+#include "flow/darcy_system.hpp"
+
+#include <Eigen/Dense>
+
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+namespace flow {
+
+class SolverError : public std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+struct SolverOptions {
+  std::string kind = "auto"; ///< auto | direct | cg_amg | cg_jacobi
+  double rtol = 1e-10;       ///< relative residual the iterative solvers must reach
+  int max_iterations = 5000; ///< per solve, iterative solvers
+  double amg_rebuild_tolerance =
+      0.5; ///< rebuild the AMG hierarchy when max |ln k/k_setup| exceeds this
+  std::size_t auto_threshold = 50000; ///< unknowns at which auto switches from direct to cg_amg
+};
+
+struct SolveStats {
+  std::string method;         ///< the solver that ran (auto resolved)
+  int iterations = 0;         ///< CG iterations (0 for direct)
+  double residual = 0.0;      ///< ||b - A x|| / ||b||, recomputed after the solve
+  double setup_seconds = 0.0; ///< factorisation or AMG setup in the last update()
+  double solve_seconds = 0.0; ///< triangular solves or CG iterations
+  bool setup_reused = false;  ///< the AMG hierarchy / factor pattern came from an earlier update
+};
+
+class LinearSolver {
+public:
+  virtual ~LinearSolver() = default;
+  virtual std::string name() const = 0;
+  /// New values of A (same pattern as every earlier call). `rebuild` asks an AMG solver to
+  /// rebuild its hierarchy; the first call always sets up.
+  virtual void update(const SparseMatrix& a, bool rebuild) = 0;
+  /// Solves A x = b; x holds the initial guess on entry (iterative solvers warm-start from it).
+  virtual SolveStats solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) = 0;
+};
+
+/// Throws std::invalid_argument naming an unknown kind.
+std::unique_ptr<LinearSolver> make_linear_solver(const SolverOptions& options,
+                                                 std::size_t n_unknowns);
+
+/// Resolves "auto" to the solver it picks for n_unknowns.
+std::string resolve_solver_kind(const SolverOptions& options, std::size_t n_unknowns);
+
+} // namespace flow

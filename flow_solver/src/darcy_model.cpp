@@ -1,0 +1,93 @@
+#include "flow/darcy_model.hpp"
+
+#include <chrono>
+#include <cmath>
+
+namespace flow {
+namespace {
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+} // namespace
+
+DarcyModel::DarcyModel(coupler::CouplingMesh mesh, const FlowConfig& config)
+    : mesh_(std::move(mesh)), system_(mesh_, config.dirichlet_tags(), config.thickness),
+      law_(config.permeability), solver_options_(config.solver), viscosity_(config.viscosity) {
+  for (const auto& [tag, p] : config.boundary_pressure) {
+    system_.set_boundary_pressure(tag, p);
+  }
+  solver_ = make_linear_solver(solver_options_, system_.n_free());
+  x_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(system_.n_free()));
+  // A warm start from the mean boundary pressure beats zero on the first solve.
+  double mean = 0.0;
+  for (const auto& [tag, p] : config.boundary_pressure) {
+    mean += p / static_cast<double>(config.boundary_pressure.size());
+  }
+  x_.setConstant(mean);
+}
+
+void DarcyModel::set_porosity(std::span<const double> porosity) {
+  if (porosity.size() != mesh_.n_triangles()) {
+    throw PorosityError(porosity.size(), 0.0,
+                        "porosity has " + std::to_string(porosity.size()) + " values for " +
+                            std::to_string(mesh_.n_triangles()) + " triangles");
+  }
+  std::vector<double> k;
+  last_report_ = evaluate(law_, porosity, k); // throws before touching the model's state
+  porosity_.assign(porosity.begin(), porosity.end());
+  k_ = std::move(k);
+}
+
+ExchangeStats DarcyModel::solve() {
+  if (k_.size() != mesh_.n_triangles()) {
+    throw std::logic_error("DarcyModel::solve() before set_porosity()");
+  }
+  ExchangeStats st;
+  st.permeability = last_report_;
+  const auto t0 = Clock::now();
+
+  // 1. assemble_system: refresh values only.
+  mobility_.resize(k_.size());
+  for (std::size_t e = 0; e < k_.size(); ++e) {
+    mobility_[e] = k_[e] / viscosity_;
+  }
+  system_.assemble_system(mobility_);
+  st.refresh_seconds = seconds_since(t0);
+
+  // 2. solve_linear: the AMG hierarchy is rebuilt only when k moved far from the k it was
+  //    built for; a log measure because k spans orders of magnitude.
+  bool rebuild = !have_setup_;
+  if (have_setup_) {
+    for (std::size_t e = 0; e < k_.size(); ++e) {
+      st.max_log_k_change = std::max(st.max_log_k_change, std::abs(std::log(k_[e] / k_setup_[e])));
+    }
+    rebuild = st.max_log_k_change > solver_options_.amg_rebuild_tolerance;
+  }
+  if (rebuild) {
+    k_setup_ = k_;
+  }
+  solver_->update(system_.matrix(), rebuild);
+  have_setup_ = true;
+  st.solve = solver_->solve(system_.rhs(), x_);
+  system_.expand(x_, pressure_);
+
+  // 3. compute_fluxes: reactions; their sum equals the free-row residual, so it measures how
+  //    well the solver closed the mass balance.
+  fluxes_ = system_.boundary_fluxes(pressure_);
+  double sum = -system_.total_source(), inflow = 0.0, outflow = 0.0;
+  for (double q : fluxes_) {
+    sum += q;
+    (q < 0.0 ? inflow : outflow) += std::abs(q);
+  }
+  const double scale = std::max({inflow, outflow, std::abs(system_.total_source())});
+  st.mass_balance = scale > 0.0 ? std::abs(sum) / scale : 0.0;
+  st.total_seconds = seconds_since(t0);
+  return st;
+}
+
+std::vector<double> DarcyModel::darcy_velocity() const {
+  return system_.darcy_velocity(pressure_, mobility_);
+}
+
+} // namespace flow

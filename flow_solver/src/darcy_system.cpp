@@ -1,0 +1,259 @@
+#include "flow/darcy_system.hpp"
+
+#include "flow/mesh_builder.hpp"
+
+#include <algorithm>
+#include <limits>
+#include <stdexcept>
+
+namespace flow {
+namespace {
+
+/// Gradients of the three hat functions times 2A: (b_i, c_i), and the area A.
+struct TriangleGeometry {
+  double b[3], c[3], area;
+};
+
+TriangleGeometry geometry(const double* xy, const std::int32_t* t) {
+  const double x0 = xy[2 * t[0]], y0 = xy[2 * t[0] + 1];
+  const double x1 = xy[2 * t[1]], y1 = xy[2 * t[1] + 1];
+  const double x2 = xy[2 * t[2]], y2 = xy[2 * t[2] + 1];
+  TriangleGeometry g{{y1 - y2, y2 - y0, y0 - y1}, {x2 - x1, x0 - x2, x1 - x0}, 0.0};
+  g.area = 0.5 * ((x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0));
+  return g;
+}
+
+} // namespace
+
+DarcySystem::DarcySystem(const coupler::CouplingMesh& mesh,
+                         const std::vector<std::string>& dirichlet_tags, double thickness)
+    : xy_(mesh.xy), triangles_(mesh.triangles), tag_names_(mesh.tag_names), thickness_(thickness) {
+  const std::size_t n = mesh.n_nodes();
+  if (n >= static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max())) {
+    throw MeshError("mesh too large for 32-bit node indices");
+  }
+  // 1. Constrained nodes and the tag each one reports its reaction to.
+  node_tag_.assign(n, -1);
+  for (const auto& name : dirichlet_tags) {
+    const int tag = find_tag(mesh, name);
+    if (tag < 0) {
+      throw MeshError("Dirichlet boundary '" + name + "' is not in the mesh");
+    }
+    for (std::size_t k = 0; k < mesh.edge_tags.size(); ++k) {
+      if (mesh.edge_tags[k] != tag) {
+        continue;
+      }
+      for (int s = 0; s < 2; ++s) {
+        auto& t = node_tag_[mesh.boundary_edges[2 * k + s]];
+        if (t < 0) {
+          t = tag;
+        }
+      }
+    }
+  }
+  free_index_.assign(n, -1);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (node_tag_[i] < 0) {
+      free_index_[i] = static_cast<std::int32_t>(free_nodes_.size());
+      free_nodes_.push_back(static_cast<std::int32_t>(i));
+    }
+  }
+  dirichlet_.assign(n, 0.0);
+  load_.assign(n, 0.0);
+
+  // 2. Pattern of K: all (row, col) pairs of element entries, sorted and made unique.
+  const std::size_t n_tri = mesh.n_triangles();
+  std::vector<std::uint64_t> keys;
+  keys.reserve(9 * n_tri);
+  for (std::size_t e = 0; e < n_tri; ++e) {
+    const std::int32_t* t = &triangles_[3 * e];
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) {
+        keys.push_back((static_cast<std::uint64_t>(t[i]) << 32) | static_cast<std::uint32_t>(t[j]));
+      }
+    }
+  }
+  std::sort(keys.begin(), keys.end());
+  keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
+  if (keys.size() >= static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max())) {
+    throw MeshError("mesh too large: stiffness has more than 2^31 entries");
+  }
+  k_row_.assign(n + 1, 0);
+  k_col_.resize(keys.size());
+  for (std::size_t s = 0; s < keys.size(); ++s) {
+    ++k_row_[(keys[s] >> 32) + 1];
+    k_col_[s] = static_cast<std::int32_t>(keys[s] & 0xffffffffu);
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    k_row_[i + 1] += k_row_[i];
+  }
+  k_val_.assign(keys.size(), 0.0);
+  keys.clear();
+  keys.shrink_to_fit();
+
+  // 3. Element entry -> slot in K.
+  element_slot_.resize(9 * n_tri);
+  for (std::size_t e = 0; e < n_tri; ++e) {
+    const std::int32_t* t = &triangles_[3 * e];
+    for (int i = 0; i < 3; ++i) {
+      const auto begin = k_col_.begin() + k_row_[t[i]], end = k_col_.begin() + k_row_[t[i] + 1];
+      for (int j = 0; j < 3; ++j) {
+        element_slot_[9 * e + 3 * i + j] =
+            static_cast<std::int32_t>(std::lower_bound(begin, end, t[j]) - k_col_.begin());
+      }
+    }
+  }
+
+  // 4. A = K restricted to free rows and columns (column order is preserved, so A's rows stay
+  //    sorted), and the free-row / constrained-column entries that go to the rhs.
+  const std::size_t nf = free_nodes_.size();
+  std::vector<int> a_outer(nf + 1, 0);
+  for (std::size_t r = 0; r < nf; ++r) {
+    const std::int32_t node = free_nodes_[r];
+    for (std::int64_t s = k_row_[node]; s < k_row_[node + 1]; ++s) {
+      const std::int32_t col = k_col_[s];
+      if (free_index_[col] >= 0) {
+        a_source_.push_back(static_cast<std::int32_t>(s));
+      } else {
+        coupling_.push_back({static_cast<std::int32_t>(r), static_cast<std::int32_t>(s), col});
+      }
+    }
+    a_outer[r + 1] = static_cast<int>(a_source_.size());
+  }
+  a_.resize(static_cast<Eigen::Index>(nf), static_cast<Eigen::Index>(nf));
+  a_.resizeNonZeros(static_cast<Eigen::Index>(a_source_.size()));
+  std::copy(a_outer.begin(), a_outer.end(), a_.outerIndexPtr());
+  for (std::size_t s = 0; s < a_source_.size(); ++s) {
+    a_.innerIndexPtr()[s] = free_index_[k_col_[a_source_[s]]];
+    a_.valuePtr()[s] = 0.0;
+  }
+  b_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(nf));
+}
+
+void DarcySystem::set_boundary_pressure(const std::string& tag, double pressure) {
+  const auto it = std::find(tag_names_.begin(), tag_names_.end(), tag);
+  if (it == tag_names_.end()) {
+    throw MeshError("no boundary '" + tag + "' to hold a pressure on");
+  }
+  const auto index = static_cast<std::int32_t>(it - tag_names_.begin());
+  for (std::size_t i = 0; i < node_tag_.size(); ++i) {
+    if (node_tag_[i] == index) {
+      dirichlet_[i] = pressure;
+    }
+  }
+}
+
+void DarcySystem::set_dirichlet_values(std::span<const double> p) {
+  if (p.size() != n_nodes()) {
+    throw std::invalid_argument("set_dirichlet_values: " + std::to_string(p.size()) +
+                                " values for " + std::to_string(n_nodes()) + " nodes");
+  }
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (node_tag_[i] >= 0) {
+      dirichlet_[i] = p[i];
+    }
+  }
+}
+
+void DarcySystem::set_load(std::span<const double> f) {
+  if (f.size() != n_nodes()) {
+    throw std::invalid_argument("set_load: " + std::to_string(f.size()) + " values for " +
+                                std::to_string(n_nodes()) + " nodes");
+  }
+  load_.assign(f.begin(), f.end());
+}
+
+void DarcySystem::assemble_system(std::span<const double> mobility) {
+  if (mobility.size() != n_triangles()) {
+    throw std::invalid_argument("assemble_system: " + std::to_string(mobility.size()) +
+                                " mobilities for " + std::to_string(n_triangles()) + " triangles");
+  }
+  std::fill(k_val_.begin(), k_val_.end(), 0.0);
+  const std::size_t n_tri = n_triangles();
+  for (std::size_t e = 0; e < n_tri; ++e) {
+    const TriangleGeometry g = geometry(xy_.data(), &triangles_[3 * e]);
+    const double scale = mobility[e] / (4.0 * g.area);
+    const std::int32_t* slot = &element_slot_[9 * e];
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) {
+        k_val_[slot[3 * i + j]] += scale * (g.b[i] * g.b[j] + g.c[i] * g.c[j]);
+      }
+    }
+  }
+  double* av = a_.valuePtr();
+  for (std::size_t s = 0; s < a_source_.size(); ++s) {
+    av[s] = k_val_[a_source_[s]];
+  }
+  for (std::size_t r = 0; r < free_nodes_.size(); ++r) {
+    b_[static_cast<Eigen::Index>(r)] = load_[free_nodes_[r]];
+  }
+  for (const Coupling& c : coupling_) {
+    b_[c.free_row] -= k_val_[c.k_slot] * dirichlet_[c.node];
+  }
+}
+
+void DarcySystem::expand(const Eigen::VectorXd& x, std::vector<double>& p) const {
+  p.resize(n_nodes());
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    p[i] = free_index_[i] >= 0 ? x[free_index_[i]] : dirichlet_[i];
+  }
+}
+
+Eigen::VectorXd DarcySystem::restrict_to_free(std::span<const double> p) const {
+  Eigen::VectorXd x(static_cast<Eigen::Index>(n_free()));
+  for (std::size_t r = 0; r < free_nodes_.size(); ++r) {
+    x[static_cast<Eigen::Index>(r)] = p[free_nodes_[r]];
+  }
+  return x;
+}
+
+std::vector<double> DarcySystem::boundary_fluxes(std::span<const double> p) const {
+  std::vector<double> flux(n_tags(), 0.0);
+  for (std::size_t i = 0; i < node_tag_.size(); ++i) {
+    if (node_tag_[i] < 0) {
+      continue;
+    }
+    double reaction = -load_[i];
+    for (std::int64_t s = k_row_[i]; s < k_row_[i + 1]; ++s) {
+      reaction += k_val_[s] * p[k_col_[s]];
+    }
+    flux[node_tag_[i]] -= thickness_ * reaction;
+  }
+  return flux;
+}
+
+std::vector<double> DarcySystem::pressure_gradient(std::span<const double> p) const {
+  std::vector<double> grad(2 * n_triangles());
+  for (std::size_t e = 0; e < n_triangles(); ++e) {
+    const std::int32_t* t = &triangles_[3 * e];
+    const TriangleGeometry g = geometry(xy_.data(), t);
+    double gx = 0.0, gy = 0.0;
+    for (int i = 0; i < 3; ++i) {
+      gx += g.b[i] * p[t[i]];
+      gy += g.c[i] * p[t[i]];
+    }
+    grad[2 * e] = gx / (2.0 * g.area);
+    grad[2 * e + 1] = gy / (2.0 * g.area);
+  }
+  return grad;
+}
+
+std::vector<double> DarcySystem::darcy_velocity(std::span<const double> p,
+                                                std::span<const double> mobility) const {
+  std::vector<double> u = pressure_gradient(p);
+  for (std::size_t e = 0; e < n_triangles(); ++e) {
+    u[2 * e] *= -mobility[e];
+    u[2 * e + 1] *= -mobility[e];
+  }
+  return u;
+}
+
+double DarcySystem::total_source() const {
+  double s = 0.0;
+  for (double f : load_) {
+    s += f;
+  }
+  return thickness_ * s;
+}
+
+} // namespace flow

@@ -1,0 +1,406 @@
+#include "flow/flow_config.hpp"
+
+#include <hdf5.h>
+#include <toml++/toml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+#include <sstream>
+
+namespace flow {
+namespace {
+
+/// Typed access to [flow] with errors that name the file, line, key and value.
+class Reader {
+public:
+  Reader(const toml::table& root, std::string file, std::filesystem::path dir)
+      : root_(root), file_(std::move(file)), dir_(std::move(dir)) {}
+
+  [[noreturn]] void fail(const std::string& key, const toml::node* node,
+                         const std::string& why) const {
+    std::ostringstream os;
+    os << file_;
+    if (node != nullptr && node->source().begin.line > 0) {
+      os << ":" << node->source().begin.line;
+    }
+    os << ": key 'flow." << key << "'";
+    if (node != nullptr) {
+      os << " = " << text(*node);
+    }
+    os << ": " << why;
+    throw ConfigError(os.str());
+  }
+
+  const toml::node* find(const std::string& key) const {
+    return root_.at_path("flow." + key).node();
+  }
+
+  double f64(const std::string& key, double fallback, double min, bool min_strict = false) const {
+    const toml::node* n = find(key);
+    if (n == nullptr) {
+      return fallback;
+    }
+    double v = 0.0;
+    if (auto d = n->value_exact<double>()) {
+      v = *d;
+    } else if (auto i = n->value_exact<std::int64_t>()) {
+      v = static_cast<double>(*i);
+    } else {
+      fail(key, n, "expected a number");
+    }
+    if (!std::isfinite(v) || v < min || (min_strict && v == min)) {
+      fail(key, n, std::string("must be ") + (min_strict ? "> " : ">= ") + number(min));
+    }
+    return v;
+  }
+  std::int64_t i64(const std::string& key, std::int64_t fallback, std::int64_t min) const {
+    const toml::node* n = find(key);
+    if (n == nullptr) {
+      return fallback;
+    }
+    auto i = n->value_exact<std::int64_t>();
+    if (!i) {
+      fail(key, n, "expected an integer");
+    }
+    if (*i < min) {
+      fail(key, n, "must be >= " + std::to_string(min));
+    }
+    return *i;
+  }
+  std::string str(const std::string& key, const std::string& fallback,
+                  const std::vector<std::string>& choices = {}) const {
+    const toml::node* n = find(key);
+    if (n == nullptr) {
+      return fallback;
+    }
+    auto s = n->value_exact<std::string>();
+    if (!s) {
+      fail(key, n, "expected a string");
+    }
+    if (!choices.empty() && std::find(choices.begin(), choices.end(), *s) == choices.end()) {
+      std::string list;
+      for (const auto& c : choices) {
+        list += (list.empty() ? "" : ", ") + c;
+      }
+      fail(key, n, "expected one of: " + list);
+    }
+    return *s;
+  }
+  std::vector<double> f64_array(const std::string& key) const {
+    const toml::node* n = find(key);
+    if (n == nullptr) {
+      return {};
+    }
+    const toml::array* a = n->as_array();
+    if (a == nullptr) {
+      fail(key, n, "expected an array of numbers");
+    }
+    std::vector<double> v;
+    for (const auto& el : *a) {
+      if (auto d = el.value_exact<double>()) {
+        v.push_back(*d);
+      } else if (auto i = el.value_exact<std::int64_t>()) {
+        v.push_back(static_cast<double>(*i));
+      } else {
+        fail(key, n, "expected an array of numbers");
+      }
+    }
+    return v;
+  }
+  std::filesystem::path path(const std::string& key) const {
+    const std::string s = str(key, "");
+    if (s.empty()) {
+      return {};
+    }
+    std::filesystem::path p(s);
+    return p.is_absolute() ? p : dir_ / p;
+  }
+  /// Unknown keys are an error (a typo must not silently fall back to a default).
+  void only(const std::string& table, const std::set<std::string>& allowed) const {
+    const toml::node* n = table.empty() ? root_.get("flow") : find(table);
+    if (n == nullptr) {
+      return;
+    }
+    const toml::table* t = n->as_table();
+    if (t == nullptr) {
+      fail(table, n, "expected a table");
+    }
+    for (const auto& [k, v] : *t) {
+      if (!allowed.count(std::string(k.str()))) {
+        const std::string full =
+            table.empty() ? std::string(k.str()) : table + "." + std::string(k.str());
+        fail(full, &v, "unknown key");
+      }
+    }
+  }
+  const toml::table& root() const { return root_; }
+  const std::string& file() const { return file_; }
+
+  static std::string text(const toml::node& n) {
+    std::ostringstream os;
+    n.visit([&](const auto& v) { os << toml::toml_formatter{v}; });
+    std::string s = os.str();
+    return s.size() > 80 ? s.substr(0, 77) + "..." : s;
+  }
+  static std::string number(double v) {
+    std::ostringstream os;
+    os << v;
+    return os.str();
+  }
+
+private:
+  const toml::table& root_;
+  std::string file_;
+  std::filesystem::path dir_;
+};
+
+FlowConfig read(const toml::table& root, const std::string& file,
+                const std::filesystem::path& dir) {
+  Reader r(root, file, dir);
+  FlowConfig c;
+  c.case_file = file;
+  if (root.get("flow") == nullptr) {
+    throw ConfigError(file + ": the case has no [flow] section");
+  }
+  r.only("", {"model", "thickness", "viscosity", "max_nodes", "update", "update_tolerance", "mesh",
+              "boundary", "permeability", "porosity", "solver"});
+  c.thickness = r.f64("thickness", 1.0, 0.0, true);
+  c.viscosity = r.f64("viscosity", 1e-3, 0.0, true);
+  c.max_nodes = static_cast<std::size_t>(r.i64("max_nodes", 2000000, 3));
+  c.update = r.str("update", "every_window", {"once", "every_window", "on_change"});
+  c.update_tolerance = r.f64("update_tolerance", 1e-3, 0.0);
+
+  r.only("mesh",
+         {"kind", "file", "outer_shape", "outer_radius", "half_width", "well_radius", "size_well",
+          "size_outer", "algorithm", "n_rings", "n_sectors", "width", "height", "nx", "ny"});
+  MeshConfig& m = c.mesh;
+  m.kind = r.str("mesh.kind", "perforation", {"perforation", "file", "rings", "rectangle"});
+  m.file = r.path("mesh.file");
+  if (m.kind == "file" && m.file.empty()) {
+    r.fail("mesh.file", nullptr, "required when flow.mesh.kind = \"file\"");
+  }
+  PerforationSpec& p = m.perforation;
+  p.outer_shape = r.str("mesh.outer_shape", "circle", {"circle", "square"});
+  p.outer_radius = r.f64("mesh.outer_radius", p.outer_radius, 0.0, true);
+  p.half_width = r.f64("mesh.half_width", p.half_width, 0.0, true);
+  p.well_radius = r.f64("mesh.well_radius", p.well_radius, 0.0, true);
+  p.size_well = r.f64("mesh.size_well", p.size_well, 0.0, true);
+  p.size_outer = r.f64("mesh.size_outer", p.size_outer, 0.0, true);
+  p.algorithm = static_cast<int>(r.i64("mesh.algorithm", p.algorithm, 1));
+  const double outer = p.outer_shape == "circle" ? p.outer_radius : p.half_width;
+  if ((m.kind == "perforation" || m.kind == "rings") && !(outer > p.well_radius)) {
+    r.fail("mesh.well_radius", r.find("mesh.well_radius"),
+           "must be smaller than the outer boundary (" + Reader::number(outer) + " m)");
+  }
+  if (m.kind == "perforation" && p.size_outer < p.size_well) {
+    r.fail("mesh.size_outer", r.find("mesh.size_outer"),
+           "must be >= flow.mesh.size_well = " + Reader::number(p.size_well));
+  }
+  m.n_rings = static_cast<int>(r.i64("mesh.n_rings", m.n_rings, 1));
+  m.n_sectors = static_cast<int>(r.i64("mesh.n_sectors", m.n_sectors, 3));
+  m.width = r.f64("mesh.width", m.width, 0.0, true);
+  m.height = r.f64("mesh.height", m.height, 0.0, true);
+  m.nx = static_cast<int>(r.i64("mesh.nx", m.nx, 1));
+  m.ny = static_cast<int>(r.i64("mesh.ny", m.ny, 1));
+
+  if (const toml::node* b = r.find("boundary")) {
+    const toml::table* bt = b->as_table();
+    if (bt == nullptr) {
+      r.fail("boundary", b, "expected a table of boundaries");
+    }
+    for (const auto& [tag, v] : *bt) {
+      const std::string key = "boundary." + std::string(tag.str());
+      r.only(key, {"pressure"});
+      if (r.find(key + ".pressure") == nullptr) {
+        r.fail(key, &v, "needs a pressure (Pa)");
+      }
+      c.boundary_pressure[std::string(tag.str())] =
+          r.f64(key + ".pressure", 0.0, -std::numeric_limits<double>::max());
+    }
+  }
+  if (c.boundary_pressure.empty()) {
+    r.fail("boundary", nullptr,
+           "no boundary holds a pressure: add [flow.boundary.<tag>] pressure = ... (Pa)");
+  }
+
+  r.only("permeability", {"law", "coefficient", "value", "floor", "cap"});
+  PermeabilityLaw& k = c.permeability;
+  k.kind = PermeabilityLaw::kind_from_string(
+      r.str("permeability.law", "kozeny_carman", {"kozeny_carman", "paper_literal", "constant"}));
+  k.coefficient = r.f64("permeability.coefficient", k.coefficient, 0.0, true);
+  k.value = r.f64("permeability.value", k.value, 0.0, true);
+  k.floor = r.f64("permeability.floor", k.floor, 0.0, true);
+  k.cap = r.f64("permeability.cap", k.cap, 0.0, true);
+  if (k.cap < k.floor) {
+    r.fail("permeability.cap", r.find("permeability.cap"),
+           "must be >= flow.permeability.floor = " + Reader::number(k.floor));
+  }
+
+  r.only("porosity", {"source", "value", "file", "dataset", "direction", "bounds", "values"});
+  PorosityConfig& ph = c.porosity;
+  ph.source = r.str("porosity.source", "uniform", {"uniform", "hdf5", "layers"});
+  ph.value = r.f64("porosity.value", ph.value, 0.0);
+  if (ph.value > 1.0) {
+    r.fail("porosity.value", r.find("porosity.value"), "must be in [0, 1]");
+  }
+  ph.file = r.path("porosity.file");
+  ph.dataset = r.str("porosity.dataset", ph.dataset);
+  ph.direction = r.str("porosity.direction", "x", {"x", "y"});
+  ph.bounds = r.f64_array("porosity.bounds");
+  ph.values = r.f64_array("porosity.values");
+  if (ph.source == "hdf5" && ph.file.empty()) {
+    r.fail("porosity.file", nullptr, "required when flow.porosity.source = \"hdf5\"");
+  }
+  if (ph.source == "layers") {
+    if (ph.values.empty() || ph.bounds.size() != ph.values.size() + 1) {
+      r.fail("porosity.bounds", r.find("porosity.bounds"),
+             "layers need n+1 bounds for n values (got " + std::to_string(ph.bounds.size()) +
+                 " bounds, " + std::to_string(ph.values.size()) + " values)");
+    }
+    for (std::size_t i = 0; i + 1 < ph.bounds.size(); ++i) {
+      if (!(ph.bounds[i + 1] > ph.bounds[i])) {
+        r.fail("porosity.bounds", r.find("porosity.bounds"), "must increase strictly");
+      }
+    }
+    for (double v : ph.values) {
+      if (!(v >= 0.0 && v <= 1.0)) {
+        r.fail("porosity.values", r.find("porosity.values"), "each must be in [0, 1]");
+      }
+    }
+  }
+
+  r.only("solver", {"type", "rtol", "max_iterations", "amg_rebuild_tolerance", "auto_threshold"});
+  SolverOptions& s = c.solver;
+  s.kind = r.str("solver.type", "auto", {"auto", "direct", "cg_amg", "cg_jacobi"});
+  s.rtol = r.f64("solver.rtol", s.rtol, 0.0, true);
+  s.max_iterations = static_cast<int>(r.i64("solver.max_iterations", s.max_iterations, 1));
+  s.amg_rebuild_tolerance = r.f64("solver.amg_rebuild_tolerance", s.amg_rebuild_tolerance, 0.0);
+  s.auto_threshold = static_cast<std::size_t>(r.i64("solver.auto_threshold", 50000, 0));
+  return c;
+}
+
+} // namespace
+
+std::vector<std::string> FlowConfig::dirichlet_tags() const {
+  std::vector<std::string> tags;
+  for (const auto& [tag, p] : boundary_pressure) {
+    tags.push_back(tag);
+  }
+  return tags;
+}
+
+FlowConfig read_flow_config(const std::filesystem::path& case_file) {
+  toml::table root;
+  try {
+    root = toml::parse_file(case_file.string());
+  } catch (const toml::parse_error& e) {
+    std::ostringstream os;
+    os << case_file.string() << ":" << e.source().begin.line << ": " << e.description();
+    throw ConfigError(os.str());
+  }
+  const auto abs = std::filesystem::absolute(case_file);
+  return read(root, abs.string(), abs.parent_path());
+}
+
+FlowConfig parse_flow_config(const std::string& text, const std::string& name,
+                             const std::filesystem::path& dir) {
+  toml::table root;
+  try {
+    root = toml::parse(text, name);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream os;
+    os << name << ":" << e.source().begin.line << ": " << e.description();
+    throw ConfigError(os.str());
+  }
+  return read(root, name, dir);
+}
+
+coupler::CouplingMesh build_mesh(const FlowConfig& c, const std::filesystem::path& out_dir) {
+  coupler::CouplingMesh mesh;
+  MeshRequirements req;
+  const MeshConfig& m = c.mesh;
+  if (m.kind == "perforation") {
+    if (out_dir.empty()) {
+      mesh = generate_perforation_mesh(m.perforation);
+      req.source = "generated perforation mesh";
+    } else {
+      // Read back what was written, so this mesh is node for node the one every other reader
+      // of mesh.msh (the FEniCSx variant) gets, and the MESH hashes agree.
+      generate_perforation_mesh(m.perforation, out_dir / "mesh.msh");
+      mesh = read_msh(out_dir / "mesh.msh");
+      req.source = (out_dir / "mesh.msh").string();
+    }
+  } else if (m.kind == "file") {
+    mesh = read_msh(m.file);
+    req.source = m.file.string();
+  } else if (m.kind == "rings") {
+    const double outer = m.perforation.outer_radius;
+    mesh = make_ring_mesh(m.perforation.well_radius, outer, m.n_rings, m.n_sectors);
+    req.source = "ring mesh";
+  } else {
+    mesh = make_rectangle_mesh(m.width, m.height, m.nx, m.ny);
+    req.source = "rectangle mesh";
+  }
+  req.dirichlet_tags = c.dirichlet_tags();
+  req.required_tags = req.dirichlet_tags;
+  req.max_nodes = c.max_nodes;
+  check_mesh(mesh, req);
+  return mesh;
+}
+
+std::vector<double> initial_porosity(const FlowConfig& c, const coupler::CouplingMesh& mesh) {
+  const std::size_t n = mesh.n_triangles();
+  const PorosityConfig& ph = c.porosity;
+  if (ph.source == "uniform") {
+    return std::vector<double>(n, ph.value);
+  }
+  if (ph.source == "layers") {
+    std::vector<double> v(n);
+    const int axis = ph.direction == "x" ? 0 : 1;
+    for (std::size_t e = 0; e < n; ++e) {
+      double x = 0.0;
+      for (int i = 0; i < 3; ++i) {
+        x += mesh.xy[2 * mesh.triangles[3 * e + i] + axis] / 3.0;
+      }
+      auto it = std::upper_bound(ph.bounds.begin(), ph.bounds.end(), x);
+      std::size_t layer =
+          it == ph.bounds.begin() ? 0 : static_cast<std::size_t>(it - ph.bounds.begin()) - 1;
+      layer = std::min(layer, ph.values.size() - 1);
+      v[e] = ph.values[layer];
+    }
+    return v;
+  }
+  // hdf5
+  const std::string where = c.case_file.string() + ": flow.porosity.file = " + ph.file.string();
+  hid_t file = H5Fopen(ph.file.string().c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (file < 0) {
+    throw ConfigError(where + ": cannot open the HDF5 file");
+  }
+  hid_t ds = H5Dopen2(file, ph.dataset.c_str(), H5P_DEFAULT);
+  if (ds < 0) {
+    H5Fclose(file);
+    throw ConfigError(where + ": no dataset '" + ph.dataset + "' (flow.porosity.dataset)");
+  }
+  hid_t space = H5Dget_space(ds);
+  const hssize_t count = H5Sget_simple_extent_npoints(space);
+  std::vector<double> v;
+  herr_t status = -1;
+  if (count == static_cast<hssize_t>(n)) {
+    v.resize(n);
+    status = H5Dread(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data());
+  }
+  H5Sclose(space);
+  H5Dclose(ds);
+  H5Fclose(file);
+  if (count != static_cast<hssize_t>(n)) {
+    throw ConfigError(where + ": dataset '" + ph.dataset + "' has " + std::to_string(count) +
+                      " values, the mesh has " + std::to_string(n) + " triangles");
+  }
+  if (status < 0) {
+    throw ConfigError(where + ": cannot read dataset '" + ph.dataset + "' as float64");
+  }
+  return v;
+}
+
+} // namespace flow

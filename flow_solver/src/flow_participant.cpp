@@ -1,0 +1,118 @@
+#include "flow/flow_participant.hpp"
+
+#include "coupler/coupling_mesh.hpp"
+#include "coupler/transport.hpp"
+#include "flow/darcy_model.hpp"
+#include "flow/flow_output.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+
+namespace flow {
+namespace {
+
+std::map<std::string, double> stats_fields(const ExchangeStats& st) {
+  return {{"iterations", static_cast<double>(st.solve.iterations)},
+          {"residual", st.solve.residual},
+          {"solve_seconds", st.solve.setup_seconds + st.solve.solve_seconds},
+          {"refresh_seconds", st.refresh_seconds},
+          {"total_seconds", st.total_seconds},
+          {"mass_balance", st.mass_balance},
+          {"n_floored", static_cast<double>(st.permeability.n_floored)},
+          {"n_capped", static_cast<double>(st.permeability.n_capped)},
+          {"setup_reused", st.solve.setup_reused ? 1.0 : 0.0}};
+}
+
+} // namespace
+
+int run_participant(const coupler::ParticipantArgs& args, const FlowConfig& config) {
+  // 1. make_grid, before connecting: a bad mesh is reported on stderr, not as a half-started run.
+  DarcyModel model(build_mesh(config, args.out_dir), config);
+  const std::size_t n_tri = model.mesh().n_triangles();
+
+  coupler::Link link(args.endpoint, args.name, "fluid");
+  link.handshake({{"steady", "1"}, {"flux", "1"}});
+  link.send(coupler::make_mesh_message(model.mesh(), args.name));
+
+  std::vector<double> solved_porosity;
+  coupler::PressureData last;
+  ExchangeStats last_stats;
+  bool solved = false;
+  while (true) {
+    coupler::Message m = link.receive();
+    if (m.type == coupler::MessageType::Bye) {
+      coupler::Message bye(coupler::MessageType::Bye, args.name);
+      bye.set("reason", std::string("done"));
+      link.send(bye);
+      break;
+    }
+    if (m.type != coupler::MessageType::Porosity) {
+      link.send_error("unexpected", std::string(coupler::to_string(m.type)) +
+                                        " where POROSITY or BYE was expected");
+      continue;
+    }
+    coupler::PorosityData in;
+    try {
+      in = coupler::read_porosity_message(m, n_tri);
+      // 2. Policy: `once` keeps the first solution; `on_change` re-solves only when some
+      //    triangle's porosity moved more than the tolerance since the last solve.
+      bool resolve = !solved || config.update == "every_window";
+      if (solved && config.update == "on_change") {
+        double change = 0.0;
+        for (std::size_t e = 0; e < n_tri; ++e) {
+          change = std::max(change, std::abs(in.porosity[e] - solved_porosity[e]));
+        }
+        resolve = change > config.update_tolerance;
+      }
+      if (resolve) {
+        model.set_porosity(in.porosity);
+        last_stats = model.solve();
+        solved_porosity = in.porosity;
+        last.pressure = model.pressure();
+        last.flux = model.fluxes();
+        last.stats = stats_fields(last_stats);
+        solved = true;
+      } else {
+        last.stats["iterations"] = 0.0;
+        last.stats["solve_seconds"] = 0.0;
+        last.stats["reused_solution"] = 1.0;
+      }
+    } catch (const coupler::ProtocolError& e) {
+      coupler::Message err(coupler::MessageType::Error, args.name);
+      err.window = m.window;
+      err.set("code", e.code());
+      err.set("text", std::string(e.what()));
+      err.set("window", m.window);
+      link.send(err);
+      continue;
+    } catch (const PorosityError& e) {
+      coupler::Message err(coupler::MessageType::Error, args.name);
+      err.window = m.window;
+      err.set("code", std::string("out_of_range"));
+      err.set("text", std::string(e.what()));
+      err.set("window", m.window);
+      err.set("triangle", static_cast<std::int64_t>(e.triangle()));
+      link.send(err);
+      continue;
+    } catch (const SolverError& e) {
+      coupler::Message err(coupler::MessageType::Error, args.name);
+      err.window = m.window;
+      err.set("code", std::string("solver_failed"));
+      err.set("text", std::string(e.what()));
+      err.set("window", m.window);
+      link.send(err);
+      continue;
+    }
+    link.send(coupler::make_pressure_message(last, m.window, m.time, args.name));
+  }
+
+  if (solved) {
+    FlowFields f{model.porosity(),       model.permeability(), model.pressure(),
+                 model.darcy_velocity(), model.fluxes(),       last.stats};
+    write_flow_output(args.out_dir, model.mesh(), f);
+  }
+  return 0;
+}
+
+} // namespace flow
