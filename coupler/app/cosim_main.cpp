@@ -1,0 +1,55 @@
+// cosim: the coupler program. It starts the participants a case names, runs the exchange
+// windows, checks the conservation ledger and writes coupling.h5 + coupling.xdmf.
+//
+// Sample runs (tests/integration runs these with the solver dummies):
+//   cosim check cases/fake_pair/case.toml
+//   cosim run cases/fake_pair/case.toml --out /tmp/fake_pair --quiet
+//   cosim run cases/fake_pair/case.toml --windows 5 --attach   (then start the printed commands)
+//
+// Exit codes: 0 ok, 1 case or command-line error, 2 participant failure, 3 ledger failure,
+// 4 internal error, 130 SIGINT, 143 SIGTERM (docs/OUTPUT.md).
+
+#include "coupler/cosim/coupling_run.hpp"
+
+#include <CLI/CLI.hpp>
+
+int main(int argc, char** argv) {
+  using namespace coupler::cosim;
+  CLI::App app{"cosim: couples the DEM and the fluid model of a sandcosim case"};
+  app.require_subcommand(1);
+
+  RunOptions options;
+  std::string run_case_file, out_dir;
+  std::int64_t windows = 0;
+  bool no_progress = false;
+  auto* run = app.add_subcommand("run", "Run a case: start the participants, couple, record");
+  run->add_option("case", run_case_file, "Case file (TOML)")->required();
+  run->add_option("--out", out_dir, "Output folder (overrides output.dir)");
+  run->add_flag("--attach", options.attach_all,
+                "Start no participant: wait for each to be started by hand");
+  run->add_option("--windows", windows, "Number of windows (overrides coupling.windows)")
+      ->check(CLI::PositiveNumber);
+  run->add_flag("--quiet", options.quiet, "No per-window ledger lines (WARN/FAIL still shown)");
+  run->add_flag("--no-progress", no_progress, "No progress line, even on a terminal");
+
+  std::string check_case_file;
+  auto* check = app.add_subcommand("check", "Validate a case file and find its programs");
+  check->add_option("case", check_case_file, "Case file (TOML)")->required();
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? 0 : kExitCaseError;
+  }
+  if (*check)
+    return check_case(check_case_file);
+  options.case_file = run_case_file;
+  if (!out_dir.empty())
+    options.out_dir = out_dir;
+  if (windows > 0)
+    options.windows = windows;
+  if (no_progress)
+    options.progress = false;
+  return run_case(options);
+}

@@ -1,0 +1,130 @@
+#pragma once
+/// One cosim run: start the participants, shake hands, run the staggered exchange windows of
+/// DESIGN.md §2 with the ledger and the record, and shut everything down, cleanly or not.
+/// The phases, in order (run() calls them):
+///   start_participants -> handshake -> exchange_windows -> shut_down
+
+#include "coupler/case_file.hpp"
+#include "coupler/cosim/child_process.hpp"
+#include "coupler/cosim/ledger.hpp"
+#include "coupler/cosim/progress.hpp"
+#include "coupler/cosim/recorder.hpp"
+#include "coupler/cosim/signal_pipe.hpp"
+#include "coupler/coupling_mesh.hpp"
+#include "coupler/transport.hpp"
+
+#include <chrono>
+#include <cstdio>
+#include <deque>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace coupler::cosim {
+
+/// cosim's exit codes (docs/OUTPUT.md lists them too).
+enum ExitCode : int {
+  kExitOk = 0,
+  kExitCaseError = 1,          ///< bad case file, bad command line, program not found
+  kExitParticipantFailure = 2, ///< a participant crashed, exited, hung, sent ERROR or garbage
+  kExitLedgerFailure = 3,      ///< a ledger check with action = "fail" failed
+  kExitInternalError = 4,      ///< cosim itself could not go on (output folder, HDF5, ...)
+  kExitInterrupted = 130,      ///< SIGINT
+  kExitTerminated = 143,       ///< SIGTERM
+};
+
+struct RunOptions {
+  std::filesystem::path case_file;
+  std::optional<std::filesystem::path> out_dir; ///< overrides output.dir
+  bool attach_all = false;                      ///< start nothing, wait for every participant
+  std::optional<std::int64_t> windows;          ///< overrides coupling.windows
+  bool quiet = false;                           ///< no per-window lines (WARN/FAIL still shown)
+  std::optional<bool> progress;                 ///< default: stderr is a terminal
+  double grace = 2.0; ///< s a participant gets to exit after BYE, and again after SIGTERM
+};
+
+/// Who plays one role and how cosim starts it.
+struct ParticipantPlan {
+  std::string name;              ///< "dem", "fluid", "shadow"
+  std::string role;              ///< "dem" or "fluid"
+  std::string program_text;      ///< as the case writes it
+  std::filesystem::path program; ///< resolved (empty for an attached one that is not found)
+  std::vector<std::string> args; ///< the case's args, before the standard participant args
+  bool attach = false;
+};
+
+/// Everything the case decides, resolved: tested without starting anything.
+struct RunPlan {
+  std::string case_name;
+  std::filesystem::path case_file; ///< absolute
+  std::filesystem::path out_dir;   ///< absolute
+  std::string endpoint;            ///< to bind (tcp port may be 0)
+  std::int64_t windows = 0;
+  std::int64_t exchange_every = 0;
+  double heartbeat_interval = 0.5, peer_timeout = 30.0, startup_timeout = 60.0; ///< s
+  std::vector<ParticipantPlan> participants; ///< dem, fluid, then shadow if any
+};
+
+/// Reads the run settings from a loaded case. Throws std::runtime_error naming the file, the
+/// key and the value for what the schema cannot catch (a program that does not exist).
+RunPlan make_plan(const Case& c, const RunOptions& o);
+/// The command line a participant is started with (program first).
+std::vector<std::string> participant_command(const ParticipantPlan& p, const RunPlan& plan,
+                                             const std::string& endpoint);
+
+class CouplingRun {
+public:
+  CouplingRun(const Case& c, RunPlan plan, RunOptions options);
+  ~CouplingRun();
+  /// Runs to the end; returns an ExitCode. Messages go to stderr, window lines to stdout.
+  int run();
+
+private:
+  struct Stop; // thrown to end the run: exit code, message, BYE reason
+  struct Peer;
+
+  void start_participants();
+  void handshake();
+  void exchange_windows();
+  void shut_down(const std::string& reason, bool failed);
+
+  Hub::Incoming next_message();
+  void check_health();
+  [[noreturn]] void unexpected(const Hub::Incoming& in, const std::string& waiting_for);
+  [[noreturn]] void fail_peer_error(const Hub::Incoming& in);
+  [[noreturn]] void reject(const Hub::Incoming& in, const ProtocolError& e,
+                           const std::string& what);
+  void on_hello(const Hub::Incoming& in);
+  std::string label(const std::string& name) const;
+  std::string phase() const;
+  void say(const std::string& line) const;
+
+  const Case& case_;
+  RunPlan plan_;
+  RunOptions options_;
+  Ledger ledger_;
+  std::unique_ptr<SignalPipe> signals_;
+  std::unique_ptr<Hub> hub_;
+  std::string endpoint_, run_id_;
+  std::map<std::string, std::unique_ptr<Peer>> peers_;
+  std::deque<Hub::Incoming> pending_;
+  std::optional<CouplingMesh> mesh_;
+  std::optional<Message> mesh_message_;
+  std::vector<double> areas_;
+  std::unique_ptr<Recorder> recorder_;
+  std::unique_ptr<Progress> progress_;
+  std::int64_t window_ = -1; ///< window being exchanged; -1 during startup
+  bool shutting_down_ = false;
+  std::chrono::steady_clock::time_point startup_deadline_;
+  bool startup_deadline_set_ = false;
+};
+
+/// `cosim run`: load the case, run it, return the exit code.
+int run_case(const RunOptions& o);
+/// `cosim check`: validate the case and resolve the programs; 0 or kExitCaseError.
+int check_case(const std::filesystem::path& case_file);
+
+} // namespace coupler::cosim

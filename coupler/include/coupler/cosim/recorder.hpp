@@ -1,0 +1,87 @@
+#pragma once
+/// The coupling record: coupling.h5 (HDF5, SWMR) and coupling.xdmf beside it. Every dataset is
+/// created when the mesh is known, before the first window, then the file switches to SWMR
+/// writing and is flushed after each window, so a run killed at any point (cosim included)
+/// leaves a file that opens with every completed window. docs/OUTPUT.md has the layout.
+
+#include "coupler/cosim/ledger.hpp"
+#include "coupler/coupling_mesh.hpp"
+
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace coupler::cosim {
+
+/// One participant as the record describes it.
+struct ParticipantInfo {
+  std::string name; ///< "dem", "fluid", "shadow"
+  std::string role; ///< "dem" or "fluid"
+  std::string program;
+  std::int64_t pid = 0;
+  std::string capabilities;
+};
+
+/// Run-level facts stored as attributes of the root group.
+struct RunInfo {
+  std::string case_name;
+  std::string case_file;
+  std::string run_id;
+  std::int64_t windows = 0; ///< N: rows 0..N-1 are exchange windows, row N the final state
+  std::int64_t exchange_every = 0;
+  std::vector<ParticipantInfo> participants;
+};
+
+/// What one row of the record holds. pressure/shadow are null for the final state N.
+struct WindowRecord {
+  std::int64_t window = 0;
+  double time = 0.0; ///< s
+  const PorosityData* porosity = nullptr;
+  const PressureData* pressure = nullptr;
+  const PressureData* shadow = nullptr;
+  std::map<std::string, std::map<std::string, double>> fields; ///< participant -> key -> figure
+  const std::vector<CheckResult>* checks = nullptr;
+};
+
+class Recorder {
+public:
+  /// Most named figures (ledger.* / stats.*) one participant can add; more are dropped with a
+  /// warning, because SWMR allows no new datasets once the windows are being written.
+  static constexpr std::size_t kMaxFields = 64;
+
+  /// Creates `h5_file` (truncating) and writes the mesh; the XDMF goes beside it with the
+  /// same stem and suffix .xdmf. `shadow` adds the shadow pressure/flux datasets.
+  Recorder(const std::filesystem::path& h5_file, const CouplingMesh& mesh, const RunInfo& info,
+           const Ledger& ledger, bool shadow);
+  ~Recorder();
+  Recorder(const Recorder&) = delete;
+  Recorder& operator=(const Recorder&) = delete;
+
+  /// Appends one row to every dataset, flushes, then rewrites the XDMF (temp + rename).
+  /// Windows must come in order 0, 1, ...
+  void record(const WindowRecord& w);
+  /// Flushes and closes the file (the destructor does it too); later record() calls throw.
+  void close();
+
+  std::int64_t n_rows() const { return static_cast<std::int64_t>(times_.size()); }
+  const std::filesystem::path& h5_file() const { return h5_file_; }
+  const std::filesystem::path& xdmf_file() const { return xdmf_file_; }
+  /// Warnings to print (dropped figures), emptied by the call.
+  std::vector<std::string> take_warnings();
+
+private:
+  struct Impl;
+  void write_xdmf() const;
+
+  std::filesystem::path h5_file_, xdmf_file_;
+  std::size_t n_nodes_, n_triangles_, n_tags_;
+  bool shadow_;
+  std::vector<double> times_;
+  std::vector<bool> has_pressure_;
+  std::unique_ptr<Impl> impl_;
+};
+
+} // namespace coupler::cosim

@@ -1,0 +1,777 @@
+#include "coupler/cosim/coupling_run.hpp"
+
+#include <csignal>
+#include <cstdio>
+#include <iostream>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+#include <unistd.h>
+
+namespace coupler::cosim {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+std::string seconds_text(double s) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1f s", s);
+  return buf;
+}
+
+std::string opt_string(const Case& c, const std::string& key, const std::string& fallback) {
+  return c.has(key) ? c.get_string(key) : fallback;
+}
+
+std::string default_fluid_program(const Case& c) {
+  const std::string model = opt_string(c, "flow.model", "cpp");
+  if (model == "fenicsx")
+    return "flow_fenicsx";
+  return "flow_solver"; // "cpp" and "darcy_transient" are both flow_solver models
+}
+
+std::string make_run_id() {
+  std::random_device rd;
+  const std::uint64_t v = (std::uint64_t{rd()} << 32) ^ rd();
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(v));
+  return buf;
+}
+
+std::string join_command(const std::vector<std::string>& argv) {
+  std::string s;
+  for (const auto& a : argv) {
+    if (!s.empty())
+      s += ' ';
+    const bool plain = !a.empty() && a.find_first_of(" \t'\"\\$`*?;&|<>()") == std::string::npos;
+    if (plain) {
+      s += a;
+    } else {
+      s += '\'';
+      for (char ch : a)
+        s += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
+      s += '\'';
+    }
+  }
+  return s;
+}
+
+Message control(MessageType t, const std::string& key, const std::string& value) {
+  Message m(t, "cosim");
+  m.set(key, value);
+  return m;
+}
+
+Message error_to(const std::string& code, const std::string& text, std::int64_t window) {
+  Message m(MessageType::Error, "cosim");
+  m.set("code", code);
+  std::string one_line = text;
+  for (char& ch : one_line)
+    if (ch == '\n')
+      ch = ' ';
+  m.set("text", one_line);
+  m.window = window;
+  if (window >= 0)
+    m.set("window", window);
+  return m;
+}
+
+} // namespace
+
+struct CouplingRun::Stop {
+  int code;
+  std::string message;
+  std::string bye_reason; ///< error | interrupted
+};
+
+struct CouplingRun::Peer {
+  ParticipantPlan plan;
+  std::unique_ptr<ChildProcess> child;
+  bool welcomed = false;
+  bool said_bye = false;
+  std::int64_t pid = 0; ///< from HELLO
+  std::string capabilities;
+};
+
+RunPlan make_plan(const Case& c, const RunOptions& o) {
+  RunPlan p;
+  const std::string file = c.path().string();
+  p.case_file = fs::absolute(c.path()).lexically_normal();
+  p.case_name = c.get_string("case.name");
+  p.windows = o.windows ? *o.windows : c.get_i64("coupling.windows");
+  if (p.windows < 1)
+    throw std::runtime_error("--windows: expected an integer >= 1, got " +
+                             std::to_string(p.windows));
+  p.exchange_every = c.has("coupling.exchange_every") ? c.get_i64("coupling.exchange_every") : 10;
+  if (c.has("coupling.heartbeat_interval"))
+    p.heartbeat_interval = c.get_f64("coupling.heartbeat_interval");
+  if (c.has("coupling.peer_timeout"))
+    p.peer_timeout = c.get_f64("coupling.peer_timeout");
+  if (c.has("coupling.startup_timeout"))
+    p.startup_timeout = c.get_f64("coupling.startup_timeout");
+
+  if (o.out_dir) {
+    p.out_dir = fs::absolute(*o.out_dir);
+  } else {
+    const std::string dir = opt_string(c, "output.dir", "");
+    // The default follows the Makefile (out/<case> below where cosim runs); a dir the case
+    // names is, like every path in a case, relative to the case file.
+    p.out_dir = dir.empty() ? fs::absolute(fs::path("out") / p.case_name) : c.resolve(dir);
+  }
+  p.out_dir = p.out_dir.lexically_normal();
+
+  const std::string transport = opt_string(c, "coupling.transport", "ipc");
+  if (transport == "tcp") {
+    const std::string address = opt_string(c, "coupling.address", "127.0.0.1");
+    const std::int64_t port = c.has("coupling.port") ? c.get_i64("coupling.port") : 0;
+    p.endpoint = "tcp://" + address + ":" + std::to_string(port);
+  } else {
+    p.endpoint = ipc_endpoint_in(p.out_dir);
+  }
+
+  const fs::path self_dir = self_exe_dir();
+  struct Role {
+    std::string name, role, fallback;
+  };
+  std::vector<Role> roles = {{"dem", "dem", "dem_solver"},
+                             {"fluid", "fluid", default_fluid_program(c)}};
+  const bool shadow = c.has("participants.shadow") || c.has("participants.shadow.program") ||
+                      c.has("participants.shadow.args") || c.has("participants.shadow.attach");
+  if (shadow)
+    roles.push_back({"shadow", "fluid", ""});
+  for (const auto& r : roles) {
+    ParticipantPlan pp;
+    pp.name = r.name;
+    pp.role = r.role;
+    const std::string base = "participants." + r.name + ".";
+    pp.program_text = opt_string(c, base + "program", r.fallback);
+    if (pp.program_text.empty())
+      throw std::runtime_error(file + ": key '" + base + "program': a shadow fluid model must " +
+                               "name its program");
+    if (c.has(base + "args"))
+      pp.args = c.get_string_array(base + "args");
+    pp.attach = o.attach_all || (c.has(base + "attach") && c.get_bool(base + "attach"));
+    try {
+      pp.program = resolve_program(pp.program_text, c.dir(), self_dir);
+    } catch (const std::exception& e) {
+      if (!pp.attach) // a participant started by hand may live elsewhere
+        throw std::runtime_error(file + ": key '" + base + "program': " + e.what());
+    }
+    p.participants.push_back(std::move(pp));
+  }
+  return p;
+}
+
+std::vector<std::string> participant_command(const ParticipantPlan& p, const RunPlan& plan,
+                                             const std::string& endpoint) {
+  std::vector<std::string> argv{p.program.empty() ? p.program_text : p.program.string()};
+  argv.insert(argv.end(), p.args.begin(), p.args.end());
+  for (const std::string& s :
+       {std::string("--cosim"), endpoint, std::string("--name"), p.name, std::string("--case"),
+        plan.case_file.string(), std::string("--out"), plan.out_dir.string()})
+    argv.push_back(s);
+  return argv;
+}
+
+CouplingRun::CouplingRun(const Case& c, RunPlan plan, RunOptions options)
+    : case_(c), plan_(std::move(plan)), options_(std::move(options)),
+      ledger_(Ledger::from_case(c)) {}
+
+CouplingRun::~CouplingRun() = default;
+
+std::string CouplingRun::phase() const {
+  if (shutting_down_)
+    return "during shutdown";
+  if (window_ < 0)
+    return "during startup";
+  if (window_ >= plan_.windows)
+    return "in the final state (window " + std::to_string(window_) + ")";
+  return "during window " + std::to_string(window_);
+}
+
+std::string CouplingRun::label(const std::string& name) const {
+  const auto it = peers_.find(name);
+  if (it == peers_.end())
+    return "peer '" + name + "'";
+  const Peer& p = *it->second;
+  if (p.child)
+    return p.child->label();
+  return "participant '" + name + "' (attached" +
+         (p.pid > 0 ? ", pid " + std::to_string(p.pid) : std::string()) + ")";
+}
+
+void CouplingRun::say(const std::string& line) const {
+  if (progress_)
+    progress_->clear();
+  std::fprintf(stderr, "cosim: %s\n", line.c_str());
+  std::fflush(stderr);
+}
+
+int CouplingRun::run() {
+  int code = kExitOk;
+  std::string reason = "done";
+  try {
+    signals_ = std::make_unique<SignalPipe>();
+    start_participants();
+    handshake();
+    exchange_windows();
+  } catch (const Stop& s) {
+    say(s.message);
+    code = s.code;
+    reason = s.bye_reason;
+  } catch (const std::exception& e) {
+    say(std::string("internal error ") + phase() + ": " + e.what());
+    code = kExitInternalError;
+    reason = "error";
+  }
+  try {
+    shut_down(reason, code != kExitOk);
+  } catch (const Stop& s) {
+    say(s.message);
+    if (code == kExitOk)
+      code = s.code;
+  } catch (const std::exception& e) {
+    say(std::string("during shutdown: ") + e.what());
+    if (code == kExitOk)
+      code = kExitInternalError;
+  }
+  if (recorder_) {
+    try {
+      recorder_->close();
+    } catch (const std::exception& e) {
+      say(e.what());
+      if (code == kExitOk)
+        code = kExitInternalError;
+    }
+  }
+  if (code == kExitOk)
+    say("done: " + std::to_string(plan_.windows) + " windows, record in " +
+        (plan_.out_dir / "coupling.h5").string());
+  if (endpoint_.rfind("ipc://", 0) == 0) {
+    std::error_code ec;
+    fs::remove(endpoint_.substr(6), ec);
+  }
+  return code;
+}
+
+// 1. Bind the hub, then start (or wait for) each participant.
+void CouplingRun::start_participants() {
+  std::error_code ec;
+  fs::create_directories(plan_.out_dir, ec);
+  if (ec)
+    throw Stop{kExitInternalError,
+               "cannot create the output folder " + plan_.out_dir.string() + ": " + ec.message(),
+               "error"};
+  TransportOptions t;
+  t.heartbeat_interval = plan_.heartbeat_interval;
+  t.peer_timeout = plan_.peer_timeout;
+  try {
+    hub_ = std::make_unique<Hub>(plan_.endpoint, t);
+  } catch (const std::exception& e) {
+    throw Stop{kExitInternalError, std::string("cannot listen: ") + e.what(), "error"};
+  }
+  endpoint_ = hub_->endpoint();
+  run_id_ = make_run_id();
+
+  bool any_attached = false;
+  for (const auto& pp : plan_.participants) {
+    auto peer = std::make_unique<Peer>();
+    peer->plan = pp;
+    const auto argv = participant_command(pp, plan_, endpoint_);
+    if (pp.attach) {
+      any_attached = true;
+      say("waiting for participant '" + pp.name + "' at " + endpoint_ + "; start it with:\n  " +
+          join_command(argv));
+    } else {
+      const std::vector<std::string> args(argv.begin() + 1, argv.end());
+      try {
+        peer->child = std::make_unique<ChildProcess>(pp.name, pp.program, args,
+                                                     plan_.out_dir / (pp.name + ".log"));
+      } catch (const std::exception& e) {
+        throw Stop{kExitCaseError, e.what(), "error"};
+      }
+    }
+    peers_[pp.name] = std::move(peer);
+  }
+  if (!any_attached) {
+    startup_deadline_ = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                           std::chrono::duration<double>(plan_.startup_timeout));
+    startup_deadline_set_ = true;
+  }
+}
+
+// Everything that can end a run while cosim waits: a signal, a dead or silent participant,
+// the startup deadline.
+void CouplingRun::check_health() {
+  if (const int sig = signals_->take()) {
+    const bool term = sig == SIGTERM;
+    throw Stop{term ? kExitTerminated : kExitInterrupted,
+               std::string("interrupted by ") + (term ? "SIGTERM" : "SIGINT") + " " + phase(),
+               "interrupted"};
+  }
+  for (auto& [name, p] : peers_) {
+    if (p->child) {
+      if (auto s = p->child->poll()) {
+        std::string msg = p->child->label() + " " + s->describe() + " " + phase();
+        const auto tail = p->child->log_tail(10);
+        if (!tail.empty()) {
+          msg += "\n  last lines of " + p->child->log_file().string() + ":";
+          for (const auto& l : tail)
+            msg += "\n    " + l;
+        }
+        throw Stop{kExitParticipantFailure, msg, "error"};
+      }
+    }
+    if (p->welcomed) {
+      const double quiet = hub_->silence(name);
+      if (quiet > plan_.peer_timeout)
+        throw Stop{kExitParticipantFailure,
+                   label(name) + " sent nothing for " + seconds_text(quiet) + " (peer_timeout " +
+                       seconds_text(plan_.peer_timeout) + ") " + phase(),
+                   "error"};
+    }
+  }
+  if (startup_deadline_set_ && window_ < 0 && Clock::now() > startup_deadline_) {
+    std::string missing;
+    for (const auto& [name, p] : peers_)
+      if (!p->welcomed)
+        missing += (missing.empty() ? "" : ", ") + ("'" + name + "'");
+    throw Stop{
+        kExitParticipantFailure,
+        "startup did not finish within " + seconds_text(plan_.startup_timeout) +
+            " (startup_timeout): " +
+            (missing.empty() ? std::string("no MESH / READY yet") : "no HELLO from " + missing),
+        "error"};
+  }
+}
+
+Hub::Incoming CouplingRun::next_message() {
+  if (!pending_.empty()) {
+    auto in = std::move(pending_.front());
+    pending_.pop_front();
+    return in;
+  }
+  while (true) {
+    check_health();
+    auto in = hub_->receive(std::chrono::milliseconds(50));
+    if (!in)
+      continue;
+    if (in->message.type == MessageType::Error)
+      fail_peer_error(*in);
+    if (in->message.type == MessageType::Hello) {
+      on_hello(*in);
+      continue;
+    }
+    if (in->message.type == MessageType::Bye)
+      throw Stop{kExitParticipantFailure,
+                 label(in->peer) + " said BYE" +
+                     (in->message.has("reason") ? " (" + in->message.get("reason") + ")" : "") +
+                     " " + phase(),
+                 "error"};
+    if (!peers_.count(in->peer) || !peers_.at(in->peer)->welcomed) {
+      // Not one of ours (or not introduced): refuse and carry on with the run.
+      try {
+        hub_->send(in->peer, error_to("unexpected", "say HELLO first", -1));
+      } catch (const std::exception&) {
+      }
+      continue;
+    }
+    return std::move(*in);
+  }
+}
+
+void CouplingRun::fail_peer_error(const Hub::Incoming& in) {
+  const Message& m = in.message;
+  const std::string code = m.has("code") ? m.get("code") : "unknown";
+  const std::string text = m.has("text") ? m.get("text") : "";
+  const bool from_hub = m.has("source") && m.get("source") == "hub";
+  std::string msg =
+      label(in.peer) + (from_hub ? " sent a malformed message (" + code + ": " + text + ")"
+                                 : " sent ERROR " + code + ": " + text);
+  if (!from_hub && m.window >= 0)
+    msg += " (its window " + std::to_string(m.window) + ")";
+  throw Stop{kExitParticipantFailure, msg + " " + phase(), "error"};
+}
+
+void CouplingRun::unexpected(const Hub::Incoming& in, const std::string& waiting_for) {
+  const std::string what =
+      std::string(to_string(in.message.type)) + "(" + std::to_string(in.message.window) + ")";
+  try {
+    hub_->send(in.peer,
+               error_to("unexpected", what + " while cosim waited for " + waiting_for, window_));
+  } catch (const std::exception&) {
+  }
+  throw Stop{kExitParticipantFailure,
+             label(in.peer) + " sent " + what + " while cosim waited for " + waiting_for + " " +
+                 phase(),
+             "error"};
+}
+
+void CouplingRun::reject(const Hub::Incoming& in, const ProtocolError& e, const std::string& what) {
+  try {
+    hub_->send(in.peer, error_to(e.code(), e.what(), window_));
+  } catch (const std::exception&) {
+  }
+  throw Stop{kExitParticipantFailure,
+             label(in.peer) + " sent a bad " + what + " (" + e.code() + ": " + e.what() + ") " +
+                 phase(),
+             "error"};
+}
+
+void CouplingRun::on_hello(const Hub::Incoming& in) {
+  const Message& m = in.message;
+  const std::string& name = in.peer;
+  auto answer = [&](const std::string& code, const std::string& text) {
+    try {
+      hub_->send(name, error_to(code, text, -1));
+    } catch (const std::exception&) {
+    }
+  };
+  if (!name.empty() && name[0] == '#') { // the Hub could not bind a name already taken
+    const std::string claimed = m.has("name") ? m.get("name") : m.sender;
+    answer("duplicate_participant", "participant '" + claimed + "' is already connected");
+    say("refused a second participant calling itself '" + claimed + "'");
+    return;
+  }
+  const std::string version = m.has("protocol") ? m.get("protocol") : "?";
+  const auto it = peers_.find(name);
+  if (it == peers_.end()) {
+    answer("unknown_participant", "this run has no participant named '" + name + "'");
+    say("refused unknown participant '" + name + "'");
+    hub_->forget(name);
+    return;
+  }
+  Peer& p = *it->second;
+  if (version != std::to_string(kProtocolVersion)) {
+    answer("bad_version",
+           "cosim speaks protocol " + std::to_string(kProtocolVersion) + ", HELLO says " + version);
+    throw Stop{kExitParticipantFailure,
+               label(name) + " speaks protocol version " + version + ", cosim speaks " +
+                   std::to_string(kProtocolVersion),
+               "error"};
+  }
+  const std::string role = m.has("role") ? m.get("role") : "";
+  if (role != p.plan.role) {
+    answer("unknown_participant", "participant '" + name + "' must have role '" + p.plan.role +
+                                      "', HELLO says '" + role + "'");
+    throw Stop{kExitParticipantFailure,
+               label(name) + " said HELLO with role '" + role + "', expected '" + p.plan.role + "'",
+               "error"};
+  }
+  if (p.welcomed) {
+    answer("duplicate_participant", "participant '" + name + "' already said HELLO");
+    return;
+  }
+  p.welcomed = true;
+  if (m.has("pid")) {
+    try {
+      p.pid = m.get_i64("pid");
+    } catch (const std::exception&) {
+    }
+  }
+  p.capabilities = m.has("capabilities") ? m.get("capabilities") : "";
+  Message w(MessageType::Welcome, "cosim");
+  w.set("run_id", run_id_);
+  w.set("windows", plan_.windows);
+  w.set("exchange_every", plan_.exchange_every);
+  w.set("heartbeat_interval", plan_.heartbeat_interval);
+  w.set("peer_timeout", plan_.peer_timeout);
+  hub_->send(name, w);
+  if (p.plan.attach)
+    say(label(name) + " attached");
+  if (name == "dem" && mesh_message_)
+    hub_->send("dem", *mesh_message_);
+
+  if (!startup_deadline_set_) {
+    bool all = true;
+    for (const auto& [n, q] : peers_)
+      all = all && q->welcomed;
+    if (all) { // with attached participants the clock starts once everyone is here
+      startup_deadline_ = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                             std::chrono::duration<double>(plan_.startup_timeout));
+      startup_deadline_set_ = true;
+    }
+  }
+}
+
+// 2. HELLO/WELCOME with everyone, MESH from the fluid model(s), READY from the DEM.
+void CouplingRun::handshake() {
+  const bool has_shadow = peers_.count("shadow") != 0;
+  std::optional<std::string> shadow_hash;
+  bool ready = false;
+  while (!ready || (has_shadow && !shadow_hash)) {
+    auto in = next_message();
+    const Message& m = in.message;
+    if (m.type == MessageType::Mesh && (in.peer == "fluid" || in.peer == "shadow")) {
+      CouplingMesh mesh;
+      try {
+        mesh = read_mesh_message(m);
+      } catch (const ProtocolError& e) {
+        reject(in, e, "MESH");
+      }
+      const std::string hash = mesh_hash_hex(mesh);
+      if (in.peer == "fluid") {
+        if (mesh_)
+          unexpected(in, "READY from 'dem' (MESH was already received)");
+        mesh_ = std::move(mesh);
+        mesh_message_ = m;
+        areas_ = mesh_->triangle_areas();
+        if (peers_.at("dem")->welcomed)
+          hub_->send("dem", *mesh_message_);
+      } else {
+        shadow_hash = hash;
+      }
+      if (mesh_ && shadow_hash && *shadow_hash != mesh_hash_hex(*mesh_)) {
+        const std::string text = "the shadow's mesh hash " + *shadow_hash +
+                                 " differs from the fluid's " + mesh_hash_hex(*mesh_);
+        try {
+          hub_->send("shadow", error_to("mesh_mismatch", text, -1));
+        } catch (const std::exception&) {
+        }
+        throw Stop{kExitParticipantFailure, label("shadow") + ": " + text, "error"};
+      }
+    } else if (m.type == MessageType::Ready && in.peer == "dem" && mesh_ && !ready) {
+      const std::string expected = mesh_hash_hex(*mesh_);
+      const std::string got = m.has("hash") ? m.get("hash") : "(none)";
+      if (got != expected) {
+        const std::string text = "READY hash " + got + " does not match the mesh hash " + expected;
+        try {
+          hub_->send("dem", error_to("mesh_mismatch", text, -1));
+        } catch (const std::exception&) {
+        }
+        throw Stop{kExitParticipantFailure, label("dem") + " refused: " + text, "error"};
+      }
+      ready = true;
+    } else if (m.type == MessageType::Porosity && in.peer == "dem" && ready) {
+      pending_.push_back(std::move(in)); // the DEM may start before the shadow's MESH is in
+    } else {
+      unexpected(in, ready   ? "MESH from 'shadow'"
+                     : mesh_ ? "READY from 'dem'"
+                             : "MESH from 'fluid'");
+    }
+  }
+
+  RunInfo info;
+  info.case_name = plan_.case_name;
+  info.case_file = plan_.case_file.string();
+  info.run_id = run_id_;
+  info.windows = plan_.windows;
+  info.exchange_every = plan_.exchange_every;
+  for (const auto& [name, p] : peers_)
+    info.participants.push_back(
+        {name, p->plan.role,
+         p->plan.program.empty() ? p->plan.program_text : p->plan.program.string(),
+         p->child ? p->child->pid() : p->pid, p->capabilities});
+  try {
+    recorder_ = std::make_unique<Recorder>(plan_.out_dir / "coupling.h5", *mesh_, info, ledger_,
+                                           has_shadow);
+  } catch (const std::exception& e) {
+    throw Stop{kExitInternalError, e.what(), "error"};
+  }
+  const bool show = options_.progress ? *options_.progress : Progress::stderr_is_terminal();
+  progress_ = std::make_unique<Progress>(show, plan_.windows);
+}
+
+// 3. The staggered windows: POROSITY(k) -> fluid(s) -> PRESSURE(k) -> DEM, then the final
+//    POROSITY(N).
+void CouplingRun::exchange_windows() {
+  const bool has_shadow = peers_.count("shadow") != 0;
+  const std::size_t n_tri = mesh_->n_triangles(), n_nodes = mesh_->n_nodes(),
+                    n_tags = mesh_->n_tags();
+  std::optional<PorosityData> prev_porosity;
+  std::optional<PressureData> prev_pressure;
+  for (std::int64_t k = 0; k <= plan_.windows; ++k) {
+    window_ = k;
+    const std::string wanted = "POROSITY(" + std::to_string(k) + ") from 'dem'";
+    auto in = next_message();
+    if (in.peer != "dem" || in.message.type != MessageType::Porosity || in.message.window != k)
+      unexpected(in, wanted);
+    PorosityData porosity;
+    try {
+      porosity = read_porosity_message(in.message, n_tri);
+    } catch (const ProtocolError& e) {
+      reject(in, e, "POROSITY");
+    }
+    const double time = in.message.time;
+
+    std::optional<PressureData> pressure, shadow;
+    if (k < plan_.windows) {
+      hub_->send("fluid", in.message);
+      if (has_shadow)
+        hub_->send("shadow", in.message);
+      while (!pressure || (has_shadow && !shadow)) {
+        auto reply = next_message();
+        const bool is_pressure =
+            reply.message.type == MessageType::Pressure && reply.message.window == k;
+        auto& slot = reply.peer == "fluid" ? pressure : shadow;
+        if (!is_pressure || (reply.peer != "fluid" && reply.peer != "shadow") || slot)
+          unexpected(reply, "PRESSURE(" + std::to_string(k) + ") from the fluid model(s)");
+        try {
+          slot = read_pressure_message(reply.message, n_nodes, n_tags);
+        } catch (const ProtocolError& e) {
+          reject(reply, e, "PRESSURE");
+        }
+        if (reply.peer == "fluid")
+          hub_->send("dem", reply.message); // the DEM goes on while cosim checks and records
+      }
+    }
+
+    WindowState w;
+    w.window = k;
+    w.mesh = &*mesh_;
+    w.areas = &areas_;
+    w.porosity = &porosity;
+    w.pressure = pressure ? &*pressure : nullptr;
+    w.shadow = shadow ? &*shadow : nullptr;
+    w.previous_porosity = prev_porosity ? &*prev_porosity : nullptr;
+    w.previous_pressure = prev_pressure ? &*prev_pressure : nullptr;
+    const auto results = ledger_.evaluate(w);
+
+    WindowRecord rec;
+    rec.window = k;
+    rec.time = time;
+    rec.porosity = &porosity;
+    rec.pressure = w.pressure;
+    rec.shadow = w.shadow;
+    rec.checks = &results;
+    for (const auto& [key, v] : porosity.ledger)
+      rec.fields["dem"]["ledger." + key] = v;
+    if (pressure)
+      for (const auto& [key, v] : pressure->stats)
+        rec.fields["fluid"]["stats." + key] = v;
+    if (shadow)
+      for (const auto& [key, v] : shadow->stats)
+        rec.fields["shadow"]["stats." + key] = v;
+    recorder_->record(rec);
+    for (const auto& warning : recorder_->take_warnings())
+      say(warning);
+
+    bool loud = false;
+    for (const auto& r : results)
+      loud = loud || r.status == CheckStatus::Warn || r.status == CheckStatus::Fail;
+    if (!options_.quiet || loud) {
+      if (progress_)
+        progress_->clear();
+      const std::string line = Ledger::summary(k, time, results);
+      std::fprintf(stdout, "%s\n", line.c_str());
+      std::fflush(stdout);
+    }
+    progress_->update(std::min(k + 1, plan_.windows), time);
+    if (const CheckResult* f = Ledger::first_failure(results)) {
+      char buf[256];
+      std::snprintf(buf, sizeof buf,
+                    "ledger check '%s' failed in window %lld: relative error %.3e > tolerance "
+                    "%.3e (value %.17g, reference %.17g)",
+                    f->name.c_str(), static_cast<long long>(k), f->rel_error,
+                    ledger_.setting(f->name).tolerance, f->value, f->reference);
+      throw Stop{kExitLedgerFailure, buf, "error"};
+    }
+    prev_porosity = std::move(porosity);
+    prev_pressure = std::move(pressure);
+  }
+  progress_->clear();
+}
+
+// 4. BYE to everyone; children get `grace` to exit, then SIGTERM, then SIGKILL.
+void CouplingRun::shut_down(const std::string& reason, bool failed) {
+  shutting_down_ = true;
+  if (progress_)
+    progress_->clear();
+  if (!hub_)
+    return;
+  for (auto& [name, p] : peers_) {
+    if (!p->welcomed || (p->child && p->child->poll()))
+      continue;
+    try {
+      hub_->send(name, control(MessageType::Bye, "reason", reason));
+    } catch (const std::exception&) {
+    }
+  }
+  const auto wait_all = [&](double seconds) {
+    const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                             std::chrono::duration<double>(seconds));
+    while (Clock::now() < deadline) {
+      bool all = true;
+      for (auto& [name, p] : peers_) {
+        if (p->child)
+          all = all && p->child->poll().has_value();
+        else if (p->welcomed)
+          all = all && p->said_bye;
+      }
+      if (all)
+        return;
+      if (signals_ && signals_->take()) // a second Ctrl-C: no more waiting
+        return;
+      while (auto in = hub_->receive(std::chrono::milliseconds(0)))
+        if (in->message.type == MessageType::Bye && peers_.count(in->peer))
+          peers_.at(in->peer)->said_bye = true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  };
+  wait_all(options_.grace);
+  bool forced = false;
+  for (auto& [name, p] : peers_)
+    if (p->child && !p->child->poll()) {
+      p->child->send_signal(SIGTERM);
+      p->child->send_signal(SIGCONT); // a stopped child acts on SIGTERM only once continued
+      forced = true;
+    }
+  if (forced)
+    wait_all(options_.grace);
+  std::string late;
+  for (auto& [name, p] : peers_) {
+    if (!p->child)
+      continue;
+    if (!p->child->poll()) {
+      p->child->send_signal(SIGKILL);
+      say(p->child->label() + " did not stop after BYE and SIGTERM: killed");
+    }
+    const ExitStatus s = p->child->stop(0.0);
+    if (!failed && !s.success())
+      late += (late.empty() ? "" : "; ") + p->child->label() + " " + s.describe() + " after BYE";
+  }
+  if (!late.empty())
+    throw Stop{kExitParticipantFailure, late, "error"};
+}
+
+int run_case(const RunOptions& o) {
+  std::optional<Case> c;
+  RunPlan plan;
+  try {
+    c.emplace(Case::load(o.case_file));
+    plan = make_plan(*c, o);
+  } catch (const CaseError& e) {
+    std::fprintf(stderr, "cosim: %s\n", e.what());
+    return kExitCaseError;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "cosim: %s\n", e.what());
+    return kExitCaseError;
+  }
+  CouplingRun run(*c, std::move(plan), o);
+  return run.run();
+}
+
+int check_case(const fs::path& case_file) {
+  try {
+    const Case c = Case::load(case_file);
+    RunOptions o;
+    o.case_file = case_file;
+    const RunPlan plan = make_plan(c, o);
+    std::printf("%s: OK (case '%s', %lld windows of %lld steps)\n", case_file.c_str(),
+                plan.case_name.c_str(), static_cast<long long>(plan.windows),
+                static_cast<long long>(plan.exchange_every));
+    for (const auto& p : plan.participants)
+      std::printf("  %-6s %s%s\n", p.name.c_str(),
+                  p.program.empty() ? p.program_text.c_str() : p.program.c_str(),
+                  p.attach ? " (attach)" : "");
+    return kExitOk;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "cosim: %s\n", e.what());
+    return kExitCaseError;
+  }
+}
+
+} // namespace coupler::cosim

@@ -1,0 +1,346 @@
+#include "coupler/cosim/ledger.hpp"
+
+#include "coupler/case_file.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <stdexcept>
+
+namespace coupler::cosim {
+
+std::string to_string(CheckAction a) {
+  switch (a) {
+  case CheckAction::Warn:
+    return "warn";
+  case CheckAction::Fail:
+    return "fail";
+  case CheckAction::Off:
+    return "off";
+  }
+  return "?";
+}
+
+std::string to_string(CheckStatus s) {
+  switch (s) {
+  case CheckStatus::Ok:
+    return "ok";
+  case CheckStatus::Warn:
+    return "WARN";
+  case CheckStatus::Fail:
+    return "FAIL";
+  case CheckStatus::NotAvailable:
+    return "n/a";
+  case CheckStatus::Off:
+    return "off";
+  }
+  return "?";
+}
+
+int status_code(CheckStatus s) {
+  switch (s) {
+  case CheckStatus::Ok:
+    return 0;
+  case CheckStatus::Warn:
+    return 1;
+  case CheckStatus::Fail:
+    return 2;
+  case CheckStatus::NotAvailable:
+    return -1;
+  case CheckStatus::Off:
+    return -2;
+  }
+  return -1;
+}
+
+double solid_area(const std::vector<double>& areas, const std::vector<double>& porosity) {
+  double s = 0.0;
+  for (std::size_t e = 0; e < areas.size() && e < porosity.size(); ++e)
+    s += (1.0 - porosity[e]) * areas[e];
+  return s;
+}
+
+std::vector<std::array<double, 2>> pressure_gradients(const CouplingMesh& mesh,
+                                                      const std::vector<double>& pressure) {
+  std::vector<std::array<double, 2>> g(mesh.n_triangles());
+  for (std::size_t e = 0; e < mesh.n_triangles(); ++e) {
+    const auto* t = &mesh.triangles[3 * e];
+    const double x0 = mesh.xy[2 * t[0]], y0 = mesh.xy[2 * t[0] + 1];
+    const double x1 = mesh.xy[2 * t[1]], y1 = mesh.xy[2 * t[1] + 1];
+    const double x2 = mesh.xy[2 * t[2]], y2 = mesh.xy[2 * t[2] + 1];
+    const double p0 = pressure[t[0]], p1 = pressure[t[1]], p2 = pressure[t[2]];
+    // Solve [x1-x0 y1-y0; x2-x0 y2-y0] g = [p1-p0; p2-p0] (Cramer: 2x2, well conditioned for
+    // the non-degenerate triangles MESH validation guarantees).
+    const double a = x1 - x0, b = y1 - y0, c = x2 - x0, d = y2 - y0;
+    const double det = a * d - b * c;
+    const double r1 = p1 - p0, r2 = p2 - p0;
+    g[e] = {(r1 * d - b * r2) / det, (a * r2 - c * r1) / det};
+  }
+  return g;
+}
+
+std::array<double, 2> fluid_force_on_solid(const CouplingMesh& mesh,
+                                           const std::vector<double>& areas,
+                                           const std::vector<double>& porosity,
+                                           const std::vector<double>& pressure, double thickness) {
+  const auto g = pressure_gradients(mesh, pressure);
+  std::array<double, 2> f{0.0, 0.0};
+  for (std::size_t e = 0; e < g.size(); ++e) {
+    const double s = (1.0 - porosity[e]) * areas[e];
+    f[0] -= thickness * s * g[e][0];
+    f[1] -= thickness * s * g[e][1];
+  }
+  return f;
+}
+
+namespace {
+
+const std::vector<std::string> kChecks = {"solid_volume", "fluid_mass", "action_reaction",
+                                          "inventory", "shadow_pressure"};
+
+double relative(double value, double reference) {
+  const double d = std::abs(value - reference);
+  if (reference != 0.0)
+    return d / std::abs(reference);
+  return d == 0.0 ? 0.0 : std::numeric_limits<double>::infinity();
+}
+
+std::optional<double> figure(const std::map<std::string, double>& m, const std::string& key) {
+  const auto it = m.find(key);
+  if (it == m.end())
+    return std::nullopt;
+  return it->second;
+}
+
+CheckResult not_available(const std::string& name, std::string why) {
+  CheckResult r;
+  r.name = name;
+  r.status = CheckStatus::NotAvailable;
+  r.value = r.reference = r.rel_error = std::numeric_limits<double>::quiet_NaN();
+  r.note = std::move(why);
+  return r;
+}
+
+CheckResult measured(const std::string& name, double value, double reference, double rel) {
+  CheckResult r;
+  r.name = name;
+  r.value = value;
+  r.reference = reference;
+  r.rel_error = rel;
+  r.status = CheckStatus::Ok; // judged later against the tolerance
+  return r;
+}
+
+CheckResult check_solid_volume(const WindowState& w) {
+  const std::string name = "solid_volume";
+  const auto dem = w.porosity ? figure(w.porosity->ledger, "solid_area") : std::nullopt;
+  if (!dem)
+    return not_available(name, "no ledger.solid_area from the DEM");
+  const double s = solid_area(*w.areas, w.porosity->porosity);
+  return measured(name, s, *dem, relative(s, *dem));
+}
+
+CheckResult check_fluid_mass(const WindowState& w) {
+  const std::string name = "fluid_mass";
+  if (!w.pressure)
+    return not_available(name, "no PRESSURE for this window");
+  double net = 0.0, inflow = 0.0, outflow = 0.0;
+  for (double q : w.pressure->flux) {
+    net += q;
+    (q < 0.0 ? inflow : outflow) += std::abs(q);
+  }
+  // A transient model stores part of the inflow; steady Darcy stores nothing.
+  net += figure(w.pressure->stats, "storage_change").value_or(0.0);
+  // The inflow is the scale; a model with only outflow (a pure source) is scaled by that.
+  const double scale = inflow > 0.0 ? inflow : outflow;
+  double rel = 0.0;
+  if (scale > 0.0)
+    rel = std::abs(net) / scale;
+  else if (net != 0.0)
+    rel = std::numeric_limits<double>::infinity();
+  return measured(name, net, 0.0, rel);
+}
+
+CheckResult check_action_reaction(const WindowState& w, std::optional<double> case_thickness) {
+  const std::string name = "action_reaction";
+  const auto fx = w.porosity ? figure(w.porosity->ledger, "fluid_force_x") : std::nullopt;
+  const auto fy = w.porosity ? figure(w.porosity->ledger, "fluid_force_y") : std::nullopt;
+  if (!fx || !fy)
+    return not_available(name, "no ledger.fluid_force_x/y from the DEM");
+  if (!w.previous_porosity || !w.previous_pressure)
+    return not_available(name, "no previous window (the force is the one applied in window k-1)");
+  auto t = figure(w.porosity->ledger, "thickness");
+  if (!t)
+    t = case_thickness;
+  if (!t)
+    return not_available(name, "no thickness (ledger.thickness, flow.thickness or dem.thickness)");
+  const auto ref = fluid_force_on_solid(*w.mesh, *w.areas, w.previous_porosity->porosity,
+                                        w.previous_pressure->pressure, *t);
+  const double dx = *fx - ref[0], dy = *fy - ref[1];
+  const double ref_norm = std::hypot(ref[0], ref[1]);
+  const double diff = std::hypot(dx, dy);
+  double rel = 0.0;
+  if (ref_norm > 0.0)
+    rel = diff / ref_norm;
+  else if (diff != 0.0)
+    rel = std::numeric_limits<double>::infinity();
+  CheckResult r = measured(name, std::hypot(*fx, *fy), ref_norm, rel);
+  r.value_xy = {*fx, *fy};
+  r.reference_xy = ref;
+  return r;
+}
+
+CheckResult check_inventory(const WindowState& w) {
+  const std::string name = "inventory";
+  if (!w.porosity)
+    return not_available(name, "no POROSITY");
+  const auto& l = w.porosity->ledger;
+  const auto n0 = figure(l, "n_initial"), np = figure(l, "n_particles"),
+             nr = figure(l, "n_removed"), nl = figure(l, "n_left");
+  if (!n0 || !np || !nr || !nl)
+    return not_available(name, "needs ledger.n_initial, n_particles, n_removed, n_left");
+  const double total = *np + *nr + *nl;
+  return measured(name, total, *n0, relative(total, *n0));
+}
+
+CheckResult check_shadow_pressure(const WindowState& w) {
+  const std::string name = "shadow_pressure";
+  if (!w.pressure || !w.shadow)
+    return not_available(name, w.pressure ? "no shadow model" : "no PRESSURE for this window");
+  const auto& p = w.pressure->pressure;
+  const auto& q = w.shadow->pressure;
+  if (p.empty() || p.size() != q.size())
+    return not_available(name, "primary and shadow pressure differ in length");
+  double dmax = 0.0, pmin = p[0], pmax = p[0];
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    dmax = std::max(dmax, std::abs(p[i] - q[i]));
+    pmin = std::min(pmin, p[i]);
+    pmax = std::max(pmax, p[i]);
+  }
+  const double range = pmax - pmin;
+  double rel = 0.0;
+  if (range > 0.0)
+    rel = dmax / range;
+  else if (dmax != 0.0)
+    rel = std::numeric_limits<double>::infinity();
+  return measured(name, dmax, range, rel);
+}
+
+} // namespace
+
+const std::vector<std::string>& Ledger::check_names() {
+  return kChecks;
+}
+
+CheckSetting Ledger::default_setting(const std::string& check) {
+  // Unconfigured checks only warn: a case that wants a run stopped says so. The tolerances
+  // are what the exact maps reach (round-off on sums over ~1e5 triangles) with a margin.
+  if (check == "solid_volume")
+    return {1e-9, CheckAction::Warn};
+  if (check == "fluid_mass")
+    return {1e-8, CheckAction::Warn};
+  if (check == "action_reaction")
+    return {1e-6, CheckAction::Warn};
+  if (check == "inventory")
+    return {0.0, CheckAction::Warn};
+  if (check == "shadow_pressure")
+    return {1e-3, CheckAction::Warn};
+  throw std::invalid_argument("unknown ledger check '" + check + "'");
+}
+
+Ledger::Ledger(std::map<std::string, CheckSetting> settings) {
+  for (const auto& name : kChecks) {
+    const auto it = settings.find(name);
+    settings_[name] = it != settings.end() ? it->second : default_setting(name);
+  }
+  for (const auto& [name, s] : settings)
+    if (std::find(kChecks.begin(), kChecks.end(), name) == kChecks.end())
+      throw std::invalid_argument("unknown ledger check '" + name + "'");
+}
+
+Ledger Ledger::from_case(const Case& c) {
+  std::map<std::string, CheckSetting> settings;
+  for (const auto& name : kChecks) {
+    CheckSetting s = default_setting(name);
+    const std::string base = "ledger." + name + ".";
+    if (c.has(base + "tolerance"))
+      s.tolerance = c.get_f64(base + "tolerance");
+    if (c.has(base + "action")) {
+      const std::string a = c.get_string(base + "action");
+      if (a == "warn")
+        s.action = CheckAction::Warn;
+      else if (a == "fail")
+        s.action = CheckAction::Fail;
+      else if (a == "off")
+        s.action = CheckAction::Off;
+      else
+        throw std::invalid_argument(c.path().string() + ": key '" + base + "action': expected " +
+                                    "warn, fail or off, got '" + a + "'");
+    }
+    settings[name] = s;
+  }
+  Ledger l(std::move(settings));
+  for (const char* key : {"flow.thickness", "dem.thickness"})
+    if (c.has(key)) {
+      l.thickness_ = c.get_f64(key);
+      break;
+    }
+  return l;
+}
+
+CheckResult Ledger::judge(CheckResult r) const {
+  const CheckSetting& s = settings_.at(r.name);
+  if (s.action == CheckAction::Off) {
+    r.status = CheckStatus::Off;
+    return r;
+  }
+  if (r.status == CheckStatus::NotAvailable)
+    return r;
+  if (r.rel_error <= s.tolerance) // NaN fails this comparison, as it should
+    r.status = CheckStatus::Ok;
+  else
+    r.status = s.action == CheckAction::Fail ? CheckStatus::Fail : CheckStatus::Warn;
+  return r;
+}
+
+std::vector<CheckResult> Ledger::evaluate(const WindowState& w) const {
+  if (!w.mesh || !w.areas)
+    throw std::invalid_argument("ledger: window state without a mesh");
+  std::vector<CheckResult> out;
+  out.push_back(judge(check_solid_volume(w)));
+  out.push_back(judge(check_fluid_mass(w)));
+  out.push_back(judge(check_action_reaction(w, thickness_)));
+  out.push_back(judge(check_inventory(w)));
+  out.push_back(judge(check_shadow_pressure(w)));
+  return out;
+}
+
+std::string Ledger::summary(std::int64_t window, double time,
+                            const std::vector<CheckResult>& results) {
+  char head[64];
+  std::snprintf(head, sizeof head, "window %lld  t = %.6g s", static_cast<long long>(window), time);
+  std::string line = head;
+  for (const auto& r : results) {
+    if (r.status == CheckStatus::Off)
+      continue;
+    line += "  " + r.name + " ";
+    if (r.status == CheckStatus::NotAvailable) {
+      line += "n/a";
+      continue;
+    }
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.1e ", r.rel_error);
+    line += buf + to_string(r.status);
+  }
+  return line;
+}
+
+const CheckResult* Ledger::first_failure(const std::vector<CheckResult>& results) {
+  for (const auto& r : results)
+    if (r.status == CheckStatus::Fail)
+      return &r;
+  return nullptr;
+}
+
+} // namespace coupler::cosim

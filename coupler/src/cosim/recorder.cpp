@@ -1,0 +1,442 @@
+#include "coupler/cosim/recorder.hpp"
+
+#include <hdf5.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+namespace coupler::cosim {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr std::size_t kNameLength = 64; // fixed-length strings: SWMR cannot write VL data
+const double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+hid_t check(hid_t id, const std::string& what) {
+  if (id < 0)
+    throw std::runtime_error("HDF5: cannot " + what);
+  return id;
+}
+
+void check_status(herr_t s, const std::string& what) {
+  if (s < 0)
+    throw std::runtime_error("HDF5: cannot " + what);
+}
+
+/// A fixed-length, null-padded string type of `n` bytes.
+hid_t string_type(std::size_t n) {
+  hid_t t = H5Tcopy(H5T_C_S1);
+  H5Tset_size(t, n);
+  H5Tset_strpad(t, H5T_STR_NULLPAD);
+  H5Tset_cset(t, H5T_CSET_UTF8);
+  return t;
+}
+
+void write_string_attr(hid_t obj, const std::string& name, const std::string& value) {
+  const hid_t t = string_type(std::max<std::size_t>(value.size(), 1));
+  const hid_t s = H5Screate(H5S_SCALAR);
+  const hid_t a = check(H5Acreate2(obj, name.c_str(), t, s, H5P_DEFAULT, H5P_DEFAULT),
+                        "create attribute " + name);
+  std::string v = value.empty() ? std::string(1, '\0') : value;
+  H5Awrite(a, t, v.data());
+  H5Aclose(a);
+  H5Sclose(s);
+  H5Tclose(t);
+}
+
+template <class T> void write_scalar_attr(hid_t obj, const std::string& name, hid_t type, T v) {
+  const hid_t s = H5Screate(H5S_SCALAR);
+  const hid_t a =
+      check(H5Acreate2(obj, name.c_str(), type, s, H5P_DEFAULT, H5P_DEFAULT), "attribute " + name);
+  H5Awrite(a, type, &v);
+  H5Aclose(a);
+  H5Sclose(s);
+}
+
+/// A fixed-size dataset written once, before SWMR starts.
+void write_fixed(hid_t loc, const std::string& name, hid_t mem_type, hid_t file_type,
+                 std::vector<hsize_t> dims, const void* data) {
+  const hid_t s = H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr);
+  const hid_t d =
+      check(H5Dcreate2(loc, name.c_str(), file_type, s, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+            "create dataset " + name);
+  hsize_t n = 1;
+  for (auto x : dims)
+    n *= x;
+  if (n > 0)
+    check_status(H5Dwrite(d, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), "write " + name);
+  H5Dclose(d);
+  H5Sclose(s);
+}
+
+std::vector<char> pack_names(const std::vector<std::string>& names) {
+  std::vector<char> buf(std::max<std::size_t>(names.size(), 1) * kNameLength, '\0');
+  for (std::size_t i = 0; i < names.size(); ++i)
+    std::memcpy(&buf[i * kNameLength], names[i].data(), std::min(names[i].size(), kNameLength));
+  return buf;
+}
+
+/// A dataset of rows: first dimension unlimited (one row per window), `cols` values per row
+/// (0 = a 1-D dataset of scalars).
+class RowDataset {
+public:
+  RowDataset() = default;
+  RowDataset(hid_t loc, const std::string& name, hid_t type, hsize_t cols, const void* fill)
+      : name_(name), type_(type), cols_(cols) {
+    const int rank = cols > 0 ? 2 : 1;
+    hsize_t dims[2] = {0, cols}, maxdims[2] = {H5S_UNLIMITED, cols};
+    // One window per chunk (capped at ~1 MiB) keeps each append a single chunk write.
+    hsize_t chunk[2] = {1, std::max<hsize_t>(1, std::min<hsize_t>(cols, 131072))};
+    if (rank == 1)
+      chunk[0] = 1024;
+    const hid_t space = H5Screate_simple(rank, dims, maxdims);
+    const hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
+    H5Pset_chunk(dcpl, rank, chunk);
+    if (fill)
+      H5Pset_fill_value(dcpl, type, fill);
+    id_ = check(H5Dcreate2(loc, name.c_str(), type, space, H5P_DEFAULT, dcpl, H5P_DEFAULT),
+                "create dataset " + name);
+    H5Pclose(dcpl);
+    H5Sclose(space);
+  }
+  void append(hsize_t row, const void* data) {
+    const int rank = cols_ > 0 ? 2 : 1;
+    hsize_t dims[2] = {row + 1, cols_};
+    check_status(H5Dset_extent(id_, dims), "extend " + name_);
+    const hid_t fspace = H5Dget_space(id_);
+    hsize_t start[2] = {row, 0}, count[2] = {1, cols_};
+    H5Sselect_hyperslab(fspace, H5S_SELECT_SET, start, nullptr, count, nullptr);
+    hsize_t mdims[1] = {cols_ > 0 ? cols_ : 1};
+    const hid_t mspace = H5Screate_simple(1, mdims, nullptr);
+    if (cols_ > 0 || rank == 1)
+      check_status(H5Dwrite(id_, type_, mspace, fspace, H5P_DEFAULT, data), "write " + name_);
+    H5Sclose(mspace);
+    H5Sclose(fspace);
+  }
+  void close() {
+    if (id_ >= 0)
+      H5Dclose(id_);
+    id_ = -1;
+  }
+
+private:
+  std::string name_;
+  hid_t id_ = -1;
+  hid_t type_ = -1;
+  hsize_t cols_ = 0;
+};
+
+/// Named figures of one participant: a (K x kMaxFields) table and the names of its columns,
+/// which are learned from the messages and written into the preallocated names dataset.
+struct FieldTable {
+  hid_t names_id = -1;
+  RowDataset values;
+  std::vector<std::string> names;
+};
+
+} // namespace
+
+struct Recorder::Impl {
+  hid_t file = -1;
+  RowDataset index, time, porosity, pressure, flux, shadow_pressure, shadow_flux;
+  struct CheckSets {
+    RowDataset value, reference, rel_error, status, value_xy, reference_xy;
+  };
+  std::map<std::string, CheckSets> checks;
+  std::map<std::string, FieldTable> fields;
+  std::vector<std::string> warnings;
+};
+
+Recorder::Recorder(const fs::path& h5_file, const CouplingMesh& mesh, const RunInfo& info,
+                   const Ledger& ledger, bool shadow)
+    : h5_file_(h5_file), xdmf_file_(fs::path(h5_file).replace_extension(".xdmf")),
+      n_nodes_(mesh.n_nodes()), n_triangles_(mesh.n_triangles()), n_tags_(mesh.n_tags()),
+      shadow_(shadow), impl_(std::make_unique<Impl>()) {
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); // errors become exceptions with our own text
+  const hid_t fapl = H5Pcreate(H5P_FILE_ACCESS);
+  // SWMR needs the latest format; it is also what keeps a killed file readable.
+  H5Pset_libver_bounds(fapl, H5F_LIBVER_LATEST, H5F_LIBVER_LATEST);
+  impl_->file = H5Fcreate(h5_file.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
+  H5Pclose(fapl);
+  check(impl_->file, "create " + h5_file.string());
+  const hid_t f = impl_->file;
+
+  write_string_attr(f, "case_name", info.case_name);
+  write_string_attr(f, "case_file", info.case_file);
+  write_string_attr(f, "run_id", info.run_id);
+  write_scalar_attr(f, "windows", H5T_NATIVE_INT64, info.windows);
+  write_scalar_attr(f, "exchange_every", H5T_NATIVE_INT64, info.exchange_every);
+  write_scalar_attr(f, "protocol_version", H5T_NATIVE_INT64, std::int64_t{1});
+
+  // 1. The mesh, as the fluid participant published it.
+  const hid_t g_mesh = check(H5Gcreate2(f, "mesh", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "mesh");
+  const hsize_t nn = n_nodes_, nt = n_triangles_, ne = mesh.edge_tags.size(), ntag = n_tags_;
+  write_fixed(g_mesh, "xy", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, {nn, 2}, mesh.xy.data());
+  write_fixed(g_mesh, "triangles", H5T_NATIVE_INT32, H5T_STD_I32LE, {nt, 3}, mesh.triangles.data());
+  write_fixed(g_mesh, "boundary_edges", H5T_NATIVE_INT32, H5T_STD_I32LE, {ne, 2},
+              mesh.boundary_edges.data());
+  write_fixed(g_mesh, "edge_tags", H5T_NATIVE_INT32, H5T_STD_I32LE, {ne}, mesh.edge_tags.data());
+  const auto areas = mesh.triangle_areas();
+  write_fixed(g_mesh, "areas", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, {nt}, areas.data());
+  {
+    const hid_t st = string_type(kNameLength);
+    const auto buf = pack_names(mesh.tag_names);
+    write_fixed(g_mesh, "tag_names", st, st, {ntag}, buf.data());
+    char hex[17];
+    std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(mesh.hash()));
+    const hid_t ht = string_type(16);
+    const hid_t s = H5Screate(H5S_SCALAR);
+    const hid_t d = H5Dcreate2(g_mesh, "hash", ht, s, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    H5Dwrite(d, ht, H5S_ALL, H5S_ALL, H5P_DEFAULT, hex);
+    H5Dclose(d);
+    H5Sclose(s);
+    H5Tclose(ht);
+    H5Tclose(st);
+  }
+  H5Gclose(g_mesh);
+
+  // 2. Per-window fields.
+  const hid_t g_win =
+      check(H5Gcreate2(f, "windows", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "windows");
+  const std::int64_t minus_one = -1;
+  auto& m = *impl_;
+  m.index = RowDataset(g_win, "index", H5T_NATIVE_INT64, 0, &minus_one);
+  m.time = RowDataset(g_win, "time", H5T_NATIVE_DOUBLE, 0, &kNaN);
+  m.porosity = RowDataset(g_win, "porosity", H5T_NATIVE_DOUBLE, nt, &kNaN);
+  m.pressure = RowDataset(g_win, "pressure", H5T_NATIVE_DOUBLE, nn, &kNaN);
+  m.flux = RowDataset(g_win, "flux", H5T_NATIVE_DOUBLE, ntag, &kNaN);
+  if (shadow) {
+    m.shadow_pressure = RowDataset(g_win, "shadow_pressure", H5T_NATIVE_DOUBLE, nn, &kNaN);
+    m.shadow_flux = RowDataset(g_win, "shadow_flux", H5T_NATIVE_DOUBLE, ntag, &kNaN);
+  }
+  H5Gclose(g_win);
+
+  // 3. The ledger: one group per check.
+  const hid_t g_led =
+      check(H5Gcreate2(f, "ledger", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "ledger");
+  write_string_attr(g_led, "status_codes", "0 ok, 1 warn, 2 fail, -1 n/a, -2 off");
+  const int na = -1;
+  for (const auto& name : Ledger::check_names()) {
+    const hid_t g = H5Gcreate2(g_led, name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    write_scalar_attr(g, "tolerance", H5T_NATIVE_DOUBLE, ledger.setting(name).tolerance);
+    write_string_attr(g, "action", to_string(ledger.setting(name).action));
+    auto& c = m.checks[name];
+    c.value = RowDataset(g, "value", H5T_NATIVE_DOUBLE, 0, &kNaN);
+    c.reference = RowDataset(g, "reference", H5T_NATIVE_DOUBLE, 0, &kNaN);
+    c.rel_error = RowDataset(g, "rel_error", H5T_NATIVE_DOUBLE, 0, &kNaN);
+    c.status = RowDataset(g, "status", H5T_NATIVE_INT, 0, &na);
+    if (name == "action_reaction") {
+      c.value_xy = RowDataset(g, "value_xy", H5T_NATIVE_DOUBLE, 2, &kNaN);
+      c.reference_xy = RowDataset(g, "reference_xy", H5T_NATIVE_DOUBLE, 2, &kNaN);
+    }
+    H5Gclose(g);
+  }
+  H5Gclose(g_led);
+
+  // 4. Participants and the figures they send (ledger.*, stats.*).
+  const hid_t g_par =
+      check(H5Gcreate2(f, "participants", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "participants");
+  for (const auto& p : info.participants) {
+    const hid_t g = H5Gcreate2(g_par, p.name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    write_string_attr(g, "role", p.role);
+    write_string_attr(g, "program", p.program);
+    write_scalar_attr(g, "pid", H5T_NATIVE_INT64, p.pid);
+    write_string_attr(g, "capabilities", p.capabilities);
+    auto& t = m.fields[p.name];
+    const hid_t st = string_type(kNameLength);
+    const hsize_t dims[1] = {kMaxFields};
+    const hid_t s = H5Screate_simple(1, dims, nullptr);
+    t.names_id = check(H5Dcreate2(g, "field_names", st, s, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                       "create field_names");
+    H5Sclose(s);
+    H5Tclose(st);
+    t.values = RowDataset(g, "fields", H5T_NATIVE_DOUBLE, kMaxFields, &kNaN);
+    H5Gclose(g);
+  }
+  H5Gclose(g_par);
+
+  check_status(H5Fstart_swmr_write(f), "start SWMR writing on " + h5_file.string());
+  check_status(H5Fflush(f, H5F_SCOPE_GLOBAL), "flush " + h5_file.string());
+  write_xdmf();
+}
+
+Recorder::~Recorder() {
+  try {
+    close();
+  } catch (...) {
+  }
+}
+
+void Recorder::close() {
+  if (!impl_ || impl_->file < 0)
+    return;
+  auto& m = *impl_;
+  for (auto* d :
+       {&m.index, &m.time, &m.porosity, &m.pressure, &m.flux, &m.shadow_pressure, &m.shadow_flux})
+    d->close();
+  for (auto& [n, c] : m.checks)
+    for (auto* d : {&c.value, &c.reference, &c.rel_error, &c.status, &c.value_xy, &c.reference_xy})
+      d->close();
+  for (auto& [n, t] : m.fields) {
+    t.values.close();
+    if (t.names_id >= 0)
+      H5Dclose(t.names_id);
+    t.names_id = -1;
+  }
+  const hid_t f = m.file;
+  m.file = -1;
+  H5Fflush(f, H5F_SCOPE_GLOBAL);
+  check_status(H5Fclose(f), "close " + h5_file_.string());
+}
+
+std::vector<std::string> Recorder::take_warnings() {
+  std::vector<std::string> w;
+  w.swap(impl_->warnings);
+  return w;
+}
+
+void Recorder::record(const WindowRecord& w) {
+  auto& m = *impl_;
+  if (m.file < 0)
+    throw std::logic_error("Recorder::record after close");
+  if (!w.porosity)
+    throw std::invalid_argument("Recorder::record without porosity");
+  const hsize_t row = times_.size();
+  const auto nan_row = [](std::size_t n) { return std::vector<double>(n, kNaN); };
+
+  m.time.append(row, &w.time);
+  m.porosity.append(row, w.porosity->porosity.data());
+  const auto blank_p = nan_row(n_nodes_), blank_q = nan_row(n_tags_);
+  m.pressure.append(row, w.pressure ? w.pressure->pressure.data() : blank_p.data());
+  m.flux.append(row, w.pressure ? w.pressure->flux.data() : blank_q.data());
+  if (shadow_) {
+    m.shadow_pressure.append(row, w.shadow ? w.shadow->pressure.data() : blank_p.data());
+    m.shadow_flux.append(row, w.shadow ? w.shadow->flux.data() : blank_q.data());
+  }
+  if (w.checks)
+    for (const auto& r : *w.checks) {
+      auto it = m.checks.find(r.name);
+      if (it == m.checks.end())
+        continue;
+      auto& c = it->second;
+      const int code = status_code(r.status);
+      c.value.append(row, &r.value);
+      c.reference.append(row, &r.reference);
+      c.rel_error.append(row, &r.rel_error);
+      c.status.append(row, &code);
+      if (r.name == "action_reaction") {
+        const bool have = r.status != CheckStatus::NotAvailable && r.status != CheckStatus::Off;
+        const std::array<double, 2> none{kNaN, kNaN};
+        c.value_xy.append(row, have ? r.value_xy.data() : none.data());
+        c.reference_xy.append(row, have ? r.reference_xy.data() : none.data());
+      }
+    }
+  for (auto& [participant, table] : m.fields) {
+    std::vector<double> values(kMaxFields, kNaN);
+    const auto it = w.fields.find(participant);
+    if (it != w.fields.end()) {
+      bool new_names = false;
+      for (const auto& [key, v] : it->second) {
+        auto pos = std::find(table.names.begin(), table.names.end(), key);
+        if (pos == table.names.end()) {
+          if (table.names.size() == kMaxFields) {
+            m.warnings.push_back("coupling.h5: participant '" + participant + "' sent more than " +
+                                 std::to_string(kMaxFields) + " figures; '" + key +
+                                 "' is not recorded");
+            continue;
+          }
+          table.names.push_back(key);
+          pos = table.names.end() - 1;
+          new_names = true;
+        }
+        values[static_cast<std::size_t>(pos - table.names.begin())] = v;
+      }
+      if (new_names) {
+        const hid_t st = string_type(kNameLength);
+        auto buf = pack_names(table.names);
+        buf.resize(kMaxFields * kNameLength, '\0');
+        check_status(H5Dwrite(table.names_id, st, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()),
+                     "write field_names");
+        H5Tclose(st);
+      }
+    }
+    table.values.append(row, values.data());
+  }
+  // The index goes last: its length is the number of completed windows, even after a kill.
+  m.index.append(row, &w.window);
+  check_status(H5Fflush(m.file, H5F_SCOPE_GLOBAL), "flush " + h5_file_.string());
+  times_.push_back(w.time);
+  has_pressure_.push_back(w.pressure != nullptr);
+  write_xdmf();
+}
+
+void Recorder::write_xdmf() const {
+  const std::string h5 = h5_file_.filename().string();
+  const std::size_t rows = times_.size();
+  std::ostringstream x;
+  x.precision(17);
+  x << "<?xml version=\"1.0\" ?>\n"
+    << "<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n"
+    << "<Xdmf Version=\"3.0\">\n  <Domain>\n"
+    << "    <Grid Name=\"coupling\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
+  const auto slab = [&](const std::string& dataset, std::size_t row, std::size_t cols) {
+    std::ostringstream s;
+    s << "        <DataItem ItemType=\"HyperSlab\" Dimensions=\"" << cols
+      << "\" Type=\"HyperSlab\">\n"
+      << "          <DataItem Dimensions=\"3 2\" Format=\"XML\">" << row << " 0 1 1 1 " << cols
+      << "</DataItem>\n"
+      << "          <DataItem Dimensions=\"" << rows << " " << cols
+      << "\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">" << h5 << ":" << dataset
+      << "</DataItem>\n"
+      << "        </DataItem>\n";
+    return s.str();
+  };
+  for (std::size_t r = 0; r < rows; ++r) {
+    x << "      <Grid Name=\"window_" << r << "\" GridType=\"Uniform\">\n"
+      << "        <Time Value=\"" << times_[r] << "\"/>\n"
+      << "        <Topology TopologyType=\"Triangle\" NumberOfElements=\"" << n_triangles_
+      << "\">\n"
+      << "          <DataItem Dimensions=\"" << n_triangles_
+      << " 3\" NumberType=\"Int\" Precision=\"4\" Format=\"HDF\">" << h5
+      << ":/mesh/triangles</DataItem>\n"
+      << "        </Topology>\n"
+      << "        <Geometry GeometryType=\"XY\">\n"
+      << "          <DataItem Dimensions=\"" << n_nodes_
+      << " 2\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">" << h5
+      << ":/mesh/xy</DataItem>\n"
+      << "        </Geometry>\n"
+      << "        <Attribute Name=\"porosity\" AttributeType=\"Scalar\" Center=\"Cell\">\n"
+      << slab("/windows/porosity", r, n_triangles_) << "        </Attribute>\n";
+    if (has_pressure_[r]) {
+      x << "        <Attribute Name=\"pressure\" AttributeType=\"Scalar\" Center=\"Node\">\n"
+        << slab("/windows/pressure", r, n_nodes_) << "        </Attribute>\n";
+      if (shadow_)
+        x << "        <Attribute Name=\"shadow_pressure\" AttributeType=\"Scalar\" "
+             "Center=\"Node\">\n"
+          << slab("/windows/shadow_pressure", r, n_nodes_) << "        </Attribute>\n";
+    }
+    x << "      </Grid>\n";
+  }
+  x << "    </Grid>\n  </Domain>\n</Xdmf>\n";
+
+  // Readers see the old file or the new one, never half of one.
+  const fs::path tmp = fs::path(xdmf_file_).concat(".tmp");
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    out << x.str();
+    out.flush();
+    if (!out)
+      throw std::runtime_error("cannot write " + tmp.string());
+  }
+  fs::rename(tmp, xdmf_file_);
+}
+
+} // namespace coupler::cosim
