@@ -107,17 +107,19 @@ class DarcyProblem:
         self._make_dirichlet()
 
     def _make_dirichlet(self):
-        """Constrained nodes are chosen on rank 0 from the original boundary edges, so the rule
-        (a node on two Dirichlet tags takes the later tag's pressure) does not depend on the
-        partition; each rank then constrains the local dofs of those nodes."""
+        """Constrained nodes are chosen on rank 0 from the original boundary edges, with the C++
+        rule (flow::DarcySystem): a node on two Dirichlet tags belongs to the first one listed,
+        takes its pressure and reports its reaction to it. Each rank then constrains the local
+        dofs of those nodes, so the choice does not depend on the partition."""
         s = self.settings
         if self.rank == 0:
             cm = self.coupling_mesh
             node_value = np.full(cm.n_nodes, np.nan)
             node_tag = np.full(cm.n_nodes, -1, dtype=np.int32)
-            for name, value in s.dirichlet.items():
+            for name, value in s.dirichlet.items():  # dicts keep the case's order
                 t = cm.tag_index(name)
                 nodes = cm.tag_nodes(t)
+                nodes = nodes[node_tag[nodes] < 0]
                 node_value[nodes] = float(value)
                 node_tag[nodes] = t
             payload = (node_value, node_tag)
