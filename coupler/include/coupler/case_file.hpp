@@ -20,9 +20,12 @@ class table;
 
 namespace coupler {
 
-/// An invalid case. what() is "FILE:LINE: key 'KEY': MESSAGE"; the parts are kept apart for
-/// tests. code is one of: syntax, unknown_key, wrong_type, out_of_range, bad_choice,
-/// missing_key, bad_schema_version, inconsistent.
+/// An invalid case. what() is "FILE:LINE: key 'KEY': MESSAGE" (without the key part for a
+/// syntax error); the parts are kept apart for tests. code is one of: syntax, unknown_key,
+/// wrong_type, out_of_range, bad_choice, missing_key, bad_schema_version, inconsistent, and
+/// invalid_schema for a broken schema file (then file is the schema file and line is 0).
+/// The getters of Case throw it too (missing_key, wrong_type) when a solver asks for a key that
+/// is not set or has another type; then line is 0.
 class CaseError : public std::runtime_error {
 public:
   CaseError(std::string file, int line, std::string key, std::string code, std::string message);
@@ -37,7 +40,10 @@ private:
   int line_;
 };
 
-/// A validated case with defaults filled in. Keys are dotted paths ("coupling.exchange_every").
+/// A validated case with defaults filled in. Keys are dotted paths ("coupling.exchange_every");
+/// an element of an array of tables is named with its index ("dem.groups[1].force").
+/// The schema comes from SANDCOSIM_SCHEMA_DIR in the environment, else the source tree's
+/// coupler/schema.
 class Case {
 public:
   /// Reads, validates against the schema, fills defaults. Throws CaseError.
@@ -59,6 +65,9 @@ public:
   std::vector<std::string> get_string_array(std::string_view key) const;
   /// The validated document, for sections a solver reads as a whole (arrays of tables).
   const toml::table& table() const;
+  /// The filled-in case as canonical JSON (sorted keys, no spaces, floats as Python's repr);
+  /// the Python reader's to_json() gives the same text for the same file.
+  std::string to_json() const;
 
   Case(Case&&) noexcept;
   Case& operator=(Case&&) noexcept;
