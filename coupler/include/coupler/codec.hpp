@@ -23,6 +23,7 @@ std::vector<std::string> encode(const Message& m);
 Message decode(const std::vector<std::string>& frames, const Limits& limits = {});
 
 /// 64-bit FNV-1a, the hash the protocol uses for mesh agreement (same in the Python codec).
-std::uint64_t fnv1a64(const void* data, std::size_t n, std::uint64_t seed = 1469598103934665603ULL);
+std::uint64_t fnv1a64(const void* data, std::size_t n,
+                      std::uint64_t seed = 14695981039346656037ULL);
 
 } // namespace coupler

@@ -70,7 +70,7 @@ def is_key(k):
     return bool(_KEY.fullmatch(k))
 
 
-def fnv1a64(data, seed=1469598103934665603):
+def fnv1a64(data, seed=14695981039346656037):
     """64-bit FNV-1a over bytes (the mesh hash; same as coupler::fnv1a64)."""
     h = seed
     for b in bytes(data):
