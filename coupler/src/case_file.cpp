@@ -244,7 +244,7 @@ public:
       if (name.empty() || doc_.contains(name))
         continue;
       if (sec.required) {
-        err(1, name, "missing_key", "missing required section [" + name + "]");
+        err(1, name, "missing_key", "missing required section: expected a [" + name + "] table");
         continue;
       }
       toml::table& child = new_table(out, name);
@@ -419,8 +419,8 @@ void check_consistency(Validator& v, const toml::table& doc, const toml::table& 
   const std::int64_t port = (*c)["port"].value_or(std::int64_t{0});
   if (transport == "ipc" && port != 0)
     v.err(line_in_doc("coupling.port", 1), "coupling.port", "inconsistent",
-          "port " + std::to_string(port) +
-              " is only used with transport = \"tcp\", but transport is \"ipc\"");
+          "expected port = 0 with transport = \"ipc\" (a port is only used with \"tcp\"), got " +
+              std::to_string(port));
   const toml::node* hb = c->get("heartbeat_interval");
   const toml::node* pt = c->get("peer_timeout");
   if (hb && pt && hb->is_floating_point() && pt->is_floating_point()) {

@@ -750,7 +750,7 @@ class _Validator:
                 continue
             sec = self.schema.sections[name]
             if sec.required:
-                self.err(1, name, "missing_key", f"missing required section [{name}]")
+                self.err(1, name, "missing_key", f"missing required section: expected a [{name}] table")
                 continue
             out[name] = self.table(sec, [], {}, None, name, 1)
         return out
@@ -859,7 +859,8 @@ def _check_consistency(v: _Validator, filled: dict):
         return
     if c.get("transport") == "ipc" and c.get("port", 0) != 0:
         v.err(v.line_of(("coupling", "port"), 1), "coupling.port", "inconsistent",
-              f"port {c['port']} is only used with transport = \"tcp\", but transport is \"ipc\"")
+              f"expected port = 0 with transport = \"ipc\" (a port is only used with \"tcp\"), "
+              f"got {c['port']}")
     hb, pt = c.get("heartbeat_interval"), c.get("peer_timeout")
     if hb is not None and pt is not None and not pt > hb:
         line = v.lines.get(("coupling", "peer_timeout"))

@@ -1,0 +1,75 @@
+"""The C++ and the Python case readers agree, file by file, on the whole corpus: the same
+filled-in values (byte-identical canonical JSON) for good cases; the same code, key, line and
+message for bad ones (syntax errors: the same line; the two TOML parsers word them differently).
+
+usage: cross_check.py PATH/TO/case_dump
+"""
+
+import json
+import os
+import subprocess
+import sys
+import unittest
+
+from corpus_common import CORPORA, cases
+
+from sandcosim.case_file import CaseError, load_case, to_json
+
+CASE_DUMP = None
+
+
+def run_cpp(path, schema):
+    env = dict(os.environ, SANDCOSIM_SCHEMA_DIR=str(schema))
+    r = subprocess.run([CASE_DUMP, str(path)], capture_output=True, text=True, env=env,
+                       timeout=30)
+    if r.returncode not in (0, 2):
+        raise AssertionError(f"case_dump {path}: exit {r.returncode}: {r.stderr}")
+    return r.returncode, r.stdout.strip()
+
+
+class CrossCheck(unittest.TestCase):
+    def test_good_cases_fill_identically(self):
+        n = 0
+        for folder, schema, bad in CORPORA:
+            if bad:
+                continue
+            for path in cases(folder):
+                with self.subTest(case=str(path)):
+                    rc, out = run_cpp(path, schema)
+                    self.assertEqual(rc, 0, out)
+                    py = to_json(load_case(path, schema_dir=schema))
+                    self.assertEqual(out, py)
+                    # And it is real JSON.
+                    self.assertEqual(json.loads(out), json.loads(py))
+                    n += 1
+        self.assertGreaterEqual(n, 4)
+
+    def test_bad_cases_fail_identically(self):
+        n = 0
+        for folder, schema, bad in CORPORA:
+            if not bad:
+                continue
+            for path in cases(folder):
+                with self.subTest(case=str(path)):
+                    rc, out = run_cpp(path, schema)
+                    self.assertEqual(rc, 2, out)
+                    cpp = json.loads(out)
+                    with self.assertRaises(CaseError) as cm:
+                        load_case(path, schema_dir=schema)
+                    e = cm.exception
+                    self.assertEqual((cpp["code"], cpp["key"], cpp["line"], cpp["file"]),
+                                     (e.code, e.key, e.line, e.file))
+                    if e.code != "syntax":
+                        self.assertEqual(cpp["message"], e.message)
+                        self.assertEqual(cpp["what"], str(e))
+                    n += 1
+        self.assertGreaterEqual(n, 25)
+
+
+if __name__ == "__main__":
+    if len(sys.argv) < 2 or not os.access(sys.argv[1], os.X_OK):
+        print("usage: cross_check.py PATH/TO/case_dump (built by the case_dump target)",
+              file=sys.stderr)
+        sys.exit(1)
+    CASE_DUMP = sys.argv.pop(1)
+    unittest.main()
