@@ -1,0 +1,209 @@
+// The ledger checks against hand-computable answers: a linear pressure field has an exact
+// per-triangle gradient, so the fluid force on the solid is known in closed form.
+#include "coupler/cosim/ledger.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+using namespace coupler;
+using namespace coupler::cosim;
+
+namespace {
+
+// A 2 x 1 m rectangle split into 4 triangles (CCW) around a centre node, plus a skewed node
+// so the triangles are not all alike.
+CouplingMesh rectangle() {
+  CouplingMesh m;
+  m.xy = {0, 0, 2, 0, 2, 1, 0, 1, 0.7, 0.4};
+  m.triangles = {0, 1, 4, 1, 2, 4, 2, 3, 4, 3, 0, 4};
+  m.boundary_edges = {0, 1, 1, 2, 2, 3, 3, 0};
+  m.edge_tags = {0, 1, 0, 1};
+  m.tag_names = {"outer", "well"};
+  return m;
+}
+
+std::vector<double> linear_pressure(const CouplingMesh& m, double a, double b, double c) {
+  std::vector<double> p(m.n_nodes());
+  for (std::size_t i = 0; i < p.size(); ++i)
+    p[i] = a * m.xy[2 * i] + b * m.xy[2 * i + 1] + c;
+  return p;
+}
+
+struct Fixture {
+  CouplingMesh mesh = rectangle();
+  std::vector<double> areas = mesh.triangle_areas();
+  PorosityData porosity{{0.3, 0.5, 0.2, 0.9}, {}};
+  PressureData pressure;
+  WindowState state() {
+    WindowState w;
+    w.window = 1;
+    w.mesh = &mesh;
+    w.areas = &areas;
+    w.porosity = &porosity;
+    w.pressure = &pressure;
+    return w;
+  }
+  const CheckResult& find(const std::vector<CheckResult>& r, const std::string& name) {
+    for (const auto& x : r)
+      if (x.name == name)
+        return x;
+    throw std::runtime_error("no check " + name);
+  }
+};
+
+} // namespace
+
+TEST(CosimLedger, GradientOfLinearPressureIsExact) {
+  const CouplingMesh m = rectangle();
+  const auto g = pressure_gradients(m, linear_pressure(m, 3.0, -7.0, 11.0));
+  ASSERT_EQ(g.size(), 4u);
+  for (const auto& ge : g) {
+    // A linear field is reproduced by P1 exactly: only round-off of a 2x2 solve remains.
+    EXPECT_NEAR(ge[0], 3.0, 1e-13);
+    EXPECT_NEAR(ge[1], -7.0, 1e-13);
+  }
+}
+
+TEST(CosimLedger, FluidForceIsMinusThicknessTimesSolidAreaTimesGradient) {
+  Fixture f;
+  const double t = 0.25;
+  const auto p = linear_pressure(f.mesh, 100.0, 40.0, 5.0);
+  const auto force = fluid_force_on_solid(f.mesh, f.areas, f.porosity.porosity, p, t);
+  const double s = solid_area(f.areas, f.porosity.porosity);
+  EXPECT_NEAR(force[0], -t * s * 100.0, 1e-11);
+  EXPECT_NEAR(force[1], -t * s * 40.0, 1e-11);
+}
+
+TEST(CosimLedger, SolidAreaIsSumOfOneMinusPorosityTimesArea) {
+  Fixture f;
+  double total = 0;
+  for (double a : f.areas)
+    total += a;
+  EXPECT_NEAR(total, 2.0, 1e-15); // the triangles tile the 2 x 1 rectangle
+  EXPECT_NEAR(solid_area(f.areas, {0, 0, 0, 0}), 2.0, 1e-15);
+  EXPECT_EQ(solid_area(f.areas, {1, 1, 1, 1}), 0.0);
+}
+
+TEST(CosimLedger, SolidVolumePassesWithTheDemsOwnFigureAndFailsWithAWrongOne) {
+  Fixture f;
+  Ledger ledger({{"solid_volume", {1e-12, CheckAction::Fail}}});
+  f.porosity.ledger["solid_area"] = solid_area(f.areas, f.porosity.porosity);
+  auto r = f.find(ledger.evaluate(f.state()), "solid_volume");
+  EXPECT_EQ(r.status, CheckStatus::Ok);
+  EXPECT_LT(r.rel_error, 1e-15);
+
+  f.porosity.ledger["solid_area"] *= 1.01;
+  r = f.find(ledger.evaluate(f.state()), "solid_volume");
+  EXPECT_EQ(r.status, CheckStatus::Fail);
+  EXPECT_NEAR(r.rel_error, 0.01 / 1.01, 1e-12);
+  EXPECT_NE(Ledger::first_failure(ledger.evaluate(f.state())), nullptr);
+
+  Ledger warn({{"solid_volume", {1e-12, CheckAction::Warn}}});
+  EXPECT_EQ(f.find(warn.evaluate(f.state()), "solid_volume").status, CheckStatus::Warn);
+  EXPECT_EQ(Ledger::first_failure(warn.evaluate(f.state())), nullptr);
+  Ledger off({{"solid_volume", {1e-12, CheckAction::Off}}});
+  EXPECT_EQ(f.find(off.evaluate(f.state()), "solid_volume").status, CheckStatus::Off);
+}
+
+TEST(CosimLedger, MissingFiguresAreNotAvailableNeverPassed) {
+  Fixture f;
+  Ledger ledger(
+      {{"solid_volume", {1.0, CheckAction::Fail}}, {"inventory", {1.0, CheckAction::Fail}}});
+  const auto r = ledger.evaluate(f.state());
+  EXPECT_EQ(f.find(r, "solid_volume").status, CheckStatus::NotAvailable);
+  EXPECT_EQ(f.find(r, "inventory").status, CheckStatus::NotAvailable);
+  EXPECT_EQ(f.find(r, "action_reaction").status, CheckStatus::NotAvailable);
+  EXPECT_EQ(f.find(r, "shadow_pressure").status, CheckStatus::NotAvailable);
+  EXPECT_EQ(Ledger::first_failure(r), nullptr);
+}
+
+TEST(CosimLedger, FluidMassBalancesAndTransientStorageClosesIt) {
+  Fixture f;
+  Ledger ledger({{"fluid_mass", {1e-12, CheckAction::Fail}}});
+  f.pressure.flux = {-2.5e-3, 2.5e-3};
+  EXPECT_EQ(f.find(ledger.evaluate(f.state()), "fluid_mass").status, CheckStatus::Ok);
+
+  f.pressure.flux = {-2.0e-3, 1.5e-3}; // 0.5e-3 of 2e-3 inflow missing: 25 %
+  auto r = f.find(ledger.evaluate(f.state()), "fluid_mass");
+  EXPECT_EQ(r.status, CheckStatus::Fail);
+  EXPECT_NEAR(r.rel_error, 0.25, 1e-12);
+
+  f.pressure.stats["storage_change"] = 0.5e-3; // stored in the domain: balanced again
+  r = f.find(ledger.evaluate(f.state()), "fluid_mass");
+  EXPECT_EQ(r.status, CheckStatus::Ok);
+  EXPECT_LT(r.rel_error, 1e-12);
+}
+
+TEST(CosimLedger, InventoryCountsEveryParticle) {
+  Fixture f;
+  Ledger ledger({{"inventory", {0.0, CheckAction::Fail}}});
+  f.porosity.ledger = {{"n_initial", 100}, {"n_particles", 90}, {"n_removed", 7}, {"n_left", 3}};
+  EXPECT_EQ(f.find(ledger.evaluate(f.state()), "inventory").status, CheckStatus::Ok);
+  f.porosity.ledger["n_left"] = 2;
+  const auto r = f.find(ledger.evaluate(f.state()), "inventory");
+  EXPECT_EQ(r.status, CheckStatus::Fail);
+  EXPECT_DOUBLE_EQ(r.rel_error, 0.01);
+}
+
+TEST(CosimLedger, ActionReactionComparesWithThePreviousWindowsFields) {
+  Fixture f;
+  Ledger ledger({{"action_reaction", {1e-10, CheckAction::Fail}}});
+  ledger.set_thickness(0.1);
+  PorosityData prev{{0.4, 0.4, 0.6, 0.1}, {}};
+  PressureData prev_p;
+  prev_p.pressure = linear_pressure(f.mesh, -50.0, 20.0, 0.0);
+  const double s = solid_area(f.areas, prev.porosity);
+  f.porosity.ledger["fluid_force_x"] = -0.1 * s * -50.0;
+  f.porosity.ledger["fluid_force_y"] = -0.1 * s * 20.0;
+
+  auto w = f.state();
+  EXPECT_EQ(f.find(ledger.evaluate(w), "action_reaction").status, CheckStatus::NotAvailable)
+      << "window without a previous one";
+  w.previous_porosity = &prev;
+  w.previous_pressure = &prev_p;
+  auto r = f.find(ledger.evaluate(w), "action_reaction");
+  EXPECT_EQ(r.status, CheckStatus::Ok) << r.rel_error;
+  EXPECT_NEAR(r.reference_xy[0], 0.1 * s * 50.0, 1e-10);
+
+  // ledger.thickness from the DEM wins over the case's: twice the thickness, twice the force.
+  f.porosity.ledger["thickness"] = 0.2;
+  r = f.find(ledger.evaluate(w), "action_reaction");
+  EXPECT_EQ(r.status, CheckStatus::Fail);
+  EXPECT_NEAR(r.rel_error, 0.5, 1e-12);
+}
+
+TEST(CosimLedger, ShadowPressureIsMaxDifferenceOverPrimaryRange) {
+  Fixture f;
+  Ledger ledger({{"shadow_pressure", {1e-3, CheckAction::Warn}}});
+  f.pressure.pressure = {0, 100, 200, 300, 400};
+  PressureData sh;
+  sh.pressure = {0, 100, 200.2, 300, 400};
+  auto w = f.state();
+  w.shadow = &sh;
+  auto r = f.find(ledger.evaluate(w), "shadow_pressure");
+  EXPECT_NEAR(r.rel_error, 0.2 / 400.0, 1e-12);
+  EXPECT_EQ(r.status, CheckStatus::Ok);
+  sh.pressure[4] = 401;
+  r = f.find(ledger.evaluate(w), "shadow_pressure");
+  EXPECT_EQ(r.status, CheckStatus::Warn);
+}
+
+TEST(CosimLedger, SummaryLineNamesEachCheckAndLeavesOffChecksOut) {
+  Fixture f;
+  Ledger ledger({{"solid_volume", {1e-12, CheckAction::Fail}},
+                 {"shadow_pressure", {1e-3, CheckAction::Off}}});
+  f.porosity.ledger["solid_area"] = 1.0;
+  f.pressure.flux = {-1.0, 1.0};
+  const std::string line = Ledger::summary(4, 0.004, ledger.evaluate(f.state()));
+  EXPECT_NE(line.find("window 4  t = 0.004 s"), std::string::npos) << line;
+  EXPECT_NE(line.find("solid_volume"), std::string::npos) << line;
+  EXPECT_NE(line.find("FAIL"), std::string::npos) << line;
+  EXPECT_NE(line.find("fluid_mass 0.0e+00 ok"), std::string::npos) << line;
+  EXPECT_NE(line.find("inventory n/a"), std::string::npos) << line;
+  EXPECT_EQ(line.find("shadow_pressure"), std::string::npos) << line;
+}
+
+TEST(CosimLedger, UnknownCheckIsRejected) {
+  EXPECT_THROW(Ledger({{"solid_volumes", {1.0, CheckAction::Warn}}}), std::invalid_argument);
+}
