@@ -257,7 +257,8 @@ coupler::CouplingMesh make_ring_mesh(double well_radius, double outer_radius, in
     for (int j = 0; j < n_sectors; ++j) {
       const std::int32_t a = node(i, j), b = node(i, j + 1), c = node(i + 1, j + 1),
                          d = node(i + 1, j);
-      mesh.triangles.insert(mesh.triangles.end(), {a, b, c, a, c, d});
+      // (a, b) runs counter-clockwise along the inner ring, so (a, c, b) is CCW.
+      mesh.triangles.insert(mesh.triangles.end(), {a, c, b, a, d, c});
     }
   }
   mesh.tag_names = {"well", "outer"};

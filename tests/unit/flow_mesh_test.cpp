@@ -1,0 +1,138 @@
+// Meshes: generated perforation geometry (tags, orientation, grading, .msh round trip),
+// structured meshers, and every check_mesh() error with a message naming the problem.
+
+#include "flow/flow_config.hpp"
+#include "flow/mesh_builder.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+
+namespace {
+
+flow::MeshRequirements needs(std::vector<std::string> dirichlet) {
+  flow::MeshRequirements r;
+  r.dirichlet_tags = dirichlet;
+  r.required_tags = dirichlet;
+  r.source = "test mesh";
+  return r;
+}
+
+std::string error_of(const coupler::CouplingMesh& m, const flow::MeshRequirements& r) {
+  try {
+    flow::check_mesh(m, r);
+  } catch (const flow::MeshError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(FlowMesh, PerforationMeshHasTaggedBoundariesOnTheirCircles) {
+  flow::PerforationSpec s;
+  s.size_well = 0.002;
+  s.size_outer = 0.01;
+  const auto m = flow::generate_perforation_mesh(s);
+  ASSERT_NO_THROW(flow::check_mesh(m, needs({"outer", "well"})));
+  ASSERT_EQ(m.tag_names, (std::vector<std::string>{"outer", "well"}));
+  for (std::size_t k = 0; k < m.edge_tags.size(); ++k) {
+    const double r_expected = m.edge_tags[k] == 0 ? s.outer_radius : s.well_radius;
+    for (int j = 0; j < 2; ++j) {
+      const std::int32_t v = m.boundary_edges[2 * k + j];
+      // gmsh places boundary nodes on the exact circle up to its own round-off.
+      EXPECT_NEAR(std::hypot(m.xy[2 * v], m.xy[2 * v + 1]), r_expected, 1e-12);
+    }
+  }
+  for (double a : flow::signed_areas(m)) {
+    ASSERT_GT(a, 0.0); // counter-clockwise
+  }
+  // Area of the annulus up to the polygonal approximation of the circles (O(h^2)).
+  double area = 0.0;
+  for (double a : flow::signed_areas(m)) {
+    area += a;
+  }
+  const double exact = M_PI * (s.outer_radius * s.outer_radius - s.well_radius * s.well_radius);
+  EXPECT_NEAR(area / exact, 1.0, 5e-3);
+}
+
+TEST(FlowMesh, SquareOuterBoundaryAndMshRoundTrip) {
+  const auto dir = std::filesystem::temp_directory_path() / "flow_mesh_test";
+  flow::PerforationSpec s;
+  s.outer_shape = "square";
+  s.half_width = 0.05;
+  s.size_well = 0.002;
+  s.size_outer = 0.008;
+  const auto generated = flow::generate_perforation_mesh(s, dir / "mesh.msh");
+  const auto read = flow::read_msh(dir / "mesh.msh");
+  EXPECT_EQ(read.triangles, generated.triangles);
+  EXPECT_EQ(read.boundary_edges, generated.boundary_edges);
+  EXPECT_EQ(read.tag_names, generated.tag_names);
+  ASSERT_EQ(read.xy.size(), generated.xy.size());
+  for (std::size_t i = 0; i < read.xy.size(); ++i) {
+    // MSH 4.1 ASCII prints 16 significant digits: one unit in the last place may change.
+    EXPECT_NEAR(read.xy[i], generated.xy[i], 1e-16 + 1e-15 * std::abs(generated.xy[i]));
+  }
+  double max_abs = 0.0;
+  for (std::size_t i = 0; i < read.xy.size(); ++i) {
+    max_abs = std::max(max_abs, std::abs(read.xy[i]));
+  }
+  EXPECT_NEAR(max_abs, 0.05, 1e-15);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(FlowMesh, StructuredMeshersAreValid) {
+  EXPECT_NO_THROW(flow::check_mesh(flow::make_ring_mesh(0.01, 0.1, 4, 12), needs({"well"})));
+  const auto r = flow::make_rectangle_mesh(2.0, 1.0, 4, 3);
+  EXPECT_EQ(r.n_nodes(), 20u);
+  EXPECT_EQ(r.n_triangles(), 24u);
+  EXPECT_NO_THROW(flow::check_mesh(r, needs({"left", "top"})));
+}
+
+TEST(FlowMesh, InvertedTriangleIsNamed) {
+  auto m = flow::make_rectangle_mesh(1.0, 1.0, 3, 3);
+  std::swap(m.triangles[3 * 5 + 1], m.triangles[3 * 5 + 2]);
+  EXPECT_NE(error_of(m, needs({"left"})).find("triangle 5 is inverted"), std::string::npos);
+}
+
+TEST(FlowMesh, DegenerateTriangleIsNamed) {
+  auto m = flow::make_rectangle_mesh(1.0, 1.0, 3, 3);
+  // Collapse triangle 7 onto a line by repeating a node.
+  m.triangles[3 * 7 + 2] = m.triangles[3 * 7 + 1];
+  EXPECT_NE(error_of(m, needs({"left"})).find("triangle 7 is degenerate"), std::string::npos);
+}
+
+TEST(FlowMesh, MissingBoundaryNoDirichletAndTooManyNodes) {
+  const auto m = flow::make_ring_mesh(0.01, 0.1, 4, 12);
+  EXPECT_NE(error_of(m, needs({"perforation"})).find("'perforation'"), std::string::npos);
+  EXPECT_NE(error_of(m, needs({})).find("no boundary holds a pressure"), std::string::npos);
+  auto r = needs({"well"});
+  r.max_nodes = 10;
+  EXPECT_NE(error_of(m, r).find("exceed flow.max_nodes = 10"), std::string::npos);
+}
+
+TEST(FlowMesh, BadIndicesAndMissingFile) {
+  auto m = flow::make_rectangle_mesh(1.0, 1.0, 2, 2);
+  m.triangles[4] = 99;
+  EXPECT_NE(error_of(m, needs({"left"})).find("triangle 1 refers to node 99"), std::string::npos);
+  EXPECT_THROW(flow::read_msh("/nonexistent/mesh.msh"), flow::MeshError);
+}
+
+TEST(FlowMesh, CaseNamingAnAbsentBoundaryFailsInBuildMesh) {
+  flow::FlowConfig c = flow::parse_flow_config(R"(
+[flow.mesh]
+kind = "rings"
+n_rings = 3
+n_sectors = 8
+[flow.boundary.reservoir]
+pressure = 1.0
+)",
+                                               "case.toml", ".");
+  try {
+    flow::build_mesh(c, {});
+    FAIL() << "accepted a boundary the mesh lacks";
+  } catch (const flow::MeshError& e) {
+    EXPECT_NE(std::string(e.what()).find("'reservoir'"), std::string::npos) << e.what();
+  }
+}
+
+} // namespace
