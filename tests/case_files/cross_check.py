@@ -11,7 +11,7 @@ import subprocess
 import sys
 import unittest
 
-from corpus_common import CORPORA, cases
+from corpus_common import CORPORA, REAL_SCHEMA, SOURCE_DIR, cases
 
 from sandcosim.case_file import CaseError, load_case, to_json
 
@@ -64,6 +64,53 @@ class CrossCheck(unittest.TestCase):
                         self.assertEqual(cpp["what"], str(e))
                     n += 1
         self.assertGreaterEqual(n, 25)
+
+    def test_repository_cases_agree(self):
+        # The project's own cases (cases/**): whatever the readers say about them (a case may be
+        # mid-edit), they must say the same thing.
+        for path in sorted((SOURCE_DIR / "cases").glob("**/*.toml")):
+            with self.subTest(case=str(path)):
+                rc, out = run_cpp(path, REAL_SCHEMA)
+                try:
+                    py = to_json(load_case(path, schema_dir=REAL_SCHEMA))
+                except CaseError as e:
+                    self.assertEqual(rc, 2, f"C++ accepted what Python refused: {e}")
+                    cpp = json.loads(out)
+                    self.assertEqual((cpp["code"], cpp["key"], cpp["line"]),
+                                     (e.code, e.key, e.line))
+                    if e.code != "syntax":
+                        self.assertEqual(cpp["what"], str(e))
+                    continue
+                self.assertEqual(rc, 0, f"Python accepted what C++ refused: {out}")
+                self.assertEqual(out, py)
+
+    def test_repository_cases_with_a_case_table_fill_identically(self):
+        # The solver sections ([dem], [flow]) of the project's cases, filled by both readers:
+        # cases written before [case] existed get one appended, so their solver sections are
+        # compared too.
+        import tempfile
+        from pathlib import Path
+
+        for path in sorted((SOURCE_DIR / "cases").glob("**/*.toml")):
+            text = path.read_text(encoding="utf-8")
+            try:
+                tomllib_doc = __import__("tomllib").loads(text)
+            except Exception:
+                continue
+            if "case" not in tomllib_doc:
+                text += '\n[case]\nname = "cross_check"\n'
+            with self.subTest(case=str(path)), tempfile.TemporaryDirectory() as d:
+                tmp = Path(d) / path.name
+                tmp.write_text(text, encoding="utf-8")
+                rc, out = run_cpp(tmp, REAL_SCHEMA)
+                try:
+                    py = to_json(load_case(tmp, schema_dir=REAL_SCHEMA))
+                except CaseError as e:
+                    self.assertEqual(rc, 2, f"C++ accepted what Python refused: {e}")
+                    self.assertEqual(json.loads(out)["what"], str(e))
+                    continue
+                self.assertEqual(rc, 0, f"Python accepted what C++ refused: {out}")
+                self.assertEqual(out, py)
 
 
 if __name__ == "__main__":
