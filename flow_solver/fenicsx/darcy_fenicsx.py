@@ -12,9 +12,9 @@ Sample runs:
     flow_fenicsx --cosim ipc:///abs/out/cosim.ipc --name fluid --case /abs/case.toml --out /abs/out
 
 Modes:
- 1. --standalone CASE: solve once for a uniform porosity (flow.standalone.porosity, or
-    --uniform-porosity X) or a given field (--porosity FILE: .npy, .txt or .h5 dataset
-    "porosity", per triangle in mesh order), write DIR/flow_fenicsx.h5 (and, with --xdmf,
+ 1. --standalone CASE: solve once for the case's [flow.porosity] (uniform, layers or hdf5, as
+    flow_solver --standalone), or --uniform-porosity X, or a given field (--porosity FILE:
+    .npy, .txt or .h5 dataset "porosity", per triangle in mesh order), write DIR/flow_fenicsx.h5 (and, with --xdmf,
     DIR/flow_fenicsx_fields.xdmf for ParaView) and print a summary.
  2. --cosim ENDPOINT: the coupling dialog of coupler/PROTOCOL.md (HELLO, MESH, then a
     PRESSURE for each POROSITY, BYE). Rank 0 talks; the other ranks follow its broadcasts.
@@ -42,14 +42,14 @@ def parse_args(argv):
     p.add_argument("--case", help="the case file (participant mode)")
     p.add_argument("--name", default="fluid", help="participant name (participant mode)")
     p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--mesh", help=".msh file to use instead of the case's mesh")
-    p.add_argument("--solver", choices=("direct", "cg"), help="override flow.solver")
+    p.add_argument("--mesh", help=".msh file to use instead of the case's [flow.mesh]")
+    p.add_argument("--solver", choices=("direct", "cg", "cg_jacobi", "auto"),
+                   help="override flow.solver.type (cg = CG + BoomerAMG)")
     p.add_argument("--rtol", type=float, help="CG relative tolerance (overrides the case)")
     p.add_argument("--porosity", help="porosity per triangle: .npy, .txt or .h5 (standalone)")
     p.add_argument("--uniform-porosity", type=float, help="uniform porosity (standalone)")
     p.add_argument("--xdmf", action="store_true", 
                    help="also write DIR/flow_fenicsx_fields.xdmf (+ .h5)")
-    p.add_argument("--write-mesh", metavar="FILE", help="write the mesh used to FILE (.msh)")
     args = p.parse_args(argv)
     if args.cosim and not args.case:
         p.error("--cosim needs --case")
@@ -58,17 +58,6 @@ def parse_args(argv):
 
 class InputError(Exception):
     pass
-
-
-def load_mesh(flow_case, mesh_override, write_mesh):
-    """Rank 0 only: the coupling mesh, read from a .msh file or generated like the C++ solver."""
-    from coupling_mesh import read_msh
-    from perforation_mesh import generate_perforation_mesh
-
-    path = mesh_override or flow_case.mesh_file
-    if path:
-        return read_msh(os.path.abspath(path)), os.path.abspath(path)
-    return generate_perforation_mesh(flow_case.perforation, write_mesh), "generated perforation"
 
 
 def read_porosity_file(path, n_triangles):
@@ -92,26 +81,33 @@ def read_porosity_file(path, n_triangles):
 
 
 def setup(comm, args, case_path):
-    """Reads the case and the mesh on rank 0, shares the settings, builds the problem."""
+    """Reads the case and builds the mesh on rank 0, shares the settings, builds the problem.
+    Returns (problem, FlowCase or None, mesh source or None); FlowCase only on rank 0."""
     from darcy_problem import DarcyProblem
-    from flow_case import read_flow_case
+    from flow_case import build_mesh, read_flow_case
 
     payload = None
+    mesh = flow_case = source = None
     if comm.rank == 0:
         try:
             flow_case = read_flow_case(case_path, args.solver)
             if args.rtol is not None:
                 flow_case.settings.solver.rtol = args.rtol
-            mesh, source = load_mesh(flow_case, args.mesh, args.write_mesh)
+            flow_case.settings.solver.auto_threshold = flow_case.auto_threshold
+            mesh, source = build_mesh(flow_case, args.out, args.mesh)
             payload = ("ok", flow_case.settings)
         except Exception as e:  # every rank must learn about it, or the others hang
-            payload = ("error", f"{type(e).__name__}: {e}" if not isinstance(
-                e, (ValueError, FileNotFoundError, InputError)) else str(e))
+            known = (ValueError, KeyError, FileNotFoundError, InputError)
+            try:
+                from sandcosim.case_file import CaseError
+                known = known + (CaseError,)
+            except ImportError:
+                pass
+            payload = ("error", str(e) if isinstance(e, known) else f"{type(e).__name__}: {e}")
     status, value = comm.bcast(payload, root=0)
     if status == "error":
         raise InputError(value)
-    settings = value
-    problem = DarcyProblem(comm, mesh if comm.rank == 0 else None, settings)
+    problem = DarcyProblem(comm, mesh, value)
     try:
         problem.make_grid()
         err = None
@@ -120,9 +116,7 @@ def setup(comm, args, case_path):
     errs = comm.allgather(err)
     if any(errs):
         raise InputError(next(e for e in errs if e))
-    if comm.rank == 0:
-        return problem, flow_case, source
-    return problem, None, None
+    return problem, flow_case, source
 
 
 def write_h5(path, problem, porosity, permeability, pressure, stats, source):
@@ -142,7 +136,7 @@ def write_h5(path, problem, porosity, permeability, pressure, stats, source):
         f.attrs["tag_names"] = ",".join(cm.tag_names)
         f.attrs["mesh_hash"] = cm.hash_hex()
         f.attrs["mesh_source"] = source
-        f.attrs["solver"] = problem.settings.solver.kind
+        f.attrs["solver"] = problem.solver_kind
         f.attrs["n_ranks"] = problem.comm.size
         for k, v in stats.items():
             f.attrs["stats." + k] = v
@@ -159,19 +153,18 @@ def write_xdmf(path, problem):
 def run_standalone(comm, args):
     problem, flow_case, source = setup(comm, args, args.standalone)
     phi = None
+    payload = None
     if comm.rank == 0:
         try:
             if args.porosity:
                 phi = read_porosity_file(args.porosity, problem.n_triangles)
+            elif args.uniform_porosity is not None:
+                phi = np.full(problem.n_triangles, float(args.uniform_porosity))
             else:
-                value = (args.uniform_porosity if args.uniform_porosity is not None
-                         else flow_case.porosity)
-                phi = np.full(problem.n_triangles, float(value))
-            payload = None
-        except InputError as e:
+                from flow_case import initial_porosity
+                phi = initial_porosity(flow_case, problem.coupling_mesh)
+        except (InputError, ValueError) as e:
             payload = str(e)
-    else:
-        payload = None
     payload = comm.bcast(payload, root=0)
     if payload:
         raise InputError(payload)
@@ -182,7 +175,7 @@ def run_standalone(comm, args):
         try:
             problem.settings.permeability(phi)
         except (PorosityError, ValueError) as e:
-            err = f"{args.porosity or 'uniform porosity'}: {e}"
+            err = f"{args.porosity or 'flow.porosity'}: {e}"
     err = comm.bcast(err, root=0)
     if err:
         raise InputError(err)
@@ -198,7 +191,7 @@ def run_standalone(comm, args):
         cm = problem.coupling_mesh
         print(f"flow_fenicsx: mesh {source}: {cm.n_nodes} nodes, {cm.n_triangles} triangles, "
               f"hash {cm.hash_hex()}, {comm.size} rank(s)")
-        print(f"  solver {problem.settings.solver.kind}: {int(stats['iterations'])} iterations,"
+        print(f"  solver {problem.solver_kind}: {int(stats['iterations'])} iterations,"
               f" relative residual {stats['residual']:.3e}, {stats['solve_seconds']:.3f} s")
         print(f"  pressure {pressure.min():.6g} .. {pressure.max():.6g} Pa")
         for name, q in zip(cm.tag_names, flux):

@@ -27,16 +27,21 @@ from coupling_mesh import CouplingMesh
 from permeability import PermeabilityLaw
 
 
+SOLVER_KINDS = ("direct", "cg", "cg_jacobi", "auto")
+
+
 @dataclasses.dataclass
 class SolverOptions:
-    kind: str = "direct"  # "direct" (LU, MUMPS) or "cg" (CG + hypre BoomerAMG)
-    rtol: float = 1.0e-12  # relative residual for "cg"
-    atol: float = 1.0e-50  # absolute residual for "cg"
-    max_iterations: int = 10000
+    # "direct": LU (MUMPS); "cg": CG + hypre BoomerAMG; "cg_jacobi": CG + Jacobi;
+    # "auto": direct below auto_threshold unknowns, cg above (as the C++ solver)
+    kind: str = "direct"
+    rtol: float = 1.0e-10  # CG: required ||b - A x|| / ||b|| over the free rows
+    max_iterations: int = 5000
+    auto_threshold: int = 50000
 
     def __post_init__(self):
-        if self.kind not in ("direct", "cg"):
-            raise ValueError(f"solver '{self.kind}' is not one of direct, cg")
+        if self.kind not in SOLVER_KINDS:
+            raise ValueError(f"solver '{self.kind}' is not one of {', '.join(SOLVER_KINDS)}")
 
 
 @dataclasses.dataclass
@@ -137,6 +142,10 @@ class DarcyProblem:
         self.p_bc.x.array[:] = 0.0
         self.p_bc.x.array[constrained] = local_values[constrained]
         self.bcs = [dolfinx.fem.dirichletbc(self.p_bc, constrained)]
+        self.n_free = self.n_nodes - int(np.count_nonzero(node_tag >= 0))
+        self.solver_kind = s.solver.kind
+        if self.solver_kind == "auto":
+            self.solver_kind = "direct" if self.n_free < s.solver.auto_threshold else "cg"
 
     # -- set_porosity -------------------------------------------------------------------------
     def set_porosity(self, porosity_original):
@@ -185,39 +194,58 @@ class DarcyProblem:
         opts = self.settings.solver
         ksp = PETSc.KSP().create(self.comm)
         ksp.setOperators(self._A)
-        if opts.kind == "direct":
+        pc = ksp.getPC()
+        if self.solver_kind == "direct":
             ksp.setType("preonly")
-            pc = ksp.getPC()
             pc.setType("lu")
             pc.setFactorSolverType("mumps")
         else:
             ksp.setType("cg")
-            pc = ksp.getPC()
-            pc.setType("hypre")
-            pc.setHYPREType("boomeramg")
-            ksp.setTolerances(rtol=opts.rtol, atol=opts.atol, max_it=opts.max_iterations)
+            if self.solver_kind == "cg":
+                pc.setType("hypre")
+                pc.setHYPREType("boomeramg")
+            else:
+                pc.setType("jacobi")
+            # The C++ criterion, ||b - A x|| <= rtol ||b_free||, as an absolute tolerance on
+            # the true residual (PETSc's CG would otherwise test the preconditioned one).
+            ksp.setNormType(PETSc.KSP.NormType.UNPRECONDITIONED)
             ksp.setInitialGuessNonzero(True)  # warm start from the previous window
         ksp.setFromOptions()
         return ksp
 
+    def _free_rhs_norm(self):
+        """||b|| over the free rows: the norm of the C++ reduced right-hand side."""
+        b = self.b.array_r.copy()
+        owned_tag = self.node_tag[self.dof_original[: self.n_owned_dofs]]
+        b[owned_tag >= 0] = 0.0
+        return np.sqrt(self.comm.allreduce(float(b @ b), op=MPI.SUM))
+
     def solve(self):
         t0 = time.perf_counter()
+        opts = self.settings.solver
         if self._ksp is None:
             self._ksp = self._make_ksp()
         else:
             self._ksp.setOperators(self._A)
+        bnorm = self._free_rhs_norm()
+        if self.solver_kind != "direct":
+            self._ksp.setTolerances(rtol=1.0e-300, atol=opts.rtol * bnorm,
+                                    max_it=opts.max_iterations)
+            # constrained entries of the start vector take their boundary values
+            dolfinx.fem.petsc.set_bc(self.p.vector, self.bcs)
         self._ksp.solve(self.b, self.p.vector)
         self.p.x.scatter_forward()
         reason = self._ksp.getConvergedReason()
-        if reason < 0:
-            raise RuntimeError(f"linear solver ({self.settings.solver.kind}) diverged, "
-                               f"PETSc reason {reason}")
         r = self.b.duplicate()
         self._A.mult(self.p.vector, r)
         r.axpy(-1.0, self.b)
-        bnorm = self.b.norm()
+        residual = r.norm() / bnorm if bnorm > 0 else r.norm()
+        if reason < 0:
+            raise RuntimeError(f"linear solver {self.solver_kind} did not converge (PETSc "
+                               f"reason {reason}, {self._ksp.getIterationNumber()} iterations, "
+                               f"relative residual {residual:.3e}, rtol {opts.rtol:.3e})")
         self.stats["iterations"] = float(self._ksp.getIterationNumber())
-        self.stats["residual"] = r.norm() / bnorm if bnorm > 0 else r.norm()
+        self.stats["residual"] = residual
         self.stats["solve_seconds"] = time.perf_counter() - t0
 
     # -- compute_fluxes -----------------------------------------------------------------------

@@ -1,6 +1,8 @@
-"""The [flow] section of a case, read for the FEniCSx model with the same keys and meanings as
-the C++ flow_solver (coupler/schema/flow.toml is the reference; sandcosim.case_file fills the
-defaults and rejects bad files with the same messages as the C++ reader).
+"""The [flow] section of a case (coupler/schema/flow.toml), read for the FEniCSx model with the
+keys, defaults and meanings of the C++ flow_solver (flow_solver/src/flow_config.cpp):
+the mesh (build_mesh), the standalone porosity (initial_porosity) and the solver settings.
+sandcosim.case_file validates the file and fills the defaults, so a case the C++ side rejects
+is rejected here with the same message.
 """
 
 from __future__ import annotations
@@ -8,27 +10,30 @@ from __future__ import annotations
 import dataclasses
 import os
 
+import numpy as np
+
+from coupling_mesh import CouplingMesh, read_msh
 from darcy_problem import FlowSettings, SolverOptions
+from perforation_mesh import PerforationSpec, generate_perforation_mesh
 from permeability import PermeabilityLaw
-from perforation_mesh import PerforationSpec
+from structured_mesh import make_rectangle_mesh, make_ring_mesh
 
 
 class FlowCaseError(ValueError):
-    """A case value this program cannot use: names the file, the key and the value."""
-
-    def __init__(self, file, key, value, why):
-        super().__init__(f"{file}: key '{key}' = {value!r}: {why}")
-        self.file, self.key, self.value = file, key, value
+    """A case value this program cannot use; the message names the file, the key and the
+    value."""
 
 
 @dataclasses.dataclass
 class FlowCase:
-    path: str  # the case file
+    path: str  # the case file, absolute
     settings: FlowSettings
-    mesh_file: str | None  # absolute .msh path, or None: generate the perforation mesh
-    perforation: PerforationSpec
-    porosity: float  # the uniform porosity of --standalone, dimensionless
-    raw: dict  # the whole validated case
+    section: dict  # the [flow] table with defaults
+    solver_type: str  # flow.solver.type as written: auto, direct, cg_amg, cg_jacobi
+    auto_threshold: int  # unknowns from which "auto" means cg_amg
+
+    def get(self, dotted, default=None):
+        return lookup(self.section, dotted, default)
 
 
 def load_case_dict(path: str) -> dict:
@@ -52,59 +57,156 @@ def lookup(d: dict, dotted: str, default=None):
 
 
 def read_flow_case(path: str, solver_override: str | None = None) -> FlowCase:
+    """solver_override: "direct" or "cg" (CG + BoomerAMG), from the command line."""
     path = os.path.abspath(path)
     case = load_case_dict(path)
-    case_dir = os.path.dirname(path)
+    flow = case.get("flow", {}) or {}
 
     def get(key, default=None):
-        return lookup(case, key, default)
+        return lookup(flow, key, default)
 
-    def number(key, default):
-        v = get(key, default)
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise FlowCaseError(path, key, v, "must be a number")
-        return float(v)
+    def fail(key, value, why):
+        raise FlowCaseError(f"{path}: key 'flow.{key}' = {value!r}: {why}")
 
-    perm = get("flow.permeability", {}) or {}
     try:
-        law = PermeabilityLaw(
-            law=str(perm.get("law", "kozeny_carman")),
-            coefficient=float(perm.get("coefficient", 1.0e-10)),
-            value=float(perm.get("value", 1.0e-12)),
-            floor=float(perm.get("floor", 1.0e-18)),
-            cap=float(perm.get("cap", 1.0e-6)))
+        law = PermeabilityLaw(law=str(get("permeability.law", "kozeny_carman")),
+                              coefficient=float(get("permeability.coefficient", 1.0e-10)),
+                              value=float(get("permeability.value", 1.0e-12)),
+                              floor=float(get("permeability.floor", 1.0e-18)),
+                              cap=float(get("permeability.cap", 1.0e-6)))
     except ValueError as e:
-        raise FlowCaseError(path, "flow.permeability", perm, str(e)) from None
+        fail("permeability", get("permeability", {}), str(e))
 
-    boundary = get("flow.boundary", {}) or {}
+    # std::map order in the C++ (FlowConfig::boundary_pressure): sorted by tag name. The order
+    # decides which tag a node shared by two Dirichlet boundaries belongs to.
+    boundary = get("boundary", {}) or {}
     dirichlet = {}
-    for tag, spec in boundary.items():  # the case's order decides shared corner nodes
-        if isinstance(spec, dict) and "pressure" in spec:
-            dirichlet[tag] = number(f"flow.boundary.{tag}.pressure", None)
+    for tag in sorted(boundary):
+        spec = boundary[tag]
+        if not isinstance(spec, dict) or "pressure" not in spec:
+            fail(f"boundary.{tag}.pressure", None, "missing: every named boundary holds a pressure")
+        dirichlet[tag] = float(spec["pressure"])
     if not dirichlet:
-        raise FlowCaseError(path, "flow.boundary", boundary,
-                            "no boundary holds a pressure (flow.boundary.<tag>.pressure)")
+        fail("boundary", boundary, "no boundary holds a pressure (flow.boundary.<tag>.pressure)")
 
-    kind = solver_override or str(get("flow.solver.type", "direct"))
-    if kind in ("ldlt", "cholmod", "lu", "mumps"):
-        kind = "direct"
-    if kind in ("pcg", "amg", "cg_amg"):
-        kind = "cg"
-    try:
-        solver = SolverOptions(kind=kind, rtol=number("flow.solver.rtol", 1.0e-12),
-                               max_iterations=int(number("flow.solver.max_iterations", 10000)))
-    except ValueError as e:
-        raise FlowCaseError(path, "flow.solver.type", kind, str(e)) from None
-
-    settings = FlowSettings(viscosity=number("flow.viscosity", 1.0e-3),
-                            thickness=number("flow.thickness", 1.0),
+    solver_type = str(get("solver.type", "auto"))
+    if solver_type not in ("auto", "direct", "cg_amg", "cg_jacobi"):
+        fail("solver.type", solver_type, "expected auto, direct, cg_amg or cg_jacobi")
+    kind = {"direct": "direct", "cg_amg": "cg", "cg_jacobi": "cg_jacobi"}.get(solver_type, "auto")
+    if solver_override:
+        kind = solver_override
+    solver = SolverOptions(kind=kind, rtol=float(get("solver.rtol", 1.0e-10)),
+                           max_iterations=int(get("solver.max_iterations", 5000)))
+    settings = FlowSettings(viscosity=float(get("viscosity", 1.0e-3)),
+                            thickness=float(get("thickness", 1.0)),
                             dirichlet=dirichlet, permeability=law, solver=solver)
-    mesh = get("flow.mesh", {}) or {}
-    mesh_file = mesh.get("file") or None
-    if mesh_file:
-        mesh_file = os.path.normpath(os.path.join(case_dir, mesh_file))
-    spec = PerforationSpec(**{f.name: type(getattr(PerforationSpec(), f.name))(mesh[f.name])
-                              for f in dataclasses.fields(PerforationSpec) if f.name in mesh})
-    porosity = number("flow.standalone.porosity", 0.3)
-    return FlowCase(path=path, settings=settings, mesh_file=mesh_file, perforation=spec,
-                    porosity=porosity, raw=case)
+    return FlowCase(path=path, settings=settings, section=flow, solver_type=solver_type,
+                    auto_threshold=int(get("solver.auto_threshold", 50000)))
+
+
+def perforation_spec(fc: FlowCase) -> PerforationSpec:
+    d = PerforationSpec()
+    return PerforationSpec(
+        outer_shape=str(fc.get("mesh.outer_shape", d.outer_shape)),
+        outer_radius=float(fc.get("mesh.outer_radius", d.outer_radius)),
+        half_width=float(fc.get("mesh.half_width", d.half_width)),
+        well_radius=float(fc.get("mesh.well_radius", d.well_radius)),
+        size_well=float(fc.get("mesh.size_well", d.size_well)),
+        size_outer=float(fc.get("mesh.size_outer", d.size_outer)),
+        algorithm=int(fc.get("mesh.algorithm", d.algorithm)))
+
+
+def build_mesh(fc: FlowCase, out_dir: str | None, mesh_override: str | None = None):
+    """Rank 0: (CouplingMesh, source text). As flow::build_mesh: a perforation mesh is generated,
+    written and read back, so it is node for node (and bit for bit) what the C++ solver
+    publishes. It goes to <out>/mesh_fenicsx.msh, not mesh.msh, so a C++ primary and this shadow
+    never race on one file."""
+    kind = str(fc.get("mesh.kind", "perforation"))
+    if mesh_override:
+        path = os.path.abspath(mesh_override)
+        mesh, source = read_msh(path), path
+    elif kind == "perforation":
+        if out_dir:
+            path = os.path.join(out_dir, "mesh_fenicsx.msh")
+            generate_perforation_mesh(perforation_spec(fc), path)
+            mesh, source = read_msh(path), path
+        else:
+            mesh, source = generate_perforation_mesh(perforation_spec(fc)), "perforation"
+    elif kind == "file":
+        rel = fc.get("mesh.file")
+        if not rel:
+            raise FlowCaseError(f"{fc.path}: key 'flow.mesh.file' is required with "
+                                "flow.mesh.kind = file")
+        path = os.path.normpath(os.path.join(os.path.dirname(fc.path), rel))
+        mesh, source = read_msh(path), path
+    elif kind == "rings":
+        mesh = make_ring_mesh(float(fc.get("mesh.well_radius", 0.01)),
+                              float(fc.get("mesh.outer_radius", 0.1)),
+                              int(fc.get("mesh.n_rings", 32)), int(fc.get("mesh.n_sectors", 64)))
+        source = "ring mesh"
+    elif kind == "rectangle":
+        mesh = make_rectangle_mesh(float(fc.get("mesh.width", 1.0)),
+                                   float(fc.get("mesh.height", 1.0)),
+                                   int(fc.get("mesh.nx", 32)), int(fc.get("mesh.ny", 32)))
+        source = "rectangle mesh"
+    else:
+        raise FlowCaseError(f"{fc.path}: key 'flow.mesh.kind' = '{kind}': expected "
+                            "perforation, file, rings or rectangle")
+    check_mesh(mesh, fc, source)
+    return mesh, source
+
+
+def check_mesh(mesh: CouplingMesh, fc: FlowCase, source: str):
+    max_nodes = int(fc.get("max_nodes", 2000000))
+    if mesh.n_nodes > max_nodes:
+        raise FlowCaseError(f"{source}: {mesh.n_nodes} nodes exceed flow.max_nodes = "
+                            f"{max_nodes} ({fc.path})")
+    for tag in fc.settings.dirichlet:
+        if tag not in mesh.tag_names:
+            raise FlowCaseError(f"{fc.path}: key 'flow.boundary.{tag}': the mesh ({source}) has "
+                                f"no boundary '{tag}' (it has: {', '.join(mesh.tag_names)})")
+    area = mesh.triangle_areas()
+    bad = area <= 1e-12 * area.mean()  # the C++ check_mesh threshold
+    if np.any(bad):
+        e = int(np.argmax(bad))
+        raise FlowCaseError(f"{source}: triangle {e} is inverted or degenerate (area {area[e]})")
+
+
+def initial_porosity(fc: FlowCase, mesh: CouplingMesh) -> np.ndarray:
+    """The standalone porosity of [flow.porosity], per triangle (as flow::initial_porosity)."""
+    source = str(fc.get("porosity.source", "uniform"))
+    n = mesh.n_triangles
+    if source == "uniform":
+        return np.full(n, float(fc.get("porosity.value", 0.3)))
+    if source == "layers":
+        bounds = np.asarray(fc.get("porosity.bounds", []), dtype=np.float64)
+        values = np.asarray(fc.get("porosity.values", []), dtype=np.float64)
+        if len(values) == 0 or len(bounds) != len(values) + 1:
+            raise FlowCaseError(f"{fc.path}: key 'flow.porosity.bounds': layers need n+1 bounds "
+                                f"for n values (got {len(bounds)} bounds, {len(values)} values)")
+        axis = 0 if fc.get("porosity.direction", "x") == "x" else 1
+        c = mesh.xy[:, axis][mesh.triangles]
+        x = (c[:, 0] / 3.0 + c[:, 1] / 3.0) + c[:, 2] / 3.0  # the C++ summation order
+        it = np.searchsorted(bounds, x, side="right")  # std::upper_bound
+        layer = np.minimum(np.where(it == 0, 0, it - 1), len(values) - 1)
+        return values[layer]
+    if source == "hdf5":
+        import h5py
+        rel = fc.get("porosity.file", "")
+        dataset = fc.get("porosity.dataset", "porosity")
+        path = os.path.normpath(os.path.join(os.path.dirname(fc.path), rel))
+        where = f"{fc.path}: flow.porosity.file = {rel}"
+        try:
+            f = h5py.File(path, "r")
+        except OSError:
+            raise FlowCaseError(f"{where}: cannot open the HDF5 file") from None
+        with f:
+            if dataset not in f:
+                raise FlowCaseError(f"{where}: no dataset '{dataset}' (flow.porosity.dataset)")
+            v = np.asarray(f[dataset][...], dtype=np.float64).ravel()
+        if v.size != n:
+            raise FlowCaseError(f"{where}: dataset '{dataset}' has {v.size} values, the mesh "
+                                f"has {n} triangles")
+        return v
+    raise FlowCaseError(f"{fc.path}: key 'flow.porosity.source' = '{source}': expected uniform, "
+                        "hdf5 or layers")

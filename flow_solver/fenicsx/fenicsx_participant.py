@@ -1,0 +1,158 @@
+"""The participant mode of darcy_fenicsx.py: the coupling dialog of coupler/PROTOCOL.md, spoken
+through the sandcosim Python package (coupler/python/sandcosim).
+
+    F: HELLO  ->  C: WELCOME
+    F: MESH (original .msh order, the same arrays and hash as the C++ flow_solver)
+    loop:  C: POROSITY(k)  ->  F: PRESSURE(k)      (or ERROR, and wait for the next message)
+    C: BYE  ->  F: BYE, write <out>/flow_fenicsx.h5, exit 0
+
+Rank 0 owns the Link; the other ranks wait for its commands. They poll (Iprobe + sleep) rather
+than block in a collective, because OpenMPI's blocking calls spin and would steal a core from
+the DEM while the fluid has nothing to do.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+import numpy as np
+
+CMD_TAG = 7301  # MPI tag of rank 0's commands to the other ranks
+POLL_SECONDS = 0.005
+
+
+class Commander:
+    """Rank 0 tells the other ranks what to do next: ("solve", None) or ("stop", status)."""
+
+    def __init__(self, comm):
+        self.comm = comm
+
+    def tell(self, command):
+        for r in range(1, self.comm.size):
+            self.comm.send(command, dest=r, tag=CMD_TAG)
+
+    def wait(self):
+        while not self.comm.Iprobe(source=0, tag=CMD_TAG):
+            time.sleep(POLL_SECONDS)
+        return self.comm.recv(source=0, tag=CMD_TAG)
+
+
+def stats_fields(problem, n_floored, n_capped):
+    s = problem.stats
+    inflow = float(np.sum(np.abs(problem.flux[problem.flux < 0.0])))
+    outflow = float(np.sum(problem.flux[problem.flux > 0.0]))
+    scale = max(inflow, outflow)
+    return {
+        "iterations": s["iterations"],
+        "residual": s["residual"],
+        "solve_seconds": s["solve_seconds"],
+        "refresh_seconds": s["assemble_seconds"],
+        "total_seconds": s["exchange_seconds"],
+        "mass_balance": abs(float(problem.flux.sum())) / scale if scale > 0 else 0.0,
+        "n_floored": float(n_floored),
+        "n_capped": float(n_capped),
+        "n_ranks": float(problem.comm.size),
+    }
+
+
+def run_participant(comm, args, setup):
+    """Returns the exit status (0 after an orderly BYE)."""
+    from darcy_fenicsx import write_h5
+
+    # 1. make_grid before connecting: a bad case or mesh is reported on stderr, exit 2.
+    problem, flow_case, source = setup(comm, args, args.case)
+    cmd = Commander(comm)
+    if comm.rank != 0:
+        return follow(comm, cmd, problem)
+
+    import sandcosim
+    from sandcosim.transport import Link, PeerError, TimeoutError
+    from permeability import PorosityError
+
+    cm = problem.coupling_mesh
+    update = str(flow_case.get("update", "every_window"))
+    tolerance = float(flow_case.get("update_tolerance", 1.0e-3))
+    law = problem.settings.permeability
+    status = 0
+    solved_porosity = None
+    last = None  # (pressure, flux, stats)
+    link = Link(args.cosim, args.name, "fluid")
+    try:
+        link.handshake({"steady": "1", "flux": "1", "mpi_ranks": str(comm.size)})
+        mesh = sandcosim.CouplingMesh(cm.xy, cm.triangles, cm.boundary_edges, cm.edge_tags,
+                                      cm.tag_names)
+        link.send(sandcosim.make_mesh_message(mesh, args.name))
+        while True:
+            m = link.receive()
+            if m.type == "BYE":
+                bye = sandcosim.Message("BYE", args.name)
+                bye.set("reason", "done")
+                link.send(bye)
+                break
+            if m.type != "POROSITY":
+                link.send_error("unexpected", f"{m.type} where POROSITY or BYE was expected")
+                continue
+            try:
+                phi, _ = sandcosim.read_porosity_message(m, cm.n_triangles)
+                law(phi)  # raises PorosityError naming the triangle, before any rank moves
+            except (sandcosim.ProtocolError, PorosityError) as e:
+                err = sandcosim.Message("ERROR", args.name, m.window, m.time)
+                err.set("code", getattr(e, "code", "out_of_range"))
+                err.set("text", str(getattr(e, "text", e)))
+                if isinstance(e, PorosityError):
+                    err.set("triangle", e.triangle)
+                link.send(err)
+                continue
+            # 2. policy, as the C++ solver: `once` keeps the first solution; `on_change`
+            #    re-solves only when some triangle's porosity moved more than the tolerance.
+            resolve = last is None or update == "every_window"
+            if last is not None and update == "on_change":
+                resolve = float(np.max(np.abs(phi - solved_porosity))) > tolerance
+            if resolve:
+                cmd.tell(("solve", None))
+                try:
+                    pressure, flux = problem.run(phi)
+                except RuntimeError as e:
+                    err = sandcosim.Message("ERROR", args.name, m.window, m.time)
+                    err.set("code", "solver_failed")
+                    err.set("text", str(e))
+                    link.send(err)
+                    continue
+                raw = law.raw(phi)
+                last = (pressure, flux.copy(),
+                        stats_fields(problem, np.count_nonzero(raw < law.floor),
+                                     np.count_nonzero(raw > law.cap)))
+                solved_porosity = phi.copy()
+                stats = last[2]
+            else:
+                stats = dict(last[2], iterations=0.0, solve_seconds=0.0, reused_solution=1.0)
+            link.send(sandcosim.make_pressure_message(last[0], last[1], stats, m.window, m.time,
+                                                       args.name))
+    except (TimeoutError, PeerError, sandcosim.ProtocolError) as e:
+        print(f"flow_fenicsx ({args.name}): {e}", flush=True)
+        status = 3
+    finally:
+        link.close()
+    cmd.tell(("stop", status))
+    if last is not None:
+        permeability = problem.permeability_original()
+        write_h5(os.path.join(args.out, "flow_fenicsx.h5"), problem, solved_porosity,
+                 permeability, last[0], last[2], source)
+    return status
+
+
+def follow(comm, cmd, problem):
+    """Ranks > 0: solve when rank 0 says so, until it says stop."""
+    solved = False
+    while True:
+        what, value = cmd.wait()
+        if what == "stop":
+            if solved:
+                problem.permeability_original()  # collective: rank 0 writes the output
+            return value
+        try:
+            problem.run(None)
+            solved = True
+        except RuntimeError:
+            pass  # rank 0 reports it to cosim

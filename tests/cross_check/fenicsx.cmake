@@ -1,0 +1,9 @@
+# tests/cross_check: the C++ flow_solver against the FEniCSx reference (flow_fenicsx), offline
+# (both --standalone on one case) and live (both as participants of one scripted cosim).
+# They report skipped (77) when dolfinx cannot be imported or a program is not built.
+foreach(script fenicsx_offline fenicsx_live)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cross_check/${script}.py)
+    sandcosim_add_python_test(${script} ${CMAKE_CURRENT_SOURCE_DIR}/cross_check/${script}.py
+                              cross_check 300)
+  endif()
+endforeach()
