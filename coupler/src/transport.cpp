@@ -402,7 +402,12 @@ const std::string& Link::name() const {
 }
 
 void Link::send(const Message& m) {
-  auto frames = encode(m);
+  send_frames(encode(m));
+}
+
+void Link::send_frames(const std::vector<std::string>& frames) {
+  if (frames.empty())
+    throw std::invalid_argument("Link::send_frames: a message has at least one frame");
   impl_->pipe.send(zmq::str_buffer("S"), zmq::send_flags::sndmore);
   for (std::size_t i = 0; i < frames.size(); ++i)
     impl_->pipe.send(zmq::buffer(frames[i]),

@@ -105,6 +105,8 @@ public:
   std::optional<Message> receive_for(std::chrono::milliseconds timeout);
   /// Sends ERROR(code, text) to cosim.
   void send_error(const std::string& code, const std::string& text);
+  /// Sends frames as they are, unchecked: for test doubles that must send garbage on purpose.
+  void send_frames(const std::vector<std::string>& frames);
   const std::string& name() const;
 
 private:

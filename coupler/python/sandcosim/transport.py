@@ -259,7 +259,11 @@ class Link:
         return _time.monotonic() - self._last_heard
 
     def send(self, m):
-        self._pipe.send_multipart([b"S"] + encode(m), copy=False)
+        self.send_frames(encode(m))
+
+    def send_frames(self, frames):
+        """Frames as they are, unchecked: for test doubles that send garbage on purpose."""
+        self._pipe.send_multipart([b"S"] + list(frames), copy=False)
 
     def send_error(self, code, text):
         self.send(_error_message(self.name, code, text))
