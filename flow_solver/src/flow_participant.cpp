@@ -83,7 +83,6 @@ int run_participant(const coupler::ParticipantArgs& args, const FlowConfig& conf
       err.window = m.window;
       err.set("code", e.code());
       err.set("text", std::string(e.what()));
-      err.set("window", m.window);
       link.send(err);
       continue;
     } catch (const PorosityError& e) {
@@ -91,7 +90,6 @@ int run_participant(const coupler::ParticipantArgs& args, const FlowConfig& conf
       err.window = m.window;
       err.set("code", std::string("out_of_range"));
       err.set("text", std::string(e.what()));
-      err.set("window", m.window);
       err.set("triangle", static_cast<std::int64_t>(e.triangle()));
       link.send(err);
       continue;
@@ -100,7 +98,6 @@ int run_participant(const coupler::ParticipantArgs& args, const FlowConfig& conf
       err.window = m.window;
       err.set("code", std::string("solver_failed"));
       err.set("text", std::string(e.what()));
-      err.set("window", m.window);
       link.send(err);
       continue;
     }

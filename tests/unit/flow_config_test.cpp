@@ -55,3 +55,19 @@ TEST(FlowConfig, ErrorsNameFileKeyAndValue) {
 }
 
 } // namespace
+
+#include "coupler/case_file.hpp"
+
+namespace {
+
+// The shared case reader validates the same files against coupler/schema/flow.toml.
+TEST(FlowConfig, CasesPassTheSchemaReader) {
+  for (const char* name : {"radial_well", "layered"}) {
+    const std::string file = std::string(SANDCOSIM_SOURCE_DIR) + "/cases/" + name + "/case.toml";
+    EXPECT_NO_THROW(coupler::Case::load(file)) << file;
+    const auto c = coupler::Case::load(file);
+    EXPECT_EQ(c.get_string("flow.solver.type"), flow::read_flow_config(file).solver.kind);
+  }
+}
+
+} // namespace
