@@ -86,18 +86,22 @@ void System::validate_input() const {
 
 void System::choose_time_step() {
   double m_min = std::numeric_limits<double>::infinity(), r_max = 0.0;
+  std::size_t n_free = 0;
   for (std::size_t i = 0; i < p_.size(); ++i) {
-    if (p_.inv_mass[i] > 0.0)
+    if (p_.inv_mass[i] > 0.0) {
       m_min = std::min(m_min, p_.mass[i]);
+      ++n_free;
+    }
     r_max = std::max(r_max, p_.radius[i]);
   }
   if (!std::isfinite(m_min)) { // nothing moves
     dt_crit_ = std::numeric_limits<double>::infinity();
   } else {
-    // The stiffest single contact between two of the lightest particles (a wall contact,
-    // m_eff = m, is softer). Normal mode: omega^2 = S / (m/2). Tangential mode with rotation:
-    // each disc adds 1/m + r^2/I = 3/m, so m_t = m/6.
-    const double m_n = 0.5 * m_min, m_t = m_min / 6.0;
+    // The stiffest single contact: between two of the lightest particles when two can move
+    // (m_eff = m/2), else against a wall or a fixed particle (m_eff = m). Tangential mode with
+    // rotation: each moving disc adds 1/m + r^2/I = 3/m, so m_t = m/6 (or m/3).
+    const bool pair = n_free >= 2;
+    const double m_n = pair ? 0.5 * m_min : m_min, m_t = m_min / (pair ? 6.0 : 3.0);
     double stiffness = law_.kn;
     if (law_.normal == NormalModel::Hertz) {
       const double e_star = law_.hertz_effective_modulus(), r_eff = 0.5 * r_max;

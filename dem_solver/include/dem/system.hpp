@@ -17,11 +17,13 @@
 namespace dem {
 
 struct Settings {
-  double thickness = 1.0;           ///< m, out-of-plane thickness t of every disc
-  double gravity_x = 0.0;           ///< m/s^2
-  double gravity_y = 0.0;           ///< m/s^2
-  double dt = 0.0;                  ///< s; 0 = safety * dt_crit
-  double safety = 0.2;              ///< dt = safety * dt_crit when dt is not given
+  double thickness = 1.0; ///< m, out-of-plane thickness t of every disc
+  double gravity_x = 0.0; ///< m/s^2
+  double gravity_y = 0.0; ///< m/s^2
+  double dt = 0.0;        ///< s; 0 = safety * dt_crit
+  /// dt = safety * dt_crit when dt is not given: 0.1 resolves a two-disc contact in ~16 steps
+  /// (0.2 is stable, but a violent dense packing then gains a few % energy per 1e4 steps).
+  double safety = 0.1;
   bool allow_supercritical = false; ///< run with dt > dt_crit anyway (stability tests)
   double skin = 0.0;                ///< m; 0 = 0.1 * smallest radius
   double local_damping = 0.0;       ///< Cundall's alpha in [0, 1)

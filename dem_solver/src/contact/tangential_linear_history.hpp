@@ -22,21 +22,23 @@ struct TangentialLinearHistory {
   /// Tangential force on i (N) along t; updates `shear` (m); adds the energy figures.
   double force(double vt, double fn, double m_eff, double dt, double& shear, double& elastic,
                double& dissipated) const {
-    const double s_old = shear;
-    double s = s_old + vt * dt;
+    const double s_trial = shear + vt * dt;
     const double ct = gamma_t * m_eff;
-    double ft = -kt * s - ct * vt;
+    double ft = -kt * s_trial - ct * vt;
     const double fmax = mu * std::abs(fn);
+    // The spring's energy is a state function (0.5 kt s^2), so only the dashpot and the
+    // slider's slip are counted as dissipated; charging -ft vt dt instead would add a
+    // spurious 0.5 kt (vt dt)^2 every step of a sticking contact.
+    double lost = ct * vt * vt * dt;
+    double s = s_trial;
     if (std::abs(ft) > fmax) {
       ft = std::copysign(fmax, ft);
       s = -(ft + ct * vt) / kt; // the spring keeps what the slider lets through
+      lost += fmax * std::abs(s_trial - s);
     }
     shear = s;
-    const double e_new = 0.5 * kt * s * s;
-    // Work the tangential force did on the pair, less what the spring stored: the slider and
-    // the dashpot took the rest.
-    dissipated += -ft * vt * dt - (e_new - 0.5 * kt * s_old * s_old);
-    elastic += e_new;
+    dissipated += lost;
+    elastic += 0.5 * kt * s * s;
     return ft;
   }
 };

@@ -1,0 +1,35 @@
+#pragma once
+/// The [dem] section of a case file (schema: coupler/schema/dem.toml) turned into a System's
+/// ingredients. Errors name the case file, the key and the value.
+
+#include "dem/packing.hpp"
+#include "dem/system.hpp"
+
+#include <filesystem>
+#include <optional>
+
+namespace coupler {
+class Case;
+}
+
+namespace dem {
+
+struct DemCase {
+  Particles particles;
+  std::vector<Wall> walls;
+  Domain domain;
+  ContactLaw law;
+  Settings settings;
+  double density = 2650.0;          ///< kg/m^3
+  std::int64_t steps = 0;           ///< standalone run length
+  std::int64_t output_every = 1000; ///< steps between snapshots
+  bool output_contacts = true;
+  bool progress = true;
+  std::optional<PackingSpec> packing;   ///< particles.source = "packing": generate first
+  std::filesystem::path packing_output; ///< relative to the output folder
+};
+
+/// Reads everything but does not generate a packing (see make_packing).
+DemCase read_dem_case(const coupler::Case& c);
+
+} // namespace dem

@@ -1,0 +1,45 @@
+#pragma once
+/// dem.h5: particle snapshots, contacts and the energy ledger, flushed after every snapshot so
+/// a killed run keeps what it wrote; dem.xdmf beside it lets ParaView show the discs
+/// (Polyvertex points with radius, velocity, angle, id). A packing file is the same format
+/// with one snapshot, so any snapshot file can start another case.
+///
+/// Layout:  /snapshots/NNNNNN/{id, position (N x 2), velocity (N x 2), theta, omega, radius,
+///                              contacts/{id_i, id_j, fn, ft, point (M x 2)}}
+///          attributes time (s), step;   /energy/{step, time, kinetic, ...} (one row per snapshot)
+
+#include "dem/system.hpp"
+
+#include <filesystem>
+#include <string>
+
+namespace dem {
+
+class SnapshotFile {
+public:
+  /// Creates (truncates) `path`; the XDMF goes beside it with the extension .xdmf.
+  explicit SnapshotFile(const std::filesystem::path& path);
+  ~SnapshotFile();
+  SnapshotFile(const SnapshotFile&) = delete;
+  SnapshotFile& operator=(const SnapshotFile&) = delete;
+
+  /// Appends one snapshot (and the ledger row), flushes, rewrites the XDMF.
+  void write(const System& system, bool with_contacts);
+  int n_snapshots() const { return n_; }
+
+private:
+  void write_xdmf() const;
+  std::filesystem::path path_;
+  long long file_ = -1;
+  int n_ = 0;
+  std::vector<std::pair<double, std::size_t>> index_; // time, particle count per snapshot
+};
+
+/// The last snapshot of a snapshot/packing file as particles (mass from density, thickness).
+/// Throws std::runtime_error naming the file and the missing dataset.
+Particles read_last_snapshot(const std::filesystem::path& path, double density, double thickness);
+
+/// Writes `system`'s particles as a one-snapshot packing file.
+void write_packing(const std::filesystem::path& path, const System& system);
+
+} // namespace dem

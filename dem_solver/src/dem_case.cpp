@@ -1,0 +1,201 @@
+#include "dem/dem_case.hpp"
+
+#include "coupler/case_file.hpp"
+#include "dem/snapshot_file.hpp"
+
+#include <toml++/toml.h>
+
+#include <array>
+#include <cmath>
+#include <sstream>
+
+namespace dem {
+
+namespace {
+
+[[noreturn]] void fail(const coupler::Case& c, const std::string& key, const std::string& what) {
+  throw InputError(c.path().string() + ": key '" + key + "': " + what);
+}
+
+std::string num(double v) {
+  std::ostringstream s;
+  s.precision(8);
+  s << v;
+  return s.str();
+}
+
+std::array<double, 2> pair_of(const coupler::Case& c, const std::string& key) {
+  const auto v = c.get_f64_array(key);
+  if (v.size() != 2)
+    fail(c, key, "expected 2 numbers, got " + std::to_string(v.size()));
+  return {v[0], v[1]};
+}
+
+std::array<double, 2> pair_in(const coupler::Case& c, const toml::table& t, const std::string& key,
+                              const std::string& name) {
+  const auto* a = t[name].as_array();
+  if (!a || a->size() != 2)
+    fail(c, key + "." + name, "expected an array of 2 numbers");
+  return {a->get(0)->value<double>().value_or(NAN), a->get(1)->value<double>().value_or(NAN)};
+}
+
+} // namespace
+
+DemCase read_dem_case(const coupler::Case& c) {
+  DemCase d;
+  d.density = c.get_f64("dem.density");
+  d.settings.thickness = c.get_f64("dem.thickness");
+  const auto g = pair_of(c, "dem.gravity");
+  d.settings.gravity_x = g[0];
+  d.settings.gravity_y = g[1];
+  d.settings.threads = static_cast<int>(c.get_i64("dem.threads"));
+
+  d.domain.xmin = c.get_f64("dem.domain.xmin");
+  d.domain.xmax = c.get_f64("dem.domain.xmax");
+  d.domain.ymin = c.get_f64("dem.domain.ymin");
+  d.domain.ymax = c.get_f64("dem.domain.ymax");
+  d.domain.periodic_x = c.get_bool("dem.domain.periodic_x");
+  d.domain.periodic_y = c.get_bool("dem.domain.periodic_y");
+  if (!(d.domain.xmax > d.domain.xmin))
+    fail(c, "dem.domain.xmax",
+         "= " + num(d.domain.xmax) + " m must exceed dem.domain.xmin = " + num(d.domain.xmin));
+  if (!(d.domain.ymax > d.domain.ymin))
+    fail(c, "dem.domain.ymax",
+         "= " + num(d.domain.ymax) + " m must exceed dem.domain.ymin = " + num(d.domain.ymin));
+
+  ContactLaw& law = d.law;
+  law.normal = normal_model_from_string(c.get_string("dem.contact.normal"));
+  law.kn = c.get_f64("dem.contact.kn");
+  law.youngs_modulus = c.get_f64("dem.contact.youngs_modulus");
+  law.poisson_ratio = c.get_f64("dem.contact.poisson_ratio");
+  law.damping = damping_model_from_string(c.get_string("dem.contact.damping"));
+  law.restitution = c.get_f64("dem.contact.restitution");
+  law.gamma_n = c.get_f64("dem.contact.gamma_n");
+  law.tangential = tangential_model_from_string(c.get_string("dem.contact.tangential"));
+  law.kt = c.has("dem.contact.kt") ? c.get_f64("dem.contact.kt") : 2.0 / 7.0 * law.kn;
+  law.gamma_t = c.get_f64("dem.contact.gamma_t");
+  law.mu = c.get_f64("dem.contact.mu");
+  law.rolling = rolling_model_from_string(c.get_string("dem.contact.rolling"));
+  law.mu_roll = c.get_f64("dem.contact.mu_roll");
+
+  Settings& s = d.settings;
+  if (c.has("dem.time.dt"))
+    s.dt = c.get_f64("dem.time.dt");
+  s.safety = c.get_f64("dem.time.safety");
+  s.allow_supercritical = c.get_bool("dem.time.allow_supercritical");
+  if (c.has("dem.time.skin"))
+    s.skin = c.get_f64("dem.time.skin");
+  s.local_damping = c.get_f64("dem.time.local_damping");
+  s.energy_check_every = static_cast<int>(c.get_i64("dem.time.energy_check_every"));
+  s.reference_velocity = c.get_f64("dem.time.reference_velocity");
+  s.overlap_tolerance = c.get_f64("dem.time.overlap_tolerance");
+  d.steps = c.get_i64("dem.time.steps");
+
+  d.output_every = c.get_i64("dem.output.every");
+  d.output_contacts = c.get_bool("dem.output.contacts");
+  d.progress = c.get_bool("dem.output.progress");
+
+  // Walls.
+  if (const auto* walls = c.table()["dem"]["walls"].as_array()) {
+    for (std::size_t k = 0; k < walls->size(); ++k) {
+      const auto* t = walls->get(k)->as_table();
+      const std::string key = "dem.walls[" + std::to_string(k) + "]";
+      const std::string kind = (*t)["kind"].value<std::string>().value_or("");
+      if (kind == "line") {
+        const auto p = pair_in(c, *t, key, "point"), n = pair_in(c, *t, key, "normal");
+        if (std::hypot(n[0], n[1]) == 0.0)
+          fail(c, key + ".normal", "zero vector");
+        d.walls.push_back(Wall::line(p[0], p[1], n[0], n[1]));
+      } else {
+        const auto a = pair_in(c, *t, key, "p0"), b = pair_in(c, *t, key, "p1");
+        if (a == b)
+          fail(c, key + ".p1", "equals p0: a segment needs two distinct ends");
+        d.walls.push_back(Wall::segment(a[0], a[1], b[0], b[1]));
+      }
+    }
+  }
+
+  // Initial state.
+  const std::string source = c.get_string("dem.particles.source");
+  if (source == "lattice_hex") {
+    const double a = c.get_f64("dem.particles.spacing"), r = c.get_f64("dem.particles.radius");
+    const auto o = pair_of(c, "dem.particles.origin");
+    const std::int64_t nx = c.get_i64("dem.particles.nx");
+    const double top = c.get_f64("dem.particles.ny_max");
+    if (!(r > 0.0))
+      fail(c, "dem.particles.radius", "= " + num(r) + " m: a radius must be positive");
+    std::int64_t id = 0;
+    // Rows 0.866 a apart (as LAMMPS' 2-D hex lattice), odd rows shifted by a/2.
+    for (std::int64_t row = 0;; ++row) {
+      const double y = o[1] + row * a * std::sqrt(3.0) / 2.0;
+      if (y >= top)
+        break;
+      const double shift = (row % 2) * 0.5 * a;
+      for (std::int64_t i = 0; i < nx; ++i) {
+        double x = o[0] + shift + i * a;
+        if (d.domain.periodic_x && x >= d.domain.xmax) // the shifted row wraps around
+          x -= d.domain.lx();
+        d.particles.add_disc(id++, x, y, r, d.density, s.thickness);
+      }
+    }
+  } else if (source == "list") {
+    for (const char* k : {"dem.particles.x", "dem.particles.y", "dem.particles.r"})
+      if (!c.has(k))
+        fail(c, k, "required with particles.source = \"list\"");
+    const auto x = c.get_f64_array("dem.particles.x"), y = c.get_f64_array("dem.particles.y"),
+               r = c.get_f64_array("dem.particles.r");
+    std::vector<double> vx(x.size(), 0.0), vy(x.size(), 0.0);
+    if (c.has("dem.particles.vx"))
+      vx = c.get_f64_array("dem.particles.vx");
+    if (c.has("dem.particles.vy"))
+      vy = c.get_f64_array("dem.particles.vy");
+    if (y.size() != x.size() || r.size() != x.size() || vx.size() != x.size() ||
+        vy.size() != x.size())
+      fail(c, "dem.particles.y",
+           "x, y, r (and vx, vy) must have the same length (" + std::to_string(x.size()) + ")");
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      if (!(r[i] > 0.0))
+        fail(c, "dem.particles.r",
+             "entry " + std::to_string(i) + " = " + num(r[i]) + " m: a radius must be positive");
+      d.particles.add_disc(static_cast<std::int64_t>(i), x[i], y[i], r[i], d.density, s.thickness,
+                           vx[i], vy[i]);
+    }
+  } else if (source == "file") {
+    if (!c.has("dem.particles.file"))
+      fail(c, "dem.particles.file", "required with particles.source = \"file\"");
+    const auto path = c.resolve(c.get_string("dem.particles.file"));
+    try {
+      d.particles = read_last_snapshot(path, d.density, s.thickness);
+    } catch (const std::exception& e) {
+      fail(c, "dem.particles.file", e.what());
+    }
+  } else { // packing
+    PackingSpec p;
+    p.n = c.get_i64("dem.packing.n");
+    p.radius_min = c.get_f64("dem.packing.radius_min");
+    p.radius_max = c.get_f64("dem.packing.radius_max");
+    if (p.radius_max < p.radius_min)
+      fail(c, "dem.packing.radius_max",
+           "= " + num(p.radius_max) + " m is below radius_min = " + num(p.radius_min));
+    p.region = c.get_string("dem.packing.region") == "annulus" ? PackingSpec::Region::Annulus
+                                                               : PackingSpec::Region::Box;
+    const auto ctr = pair_of(c, "dem.packing.center");
+    p.center_x = ctr[0];
+    p.center_y = ctr[1];
+    p.inner_radius = c.get_f64("dem.packing.inner_radius");
+    p.outer_radius = c.get_f64("dem.packing.outer_radius");
+    if (p.region == PackingSpec::Region::Annulus && !(p.outer_radius > p.inner_radius))
+      fail(c, "dem.packing.outer_radius",
+           "= " + num(p.outer_radius) + " m must exceed inner_radius = " + num(p.inner_radius));
+    p.method = c.get_string("dem.packing.method") == "compression"
+                   ? PackingSpec::Method::Compression
+                   : PackingSpec::Method::Gravity;
+    p.seed = static_cast<std::uint64_t>(c.get_i64("dem.packing.seed"));
+    p.settle_steps = c.get_i64("dem.packing.settle_steps");
+    d.packing = p;
+    d.packing_output = c.get_string("dem.packing.output");
+  }
+  return d;
+}
+
+} // namespace dem

@@ -1,0 +1,199 @@
+#include "dem/packing.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <random>
+#include <unordered_map>
+
+namespace dem {
+
+std::vector<Wall> annulus_walls(double cx, double cy, double r_in, double r_out, int segments) {
+  std::vector<Wall> w;
+  const double pi = std::numbers::pi;
+  for (int k = 0; k < segments; ++k) {
+    const double a0 = 2 * pi * k / segments, a1 = 2 * pi * (k + 1) / segments;
+    w.push_back(Wall::segment(cx + r_out * std::cos(a0), cy + r_out * std::sin(a0),
+                              cx + r_out * std::cos(a1), cy + r_out * std::sin(a1)));
+    if (r_in > 0.0)
+      w.push_back(Wall::segment(cx + r_in * std::cos(a0), cy + r_in * std::sin(a0),
+                                cx + r_in * std::cos(a1), cy + r_in * std::sin(a1)));
+  }
+  return w;
+}
+
+namespace {
+
+// Random sequential addition with a hash grid; `scale` shrinks the discs while placing.
+bool place(const PackingSpec& spec, const Domain& d, double scale, std::mt19937_64& rng,
+           const std::vector<double>& radii, std::vector<double>& xs, std::vector<double>& ys) {
+  const double cell = 2.0 * spec.radius_max * scale;
+  std::unordered_map<std::int64_t, std::vector<std::size_t>> grid;
+  auto key = [&](double x, double y) {
+    return (static_cast<std::int64_t>(std::floor(x / cell)) << 32) ^
+           static_cast<std::int64_t>(std::floor(y / cell) + (1LL << 30));
+  };
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  xs.clear();
+  ys.clear();
+  const double pi = std::numbers::pi;
+  for (std::size_t k = 0; k < radii.size(); ++k) {
+    const double r = radii[k] * scale;
+    bool ok = false;
+    for (int attempt = 0; attempt < 2000 && !ok; ++attempt) {
+      double x, y;
+      if (spec.region == PackingSpec::Region::Box) {
+        x = d.xmin + r + (d.lx() - 2 * r) * u(rng);
+        y = d.ymin + r + (d.ly() - 2 * r) * u(rng);
+        if (d.periodic_x)
+          x = d.xmin + d.lx() * u(rng);
+      } else {
+        const double lo = spec.inner_radius + r, hi = spec.outer_radius - r;
+        const double rho = std::sqrt(lo * lo + (hi * hi - lo * lo) * u(rng));
+        const double phi = 2 * pi * u(rng);
+        x = spec.center_x + rho * std::cos(phi);
+        y = spec.center_y + rho * std::sin(phi);
+      }
+      ok = true;
+      const auto cx = static_cast<std::int64_t>(std::floor(x / cell));
+      const auto cy = static_cast<std::int64_t>(std::floor(y / cell));
+      for (std::int64_t gx = cx - 1; gx <= cx + 1 && ok; ++gx)
+        for (std::int64_t gy = cy - 1; gy <= cy + 1 && ok; ++gy) {
+          auto it = grid.find((gx << 32) ^ (gy + (1LL << 30)));
+          if (it == grid.end())
+            continue;
+          for (std::size_t j : it->second) {
+            const double rr = r + radii[j] * scale;
+            double dx = x - xs[j];
+            if (d.periodic_x)
+              dx -= d.lx() * std::round(dx / d.lx());
+            if (dx * dx + (y - ys[j]) * (y - ys[j]) < rr * rr) {
+              ok = false;
+              break;
+            }
+          }
+        }
+      // Periodic seam: check the discs near the other side too.
+      if (ok && d.periodic_x && (x - d.xmin < cell || d.xmax - x < cell))
+        for (std::size_t j = 0; j < xs.size() && ok; ++j) {
+          double dx = x - xs[j];
+          dx -= d.lx() * std::round(dx / d.lx());
+          const double rr = r + radii[j] * scale;
+          if (dx * dx + (y - ys[j]) * (y - ys[j]) < rr * rr)
+            ok = false;
+        }
+      if (ok) {
+        xs.push_back(x);
+        ys.push_back(y);
+        grid[key(x, y)].push_back(k);
+      }
+    }
+    if (!ok)
+      return false;
+  }
+  return true;
+}
+
+} // namespace
+
+PackingResult make_packing(const PackingSpec& spec, const ContactLaw& law, Settings settings,
+                           const Domain& domain, std::vector<Wall> walls, double density) {
+  if (!(spec.radius_min > 0.0) || spec.radius_max < spec.radius_min)
+    throw InputError("packing: radius_min = " + std::to_string(spec.radius_min) +
+                     " m, radius_max = " + std::to_string(spec.radius_max) +
+                     " m: need 0 < radius_min <= radius_max");
+  std::mt19937_64 rng(spec.seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<double> radii(static_cast<std::size_t>(spec.n));
+  for (auto& r : radii)
+    r = spec.radius_min + (spec.radius_max - spec.radius_min) * u(rng);
+  // Compression starts dilute (radii at 0.6) and grows them; gravity places full-size discs.
+  const double scale0 = spec.method == PackingSpec::Method::Compression ? 0.6 : 1.0;
+  std::vector<double> xs, ys;
+  if (!place(spec, domain, scale0, rng, radii, xs, ys))
+    throw InputError("packing: cannot place " + std::to_string(spec.n) +
+                     " discs without overlap in the region; enlarge it (e.g. dem.domain.ymax "
+                     "for a gravity packing) or use method = \"compression\"");
+  if (spec.region == PackingSpec::Region::Annulus) {
+    auto ring =
+        annulus_walls(spec.center_x, spec.center_y, spec.inner_radius, spec.outer_radius, 128);
+    walls.insert(walls.end(), ring.begin(), ring.end());
+  }
+  Particles p;
+  for (std::size_t k = 0; k < radii.size(); ++k) {
+    // Mass of the final size from the start, so growing the radius does not change inertia.
+    p.add_disc(static_cast<std::int64_t>(k), xs[k], ys[k], radii[k], density, settings.thickness);
+    p.radius.back() = radii[k] * scale0;
+  }
+  settings.local_damping = std::max(settings.local_damping, 0.3);
+  settings.energy_check_every = 0; // growing radii feed energy in on purpose
+  settings.dt = 0.0;
+  if (spec.method == PackingSpec::Method::Compression) {
+    settings.gravity_x = settings.gravity_y = 0.0;
+  }
+  System s(std::move(p), walls, domain, law, settings);
+  s.setup();
+  std::int64_t steps = 0;
+  if (spec.method == PackingSpec::Method::Compression) {
+    // Grow in small increments (a fraction of the skin) so the list stays valid, letting the
+    // contacts relax between increments.
+    const std::int64_t grow_steps = std::max<std::int64_t>(spec.settle_steps / 2, 100);
+    for (std::int64_t k = 1; k <= grow_steps; ++k) {
+      const double scale = scale0 + (1.0 - scale0) * static_cast<double>(k) / grow_steps;
+      Particles& q = s.particles();
+      const auto idx = q.id;
+      for (std::size_t i = 0; i < q.size(); ++i)
+        q.radius[i] = radii[static_cast<std::size_t>(idx[i])] * scale;
+      if (k % 10 == 0 || k == grow_steps)
+        s.refresh();
+      s.step();
+      ++steps;
+    }
+  }
+  double m_mean = 0.0, r_mean = 0.0;
+  for (std::size_t i = 0; i < s.particles().size(); ++i) {
+    m_mean += s.particles().mass[i];
+    r_mean += s.particles().radius[i];
+  }
+  m_mean /= static_cast<double>(s.particles().size());
+  r_mean /= static_cast<double>(s.particles().size());
+  // Settled: kinetic energy per particle below 1e-6 of m g r (gravity) or of the mean contact
+  // energy (compression), checked every 100 steps.
+  const double g = std::hypot(settings.gravity_x, settings.gravity_y);
+  const double n = static_cast<double>(s.particles().size());
+  PackingResult out;
+  while (steps < spec.settle_steps) {
+    s.run(100);
+    steps += 100;
+    const EnergyLedger l = s.ledger();
+    const double ref = g > 0.0 ? m_mean * g * r_mean : std::max(l.elastic() / n, 1e-30);
+    if (l.kinetic / n < 1e-6 * ref)
+      break;
+  }
+  const EnergyLedger l = s.ledger();
+  out.kinetic_per_particle = l.kinetic / n;
+  out.steps = steps;
+  // Leave it at rest: the packing is an initial state.
+  Particles q = s.particles();
+  std::fill(q.vx.begin(), q.vx.end(), 0.0);
+  std::fill(q.vy.begin(), q.vy.end(), 0.0);
+  std::fill(q.omega.begin(), q.omega.end(), 0.0);
+  double xmin = 1e300, xmax = -1e300, ymin = 1e300, ymax = -1e300;
+  for (std::size_t i = 0; i < q.size(); ++i) {
+    xmin = std::min(xmin, q.x[i] - q.radius[i]);
+    xmax = std::max(xmax, q.x[i] + q.radius[i]);
+    ymin = std::min(ymin, q.y[i] - q.radius[i]);
+    ymax = std::max(ymax, q.y[i] + q.radius[i]);
+  }
+  const double area = spec.region == PackingSpec::Region::Annulus
+                          ? std::numbers::pi * (spec.outer_radius * spec.outer_radius -
+                                                spec.inner_radius * spec.inner_radius)
+                      : domain.periodic_x ? domain.lx() * (ymax - ymin)
+                                          : (xmax - xmin) * (ymax - ymin);
+  out.solid_fraction = s.solid_area() / area;
+  out.particles = std::move(q);
+  out.walls = std::move(walls);
+  return out;
+}
+
+} // namespace dem

@@ -1,0 +1,152 @@
+// The fast force kernels against the plain all-pairs reference, thread-count independence,
+// and contact history that follows particle ids across cell re-sorts.
+
+#include "dem/system.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+namespace {
+
+using namespace dem;
+
+// A jittered, slightly overlapping lattice of polydisperse discs with random velocities.
+Particles jammed(int nx, int ny, double a, unsigned seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  Particles p;
+  std::int64_t id = 0;
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      const double r = 0.5 * a * (1.0 + 0.004 * u(rng));
+      p.add_disc(id++, (i + 0.5) * a + 0.003 * a * u(rng), (j + 0.5) * a + 0.003 * a * u(rng), r,
+                 2650.0, 1e-3, 0.05 * u(rng), 0.05 * u(rng), 20.0 * u(rng));
+    }
+  return p;
+}
+
+ContactLaw full_law() {
+  ContactLaw law;
+  law.kn = 1.0e4;
+  law.damping = DampingModel::Gamma;
+  law.gamma_n = 50.0;
+  law.tangential = TangentialModel::LinearHistory;
+  law.kt = 2.0 / 7.0 * law.kn;
+  law.gamma_t = 25.0;
+  law.mu = 0.5;
+  law.rolling = RollingModel::Constant;
+  law.mu_roll = 0.01;
+  return law;
+}
+
+System make(bool periodic, int threads, const ContactLaw& law) {
+  const double a = 1e-3;
+  Settings set;
+  set.thickness = 1e-3;
+  set.gravity_y = -9.81;
+  set.threads = threads;
+  set.skin = 0.1 * a;
+  set.overlap_tolerance = 0.05; // the jittered lattice overlaps up to ~2 %
+  Domain d{0.0, 12 * a, 0.0, 10 * a, periodic, periodic};
+  std::vector<Wall> walls;
+  if (!periodic)
+    walls = {Wall::line(0, 0, 0, 1), Wall::segment(0, 10 * a, 12 * a, 10 * a)};
+  return System(jammed(12, 10, a, 7), walls, d, law, set);
+}
+
+void expect_matches_reference(System& s) {
+  std::vector<double> fx, fy, tq;
+  s.refresh();
+  s.reference_forces(fx, fy, tq);
+  const auto& p = s.particles();
+  double fmax = 0.0;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    fmax = std::max(fmax, std::hypot(fx[i], fy[i]));
+  ASSERT_GT(fmax, 0.0);
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    // Same formulas summed in another order: round-off only.
+    // Same law, other formulas (pow vs sqrt) and summation order: round-off of the contact
+    // forces, which are larger than the net ones they cancel to.
+    EXPECT_NEAR(p.fx[i], fx[i], 1e-9 * fmax) << "id " << p.id[i];
+    EXPECT_NEAR(p.fy[i], fy[i], 1e-9 * fmax) << "id " << p.id[i];
+    EXPECT_NEAR(p.torque[i], tq[i], 1e-9 * fmax * 1e-3) << "id " << p.id[i];
+  }
+}
+
+TEST(DemKernel, MatchesPlainReferenceWithWalls) {
+  System s = make(false, 1, full_law());
+  s.setup();
+  s.run(300); // build up tangential history, sliding and rolling contacts
+  expect_matches_reference(s);
+}
+
+TEST(DemKernel, MatchesPlainReferencePeriodic) {
+  System s = make(true, 1, full_law());
+  s.setup();
+  s.run(300);
+  expect_matches_reference(s);
+}
+
+TEST(DemKernel, MatchesPlainReferenceHertzRestitution) {
+  ContactLaw law = full_law();
+  law.normal = NormalModel::Hertz;
+  law.youngs_modulus = 1e8;
+  law.poisson_ratio = 0.25;
+  law.damping = DampingModel::Restitution;
+  law.restitution = 0.4;
+  law.rolling = RollingModel::None;
+  System s = make(true, 1, law);
+  s.setup();
+  s.run(200);
+  expect_matches_reference(s);
+}
+
+TEST(DemKernel, ResultIsBitwiseIndependentOfThreadCount) {
+  System one = make(true, 1, full_law());
+  System two = make(true, 2, full_law());
+  one.setup();
+  two.setup();
+  one.run(2000);
+  two.run(2000);
+  ASSERT_GT(one.neighbors().n_builds(), 1u); // re-sorts happened along the way
+  const auto& a = one.particles();
+  const auto& b = two.particles();
+  ASSERT_EQ(a.size(), b.size());
+  const auto ib = b.index_of_ids();
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const std::size_t k = ib[a.id[i]];
+    EXPECT_EQ(a.x[i], b.x[k]);
+    EXPECT_EQ(a.y[i], b.y[k]);
+    EXPECT_EQ(a.omega[i], b.omega[k]);
+  }
+}
+
+TEST(DemKernel, HistoryFollowsIdsAcrossResort) {
+  // Same scene, two skins: the small one rebuilds (and re-sorts storage) far more often. If the
+  // tangential history were tied to storage slots the runs would part at the first rebuild.
+  const ContactLaw law = full_law();
+  System a = make(false, 1, law);
+  Settings set = a.settings();
+  set.skin = 2e-6;
+  System b(a.particles(), a.walls(), a.domain(), law, set);
+  a.setup();
+  b.setup();
+  a.run(300);
+  b.run(300);
+  ASSERT_GT(b.neighbors().n_builds(), 5 * a.neighbors().n_builds());
+  const auto ib = b.particles().index_of_ids();
+  double worst = 0.0;
+  for (std::size_t i = 0; i < a.particles().size(); ++i) {
+    const std::size_t k = ib[a.particles().id[i]];
+    worst = std::max(worst, std::abs(a.particles().x[i] - b.particles().x[k]));
+    worst = std::max(worst, std::abs(a.particles().y[i] - b.particles().y[k]));
+  }
+  // Only the summation order differs: 1e-19 m of round-off, which the chaotic contact dynamics
+  // amplifies ~10x per 100 steps (measured: 1e-17 m at 300 steps). A lost history would show
+  // at B's first rebuild (step 2) as a tangential force error of kt * shear.
+  EXPECT_LT(worst, 1e-14);
+}
+
+} // namespace

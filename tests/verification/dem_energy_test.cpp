@@ -1,0 +1,96 @@
+// Energy: an undamped frictionless dense packing conserves it over 1e5 steps; a damped,
+// frictional one closes its ledger (kinetic + elastic = initial + work - dissipated).
+
+#include "dem/system.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+namespace {
+
+using namespace dem;
+
+Particles dense(int nx, int ny, double a, double y0, unsigned seed, double v) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  Particles p;
+  std::int64_t id = 0;
+  // A hexagonal lattice (rows 0.866 a apart): compressed, it stays put instead of buckling
+  // the way a square one does, so the test measures the integrator, not a collapse.
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i)
+      p.add_disc(id++, (i + 0.25 + 0.5 * (j % 2)) * a, y0 + j * 0.866 * a,
+                 0.5 * a * (1.004 + 0.003 * u(rng)), 2650.0, 1e-3, v * u(rng), v * u(rng), 0.0);
+  return p;
+}
+
+TEST(DemEnergy, UndampedFrictionlessPackingDoesNotDrift) {
+  const double a = 1e-3;
+  ContactLaw law;
+  law.kn = 1.0e4;
+  Settings set;
+  set.thickness = 1e-3;
+  set.safety = 0.1;
+  set.overlap_tolerance = 0.05; // the pre-compressed lattice overlaps up to ~1.5 %
+  set.threads = 1;
+  System s(dense(8, 8, a, 0.433 * a, 3, 0.05), {}, Domain{0, 8 * a, 0, 8 * 0.866 * a, true, true},
+           law, set);
+  s.setup();
+  const double e0 = s.ledger().total();
+  ASSERT_GT(s.ledger().elastic(), 0.0);
+  double first = 0.0, last = 0.0, worst = 0.0;
+  const int n = 100000, block = 10000;
+  for (int k = 1; k <= n; ++k) {
+    s.step();
+    if (k % 10 != 0)
+      continue;
+    const double e = s.ledger().total();
+    worst = std::max(worst, std::abs(e - e0) / e0);
+    if (k <= block)
+      first += e;
+    if (k > n - block)
+      last += e;
+  }
+  first /= block / 10;
+  last /= block / 10;
+  // Verlet at dt = 0.1 dt_crit: the measured energy wobbles by O((omega dt)^2) ~ 1 % of the
+  // elastic part but has no secular trend; 0.2 % between the first and last tenth is drift.
+  EXPECT_LT(worst, 0.05);
+  EXPECT_LT(std::abs(last - first) / e0, 2e-3) << "first " << first << " last " << last;
+}
+
+TEST(DemEnergy, DampedFrictionalSettlingClosesTheLedger) {
+  const double a = 1e-3;
+  ContactLaw law;
+  law.kn = 1.0e4;
+  law.damping = DampingModel::Gamma;
+  law.gamma_n = 50.0;
+  law.tangential = TangentialModel::LinearHistory;
+  law.kt = 2.0 / 7.0 * law.kn;
+  law.gamma_t = 25.0;
+  law.mu = 0.5;
+  Settings set;
+  set.thickness = 1e-3;
+  set.gravity_y = -9.81;
+  set.local_damping = 0.1;
+  set.overlap_tolerance = 0.05;
+  set.threads = 1;
+  Particles p = dense(10, 10, 1.02 * a, 0.6 * a, 5, 0.02);
+  System s(std::move(p), {Wall::line(0, 0, 0, 1)}, Domain{0, 10.2 * a, 0, 0.1, true, false}, law,
+           set);
+  s.setup();
+  s.run(20000);
+  const EnergyLedger l = s.ledger();
+  EXPECT_GT(l.external_work, 0.0);     // the packing fell
+  EXPECT_GT(l.dissipated_normal, 0.0); // every dissipation channel was used
+  EXPECT_GT(l.dissipated_tangential, 0.0);
+  EXPECT_GT(l.dissipated_local, 0.0);
+  // The slider is charged its capped force times the slip at the step's end: measured 1.5 %
+  // of the energy that flowed with friction (0.2 % without), independent of dt; 3 % bounds it.
+  EXPECT_LT(std::abs(l.balance()) / l.scale(), 0.03)
+      << "balance " << l.balance() << " scale " << l.scale();
+}
+
+} // namespace
