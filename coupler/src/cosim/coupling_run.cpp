@@ -348,8 +348,8 @@ void CouplingRun::check_health() {
   }
 }
 
-Hub::Incoming CouplingRun::next_message() {
-  if (!pending_.empty()) {
+Hub::Incoming CouplingRun::next_message(bool take_pending) {
+  if (take_pending && !pending_.empty()) {
     auto in = std::move(pending_.front());
     pending_.pop_front();
     return in;
@@ -502,6 +502,7 @@ void CouplingRun::handshake() {
   const bool has_shadow = peers_.count("shadow") != 0;
   std::optional<std::string> shadow_hash;
   bool ready = false;
+  std::deque<Hub::Incoming> early; // POROSITY(0) may come before the shadow's MESH
   while (!ready || (has_shadow && !shadow_hash)) {
     auto in = next_message();
     const Message& m = in.message;
@@ -546,13 +547,16 @@ void CouplingRun::handshake() {
       }
       ready = true;
     } else if (m.type == MessageType::Porosity && in.peer == "dem" && ready) {
-      pending_.push_back(std::move(in)); // the DEM may start before the shadow's MESH is in
+      early.push_back(std::move(in));
     } else {
       unexpected(in, ready   ? "MESH from 'shadow'"
                      : mesh_ ? "READY from 'dem'"
                              : "MESH from 'fluid'");
     }
   }
+
+  for (auto& in : early)
+    pending_.push_back(std::move(in));
 
   RunInfo info;
   info.case_name = plan_.case_name;
@@ -603,7 +607,12 @@ void CouplingRun::exchange_windows() {
       if (has_shadow)
         hub_->send("shadow", in.message);
       while (!pressure || (has_shadow && !shadow)) {
-        auto reply = next_message();
+        auto reply = next_message(false);
+        if (pressure && reply.peer == "dem" && reply.message.type == MessageType::Porosity &&
+            reply.message.window == k + 1) {
+          pending_.push_back(std::move(reply)); // the DEM is a window ahead of the shadow
+          continue;
+        }
         const bool is_pressure =
             reply.message.type == MessageType::Pressure && reply.message.window == k;
         auto& slot = reply.peer == "fluid" ? pressure : shadow;

@@ -91,7 +91,9 @@ private:
   void exchange_windows();
   void shut_down(const std::string& reason, bool failed);
 
-  Hub::Incoming next_message();
+  /// The next message that needs an answer (HELLO and ERROR are dealt with inside); with
+  /// `take_pending`, one put aside earlier comes first.
+  Hub::Incoming next_message(bool take_pending = true);
   void check_health();
   [[noreturn]] void unexpected(const Hub::Incoming& in, const std::string& waiting_for);
   [[noreturn]] void fail_peer_error(const Hub::Incoming& in);
