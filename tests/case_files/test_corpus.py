@@ -87,6 +87,14 @@ class Filling(unittest.TestCase):
             self.skipTest(str(e))
         self.assertEqual(c["participants"]["fluid"]["program"], "flow_fenicsx")
 
+    def test_get_by_dotted_key(self):
+        c = load_case(HERE / "types" / "good" / "defaults.toml", schema_dir=TYPES_SCHEMA)
+        self.assertEqual(case_file.get(c, "t.groups[0].force"), [0.0, -1e6])
+        self.assertEqual(case_file.get(c, "t.groups[1].name"), "bottom")
+        self.assertIsNone(case_file.get(c, "t.groups[2].name", None))
+        with self.assertRaises(KeyError):
+            case_file.get(c, "t.optional")
+
     def test_resolve_is_relative_to_the_case_folder(self):
         p = case_file.resolve("/a/b/case.toml", "../mesh.msh")
         self.assertEqual(str(p), "/a/mesh.msh")

@@ -161,10 +161,49 @@ TEST(CaseFile, SchemaDirectoryCanBeOverriddenFromTheEnvironment) {
   const std::string types = std::string(SANDCOSIM_SOURCE_DIR) + "/tests/case_files/types/schema";
   setenv("SANDCOSIM_SCHEMA_DIR", types.c_str(), 1);
   const auto c = coupler::Case::parse("schema = 1\n[t]\n", "t.toml");
+  const auto g = coupler::Case::parse(
+      "schema = 1\n[t]\n[[t.groups]]\nname = \"a\"\n[[t.groups]]\nname = \"b\"\nforce = [1, 2]\n",
+      "t.toml");
   unsetenv("SANDCOSIM_SCHEMA_DIR");
+  EXPECT_EQ(g.get_string("t.groups[1].name"), "b");
+  EXPECT_EQ(g.get_f64_array("t.groups[1].force"), (std::vector<double>{1.0, 2.0}));
+  EXPECT_EQ(g.get_f64_array("t.groups[0].force"), (std::vector<double>{0.0, 0.0}));
+  EXPECT_FALSE(g.has("t.groups[2]"));
+  EXPECT_TRUE(g.table()["t"]["groups"].is_array_of_tables());
   EXPECT_EQ(c.get_f64_array("t.af"), (std::vector<double>{0.0, 1.5}));
   EXPECT_EQ(c.get_string("t.label"), "L1");
   EXPECT_FALSE(c.has("t.optional"));
   EXPECT_THROW(coupler::Case::parse("schema = 1\n[t]\n", "t.toml"), coupler::CaseError)
       << "back on the real schema, [t] is an unknown section";
+}
+
+TEST(CaseFile, BrokenSchemaEntriesAreRefused) {
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("case_schema_test_" + std::to_string(::getpid()));
+  const std::vector<std::pair<std::string, std::string>> entries = {
+      {"[keys.a]\ntype = \"integer\"\nmaximum = 3\n", "keys.a.maximum"},
+      {"[keys.a]\ntype = \"int\"\n", "keys.a.type"},
+      {"[keys.a]\ntype = \"integer\"\ndefault = \"x\"\n", "keys.a.default"},
+      {"[keys.a]\ntype = \"integer\"\nmin = 1\ndefault = 0\n", "keys.a.default"}};
+  int n = 0;
+  for (const auto& [body, key] : entries) {
+    // A fresh folder each time: schemas are cached per folder.
+    const auto d = dir / std::to_string(n++);
+    std::filesystem::create_directories(d);
+    std::FILE* f = std::fopen((d / "s.toml").c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fputs(("[section]\nname = \"s\"\n" + body).c_str(), f);
+    std::fclose(f);
+    setenv("SANDCOSIM_SCHEMA_DIR", d.c_str(), 1);
+    try {
+      coupler::Case::parse("schema = 1\n", "x.toml");
+      ADD_FAILURE() << "schema accepted: " << body;
+    } catch (const coupler::CaseError& e) {
+      EXPECT_EQ(e.code(), "invalid_schema") << e.what();
+      EXPECT_EQ(e.key(), key) << e.what();
+      EXPECT_EQ(e.file(), (d / "s.toml").string());
+    }
+    unsetenv("SANDCOSIM_SCHEMA_DIR");
+  }
+  std::filesystem::remove_all(dir);
 }

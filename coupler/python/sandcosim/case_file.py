@@ -843,13 +843,37 @@ class _Validator:
                 container[k] = _convert(spec, spec.default)
 
 
-def _get(d, dotted: str):
-    cur = d
-    for p in dotted.split("."):
-        if not isinstance(cur, dict) or p not in cur:
-            return None
-        cur = cur[p]
+_MISSING = object()
+_INDEX = re.compile(r"\[(\d+)\]")
+
+
+def get(case: dict, key: str, default=_MISSING):
+    """A value of a filled case by dotted key ("coupling.windows", "dem.groups[1].force"), as
+    coupler::Case's getters name them. An absent key returns `default`, or raises KeyError."""
+    cur = case
+    for part in key.split("."):
+        name = part.split("[", 1)[0]
+        if not isinstance(cur, dict) or name not in cur:
+            cur = _MISSING
+            break
+        cur = cur[name]
+        for m in _INDEX.finditer(part):
+            i = int(m.group(1))
+            if not isinstance(cur, list) or i >= len(cur):
+                cur = _MISSING
+                break
+            cur = cur[i]
+        if cur is _MISSING:
+            break
+    if cur is _MISSING:
+        if default is _MISSING:
+            raise KeyError(key)
+        return default
     return cur
+
+
+def _get(d, dotted: str):
+    return get(d, dotted, None)
 
 
 def _check_consistency(v: _Validator, filled: dict):
