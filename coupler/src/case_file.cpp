@@ -207,6 +207,35 @@ const toml::node* get_path(const toml::table& root, const std::string& dotted) {
   return nullptr;
 }
 
+/// Levenshtein distance (insert, delete, substitute), for "did you mean" hints.
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j)
+    prev[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    cur[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j)
+      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] != b[j - 1])});
+    std::swap(prev, cur);
+  }
+  return prev[b.size()];
+}
+
+/// The known name nearest a mistyped one (at most 2 edits and fewer than its length), the
+/// first in sorted order on a tie; as closest() in case_file.py.
+std::optional<std::string> closest(const std::string& name, const std::vector<std::string>& known) {
+  std::optional<std::string> best;
+  std::size_t best_d = 0;
+  for (const std::string& k : known) {
+    const std::size_t d = edit_distance(name, k);
+    if (d <= 2 && d < name.size() && (!best || d < best_d)) {
+      best = k;
+      best_d = d;
+    }
+  }
+  return best;
+}
+
 struct Error {
   int line;
   std::string key, code, message;
@@ -235,7 +264,7 @@ public:
       } else if (root != nullptr && root->lookup({key}) != nullptr) {
         value(*root, *root->lookup({key}), {key}, v, out, key, key);
       } else {
-        err(line_of(v), key, "unknown_key", unknown_message(nullptr, {}));
+        err(line_of(v), key, "unknown_key", unknown_message(nullptr, {}, key));
       }
     }
     if (root != nullptr)
@@ -281,7 +310,8 @@ private:
     return *it->second.as_table();
   }
 
-  std::string unknown_message(const Section* section, const std::vector<std::string>& parts) {
+  std::string unknown_message(const Section* section, const std::vector<std::string>& parts,
+                              const std::string& name) {
     std::vector<std::string> known;
     if (section == nullptr) {
       for (const auto& [name, sec] : schema_.sections)
@@ -306,7 +336,10 @@ private:
     known.erase(std::unique(known.begin(), known.end()), known.end());
     if (known.empty())
       return "unknown key; this table takes no keys";
-    std::string out = "unknown key; expected one of: ";
+    std::string out = "unknown key";
+    if (auto near = closest(name, known))
+      out += " (did you mean '" + *near + "'?)";
+    out += "; expected one of: ";
     for (std::size_t i = 0; i < known.size(); ++i)
       out += (i ? ", " : "") + known[i];
     return out;
@@ -351,7 +384,7 @@ private:
         const std::string subkey = join_key(key, name);
         const KeySpec* spec = section.lookup(sub);
         if (spec == nullptr) {
-          err(line_of(v), subkey, "unknown_key", unknown_message(&section, parts));
+          err(line_of(v), subkey, "unknown_key", unknown_message(&section, parts, name));
           continue;
         }
         value(section, *spec, sub, v, out, name, subkey);

@@ -207,3 +207,15 @@ TEST(CaseFile, BrokenSchemaEntriesAreRefused) {
   }
   std::filesystem::remove_all(dir);
 }
+
+TEST(CaseFile, UnknownKeysSuggestTheNearestKnownOne) {
+  const auto e = error_of(k_minimal + "hearbeat_interval = 1.0\n");
+  EXPECT_EQ(e.code(), "unknown_key");
+  EXPECT_EQ(e.key(), "coupling.hearbeat_interval");
+  EXPECT_NE(e.message().find("did you mean 'heartbeat_interval'?"), std::string::npos)
+      << e.message();
+  // Nothing is near "zzz": no guess, only the list.
+  const auto f = error_of(k_minimal + "zzz = 1\n");
+  EXPECT_EQ(f.message().find("did you mean"), std::string::npos) << f.message();
+  EXPECT_NE(f.message().find("expected one of: address, exchange_every,"), std::string::npos);
+}

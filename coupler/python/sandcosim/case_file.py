@@ -710,6 +710,28 @@ def _convert(spec: KeySpec, v):
     return v
 
 
+def edit_distance(a: str, b: str) -> int:
+    """Levenshtein distance (insert, delete, substitute), for "did you mean" hints."""
+    prev = list(range(len(b) + 1))
+    for i, ca in enumerate(a, 1):
+        cur = [i]
+        for j, cb in enumerate(b, 1):
+            cur.append(min(prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (ca != cb)))
+        prev = cur
+    return prev[-1]
+
+
+def closest(name: str, known: list) -> str | None:
+    """The known name nearest a mistyped one (at most 2 edits and fewer than its length), the
+    first in sorted order on a tie; None if nothing is that near."""
+    best, best_d = None, None
+    for k in known:
+        d = edit_distance(name, k)
+        if d <= 2 and d < len(name) and (best_d is None or d < best_d):
+            best, best_d = k, d
+    return best
+
+
 class _Validator:
     def __init__(self, schema: Schema, file: str, lines: dict):
         self.schema = schema
@@ -741,7 +763,7 @@ class _Validator:
                 spec = root.lookup([k])
                 out[k] = self.value(root, spec, [k], v, path, k)
             else:
-                self.err(self.line_of(path, 1), k, "unknown_key", self.unknown_message(None, []))
+                self.err(self.line_of(path, 1), k, "unknown_key", self.unknown_message(None, [], k))
         # Required and defaulted things that are absent.
         if root is not None:
             self.fill(root, [], doc, out, (), "", 1)
@@ -755,24 +777,29 @@ class _Validator:
             out[name] = self.table(sec, [], {}, None, name, 1)
         return out
 
-    def unknown_message(self, section, parts):
+    def unknown_message(self, section, parts, name):
         if section is None:
-            known = [n for n in self.schema.sections if n != ""]
+            known = {n for n in self.schema.sections if n != ""}
             root = self.schema.sections.get("")
             if root is not None:
-                known += [s.pattern for s in root.keys if len(s.parts) == 1]
-            return "unknown key; expected one of: " + ", ".join(sorted(known))
-        known = set()
-        for spec in section.children(parts):
-            last = spec.parts[-1]
-            if last == "*":
-                if spec.names is not None:
-                    known.update(spec.names)
-            else:
-                known.add(last)
+                known.update(s.pattern for s in root.keys if len(s.parts) == 1)
+        else:
+            known = set()
+            for spec in section.children(parts):
+                last = spec.parts[-1]
+                if last == "*":
+                    if spec.names is not None:
+                        known.update(spec.names)
+                else:
+                    known.add(last)
         if not known:
             return "unknown key; this table takes no keys"
-        return "unknown key; expected one of: " + ", ".join(sorted(known))
+        known = sorted(known)
+        hint = ""
+        near = closest(name, known)
+        if near is not None:
+            hint = f" (did you mean '{near}'?)"
+        return f"unknown key{hint}; expected one of: " + ", ".join(known)
 
     def value(self, section, spec, parts, v, path, key):
         problem = check_value(spec, v)
@@ -803,7 +830,7 @@ class _Validator:
             spec = section.lookup(sub)
             if spec is None:
                 self.err(self.line_of(spath, line), subkey, "unknown_key",
-                         self.unknown_message(section, parts))
+                         self.unknown_message(section, parts, k))
                 continue
             res = self.value(section, spec, sub, node[k], spath, subkey)
             if res is not None:
