@@ -175,14 +175,23 @@ CheckResult check_action_reaction(const WindowState& w, std::optional<double> ca
     t = case_thickness;
   if (!t)
     return not_available(name, "no thickness (ledger.thickness, flow.thickness or dem.thickness)");
-  const auto ref = fluid_force_on_solid(*w.mesh, *w.areas, w.previous_porosity->porosity,
-                                        w.previous_pressure->pressure, *t);
-  const double dx = *fx - ref[0], dy = *fy - ref[1];
+  const auto& phi = w.previous_porosity->porosity;
+  const auto g = pressure_gradients(*w.mesh, w.previous_pressure->pressure);
+  std::array<double, 2> ref{0.0, 0.0};
+  double gross = 0.0; // sum of |force per triangle|, N
+  for (std::size_t e = 0; e < g.size(); ++e) {
+    const double s = *t * (1.0 - phi[e]) * (*w.areas)[e];
+    ref[0] -= s * g[e][0];
+    ref[1] -= s * g[e][1];
+    gross += s * std::hypot(g[e][0], g[e][1]);
+  }
   const double ref_norm = std::hypot(ref[0], ref[1]);
-  const double diff = std::hypot(dx, dy);
+  const double diff = std::hypot(*fx - ref[0], *fy - ref[1]);
+  // Scaled by the gross force, not the net one: around a well the net force nearly cancels and
+  // a relative error against it would measure round-off of that cancellation.
   double rel = 0.0;
-  if (ref_norm > 0.0)
-    rel = diff / ref_norm;
+  if (gross > 0.0)
+    rel = diff / gross;
   else if (diff != 0.0)
     rel = std::numeric_limits<double>::infinity();
   CheckResult r = measured(name, std::hypot(*fx, *fy), ref_norm, rel);

@@ -37,7 +37,8 @@ struct CheckResult {
   CheckStatus status = CheckStatus::NotAvailable;
   double value = 0.0;     ///< what was measured (unit of the check)
   double reference = 0.0; ///< what it should equal
-  double rel_error = 0.0; ///< |value - reference| / |reference| (see each check)
+  double rel_error = 0.0; ///< |value - reference| / scale; the scale is each check's own
+                          ///< (docs/OUTPUT.md): |reference| for most
   /// Vector checks (action_reaction): x, y components of value and reference, N.
   std::array<double, 2> value_xy{0.0, 0.0}, reference_xy{0.0, 0.0};
   std::string note; ///< why n/a, or what is off
