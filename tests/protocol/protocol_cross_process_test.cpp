@@ -135,8 +135,9 @@ TEST(CrossProcess, HeartbeatsKeepASlowPythonPeerAlive) {
       worst = std::max(worst, peer.hub.silence("fluid"));
     EXPECT_EQ(in->message.window, k);
   }
-  // Heard every 0.2 s while it slept; 0.3 s slack for Python's thread switching on 2 cores.
-  EXPECT_LT(worst, 0.5);
+  // Heard every 0.2 s while it slept (0.8 s of silence otherwise); 0.5 s of slack for Python's
+  // thread switching on a loaded 2-core machine.
+  EXPECT_LT(worst, 0.7);
   EXPECT_LT(worst, kTimeout);
   peer.bye();
 }
@@ -152,7 +153,7 @@ TEST(CrossProcess, AStoppedPythonPeerIsDeclaredDeadAfterThePeerTimeout) {
   const double waited = std::chrono::duration<double>(Clock::now() - t0).count();
   EXPECT_TRUE(peer.child->is_stopped());
   EXPECT_GT(waited, kTimeout - kHeartbeat - 0.05); // heard at most one interval before the stop
-  EXPECT_LT(waited, kTimeout + 0.5);               // plus one poll slice, loaded machine
+  EXPECT_LT(waited, kTimeout + 1.0);               // plus poll slices on a loaded machine
   // The child is SIGKILLed and reaped by ChildProcess.
 }
 

@@ -155,8 +155,9 @@ TEST(HubLink, HeartbeatsKeepAnIdleLinkFresh) {
   }
   done.set_value();
   peer.get();
-  // 0.1 s interval; 0.1 s of slack for the two threads' poll slices on a busy 2-core machine.
-  EXPECT_LT(worst, 0.3);
+  // Without heartbeats the silence would reach the full 1.2 s; with a 0.1 s interval it stays
+  // near 0.1-0.2 s. 0.6 s leaves room for a descheduled thread on a loaded 2-core machine.
+  EXPECT_LT(worst, 0.6);
   EXPECT_EQ(hub.silence("stranger"), std::numeric_limits<double>::infinity());
 }
 

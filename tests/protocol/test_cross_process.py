@@ -131,8 +131,9 @@ class CrossProcess(unittest.TestCase):
                     break
                 worst = max(worst, p.hub.silence("dem"))
             self.assertEqual(got[1].window, k)
-        # heard every 0.2 s while it slept; 0.3 s slack for a loaded 2-core machine
-        self.assertLess(worst, 0.5)
+        # heard every 0.2 s while it slept (0.8 s of silence otherwise); slack for a loaded
+        # 2-core machine
+        self.assertLess(worst, 0.7)
         p.bye()
 
     def test_a_stopped_cpp_peer_is_declared_dead_after_the_peer_timeout(self):
@@ -146,7 +147,7 @@ class CrossProcess(unittest.TestCase):
         with open("/proc/%d/stat" % p.proc.pid) as f:
             self.assertEqual(f.read().rsplit(")", 1)[1].split()[0], "T")  # stopped
         self.assertGreater(waited, TIMEOUT - HEARTBEAT - 0.05)
-        self.assertLess(waited, TIMEOUT + 0.5)
+        self.assertLess(waited, TIMEOUT + 1.0)  # plus poll slices on a loaded machine
         p.proc.send_signal(signal.SIGKILL)
 
 

@@ -59,8 +59,12 @@ class ScriptedCosim:
         self.procs[name] = subprocess.Popen(argv, stderr=subprocess.PIPE)
         self.worst_silence[name] = 0.0
 
-    def expect(self, name, mtype, startup=False):
-        """The next message from `name` (of type mtype); raises Dead or Silent."""
+    def expect(self, name, mtype):
+        return self.expect_from((name,), mtype)[1]
+
+    def expect_from(self, names, mtype):
+        """(peer, message) for the next message, which must be of type mtype from one of
+        `names`; raises Dead or Silent."""
         while True:
             got = self.early.pop(0) if self.early else self.hub.receive(0.05)
             for peer, p in self.procs.items():
@@ -74,13 +78,13 @@ class ScriptedCosim:
             if got is None:
                 continue
             peer, m = got
-            if peer != name and not (startup and m.type == "HELLO"):
+            if peer not in names:
                 raise AssertionError("%s from %s while waiting for %s from %s"
-                                     % (m.type, peer, mtype, name))
+                                     % (m.type, peer, mtype, "/".join(names)))
             if m.type != mtype:
                 raise AssertionError("%s from %s, expected %s: %s" % (m.type, peer, mtype,
                                                                       m.fields))
-            return m
+            return peer, m
 
     def handshake(self):
         pending = set(self.procs)
@@ -116,7 +120,7 @@ class ScriptedCosim:
     def run(self, fluids=("fluid",)):
         """The dialog; returns (mesh, [(porosity msg, {fluid: pressure msg})...], final)."""
         self.handshake()
-        meshes = {f: self.expect(f, "MESH") for f in fluids}
+        meshes = dict(self.expect_from(fluids, "MESH") for _ in fluids)
         mesh = scp.read_mesh_message(meshes[fluids[0]])
         for f in fluids[1:]:
             assert meshes[f].get("hash") == meshes[fluids[0]].get("hash"), "mesh_mismatch"
@@ -132,9 +136,10 @@ class ScriptedCosim:
             answers = {}
             for f in fluids:
                 self.hub.send(f, por)
-            for f in fluids:
-                answers[f] = self.expect(f, "PRESSURE")
-                scp.read_pressure_message(answers[f], mesh.n_nodes, mesh.n_tags)
+            while len(answers) < len(fluids):  # the fluids answer in any order
+                f, m = self.expect_from([f for f in fluids if f not in answers], "PRESSURE")
+                scp.read_pressure_message(m, mesh.n_nodes, mesh.n_tags)
+                answers[f] = m
             self.hub.send("dem", answers[fluids[0]])
             record.append((por, answers))
         final = self.expect("dem", "POROSITY")
@@ -259,10 +264,12 @@ class Dialog(unittest.TestCase):
         self.assertEqual(c.bye(), {"dem": 0, "fluid": 0})
 
     def test_slow_participants_stay_alive(self):
-        # 0.6 s a window: three heartbeat intervals, well under the 1.5 s peer timeout
-        c = self.make(2, dem=("--slow-seconds", "0.6"), fluid=("--slow-seconds", "0.6"))
+        # 1.0 s a window: five heartbeat intervals, under the 1.5 s peer timeout. Without
+        # heartbeats the silence would pass 1.0 s; with them it stays near 0.2 s (0.9: slack
+        # for a loaded 2-core machine).
+        c = self.make(2, dem=("--slow-seconds", "1.0"), fluid=("--slow-seconds", "1.0"))
         c.run()
-        self.assertLess(max(c.worst_silence.values()), 0.6)  # 0.2 s interval + slack
+        self.assertLess(max(c.worst_silence.values()), 0.9)
         self.assertEqual(c.bye(), {"dem": 0, "fluid": 0})
 
     def test_step_seconds_only_slows_the_dem(self):

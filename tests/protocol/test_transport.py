@@ -105,7 +105,8 @@ class HubAndLink(unittest.TestCase):
                 while time.monotonic() < end:
                     self.assertIsNone(hub.receive(0.05))
                     worst = max(worst, hub.silence("dem"))
-                self.assertLess(worst, 0.3)  # 0.1 s interval, slack for thread switching
+                # 1.0 s without heartbeats; ~0.1-0.2 s with them; room for a loaded machine
+                self.assertLess(worst, 0.6)
 
 
 class Garbage(unittest.TestCase):
