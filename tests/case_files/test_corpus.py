@@ -32,6 +32,20 @@ class Corpus(unittest.TestCase):
                     n += 1
         self.assertGreaterEqual(n, 25)
 
+    def test_each_bad_case_is_bad_in_one_way(self):
+        # Only one thing wrong per file, so a file tests the rule its name says (a file that
+        # means to have more says so on its second line: "# errors: N").
+        for folder, schema, bad in CORPORA:
+            if not bad:
+                continue
+            for path in cases(folder):
+                text = path.read_text(encoding="utf-8")
+                second = (text.split("\n") + [""])[1]
+                want = int(second.split(":")[1]) if second.startswith("# errors:") else 1
+                with self.subTest(case=path.name):
+                    _, errors = case_file.check_case(text, str(path), schema)
+                    self.assertEqual(len(errors), want, [str(e) for e in errors])
+
     def test_good_cases_load(self):
         for folder, schema, bad in CORPORA:
             if bad:

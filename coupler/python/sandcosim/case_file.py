@@ -922,10 +922,6 @@ def _check_consistency(v: _Validator, filled: dict):
               " (a live peer would be declared dead between two heartbeats)")
 
 
-def _first(errors):
-    return sorted(errors, key=lambda e: (e.line, e.key))[0]
-
-
 def _syntax_line(text: str, err: tomllib.TOMLDecodeError) -> int:
     m = re.search(r"\(at line (\d+), column \d+\)", str(err))
     if m:
@@ -934,36 +930,46 @@ def _syntax_line(text: str, err: tomllib.TOMLDecodeError) -> int:
     return text.rstrip("\n").count("\n") + 1
 
 
-def parse_case(text: str, name: str, schema_dir=None) -> dict:
-    """Validate a case given as text; `name` is the file name used in errors."""
+def check_case(text: str, name: str, schema_dir=None):
+    """(filled case or None, every error found, earliest first). parse_case raises the first;
+    this is for tools and tests that want them all. A syntax error or a wrong version stops the
+    check at once, so it is then the only error."""
     schema = load_schema(schema_dir)
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         msg = re.sub(r"\s*\(at (line \d+, column \d+|end of document)\)$", "", str(e))
-        raise CaseError(name, _syntax_line(text, e), "", "syntax", "TOML syntax error: " + msg) from None
+        return None, [CaseError(name, _syntax_line(text, e), "", "syntax",
+                                "TOML syntax error: " + msg)]
     lines = scan_lines(text)
     v = _Validator(schema, name, lines)
     # The version first: a file for another version is not worth checking key by key.
     if "schema" not in doc:
-        raise CaseError(name, 1, "schema", "missing_key",
-                        f"missing required key: expected an integer (the case-format version, "
-                        f"{CASE_FORMAT_VERSION} for this build)")
+        return None, [CaseError(name, 1, "schema", "missing_key",
+                                f"missing required key: expected an integer (the case-format "
+                                f"version, {CASE_FORMAT_VERSION} for this build)")]
     ver = doc["schema"]
     if not _is_int(ver):
-        raise CaseError(name, lines.get(("schema",), 1), "schema", "wrong_type",
-                        f"expected an integer, got {describe(ver)}")
+        return None, [CaseError(name, lines.get(("schema",), 1), "schema", "wrong_type",
+                                f"expected an integer, got {describe(ver)}")]
     if ver != CASE_FORMAT_VERSION:
-        raise CaseError(name, lines.get(("schema",), 1), "schema", "bad_schema_version",
-                        f"expected {CASE_FORMAT_VERSION} (the case-format version this build "
-                        f"reads), got {ver}")
+        return None, [CaseError(name, lines.get(("schema",), 1), "schema", "bad_schema_version",
+                                f"expected {CASE_FORMAT_VERSION} (the case-format version this "
+                                f"build reads), got {ver}")]
     filled = v.run(doc)
-    if v.errors:
-        raise _first(v.errors)
-    v.resolve_deferred(filled)
-    _check_consistency(v, filled)
-    if v.errors:
-        raise _first(v.errors)
+    if not v.errors:
+        # Cross-key rules only make sense on a case whose keys are each valid.
+        v.resolve_deferred(filled)
+        _check_consistency(v, filled)
+    errors = sorted(v.errors, key=lambda e: (e.line, e.key))
+    return (None if errors else filled), errors
+
+
+def parse_case(text: str, name: str, schema_dir=None) -> dict:
+    """Validate a case given as text; `name` is the file name used in errors."""
+    filled, errors = check_case(text, name, schema_dir)
+    if errors:
+        raise errors[0]
     return filled
 
 
