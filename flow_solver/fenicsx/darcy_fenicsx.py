@@ -94,7 +94,11 @@ def setup(comm, args, case_path):
             if args.rtol is not None:
                 flow_case.settings.solver.rtol = args.rtol
             flow_case.settings.solver.auto_threshold = flow_case.auto_threshold
-            mesh, source = build_mesh(flow_case, args.out, args.mesh)
+            mesh, source, standalone_phi = build_mesh(
+                flow_case, args.out, args.mesh,
+                with_porosity=bool(args.standalone) and not args.porosity
+                and args.uniform_porosity is None)
+            flow_case.standalone_porosity = standalone_phi
             payload = ("ok", flow_case.settings)
         except Exception as e:  # every rank must learn about it, or the others hang
             known = (ValueError, KeyError, FileNotFoundError, InputError)
@@ -161,8 +165,7 @@ def run_standalone(comm, args):
             elif args.uniform_porosity is not None:
                 phi = np.full(problem.n_triangles, float(args.uniform_porosity))
             else:
-                from flow_case import initial_porosity
-                phi = initial_porosity(flow_case, problem.coupling_mesh)
+                phi = flow_case.standalone_porosity
         except (InputError, ValueError) as e:
             payload = str(e)
     payload = comm.bcast(payload, root=0)

@@ -31,6 +31,7 @@ class FlowCase:
     section: dict  # the [flow] table with defaults
     solver_type: str  # flow.solver.type as written: auto, direct, cg_amg, cg_jacobi
     auto_threshold: int  # unknowns from which "auto" means cg_amg
+    standalone_porosity: object = None  # per triangle, when build_mesh was asked for it
 
     def get(self, dotted, default=None):
         return lookup(self.section, dotted, default)
@@ -116,11 +117,65 @@ def perforation_spec(fc: FlowCase) -> PerforationSpec:
         algorithm=int(fc.get("mesh.algorithm", d.algorithm)))
 
 
-def build_mesh(fc: FlowCase, out_dir: str | None, mesh_override: str | None = None):
-    """Rank 0: (CouplingMesh, source text). As flow::build_mesh: a perforation mesh is generated,
-    written and read back, so it is node for node (and bit for bit) what the C++ solver
-    publishes. It goes to <out>/mesh_fenicsx.msh, not mesh.msh, so a C++ primary and this shadow
-    never race on one file."""
+def read_mesher_output(path: str):
+    """(CouplingMesh, porosity or None) from flow_fenicsx_mesh's raw file (see mesh_export.cpp)."""
+    data = open(path, "rb").read()
+    if data[:8] != b"SCMESH1\n":
+        raise ValueError(f"{path}: not a flow_fenicsx_mesh file")
+    n_nodes, n_tri, n_edges, n_tag_bytes, n_phi = np.frombuffer(data, "<i8", 5, 8)
+    pos = 48
+
+    def take(dtype, count):
+        nonlocal pos
+        a = np.frombuffer(data, dtype, int(count), pos).copy()
+        pos += a.nbytes
+        return a
+
+    xy = take("<f8", 2 * n_nodes).reshape(-1, 2)
+    tri = take("<i4", 3 * n_tri).reshape(-1, 3)
+    edges = take("<i4", 2 * n_edges).reshape(-1, 2)
+    tags = take("<i4", n_edges)
+    names = data[pos:pos + int(n_tag_bytes)].decode("utf-8")
+    pos += int(n_tag_bytes)
+    phi = take("<f8", n_phi) if n_phi else None
+    mesh = CouplingMesh(xy, tri, edges, tags, names.split(",") if names else [])
+    return mesh, phi
+
+
+def run_mesher(mesher: str, fc: FlowCase, out_dir: str, with_porosity: bool):
+    """The C++ flow_solver's own build_mesh (flow_fenicsx_mesh), so the mesh is the C++ one to
+    the last bit; its perforation .msh goes to <out>/fenicsx_mesh/, not <out>/mesh.msh, so a C++
+    primary and this shadow never race on one file."""
+    import subprocess
+
+    work = os.path.join(out_dir, "fenicsx_mesh")
+    output = os.path.join(work, "mesh.bin")
+    argv = [mesher, "--case", fc.path, "--work", work, "--output", output]
+    if with_porosity:
+        argv.append("--porosity")
+    r = subprocess.run(argv, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise FlowCaseError((r.stderr or r.stdout).strip() or f"{mesher} failed ({r.returncode})")
+    return read_mesher_output(output)
+
+
+def build_mesh(fc: FlowCase, out_dir: str | None, mesh_override: str | None = None,
+               with_porosity: bool = False):
+    """Rank 0: (CouplingMesh, source text, standalone porosity or None). With the C++ mesher
+    (SANDCOSIM_FENICSX_MESHER, set by the flow_fenicsx wrapper) the mesh is built by the C++
+    code itself; without it, by the Python ports of the C++ meshers, which follow
+    flow::build_mesh (a perforation mesh is generated, written and read back; the structured
+    meshes are bit-identical, the gmsh one is equivalent but may differ node for node)."""
+    mesher = os.environ.get("SANDCOSIM_FENICSX_MESHER", "")
+    if not mesh_override and out_dir and mesher and os.access(mesher, os.X_OK):
+        mesh, phi = run_mesher(mesher, fc, out_dir, with_porosity)
+        check_mesh(mesh, fc, "flow_fenicsx_mesh")
+        return mesh, f"C++ build_mesh ({fc.get('mesh.kind', 'perforation')})", phi
+    mesh, source = build_mesh_python(fc, out_dir, mesh_override)
+    return mesh, source, (initial_porosity(fc, mesh) if with_porosity else None)
+
+
+def build_mesh_python(fc: FlowCase, out_dir: str | None, mesh_override: str | None = None):
     kind = str(fc.get("mesh.kind", "perforation"))
     if mesh_override:
         path = os.path.abspath(mesh_override)

@@ -1,16 +1,18 @@
 """The perforation mesh, generated with the same gmsh calls as the C++ flow_solver
 (flow::generate_perforation_mesh in flow_solver/src/mesh_builder.cpp).
 
-Why generate rather than read the C++ solver's mesh.msh: gmsh's ASCII .msh keeps 16
-significant digits, so coordinates read back from the file differ from the generated ones in
-the last bit, and the MESH hash (over the raw coordinate bytes) would differ. Generated with the
-same library, calls and options, the in-memory mesh is bit-identical to the C++ one.
-Keep this file in step with generate_perforation_mesh.
+The FEniCSx program normally asks the C++ code itself for the mesh (flow_fenicsx_mesh); this
+port is the fallback where that helper is not built, and the in-process tests' mesher: the same
+geometry, tags, size law and options, so a mesh of the same quality, but not guaranteed to be
+the C++ mesh node for node (the C++ and Python size callbacks were observed to yield different
+triangulations), so a shadow run needs the helper for the MESH hashes to agree. Keep it in step
+with generate_perforation_mesh. The Python size callback makes it slow past ~1e5 nodes.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 
 from coupling_mesh import CouplingMesh, extract_current_model
@@ -80,17 +82,19 @@ def generate_perforation_mesh(spec: PerforationSpec, msh_out: str | None = None)
         gmsh.model.addPhysicalGroup(2, [surface], 3)
         gmsh.model.setPhysicalName(2, 3, "domain")
 
-        field = gmsh.model.mesh.field.add("MathEval")
-        # the same text as the C++ (ostream precision 17 == %.17g), so the same size field
-        expr = "Min(%.17g, %.17g * Sqrt(x*x + y*y))" % (s.size_outer,
-                                                        s.size_well / s.well_radius)
-        gmsh.model.mesh.field.setString(field, "F", expr)
-        gmsh.model.mesh.field.setAsBackgroundMesh(field)
+        # the C++ size law, h = min(size_outer, size_well r / r_w)
+        slope, cap = s.size_well / s.well_radius, s.size_outer
+
+        def size(dim, tag, x, y, z, *rest):
+            return min(cap, slope * math.sqrt(x * x + y * y))
+
+        gmsh.model.mesh.setSizeCallback(size)
         gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
         gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
         gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
         gmsh.option.setNumber("Mesh.Algorithm", s.algorithm)
         gmsh.model.mesh.generate(2)
+        gmsh.model.mesh.removeSizeCallback()
         if msh_out:
             parent = os.path.dirname(msh_out)
             if parent:

@@ -41,7 +41,8 @@ def make_ring_mesh(well_radius: float, outer_radius: float, n_rings: int,
     for i in range(n_rings):
         for j in range(n_sectors):
             a, b, c, d = node(i, j), node(i, j + 1), node(i + 1, j + 1), node(i + 1, j)
-            tris += [(a, b, c), (a, c, d)]
+            # (a, b) runs counter-clockwise along the inner ring, so (a, c, b) is CCW
+            tris += [(a, c, b), (a, d, c)]
     edges, tags = [], []
     for j in range(n_sectors):
         edges.append((node(0, j + 1), node(0, j)))
