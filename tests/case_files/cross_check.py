@@ -13,7 +13,7 @@ import unittest
 
 from corpus_common import CORPORA, REAL_SCHEMA, SOURCE_DIR, cases
 
-from sandcosim.case_file import CaseError, load_case, to_json
+from sandcosim.case_file import CaseError, load_case, scan_lines, to_json
 
 CASE_DUMP = None
 
@@ -111,6 +111,32 @@ class CrossCheck(unittest.TestCase):
                     continue
                 self.assertEqual(rc, 0, f"Python accepted what C++ refused: {out}")
                 self.assertEqual(out, py)
+
+    def test_line_finder_agrees_with_toml_plus_plus(self):
+        # tomllib gives no positions, so the Python reader finds lines itself; on every valid
+        # TOML file of the corpus, the schemas and cases/, it must give toml++'s line for every
+        # table, key and array element.
+        import tomllib
+
+        files = [p for folder, _, _ in CORPORA for p in cases(folder)]
+        files += sorted((SOURCE_DIR / "cases").glob("**/*.toml"))
+        files += sorted(REAL_SCHEMA.glob("*.toml"))
+        n = 0
+        for path in files:
+            text = path.read_text(encoding="utf-8")
+            try:
+                tomllib.loads(text)
+            except tomllib.TOMLDecodeError:
+                continue
+            with self.subTest(file=str(path)):
+                r = subprocess.run([CASE_DUMP, "--lines", str(path)], capture_output=True,
+                                   text=True, timeout=30)
+                self.assertEqual(r.returncode, 0, r.stderr)
+                ours = scan_lines(text)
+                for p, line in json.loads(r.stdout):
+                    self.assertEqual(ours.get(tuple(p)), line, p)
+                    n += 1
+        self.assertGreater(n, 500)
 
 
 if __name__ == "__main__":
