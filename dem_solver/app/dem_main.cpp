@@ -141,13 +141,18 @@ int run_standalone(const Options& o) {
   long long timed_from = o.warmup > 0 ? o.warmup : 0;
   auto t_timed = t_start;
   try {
-    for (long long k = 1; k <= steps; ++k) {
-      if (k - 1 == timed_from)
+    // run() in chunks (it fuses the kicks); chunks end at snapshots, the warm-up and progress.
+    for (long long k = 0; k < steps;) {
+      if (k == timed_from)
         t_timed = std::chrono::steady_clock::now();
-      s.step();
+      long long n = std::min<long long>({steps - k, d.output_every - k % d.output_every, 256});
+      if (k < timed_from)
+        n = std::min(n, timed_from - k);
+      s.run(n);
+      k += n;
       if (k % d.output_every == 0 && k != steps)
         file.write(s, d.output_contacts);
-      if (tty && (k & 63) == 0) {
+      if (tty) {
         const auto now = std::chrono::steady_clock::now();
         if (std::chrono::duration<double>(now - t_print).count() > 0.5) {
           t_print = now;
@@ -316,8 +321,11 @@ int run_cosim(const Options& o) {
       const coupler::Message pm = expect(coupler::MessageType::Pressure);
       (void)coupler::read_pressure_message(pm, mesh.n_nodes(), mesh.n_tags());
       // No fluid force yet (the coupling issue brings it): advance the window.
-      for (std::int64_t n = 0; n < every; ++n) {
-        s.step();
+      for (std::int64_t n = 0; n < every;) {
+        const std::int64_t chunk =
+            std::min(every - n, d.output_every - s.step_index() % d.output_every);
+        s.run(chunk);
+        n += chunk;
         if (s.step_index() % d.output_every == 0)
           file.write(s, d.output_contacts);
       }

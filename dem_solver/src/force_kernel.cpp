@@ -37,6 +37,7 @@ template <class L, bool Periodic, bool Parallel> struct ForceKernel {
     const std::uint32_t* __restrict other = nl.other.data();
     const std::uint8_t* __restrict image = nl.image.data();
     double* __restrict shear = nl.shear.data();
+    const double* __restrict meff = nl.m_eff.data();
     double sx[9], sy[9];
     for (std::uint8_t c = 0; c < 9; ++c) {
       sx[c] = nl.shift_x(c);
@@ -64,10 +65,11 @@ template <class L, bool Periodic, bool Parallel> struct ForceKernel {
         return false;
       }
       (void)i;
+      (void)imi;
       const double r = std::sqrt(r2);
       const double inv_r = 1.0 / r;
       const double nx = dx * inv_r, ny = dy * inv_r;
-      const double m_eff = 1.0 / (imi + inv_m[j]);
+      const double m_eff = meff[e];
       const double r_eff = ri * rj / rsum;
       law.evaluate(nx, ny, rsum - r, r_eff, m_eff, ri, rj, vxi - vx[j], vyi - vy[j], wi, w[j], dt,
                    shear[e], cfx, cfy, cti, ctj, tally);

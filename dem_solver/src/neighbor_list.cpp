@@ -183,6 +183,11 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
     offset[i + 1] = static_cast<std::uint32_t>(other.size());
   }
 
+  m_eff.resize(other.size());
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::uint32_t e = offset[i]; e < offset[i + 1]; ++e)
+      m_eff[e] = 1.0 / (p.inv_mass[i] + p.inv_mass[other[e]]);
+
   // 6. History back by id pair.
   shear.assign(other.size(), 0.0);
   if (!saved_.empty())

@@ -133,13 +133,18 @@ void System::choose_time_step() {
         " s (dt/dt_crit = " + num(h) + "); lower dt or set allow_supercritical = true to force it");
   // A stable velocity-Verlet oscillator's measured energy overshoots by 1/(1 - h^2)
   // (h = omega dt / 2); allow that much plus the sources before calling it growth.
+  // Above dt_crit nothing is stable: any unexplained gain as large as the sources stops it.
   growth_tolerance_ = settings_.energy_growth_tolerance > 0.0 ? settings_.energy_growth_tolerance
-                      : h < 0.95                              ? 1.0 + h * h / (1.0 - h * h)
-                                                              : 10.0;
+                      : h < 1.0 ? std::min(1.0 + h * h / (1.0 - h * h), 20.0)
+                                : 1.0;
 }
 
 void System::setup() {
-  threads_ = settings_.threads > 0 ? settings_.threads : omp_get_max_threads();
+  // Automatic: small scenes on one thread (a fork/join per loop costs more than it saves, and
+  // on a busy machine an idle spinning thread costs a lot more).
+  threads_ = settings_.threads > 0 ? settings_.threads
+             : p_.size() < 4096    ? 1
+                                   : omp_get_max_threads();
   validate_input();
   double r_min = std::numeric_limits<double>::infinity();
   for (double r : p_.radius)
@@ -223,61 +228,97 @@ void System::compute_forces() {
   seconds_forces += seconds_since(t0);
 }
 
-void System::integrate_first_half() {
+namespace {
+
+// Cundall: each force component loses alpha |F| against the velocity's sign.
+inline double cundall(double alpha, double f, double v) {
+  return -alpha * std::abs(f) * ((v > 0) - (v < 0));
+}
+
+struct Arrays {
+  double *x, *y, *vx, *vy, *th, *w;
+  const double *fx, *fy, *tq, *im, *ii, *m, *xr, *yr;
+};
+
+// One pass: [the previous step's second half kick, when Fused] + this step's first half kick
+// + drift. The fused kick repeats the separate kick's arithmetic, so fusing is bitwise neutral.
+template <bool Fused, bool Local>
+void kick_drift(const Arrays& a, long n, int threads, double dt, double gx, double gy, double alpha,
+                double& work_out, double& local_out, double& disp_out) {
+  const double h = 0.5 * dt;
+  double work = 0.0, local = 0.0, disp2 = 0.0;
+  double* __restrict x = a.x;
+  double* __restrict y = a.y;
+  double* __restrict vx = a.vx;
+  double* __restrict vy = a.vy;
+  double* __restrict th = a.th;
+  double* __restrict w = a.w;
+  const double* __restrict fx = a.fx;
+  const double* __restrict fy = a.fy;
+  const double* __restrict tq = a.tq;
+  const double* __restrict im = a.im;
+  const double* __restrict ii = a.ii;
+  const double* __restrict m = a.m;
+  const double* __restrict xr = a.xr;
+  const double* __restrict yr = a.yr;
+#pragma omp parallel for num_threads(threads) schedule(static) reduction(+ : work, local)      \
+    reduction(max : disp2)
+  for (long i = 0; i < n; ++i) {
+    double vxi = vx[i], vyi = vy[i], wi = w[i];
+    const int kicks = Fused ? 2 : 1;
+    for (int k = 0; k < kicks; ++k) {
+      if constexpr (Local) {
+        const double dfx = cundall(alpha, fx[i], vxi), dfy = cundall(alpha, fy[i], vyi),
+                     dtq = cundall(alpha, tq[i], wi);
+        local -= h * (dfx * vxi + dfy * vyi + dtq * wi);
+        vxi += h * (fx[i] + dfx) * im[i];
+        vyi += h * (fy[i] + dfy) * im[i];
+        wi += h * (tq[i] + dtq) * ii[i];
+      } else {
+        vxi += h * fx[i] * im[i];
+        vyi += h * fy[i] * im[i];
+        wi += h * tq[i] * ii[i];
+      }
+    }
+    vx[i] = vxi;
+    vy[i] = vyi;
+    w[i] = wi;
+    const double dx = dt * vxi, dy = dt * vyi;
+    x[i] += dx;
+    y[i] += dy;
+    th[i] += dt * wi;
+    // Fixed particles (inv_mass 0) do not move, so they add no work either.
+    work += (im[i] > 0.0 ? m[i] : 0.0) * (gx * dx + gy * dy);
+    const double ex = x[i] - xr[i], ey = y[i] - yr[i];
+    disp2 = std::max(disp2, ex * ex + ey * ey);
+  }
+  work_out = work;
+  local_out = local;
+  disp_out = disp2;
+}
+
+} // namespace
+
+void System::integrate_first_half(bool fused) {
   const auto t0 = std::chrono::steady_clock::now();
   const long n = static_cast<long>(p_.size());
-  const double h = 0.5 * dt_, dt = dt_, gx = settings_.gravity_x, gy = settings_.gravity_y;
+  const Arrays a{p_.x.data(),      p_.y.data(),        p_.vx.data(),          p_.vy.data(),
+                 p_.theta.data(),  p_.omega.data(),    p_.fx.data(),          p_.fy.data(),
+                 p_.torque.data(), p_.inv_mass.data(), p_.inv_inertia.data(), p_.mass.data(),
+                 nl_.x_ref.data(), nl_.y_ref.data()};
+  const double gx = settings_.gravity_x, gy = settings_.gravity_y;
   const double alpha = settings_.local_damping;
-  double* __restrict x = p_.x.data();
-  double* __restrict y = p_.y.data();
-  double* __restrict vx = p_.vx.data();
-  double* __restrict vy = p_.vy.data();
-  double* __restrict th = p_.theta.data();
-  double* __restrict w = p_.omega.data();
-  const double* __restrict fx = p_.fx.data();
-  const double* __restrict fy = p_.fy.data();
-  const double* __restrict tq = p_.torque.data();
-  const double* __restrict im = p_.inv_mass.data();
-  const double* __restrict ii = p_.inv_inertia.data();
-  const double* __restrict m = p_.mass.data();
-  const double* __restrict xr = nl_.x_ref.data();
-  const double* __restrict yr = nl_.y_ref.data();
   double work = 0.0, local = 0.0, disp2 = 0.0;
   if (alpha == 0.0) {
-#pragma omp parallel for num_threads(threads_) schedule(static) reduction(+ : work)             \
-    reduction(max : disp2)
-    for (long i = 0; i < n; ++i) {
-      vx[i] += h * fx[i] * im[i];
-      vy[i] += h * fy[i] * im[i];
-      w[i] += h * tq[i] * ii[i];
-      const double dx = dt * vx[i], dy = dt * vy[i];
-      x[i] += dx;
-      y[i] += dy;
-      th[i] += dt * w[i];
-      work += m[i] * (gx * dx + gy * dy) * (im[i] > 0.0 ? 1.0 : 0.0);
-      const double ex = x[i] - xr[i], ey = y[i] - yr[i];
-      disp2 = std::max(disp2, ex * ex + ey * ey);
-    }
+    if (fused)
+      kick_drift<true, false>(a, n, threads_, dt_, gx, gy, alpha, work, local, disp2);
+    else
+      kick_drift<false, false>(a, n, threads_, dt_, gx, gy, alpha, work, local, disp2);
   } else {
-    // Cundall: each force component loses alpha |F| against the velocity's sign.
-#pragma omp parallel for num_threads(threads_) schedule(static) reduction(+ : work, local)      \
-    reduction(max : disp2)
-    for (long i = 0; i < n; ++i) {
-      const double dfx = -alpha * std::abs(fx[i]) * ((vx[i] > 0) - (vx[i] < 0));
-      const double dfy = -alpha * std::abs(fy[i]) * ((vy[i] > 0) - (vy[i] < 0));
-      const double dtq = -alpha * std::abs(tq[i]) * ((w[i] > 0) - (w[i] < 0));
-      local -= h * (dfx * vx[i] + dfy * vy[i] + dtq * w[i]);
-      vx[i] += h * (fx[i] + dfx) * im[i];
-      vy[i] += h * (fy[i] + dfy) * im[i];
-      w[i] += h * (tq[i] + dtq) * ii[i];
-      const double dx = dt * vx[i], dy = dt * vy[i];
-      x[i] += dx;
-      y[i] += dy;
-      th[i] += dt * w[i];
-      work += m[i] * (gx * dx + gy * dy) * (im[i] > 0.0 ? 1.0 : 0.0);
-      const double ex = x[i] - xr[i], ey = y[i] - yr[i];
-      disp2 = std::max(disp2, ex * ex + ey * ey);
-    }
+    if (fused)
+      kick_drift<true, true>(a, n, threads_, dt_, gx, gy, alpha, work, local, disp2);
+    else
+      kick_drift<false, true>(a, n, threads_, dt_, gx, gy, alpha, work, local, disp2);
   }
   ledger_.external_work += work;
   ledger_.dissipated_local += local;
@@ -321,22 +362,32 @@ void System::integrate_second_half() {
   seconds_integrate += seconds_since(t0);
 }
 
-void System::step() {
+void System::advance(bool synchronize) {
   if (!set_up_)
     setup();
-  integrate_first_half();
+  integrate_first_half(kick_pending_);
   update_neighbors(false);
   compute_forces();
-  integrate_second_half();
   time_ += dt_;
   ++step_;
-  if (settings_.energy_check_every > 0 && step_ % settings_.energy_check_every == 0)
+  const bool check = settings_.energy_check_every > 0 && step_ % settings_.energy_check_every == 0;
+  if (synchronize || check) {
+    integrate_second_half();
+    kick_pending_ = false;
+  } else {
+    kick_pending_ = true; // done by the next step's first pass
+  }
+  if (check)
     check_energy();
+}
+
+void System::step() {
+  advance(true);
 }
 
 void System::run(std::int64_t n_steps) {
   for (std::int64_t k = 0; k < n_steps; ++k)
-    step();
+    advance(k + 1 == n_steps);
 }
 
 double System::kinetic_energy() const {

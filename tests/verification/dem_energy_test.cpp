@@ -12,7 +12,8 @@ namespace {
 
 using namespace dem;
 
-Particles dense(int nx, int ny, double a, double y0, unsigned seed, double v) {
+// nx * ny discs of radius r0 (1.004 +- 0.003) on a hexagonal lattice of spacing a.
+Particles dense(int nx, int ny, double a, double r0, double y0, unsigned seed, double v) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   Particles p;
@@ -22,7 +23,7 @@ Particles dense(int nx, int ny, double a, double y0, unsigned seed, double v) {
   for (int j = 0; j < ny; ++j)
     for (int i = 0; i < nx; ++i)
       p.add_disc(id++, (i + 0.25 + 0.5 * (j % 2)) * a, y0 + j * 0.866 * a,
-                 0.5 * a * (1.004 + 0.003 * u(rng)), 2650.0, 1e-3, v * u(rng), v * u(rng), 0.0);
+                 r0 * (1.004 + 0.003 * u(rng)), 2650.0, 1e-3, v * u(rng), v * u(rng), 0.0);
   return p;
 }
 
@@ -35,8 +36,8 @@ TEST(DemEnergy, UndampedFrictionlessPackingDoesNotDrift) {
   set.safety = 0.1;
   set.overlap_tolerance = 0.05; // the pre-compressed lattice overlaps up to ~1.5 %
   set.threads = 1;
-  System s(dense(8, 8, a, 0.433 * a, 3, 0.05), {}, Domain{0, 8 * a, 0, 8 * 0.866 * a, true, true},
-           law, set);
+  System s(dense(8, 8, a, 0.5 * a, 0.433 * a, 3, 0.05), {},
+           Domain{0, 8 * a, 0, 8 * 0.866 * a, true, true}, law, set);
   s.setup();
   const double e0 = s.ledger().total();
   ASSERT_GT(s.ledger().elastic(), 0.0);
@@ -77,7 +78,7 @@ TEST(DemEnergy, DampedFrictionalSettlingClosesTheLedger) {
   set.local_damping = 0.1;
   set.overlap_tolerance = 0.05;
   set.threads = 1;
-  Particles p = dense(10, 10, 1.02 * a, 0.6 * a, 5, 0.02);
+  Particles p = dense(10, 10, 1.02 * a, 0.5 * a, 0.6 * a, 5, 0.02); // gaps: it falls
   System s(std::move(p), {Wall::line(0, 0, 0, 1)}, Domain{0, 10.2 * a, 0, 0.1, true, false}, law,
            set);
   s.setup();

@@ -30,6 +30,9 @@ public:
   std::vector<std::uint32_t> other; ///< index j of the second particle of each entry
   std::vector<std::uint8_t> image;  ///< periodic image code of j (see image_shift), if periodic
   std::vector<double> shear;        ///< m, tangential spring elongation of each entry
+  /// kg, effective mass 1/(1/m_i + 1/m_j) of each entry: masses only change with a rebuild,
+  /// so the kernel loads it instead of dividing.
+  std::vector<double> m_eff;
   /// For the deterministic parallel gather: the entries where particle i is the second one,
   /// in entry order, at [gather_offset[i], gather_offset[i+1]); those before gather_split[i]
   /// come before i's own entries. Summing in that order repeats the serial scatter exactly.

@@ -61,7 +61,10 @@ public:
   /// Checks the input, picks dt and the force kernel, builds the neighbour list and computes
   /// the initial forces and energy. Throws InputError.
   void setup();
+  /// One step; the state is synchronised (x, v at the same time) afterwards.
   void step();
+  /// n steps, fusing each second half kick into the next step's first pass (bitwise the same
+  /// as n calls of step(), one memory pass cheaper per step).
   void run(std::int64_t n_steps);
 
   double time() const { return time_; } ///< s
@@ -99,7 +102,8 @@ private:
   void validate_input() const;
   void choose_time_step();
   void choose_kernel();
-  void integrate_first_half();
+  void advance(bool synchronize);
+  void integrate_first_half(bool fused);
   void update_neighbors(bool force);
   void compute_forces();
   void integrate_second_half();
@@ -120,6 +124,7 @@ private:
   std::int64_t step_ = 0;
   int threads_ = 1;
   bool set_up_ = false;
+  bool kick_pending_ = false; // v is v_{n+1/2}: the second half kick waits for the next pass
   double max_disp2_ = 0.0;
   // Per-entry force buffers for the deterministic parallel gather (empty on one thread).
   std::vector<double> pair_fx_, pair_fy_, pair_ti_, pair_tj_;

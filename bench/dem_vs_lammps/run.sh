@@ -1,0 +1,71 @@
+#!/usr/bin/env bash
+# The 2-D disc benchmark: LAMMPS (gran/hooke/history, Debian's lammps) and dem_solver on the same
+# scene (README.md), one thread each, back to back, and the ratio of particle-steps per second.
+#
+# Usage: run.sh [nx] [ny] [steps] [repeats]     defaults 100 100 2000 3 (9,900 discs)
+#        DEM_ONLY=1 run.sh ...                   dem_solver only (for the cost-vs-N sweep)
+#        THREADS=2 run.sh ...                    also time dem_solver on 2 threads
+# dem_solver is taken from $BUILD_DIR/bin (default: build/ at the top of the repository).
+set -euo pipefail
+nx=${1:-100} ny=${2:-100} steps=${3:-2000} repeats=${4:-3}
+here=$(cd "$(dirname "$0")" && pwd)
+root=$(cd "$here/../.." && pwd)
+build=${BUILD_DIR:-$root/build}
+dem="$build/bin/dem_solver"
+[ -x "$dem" ] || { echo "no $dem: build the project first (make build)"; exit 1; }
+if [ -z "${DEM_ONLY:-}" ]; then
+  command -v lmp >/dev/null || { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends lammps >/dev/null; }
+fi
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+
+# The case for this size: the same scene as in.gran2d_hex with -var nx/ny.
+a=1.0e-3
+awk -v nx="$nx" -v ny="$ny" -v a="$a" '
+  /^xmax = / { printf "xmax = %.17g\n", nx * a; next }
+  /^ymax = / { printf "ymax = %.17g\n", ny * a * 0.866 * 1.5; next }
+  /^nx = /   { printf "nx = %d\n", nx; next }
+  /^ny_max = / { printf "ny_max = %.17g\n", ny * a * 0.866; next }
+  { print }' "$here/case.toml" > "$work/case.toml"
+
+run_lammps() {
+  OMP_NUM_THREADS=1 lmp -in "$here/in.gran2d_hex" -var nx "$nx" -var ny "$ny" -var steps "$steps" \
+    -log none -echo none > "$work/lammps.log" 2>&1
+  # the second 'Loop time' line is the timed run (the first is the 500-step settle)
+  awk '/^Loop time/ {n++; if (n == 2) {t = $4; s = $9; a = $12}} END {
+    if (!t) {print "lammps run failed" > "/dev/stderr"; exit 1}
+    printf "%d %d %.6f %.6f\n", a, s, t, a * s / t / 1e6 }' "$work/lammps.log"
+}
+run_dem() { # threads
+  OMP_NUM_THREADS=$1 "$dem" --standalone "$work/case.toml" --out "$work/out" --threads "$1" \
+    --warmup-steps 500 --steps $((500 + steps)) 2> "$work/dem.err" > "$work/dem.log" ||
+    { cat "$work/dem.err"; exit 1; }
+  awk '/particle-steps/ {printf "%d %d %.6f %.6f\n", $2, $4, $6, $8}' "$work/dem.log"
+}
+
+echo "machine: $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(nproc) cores; $(date -u +%FT%TZ)"
+echo "scene: nx=$nx ny=$ny, $steps timed steps after 500 settle steps, dt 1e-6 s, skin 1e-4 m"
+ratios=()
+for r in $(seq 1 "$repeats"); do
+  if [ -z "${DEM_ONLY:-}" ]; then
+    read -r n s t l < <(run_lammps)
+    printf "lammps:     %d particles, %d steps, %.3f s, %.2f M particle-steps/s\n" "$n" "$s" "$t" "$l"
+  fi
+  read -r n s t d < <(run_dem 1)
+  printf "dem_solver: %d particles, %d steps, %.3f s, %.2f M particle-steps/s (1 thread)\n" "$n" "$s" "$t" "$d"
+  printf "  cost: %.1f ns per particle-step\n" "$(echo "1000 / $d" | bc -l)"
+  if [ -n "${THREADS:-}" ]; then
+    read -r n s t d2 < <(run_dem "$THREADS")
+    printf "dem_solver: %d particles, %d steps, %.3f s, %.2f M particle-steps/s (%s threads, speed-up %.2f)\n" \
+      "$n" "$s" "$t" "$d2" "$THREADS" "$(echo "$d2 / $d" | bc -l)"
+  fi
+  if [ -z "${DEM_ONLY:-}" ]; then
+    ratios+=("$(echo "$d / $l" | bc -l)")
+    printf "  run %d ratio %.2f\n" "$r" "${ratios[-1]}"
+  fi
+done
+if [ -z "${DEM_ONLY:-}" ]; then
+  # The median of the back-to-back pairs: other jobs on the machine slow either side at random.
+  median=$(printf "%s\n" "${ratios[@]}" | sort -g | awk '{v[NR] = $1} END {print v[int((NR + 1) / 2)]}')
+  printf "ratio dem_solver/lammps particle-steps/s: %.2f\n" "$median"
+fi

@@ -1,0 +1,235 @@
+#!/usr/bin/python3
+"""dem_solver as a program: standalone runs and their dem.h5/dem.xdmf, clear errors for bad
+input, deterministic packings reused as initial states, and the participant side of the
+protocol end to end through cosim with the fake fluid."""
+
+import os
+import subprocess
+import tempfile
+import textwrap
+import unittest
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+BIN = Path(os.environ.get("SANDCOSIM_BINARY_DIR", Path(__file__).resolve().parents[2] / "build")) / "bin"
+SOURCE = Path(os.environ.get("SANDCOSIM_SOURCE_DIR", Path(__file__).resolve().parents[2]))
+DEM = BIN / "dem_solver"
+
+HEAD = """\
+schema = 1
+[case]
+name = "t"
+[coupling]
+windows = 1
+"""
+
+
+def write(folder, body):
+    path = Path(folder) / "case.toml"
+    path.write_text(HEAD + textwrap.dedent(body))
+    return path
+
+
+def run(case, out, *extra):
+    return subprocess.run([str(DEM), "--standalone", str(case), "--out", str(out), *extra],
+                          capture_output=True, text=True, timeout=300)
+
+
+TWO_DISCS = """\
+[dem]
+thickness = 1.0e-3
+gravity = [0.0, 0.0]
+[dem.domain]
+xmin = -0.01
+xmax = 0.01
+ymin = -0.01
+ymax = 0.01
+[dem.contact]
+kn = 1.0e4
+damping = "restitution"
+restitution = 0.5
+[dem.time]
+safety = 0.03
+steps = 2000
+[dem.particles]
+source = "list"
+x = [-0.0011, 0.0011]
+y = [0.0, 0.0]
+r = [1.0e-3, 1.0e-3]
+vx = [0.1, -0.1]
+[dem.output]
+every = 500
+"""
+
+
+class Standalone(unittest.TestCase):
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory()
+        self.dir = Path(self.tmp.name)
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def test_snapshots_ledger_and_xdmf(self):
+        r = run(write(self.dir, TWO_DISCS), self.dir / "out")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("dt/dt_crit = 0.030", r.stderr)
+        with h5py.File(self.dir / "out" / "dem.h5", "r") as f:
+            snaps = sorted(f["snapshots"].keys())
+            self.assertEqual(len(snaps), 5)  # steps 0, 500, ..., 2000
+            last = f["snapshots"][snaps[-1]]
+            self.assertEqual(sorted(last["id"][:]), [0, 1])
+            self.assertEqual(last["position"].shape, (2, 2))
+            self.assertEqual(int(last.attrs["step"]), 2000)
+            v = last["velocity"][:]
+            # After the impact they separate at e * 0.2 m/s (restitution 0.5; 2 % at t_c/dt ~ 50).
+            self.assertAlmostEqual(abs(v[0, 0] - v[1, 0]), 0.1, delta=0.004)
+            e = f["energy"]
+            self.assertEqual(e["kinetic"].shape, (5,))
+            self.assertGreater(e["dissipated_normal"][-1], 0.0)
+            # The ledger closes: kinetic + dissipated = initial kinetic (no gravity, no friction).
+            k0 = e["kinetic"][0]
+            self.assertAlmostEqual(e["kinetic"][-1] + e["dissipated_normal"][-1], k0, delta=0.02 * k0)
+        xdmf = (self.dir / "out" / "dem.xdmf").read_text()
+        self.assertEqual(xdmf.count("<Grid Name=\"step\""), 5)
+        self.assertIn("dem.h5:/snapshots/000004/position", xdmf)
+
+    def expect_error(self, body, *needles, code=2):
+        r = run(write(self.dir, body), self.dir / "out")
+        self.assertEqual(r.returncode, code, r.stderr)
+        for n in needles:
+            self.assertIn(n, r.stderr)
+
+    def test_negative_radius_names_key_and_value(self):
+        self.expect_error(TWO_DISCS.replace("r = [1.0e-3, 1.0e-3]", "r = [1.0e-3, -1.0e-3]"),
+                          "dem.particles.r", "-0.001", "positive")
+
+    def test_non_positive_density_is_rejected(self):
+        self.expect_error(TWO_DISCS.replace("thickness = 1.0e-3", "thickness = 1.0e-3\ndensity = 0.0"),
+                          "dem.density")
+
+    def test_initial_overlap_beyond_tolerance(self):
+        self.expect_error(TWO_DISCS.replace("x = [-0.0011, 0.0011]", "x = [-0.0009, 0.0009]"),
+                          "particles id 0 and 1 overlap", "tolerance")
+
+    def test_particle_outside_domain(self):
+        self.expect_error(TWO_DISCS.replace("y = [0.0, 0.0]", "y = [0.0, 0.5]"),
+                          "particle id 1", "outside the domain")
+
+    def test_dt_above_critical(self):
+        self.expect_error(TWO_DISCS.replace("steps = 2000", "steps = 2000\ndt = 1.0e-3"),
+                          "above the critical time step", "allow_supercritical")
+
+    def test_forced_supercritical_run_stops_with_message(self):
+        body = TWO_DISCS.replace("safety = 0.03\nsteps = 2000", "steps = 400\ndt = 6.0e-5\nallow_supercritical = true")
+        body = body.replace('damping = "restitution"', 'damping = "none"')
+        r = run(write(self.dir, body), self.dir / "out")
+        self.assertEqual(r.returncode, 3, r.stderr)
+        self.assertIn("energy grew without a source", r.stderr)
+        with h5py.File(self.dir / "out" / "dem.h5", "r") as f:
+            last = f["snapshots"][sorted(f["snapshots"].keys())[-1]]
+            self.assertTrue(np.all(np.isfinite(last["position"][:])))
+
+    def test_unknown_key_is_an_error(self):
+        self.expect_error(TWO_DISCS.replace("kn = 1.0e4", "kn = 1.0e4\nkm = 3.0"), "dem.contact.km")
+
+
+PACKING = """\
+[dem]
+thickness = 1.0e-3
+gravity = [0.0, 0.0]
+[dem.domain]
+xmin = 0.0
+xmax = 0.01
+ymin = 0.0
+ymax = 0.01
+[dem.contact]
+kn = 1.0e4
+restitution = 0.3
+[dem.time]
+steps = 100
+[dem.particles]
+source = "packing"
+[dem.packing]
+n = 120
+radius_min = 3.0e-4
+radius_max = 4.0e-4
+method = "compression"
+seed = 11
+settle_steps = 4000
+[[dem.walls]]
+kind = "line"
+point = [0.0, 0.0]
+normal = [0.0, 1.0]
+[[dem.walls]]
+kind = "line"
+point = [0.0, 0.01]
+normal = [0.0, -1.0]
+[[dem.walls]]
+kind = "line"
+point = [0.0, 0.0]
+normal = [1.0, 0.0]
+[[dem.walls]]
+kind = "segment"
+p0 = [0.01, 0.0]
+p1 = [0.01, 0.01]
+"""
+
+
+class Packing(unittest.TestCase):
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory()
+        self.dir = Path(self.tmp.name)
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def positions(self, out):
+        with h5py.File(out / "packing.h5", "r") as f:
+            s = f["snapshots"]["000000"]
+            order = np.argsort(s["id"][:])
+            return s["position"][:][order], s["radius"][:][order]
+
+    def test_same_seed_same_packing_and_reuse_as_initial_state(self):
+        case = write(self.dir, PACKING)
+        for out in ("a", "b"):
+            r = run(case, self.dir / out)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertIn("packing of 120 discs settled", r.stderr)
+        pa, ra = self.positions(self.dir / "a")
+        pb, rb = self.positions(self.dir / "b")
+        np.testing.assert_array_equal(pa, pb)  # deterministic for a seed
+        np.testing.assert_array_equal(ra, rb)
+        self.assertTrue(np.all((ra >= 3.0e-4) & (ra <= 4.0e-4)))
+        # Grown to full size inside the box, overlaps small (settled, not exploded).
+        d = np.hypot(*(pa[:, None, :] - pa[None, :, :]).transpose(2, 0, 1))
+        overlap = (ra[:, None] + ra[None, :] - d)[np.triu_indices(len(ra), 1)]
+        self.assertLess(overlap.max(), 0.01 * ra.min())
+        # A second case starts from the file.
+        other = Path(self.dir) / "reuse"
+        other.mkdir()
+        body = PACKING.replace('source = "packing"', 'source = "file"\nfile = "../a/packing.h5"')
+        r = run(write(other, body), other / "out")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("120 particles", r.stderr)
+
+
+class Participant(unittest.TestCase):
+    def test_cosim_with_fake_fluid(self):
+        cosim, fluid = BIN / "cosim", BIN / "fake_fluid"
+        if not cosim.exists() or not fluid.exists():
+            raise unittest.SkipTest("cosim or fake_fluid not built")
+        with tempfile.TemporaryDirectory() as tmp:
+            out = Path(tmp) / "out"
+            case = SOURCE / "cases" / "dem_fake_fluid" / "case.toml"
+            r = subprocess.run([str(cosim), "run", str(case), "--out", str(out)],
+                               capture_output=True, text=True, timeout=300)
+            self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+            with h5py.File(out / "dem.h5", "r") as f:
+                self.assertGreaterEqual(len(f["snapshots"]), 6)
+
+
+if __name__ == "__main__":
+    unittest.main()
