@@ -601,7 +601,7 @@ const toml::node& need(const Case& c, const toml::table& t, std::string_view key
 
 [[noreturn]] void wrong(const Case& c, std::string_view key, const char* what,
                         const toml::node& n) {
-  throw CaseError(c.path().string(), line_of(n), std::string(key), "wrong_type",
+  throw CaseError(c.path().string(), 0, std::string(key), "wrong_type",
                   std::string("expected ") + what + ", got " + describe(n));
 }
 } // namespace
