@@ -39,11 +39,13 @@ def main() -> int:
         res = subprocess.run([clang_format, "--dry-run", "--Werror", *batch], cwd=src,
                              capture_output=True, text=True, timeout=300)
         if res.returncode != 0:
-            for f in batch:
-                one = subprocess.run([clang_format, "--dry-run", "--Werror", f], cwd=src,
-                                     capture_output=True, text=True, timeout=60)
-                if one.returncode != 0:
-                    bad.append(f)
+            # Each violation is reported as "FILE:LINE:COL: error: ..."; name the files.
+            starts = {line.split(":", 1)[0] for line in res.stderr.splitlines() if ":" in line}
+            named = {f for f in batch if f in starts}
+            if not named:  # some other failure (a file clang-format cannot parse...)
+                print(res.stderr)
+                named = set(batch)
+            bad.extend(sorted(named))
     if bad:
         print(f"{len(bad)} of {len(files)} tracked C++ files are not clang-format clean:")
         for f in bad:
