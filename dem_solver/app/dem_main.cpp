@@ -19,6 +19,7 @@
 #include "dem/system.hpp"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -189,13 +190,22 @@ int run_standalone(const Options& o) {
 
 // Porosity per triangle: 1 - (area of the discs whose centre lies in it) / A_e. The exact maps
 // come with the coupling issue; this one already conserves the solid area inside the mesh.
-std::vector<double> centroid_porosity(const coupler::CouplingMesh& mesh, const dem::System& s,
-                                      double& solid_in_mesh) {
+struct Mapping {
+  std::vector<double> porosity;  // per triangle
+  std::vector<std::int32_t> tri; // triangle holding each particle's centre (storage order), -1
+  std::vector<double> share;     // fraction of each triangle's solid that the porosity keeps
+  double solid_in_mesh = 0.0;    // m^2, sum_e (1 - phi_e) A_e
+  double unmapped = 0.0;         // m^2, solid lost to clamping in overfilled triangles
+};
+
+Mapping centroid_porosity(const coupler::CouplingMesh& mesh, const dem::System& s) {
   const std::size_t nt = mesh.n_triangles();
   const auto areas = mesh.triangle_areas();
+  Mapping out;
+  double solid_in_mesh = 0.0;
   std::vector<double> solid(nt, 0.0);
-  solid_in_mesh = 0.0;
   const auto& p = s.particles();
+  out.tri.assign(p.size(), -1);
   // A uniform bucket grid over the triangles' bounding boxes keeps this O(N + n_t).
   double xmin = 1e300, xmax = -1e300, ymin = 1e300, ymax = -1e300;
   for (std::size_t k = 0; k < mesh.n_nodes(); ++k) {
@@ -242,14 +252,63 @@ std::vector<double> centroid_porosity(const coupler::CouplingMesh& mesh, const d
         const double a = std::numbers::pi * p.radius[i] * p.radius[i];
         solid[t] += a;
         solid_in_mesh += a;
+        out.tri[i] = static_cast<std::int32_t>(t);
         break;
       }
     }
   }
-  std::vector<double> phi(nt);
-  for (std::size_t t = 0; t < nt; ++t)
-    phi[t] = std::clamp(1.0 - solid[t] / areas[t], 0.0, 1.0);
-  return phi;
+  // A disc larger than its triangle would give phi < 0: clamp, report the mapped area as the
+  // solid area (what the porosity field holds, which cosim checks) and the excess apart.
+  out.porosity.resize(nt);
+  out.share.assign(nt, 1.0);
+  double mapped = 0.0;
+  for (std::size_t t = 0; t < nt; ++t) {
+    out.porosity[t] = std::clamp(1.0 - solid[t] / areas[t], 0.0, 1.0);
+    const double kept = (1.0 - out.porosity[t]) * areas[t];
+    if (solid[t] > 0.0)
+      out.share[t] = kept / solid[t];
+    mapped += kept;
+  }
+  out.unmapped = solid_in_mesh - mapped;
+  out.solid_in_mesh = mapped;
+  return out;
+}
+
+// The force of the fluid on each particle: -t V_p grad p of the triangle holding its centre
+// (the same map as the porosity, so the sum is -t sum_e S_e grad p_e and the action-reaction
+// ledger closes). Returns the sum, N.
+std::array<double, 2> apply_fluid_force(dem::System& s, const coupler::CouplingMesh& mesh,
+                                        const Mapping& map, const std::vector<double>& p_node) {
+  const std::size_t nt = mesh.n_triangles();
+  std::vector<double> gx(nt), gy(nt);
+  for (std::size_t t = 0; t < nt; ++t) {
+    const auto a = static_cast<std::size_t>(mesh.triangles[3 * t]);
+    const auto b = static_cast<std::size_t>(mesh.triangles[3 * t + 1]);
+    const auto c = static_cast<std::size_t>(mesh.triangles[3 * t + 2]);
+    const double xa = mesh.xy[2 * a], ya = mesh.xy[2 * a + 1];
+    const double xb = mesh.xy[2 * b] - xa, yb = mesh.xy[2 * b + 1] - ya;
+    const double xc = mesh.xy[2 * c] - xa, yc = mesh.xy[2 * c + 1] - ya;
+    const double pb = p_node[b] - p_node[a], pc = p_node[c] - p_node[a];
+    const double det = xb * yc - xc * yb;
+    gx[t] = (pb * yc - pc * yb) / det;
+    gy[t] = (pc * xb - pb * xc) / det;
+  }
+  const auto& p = s.particles();
+  const double t = s.settings().thickness;
+  std::vector<double> fx(p.size(), 0.0), fy(p.size(), 0.0);
+  std::array<double, 2> sum{0.0, 0.0};
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const std::int32_t e = map.tri[i];
+    if (e < 0)
+      continue;
+    const double v = t * std::numbers::pi * p.radius[i] * p.radius[i] * map.share[e];
+    fx[i] = -v * gx[e];
+    fy[i] = -v * gy[e];
+    sum[0] += fx[i];
+    sum[1] += fy[i];
+  }
+  s.set_external_forces(std::move(fx), std::move(fy));
+  return sum;
 }
 
 int run_cosim(const Options& o) {
@@ -299,17 +358,21 @@ int run_cosim(const Options& o) {
     ready.set("hash", std::string(hex));
     link.send(ready);
   }
+  std::array<double, 2> fluid_force{0.0, 0.0}; // N, applied during the last window
+  Mapping map;
   auto send_porosity = [&](std::int64_t k) {
+    map = centroid_porosity(mesh, s);
     coupler::PorosityData pd;
-    double inside = 0.0;
-    pd.porosity = centroid_porosity(mesh, s, inside);
-    pd.ledger["solid_area"] = inside;
+    pd.porosity = map.porosity;
+    pd.ledger["solid_area"] = map.solid_in_mesh;
+    pd.ledger["unmapped_area"] = map.unmapped; // overfilled triangles (mesh coarse for the discs)
     pd.ledger["removed_area"] = 0.0;
     pd.ledger["n_particles"] = static_cast<double>(s.particles().size());
     pd.ledger["n_removed"] = 0.0;
     pd.ledger["n_left"] = static_cast<double>(s.particles().size());
-    pd.ledger["fluid_force_x"] = 0.0;
-    pd.ledger["fluid_force_y"] = 0.0;
+    pd.ledger["fluid_force_x"] = fluid_force[0];
+    pd.ledger["fluid_force_y"] = fluid_force[1];
+    pd.ledger["thickness"] = s.settings().thickness;
     const dem::EnergyLedger l = s.ledger();
     pd.ledger["kinetic"] = l.kinetic;
     pd.ledger["energy_balance"] = l.balance();
@@ -319,8 +382,11 @@ int run_cosim(const Options& o) {
     for (std::int64_t k = 0; k < windows; ++k) {
       send_porosity(k);
       const coupler::Message pm = expect(coupler::MessageType::Pressure);
-      (void)coupler::read_pressure_message(pm, mesh.n_nodes(), mesh.n_tags());
-      // No fluid force yet (the coupling issue brings it): advance the window.
+      const coupler::PressureData pressure =
+          coupler::read_pressure_message(pm, mesh.n_nodes(), mesh.n_tags());
+      // The fluid force of this window from the map just sent (the exact overlap maps come
+      // with the coupling issue), then advance the window.
+      fluid_force = apply_fluid_force(s, mesh, map, pressure.pressure);
       for (std::int64_t n = 0; n < every;) {
         const std::int64_t chunk =
             std::min(every - n, d.output_every - s.step_index() % d.output_every);

@@ -33,6 +33,8 @@ template <class L, bool Periodic, bool Parallel> struct ForceKernel {
     double* __restrict fx = p.fx.data();
     double* __restrict fy = p.fy.data();
     double* __restrict tq = p.torque.data();
+    const double* fxe = p.fx_ext.empty() ? nullptr : p.fx_ext.data();
+    const double* fye = p.fy_ext.empty() ? nullptr : p.fy_ext.data();
     const std::uint32_t* __restrict off = nl.offset.data();
     const std::uint32_t* __restrict other = nl.other.data();
     const std::uint8_t* __restrict image = nl.image.data();
@@ -84,6 +86,11 @@ template <class L, bool Periodic, bool Parallel> struct ForceKernel {
         fy[i] = mass[i] * gy;
         tq[i] = 0.0;
       }
+      if (fxe)
+        for (std::size_t i = 0; i < n; ++i) {
+          fx[i] += fxe[i];
+          fy[i] += fye[i];
+        }
       for (std::size_t i = 0; i < n; ++i) {
         const double xi = x[i], yi = y[i], ri = rad[i], vxi = vx[i], vyi = vy[i], wi = w[i],
                      imi = inv_m[i];
@@ -140,6 +147,10 @@ template <class L, bool Periodic, bool Parallel> struct ForceKernel {
         for (long li = 0; li < nn; ++li) {
           const std::size_t i = static_cast<std::size_t>(li);
           double gfx = mass[i] * gx, gfy = mass[i] * gy, gt = 0.0;
+          if (fxe) { // the same sum as the serial path's
+            gfx += fxe[i];
+            gfy += fye[i];
+          }
           std::uint32_t k = goff[i];
           for (; k < gsplit[i]; ++k) {
             const std::uint32_t e = gath[k];

@@ -25,6 +25,10 @@ void Particles::add_disc(std::int64_t pid, double px, double py, double r, doubl
   // A non-positive mass is caught by System::setup with the particle's id; keep it finite here.
   inv_mass.push_back(m > 0.0 ? 1.0 / m : 0.0);
   inv_inertia.push_back(inertia > 0.0 ? 1.0 / inertia : 0.0);
+  if (!fx_ext.empty()) {
+    fx_ext.push_back(0.0);
+    fy_ext.push_back(0.0);
+  }
 }
 
 namespace {
@@ -39,8 +43,9 @@ void apply(std::vector<T>& v, const std::vector<std::uint32_t>& perm, std::vecto
 
 void Particles::permute(const std::vector<std::uint32_t>& perm, std::vector<double>& scratch) {
   for (auto* v : {&x, &y, &vx, &vy, &theta, &omega, &fx, &fy, &torque, &radius, &mass, &inv_mass,
-                  &inv_inertia})
-    apply(*v, perm, scratch);
+                  &inv_inertia, &fx_ext, &fy_ext})
+    if (!v->empty())
+      apply(*v, perm, scratch);
   std::vector<std::int64_t> tmp_id;
   apply(id, perm, tmp_id);
   std::vector<ShapeKind> tmp_shape;

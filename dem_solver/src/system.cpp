@@ -320,6 +320,10 @@ void System::integrate_first_half(bool fused) {
     else
       kick_drift<false, true>(a, n, threads_, dt_, gx, gy, alpha, work, local, disp2);
   }
+  if (!p_.fx_ext.empty()) // the drift just done was dt * v
+    for (std::size_t i = 0; i < p_.size(); ++i)
+      work += dt_ * (p_.fx_ext[i] * p_.vx[i] + p_.fy_ext[i] * p_.vy[i]) *
+              (p_.inv_mass[i] > 0.0 ? 1.0 : 0.0);
   ledger_.external_work += work;
   ledger_.dissipated_local += local;
   max_disp2_ = disp2;
@@ -383,6 +387,19 @@ void System::advance(bool synchronize) {
 
 void System::step() {
   advance(true);
+}
+
+void System::set_external_forces(std::vector<double> fx, std::vector<double> fy) {
+  if (fx.size() != p_.size() || fy.size() != p_.size())
+    throw InputError("external forces: " + std::to_string(fx.size()) + " values for " +
+                     std::to_string(p_.size()) + " particles");
+  // The current forces (which start the next kick) swap the old external force for the new.
+  for (std::size_t i = 0; i < p_.size(); ++i) {
+    p_.fx[i] += fx[i] - (p_.fx_ext.empty() ? 0.0 : p_.fx_ext[i]);
+    p_.fy[i] += fy[i] - (p_.fy_ext.empty() ? 0.0 : p_.fy_ext[i]);
+  }
+  p_.fx_ext = std::move(fx);
+  p_.fy_ext = std::move(fy);
 }
 
 void System::run(std::int64_t n_steps) {

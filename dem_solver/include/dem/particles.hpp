@@ -25,6 +25,9 @@ struct Particles {
   std::vector<double> mass;        ///< kg (rho * pi r^2 * t for a disc)
   std::vector<double> inv_mass;    ///< 1/kg, 0 for a particle that does not move
   std::vector<double> inv_inertia; ///< 1/(kg m^2)
+  /// N, a force applied on top of gravity and contacts (the fluid's); empty = none, so a dry
+  /// scene pays nothing for it.
+  std::vector<double> fx_ext, fy_ext;
 
   std::size_t size() const { return id.size(); }
   /// Appends a disc of density `density` (kg/m^3) and thickness `thickness` (m).

@@ -29,8 +29,8 @@ struct Settings {
   double local_damping = 0.0;       ///< Cundall's alpha in [0, 1)
   double overlap_tolerance = 0.01;  ///< largest initial overlap / smaller radius accepted
   double reference_velocity = 1.0; ///< m/s, Hertz: impact speed that sets the stiffness for dt_crit
-  int threads = 0;                 ///< OpenMP threads; 0 = OpenMP's default
-  int energy_check_every = 10;     ///< steps between energy-growth checks
+  int threads = 0; ///< OpenMP threads; 0 = 1 below 4096 particles, else OpenMP's default
+  int energy_check_every = 10;        ///< steps between energy-growth checks
   double energy_growth_tolerance = 0; ///< relative; 0 = from dt/dt_crit (see check_energy)
 };
 
@@ -81,6 +81,9 @@ public:
   /// positions or radii changed.
   Particles& particles() { return p_; }
   void refresh();
+  /// Sets a force per particle (N, storage order now; it follows the particles through
+  /// re-sorts), e.g. the fluid's, applied from the current state on until replaced.
+  void set_external_forces(std::vector<double> fx, std::vector<double> fy);
   const std::vector<Wall>& walls() const { return walls_; }
   const Domain& domain() const { return domain_; }
   const ContactLaw& law() const { return law_; }
