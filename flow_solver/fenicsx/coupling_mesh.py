@@ -76,14 +76,8 @@ class CouplingMesh:
                 np.ascontiguousarray(self.edge_tags, dtype="<i4").tobytes()]
 
     def hash_hex(self) -> str:
-        """16 lowercase hex digits: FNV-1a 64 over the arrays, then the tag names joined by ','."""
-        try:  # the protocol package's implementation, when present, is the reference
-            from sandcosim import mesh as sc_mesh  # type: ignore
-            if hasattr(sc_mesh, "mesh_hash"):
-                return sc_mesh.mesh_hash(self.xy, self.triangles, self.boundary_edges,
-                                         self.edge_tags, self.tag_names)
-        except ImportError:
-            pass
+        """16 lowercase hex digits: FNV-1a 64 over the arrays, then the tag names joined by ','
+        (the MESH hash; equal to sandcosim.mesh_hash_hex, which the tests check)."""
         chunks = self.array_bytes() + [",".join(self.tag_names).encode("utf-8")]
         return "%016x" % fnv1a64(chunks)
 

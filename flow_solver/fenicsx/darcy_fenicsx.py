@@ -14,10 +14,11 @@ Sample runs:
 Modes:
  1. --standalone CASE: solve once for the case's [flow.porosity] (uniform, layers or hdf5, as
     flow_solver --standalone), or --uniform-porosity X, or a given field (--porosity FILE:
-    .npy, .txt or .h5 dataset "porosity", per triangle in mesh order), write DIR/flow_fenicsx.h5 (and, with --xdmf,
-    DIR/flow_fenicsx_fields.xdmf for ParaView) and print a summary.
+    .npy, .txt or .h5 dataset "porosity", per triangle in mesh order), write
+    DIR/flow_fenicsx.h5 (and, with --xdmf, DIR/flow_fenicsx_fields.xdmf for ParaView) and
+    print a summary.
  2. --cosim ENDPOINT: the coupling dialog of coupler/PROTOCOL.md (HELLO, MESH, then a
-    PRESSURE for each POROSITY, BYE). Rank 0 talks; the other ranks follow its broadcasts.
+    PRESSURE for each POROSITY, BYE). Rank 0 talks; the other ranks follow its commands.
 Exit status: 0 done, 2 bad input (the message names the file, key and value), 3 solver or
 protocol failure.
 """
@@ -27,7 +28,6 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
@@ -232,7 +232,6 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    t0 = time.perf_counter()
     status = main()
     sys.stdout.flush()
     sys.exit(status)

@@ -191,7 +191,6 @@ class DarcyProblem:
 
     # -- solve --------------------------------------------------------------------------------
     def _make_ksp(self):
-        opts = self.settings.solver
         ksp = PETSc.KSP().create(self.comm)
         ksp.setOperators(self._A)
         pc = ksp.getPC()

@@ -155,7 +155,8 @@ def run_mesher(mesher: str, fc: FlowCase, out_dir: str, with_porosity: bool):
         argv.append("--porosity")
     r = subprocess.run(argv, capture_output=True, text=True)
     if r.returncode != 0:
-        raise FlowCaseError((r.stderr or r.stdout).strip() or f"{mesher} failed ({r.returncode})")
+        why = (r.stderr or r.stdout).strip() or f"{mesher} failed ({r.returncode})"
+        raise FlowCaseError(why if why.startswith(fc.path) else f"{fc.path}: {why}")
     return read_mesher_output(output)
 
 

@@ -97,7 +97,7 @@ class LiveCrossCheck(fc.Case):
                                                      1e-3 * window, "dem"))
             answers = {peer: read_pressure_message(m, cpp.n_nodes, cpp.n_tags)
                        for peer, m in self._both(hub, "PRESSURE").items()}
-            (p_c, q_c, s_c), (p_f, q_f, s_f) = answers["fluid"], answers["shadow"]
+            (p_c, q_c, _), (p_f, q_f, s_f) = answers["fluid"], answers["shadow"]
             span = p_c.max() - p_c.min()
             diff = np.abs(p_c - p_f).max() / span
             flux_diff = np.abs(q_c - q_f).max() / np.abs(q_c).max()

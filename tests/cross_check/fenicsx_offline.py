@@ -80,6 +80,15 @@ class OfflineCrossCheck(fc.Case):
             p_a, p_b = a["pressure"][...], b["pressure"][...]
             q_a, q_b = a["flux"][...], b["flux"][...]
             n_ranks = int(b.attrs["n_ranks"])
+            import sandcosim
+            tags = a["mesh"].attrs["tag_names"]
+            tags = tags.decode() if isinstance(tags, bytes) else tags
+            cpp_mesh = sandcosim.CouplingMesh(a["mesh/xy"][...], a["mesh/triangles"][...],
+                                              a["mesh/boundary_edges"][...],
+                                              a["mesh/edge_tags"][...], tags.split(","))
+            mesh_hash = b.attrs["mesh_hash"]
+            mesh_hash = mesh_hash.decode() if isinstance(mesh_hash, bytes) else mesh_hash
+            self.assertEqual(mesh_hash, sandcosim.mesh_hash_hex(cpp_mesh))
         dp = np.abs(p_a - p_b).max() / (p_a.max() - p_a.min())
         dq = np.abs(q_a - q_b).max() / np.abs(q_a).max()
         print(f"{name}: {len(p_a)} nodes, {n_ranks} rank(s): max|dp|/span = {dp:.3e}, "

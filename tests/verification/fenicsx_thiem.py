@@ -15,7 +15,6 @@ Skipped (exit 77) when dolfinx cannot be imported.
 
 import json
 import os
-import subprocess
 import sys
 import unittest
 
@@ -85,7 +84,8 @@ class Thiem(fc.Case):
             self.assertGreaterEqual(rate, 1.8)
             self.assertLessEqual(rate, 2.3)
         for rate in flux_rates:
-            self.assertGreaterEqual(rate, 1.5)  # observed 2.0; 1.5 leaves room for mesh irregularity
+            # observed 2.0; 1.5 leaves room for the mesh's irregular refinement
+            self.assertGreaterEqual(rate, 1.5)
         self.__class__.serial_level1 = errors[1]
 
     def test_two_ranks_same_error(self):
