@@ -225,8 +225,17 @@ def main(argv=None):
         if comm.rank == 0:
             print(f"flow_fenicsx: {e}", file=sys.stderr)
         return 2
-    except RuntimeError as e:
+    except RuntimeError as e:  # raised on every rank alike (a collective solve failed)
         print(f"flow_fenicsx (rank {comm.rank}): {e}", file=sys.stderr)
+        return 3
+    except BaseException:
+        # Anything else may have hit one rank only, while the others wait in a collective or
+        # for a command: end them all rather than hang in MPI_Finalize.
+        import traceback
+        traceback.print_exc()
+        sys.stderr.flush()
+        if comm.size > 1:
+            comm.Abort(3)
         return 3
     return 0
 
