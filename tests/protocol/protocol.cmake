@@ -7,6 +7,9 @@ foreach(dummy fake_dem fake_fluid scp_echo_peer)
   endif()
 endforeach()
 
+add_executable(scp_decode ${CMAKE_CURRENT_SOURCE_DIR}/protocol/tools/scp_decode.cpp)
+target_link_libraries(scp_decode PRIVATE sandcosim_coupler sandcosim_flags)
+
 # build/bin/fake_fluid_py: the Python fluid dummy, run with Debian's Python and our package.
 set(_fake_fluid_py ${CMAKE_BINARY_DIR}/bin/fake_fluid_py)
 file(WRITE ${_fake_fluid_py}
@@ -17,7 +20,8 @@ file(WRITE ${_fake_fluid_py}
 file(CHMOD ${_fake_fluid_py} PERMISSIONS OWNER_READ OWNER_WRITE OWNER_EXECUTE GROUP_READ
      GROUP_EXECUTE WORLD_READ WORLD_EXECUTE)
 
-foreach(script test_transcripts test_codec test_transport test_cross_process test_fake_participants)
+foreach(script test_transcripts test_codec test_transport test_cross_process test_fake_participants
+       test_differential)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/protocol/${script}.py)
     sandcosim_add_python_test(${script} ${CMAKE_CURRENT_SOURCE_DIR}/protocol/${script}.py protocol 180)
   endif()

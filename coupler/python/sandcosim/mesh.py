@@ -151,10 +151,11 @@ def make_mesh_message(mesh, sender):
 
 def read_mesh_message(m):
     _expect_type(m, "MESH")
+    # Arrays first, then fields: the C++ reader's order, so both report the same first error.
+    arrays = (m.array("xy", "f64"), m.array("triangles", "i32"),
+              m.array("boundary_edges", "i32"), m.array("edge_tags", "i32"))
     tags = m.get("tags")
-    mesh = CouplingMesh(m.array("xy", "f64"), m.array("triangles", "i32"),
-                        m.array("boundary_edges", "i32"), m.array("edge_tags", "i32"),
-                        tags.split(",") if tags else [])
+    mesh = CouplingMesh(*arrays, tags.split(",") if tags else [])
     n_nodes = m.get_i64("n_nodes")
     n_triangles = m.get_i64("n_triangles")
     if n_nodes < 0 or 2 * n_nodes != mesh.xy.size:
