@@ -7,7 +7,6 @@
 #include <cstdlib>
 #include <map>
 #include <numbers>
-#include <sstream>
 #include <unordered_map>
 
 namespace flow {
@@ -193,17 +192,18 @@ coupler::CouplingMesh generate_perforation_mesh(const PerforationSpec& s,
   gmsh::model::addPhysicalGroup(2, {surface}, 3);
   gmsh::model::setPhysicalName(2, 3, "domain");
 
-  const int field = gmsh::model::mesh::field::add("MathEval");
-  std::ostringstream expr;
-  expr.precision(17);
-  expr << "Min(" << s.size_outer << ", " << s.size_well / s.well_radius << " * Sqrt(x*x + y*y))";
-  gmsh::model::mesh::field::setString(field, "F", expr.str());
-  gmsh::model::mesh::field::setAsBackgroundMesh(field);
+  // A C++ size callback rather than a MathEval field: the same law without gmsh's expression
+  // interpreter, which dominated the meshing time of 1e6-node meshes.
+  const double slope = s.size_well / s.well_radius, cap = s.size_outer;
+  gmsh::model::mesh::setSizeCallback([slope, cap](int, int, double x, double y, double) {
+    return std::min(cap, slope * std::sqrt(x * x + y * y));
+  });
   gmsh::option::setNumber("Mesh.MeshSizeExtendFromBoundary", 0);
   gmsh::option::setNumber("Mesh.MeshSizeFromPoints", 0);
   gmsh::option::setNumber("Mesh.MeshSizeFromCurvature", 0);
   gmsh::option::setNumber("Mesh.Algorithm", s.algorithm);
   gmsh::model::mesh::generate(2);
+  gmsh::model::mesh::removeSizeCallback();
 
   if (!msh_out.empty()) {
     if (msh_out.has_parent_path()) {

@@ -1,0 +1,206 @@
+// flow_bench: time per exchange of the C++ Darcy solver on gmsh perforation meshes, with the
+// error against the Thiem solution beside each time (speed against error).
+//
+// Sample runs:
+//   flow_bench --sizes 1e4,1e5 --solvers direct,cg_amg,cg_jacobi --exchanges 4
+//   flow_bench --sizes 1e6 --solvers cg_amg --csv out/bench/flow.csv
+//
+// 1. mesh the radial_well geometry (r_w = 0.01 m, r_e = 0.1 m, graded) at ~N nodes
+// 2. exchange 0: uniform porosity (Thiem is exact) -> error, plus first-exchange times
+//    (symbolic analysis / AMG setup included)
+// 3. exchanges 1..E-1: porosity perturbed by a small moving wave (|dphi| <= 0.003), as a DEM
+//    exchange would: value refresh, factor/setup, solve and total time per exchange
+
+#include "flow/darcy_model.hpp"
+#include "flow/mesh_builder.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <numbers>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+constexpr double kRw = 0.01, kRe = 0.1, kPe = 1.0e6, kPw = 0.0, kMu = 1.0e-3;
+
+std::vector<std::string> split(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  for (std::string item; std::getline(ss, item, ',');) {
+    out.push_back(item);
+  }
+  return out;
+}
+
+struct Options {
+  std::vector<double> sizes = {1e4, 1e5};
+  std::vector<std::string> solvers = {"direct", "cg_amg", "cg_jacobi"};
+  int exchanges = 4;
+  double rtol = 1e-8;
+  std::string csv;
+  double direct_limit = 2e6; // unknowns above which direct is skipped
+};
+
+double thiem(double x, double y) {
+  return kPw + (kPe - kPw) * std::log(std::hypot(x, y) / kRw) / std::log(kRe / kRw);
+}
+
+/// Relative L2 error ||p_h - p|| / (dp sqrt|Omega|), 3-point edge-midpoint rule (degree 2).
+double l2_relative(const coupler::CouplingMesh& m, const std::vector<double>& p) {
+  double sum = 0.0, area_sum = 0.0;
+  for (std::size_t e = 0; e < m.n_triangles(); ++e) {
+    const std::int32_t* t = &m.triangles[3 * e];
+    const double *a = &m.xy[2 * t[0]], *b = &m.xy[2 * t[1]], *c = &m.xy[2 * t[2]];
+    const double area = 0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]));
+    for (int k = 0; k < 3; ++k) {
+      const int i = k, j = (k + 1) % 3;
+      const double* xi = &m.xy[2 * t[i]];
+      const double* xj = &m.xy[2 * t[j]];
+      const double d =
+          0.5 * (p[t[i]] + p[t[j]]) - thiem(0.5 * (xi[0] + xj[0]), 0.5 * (xi[1] + xj[1]));
+      sum += area / 3.0 * d * d;
+    }
+    area_sum += area;
+  }
+  return std::sqrt(sum / area_sum) / (kPe - kPw);
+}
+
+std::vector<double> wave(const coupler::CouplingMesh& m, int exchange) {
+  std::vector<double> phi(m.n_triangles(), 0.3);
+  if (exchange == 0) {
+    return phi;
+  }
+  for (std::size_t e = 0; e < phi.size(); ++e) {
+    const std::int32_t* t = &m.triangles[3 * e];
+    const double x = (m.xy[2 * t[0]] + m.xy[2 * t[1]] + m.xy[2 * t[2]]) / 3.0;
+    const double y = (m.xy[2 * t[0] + 1] + m.xy[2 * t[1] + 1] + m.xy[2 * t[2] + 1]) / 3.0;
+    phi[e] = 0.3 + 0.003 * std::sin(60.0 * x + 0.7 * exchange) * std::cos(45.0 * y);
+  }
+  return phi;
+}
+
+} // namespace
+
+int main(int argc, char** argv) {
+  Options o;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "flow_bench: %s needs a value\n", a.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (a == "--sizes") {
+      o.sizes.clear();
+      for (const auto& s : split(value())) {
+        o.sizes.push_back(std::stod(s));
+      }
+    } else if (a == "--solvers") {
+      o.solvers = split(value());
+    } else if (a == "--exchanges") {
+      o.exchanges = std::stoi(value());
+    } else if (a == "--rtol") {
+      o.rtol = std::stod(value());
+    } else if (a == "--csv") {
+      o.csv = value();
+    } else if (a == "--direct-limit") {
+      o.direct_limit = std::stod(value());
+    } else {
+      std::fprintf(
+          stderr, "usage: flow_bench [--sizes 1e4,1e5,1e6] [--solvers direct,cg_amg,cg_jacobi]\n"
+                  "                  [--exchanges E] [--rtol R] [--csv FILE] [--direct-limit N]\n");
+      return a == "--help" ? 0 : 2;
+    }
+  }
+  std::ofstream csv;
+  if (!o.csv.empty()) {
+    csv.open(o.csv);
+    csv << "target_nodes,n_nodes,n_unknowns,mesh_seconds,solver,l2_error,flux_error,"
+           "first_refresh_s,first_setup_s,first_solve_s,first_total_s,first_iterations,"
+           "refresh_s,setup_s,solve_s,total_s,iterations,setup_reused,mass_balance\n";
+  }
+  std::printf("%9s %9s %-9s %10s %10s | %9s %9s %9s %9s %5s | %9s %9s %9s %9s %5s\n", "nodes",
+              "unknowns", "solver", "L2 err", "flux err", "refresh", "setup", "solve", "total",
+              "its", "refresh", "setup", "solve", "total", "its");
+  std::printf("%9s %9s %-9s %10s %10s | %-45s | %-45s\n", "", "", "", "(rel)", "(rel)",
+              "first exchange (s)", "mean of later exchanges (s)");
+  for (double target : o.sizes) {
+    // 7131 nodes at f = 1 (measured); nodes scale as 1/f^2.
+    const double f = std::sqrt(7131.0 / target);
+    flow::PerforationSpec s;
+    s.outer_radius = kRe;
+    s.well_radius = kRw;
+    s.size_well = 0.0005 * f;
+    s.size_outer = 0.005 * f;
+    s.algorithm = target > 2e5 ? 5 : 6;
+    const auto t0 = std::chrono::steady_clock::now();
+    const coupler::CouplingMesh mesh = flow::generate_perforation_mesh(s);
+    const double mesh_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::fprintf(stderr, "mesh: %zu nodes in %.1f s\n", mesh.n_nodes(), mesh_seconds);
+
+    for (const std::string& solver : o.solvers) {
+      flow::FlowConfig c;
+      c.viscosity = kMu;
+      c.boundary_pressure = {{"outer", kPe}, {"well", kPw}};
+      c.permeability.coefficient = 1e-10;
+      c.solver.kind = solver;
+      c.solver.rtol = o.rtol;
+      c.solver.max_iterations = 200000;
+      flow::DarcyModel model(mesh, c);
+      if (solver == "direct" && static_cast<double>(model.system().n_free()) > o.direct_limit) {
+        std::printf("%9zu %9zu %-9s skipped (above --direct-limit)\n", mesh.n_nodes(),
+                    model.system().n_free(), solver.c_str());
+        continue;
+      }
+      double l2 = 0.0, qerr = 0.0, balance = 0.0;
+      flow::ExchangeStats first;
+      double refresh = 0, setup = 0, solve = 0, total = 0, its = 0, reused = 0;
+      int later = 0;
+      for (int x = 0; x < o.exchanges; ++x) {
+        model.set_porosity(wave(mesh, x));
+        const auto st = model.solve();
+        balance = std::max(balance, st.mass_balance);
+        if (x == 0) {
+          first = st;
+          const double k = model.permeability()[0];
+          const double q_exact =
+              2 * std::numbers::pi * k * (kPe - kPw) / (kMu * std::log(kRe / kRw));
+          l2 = l2_relative(mesh, model.pressure());
+          qerr = std::abs(model.fluxes()[flow::find_tag(mesh, "well")] - q_exact) / q_exact;
+        } else {
+          refresh += st.refresh_seconds;
+          setup += st.solve.setup_seconds;
+          solve += st.solve.solve_seconds;
+          total += st.total_seconds;
+          its += st.solve.iterations;
+          reused += st.solve.setup_reused ? 1 : 0;
+          ++later;
+        }
+      }
+      const double n = later > 0 ? later : 1;
+      std::printf("%9zu %9zu %-9s %10.3e %10.3e | %9.4f %9.4f %9.4f %9.4f %5d | %9.4f %9.4f %9.4f "
+                  "%9.4f %5.0f\n",
+                  mesh.n_nodes(), model.system().n_free(), solver.c_str(), l2, qerr,
+                  first.refresh_seconds, first.solve.setup_seconds, first.solve.solve_seconds,
+                  first.total_seconds, first.solve.iterations, refresh / n, setup / n, solve / n,
+                  total / n, its / n);
+      std::fflush(stdout);
+      if (csv) {
+        csv << target << "," << mesh.n_nodes() << "," << model.system().n_free() << ","
+            << mesh_seconds << "," << solver << "," << l2 << "," << qerr << ","
+            << first.refresh_seconds << "," << first.solve.setup_seconds << ","
+            << first.solve.solve_seconds << "," << first.total_seconds << ","
+            << first.solve.iterations << "," << refresh / n << "," << setup / n << "," << solve / n
+            << "," << total / n << "," << its / n << "," << reused / n << "," << balance << "\n";
+      }
+    }
+  }
+  return 0;
+}
