@@ -38,6 +38,7 @@ class SolverOptions:
     rtol: float = 1.0e-10  # CG: required ||b - A x|| / ||b|| over the free rows
     max_iterations: int = 5000
     auto_threshold: int = 50000
+    amg_rebuild_tolerance: float = 0.5  # cg: rebuild the AMG when max |ln(k/k_setup)| exceeds it
 
     def __post_init__(self):
         if self.kind not in SOLVER_KINDS:
@@ -61,7 +62,10 @@ class DarcyProblem:
         self.settings = settings
         self.stats = {}
         self._A = None
+        self._A0 = None
+        self.a = None
         self._ksp = None
+        self._k_setup = None  # k/mu the preconditioner was built for
 
     # -- make_grid ----------------------------------------------------------------------------
     def make_grid(self):
@@ -142,6 +146,10 @@ class DarcyProblem:
         self.p_bc.x.array[:] = 0.0
         self.p_bc.x.array[constrained] = local_values[constrained]
         self.bcs = [dolfinx.fem.dirichletbc(self.p_bc, constrained)]
+        # owned constrained dofs in PETSc's global numbering (owned dofs are contiguous)
+        imap = self.V.dofmap.index_map
+        owned = constrained[constrained < imap.size_local]
+        self._bc_rows = (imap.local_range[0] + owned).astype(PETSc.IntType)
         self.n_free = self.n_nodes - int(np.count_nonzero(node_tag >= 0))
         self.solver_kind = s.solver.kind
         if self.solver_kind == "auto":
@@ -165,28 +173,37 @@ class DarcyProblem:
         self.porosity = phi
 
     # -- assemble_system ----------------------------------------------------------------------
-    def assemble_system(self):
+    def _make_forms(self):
+        """Compiled once; k/mu is a coefficient refreshed in place."""
         u, v = ufl.TrialFunction(self.V), ufl.TestFunction(self.V)
         zero = dolfinx.fem.Constant(self.mesh, PETSc.ScalarType(0.0))
         self.a = dolfinx.fem.form(ufl.inner(self.k_over_mu * ufl.grad(u), ufl.grad(v)) * ufl.dx)
         self.L = dolfinx.fem.form(ufl.inner(zero, v) * ufl.dx)
+
+    def assemble_system(self):
+        """One assembly of the unconstrained A0, b0 (kept for the reactions); the constrained
+        A, b are a copy with the Dirichlet rows and columns eliminated (PETSc
+        MatZeroRowsColumns: b -= A0[:, c] p_c, identity rows), so A stays symmetric."""
+        if self.a is None:
+            self._make_forms()
         t0 = time.perf_counter()
-        if self._A is None:
-            self._A = dolfinx.fem.petsc.assemble_matrix(self.a, bcs=self.bcs)
+        if self._A0 is None:
             self._A0 = dolfinx.fem.petsc.assemble_matrix(self.a)
+            self.b0 = dolfinx.fem.petsc.create_vector(self.L)
         else:  # the pattern is kept; only values are refreshed
-            self._A.zeroEntries()
-            dolfinx.fem.petsc.assemble_matrix(self._A, self.a, bcs=self.bcs)
             self._A0.zeroEntries()
             dolfinx.fem.petsc.assemble_matrix(self._A0, self.a)
-        self._A.assemble()
         self._A0.assemble()
-        self.b = dolfinx.fem.petsc.assemble_vector(self.L)
-        dolfinx.fem.petsc.apply_lifting(self.b, [self.a], [self.bcs])
-        self.b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-        dolfinx.fem.petsc.set_bc(self.b, self.bcs)
-        self.b0 = dolfinx.fem.petsc.assemble_vector(self.L)
+        with self.b0.localForm() as b_local:
+            b_local.set(0.0)
+        dolfinx.fem.petsc.assemble_vector(self.b0, self.L)
         self.b0.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        if self._A is None:
+            self._A = self._A0.duplicate(copy=True)
+        else:
+            self._A0.copy(self._A, structure=PETSc.Mat.Structure.SAME_NONZERO_PATTERN)
+        self.b = self.b0.copy()
+        self._A.zeroRowsColumns(self._bc_rows, diag=1.0, x=self.p_bc.vector, b=self.b)
         self.stats["assemble_seconds"] = time.perf_counter() - t0
 
     # -- solve --------------------------------------------------------------------------------
@@ -232,6 +249,17 @@ class DarcyProblem:
                                     max_it=opts.max_iterations)
             # constrained entries of the start vector take their boundary values
             dolfinx.fem.petsc.set_bc(self.p.vector, self.bcs)
+            # As the C++ solver: keep the preconditioner while k stays near the k it was built
+            # for (a log measure: k spans orders of magnitude).
+            k = self.k_over_mu.x.array
+            rebuild = self._k_setup is None
+            if not rebuild:
+                change = float(np.max(np.abs(np.log(k / self._k_setup)))) if len(k) else 0.0
+                rebuild = self.comm.allreduce(change, op=MPI.MAX) > opts.amg_rebuild_tolerance
+            if rebuild:
+                self._k_setup = k.copy()
+            self._ksp.getPC().setReusePreconditioner(not rebuild)
+            self.stats["setup_reused"] = 0.0 if rebuild else 1.0
         self._ksp.solve(self.b, self.p.vector)
         self.p.x.scatter_forward()
         reason = self._ksp.getConvergedReason()

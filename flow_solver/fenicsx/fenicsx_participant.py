@@ -53,6 +53,7 @@ def stats_fields(problem, n_floored, n_capped):
         "n_floored": float(n_floored),
         "n_capped": float(n_capped),
         "n_ranks": float(problem.comm.size),
+        "setup_reused": s.get("setup_reused", 0.0),
     }
 
 

@@ -97,7 +97,9 @@ def read_flow_case(path: str, solver_override: str | None = None) -> FlowCase:
     if solver_override:
         kind = solver_override
     solver = SolverOptions(kind=kind, rtol=float(get("solver.rtol", 1.0e-10)),
-                           max_iterations=int(get("solver.max_iterations", 5000)))
+                           max_iterations=int(get("solver.max_iterations", 5000)),
+                           auto_threshold=int(get("solver.auto_threshold", 50000)),
+                           amg_rebuild_tolerance=float(get("solver.amg_rebuild_tolerance", 0.5)))
     settings = FlowSettings(viscosity=float(get("viscosity", 1.0e-3)),
                             thickness=float(get("thickness", 1.0)),
                             dirichlet=dirichlet, permeability=law, solver=solver)
