@@ -1,5 +1,6 @@
 #include "coupler/cosim/coupling_run.hpp"
 
+#include <cerrno>
 #include <csignal>
 #include <cstdio>
 #include <iostream>
@@ -8,6 +9,7 @@
 #include <stdexcept>
 #include <thread>
 #include <unistd.h>
+#include <zmq.hpp>
 
 namespace coupler::cosim {
 
@@ -348,6 +350,16 @@ void CouplingRun::check_health() {
   }
 }
 
+std::optional<Hub::Incoming> CouplingRun::receive(int milliseconds) {
+  try {
+    return hub_->receive(std::chrono::milliseconds(milliseconds));
+  } catch (const zmq::error_t& e) {
+    if (e.num() == EINTR) // a signal arrived while polling: the caller looks at it next
+      return std::nullopt;
+    throw;
+  }
+}
+
 Hub::Incoming CouplingRun::next_message(bool take_pending) {
   if (take_pending && !pending_.empty()) {
     auto in = std::move(pending_.front());
@@ -356,7 +368,7 @@ Hub::Incoming CouplingRun::next_message(bool take_pending) {
   }
   while (true) {
     check_health();
-    auto in = hub_->receive(std::chrono::milliseconds(50));
+    auto in = receive(50);
     if (!in)
       continue;
     if (in->message.type == MessageType::Error)
@@ -714,7 +726,7 @@ void CouplingRun::shut_down(const std::string& reason, bool failed) {
         return;
       if (signals_ && signals_->take()) // a second Ctrl-C: no more waiting
         return;
-      while (auto in = hub_->receive(std::chrono::milliseconds(0)))
+      while (auto in = receive(0))
         if (in->message.type == MessageType::Bye && peers_.count(in->peer))
           peers_.at(in->peer)->said_bye = true;
       std::this_thread::sleep_for(std::chrono::milliseconds(10));

@@ -91,6 +91,8 @@ private:
   void exchange_windows();
   void shut_down(const std::string& reason, bool failed);
 
+  /// Hub::receive, with a poll interrupted by a signal (EINTR) taken as "nothing yet".
+  std::optional<Hub::Incoming> receive(int milliseconds);
   /// The next message that needs an answer (HELLO and ERROR are dealt with inside); with
   /// `take_pending`, one put aside earlier comes first.
   Hub::Incoming next_message(bool take_pending = true);
