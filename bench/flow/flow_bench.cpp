@@ -199,6 +199,7 @@ int main(int argc, char** argv) {
             << first.solve.solve_seconds << "," << first.total_seconds << ","
             << first.solve.iterations << "," << refresh / n << "," << setup / n << "," << solve / n
             << "," << total / n << "," << its / n << "," << reused / n << "," << balance << "\n";
+        csv.flush(); // a long run killed part-way keeps its finished rows
       }
     }
   }
