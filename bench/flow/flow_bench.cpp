@@ -17,6 +17,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <numbers>
 #include <sstream>
@@ -43,6 +44,7 @@ struct Options {
   double rtol = 1e-8;
   std::string csv;
   double direct_limit = 2e6; // unknowns above which direct is skipped
+  std::string mesh_cache;    // folder of generated meshes reused by later runs
 };
 
 double thiem(double x, double y) {
@@ -109,12 +111,15 @@ int main(int argc, char** argv) {
       o.rtol = std::stod(value());
     } else if (a == "--csv") {
       o.csv = value();
+    } else if (a == "--mesh-cache") {
+      o.mesh_cache = value();
     } else if (a == "--direct-limit") {
       o.direct_limit = std::stod(value());
     } else {
-      std::fprintf(
-          stderr, "usage: flow_bench [--sizes 1e4,1e5,1e6] [--solvers direct,cg_amg,cg_jacobi]\n"
-                  "                  [--exchanges E] [--rtol R] [--csv FILE] [--direct-limit N]\n");
+      std::fprintf(stderr,
+                   "usage: flow_bench [--sizes 1e4,1e5,1e6] [--solvers direct,cg_amg,cg_jacobi]\n"
+                   "                  [--exchanges E] [--rtol R] [--csv FILE] [--direct-limit N]\n"
+                   "                  [--mesh-cache DIR]\n");
       return a == "--help" ? 0 : 2;
     }
   }
@@ -140,7 +145,15 @@ int main(int argc, char** argv) {
     s.size_outer = 0.005 * f;
     s.algorithm = target > 2e5 ? 5 : 6;
     const auto t0 = std::chrono::steady_clock::now();
-    const coupler::CouplingMesh mesh = flow::generate_perforation_mesh(s);
+    // Meshing 1e6 nodes takes minutes; a cache folder keeps them for the next run.
+    const std::filesystem::path cached =
+        o.mesh_cache.empty()
+            ? std::filesystem::path{}
+            : std::filesystem::path(o.mesh_cache) /
+                  ("perforation_" + std::to_string(static_cast<long>(target)) + ".msh");
+    const coupler::CouplingMesh mesh = !cached.empty() && std::filesystem::exists(cached)
+                                           ? flow::read_msh(cached)
+                                           : flow::generate_perforation_mesh(s, cached);
     const double mesh_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::fprintf(stderr, "mesh: %zu nodes in %.1f s\n", mesh.n_nodes(), mesh_seconds);
