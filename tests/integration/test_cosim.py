@@ -433,6 +433,48 @@ class Setups(CosimTestCase):
                 p.kill()
         self.assert_record_rows(11)
 
+    def test_unknown_participant_is_refused_and_the_run_goes_on(self):
+        case = write_case(self.dir, 3)
+        p = start_cosim(case, self.out, "--attach")
+        commands, started = [], []
+        try:
+            while len(commands) < 2:
+                line = p.stderr.readline()
+                self.assertTrue(line, "cosim ended before printing the commands")
+                if line.startswith("  ") and "--cosim" in line:
+                    commands.append(line.strip())
+            stray = commands[1].replace("--name fluid", "--name bogus")
+            r = subprocess.run(stray, shell=True, env=ENV, capture_output=True, text=True,
+                               timeout=20)
+            self.assertEqual(r.returncode, 1)
+            self.assertIn("unknown_participant", r.stderr)
+            for c in commands:
+                started.append(subprocess.Popen(c, shell=True, env=ENV))
+            _, stderr = p.communicate(timeout=30)
+            self.assertEqual(p.returncode, 0, stderr)
+            self.assertIn("refused unknown participant 'bogus'", stderr)
+            self.assertEqual([s.wait(timeout=10) for s in started], [0, 0])
+        finally:
+            for s in started:
+                if s.poll() is None:
+                    s.kill()
+            if p.poll() is None:
+                p.kill()
+
+    def test_startup_timeout_names_the_silent_participant(self):
+        sleeper = self.dir / "sleeper"
+        sleeper.write_text("#!/bin/sh\nexec sleep 100\n")
+        sleeper.chmod(0o755)
+        case = write_case(self.dir, 3, dem=(str(sleeper), []))
+        case.write_text(case.read_text().replace("startup_timeout = 20.0", "startup_timeout = 1.0"))
+        start = time.monotonic()
+        rc, _, stderr = run_cosim(case, self.out)
+        self.assertEqual(rc, 2, stderr)
+        self.assertIn("startup did not finish within 1.0 s (startup_timeout): no HELLO from 'dem'",
+                      stderr)
+        # 1 s, then BYE grace (2 s) before SIGTERM ends the sleeper.
+        self.assertLess(time.monotonic() - start, 8.0)
+
     def test_shadow_model_is_recorded_and_compared(self):
         case = write_case(self.dir, 5, shadow=(str(SCRIPTED), []))
         rc, stdout, stderr = run_cosim(case, self.out)
