@@ -286,6 +286,13 @@ class Faults(CosimTestCase):
         self.assertLess(elapsed, 10.0)
         self.assert_record_rows(5)
 
+    def test_slow_participant_with_heartbeats_is_not_dead(self):
+        # 1.5 s per window > peer_timeout 1.0 s: only the heartbeats keep it alive.
+        case = write_case(self.dir, 2, dem=(str(SCRIPTED), ["--step-seconds", "1.5"]))
+        rc, _, stderr = run_cosim(case, self.out, "--quiet")
+        self.assertEqual(rc, 0, stderr)
+        self.assert_record_rows(3)
+
     def test_participant_exit_code(self):
         case = write_case(self.dir, 20, dem=(str(SCRIPTED), ["--exit-at-window", "3",
                                                              "--exit-code", "7"]))

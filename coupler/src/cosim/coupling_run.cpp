@@ -318,6 +318,14 @@ void CouplingRun::check_health() {
     if (p->child) {
       if (auto s = p->child->poll()) {
         std::string msg = p->child->label() + " " + s->describe() + " " + phase();
+        // What it said before it went (an ERROR explains the exit) is likely still queued.
+        while (auto in = receive(0))
+          if (in->peer == name && in->message.type == MessageType::Error) {
+            const Message& m = in->message;
+            msg += " after sending ERROR " + (m.has("code") ? m.get("code") : "?") + ": " +
+                   (m.has("text") ? m.get("text") : "");
+            break;
+          }
         const auto tail = p->child->log_tail(10);
         if (!tail.empty()) {
           msg += "\n  last lines of " + p->child->log_file().string() + ":";
