@@ -363,6 +363,39 @@ class Faults(CosimTestCase):
         self.assertEqual(stdout.count("solid_volume 9.9e-03 WARN"), 6)  # quiet, but warnings show
 
 
+class DummyFaults(CosimTestCase):
+    """The same faults injected through the solver dummies' own options."""
+
+    CASES = [
+        # (dem args, fluid args, exit code, stderr pattern, completed windows)
+        (["--crash-at-window", "3"], [], 2,
+         r"participant 'dem' \(pid \d+, fake_dem\) was killed by signal 6 \(SIGABRT\) during "
+         r"window 3", 3),
+        ([], ["--exit-at-window", "2", "--exit-code", "5"], 2,
+         r"participant 'fluid' \(pid \d+, fake_fluid\) exited with status 5 during window 2", 2),
+        ([], ["--hang-at-window", "4"], 2,
+         r"participant 'fluid' \(pid \d+, fake_fluid\) sent nothing for 1\.\d s \(peer_timeout "
+         r"1\.0 s\) during window 4", 4),
+        (["--garbage-at-window", "1"], [], 2, r"participant 'dem' .*sent a malformed message", 1),
+        (["--bad-porosity-at-window", "2"], [], 2,
+         r"participant 'dem' .*sent a bad POROSITY \(non_finite", 2),
+        (["--wrong-hash"], [], 2, r"participant 'dem' .*refused: READY hash", 0),
+    ]
+
+    def test_dummy_faults(self):
+        if not ((BIN / "fake_dem").exists() and (BIN / "fake_fluid").exists()):
+            self.skipTest("solver dummies not built")
+        for i, (dem_args, fluid_args, code, pattern, rows) in enumerate(self.CASES):
+            with self.subTest(dem=dem_args, fluid=fluid_args):
+                out = self.dir / ("f%d" % i)
+                case = write_case(self.dir, 20, dem=(str(BIN / "fake_dem"), dem_args),
+                                  fluid=(str(BIN / "fake_fluid"), fluid_args))
+                rc, _, stderr = run_cosim(case, out)
+                self.assertEqual(rc, code, stderr)
+                self.assertRegex(stderr, pattern)
+                self.assertEqual(completed(out), rows)
+
+
 class Signals(CosimTestCase):
     def test_sigkill_of_cosim_leaves_a_readable_record_and_no_children(self):
         case = write_case(self.dir, 1000, dem=(str(SCRIPTED), ["--step-seconds", "0.01"]))
