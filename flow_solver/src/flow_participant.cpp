@@ -72,8 +72,10 @@ int run_participant(const coupler::ParticipantArgs& args, const FlowConfig& conf
         last.pressure = model.pressure();
         last.flux = model.fluxes();
         last.stats = stats_fields(last_stats);
+        last.stats.erase("reused_solution");
         solved = true;
       } else {
+        last.stats = stats_fields(last_stats);
         last.stats["iterations"] = 0.0;
         last.stats["solve_seconds"] = 0.0;
         last.stats["reused_solution"] = 1.0;

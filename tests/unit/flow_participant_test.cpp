@@ -120,3 +120,60 @@ rtol = 1.0e-12
 }
 
 } // namespace
+
+namespace {
+
+// flow.update = "on_change": a window whose porosity moved less than update_tolerance gets the
+// last pressure back without a solve; a larger change is solved.
+TEST(FlowParticipant, OnChangeReusesThePressureForSmallPorosityChanges) {
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("flow_participant_oc_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string endpoint = "ipc://" + (dir / "c.ipc").string();
+  const flow::FlowConfig config = flow::parse_flow_config(R"(
+[flow]
+update = "on_change"
+update_tolerance = 0.01
+[flow.mesh]
+kind = "rings"
+n_rings = 6
+n_sectors = 16
+[flow.boundary.outer]
+pressure = 1.0e5
+[flow.boundary.well]
+pressure = 0.0
+[flow.solver]
+type = "direct"
+)",
+                                                          "case.toml", dir);
+  coupler::Hub hub(endpoint);
+  coupler::ParticipantArgs args{endpoint, "fluid", dir / "case.toml", dir};
+  auto participant =
+      std::async(std::launch::async, [&] { return flow::run_participant(args, config); });
+  ASSERT_EQ(next(hub, participant).message.type, coupler::MessageType::Hello);
+  coupler::Message welcome(coupler::MessageType::Welcome, "cosim");
+  welcome.set("windows", std::int64_t{3});
+  hub.send("fluid", welcome);
+  const auto mesh = coupler::read_mesh_message(next(hub, participant).message);
+
+  auto exchange = [&](double phi, std::int64_t window) {
+    coupler::PorosityData d{std::vector<double>(mesh.n_triangles(), phi), {}};
+    hub.send("fluid", coupler::make_porosity_message(d, window, 0.0, "dem"));
+    auto in = next(hub, participant);
+    EXPECT_EQ(in.message.type, coupler::MessageType::Pressure);
+    return coupler::read_pressure_message(in.message, mesh.n_nodes(), mesh.n_tags());
+  };
+  const auto first = exchange(0.30, 0);
+  const auto small = exchange(0.305, 1); // |dphi| = 0.005 < 0.01: reused
+  EXPECT_EQ(small.stats.count("reused_solution"), 1u);
+  EXPECT_EQ(small.flux, first.flux);
+  const auto large = exchange(0.35, 2); // 0.05 > 0.01: solved, k grew, so did the flux
+  EXPECT_GT(large.flux[0], 1.1 * first.flux[0]);
+
+  hub.send("fluid", coupler::Message(coupler::MessageType::Bye, "cosim"));
+  EXPECT_EQ(next(hub, participant).message.type, coupler::MessageType::Bye);
+  EXPECT_EQ(participant.get(), 0);
+  std::filesystem::remove_all(dir);
+}
+
+} // namespace
