@@ -29,15 +29,18 @@ awk -v nx="$nx" -v ny="$ny" -v a="$a" '
   { print }' "$here/case.toml" > "$work/case.toml"
 
 run_lammps() {
-  OMP_NUM_THREADS=1 lmp -in "$here/in.gran2d_hex" -var nx "$nx" -var ny "$ny" -var steps "$steps" \
-    -log none -echo none > "$work/lammps.log" 2>&1
+  OMP_NUM_THREADS=1 /usr/bin/time -f "cpu %U" -o "$work/lammps.cpu" lmp -in "$here/in.gran2d_hex" \
+    -var nx "$nx" -var ny "$ny" -var steps "$steps" -log none -echo none > "$work/lammps.log" 2>&1
   # the second 'Loop time' line is the timed run (the first is the 500-step settle)
   awk '/^Loop time/ {n++; if (n == 2) {t = $4; s = $9; a = $12}} END {
     if (!t) {print "lammps run failed" > "/dev/stderr"; exit 1}
     printf "%d %d %.6f %.6f\n", a, s, t, a * s / t / 1e6 }' "$work/lammps.log"
 }
 run_dem() { # threads
-  OMP_NUM_THREADS=$1 "$dem" --standalone "$work/case.toml" --out "$work/out" --threads "$1" \
+  # Passive waiting: on a machine shared with other jobs, spinning OpenMP threads that wait at
+  # a barrier for a descheduled partner make a 2-thread run 10x slower than 1 thread.
+  OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-passive} OMP_NUM_THREADS=$1 \
+    /usr/bin/time -f "cpu %U" -o "$work/dem.cpu" "$dem" --standalone "$work/case.toml" --out "$work/out" --threads "$1" \
     --warmup-steps 500 --steps $((500 + steps)) 2> "$work/dem.err" > "$work/dem.log" ||
     { cat "$work/dem.err"; exit 1; }
   awk '/particle-steps/ {printf "%d %d %.6f %.6f\n", $2, $4, $6, $8}' "$work/dem.log"
@@ -50,8 +53,10 @@ for r in $(seq 1 "$repeats"); do
   if [ -z "${DEM_ONLY:-}" ]; then
     read -r n s t l < <(run_lammps)
     printf "lammps:     %d particles, %d steps, %.3f s, %.2f M particle-steps/s\n" "$n" "$s" "$t" "$l"
+    lcpu=$(awk '/^cpu/ {print $2}' "$work/lammps.cpu")
   fi
   read -r n s t d < <(run_dem 1)
+  dcpu=$(awk '/^cpu/ {print $2}' "$work/dem.cpu")
   printf "dem_solver: %d particles, %d steps, %.3f s, %.2f M particle-steps/s (1 thread)\n" "$n" "$s" "$t" "$d"
   printf "  cost: %.1f ns per particle-step\n" "$(echo "1000 / $d" | bc -l)"
   if [ -n "${THREADS:-}" ]; then
@@ -61,7 +66,10 @@ for r in $(seq 1 "$repeats"); do
   fi
   if [ -z "${DEM_ONLY:-}" ]; then
     ratios+=("$(echo "$d / $l" | bc -l)")
-    printf "  run %d ratio %.2f\n" "$r" "${ratios[-1]}"
+    # Wall-clock figures above; on a shared machine each process gets a varying share of a
+    # core, so also compare the CPU time of the whole runs (set-up + 500 + timed steps each).
+    printf "  run %d ratio %.2f (cpu time of the whole runs: lammps %.2f s, dem_solver %.2f s, ratio %.2f)\n" \
+      "$r" "${ratios[-1]}" "$lcpu" "$dcpu" "$(echo "$lcpu / $dcpu" | bc -l)"
   fi
 done
 if [ -z "${DEM_ONLY:-}" ]; then

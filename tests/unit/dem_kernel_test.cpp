@@ -123,6 +123,33 @@ TEST(DemKernel, ResultIsBitwiseIndependentOfThreadCount) {
   }
 }
 
+TEST(DemKernel, WallsAndExternalForcesAreThreadIndependentToo) {
+  System one = make(false, 1, full_law());
+  System two = make(false, 2, full_law());
+  one.setup();
+  two.setup();
+  // A force per particle (by id, as the fluid's would be), set in each system's storage order.
+  for (System* s : {&one, &two}) {
+    const auto& p = s->particles();
+    std::vector<double> fx(p.size()), fy(p.size());
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      fx[i] = 1e-6 * std::sin(static_cast<double>(p.id[i]));
+      fy[i] = 1e-6 * std::cos(static_cast<double>(p.id[i]));
+    }
+    s->set_external_forces(fx, fy);
+  }
+  one.run(1500);
+  two.run(1500);
+  const auto ib = two.particles().index_of_ids();
+  for (std::size_t i = 0; i < one.particles().size(); ++i) {
+    const std::size_t k = ib[one.particles().id[i]];
+    EXPECT_EQ(one.particles().x[i], two.particles().x[k]);
+    EXPECT_EQ(one.particles().y[i], two.particles().y[k]);
+    EXPECT_EQ(one.particles().omega[i], two.particles().omega[k]);
+  }
+  EXPECT_GT(one.ledger().external_work, 0.0); // gravity pulled the lattice onto the floor
+}
+
 TEST(DemKernel, HistoryFollowsIdsAcrossResort) {
   // Same scene, two skins: the small one rebuilds (and re-sorts storage) far more often. If the
   // tangential history were tied to storage slots the runs would part at the first rebuild.
