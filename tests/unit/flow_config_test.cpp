@@ -71,3 +71,44 @@ TEST(FlowConfig, CasesPassTheSchemaReader) {
 }
 
 } // namespace
+
+#include "flow/flow_output.hpp"
+#include "flow/mesh_builder.hpp"
+
+#include <filesystem>
+
+namespace {
+
+// Standalone porosity from HDF5: flow.h5's own /porosity dataset read back, and a dataset of
+// the wrong length rejected with the file, key and counts.
+TEST(FlowConfig, PorosityFromHdf5RoundTripsAndChecksItsLength) {
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("flow_config_h5_" + std::to_string(::getpid()));
+  const auto mesh = flow::make_rectangle_mesh(1.0, 1.0, 3, 2);
+  flow::FlowFields f;
+  for (std::size_t e = 0; e < mesh.n_triangles(); ++e) {
+    f.porosity.push_back(0.1 + 0.01 * static_cast<double>(e));
+  }
+  f.pressure.assign(mesh.n_nodes(), 0.0);
+  flow::write_flow_output(dir, mesh, f);
+  ASSERT_TRUE(std::filesystem::exists(dir / "flow.xdmf"));
+
+  const auto c = flow::parse_flow_config("[flow.porosity]\nsource = \"hdf5\"\nfile = "
+                                         "\"flow.h5\"\n[flow.boundary.left]\npressure = 0\n",
+                                         "c.toml", dir);
+  EXPECT_EQ(flow::initial_porosity(c, mesh), f.porosity);
+
+  const auto bigger = flow::make_rectangle_mesh(1.0, 1.0, 4, 2);
+  try {
+    flow::initial_porosity(c, bigger);
+    FAIL() << "accepted a porosity of the wrong length";
+  } catch (const flow::ConfigError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("flow.porosity.file"), std::string::npos) << what;
+    EXPECT_NE(what.find("12 values"), std::string::npos) << what;
+    EXPECT_NE(what.find("16 triangles"), std::string::npos) << what;
+  }
+  std::filesystem::remove_all(dir);
+}
+
+} // namespace
