@@ -389,7 +389,7 @@ void Recorder::write_xdmf() const {
     << "    <Grid Name=\"coupling\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
   const auto slab = [&](const std::string& dataset, std::size_t row, std::size_t cols) {
     std::ostringstream s;
-    s << "        <DataItem ItemType=\"HyperSlab\" Dimensions=\"" << cols
+    s << "        <DataItem ItemType=\"HyperSlab\" Dimensions=\"1 " << cols
       << "\" Type=\"HyperSlab\">\n"
       << "          <DataItem Dimensions=\"3 2\" Format=\"XML\">" << row << " 0 1 1 1 " << cols
       << "</DataItem>\n"
