@@ -151,9 +151,9 @@ def check_xdmf(test, out, rows):
                 continue
             selection, source = list(slab)
             start, stride, count = np.array(selection.text.split(), dtype=int).reshape(3, 2)
-            self.assertEqual(tuple(count), tuple(int(d) for d in slab.get("Dimensions").split()))
+            test.assertEqual(tuple(count), tuple(int(d) for d in slab.get("Dimensions").split()))
             rows_in_file = f[source.text.strip().split(":", 1)[1]].shape[0]
-            self.assertLess(start[0], rows_in_file)  # the row it shows exists
+            test.assertLess(start[0], rows_in_file)  # the row it shows exists
         times = [float(g.find("Time").get("Value")) for g in grids]
         np.testing.assert_array_equal(times, f["windows/time"][:rows])
 
