@@ -17,6 +17,11 @@ if(flow_sources)
   target_include_directories(sandcosim_flow PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
   target_include_directories(sandcosim_flow SYSTEM PRIVATE ${GMSH_INCLUDE_DIR} ${CHOLMOD_INCLUDE_DIR}
                              ${HYPRE_INCLUDE_DIRS})
+  # GCC 12 with -march=native reports -Wmaybe-uninitialized inside Eigen's AVX-512 reductions
+  # (avx512fintrin.h, a false positive); PUBLIC so every user of these headers builds under
+  # the dev preset's -Werror.
+  target_compile_options(sandcosim_flow PUBLIC
+    $<$<AND:$<COMPILE_LANGUAGE:CXX>,$<CXX_COMPILER_ID:GNU>>:-Wno-maybe-uninitialized>)
   target_link_libraries(sandcosim_flow PUBLIC sandcosim_coupler Eigen3::Eigen
     PRIVATE sandcosim_flags sandcosim_hdf5 ${flow_hypre} MPI::MPI_CXX ${GMSH_LIBRARY}
             ${CHOLMOD_LIBRARY})
