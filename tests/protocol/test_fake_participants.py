@@ -211,7 +211,8 @@ class Dialog(unittest.TestCase):
             solid = float(np.dot(1 - phi, areas))
             # different summation order from the C++ loop: a few ulps of the sum
             self.assertAlmostEqual(ledger["solid_area"] / solid, 1.0, delta=1e-12)
-            self.assertEqual(ledger["n_particles"], ledger["n_left"] + ledger["n_removed"])
+            self.assertEqual(ledger["n_initial"],
+                             ledger["n_particles"] + ledger["n_removed"] + ledger["n_left"])
             self.assertGreaterEqual(ledger["removed_area"], 0.0)
             if prev is None:
                 self.assertEqual((ledger["fluid_force_x"], ledger["fluid_force_y"]), (0.0, 0.0))

@@ -75,9 +75,7 @@ Message error_to(const std::string& code, const std::string& text, std::int64_t 
     if (ch == '\n')
       ch = ' ';
   m.set("text", one_line);
-  m.window = window;
-  if (window >= 0)
-    m.set("window", window);
+  m.window = window; // the header's window line; "window" is not a free field
   return m;
 }
 
@@ -379,11 +377,16 @@ Hub::Incoming CouplingRun::next_message(bool take_pending) {
     auto in = receive(50);
     if (!in)
       continue;
-    if (in->message.type == MessageType::Error)
-      fail_peer_error(*in);
     if (in->message.type == MessageType::Hello) {
       on_hello(*in);
       continue;
+    }
+    const bool ours = peers_.count(in->peer) && peers_.at(in->peer)->welcomed;
+    if (in->message.type == MessageType::Error) {
+      // Garbage from a stranger (a connection that never said HELLO) must not end the run.
+      if (!ours)
+        continue;
+      fail_peer_error(*in);
     }
     if (in->message.type == MessageType::Bye)
       throw Stop{kExitParticipantFailure,
@@ -391,7 +394,7 @@ Hub::Incoming CouplingRun::next_message(bool take_pending) {
                      (in->message.has("reason") ? " (" + in->message.get("reason") + ")" : "") +
                      " " + phase(),
                  "error"};
-    if (!peers_.count(in->peer) || !peers_.at(in->peer)->welcomed) {
+    if (!ours) {
       // Not one of ours (or not introduced): refuse and carry on with the run.
       try {
         hub_->send(in->peer, error_to("unexpected", "say HELLO first", -1));

@@ -7,9 +7,11 @@
 // centre (the well of an annulus), l a fifth of the box size. The ledger closes exactly:
 //   ledger.solid_area     = sum_e (1 - phi_e) A_e                     (m^2)
 //   ledger.removed_area   = solid_area(window 0) - solid_area          (m^2)
-//   ledger.n_particles    = --particles (the initial count)
-//   ledger.n_left         = round(solid_area / a_p), a_p = solid_area(0) / n_particles
-//   ledger.n_removed      = n_particles - n_left
+//   ledger.n_initial      = --particles (the initial count)
+//   ledger.n_particles    = round(solid_area / a_p), a_p = solid_area(0) / n_initial
+//   ledger.n_removed      = n_initial - n_particles (all "produced"; none leaves the domain)
+//   ledger.n_left         = 0
+//   ledger.thickness      = --thickness (m)
 //   ledger.fluid_force_x/y = the force applied over window k-1 (0 at k = 0), N per --thickness:
 //                            -t sum_e S_e grad(p)_e with S_e = (1 - phi_e) A_e from POROSITY(k-1)
 //                            and p from PRESSURE(k-1), so cosim can check action-reaction.
@@ -126,12 +128,14 @@ int main(int argc, char** argv) {
         coupler::PorosityData d;
         d.porosity = porosity_at(k);
         const double solid = solid_area(d.porosity);
-        const double n_left = std::round(solid / particle_area);
+        const double n_remaining = std::round(solid / particle_area);
         d.ledger = {{"solid_area", solid},
                     {"removed_area", solid0 - solid},
-                    {"n_particles", static_cast<double>(particles)},
-                    {"n_left", n_left},
-                    {"n_removed", particles - n_left},
+                    {"n_initial", static_cast<double>(particles)},
+                    {"n_particles", n_remaining},
+                    {"n_removed", particles - n_remaining},
+                    {"n_left", 0.0},
+                    {"thickness", thickness},
                     {"fluid_force_x", force_x},
                     {"fluid_force_y", force_y}};
         if (k == bad_porosity_at)
