@@ -1,0 +1,53 @@
+#pragma once
+/// Finding the coupling-mesh triangles under a point or a disc: a uniform bucket grid over the
+/// mesh's bounding box, each bucket holding the triangles whose bounding box overlaps it.
+
+#include "coupler/coupling_mesh.hpp"
+
+#include <cstdint>
+#include <vector>
+
+namespace dem::coupling {
+
+class MeshLocator {
+public:
+  /// Keeps a reference to `mesh` (which must outlive the locator). About one triangle per
+  /// bucket on average, so a query tests O(1) triangles on a quasi-uniform mesh.
+  explicit MeshLocator(const coupler::CouplingMesh& mesh);
+
+  /// The triangle holding (x, y) (m), or -1 outside the mesh. A point on a shared edge goes to
+  /// the first triangle of its bucket that holds it.
+  std::int32_t locate(double x, double y) const;
+
+  /// The triangles a disc of radius r (m) centred at (x, y) overlaps with positive area (the
+  /// disc reaches into the triangle's interior), appended to `out` after clearing it, each once.
+  void triangles_overlapping_disc(double x, double y, double r,
+                                  std::vector<std::int32_t>& out) const;
+
+  /// The triangles whose bounding box meets the box [x0, x1] x [y0, y1] (m), each once: the
+  /// candidates for any shape inside that box.
+  void candidates_in_box(double x0, double y0, double x1, double y1,
+                         std::vector<std::int32_t>& out) const;
+
+  const coupler::CouplingMesh& mesh() const { return mesh_; }
+  /// Vertex k (0..2) of triangle t, m.
+  double vx(std::int32_t t, int k) const {
+    return tri_xy_[6 * static_cast<std::size_t>(t) + 2 * k];
+  }
+  double vy(std::int32_t t, int k) const {
+    return tri_xy_[6 * static_cast<std::size_t>(t) + 2 * k + 1];
+  }
+
+private:
+  const coupler::CouplingMesh& mesh_;
+  std::vector<double> tri_xy_; // 6 per triangle, counter-clockwise vertices
+  double x0_ = 0, y0_ = 0;     // m, lower-left corner of the grid
+  double bw_ = 1, bh_ = 1;     // m, bucket size
+  int nx_ = 1, ny_ = 1;
+  std::vector<std::uint32_t> start_; // CSR: bucket b holds items_[start_[b] .. start_[b+1])
+  std::vector<std::int32_t> items_;
+  mutable std::vector<std::uint32_t> stamp_; // per triangle, dedups multi-bucket candidates
+  mutable std::uint32_t epoch_ = 0;
+};
+
+} // namespace dem::coupling

@@ -1,0 +1,150 @@
+#include "dem/coupling/mesh_locator.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace dem::coupling {
+
+namespace {
+
+// Squared distance from (px, py) to the segment a -> b.
+double segment_distance2(double px, double py, double ax, double ay, double bx, double by) {
+  const double ex = bx - ax, ey = by - ay;
+  const double l2 = ex * ex + ey * ey;
+  double t = l2 > 0.0 ? ((px - ax) * ex + (py - ay) * ey) / l2 : 0.0;
+  t = std::clamp(t, 0.0, 1.0);
+  const double dx = ax + t * ex - px, dy = ay + t * ey - py;
+  return dx * dx + dy * dy;
+}
+
+} // namespace
+
+MeshLocator::MeshLocator(const coupler::CouplingMesh& mesh) : mesh_(mesh) {
+  const std::size_t nt = mesh.n_triangles();
+  tri_xy_.resize(6 * nt);
+  double xmin = std::numeric_limits<double>::infinity(), ymin = xmin;
+  double xmax = -xmin, ymax = -xmin;
+  for (std::size_t t = 0; t < nt; ++t) {
+    for (int k = 0; k < 3; ++k) {
+      const auto v = static_cast<std::size_t>(mesh.triangles[3 * t + k]);
+      tri_xy_[6 * t + 2 * k] = mesh.xy[2 * v];
+      tri_xy_[6 * t + 2 * k + 1] = mesh.xy[2 * v + 1];
+      xmin = std::min(xmin, mesh.xy[2 * v]), xmax = std::max(xmax, mesh.xy[2 * v]);
+      ymin = std::min(ymin, mesh.xy[2 * v + 1]), ymax = std::max(ymax, mesh.xy[2 * v + 1]);
+    }
+  }
+  stamp_.assign(nt, 0);
+  if (nt == 0) {
+    start_.assign(2, 0);
+    return;
+  }
+  const double w = std::max(xmax - xmin, 1e-300), h = std::max(ymax - ymin, 1e-300);
+  // About one bucket per triangle, square buckets.
+  const double side = std::sqrt(w * h / static_cast<double>(nt));
+  nx_ = std::clamp(static_cast<int>(std::ceil(w / side)), 1, 1 << 14);
+  ny_ = std::clamp(static_cast<int>(std::ceil(h / side)), 1, 1 << 14);
+  x0_ = xmin, y0_ = ymin;
+  bw_ = w / nx_, bh_ = h / ny_;
+  const std::size_t nb = static_cast<std::size_t>(nx_) * static_cast<std::size_t>(ny_);
+  std::vector<std::uint32_t> count(nb + 1, 0);
+  auto range = [&](std::size_t t, int& i0, int& i1, int& j0, int& j1) {
+    const double* v = &tri_xy_[6 * t];
+    const double bx0 = std::min({v[0], v[2], v[4]}), bx1 = std::max({v[0], v[2], v[4]});
+    const double by0 = std::min({v[1], v[3], v[5]}), by1 = std::max({v[1], v[3], v[5]});
+    i0 = std::clamp(static_cast<int>(std::floor((bx0 - x0_) / bw_)), 0, nx_ - 1);
+    i1 = std::clamp(static_cast<int>(std::floor((bx1 - x0_) / bw_)), 0, nx_ - 1);
+    j0 = std::clamp(static_cast<int>(std::floor((by0 - y0_) / bh_)), 0, ny_ - 1);
+    j1 = std::clamp(static_cast<int>(std::floor((by1 - y0_) / bh_)), 0, ny_ - 1);
+  };
+  for (int pass = 0; pass < 2; ++pass) {
+    for (std::size_t t = 0; t < nt; ++t) {
+      int i0, i1, j0, j1;
+      range(t, i0, i1, j0, j1);
+      for (int j = j0; j <= j1; ++j)
+        for (int i = i0; i <= i1; ++i) {
+          const std::size_t b = static_cast<std::size_t>(j) * nx_ + i;
+          if (pass == 0)
+            ++count[b + 1];
+          else
+            items_[count[b]++] = static_cast<std::int32_t>(t);
+        }
+    }
+    if (pass == 0) {
+      for (std::size_t b = 0; b < nb; ++b)
+        count[b + 1] += count[b];
+      start_ = count;
+      items_.resize(count[nb]);
+    }
+  }
+}
+
+std::int32_t MeshLocator::locate(double x, double y) const {
+  if (items_.empty() || !(x >= x0_ && x <= x0_ + nx_ * bw_ && y >= y0_ && y <= y0_ + ny_ * bh_))
+    return -1;
+  const int i = std::clamp(static_cast<int>((x - x0_) / bw_), 0, nx_ - 1);
+  const int j = std::clamp(static_cast<int>((y - y0_) / bh_), 0, ny_ - 1);
+  const std::size_t b = static_cast<std::size_t>(j) * nx_ + i;
+  for (std::uint32_t k = start_[b]; k < start_[b + 1]; ++k) {
+    const std::int32_t t = items_[k];
+    const double* v = &tri_xy_[6 * static_cast<std::size_t>(t)];
+    // Barycentric signs (the triangles are counter-clockwise).
+    const double d1 = (v[2] - v[0]) * (y - v[1]) - (v[3] - v[1]) * (x - v[0]);
+    const double d2 = (v[4] - v[2]) * (y - v[3]) - (v[5] - v[3]) * (x - v[2]);
+    const double d3 = (v[0] - v[4]) * (y - v[5]) - (v[1] - v[5]) * (x - v[4]);
+    if (d1 >= 0.0 && d2 >= 0.0 && d3 >= 0.0)
+      return t;
+  }
+  return -1;
+}
+
+void MeshLocator::candidates_in_box(double x0, double y0, double x1, double y1,
+                                    std::vector<std::int32_t>& out) const {
+  out.clear();
+  if (items_.empty() || x1 < x0_ || y1 < y0_ || x0 > x0_ + nx_ * bw_ || y0 > y0_ + ny_ * bh_)
+    return;
+  const int i0 = std::clamp(static_cast<int>(std::floor((x0 - x0_) / bw_)), 0, nx_ - 1);
+  const int i1 = std::clamp(static_cast<int>(std::floor((x1 - x0_) / bw_)), 0, nx_ - 1);
+  const int j0 = std::clamp(static_cast<int>(std::floor((y0 - y0_) / bh_)), 0, ny_ - 1);
+  const int j1 = std::clamp(static_cast<int>(std::floor((y1 - y0_) / bh_)), 0, ny_ - 1);
+  if (++epoch_ == 0) { // wrapped: forget every stamp
+    std::fill(stamp_.begin(), stamp_.end(), 0u);
+    epoch_ = 1;
+  }
+  for (int j = j0; j <= j1; ++j)
+    for (int i = i0; i <= i1; ++i) {
+      const std::size_t b = static_cast<std::size_t>(j) * nx_ + i;
+      for (std::uint32_t k = start_[b]; k < start_[b + 1]; ++k) {
+        const std::int32_t t = items_[k];
+        if (stamp_[t] == epoch_)
+          continue;
+        stamp_[t] = epoch_;
+        const double* v = &tri_xy_[6 * static_cast<std::size_t>(t)];
+        if (std::max({v[0], v[2], v[4]}) < x0 || std::min({v[0], v[2], v[4]}) > x1 ||
+            std::max({v[1], v[3], v[5]}) < y0 || std::min({v[1], v[3], v[5]}) > y1)
+          continue;
+        out.push_back(t);
+      }
+    }
+}
+
+void MeshLocator::triangles_overlapping_disc(double x, double y, double r,
+                                             std::vector<std::int32_t>& out) const {
+  candidates_in_box(x - r, y - r, x + r, y + r, out);
+  const double r2 = r * r;
+  std::size_t kept = 0;
+  for (const std::int32_t t : out) {
+    const double* v = &tri_xy_[6 * static_cast<std::size_t>(t)];
+    const double d1 = (v[2] - v[0]) * (y - v[1]) - (v[3] - v[1]) * (x - v[0]);
+    const double d2 = (v[4] - v[2]) * (y - v[3]) - (v[5] - v[3]) * (x - v[2]);
+    const double d3 = (v[0] - v[4]) * (y - v[5]) - (v[1] - v[5]) * (x - v[4]);
+    const bool inside = d1 >= 0.0 && d2 >= 0.0 && d3 >= 0.0;
+    if (inside || segment_distance2(x, y, v[0], v[1], v[2], v[3]) < r2 ||
+        segment_distance2(x, y, v[2], v[3], v[4], v[5]) < r2 ||
+        segment_distance2(x, y, v[4], v[5], v[0], v[1]) < r2)
+      out[kept++] = t;
+  }
+  out.resize(kept);
+}
+
+} // namespace dem::coupling

@@ -1,0 +1,261 @@
+#include "dem/coupling/porosity_map.hpp"
+
+#include "coupler/case_file.hpp"
+#include "dem/coupling/overlap_area.hpp"
+#include "dem/particles.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+
+namespace dem::coupling {
+
+PorosityMethod parse_porosity_method(const std::string& s) {
+  if (s == "centroid")
+    return PorosityMethod::Centroid;
+  if (s == "bounding_circle")
+    return PorosityMethod::BoundingCircle;
+  if (s == "exact")
+    return PorosityMethod::Exact;
+  throw std::invalid_argument("porosity map '" + s +
+                              "' is not one of centroid, bounding_circle, exact");
+}
+
+ForceModel parse_force_model(const std::string& s) {
+  if (s == "overlap")
+    return ForceModel::Overlap;
+  if (s == "centre")
+    return ForceModel::Centre;
+  if (s == "seepage")
+    return ForceModel::Seepage;
+  throw std::invalid_argument("fluid force '" + s + "' is not one of overlap, centre, seepage");
+}
+
+const char* to_string(PorosityMethod m) {
+  switch (m) {
+  case PorosityMethod::Centroid:
+    return "centroid";
+  case PorosityMethod::BoundingCircle:
+    return "bounding_circle";
+  case PorosityMethod::Exact:
+    return "exact";
+  }
+  return "?";
+}
+
+const char* to_string(ForceModel m) {
+  switch (m) {
+  case ForceModel::Overlap:
+    return "overlap";
+  case ForceModel::Centre:
+    return "centre";
+  case ForceModel::Seepage:
+    return "seepage";
+  }
+  return "?";
+}
+
+CouplingSettings read_coupling_settings(const coupler::Case& c) {
+  // The schema has already checked choices and ranges (naming file, key and value).
+  CouplingSettings s;
+  s.porosity_map = parse_porosity_method(c.get_string("dem.coupling.porosity_map"));
+  s.fluid_force = parse_force_model(c.get_string("dem.coupling.fluid_force"));
+  s.porosity_floor = c.get_f64("dem.coupling.porosity_floor");
+  s.test_drop_solid = c.get_bool("dem.coupling.test_drop_solid");
+  return s;
+}
+
+double Shapes::area(std::size_t i) const {
+  if (is_polygon(i))
+    return polygon_area(vertex[i]);
+  return std::numbers::pi * radius[i] * radius[i];
+}
+
+Shapes shapes_of(const Particles& p) {
+  Shapes s;
+  s.x = p.x;
+  s.y = p.y;
+  s.radius = p.radius;
+  return s;
+}
+
+namespace {
+
+std::array<double, 6> triangle(const MeshLocator& loc, std::int32_t t) {
+  return {loc.vx(t, 0), loc.vy(t, 0), loc.vx(t, 1), loc.vy(t, 1), loc.vx(t, 2), loc.vy(t, 2)};
+}
+
+// Appends particle i's exact pieces (triangle, area > 0) to tri/area; returns their sum.
+double exact_pieces(const Shapes& s, std::size_t i, const MeshLocator& loc,
+                    std::vector<std::int32_t>& cand, std::vector<std::int32_t>* tri,
+                    std::vector<double>* area) {
+  double sum = 0.0;
+  if (s.is_polygon(i)) {
+    const auto& v = s.vertex[i];
+    double x0 = v[0], x1 = v[0], y0 = v[1], y1 = v[1];
+    for (std::size_t k = 2; k + 1 < v.size(); k += 2) {
+      x0 = std::min(x0, v[k]), x1 = std::max(x1, v[k]);
+      y0 = std::min(y0, v[k + 1]), y1 = std::max(y1, v[k + 1]);
+    }
+    loc.candidates_in_box(x0, y0, x1, y1, cand);
+    for (const std::int32_t t : cand) {
+      const double a = polygon_triangle_area(v, triangle(loc, t));
+      if (a > 0.0) {
+        sum += a;
+        if (tri)
+          tri->push_back(t), area->push_back(a);
+      }
+    }
+    return sum;
+  }
+  loc.triangles_overlapping_disc(s.x[i], s.y[i], s.radius[i], cand);
+  for (const std::int32_t t : cand) {
+    const double a = disc_triangle_area(s.x[i], s.y[i], s.radius[i], triangle(loc, t));
+    if (a > 0.0) {
+      sum += a;
+      if (tri)
+        tri->push_back(t), area->push_back(a);
+    }
+  }
+  return sum;
+}
+
+} // namespace
+
+double exact_area_in_mesh(const Shapes& s, std::size_t i, const MeshLocator& loc,
+                          std::vector<std::int32_t>& scratch) {
+  return exact_pieces(s, i, loc, scratch, nullptr, nullptr);
+}
+
+PorosityMap map_porosity(const Shapes& s, const MeshLocator& loc, const std::vector<double>& areas,
+                         const CouplingSettings& cfg) {
+  const std::size_t nt = areas.size(), np = s.size();
+  PorosityMap m;
+  m.solid.assign(nt, 0.0);
+  m.part_start.assign(np + 1, 0);
+  m.centre_tri.assign(np, -1);
+  m.part_tri.reserve(4 * np);
+  m.part_area.reserve(4 * np);
+  std::vector<std::int32_t> cand;
+  for (std::size_t i = 0; i < np; ++i) {
+    m.centre_tri[i] = loc.locate(s.x[i], s.y[i]);
+    const std::size_t first = m.part_tri.size();
+    switch (cfg.porosity_map) {
+    case PorosityMethod::Centroid:
+      if (m.centre_tri[i] >= 0) {
+        m.part_tri.push_back(m.centre_tri[i]);
+        m.part_area.push_back(s.area(i));
+      }
+      // The map is not the truth here: the ledger gets the exact area inside the mesh.
+      m.particle_area_in_mesh += exact_area_in_mesh(s, i, loc, cand);
+      break;
+    case PorosityMethod::BoundingCircle: {
+      // The bounding circle as if it were a disc particle; exact for discs.
+      loc.triangles_overlapping_disc(s.x[i], s.y[i], s.radius[i], cand);
+      for (const std::int32_t t : cand) {
+        const double a = disc_triangle_area(s.x[i], s.y[i], s.radius[i], triangle(loc, t));
+        if (a > 0.0)
+          m.part_tri.push_back(t), m.part_area.push_back(a);
+      }
+      m.particle_area_in_mesh += exact_area_in_mesh(s, i, loc, cand);
+      break;
+    }
+    case PorosityMethod::Exact:
+      m.particle_area_in_mesh += exact_pieces(s, i, loc, cand, &m.part_tri, &m.part_area);
+      break;
+    }
+    if (m.part_tri.size() == first)
+      ++m.n_outside;
+    for (std::size_t k = first; k < m.part_tri.size(); ++k)
+      m.solid[static_cast<std::size_t>(m.part_tri[k])] += m.part_area[k];
+    m.part_start[i + 1] = static_cast<std::uint32_t>(m.part_tri.size());
+  }
+  std::vector<double> solid = m.solid;
+  if (cfg.test_drop_solid && nt > 0)
+    *std::max_element(solid.begin(), solid.end()) = 0.0;
+  // Overfilled triangles (particle overlaps, or grains large against the mesh) keep
+  // (1 - floor) A_e; what is lost is counted, and the ledger shows it as solid_volume error.
+  m.porosity.resize(nt);
+  m.share.assign(nt, 1.0);
+  const double floor = std::clamp(cfg.porosity_floor, 0.0, 1.0);
+  for (std::size_t t = 0; t < nt; ++t) {
+    double phi = 1.0 - solid[t] / areas[t];
+    if (phi < floor) {
+      phi = floor;
+      ++m.n_clamped;
+    }
+    m.porosity[t] = std::min(phi, 1.0);
+    const double kept = (1.0 - m.porosity[t]) * areas[t];
+    if (m.solid[t] > 0.0)
+      m.share[t] = kept / m.solid[t];
+    m.clamped_area += std::max(0.0, solid[t] - kept);
+    m.mapped_area += kept;
+  }
+  return m;
+}
+
+std::vector<std::array<double, 2>> pressure_gradients(const coupler::CouplingMesh& mesh,
+                                                      const std::vector<double>& p) {
+  std::vector<std::array<double, 2>> g(mesh.n_triangles());
+  for (std::size_t e = 0; e < g.size(); ++e) {
+    const auto* t = &mesh.triangles[3 * e];
+    const double x0 = mesh.xy[2 * t[0]], y0 = mesh.xy[2 * t[0] + 1];
+    const double a = mesh.xy[2 * t[1]] - x0, b = mesh.xy[2 * t[1] + 1] - y0;
+    const double c = mesh.xy[2 * t[2]] - x0, d = mesh.xy[2 * t[2] + 1] - y0;
+    const double r1 = p[t[1]] - p[t[0]], r2 = p[t[2]] - p[t[0]];
+    const double det = a * d - b * c;
+    g[e] = {(r1 * d - b * r2) / det, (a * r2 - c * r1) / det};
+  }
+  return g;
+}
+
+std::array<double, 2> fluid_forces(const Shapes& s, const PorosityMap& map,
+                                   const std::vector<std::array<double, 2>>& grad, double thickness,
+                                   ForceModel model, std::vector<double>& fx,
+                                   std::vector<double>& fy, std::int64_t* n_outside) {
+  const std::size_t np = s.size();
+  fx.assign(np, 0.0);
+  fy.assign(np, 0.0);
+  std::array<double, 2> sum{0.0, 0.0};
+  std::int64_t outside = 0;
+  for (std::size_t i = 0; i < np; ++i) {
+    double f0 = 0.0, f1 = 0.0;
+    if (model == ForceModel::Centre) {
+      const std::int32_t e = map.centre_tri[i];
+      if (e < 0) {
+        ++outside;
+        continue;
+      }
+      const double v = thickness * s.area(i);
+      f0 = -v * grad[e][0];
+      f1 = -v * grad[e][1];
+    } else {
+      if (map.part_start[i] == map.part_start[i + 1]) {
+        ++outside;
+        continue;
+      }
+      for (std::uint32_t k = map.part_start[i]; k < map.part_start[i + 1]; ++k) {
+        const auto e = static_cast<std::size_t>(map.part_tri[k]);
+        double v = thickness * map.part_area[k] * map.share[e];
+        if (model == ForceModel::Seepage) {
+          const double solid_fraction = 1.0 - map.porosity[e];
+          if (solid_fraction <= 0.0)
+            continue; // nothing kept in this triangle (test hook): no force either
+          v /= solid_fraction;
+        }
+        f0 -= v * grad[e][0];
+        f1 -= v * grad[e][1];
+      }
+    }
+    fx[i] = f0;
+    fy[i] = f1;
+    sum[0] += f0;
+    sum[1] += f1;
+  }
+  if (n_outside)
+    *n_outside = outside;
+  return sum;
+}
+
+} // namespace dem::coupling
