@@ -13,6 +13,7 @@
 #include "coupler/case_file.hpp"
 #include "coupler/coupling_mesh.hpp"
 #include "coupler/transport.hpp"
+#include "dem/coupling/porosity_map.hpp"
 #include "dem/dem_case.hpp"
 #include "dem/packing.hpp"
 #include "dem/snapshot_file.hpp"
@@ -188,129 +189,6 @@ int run_standalone(const Options& o) {
   return 0;
 }
 
-// Porosity per triangle: 1 - (area of the discs whose centre lies in it) / A_e. The exact maps
-// come with the coupling issue; this one already conserves the solid area inside the mesh.
-struct Mapping {
-  std::vector<double> porosity;  // per triangle
-  std::vector<std::int32_t> tri; // triangle holding each particle's centre (storage order), -1
-  std::vector<double> share;     // fraction of each triangle's solid that the porosity keeps
-  double solid_in_mesh = 0.0;    // m^2, sum_e (1 - phi_e) A_e
-  double unmapped = 0.0;         // m^2, solid lost to clamping in overfilled triangles
-};
-
-Mapping centroid_porosity(const coupler::CouplingMesh& mesh, const dem::System& s) {
-  const std::size_t nt = mesh.n_triangles();
-  const auto areas = mesh.triangle_areas();
-  Mapping out;
-  double solid_in_mesh = 0.0;
-  std::vector<double> solid(nt, 0.0);
-  const auto& p = s.particles();
-  out.tri.assign(p.size(), -1);
-  // A uniform bucket grid over the triangles' bounding boxes keeps this O(N + n_t).
-  double xmin = 1e300, xmax = -1e300, ymin = 1e300, ymax = -1e300;
-  for (std::size_t k = 0; k < mesh.n_nodes(); ++k) {
-    xmin = std::min(xmin, mesh.xy[2 * k]);
-    xmax = std::max(xmax, mesh.xy[2 * k]);
-    ymin = std::min(ymin, mesh.xy[2 * k + 1]);
-    ymax = std::max(ymax, mesh.xy[2 * k + 1]);
-  }
-  const int nb = std::max(1, static_cast<int>(std::sqrt(static_cast<double>(nt))));
-  const double bw = (xmax - xmin) / nb + 1e-300, bh = (ymax - ymin) / nb + 1e-300;
-  std::vector<std::vector<std::uint32_t>> bucket(static_cast<std::size_t>(nb) * nb);
-  auto node = [&](std::size_t t, int c) {
-    const auto v = static_cast<std::size_t>(mesh.triangles[3 * t + c]);
-    return std::pair<double, double>{mesh.xy[2 * v], mesh.xy[2 * v + 1]};
-  };
-  for (std::size_t t = 0; t < nt; ++t) {
-    double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
-    for (int c = 0; c < 3; ++c) {
-      auto [x, y] = node(t, c);
-      x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
-    }
-    const int i0 = std::clamp(static_cast<int>((x0 - xmin) / bw), 0, nb - 1);
-    const int i1 = std::clamp(static_cast<int>((x1 - xmin) / bw), 0, nb - 1);
-    const int j0 = std::clamp(static_cast<int>((y0 - ymin) / bh), 0, nb - 1);
-    const int j1 = std::clamp(static_cast<int>((y1 - ymin) / bh), 0, nb - 1);
-    for (int j = j0; j <= j1; ++j)
-      for (int i = i0; i <= i1; ++i)
-        bucket[static_cast<std::size_t>(j) * nb + i].push_back(static_cast<std::uint32_t>(t));
-  }
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    const double px = p.x[i], py = p.y[i];
-    if (px < xmin || px > xmax || py < ymin || py > ymax)
-      continue;
-    const int bi = std::clamp(static_cast<int>((px - xmin) / bw), 0, nb - 1);
-    const int bj = std::clamp(static_cast<int>((py - ymin) / bh), 0, nb - 1);
-    for (std::uint32_t t : bucket[static_cast<std::size_t>(bj) * nb + bi]) {
-      auto [ax, ay] = node(t, 0);
-      auto [bx, by] = node(t, 1);
-      auto [cx, cy] = node(t, 2);
-      const double d1 = (bx - ax) * (py - ay) - (by - ay) * (px - ax);
-      const double d2 = (cx - bx) * (py - by) - (cy - by) * (px - bx);
-      const double d3 = (ax - cx) * (py - cy) - (ay - cy) * (px - cx);
-      if (d1 >= 0 && d2 >= 0 && d3 >= 0) {
-        const double a = std::numbers::pi * p.radius[i] * p.radius[i];
-        solid[t] += a;
-        solid_in_mesh += a;
-        out.tri[i] = static_cast<std::int32_t>(t);
-        break;
-      }
-    }
-  }
-  // A disc larger than its triangle would give phi < 0: clamp, report the mapped area as the
-  // solid area (what the porosity field holds, which cosim checks) and the excess apart.
-  out.porosity.resize(nt);
-  out.share.assign(nt, 1.0);
-  double mapped = 0.0;
-  for (std::size_t t = 0; t < nt; ++t) {
-    out.porosity[t] = std::clamp(1.0 - solid[t] / areas[t], 0.0, 1.0);
-    const double kept = (1.0 - out.porosity[t]) * areas[t];
-    if (solid[t] > 0.0)
-      out.share[t] = kept / solid[t];
-    mapped += kept;
-  }
-  out.unmapped = solid_in_mesh - mapped;
-  out.solid_in_mesh = mapped;
-  return out;
-}
-
-// The force of the fluid on each particle: -t V_p grad p of the triangle holding its centre
-// (the same map as the porosity, so the sum is -t sum_e S_e grad p_e and the action-reaction
-// ledger closes). Returns the sum, N.
-std::array<double, 2> apply_fluid_force(dem::System& s, const coupler::CouplingMesh& mesh,
-                                        const Mapping& map, const std::vector<double>& p_node) {
-  const std::size_t nt = mesh.n_triangles();
-  std::vector<double> gx(nt), gy(nt);
-  for (std::size_t t = 0; t < nt; ++t) {
-    const auto a = static_cast<std::size_t>(mesh.triangles[3 * t]);
-    const auto b = static_cast<std::size_t>(mesh.triangles[3 * t + 1]);
-    const auto c = static_cast<std::size_t>(mesh.triangles[3 * t + 2]);
-    const double xa = mesh.xy[2 * a], ya = mesh.xy[2 * a + 1];
-    const double xb = mesh.xy[2 * b] - xa, yb = mesh.xy[2 * b + 1] - ya;
-    const double xc = mesh.xy[2 * c] - xa, yc = mesh.xy[2 * c + 1] - ya;
-    const double pb = p_node[b] - p_node[a], pc = p_node[c] - p_node[a];
-    const double det = xb * yc - xc * yb;
-    gx[t] = (pb * yc - pc * yb) / det;
-    gy[t] = (pc * xb - pb * xc) / det;
-  }
-  const auto& p = s.particles();
-  const double t = s.settings().thickness;
-  std::vector<double> fx(p.size(), 0.0), fy(p.size(), 0.0);
-  std::array<double, 2> sum{0.0, 0.0};
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    const std::int32_t e = map.tri[i];
-    if (e < 0)
-      continue;
-    const double v = t * std::numbers::pi * p.radius[i] * p.radius[i] * map.share[e];
-    fx[i] = -v * gx[e];
-    fy[i] = -v * gy[e];
-    sum[0] += fx[i];
-    sum[1] += fy[i];
-  }
-  s.set_external_forces(std::move(fx), std::move(fy));
-  return sum;
-}
-
 int run_cosim(const Options& o) {
   const coupler::Case c = coupler::Case::load(o.case_file);
   dem::DemCase d = dem::read_dem_case(c);
@@ -318,7 +196,10 @@ int run_cosim(const Options& o) {
     d.settings.threads = o.threads;
   fs::create_directories(o.out);
   coupler::Link link(o.endpoint, o.name, "dem");
-  const coupler::Message welcome = link.handshake({{"porosity_map", "centroid"}});
+  const dem::coupling::CouplingSettings map_cfg = dem::coupling::read_coupling_settings(c);
+  const coupler::Message welcome =
+      link.handshake({{"porosity_map", dem::coupling::to_string(map_cfg.porosity_map)},
+                      {"fluid_force", dem::coupling::to_string(map_cfg.fluid_force)}});
   const std::int64_t windows = welcome.get_i64("windows");
   const std::int64_t every = welcome.get_i64("exchange_every");
 
@@ -358,14 +239,31 @@ int run_cosim(const Options& o) {
     ready.set("hash", std::string(hex));
     link.send(ready);
   }
+  // The particles onto the mesh (src/coupling, docs/COUPLING.md); the force of a window comes
+  // from the map sent at its start and is reported in the next POROSITY, as cosim's
+  // action_reaction check expects.
+  const dem::coupling::MeshLocator locator(mesh);
+  const std::vector<double> areas = mesh.triangle_areas();
   std::array<double, 2> fluid_force{0.0, 0.0}; // N, applied during the last window
-  Mapping map;
+  std::int64_t n_outside = 0;                  // particles that got no fluid force last window
+  dem::coupling::Shapes shapes;
+  dem::coupling::PorosityMap map;
+  double map_seconds = 0.0; // s, mapping + forces, whole run
   auto send_porosity = [&](std::int64_t k) {
-    map = centroid_porosity(mesh, s);
+    const auto t0 = std::chrono::steady_clock::now();
+    shapes = dem::coupling::shapes_of(s.particles());
+    map = dem::coupling::map_porosity(shapes, locator, areas, map_cfg);
+    map_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     coupler::PorosityData pd;
     pd.porosity = map.porosity;
-    pd.ledger["solid_area"] = map.solid_in_mesh;
-    pd.ledger["unmapped_area"] = map.unmapped; // overfilled triangles (mesh coarse for the discs)
+    // The exact particle area inside the mesh, whatever the map: cosim compares it with
+    // sum_e (1 - phi_e) A_e, so a cheap map's error and clamped solid show up, not hide.
+    pd.ledger["solid_area"] = map.particle_area_in_mesh;
+    pd.ledger["mapped_area"] = map.mapped_area;
+    pd.ledger["clamped_area"] = map.clamped_area;
+    pd.ledger["n_clamped"] = static_cast<double>(map.n_clamped);
+    pd.ledger["n_outside_mesh"] = static_cast<double>(n_outside);
+    pd.ledger["map_seconds"] = map_seconds;
     pd.ledger["removed_area"] = 0.0;
     pd.ledger["n_particles"] = static_cast<double>(s.particles().size());
     pd.ledger["n_removed"] = 0.0;
@@ -378,15 +276,23 @@ int run_cosim(const Options& o) {
     pd.ledger["energy_balance"] = l.balance();
     link.send(coupler::make_porosity_message(pd, k, s.time(), o.name));
   };
+  auto apply_fluid_force = [&](const std::vector<double>& pressure) {
+    const auto t0 = std::chrono::steady_clock::now();
+    std::vector<double> fx, fy;
+    const auto grad = dem::coupling::pressure_gradients(mesh, pressure);
+    fluid_force = dem::coupling::fluid_forces(shapes, map, grad, s.settings().thickness,
+                                              map_cfg.fluid_force, fx, fy, &n_outside);
+    s.set_external_forces(std::move(fx), std::move(fy));
+    map_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
   try {
     for (std::int64_t k = 0; k < windows; ++k) {
       send_porosity(k);
       const coupler::Message pm = expect(coupler::MessageType::Pressure);
       const coupler::PressureData pressure =
           coupler::read_pressure_message(pm, mesh.n_nodes(), mesh.n_tags());
-      // The fluid force of this window from the map just sent (the exact overlap maps come
-      // with the coupling issue), then advance the window.
-      fluid_force = apply_fluid_force(s, mesh, map, pressure.pressure);
+      // The fluid force of this window from the map just sent, then advance the window.
+      apply_fluid_force(pressure.pressure);
       for (std::int64_t n = 0; n < every;) {
         const std::int64_t chunk =
             std::min(every - n, d.output_every - s.step_index() % d.output_every);

@@ -1,0 +1,240 @@
+// Porosity maps and fluid forces of the DEM coupling: solid conservation for the exact map,
+// the error the cheaper maps report, clamping, and the three force models against hand sums.
+
+#include "coupler/coupling_mesh.hpp"
+#include "dem/coupling/overlap_area.hpp"
+#include "dem/coupling/porosity_map.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+
+namespace {
+
+using namespace dem::coupling;
+constexpr double pi = std::numbers::pi;
+
+coupler::CouplingMesh grid_mesh(int n, double w, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> jit(-0.3, 0.3);
+  coupler::CouplingMesh m;
+  const double h = w / n;
+  for (int j = 0; j <= n; ++j)
+    for (int i = 0; i <= n; ++i) {
+      const bool inner = i > 0 && i < n && j > 0 && j < n;
+      m.xy.push_back(i * h + (inner ? jit(rng) * h : 0.0));
+      m.xy.push_back(j * h + (inner ? jit(rng) * h : 0.0));
+    }
+  auto id = [&](int i, int j) { return j * (n + 1) + i; };
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      m.triangles.insert(m.triangles.end(), {id(i, j), id(i + 1, j), id(i + 1, j + 1)});
+      m.triangles.insert(m.triangles.end(), {id(i, j), id(i + 1, j + 1), id(i, j + 1)});
+    }
+  return m;
+}
+
+// Non-overlapping discs on a jittered lattice over [-0.1, 1.1]^2 (some straddle the mesh edge,
+// some lie outside it), plus a few elongated hexagons.
+Shapes packing(double r, bool with_polygons) {
+  Shapes s;
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<double> u(-0.1, 0.1), ua(0.0, pi);
+  const double step = 2.5 * r;
+  for (double y = -0.1; y < 1.1; y += step)
+    for (double x = -0.1; x < 1.1; x += step) {
+      s.x.push_back(x + u(rng) * r);
+      s.y.push_back(y + u(rng) * r);
+      s.radius.push_back(r * (0.8 + u(rng)));
+    }
+  if (with_polygons) {
+    s.vertex.resize(s.size());
+    for (std::size_t i = 0; i < s.size(); i += 7) {
+      const double th = ua(rng), a = s.radius[i], b = 0.3 * s.radius[i];
+      for (int k = 0; k < 6; ++k) {
+        const double lx = a * std::cos(2 * pi * k / 6), ly = b * std::sin(2 * pi * k / 6);
+        s.vertex[i].push_back(s.x[i] + lx * std::cos(th) - ly * std::sin(th));
+        s.vertex[i].push_back(s.y[i] + lx * std::sin(th) + ly * std::cos(th));
+      }
+    }
+  }
+  return s;
+}
+
+double sent_solid(const PorosityMap& m, const std::vector<double>& areas) {
+  double s = 0.0;
+  for (std::size_t e = 0; e < areas.size(); ++e)
+    s += (1.0 - m.porosity[e]) * areas[e];
+  return s;
+}
+
+TEST(DemMapPorosity, ExactMapHoldsTheParticleAreaInsideTheMesh) {
+  const auto mesh = grid_mesh(20, 1.0, 3);
+  const auto areas = mesh.triangle_areas();
+  const MeshLocator loc(mesh);
+  for (bool poly : {false, true}) {
+    const Shapes s = packing(0.02, poly);
+    CouplingSettings cfg;
+    cfg.porosity_map = PorosityMethod::Exact;
+    const PorosityMap m = map_porosity(s, loc, areas, cfg);
+    // Independent truth: discs wholly inside [0, 1]^2 count whole, the rest by clipping to the
+    // unit square (a convex polygon), which needs no mesh at all.
+    double truth = 0.0, total = 0.0;
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      const double full = s.area(i);
+      total += full;
+      const double x = s.x[i], y = s.y[i], r = s.radius[i];
+      if (x - r > 0 && x + r < 1 && y - r > 0 && y + r < 1) {
+        truth += full; // wholly inside the square
+        continue;
+      }
+      if (x + r < 0 || x - r > 1 || y + r < 0 || y - r > 1)
+        continue; // wholly outside
+      std::vector<double> shape = s.is_polygon(i) ? s.vertex[i] : std::vector<double>{};
+      if (shape.empty())
+        for (int k = 0; k < 8192; ++k) {
+          shape.push_back(s.x[i] + s.radius[i] * std::cos(2 * pi * k / 8192));
+          shape.push_back(s.y[i] + s.radius[i] * std::sin(2 * pi * k / 8192));
+        }
+      double in = polygon_triangle_area(shape, {0, 0, 1, 0, 1, 1}) +
+                  polygon_triangle_area(shape, {0, 0, 1, 1, 0, 1});
+      // The polygonised disc misses (2 pi / N)^2 / 6 of its area: scale it back.
+      if (!s.is_polygon(i))
+        in *= full / polygon_area(shape);
+      truth += in;
+    }
+    EXPECT_LT(truth, 0.95 * total); // the packing straddles the mesh edge
+    EXPECT_EQ(m.n_clamped, 0);
+    EXPECT_GT(m.n_outside, 0);
+    // Round-off of ~1e4 pieces and 800 triangle sums.
+    EXPECT_NEAR(sent_solid(m, areas), m.particle_area_in_mesh, 1e-12 * truth);
+    // Against the mesh-free truth: the disc polygonisation error after rescaling is ~1e-9.
+    EXPECT_NEAR(m.particle_area_in_mesh, truth, 1e-8 * truth) << poly;
+  }
+}
+
+TEST(DemMapPorosity, CheaperMapsReportTheirError) {
+  const auto mesh = grid_mesh(20, 1.0, 3);
+  const auto areas = mesh.triangle_areas();
+  const MeshLocator loc(mesh);
+  const Shapes s = packing(0.02, true);
+  CouplingSettings cfg;
+  cfg.porosity_map = PorosityMethod::Exact;
+  const PorosityMap exact = map_porosity(s, loc, areas, cfg);
+  for (auto method : {PorosityMethod::Centroid, PorosityMethod::BoundingCircle}) {
+    cfg.porosity_map = method;
+    const PorosityMap m = map_porosity(s, loc, areas, cfg);
+    // The ledger's truth is the same whatever the map (same pieces, same sums).
+    EXPECT_NEAR(m.particle_area_in_mesh, exact.particle_area_in_mesh,
+                1e-13 * exact.particle_area_in_mesh);
+    const double rel =
+        std::abs(sent_solid(m, areas) - m.particle_area_in_mesh) / m.particle_area_in_mesh;
+    // Centroid: particles straddling the mesh edge count whole or not at all; bounding circle:
+    // the hexagons' circles are ~2.6x their area. Both errors are far above round-off.
+    EXPECT_GT(rel, 1e-4) << to_string(method);
+  }
+}
+
+TEST(DemMapPorosity, OverfilledTrianglesAreClampedAndCounted) {
+  const auto mesh = grid_mesh(40, 1.0, 5);
+  const auto areas = mesh.triangle_areas();
+  const MeshLocator loc(mesh);
+  Shapes s; // a big disc on small triangles, under the centroid map: far more than A_e
+  s.x = {0.5};
+  s.y = {0.5};
+  s.radius = {0.1};
+  CouplingSettings cfg;
+  cfg.porosity_map = PorosityMethod::Centroid;
+  cfg.porosity_floor = 0.2;
+  const PorosityMap m = map_porosity(s, loc, areas, cfg);
+  EXPECT_EQ(m.n_clamped, 1);
+  const auto e = static_cast<std::size_t>(m.centre_tri[0]);
+  EXPECT_DOUBLE_EQ(m.porosity[e], 0.2);
+  EXPECT_NEAR(m.mapped_area + m.clamped_area, pi * 0.01, 1e-15);
+  EXPECT_NEAR(m.mapped_area, 0.8 * areas[e], 1e-15);
+}
+
+TEST(DemMapForce, OverlapForceMatchesTheCosimReference) {
+  const auto mesh = grid_mesh(16, 1.0, 8);
+  const auto areas = mesh.triangle_areas();
+  const MeshLocator loc(mesh);
+  const Shapes s = packing(0.03, true);
+  // A nonlinear nodal pressure, so the gradient differs per triangle.
+  std::vector<double> p(mesh.n_nodes());
+  for (std::size_t k = 0; k < p.size(); ++k)
+    p[k] = 1e5 * std::sin(3 * mesh.xy[2 * k]) * std::cos(2 * mesh.xy[2 * k + 1]);
+  const auto g = pressure_gradients(mesh, p);
+  const double t = 0.01;
+  CouplingSettings cfg;
+  cfg.porosity_floor = 0.3; // some triangles clamp, so the share must enter the force
+  const PorosityMap m = map_porosity(s, loc, areas, cfg);
+  ASSERT_GT(m.n_clamped, 0);
+  std::vector<double> fx, fy;
+  std::int64_t outside = -1;
+  const auto f = fluid_forces(s, m, g, t, ForceModel::Overlap, fx, fy, &outside);
+  std::array<double, 2> ref{0, 0};
+  double gross = 0.0;
+  for (std::size_t e = 0; e < areas.size(); ++e) {
+    const double se = t * (1.0 - m.porosity[e]) * areas[e];
+    ref[0] -= se * g[e][0], ref[1] -= se * g[e][1];
+    gross += se * std::hypot(g[e][0], g[e][1]);
+  }
+  // cosim's action_reaction measure (difference over the gross force): round-off.
+  EXPECT_LT(std::hypot(f[0] - ref[0], f[1] - ref[1]) / gross, 1e-13);
+  EXPECT_EQ(outside, m.n_outside);
+  EXPECT_GT(outside, 0);
+}
+
+TEST(DemMapForce, ModelsOnAUniformGradient) {
+  const auto mesh = grid_mesh(10, 1.0, 2);
+  const auto areas = mesh.triangle_areas();
+  const MeshLocator loc(mesh);
+  Shapes s;
+  s.x = {0.5, 0.5, 2.0};
+  s.y = {0.5, 0.0, 2.0}; // inside; half outside across y = 0; wholly outside
+  s.radius = {0.07, 0.05, 0.05};
+  std::vector<double> p(mesh.n_nodes());
+  const double gx = -300.0, gy = 1200.0, t = 0.5; // Pa/m, m
+  for (std::size_t k = 0; k < p.size(); ++k)
+    p[k] = gx * mesh.xy[2 * k] + gy * mesh.xy[2 * k + 1];
+  const auto g = pressure_gradients(mesh, p);
+  CouplingSettings cfg;
+  const PorosityMap m = map_porosity(s, loc, areas, cfg);
+  std::vector<double> fx, fy;
+  std::int64_t outside = 0;
+  fluid_forces(s, m, g, t, ForceModel::Overlap, fx, fy, &outside);
+  // Linear pressure: grad p is exact in every triangle, so F = -t |P ∩ mesh| grad p.
+  const double a0 = pi * 0.07 * 0.07, a1 = pi * 0.05 * 0.05 / 2;
+  EXPECT_NEAR(fx[0], -t * a0 * gx, 1e-9 * t * a0 * std::abs(gx)); // gradient round-off
+  EXPECT_NEAR(fy[0], -t * a0 * gy, 1e-9 * t * a0 * gy);
+  EXPECT_NEAR(fy[1], -t * a1 * gy, 1e-9 * t * a1 * gy);
+  EXPECT_EQ(fx[2], 0.0);
+  EXPECT_EQ(outside, 1);
+  fluid_forces(s, m, g, t, ForceModel::Centre, fx, fy, &outside);
+  EXPECT_NEAR(fy[0], -t * a0 * gy, 1e-9 * t * a0 * gy);
+  // The half-outside disc's centre is on the boundary edge: it is held, and gets its whole area.
+  EXPECT_NEAR(fy[1], -t * 2 * a1 * gy, 1e-9 * t * a1 * gy);
+  EXPECT_EQ(outside, 1);
+  // Seepage: each piece divided by its triangle's solid fraction.
+  fluid_forces(s, m, g, t, ForceModel::Seepage, fx, fy, &outside);
+  double want = 0.0;
+  for (std::uint32_t k = m.part_start[0]; k < m.part_start[1]; ++k)
+    want -= t * m.part_area[k] * g[m.part_tri[k]][1] / (1.0 - m.porosity[m.part_tri[k]]);
+  EXPECT_NEAR(fy[0], want, 1e-12 * std::abs(want));
+  EXPECT_GT(std::abs(fy[0]), std::abs(t * a0 * gy)); // dividing by 1 - phi < 1 enlarges it
+}
+
+TEST(DemMapSettings, ParseNamesTheValue) {
+  EXPECT_EQ(parse_porosity_method("bounding_circle"), PorosityMethod::BoundingCircle);
+  EXPECT_EQ(parse_force_model("seepage"), ForceModel::Seepage);
+  try {
+    parse_porosity_method("voronoi");
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("voronoi"), std::string::npos);
+  }
+}
+
+} // namespace
