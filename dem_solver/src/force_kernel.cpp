@@ -6,6 +6,7 @@
 // scatter adds them, so the result is bitwise the same for any thread count.
 
 #include "contact/law.hpp"
+#include "dem/polygon_contact.hpp"
 #include "dem/system.hpp"
 
 #include <cmath>
@@ -255,6 +256,10 @@ template <class N> KernelFn pick(const ContactLaw& c, bool periodic, bool parall
 void System::choose_kernel() {
   const bool periodic = domain_.periodic_x || domain_.periodic_y;
   const bool parallel = threads_ > 1;
+  if (p_.has_polygons()) { // only then: disc scenes keep their kernels as they were
+    kernel_ = polygon_kernel(*this, periodic);
+    return;
+  }
   kernel_ = law_.normal == NormalModel::Hertz
                 ? pick<contact::NormalHertz>(law_, periodic, parallel)
                 : pick<contact::NormalHooke>(law_, periodic, parallel);

@@ -89,7 +89,13 @@ void System::choose_time_step() {
   std::size_t n_free = 0;
   for (std::size_t i = 0; i < p_.size(); ++i) {
     if (p_.inv_mass[i] > 0.0) {
-      m_min = std::min(m_min, p_.mass[i]);
+      // A polygon's normal force has a lever arm up to its bounding radius r, which lowers
+      // the mass the contact spring sees to 1 / (1/m + r^2/I).
+      const double m_i = p_.shape[i] == ShapeKind::Polygon
+                             ? 1.0 / (p_.inv_mass[i] + p_.radius[i] * p_.radius[i] *
+                                                           p_.inv_inertia[i])
+                             : p_.mass[i];
+      m_min = std::min(m_min, m_i);
       ++n_free;
     }
     r_max = std::max(r_max, p_.radius[i]);
@@ -161,6 +167,9 @@ void System::setup() {
   for (std::size_t i = 0; i < p_.size(); ++i)
     for (std::uint32_t e = nl_.offset[i]; e < nl_.offset[i + 1]; ++e) {
       const std::uint32_t j = nl_.other[e];
+      // Bounding circles of polygons may overlap without the shapes touching.
+      if (p_.shape[i] != ShapeKind::Disc || p_.shape[j] != ShapeKind::Disc)
+        continue;
       double dx = p_.x[i] - p_.x[j], dy = p_.y[i] - p_.y[j];
       if (!nl_.image.empty()) {
         dx -= nl_.shift_x(nl_.image[e]);
@@ -176,6 +185,8 @@ void System::setup() {
     }
   for (std::size_t k = 0; k < nl_.wall_particle.size(); ++k) {
     const std::uint32_t i = nl_.wall_particle[k];
+    if (p_.shape[i] != ShapeKind::Disc)
+      continue;
     double d, nx, ny;
     walls_[nl_.wall_index[k]].closest(p_.x[i], p_.y[i], d, nx, ny);
     const double overlap = p_.radius[i] - d;
@@ -438,8 +449,10 @@ void System::check_energy() const {
 
 double System::solid_area() const {
   double a = 0.0;
-  for (double r : p_.radius)
-    a += std::numbers::pi * r * r;
+  for (std::size_t k = 0; k < p_.size(); ++k) {
+    const Polygon* poly = p_.has_polygons() ? p_.polygon_at(k) : nullptr;
+    a += poly ? poly->area : std::numbers::pi * p_.radius[k] * p_.radius[k];
+  }
   return a;
 }
 

@@ -2,6 +2,8 @@
 /// Particle storage: structure of arrays, in an order the solver may change at any neighbour
 /// rebuild (cell sort for locality). A particle's identity is its `id`, never its index.
 
+#include "dem/polygon.hpp"
+
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -9,8 +11,8 @@
 namespace dem {
 
 /// The shape behind a particle. The broad phase only sees the bounding radius; each pair of
-/// shapes has its own contact routine (shape.hpp). Discs only for now; polygons come next.
-enum class ShapeKind : std::uint8_t { Disc = 0 };
+/// shapes has its own contact routine (polygon_contact.hpp).
+enum class ShapeKind : std::uint8_t { Disc = 0, Polygon = 1 };
 
 struct Particles {
   std::vector<std::int64_t> id;    ///< stable identity, unique
@@ -29,7 +31,27 @@ struct Particles {
   /// scene pays nothing for it.
   std::vector<double> fx_ext, fy_ext;
 
+  /// Polygon shapes (body frame), shared by the particles that use them.
+  std::vector<Polygon> polygons;
+  /// Index into `polygons` of the particle with id k (-1 or beyond the end: a disc). Keyed by
+  /// id, not storage order, so re-sorts and removals leave it valid; empty in a disc scene.
+  std::vector<std::int32_t> polygon_of_id;
+
   std::size_t size() const { return id.size(); }
+  bool has_polygons() const { return !polygons.empty(); }
+  /// Appends a polygonal grain of shape `polygons[shape_index]` (add the shape first),
+  /// centroid at (px, py), rotated by `angle` (rad); mass density * area * thickness and
+  /// inertia density * thickness * second moment. Defined in shape/polygon_particles.cpp.
+  void add_polygon(std::int64_t pid, std::size_t shape_index, double px, double py, double angle,
+                   double density, double thickness, double pvx = 0.0, double pvy = 0.0,
+                   double pomega = 0.0);
+  /// The polygon of the particle at storage index k, or nullptr for a disc.
+  const Polygon* polygon_at(std::size_t k) const {
+    const auto pid = static_cast<std::size_t>(id[k]);
+    if (pid >= polygon_of_id.size() || polygon_of_id[pid] < 0)
+      return nullptr;
+    return &polygons[static_cast<std::size_t>(polygon_of_id[pid])];
+  }
   /// Appends a disc of density `density` (kg/m^3) and thickness `thickness` (m).
   void add_disc(std::int64_t pid, double px, double py, double r, double density, double thickness,
                 double pvx = 0.0, double pvy = 0.0, double pomega = 0.0);

@@ -1,0 +1,65 @@
+#pragma once
+/// Contact geometry of polygonal grains, from the overlap region (convex clipping).
+///
+/// Normal force model (area-based): F_n = k_n A / L_c, with A the overlap area (m^2), k_n the
+/// case's normal stiffness (N/m) and L_c = r_i + r_j the sum of the bounding radii (2 r_i
+/// against a wall). Why area-based: the overlap area is a continuous function of the two
+/// poses, so the force has no jump when a vertex-edge contact becomes edge-edge or a vertex
+/// slides past a corner, where a depth (closest-feature) measure switches features and jumps.
+/// Why divide by L_c: two faces pressed flat with chord length L give F_n = k_n (L / L_c) delta,
+/// a linear spring of stiffness k_n L / L_c <= k_n (a chord is never longer than the smaller
+/// bounding diameter), so the disc formula for the critical time step, with k_n, bounds the
+/// polygon contacts too. The normal is perpendicular to the chord joining the two points where
+/// the boundaries cross (the direction in which the overlap area grows fastest), the contact
+/// point is the overlap's centroid, and the equivalent depth A / chord drives the dashpot and
+/// the energy ledger (exact for flat faces).
+///
+/// A disc meeting a polygon is represented by its area-equivalent regular 32-gon (fixed in the
+/// world frame, so a rolling disc stays round); the area error of the overlap is O(1/32^2).
+
+#include "dem/polygon.hpp"
+
+#include <vector>
+
+namespace dem {
+
+class System;
+
+/// The overlap of particle i with particle j (or a wall), ready for the contact law.
+struct OverlapGeometry {
+  double area = 0.0;         ///< m^2
+  double chord = 0.0;        ///< m, length of the chord joining the boundary crossings
+  double nx = 0.0, ny = 0.0; ///< unit normal, from j to i
+  double px = 0.0, py = 0.0; ///< m, centroid of the overlap (the contact point)
+};
+
+/// Reused buffers, so a contact loop does not allocate.
+struct OverlapScratch {
+  std::vector<double> ox, oy, tx, ty;
+  std::vector<double> ax, ay, bx, by; // world vertices of the two shapes
+};
+
+/// Overlap of two convex counter-clockwise polygons given by world vertices. (fdx, fdy) is a
+/// direction from j to i used only when the overlap has no chord (one shape inside the other).
+/// Returns false when they do not overlap.
+bool polygon_overlap(const double* xi, const double* yi, std::size_t ni, const double* xj,
+                     const double* yj, std::size_t nj, double fdx, double fdy, OverlapGeometry& g,
+                     OverlapScratch& s);
+
+/// Overlap of a convex polygon with the half-plane behind a line wall through (x0, y0) whose
+/// unit normal (nx, ny) points to the particle side. Returns false when apart.
+bool half_plane_overlap(const double* xi, const double* yi, std::size_t ni, double x0, double y0,
+                        double nx, double ny, OverlapGeometry& g, OverlapScratch& s);
+
+/// Number of vertices of the polygon that stands for a disc in a disc-polygon contact.
+inline constexpr int disc_polygon_vertices = 32;
+/// World vertices of the area-equivalent regular polygon of a disc at (x, y), radius r.
+void disc_polygon(double x, double y, double r, std::vector<double>& vx, std::vector<double>& vy);
+
+/// The force kernel of a scene that holds polygons (one thread; disc-disc pairs use the same
+/// law as the disc kernels). System::choose_kernel takes it only when a particle is a polygon,
+/// so disc-only scenes keep their kernels untouched.
+using PolygonKernelFn = void (*)(System&);
+PolygonKernelFn polygon_kernel(const System& s, bool periodic);
+
+} // namespace dem

@@ -1,0 +1,331 @@
+#include "dem/polygon_contact.hpp"
+
+#include "contact/law.hpp"
+#include "dem/system.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace dem {
+
+namespace {
+
+// The chord vector N = sum over the overlap's edges lying on the clipping shape's boundary of
+// (outward normal x length). Those edges run from one boundary crossing to the other, so |N|
+// is the chord length and N is perpendicular to it, pointing out of the clipping shape.
+// `lx, ly, lnx, lny` are points and unit inward normals of the clipping boundary's lines.
+void chord_vector(const std::vector<double>& ox, const std::vector<double>& oy, const double* lx,
+                  const double* ly, const double* lnx, const double* lny, std::size_t nl,
+                  double tol, double& cx, double& cy) {
+  cx = cy = 0.0;
+  const std::size_t n = ox.size();
+  for (std::size_t k = 0, l = n - 1; k < n; l = k++) {
+    const double mx = 0.5 * (ox[k] + ox[l]), my = 0.5 * (oy[k] + oy[l]);
+    bool on = false;
+    for (std::size_t q = 0; q < nl && !on; ++q)
+      on = std::abs((mx - lx[q]) * lnx[q] + (my - ly[q]) * lny[q]) <= tol;
+    if (on) {
+      cx += oy[k] - oy[l];
+      cy -= ox[k] - ox[l];
+    }
+  }
+}
+
+bool finish(const std::vector<double>& ox, const std::vector<double>& oy, double cx, double cy,
+            double fdx, double fdy, OverlapGeometry& g) {
+  if (ox.size() < 3)
+    return false;
+  polygon_area_centroid(ox.data(), oy.data(), ox.size(), g.area, g.px, g.py);
+  if (!(g.area > 0.0))
+    return false;
+  const double len = std::hypot(cx, cy);
+  // No chord: one shape holds the other (a deep, abnormal overlap); push along the given
+  // direction with the chord of a square of the overlap's area.
+  if (len * len > 1e-12 * g.area) {
+    g.chord = len;
+    g.nx = cx / len;
+    g.ny = cy / len;
+  } else {
+    const double f = std::hypot(fdx, fdy);
+    g.chord = std::sqrt(g.area);
+    g.nx = f > 0.0 ? fdx / f : 1.0;
+    g.ny = f > 0.0 ? fdy / f : 0.0;
+  }
+  return true;
+}
+
+} // namespace
+
+bool polygon_overlap(const double* xi, const double* yi, std::size_t ni, const double* xj,
+                     const double* yj, std::size_t nj, double fdx, double fdy, OverlapGeometry& g,
+                     OverlapScratch& s) {
+  clip_convex(xi, yi, ni, xj, yj, nj, s.ox, s.oy, s.tx, s.ty);
+  if (s.ox.size() < 3)
+    return false;
+  // Lines of j's edges (inward unit normals), for the chord; tx/ty are free again.
+  double lnx[64], lny[64];
+  const std::size_t nl = std::min<std::size_t>(nj, 64);
+  double scale = 0.0;
+  for (std::size_t k = 0, l = nj - 1; k < nl; l = k++) {
+    const double ex = xj[k] - xj[l], ey = yj[k] - yj[l], e = std::hypot(ex, ey);
+    lnx[k] = -ey / e;
+    lny[k] = ex / e;
+    scale = std::max(scale, e);
+  }
+  // Lines run through vertex l = k - 1; pass the shifted start points.
+  double px[64], py[64];
+  for (std::size_t k = 0; k < nl; ++k) {
+    px[k] = xj[(k + nj - 1) % nj];
+    py[k] = yj[(k + nj - 1) % nj];
+  }
+  double cx, cy;
+  // Far below any overlap depth that carries a force, far above round-off of the clipping.
+  chord_vector(s.ox, s.oy, px, py, lnx, lny, nl, 1e-9 * scale, cx, cy);
+  return finish(s.ox, s.oy, cx, cy, fdx, fdy, g);
+}
+
+bool half_plane_overlap(const double* xi, const double* yi, std::size_t ni, double x0, double y0,
+                        double nx, double ny, OverlapGeometry& g, OverlapScratch& s) {
+  clip_half_plane(xi, yi, ni, x0, y0, -nx, -ny, s.ox, s.oy);
+  if (s.ox.size() < 3)
+    return false;
+  double scale = 0.0;
+  for (std::size_t k = 0; k < ni; ++k)
+    scale = std::max(scale, std::hypot(xi[k] - xi[0], yi[k] - yi[0]));
+  double cx, cy;
+  const double inx = -nx, iny = -ny; // the wall's solid side is the clipping region
+  chord_vector(s.ox, s.oy, &x0, &y0, &inx, &iny, 1, 1e-9 * scale, cx, cy);
+  if (!finish(s.ox, s.oy, cx, cy, nx, ny, g))
+    return false;
+  g.nx = nx; // exact, whatever the round-off of the chord
+  g.ny = ny;
+  return true;
+}
+
+void disc_polygon(double x, double y, double r, std::vector<double>& vx, std::vector<double>& vy) {
+  constexpr int k = disc_polygon_vertices;
+  // Circumradius of the regular k-gon with the disc's area: pi r^2 = k/2 R^2 sin(2 pi / k).
+  const double big_r =
+      r * std::sqrt(2.0 * std::numbers::pi / (k * std::sin(2.0 * std::numbers::pi / k)));
+  vx.resize(k);
+  vy.resize(k);
+  for (int q = 0; q < k; ++q) {
+    const double t = 2.0 * std::numbers::pi * q / k;
+    vx[static_cast<std::size_t>(q)] = x + big_r * std::cos(t);
+    vy[static_cast<std::size_t>(q)] = y + big_r * std::sin(t);
+  }
+}
+
+template <class L, bool Periodic, bool Parallel> struct ForceKernel;
+
+/// Tag for the polygon-scene kernel of law L.
+template <class L> struct PolygonScene {};
+
+template <class L, bool Periodic> struct ForceKernel<PolygonScene<L>, Periodic, false> {
+  // World vertices of particle k (a disc: its area-equivalent polygon), shifted by (sx, sy).
+  static void world(const Particles& p, std::size_t k, double sx, double sy,
+                    std::vector<double>& vx, std::vector<double>& vy) {
+    const double cx = p.x[k] + sx, cy = p.y[k] + sy;
+    const Polygon* shape_k = p.polygon_at(k);
+    if (!shape_k) {
+      disc_polygon(cx, cy, p.radius[k], vx, vy);
+      return;
+    }
+    const Polygon& poly = *shape_k;
+    const double c = std::cos(p.theta[k]), s = std::sin(p.theta[k]);
+    const std::size_t n = poly.n_vertices();
+    vx.resize(n);
+    vy.resize(n);
+    for (std::size_t q = 0; q < n; ++q) {
+      vx[q] = cx + c * poly.vx[q] - s * poly.vy[q];
+      vy[q] = cy + s * poly.vx[q] + c * poly.vy[q];
+    }
+  }
+
+  // The law at an overlap: area-based normal spring, the case's dashpot and tangential
+  // model, forces at the overlap's centroid. (rxi, ryi), (rxj, ryj): contact point relative
+  // to the centres. Returns the force on i and the torques on i and j.
+  static void evaluate(const L& law, const OverlapGeometry& g, double l_c, double kn, double m_eff,
+                       double rxi, double ryi, double rxj, double ryj, double dvx, double dvy,
+                       double wi, double wj, double dt, double& shear, double& fx, double& fy,
+                       double& ti, double& tj, contact::Tally& tally) {
+    const double nx = g.nx, ny = g.ny;
+    const double depth = g.area / g.chord; // m, equivalent depth (exact for flat faces)
+    const double stiffness = kn * g.chord / l_c;
+    double fn = kn * g.area / l_c;
+    tally.elastic_normal += 0.5 * fn * depth;
+    // Velocity of i's material point at the contact relative to j's: v + w z x r.
+    const double ux = dvx - wi * ryi + wj * ryj, uy = dvy + wi * rxi - wj * rxj;
+    if constexpr (decltype(law.damping)::active) {
+      const double vn = ux * nx + uy * ny;
+      const double c = law.damping.coefficient(m_eff, stiffness);
+      fn -= c * vn;
+      tally.dissipated_normal += c * vn * vn * dt;
+    }
+    fx = fn * nx;
+    fy = fn * ny;
+    if constexpr (L::tangential_type::active) {
+      const double vt = -ux * ny + uy * nx;
+      const double ft = law.tangential.force(vt, fn, m_eff, dt, shear, tally.elastic_tangential,
+                                             tally.dissipated_tangential);
+      fx -= ft * ny;
+      fy += ft * nx;
+    }
+    ti = rxi * fy - ryi * fx;
+    tj = -(rxj * fy - ryj * fx);
+  }
+
+  static void run(System& s) {
+    Particles& p = s.p_;
+    NeighborList& nl = s.nl_;
+    const L law = contact::make_law<L>(s.law_);
+    const double kn = s.law_.kn;
+    const std::size_t n = p.size();
+    const double dt = s.force_dt_;
+    const double gx = s.settings_.gravity_x, gy = s.settings_.gravity_y;
+    contact::Tally tally;
+    OverlapScratch sc;
+    OverlapGeometry g;
+    for (std::size_t i = 0; i < n; ++i) {
+      p.fx[i] = p.mass[i] * gx;
+      p.fy[i] = p.mass[i] * gy;
+      p.torque[i] = 0.0;
+      if (!p.fx_ext.empty()) {
+        p.fx[i] += p.fx_ext[i];
+        p.fy[i] += p.fy_ext[i];
+      }
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+      const bool poly_i = p.shape[i] == ShapeKind::Polygon;
+      bool have_i = false;
+      for (std::uint32_t e = nl.offset[i]; e < nl.offset[i + 1]; ++e) {
+        const std::uint32_t j = nl.other[e];
+        double sx = 0.0, sy = 0.0;
+        if constexpr (Periodic) {
+          sx = nl.shift_x(nl.image[e]);
+          sy = nl.shift_y(nl.image[e]);
+        }
+        const double dx = p.x[i] - p.x[j] - sx, dy = p.y[i] - p.y[j] - sy;
+        const double rsum = p.radius[i] + p.radius[j];
+        const double r2 = dx * dx + dy * dy;
+        double cfx, cfy, cti, ctj;
+        bool touching = false;
+        if (r2 < rsum * rsum) {
+          if (!poly_i && p.shape[j] != ShapeKind::Polygon) {
+            const double r = std::sqrt(r2), nx = dx / r, ny = dy / r;
+            law.evaluate(nx, ny, rsum - r, p.radius[i] * p.radius[j] / rsum, nl.m_eff[e],
+                         p.radius[i], p.radius[j], p.vx[i] - p.vx[j], p.vy[i] - p.vy[j], p.omega[i],
+                         p.omega[j], dt, nl.shear[e], cfx, cfy, cti, ctj, tally);
+            touching = true;
+          } else {
+            if (!have_i) {
+              world(p, i, 0.0, 0.0, sc.ax, sc.ay);
+              have_i = true;
+            }
+            world(p, j, sx, sy, sc.bx, sc.by);
+            if (polygon_overlap(sc.ax.data(), sc.ay.data(), sc.ax.size(), sc.bx.data(),
+                                sc.by.data(), sc.bx.size(), dx, dy, g, sc)) {
+              evaluate(law, g, rsum, kn, nl.m_eff[e], g.px - p.x[i], g.py - p.y[i],
+                       g.px - p.x[j] - sx, g.py - p.y[j] - sy, p.vx[i] - p.vx[j], p.vy[i] - p.vy[j],
+                       p.omega[i], p.omega[j], dt, nl.shear[e], cfx, cfy, cti, ctj, tally);
+              touching = true;
+            }
+          }
+        }
+        if (!touching) {
+          tally.dissipated_tangential += law.released(nl.shear[e]);
+          nl.shear[e] = 0.0;
+          continue;
+        }
+        p.fx[i] += cfx;
+        p.fy[i] += cfy;
+        p.torque[i] += cti;
+        p.fx[j] -= cfx;
+        p.fy[j] -= cfy;
+        p.torque[j] += ctj;
+      }
+    }
+
+    for (std::size_t k = 0; k < nl.wall_particle.size(); ++k) {
+      const std::uint32_t i = nl.wall_particle[k];
+      const Wall& wall = s.walls_[nl.wall_index[k]];
+      double d, nx, ny, cfx, cfy, cti, ctj;
+      wall.closest(p.x[i], p.y[i], d, nx, ny);
+      const double ri = p.radius[i];
+      bool touching = false;
+      if (d < ri) {
+        if (p.shape[i] != ShapeKind::Polygon) {
+          law.evaluate(nx, ny, ri - d, ri, p.mass[i], ri, 0.0, p.vx[i], p.vy[i], p.omega[i], 0.0,
+                       dt, nl.wall_shear[k], cfx, cfy, cti, ctj, tally);
+          touching = true;
+        } else {
+          // A line wall; validate_input rejects segment walls in a polygon scene.
+          world(p, i, 0.0, 0.0, sc.ax, sc.ay);
+          if (half_plane_overlap(sc.ax.data(), sc.ay.data(), sc.ax.size(), wall.x0, wall.y0, nx, ny,
+                                 g, sc)) {
+            evaluate(law, g, 2.0 * ri, kn, p.mass[i], g.px - p.x[i], g.py - p.y[i], 0.0, 0.0,
+                     p.vx[i], p.vy[i], p.omega[i], 0.0, dt, nl.wall_shear[k], cfx, cfy, cti, ctj,
+                     tally);
+            touching = true;
+          }
+        }
+      }
+      if (!touching) {
+        tally.dissipated_tangential += law.released(nl.wall_shear[k]);
+        nl.wall_shear[k] = 0.0;
+        continue;
+      }
+      p.fx[i] += cfx;
+      p.fy[i] += cfy;
+      p.torque[i] += cti;
+    }
+
+    EnergyLedger& led = s.ledger_;
+    led.elastic_normal = tally.elastic_normal;
+    led.elastic_tangential = tally.elastic_tangential;
+    led.dissipated_normal += tally.dissipated_normal;
+    led.dissipated_tangential += tally.dissipated_tangential;
+    led.dissipated_rolling += tally.dissipated_rolling;
+  }
+};
+
+namespace {
+
+template <class D, class T> PolygonKernelFn pick(bool periodic) {
+  using L = contact::Law<contact::NormalHooke, D, T, contact::RollingNone>;
+  return periodic ? &ForceKernel<PolygonScene<L>, true, false>::run
+                  : &ForceKernel<PolygonScene<L>, false, false>::run;
+}
+
+template <class D> PolygonKernelFn pick(const ContactLaw& c, bool periodic) {
+  if (c.tangential == TangentialModel::LinearHistory)
+    return pick<D, contact::TangentialLinearHistory>(periodic);
+  return pick<D, contact::TangentialNone>(periodic);
+}
+
+} // namespace
+
+PolygonKernelFn polygon_kernel(const System& s, bool periodic) {
+  const ContactLaw& c = s.law();
+  if (c.normal != NormalModel::Hooke)
+    throw InputError("normal = \"hertz\" with polygons: polygon contacts use the area-based "
+                     "hooke spring (normal = \"hooke\")");
+  if (c.rolling != RollingModel::None)
+    throw InputError("rolling = \"constant\" with polygons: polygons resist rolling by their "
+                     "shape; use rolling = \"none\"");
+  for (const Wall& w : s.walls())
+    if (w.kind == Wall::Kind::Segment)
+      throw InputError("segment walls with polygons are not supported yet; use line walls");
+  switch (c.damping) {
+  case DampingModel::Gamma:
+    return pick<contact::DampingGamma>(c, periodic);
+  case DampingModel::Restitution:
+    return c.restitution < 1.0 ? pick<contact::DampingRestitution>(c, periodic)
+                               : pick<contact::DampingNone>(c, periodic);
+  default:
+    return pick<contact::DampingNone>(c, periodic);
+  }
+}
+
+} // namespace dem

@@ -1,0 +1,156 @@
+// Superquadric polygons and the convex clipping against closed-form areas, centroids and
+// second moments.
+
+#include "dem/polygon.hpp"
+#include "dem/polygon_contact.hpp"
+#include "dem/superquadric.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+#include <string>
+
+namespace {
+
+using namespace dem;
+constexpr double kPi = std::numbers::pi;
+
+TEST(DemPolygonGeometry, RegularPolygonFromCircularTemplate) {
+  // m = 2, a = b = R samples a regular n-gon of circumradius R:
+  // A = n/2 R^2 sin(2 pi/n), J = A R^2 (2 + cos(2 pi/n)) / 6.
+  const double r = 1.5e-3;
+  for (int n : {3, 4, 5, 6, 8, 13}) {
+    const Polygon p = Superquadric{r, r, 2.0, n, 0.3}.polygon();
+    const double s = std::sin(2.0 * kPi / n), c = std::cos(2.0 * kPi / n);
+    const double area = 0.5 * n * r * r * s;
+    const double j = area * r * r * (2.0 + c) / 6.0;
+    // Round-off only: the sums have at most 13 terms of size r^2.
+    EXPECT_NEAR(p.area, area, 1e-12 * area) << n;
+    EXPECT_NEAR(p.second_moment, j, 1e-12 * j) << n;
+    EXPECT_NEAR(p.bounding_radius, r, 1e-12 * r) << n;
+    EXPECT_EQ(p.n_vertices(), static_cast<std::size_t>(n));
+  }
+}
+
+TEST(DemPolygonGeometry, RectangleAndRhombusLimits) {
+  // m = 1, n = 4: the rhombus with diagonals 2a, 2b: A = 2ab, J = A (a^2 + b^2) / 6.
+  const double a = 2.0, b = 0.5;
+  const Polygon rh = Superquadric{a, b, 1.0, 4, 0.0}.polygon();
+  EXPECT_NEAR(rh.area, 2.0 * a * b, 1e-12);
+  EXPECT_NEAR(rh.second_moment, 2.0 * a * b * (a * a + b * b) / 6.0, 1e-12);
+  // m -> infinity: the 2a x 2b rectangle, J = A (4a^2 + 4b^2) / 12; at m = 200 with n = 400 the
+  // sampled corners are within O(1/n + 1/m) of the rectangle's, so allow 2%.
+  const Polygon re = Superquadric{a, b, 200.0, 400, 0.0}.polygon();
+  EXPECT_NEAR(re.area, 4.0 * a * b, 0.02 * 4.0 * a * b);
+  const double j = 4.0 * a * b * (4.0 * a * a + 4.0 * b * b) / 12.0;
+  EXPECT_NEAR(re.second_moment, j, 0.02 * j);
+  // m = 2: the ellipse as n grows, A -> pi a b with an O(1/n^2) error (2 pi^2/(3 n^2) rel.).
+  const Polygon el = Superquadric{a, b, 2.0, 256, 0.7}.polygon();
+  EXPECT_NEAR(el.area, kPi * a * b, 2.0 * (2.0 * kPi * kPi / (3.0 * 256 * 256)) * kPi * a * b);
+  EXPECT_LT(el.area, kPi * a * b); // inscribed
+}
+
+TEST(DemPolygonGeometry, CentroidAtOriginAndRotationInvariant) {
+  const Superquadric q{1.0, 0.6, 3.5, 11, 0.0};
+  const Polygon p0 = q.polygon();
+  Superquadric q1 = q;
+  q1.angle = 1.1;
+  const Polygon p1 = q1.polygon();
+  double area, cx, cy;
+  polygon_area_centroid(p1.vx.data(), p1.vy.data(), p1.n_vertices(), area, cx, cy);
+  EXPECT_NEAR(cx, 0.0, 1e-14); // from_vertices recentres; round-off of O(1) numbers
+  EXPECT_NEAR(cy, 0.0, 1e-14);
+  // Area and polar moment do not depend on the angle (n = 11 is not symmetric about x, so the
+  // centroid shift matters and is included).
+  EXPECT_NEAR(p0.area, p1.area, 1e-13);
+  EXPECT_NEAR(p0.second_moment, p1.second_moment, 1e-13);
+}
+
+TEST(DemPolygonGeometry, RejectsNonConvexAndBadInput) {
+  try {
+    (void)Superquadric{1.0, 1.0, 0.5, 8, 0.0}.polygon();
+    FAIL() << "m = 0.5 accepted";
+  } catch (const std::invalid_argument& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("m = 0.5"), std::string::npos) << what;
+    EXPECT_NE(what.find("non-convex"), std::string::npos) << what;
+  }
+  EXPECT_THROW((void)Superquadric({1.0, 1.0, 2.0, 2, 0.0}).polygon(), std::invalid_argument);
+  EXPECT_THROW((void)Superquadric({-1.0, 1.0, 2.0, 6, 0.0}).polygon(), std::invalid_argument);
+  EXPECT_THROW((void)Superquadric({1.0, 0.0, 2.0, 6, 0.0}).polygon(), std::invalid_argument);
+  // A clockwise list and a dented one.
+  EXPECT_THROW(Polygon::from_vertices({0, 0, 1}, {0, 1, 0}), std::invalid_argument);
+  EXPECT_THROW(Polygon::from_vertices({0, 2, 1, 2, 0}, {0, 0, 1, 2, 2}), std::invalid_argument);
+}
+
+TEST(DemPolygonGeometry, ClippingOfKnownOverlaps) {
+  std::vector<double> ox, oy, tx, ty;
+  // Two unit squares, the second shifted by (0.5, 0.25): overlap 0.5 x 0.75.
+  const double ax[] = {0, 1, 1, 0}, ay[] = {0, 0, 1, 1};
+  const double bx[] = {0.5, 1.5, 1.5, 0.5}, by[] = {0.25, 0.25, 1.25, 1.25};
+  clip_convex(ax, ay, 4, bx, by, 4, ox, oy, tx, ty);
+  double area, cx, cy;
+  polygon_area_centroid(ox.data(), oy.data(), ox.size(), area, cx, cy);
+  EXPECT_NEAR(area, 0.375, 1e-15);
+  EXPECT_NEAR(cx, 0.75, 1e-15);
+  EXPECT_NEAR(cy, 0.625, 1e-15);
+  // A square and the same square rotated 45 degrees about its centre: the overlap is the
+  // regular octagon, area 2 (sqrt 2 - 1) s^2 for side s = 1.
+  const double c = 0.5, h = std::sqrt(0.5);
+  const double dx[] = {c + h, c, c - h, c}, dy[] = {c, c + h, c, c - h};
+  clip_convex(ax, ay, 4, dx, dy, 4, ox, oy, tx, ty);
+  EXPECT_EQ(ox.size(), 8u);
+  EXPECT_NEAR(polygon_area(ox.data(), oy.data(), ox.size()), 2.0 * (std::sqrt(2.0) - 1.0), 1e-14);
+  // Apart: empty.
+  const double fx[] = {2, 3, 3, 2}, fy[] = {0, 0, 1, 1};
+  clip_convex(ax, ay, 4, fx, fy, 4, ox, oy, tx, ty);
+  EXPECT_TRUE(ox.empty());
+}
+
+TEST(DemPolygonGeometry, OverlapChordNormalAndCentroid) {
+  OverlapScratch s;
+  OverlapGeometry g;
+  // A square i resting on a wide slab j with depth d: chord = width of the overlap along the
+  // face, normal = the slab's outward normal (0, 1), centroid in the middle of the sliver.
+  const double d = 1e-3;
+  const double ix[] = {0, 1, 1, 0}, iy[] = {-d, -d, 1 - d, 1 - d};
+  const double jx[] = {-5, 5, 5, -5}, jy[] = {-1, -1, 0, 0};
+  ASSERT_TRUE(polygon_overlap(ix, iy, 4, jx, jy, 4, 0.0, 1.0, g, s));
+  EXPECT_NEAR(g.area, d, 1e-15);
+  EXPECT_NEAR(g.chord, 1.0, 1e-12);
+  EXPECT_NEAR(g.nx, 0.0, 1e-12);
+  EXPECT_NEAR(g.ny, 1.0, 1e-12);
+  EXPECT_NEAR(g.px, 0.5, 1e-12);
+  EXPECT_NEAR(g.py, -0.5 * d, 1e-12);
+  // A diamond's vertex poking depth d into the slab: triangle of half width d, area d^2,
+  // chord 2d, normal (0, 1).
+  const double kx[] = {0, 1, 0, -1}, ky[] = {-d, 1 - d, 2 - d, 1 - d};
+  ASSERT_TRUE(polygon_overlap(kx, ky, 4, jx, jy, 4, 0.0, 1.0, g, s));
+  EXPECT_NEAR(g.area, d * d, 1e-15);
+  EXPECT_NEAR(g.chord, 2.0 * d, 1e-12);
+  EXPECT_NEAR(g.ny, 1.0, 1e-9);
+  EXPECT_NEAR(g.py, -d / 3.0, 1e-12);
+  // Against a line wall y = 0 (normal +y): the same sliver.
+  ASSERT_TRUE(half_plane_overlap(ix, iy, 4, 0.0, 0.0, 0.0, 1.0, g, s));
+  EXPECT_NEAR(g.area, d, 1e-15);
+  EXPECT_NEAR(g.chord, 1.0, 1e-12);
+  // Normal symmetry: swapping i and j flips the normal.
+  const double sx[] = {0.5, 1.5, 1.5, 0.5}, sy[] = {0.9, 0.9, 1.9, 1.9};
+  OverlapGeometry g2;
+  ASSERT_TRUE(polygon_overlap(ix, iy, 4, sx, sy, 4, 0.0, -1.0, g, s));
+  ASSERT_TRUE(polygon_overlap(sx, sy, 4, ix, iy, 4, 0.0, 1.0, g2, s));
+  EXPECT_NEAR(g.nx, -g2.nx, 1e-12);
+  EXPECT_NEAR(g.ny, -g2.ny, 1e-12);
+  EXPECT_NEAR(g.area, g2.area, 1e-15);
+  EXPECT_NEAR(g.chord, g2.chord, 1e-12);
+}
+
+TEST(DemPolygonGeometry, DiscPolygonHasTheDiscArea) {
+  std::vector<double> x, y;
+  disc_polygon(0.3, -0.2, 2e-3, x, y);
+  EXPECT_NEAR(polygon_area(x.data(), y.data(), x.size()), kPi * 4e-6, 1e-12 * kPi * 4e-6);
+}
+
+} // namespace
