@@ -52,6 +52,26 @@ void Particles::permute(const std::vector<std::uint32_t>& perm, std::vector<doub
   apply(shape, perm, tmp_shape);
 }
 
+void Particles::remove(const std::vector<char>& gone) {
+  // Kept indices in order, then the same permutation as a re-sort, then truncation.
+  std::vector<std::uint32_t> keep;
+  for (std::size_t k = 0; k < size(); ++k)
+    if (!gone[k])
+      keep.push_back(static_cast<std::uint32_t>(k));
+  for (std::size_t k = 0; k < size(); ++k)
+    if (gone[k])
+      keep.push_back(static_cast<std::uint32_t>(k));
+  const auto n = static_cast<std::size_t>(std::count(gone.begin(), gone.end(), 0));
+  std::vector<double> scratch;
+  permute(keep, scratch);
+  for (auto* v : {&x, &y, &vx, &vy, &theta, &omega, &fx, &fy, &torque, &radius, &mass, &inv_mass,
+                  &inv_inertia, &fx_ext, &fy_ext})
+    if (!v->empty())
+      v->resize(n);
+  id.resize(n);
+  shape.resize(n);
+}
+
 std::vector<std::size_t> Particles::index_of_ids() const {
   std::int64_t max_id = 0;
   for (auto i : id)

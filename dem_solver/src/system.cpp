@@ -91,10 +91,10 @@ void System::choose_time_step() {
     if (p_.inv_mass[i] > 0.0) {
       // A polygon's normal force has a lever arm up to its bounding radius r, which lowers
       // the mass the contact spring sees to 1 / (1/m + r^2/I).
-      const double m_i = p_.shape[i] == ShapeKind::Polygon
-                             ? 1.0 / (p_.inv_mass[i] + p_.radius[i] * p_.radius[i] *
-                                                           p_.inv_inertia[i])
-                             : p_.mass[i];
+      const double m_i =
+          p_.shape[i] == ShapeKind::Polygon
+              ? 1.0 / (p_.inv_mass[i] + p_.radius[i] * p_.radius[i] * p_.inv_inertia[i])
+              : p_.mass[i];
       m_min = std::min(m_min, m_i);
       ++n_free;
     }
@@ -129,6 +129,15 @@ void System::choose_time_step() {
       dt_crit_ = std::min(dt_crit_, 2.0 / w_t * (std::sqrt(1.0 + zeta_t * zeta_t) - zeta_t));
     }
   }
+  if (bonds_.law.enabled() && std::isfinite(m_min)) {
+    double inertia_min = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i < p_.size(); ++i)
+      if (p_.inv_inertia[i] > 0.0)
+        inertia_min = std::min(inertia_min, 1.0 / p_.inv_inertia[i]);
+    const double kn_c = law_.normal == NormalModel::Hooke ? law_.kn : 0.0;
+    const double kt_c = law_.tangential == TangentialModel::LinearHistory ? law_.kt : 0.0;
+    dt_crit_ = std::min(dt_crit_, bonds_.critical_time_step(m_min, inertia_min, kn_c, kt_c));
+  }
   dt_ = settings_.dt > 0.0 ? settings_.dt : settings_.safety * dt_crit_;
   if (!std::isfinite(dt_))
     throw InputError("dt: no contact stiffness to derive it from; give dt in the case");
@@ -156,6 +165,15 @@ void System::setup() {
   for (double r : p_.radius)
     r_min = std::min(r_min, r);
   skin_ = settings_.skin > 0.0 ? settings_.skin : (std::isfinite(r_min) ? 0.2 * r_min : 0.0);
+  if (bonds_.law.enabled()) {
+    try {
+      bonds_.law.validate();
+    } catch (const std::invalid_argument& e) {
+      throw InputError(e.what());
+    }
+    if (bond_contacts_) // the neighbour list must see every pair to be bonded
+      skin_ = std::max(skin_, 1.01 * bonds_.law.gap_tolerance);
+  }
   choose_time_step();
   choose_kernel();
   try {
@@ -194,9 +212,38 @@ void System::setup() {
       throw InputError("particle id " + std::to_string(p_.id[i]) + " overlaps wall " +
                        std::to_string(nl_.wall_index[k]) + " by " + num(overlap) + " m");
   }
+  if (bond_contacts_) {
+    std::unordered_set<std::int64_t> in_group;
+    for (const BoundaryGroup& g : groups_)
+      in_group.insert(g.ids.begin(), g.ids.end());
+    for (std::size_t i = 0; i < p_.size(); ++i)
+      for (std::uint32_t e = nl_.offset[i]; e < nl_.offset[i + 1]; ++e) {
+        const std::uint32_t j = nl_.other[e];
+        double dx = p_.x[i] - p_.x[j], dy = p_.y[i] - p_.y[j];
+        if (!nl_.image.empty()) {
+          dx -= nl_.shift_x(nl_.image[e]);
+          dy -= nl_.shift_y(nl_.image[e]);
+        }
+        if (std::hypot(dx, dy) - p_.radius[i] - p_.radius[j] < bonds_.law.gap_tolerance &&
+            !in_group.count(p_.id[i]) && !in_group.count(p_.id[j]))
+          bonds_.add(p_, static_cast<std::uint32_t>(i), j);
+      }
+  }
+  n_initial_ = p_.size();
+  {
+    std::vector<std::pair<std::int64_t, double>> by_id;
+    for (std::size_t i = 0; i < p_.size(); ++i)
+      by_id.emplace_back(p_.id[i], p_.mass[i]);
+    std::sort(by_id.begin(), by_id.end());
+    initial_mass_ = 0.0;
+    for (const auto& [id, m] : by_id)
+      initial_mass_ += m;
+  }
+  removals_.clear();
+  extra_builds_ = 0;
   force_dt_ = 0.0; // the set-up evaluation must not advance the tangential history
   ledger_ = EnergyLedger{};
-  kernel_(*this);
+  evaluate_forces();
   ledger_.dissipated_normal = ledger_.dissipated_tangential = ledger_.dissipated_rolling = 0.0;
   ledger_.kinetic = kinetic_energy();
   ledger_.initial = ledger_.total();
@@ -210,12 +257,15 @@ void System::refresh() {
   update_neighbors(true);
   const EnergyLedger keep = ledger_;
   force_dt_ = 0.0;
-  kernel_(*this);
+  evaluate_forces();
   force_dt_ = dt_;
-  const double en = ledger_.elastic_normal, et = ledger_.elastic_tangential;
+  const double en = ledger_.elastic_normal, et = ledger_.elastic_tangential,
+               eb = ledger_.elastic_bond, removed = ledger_.removed;
   ledger_ = keep;
   ledger_.elastic_normal = en;
   ledger_.elastic_tangential = et;
+  ledger_.elastic_bond = eb;
+  ledger_.removed = removed;
 }
 
 void System::update_neighbors(bool force) {
@@ -235,8 +285,53 @@ void System::update_neighbors(bool force) {
 
 void System::compute_forces() {
   const auto t0 = std::chrono::steady_clock::now();
-  kernel_(*this);
+  evaluate_forces();
   seconds_forces += seconds_since(t0);
+}
+
+void System::refresh_extra_indices() {
+  if (nl_.n_builds() == extra_builds_)
+    return;
+  extra_builds_ = nl_.n_builds();
+  bonds_.refresh_indices(p_);
+  for (BoundaryGroup& g : groups_)
+    g.refresh_indices(p_);
+}
+
+void System::evaluate_forces() {
+  kernel_(*this);
+  if (bonds_.empty() && groups_.empty())
+    return; // a scene without bonds or groups pays one branch
+  refresh_extra_indices();
+  if (!bonds_.empty()) {
+    const double lx = domain_.periodic_x ? domain_.lx() : 0.0;
+    const double ly = domain_.periodic_y ? domain_.ly() : 0.0;
+    double released = 0.0;
+    ledger_.elastic_bond = bonds_.add_forces(p_, force_dt_, time_ + force_dt_, lx, ly, released);
+    ledger_.removed += released; // a broken bond's stored energy leaves with it
+  } else {
+    ledger_.elastic_bond = 0.0;
+  }
+  for (const BoundaryGroup& g : groups_)
+    g.apply(p_);
+}
+
+void System::remove_particles() {
+  if (!sink_.enabled && limit_.kind == DomainLimit::Kind::None)
+    return;
+  std::vector<char> gone;
+  if (mark_removals(p_, sink_, limit_, time_ + dt_, gone, removals_) == 0)
+    return;
+  for (std::size_t k = 0; k < p_.size(); ++k)
+    if (gone[k]) {
+      const double inertia = p_.inv_inertia[k] > 0.0 ? 1.0 / p_.inv_inertia[k] : 0.0;
+      ledger_.removed += 0.5 * p_.mass[k] * (p_.vx[k] * p_.vx[k] + p_.vy[k] * p_.vy[k]) +
+                         0.5 * inertia * p_.omega[k] * p_.omega[k];
+    }
+  p_.remove(gone);
+  // The rebuild drops the contact history of the removed (it is carried by id pair) and the
+  // next force evaluation drops their bonds and group memberships.
+  update_neighbors(true);
 }
 
 namespace {
@@ -381,6 +476,9 @@ void System::advance(bool synchronize) {
   if (!set_up_)
     setup();
   integrate_first_half(kick_pending_);
+  for (const BoundaryGroup& g : groups_)
+    ledger_.external_work += g.drift_work(p_, dt_);
+  remove_particles();
   update_neighbors(false);
   compute_forces();
   time_ += dt_;
@@ -394,6 +492,26 @@ void System::advance(bool synchronize) {
   }
   if (check)
     check_energy();
+}
+
+void System::set_bond_law(const BondLaw& law, bool bond_contacts) {
+  bonds_.law = law;
+  bond_contacts_ = bond_contacts;
+}
+
+void System::add_bond(std::int64_t id_i, std::int64_t id_j) {
+  if (!bonds_.law.enabled())
+    throw InputError("add_bond: no bond law (call set_bond_law before setup)");
+  if (!set_up_)
+    setup();
+  const std::vector<std::size_t> at = p_.index_of_ids();
+  auto index = [&](std::int64_t id) {
+    if (id < 0 || static_cast<std::size_t>(id) >= at.size() ||
+        at[static_cast<std::size_t>(id)] >= p_.size())
+      throw InputError("add_bond: no particle id " + std::to_string(id));
+    return static_cast<std::uint32_t>(at[static_cast<std::size_t>(id)]);
+  };
+  bonds_.add(p_, index(id_i), index(id_j));
 }
 
 void System::step() {

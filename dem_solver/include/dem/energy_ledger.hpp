@@ -14,10 +14,15 @@ struct EnergyLedger {
   double dissipated_local = 0.0;      ///< J, local non-viscous (Cundall) damping
   double external_work = 0.0;         ///< J, work of gravity and body forces since the start
   double initial = 0.0;               ///< J, kinetic + elastic at the start
+  double elastic_bond = 0.0;          ///< J, stored in tensile bonds (bond_set.hpp)
+  /// J, taken out of the system: elastic energy of broken bonds, kinetic energy of removed
+  /// particles (the sink, the domain limit).
+  double removed = 0.0;
 
-  double elastic() const { return elastic_normal + elastic_tangential; }
+  double elastic() const { return elastic_normal + elastic_tangential + elastic_bond; }
   double dissipated() const {
-    return dissipated_normal + dissipated_tangential + dissipated_rolling + dissipated_local;
+    return dissipated_normal + dissipated_tangential + dissipated_rolling + dissipated_local +
+           removed;
   }
   double total() const { return kinetic + elastic(); }
   /// J, energy not accounted for (positive: created by the integration).

@@ -57,6 +57,8 @@ struct Particles {
                 double pvx = 0.0, double pvy = 0.0, double pomega = 0.0);
   /// Reorders every array so that new index k holds old index perm[k]. `scratch` is reused.
   void permute(const std::vector<std::uint32_t>& perm, std::vector<double>& scratch);
+  /// Erases the particles with gone[k] != 0 from every array, keeping the order of the rest.
+  void remove(const std::vector<char>& gone);
   /// Index of each id (for tests and output); O(N).
   std::vector<std::size_t> index_of_ids() const;
   /// Largest id + 1 (0 when empty).

@@ -3,10 +3,13 @@
 ///   integrate_first_half -> update_neighbors -> compute_forces -> integrate_second_half
 /// (velocity Verlet). No global state: several Systems may live in one process.
 
+#include "dem/bond_set.hpp"
+#include "dem/boundary_group.hpp"
 #include "dem/contact_law.hpp"
 #include "dem/energy_ledger.hpp"
 #include "dem/neighbor_list.hpp"
 #include "dem/particles.hpp"
+#include "dem/sink.hpp"
 #include "dem/wall.hpp"
 
 #include <cstdint>
@@ -89,6 +92,23 @@ public:
   const ContactLaw& law() const { return law_; }
   const Settings& settings() const { return settings_; }
   const NeighborList& neighbors() const { return nl_; }
+  /// Bonds: set the law before setup(), which bonds every pair with a gap below
+  /// law.gap_tolerance (members of boundary groups excluded); or add bonds by id pair with
+  /// add_bond() after setup(). An empty set costs nothing per step.
+  void set_bond_law(const BondLaw& law, bool bond_contacts = true);
+  void add_bond(std::int64_t id_i, std::int64_t id_j);
+  const BondSet& bonds() const { return bonds_; }
+  /// Boundary groups, added before setup().
+  void add_group(BoundaryGroup g) { groups_.push_back(std::move(g)); }
+  const std::vector<BoundaryGroup>& groups() const { return groups_; }
+  /// The sink and the domain limit, set before setup(); removed particles are in removals().
+  void set_sink(const Sink& sink, const DomainLimit& limit) {
+    sink_ = sink;
+    limit_ = limit;
+  }
+  const std::vector<Removal>& removals() const { return removals_; }
+  std::size_t n_initial() const { return n_initial_; }  ///< particles at setup()
+  double initial_mass() const { return initial_mass_; } ///< kg, at setup(), summed in id order
   /// Active contacts at the current state (evaluated with the plain reference routine).
   std::vector<ContactRecord> contacts() const;
   /// Forces from a plain all-pairs loop with the same law, without touching the state or
@@ -111,6 +131,9 @@ private:
   void compute_forces();
   void integrate_second_half();
   double kinetic_energy() const;
+  void evaluate_forces();  // the contact kernel, then bonds and groups
+  void remove_particles(); // sink and domain limit, then a neighbour rebuild
+  void refresh_extra_indices();
 
   template <class Law, bool Periodic, bool Parallel> friend struct ForceKernel;
 
@@ -132,6 +155,14 @@ private:
   // Per-entry force buffers for the deterministic parallel gather (empty on one thread).
   std::vector<double> pair_fx_, pair_fy_, pair_ti_, pair_tj_;
   void (*kernel_)(System&) = nullptr;
+  BondSet bonds_;
+  bool bond_contacts_ = false;
+  std::vector<BoundaryGroup> groups_;
+  Sink sink_;
+  DomainLimit limit_;
+  std::vector<Removal> removals_;
+  std::size_t n_initial_ = 0, extra_builds_ = 0; // extra_builds_: the build the indices match
+  double initial_mass_ = 0.0;
 };
 
 } // namespace dem
