@@ -121,6 +121,21 @@ double exact_pieces(const Shapes& s, std::size_t i, const MeshLocator& loc,
   return sum;
 }
 
+// True when the bounding disc of particle i lies inside triangle t (every edge at least r
+// away, inner side): then the whole particle is inside the mesh, with no clipping needed.
+bool bounding_disc_inside(const Shapes& s, std::size_t i, const MeshLocator& loc, std::int32_t t) {
+  if (t < 0)
+    return false;
+  for (int k = 0; k < 3; ++k) {
+    const int j = (k + 1) % 3;
+    const double ex = loc.vx(t, j) - loc.vx(t, k), ey = loc.vy(t, j) - loc.vy(t, k);
+    const double side = ex * (s.y[i] - loc.vy(t, k)) - ey * (s.x[i] - loc.vx(t, k));
+    if (side < s.radius[i] * std::hypot(ex, ey))
+      return false;
+  }
+  return true;
+}
+
 } // namespace
 
 double exact_area_in_mesh(const Shapes& s, std::size_t i, const MeshLocator& loc,
@@ -147,18 +162,28 @@ PorosityMap map_porosity(const Shapes& s, const MeshLocator& loc, const std::vec
         m.part_tri.push_back(m.centre_tri[i]);
         m.part_area.push_back(s.area(i));
       }
-      // The map is not the truth here: the ledger gets the exact area inside the mesh.
-      m.particle_area_in_mesh += exact_area_in_mesh(s, i, loc, cand);
+      // The map is not the truth here: the ledger gets the exact area inside the mesh (cheap
+      // for the many particles wholly inside the triangle holding their centre).
+      m.particle_area_in_mesh += bounding_disc_inside(s, i, loc, m.centre_tri[i])
+                                     ? s.area(i)
+                                     : exact_area_in_mesh(s, i, loc, cand);
       break;
     case PorosityMethod::BoundingCircle: {
       // The bounding circle as if it were a disc particle; exact for discs.
       loc.triangles_overlapping_disc(s.x[i], s.y[i], s.radius[i], cand);
+      double sum = 0.0;
       for (const std::int32_t t : cand) {
         const double a = disc_triangle_area(s.x[i], s.y[i], s.radius[i], triangle(loc, t));
         if (a > 0.0)
-          m.part_tri.push_back(t), m.part_area.push_back(a);
+          m.part_tri.push_back(t), m.part_area.push_back(a), sum += a;
       }
-      m.particle_area_in_mesh += exact_area_in_mesh(s, i, loc, cand);
+      // For a disc the bounding circle is the disc: its pieces are the exact ones.
+      if (!s.is_polygon(i))
+        m.particle_area_in_mesh += sum;
+      else if (bounding_disc_inside(s, i, loc, m.centre_tri[i]))
+        m.particle_area_in_mesh += s.area(i);
+      else
+        m.particle_area_in_mesh += exact_area_in_mesh(s, i, loc, cand);
       break;
     }
     case PorosityMethod::Exact:
