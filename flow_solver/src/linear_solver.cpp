@@ -257,9 +257,9 @@ public:
     HYPRE_BoomerAMGSetStrongThreshold(amg_, 0.25);
     HYPRE_BoomerAMGSetRelaxType(amg_, 6); // symmetric hybrid Gauss-Seidel: keeps M SPD for CG
     HYPRE_BoomerAMGSetNumSweeps(amg_, 1);
-    // Aggressive coarsening on the first level: setup ~3x cheaper, per-exchange time (with the
-    // hierarchy reused) unchanged although CG needs about twice the iterations (bench/flow).
-    HYPRE_BoomerAMGSetAggNumLevels(amg_, 1);
+    // No aggressive coarsening: it makes the setup ~3x cheaper but doubles the CG iterations,
+    // and with the hierarchy reused across exchanges the per-exchange time is what counts
+    // (bench/flow: 3.6 s vs 5.9 s per exchange at 1e6 unknowns).
     HYPRE_BoomerAMGSetMaxIter(amg_, 1); // one V-cycle per preconditioner application
     HYPRE_BoomerAMGSetTol(amg_, 0.0);
     HYPRE_BoomerAMGSetup(amg_, par_, rpar_, zpar_);
