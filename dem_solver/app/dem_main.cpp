@@ -108,13 +108,48 @@ dem::System build(dem::DemCase& d, const fs::path& out) {
     std::fprintf(stderr, "dem_solver: packing written to %s\n", file.c_str());
   }
   dem::System s(std::move(d.particles), d.walls, d.domain, d.law, d.settings);
+  if (d.bonds.enabled())
+    s.set_bond_law(d.bonds);
+  for (const dem::BoundaryGroup& g : d.groups)
+    s.add_group(g);
+  s.set_sink(d.sink, d.limit);
   s.setup();
+  if (s.bonds().law.enabled() || !s.groups().empty() || d.sink.enabled)
+    std::fprintf(stderr, "dem_solver: %zu bonds, %zu boundary groups, sink %s\n", s.bonds().size(),
+                 s.groups().size(), d.sink.enabled ? "on" : "off");
   std::fprintf(stderr,
                "dem_solver: %zu particles, %zu walls, law %s, %d thread(s); dt = %.4g s, "
                "dt_crit = %.4g s, dt/dt_crit = %.3f\n",
                s.particles().size(), s.walls().size(), s.law().describe().c_str(), s.threads(),
                s.dt(), s.dt_crit(), s.dt() / s.dt_crit());
   return s;
+}
+
+// Breaks since the last call and the produced (sink) and left masses so far, one line.
+void report_breaks_and_sand(const dem::System& s, std::size_t& breaks_seen) {
+  const auto& b = s.bonds().breaks;
+  const bool any_removal_source = !s.removals().empty() || s.n_initial() != s.particles().size();
+  if (!s.bonds().law.enabled() && !any_removal_source)
+    return;
+  std::size_t tensile = 0, shear = 0;
+  for (std::size_t k = breaks_seen; k < b.size(); ++k)
+    (b[k].mode == dem::BreakMode::Tensile ? tensile : shear)++;
+  breaks_seen = b.size();
+  double produced = 0.0, left = 0.0;
+  std::size_t n_produced = 0, n_left = 0;
+  for (const dem::Removal& r : s.removals())
+    if (r.reason == dem::RemovalReason::Sink) {
+      produced += r.mass;
+      ++n_produced;
+    } else {
+      left += r.mass;
+      ++n_left;
+    }
+  std::fprintf(stderr,
+               "dem_solver: t = %.6g s: %zu bonds broke (%zu tensile, %zu shear), %zu intact; "
+               "produced sand %.6g kg (%zu particles), left the domain %.6g kg (%zu)\n",
+               s.time(), tensile + shear, tensile, shear, s.bonds().size(), produced, n_produced,
+               left, n_left);
 }
 
 void print_ledger(const dem::System& s) {
@@ -138,6 +173,7 @@ int run_standalone(const Options& o) {
   dem::System s = build(d, o.out);
   dem::SnapshotFile file(fs::path(o.out) / "dem.h5");
   file.write(s, d.output_contacts);
+  std::size_t breaks_seen = 0;
   const bool tty = d.progress && ::isatty(2);
   auto t_start = std::chrono::steady_clock::now(), t_print = t_start;
   long long timed_from = o.warmup > 0 ? o.warmup : 0;
@@ -152,8 +188,10 @@ int run_standalone(const Options& o) {
         n = std::min(n, timed_from - k);
       s.run(n);
       k += n;
-      if (k % d.output_every == 0 && k != steps)
+      if (k % d.output_every == 0 && k != steps) {
         file.write(s, d.output_contacts);
+        report_breaks_and_sand(s, breaks_seen);
+      }
       if (tty) {
         const auto now = std::chrono::steady_clock::now();
         if (std::chrono::duration<double>(now - t_print).count() > 0.5) {
@@ -175,6 +213,7 @@ int run_standalone(const Options& o) {
   if (tty)
     std::fprintf(stderr, "\n");
   file.write(s, d.output_contacts);
+  report_breaks_and_sand(s, breaks_seen);
   print_ledger(s);
   const long long timed = steps - timed_from;
   if (timed > 0) {
@@ -264,10 +303,20 @@ int run_cosim(const Options& o) {
     pd.ledger["n_clamped"] = static_cast<double>(map.n_clamped);
     pd.ledger["n_outside_mesh"] = static_cast<double>(n_outside);
     pd.ledger["map_seconds"] = map_seconds;
-    pd.ledger["removed_area"] = 0.0;
+    // Inventory: n_initial = n_particles (in the domain now) + n_removed (the sink) + n_left.
+    double n_sink = 0.0, n_out = 0.0, removed_area = 0.0;
+    for (const dem::Removal& r : s.removals())
+      if (r.reason == dem::RemovalReason::Sink) {
+        n_sink += 1.0;
+        removed_area += std::numbers::pi * r.radius * r.radius;
+      } else {
+        n_out += 1.0;
+      }
+    pd.ledger["removed_area"] = removed_area;
+    pd.ledger["n_initial"] = static_cast<double>(s.n_initial());
     pd.ledger["n_particles"] = static_cast<double>(s.particles().size());
-    pd.ledger["n_removed"] = 0.0;
-    pd.ledger["n_left"] = static_cast<double>(s.particles().size());
+    pd.ledger["n_removed"] = n_sink;
+    pd.ledger["n_left"] = n_out;
     pd.ledger["fluid_force_x"] = fluid_force[0];
     pd.ledger["fluid_force_y"] = fluid_force[1];
     pd.ledger["thickness"] = s.settings().thickness;

@@ -39,6 +39,123 @@ std::array<double, 2> pair_in(const coupler::Case& c, const toml::table& t, cons
   return {a->get(0)->value<double>().value_or(NAN), a->get(1)->value<double>().value_or(NAN)};
 }
 
+std::vector<double> numbers_in(const coupler::Case& c, const toml::table& t, const std::string& key,
+                               const std::string& name, std::size_t n) {
+  const auto* a = t[name].as_array();
+  if (!a || a->size() != n)
+    fail(c, key + "." + name, "expected an array of " + std::to_string(n) + " numbers");
+  std::vector<double> v;
+  for (std::size_t k = 0; k < n; ++k)
+    v.push_back(a->get(k)->value<double>().value_or(NAN));
+  return v;
+}
+
+// [dem.bonds], [[dem.groups]], [dem.sink], [dem.limit] (bond_set.hpp, boundary_group.hpp,
+// sink.hpp).
+void read_bonds_groups_sink(const coupler::Case& c, DemCase& d) {
+  if (c.has("dem.bonds")) {
+    BondLaw& b = d.bonds;
+    b.kn = c.get_f64("dem.bonds.kn");
+    b.kt = c.has("dem.bonds.kt") ? c.get_f64("dem.bonds.kt") : b.kn;
+    b.kr = c.get_f64("dem.bonds.kr");
+    b.tensile_strength = c.get_f64("dem.bonds.tensile_strength");
+    b.shear_strength = c.get_f64("dem.bonds.shear_strength");
+    b.gap_tolerance = c.get_f64("dem.bonds.gap_tolerance");
+    try {
+      b.validate();
+    } catch (const std::invalid_argument& e) {
+      throw InputError(c.path().string() + ": " + e.what());
+    }
+  }
+  if (const auto* groups = c.table()["dem"]["groups"].as_array()) {
+    for (std::size_t k = 0; k < groups->size(); ++k) {
+      const auto& t = *groups->get(k)->as_table();
+      const std::string key = "dem.groups[" + std::to_string(k) + "]";
+      BoundaryGroup g;
+      g.name = t["name"].value<std::string>().value_or("");
+      if (const auto* ids = t["ids"].as_array())
+        for (std::size_t i = 0; i < ids->size(); ++i)
+          g.ids.push_back(ids->get(i)->value<std::int64_t>().value_or(-1));
+      const std::string region = t["region"].value<std::string>().value_or("");
+      if (g.ids.empty() == region.empty())
+        fail(c, key, "give either ids or a region (group '" + g.name + "')");
+      if (region == "box") {
+        const auto b = numbers_in(c, t, key, "box", 4);
+        g.region.kind = Region::Kind::Box;
+        g.region.xmin = b[0];
+        g.region.xmax = b[1];
+        g.region.ymin = b[2];
+        g.region.ymax = b[3];
+        g.by_region = true;
+      } else if (!region.empty()) {
+        g.region.kind = Region::Kind::Sector;
+        if (t["center"]) {
+          const auto v = numbers_in(c, t, key, "center", 2);
+          g.region.cx = v[0];
+          g.region.cy = v[1];
+        }
+        const auto r = numbers_in(c, t, key, "radii", 2);
+        g.region.r_min = r[0];
+        g.region.r_max = r[1];
+        if (!(r[1] > r[0]))
+          fail(c, key + ".radii",
+               "[" + num(r[0]) + ", " + num(r[1]) + "]: r_max must exceed r_min");
+        if (region == "sector" && t["angles"]) {
+          const auto a = numbers_in(c, t, key, "angles", 2);
+          g.region.angle_min = a[0];
+          g.region.angle_max = a[1];
+        }
+        g.by_region = true;
+      }
+      if (t["force"]) {
+        const auto f = numbers_in(c, t, key, "force", 2);
+        g.force_x = f[0];
+        g.force_y = f[1];
+      }
+      if (t["direction"]) {
+        const auto u = numbers_in(c, t, key, "direction", 2);
+        const double len = std::hypot(u[0], u[1]);
+        if (!(len > 0.0))
+          fail(c, key + ".direction", "zero vector");
+        g.dir_x = u[0] / len;
+        g.dir_y = u[1] / len;
+      }
+      g.radial_force = t["radial_force"].value<double>().value_or(0.0);
+      if (g.radial_force != 0.0 && region != "sector" && region != "ring")
+        fail(c, key + ".radial_force",
+             "= " + num(g.radial_force) + " N needs region = \"sector\" or \"ring\"");
+      d.groups.push_back(std::move(g));
+    }
+  }
+  if (c.has("dem.sink")) {
+    const auto ctr = pair_of(c, "dem.sink.center");
+    d.sink.enabled = true;
+    d.sink.x = ctr[0];
+    d.sink.y = ctr[1];
+    d.sink.radius = c.get_f64("dem.sink.radius");
+  }
+  if (c.has("dem.limit")) {
+    if (c.get_string("dem.limit.kind") == "box") {
+      if (!c.has("dem.limit.box"))
+        fail(c, "dem.limit.box", "required with limit.kind = \"box\"");
+      const auto b = c.get_f64_array("dem.limit.box");
+      d.limit.kind = DomainLimit::Kind::Box;
+      d.limit.xmin = b[0];
+      d.limit.xmax = b[1];
+      d.limit.ymin = b[2];
+      d.limit.ymax = b[3];
+    } else {
+      if (!c.has("dem.limit.radius"))
+        fail(c, "dem.limit.radius", "required with limit.kind = \"circle\"");
+      const auto ctr = pair_of(c, "dem.limit.center");
+      d.limit.kind = DomainLimit::Kind::Circle;
+      d.limit.cx = ctr[0];
+      d.limit.cy = ctr[1];
+      d.limit.radius = c.get_f64("dem.limit.radius");
+    }
+  }
+}
+
 } // namespace
 
 DemCase read_dem_case(const coupler::Case& c) {
@@ -114,6 +231,8 @@ DemCase read_dem_case(const coupler::Case& c) {
       }
     }
   }
+
+  read_bonds_groups_sink(c, d);
 
   // Initial state.
   const std::string source = c.get_string("dem.particles.source");
@@ -192,6 +311,26 @@ DemCase read_dem_case(const coupler::Case& c) {
                    : PackingSpec::Method::Gravity;
     p.seed = static_cast<std::uint64_t>(c.get_i64("dem.packing.seed"));
     p.settle_steps = c.get_i64("dem.packing.settle_steps");
+    p.polygon_fraction = c.get_f64("dem.packing.polygon_fraction");
+    const auto asp = pair_of(c, "dem.packing.polygon_aspect");
+    const auto ex = pair_of(c, "dem.packing.polygon_exponent");
+    p.aspect_min = asp[0];
+    p.aspect_max = asp[1];
+    p.exponent_min = ex[0];
+    p.exponent_max = ex[1];
+    p.vertices_min = static_cast<int>(c.get_i64("dem.packing.polygon_vertices_min"));
+    p.vertices_max = static_cast<int>(c.get_i64("dem.packing.polygon_vertices_max"));
+    if (!(asp[0] > 0.0 && asp[1] >= asp[0]))
+      fail(c, "dem.packing.polygon_aspect",
+           "= [" + num(asp[0]) + ", " + num(asp[1]) + "]: need 0 < min <= max");
+    if (!(ex[0] >= 1.0 && ex[1] >= ex[0]))
+      fail(c, "dem.packing.polygon_exponent",
+           "= [" + num(ex[0]) + ", " + num(ex[1]) +
+               "]: need 1 <= min <= max (m < 1 is non-convex)");
+    if (p.vertices_max < p.vertices_min)
+      fail(c, "dem.packing.polygon_vertices_max",
+           "= " + std::to_string(p.vertices_max) +
+               " is below polygon_vertices_min = " + std::to_string(p.vertices_min));
     d.packing = p;
     d.packing_output = c.get_string("dem.packing.output");
   }

@@ -71,6 +71,60 @@ void append(hid_t group, const char* name, double value) {
   H5Dclose(set);
 }
 
+// /breaks and /removed: every bond break and every removed particle so far, rewritten whole
+// at each snapshot (they are small); absent when the case has neither bonds nor removals.
+void write_logs(hid_t file, const System& s) {
+  auto fresh = [&](const char* name) {
+    if (H5Lexists(file, name, H5P_DEFAULT) > 0)
+      H5Ldelete(file, name, H5P_DEFAULT);
+    return H5Gcreate2(file, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  };
+  if (s.bonds().law.enabled()) {
+    const auto& b = s.bonds().breaks;
+    const hsize_t m = b.size();
+    std::vector<double> t(m), f(m);
+    std::vector<std::int64_t> ii(m), jj(m), mode(m);
+    for (std::size_t k = 0; k < m; ++k) {
+      t[k] = b[k].time;
+      f[k] = b[k].force;
+      ii[k] = b[k].id_i;
+      jj[k] = b[k].id_j;
+      mode[k] = static_cast<std::int64_t>(b[k].mode); // 0 tensile, 1 shear
+    }
+    hid_t g = fresh("breaks");
+    write_array(g, "time", H5T_NATIVE_DOUBLE, t.data(), m);
+    write_array(g, "id_i", H5T_NATIVE_INT64, ii.data(), m);
+    write_array(g, "id_j", H5T_NATIVE_INT64, jj.data(), m);
+    write_array(g, "mode", H5T_NATIVE_INT64, mode.data(), m);
+    write_array(g, "force", H5T_NATIVE_DOUBLE, f.data(), m);
+    const std::int64_t intact = static_cast<std::int64_t>(s.bonds().size());
+    write_attribute(g, "n_intact", H5T_NATIVE_INT64, &intact);
+    H5Gclose(g);
+  }
+  const auto& r = s.removals();
+  if (!r.empty()) {
+    const hsize_t m = r.size();
+    std::vector<double> t(m), mass(m), rad(m);
+    std::vector<std::int64_t> id(m), shape(m), reason(m);
+    for (std::size_t k = 0; k < m; ++k) {
+      t[k] = r[k].time;
+      mass[k] = r[k].mass;
+      rad[k] = r[k].radius;
+      id[k] = r[k].id;
+      shape[k] = static_cast<std::int64_t>(r[k].shape);
+      reason[k] = static_cast<std::int64_t>(r[k].reason); // 0 sink (produced), 1 left_domain
+    }
+    hid_t g = fresh("removed");
+    write_array(g, "time", H5T_NATIVE_DOUBLE, t.data(), m);
+    write_array(g, "id", H5T_NATIVE_INT64, id.data(), m);
+    write_array(g, "mass", H5T_NATIVE_DOUBLE, mass.data(), m);
+    write_array(g, "radius", H5T_NATIVE_DOUBLE, rad.data(), m);
+    write_array(g, "shape", H5T_NATIVE_INT64, shape.data(), m);
+    write_array(g, "reason", H5T_NATIVE_INT64, reason.data(), m);
+    H5Gclose(g);
+  }
+}
+
 void write_particles(hid_t g, const Particles& p) {
   const hsize_t n = p.size();
   std::vector<double> pos(2 * n), vel(2 * n);
@@ -166,8 +220,11 @@ void SnapshotFile::write(const System& s, bool with_contacts) {
   append(e, "dissipated_rolling", l.dissipated_rolling);
   append(e, "dissipated_local", l.dissipated_local);
   append(e, "external_work", l.external_work);
+  append(e, "elastic_bond", l.elastic_bond);
+  append(e, "removed", l.removed);
   append(e, "balance", l.balance());
   H5Gclose(e);
+  write_logs(file_, s);
   check(H5Fflush(file_, H5F_SCOPE_GLOBAL), "flush");
   index_.emplace_back(t, s.particles().size());
   ++n_;

@@ -212,6 +212,19 @@ void System::setup() {
       throw InputError("particle id " + std::to_string(p_.id[i]) + " overlaps wall " +
                        std::to_string(nl_.wall_index[k]) + " by " + num(overlap) + " m");
   }
+  for (BoundaryGroup& g : groups_) {
+    if (g.by_region && g.ids.empty())
+      g.select(p_, g.region);
+    if (g.ids.empty())
+      throw InputError("boundary group '" + g.name + "': no particles selected");
+    if (g.radial_force != 0.0) {
+      const double mid = 0.5 * (g.region.angle_min + g.region.angle_max);
+      g.dir_x = -std::cos(mid);
+      g.dir_y = -std::sin(mid);
+      g.force_x = g.radial_force * g.dir_x;
+      g.force_y = g.radial_force * g.dir_y;
+    }
+  }
   if (bond_contacts_) {
     std::unordered_set<std::int64_t> in_group;
     for (const BoundaryGroup& g : groups_)

@@ -30,6 +30,12 @@ struct BoundaryGroup {
   double force_x = 0.0, force_y = 0.0; ///< N, constant applied force on the whole group
   /// Unit direction of motion; (0, 0) = free translation.
   double dir_x = 0.0, dir_y = 0.0;
+  /// Members by region instead of ids: System::setup selects them when `ids` is empty.
+  bool by_region = false;
+  Region region;
+  /// N, a force of this magnitude towards the sector's centre along its bisector, with that
+  /// as the direction of motion (arcs of a ring pushed radially); 0 = use force_x, force_y.
+  double radial_force = 0.0;
   std::vector<std::uint32_t> index; ///< storage indices of `ids`, valid after refresh_indices
 
   /// Fills `ids` with the particles whose centre lies in `r`, in id order.

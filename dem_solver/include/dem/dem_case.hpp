@@ -27,6 +27,10 @@ struct DemCase {
   bool progress = true;
   std::optional<PackingSpec> packing;   ///< particles.source = "packing": generate first
   std::filesystem::path packing_output; ///< relative to the output folder
+  BondLaw bonds;                        ///< [dem.bonds]; bonds.enabled() false without it
+  std::vector<BoundaryGroup> groups;    ///< [[dem.groups]]
+  Sink sink;                            ///< [dem.sink]
+  DomainLimit limit;                    ///< [dem.limit]
 };
 
 /// Reads everything but does not generate a packing (see make_packing).

@@ -7,6 +7,8 @@
 /// Layout:  /snapshots/NNNNNN/{id, position (N x 2), velocity (N x 2), theta, omega, radius,
 ///                              contacts/{id_i, id_j, fn, ft, point (M x 2)}}
 ///          attributes time (s), step;   /energy/{step, time, kinetic, ...} (one row per snapshot)
+///          /breaks/{time, id_i, id_j, mode (0 tensile, 1 shear), force (N)}, attribute n_intact;
+///          /removed/{time, id, mass, radius, shape, reason (0 sink = produced, 1 left_domain)}
 
 #include "dem/system.hpp"
 
