@@ -1,5 +1,7 @@
 #include "dem/packing.hpp"
 
+#include "dem/superquadric.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -94,6 +96,31 @@ bool place(const PackingSpec& spec, const Domain& d, double scale, std::mt19937_
   return true;
 }
 
+// A superquadric grain from the spec's ranges, scaled to bounding radius r.
+Polygon polygon_grain(const PackingSpec& spec, double r, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  Superquadric q;
+  q.a = 1.0;
+  q.b = spec.aspect_min + (spec.aspect_max - spec.aspect_min) * u(rng);
+  q.m = spec.exponent_min + (spec.exponent_max - spec.exponent_min) * u(rng);
+  q.n = spec.vertices_min +
+        static_cast<int>(std::floor((spec.vertices_max - spec.vertices_min + 1) * u(rng)));
+  q.n = std::min(q.n, spec.vertices_max);
+  try {
+    q.validate();
+  } catch (const std::invalid_argument& e) {
+    throw InputError(std::string("packing: ") + e.what());
+  }
+  const Polygon unit = q.polygon();
+  const double f = r / unit.bounding_radius;
+  std::vector<double> x(unit.vx), y(unit.vy);
+  for (std::size_t k = 0; k < x.size(); ++k) {
+    x[k] *= f;
+    y[k] *= f;
+  }
+  return Polygon::from_vertices(std::move(x), std::move(y));
+}
+
 } // namespace
 
 PackingResult make_packing(const PackingSpec& spec, const ContactLaw& law, Settings settings,
@@ -120,7 +147,18 @@ PackingResult make_packing(const PackingSpec& spec, const ContactLaw& law, Setti
     walls.insert(walls.end(), ring.begin(), ring.end());
   }
   Particles p;
+  if (spec.polygon_fraction > 0.0 &&
+      (spec.method != PackingSpec::Method::Gravity || spec.region != PackingSpec::Region::Box))
+    throw InputError("packing: polygon_fraction = " + std::to_string(spec.polygon_fraction) +
+                     " needs method = \"gravity\" and region = \"box\" (polygons do not grow "
+                     "and meet line walls only)");
   for (std::size_t k = 0; k < radii.size(); ++k) {
+    if (spec.polygon_fraction > 0.0 && u(rng) < spec.polygon_fraction) {
+      p.polygons.push_back(polygon_grain(spec, radii[k], rng));
+      p.add_polygon(static_cast<std::int64_t>(k), p.polygons.size() - 1, xs[k], ys[k],
+                    2.0 * std::numbers::pi * u(rng), density, settings.thickness);
+      continue;
+    }
     // Mass of the final size from the start, so growing the radius does not change inertia.
     p.add_disc(static_cast<std::int64_t>(k), xs[k], ys[k], radii[k], density, settings.thickness);
     p.radius.back() = radii[k] * scale0;

@@ -19,6 +19,14 @@ struct PackingSpec {
   enum class Method { Gravity, Compression } method = Method::Gravity;
   std::uint64_t seed = 1;
   std::int64_t settle_steps = 20000;
+  /// Shape distribution: this fraction of the grains are superquadric polygons (the rest
+  /// discs), each with b/a, exponent m and vertex count n drawn uniformly from the ranges and
+  /// scaled so its bounding radius is the drawn radius. Polygons need method = gravity in a
+  /// box (line walls); 0 leaves disc packings exactly as they were.
+  double polygon_fraction = 0.0;
+  double aspect_min = 1.0, aspect_max = 1.0;     ///< b/a
+  double exponent_min = 2.0, exponent_max = 2.0; ///< m >= 1
+  int vertices_min = 6, vertices_max = 6;        ///< n >= 3
 };
 
 struct PackingResult {

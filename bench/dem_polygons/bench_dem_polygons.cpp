@@ -1,0 +1,95 @@
+// Cost of polygon contacts beside discs: the same dense periodic hexagonal lattice (every grain
+// pressed against its six neighbours, 0.5 % closer than touching) once with regular hexagons
+// and once with discs of the hexagons' inscribed radius, the same law, dt and steps, one
+// thread. Prints particle-steps per second for both, the cost per polygon-polygon contact
+// evaluation, and their ratio.
+//
+// Usage: bench_dem_polygons [nx] [ny] [steps]     defaults 100 100 200 (10,000 grains)
+
+#include "dem/superquadric.hpp"
+#include "dem/system.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <numbers>
+
+namespace {
+
+using namespace dem;
+
+struct Figure {
+  double particle_steps_per_s = 0.0;
+  double force_seconds = 0.0;
+  double contacts = 0.0; // touching pairs at the end
+};
+
+Figure run(bool polygons, int nx, int ny, int steps) {
+  const double r_vertex = 1.0e-3;                               // m, hexagon circumradius
+  const double h = r_vertex * std::cos(std::numbers::pi / 6.0); // m, apothem
+  const double f = 0.995;                                       // lattice compression
+  const double dxl = 1.5 * r_vertex * f, dyl = 2.0 * h * f;     // m
+  Particles p;
+  if (polygons)
+    p.polygons.push_back(Superquadric{r_vertex, r_vertex, 2.0, 6, 0.0}.polygon());
+  std::int64_t id = 0;
+  for (int i = 0; i < nx; ++i)
+    for (int j = 0; j < ny; ++j) {
+      const double x = (i + 0.5) * dxl, y = (j + 0.25 + (i % 2 ? 0.5 : 0.0)) * dyl;
+      if (polygons)
+        p.add_polygon(id++, 0, x, y, 0.0, 2650.0, 1e-3);
+      else
+        p.add_disc(id++, x, y, h, 2650.0, 1e-3);
+    }
+  ContactLaw law;
+  law.kn = 1.0e4;
+  law.damping = DampingModel::Restitution;
+  law.restitution = 0.5;
+  law.tangential = TangentialModel::LinearHistory;
+  law.kt = 0.5e4;
+  law.mu = 0.5;
+  Settings set;
+  set.thickness = 1e-3;
+  set.dt = 1.0e-7; // s, the same for both (below both critical steps)
+  set.threads = 1;
+  set.overlap_tolerance = 0.02;
+  const Domain dom{0.0, nx * dxl, 0.0, ny * dyl, true, true};
+  System s(std::move(p), {}, dom, law, set);
+  s.setup();
+  const auto t0 = std::chrono::steady_clock::now();
+  s.run(steps);
+  const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  Figure out;
+  out.particle_steps_per_s = static_cast<double>(nx) * ny * steps / sec;
+  out.force_seconds = s.seconds_forces;
+  out.contacts = static_cast<double>(s.contacts().size());
+  return out;
+}
+
+} // namespace
+
+int main(int argc, char** argv) {
+  const int nx = argc > 1 ? std::atoi(argv[1]) : 100;
+  const int ny = argc > 2 ? std::atoi(argv[2]) : 100;
+  const int steps = argc > 3 ? std::atoi(argv[3]) : 200;
+  if (nx < 4 || nx % 2 || ny < 4 || steps < 1) {
+    std::fprintf(stderr, "usage: bench_dem_polygons [nx (even, >= 4)] [ny >= 4] [steps >= 1]\n");
+    return 2;
+  }
+  const Figure disc = run(false, nx, ny, steps);
+  const Figure poly = run(true, nx, ny, steps);
+  const double n = static_cast<double>(nx) * ny;
+  // Every grain has six neighbours in the lattice: 3 n pairs, all touching.
+  const double pairs = 3.0 * n;
+  std::printf("grains %d, steps %d, pairs in contact %.0f (lattice: %.0f)\n", nx * ny, steps,
+              poly.contacts, pairs);
+  std::printf("discs    particle-steps/s: %.4g  (force time per contact %.3g ns)\n",
+              disc.particle_steps_per_s, 1e9 * disc.force_seconds / (pairs * steps));
+  std::printf("polygons particle-steps/s: %.4g  (force time per polygon-polygon contact %.3g ns)\n",
+              poly.particle_steps_per_s, 1e9 * poly.force_seconds / (pairs * steps));
+  std::printf("ratio polygons/discs particle-steps/s: %.4g\n",
+              poly.particle_steps_per_s / disc.particle_steps_per_s);
+  (void)n;
+  return 0;
+}

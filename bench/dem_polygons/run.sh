@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# Polygon contacts beside discs (README.md): the dense periodic hexagon lattice, one thread,
+# `repeats` runs, each printing both figures; the best run is the one to quote (a shared
+# machine only ever slows a run down).
+# Usage: run.sh [nx] [ny] [steps] [repeats]     defaults 100 100 200 3 (10,000 grains)
+# bench_dem_polygons is taken from $BUILD_DIR/bin (default: build/ at the top of the repository).
+set -euo pipefail
+here=$(cd "$(dirname "$0")" && pwd)
+root=$(cd "$here/../.." && pwd)
+build=${BUILD_DIR:-$root/build}
+exe="$build/bin/bench_dem_polygons"
+[ -x "$exe" ] || { echo "no $exe: build the project first (make build)"; exit 1; }
+nx=${1:-100} ny=${2:-100} steps=${3:-200} repeats=${4:-3}
+for k in $(seq "$repeats"); do
+  echo "== run $k"
+  "$exe" "$nx" "$ny" "$steps"
+done
