@@ -295,9 +295,11 @@ int run_cosim(const Options& o) {
     map_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     coupler::PorosityData pd;
     pd.porosity = map.porosity;
-    // The exact particle area inside the mesh, whatever the map: cosim compares it with
-    // sum_e (1 - phi_e) A_e, so a cheap map's error and clamped solid show up, not hide.
-    pd.ledger["solid_area"] = map.particle_area_in_mesh;
+    // The exact particle area inside the mesh whatever the map, less the clamped solid
+    // (counted apart): cosim compares it with sum_e (1 - phi_e) A_e, so a cheap map's error
+    // shows instead of hiding.
+    pd.ledger["solid_area"] = map.ledger_solid_area();
+    pd.ledger["particle_area_in_mesh"] = map.particle_area_in_mesh;
     pd.ledger["mapped_area"] = map.mapped_area;
     pd.ledger["clamped_area"] = map.clamped_area;
     pd.ledger["n_clamped"] = static_cast<double>(map.n_clamped);

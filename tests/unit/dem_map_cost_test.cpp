@@ -21,7 +21,8 @@ TEST(DemMapCost, TenThousandParticlesOnTenThousandTriangles) {
   const int n = 71; // 2 * 71^2 = 10082 triangles over [0, 1]^2
   coupler::CouplingMesh mesh;
   std::mt19937 rng(4);
-  std::uniform_real_distribution<double> jit(-0.3, 0.3);
+  std::uniform_real_distribution<double> jit(-0.2, 0.2);
+  // At most 0.2 h per coordinate per node: no triangle can invert (its heights are >= h/sqrt 2).
   for (int j = 0; j <= n; ++j)
     for (int i = 0; i <= n; ++i) {
       const bool inner = i > 0 && i < n && j > 0 && j < n;
@@ -79,7 +80,7 @@ TEST(DemMapCost, TenThousandParticlesOnTenThousandTriangles) {
                   s == &discs ? "discs" : "hexagons", to_string(method), 1e3 * secs_map / reps,
                   1e3 * secs_force / reps,
                   static_cast<double>(m.part_tri.size()) / static_cast<double>(s->size()),
-                  std::abs(m.mapped_area - m.particle_area_in_mesh) / m.particle_area_in_mesh);
+                  std::abs(m.mapped_area - m.ledger_solid_area()) / m.ledger_solid_area());
       // A generous bound (the measured cost is a few ms in Release): only a lost locator or
       // an O(N n_t) search gets near it, even in a Debug build on a busy machine.
       EXPECT_LT(per, 0.5) << to_string(method);

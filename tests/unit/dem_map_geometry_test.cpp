@@ -24,7 +24,8 @@ constexpr double pi = std::numbers::pi;
 // A jittered n x n grid of [0, w]^2, each cell split into two counter-clockwise triangles.
 coupler::CouplingMesh jittered_mesh(int n, double w, unsigned seed) {
   std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> jit(-0.3, 0.3);
+  std::uniform_real_distribution<double> jit(-0.2, 0.2);
+  // At most 0.2 h per coordinate per node: no triangle can invert (its heights are >= h/sqrt 2).
   coupler::CouplingMesh m;
   const double h = w / n;
   for (int j = 0; j <= n; ++j)

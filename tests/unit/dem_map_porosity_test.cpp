@@ -18,7 +18,8 @@ constexpr double pi = std::numbers::pi;
 
 coupler::CouplingMesh grid_mesh(int n, double w, unsigned seed) {
   std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> jit(-0.3, 0.3);
+  std::uniform_real_distribution<double> jit(-0.2, 0.2);
+  // At most 0.2 h per coordinate per node: no triangle can invert (its heights are >= h/sqrt 2).
   coupler::CouplingMesh m;
   const double h = w / n;
   for (int j = 0; j <= n; ++j)
@@ -130,7 +131,7 @@ TEST(DemMapPorosity, CheaperMapsReportTheirError) {
     EXPECT_NEAR(m.particle_area_in_mesh, exact.particle_area_in_mesh,
                 1e-13 * exact.particle_area_in_mesh);
     const double rel =
-        std::abs(sent_solid(m, areas) - m.particle_area_in_mesh) / m.particle_area_in_mesh;
+        std::abs(sent_solid(m, areas) - m.ledger_solid_area()) / m.particle_area_in_mesh;
     // Centroid: particles straddling the mesh edge count whole or not at all; bounding circle:
     // the hexagons' circles are ~2.6x their area. Both errors are far above round-off.
     EXPECT_GT(rel, 1e-4) << to_string(method);
@@ -154,6 +155,25 @@ TEST(DemMapPorosity, OverfilledTrianglesAreClampedAndCounted) {
   EXPECT_DOUBLE_EQ(m.porosity[e], 0.2);
   EXPECT_NEAR(m.mapped_area + m.clamped_area, pi * 0.01, 1e-15);
   EXPECT_NEAR(m.mapped_area, 0.8 * areas[e], 1e-15);
+  // The ledger's reference is the exact solid clamped per triangle (a disc over ~200 triangles
+  // keeps about 0.8 of its area): the centroid map's overfilling shows as a large error.
+  EXPECT_GT(m.ledger_solid_area() - sent_solid(m, areas), 0.5 * pi * 0.01);
+}
+
+TEST(DemMapPorosity, OverlappingDiscsClampButTheLedgerCloses) {
+  const auto mesh = grid_mesh(40, 1.0, 6);
+  const auto areas = mesh.triangle_areas();
+  const MeshLocator loc(mesh);
+  Shapes s; // two discs overlapping by half a radius: triangles in the lens are covered twice
+  s.x = {0.5, 0.58};
+  s.y = {0.5, 0.5};
+  s.radius = {0.05, 0.05};
+  const PorosityMap m = map_porosity(s, loc, areas, CouplingSettings{});
+  EXPECT_GT(m.n_clamped, 0);
+  EXPECT_GT(m.clamped_area, 0.0);
+  EXPECT_NEAR(m.particle_area_in_mesh, 2 * pi * 0.0025, 1e-15); // both wholly inside
+  // Round-off of ~100 pieces.
+  EXPECT_NEAR(sent_solid(m, areas), m.ledger_solid_area(), 1e-13 * m.particle_area_in_mesh);
 }
 
 TEST(DemMapForce, OverlapForceMatchesTheCosimReference) {

@@ -152,7 +152,21 @@ PorosityMap map_porosity(const Shapes& s, const MeshLocator& loc, const std::vec
   m.centre_tri.assign(np, -1);
   m.part_tri.reserve(4 * np);
   m.part_area.reserve(4 * np);
-  std::vector<std::int32_t> cand;
+  std::vector<std::int32_t> cand, et;
+  std::vector<double> ea;
+  // The exact solid per triangle, whatever the method: the ledger's truth.
+  std::vector<double> exact_solid(nt, 0.0);
+  auto add_exact = [&](std::size_t i) {
+    if (bounding_disc_inside(s, i, loc, m.centre_tri[i])) { // cheap: no clipping needed
+      exact_solid[static_cast<std::size_t>(m.centre_tri[i])] += s.area(i);
+      m.particle_area_in_mesh += s.area(i);
+      return;
+    }
+    et.clear(), ea.clear();
+    m.particle_area_in_mesh += exact_pieces(s, i, loc, cand, &et, &ea);
+    for (std::size_t k = 0; k < et.size(); ++k)
+      exact_solid[static_cast<std::size_t>(et[k])] += ea[k];
+  };
   for (std::size_t i = 0; i < np; ++i) {
     m.centre_tri[i] = loc.locate(s.x[i], s.y[i]);
     const std::size_t first = m.part_tri.size();
@@ -162,45 +176,43 @@ PorosityMap map_porosity(const Shapes& s, const MeshLocator& loc, const std::vec
         m.part_tri.push_back(m.centre_tri[i]);
         m.part_area.push_back(s.area(i));
       }
-      // The map is not the truth here: the ledger gets the exact area inside the mesh (cheap
-      // for the many particles wholly inside the triangle holding their centre).
-      m.particle_area_in_mesh += bounding_disc_inside(s, i, loc, m.centre_tri[i])
-                                     ? s.area(i)
-                                     : exact_area_in_mesh(s, i, loc, cand);
+      add_exact(i);
       break;
-    case PorosityMethod::BoundingCircle: {
+    case PorosityMethod::BoundingCircle:
       // The bounding circle as if it were a disc particle; exact for discs.
       loc.triangles_overlapping_disc(s.x[i], s.y[i], s.radius[i], cand);
-      double sum = 0.0;
       for (const std::int32_t t : cand) {
         const double a = disc_triangle_area(s.x[i], s.y[i], s.radius[i], triangle(loc, t));
         if (a > 0.0)
-          m.part_tri.push_back(t), m.part_area.push_back(a), sum += a;
+          m.part_tri.push_back(t), m.part_area.push_back(a);
       }
-      // For a disc the bounding circle is the disc: its pieces are the exact ones.
-      if (!s.is_polygon(i))
-        m.particle_area_in_mesh += sum;
-      else if (bounding_disc_inside(s, i, loc, m.centre_tri[i]))
-        m.particle_area_in_mesh += s.area(i);
-      else
-        m.particle_area_in_mesh += exact_area_in_mesh(s, i, loc, cand);
+      if (s.is_polygon(i))
+        add_exact(i);
       break;
-    }
     case PorosityMethod::Exact:
-      m.particle_area_in_mesh += exact_pieces(s, i, loc, cand, &m.part_tri, &m.part_area);
+      exact_pieces(s, i, loc, cand, &m.part_tri, &m.part_area);
       break;
     }
     if (m.part_tri.size() == first)
       ++m.n_outside;
-    for (std::size_t k = first; k < m.part_tri.size(); ++k)
-      m.solid[static_cast<std::size_t>(m.part_tri[k])] += m.part_area[k];
+    for (std::size_t k = first; k < m.part_tri.size(); ++k) {
+      const auto t = static_cast<std::size_t>(m.part_tri[k]);
+      m.solid[t] += m.part_area[k];
+      // A disc's own pieces are exact under both exact and bounding_circle.
+      if (cfg.porosity_map == PorosityMethod::Exact ||
+          (cfg.porosity_map == PorosityMethod::BoundingCircle && !s.is_polygon(i))) {
+        exact_solid[t] += m.part_area[k];
+        m.particle_area_in_mesh += m.part_area[k];
+      }
+    }
     m.part_start[i + 1] = static_cast<std::uint32_t>(m.part_tri.size());
   }
   std::vector<double> solid = m.solid;
   if (cfg.test_drop_solid && nt > 0)
     *std::max_element(solid.begin(), solid.end()) = 0.0;
   // Overfilled triangles (particle overlaps, or grains large against the mesh) keep
-  // (1 - floor) A_e; what is lost is counted, and the ledger shows it as solid_volume error.
+  // (1 - floor) A_e; what is lost is counted. The ledger's reference clamps the exact solid
+  // the same way, so contact overlaps pass and a cheap map's overfilling shows.
   m.porosity.resize(nt);
   m.share.assign(nt, 1.0);
   const double floor = std::clamp(cfg.porosity_floor, 0.0, 1.0);
@@ -216,6 +228,7 @@ PorosityMap map_porosity(const Shapes& s, const MeshLocator& loc, const std::vec
       m.share[t] = kept / m.solid[t];
     m.clamped_area += std::max(0.0, solid[t] - kept);
     m.mapped_area += kept;
+    m.exact_kept_area += std::min(exact_solid[t], (1.0 - floor) * areas[t]);
   }
   return m;
 }

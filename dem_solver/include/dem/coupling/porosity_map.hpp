@@ -79,6 +79,12 @@ struct PorosityMap {
   double clamped_area = 0.0;            ///< m^2, solid lost to the floor in overfilled triangles
   std::int64_t n_clamped = 0;           ///< triangles clamped
   std::int64_t n_outside = 0;           ///< particles with no solid mapped onto the mesh
+  /// m^2, sum_e min(S_e exact, (1 - floor) A_e): what an exact map would send.
+  double exact_kept_area = 0.0;
+  /// m^2, what cosim's solid_volume check compares with sum_e (1 - phi_e) A_e: the exact
+  /// particle area in the mesh, clamped per triangle as the porosity is (contact overlaps
+  /// pass), so only a map's own error (and the test hook) shows.
+  double ledger_solid_area() const { return exact_kept_area; }
 };
 
 /// The exact area of particle i inside the mesh (discs: disc-triangle; polygons: clipping), m^2.
