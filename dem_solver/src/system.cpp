@@ -161,6 +161,12 @@ void System::setup() {
              : p_.size() < 4096    ? 1
                                    : omp_get_max_threads();
   validate_input();
+  if (sink_.enabled) { // the perforation is cut out of the initial state, unlogged
+    std::vector<char> gone;
+    std::vector<Removal> cut;
+    if (mark_removals(p_, sink_, DomainLimit{}, 0.0, gone, cut) > 0)
+      p_.remove(gone);
+  }
   double r_min = std::numeric_limits<double>::infinity();
   for (double r : p_.radius)
     r_min = std::min(r_min, r);
@@ -212,11 +218,16 @@ void System::setup() {
       throw InputError("particle id " + std::to_string(p_.id[i]) + " overlaps wall " +
                        std::to_string(nl_.wall_index[k]) + " by " + num(overlap) + " m");
   }
+  std::unordered_set<std::int64_t> grouped;
   for (BoundaryGroup& g : groups_) {
     if (g.by_region && g.ids.empty())
       g.select(p_, g.region);
     if (g.ids.empty())
       throw InputError("boundary group '" + g.name + "': no particles selected");
+    for (std::int64_t id : g.ids)
+      if (!grouped.insert(id).second)
+        throw InputError("boundary group '" + g.name + "': particle id " + std::to_string(id) +
+                         " is already in another group (a particle moves with one body)");
     if (g.radial_force != 0.0) {
       const double mid = 0.5 * (g.region.angle_min + g.region.angle_max);
       g.dir_x = -std::cos(mid);

@@ -60,6 +60,8 @@ TEST(DemSink, RemovalKeepsBondGraphConsistentAndMassExact) {
   const std::vector<Bond> initial_bonds = s.bonds().bonds;
   ASSERT_GT(initial_bonds.size(), 400u);
   const std::size_t n0 = s.n_initial();
+  // The perforation is cut out at setup: the disc under the sink and its six neighbours.
+  EXPECT_EQ(n0, static_cast<std::size_t>(nx * ny - 7));
   std::vector<std::pair<std::int64_t, double>> all;
   for (std::size_t k = 0; k < s.particles().size(); ++k)
     all.emplace_back(s.particles().id[k], s.particles().mass[k]);
