@@ -30,6 +30,9 @@ TEST(DemSink, RemovalKeepsBondGraphConsistentAndMassExact) {
       }
     }
   const double cx = 2.0 * kR * (nx / 2), cy = h * (ny / 2);
+  std::size_t n_cut = 0;
+  for (std::size_t k = 0; k < p.size(); ++k)
+    n_cut += std::hypot(p.x[k] - cx, p.y[k] - cy) < 1.5 * kR + p.radius[k];
   ContactLaw law;
   law.kn = 1.0e6;
   Settings st;
@@ -60,8 +63,9 @@ TEST(DemSink, RemovalKeepsBondGraphConsistentAndMassExact) {
   const std::vector<Bond> initial_bonds = s.bonds().bonds;
   ASSERT_GT(initial_bonds.size(), 400u);
   const std::size_t n0 = s.n_initial();
-  // The perforation is cut out at setup: the disc under the sink and its six neighbours.
-  EXPECT_EQ(n0, static_cast<std::size_t>(nx * ny - 7));
+  // The perforation is cut out at setup: the discs touching the sink at the start.
+  EXPECT_EQ(n0, static_cast<std::size_t>(nx * ny) - n_cut);
+  EXPECT_GT(n_cut, 0u);
   std::vector<std::pair<std::int64_t, double>> all;
   for (std::size_t k = 0; k < s.particles().size(); ++k)
     all.emplace_back(s.particles().id[k], s.particles().mass[k]);
@@ -75,7 +79,7 @@ TEST(DemSink, RemovalKeepsBondGraphConsistentAndMassExact) {
     EXPECT_EQ(present.count(r.id), 0u) << "removed id " << r.id << " still present";
     (r.reason == RemovalReason::Sink ? n_sink : n_left)++;
   }
-  EXPECT_GE(n_sink, 7u); // the disc under the sink and its six neighbours at least
+  EXPECT_GE(n_sink, 3u); // the rim above the hole falls in once its weak bonds break
   EXPECT_GE(n_left, static_cast<std::size_t>(nx)); // the bottom row, and what falls out
   EXPECT_EQ(n0, q.size() + n_sink + n_left);
 
