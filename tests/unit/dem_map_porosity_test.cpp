@@ -4,6 +4,8 @@
 #include "coupler/coupling_mesh.hpp"
 #include "dem/coupling/overlap_area.hpp"
 #include "dem/coupling/porosity_map.hpp"
+#include "dem/particles.hpp"
+#include "dem/polygon.hpp"
 
 #include <gtest/gtest.h>
 
@@ -244,6 +246,35 @@ TEST(DemMapForce, ModelsOnAUniformGradient) {
     want -= t * m.part_area[k] * g[m.part_tri[k]][1] / (1.0 - m.porosity[m.part_tri[k]]);
   EXPECT_NEAR(fy[0], want, 1e-12 * std::abs(want));
   EXPECT_GT(std::abs(fy[0]), std::abs(t * a0 * gy)); // dividing by 1 - phi < 1 enlarges it
+}
+
+TEST(DemMapPorosity, PolygonGrainsOfTheDemMapByTheirShape) {
+  dem::Particles p;
+  // A 4 x 1 mm rectangle rotated 30 degrees, and a disc.
+  p.polygons.push_back(
+      dem::Polygon::from_vertices({-2e-3, 2e-3, 2e-3, -2e-3}, {-0.5e-3, -0.5e-3, 0.5e-3, 0.5e-3}));
+  p.add_polygon(0, 0, 0.5, 0.5, pi / 6, 2650.0, 1.0);
+  p.add_disc(1, 0.3, 0.3, 1e-3, 2650.0, 1.0);
+  const Shapes s = shapes_of(p);
+  ASSERT_TRUE(s.is_polygon(0));
+  EXPECT_FALSE(s.is_polygon(1));
+  // The world vertices carry the rounding of x ~ 0.5 m (1e-16 m), 1e-13 of a 1 mm grain.
+  EXPECT_NEAR(s.area(0), 4e-6, 1e-13 * 4e-6);
+  // The first vertex, rotated by 30 degrees about the centre.
+  EXPECT_NEAR(s.vertex[0][0], 0.5 + std::cos(pi / 6) * -2e-3 - std::sin(pi / 6) * -0.5e-3, 1e-15);
+  // Exact vs bounding circle on a mesh with triangles about the grain size: the circle (radius
+  // ~2.06 mm, 3.3x the rectangle's area) overstates the solid, the exact map does not.
+  const auto mesh = grid_mesh(300, 1.0, 1);
+  const auto areas = mesh.triangle_areas();
+  const MeshLocator loc(mesh);
+  CouplingSettings cfg;
+  const PorosityMap exact = map_porosity(s, loc, areas, cfg);
+  // Round-off of ~20 pieces, each clipped in the grain's own frame (1e-12 relative).
+  EXPECT_NEAR(sent_solid(exact, areas), 4e-6 + pi * 1e-6, 1e-12 * 7.14e-6);
+  cfg.porosity_map = PorosityMethod::BoundingCircle;
+  const PorosityMap bc = map_porosity(s, loc, areas, cfg);
+  const double r = s.radius[0];
+  EXPECT_NEAR(sent_solid(bc, areas) - sent_solid(exact, areas), pi * r * r - 4e-6, 1e-16);
 }
 
 TEST(DemMapSettings, ParseNamesTheValue) {

@@ -59,11 +59,13 @@ double disc_triangle_area(double cx, double cy, double r, const std::array<doubl
 
 double polygon_area(const std::vector<double>& p) {
   const std::size_t n = p.size() / 2;
+  if (n < 3)
+    return 0.0;
+  // Relative to the first vertex: a small grain far from the origin keeps its digits.
+  const double x0 = p[0], y0 = p[1];
   double s = 0.0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::size_t j = (i + 1) % n;
-    s += p[2 * i] * p[2 * j + 1] - p[2 * j] * p[2 * i + 1];
-  }
+  for (std::size_t i = 1; i + 1 < n; ++i)
+    s += (p[2 * i] - x0) * (p[2 * i + 3] - y0) - (p[2 * i + 2] - x0) * (p[2 * i + 1] - y0);
   return 0.5 * std::abs(s);
 }
 
@@ -94,12 +96,19 @@ void clip_left_of(const std::vector<double>& poly, double ax, double ay, double 
 
 double polygon_triangle_area(const std::vector<double>& polygon, const std::array<double, 6>& t) {
   // Clip against a counter-clockwise triangle so "left of each edge" is the inside.
-  std::array<double, 6> c = t;
+  // Clip in a frame at the polygon's first vertex, so the intersection points of a small grain
+  // far from the origin keep their digits.
+  if (polygon.size() < 6)
+    return 0.0;
+  const double x0 = polygon[0], y0 = polygon[1];
+  std::array<double, 6> c{t[0] - x0, t[1] - y0, t[2] - x0, t[3] - y0, t[4] - x0, t[5] - y0};
   if ((c[2] - c[0]) * (c[5] - c[1]) - (c[3] - c[1]) * (c[4] - c[0]) < 0.0) {
     std::swap(c[2], c[4]);
     std::swap(c[3], c[5]);
   }
-  std::vector<double> a = polygon, b;
+  std::vector<double> a(polygon.size()), b;
+  for (std::size_t k = 0; k < polygon.size(); k += 2)
+    a[k] = polygon[k] - x0, a[k + 1] = polygon[k + 1] - y0;
   for (int k = 0; k < 3 && !a.empty(); ++k) {
     const int j = (k + 1) % 3;
     clip_left_of(a, c[2 * k], c[2 * k + 1], c[2 * j], c[2 * j + 1], b);

@@ -3,6 +3,7 @@
 #include "coupler/case_file.hpp"
 #include "dem/coupling/overlap_area.hpp"
 #include "dem/particles.hpp"
+#include "dem/polygon.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -77,6 +78,22 @@ Shapes shapes_of(const Particles& p) {
   s.x = p.x;
   s.y = p.y;
   s.radius = p.radius;
+  if (!p.has_polygons())
+    return s;
+  s.vertex.resize(p.size());
+  for (std::size_t k = 0; k < p.size(); ++k) {
+    const Polygon* poly = p.polygon_at(k);
+    if (!poly)
+      continue;
+    // Body frame (centroid at the origin) to world: rotate by theta, shift to the centre.
+    const double c = std::cos(p.theta[k]), sn = std::sin(p.theta[k]);
+    auto& v = s.vertex[k];
+    v.resize(2 * poly->n_vertices());
+    for (std::size_t j = 0; j < poly->n_vertices(); ++j) {
+      v[2 * j] = p.x[k] + c * poly->vx[j] - sn * poly->vy[j];
+      v[2 * j + 1] = p.y[k] + sn * poly->vx[j] + c * poly->vy[j];
+    }
+  }
   return s;
 }
 

@@ -60,7 +60,7 @@ struct Shapes {
   bool is_polygon(std::size_t i) const { return i < vertex.size() && vertex[i].size() >= 6; }
   double area(std::size_t i) const; ///< m^2, the true particle area
 };
-/// The discs (and, once particles carry them, the polygons) of the DEM.
+/// The discs and polygons of the DEM, polygons with their world vertices at the current pose.
 Shapes shapes_of(const Particles& p);
 
 /// One exchange's map.
