@@ -89,6 +89,40 @@ class BondedPerforation(unittest.TestCase):
                 self.assertTrue(np.all(force > s), (s, force.min() if len(force) else None))
 
 
+
+class BadInput(unittest.TestCase):
+    """Bad [dem.bonds] / [[dem.groups]] / [dem.limit] input: exit 2, naming file, key, value."""
+
+    def run_case(self, text):
+        with tempfile.TemporaryDirectory() as tmp:
+            case = Path(tmp) / "case.toml"
+            case.write_text(text)
+            return subprocess.run([str(DEM), "--standalone", str(case), "--out", str(Path(tmp) / "o")],
+                                  capture_output=True, text=True, timeout=60), str(case)
+
+    def test_group_without_members(self):
+        text = CASE.read_text().replace('region = "box"\nbox = [-0.011, -0.0088, -0.0075, 0.0075]\n', "", 1)
+        self.assertNotEqual(text, CASE.read_text())
+        r, path = self.run_case(text)
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertIn(path, r.stderr)
+        self.assertIn("dem.groups[0]", r.stderr)
+        self.assertIn("ids or a region", r.stderr)
+
+    def test_negative_strength(self):
+        r, path = self.run_case(with_strength(CASE.read_text(), -5.0))
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertIn("tensile_strength", r.stderr)
+        self.assertIn("-5", r.stderr)
+
+    def test_overlapping_groups(self):
+        text = CASE.read_text().replace("box = [0.0088, 0.011, -0.0075, 0.0075]",
+                                        "box = [-0.011, 0.011, -0.0075, 0.0075]")
+        r, _ = self.run_case(text)
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertIn("already in another group", r.stderr)
+
+
 if __name__ == "__main__":
     if not DEM.exists():
         print(f"skipped: {DEM} not built")
