@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   std::string run_case_file, out_dir;
   std::int64_t windows = 0;
   bool no_progress = false;
+  std::string fluid_model, shadow_model;
   auto* run = app.add_subcommand("run", "Run a case: start the participants, couple, record");
   run->add_option("case", run_case_file, "Case file (TOML)")->required();
   run->add_option("--out", out_dir, "Output folder (overrides output.dir)");
@@ -31,6 +32,13 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   run->add_flag("--quiet", options.quiet, "No per-window ledger lines (WARN/FAIL still shown)");
   run->add_flag("--no-progress", no_progress, "No progress line, even on a terminal");
+  const std::vector<std::string> models = {"cpp", "fenicsx", "darcy_transient"};
+  run->add_option("--fluid", fluid_model,
+                  "Primary fluid model (overrides flow.model and participants.fluid)")
+      ->check(CLI::IsMember(models));
+  run->add_option("--shadow", shadow_model,
+                  "Add a shadow fluid model that receives every POROSITY (no case edit)")
+      ->check(CLI::IsMember(models));
 
   std::string check_case_file;
   auto* check = app.add_subcommand("check", "Validate a case file and find its programs");
@@ -51,5 +59,9 @@ int main(int argc, char** argv) {
     options.windows = windows;
   if (no_progress)
     options.progress = false;
+  if (!fluid_model.empty())
+    options.fluid_model = fluid_model;
+  if (!shadow_model.empty())
+    options.shadow_model = shadow_model;
   return run_case(options);
 }

@@ -1,4 +1,5 @@
-// flow_solver: steady Darcy flow on linear triangles, the default fluid participant of cosim.
+// flow_solver: steady Darcy flow on linear triangles, the default fluid participant of cosim;
+// with flow.model = "darcy_transient" the transient model (flow/darcy_transient.hpp).
 //
 // Sample runs (tests/verification/flow_program.cmake runs them):
 //   flow_solver --standalone cases/radial_well/case.toml --out out/radial_well_flow
@@ -10,6 +11,7 @@
 
 #include "coupler/participant.hpp"
 #include "flow/darcy_model.hpp"
+#include "flow/darcy_transient.hpp"
 #include "flow/flow_config.hpp"
 #include "flow/flow_output.hpp"
 #include "flow/flow_participant.hpp"
@@ -65,17 +67,22 @@ int run_standalone(const std::filesystem::path& case_file, const std::filesystem
 
 int main(int argc, char** argv) {
   CLI::App app{"flow_solver: steady Darcy flow (P1 FEM) for sandcosim"};
-  std::string standalone, endpoint, name = "fluid", case_file, out = "out/flow";
+  std::string standalone, endpoint, name = "fluid", case_file, out = "out/flow", model;
   app.add_option("--standalone", standalone, "Solve the case's [flow] alone (CASE.toml)");
   app.add_option("--cosim", endpoint, "Join a cosim run at this endpoint");
   app.add_option("--name", name, "Participant name (cosim mode)");
   app.add_option("--case", case_file, "Case file (cosim mode)");
   app.add_option("--out", out, "Output folder");
+  app.add_option("--model", model, "cpp | darcy_transient (overrides flow.model; cosim --fluid)")
+      ->check(CLI::IsMember({"cpp", "darcy_transient"}));
   app.allow_extras();
   CLI11_PARSE(app, argc, argv);
 
   try {
     if (!standalone.empty()) {
+      if ((model.empty() ? flow::read_flow_model(standalone) : model) == "darcy_transient") {
+        return flow::run_transient_standalone(standalone, out);
+      }
       return run_standalone(standalone, out);
     }
     if (!endpoint.empty()) {
@@ -84,6 +91,10 @@ int main(int argc, char** argv) {
         return 2;
       }
       coupler::ParticipantArgs args{endpoint, name, case_file, out};
+      if ((model.empty() ? flow::read_flow_model(case_file) : model) == "darcy_transient") {
+        return flow::run_transient_participant(args, flow::read_flow_config(case_file),
+                                               flow::read_transient_config(case_file));
+      }
       return flow::run_participant(args, flow::read_flow_config(case_file));
     }
     std::cerr << "flow_solver: give --standalone CASE.toml or --cosim ENDPOINT (see --help)\n";

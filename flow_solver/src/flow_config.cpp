@@ -164,7 +164,7 @@ FlowConfig read(const toml::table& root, const std::string& file,
     throw ConfigError(file + ": the case has no [flow] section");
   }
   r.only("", {"model", "thickness", "viscosity", "max_nodes", "update", "update_tolerance", "mesh",
-              "boundary", "permeability", "porosity", "solver"});
+              "boundary", "permeability", "porosity", "solver", "transient"});
   c.thickness = r.f64("thickness", 1.0, 0.0, true);
   c.viscosity = r.f64("viscosity", 1e-3, 0.0, true);
   c.max_nodes = static_cast<std::size_t>(r.i64("max_nodes", 2000000, 3));

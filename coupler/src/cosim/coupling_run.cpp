@@ -28,11 +28,24 @@ std::string opt_string(const Case& c, const std::string& key, const std::string&
   return c.has(key) ? c.get_string(key) : fallback;
 }
 
-std::string default_fluid_program(const Case& c) {
-  const std::string model = opt_string(c, "flow.model", "cpp");
+std::string fluid_program_for(const std::string& model) {
   if (model == "fenicsx")
     return "flow_fenicsx";
-  return "flow_solver"; // "cpp" and "darcy_transient" are both flow_solver models
+  if (model == "cpp" || model == "darcy_transient")
+    return "flow_solver"; // both are flow_solver models
+  throw std::runtime_error("fluid model '" + model +
+                           "': expected one of cpp, fenicsx, darcy_transient");
+}
+
+std::string default_fluid_program(const Case& c) {
+  return fluid_program_for(opt_string(c, "flow.model", "cpp"));
+}
+
+/// The arguments that make a fluid program run `model` whatever flow.model says.
+std::vector<std::string> fluid_model_args(const std::string& model) {
+  if (model == "fenicsx")
+    return {};
+  return {"--model", model};
 }
 
 std::string make_run_id() {
@@ -138,8 +151,9 @@ RunPlan make_plan(const Case& c, const RunOptions& o) {
   };
   std::vector<Role> roles = {{"dem", "dem", "dem_solver"},
                              {"fluid", "fluid", default_fluid_program(c)}};
-  const bool shadow = c.has("participants.shadow") || c.has("participants.shadow.program") ||
-                      c.has("participants.shadow.args") || c.has("participants.shadow.attach");
+  const bool shadow = o.shadow_model || c.has("participants.shadow") ||
+                      c.has("participants.shadow.program") || c.has("participants.shadow.args") ||
+                      c.has("participants.shadow.attach");
   if (shadow)
     roles.push_back({"shadow", "fluid", ""});
   for (const auto& r : roles) {
@@ -147,12 +161,27 @@ RunPlan make_plan(const Case& c, const RunOptions& o) {
     pp.name = r.name;
     pp.role = r.role;
     const std::string base = "participants." + r.name + ".";
-    pp.program_text = opt_string(c, base + "program", r.fallback);
-    if (pp.program_text.empty())
-      throw std::runtime_error(file + ": key '" + base + "program': a shadow fluid model must " +
-                               "name its program");
-    if (c.has(base + "args"))
-      pp.args = c.get_string_array(base + "args");
+    // --fluid / --shadow name a model: its program and the switch that selects it replace
+    // whatever the case gives that participant.
+    const std::optional<std::string>& model = r.name == "fluid"    ? o.fluid_model
+                                              : r.name == "shadow" ? o.shadow_model
+                                                                   : std::nullopt;
+    if (model) {
+      try {
+        pp.program_text = fluid_program_for(*model);
+      } catch (const std::exception& e) {
+        throw std::runtime_error(std::string(r.name == "fluid" ? "--fluid" : "--shadow") + ": " +
+                                 e.what());
+      }
+      pp.args = fluid_model_args(*model);
+    } else {
+      pp.program_text = opt_string(c, base + "program", r.fallback);
+      if (pp.program_text.empty())
+        throw std::runtime_error(file + ": key '" + base + "program': a shadow fluid model must " +
+                                 "name its program");
+      if (c.has(base + "args"))
+        pp.args = c.get_string_array(base + "args");
+    }
     pp.attach = o.attach_all || (c.has(base + "attach") && c.get_bool(base + "attach"));
     try {
       pp.program = resolve_program(pp.program_text, c.dir(), self_dir);

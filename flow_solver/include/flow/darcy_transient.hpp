@@ -93,3 +93,25 @@ private:
 };
 
 } // namespace flow
+
+namespace coupler {
+struct ParticipantArgs;
+}
+
+namespace flow {
+
+/// flow.model from the case ("cpp" when absent).
+std::string read_flow_model(const std::filesystem::path& case_file);
+
+/// The flow_solver participant loop for flow.model = "darcy_transient": one backward Euler step
+/// of length TransientConfig::window per POROSITY, whatever flow.update says (time moves on even
+/// when the porosity does not). PRESSURE's stats carry storage_change (m^3/s) for the ledger.
+int run_transient_participant(const coupler::ParticipantArgs& args, const FlowConfig& config,
+                              const TransientConfig& transient);
+
+/// Standalone: `steps` steps of length `window` from the case's initial pressure on the case's
+/// standalone porosity; writes out/flow.h5 and prints the last step's figures.
+int run_transient_standalone(const std::filesystem::path& case_file,
+                             const std::filesystem::path& out);
+
+} // namespace flow

@@ -41,9 +41,14 @@ struct RunOptions {
   std::optional<std::filesystem::path> out_dir; ///< overrides output.dir
   bool attach_all = false;                      ///< start nothing, wait for every participant
   std::optional<std::int64_t> windows;          ///< overrides coupling.windows
-  bool quiet = false;                           ///< no per-window lines (WARN/FAIL still shown)
-  std::optional<bool> progress;                 ///< default: stderr is a terminal
-  double grace = 2.0; ///< s a participant gets to exit after BYE, and again after SIGTERM
+  /// --fluid: the primary fluid model (cpp | fenicsx | darcy_transient), overriding flow.model
+  /// and participants.fluid.program/args.
+  std::optional<std::string> fluid_model;
+  /// --shadow: adds (or replaces) the shadow participant with this fluid model.
+  std::optional<std::string> shadow_model;
+  bool quiet = false;           ///< no per-window lines (WARN/FAIL still shown)
+  std::optional<bool> progress; ///< default: stderr is a terminal
+  double grace = 2.0;           ///< s a participant gets to exit after BYE, and again after SIGTERM
 };
 
 /// Who plays one role and how cosim starts it.

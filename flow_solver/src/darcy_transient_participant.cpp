@@ -1,0 +1,146 @@
+#include "coupler/coupling_mesh.hpp"
+#include "coupler/participant.hpp"
+#include "coupler/transport.hpp"
+#include "flow/darcy_transient.hpp"
+#include "flow/flow_output.hpp"
+
+#include <toml++/toml.h>
+
+#include <cstdio>
+#include <iostream>
+
+namespace flow {
+namespace {
+
+std::map<std::string, double> stats_fields(const TransientStats& st, double time) {
+  return {{"iterations", static_cast<double>(st.exchange.solve.iterations)},
+          {"residual", st.exchange.solve.residual},
+          {"solve_seconds", st.exchange.solve.setup_seconds + st.exchange.solve.solve_seconds},
+          {"refresh_seconds", st.exchange.refresh_seconds},
+          {"total_seconds", st.exchange.total_seconds},
+          {"mass_balance", st.balance},
+          {"storage_change", st.storage_change},
+          {"dt", st.dt},
+          {"fluid_time", time},
+          {"n_floored", static_cast<double>(st.exchange.permeability.n_floored)},
+          {"n_capped", static_cast<double>(st.exchange.permeability.n_capped)},
+          {"setup_reused", st.exchange.solve.setup_reused ? 1.0 : 0.0}};
+}
+
+coupler::Message error_message(const std::string& name, std::int64_t window,
+                               const std::string& code, const std::string& text) {
+  coupler::Message err(coupler::MessageType::Error, name);
+  err.window = window;
+  err.set("code", code);
+  err.set("text", text);
+  return err;
+}
+
+double checked_window(const TransientConfig& t, const std::filesystem::path& case_file) {
+  if (!(t.window > 0.0)) {
+    throw ConfigError(case_file.string() +
+                      ": flow.model = \"darcy_transient\" needs the window length: give "
+                      "flow.transient.window (s) or dem.time.dt (s) with coupling.exchange_every");
+  }
+  return t.window;
+}
+
+} // namespace
+
+std::string read_flow_model(const std::filesystem::path& case_file) {
+  try {
+    const toml::table root = toml::parse_file(case_file.string());
+    return root.at_path("flow.model").value_or(std::string("cpp"));
+  } catch (const toml::parse_error& e) {
+    throw ConfigError(case_file.string() + ": " + std::string(e.description()));
+  }
+}
+
+int run_transient_participant(const coupler::ParticipantArgs& args, const FlowConfig& config,
+                              const TransientConfig& transient) {
+  const double dt = checked_window(transient, args.case_file);
+  DarcyTransientModel model(build_mesh(config, args.out_dir), config, transient);
+  const std::size_t n_tri = model.mesh().n_triangles();
+
+  coupler::Link link(args.endpoint, args.name, "fluid");
+  link.handshake({{"steady", "0"}, {"flux", "1"}, {"storage", "1"}});
+  link.send(coupler::make_mesh_message(model.mesh(), args.name));
+
+  coupler::PressureData last;
+  bool solved = false;
+  while (true) {
+    coupler::Message m = link.receive();
+    if (m.type == coupler::MessageType::Bye) {
+      coupler::Message bye(coupler::MessageType::Bye, args.name);
+      bye.set("reason", std::string("done"));
+      link.send(bye);
+      break;
+    }
+    if (m.type != coupler::MessageType::Porosity) {
+      link.send_error("unexpected", std::string(coupler::to_string(m.type)) +
+                                        " where POROSITY or BYE was expected");
+      continue;
+    }
+    try {
+      const coupler::PorosityData in = coupler::read_porosity_message(m, n_tri);
+      model.set_porosity(in.porosity);
+      const TransientStats st = model.step(dt);
+      last.pressure = model.pressure();
+      last.flux = model.fluxes();
+      last.stats = stats_fields(st, model.time());
+      solved = true;
+    } catch (const coupler::ProtocolError& e) {
+      link.send(error_message(args.name, m.window, e.code(), e.what()));
+      continue;
+    } catch (const PorosityError& e) {
+      auto err = error_message(args.name, m.window, "out_of_range", e.what());
+      err.set("triangle", static_cast<std::int64_t>(e.triangle()));
+      link.send(err);
+      continue;
+    } catch (const SolverError& e) {
+      link.send(error_message(args.name, m.window, "solver_failed", e.what()));
+      continue;
+    }
+    link.send(coupler::make_pressure_message(last, m.window, m.time, args.name));
+  }
+  if (solved) {
+    FlowFields f{model.porosity(),       model.permeability(), model.pressure(),
+                 model.darcy_velocity(), model.fluxes(),       last.stats};
+    write_flow_output(args.out_dir, model.mesh(), f);
+  }
+  return 0;
+}
+
+int run_transient_standalone(const std::filesystem::path& case_file,
+                             const std::filesystem::path& out) {
+  const FlowConfig config = read_flow_config(case_file);
+  const TransientConfig transient = read_transient_config(case_file);
+  const double dt = checked_window(transient, case_file);
+  DarcyTransientModel model(build_mesh(config, out), config, transient);
+  model.set_porosity(initial_porosity(config, model.mesh()));
+  TransientStats st;
+  double worst = 0.0;
+  for (int s = 0; s < transient.steps; ++s) {
+    st = model.step(dt);
+    worst = std::max(worst, st.balance);
+  }
+  FlowFields f{model.porosity(),       model.permeability(), model.pressure(),
+               model.darcy_velocity(), model.fluxes(),       stats_fields(st, model.time())};
+  write_flow_output(out, model.mesh(), f);
+  const auto& mesh = model.mesh();
+  std::printf("flow_solver (darcy_transient): %s\n", case_file.string().c_str());
+  std::printf("  mesh        %zu nodes, %zu triangles, %zu unknowns\n", mesh.n_nodes(),
+              mesh.n_triangles(), model.system().n_free());
+  std::printf("  time        %d backward Euler steps of %.4g s, t = %.4g s\n", transient.steps, dt,
+              model.time());
+  for (std::size_t t = 0; t < mesh.n_tags(); ++t) {
+    std::printf("  flux %-8s %+.10e m^3/s (positive out of the domain)\n",
+                mesh.tag_names[t].c_str(), model.fluxes()[t]);
+  }
+  std::printf("  storage     %+.10e m^3/s (d/dt of stored volume, last step)\n", st.storage_change);
+  std::printf("  balance     max |sum of fluxes + storage| / inflow = %.3g\n", worst);
+  std::printf("  wrote       %s\n", (out / "flow.h5").string().c_str());
+  return 0;
+}
+
+} // namespace flow
