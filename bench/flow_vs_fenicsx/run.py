@@ -1,0 +1,166 @@
+#!/usr/bin/python3
+"""Speed against error, C++ flow_solver vs FEniCSx, in one run on the same gmsh meshes.
+
+For each size (about N unknowns, gmsh perforation mesh of cases/radial_well: r_w = 0.01 m,
+r_e = 0.1 m, p_e = 1 MPa, p_w = 0) this times the per-exchange cost (value refresh + solve,
+mean over exchanges 1..E-1 after the warm-up exchange 0, the porosity changed by a small
+moving wave between exchanges) of
+  * the C++ flow_solver: bench/flow's flow_bench (cg_amg and direct), and
+  * FEniCSx (DOLFINx 0.5.2, flow_solver/fenicsx/darcy_problem.py in this process, 1 rank):
+    CG + hypre BoomerAMG, and the direct solver (MUMPS LU),
+with the relative L2 pressure error against Thiem's solution at exchange 0 (uniform porosity)
+beside each, computed with the same edge-midpoint rule as flow_bench. The meshes are the ones
+flow_bench writes (--mesh-cache), read by the FEniCSx side, so both solve on identical meshes.
+
+    bench/flow_vs_fenicsx/run.py                       # 1e3, 1e4, 1e5 (a few minutes)
+    bench/flow_vs_fenicsx/run.py --sizes 1e3,1e4,1e5,1e6
+Writes out/bench/flow_vs_fenicsx/{results.csv,speed_vs_error.png} and prints the table.
+"""
+
+import argparse
+import csv
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+SOURCE = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(SOURCE / "flow_solver" / "fenicsx"))
+sys.path.insert(0, str(SOURCE / "coupler" / "python"))
+
+RW, RE, PE, PW, MU = 0.01, 0.1, 1.0e6, 0.0, 1.0e-3  # as bench/flow/flow_bench.cpp
+
+
+def thiem(x, y):
+    r = np.hypot(x, y)
+    return PW + (PE - PW) * np.log(r / RW) / np.log(RE / RW)
+
+
+def l2_relative(xy, tri, p):
+    """||p_h - p|| / (dp sqrt|Omega|), edge-midpoint rule (flow_bench's)."""
+    a, b, c = xy[tri[:, 0]], xy[tri[:, 1]], xy[tri[:, 2]]
+    area = 0.5 * ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1]))
+    s = 0.0
+    for i, j in ((0, 1), (1, 2), (2, 0)):
+        mid = 0.5 * (xy[tri[:, i]] + xy[tri[:, j]])
+        d = 0.5 * (p[tri[:, i]] + p[tri[:, j]]) - thiem(mid[:, 0], mid[:, 1])
+        s += np.sum(area / 3.0 * d * d)
+    return np.sqrt(s / area.sum()) / (PE - PW)
+
+
+def wave(xy, tri, exchange):
+    """flow_bench's porosity: 0.3, then a small moving wave (|dphi| <= 0.003)."""
+    if exchange == 0:
+        return np.full(len(tri), 0.3)
+    c = xy[tri].mean(axis=1)
+    return 0.3 + 0.003 * np.sin(60.0 * c[:, 0] + 0.7 * exchange) * np.cos(45.0 * c[:, 1])
+
+
+def fenicsx_run(mesh, kind, exchanges, rtol):
+    from mpi4py import MPI
+    from darcy_problem import DarcyProblem, FlowSettings, SolverOptions
+    from permeability import PermeabilityLaw
+
+    settings = FlowSettings(viscosity=MU, thickness=1.0, dirichlet={"outer": PE, "well": PW},
+                            permeability=PermeabilityLaw(coefficient=1e-10),
+                            solver=SolverOptions(kind=kind, rtol=rtol, max_iterations=200000))
+    prob = DarcyProblem(MPI.COMM_WORLD, mesh, settings)
+    prob.make_grid()
+    xy = np.asarray(mesh.xy).reshape(-1, 2)
+    tri = np.asarray(mesh.triangles).reshape(-1, 3)
+    times, its, l2, first = [], [], None, None
+    for x in range(exchanges):
+        p, _ = prob.run(wave(xy, tri, x))
+        if x == 0:
+            l2 = l2_relative(xy, tri, np.asarray(p))
+            first = prob.stats["exchange_seconds"]
+        else:
+            times.append(prob.stats["exchange_seconds"])
+            its.append(prob.stats.get("iterations", 0.0))
+    return l2, first, float(np.mean(times)), float(np.mean(its))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", default="1e3,1e4,1e5", help="target unknowns, comma separated")
+    ap.add_argument("--exchanges", type=int, default=4, help="exchanges per solver (first = warm-up)")
+    ap.add_argument("--rtol", type=float, default=1e-8, help="CG relative tolerance, both codes")
+    ap.add_argument("--build", default=os.environ.get("BUILD", str(SOURCE / "build")))
+    ap.add_argument("--out", default=str(SOURCE / "out" / "bench" / "flow_vs_fenicsx"))
+    a = ap.parse_args()
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    bench = Path(a.build) / "bin" / "flow_bench"
+    if not bench.exists():
+        sys.exit(f"{bench} not built: cmake --build {a.build} --target flow_bench")
+    cache = out / "meshes"
+    cache.mkdir(exist_ok=True)
+    cpp_csv = out / "cpp.csv"
+    t0 = time.perf_counter()
+    subprocess.run([str(bench), "--sizes", a.sizes, "--solvers", "cg_amg,direct", "--exchanges",
+                    str(a.exchanges), "--rtol", str(a.rtol), "--csv", str(cpp_csv),
+                    "--mesh-cache", str(cache)], check=True, stdout=subprocess.DEVNULL)
+    print(f"C++ side done in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+
+    from coupling_mesh import read_msh
+
+    rows = []
+    with open(cpp_csv) as f:
+        cpp = list(csv.DictReader(f))
+    for target in dict.fromkeys(r["target_nodes"] for r in cpp):
+        mesh = read_msh(str(cache / f"perforation_{int(float(target))}.msh"))
+        for r in (r for r in cpp if r["target_nodes"] == target):
+            rows.append(dict(code="C++", solver=r["solver"], unknowns=int(r["n_unknowns"]),
+                             l2=float(r["l2_error"]), first=float(r["first_total_s"]),
+                             per_exchange=float(r["total_s"]), iterations=float(r["iterations"])))
+        n = rows[-1]["unknowns"]
+        for kind in ("cg", "direct"):
+            l2, first, per, its = fenicsx_run(mesh, kind, a.exchanges, a.rtol)
+            rows.append(dict(code="FEniCSx", solver="cg_amg" if kind == "cg" else "direct",
+                             unknowns=n, l2=l2, first=first, per_exchange=per, iterations=its))
+            print(f"FEniCSx {kind} {n} unknowns: {per:.4f} s per exchange", file=sys.stderr)
+
+    with open(out / "results.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+
+    print(f"{'unknowns':>9} {'code':<8} {'solver':<7} {'L2 err':>10} {'first (s)':>10} "
+          f"{'per exch (s)':>12} {'its':>5} {'FEniCSx/C++':>11}")
+    for r in rows:
+        ratio = ""
+        if r["code"] == "FEniCSx":
+            ref = next(c for c in rows if c["code"] == "C++" and c["solver"] == r["solver"]
+                       and c["unknowns"] == r["unknowns"])
+            ratio = f"{r['per_exchange'] / ref['per_exchange']:.2f}x"
+        print(f"{r['unknowns']:>9} {r['code']:<8} {r['solver']:<7} {r['l2']:>10.3e} "
+              f"{r['first']:>10.4f} {r['per_exchange']:>12.4f} {r['iterations']:>5.0f} {ratio:>11}")
+
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    style = {("C++", "cg_amg"): "o-", ("C++", "direct"): "s-", ("FEniCSx", "cg_amg"): "o--",
+             ("FEniCSx", "direct"): "s--"}
+    for key, fmt in style.items():
+        sel = [r for r in rows if (r["code"], r["solver"]) == key]
+        if sel:
+            ax.loglog([r["l2"] for r in sel], [r["per_exchange"] for r in sel], fmt,
+                      label=f"{key[0]} {key[1]}")
+    ax.set_xlabel("relative L2 pressure error against Thiem")
+    ax.set_ylabel("time per exchange (s), refresh + solve")
+    ax.invert_xaxis()
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    ax.set_title("Perforation mesh, steady Darcy: C++ vs FEniCSx")
+    fig.tight_layout()
+    fig.savefig(out / "speed_vs_error.png", dpi=120)
+    print(f"wrote {out / 'results.csv'} and {out / 'speed_vs_error.png'}")
+
+
+if __name__ == "__main__":
+    main()
