@@ -3,6 +3,7 @@
 #include <hdf5.h>
 
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <stdexcept>
 
@@ -125,6 +126,48 @@ void write_logs(hid_t file, const System& s) {
   }
 }
 
+// shape (0 disc, 1 polygon) and polygon (row of polygons/, -1 for a disc) per particle, and
+// the table of the shapes this snapshot uses, compacted so removed grains' shapes are not
+// carried along. Every Polygon field is stored as it is in memory (no recomputation from the
+// vertices), so a reload gives bitwise the same vertices, mass and inertia. Absent in a disc
+// scene, which keeps disc files as they were.
+void write_shapes(hid_t g, const Particles& p) {
+  const hsize_t n = p.size();
+  std::vector<std::int64_t> kind(n), row(n, -1);
+  std::vector<std::int64_t> row_of_shape(p.polygons.size(), -1), offset{0};
+  std::vector<double> vert, area, second, bound;
+  for (std::size_t i = 0; i < n; ++i) {
+    kind[i] = static_cast<std::int64_t>(p.shape[i]);
+    const auto pid = static_cast<std::size_t>(p.id[i]);
+    if (pid >= p.polygon_of_id.size() || p.polygon_of_id[pid] < 0)
+      continue;
+    const auto s = static_cast<std::size_t>(p.polygon_of_id[pid]);
+    if (row_of_shape[s] < 0) {
+      const Polygon& q = p.polygons[s];
+      row_of_shape[s] = static_cast<std::int64_t>(area.size());
+      for (std::size_t v = 0; v < q.n_vertices(); ++v) {
+        vert.push_back(q.vx[v]);
+        vert.push_back(q.vy[v]);
+      }
+      offset.push_back(static_cast<std::int64_t>(vert.size() / 2));
+      area.push_back(q.area);
+      second.push_back(q.second_moment);
+      bound.push_back(q.bounding_radius);
+    }
+    row[i] = row_of_shape[s];
+  }
+  write_array(g, "shape", H5T_NATIVE_INT64, kind.data(), n);
+  write_array(g, "polygon", H5T_NATIVE_INT64, row.data(), n);
+  hid_t t = H5Gcreate2(g, "polygons", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  const hsize_t m = area.size();
+  write_array(t, "offset", H5T_NATIVE_INT64, offset.data(), m + 1);
+  write_array(t, "vertices", H5T_NATIVE_DOUBLE, vert.data(), vert.size() / 2, 2);
+  write_array(t, "area", H5T_NATIVE_DOUBLE, area.data(), m);
+  write_array(t, "second_moment", H5T_NATIVE_DOUBLE, second.data(), m);
+  write_array(t, "bounding_radius", H5T_NATIVE_DOUBLE, bound.data(), m);
+  H5Gclose(t);
+}
+
 void write_particles(hid_t g, const Particles& p) {
   const hsize_t n = p.size();
   std::vector<double> pos(2 * n), vel(2 * n);
@@ -140,6 +183,8 @@ void write_particles(hid_t g, const Particles& p) {
   write_array(g, "theta", H5T_NATIVE_DOUBLE, p.theta.data(), n);
   write_array(g, "omega", H5T_NATIVE_DOUBLE, p.omega.data(), n);
   write_array(g, "radius", H5T_NATIVE_DOUBLE, p.radius.data(), n);
+  if (p.has_polygons())
+    write_shapes(g, p);
 }
 
 std::vector<double> read_array(hid_t g, const char* name, hid_t type, std::size_t elem,
@@ -158,6 +203,66 @@ std::vector<double> read_array(hid_t g, const char* name, hid_t type, std::size_
   H5Sclose(space);
   H5Dclose(set);
   return out;
+}
+
+std::vector<std::int64_t> read_int64(hid_t g, const char* name, const std::string& where) {
+  std::size_t rows = 0;
+  const auto raw = read_array(g, name, H5T_NATIVE_INT64, sizeof(std::int64_t), where, rows);
+  std::vector<std::int64_t> out(rows);
+  std::memcpy(out.data(), raw.data(), rows * sizeof(std::int64_t));
+  return out;
+}
+
+// The inverse of write_shapes: the shape table into `polygons`, each particle's row into `row`.
+void read_shapes(hid_t g, const std::string& where, std::size_t n, std::vector<Polygon>& polygons,
+                 std::vector<std::int64_t>& row) {
+  row = read_int64(g, "polygon", where);
+  if (row.size() != n)
+    throw std::runtime_error(where + "/polygon: " + std::to_string(row.size()) + " entries for " +
+                             std::to_string(n) + " particles");
+  if (H5Lexists(g, "polygons", H5P_DEFAULT) <= 0)
+    throw std::runtime_error(where + ": no group 'polygons' beside dataset 'polygon'");
+  hid_t t = H5Gopen2(g, "polygons", H5P_DEFAULT);
+  const std::string tw = where + "/polygons";
+  std::size_t rows = 0, m = 0, nv = 0;
+  std::vector<std::int64_t> offset;
+  std::vector<double> vert, area, second, bound;
+  try {
+    offset = read_int64(t, "offset", tw);
+    vert = read_array(t, "vertices", H5T_NATIVE_DOUBLE, sizeof(double), tw, nv);
+    area = read_array(t, "area", H5T_NATIVE_DOUBLE, sizeof(double), tw, m);
+    second = read_array(t, "second_moment", H5T_NATIVE_DOUBLE, sizeof(double), tw, rows);
+    bound = read_array(t, "bounding_radius", H5T_NATIVE_DOUBLE, sizeof(double), tw, rows);
+  } catch (...) {
+    H5Gclose(t);
+    throw;
+  }
+  H5Gclose(t);
+  if (offset.size() != m + 1 || offset.front() != 0 ||
+      offset.back() != static_cast<std::int64_t>(nv))
+    throw std::runtime_error(tw + "/offset: " + std::to_string(offset.size()) +
+                             " entries must be the " + std::to_string(m + 1) +
+                             " row starts of 'vertices' (" + std::to_string(nv) + " rows)");
+  polygons.resize(m);
+  for (std::size_t s = 0; s < m; ++s) {
+    const auto b = offset[s], e = offset[s + 1];
+    if (e - b < 3)
+      throw std::runtime_error(tw + "/offset: shape " + std::to_string(s) + " has " +
+                               std::to_string(e - b) + " vertices (need >= 3)");
+    Polygon& q = polygons[s];
+    for (auto v = b; v < e; ++v) {
+      q.vx.push_back(vert[2 * static_cast<std::size_t>(v)]);
+      q.vy.push_back(vert[2 * static_cast<std::size_t>(v) + 1]);
+    }
+    q.area = area[s];
+    q.second_moment = second[s];
+    q.bounding_radius = bound[s];
+  }
+  for (std::size_t i = 0; i < n; ++i)
+    if (row[i] >= static_cast<std::int64_t>(m))
+      throw std::runtime_error(where + "/polygon: entry " + std::to_string(i) + " = " +
+                               std::to_string(row[i]) + " but the table has " + std::to_string(m) +
+                               " shapes");
 }
 
 } // namespace
@@ -294,9 +399,27 @@ Particles read_last_snapshot(const std::filesystem::path& path, double density, 
     auto th = read_array(g, "theta", H5T_NATIVE_DOUBLE, sizeof(double), where, rows);
     auto om = read_array(g, "omega", H5T_NATIVE_DOUBLE, sizeof(double), where, rows);
     auto rad = read_array(g, "radius", H5T_NATIVE_DOUBLE, sizeof(double), where, rows);
+    // Files written before polygons (or by a disc scene) have no shape datasets: all discs.
+    std::vector<std::int64_t> row(n, -1);
+    if (H5Lexists(g, "polygon", H5P_DEFAULT) > 0) {
+      try {
+        read_shapes(g, where, n, p.polygons, row);
+      } catch (...) {
+        H5Gclose(g);
+        throw;
+      }
+    }
     H5Gclose(g);
     const auto* id64 = reinterpret_cast<const std::int64_t*>(ids.data());
     for (std::size_t i = 0; i < n; ++i) {
+      if (id64[i] < 0)
+        throw std::runtime_error(where + "/id: entry " + std::to_string(i) + " = " +
+                                 std::to_string(id64[i]) + ": ids must be >= 0");
+      if (row[i] >= 0) {
+        p.add_polygon(id64[i], static_cast<std::size_t>(row[i]), pos[2 * i], pos[2 * i + 1], th[i],
+                      density, thickness, vel[2 * i], vel[2 * i + 1], om[i]);
+        continue;
+      }
       p.add_disc(id64[i], pos[2 * i], pos[2 * i + 1], rad[i], density, thickness, vel[2 * i],
                  vel[2 * i + 1], om[i]);
       p.theta.back() = th[i];

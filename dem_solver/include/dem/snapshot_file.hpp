@@ -6,6 +6,10 @@
 ///
 /// Layout:  /snapshots/NNNNNN/{id, position (N x 2), velocity (N x 2), theta, omega, radius,
 ///                              contacts/{id_i, id_j, fn, ft, point (M x 2)}}
+///          and, when the scene has polygons, shape (0 disc, 1 polygon), polygon (row in
+///          polygons/, -1 for a disc), polygons/{offset (P+1: row starts in vertices),
+///          vertices (V x 2, m, body frame: world = position + R(theta) v), area (m^2),
+///          second_moment (m^4), bounding_radius (m)};
 ///          attributes time (s), step;   /energy/{step, time, kinetic, ...} (one row per snapshot)
 ///          /breaks/{time, id_i, id_j, mode (0 tensile, 1 shear), force (N)}, attribute n_intact;
 ///          /removed/{time, id, mass, radius, shape, reason (0 sink = produced, 1 left_domain)}
@@ -38,7 +42,9 @@ private:
 };
 
 /// The last snapshot of a snapshot/packing file as particles (mass from density, thickness).
-/// Throws std::runtime_error naming the file and the missing dataset.
+/// Polygon shapes come back bitwise as they were written (so do masses and inertias for the
+/// same density and thickness); a snapshot without the shape datasets is all discs.
+/// Throws std::runtime_error naming the file and the missing or inconsistent dataset.
 Particles read_last_snapshot(const std::filesystem::path& path, double density, double thickness);
 
 /// Writes `system`'s particles as a one-snapshot packing file.
