@@ -332,6 +332,7 @@ void SnapshotFile::write(const System& s, bool with_contacts) {
   write_logs(file_, s);
   check(H5Fflush(file_, H5F_SCOPE_GLOBAL), "flush");
   index_.emplace_back(t, s.particles().size());
+  has_shape_.push_back(s.particles().has_polygons() ? 1 : 0);
   ++n_;
   write_xdmf();
 }
@@ -366,6 +367,8 @@ void SnapshotFile::write_xdmf() const {
       attr("theta", "Scalar", "", "Float", 8);
       attr("omega", "Scalar", "", "Float", 8);
       attr("id", "Scalar", "", "Int", 8);
+      if (has_shape_[k])
+        attr("shape", "Scalar", "", "Int", 8);
       f << "</Grid>\n";
     }
     f << "</Grid>\n</Domain>\n</Xdmf>\n";

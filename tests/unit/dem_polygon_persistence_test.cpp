@@ -14,6 +14,8 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <string>
 #include <unistd.h>
 
 namespace {
@@ -142,6 +144,10 @@ TEST(DemPolygonPersistence, PackingRoundTripsBitwiseAndRunsTheSame) {
   expect_same_state(mem.particles(), back);
   // The table holds only the shapes present (the removed grains' shapes are dropped).
   EXPECT_EQ(back.polygons.size(), n_poly);
+  // ParaView sees the shape kind beside the radius.
+  std::ifstream xdmf(fs::path(file).replace_extension(".xdmf"));
+  const std::string text((std::istreambuf_iterator<char>(xdmf)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("/snapshots/000000/shape<"), std::string::npos);
 
   // A short run from each: same steps, same contacts, so the same bits (one thread).
   System a = ready(mem.particles()), b = ready(back);

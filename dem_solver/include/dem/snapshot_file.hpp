@@ -1,8 +1,9 @@
 #pragma once
 /// dem.h5: particle snapshots, contacts and the energy ledger, flushed after every snapshot so
 /// a killed run keeps what it wrote; dem.xdmf beside it lets ParaView show the discs
-/// (Polyvertex points with radius, velocity, angle, id). A packing file is the same format
-/// with one snapshot, so any snapshot file can start another case.
+/// (Polyvertex points with radius, velocity, angle, id, and shape in a polygon scene; the
+/// polygon outlines are drawn from the polygons/ table, e.g. by a Python reader). A packing file is
+/// the same format with one snapshot, so any snapshot file can start another case.
 ///
 /// Layout:  /snapshots/NNNNNN/{id, position (N x 2), velocity (N x 2), theta, omega, radius,
 ///                              contacts/{id_i, id_j, fn, ft, point (M x 2)}}
@@ -39,6 +40,7 @@ private:
   long long file_ = -1;
   int n_ = 0;
   std::vector<std::pair<double, std::size_t>> index_; // time, particle count per snapshot
+  std::vector<char> has_shape_; // per snapshot: shape datasets written (polygon scene)
 };
 
 /// The last snapshot of a snapshot/packing file as particles (mass from density, thickness).
