@@ -315,6 +315,8 @@ int run_cosim(const Options& o) {
         n_out += 1.0;
       }
     pd.ledger["removed_area"] = removed_area;
+    pd.ledger["n_bond_breaks"] = static_cast<double>(s.bonds().breaks.size());
+    pd.ledger["n_bonds"] = static_cast<double>(s.bonds().size());
     pd.ledger["n_initial"] = static_cast<double>(s.n_initial());
     pd.ledger["n_particles"] = static_cast<double>(s.particles().size());
     pd.ledger["n_removed"] = n_sink;
@@ -336,6 +338,7 @@ int run_cosim(const Options& o) {
     s.set_external_forces(std::move(fx), std::move(fy));
     map_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   };
+  std::size_t breaks_seen = 0;
   try {
     for (std::int64_t k = 0; k < windows; ++k) {
       send_porosity(k);
@@ -349,8 +352,10 @@ int run_cosim(const Options& o) {
             std::min(every - n, d.output_every - s.step_index() % d.output_every);
         s.run(chunk);
         n += chunk;
-        if (s.step_index() % d.output_every == 0)
+        if (s.step_index() % d.output_every == 0) {
           file.write(s, d.output_contacts);
+          report_breaks_and_sand(s, breaks_seen); // into dem.log, as in a standalone run
+        }
       }
     }
   } catch (const dem::InstabilityError& e) {
@@ -361,6 +366,7 @@ int run_cosim(const Options& o) {
   }
   send_porosity(windows);
   file.write(s, d.output_contacts);
+  report_breaks_and_sand(s, breaks_seen);
   print_ledger(s);
   // Wait for cosim's BYE and answer it.
   for (;;) {

@@ -57,6 +57,11 @@ class SinkInCosim(unittest.TestCase):
             self.assertTrue(np.all(status == 0), status)  # ok at every window
             self.assertTrue(np.all(value == reference))  # counts: exact
             self.assertTrue(np.all(reference == n_first))  # n_initial: after the cut
+            # The coupled run reports produced sand per output step, as a standalone run does.
+            log = (out / "dem.log").read_text()
+            produced = [l for l in log.splitlines() if "produced sand" in l]
+            self.assertGreater(len(produced), 1, log[-2000:])
+            self.assertIn(f"({np.count_nonzero(reason == 0)} particles)", produced[-1])
 
 
 if __name__ == "__main__":
