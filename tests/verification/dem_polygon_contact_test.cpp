@@ -76,8 +76,9 @@ TEST(DemPolygonContact, UndampedCollisionKeepsKineticEnergy) {
     // Momentum is exact whatever the contact geometry (forces are equal and opposite).
     const Particles& q = s.particles();
     EXPECT_NEAR(q.mass[0] * q.vx[0] + q.mass[1] * q.vx[1], q.mass[0] * 0.1, 1e-12 * q.mass[0]);
-    if (shot.offset_y != 0.0) // an eccentric hit must spin them, or the test tests nothing
+    if (shot.offset_y != 0.0) { // an eccentric hit must spin them, or the test tests nothing
       EXPECT_GT(std::abs(q.omega[0]) + std::abs(q.omega[1]), 1.0);
+    }
   }
 }
 
@@ -224,8 +225,9 @@ TEST(DemPolygonContact, ForceIsContinuousFromVertexEdgeToEdgeEdge) {
     for (std::size_t c = 0; c < 3; ++c)
       f_end += std::abs(fine[fine.size() - 3 + c]);
     ASSERT_GT(f_max, 0.0) << which; // the contact is on for (most of) the sweep
-    if (which == 1)
+    if (which == 1) {
       EXPECT_EQ(f_end, 0.0); // the vertex has left the slab
+    }
     const double j_coarse = max_jump(coarse), j_fine = max_jump(fine);
     // A jump keeps its size when the step halves; a continuous, piecewise smooth force
     // changes by O(step): 0.6 leaves room for the kinks where the contact changes type.
