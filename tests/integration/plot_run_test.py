@@ -1,0 +1,49 @@
+"""scripts/plot_run.py on a real coupled run (cases/radial_well: dem_solver + flow_solver, 3
+windows): it draws the last solved window and refuses a folder with no record, naming it."""
+import os
+import subprocess
+import sys
+import tempfile
+import unittest
+from pathlib import Path
+
+SOURCE = Path(os.environ["SANDCOSIM_SOURCE_DIR"])
+BIN = Path(os.environ["SANDCOSIM_BINARY_DIR"]) / "bin"
+PLOT = SOURCE / "scripts" / "plot_run.py"
+
+
+class PlotRun(unittest.TestCase):
+    def test_plots_a_coupled_run(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            out = Path(tmp) / "run"
+            r = subprocess.run([str(BIN / "cosim"), "run", str(SOURCE / "cases/radial_well/case.toml"),
+                                "--out", str(out), "--windows", "3", "--quiet"],
+                               capture_output=True, text=True, timeout=120)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            r = subprocess.run([sys.executable, str(PLOT), str(out)], capture_output=True,
+                               text=True, timeout=120)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            png = out / "run.png"
+            self.assertTrue(png.exists())
+            self.assertEqual(png.read_bytes()[:8], b"\x89PNG\r\n\x1a\n")
+            self.assertGreater(png.stat().st_size, 20_000)  # three filled panels, not a blank page
+            # window 3 is the DEM's final state (no pressure): the default draws window 2
+            self.assertIn("run.png", r.stdout)
+            r = subprocess.run([sys.executable, str(PLOT), str(out), "--window", "7"],
+                               capture_output=True, text=True, timeout=60)
+            self.assertNotEqual(r.returncode, 0)
+            self.assertIn("window 7", r.stderr)
+
+    def test_no_record_is_named(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            r = subprocess.run([sys.executable, str(PLOT), tmp], capture_output=True, text=True,
+                               timeout=60)
+            self.assertNotEqual(r.returncode, 0)
+            self.assertIn("coupling.h5", r.stderr)
+
+
+if __name__ == "__main__":
+    if not (BIN / "cosim").exists() or not (BIN / "dem_solver").exists():
+        print(f"skipped: cosim or dem_solver not built in {BIN}")
+        raise SystemExit(77)
+    unittest.main()
