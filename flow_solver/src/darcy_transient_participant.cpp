@@ -3,6 +3,7 @@
 #include "coupler/transport.hpp"
 #include "flow/darcy_transient.hpp"
 #include "flow/flow_output.hpp"
+#include "participant_inbox.hpp"
 
 #include <toml++/toml.h>
 
@@ -69,18 +70,10 @@ int run_transient_participant(const coupler::ParticipantArgs& args, const FlowCo
   coupler::PressureData last;
   bool solved = false;
   while (true) {
-    coupler::Message m = link.receive();
-    if (m.type == coupler::MessageType::Bye) {
-      coupler::Message bye(coupler::MessageType::Bye, args.name);
-      bye.set("reason", std::string("done"));
-      link.send(bye);
-      break;
-    }
-    if (m.type != coupler::MessageType::Porosity) {
-      link.send_error("unexpected", std::string(coupler::to_string(m.type)) +
-                                        " where POROSITY or BYE was expected");
-      continue;
-    }
+    std::optional<coupler::Message> next = next_porosity(link, args.name);
+    if (!next)
+      break; // cosim said BYE
+    const coupler::Message& m = *next;
     try {
       const coupler::PorosityData in = coupler::read_porosity_message(m, n_tri);
       model.set_porosity(in.porosity);

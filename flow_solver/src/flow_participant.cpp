@@ -1,4 +1,5 @@
 #include "flow/flow_participant.hpp"
+#include "participant_inbox.hpp"
 
 #include "coupler/coupling_mesh.hpp"
 #include "coupler/transport.hpp"
@@ -40,18 +41,10 @@ int run_participant(const coupler::ParticipantArgs& args, const FlowConfig& conf
   ExchangeStats last_stats;
   bool solved = false;
   while (true) {
-    coupler::Message m = link.receive();
-    if (m.type == coupler::MessageType::Bye) {
-      coupler::Message bye(coupler::MessageType::Bye, args.name);
-      bye.set("reason", std::string("done"));
-      link.send(bye);
-      break;
-    }
-    if (m.type != coupler::MessageType::Porosity) {
-      link.send_error("unexpected", std::string(coupler::to_string(m.type)) +
-                                        " where POROSITY or BYE was expected");
-      continue;
-    }
+    std::optional<coupler::Message> next = next_porosity(link, args.name);
+    if (!next)
+      break; // cosim said BYE
+    const coupler::Message& m = *next;
     coupler::PorosityData in;
     try {
       in = coupler::read_porosity_message(m, n_tri);
