@@ -287,12 +287,18 @@ int run_cosim(const Options& o) {
   std::int64_t n_outside = 0;                  // particles that got no fluid force last window
   dem::coupling::Shapes shapes;
   dem::coupling::PorosityMap map;
-  double map_seconds = 0.0; // s, mapping + forces, whole run
+  // Compute seconds of the window that this POROSITY ends (cosim's cost-of-coupling shares):
+  // the fluid force of the window and the map sent now, the DEM steps, the dem.h5 writes.
+  double map_seconds = 0.0, dem_seconds = 0.0, output_seconds = 0.0; // s
+  using Clock = std::chrono::steady_clock;
+  const auto since = [](Clock::time_point t0) {
+    return std::chrono::duration<double>(Clock::now() - t0).count();
+  };
   auto send_porosity = [&](std::int64_t k) {
-    const auto t0 = std::chrono::steady_clock::now();
+    const auto t0 = Clock::now();
     shapes = dem::coupling::shapes_of(s.particles());
     map = dem::coupling::map_porosity(shapes, locator, areas, map_cfg);
-    map_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    map_seconds += since(t0);
     coupler::PorosityData pd;
     pd.porosity = map.porosity;
     // The exact particle area inside the mesh whatever the map, less the clamped solid
@@ -304,7 +310,6 @@ int run_cosim(const Options& o) {
     pd.ledger["clamped_area"] = map.clamped_area;
     pd.ledger["n_clamped"] = static_cast<double>(map.n_clamped);
     pd.ledger["n_outside_mesh"] = static_cast<double>(n_outside);
-    pd.ledger["map_seconds"] = map_seconds;
     // Inventory: n_initial = n_particles (in the domain now) + n_removed (the sink) + n_left.
     double n_sink = 0.0, n_out = 0.0, removed_area = 0.0;
     for (const dem::Removal& r : s.removals())
@@ -327,16 +332,28 @@ int run_cosim(const Options& o) {
     const dem::EnergyLedger l = s.ledger();
     pd.ledger["kinetic"] = l.kinetic;
     pd.ledger["energy_balance"] = l.balance();
-    link.send(coupler::make_porosity_message(pd, k, s.time(), o.name));
+    coupler::Message pm = coupler::make_porosity_message(pd, k, s.time(), o.name);
+    pm.set("stats.map_seconds", map_seconds);
+    pm.set("stats.dem_seconds", dem_seconds + output_seconds);
+    pm.set("stats.output_seconds", output_seconds);
+    map_seconds = dem_seconds = output_seconds = 0.0;
+    link.send(pm);
   };
   auto apply_fluid_force = [&](const std::vector<double>& pressure) {
-    const auto t0 = std::chrono::steady_clock::now();
+    const auto t0 = Clock::now();
     std::vector<double> fx, fy;
     const auto grad = dem::coupling::pressure_gradients(mesh, pressure);
     fluid_force = dem::coupling::fluid_forces(shapes, map, grad, s.settings().thickness,
                                               map_cfg.fluid_force, fx, fy, &n_outside);
+    map_seconds += since(t0);
+    // A snapshot was just written of this very state (the window starts on an output step):
+    // it gets the force, so the force per grain can be checked against the grain's position.
+    if (s.step_index() % d.output_every == 0) {
+      const auto t1 = Clock::now();
+      file.add_fluid_force(fx, fy);
+      output_seconds += since(t1);
+    }
     s.set_external_forces(std::move(fx), std::move(fy));
-    map_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   };
   std::size_t breaks_seen = 0;
   try {
@@ -350,11 +367,15 @@ int run_cosim(const Options& o) {
       for (std::int64_t n = 0; n < every;) {
         const std::int64_t chunk =
             std::min(every - n, d.output_every - s.step_index() % d.output_every);
+        const auto t0 = Clock::now();
         s.run(chunk);
+        dem_seconds += since(t0);
         n += chunk;
         if (s.step_index() % d.output_every == 0) {
+          const auto t1 = Clock::now();
           file.write(s, d.output_contacts);
           report_breaks_and_sand(s, breaks_seen); // into dem.log, as in a standalone run
+          output_seconds += since(t1);
         }
       }
     }

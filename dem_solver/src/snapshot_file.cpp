@@ -337,6 +337,23 @@ void SnapshotFile::write(const System& s, bool with_contacts) {
   write_xdmf();
 }
 
+void SnapshotFile::add_fluid_force(const std::vector<double>& fx, const std::vector<double>& fy) {
+  if (n_ == 0 || fx.size() != fy.size() || fx.size() != index_.back().second)
+    throw std::invalid_argument("SnapshotFile::add_fluid_force: " + std::to_string(fx.size()) +
+                                " forces for the last snapshot's particles");
+  const std::string name = "snapshots/" + snap_name(n_ - 1);
+  hid_t g = H5Gopen2(file_, name.c_str(), H5P_DEFAULT);
+  const hsize_t n = fx.size();
+  std::vector<double> f(2 * n);
+  for (std::size_t i = 0; i < n; ++i) {
+    f[2 * i] = fx[i];
+    f[2 * i + 1] = fy[i];
+  }
+  write_array(g, "fluid_force", H5T_NATIVE_DOUBLE, f.data(), n, 2);
+  H5Gclose(g);
+  check(H5Fflush(file_, H5F_SCOPE_GLOBAL), "flush");
+}
+
 void SnapshotFile::write_xdmf() const {
   std::filesystem::path x = path_;
   x.replace_extension(".xdmf");

@@ -1,6 +1,7 @@
 #include "coupler/cosim/coupling_run.hpp"
 
 #include <cerrno>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <iostream>
@@ -93,6 +94,31 @@ Message error_to(const std::string& code, const std::string& text, std::int64_t 
 }
 
 } // namespace
+
+std::string cost_summary(const RunSummary& s, bool dem_timed, bool fluid_timed) {
+  char buf[512];
+  std::snprintf(buf, sizeof buf, "fluid: %lld solves, %lld skipped (reused the last solution)\n",
+                static_cast<long long>(s.fluid_solves), static_cast<long long>(s.fluid_skipped));
+  std::string out = buf;
+  const WindowTiming& t = s.seconds;
+  if (s.timed_windows == 0 || !(t.wall > 0.0))
+    return out + "cost of coupling: no timed window";
+  const auto pct = [&](double v, bool known) {
+    if (!known)
+      return std::string("n/a");
+    char b[32];
+    std::snprintf(b, sizeof b, "%.1f %%", 100.0 * v / t.wall);
+    return std::string(b);
+  };
+  std::snprintf(buf, sizeof buf,
+                "cost of coupling (%lld windows, wall %.3f s): DEM %s, fluid %s, mapping %s, "
+                "transport %s%s",
+                static_cast<long long>(s.timed_windows), t.wall, pct(t.dem, dem_timed).c_str(),
+                pct(t.fluid, fluid_timed).c_str(), pct(t.map, dem_timed).c_str(),
+                pct(t.transport, dem_timed && fluid_timed).c_str(),
+                dem_timed && fluid_timed ? "" : " (a participant did not report its seconds)");
+  return out + buf;
+}
 
 struct CouplingRun::Stop {
   int code;
@@ -639,10 +665,19 @@ void CouplingRun::exchange_windows() {
                     n_tags = mesh_->n_tags();
   std::optional<PorosityData> prev_porosity;
   std::optional<PressureData> prev_pressure;
+  // Cost of coupling: window k runs from taking POROSITY(k) to POROSITY(k+1) arriving (one
+  // put aside while a shadow answers keeps its arrival time).
+  std::map<std::int64_t, Clock::time_point> arrived_early;
+  Clock::time_point window_start = Clock::now();
+  double fluid_seconds = 0.0; // s, the primary's compute for the window being exchanged
+  RunSummary summary;
+  bool dem_timed = true, fluid_timed = true; // every window reported its seconds
   for (std::int64_t k = 0; k <= plan_.windows; ++k) {
     window_ = k;
     const std::string wanted = "POROSITY(" + std::to_string(k) + ") from 'dem'";
     auto in = next_message();
+    const auto early = arrived_early.find(k);
+    const Clock::time_point arrived = early != arrived_early.end() ? early->second : Clock::now();
     if (in.peer != "dem" || in.message.type != MessageType::Porosity || in.message.window != k)
       unexpected(in, wanted);
     PorosityData porosity;
@@ -652,6 +687,37 @@ void CouplingRun::exchange_windows() {
       reject(in, e, "POROSITY");
     }
     const double time = in.message.time;
+    std::map<std::string, double> dem_stats; // stats.* of the DEM (its compute seconds)
+    for (const auto& [key, text] : in.message.fields)
+      if (key.rfind("stats.", 0) == 0) {
+        try {
+          const double v = in.message.get_f64(key);
+          if (std::isfinite(v))
+            dem_stats[key] = v;
+        } catch (const std::exception&) {
+        }
+      }
+    if (k == 0) {
+      window_start = Clock::now();
+    } else {
+      WindowTiming t;
+      t.wall = std::chrono::duration<double>(arrived - window_start).count();
+      const auto dem_s = dem_stats.find("stats.dem_seconds");
+      const auto map_s = dem_stats.find("stats.map_seconds");
+      dem_timed = dem_timed && dem_s != dem_stats.end() && map_s != dem_stats.end();
+      t.dem = dem_s != dem_stats.end() ? dem_s->second : 0.0;
+      t.map = map_s != dem_stats.end() ? map_s->second : 0.0;
+      t.fluid = fluid_seconds;
+      t.transport = t.wall - t.dem - t.map - t.fluid;
+      recorder_->record_timing(k - 1, t);
+      summary.seconds.wall += t.wall;
+      summary.seconds.dem += t.dem;
+      summary.seconds.map += t.map;
+      summary.seconds.fluid += t.fluid;
+      summary.seconds.transport += t.transport;
+      ++summary.timed_windows;
+      window_start = arrived;
+    }
 
     std::optional<PressureData> pressure, shadow;
     if (k < plan_.windows) {
@@ -662,6 +728,7 @@ void CouplingRun::exchange_windows() {
         auto reply = next_message(false);
         if (pressure && reply.peer == "dem" && reply.message.type == MessageType::Porosity &&
             reply.message.window == k + 1) {
+          arrived_early[k + 1] = Clock::now();
           pending_.push_back(std::move(reply)); // the DEM is a window ahead of the shadow
           continue;
         }
@@ -678,6 +745,22 @@ void CouplingRun::exchange_windows() {
         if (reply.peer == "fluid")
           hub_->send("dem", reply.message); // the DEM goes on while cosim checks and records
       }
+    }
+
+    int fluid_solved = -1;
+    if (pressure) {
+      const auto& st = pressure->stats;
+      const auto reused = st.find("reused_solution");
+      fluid_solved = reused != st.end() && reused->second != 0.0 ? 0 : 1;
+      (fluid_solved ? summary.fluid_solves : summary.fluid_skipped) += 1;
+      // A reused solution cost nothing; its stats repeat the last solve's seconds.
+      const auto total = st.find("total_seconds");
+      const auto solve = st.find("solve_seconds");
+      fluid_timed = fluid_timed && (total != st.end() || solve != st.end());
+      fluid_seconds = fluid_solved == 0   ? 0.0
+                      : total != st.end() ? total->second
+                      : solve != st.end() ? solve->second
+                                          : 0.0;
     }
 
     WindowState w;
@@ -698,8 +781,11 @@ void CouplingRun::exchange_windows() {
     rec.pressure = w.pressure;
     rec.shadow = w.shadow;
     rec.checks = &results;
+    rec.fluid_solved = fluid_solved;
     for (const auto& [key, v] : porosity.ledger)
       rec.fields["dem"]["ledger." + key] = v;
+    for (const auto& [key, v] : dem_stats)
+      rec.fields["dem"][key] = v;
     if (pressure)
       for (const auto& [key, v] : pressure->stats)
         rec.fields["fluid"]["stats." + key] = v;
@@ -716,7 +802,9 @@ void CouplingRun::exchange_windows() {
     if (!options_.quiet || loud) {
       if (progress_)
         progress_->clear();
-      const std::string line = Ledger::summary(k, time, results);
+      std::string line = Ledger::summary(k, time, results);
+      if (fluid_solved >= 0)
+        line += fluid_solved ? "  fluid solved" : "  fluid skipped";
       std::fprintf(stdout, "%s\n", line.c_str());
       std::fflush(stdout);
     }
@@ -734,6 +822,9 @@ void CouplingRun::exchange_windows() {
     prev_pressure = std::move(pressure);
   }
   progress_->clear();
+  recorder_->write_summary(summary);
+  std::fprintf(stdout, "%s\n", cost_summary(summary, dem_timed, fluid_timed).c_str());
+  std::fflush(stdout);
 }
 
 // 4. BYE to everyone; children get `grace` to exit, then SIGTERM, then SIGKILL.

@@ -146,7 +146,9 @@ struct FieldTable {
 
 struct Recorder::Impl {
   hid_t file = -1;
-  RowDataset index, time, porosity, pressure, flux, shadow_pressure, shadow_flux;
+  RowDataset index, time, porosity, pressure, flux, shadow_pressure, shadow_flux, fluid_solved;
+  RowDataset t_wall, t_dem, t_fluid, t_map, t_transport;
+  hid_t summary_counts = -1, summary_seconds = -1, summary_shares = -1;
   struct CheckSets {
     RowDataset value, reference, rel_error, status, value_xy, reference_xy;
   };
@@ -217,7 +219,43 @@ Recorder::Recorder(const fs::path& h5_file, const CouplingMesh& mesh, const RunI
     m.shadow_pressure = RowDataset(g_win, "shadow_pressure", H5T_NATIVE_DOUBLE, nn, &kNaN);
     m.shadow_flux = RowDataset(g_win, "shadow_flux", H5T_NATIVE_DOUBLE, ntag, &kNaN);
   }
+  const int minus_one_int = -1;
+  m.fluid_solved = RowDataset(g_win, "fluid_solved", H5T_NATIVE_INT, 0, &minus_one_int);
   H5Gclose(g_win);
+
+  // 2b. Cost of coupling: seconds per window, and the run's totals (written at the end into
+  //     datasets made now, since SWMR allows no new objects later).
+  const hid_t g_time =
+      check(H5Gcreate2(f, "timing", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "timing");
+  write_string_attr(g_time, "meaning",
+                    "seconds per exchange window k (POROSITY(k) taken to POROSITY(k+1) arrived): "
+                    "wall; dem, fluid, map = the participants' own compute; transport = the rest");
+  m.t_wall = RowDataset(g_time, "wall", H5T_NATIVE_DOUBLE, 0, &kNaN);
+  m.t_dem = RowDataset(g_time, "dem", H5T_NATIVE_DOUBLE, 0, &kNaN);
+  m.t_fluid = RowDataset(g_time, "fluid", H5T_NATIVE_DOUBLE, 0, &kNaN);
+  m.t_map = RowDataset(g_time, "map", H5T_NATIVE_DOUBLE, 0, &kNaN);
+  m.t_transport = RowDataset(g_time, "transport", H5T_NATIVE_DOUBLE, 0, &kNaN);
+  H5Gclose(g_time);
+  const hid_t g_sum =
+      check(H5Gcreate2(f, "summary", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "summary");
+  write_string_attr(g_sum, "counts", "fluid_solves, fluid_skipped, timed_windows");
+  write_string_attr(g_sum, "columns", "wall, dem, fluid, map, transport");
+  const auto fixed_nan = [&](const char* name, hid_t type, hsize_t n, const void* fill) {
+    const hid_t sp = H5Screate_simple(1, &n, nullptr);
+    const hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
+    H5Pset_fill_value(dcpl, type, fill);
+    H5Pset_fill_time(dcpl, H5D_FILL_TIME_ALLOC);
+    const hid_t d = check(H5Dcreate2(g_sum, name, type, sp, H5P_DEFAULT, dcpl, H5P_DEFAULT),
+                          std::string("create summary/") + name);
+    H5Pclose(dcpl);
+    H5Sclose(sp);
+    return d;
+  };
+  const std::int64_t minus_one_i64 = -1;
+  m.summary_counts = fixed_nan("counts", H5T_NATIVE_INT64, 3, &minus_one_i64);
+  m.summary_seconds = fixed_nan("seconds", H5T_NATIVE_DOUBLE, 5, &kNaN);
+  m.summary_shares = fixed_nan("shares", H5T_NATIVE_DOUBLE, 5, &kNaN);
+  H5Gclose(g_sum);
 
   // 3. The ledger: one group per check.
   const hid_t g_led =
@@ -280,8 +318,14 @@ void Recorder::close() {
     return;
   auto& m = *impl_;
   for (auto* d :
-       {&m.index, &m.time, &m.porosity, &m.pressure, &m.flux, &m.shadow_pressure, &m.shadow_flux})
+       {&m.index, &m.time, &m.porosity, &m.pressure, &m.flux, &m.shadow_pressure, &m.shadow_flux,
+        &m.fluid_solved, &m.t_wall, &m.t_dem, &m.t_fluid, &m.t_map, &m.t_transport})
     d->close();
+  for (hid_t* d : {&m.summary_counts, &m.summary_seconds, &m.summary_shares})
+    if (*d >= 0) {
+      H5Dclose(*d);
+      *d = -1;
+    }
   for (auto& [n, c] : m.checks)
     for (auto* d : {&c.value, &c.reference, &c.rel_error, &c.status, &c.value_xy, &c.reference_xy})
       d->close();
@@ -321,6 +365,7 @@ void Recorder::record(const WindowRecord& w) {
     m.shadow_pressure.append(row, w.shadow ? w.shadow->pressure.data() : blank_p.data());
     m.shadow_flux.append(row, w.shadow ? w.shadow->flux.data() : blank_q.data());
   }
+  m.fluid_solved.append(row, &w.fluid_solved);
   if (w.checks)
     for (const auto& r : *w.checks) {
       auto it = m.checks.find(r.name);
@@ -376,6 +421,37 @@ void Recorder::record(const WindowRecord& w) {
   times_.push_back(w.time);
   has_pressure_.push_back(w.pressure != nullptr);
   write_xdmf();
+}
+
+void Recorder::record_timing(std::int64_t window, const WindowTiming& t) {
+  auto& m = *impl_;
+  if (m.file < 0)
+    throw std::logic_error("Recorder::record_timing after close");
+  const hsize_t row = static_cast<hsize_t>(window);
+  m.t_wall.append(row, &t.wall);
+  m.t_dem.append(row, &t.dem);
+  m.t_fluid.append(row, &t.fluid);
+  m.t_map.append(row, &t.map);
+  m.t_transport.append(row, &t.transport);
+}
+
+void Recorder::write_summary(const RunSummary& s) {
+  auto& m = *impl_;
+  if (m.file < 0)
+    throw std::logic_error("Recorder::write_summary after close");
+  const std::int64_t counts[3] = {s.fluid_solves, s.fluid_skipped, s.timed_windows};
+  const double secs[5] = {s.seconds.wall, s.seconds.dem, s.seconds.fluid, s.seconds.map,
+                          s.seconds.transport};
+  double shares[5];
+  for (int i = 0; i < 5; ++i)
+    shares[i] = s.seconds.wall > 0.0 ? secs[i] / s.seconds.wall : kNaN;
+  check_status(H5Dwrite(m.summary_counts, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, counts),
+               "write summary/counts");
+  check_status(H5Dwrite(m.summary_seconds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, secs),
+               "write summary/seconds");
+  check_status(H5Dwrite(m.summary_shares, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, shares),
+               "write summary/shares");
+  check_status(H5Fflush(m.file, H5F_SCOPE_GLOBAL), "flush " + h5_file_.string());
 }
 
 void Recorder::write_xdmf() const {

@@ -6,7 +6,8 @@
 /// the same format with one snapshot, so any snapshot file can start another case.
 ///
 /// Layout:  /snapshots/NNNNNN/{id, position (N x 2), velocity (N x 2), theta, omega, radius,
-///                              contacts/{id_i, id_j, fn, ft, point (M x 2)}}
+///                              contacts/{id_i, id_j, fn, ft, point (M x 2)},
+///                              fluid_force (N x 2, N; coupled runs, windows starting there)}
 ///          and, when the scene has polygons, shape (0 disc, 1 polygon), polygon (row in
 ///          polygons/, -1 for a disc), polygons/{offset (P+1: row starts in vertices),
 ///          vertices (V x 2, m, body frame: world = position + R(theta) v), area (m^2),
@@ -32,6 +33,9 @@ public:
 
   /// Appends one snapshot (and the ledger row), flushes, rewrites the XDMF.
   void write(const System& system, bool with_contacts);
+  /// Adds `fluid_force` (N x 2, N, storage order of that snapshot) to the last snapshot: the
+  /// fluid force a coupled run computed from exactly the state that snapshot holds.
+  void add_fluid_force(const std::vector<double>& fx, const std::vector<double>& fy);
   int n_snapshots() const { return n_; }
 
 private:

@@ -131,6 +131,11 @@ private:
   bool startup_deadline_set_ = false;
 };
 
+/// The end-of-run lines: fluid solves and skipped solves, then the shares of the wall time of
+/// the timed windows in the DEM, the fluid, mapping and transport (n/a where a participant did
+/// not report its seconds).
+std::string cost_summary(const RunSummary& s, bool dem_timed, bool fluid_timed);
+
 /// `cosim run`: load the case, run it, return the exit code.
 int run_case(const RunOptions& o);
 /// `cosim check`: validate the case and resolve the programs; 0 or kExitCaseError.

@@ -44,6 +44,24 @@ struct WindowRecord {
   const PressureData* shadow = nullptr;
   std::map<std::string, std::map<std::string, double>> fields; ///< participant -> key -> figure
   const std::vector<CheckResult>* checks = nullptr;
+  /// The primary fluid: 1 solved this window, 0 reused its last solution (stats.reused_solution,
+  /// flow.update = once | on_change), -1 no PRESSURE (the final state).
+  int fluid_solved = -1;
+};
+
+/// Where the wall time of one window went, s: window k runs from cosim taking POROSITY(k) to
+/// POROSITY(k+1) arriving. dem, fluid and map are the participants' own compute seconds (POROSITY
+/// stats.dem_seconds, stats.map_seconds; PRESSURE stats.total_seconds, 0 for a reused solution);
+/// transport is the rest: messages, copies, cosim's checks when they hold anything up.
+struct WindowTiming {
+  double wall = 0.0, dem = 0.0, fluid = 0.0, map = 0.0, transport = 0.0;
+};
+
+/// Run totals written when the record closes.
+struct RunSummary {
+  std::int64_t fluid_solves = 0, fluid_skipped = 0; ///< primary fluid, windows 0..N-1
+  WindowTiming seconds;                             ///< summed over the timed windows
+  std::int64_t timed_windows = 0;
 };
 
 class Recorder {
@@ -63,6 +81,10 @@ public:
   /// Appends one row to every dataset, flushes, then rewrites the XDMF (temp + rename).
   /// Windows must come in order 0, 1, ...
   void record(const WindowRecord& w);
+  /// Appends the timing of window `window` (0, 1, ... in order; known once POROSITY(k+1) came).
+  void record_timing(std::int64_t window, const WindowTiming& t);
+  /// Writes /summary (solve counts, summed seconds and shares); once, before close().
+  void write_summary(const RunSummary& s);
   /// Flushes and closes the file (the destructor does it too); later record() calls throw.
   void close();
 
