@@ -4,12 +4,13 @@ set_tests_properties(verification.flow_thiem_test PROPERTIES TIMEOUT 300)
 
 # The sample runs of flow_solver/app/flow_main.cpp: each case's expected answer (its README).
 if(TARGET flow_solver)
-  # radial_well: Thiem Q = 1.5036e-2 m^3/s; the graded mesh is within 5e-4 of it.
+  # radial_well: Thiem Q = 3.1514e-2 m^3/s (r_e = 0.03 m); its mesh of 2.5-3.5 mm triangles (a
+  # few grains each, for the coupled run) is 3.2e-3 above it: the regex allows 3.14-3.169e-2.
   add_test(NAME verification.flow_program_radial_well
            COMMAND flow_solver --standalone ${CMAKE_SOURCE_DIR}/cases/radial_well/case.toml
                    --out ${CMAKE_BINARY_DIR}/test_out/flow_radial_well)
   set_tests_properties(verification.flow_program_radial_well PROPERTIES LABELS verification
-    TIMEOUT 120 PASS_REGULAR_EXPRESSION "flux well +\\+1\\.50[34][0-9]*e-02 m\\^3/s")
+    TIMEOUT 120 PASS_REGULAR_EXPRESSION "flux well +\\+3\\.1[456][0-9]*e-02 m\\^3/s")
   # layered: series bands, Q = k_harmonic t H dp / (mu L) = 1.2419411617e-4 m^3/s, exact for P1.
   add_test(NAME verification.flow_program_layered
            COMMAND flow_solver --standalone ${CMAKE_SOURCE_DIR}/cases/layered/case.toml
