@@ -1,0 +1,89 @@
+"""Shared pieces of the coupled verification tests (coupled_seepage_bed_test.py,
+coupled_heave_onset_test.py): where the programs are, running a case through cosim, and reading
+coupling.h5 / dem.h5 the way docs/OUTPUT.md describes them."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+BIN = Path(os.environ.get("SANDCOSIM_BINARY_DIR",
+                          Path(__file__).resolve().parents[2] / "build")) / "bin"
+SOURCE = Path(os.environ.get("SANDCOSIM_SOURCE_DIR", Path(__file__).resolve().parents[2]))
+sys.path.insert(0, str(SOURCE / "coupler" / "python"))
+
+from sandcosim.case_file import load_case  # noqa: E402  (needs the path above)
+
+# The ledger checks the cases must pass ("ok" = status 0) whenever they apply.
+LEDGER = ("solid_volume", "fluid_mass", "action_reaction", "inventory")
+STATUS_NA = -1
+
+
+def programs_missing():
+    return [p for p in ("cosim", "dem_solver", "flow_solver") if not (BIN / p).exists()]
+
+
+def run(args, timeout=300):
+    """Runs a program of the build; returns the CompletedProcess (stdout, stderr as text)."""
+    return subprocess.run([str(BIN / args[0])] + [str(a) for a in args[1:]], capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def cosim_run(case, out, timeout=300):
+    return run(["cosim", "run", case, "--out", out, "--quiet"], timeout)
+
+
+def write_variant(text, replacements, path, extra=""):
+    """The case text with each (old, new) replaced exactly once (a missing one is an error, so a
+    changed case file cannot silently make a variant equal to the original), plus extra."""
+    for old, new in replacements:
+        if text.count(old) != 1:
+            raise AssertionError(f"expected {old!r} once in the case, found {text.count(old)}")
+        text = text.replace(old, new)
+    Path(path).write_text(text + extra)
+    return Path(path)
+
+
+def ledger_status(coupling_h5):
+    """{check: status per row} from /ledger (0 ok, 1 warn, 2 fail, -1 n/a, -2 off)."""
+    with h5py.File(coupling_h5, "r") as f:
+        return {c: f["ledger"][c]["status"][:] for c in LEDGER}
+
+
+def dem_figure(f, name):
+    """Column `ledger.<name>` of /participants/dem/fields, one value per row."""
+    names = [n.decode() if isinstance(n, bytes) else n for n in f["participants/dem/field_names"][:]]
+    return f["participants/dem/fields"][:, names.index("ledger." + name)]
+
+
+def p1_gradients(xy, tri, p):
+    """grad p per triangle of the linear interpolant (the gradient the DEM and cosim use)."""
+    x = xy[tri]
+    a, b = x[:, 1] - x[:, 0], x[:, 2] - x[:, 0]
+    r1, r2 = p[tri[:, 1]] - p[tri[:, 0]], p[tri[:, 2]] - p[tri[:, 0]]
+    det = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return (r1 * b[:, 1] - a[:, 1] * r2) / det, (a[:, 0] * r2 - b[:, 0] * r1) / det
+
+
+def permeability(phi, case):
+    """The case's [flow.permeability] law per triangle, floor and cap included (as flow_solver)."""
+    k = case["flow"]["permeability"]
+    assert k["law"] == "kozeny_carman", "these tests use the paper's law"
+    with np.errstate(divide="ignore", invalid="ignore"):
+        e = phi / (1.0 - phi)
+        raw = np.where(phi >= 1.0, np.inf, k["coefficient"] * e**3 / (1.0 + e))
+    return np.clip(raw, k["floor"], k["cap"])
+
+
+def snapshots(dem_h5):
+    """[(time, positions sorted by id, radii sorted by id)] of every snapshot in dem.h5."""
+    out = []
+    with h5py.File(dem_h5, "r") as g:
+        for name in sorted(g["snapshots"]):
+            s = g["snapshots"][name]
+            order = np.argsort(s["id"][:])
+            out.append((float(s.attrs["time"]), s["position"][:][order], s["radius"][:][order]))
+    return out
