@@ -1,0 +1,11 @@
+# Coupled verification cases through cosim + dem_solver + flow_solver (issue 7):
+# cases/seepage_bed (Darcy flux and fluid force on a fixed bed) and cases/heave_onset
+# (the bed stays at 0.9 of the critical gradient, lifts at 1.1).
+if(TARGET cosim AND TARGET dem_solver AND TARGET flow_solver)
+  sandcosim_add_python_test(coupled_seepage_bed
+                            ${CMAKE_CURRENT_SOURCE_DIR}/verification/coupled_seepage_bed_test.py
+                            verification 300)
+  sandcosim_add_python_test(coupled_heave_onset
+                            ${CMAKE_CURRENT_SOURCE_DIR}/verification/coupled_heave_onset_test.py
+                            verification 300)
+endif()
