@@ -9,7 +9,8 @@
 // 2. exchange 0: uniform porosity (Thiem is exact) -> error, plus first-exchange times
 //    (symbolic analysis / AMG setup included)
 // 3. exchanges 1..E-1: porosity perturbed by a small moving wave (|dphi| <= 0.003), as a DEM
-//    exchange would: value refresh, factor/setup, solve and total time per exchange
+//    exchange would: value refresh (k from phi, matrix values, rhs), factor/setup, solve and
+//    total time per exchange
 
 #include "flow/darcy_model.hpp"
 #include "flow/mesh_builder.hpp"
@@ -177,8 +178,15 @@ int main(int argc, char** argv) {
       double refresh = 0, setup = 0, solve = 0, total = 0, its = 0, reused = 0;
       int later = 0;
       for (int x = 0; x < o.exchanges; ++x) {
-        model.set_porosity(wave(mesh, x));
-        const auto st = model.solve();
+        const std::vector<double> phi = wave(mesh, x);
+        // k from phi is part of the refresh (FEniCSx's exchange time includes it too).
+        const auto tk = std::chrono::steady_clock::now();
+        model.set_porosity(phi);
+        const double k_seconds =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - tk).count();
+        auto st = model.solve();
+        st.refresh_seconds += k_seconds;
+        st.total_seconds += k_seconds;
         balance = std::max(balance, st.mass_balance);
         if (x == 0) {
           first = st;

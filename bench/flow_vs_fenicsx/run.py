@@ -25,7 +25,12 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
+# One core each, as the C++ side (hypre here is built without OpenMP): no BLAS or OpenMP
+# threads on the FEniCSx side either. Set before numpy / PETSc load their libraries.
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_var] = "1"
+
+import numpy as np  # noqa: E402
 
 SOURCE = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(SOURCE / "flow_solver" / "fenicsx"))
@@ -59,10 +64,32 @@ def wave(xy, tri, exchange):
     return 0.3 + 0.003 * np.sin(60.0 * c[:, 0] + 0.7 * exchange) * np.cos(45.0 * c[:, 1])
 
 
-def fenicsx_run(mesh, kind, exchanges, rtol):
+# The C++ solver's BoomerAMG settings (flow_solver/src/linear_solver.cpp) in PETSc's option
+# names, for the "cg_amg_tuned" FEniCSx rows; "cg_amg" keeps PETSc's defaults (Falgout
+# coarsening, classical interpolation, symmetric-SOR/Jacobi), what a DOLFINx user gets.
+TUNED_AMG = {
+    "pc_hypre_boomeramg_coarsen_type": "HMIS",
+    "pc_hypre_boomeramg_interp_type": "ext+i",
+    "pc_hypre_boomeramg_P_max": "4",
+    "pc_hypre_boomeramg_strong_threshold": "0.25",
+    "pc_hypre_boomeramg_relax_type_down": "SOR/Jacobi",
+    "pc_hypre_boomeramg_relax_type_up": "backward-SOR/Jacobi",
+    "pc_hypre_boomeramg_relax_type_coarse": "Gaussian-elimination",
+}
+
+
+def fenicsx_run(mesh, kind, exchanges, rtol, tuned=False):
     from mpi4py import MPI
+    from petsc4py import PETSc
     from darcy_problem import DarcyProblem, FlowSettings, SolverOptions
     from permeability import PermeabilityLaw
+
+    opts = PETSc.Options()
+    for key, value in TUNED_AMG.items():
+        if tuned:
+            opts[key] = value
+        else:
+            opts.delValue(key)
 
     settings = FlowSettings(viscosity=MU, thickness=1.0, dirichlet={"outer": PE, "well": PW},
                             permeability=PermeabilityLaw(coefficient=1e-10),
@@ -90,17 +117,23 @@ def main():
     ap.add_argument("--rtol", type=float, default=1e-8, help="CG relative tolerance, both codes")
     ap.add_argument("--build", default=os.environ.get("BUILD", str(SOURCE / "build")))
     ap.add_argument("--out", default=str(SOURCE / "out" / "bench" / "flow_vs_fenicsx"))
+    ap.add_argument("--mesh-cache", help="folder of cached .msh files (default OUT/meshes)")
+    ap.add_argument("--fenicsx-amg", choices=("default", "tuned", "both"), default="both",
+                    help="FEniCSx BoomerAMG options: PETSc's defaults, the C++ ones, or both")
+    ap.add_argument("--no-direct", action="store_true", help="skip the direct solvers")
     a = ap.parse_args()
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     bench = Path(a.build) / "bin" / "flow_bench"
     if not bench.exists():
         sys.exit(f"{bench} not built: cmake --build {a.build} --target flow_bench")
-    cache = out / "meshes"
-    cache.mkdir(exist_ok=True)
+    cache = Path(a.mesh_cache) if a.mesh_cache else out / "meshes"
+    cache.mkdir(parents=True, exist_ok=True)
+    load_before = os.getloadavg()
     cpp_csv = out / "cpp.csv"
     t0 = time.perf_counter()
-    subprocess.run([str(bench), "--sizes", a.sizes, "--solvers", "cg_amg,direct", "--exchanges",
+    cpp_solvers = "cg_amg" if a.no_direct else "cg_amg,direct"
+    subprocess.run([str(bench), "--sizes", a.sizes, "--solvers", cpp_solvers, "--exchanges",
                     str(a.exchanges), "--rtol", str(a.rtol), "--csv", str(cpp_csv),
                     "--mesh-cache", str(cache)], check=True, stdout=subprocess.DEVNULL)
     print(f"C++ side done in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
@@ -117,11 +150,18 @@ def main():
                              l2=float(r["l2_error"]), first=float(r["first_total_s"]),
                              per_exchange=float(r["total_s"]), iterations=float(r["iterations"])))
         n = rows[-1]["unknowns"]
-        for kind in ("cg", "direct"):
-            l2, first, per, its = fenicsx_run(mesh, kind, a.exchanges, a.rtol)
-            rows.append(dict(code="FEniCSx", solver="cg_amg" if kind == "cg" else "direct",
-                             unknowns=n, l2=l2, first=first, per_exchange=per, iterations=its))
-            print(f"FEniCSx {kind} {n} unknowns: {per:.4f} s per exchange", file=sys.stderr)
+        runs = []
+        if a.fenicsx_amg in ("default", "both"):
+            runs.append(("cg", False, "cg_amg"))
+        if a.fenicsx_amg in ("tuned", "both"):
+            runs.append(("cg", True, "cg_amg_tuned"))
+        if not a.no_direct:
+            runs.append(("direct", False, "direct"))
+        for kind, tuned, label in runs:
+            l2, first, per, its = fenicsx_run(mesh, kind, a.exchanges, a.rtol, tuned)
+            rows.append(dict(code="FEniCSx", solver=label, unknowns=n, l2=l2, first=first,
+                             per_exchange=per, iterations=its))
+            print(f"FEniCSx {label} {n} unknowns: {per:.4f} s per exchange", file=sys.stderr)
 
     with open(out / "results.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
@@ -133,7 +173,8 @@ def main():
     for r in rows:
         ratio = ""
         if r["code"] == "FEniCSx":
-            ref = next(c for c in rows if c["code"] == "C++" and c["solver"] == r["solver"]
+            family = "direct" if r["solver"] == "direct" else "cg_amg"
+            ref = next(c for c in rows if c["code"] == "C++" and c["solver"] == family
                        and c["unknowns"] == r["unknowns"])
             ratio = f"{r['per_exchange'] / ref['per_exchange']:.2f}x"
         print(f"{r['unknowns']:>9} {r['code']:<8} {r['solver']:<7} {r['l2']:>10.3e} "
@@ -145,7 +186,7 @@ def main():
 
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     style = {("C++", "cg_amg"): "o-", ("C++", "direct"): "s-", ("FEniCSx", "cg_amg"): "o--",
-             ("FEniCSx", "direct"): "s--"}
+             ("FEniCSx", "cg_amg_tuned"): "^--", ("FEniCSx", "direct"): "s--"}
     for key, fmt in style.items():
         sel = [r for r in rows if (r["code"], r["solver"]) == key]
         if sel:
@@ -159,6 +200,10 @@ def main():
     ax.set_title("Perforation mesh, steady Darcy: C++ vs FEniCSx")
     fig.tight_layout()
     fig.savefig(out / "speed_vs_error.png", dpi=120)
+    load_after = os.getloadavg()
+    print(f"load average (1, 5, 15 min) before: {load_before[0]:.2f} {load_before[1]:.2f} "
+          f"{load_before[2]:.2f}, after: {load_after[0]:.2f} {load_after[1]:.2f} "
+          f"{load_after[2]:.2f}")
     print(f"wrote {out / 'results.csv'} and {out / 'speed_vs_error.png'}")
 
 

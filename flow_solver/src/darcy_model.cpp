@@ -1,5 +1,6 @@
 #include "flow/darcy_model.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -59,9 +60,14 @@ ExchangeStats DarcyModel::solve() {
   //    built for; a log measure because k spans orders of magnitude.
   bool rebuild = !have_setup_;
   if (have_setup_) {
+    // max |ln r| = max(ln max r, -ln min r): two logarithms instead of one per triangle.
+    double r_min = 1.0, r_max = 1.0;
     for (std::size_t e = 0; e < k_.size(); ++e) {
-      st.max_log_k_change = std::max(st.max_log_k_change, std::abs(std::log(k_[e] / k_setup_[e])));
+      const double r = k_[e] / k_setup_[e];
+      r_min = std::min(r_min, r);
+      r_max = std::max(r_max, r);
     }
+    st.max_log_k_change = std::max(std::log(r_max), -std::log(r_min));
     rebuild = st.max_log_k_change > solver_options_.amg_rebuild_tolerance;
   }
   if (rebuild) {

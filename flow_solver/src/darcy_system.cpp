@@ -23,6 +23,44 @@ TriangleGeometry geometry(const double* xy, const std::int32_t* t) {
   return g;
 }
 
+/// Position of each node along a Morton (Z-order) curve over the bounding box: nodes close in
+/// space get close numbers, which is what the sparse kernels need (a bandwidth-reducing
+/// ordering such as RCM does as well on these meshes; this one costs a sort).
+std::vector<std::int32_t> morton_ranks(const std::vector<double>& xy) {
+  const std::size_t n = xy.size() / 2;
+  double x0 = 0.0, x1 = 0.0, y0 = 0.0, y1 = 0.0;
+  if (n > 0) {
+    x0 = x1 = xy[0];
+    y0 = y1 = xy[1];
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    x0 = std::min(x0, xy[2 * i]);
+    x1 = std::max(x1, xy[2 * i]);
+    y0 = std::min(y0, xy[2 * i + 1]);
+    y1 = std::max(y1, xy[2 * i + 1]);
+  }
+  const double sx = x1 > x0 ? 65535.0 / (x1 - x0) : 0.0, sy = y1 > y0 ? 65535.0 / (y1 - y0) : 0.0;
+  auto spread = [](std::uint64_t v) { // 16 bits -> every other bit of 32
+    v = (v | (v << 8)) & 0x00FF00FFu;
+    v = (v | (v << 4)) & 0x0F0F0F0Fu;
+    v = (v | (v << 2)) & 0x33333333u;
+    v = (v | (v << 1)) & 0x55555555u;
+    return v;
+  };
+  std::vector<std::uint64_t> key(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto ix = static_cast<std::uint64_t>((xy[2 * i] - x0) * sx);
+    const auto iy = static_cast<std::uint64_t>((xy[2 * i + 1] - y0) * sy);
+    key[i] = ((spread(ix) | (spread(iy) << 1)) << 32) | i; // ties keep mesh order
+  }
+  std::sort(key.begin(), key.end());
+  std::vector<std::int32_t> rank(n);
+  for (std::size_t r = 0; r < n; ++r) {
+    rank[key[r] & 0xffffffffu] = static_cast<std::int32_t>(r);
+  }
+  return rank;
+}
+
 } // namespace
 
 DarcySystem::DarcySystem(const coupler::CouplingMesh& mesh,
@@ -51,22 +89,54 @@ DarcySystem::DarcySystem(const coupler::CouplingMesh& mesh,
       }
     }
   }
-  free_index_.assign(n, -1);
+  // 2. Internal numbering along a Morton curve of the nodes, and the free dofs in that order.
+  rank_ = morton_ranks(xy_);
+  order_.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
-    if (node_tag_[i] < 0) {
-      free_index_[i] = static_cast<std::int32_t>(free_nodes_.size());
-      free_nodes_.push_back(static_cast<std::int32_t>(i));
+    order_[rank_[i]] = static_cast<std::int32_t>(i);
+  }
+  xy_rank_.resize(2 * n);
+  for (std::size_t r = 0; r < n; ++r) {
+    xy_rank_[2 * r] = xy_[2 * order_[r]];
+    xy_rank_[2 * r + 1] = xy_[2 * order_[r] + 1];
+  }
+  free_index_.assign(n, -1);
+  for (std::size_t r = 0; r < n; ++r) {
+    const std::int32_t node = order_[r];
+    if (node_tag_[node] < 0) {
+      free_index_[node] = static_cast<std::int32_t>(free_nodes_.size());
+      free_nodes_.push_back(node);
     }
   }
   dirichlet_.assign(n, 0.0);
   load_.assign(n, 0.0);
 
-  // 2. Pattern of K: all (row, col) pairs of element entries, sorted and made unique.
+  // Triangles in the order of their lowest vertex rank, vertices as ranks.
   const std::size_t n_tri = mesh.n_triangles();
+  {
+    std::vector<std::uint64_t> key(n_tri);
+    for (std::size_t e = 0; e < n_tri; ++e) {
+      const std::int32_t* t = &triangles_[3 * e];
+      const auto low = std::min({rank_[t[0]], rank_[t[1]], rank_[t[2]]});
+      key[e] = (static_cast<std::uint64_t>(low) << 32) | static_cast<std::uint32_t>(e);
+    }
+    std::sort(key.begin(), key.end());
+    tri_order_.resize(n_tri);
+    tri_rank_.resize(3 * n_tri);
+    for (std::size_t k = 0; k < n_tri; ++k) {
+      const auto e = static_cast<std::int32_t>(key[k] & 0xffffffffu);
+      tri_order_[k] = e;
+      for (int i = 0; i < 3; ++i) {
+        tri_rank_[3 * k + i] = rank_[triangles_[3 * e + i]];
+      }
+    }
+  }
+
+  // 3. Pattern of K (ranks): all (row, col) pairs of element entries, sorted and made unique.
   std::vector<std::uint64_t> keys;
   keys.reserve(9 * n_tri);
-  for (std::size_t e = 0; e < n_tri; ++e) {
-    const std::int32_t* t = &triangles_[3 * e];
+  for (std::size_t k = 0; k < n_tri; ++k) {
+    const std::int32_t* t = &tri_rank_[3 * k];
     for (int i = 0; i < 3; ++i) {
       for (int j = 0; j < 3; ++j) {
         keys.push_back((static_cast<std::uint64_t>(t[i]) << 32) | static_cast<std::uint32_t>(t[j]));
@@ -91,31 +161,31 @@ DarcySystem::DarcySystem(const coupler::CouplingMesh& mesh,
   keys.clear();
   keys.shrink_to_fit();
 
-  // 3. Element entry -> slot in K.
+  // Element entry -> slot in K, in assembly order.
   element_slot_.resize(9 * n_tri);
-  for (std::size_t e = 0; e < n_tri; ++e) {
-    const std::int32_t* t = &triangles_[3 * e];
+  for (std::size_t k = 0; k < n_tri; ++k) {
+    const std::int32_t* t = &tri_rank_[3 * k];
     for (int i = 0; i < 3; ++i) {
       const auto begin = k_col_.begin() + k_row_[t[i]], end = k_col_.begin() + k_row_[t[i] + 1];
       for (int j = 0; j < 3; ++j) {
-        element_slot_[9 * e + 3 * i + j] =
+        element_slot_[9 * k + 3 * i + j] =
             static_cast<std::int32_t>(std::lower_bound(begin, end, t[j]) - k_col_.begin());
       }
     }
   }
 
-  // 4. A = K restricted to free rows and columns (column order is preserved, so A's rows stay
-  //    sorted), and the free-row / constrained-column entries that go to the rhs.
+  // 4. A = K restricted to free rows and columns (free dofs are numbered in rank order, so A's
+  //    rows stay sorted), and the free-row / constrained-column entries that go to the rhs.
   const std::size_t nf = free_nodes_.size();
   std::vector<int> a_outer(nf + 1, 0);
   for (std::size_t r = 0; r < nf; ++r) {
-    const std::int32_t node = free_nodes_[r];
-    for (std::int64_t s = k_row_[node]; s < k_row_[node + 1]; ++s) {
-      const std::int32_t col = k_col_[s];
-      if (free_index_[col] >= 0) {
+    const std::int32_t row = rank_[free_nodes_[r]];
+    for (std::int64_t s = k_row_[row]; s < k_row_[row + 1]; ++s) {
+      const std::int32_t col_node = order_[k_col_[s]];
+      if (free_index_[col_node] >= 0) {
         a_source_.push_back(static_cast<std::int32_t>(s));
       } else {
-        coupling_.push_back({static_cast<std::int32_t>(r), static_cast<std::int32_t>(s), col});
+        coupling_.push_back({static_cast<std::int32_t>(r), static_cast<std::int32_t>(s), col_node});
       }
     }
     a_outer[r + 1] = static_cast<int>(a_source_.size());
@@ -124,7 +194,7 @@ DarcySystem::DarcySystem(const coupler::CouplingMesh& mesh,
   a_.resizeNonZeros(static_cast<Eigen::Index>(a_source_.size()));
   std::copy(a_outer.begin(), a_outer.end(), a_.outerIndexPtr());
   for (std::size_t s = 0; s < a_source_.size(); ++s) {
-    a_.innerIndexPtr()[s] = free_index_[k_col_[a_source_[s]]];
+    a_.innerIndexPtr()[s] = free_index_[order_[k_col_[a_source_[s]]]];
     a_.valuePtr()[s] = 0.0;
   }
   b_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(nf));
@@ -170,10 +240,17 @@ void DarcySystem::assemble_system(std::span<const double> mobility) {
   }
   std::fill(k_val_.begin(), k_val_.end(), 0.0);
   const std::size_t n_tri = n_triangles();
-  for (std::size_t e = 0; e < n_tri; ++e) {
-    const TriangleGeometry g = geometry(xy_.data(), &triangles_[3 * e]);
-    const double scale = mobility[e] / (4.0 * g.area);
-    const std::int32_t* slot = &element_slot_[9 * e];
+  // The mobility arrives in mesh order, which is unrelated to the assembly order: gathering it
+  // in a loop of its own lets the CPU overlap the cache misses (inside the assembly loop each
+  // one stalled it, 0.35 s of 0.4 s at 2e6 triangles).
+  mobility_sorted_.resize(n_tri);
+  for (std::size_t k = 0; k < n_tri; ++k) {
+    mobility_sorted_[k] = mobility[tri_order_[k]];
+  }
+  for (std::size_t k = 0; k < n_tri; ++k) {
+    const TriangleGeometry g = geometry(xy_rank_.data(), &tri_rank_[3 * k]);
+    const double scale = mobility_sorted_[k] / (4.0 * g.area);
+    const std::int32_t* slot = &element_slot_[9 * k];
     for (int i = 0; i < 3; ++i) {
       for (int j = 0; j < 3; ++j) {
         k_val_[slot[3 * i + j]] += scale * (g.b[i] * g.b[j] + g.c[i] * g.c[j]);
@@ -214,8 +291,8 @@ std::vector<double> DarcySystem::boundary_fluxes(std::span<const double> p) cons
       continue;
     }
     double reaction = -load_[i];
-    for (std::int64_t s = k_row_[i]; s < k_row_[i + 1]; ++s) {
-      reaction += k_val_[s] * p[k_col_[s]];
+    for (std::int64_t s = k_row_[rank_[i]]; s < k_row_[rank_[i] + 1]; ++s) {
+      reaction += k_val_[s] * p[order_[k_col_[s]]];
     }
     flux[node_tag_[i]] -= thickness_ * reaction;
   }

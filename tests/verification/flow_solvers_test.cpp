@@ -7,7 +7,9 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Sparse>
 #include <cmath>
+#include <cstdio>
 
 namespace {
 
@@ -107,12 +109,78 @@ TEST(FlowSolvers, AmgHierarchyIsReusedWhileKChangesLittle) {
   EXPECT_FALSE(rebuilt.solve.setup_reused);
 }
 
+/// A perforation mesh of about 3e4 unknowns (bench/flow's sizing rule).
+const coupler::CouplingMesh& fine_mesh() {
+  static const coupler::CouplingMesh m = [] {
+    const double f = std::sqrt(7131.0 / 3.0e4);
+    flow::PerforationSpec s;
+    s.size_well = 0.0005 * f;
+    s.size_outer = 0.005 * f;
+    return flow::generate_perforation_mesh(s);
+  }();
+  return m;
+}
+
+std::vector<double> fine_porosity(double shift) {
+  const auto& m = fine_mesh();
+  std::vector<double> phi(m.n_triangles());
+  for (std::size_t e = 0; e < phi.size(); ++e) {
+    const std::int32_t* t = &m.triangles[3 * e];
+    const double x = (m.xy[2 * t[0]] + m.xy[2 * t[1]] + m.xy[2 * t[2]]) / 3.0;
+    const double y = (m.xy[2 * t[0] + 1] + m.xy[2 * t[1] + 1] + m.xy[2 * t[2] + 1]) / 3.0;
+    phi[e] = 0.25 + 0.15 * std::sin(40.0 * x + shift) * std::cos(30.0 * y);
+  }
+  return phi;
+}
+
+/// ||b - A x|| / ||b|| of the model's current pressure, computed here from the system.
+double independent_residual(const flow::DarcyModel& model) {
+  const auto& sys = model.system();
+  const Eigen::VectorXd x = sys.restrict_to_free(model.pressure());
+  return (sys.rhs() - sys.matrix() * x).norm() / sys.rhs().norm();
+}
+
+TEST(FlowSolvers, AmgIterationsStayBoundedAndTheToleranceIsReached) {
+  flow::DarcyModel model(fine_mesh(), config("cg_amg"));
+  ASSERT_GT(model.system().n_free(), 20000u);
+  // Cold start (mean boundary pressure) to 1e-10 with k spanning two decades. A working
+  // BoomerAMG V-cycle contracts the error ~10x per CG iteration, independently of the mesh size
+  // (measured: 9 iterations here, 8 at 1e6 unknowns to 1e-8); Jacobi-CG needs ~600 and a
+  // mis-set AMG (wrong smoother, no coarse levels) some tens to hundreds, so 15 catches those.
+  model.set_porosity(fine_porosity(0.0));
+  const auto cold = model.solve();
+  EXPECT_LE(cold.solve.iterations, 15);
+  EXPECT_LE(cold.solve.residual, kRtol);
+  // The reported residual is the true one, not hypre's recursive estimate.
+  EXPECT_LE(independent_residual(model), kRtol);
+  EXPECT_NEAR(independent_residual(model), cold.solve.residual, 1e-3 * kRtol);
+
+  // Next exchange, k moved by up to ~10 %: the hierarchy is reused with refreshed fine-level
+  // values and CG warm-starts (measured: 8 iterations; the counts are deterministic, the margin
+  // is for other hypre versions).
+  model.set_porosity(fine_porosity(0.05));
+  const auto warm = model.solve();
+  std::printf("unknowns %zu: cold %d iterations (residual %.2e), warm %d iterations\n",
+              model.system().n_free(), cold.solve.iterations, cold.solve.residual,
+              warm.solve.iterations);
+  EXPECT_TRUE(warm.solve.setup_reused);
+  EXPECT_LE(warm.solve.iterations, 12);
+  EXPECT_LE(independent_residual(model), kRtol);
+}
+
 TEST(FlowSolvers, NonConvergenceIsAnErrorNotAnAnswer) {
   flow::FlowConfig c = config("cg_jacobi");
   c.solver.max_iterations = 5; // far too few for this mesh
   flow::DarcyModel model(mesh(), c);
   model.set_porosity(porosity(0.0));
   EXPECT_THROW(model.solve(), flow::SolverError);
+
+  // The same for CG + AMG, whose iterations run inside hypre: two V-cycles cannot reach 1e-10.
+  flow::FlowConfig amg = config("cg_amg");
+  amg.solver.max_iterations = 2;
+  flow::DarcyModel amg_model(mesh(), amg);
+  amg_model.set_porosity(porosity(0.0));
+  EXPECT_THROW(amg_model.solve(), flow::SolverError);
 }
 
 } // namespace

@@ -7,6 +7,13 @@
 /// so A stays symmetric positive definite) are built once in the constructor. assemble_system()
 /// then only refreshes values. Boundary fluxes come from the reactions K p - f at the
 /// constrained nodes, which makes them discretely conservative.
+///
+/// Internally the nodes are renumbered along a Morton (Z-order) curve of their coordinates and
+/// the free dofs follow that order: gmsh numbers nodes in insertion order, which scatters the
+/// neighbours of a node across memory, and every sweep over A (assembly, CG, the AMG setup and
+/// smoothers) then misses the cache on almost every entry (at 1e6 unknowns the renumbering cut
+/// the hypre setup 5x and a V-cycle 2-3x). The numbering is invisible outside: nodal fields stay
+/// in mesh order, and free_index() / restrict_to_free() / expand() map between the two.
 
 #include "coupler/coupling_mesh.hpp"
 
@@ -79,7 +86,13 @@ private:
   std::vector<double> dirichlet_;        // Pa per node (constrained nodes only)
   std::vector<double> load_;             // per node
 
-  // Full stiffness K in CSR and the element-entry -> slot map (9 per triangle).
+  // Internal (Morton) numbering: rank_[node] and its inverse order_[rank]; K's rows and
+  // columns are ranks. Assembly visits the triangles in tri_order_ (sorted by their first
+  // vertex's rank) with their vertices' coordinates copied to xy_rank_, so it streams memory.
+  std::vector<std::int32_t> rank_, order_, tri_order_, tri_rank_;
+  std::vector<double> xy_rank_;
+  std::vector<double> mobility_sorted_; // m^2/(Pa s), per triangle in tri_order_
+  // Full stiffness K in CSR and the element-entry -> slot map (9 per triangle, tri_order_).
   std::vector<std::int64_t> k_row_;
   std::vector<std::int32_t> k_col_;
   std::vector<double> k_val_;

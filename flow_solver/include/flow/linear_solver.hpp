@@ -4,10 +4,12 @@
 ///
 ///  * "direct":    CHOLMOD supernodal Cholesky (through Eigen's CholmodSupport): the ordering
 ///                 and symbolic factorisation once, a numeric refactorisation per update.
-///  * "cg_amg":    CG preconditioned by one hypre BoomerAMG V-cycle. The hierarchy is rebuilt
-///                 only when update() is told to (the model decides from how far k moved), so
-///                 small permeability changes reuse it: CG stays correct with any fixed SPD
-///                 preconditioner, it just needs a few more iterations.
+///  * "cg_amg":    CG preconditioned by one hypre BoomerAMG V-cycle, the whole iteration inside
+///                 hypre (HYPRE_ParCSRPCG). The hierarchy is rebuilt only when update() is told
+///                 to (the model decides from how far k moved); otherwise update() refreshes
+///                 just the fine-level values, in place, so CG iterates with the current A and
+///                 the coarse levels keep the permeability of the last setup: CG stays correct
+///                 with any fixed SPD preconditioner, it just needs a few more iterations.
 ///  * "cg_jacobi": plain diagonally preconditioned CG, the reference the others are tested against.
 ///  * "auto":      direct below SolverOptions::auto_threshold unknowns, cg_amg above.
 ///
