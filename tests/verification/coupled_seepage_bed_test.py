@@ -112,6 +112,8 @@ class SeepageBed(unittest.TestCase):
         # rearrangement would move by a sizeable fraction of a radius.
         self.assertLess(moved, 0.01)
         phi = self.fields(self.out)["phi"]
+        print(f"\nseepage_bed: grains moved <= {moved:.1e} r, porosity changed <= "
+              f"{np.max(np.abs(phi - phi[0])):.1e}")
         # ... so the mapped porosity, hence k, is the same in every window and one solve
         # (flow.update = "once") is the steady answer for all of them.
         self.assertLess(np.max(np.abs(phi - phi[0])), 1e-4)
@@ -149,10 +151,13 @@ class SeepageBed(unittest.TestCase):
         p, x = f["p"][0], f["xy"][:, 0]
         cum = np.concatenate([[0.0], np.cumsum(1.0 / conductance)]) / np.sum(1.0 / conductance)
         edges = np.linspace(0.0, self.width, m["nx"] + 1)
+        worst = 0.0
         for i, xi in enumerate(edges):
             on = np.abs(x - xi) < 1e-9 * self.width
             expected = self.case["flow"]["boundary"]["left"]["pressure"] - self.dp * cum[i]
             self.assertLess(abs(p[on].mean() - expected) / self.dp, width, f"column {i}")
+            worst = max(worst, abs(p[on].mean() - expected) / self.dp)
+        print(f"seepage_bed: column-mean pressure vs series-of-columns profile <= {worst:.1e} dp")
 
     def covariance_bound(self, f, k):
         """((1 - phi) dp A, the Cauchy-Schwarz bound on |F_x / that - 1|) for window k's force."""
