@@ -42,7 +42,8 @@ def levels(f, row0, case):
     m = case["flow"]["mesh"]
     xy, tri, areas = f["mesh/xy"][:], f["mesh/triangles"][:], f["mesh/areas"][:]
     phi, p = f["windows/porosity"][row0], f["windows/pressure"][row0]
-    dp = case["flow"]["boundary"]["bottom"]["pressure"] - case["flow"]["boundary"]["top"]["pressure"]
+    boundary = case["flow"]["boundary"]
+    dp = boundary["bottom"]["pressure"] - boundary["top"]["pressure"]
     g_c = case["dem"]["density"] * -case["dem"]["gravity"][1]
     _, gy = cs.p1_gradients(xy, tri, p)
     solid = (1.0 - phi) * areas
@@ -135,7 +136,8 @@ class HeaveOnset(unittest.TestCase):
     def test_onset_pressure_matches_the_layered_darcy_answer(self):
         print(f"\nheave_onset: dp_c = {self.dp_c:.2f} Pa (case: 1.1 dp_c = "
               f"{self.case['flow']['boundary']['bottom']['pressure']} Pa); per level "
-              f"dp_c(FEM) = {np.round(1 / self.r_fem, 1)}, layered {np.round(1 / self.r_layered, 1)}")
+              f"dp_c(FEM) = {np.round(1 / self.r_fem, 1)}, "
+              f"layered {np.round(1 / self.r_layered, 1)}")
         # The 1-D model takes each strip's two triangles in parallel and the strips in series.
         # For the whole bed (level 0) the strips' contrasts average out: 1 % (2.5e-4 .. 5e-3
         # measured over four packings). Higher up fewer strips are averaged and the FEM's flow

@@ -187,7 +187,8 @@ class SeepageBed(unittest.TestCase):
             self.assertLess(bound, 0.01)  # the bound itself is tight: a real check
 
     def test_seepage_force_is_dp_times_area(self):
-        self.assertEqual(self.r_seepage.returncode, 0, self.r_seepage.stdout + self.r_seepage.stderr)
+        r = self.r_seepage
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
         status = cs.ledger_status(self.out_seepage / "coupling.h5")
         for check in ("solid_volume", "inventory"):
             self.assertTrue(np.all(status[check] == 0), check)
@@ -199,7 +200,8 @@ class SeepageBed(unittest.TestCase):
             # cosim's overlap reference is this force times (1 - phi_e) per triangle.
             reference, bound = self.covariance_bound(f, k)
             self.assertLessEqual(abs(f["ref_xy"][k][0] / reference - 1), bound + 1e-12)
-        print(f"\nseepage_bed seepage: F_x / (dp A) - 1 = {f['fx'][1] / (self.dp * self.area) - 1:+.1e}")
+        err = f["fx"][1] / (self.dp * self.area) - 1
+        print(f"\nseepage_bed seepage: F_x / (dp A) - 1 = {err:+.1e}")
 
 
 if __name__ == "__main__":

@@ -55,7 +55,8 @@ def ledger_status(coupling_h5):
 
 def dem_figure(f, name):
     """Column `ledger.<name>` of /participants/dem/fields, one value per row."""
-    names = [n.decode() if isinstance(n, bytes) else n for n in f["participants/dem/field_names"][:]]
+    names = [n.decode() if isinstance(n, bytes) else n
+             for n in f["participants/dem/field_names"][:]]
     return f["participants/dem/fields"][:, names.index("ledger." + name)]
 
 
