@@ -18,6 +18,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <numbers>
@@ -70,6 +71,15 @@ double l2_relative(const coupler::CouplingMesh& m, const std::vector<double>& p)
     area_sum += area;
   }
   return std::sqrt(sum / area_sum) / (kPe - kPw);
+}
+
+/// CPU time of this process (s): on a shared machine the wall time also counts the time the
+/// scheduler gave to other processes; the CPU time does not (it still sees their cache and
+/// memory-bandwidth contention).
+double cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
 std::vector<double> wave(const coupler::CouplingMesh& m, int exchange) {
@@ -129,11 +139,12 @@ int main(int argc, char** argv) {
     csv.open(o.csv);
     csv << "target_nodes,n_nodes,n_unknowns,mesh_seconds,solver,l2_error,flux_error,"
            "first_refresh_s,first_setup_s,first_solve_s,first_total_s,first_iterations,"
-           "refresh_s,setup_s,solve_s,total_s,iterations,setup_reused,mass_balance\n";
+           "refresh_s,setup_s,solve_s,total_s,iterations,setup_reused,mass_balance,"
+           "first_cpu_s,cpu_s\n";
   }
-  std::printf("%9s %9s %-9s %10s %10s | %9s %9s %9s %9s %5s | %9s %9s %9s %9s %5s\n", "nodes",
+  std::printf("%9s %9s %-9s %10s %10s | %9s %9s %9s %9s %5s | %9s %9s %9s %9s %5s %9s\n", "nodes",
               "unknowns", "solver", "L2 err", "flux err", "refresh", "setup", "solve", "total",
-              "its", "refresh", "setup", "solve", "total", "its");
+              "its", "refresh", "setup", "solve", "total", "its", "cpu");
   std::printf("%9s %9s %-9s %10s %10s | %-45s | %-45s\n", "", "", "", "(rel)", "(rel)",
               "first exchange (s)", "mean of later exchanges (s)");
   for (double target : o.sizes) {
@@ -176,10 +187,12 @@ int main(int argc, char** argv) {
       double l2 = 0.0, qerr = 0.0, balance = 0.0;
       flow::ExchangeStats first;
       double refresh = 0, setup = 0, solve = 0, total = 0, its = 0, reused = 0;
+      double first_cpu = 0, total_cpu = 0;
       int later = 0;
       for (int x = 0; x < o.exchanges; ++x) {
         const std::vector<double> phi = wave(mesh, x);
         // k from phi is part of the refresh (FEniCSx's exchange time includes it too).
+        const double c0 = cpu_seconds();
         const auto tk = std::chrono::steady_clock::now();
         model.set_porosity(phi);
         const double k_seconds =
@@ -187,9 +200,11 @@ int main(int argc, char** argv) {
         auto st = model.solve();
         st.refresh_seconds += k_seconds;
         st.total_seconds += k_seconds;
+        const double cpu = cpu_seconds() - c0;
         balance = std::max(balance, st.mass_balance);
         if (x == 0) {
           first = st;
+          first_cpu = cpu;
           const double k = model.permeability()[0];
           const double q_exact =
               2 * std::numbers::pi * k * (kPe - kPw) / (kMu * std::log(kRe / kRw));
@@ -200,6 +215,7 @@ int main(int argc, char** argv) {
           setup += st.solve.setup_seconds;
           solve += st.solve.solve_seconds;
           total += st.total_seconds;
+          total_cpu += cpu;
           its += st.solve.iterations;
           reused += st.solve.setup_reused ? 1 : 0;
           ++later;
@@ -207,11 +223,11 @@ int main(int argc, char** argv) {
       }
       const double n = later > 0 ? later : 1;
       std::printf("%9zu %9zu %-9s %10.3e %10.3e | %9.4f %9.4f %9.4f %9.4f %5d | %9.4f %9.4f %9.4f "
-                  "%9.4f %5.0f\n",
+                  "%9.4f %5.0f %9.4f\n",
                   mesh.n_nodes(), model.system().n_free(), solver.c_str(), l2, qerr,
                   first.refresh_seconds, first.solve.setup_seconds, first.solve.solve_seconds,
                   first.total_seconds, first.solve.iterations, refresh / n, setup / n, solve / n,
-                  total / n, its / n);
+                  total / n, its / n, total_cpu / n);
       std::fflush(stdout);
       if (csv) {
         csv << target << "," << mesh.n_nodes() << "," << model.system().n_free() << ","
@@ -219,7 +235,8 @@ int main(int argc, char** argv) {
             << first.refresh_seconds << "," << first.solve.setup_seconds << ","
             << first.solve.solve_seconds << "," << first.total_seconds << ","
             << first.solve.iterations << "," << refresh / n << "," << setup / n << "," << solve / n
-            << "," << total / n << "," << its / n << "," << reused / n << "," << balance << "\n";
+            << "," << total / n << "," << its / n << "," << reused / n << "," << balance << ","
+            << first_cpu << "," << total_cpu / n << "\n";
         csv.flush(); // a long run killed part-way keeps its finished rows
       }
     }

@@ -4,7 +4,8 @@
 For each size (about N unknowns, gmsh perforation mesh of cases/radial_well: r_w = 0.01 m,
 r_e = 0.1 m, p_e = 1 MPa, p_w = 0) this times the per-exchange cost (value refresh + solve,
 mean over exchanges 1..E-1 after the warm-up exchange 0, the porosity changed by a small
-moving wave between exchanges) of
+moving wave between exchanges; wall clock and, beside it, the process CPU time, which on a
+shared machine leaves out the time the scheduler gave to other processes) of
   * the C++ flow_solver: bench/flow's flow_bench (cg_amg and direct), and
   * FEniCSx (DOLFINx 0.5.2, flow_solver/fenicsx/darcy_problem.py in this process, 1 rank):
     CG + hypre BoomerAMG, and the direct solver (MUMPS LU),
@@ -98,16 +99,20 @@ def fenicsx_run(mesh, kind, exchanges, rtol, tuned=False):
     prob.make_grid()
     xy = np.asarray(mesh.xy).reshape(-1, 2)
     tri = np.asarray(mesh.triangles).reshape(-1, 3)
-    times, its, l2, first = [], [], None, None
+    times, cpu, its, l2, first = [], [], [], None, None
     for x in range(exchanges):
-        p, _ = prob.run(wave(xy, tri, x))
+        phi = wave(xy, tri, x)
+        c0 = time.process_time()  # CPU time: see flow_bench's cpu_seconds()
+        p, _ = prob.run(phi)
+        c1 = time.process_time() - c0
         if x == 0:
             l2 = l2_relative(xy, tri, np.asarray(p))
             first = prob.stats["exchange_seconds"]
         else:
             times.append(prob.stats["exchange_seconds"])
+            cpu.append(c1)
             its.append(prob.stats.get("iterations", 0.0))
-    return l2, first, float(np.mean(times)), float(np.mean(its))
+    return l2, first, float(np.mean(times)), float(np.mean(cpu)), float(np.mean(its))
 
 
 def main():
@@ -148,7 +153,8 @@ def main():
         for r in (r for r in cpp if r["target_nodes"] == target):
             rows.append(dict(code="C++", solver=r["solver"], unknowns=int(r["n_unknowns"]),
                              l2=float(r["l2_error"]), first=float(r["first_total_s"]),
-                             per_exchange=float(r["total_s"]), iterations=float(r["iterations"])))
+                             per_exchange=float(r["total_s"]), cpu=float(r["cpu_s"]),
+                             iterations=float(r["iterations"])))
         n = rows[-1]["unknowns"]
         runs = []
         if a.fenicsx_amg in ("default", "both"):
@@ -158,9 +164,9 @@ def main():
         if not a.no_direct:
             runs.append(("direct", False, "direct"))
         for kind, tuned, label in runs:
-            l2, first, per, its = fenicsx_run(mesh, kind, a.exchanges, a.rtol, tuned)
+            l2, first, per, cpu, its = fenicsx_run(mesh, kind, a.exchanges, a.rtol, tuned)
             rows.append(dict(code="FEniCSx", solver=label, unknowns=n, l2=l2, first=first,
-                             per_exchange=per, iterations=its))
+                             per_exchange=per, cpu=cpu, iterations=its))
             print(f"FEniCSx {label} {n} unknowns: {per:.4f} s per exchange", file=sys.stderr)
 
     with open(out / "results.csv", "w", newline="") as f:
@@ -168,17 +174,19 @@ def main():
         w.writeheader()
         w.writerows(rows)
 
-    print(f"{'unknowns':>9} {'code':<8} {'solver':<7} {'L2 err':>10} {'first (s)':>10} "
-          f"{'per exch (s)':>12} {'its':>5} {'FEniCSx/C++':>11}")
+    print(f"{'unknowns':>9} {'code':<8} {'solver':<12} {'L2 err':>10} {'first (s)':>10} "
+          f"{'per exch (s)':>12} {'cpu (s)':>9} {'its':>5} {'FEniCSx/C++':>11} {'(cpu)':>7}")
     for r in rows:
-        ratio = ""
+        ratio = ratio_cpu = ""
         if r["code"] == "FEniCSx":
             family = "direct" if r["solver"] == "direct" else "cg_amg"
             ref = next(c for c in rows if c["code"] == "C++" and c["solver"] == family
                        and c["unknowns"] == r["unknowns"])
             ratio = f"{r['per_exchange'] / ref['per_exchange']:.2f}x"
-        print(f"{r['unknowns']:>9} {r['code']:<8} {r['solver']:<7} {r['l2']:>10.3e} "
-              f"{r['first']:>10.4f} {r['per_exchange']:>12.4f} {r['iterations']:>5.0f} {ratio:>11}")
+            ratio_cpu = f"{r['cpu'] / ref['cpu']:.2f}x"
+        print(f"{r['unknowns']:>9} {r['code']:<8} {r['solver']:<12} {r['l2']:>10.3e} "
+              f"{r['first']:>10.4f} {r['per_exchange']:>12.4f} {r['cpu']:>9.4f} "
+              f"{r['iterations']:>5.0f} {ratio:>11} {ratio_cpu:>7}")
 
     import matplotlib
     matplotlib.use("Agg")
