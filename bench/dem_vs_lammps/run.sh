@@ -5,8 +5,17 @@
 # Usage: run.sh [nx] [ny] [steps] [repeats]     defaults 100 100 2000 3 (9,900 discs)
 #        DEM_ONLY=1 run.sh ...                   dem_solver only (for the cost-vs-N sweep)
 #        THREADS=2 run.sh ...                    also time dem_solver on 2 threads
+#        run.sh scaling [repeats]                dem_solver only: ns per particle-step at
+#                                                ~1e4, 1e5, 1e6 discs on 1 and 2 threads and
+#                                                the 2-thread speed-up (best of `repeats`, 3)
 # dem_solver is taken from $BUILD_DIR/bin (default: build/ at the top of the repository).
 set -euo pipefail
+mode=compare
+if [ "${1:-}" = scaling ]; then
+  mode=scaling
+  shift
+  DEM_ONLY=1
+fi
 nx=${1:-100} ny=${2:-100} steps=${3:-2000} repeats=${4:-3}
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/../.." && pwd)
@@ -19,14 +28,17 @@ fi
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 
-# The case for this size: the same scene as in.gran2d_hex with -var nx/ny.
+# The case for a size: the same scene as in.gran2d_hex with -var nx/ny.
 a=1.0e-3
-awk -v nx="$nx" -v ny="$ny" -v a="$a" '
-  /^xmax = / { printf "xmax = %.17g\n", nx * a; next }
-  /^ymax = / { printf "ymax = %.17g\n", ny * a * 0.866 * 1.5; next }
-  /^nx = /   { printf "nx = %d\n", nx; next }
-  /^ny_max = / { printf "ny_max = %.17g\n", ny * a * 0.866; next }
-  { print }' "$here/case.toml" > "$work/case.toml"
+make_case() { # nx ny
+  awk -v nx="$1" -v ny="$2" -v a="$a" '
+    /^xmax = / { printf "xmax = %.17g\n", nx * a; next }
+    /^ymax = / { printf "ymax = %.17g\n", ny * a * 0.866 * 1.5; next }
+    /^nx = /   { printf "nx = %d\n", nx; next }
+    /^ny_max = / { printf "ny_max = %.17g\n", ny * a * 0.866; next }
+    { print }' "$here/case.toml" > "$work/case.toml"
+}
+make_case "$nx" "$ny"
 
 run_lammps() {
   OMP_NUM_THREADS=1 /usr/bin/time -f "cpu %U" -o "$work/lammps.cpu" lmp -in "$here/in.gran2d_hex" \
@@ -46,7 +58,32 @@ run_dem() { # threads
   awk '/particle-steps/ {printf "%d %d %.6f %.6f\n", $2, $4, $6, $8}' "$work/dem.log"
 }
 
-echo "machine: $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(nproc) cores; $(date -u +%FT%TZ)"
+echo "machine: $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(nproc) cores; $(date -u +%FT%TZ); load $(cut -d' ' -f1-3 /proc/loadavg)"
+
+if [ "$mode" = scaling ]; then
+  # Cost per particle-step against N, dem_solver only. On a machine shared with other jobs
+  # every figure is the best of the repeats (the least disturbed run), with the spread beside.
+  repeats=${1:-3}
+  printf "%9s %7s  %-22s %-22s %s\n" discs steps "ns/p-step 1 thread" "ns/p-step 2 threads" "speed-up"
+  for size in "100 100 2000" "316 316 400" "1000 1000 100"; do
+    read -r sx sy st <<< "$size"
+    make_case "$sx" "$sy"
+    steps=$st
+    c1=() c2=()
+    for r in $(seq 1 "$repeats"); do
+      read -r n _ _ d < <(run_dem 1)
+      c1+=("$(echo "1000 / $d" | bc -l)")
+      read -r n _ _ d < <(run_dem 2)
+      c2+=("$(echo "1000 / $d" | bc -l)")
+    done
+    best1=$(printf "%s\n" "${c1[@]}" | sort -g | head -1) worst1=$(printf "%s\n" "${c1[@]}" | sort -g | tail -1)
+    best2=$(printf "%s\n" "${c2[@]}" | sort -g | head -1) worst2=$(printf "%s\n" "${c2[@]}" | sort -g | tail -1)
+    printf "%9d %7d  %-22s %-22s %.2f\n" "$n" "$st" "$(printf "%.1f (%.1f-%.1f)" "$best1" "$best1" "$worst1")" \
+      "$(printf "%.1f (%.1f-%.1f)" "$best2" "$best2" "$worst2")" "$(echo "$best1 / $best2" | bc -l)"
+  done
+  exit 0
+fi
+
 echo "scene: nx=$nx ny=$ny, $steps timed steps after 500 settle steps, dt 1e-6 s, skin 1e-4 m"
 ratios=()
 for r in $(seq 1 "$repeats"); do

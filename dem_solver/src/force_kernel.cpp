@@ -1,26 +1,42 @@
-// The compiled force kernels: one per combination of sub-models, periodicity and threading,
-// picked once in System::setup so the inner loop never tests a model flag.
+// The compiled force kernels: one per combination of sub-models and periodicity, picked once
+// in System::setup so the inner loop never tests a model flag.
 //
-// One thread: a half-list scatter (f_i += F, f_j -= F). Several threads: each entry's force
-// goes to a buffer, then every particle gathers its contributions in exactly the order the
-// scatter adds them, so the result is bitwise the same for any thread count.
+// Storage (cell-sorted) is cut into a fixed number of contiguous blocks that depends on N only.
+// Each block scatters its half-list forces (f_i += F, f_j -= F) straight into its own
+// particles; a contribution to a particle of another block (the pairs across a block border
+// and across a periodic seam: a few % of them) goes to a small per-(source, target) buffer,
+// added after a barrier in block order. The summation order is therefore the same for any
+// thread count: the trajectory is bitwise independent of it, with no atomics and no
+// per-entry force buffers. run() is called by every thread of a team (the step's one
+// parallel region) or by one thread outside any region: its loops are orphaned `omp for`s.
 
 #include "contact/law.hpp"
 #include "dem/polygon_contact.hpp"
 #include "dem/system.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace dem {
 
 using contact::Tally;
 
-template <class L, bool Periodic, bool Parallel> struct ForceKernel {
+namespace {
+
+std::size_t block_of(const std::vector<std::uint32_t>& start, std::uint32_t j) {
+  return static_cast<std::size_t>(std::upper_bound(start.begin(), start.end(), j) - start.begin()) -
+         1;
+}
+
+} // namespace
+
+template <class L, bool Periodic, bool Team> struct ForceKernel {
+  static_assert(Team, "the disc kernels are team kernels; polygon_contact.cpp has its own");
+
   static void run(System& s) {
     Particles& p = s.p_;
     NeighborList& nl = s.nl_;
     const L law = contact::make_law<L>(s.law_);
-    const std::size_t n = p.size();
     const double dt = s.force_dt_;
     const double gx = s.settings_.gravity_x, gy = s.settings_.gravity_y;
     const double* __restrict x = p.x.data();
@@ -29,7 +45,6 @@ template <class L, bool Periodic, bool Parallel> struct ForceKernel {
     const double* __restrict vy = p.vy.data();
     const double* __restrict w = p.omega.data();
     const double* __restrict rad = p.radius.data();
-    const double* __restrict inv_m = p.inv_mass.data();
     const double* __restrict mass = p.mass.data();
     double* __restrict fx = p.fx.data();
     double* __restrict fy = p.fy.data();
@@ -41,177 +56,163 @@ template <class L, bool Periodic, bool Parallel> struct ForceKernel {
     const std::uint8_t* __restrict image = nl.image.data();
     double* __restrict shear = nl.shear.data();
     const double* __restrict meff = nl.m_eff.data();
+    constexpr bool dash = L::has_dashpot;
+    double* __restrict dashpot = nl.dashpot.data();
     double sx[9], sy[9];
     for (std::uint8_t c = 0; c < 9; ++c) {
       sx[c] = nl.shift_x(c);
       sy[c] = nl.shift_y(c);
     }
+    const std::vector<std::uint32_t>& start = s.block_start_;
+    const long nb = static_cast<long>(start.size()) - 1;
 
-    // The pair force of entry e of particle i, or false when the pair is apart.
-    auto pair = [&](std::size_t i, std::uint32_t e, double xi, double yi, double ri, double vxi,
-                    double vyi, double wi, double imi, double& cfx, double& cfy, double& cti,
-                    double& ctj, Tally& tally) {
-      const std::uint32_t j = other[e];
-      double dx = xi - x[j], dy = yi - y[j];
-      if constexpr (Periodic) {
-        dx -= sx[image[e]];
-        dy -= sy[image[e]];
-      }
-      const double rj = rad[j];
-      const double rsum = ri + rj;
-      const double r2 = dx * dx + dy * dy;
-      if (r2 >= rsum * rsum) {
-        if constexpr (L::tangential_type::active) {
-          tally.dissipated_tangential += law.released(shear[e]);
-          shear[e] = 0.0;
-        }
-        return false;
-      }
-      (void)i;
-      (void)imi;
-      const double r = std::sqrt(r2);
-      const double inv_r = 1.0 / r;
-      const double nx = dx * inv_r, ny = dy * inv_r;
-      const double m_eff = meff[e];
-      const double r_eff = ri * rj / rsum;
-      law.evaluate(nx, ny, rsum - r, r_eff, m_eff, ri, rj, vxi - vx[j], vyi - vy[j], wi, w[j], dt,
-                   shear[e], cfx, cfy, cti, ctj, tally);
-      return true;
-    };
-
-    double en = 0, et = 0, dn = 0, dtg = 0, dr = 0;
-    if constexpr (!Parallel) {
+    // 1. Pair forces, block by block.
+#pragma omp for schedule(static)
+    for (long b = 0; b < nb; ++b) {
       Tally tally;
-      for (std::size_t i = 0; i < n; ++i) {
+      const std::uint32_t lo = start[static_cast<std::size_t>(b)];
+      const std::uint32_t hi = start[static_cast<std::size_t>(b) + 1];
+      std::vector<System::Far>* far = &s.far_[static_cast<std::size_t>(b * nb)];
+      for (long c = 0; c < nb; ++c)
+        far[c].clear();
+      for (std::uint32_t i = lo; i < hi; ++i) {
         fx[i] = mass[i] * gx;
         fy[i] = mass[i] * gy;
         tq[i] = 0.0;
       }
       if (fxe)
-        for (std::size_t i = 0; i < n; ++i) {
+        for (std::uint32_t i = lo; i < hi; ++i) {
           fx[i] += fxe[i];
           fy[i] += fye[i];
         }
-      for (std::size_t i = 0; i < n; ++i) {
-        const double xi = x[i], yi = y[i], ri = rad[i], vxi = vx[i], vyi = vy[i], wi = w[i],
-                     imi = inv_m[i];
+      for (std::uint32_t i = lo; i < hi; ++i) {
+        const double xi = x[i], yi = y[i], ri = rad[i], vxi = vx[i], vyi = vy[i], wi = w[i];
         double fxi = 0.0, fyi = 0.0, ti = 0.0;
         for (std::uint32_t e = off[i]; e < off[i + 1]; ++e) {
-          double cfx, cfy, cti, ctj;
-          if (!pair(i, e, xi, yi, ri, vxi, vyi, wi, imi, cfx, cfy, cti, ctj, tally))
-            continue;
           const std::uint32_t j = other[e];
+          double dx = xi - x[j], dy = yi - y[j];
+          if constexpr (Periodic) {
+            dx -= sx[image[e]];
+            dy -= sy[image[e]];
+          }
+          const double rj = rad[j];
+          const double rsum = ri + rj;
+          const double r2 = dx * dx + dy * dy;
+          if (r2 >= rsum * rsum) {
+            if constexpr (L::tangential_type::active) {
+              tally.dissipated_tangential += law.released(shear[e]);
+              shear[e] = 0.0;
+            }
+            if constexpr (dash) {
+              double* d = dashpot + 2 * e;
+              if (d[0] != 0.0 || d[1] != 0.0) { // opened in this step's drift
+                const double r = std::sqrt(r2), nx = dx / r, ny = dy / r;
+                const double dvx = vxi - vx[j], dvy = vyi - vy[j];
+                law.opened(dvx * nx + dvy * ny, (nx * dvy - ny * dvx) - (wi * ri + w[j] * rj), dt,
+                           d, tally);
+              }
+            }
+            continue;
+          }
+          const double r = std::sqrt(r2);
+          const double inv_r = 1.0 / r;
+          const double nx = dx * inv_r, ny = dy * inv_r;
+          const double r_eff = ri * rj / rsum;
+          double cfx, cfy, cti, ctj;
+          law.evaluate(nx, ny, rsum - r, r_eff, meff[e], ri, rj, vxi - vx[j], vyi - vy[j], wi, w[j],
+                       dt, shear[e], cfx, cfy, cti, ctj, tally, dash ? dashpot + 2 * e : nullptr);
           fxi += cfx;
           fyi += cfy;
           ti += cti;
-          fx[j] -= cfx;
-          fy[j] -= cfy;
-          tq[j] += ctj;
+          if (j >= lo && j < hi) {
+            fx[j] -= cfx;
+            fy[j] -= cfy;
+            tq[j] += ctj;
+          } else {
+            far[block_of(start, j)].push_back({j, -cfx, -cfy, ctj});
+          }
         }
         fx[i] += fxi;
         fy[i] += fyi;
         tq[i] += ti;
       }
-      en = tally.elastic_normal;
-      et = tally.elastic_tangential;
-      dn = tally.dissipated_normal;
-      dtg = tally.dissipated_tangential;
-      dr = tally.dissipated_rolling;
-    } else {
-      double* __restrict pfx = s.pair_fx_.data();
-      double* __restrict pfy = s.pair_fy_.data();
-      double* __restrict pti = s.pair_ti_.data();
-      double* __restrict ptj = s.pair_tj_.data();
-      const std::uint32_t* __restrict goff = nl.gather_offset.data();
-      const std::uint32_t* __restrict gsplit = nl.gather_split.data();
-      const std::uint32_t* __restrict gath = nl.gather.data();
-      const long nn = static_cast<long>(n);
-#pragma omp parallel num_threads(s.threads_) reduction(+ : en, et, dn, dtg, dr)
-      {
-        Tally tally;
-#pragma omp for schedule(static)
-        for (long li = 0; li < nn; ++li) {
-          const std::size_t i = static_cast<std::size_t>(li);
-          const double xi = x[i], yi = y[i], ri = rad[i], vxi = vx[i], vyi = vy[i], wi = w[i],
-                       imi = inv_m[i];
-          for (std::uint32_t e = off[i]; e < off[i + 1]; ++e) {
-            double cfx, cfy, cti, ctj;
-            if (!pair(i, e, xi, yi, ri, vxi, vyi, wi, imi, cfx, cfy, cti, ctj, tally))
-              cfx = cfy = cti = ctj = 0.0;
-            pfx[e] = cfx;
-            pfy[e] = cfy;
-            pti[e] = cti;
-            ptj[e] = ctj;
-          }
-        }
-#pragma omp for schedule(static)
-        for (long li = 0; li < nn; ++li) {
-          const std::size_t i = static_cast<std::size_t>(li);
-          double gfx = mass[i] * gx, gfy = mass[i] * gy, gt = 0.0;
-          if (fxe) { // the same sum as the serial path's
-            gfx += fxe[i];
-            gfy += fye[i];
-          }
-          std::uint32_t k = goff[i];
-          for (; k < gsplit[i]; ++k) {
-            const std::uint32_t e = gath[k];
-            gfx -= pfx[e];
-            gfy -= pfy[e];
-            gt += ptj[e];
-          }
-          double fxi = 0.0, fyi = 0.0, ti = 0.0;
-          for (std::uint32_t e = off[i]; e < off[i + 1]; ++e) {
-            fxi += pfx[e];
-            fyi += pfy[e];
-            ti += pti[e];
-          }
-          gfx += fxi;
-          gfy += fyi;
-          gt += ti;
-          for (; k < goff[i + 1]; ++k) {
-            const std::uint32_t e = gath[k];
-            gfx -= pfx[e];
-            gfy -= pfy[e];
-            gt += ptj[e];
-          }
-          fx[i] = gfx;
-          fy[i] = gfy;
-          tq[i] = gt;
-        }
-        en += tally.elastic_normal;
-        et += tally.elastic_tangential;
-        dn += tally.dissipated_normal;
-        dtg += tally.dissipated_tangential;
-        dr += tally.dissipated_rolling;
-      }
+      System::BlockSums& sum = s.block_sums_[static_cast<std::size_t>(b)];
+      sum.en = tally.elastic_normal;
+      sum.et = tally.elastic_tangential;
+      sum.dn = tally.dissipated_normal;
+      sum.dtg = tally.dissipated_tangential;
+      sum.dr = tally.dissipated_rolling;
     }
 
-    // Walls: few entries, one thread, the same order for any thread count.
-    Tally wt;
-    for (std::size_t k = 0; k < nl.wall_particle.size(); ++k) {
-      const std::uint32_t i = nl.wall_particle[k];
-      double d, nx, ny;
-      s.walls_[nl.wall_index[k]].closest(x[i], y[i], d, nx, ny);
-      const double ri = rad[i];
-      if (d >= ri) {
-        wt.dissipated_tangential += law.released(nl.wall_shear[k]);
-        nl.wall_shear[k] = 0.0;
-        continue;
+    // 2. Contributions across block borders, in source-block order; then walls (few entries).
+#pragma omp for schedule(static)
+    for (long b = 0; b < nb; ++b) {
+      for (long c = 0; c < nb; ++c)
+        for (const System::Far& f : s.far_[static_cast<std::size_t>(c * nb + b)]) {
+          fx[f.j] += f.fx;
+          fy[f.j] += f.fy;
+          tq[f.j] += f.t;
+        }
+      const std::uint32_t lo = start[static_cast<std::size_t>(b)];
+      const std::uint32_t hi = start[static_cast<std::size_t>(b) + 1];
+      const auto k0 = static_cast<std::size_t>(
+          std::lower_bound(nl.wall_particle.begin(), nl.wall_particle.end(), lo) -
+          nl.wall_particle.begin());
+      const auto k1 = static_cast<std::size_t>(
+          std::lower_bound(nl.wall_particle.begin(), nl.wall_particle.end(), hi) -
+          nl.wall_particle.begin());
+      Tally wt;
+      double* wdash = nl.wall_dashpot.data();
+      for (std::size_t k = k0; k < k1; ++k) {
+        const std::uint32_t i = nl.wall_particle[k];
+        double d, nx, ny;
+        s.walls_[nl.wall_index[k]].closest(x[i], y[i], d, nx, ny);
+        const double ri = rad[i];
+        if (d >= ri) {
+          wt.dissipated_tangential += law.released(nl.wall_shear[k]);
+          nl.wall_shear[k] = 0.0;
+          if constexpr (dash) {
+            double* dp = wdash + 2 * k;
+            if (dp[0] != 0.0 || dp[1] != 0.0)
+              law.opened(vx[i] * nx + vy[i] * ny, (nx * vy[i] - ny * vx[i]) - w[i] * ri, dt, dp,
+                         wt);
+          }
+          continue;
+        }
+        double cfx, cfy, cti, ctj;
+        law.evaluate(nx, ny, ri - d, ri, mass[i], ri, 0.0, vx[i], vy[i], w[i], 0.0, dt,
+                     nl.wall_shear[k], cfx, cfy, cti, ctj, wt, dash ? wdash + 2 * k : nullptr);
+        fx[i] += cfx;
+        fy[i] += cfy;
+        tq[i] += cti;
       }
-      double cfx, cfy, cti, ctj;
-      law.evaluate(nx, ny, ri - d, ri, mass[i], ri, 0.0, vx[i], vy[i], w[i], 0.0, dt,
-                   nl.wall_shear[k], cfx, cfy, cti, ctj, wt);
-      fx[i] += cfx;
-      fy[i] += cfy;
-      tq[i] += cti;
+      System::BlockSums& sum = s.block_sums_[static_cast<std::size_t>(b)];
+      sum.en += wt.elastic_normal;
+      sum.et += wt.elastic_tangential;
+      sum.dn += wt.dissipated_normal;
+      sum.dtg += wt.dissipated_tangential;
+      sum.dr += wt.dissipated_rolling;
     }
 
-    EnergyLedger& led = s.ledger_;
-    led.elastic_normal = en + wt.elastic_normal;
-    led.elastic_tangential = et + wt.elastic_tangential;
-    led.dissipated_normal += dn + wt.dissipated_normal;
-    led.dissipated_tangential += dtg + wt.dissipated_tangential;
-    led.dissipated_rolling += dr + wt.dissipated_rolling;
+    // 3. The energy figures, summed in block order (so the ledger is thread-independent too).
+#pragma omp single
+    {
+      Tally t;
+      for (long b = 0; b < nb; ++b) {
+        const System::BlockSums& u = s.block_sums_[static_cast<std::size_t>(b)];
+        t.elastic_normal += u.en;
+        t.elastic_tangential += u.et;
+        t.dissipated_normal += u.dn;
+        t.dissipated_tangential += u.dtg;
+        t.dissipated_rolling += u.dr;
+      }
+      EnergyLedger& led = s.ledger_;
+      led.elastic_normal = t.elastic_normal;
+      led.elastic_tangential = t.elastic_tangential;
+      led.dissipated_normal += t.dissipated_normal;
+      led.dissipated_tangential += t.dissipated_tangential;
+      led.dissipated_rolling += t.dissipated_rolling;
+    }
   }
 };
 
@@ -219,11 +220,9 @@ namespace {
 
 using KernelFn = void (*)(System&);
 
-template <class N, class D, class T, class R> KernelFn pick(bool periodic, bool parallel) {
+template <class N, class D, class T, class R> KernelFn pick(bool periodic, bool) {
   using L = contact::Law<N, D, T, R>;
-  if (periodic)
-    return parallel ? &ForceKernel<L, true, true>::run : &ForceKernel<L, true, false>::run;
-  return parallel ? &ForceKernel<L, false, true>::run : &ForceKernel<L, false, false>::run;
+  return periodic ? &ForceKernel<L, true, true>::run : &ForceKernel<L, false, true>::run;
 }
 
 template <class N, class D, class T>
@@ -256,6 +255,12 @@ template <class N> KernelFn pick(const ContactLaw& c, bool periodic, bool parall
 void System::choose_kernel() {
   const bool periodic = domain_.periodic_x || domain_.periodic_y;
   const bool parallel = threads_ > 1;
+  kernel_team_ = !p_.has_polygons();
+  // The disc kernels keep each contact's last dashpot forces when the law has a dashpot.
+  keep_dashpot_ =
+      kernel_team_ && (law_.damping == DampingModel::Gamma ||
+                       (law_.damping == DampingModel::Restitution && law_.restitution < 1.0) ||
+                       law_.tangential == TangentialModel::LinearHistory);
   if (p_.has_polygons()) { // only then: disc scenes keep their kernels as they were
     kernel_ = polygon_kernel(*this, periodic);
     return;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <stdexcept>
 #include <string>
 
@@ -69,25 +70,41 @@ int cell_coord(const Axis& a, double v) {
 
 } // namespace
 
-void NeighborList::build(Particles& p, const Domain& domain, const std::vector<Wall>& walls,
-                         double skin, bool keep_gather) {
-  const std::size_t n = p.size();
-
-  // 1. Keep the history of live contacts by id pair: storage order is about to change.
+void NeighborList::save_history(const Particles& p) {
   saved_.clear();
   saved_wall_.clear();
-  if (offset.size() == n + 1) {
-    for (std::size_t i = 0; i < n; ++i)
-      for (std::uint32_t e = offset[i]; e < offset[i + 1]; ++e)
-        if (shear[e] != 0.0)
-          saved_.push_back({pair_key(p.id[i], p.id[other[e]]), shear[e]});
-    for (std::size_t k = 0; k < wall_particle.size(); ++k)
-      if (wall_shear[k] != 0.0)
-        saved_wall_.push_back({wall_key(p.id[wall_particle[k]], wall_index[k]), wall_shear[k]});
+  saved_valid_ = true;
+  const std::size_t n = p.size();
+  if (offset.size() != n + 1)
+    return; // nothing built for these particles yet
+  const bool dash = dashpot.size() == 2 * other.size();
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::uint32_t e = offset[i]; e < offset[i + 1]; ++e) {
+      const double dn = dash ? dashpot[2 * e] : 0.0, dt = dash ? dashpot[2 * e + 1] : 0.0;
+      if (shear[e] != 0.0 || dn != 0.0 || dt != 0.0)
+        saved_.push_back({pair_key(p.id[i], p.id[other[e]]), shear[e], dn, dt});
+    }
+  const bool wdash = wall_dashpot.size() == 2 * wall_particle.size();
+  for (std::size_t k = 0; k < wall_particle.size(); ++k) {
+    const double dn = wdash ? wall_dashpot[2 * k] : 0.0, dt = wdash ? wall_dashpot[2 * k + 1] : 0.0;
+    if (wall_shear[k] != 0.0 || dn != 0.0 || dt != 0.0)
+      saved_wall_.push_back(
+          {wall_key(p.id[wall_particle[k]], wall_index[k]), wall_shear[k], dn, dt});
   }
   auto by_key = [](const Saved& a, const Saved& b) { return a.key < b.key; };
   std::sort(saved_.begin(), saved_.end(), by_key);
   std::sort(saved_wall_.begin(), saved_wall_.end(), by_key);
+}
+
+void NeighborList::build(Particles& p, const Domain& domain, const std::vector<Wall>& walls,
+                         double skin, bool keep_dashpot, bool sort) {
+  const std::size_t n = p.size();
+
+  // 1. Keep the history of live contacts by id pair: storage order is about to change.
+  if (!saved_valid_)
+    save_history(p);
+  saved_valid_ = false;
+  auto by_key = [](const Saved& a, const Saved& b) { return a.key < b.key; };
 
   // 2. Periodic coordinates back into the box; image codes below assume it.
   if (domain.periodic_x)
@@ -130,14 +147,17 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
   perm_.resize(n);
   for (std::size_t i = 0; i < n; ++i)
     perm_[count_[cell_of_[i]]++] = static_cast<std::uint32_t>(i);
-  p.permute(perm_, scratch_);
-  {
+  if (sort) {
+    p.permute(perm_, scratch_);
     std::vector<std::uint32_t>& sorted_cell = count_;
     sorted_cell.resize(n);
     for (std::size_t k = 0; k < n; ++k)
       sorted_cell[k] = cell_of_[perm_[k]];
     cell_of_.swap(sorted_cell);
+    std::iota(perm_.begin(), perm_.end(), 0u); // storage is now in cell order
   }
+  // cell_members_[cell_start_[c] ..] are the particles of cell c (the identity when sorted).
+  cell_members_.swap(perm_);
 
   // 5. Half stencil: own cell (j > i) and E, NW, N, NE.
   static constexpr int kStencil[5][2] = {{0, 0}, {1, 0}, {-1, 1}, {0, 1}, {1, 1}};
@@ -146,6 +166,12 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
   other.clear();
   image.clear();
   offset[0] = 0;
+  const std::uint32_t* member = cell_members_.data();
+  if (!sort) { // the slot of each particle in the cell order
+    count_.resize(n);
+    for (std::size_t k = 0; k < n; ++k)
+      count_[member[k]] = static_cast<std::uint32_t>(k);
+  }
   for (std::size_t i = 0; i < n; ++i) {
     const int cx = static_cast<int>(cell_of_[i] % static_cast<std::uint32_t>(ax.n));
     const int cy = static_cast<int>(cell_of_[i] / static_cast<std::uint32_t>(ax.n));
@@ -169,8 +195,9 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
       const std::size_t c = static_cast<std::size_t>(ny) * ax.n + nx;
       std::size_t first = cell_start_[c];
       if (s[0] == 0 && s[1] == 0)
-        first = i + 1;
-      for (std::size_t j = first; j < cell_start_[c + 1]; ++j) {
+        first = (sort ? i : count_[i]) + 1;
+      for (std::size_t k = first; k < cell_start_[c + 1]; ++k) {
+        const std::size_t j = member[k];
         const double dx = xi - p.x[j] - sx, dy = yi - p.y[j] - sy;
         const double reach = ri + p.radius[j] + skin;
         if (dx * dx + dy * dy < reach * reach) {
@@ -190,42 +217,26 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
 
   // 6. History back by id pair.
   shear.assign(other.size(), 0.0);
+  dashpot.assign(keep_dashpot ? 2 * other.size() : 0, 0.0);
   if (!saved_.empty())
     for (std::size_t i = 0; i < n; ++i)
       for (std::uint32_t e = offset[i]; e < offset[i + 1]; ++e) {
         const auto key = pair_key(p.id[i], p.id[other[e]]);
-        auto it = std::lower_bound(saved_.begin(), saved_.end(), Saved{key, 0.0}, by_key);
-        if (it != saved_.end() && it->key == key)
+        auto it = std::lower_bound(saved_.begin(), saved_.end(), Saved{key, 0.0, 0.0, 0.0}, by_key);
+        if (it != saved_.end() && it->key == key) {
           shear[e] = it->shear;
+          if (keep_dashpot) {
+            dashpot[2 * e] = it->dn;
+            dashpot[2 * e + 1] = it->dt;
+          }
+        }
       }
-
-  // 7. Reverse lists for the parallel gather.
-  gather_offset.clear();
-  gather_split.clear();
-  gather.clear();
-  if (keep_gather) {
-    gather_offset.assign(n + 1, 0);
-    for (std::uint32_t j : other)
-      ++gather_offset[j + 1];
-    for (std::size_t i = 0; i < n; ++i)
-      gather_offset[i + 1] += gather_offset[i];
-    gather.resize(other.size());
-    count_.assign(gather_offset.begin(), gather_offset.end() - 1);
-    for (std::size_t i = 0; i < n; ++i)
-      for (std::uint32_t e = offset[i]; e < offset[i + 1]; ++e)
-        gather[count_[other[e]]++] = e;
-    gather_split.resize(n);
-    for (std::size_t i = 0; i < n; ++i) {
-      auto b = gather.begin() + gather_offset[i], en = gather.begin() + gather_offset[i + 1];
-      gather_split[i] =
-          static_cast<std::uint32_t>(std::lower_bound(b, en, offset[i]) - gather.begin());
-    }
-  }
 
   // 8. Wall entries, by particle then wall.
   wall_particle.clear();
   wall_index.clear();
   wall_shear.clear();
+  wall_dashpot.clear();
   for (std::size_t i = 0; i < n; ++i)
     for (std::uint32_t w = 0; w < walls.size(); ++w) {
       double d, wnx, wny;
@@ -233,15 +244,19 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
       if (d < p.radius[i] + skin) {
         wall_particle.push_back(static_cast<std::uint32_t>(i));
         wall_index.push_back(w);
-        double s = 0.0;
+        Saved s{0, 0.0, 0.0, 0.0};
         if (!saved_wall_.empty()) {
           const auto key = wall_key(p.id[i], w);
-          auto it =
-              std::lower_bound(saved_wall_.begin(), saved_wall_.end(), Saved{key, 0.0}, by_key);
+          auto it = std::lower_bound(saved_wall_.begin(), saved_wall_.end(),
+                                     Saved{key, 0.0, 0.0, 0.0}, by_key);
           if (it != saved_wall_.end() && it->key == key)
-            s = it->shear;
+            s = *it;
         }
-        wall_shear.push_back(s);
+        wall_shear.push_back(s.shear);
+        if (keep_dashpot) {
+          wall_dashpot.push_back(s.dn);
+          wall_dashpot.push_back(s.dt);
+        }
       }
     }
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <exception>
 #include <limits>
 #include <map>
 #include <numbers>
@@ -296,15 +297,28 @@ void System::update_neighbors(bool force) {
   if (!force && 4.0 * max_disp2_ <= skin_ * skin_)
     return;
   const auto t0 = std::chrono::steady_clock::now();
-  nl_.build(p_, domain_, walls_, skin_, threads_ > 1);
-  if (threads_ > 1) {
-    const std::size_t m = nl_.n_entries();
-    for (auto* v : {&pair_fx_, &pair_fy_, &pair_ti_, &pair_tj_})
-      if (v->size() < m)
-        v->resize(m + m / 4); // headroom, so growth rarely reallocates
-  }
+  nl_.build(p_, domain_, walls_, skin_, keep_dashpot_, settings_.sort_storage);
+  make_blocks();
   max_disp2_ = 0.0;
   seconds_neighbors += seconds_since(t0);
+}
+
+void System::make_blocks() {
+  // A power of two up to 16 blocks of >= 1024 particles: enough for 16 threads' static
+  // schedule, few enough that the pairs across block borders stay a few % of all pairs. It
+  // depends on N only, never on the thread count, so neither does any summation order.
+  const std::size_t n = p_.size();
+  std::size_t nb = 1;
+  while (nb < 16 && 2 * nb * 1024 <= n)
+    nb *= 2;
+  block_start_.resize(nb + 1);
+  for (std::size_t b = 0; b <= nb; ++b)
+    block_start_[b] = static_cast<std::uint32_t>(b * n / nb);
+  if (far_.size() != nb * nb) {
+    far_.clear();
+    far_.resize(nb * nb);
+  }
+  block_sums_.assign(nb, BlockSums{});
 }
 
 void System::compute_forces() {
@@ -323,7 +337,11 @@ void System::refresh_extra_indices() {
 }
 
 void System::evaluate_forces() {
-  kernel_(*this);
+  kernel_(*this); // outside a parallel region its worksharing loops run on this thread
+  evaluate_extra_forces();
+}
+
+void System::evaluate_extra_forces() {
   if (bonds_.empty() && groups_.empty())
     return; // a scene without bonds or groups pays one branch
   refresh_extra_indices();
@@ -352,6 +370,7 @@ void System::remove_particles() {
       ledger_.removed += 0.5 * p_.mass[k] * (p_.vx[k] * p_.vx[k] + p_.vy[k] * p_.vy[k]) +
                          0.5 * inertia * p_.omega[k] * p_.omega[k];
     }
+  nl_.save_history(p_); // by id, while the list's indices still match the storage
   p_.remove(gone);
   // The rebuild drops the contact history of the removed (it is carried by id pair) and the
   // next force evaluation drops their bonds and group memberships.
@@ -373,10 +392,10 @@ struct Arrays {
 // One pass: [the previous step's second half kick, when Fused] + this step's first half kick
 // + drift. The fused kick repeats the separate kick's arithmetic, so fusing is bitwise neutral.
 template <bool Fused, bool Local>
-void kick_drift(const Arrays& a, long n, int threads, double dt, double gx, double gy, double alpha,
-                double& work_out, double& local_out, double& disp_out) {
+void kick_drift(const Arrays& a, const std::vector<std::uint32_t>& start,
+                std::vector<System::BlockSums>& sums, double dt, double gx, double gy,
+                double alpha) {
   const double h = 0.5 * dt;
-  double work = 0.0, local = 0.0, disp2 = 0.0;
   double* __restrict x = a.x;
   double* __restrict y = a.y;
   double* __restrict vx = a.vx;
@@ -391,78 +410,93 @@ void kick_drift(const Arrays& a, long n, int threads, double dt, double gx, doub
   const double* __restrict m = a.m;
   const double* __restrict xr = a.xr;
   const double* __restrict yr = a.yr;
-#pragma omp parallel for num_threads(threads) schedule(static) reduction(+ : work, local)      \
-    reduction(max : disp2)
-  for (long i = 0; i < n; ++i) {
-    double vxi = vx[i], vyi = vy[i], wi = w[i];
-    const int kicks = Fused ? 2 : 1;
-    for (int k = 0; k < kicks; ++k) {
-      if constexpr (Local) {
-        const double dfx = cundall(alpha, fx[i], vxi), dfy = cundall(alpha, fy[i], vyi),
-                     dtq = cundall(alpha, tq[i], wi);
-        local -= h * (dfx * vxi + dfy * vyi + dtq * wi);
-        vxi += h * (fx[i] + dfx) * im[i];
-        vyi += h * (fy[i] + dfy) * im[i];
-        wi += h * (tq[i] + dtq) * ii[i];
-      } else {
-        vxi += h * fx[i] * im[i];
-        vyi += h * fy[i] * im[i];
-        wi += h * tq[i] * ii[i];
+  const long nb = static_cast<long>(start.size()) - 1;
+#pragma omp for schedule(static)
+  for (long b = 0; b < nb; ++b) {
+    double work = 0.0, local = 0.0, disp2 = 0.0;
+    const long lo = start[static_cast<std::size_t>(b)], hi = start[static_cast<std::size_t>(b) + 1];
+    for (long i = lo; i < hi; ++i) {
+      double vxi = vx[i], vyi = vy[i], wi = w[i];
+      const int kicks = Fused ? 2 : 1;
+      for (int k = 0; k < kicks; ++k) {
+        if constexpr (Local) {
+          const double dfx = cundall(alpha, fx[i], vxi), dfy = cundall(alpha, fy[i], vyi),
+                       dtq = cundall(alpha, tq[i], wi);
+          // The kick's exact share of the kinetic energy change: the force times the mean of
+          // the velocities before and after it.
+          const double ux = vxi + h * (fx[i] + dfx) * im[i], uy = vyi + h * (fy[i] + dfy) * im[i],
+                       uw = wi + h * (tq[i] + dtq) * ii[i];
+          local -= 0.5 * h * (dfx * (vxi + ux) + dfy * (vyi + uy) + dtq * (wi + uw));
+          vxi = ux;
+          vyi = uy;
+          wi = uw;
+        } else {
+          vxi += h * fx[i] * im[i];
+          vyi += h * fy[i] * im[i];
+          wi += h * tq[i] * ii[i];
+        }
       }
+      vx[i] = vxi;
+      vy[i] = vyi;
+      w[i] = wi;
+      const double dx = dt * vxi, dy = dt * vyi;
+      x[i] += dx;
+      y[i] += dy;
+      th[i] += dt * wi;
+      // Fixed particles (inv_mass 0) do not move, so they add no work either.
+      work += (im[i] > 0.0 ? m[i] : 0.0) * (gx * dx + gy * dy);
+      const double ex = x[i] - xr[i], ey = y[i] - yr[i];
+      disp2 = std::max(disp2, ex * ex + ey * ey);
     }
-    vx[i] = vxi;
-    vy[i] = vyi;
-    w[i] = wi;
-    const double dx = dt * vxi, dy = dt * vyi;
-    x[i] += dx;
-    y[i] += dy;
-    th[i] += dt * wi;
-    // Fixed particles (inv_mass 0) do not move, so they add no work either.
-    work += (im[i] > 0.0 ? m[i] : 0.0) * (gx * dx + gy * dy);
-    const double ex = x[i] - xr[i], ey = y[i] - yr[i];
-    disp2 = std::max(disp2, ex * ex + ey * ey);
+    System::BlockSums& sb = sums[static_cast<std::size_t>(b)];
+    sb.work = work;
+    sb.local = local;
+    sb.disp2 = disp2;
   }
-  work_out = work;
-  local_out = local;
-  disp_out = disp2;
 }
 
 } // namespace
 
 void System::integrate_first_half(bool fused) {
-  const auto t0 = std::chrono::steady_clock::now();
-  const long n = static_cast<long>(p_.size());
+  // Called by every thread of the step's team (or by one thread): the loop is an orphaned
+  // worksharing loop over the blocks, the rest runs once.
   const Arrays a{p_.x.data(),      p_.y.data(),        p_.vx.data(),          p_.vy.data(),
                  p_.theta.data(),  p_.omega.data(),    p_.fx.data(),          p_.fy.data(),
                  p_.torque.data(), p_.inv_mass.data(), p_.inv_inertia.data(), p_.mass.data(),
                  nl_.x_ref.data(), nl_.y_ref.data()};
   const double gx = settings_.gravity_x, gy = settings_.gravity_y;
   const double alpha = settings_.local_damping;
-  double work = 0.0, local = 0.0, disp2 = 0.0;
   if (alpha == 0.0) {
     if (fused)
-      kick_drift<true, false>(a, n, threads_, dt_, gx, gy, alpha, work, local, disp2);
+      kick_drift<true, false>(a, block_start_, block_sums_, dt_, gx, gy, alpha);
     else
-      kick_drift<false, false>(a, n, threads_, dt_, gx, gy, alpha, work, local, disp2);
+      kick_drift<false, false>(a, block_start_, block_sums_, dt_, gx, gy, alpha);
   } else {
     if (fused)
-      kick_drift<true, true>(a, n, threads_, dt_, gx, gy, alpha, work, local, disp2);
+      kick_drift<true, true>(a, block_start_, block_sums_, dt_, gx, gy, alpha);
     else
-      kick_drift<false, true>(a, n, threads_, dt_, gx, gy, alpha, work, local, disp2);
+      kick_drift<false, true>(a, block_start_, block_sums_, dt_, gx, gy, alpha);
   }
-  if (!p_.fx_ext.empty()) // the drift just done was dt * v
-    for (std::size_t i = 0; i < p_.size(); ++i)
-      work += dt_ * (p_.fx_ext[i] * p_.vx[i] + p_.fy_ext[i] * p_.vy[i]) *
-              (p_.inv_mass[i] > 0.0 ? 1.0 : 0.0);
-  ledger_.external_work += work;
-  ledger_.dissipated_local += local;
-  max_disp2_ = disp2;
-  seconds_integrate += seconds_since(t0);
+#pragma omp single
+  {
+    double work = 0.0, local = 0.0, disp2 = 0.0;
+    for (const BlockSums& b : block_sums_) { // block order: thread-independent sums
+      work += b.work;
+      local += b.local;
+      disp2 = std::max(disp2, b.disp2);
+    }
+    if (!p_.fx_ext.empty()) // the drift just done was dt * v
+      for (std::size_t i = 0; i < p_.size(); ++i)
+        work += dt_ * (p_.fx_ext[i] * p_.vx[i] + p_.fy_ext[i] * p_.vy[i]) *
+                (p_.inv_mass[i] > 0.0 ? 1.0 : 0.0);
+    ledger_.external_work += work;
+    ledger_.dissipated_local += local;
+    max_disp2_ = disp2;
+  }
 }
 
 void System::integrate_second_half() {
   const auto t0 = std::chrono::steady_clock::now();
-  const long n = static_cast<long>(p_.size());
   const double h = 0.5 * dt_, alpha = settings_.local_damping;
   double* __restrict vx = p_.vx.data();
   double* __restrict vy = p_.vy.data();
@@ -472,39 +506,79 @@ void System::integrate_second_half() {
   const double* __restrict tq = p_.torque.data();
   const double* __restrict im = p_.inv_mass.data();
   const double* __restrict ii = p_.inv_inertia.data();
-  if (alpha == 0.0) {
-#pragma omp parallel for num_threads(threads_) schedule(static)
-    for (long i = 0; i < n; ++i) {
-      vx[i] += h * fx[i] * im[i];
-      vy[i] += h * fy[i] * im[i];
-      w[i] += h * tq[i] * ii[i];
-    }
-  } else {
+  const long nb = static_cast<long>(block_start_.size()) - 1;
+#pragma omp parallel for num_threads(threads_) schedule(static) if (threads_ > 1)
+  for (long b = 0; b < nb; ++b) {
+    const long lo = block_start_[static_cast<std::size_t>(b)];
+    const long hi = block_start_[static_cast<std::size_t>(b) + 1];
     double local = 0.0;
-#pragma omp parallel for num_threads(threads_) schedule(static) reduction(+ : local)
-    for (long i = 0; i < n; ++i) {
-      const double dfx = -alpha * std::abs(fx[i]) * ((vx[i] > 0) - (vx[i] < 0));
-      const double dfy = -alpha * std::abs(fy[i]) * ((vy[i] > 0) - (vy[i] < 0));
-      const double dtq = -alpha * std::abs(tq[i]) * ((w[i] > 0) - (w[i] < 0));
-      local -= h * (dfx * vx[i] + dfy * vy[i] + dtq * w[i]);
-      vx[i] += h * (fx[i] + dfx) * im[i];
-      vy[i] += h * (fy[i] + dfy) * im[i];
-      w[i] += h * (tq[i] + dtq) * ii[i];
+    if (alpha == 0.0) {
+      for (long i = lo; i < hi; ++i) {
+        vx[i] += h * fx[i] * im[i];
+        vy[i] += h * fy[i] * im[i];
+        w[i] += h * tq[i] * ii[i];
+      }
+    } else {
+      for (long i = lo; i < hi; ++i) {
+        const double dfx = cundall(alpha, fx[i], vx[i]), dfy = cundall(alpha, fy[i], vy[i]),
+                     dtq = cundall(alpha, tq[i], w[i]);
+        const double ux = vx[i] + h * (fx[i] + dfx) * im[i], uy = vy[i] + h * (fy[i] + dfy) * im[i],
+                     uw = w[i] + h * (tq[i] + dtq) * ii[i];
+        local -= 0.5 * h * (dfx * (vx[i] + ux) + dfy * (vy[i] + uy) + dtq * (w[i] + uw));
+        vx[i] = ux;
+        vy[i] = uy;
+        w[i] = uw;
+      }
     }
-    ledger_.dissipated_local += local;
+    block_sums_[static_cast<std::size_t>(b)].local = local;
   }
+  if (alpha != 0.0)
+    for (const BlockSums& b : block_sums_)
+      ledger_.dissipated_local += b.local;
   seconds_integrate += seconds_since(t0);
 }
 
 void System::advance(bool synchronize) {
   if (!set_up_)
     setup();
-  integrate_first_half(kick_pending_);
-  for (const BoundaryGroup& g : groups_)
-    ledger_.external_work += g.drift_work(p_, dt_);
-  remove_particles();
-  update_neighbors(false);
-  compute_forces();
+  // The step's one parallel region: kick + drift, then (one thread) the serial pieces and the
+  // neighbour check, then the force kernel; the threads wait (passively, on a shared machine)
+  // only at the barriers between these phases.
+  const bool fused = kick_pending_;
+  const auto t0 = std::chrono::steady_clock::now();
+  auto t1 = t0, t2 = t0;
+  std::exception_ptr error; // an exception may not leave a parallel region: carried out
+#pragma omp parallel num_threads(threads_) if (threads_ > 1)
+  {
+    integrate_first_half(fused);
+#pragma omp single
+    {
+      t1 = std::chrono::steady_clock::now();
+      try {
+        for (const BoundaryGroup& g : groups_)
+          ledger_.external_work += g.drift_work(p_, dt_);
+        remove_particles();
+        update_neighbors(false);
+      } catch (...) {
+        error = std::current_exception();
+      }
+      t2 = std::chrono::steady_clock::now();
+    }
+    if (error) {
+      // every thread sees it after the single's barrier and skips the kernel
+    } else if (kernel_team_) {
+      kernel_(*this);
+    } else {
+#pragma omp single
+      kernel_(*this);
+    }
+  }
+  if (error)
+    std::rethrow_exception(error);
+  evaluate_extra_forces();
+  const auto t3 = std::chrono::steady_clock::now();
+  seconds_integrate += std::chrono::duration<double>(t1 - t0).count();
+  seconds_forces += std::chrono::duration<double>(t3 - t2).count();
   time_ += dt_;
   ++step_;
   const bool check = settings_.energy_check_every > 0 && step_ % settings_.energy_check_every == 0;

@@ -62,7 +62,9 @@ TEST(DemEnergy, UndampedFrictionlessPackingDoesNotDrift) {
   EXPECT_LT(std::abs(last - first) / e0, 2e-3) << "first " << first << " last " << last;
 }
 
-TEST(DemEnergy, DampedFrictionalSettlingClosesTheLedger) {
+// The frictional settling run (normal and tangential dashpots, Coulomb sliding, Cundall
+// damping, gravity, a floor): its balance relative to the energy flows, at dt = safety * dt_crit.
+double settling_balance(double safety, EnergyLedger* out = nullptr) {
   const double a = 1e-3;
   ContactLaw law;
   law.kn = 1.0e4;
@@ -77,21 +79,43 @@ TEST(DemEnergy, DampedFrictionalSettlingClosesTheLedger) {
   set.gravity_y = -9.81;
   set.local_damping = 0.1;
   set.overlap_tolerance = 0.05;
+  set.safety = safety;
   set.threads = 1;
   Particles p = dense(10, 10, 1.02 * a, 0.5 * a, 0.6 * a, 5, 0.02); // gaps: it falls
   System s(std::move(p), {Wall::line(0, 0, 0, 1)}, Domain{0, 10.2 * a, 0, 0.1, true, false}, law,
            set);
   s.setup();
-  s.run(20000);
+  s.run(static_cast<std::int64_t>(std::lround(2000.0 / safety))); // the same 20,000 steps at 0.1
   const EnergyLedger l = s.ledger();
+  if (out)
+    *out = l;
+  return l.balance() / l.scale();
+}
+
+TEST(DemEnergy, DampedFrictionalSettlingClosesTheLedger) {
+  EnergyLedger l;
+  const double fine = settling_balance(0.05, &l);
   EXPECT_GT(l.external_work, 0.0);     // the packing fell
   EXPECT_GT(l.dissipated_normal, 0.0); // every dissipation channel was used
   EXPECT_GT(l.dissipated_tangential, 0.0);
   EXPECT_GT(l.dissipated_local, 0.0);
-  // The slider is charged its capped force times the slip at the step's end: measured 1.5 %
-  // of the energy that flowed with friction (0.2 % without), independent of dt; 3 % bounds it.
-  EXPECT_LT(std::abs(l.balance()) / l.scale(), 0.03)
-      << "balance " << l.balance() << " scale " << l.scale();
+  EXPECT_LT(l.kinetic, 1e-6 * l.scale()); // and it has settled
+  // Each dissipation is charged as the integrator applies it: dashpots with the mean of the
+  // last two evaluations' forces over the drift, the slider with the spring's mean force
+  // over its slip, Cundall damping with the mean velocity of each kick. What is left is
+  // velocity Verlet's own O(dt^2) error where contacts open and close: measured 5.5e-4 of
+  // the flows at dt = 0.05 dt_crit (it was 1.5 %, at any dt, when the slider was charged its
+  // capped force times the slip and the dashpots c v^2 dt).
+  EXPECT_LT(std::abs(fine), 1e-3) << "balance " << l.balance() << " scale " << l.scale();
+}
+
+TEST(DemEnergy, FrictionalLedgerErrorIsTheIntegratorsSecondOrder) {
+  // An accounting error would stay as dt falls; the integrator's falls as dt^2.
+  const double coarse = settling_balance(0.1), fine = settling_balance(0.05);
+  // Measured 2.18e-3 and 5.45e-4: a ratio of 4.0. Below 3 would mean a dt-independent part
+  // of at least a third of the coarse error.
+  EXPECT_GT(std::abs(coarse / fine), 3.0) << "coarse " << coarse << " fine " << fine;
+  EXPECT_LT(std::abs(coarse), 4e-3); // 2.2e-3 measured
 }
 
 } // namespace

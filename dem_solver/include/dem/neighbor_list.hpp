@@ -33,17 +33,15 @@ public:
   /// kg, effective mass 1/(1/m_i + 1/m_j) of each entry: masses only change with a rebuild,
   /// so the kernel loads it instead of dividing.
   std::vector<double> m_eff;
-  /// For the deterministic parallel gather: the entries where particle i is the second one,
-  /// in entry order, at [gather_offset[i], gather_offset[i+1]); those before gather_split[i]
-  /// come before i's own entries. Summing in that order repeats the serial scatter exactly.
-  std::vector<std::uint32_t> gather_offset;
-  std::vector<std::uint32_t> gather_split;
-  std::vector<std::uint32_t> gather;
+  /// N, the last normal and tangential dashpot forces of each entry (2 per entry), kept only
+  /// when the law has a dashpot (build's keep_dashpot): the exact Verlet dissipation needs them.
+  std::vector<double> dashpot;
 
   /// Particle-wall entries, sorted by particle index.
   std::vector<std::uint32_t> wall_particle;
   std::vector<std::uint32_t> wall_index;
-  std::vector<double> wall_shear; ///< m
+  std::vector<double> wall_shear;   ///< m
+  std::vector<double> wall_dashpot; ///< N, as `dashpot`, 2 per wall entry
 
   /// Positions at the last build, for the skin/2 displacement check.
   std::vector<double> x_ref, y_ref;
@@ -51,10 +49,14 @@ public:
   std::size_t n_entries() const { return other.size(); }
   std::size_t n_builds() const { return n_builds_; }
 
-  /// Sorts `p` by cell (permuting every array), wraps periodic coordinates, rebuilds the list
-  /// with cutoff r_i + r_j + skin, and carries contact history over by id pair.
+  /// Sorts `p` by cell (permuting every array; not when `sort` is false, for tests), wraps
+  /// periodic coordinates, rebuilds the list with cutoff r_i + r_j + skin, and carries contact
+  /// history over by id pair.
   void build(Particles& p, const Domain& domain, const std::vector<Wall>& walls, double skin,
-             bool keep_gather);
+             bool keep_dashpot, bool sort = true);
+  /// Keeps the contact history by id pair for the next build(); call it before erasing or
+  /// reordering particles behind the list's back (removals), which build() could not map.
+  void save_history(const Particles& p);
 
   /// m, displacement of (dx, dy) shift for image code c, so that dx = x_i - x_j - sx.
   double shift_x(std::uint8_t c) const { return shift_x_[c]; }
@@ -64,13 +66,14 @@ private:
   std::size_t n_builds_ = 0;
   double shift_x_[9] = {}, shift_y_[9] = {};
   // Scratch buffers kept across rebuilds so a rebuild allocates only when N grows.
-  std::vector<std::uint32_t> cell_of_, cell_start_, perm_, count_;
+  std::vector<std::uint32_t> cell_of_, cell_start_, perm_, count_, cell_members_;
   std::vector<double> scratch_;
   struct Saved {
     std::uint64_t key;
-    double shear;
+    double shear, dn, dt;
   };
   std::vector<Saved> saved_, saved_wall_;
+  bool saved_valid_ = false;
 };
 
 } // namespace dem

@@ -35,6 +35,9 @@ struct Settings {
   int threads = 0; ///< OpenMP threads; 0 = 1 below 4096 particles, else OpenMP's default
   int energy_check_every = 10;        ///< steps between energy-growth checks
   double energy_growth_tolerance = 0; ///< relative; 0 = from dt/dt_crit (see check_energy)
+  /// Re-sort storage by cell at each neighbour rebuild (locality); false only to test that
+  /// the order of storage changes nothing physical.
+  bool sort_storage = true;
 };
 
 /// The run was stopped because energy grew without a source (dt too large, or forced).
@@ -118,6 +121,15 @@ public:
   /// Total solid area of the particles, m^2.
   double solid_area() const;
   int threads() const { return threads_; }
+  // Kernel internals (public only so the file-local loops can name them).
+  struct Far { // a force contribution to a particle of another block
+    std::uint32_t j;
+    double fx, fy, t; // N, N, N m
+  };
+  struct alignas(64) BlockSums {                 // per-block partial sums, combined in block order
+    double work = 0.0, local = 0.0, disp2 = 0.0; // integration: J, J, m^2
+    double en = 0.0, et = 0.0, dn = 0.0, dtg = 0.0, dr = 0.0; // contacts: J (contact::Tally)
+  };
   /// Seconds spent in each phase (neighbours, forces, integration) since setup.
   double seconds_neighbors = 0.0, seconds_forces = 0.0, seconds_integrate = 0.0;
 
@@ -131,8 +143,9 @@ private:
   void compute_forces();
   void integrate_second_half();
   double kinetic_energy() const;
-  void evaluate_forces();  // the contact kernel, then bonds and groups
-  void remove_particles(); // sink and domain limit, then a neighbour rebuild
+  void evaluate_forces();       // the contact kernel, then bonds and groups
+  void evaluate_extra_forces(); // bonds and groups (one thread)
+  void remove_particles();      // sink and domain limit, then a neighbour rebuild
   void refresh_extra_indices();
 
   template <class Law, bool Periodic, bool Parallel> friend struct ForceKernel;
@@ -152,9 +165,15 @@ private:
   bool set_up_ = false;
   bool kick_pending_ = false; // v is v_{n+1/2}: the second half kick waits for the next pass
   double max_disp2_ = 0.0;
-  // Per-entry force buffers for the deterministic parallel gather (empty on one thread).
-  std::vector<double> pair_fx_, pair_fy_, pair_ti_, pair_tj_;
+  // Fixed blocks of storage order (their number depends on N only), the unit of the threads'
+  // static schedule and of every summation order: see force_kernel.cpp.
+  std::vector<std::uint32_t> block_start_;
+  std::vector<std::vector<Far>> far_; // [source block * n_blocks + target block]
+  std::vector<BlockSums> block_sums_;
+  void make_blocks();
   void (*kernel_)(System&) = nullptr;
+  bool kernel_team_ = false;  // kernel_ runs as a team (else one thread)
+  bool keep_dashpot_ = false; // the list keeps dashpot forces for the exact dissipation
   BondSet bonds_;
   bool bond_contacts_ = false;
   std::vector<BoundaryGroup> groups_;

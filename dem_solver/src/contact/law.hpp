@@ -19,20 +19,29 @@ template <class Normal, class Damping, class Tangential, class Rolling> struct L
   Tangential tangential;
   Rolling rolling;
 
+  /// Whether a contact keeps its last dashpot forces (normal, tangential), for the exact
+  /// dissipation of velocity Verlet: only when there is a dashpot.
+  static constexpr bool has_dashpot = Damping::active || Tangential::active;
+
   /// n = (nx, ny) unit from j to i; delta > 0 overlap (m); dv = v_i - v_j (m/s); w angular
   /// velocities (rad/s). Outputs the force on i (N) and the torques on i and j (N m).
+  /// `dashpot` (optional): the contact's last normal and tangential dashpot forces (N),
+  /// updated; with it the dashpot dissipation is the integrator's (mean force times the drift).
   inline void evaluate(double nx, double ny, double delta, double r_eff, double m_eff, double ri,
                        double rj, double dvx, double dvy, double wi, double wj, double dt,
-                       double& shear, double& fx, double& fy, double& ti, double& tj,
-                       Tally& tally) const {
+                       double& shear, double& fx, double& fy, double& ti, double& tj, Tally& tally,
+                       double* dashpot = nullptr) const {
     double stiffness, energy;
     double fn = normal.force(delta, r_eff, stiffness, energy);
     tally.elastic_normal += energy;
     if constexpr (Damping::active) {
       const double vn = dvx * nx + dvy * ny;
       const double c = damping.coefficient(m_eff, stiffness);
-      fn -= c * vn;
-      tally.dissipated_normal += c * vn * vn * dt;
+      const double fd = c * vn;
+      fn -= fd;
+      tally.dissipated_normal += dashpot ? 0.5 * (dashpot[0] + fd) * vn * dt : fd * vn * dt;
+      if (dashpot)
+        dashpot[0] = fd;
     }
     fx = fn * nx;
     fy = fn * ny;
@@ -41,8 +50,9 @@ template <class Normal, class Damping, class Tangential, class Rolling> struct L
     if constexpr (Tangential::active) {
       // Relative velocity of the contact points along t = (-ny, nx).
       const double vt = (nx * dvy - ny * dvx) - (wi * ri + wj * rj);
-      const double ft = tangential.force(vt, fn, m_eff, dt, shear, tally.elastic_tangential,
-                                         tally.dissipated_tangential);
+      const double ft =
+          tangential.force(vt, fn, m_eff, dt, shear, tally.elastic_tangential,
+                           tally.dissipated_tangential, dashpot ? dashpot + 1 : nullptr);
       fx -= ft * ny;
       fy += ft * nx;
       ti = -ri * ft;
@@ -53,6 +63,14 @@ template <class Normal, class Damping, class Tangential, class Rolling> struct L
       ti += m;
       tj -= m;
     }
+  }
+
+  /// Energy lost in the half step after a contact opened: its last dashpot forces `dashpot`
+  /// times the drift (relative normal and tangential velocities vn, vt, m/s); zeroes them.
+  void opened(double vn, double vt, double dt, double* dashpot, Tally& tally) const {
+    tally.dissipated_normal += 0.5 * dashpot[0] * vn * dt;
+    tally.dissipated_tangential += 0.5 * dashpot[1] * vt * dt;
+    dashpot[0] = dashpot[1] = 0.0;
   }
 
   /// Energy lost when a contact with tangential displacement `shear` opens.

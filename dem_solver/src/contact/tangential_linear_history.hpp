@@ -20,21 +20,29 @@ struct TangentialLinearHistory {
   double mu;
 
   /// Tangential force on i (N) along t; updates `shear` (m); adds the energy figures.
+  /// `dashpot`, if given, holds the dashpot force ct vt (N) of the contact's last evaluation
+  /// and is updated: the dissipation is then exact for velocity Verlet (see below).
   double force(double vt, double fn, double m_eff, double dt, double& shear, double& elastic,
-               double& dissipated) const {
+               double& dissipated, double* dashpot = nullptr) const {
     const double s_trial = shear + vt * dt;
     const double ct = gamma_t * m_eff;
     double ft = -kt * s_trial - ct * vt;
     const double fmax = mu * std::abs(fn);
-    // The spring's energy is a state function (0.5 kt s^2), so only the dashpot and the
-    // slider's slip are counted as dissipated; charging -ft vt dt instead would add a
-    // spurious 0.5 kt (vt dt)^2 every step of a sticking contact.
-    double lost = ct * vt * vt * dt;
+    // Energy into the contact over the drift that took the contact points apart by vt dt is,
+    // for velocity Verlet, the mean of this and the last evaluation's force times vt dt. The
+    // spring's share is exactly its energy change 0.5 kt s^2 (a state function); the dashpot's
+    // is dissipated. Without the last force, c vt^2 dt overcounts by c dt (delta vt)^2 / 4.
+    const double fd = ct * vt;
+    double lost = dashpot ? 0.5 * (*dashpot + fd) * vt * dt : fd * vt * dt;
+    if (dashpot)
+      *dashpot = fd;
     double s = s_trial;
     if (std::abs(ft) > fmax) {
       ft = std::copysign(fmax, ft);
       s = -(ft + ct * vt) / kt; // the spring keeps what the slider lets through
-      lost += fmax * std::abs(s_trial - s);
+      // The slider passes the spring's force, whose mean over the step is kt (s_old + s) / 2,
+      // through the slip s_trial - s: that product is the spring energy not stored.
+      lost += 0.5 * kt * (shear + s) * (s_trial - s);
     }
     shear = s;
     dissipated += lost;
