@@ -287,6 +287,7 @@ int run_cosim(const Options& o) {
   std::int64_t n_outside = 0;                  // particles that got no fluid force last window
   dem::coupling::Shapes shapes;
   dem::coupling::PorosityMap map;
+  std::vector<std::int32_t> last_centre; // by particle id: its centre triangle in the last map
   // Compute seconds of the window that this POROSITY ends (cosim's cost-of-coupling shares):
   // the fluid force of the window and the map sent now, the DEM steps, the dem.h5 writes.
   double map_seconds = 0.0, dem_seconds = 0.0, output_seconds = 0.0; // s
@@ -297,7 +298,22 @@ int run_cosim(const Options& o) {
   auto send_porosity = [&](std::int64_t k) {
     const auto t0 = Clock::now();
     shapes = dem::coupling::shapes_of(s.particles());
+    // Grains move little in a window: the last map's centre triangles start the search.
+    const auto& ids = s.particles().id;
+    shapes.hint.resize(ids.size());
+    for (std::size_t i = 0; i < ids.size(); ++i) {
+      const auto id = static_cast<std::size_t>(ids[i]); // a negative id wraps: no hint
+      shapes.hint[i] = id < last_centre.size() ? last_centre[id] : -1;
+    }
     map = dem::coupling::map_porosity(shapes, locator, areas, map_cfg);
+    for (std::size_t i = 0; i < ids.size(); ++i) {
+      if (ids[i] < 0 || ids[i] > (std::int64_t{1} << 26)) // not a dense id: no hint kept
+        continue;
+      const auto id = static_cast<std::size_t>(ids[i]);
+      if (id >= last_centre.size())
+        last_centre.resize(id + 1, -1);
+      last_centre[id] = map.centre_tri[i];
+    }
     map_seconds += since(t0);
     coupler::PorosityData pd;
     pd.porosity = map.porosity;

@@ -8,9 +8,9 @@ window (max |phi_k - phi_0| grows from ~4e-4 to ~2e-2 over the run).
   where the porosity moved more than the tolerance since the last solve (replayed from the
   porosity in coupling.h5), with at least two solves and at least one skip; a skipped window
   carries bitwise the last solved pressure.
-* both: the per-window lines say `fluid solved` / `fluid skipped`, the end summary gives the
-  counts, coupling.h5 has /windows/fluid_solved and /summary/counts, and the cost-of-coupling
-  shares are reported (stdout and /summary/shares) and sum to 100 %.
+* both: the per-window lines (stdout) say `fluid solved` / `fluid skipped`, the end summary
+  (stderr) gives the counts, coupling.h5 has /windows/fluid_solved and /summary/counts, and the cost-of-coupling
+  shares are reported (stderr and /summary/shares) and sum to 100 %.
 """
 
 import os
@@ -62,7 +62,7 @@ class FlowUpdate(unittest.TestCase):
             self.assertTrue(lines[k].endswith("fluid solved" if flag else "fluid skipped"),
                             lines[k])
         self.assertNotIn("fluid s", lines[WINDOWS])  # the final state has no PRESSURE
-        self.assertIn(f"fluid: {n_solves} solves, {n_skipped} skipped", r.stdout)
+        self.assertIn(f"cosim: fluid: {n_solves} solves, {n_skipped} skipped", r.stderr)
         with h5py.File(out / "coupling.h5", "r") as f:
             flags = f["windows/fluid_solved"][...]
             self.assertEqual(list(flags[:WINDOWS]), [int(x) for x in solved_expected])
@@ -88,8 +88,8 @@ class FlowUpdate(unittest.TestCase):
             fluid = f["timing/fluid"][...]
             self.assertTrue(np.all(fluid[~np.array(solved_expected[:WINDOWS], bool)] == 0.0))
         m = re.search(r"cost of coupling \(\d+ windows, wall [0-9.]+ s\): DEM ([0-9.]+) %, "
-                      r"fluid ([0-9.]+) %, mapping ([0-9.]+) %, transport (-?[0-9.]+) %", r.stdout)
-        self.assertIsNotNone(m, r.stdout[-2000:])
+                      r"fluid ([0-9.]+) %, mapping ([0-9.]+) %, transport (-?[0-9.]+) %", r.stderr)
+        self.assertIsNotNone(m, r.stderr[-2000:])
         total = sum(float(x) for x in m.groups())
         self.assertAlmostEqual(total, 100.0, delta=0.3)  # four figures rounded to 0.1 %
 

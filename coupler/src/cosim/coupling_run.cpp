@@ -823,8 +823,13 @@ void CouplingRun::exchange_windows() {
   }
   progress_->clear();
   recorder_->write_summary(summary);
-  std::fprintf(stdout, "%s\n", cost_summary(summary, dem_timed, fluid_timed).c_str());
-  std::fflush(stdout);
+  // On stderr with cosim's other messages: stdout holds the window lines only.
+  std::string lines = cost_summary(summary, dem_timed, fluid_timed);
+  for (std::size_t pos = 0; pos < lines.size();) {
+    const std::size_t end = std::min(lines.find('\n', pos), lines.size());
+    say(lines.substr(pos, end - pos));
+    pos = end + 1;
+  }
 }
 
 // 4. BYE to everyone; children get `grace` to exit, then SIGTERM, then SIGKILL.

@@ -3,6 +3,7 @@
 #include <hdf5.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -339,6 +340,7 @@ void Recorder::close() {
   m.file = -1;
   H5Fflush(f, H5F_SCOPE_GLOBAL);
   check_status(H5Fclose(f), "close " + h5_file_.string());
+  write_xdmf(); // every row, whatever the throttle in record() left out
 }
 
 std::vector<std::string> Recorder::take_warnings() {
@@ -420,7 +422,15 @@ void Recorder::record(const WindowRecord& w) {
   check_status(H5Fflush(m.file, H5F_SCOPE_GLOBAL), "flush " + h5_file_.string());
   times_.push_back(w.time);
   has_pressure_.push_back(w.pressure != nullptr);
-  write_xdmf();
+  // The XDMF grows by a grid per row and is rewritten whole: after every row that is quadratic
+  // in the windows (most of cosim's time at exchange_every = 1). At most twice a second, and
+  // at close(), keeps a live view current without that.
+  const auto now = std::chrono::steady_clock::now();
+  if (!xdmf_written_ || now - xdmf_time_ >= std::chrono::milliseconds(500)) {
+    write_xdmf();
+    xdmf_time_ = now;
+    xdmf_written_ = true;
+  }
 }
 
 void Recorder::record_timing(std::int64_t window, const WindowTiming& t) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <unordered_map>
 
 namespace dem::coupling {
 
@@ -33,6 +34,39 @@ MeshLocator::MeshLocator(const coupler::CouplingMesh& mesh) : mesh_(mesh) {
       xmin = std::min(xmin, mesh.xy[2 * v]), xmax = std::max(xmax, mesh.xy[2 * v]);
       ymin = std::min(ymin, mesh.xy[2 * v + 1]), ymax = std::max(ymax, mesh.xy[2 * v + 1]);
     }
+  }
+  edge_lines_.resize(9 * nt);
+  for (std::size_t t = 0; t < nt; ++t)
+    for (int k = 0; k < 3; ++k) {
+      const double* v = &tri_xy_[6 * t];
+      const int j = (k + 1) % 3;
+      const double ex = v[2 * j] - v[2 * k], ey = v[2 * j + 1] - v[2 * k + 1];
+      const double len = std::hypot(ex, ey);
+      // Counter-clockwise: the inside is to the left of each edge, normal (-ey, ex) / len.
+      const double nx = -ey / len, ny = ex / len;
+      edge_lines_[9 * t + 3 * k] = nx;
+      edge_lines_[9 * t + 3 * k + 1] = ny;
+      edge_lines_[9 * t + 3 * k + 2] = -(nx * v[2 * k] + ny * v[2 * k + 1]);
+    }
+  // Edge adjacency: the two triangles of an interior edge meet it as (a, b) and (b, a).
+  neighbours_.assign(3 * nt, -1);
+  {
+    std::unordered_map<std::uint64_t, std::int32_t> open;
+    open.reserve(3 * nt);
+    for (std::size_t t = 0; t < nt; ++t)
+      for (int k = 0; k < 3; ++k) {
+        const auto a = static_cast<std::uint32_t>(mesh.triangles[3 * t + k]);
+        const auto b = static_cast<std::uint32_t>(mesh.triangles[3 * t + (k + 1) % 3]);
+        const auto twin = open.find((std::uint64_t{b} << 32) | a);
+        if (twin != open.end()) {
+          const auto u = static_cast<std::size_t>(twin->second);
+          neighbours_[3 * t + k] = static_cast<std::int32_t>(u / 3);
+          neighbours_[u] = static_cast<std::int32_t>(t);
+          open.erase(twin);
+        } else {
+          open.emplace((std::uint64_t{a} << 32) | b, static_cast<std::int32_t>(3 * t + k));
+        }
+      }
   }
   stamp_.assign(nt, 0);
   if (nt == 0) {
@@ -96,6 +130,24 @@ std::int32_t MeshLocator::locate(double x, double y) const {
       return t;
   }
   return -1;
+}
+
+std::int32_t MeshLocator::locate_from(std::int32_t hint, double x, double y) const {
+  std::int32_t t = hint;
+  for (int step = 0; t >= 0 && step < 8; ++step) {
+    const double* line = edge_lines(t);
+    int worst = -1;
+    double d_worst = 0.0;
+    for (int k = 0; k < 3; ++k) {
+      const double d = line[3 * k] * x + line[3 * k + 1] * y + line[3 * k + 2];
+      if (d < d_worst)
+        d_worst = d, worst = k;
+    }
+    if (worst < 0)
+      return t;
+    t = neighbour(t, worst);
+  }
+  return locate(x, y);
 }
 
 void MeshLocator::candidates_in_box(double x0, double y0, double x1, double y1,

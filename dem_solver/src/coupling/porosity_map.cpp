@@ -103,11 +103,94 @@ std::array<double, 6> triangle(const MeshLocator& loc, std::int32_t t) {
   return {loc.vx(t, 0), loc.vy(t, 0), loc.vx(t, 1), loc.vy(t, 1), loc.vx(t, 2), loc.vy(t, 2)};
 }
 
+// The exact area of the disc (x, y, r) inside triangle t. The triangle is the intersection of
+// its three edge half-planes, so a disc that one edge line cuts while the other two lie at
+// least r away on the inner side meets the triangle exactly as it meets that half-plane: a
+// circular segment (one acos, one sqrt) instead of three wedge integrals with their atan2s.
+// Most grain/triangle pairs on a mesh of triangles larger than the grains are of that kind
+// (or wholly in, or wholly out); only a disc near a vertex takes the general formula.
+double disc_triangle_piece(const MeshLocator& loc, std::int32_t t, double x, double y, double r) {
+  const double* line = loc.edge_lines(t);
+  int cut = 0;
+  double d_cut = 0.0;
+  bool centre_inside = true;
+  for (int k = 0; k < 3; ++k) {
+    const double d = line[3 * k] * x + line[3 * k + 1] * y + line[3 * k + 2];
+    if (d <= -r)
+      return 0.0; // wholly beyond this edge's line
+    if (d < r) {
+      ++cut;
+      d_cut = d;
+    }
+    centre_inside = centre_inside && d >= 0.0;
+  }
+  const double disc = std::numbers::pi * r * r;
+  if (cut == 0)
+    return disc;
+  if (cut == 1) {
+    const double h = std::abs(d_cut);
+    const double segment = r * r * std::acos(h / r) - h * std::sqrt(r * r - h * h);
+    return std::clamp(d_cut >= 0.0 ? disc - segment : segment, 0.0, disc);
+  }
+  // Near a vertex: a disc outside the triangle may still be within r of two edge lines; it
+  // reaches the triangle only if an edge segment comes closer than r.
+  if (!centre_inside) {
+    bool reaches = false;
+    for (int k = 0; k < 3 && !reaches; ++k) {
+      const int j = (k + 1) % 3;
+      const double ax = loc.vx(t, k), ay = loc.vy(t, k);
+      const double ex = loc.vx(t, j) - ax, ey = loc.vy(t, j) - ay;
+      const double u = std::clamp(((x - ax) * ex + (y - ay) * ey) / (ex * ex + ey * ey), 0.0, 1.0);
+      const double dx = ax + u * ex - x, dy = ay + u * ey - y;
+      reaches = dx * dx + dy * dy < r * r;
+    }
+    if (!reaches)
+      return 0.0;
+  }
+  return disc_triangle_area(x, y, r, triangle(loc, t));
+}
+
+// The cut edge of a disc in its centre triangle t: -1 when the disc lies inside t, the edge
+// when exactly one edge line cuts it (the others at least r away, inner side), -2 otherwise.
+int single_cut_edge(const MeshLocator& loc, std::int32_t t, double x, double y, double r) {
+  const double* line = loc.edge_lines(t);
+  int edge = -1;
+  for (int k = 0; k < 3; ++k) {
+    const double d = line[3 * k] * x + line[3 * k + 1] * y + line[3 * k + 2];
+    if (d < r) {
+      if (edge != -1)
+        return -2;
+      edge = k;
+    }
+  }
+  return edge;
+}
+
 // Appends particle i's exact pieces (triangle, area > 0) to tri/area; returns their sum.
-double exact_pieces(const Shapes& s, std::size_t i, const MeshLocator& loc,
+// `centre` is the triangle holding the centre (-1 unknown or off the mesh).
+double exact_pieces(const Shapes& s, std::size_t i, const MeshLocator& loc, std::int32_t centre,
                     std::vector<std::int32_t>& cand, std::vector<std::int32_t>* tri,
                     std::vector<double>* area) {
   double sum = 0.0;
+  // A grain small against the mesh is inside its centre triangle or crosses one edge into the
+  // neighbour there: those one or two pieces, found by walking instead of a bucket search,
+  // are the same numbers the search below would give (disc_triangle_piece either way).
+  if (!s.is_polygon(i) && centre >= 0) {
+    const double x = s.x[i], y = s.y[i], r = s.radius[i];
+    const int edge = single_cut_edge(loc, centre, x, y, r);
+    const std::int32_t other = edge >= 0 ? loc.neighbour(centre, edge) : -1;
+    if (edge == -1 || (edge >= 0 && (other < 0 || single_cut_edge(loc, other, x, y, r) >= 0))) {
+      const double a = disc_triangle_piece(loc, centre, x, y, r);
+      const double b = other >= 0 ? disc_triangle_piece(loc, other, x, y, r) : 0.0;
+      for (const auto& [t, v] : {std::pair{centre, a}, std::pair{other, b}})
+        if (v > 0.0) {
+          sum += v;
+          if (tri)
+            tri->push_back(t), area->push_back(v);
+        }
+      return sum;
+    }
+  }
   if (s.is_polygon(i)) {
     const auto& v = s.vertex[i];
     double x0 = v[0], x1 = v[0], y0 = v[1], y1 = v[1];
@@ -126,9 +209,10 @@ double exact_pieces(const Shapes& s, std::size_t i, const MeshLocator& loc,
     }
     return sum;
   }
-  loc.triangles_overlapping_disc(s.x[i], s.y[i], s.radius[i], cand);
+  const double x = s.x[i], y = s.y[i], r = s.radius[i];
+  loc.candidates_in_box(x - r, y - r, x + r, y + r, cand);
   for (const std::int32_t t : cand) {
-    const double a = disc_triangle_area(s.x[i], s.y[i], s.radius[i], triangle(loc, t));
+    const double a = disc_triangle_piece(loc, t, x, y, r);
     if (a > 0.0) {
       sum += a;
       if (tri)
@@ -157,7 +241,7 @@ bool bounding_disc_inside(const Shapes& s, std::size_t i, const MeshLocator& loc
 
 double exact_area_in_mesh(const Shapes& s, std::size_t i, const MeshLocator& loc,
                           std::vector<std::int32_t>& scratch) {
-  return exact_pieces(s, i, loc, scratch, nullptr, nullptr);
+  return exact_pieces(s, i, loc, loc.locate(s.x[i], s.y[i]), scratch, nullptr, nullptr);
 }
 
 PorosityMap map_porosity(const Shapes& s, const MeshLocator& loc, const std::vector<double>& areas,
@@ -180,12 +264,13 @@ PorosityMap map_porosity(const Shapes& s, const MeshLocator& loc, const std::vec
       return;
     }
     et.clear(), ea.clear();
-    m.particle_area_in_mesh += exact_pieces(s, i, loc, cand, &et, &ea);
+    m.particle_area_in_mesh += exact_pieces(s, i, loc, m.centre_tri[i], cand, &et, &ea);
     for (std::size_t k = 0; k < et.size(); ++k)
       exact_solid[static_cast<std::size_t>(et[k])] += ea[k];
   };
   for (std::size_t i = 0; i < np; ++i) {
-    m.centre_tri[i] = loc.locate(s.x[i], s.y[i]);
+    m.centre_tri[i] =
+        i < s.hint.size() ? loc.locate_from(s.hint[i], s.x[i], s.y[i]) : loc.locate(s.x[i], s.y[i]);
     const std::size_t first = m.part_tri.size();
     switch (cfg.porosity_map) {
     case PorosityMethod::Centroid:
@@ -197,9 +282,10 @@ PorosityMap map_porosity(const Shapes& s, const MeshLocator& loc, const std::vec
       break;
     case PorosityMethod::BoundingCircle:
       // The bounding circle as if it were a disc particle; exact for discs.
-      loc.triangles_overlapping_disc(s.x[i], s.y[i], s.radius[i], cand);
+      loc.candidates_in_box(s.x[i] - s.radius[i], s.y[i] - s.radius[i], s.x[i] + s.radius[i],
+                            s.y[i] + s.radius[i], cand);
       for (const std::int32_t t : cand) {
-        const double a = disc_triangle_area(s.x[i], s.y[i], s.radius[i], triangle(loc, t));
+        const double a = disc_triangle_piece(loc, t, s.x[i], s.y[i], s.radius[i]);
         if (a > 0.0)
           m.part_tri.push_back(t), m.part_area.push_back(a);
       }
@@ -207,7 +293,7 @@ PorosityMap map_porosity(const Shapes& s, const MeshLocator& loc, const std::vec
         add_exact(i);
       break;
     case PorosityMethod::Exact:
-      exact_pieces(s, i, loc, cand, &m.part_tri, &m.part_area);
+      exact_pieces(s, i, loc, m.centre_tri[i], cand, &m.part_tri, &m.part_area);
       break;
     }
     if (m.part_tri.size() == first)

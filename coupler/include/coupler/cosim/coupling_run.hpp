@@ -131,7 +131,8 @@ private:
   bool startup_deadline_set_ = false;
 };
 
-/// The end-of-run lines: fluid solves and skipped solves, then the shares of the wall time of
+/// The end-of-run lines (cosim prints them on stderr): fluid solves and skipped solves, then
+/// the shares of the wall time of
 /// the timed windows in the DEM, the fluid, mapping and transport (n/a where a participant did
 /// not report its seconds).
 std::string cost_summary(const RunSummary& s, bool dem_timed, bool fluid_timed);

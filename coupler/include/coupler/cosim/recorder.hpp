@@ -7,6 +7,7 @@
 #include "coupler/cosim/ledger.hpp"
 #include "coupler/coupling_mesh.hpp"
 
+#include <chrono>
 #include <cstdint>
 #include <filesystem>
 #include <map>
@@ -78,7 +79,8 @@ public:
   Recorder(const Recorder&) = delete;
   Recorder& operator=(const Recorder&) = delete;
 
-  /// Appends one row to every dataset, flushes, then rewrites the XDMF (temp + rename).
+  /// Appends one row to every dataset and flushes; rewrites the XDMF (temp + rename) when
+  /// 0.5 s have passed since the last rewrite (and at close()).
   /// Windows must come in order 0, 1, ...
   void record(const WindowRecord& w);
   /// Appends the timing of window `window` (0, 1, ... in order; known once POROSITY(k+1) came).
@@ -103,6 +105,8 @@ private:
   bool shadow_;
   std::vector<double> times_;
   std::vector<bool> has_pressure_;
+  std::chrono::steady_clock::time_point xdmf_time_; ///< last XDMF rewrite during the run
+  bool xdmf_written_ = false;
   std::unique_ptr<Impl> impl_;
 };
 

@@ -18,6 +18,10 @@ public:
   /// The triangle holding (x, y) (m), or -1 outside the mesh. A point on a shared edge goes to
   /// the first triangle of its bucket that holds it.
   std::int32_t locate(double x, double y) const;
+  /// The same, walking from triangle `hint` across the edge the point lies beyond (a few steps
+  /// for a point near the hint); falls back to locate() when the walk leaves the mesh or
+  /// wanders, and when hint < 0.
+  std::int32_t locate_from(std::int32_t hint, double x, double y) const;
 
   /// The triangles a disc of radius r (m) centred at (x, y) overlaps with positive area (the
   /// disc reaches into the triangle's interior), appended to `out` after clearing it, each once.
@@ -37,12 +41,24 @@ public:
   double vy(std::int32_t t, int k) const {
     return tri_xy_[6 * static_cast<std::size_t>(t) + 2 * k + 1];
   }
+  /// The lines of triangle t's edges k = 0..2 (vertex k to k+1) as (nx, ny, c), with (nx, ny)
+  /// the unit inward normal: nx x + ny y + c is the signed distance (m) of (x, y) from the
+  /// edge's line, positive on the triangle's side. 9 values.
+  const double* edge_lines(std::int32_t t) const {
+    return &edge_lines_[9 * static_cast<std::size_t>(t)];
+  }
+  /// The triangle across edge k (vertex k to k+1) of triangle t, or -1 on the mesh boundary.
+  std::int32_t neighbour(std::int32_t t, int k) const {
+    return neighbours_[3 * static_cast<std::size_t>(t) + k];
+  }
 
 private:
   const coupler::CouplingMesh& mesh_;
-  std::vector<double> tri_xy_; // 6 per triangle, counter-clockwise vertices
-  double x0_ = 0, y0_ = 0;     // m, lower-left corner of the grid
-  double bw_ = 1, bh_ = 1;     // m, bucket size
+  std::vector<double> tri_xy_;           // 6 per triangle, counter-clockwise vertices
+  std::vector<double> edge_lines_;       // 9 per triangle: see edge_lines()
+  std::vector<std::int32_t> neighbours_; // 3 per triangle: see neighbour()
+  double x0_ = 0, y0_ = 0;               // m, lower-left corner of the grid
+  double bw_ = 1, bh_ = 1;               // m, bucket size
   int nx_ = 1, ny_ = 1;
   std::vector<std::uint32_t> start_; // CSR: bucket b holds items_[start_[b] .. start_[b+1])
   std::vector<std::int32_t> items_;

@@ -56,6 +56,9 @@ struct Shapes {
   std::vector<double> x, y;                ///< m
   std::vector<double> radius;              ///< m, bounding radius
   std::vector<std::vector<double>> vertex; ///< m, per particle; empty (or absent) = disc
+  /// Optional, per particle: a triangle at or near its centre (the last map's centre triangle),
+  /// -1 unknown; the centre is then found by walking from it instead of a bucket search.
+  std::vector<std::int32_t> hint;
   std::size_t size() const { return x.size(); }
   bool is_polygon(std::size_t i) const { return i < vertex.size() && vertex[i].size() >= 6; }
   double area(std::size_t i) const; ///< m^2, the true particle area

@@ -1,0 +1,153 @@
+// The fast paths of the exact map (issue 7, cost of coupling): the mesh adjacency and edge
+// lines, the walk from a hint triangle, and the one-or-two-piece shortcut for grains small
+// against the triangles, each against the plain geometry it replaces.
+
+#include "coupler/coupling_mesh.hpp"
+#include "dem/coupling/mesh_locator.hpp"
+#include "dem/coupling/overlap_area.hpp"
+#include "dem/coupling/porosity_map.hpp"
+
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cmath>
+#include <numbers>
+#include <random>
+#include <vector>
+
+namespace {
+
+using namespace dem::coupling;
+constexpr double pi = std::numbers::pi;
+
+// A jittered n x n grid of [0, w]^2, two counter-clockwise triangles per cell.
+coupler::CouplingMesh jittered_mesh(int n, double w, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> jit(-0.2, 0.2); // no triangle can invert at 0.2 h
+  coupler::CouplingMesh m;
+  const double h = w / n;
+  for (int j = 0; j <= n; ++j)
+    for (int i = 0; i <= n; ++i) {
+      const bool inner = i > 0 && i < n && j > 0 && j < n;
+      m.xy.push_back(i * h + (inner ? jit(rng) * h : 0.0));
+      m.xy.push_back(j * h + (inner ? jit(rng) * h : 0.0));
+    }
+  auto id = [&](int i, int j) { return j * (n + 1) + i; };
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      m.triangles.insert(m.triangles.end(), {id(i, j), id(i + 1, j), id(i + 1, j + 1)});
+      m.triangles.insert(m.triangles.end(), {id(i, j), id(i + 1, j + 1), id(i, j + 1)});
+    }
+  return m;
+}
+
+std::array<double, 6> tri_of(const coupler::CouplingMesh& m, std::size_t t) {
+  std::array<double, 6> v{};
+  for (int k = 0; k < 3; ++k) {
+    v[2 * k] = m.xy[2 * m.triangles[3 * t + k]];
+    v[2 * k + 1] = m.xy[2 * m.triangles[3 * t + k] + 1];
+  }
+  return v;
+}
+
+TEST(DemMapWalk, AdjacencyAndEdgeLinesMatchTheMesh) {
+  const auto mesh = jittered_mesh(12, 1.0, 3);
+  const MeshLocator loc(mesh);
+  int boundary = 0;
+  for (std::int32_t t = 0; t < static_cast<std::int32_t>(mesh.n_triangles()); ++t) {
+    const auto v = tri_of(mesh, static_cast<std::size_t>(t));
+    for (int k = 0; k < 3; ++k) {
+      const int j = (k + 1) % 3;
+      const std::int32_t u = loc.neighbour(t, k);
+      if (u < 0) {
+        ++boundary;
+      } else { // u has the same edge, the other way round
+        bool found = false;
+        for (int q = 0; q < 3; ++q)
+          found = found || (mesh.triangles[3 * u + q] == mesh.triangles[3 * t + j] &&
+                            mesh.triangles[3 * u + (q + 1) % 3] == mesh.triangles[3 * t + k]);
+        EXPECT_TRUE(found) << "triangle " << t << " edge " << k;
+        EXPECT_EQ(loc.neighbour(u,
+                                [&] {
+                                  for (int q = 0; q < 3; ++q)
+                                    if (mesh.triangles[3 * u + q] == mesh.triangles[3 * t + j])
+                                      return q;
+                                  return -1;
+                                }()),
+                  t);
+      }
+      // The line: zero at both ends of the edge, the opposite vertex at +height.
+      const double* l = loc.edge_lines(t) + 3 * k;
+      const int o = (k + 2) % 3;
+      EXPECT_NEAR(l[0] * v[2 * k] + l[1] * v[2 * k + 1] + l[2], 0.0, 1e-15);
+      EXPECT_NEAR(l[0] * v[2 * j] + l[1] * v[2 * j + 1] + l[2], 0.0, 1e-15);
+      EXPECT_NEAR(std::hypot(l[0], l[1]), 1.0, 1e-15);
+      const double area = 0.5 * ((v[2] - v[0]) * (v[5] - v[1]) - (v[3] - v[1]) * (v[4] - v[0]));
+      const double height =
+          2.0 * area / std::hypot(v[2 * j] - v[2 * k], v[2 * j + 1] - v[2 * k + 1]);
+      EXPECT_NEAR(l[0] * v[2 * o] + l[1] * v[2 * o + 1] + l[2], height, 1e-14);
+    }
+  }
+  EXPECT_EQ(boundary, 4 * 12); // the square's edges
+}
+
+TEST(DemMapWalk, WalkFindsTheTriangleThatHoldsThePoint) {
+  const auto mesh = jittered_mesh(20, 1.0, 5);
+  const MeshLocator loc(mesh);
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::uniform_int_distribution<std::int32_t> any(0, static_cast<std::int32_t>(mesh.n_triangles()) -
+                                                         1);
+  for (int k = 0; k < 2000; ++k) {
+    const double x = u(rng), y = u(rng);
+    const std::int32_t expected = loc.locate(x, y);
+    // From a random triangle (a long walk, or the fallback) and from the answer itself.
+    EXPECT_EQ(loc.locate_from(any(rng), x, y), expected) << x << " " << y;
+    EXPECT_EQ(loc.locate_from(expected, x, y), expected);
+  }
+  EXPECT_EQ(loc.locate_from(3, 1.5, 0.5), -1); // off the mesh
+  EXPECT_EQ(loc.locate_from(-1, 0.5, 0.5), loc.locate(0.5, 0.5));
+}
+
+TEST(DemMapWalk, SmallGrainPiecesEqualBruteForceAndHintsChangeNothing) {
+  // Grains of radius 0.1-0.4 h: inside one triangle, across one edge, or near a vertex (the
+  // general formula), and at the mesh edge (part outside).
+  const int n = 16;
+  const auto mesh = jittered_mesh(n, 1.0, 7);
+  const MeshLocator loc(mesh);
+  const auto areas = mesh.triangle_areas();
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-0.02, 1.02), ur(0.1 / n, 0.4 / n);
+  Shapes s;
+  for (int k = 0; k < 3000; ++k) {
+    s.x.push_back(u(rng));
+    s.y.push_back(u(rng));
+    s.radius.push_back(ur(rng));
+  }
+  CouplingSettings cfg;
+  cfg.porosity_map = PorosityMethod::Exact;
+  const PorosityMap m = map_porosity(s, loc, areas, cfg);
+  // Brute force: every triangle, the wedge formula.
+  std::vector<double> solid(mesh.n_triangles(), 0.0);
+  for (std::size_t i = 0; i < s.size(); ++i)
+    for (std::size_t t = 0; t < mesh.n_triangles(); ++t)
+      solid[t] += disc_triangle_area(s.x[i], s.y[i], s.radius[i], tri_of(mesh, t));
+  const double scale = pi * std::pow(0.4 / n, 2);
+  for (std::size_t t = 0; t < solid.size(); ++t)
+    // The segment formula and the wedge sum agree to round-off of a grain's area.
+    EXPECT_NEAR(m.solid[t], solid[t], 1e-12 * scale) << "triangle " << t;
+  // Hints (the centres moved a little since the last map): bitwise the same map.
+  Shapes moved = s;
+  std::normal_distribution<double> step(0.0, 0.05 / n);
+  for (std::size_t i = 0; i < s.size(); ++i)
+    moved.x[i] += step(rng), moved.y[i] += step(rng);
+  const PorosityMap plain = map_porosity(moved, loc, areas, cfg);
+  moved.hint = m.centre_tri;
+  const PorosityMap hinted = map_porosity(moved, loc, areas, cfg);
+  EXPECT_EQ(hinted.centre_tri, plain.centre_tri);
+  EXPECT_EQ(hinted.porosity, plain.porosity);
+  EXPECT_EQ(hinted.part_area, plain.part_area);
+  EXPECT_EQ(hinted.ledger_solid_area(), plain.ledger_solid_area());
+}
+
+} // namespace
