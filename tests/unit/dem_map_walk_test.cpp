@@ -150,4 +150,38 @@ TEST(DemMapWalk, SmallGrainPiecesEqualBruteForceAndHintsChangeNothing) {
   EXPECT_EQ(hinted.ledger_solid_area(), plain.ledger_solid_area());
 }
 
+TEST(DemMapWalk, DiscNearARightAngleIsTheDiscLessTwoSegments) {
+  // One right triangle; a disc cut by both legs but clear of the corner and the hypotenuse:
+  // pi r^2 - 2 (r^2 acos(d/r) - d sqrt(r^2 - d^2)), against the wedge formula.
+  coupler::CouplingMesh mesh;
+  mesh.xy = {0.0, 0.0, 1.0, 0.0, 0.0, 1.0};
+  mesh.triangles = {0, 1, 2};
+  const MeshLocator loc(mesh);
+  const double r = 0.25, d = 0.2; // corner at 0.283 > r, hypotenuse at 0.424 > r
+  const double expected =
+      pi * r * r - 2.0 * (r * r * std::acos(d / r) - d * std::sqrt(r * r - d * d));
+  EXPECT_NEAR(disc_triangle_area(d, d, r, {0.0, 0.0, 1.0, 0.0, 0.0, 1.0}), expected, 1e-15);
+  Shapes s;
+  s.x = {d};
+  s.y = {d};
+  s.radius = {r};
+  CouplingSettings cfg;
+  cfg.porosity_map = PorosityMethod::Exact;
+  const PorosityMap m = map_porosity(s, loc, mesh.triangle_areas(), cfg);
+  ASSERT_EQ(m.part_area.size(), 1u);
+  EXPECT_NEAR(m.part_area[0], expected, 1e-15);
+  // Obtuse corner (the formula's condition fails): the general formula, same answer.
+  coupler::CouplingMesh obtuse;
+  obtuse.xy = {0.0, 0.0, 1.0, 0.0, -0.3, 1.0};
+  obtuse.triangles = {0, 1, 2};
+  const MeshLocator loc2(obtuse);
+  s.x = {0.08}; // both legs at 0.10-0.11 < r, the corner at 0.128 > r
+  s.y = {0.1};
+  s.radius = {0.12};
+  const PorosityMap m2 = map_porosity(s, loc2, obtuse.triangle_areas(), cfg);
+  ASSERT_EQ(m2.part_area.size(), 1u);
+  EXPECT_NEAR(m2.part_area[0], disc_triangle_area(0.08, 0.1, 0.12, {0.0, 0.0, 1.0, 0.0, -0.3, 1.0}),
+              1e-15);
+}
+
 } // namespace

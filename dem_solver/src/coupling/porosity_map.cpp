@@ -111,26 +111,42 @@ std::array<double, 6> triangle(const MeshLocator& loc, std::int32_t t) {
 // (or wholly in, or wholly out); only a disc near a vertex takes the general formula.
 double disc_triangle_piece(const MeshLocator& loc, std::int32_t t, double x, double y, double r) {
   const double* line = loc.edge_lines(t);
-  int cut = 0;
-  double d_cut = 0.0;
+  int cut = 0, k_cut[3] = {0, 0, 0};
+  double d_cut[3] = {0.0, 0.0, 0.0};
   bool centre_inside = true;
   for (int k = 0; k < 3; ++k) {
     const double d = line[3 * k] * x + line[3 * k + 1] * y + line[3 * k + 2];
     if (d <= -r)
       return 0.0; // wholly beyond this edge's line
     if (d < r) {
-      ++cut;
-      d_cut = d;
+      k_cut[cut] = k;
+      d_cut[cut++] = d;
     }
     centre_inside = centre_inside && d >= 0.0;
   }
   const double disc = std::numbers::pi * r * r;
+  // The part of the disc beyond a line at signed distance d >= 0 from the centre.
+  const auto segment = [r](double d) {
+    return r * r * std::acos(d / r) - d * std::sqrt(r * r - d * d);
+  };
   if (cut == 0)
     return disc;
   if (cut == 1) {
-    const double h = std::abs(d_cut);
-    const double segment = r * r * std::acos(h / r) - h * std::sqrt(r * r - h * h);
-    return std::clamp(d_cut >= 0.0 ? disc - segment : segment, 0.0, disc);
+    const double h = std::abs(d_cut[0]);
+    return std::clamp(d_cut[0] >= 0.0 ? disc - segment(h) : segment(h), 0.0, disc);
+  }
+  if (cut == 2 && centre_inside) {
+    // Two lines cut the disc next to their common vertex V. The parts beyond them overlap only
+    // in the disc's part of the angle vertically opposite the triangle's at V, which is empty
+    // when the centre is inside, V is outside the disc and that angle is at most 90 degrees
+    // (every point of the opposite angle is then at least |c - V| from the centre).
+    const int v = k_cut[1] == k_cut[0] + 1 ? k_cut[1] : 0;
+    const double vx = loc.vx(t, v), vy = loc.vy(t, v);
+    const double ax = loc.vx(t, (v + 1) % 3) - vx, ay = loc.vy(t, (v + 1) % 3) - vy;
+    const double bx = loc.vx(t, (v + 2) % 3) - vx, by = loc.vy(t, (v + 2) % 3) - vy;
+    const double cx = x - vx, cy = y - vy;
+    if (ax * bx + ay * by >= 0.0 && cx * cx + cy * cy >= r * r)
+      return std::clamp(disc - segment(d_cut[0]) - segment(d_cut[1]), 0.0, disc);
   }
   // Near a vertex: a disc outside the triangle may still be within r of two edge lines; it
   // reaches the triangle only if an edge segment comes closer than r.
@@ -179,7 +195,7 @@ double exact_pieces(const Shapes& s, std::size_t i, const MeshLocator& loc, std:
     const double x = s.x[i], y = s.y[i], r = s.radius[i];
     const int edge = single_cut_edge(loc, centre, x, y, r);
     const std::int32_t other = edge >= 0 ? loc.neighbour(centre, edge) : -1;
-    if (edge == -1 || (edge >= 0 && (other < 0 || single_cut_edge(loc, other, x, y, r) >= 0))) {
+    if (edge == -1 || (other >= 0 && single_cut_edge(loc, other, x, y, r) >= 0)) {
       const double a = disc_triangle_piece(loc, centre, x, y, r);
       const double b = other >= 0 ? disc_triangle_piece(loc, other, x, y, r) : 0.0;
       for (const auto& [t, v] : {std::pair{centre, a}, std::pair{other, b}})
@@ -190,6 +206,46 @@ double exact_pieces(const Shapes& s, std::size_t i, const MeshLocator& loc, std:
         }
       return sum;
     }
+    // Near a vertex: the triangles the disc reaches, walked across the edges it crosses. A
+    // straight line from the centre to any point of the disc on the mesh crosses only such
+    // edges, so the walk finds them all unless the disc meets the mesh boundary (a slit or a
+    // hole narrower than the disc could hide mesh beyond it): then the bucket search below.
+    std::int32_t seen[24];
+    int n_seen = 0, head = 0;
+    bool complete = true;
+    seen[n_seen++] = centre;
+    const std::size_t first = tri ? tri->size() : 0;
+    while (head < n_seen && complete) {
+      const std::int32_t t = seen[head++];
+      const double a = disc_triangle_piece(loc, t, x, y, r);
+      if (a > 0.0) {
+        sum += a;
+        if (tri)
+          tri->push_back(t), area->push_back(a);
+      }
+      for (int k = 0; k < 3 && complete; ++k) {
+        const int j = (k + 1) % 3;
+        const double ax = loc.vx(t, k), ay = loc.vy(t, k);
+        const double ex = loc.vx(t, j) - ax, ey = loc.vy(t, j) - ay;
+        const double u =
+            std::clamp(((x - ax) * ex + (y - ay) * ey) / (ex * ex + ey * ey), 0.0, 1.0);
+        const double dx = ax + u * ex - x, dy = ay + u * ey - y;
+        if (dx * dx + dy * dy >= r * r)
+          continue; // the disc does not cross this edge
+        const std::int32_t n = loc.neighbour(t, k);
+        if (n < 0 || n_seen == 24) {
+          complete = false;
+          break;
+        }
+        if (std::find(seen, seen + n_seen, n) == seen + n_seen)
+          seen[n_seen++] = n;
+      }
+    }
+    if (complete)
+      return sum;
+    sum = 0.0;
+    if (tri)
+      tri->resize(first), area->resize(first);
   }
   if (s.is_polygon(i)) {
     const auto& v = s.vertex[i];
