@@ -1,0 +1,115 @@
+#!/usr/bin/python3
+"""Cost of coupling (issue 7): where the wall time of a coupled run goes, for 1e4 particles.
+
+    bench/coupling_cost/run.py [--steps 600] [--every 1,10,100] [--threads 1] [--out DIR]
+
+1. The packing (packing.toml: 1e4 discs compressed around a well) is made once with
+   `dem_solver --standalone packing.toml --steps 0` and cached in OUT/packing.h5 (delete it to
+   make a new one).
+2. For each n in --every: case.toml.in is filled (the cached packing, the 2 x 128 annulus walls
+   it was compressed in, exchange_every = n, windows = steps / n) and run by cosim with
+   dem_solver + flow_solver. The same DEM steps each time; dem.h5 output every 100 steps.
+3. cosim's /summary/seconds in coupling.h5 gives wall, DEM, fluid, mapping and transport
+   (the remainder) over the windows; the table is printed and written to OUT/results.csv.
+
+BUILD_DIR (default build) names the build with bin/cosim.
+"""
+
+import argparse
+import csv
+import math
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+SOURCE = HERE.parents[1]
+BUILD = Path(os.environ.get("BUILD_DIR", "build"))
+if not BUILD.is_absolute():
+    BUILD = SOURCE / BUILD
+BIN = BUILD / "bin"
+R_IN, R_OUT, SEGMENTS = 0.01, 0.061, 128  # m, as packing.toml (dem::annulus_walls)
+
+
+def walls_toml():
+    lines = []
+    for k in range(SEGMENTS):
+        a0, a1 = 2 * math.pi * k / SEGMENTS, 2 * math.pi * (k + 1) / SEGMENTS
+        for r in (R_OUT, R_IN):
+            lines += ["[[dem.walls]]", 'kind = "segment"',
+                      f"p0 = [{r * math.cos(a0)!r}, {r * math.sin(a0)!r}]",
+                      f"p1 = [{r * math.cos(a1)!r}, {r * math.sin(a1)!r}]", ""]
+    return "\n".join(lines)
+
+
+def packing(out):
+    file = out / "packing.h5"
+    if file.exists():
+        return file
+    print(f"making the packing once (about a minute): {file}", flush=True)
+    r = subprocess.run([str(BIN / "dem_solver"), "--standalone", str(HERE / "packing.toml"),
+                        "--out", str(out), "--steps", "0"], capture_output=True, text=True)
+    if r.returncode != 0 or not file.exists():
+        sys.exit("dem_solver could not make the packing:\n" + r.stderr[-2000:])
+    return file
+
+
+def run_one(out, pack, every, steps, threads):
+    import h5py
+    text = (HERE / "case.toml.in").read_text()
+    windows = max(1, steps // every)
+    for key, value in {"EVERY": every, "WINDOWS": windows, "THREADS": threads,
+                       "PACKING": pack, "OUTPUT_EVERY": 100 if every <= 100 else every,
+                       "WALLS": walls_toml()}.items():
+        text = text.replace(f"@{key}@", str(value))
+    run_dir = out / f"n{every}"
+    run_dir.mkdir(parents=True, exist_ok=True)
+    case = run_dir / "case.toml"
+    case.write_text(text)
+    t0 = time.perf_counter()
+    r = subprocess.run([str(BIN / "cosim"), "run", str(case), "--quiet", "--no-progress",
+                        "--out", str(run_dir / "out")], capture_output=True, text=True)
+    total = time.perf_counter() - t0
+    if r.returncode != 0:
+        sys.exit(f"cosim failed for n = {every}:\n" + r.stdout[-2000:] + r.stderr[-2000:])
+    with h5py.File(run_dir / "out" / "coupling.h5", "r") as f:
+        wall, dem, fluid, mapping, transport = (float(x) for x in f["summary/seconds"][...])
+        windows_timed = int(f["summary/counts"][2])
+    return {"n": every, "windows": windows_timed, "wall_s": wall,
+            "dem_pct": 100 * dem / wall, "fluid_pct": 100 * fluid / wall,
+            "mapping_pct": 100 * mapping / wall, "transport_pct": 100 * transport / wall,
+            "map_plus_transport_pct": 100 * (mapping + transport) / wall,
+            "per_window_ms": 1e3 * wall / windows_timed, "process_s": total}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[1])
+    ap.add_argument("--steps", type=int, default=600, help="DEM steps per run")
+    ap.add_argument("--every", default="1,10,100", help="exchange_every values")
+    ap.add_argument("--threads", type=int, default=1, help="DEM threads")
+    ap.add_argument("--out", default=str(SOURCE / "out" / "bench" / "coupling_cost"))
+    a = ap.parse_args()
+    for tool in ("cosim", "dem_solver", "flow_solver"):
+        if not (BIN / tool).exists():
+            sys.exit(f"{BIN / tool} is not built (BUILD_DIR={BUILD})")
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    pack = packing(out)
+    rows = [run_one(out, pack, int(n), a.steps, a.threads) for n in a.every.split(",")]
+    print(f"cost of coupling, 1e4 discs, {a.steps} DEM steps, {a.threads} DEM thread(s)")
+    print("    n  windows   DEM %  fluid %  mapping %  transport %  map+transport %  wall s  ms/window")
+    for w in rows:
+        print(f"{w['n']:5d}  {w['windows']:7d}  {w['dem_pct']:6.1f}  {w['fluid_pct']:7.1f}  "
+              f"{w['mapping_pct']:9.1f}  {w['transport_pct']:11.1f}  "
+              f"{w['map_plus_transport_pct']:15.1f}  {w['wall_s']:6.2f}  {w['per_window_ms']:9.2f}")
+    with open(out / "results.csv", "w", newline="") as f:
+        wr = csv.DictWriter(f, fieldnames=list(rows[0]))
+        wr.writeheader()
+        wr.writerows(rows)
+    print(f"written {out / 'results.csv'}")
+
+
+if __name__ == "__main__":
+    main()
