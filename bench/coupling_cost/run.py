@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """Cost of coupling (issue 7): where the wall time of a coupled run goes, for 1e4 particles.
 
-    bench/coupling_cost/run.py [--steps 600] [--every 1,10,100] [--threads 1] [--out DIR]
+    bench/coupling_cost/run.py [--steps 600] [--every 1,10,100] [--map exact,bounding_circle,centroid]
+                               [--threads 1] [--repeat 1] [--out DIR]
 
 1. The packing (packing.toml: 1e4 discs compressed around a well) is made once with
    `dem_solver --standalone packing.toml --steps 0` and cached in OUT/packing.h5 (delete it to
@@ -10,7 +11,10 @@
    it was compressed in, exchange_every = n, windows = steps / n) and run by cosim with
    dem_solver + flow_solver. The same DEM steps each time; dem.h5 output every 100 steps.
 3. cosim's /summary/seconds in coupling.h5 gives wall, DEM, fluid, mapping and transport
-   (the remainder) over the windows; the table is printed and written to OUT/results.csv.
+   (the remainder) over the windows, and /timing the median per window; one row per
+   (map method, n), each the best of --repeat runs (least map + transport) with the spread
+   (min-max of map + transport %) and the CPU seconds of cosim and its children (getrusage).
+   The table is printed and written to OUT/results.csv.
 
 BUILD_DIR (default build) names the build with bin/cosim.
 """
@@ -19,6 +23,7 @@ import argparse
 import csv
 import math
 import os
+import resource
 import subprocess
 import sys
 import time
@@ -56,39 +61,49 @@ def packing(out):
     return file
 
 
-def run_one(out, pack, every, steps, threads):
+def run_one(out, pack, method, every, steps, threads):
     import h5py
+    import numpy as np
     text = (HERE / "case.toml.in").read_text()
     windows = max(1, steps // every)
     for key, value in {"EVERY": every, "WINDOWS": windows, "THREADS": threads,
                        "PACKING": pack, "OUTPUT_EVERY": 100 if every <= 100 else every,
+                       "MAP": method, "SOLID_ACTION": "fail" if method == "exact" else "warn",
                        "WALLS": walls_toml()}.items():
         text = text.replace(f"@{key}@", str(value))
-    run_dir = out / f"n{every}"
+    run_dir = out / f"{method}_n{every}"
     run_dir.mkdir(parents=True, exist_ok=True)
     case = run_dir / "case.toml"
     case.write_text(text)
     t0 = time.perf_counter()
+    ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     r = subprocess.run([str(BIN / "cosim"), "run", str(case), "--quiet", "--no-progress",
                         "--out", str(run_dir / "out")], capture_output=True, text=True)
     total = time.perf_counter() - t0
+    ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (ru1.ru_utime - ru0.ru_utime) + (ru1.ru_stime - ru0.ru_stime)
     if r.returncode != 0:
         sys.exit(f"cosim failed for n = {every}:\n" + r.stdout[-2000:] + r.stderr[-2000:])
     with h5py.File(run_dir / "out" / "coupling.h5", "r") as f:
         wall, dem, fluid, mapping, transport = (float(x) for x in f["summary/seconds"][...])
         windows_timed = int(f["summary/counts"][2])
-    return {"n": every, "windows": windows_timed, "wall_s": wall,
+        median = {k: 1e3 * float(np.median(f["timing/" + k][...]))
+                  for k in ("wall", "dem", "fluid", "map", "transport")}
+    return {"map": method, "n": every, "windows": windows_timed, "wall_s": wall,
             "dem_pct": 100 * dem / wall, "fluid_pct": 100 * fluid / wall,
             "mapping_pct": 100 * mapping / wall, "transport_pct": 100 * transport / wall,
             "map_plus_transport_pct": 100 * (mapping + transport) / wall,
-            "per_window_ms": 1e3 * wall / windows_timed, "process_s": total}
+            "per_window_ms": 1e3 * wall / windows_timed, "process_s": total, "cpu_s": cpu,
+            **{f"median_{k}_ms": v for k, v in median.items()}}
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[1])
     ap.add_argument("--steps", type=int, default=600, help="DEM steps per run")
     ap.add_argument("--every", default="1,10,100", help="exchange_every values")
+    ap.add_argument("--map", default="exact", help="porosity maps: exact,bounding_circle,centroid")
     ap.add_argument("--threads", type=int, default=1, help="DEM threads")
+    ap.add_argument("--repeat", type=int, default=1, help="runs per row: the best is shown")
     ap.add_argument("--out", default=str(SOURCE / "out" / "bench" / "coupling_cost"))
     a = ap.parse_args()
     for tool in ("cosim", "dem_solver", "flow_solver"):
@@ -97,13 +112,27 @@ def main():
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     pack = packing(out)
-    rows = [run_one(out, pack, int(n), a.steps, a.threads) for n in a.every.split(",")]
-    print(f"cost of coupling, 1e4 discs, {a.steps} DEM steps, {a.threads} DEM thread(s)")
-    print("    n  windows   DEM %  fluid %  mapping %  transport %  map+transport %  wall s  ms/window")
+    rows = []
+    for method in a.map.split(","):
+        for n in a.every.split(","):
+            runs = [run_one(out, pack, method, int(n), a.steps, a.threads)
+                    for _ in range(max(1, a.repeat))]
+            best = min(runs, key=lambda w: w["map_plus_transport_pct"])
+            best["spread_lo_pct"] = min(w["map_plus_transport_pct"] for w in runs)
+            best["spread_hi_pct"] = max(w["map_plus_transport_pct"] for w in runs)
+            best["repeats"] = len(runs)
+            rows.append(best)
+    print(f"cost of coupling, 1e4 discs, {a.steps} DEM steps, {a.threads} DEM thread(s), "
+          f"best of {max(1, a.repeat)}; load {os.getloadavg()[0]:.2f}")
+    print("map               n  windows  DEM %  fluid %  map %  transp. %  map+tr. % (spread)"
+          "     wall s  cpu s  median ms/window: DEM fluid map transport")
     for w in rows:
-        print(f"{w['n']:5d}  {w['windows']:7d}  {w['dem_pct']:6.1f}  {w['fluid_pct']:7.1f}  "
-              f"{w['mapping_pct']:9.1f}  {w['transport_pct']:11.1f}  "
-              f"{w['map_plus_transport_pct']:15.1f}  {w['wall_s']:6.2f}  {w['per_window_ms']:9.2f}")
+        print(f"{w['map']:15s} {w['n']:3d}  {w['windows']:7d}  {w['dem_pct']:5.1f}  "
+              f"{w['fluid_pct']:7.1f}  {w['mapping_pct']:5.1f}  {w['transport_pct']:9.1f}  "
+              f"{w['map_plus_transport_pct']:9.1f} ({w['spread_lo_pct']:.1f}-"
+              f"{w['spread_hi_pct']:.1f})  {w['wall_s']:6.2f}  {w['cpu_s']:5.2f}  "
+              f"{w['median_dem_ms']:.2f} {w['median_fluid_ms']:.2f} {w['median_map_ms']:.2f} "
+              f"{w['median_transport_ms']:.2f}")
     with open(out / "results.csv", "w", newline="") as f:
         wr = csv.DictWriter(f, fieldnames=list(rows[0]))
         wr.writeheader()
