@@ -4,8 +4,11 @@
 // Sample runs:
 //   flow_bench --sizes 1e4,1e5 --solvers direct,cg_amg,cg_jacobi --exchanges 4
 //   flow_bench --sizes 1e6 --solvers cg_amg --csv out/bench/flow.csv
+//   flow_bench --sizes 1e4,1e5,1e6 --solvers cg_amg,cg_gmg --refinements auto
 //
-// 1. mesh the radial_well geometry (r_w = 0.01 m, r_e = 0.1 m, graded) at ~N nodes
+// 1. mesh the radial_well geometry (r_w = 0.01 m, r_e = 0.1 m, graded) at ~N nodes, directly
+//    or (--refinements L) as a gmsh mesh with sizes x 2^L refined L times; every solver solves
+//    the same finest mesh, which is also the one written to the mesh cache
 // 2. exchange 0: uniform porosity (Thiem is exact) -> error, plus first-exchange times
 //    (symbolic analysis / AMG setup included)
 // 3. exchanges 1..E-1: porosity perturbed by a small moving wave (|dphi| <= 0.003), as a DEM
@@ -14,6 +17,7 @@
 
 #include "flow/darcy_model.hpp"
 #include "flow/mesh_builder.hpp"
+#include "flow/mesh_hierarchy.hpp"
 
 #include <chrono>
 #include <cmath>
@@ -47,7 +51,18 @@ struct Options {
   std::string csv;
   double direct_limit = 2e6; // unknowns above which direct is skipped
   std::string mesh_cache;    // folder of generated meshes reused by later runs
+  int refinements = 0;       // -1 = auto: the coarse mesh keeps >= ~600 nodes
 };
+
+/// --refinements auto: as many levels as leave a coarse mesh of >= ~600 nodes, which CHOLMOD
+/// factorises in well under a millisecond.
+int auto_refinements(double target) {
+  int l = 0;
+  while (target / std::pow(4.0, l + 1) >= 600.0) {
+    ++l;
+  }
+  return l;
+}
 
 double thiem(double x, double y) {
   return kPw + (kPe - kPw) * std::log(std::hypot(x, y) / kRw) / std::log(kRe / kRw);
@@ -124,20 +139,23 @@ int main(int argc, char** argv) {
       o.csv = value();
     } else if (a == "--mesh-cache") {
       o.mesh_cache = value();
+    } else if (a == "--refinements") {
+      const std::string v = value();
+      o.refinements = v == "auto" ? -1 : std::stoi(v);
     } else if (a == "--direct-limit") {
       o.direct_limit = std::stod(value());
     } else {
       std::fprintf(stderr,
                    "usage: flow_bench [--sizes 1e4,1e5,1e6] [--solvers direct,cg_amg,cg_jacobi]\n"
                    "                  [--exchanges E] [--rtol R] [--csv FILE] [--direct-limit N]\n"
-                   "                  [--mesh-cache DIR]\n");
+                   "                  [--mesh-cache DIR] [--refinements L|auto]\n");
       return a == "--help" ? 0 : 2;
     }
   }
   std::ofstream csv;
   if (!o.csv.empty()) {
     csv.open(o.csv);
-    csv << "target_nodes,n_nodes,n_unknowns,mesh_seconds,solver,l2_error,flux_error,"
+    csv << "target_nodes,refinements,n_nodes,n_unknowns,mesh_seconds,solver,l2_error,flux_error,"
            "first_refresh_s,first_setup_s,first_solve_s,first_total_s,first_iterations,"
            "refresh_s,setup_s,solve_s,total_s,iterations,setup_reused,mass_balance,"
            "first_cpu_s,cpu_s\n";
@@ -163,12 +181,35 @@ int main(int argc, char** argv) {
             ? std::filesystem::path{}
             : std::filesystem::path(o.mesh_cache) /
                   ("perforation_" + std::to_string(static_cast<long>(target)) + ".msh");
-    const coupler::CouplingMesh mesh = !cached.empty() && std::filesystem::exists(cached)
-                                           ? flow::read_msh(cached)
-                                           : flow::generate_perforation_mesh(s, cached);
+    const int levels = o.refinements < 0 ? auto_refinements(target) : o.refinements;
+    flow::MeshHierarchy hierarchy;
+    if (levels == 0) {
+      hierarchy.levels.push_back(!cached.empty() && std::filesystem::exists(cached)
+                                     ? flow::read_msh(cached)
+                                     : flow::generate_perforation_mesh(s, cached));
+      hierarchy.parents.emplace_back();
+    } else {
+      // The coarse gmsh mesh is 4^L times smaller, so it is regenerated rather than cached.
+      s.size_well *= std::ldexp(1.0, levels);
+      s.size_outer *= std::ldexp(1.0, levels);
+      hierarchy = flow::make_hierarchy(flow::generate_perforation_mesh(s), levels,
+                                       {{"well", 0.0, 0.0, kRw}, {"outer", 0.0, 0.0, kRe}});
+      const std::filesystem::path refined =
+          cached.empty()
+              ? cached
+              : cached.parent_path() / ("perforation_" + std::to_string(static_cast<long>(target)) +
+                                        "_L" + std::to_string(levels) + ".msh");
+      if (!refined.empty() && !std::filesystem::exists(refined)) {
+        flow::write_msh(hierarchy.finest(), refined);
+      }
+    }
+    const coupler::CouplingMesh& mesh = hierarchy.finest();
+    flow::MeshRequirements req{{"outer", "well"}, {"outer", "well"}, 0, "bench mesh"};
+    flow::check_mesh(mesh, req);
     const double mesh_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::fprintf(stderr, "mesh: %zu nodes in %.1f s\n", mesh.n_nodes(), mesh_seconds);
+    std::fprintf(stderr, "mesh: %zu nodes (%d refinements) in %.1f s\n", mesh.n_nodes(), levels,
+                 mesh_seconds);
 
     for (const std::string& solver : o.solvers) {
       flow::FlowConfig c;
@@ -178,7 +219,12 @@ int main(int argc, char** argv) {
       c.solver.kind = solver;
       c.solver.rtol = o.rtol;
       c.solver.max_iterations = 200000;
-      flow::DarcyModel model(mesh, c);
+      if (solver == "cg_gmg" && levels == 0) {
+        std::printf("%9zu %9s %-9s skipped (needs --refinements >= 1)\n", mesh.n_nodes(), "",
+                    solver.c_str());
+        continue;
+      }
+      flow::DarcyModel model(solver == "cg_gmg" ? hierarchy : flow::MeshHierarchy{{mesh}, {{}}}, c);
       if (solver == "direct" && static_cast<double>(model.system().n_free()) > o.direct_limit) {
         std::printf("%9zu %9zu %-9s skipped (above --direct-limit)\n", mesh.n_nodes(),
                     model.system().n_free(), solver.c_str());
@@ -230,8 +276,8 @@ int main(int argc, char** argv) {
                   total / n, its / n, total_cpu / n);
       std::fflush(stdout);
       if (csv) {
-        csv << target << "," << mesh.n_nodes() << "," << model.system().n_free() << ","
-            << mesh_seconds << "," << solver << "," << l2 << "," << qerr << ","
+        csv << target << "," << levels << "," << mesh.n_nodes() << "," << model.system().n_free()
+            << "," << mesh_seconds << "," << solver << "," << l2 << "," << qerr << ","
             << first.refresh_seconds << "," << first.solve.setup_seconds << ","
             << first.solve.solve_seconds << "," << first.total_seconds << ","
             << first.solve.iterations << "," << refresh / n << "," << setup / n << "," << solve / n

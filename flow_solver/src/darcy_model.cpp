@@ -13,12 +13,20 @@ double seconds_since(Clock::time_point t0) {
 } // namespace
 
 DarcyModel::DarcyModel(coupler::CouplingMesh mesh, const FlowConfig& config)
-    : mesh_(std::move(mesh)), system_(mesh_, config.dirichlet_tags(), config.thickness),
-      law_(config.permeability), solver_options_(config.solver), viscosity_(config.viscosity) {
+    : DarcyModel(MeshHierarchy{{std::move(mesh)}, {{}}}, config) {}
+
+DarcyModel::DarcyModel(MeshHierarchy hierarchy, const FlowConfig& config)
+    : mesh_(std::move(hierarchy.levels.back())),
+      system_(mesh_, config.dirichlet_tags(), config.thickness), law_(config.permeability),
+      solver_options_(config.solver), viscosity_(config.viscosity) {
   for (const auto& [tag, p] : config.boundary_pressure) {
     system_.set_boundary_pressure(tag, p);
   }
-  solver_ = make_linear_solver(solver_options_, system_.n_free());
+  std::vector<Prolongation> transfers;
+  if (hierarchy.levels.size() > 1) {
+    transfers = make_prolongations(hierarchy, system_);
+  }
+  solver_ = make_linear_solver(solver_options_, system_.n_free(), std::move(transfers));
   x_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(system_.n_free()));
   // A warm start from the mean boundary pressure beats zero on the first solve.
   double mean = 0.0;

@@ -171,9 +171,9 @@ FlowConfig read(const toml::table& root, const std::string& file,
   c.update = r.str("update", "every_window", {"once", "every_window", "on_change"});
   c.update_tolerance = r.f64("update_tolerance", 1e-3, 0.0);
 
-  r.only("mesh",
-         {"kind", "file", "outer_shape", "outer_radius", "half_width", "well_radius", "size_well",
-          "size_outer", "algorithm", "n_rings", "n_sectors", "width", "height", "nx", "ny"});
+  r.only("mesh", {"kind", "file", "outer_shape", "outer_radius", "half_width", "well_radius",
+                  "size_well", "size_outer", "algorithm", "refinements", "n_rings", "n_sectors",
+                  "width", "height", "nx", "ny"});
   MeshConfig& m = c.mesh;
   m.kind = r.str("mesh.kind", "perforation", {"perforation", "file", "rings", "rectangle"});
   m.file = r.path("mesh.file");
@@ -188,6 +188,15 @@ FlowConfig read(const toml::table& root, const std::string& file,
   p.size_well = r.f64("mesh.size_well", p.size_well, 0.0, true);
   p.size_outer = r.f64("mesh.size_outer", p.size_outer, 0.0, true);
   p.algorithm = static_cast<int>(r.i64("mesh.algorithm", p.algorithm, 1));
+  m.refinements = static_cast<int>(r.i64("mesh.refinements", 0, 0));
+  if (m.refinements > 8) {
+    r.fail("mesh.refinements", r.find("mesh.refinements"),
+           "must be <= 8 (each refinement multiplies the triangles by 4)");
+  }
+  if (m.refinements > 0 && m.kind == "file") {
+    r.fail("mesh.refinements", r.find("mesh.refinements"),
+           "applies to generated meshes (kind = perforation, rings or rectangle), not to a file");
+  }
   const double outer = p.outer_shape == "circle" ? p.outer_radius : p.half_width;
   if ((m.kind == "perforation" || m.kind == "rings") && !(outer > p.well_radius)) {
     r.fail("mesh.well_radius", r.find("mesh.well_radius"),
@@ -272,7 +281,7 @@ FlowConfig read(const toml::table& root, const std::string& file,
 
   r.only("solver", {"type", "rtol", "max_iterations", "amg_rebuild_tolerance", "auto_threshold"});
   SolverOptions& s = c.solver;
-  s.kind = r.str("solver.type", "auto", {"auto", "direct", "cg_amg", "cg_jacobi"});
+  s.kind = r.str("solver.type", "auto", {"auto", "direct", "cg_amg", "cg_gmg", "cg_jacobi"});
   s.rtol = r.f64("solver.rtol", s.rtol, 0.0, true);
   s.max_iterations = static_cast<int>(r.i64("solver.max_iterations", s.max_iterations, 1));
   s.amg_rebuild_tolerance = r.f64("solver.amg_rebuild_tolerance", s.amg_rebuild_tolerance, 0.0);
@@ -317,9 +326,53 @@ FlowConfig parse_flow_config(const std::string& text, const std::string& name,
 }
 
 coupler::CouplingMesh build_mesh(const FlowConfig& c, const std::filesystem::path& out_dir) {
+  return std::move(build_mesh_hierarchy(c, out_dir).levels.back());
+}
+
+MeshHierarchy build_mesh_hierarchy(const FlowConfig& c, const std::filesystem::path& out_dir) {
   coupler::CouplingMesh mesh;
   MeshRequirements req;
   const MeshConfig& m = c.mesh;
+  const int levels = m.refinements;
+  std::vector<BoundaryCircle> circles;
+  if (levels > 0) {
+    // The coarse mesh: every size x 2^L, so L refinements give the configured sizes.
+    const double scale = std::ldexp(1.0, levels);
+    MeshConfig coarse = m;
+    coarse.perforation.size_well *= scale;
+    coarse.perforation.size_outer *= scale;
+    coarse.n_rings = std::max(1, m.n_rings >> levels);
+    coarse.n_sectors = std::max(3, m.n_sectors >> levels);
+    coarse.nx = std::max(1, m.nx >> levels);
+    coarse.ny = std::max(1, m.ny >> levels);
+    const PerforationSpec& p = m.perforation;
+    if (m.kind == "perforation" || m.kind == "rings") {
+      circles.push_back({"well", 0.0, 0.0, p.well_radius});
+      if (m.kind == "rings" || p.outer_shape == "circle") {
+        circles.push_back({"outer", 0.0, 0.0, p.outer_radius});
+      }
+    }
+    if (coarse.kind == "perforation") {
+      mesh = generate_perforation_mesh(coarse.perforation);
+    } else if (coarse.kind == "rings") {
+      mesh = make_ring_mesh(p.well_radius, p.outer_radius, coarse.n_rings, coarse.n_sectors);
+    } else {
+      mesh = make_rectangle_mesh(m.width, m.height, coarse.nx, coarse.ny);
+    }
+    req.source = m.kind + " mesh refined " + std::to_string(levels) + " times";
+    MeshHierarchy h = make_hierarchy(std::move(mesh), levels, circles);
+    if (!out_dir.empty() && m.kind == "perforation") {
+      // refine_uniformly numbers the nodes as a reader of this file meets them, and the binary
+      // format keeps the coordinate bits: every reader gets this very mesh.
+      write_msh(h.finest(), out_dir / "mesh.msh");
+      req.source = (out_dir / "mesh.msh").string();
+    }
+    req.dirichlet_tags = c.dirichlet_tags();
+    req.required_tags = req.dirichlet_tags;
+    req.max_nodes = c.max_nodes;
+    check_mesh(h.finest(), req);
+    return h;
+  }
   if (m.kind == "perforation") {
     if (out_dir.empty()) {
       mesh = generate_perforation_mesh(m.perforation);
@@ -346,7 +399,7 @@ coupler::CouplingMesh build_mesh(const FlowConfig& c, const std::filesystem::pat
   req.required_tags = req.dirichlet_tags;
   req.max_nodes = c.max_nodes;
   check_mesh(mesh, req);
-  return mesh;
+  return MeshHierarchy{{std::move(mesh)}, {{}}};
 }
 
 std::vector<double> initial_porosity(const FlowConfig& c, const coupler::CouplingMesh& mesh) {

@@ -421,28 +421,196 @@ private:
   double setup_seconds_ = 0.0;
 };
 
+/// CG + one geometric multigrid V-cycle per iteration. Level 0 is the coarsest; the last level
+/// is A itself. The V-cycle is symmetric (forward Gauss-Seidel from zero before the coarse
+/// correction, backward after it, exact coarse solve), so it is an SPD preconditioner for any
+/// SPD coarse operators, including ones that lag behind the current k.
+class CgGmgSolver final : public LinearSolver {
+public:
+  CgGmgSolver(const SolverOptions& o, std::vector<Prolongation> transfers)
+      : options_(o), transfers_(std::move(transfers)) {
+    if (transfers_.empty()) {
+      throw std::invalid_argument("cg_gmg needs nested meshes (flow.mesh.refinements >= 1)");
+    }
+    levels_.resize(transfers_.size() + 1);
+    for (std::size_t l = 0; l < transfers_.size(); ++l) {
+      const Prolongation& t = transfers_[l];
+      // P as a sparse matrix, for the Galerkin products at setup only.
+      std::vector<Eigen::Triplet<double, int>> entries;
+      entries.reserve(t.from.size());
+      for (std::size_t i = 0; i < t.n_fine(); ++i) {
+        for (int k = 0; k < 2; ++k) {
+          if (t.from[2 * i + k] >= 0) {
+            entries.emplace_back(static_cast<int>(i), t.from[2 * i + k], t.weight[2 * i + k]);
+          }
+        }
+      }
+      Level& fine = levels_[l + 1];
+      fine.p.resize(static_cast<Eigen::Index>(t.n_fine()), static_cast<Eigen::Index>(t.n_coarse));
+      fine.p.setFromTriplets(entries.begin(), entries.end());
+      fine.pt = fine.p.transpose();
+      levels_[l].r.resize(static_cast<Eigen::Index>(t.n_coarse));
+      levels_[l].z.resize(static_cast<Eigen::Index>(t.n_coarse));
+      fine.res.resize(static_cast<Eigen::Index>(t.n_fine()));
+    }
+  }
+  std::string name() const override { return "cg_gmg"; }
+
+  void update(const SparseMatrix& a, bool rebuild) override {
+    const auto t0 = Clock::now();
+    a_ = &a;
+    Level& top = levels_.back();
+    if (static_cast<std::size_t>(a.rows()) != transfers_.back().n_fine()) {
+      throw SolverError("cg_gmg: A has " + std::to_string(a.rows()) +
+                        " rows, the hierarchy's finest level " +
+                        std::to_string(transfers_.back().n_fine()));
+    }
+    top.op = &a;
+    inverse_diagonal(a, top.inv_diag);
+    reused_ = have_setup_ && !rebuild;
+    if (!reused_) {
+      // Galerkin coarse operators, finest to coarsest.
+      for (std::size_t l = levels_.size() - 1; l >= 1; --l) {
+        Level& fine = levels_[l];
+        Level& coarse = levels_[l - 1];
+        const SparseMatrix ap = (*fine.op) * fine.p;
+        coarse.a = fine.pt * ap;
+        coarse.op = &coarse.a;
+        inverse_diagonal(coarse.a, coarse.inv_diag);
+      }
+      Level& bottom = levels_.front();
+      coarse_col_ = bottom.a; // symmetric: the column-major copy CHOLMOD wants
+      if (!analysed_) {
+        llt_.analyzePattern(coarse_col_);
+        analysed_ = true;
+      }
+      llt_.factorize(coarse_col_);
+      if (llt_.info() != Eigen::Success) {
+        throw SolverError("cg_gmg: coarsest-level factorisation failed (" +
+                          std::to_string(coarse_col_.rows()) + " unknowns)");
+      }
+      have_setup_ = true;
+    }
+    setup_seconds_ = seconds_since(t0);
+  }
+
+  SolveStats solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) override {
+    SolveStats s;
+    s.method = name();
+    s.setup_seconds = setup_seconds_;
+    s.setup_reused = reused_;
+    const auto t0 = Clock::now();
+    s.iterations = pcg(
+        *a_, b, x, options_.rtol, options_.max_iterations,
+        [&](const Eigen::VectorXd& r, Eigen::VectorXd& z) { vcycle(levels_.size() - 1, r, z); },
+        s.residual, name());
+    s.solve_seconds = seconds_since(t0);
+    return s;
+  }
+
+private:
+  struct Level {
+    SparseMatrix a;                   // Galerkin operator (coarse levels)
+    const SparseMatrix* op = nullptr; // a, or the caller's A on the finest level
+    Eigen::VectorXd inv_diag;
+    SparseMatrix p, pt;   // prolongation from the next coarser level, and its transpose
+    Eigen::VectorXd r, z; // right-hand side and correction (coarse levels)
+    Eigen::VectorXd res;  // residual after pre-smoothing
+  };
+
+  static void inverse_diagonal(const SparseMatrix& a, Eigen::VectorXd& inv) {
+    inv.resize(a.rows());
+    const int* outer = a.outerIndexPtr();
+    const int* inner = a.innerIndexPtr();
+    const double* v = a.valuePtr();
+    for (Eigen::Index i = 0; i < a.rows(); ++i) {
+      double d = 0.0;
+      for (int k = outer[i]; k < outer[i + 1]; ++k) {
+        if (inner[k] == i) {
+          d = v[k];
+        }
+      }
+      if (!(d > 0.0)) {
+        throw SolverError("cg_gmg: non-positive diagonal " + std::to_string(d) + " in row " +
+                          std::to_string(i));
+      }
+      inv[i] = 1.0 / d;
+    }
+  }
+
+  /// One Gauss-Seidel sweep on A z = r, rows in increasing (forward) or decreasing order.
+  static void gauss_seidel(const SparseMatrix& a, const Eigen::VectorXd& inv_diag,
+                           const Eigen::VectorXd& r, Eigen::VectorXd& z, bool forward) {
+    const int* outer = a.outerIndexPtr();
+    const int* inner = a.innerIndexPtr();
+    const double* v = a.valuePtr();
+    const double* rd = r.data();
+    const double* id = inv_diag.data();
+    double* zd = z.data();
+    const auto n = static_cast<std::int64_t>(a.rows());
+    for (std::int64_t step = 0; step < n; ++step) {
+      const std::int64_t i = forward ? step : n - 1 - step;
+      double sum = rd[i];
+      for (int k = outer[i]; k < outer[i + 1]; ++k) {
+        sum -= v[k] * zd[inner[k]];
+      }
+      zd[i] += sum * id[i];
+    }
+  }
+
+  void vcycle(std::size_t l, const Eigen::VectorXd& r, Eigen::VectorXd& z) {
+    if (l == 0) {
+      z = llt_.solve(r);
+      return;
+    }
+    Level& level = levels_[l];
+    Level& coarse = levels_[l - 1];
+    const SparseMatrix& a = *level.op;
+    z.setZero();
+    gauss_seidel(a, level.inv_diag, r, z, true);
+    level.res.noalias() = r - a * z;
+    coarse.r.noalias() = level.pt * level.res;
+    vcycle(l - 1, coarse.r, coarse.z);
+    z.noalias() += level.p * coarse.z;
+    gauss_seidel(a, level.inv_diag, r, z, false);
+  }
+
+  SolverOptions options_;
+  std::vector<Prolongation> transfers_;
+  std::vector<Level> levels_;
+  const SparseMatrix* a_ = nullptr;
+  Eigen::SparseMatrix<double> coarse_col_;
+  Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> llt_;
+  bool analysed_ = false, have_setup_ = false, reused_ = false;
+  double setup_seconds_ = 0.0;
+};
+
 } // namespace
 
-std::string resolve_solver_kind(const SolverOptions& o, std::size_t n) {
+std::string resolve_solver_kind(const SolverOptions& o, std::size_t n, bool has_hierarchy) {
   if (o.kind == "auto") {
-    return n < o.auto_threshold ? "direct" : "cg_amg";
+    return n < o.auto_threshold ? "direct" : (has_hierarchy ? "cg_gmg" : "cg_amg");
   }
   return o.kind;
 }
 
-std::unique_ptr<LinearSolver> make_linear_solver(const SolverOptions& o, std::size_t n) {
-  const std::string kind = resolve_solver_kind(o, n);
+std::unique_ptr<LinearSolver> make_linear_solver(const SolverOptions& o, std::size_t n,
+                                                 std::vector<Prolongation> transfers) {
+  const std::string kind = resolve_solver_kind(o, n, !transfers.empty());
   if (kind == "direct") {
     return std::make_unique<DirectSolver>();
   }
   if (kind == "cg_amg") {
     return std::make_unique<CgAmgSolver>(o);
   }
+  if (kind == "cg_gmg") {
+    return std::make_unique<CgGmgSolver>(o, std::move(transfers));
+  }
   if (kind == "cg_jacobi") {
     return std::make_unique<CgJacobiSolver>(o);
   }
   throw std::invalid_argument("unknown solver '" + o.kind +
-                              "' (expected auto, direct, cg_amg or cg_jacobi)");
+                              "' (expected auto, direct, cg_amg, cg_gmg or cg_jacobi)");
 }
 
 } // namespace flow

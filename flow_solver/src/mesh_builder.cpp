@@ -1,5 +1,7 @@
 #include "flow/mesh_builder.hpp"
 
+#include "flow/mesh_hierarchy.hpp"
+
 #include <gmsh.h>
 
 #include <algorithm>
@@ -7,6 +9,7 @@
 #include <cstdlib>
 #include <map>
 #include <numbers>
+#include <numeric>
 #include <unordered_map>
 
 namespace flow {
@@ -411,6 +414,52 @@ void check_mesh(const coupler::CouplingMesh& mesh, const MeshRequirements& req) 
     throw MeshError(src + ": no boundary holds a pressure (flow.boundary.<tag>.pressure): the "
                           "pressure is then defined only up to a constant");
   }
+}
+
+void write_msh(const coupler::CouplingMesh& mesh, const std::filesystem::path& file) {
+  GmshSession session;
+  gmsh::model::add("refined");
+  const int surface = gmsh::model::addDiscreteEntity(2);
+  const std::size_t n = mesh.n_nodes();
+  std::vector<std::size_t> node_tags(n);
+  std::iota(node_tags.begin(), node_tags.end(), std::size_t{1});
+  std::vector<double> coords(3 * n, 0.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    coords[3 * i] = mesh.xy[2 * i];
+    coords[3 * i + 1] = mesh.xy[2 * i + 1];
+  }
+  gmsh::model::mesh::addNodes(2, surface, node_tags, coords);
+  std::vector<std::size_t> tri(mesh.triangles.size()), tri_tags(mesh.n_triangles());
+  for (std::size_t k = 0; k < tri.size(); ++k) {
+    tri[k] = static_cast<std::size_t>(mesh.triangles[k]) + 1;
+  }
+  std::iota(tri_tags.begin(), tri_tags.end(), std::size_t{1});
+  gmsh::model::mesh::addElementsByType(surface, 2, tri_tags, tri);
+  std::size_t next_element = tri_tags.size() + 1;
+  for (std::size_t t = 0; t < mesh.tag_names.size(); ++t) {
+    const int curve = gmsh::model::addDiscreteEntity(1);
+    std::vector<std::size_t> lines, line_tags;
+    for (std::size_t k = 0; k < mesh.edge_tags.size(); ++k) {
+      if (mesh.edge_tags[k] == static_cast<std::int32_t>(t)) {
+        lines.push_back(static_cast<std::size_t>(mesh.boundary_edges[2 * k]) + 1);
+        lines.push_back(static_cast<std::size_t>(mesh.boundary_edges[2 * k + 1]) + 1);
+        line_tags.push_back(next_element++);
+      }
+    }
+    gmsh::model::mesh::addElementsByType(curve, 1, line_tags, lines);
+    gmsh::model::addPhysicalGroup(1, {curve}, static_cast<int>(t) + 1);
+    gmsh::model::setPhysicalName(1, static_cast<int>(t) + 1, mesh.tag_names[t]);
+  }
+  const int domain = static_cast<int>(mesh.tag_names.size()) + 1;
+  gmsh::model::addPhysicalGroup(2, {surface}, domain);
+  gmsh::model::setPhysicalName(2, domain, "domain");
+  if (file.has_parent_path()) {
+    std::filesystem::create_directories(file.parent_path());
+  }
+  gmsh::option::setNumber("Mesh.MshFileVersion", 4.1);
+  gmsh::option::setNumber("Mesh.Binary", 1);
+  gmsh::write(file.string());
+  gmsh::option::setNumber("Mesh.Binary", 0);
 }
 
 } // namespace flow

@@ -10,6 +10,7 @@
 #include "flow/darcy_system.hpp"
 #include "flow/flow_config.hpp"
 #include "flow/linear_solver.hpp"
+#include "flow/mesh_hierarchy.hpp"
 #include "flow/permeability_law.hpp"
 
 #include <memory>
@@ -30,6 +31,9 @@ struct ExchangeStats {
 class DarcyModel {
 public:
   DarcyModel(coupler::CouplingMesh mesh, const FlowConfig& config);
+  /// Solves on hierarchy.finest(); the coarser levels feed the cg_gmg preconditioner (and
+  /// "auto" above its threshold).
+  DarcyModel(MeshHierarchy hierarchy, const FlowConfig& config);
 
   const coupler::CouplingMesh& mesh() const { return mesh_; }
   const DarcySystem& system() const { return system_; }

@@ -5,6 +5,7 @@
 #include "coupler/coupling_mesh.hpp"
 #include "flow/linear_solver.hpp"
 #include "flow/mesh_builder.hpp"
+#include "flow/mesh_hierarchy.hpp"
 #include "flow/permeability_law.hpp"
 
 #include <filesystem>
@@ -27,6 +28,9 @@ struct MeshConfig {
   int n_rings = 32, n_sectors = 64; ///< kind = rings
   double width = 1.0, height = 1.0; ///< m, kind = rectangle
   int nx = 32, ny = 32;             ///< kind = rectangle
+  /// Uniform refinements of a coarse mesh (sizes x 2^L, or n / 2^L cells) that give the
+  /// configured mesh as the finest of L + 1 nested levels (cg_gmg); 0 = mesh it directly.
+  int refinements = 0;
 };
 
 struct PorosityConfig {
@@ -65,6 +69,9 @@ FlowConfig parse_flow_config(const std::string& text, const std::string& name,
 /// Generates (writing out_dir/mesh.msh for kind = perforation) or reads the mesh, then runs
 /// check_mesh() against the case's boundaries and limits.
 coupler::CouplingMesh build_mesh(const FlowConfig& config, const std::filesystem::path& out_dir);
+/// As build_mesh(), with the coarser levels when flow.mesh.refinements > 0 (the finest level is
+/// the one checked, solved and, for kind = perforation, written to out_dir/mesh.msh).
+MeshHierarchy build_mesh_hierarchy(const FlowConfig& config, const std::filesystem::path& out_dir);
 
 /// The standalone porosity per triangle (uniform, an HDF5 dataset, or layers by centroid).
 std::vector<double> initial_porosity(const FlowConfig& config, const coupler::CouplingMesh& mesh);

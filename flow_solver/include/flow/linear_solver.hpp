@@ -11,7 +11,15 @@
 ///                 the coarse levels keep the permeability of the last setup: CG stays correct
 ///                 with any fixed SPD preconditioner, it just needs a few more iterations.
 ///  * "cg_jacobi": plain diagonally preconditioned CG, the reference the others are tested against.
-///  * "auto":      direct below SolverOptions::auto_threshold unknowns, cg_amg above.
+///  * "cg_gmg":    CG preconditioned by one V-cycle of the project's geometric multigrid on
+///                 nested meshes (flow.mesh.refinements >= 1): prolongation from the parent
+///                 nodes (copy, or the mean of an edge's two ends), Galerkin coarse operators
+///                 P^T A P, symmetric Gauss-Seidel (forward before, backward after the coarse
+///                 correction, in the Morton order of the dofs) and CHOLMOD on the coarsest
+///                 level. Like cg_amg, the coarse levels are recomputed only when update() is
+///                 told to rebuild; the fine level always smooths with the current A.
+///  * "auto":      direct below SolverOptions::auto_threshold unknowns; above it cg_gmg when
+///                 the mesh has a hierarchy, else cg_amg.
 ///
 /// Convergence is checked on the true residual ||b - A x|| <= rtol ||b||; a solve that does
 /// not get there throws SolverError.
@@ -20,9 +28,11 @@
 
 #include <Eigen/Dense>
 
+#include <cstdint>
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace flow {
 
@@ -31,7 +41,7 @@ class SolverError : public std::runtime_error {
 };
 
 struct SolverOptions {
-  std::string kind = "auto"; ///< auto | direct | cg_amg | cg_jacobi
+  std::string kind = "auto"; ///< auto | direct | cg_amg | cg_gmg | cg_jacobi
   double rtol = 1e-10;       ///< relative residual the iterative solvers must reach
   int max_iterations = 5000; ///< per solve, iterative solvers
   double amg_rebuild_tolerance =
@@ -59,11 +69,23 @@ public:
   virtual SolveStats solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) = 0;
 };
 
-/// Throws std::invalid_argument naming an unknown kind.
-std::unique_ptr<LinearSolver> make_linear_solver(const SolverOptions& options,
-                                                 std::size_t n_unknowns);
+/// Interpolation from one multigrid level to the next finer one, in free-dof numbering (both
+/// levels' Dirichlet nodes eliminated: a constrained parent contributes nothing).
+struct Prolongation {
+  std::size_t n_coarse = 0;       ///< free dofs of the coarse level
+  std::vector<std::int32_t> from; ///< 2 per fine free dof: coarse free dofs, -1 for none
+  std::vector<double> weight;     ///< 2 per fine free dof
+  std::size_t n_fine() const { return from.size() / 2; }
+};
 
-/// Resolves "auto" to the solver it picks for n_unknowns.
-std::string resolve_solver_kind(const SolverOptions& options, std::size_t n_unknowns);
+/// Throws std::invalid_argument naming an unknown kind. `transfers` (coarsest first, the last
+/// one ending on A's dofs) is the multigrid hierarchy cg_gmg needs; it throws without one.
+std::unique_ptr<LinearSolver> make_linear_solver(const SolverOptions& options,
+                                                 std::size_t n_unknowns,
+                                                 std::vector<Prolongation> transfers = {});
+
+/// Resolves "auto" to the solver it picks for n_unknowns (cg_gmg only with a hierarchy).
+std::string resolve_solver_kind(const SolverOptions& options, std::size_t n_unknowns,
+                                bool has_hierarchy = false);
 
 } // namespace flow
