@@ -145,7 +145,8 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
     }
 
     // 2. Contributions across block borders, in source-block order; then walls (few entries).
-#pragma omp for schedule(static)
+    // No barrier after it: the caller's (the region's end) closes the step.
+#pragma omp for schedule(static) nowait
     for (long b = 0; b < nb; ++b) {
       for (long c = 0; c < nb; ++c)
         for (const System::Far& f : s.far_[static_cast<std::size_t>(c * nb + b)]) {
@@ -193,28 +194,27 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
       sum.dtg += wt.dissipated_tangential;
       sum.dr += wt.dissipated_rolling;
     }
-
-    // 3. The energy figures, summed in block order (so the ledger is thread-independent too).
-#pragma omp single
-    {
-      Tally t;
-      for (long b = 0; b < nb; ++b) {
-        const System::BlockSums& u = s.block_sums_[static_cast<std::size_t>(b)];
-        t.elastic_normal += u.en;
-        t.elastic_tangential += u.et;
-        t.dissipated_normal += u.dn;
-        t.dissipated_tangential += u.dtg;
-        t.dissipated_rolling += u.dr;
-      }
-      EnergyLedger& led = s.ledger_;
-      led.elastic_normal = t.elastic_normal;
-      led.elastic_tangential = t.elastic_tangential;
-      led.dissipated_normal += t.dissipated_normal;
-      led.dissipated_tangential += t.dissipated_tangential;
-      led.dissipated_rolling += t.dissipated_rolling;
-    }
   }
 };
+
+void System::combine_contact_sums() {
+  if (!kernel_team_)
+    return; // the polygon kernel books its own figures
+  // Block order, so the ledger is thread-independent too.
+  Tally t;
+  for (const BlockSums& u : block_sums_) {
+    t.elastic_normal += u.en;
+    t.elastic_tangential += u.et;
+    t.dissipated_normal += u.dn;
+    t.dissipated_tangential += u.dtg;
+    t.dissipated_rolling += u.dr;
+  }
+  ledger_.elastic_normal = t.elastic_normal;
+  ledger_.elastic_tangential = t.elastic_tangential;
+  ledger_.dissipated_normal += t.dissipated_normal;
+  ledger_.dissipated_tangential += t.dissipated_tangential;
+  ledger_.dissipated_rolling += t.dissipated_rolling;
+}
 
 namespace {
 

@@ -318,7 +318,8 @@ void System::make_blocks() {
     far_.clear();
     far_.resize(nb * nb);
   }
-  block_sums_.assign(nb, BlockSums{});
+  if (block_sums_.size() != nb) // not otherwise: other threads may be reading them
+    block_sums_.assign(nb, BlockSums{});
 }
 
 void System::compute_forces() {
@@ -338,6 +339,7 @@ void System::refresh_extra_indices() {
 
 void System::evaluate_forces() {
   kernel_(*this); // outside a parallel region its worksharing loops run on this thread
+  combine_contact_sums();
   evaluate_extra_forces();
 }
 
@@ -477,22 +479,28 @@ void System::integrate_first_half(bool fused) {
     else
       kick_drift<false, true>(a, block_start_, block_sums_, dt_, gx, gy, alpha);
   }
-#pragma omp single
-  {
-    double work = 0.0, local = 0.0, disp2 = 0.0;
-    for (const BlockSums& b : block_sums_) { // block order: thread-independent sums
-      work += b.work;
-      local += b.local;
-      disp2 = std::max(disp2, b.disp2);
-    }
-    if (!p_.fx_ext.empty()) // the drift just done was dt * v
-      for (std::size_t i = 0; i < p_.size(); ++i)
-        work += dt_ * (p_.fx_ext[i] * p_.vx[i] + p_.fy_ext[i] * p_.vy[i]) *
-                (p_.inv_mass[i] > 0.0 ? 1.0 : 0.0);
-    ledger_.external_work += work;
-    ledger_.dissipated_local += local;
-    max_disp2_ = disp2;
+}
+
+void System::book_first_half() {
+  kick_end_ = std::chrono::steady_clock::now();
+  double work = 0.0, local = 0.0;
+  for (const BlockSums& b : block_sums_) { // block order: thread-independent sums
+    work += b.work;
+    local += b.local;
   }
+  if (!p_.fx_ext.empty()) // the drift just done was dt * v
+    for (std::size_t i = 0; i < p_.size(); ++i)
+      work += dt_ * (p_.fx_ext[i] * p_.vx[i] + p_.fy_ext[i] * p_.vy[i]) *
+              (p_.inv_mass[i] > 0.0 ? 1.0 : 0.0);
+  ledger_.external_work += work;
+  ledger_.dissipated_local += local;
+}
+
+double System::block_disp2() const {
+  double disp2 = 0.0;
+  for (const BlockSums& b : block_sums_)
+    disp2 = std::max(disp2, b.disp2);
+  return disp2;
 }
 
 void System::integrate_second_half() {
@@ -541,28 +549,41 @@ void System::integrate_second_half() {
 void System::advance(bool synchronize) {
   if (!set_up_)
     setup();
-  // The step's one parallel region: kick + drift, then (one thread) the serial pieces and the
-  // neighbour check, then the force kernel; the threads wait (passively, on a shared machine)
-  // only at the barriers between these phases.
+  // The step's one parallel region: kick + drift, then (one thread, only when there is any)
+  // the serial pieces and the neighbour rebuild, then the force kernel. Three barriers in a
+  // plain step: after the drift, after the pair forces, and the region's end.
   const bool fused = kick_pending_;
+  const bool serial_scene =
+      !groups_.empty() || sink_.enabled || limit_.kind != DomainLimit::Kind::None;
   const auto t0 = std::chrono::steady_clock::now();
   auto t1 = t0, t2 = t0;
+  kick_end_ = t0;
   std::exception_ptr error; // an exception may not leave a parallel region: carried out
 #pragma omp parallel num_threads(threads_) if (threads_ > 1)
   {
-    integrate_first_half(fused);
+    integrate_first_half(fused); // ends with a barrier: every block's sums are in
+    // Every thread reaches the same decision from the same block sums: nothing writes them
+    // before the single below (make_blocks reallocates them only when N changed, which only
+    // a sink or a domain limit does, and then serial_scene decides without reading them).
+    if (serial_scene || 4.0 * block_disp2() > skin_ * skin_) {
 #pragma omp single
-    {
-      t1 = std::chrono::steady_clock::now();
-      try {
-        for (const BoundaryGroup& g : groups_)
-          ledger_.external_work += g.drift_work(p_, dt_);
-        remove_particles();
-        update_neighbors(false);
-      } catch (...) {
-        error = std::current_exception();
+      {
+        book_first_half();
+        t1 = std::chrono::steady_clock::now();
+        try {
+          for (const BoundaryGroup& g : groups_)
+            ledger_.external_work += g.drift_work(p_, dt_);
+          max_disp2_ = block_disp2();
+          remove_particles();
+          update_neighbors(false);
+        } catch (...) {
+          error = std::current_exception();
+        }
+        t2 = std::chrono::steady_clock::now();
       }
-      t2 = std::chrono::steady_clock::now();
+    } else {
+#pragma omp single nowait
+      book_first_half(); // reads the integration sums, which the kernel leaves alone
     }
     if (error) {
       // every thread sees it after the single's barrier and skips the kernel
@@ -573,6 +594,9 @@ void System::advance(bool synchronize) {
       kernel_(*this);
     }
   }
+  if (t2 == t0) // no serial phase: forces from the kick's end
+    t1 = t2 = kick_end_;
+  combine_contact_sums();
   if (error)
     std::rethrow_exception(error);
   evaluate_extra_forces();

@@ -12,6 +12,7 @@
 #include "dem/sink.hpp"
 #include "dem/wall.hpp"
 
+#include <chrono>
 #include <cstdint>
 #include <stdexcept>
 #include <string>
@@ -139,12 +140,15 @@ private:
   void choose_kernel();
   void advance(bool synchronize);
   void integrate_first_half(bool fused);
+  void book_first_half(); // the kick's work and Cundall dissipation into the ledger (one thread)
   void update_neighbors(bool force);
   void compute_forces();
   void integrate_second_half();
   double kinetic_energy() const;
   void evaluate_forces();       // the contact kernel, then bonds and groups
   void evaluate_extra_forces(); // bonds and groups (one thread)
+  void combine_contact_sums();  // the disc kernels' per-block energy figures into the ledger
+  double block_disp2() const;   // m^2, largest squared displacement since the last build
   void remove_particles();      // sink and domain limit, then a neighbour rebuild
   void refresh_extra_indices();
 
@@ -172,7 +176,8 @@ private:
   std::vector<BlockSums> block_sums_;
   void make_blocks();
   void (*kernel_)(System&) = nullptr;
-  bool kernel_team_ = false;  // kernel_ runs as a team (else one thread)
+  std::chrono::steady_clock::time_point kick_end_; // for the phase timings
+  bool kernel_team_ = false;                       // kernel_ runs as a team (else one thread)
   bool keep_dashpot_ = false; // the list keeps dashpot forces for the exact dissipation
   BondSet bonds_;
   bool bond_contacts_ = false;
