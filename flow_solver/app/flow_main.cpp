@@ -25,7 +25,7 @@ namespace {
 
 int run_standalone(const std::filesystem::path& case_file, const std::filesystem::path& out) {
   const flow::FlowConfig config = flow::read_flow_config(case_file);
-  flow::DarcyModel model(flow::build_mesh(config, out), config);
+  flow::DarcyModel model(flow::build_mesh_hierarchy(config, out), config);
   model.set_porosity(flow::initial_porosity(config, model.mesh()));
   const flow::ExchangeStats st = model.solve();
 

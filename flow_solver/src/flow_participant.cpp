@@ -29,7 +29,7 @@ std::map<std::string, double> stats_fields(const ExchangeStats& st) {
 
 int run_participant(const coupler::ParticipantArgs& args, const FlowConfig& config) {
   // 1. make_grid, before connecting: a bad mesh is reported on stderr, not as a half-started run.
-  DarcyModel model(build_mesh(config, args.out_dir), config);
+  DarcyModel model(build_mesh_hierarchy(config, args.out_dir), config);
   const std::size_t n_tri = model.mesh().n_triangles();
 
   coupler::Link link(args.endpoint, args.name, "fluid");

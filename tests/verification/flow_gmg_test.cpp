@@ -1,0 +1,251 @@
+// Nested meshes and the geometric multigrid solver (cg_gmg): refined meshes pass the mesh
+// checks and survive a .msh round trip node for node, Thiem's L2 rate 2 holds on them, cg_gmg
+// gives the direct answer, its iteration count stays bounded and nearly independent of the
+// number of levels (a wrong prolongation or coarse operator would show here first), it copes
+// with k jumping by 1e3 across element edges, and it works with Dirichlet data on one tag only
+// and on mixed tags.
+
+#include "flow/darcy_model.hpp"
+#include "flow/darcy_system.hpp"
+#include "flow/linear_solver.hpp"
+#include "flow/mesh_builder.hpp"
+#include "flow/mesh_hierarchy.hpp"
+#include "flow_test_support.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <random>
+
+namespace {
+
+constexpr double kRw = 0.01, kRe = 0.1;    // m
+constexpr double kPw = 0.0, kPe = 1.0e6;   // Pa
+constexpr double kK = 1.0e-12, kMu = 1e-3; // m^2, Pa s
+
+const std::vector<flow::BoundaryCircle> kCircles = {{"well", 0.0, 0.0, kRw},
+                                                    {"outer", 0.0, 0.0, kRe}};
+
+/// A coarse graded perforation mesh (a few hundred nodes) and its refinements.
+flow::MeshHierarchy perforation(int refinements) {
+  flow::PerforationSpec s;
+  s.size_well = 0.004;
+  s.size_outer = 0.03;
+  return flow::make_hierarchy(flow::generate_perforation_mesh(s), refinements, kCircles);
+}
+
+flow::FlowConfig config(const std::string& solver) {
+  flow::FlowConfig c;
+  c.viscosity = kMu;
+  c.boundary_pressure = {{"outer", kPe}, {"well", kPw}};
+  c.permeability.kind = flow::PermeabilityKind::Constant;
+  c.permeability.value = kK;
+  c.solver.kind = solver;
+  c.solver.rtol = 1e-10;
+  return c;
+}
+
+double thiem(double x, double y, std::size_t) {
+  return kPw + (kPe - kPw) * std::log(std::hypot(x, y) / kRw) / std::log(kRe / kRw);
+}
+
+/// Solves A x = b on `system` (values already assembled) with cg_gmg from x = 0, and with the
+/// direct solver; returns the iterations and the largest difference relative to max |x|.
+struct Comparison {
+  int iterations;
+  double difference;
+};
+Comparison gmg_against_direct(const flow::MeshHierarchy& h, const flow::DarcySystem& system,
+                              double rtol) {
+  flow::SolverOptions o;
+  o.kind = "cg_gmg";
+  o.rtol = rtol;
+  auto gmg = flow::make_linear_solver(o, system.n_free(), flow::make_prolongations(h, system));
+  gmg->update(system.matrix(), true);
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(system.n_free()));
+  const flow::SolveStats st = gmg->solve(system.rhs(), x);
+  o.kind = "direct";
+  auto direct = flow::make_linear_solver(o, system.n_free());
+  direct->update(system.matrix(), true);
+  Eigen::VectorXd y;
+  direct->solve(system.rhs(), y);
+  return {st.iterations, (x - y).lpNorm<Eigen::Infinity>() / y.lpNorm<Eigen::Infinity>()};
+}
+
+TEST(FlowGmg, RefinedMeshPassesChecksAndSurvivesMshRoundTrip) {
+  // Arrange
+  const flow::MeshHierarchy h = perforation(2);
+  const auto& fine = h.finest();
+  // Act
+  flow::check_mesh(fine, {{"outer", "well"}, {"outer", "well"}, 0, "refined"});
+  const auto file = std::filesystem::temp_directory_path() / "sandcosim_flow_gmg_test.msh";
+  flow::write_msh(fine, file);
+  const coupler::CouplingMesh back = flow::read_msh(file);
+  std::filesystem::remove(file);
+  // Assert: 4^L triangles, every fine node a copy or an edge midpoint, well nodes on the circle.
+  EXPECT_EQ(fine.n_triangles(), 16 * h.levels[0].n_triangles());
+  EXPECT_EQ(back.xy, fine.xy); // bitwise: binary MSH keeps every coordinate
+  EXPECT_EQ(back.triangles, fine.triangles);
+  EXPECT_EQ(back.boundary_edges, fine.boundary_edges);
+  EXPECT_EQ(back.edge_tags, fine.edge_tags);
+  EXPECT_EQ(back.tag_names, fine.tag_names);
+  const int well = flow::find_tag(fine, "well");
+  for (std::size_t k = 0; k < fine.edge_tags.size(); ++k) {
+    if (fine.edge_tags[k] == well) {
+      const std::int32_t v = fine.boundary_edges[2 * k];
+      // Projected midpoints: on the circle to round-off.
+      EXPECT_NEAR(std::hypot(fine.xy[2 * v], fine.xy[2 * v + 1]), kRw, 1e-15);
+    }
+  }
+}
+
+TEST(FlowGmg, ThiemL2RateTwoOnRefinedMeshes) {
+  // Arrange / Act: one gmsh mesh refined 1, 2, 3 times (each halves h).
+  std::vector<double> errors;
+  for (int l = 1; l <= 3; ++l) {
+    flow::DarcyModel model(perforation(l), config("cg_gmg"));
+    model.set_porosity(std::vector<double>(model.mesh().n_triangles(), 0.3));
+    model.solve();
+    errors.push_back(flow_test::l2_error(model.mesh(), model.pressure(), thiem));
+  }
+  // Assert: rate 2 per halving; 1.8 leaves room for the pre-asymptotic first step (the
+  // coarsest polygon's chords are far from the circle).
+  for (std::size_t k = 1; k < errors.size(); ++k) {
+    const double rate = std::log2(errors[k - 1] / errors[k]);
+    std::printf("L2 error %.4e -> %.4e, rate %.3f\n", errors[k - 1], errors[k], rate);
+    EXPECT_GT(rate, 1.8);
+  }
+}
+
+TEST(FlowGmg, SameAnswerAsDirectAndLevelIndependentIterations) {
+  // Arrange: a porosity wave, so k spans about two decades (Kozeny-Carman).
+  std::vector<int> iterations;
+  for (int l = 2; l <= 4; ++l) {
+    const flow::MeshHierarchy h = perforation(l);
+    flow::DarcySystem system(h.finest(), {"outer", "well"}, 1.0);
+    system.set_boundary_pressure("outer", kPe);
+    system.set_boundary_pressure("well", kPw);
+    std::vector<double> mobility(h.finest().n_triangles());
+    const auto& m = h.finest();
+    for (std::size_t e = 0; e < mobility.size(); ++e) {
+      const std::int32_t* t = &m.triangles[3 * e];
+      const double x = (m.xy[2 * t[0]] + m.xy[2 * t[1]] + m.xy[2 * t[2]]) / 3.0;
+      const double y = (m.xy[2 * t[0] + 1] + m.xy[2 * t[1] + 1] + m.xy[2 * t[2] + 1]) / 3.0;
+      const double phi = 0.25 + 0.15 * std::sin(40.0 * x) * std::cos(30.0 * y);
+      mobility[e] = 1e-10 * phi * phi * phi / ((1 - phi) * (1 - phi)) / kMu;
+    }
+    system.assemble_system(mobility);
+    // Act: from x = 0 (cold) to 1e-10.
+    const Comparison c = gmg_against_direct(h, system, 1e-10);
+    std::printf("L = %d: %zu unknowns, %d iterations, max diff %.2e\n", l, system.n_free(),
+                c.iterations, c.difference);
+    // Assert: a residual of 1e-10 ||b|| leaves differences of about cond * 1e-10; 1e-7 of
+    // max |p| is well above that on these meshes and far below any wrong answer.
+    EXPECT_LT(c.difference, 1e-7);
+    iterations.push_back(c.iterations);
+  }
+  // A correct V-cycle contracts by ~0.1-0.2 per iteration whatever the depth: 12 from cold to
+  // 1e-10 fails for a wrong prolongation or coarse operator (tens to hundreds of iterations).
+  for (int its : iterations) {
+    EXPECT_LE(its, 12);
+  }
+  EXPECT_LE(*std::max_element(iterations.begin(), iterations.end()) -
+                *std::min_element(iterations.begin(), iterations.end()),
+            3);
+}
+
+TEST(FlowGmg, ReachingTheToleranceIsChecked) {
+  // Arrange: one iteration cannot reach 1e-10 from the mean boundary pressure.
+  flow::FlowConfig c = config("cg_gmg");
+  c.solver.max_iterations = 1;
+  flow::DarcyModel model(perforation(2), c);
+  model.set_porosity(std::vector<double>(model.mesh().n_triangles(), 0.3));
+  // Act / Assert
+  EXPECT_THROW(model.solve(), flow::SolverError);
+}
+
+TEST(FlowGmg, NeedsAHierarchy) {
+  flow::SolverOptions o;
+  o.kind = "cg_gmg";
+  EXPECT_THROW(flow::make_linear_solver(o, 100), std::invalid_argument);
+  o.kind = "auto";
+  o.auto_threshold = 10;
+  EXPECT_EQ(flow::resolve_solver_kind(o, 100, true), "cg_gmg");
+  EXPECT_EQ(flow::resolve_solver_kind(o, 100, false), "cg_amg");
+}
+
+TEST(FlowGmg, PermeabilityJumpsOfAThousandAcrossElementEdges) {
+  // Arrange: each triangle of the mesh once refined gets k = 1 or 1e3 at random, so the jumps
+  // sit on element edges of every finer level (and inside the coarser ones' triangles).
+  const flow::MeshHierarchy h = perforation(3);
+  const auto& fine = h.finest();
+  flow::DarcySystem system(fine, {"outer", "well"}, 1.0);
+  system.set_boundary_pressure("outer", kPe);
+  system.set_boundary_pressure("well", kPw);
+  std::mt19937 rng(7);
+  std::vector<double> k_parent(h.levels[1].n_triangles());
+  for (double& k : k_parent) {
+    k = (rng() & 1u) ? 1e-12 : 1e-9;
+  }
+  // Children of level-1 triangle e are triangles 4e..4e+3 of level 2, and so on.
+  std::vector<double> mobility(fine.n_triangles());
+  for (std::size_t e = 0; e < mobility.size(); ++e) {
+    mobility[e] = k_parent[e / 16] / kMu;
+  }
+  system.assemble_system(mobility);
+  // Act
+  const Comparison c = gmg_against_direct(h, system, 1e-10);
+  flow::SolverOptions o;
+  o.kind = "cg_jacobi";
+  o.rtol = 1e-10;
+  auto jacobi = flow::make_linear_solver(o, system.n_free());
+  jacobi->update(system.matrix(), true);
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(system.n_free()));
+  const int jacobi_its = jacobi->solve(system.rhs(), x).iterations;
+  std::printf("k jumps 1e3: cg_gmg %d iterations (cg_jacobi %d), max diff %.2e\n", c.iterations,
+              jacobi_its, c.difference);
+  // Assert: Galerkin coarse operators see the jumps: about 3x the smooth-k count (28 measured),
+  // bounded at 40, and at least 10x fewer than diagonal scaling needs (~600 here).
+  EXPECT_LE(c.iterations, 40);
+  EXPECT_LT(10 * c.iterations, jacobi_its);
+  EXPECT_LT(c.difference, 1e-6); // contrast 1e3 raises the condition number by about that
+}
+
+TEST(FlowGmg, DirichletOnOneTagAndMixedTags) {
+  // Arrange (a): pressure held on the well only, a uniform source elsewhere (no-flux outside).
+  {
+    const flow::MeshHierarchy h = perforation(2);
+    flow::DarcySystem system(h.finest(), {"well"}, 1.0);
+    system.set_boundary_pressure("well", kPw);
+    system.set_load(std::vector<double>(h.finest().n_nodes(), 1e-9));
+    system.assemble_system(std::vector<double>(h.finest().n_triangles(), kK / kMu));
+    // Act / Assert
+    const Comparison c = gmg_against_direct(h, system, 1e-10);
+    EXPECT_LE(c.iterations, 15);   // bounded like the two-tag case
+    EXPECT_LT(c.difference, 1e-7); // as in the level test
+  }
+  // Arrange (b): a rectangle refined 3 times, pressures on left and right, top and bottom
+  // sealed: the answer is linear in x, which P1 reproduces exactly.
+  {
+    const flow::MeshHierarchy h =
+        flow::make_hierarchy(flow::make_rectangle_mesh(2.0, 1.0, 6, 3), 3, {});
+    flow::FlowConfig c = config("cg_gmg");
+    c.boundary_pressure = {{"left", 3.0e5}, {"right", 1.0e5}};
+    flow::DarcyModel model(h, c);
+    model.set_porosity(std::vector<double>(model.mesh().n_triangles(), 0.3));
+    const auto st = model.solve();
+    double err = 0.0;
+    for (std::size_t i = 0; i < model.mesh().n_nodes(); ++i) {
+      const double x = model.mesh().xy[2 * i];
+      err = std::max(err, std::abs(model.pressure()[i] - (3.0e5 - 1.0e5 * x)));
+    }
+    // Assert: CG at 1e-10 of ||b||, about 1e-10 of the pressure scale.
+    EXPECT_LT(err / 3.0e5, 1e-8);
+    EXPECT_LE(st.solve.iterations, 12);
+    EXPECT_EQ(st.solve.method, "cg_gmg");
+  }
+}
+
+} // namespace
