@@ -6,12 +6,14 @@ r_e = 0.1 m, p_e = 1 MPa, p_w = 0) this times the per-exchange cost (value refre
 mean over exchanges 1..E-1 after the warm-up exchange 0, the porosity changed by a small
 moving wave between exchanges; wall clock and, beside it, the process CPU time, which on a
 shared machine leaves out the time the scheduler gave to other processes) of
-  * the C++ flow_solver: bench/flow's flow_bench (cg_amg and direct), and
+  * the C++ flow_solver: bench/flow's flow_bench (cg_gmg, cg_amg and direct), and
   * FEniCSx (DOLFINx 0.5.2, flow_solver/fenicsx/darcy_problem.py in this process, 1 rank):
     CG + hypre BoomerAMG, and the direct solver (MUMPS LU),
 with the relative L2 pressure error against Thiem's solution at exchange 0 (uniform porosity)
 beside each, computed with the same edge-midpoint rule as flow_bench. The meshes are the ones
-flow_bench writes (--mesh-cache), read by the FEniCSx side, so both solve on identical meshes.
+flow_bench writes (--mesh-cache), read by the FEniCSx side, so both solve on identical meshes:
+with --refinements (default auto) a coarse gmsh mesh refined L times, the finest of the nested
+levels cg_gmg uses, which every solver of both codes then solves.
 
     bench/flow_vs_fenicsx/run.py                       # 1e3, 1e4, 1e5 (a few minutes)
     bench/flow_vs_fenicsx/run.py --sizes 1e3,1e4,1e5,1e6
@@ -126,6 +128,8 @@ def main():
     ap.add_argument("--fenicsx-amg", choices=("default", "tuned", "both"), default="both",
                     help="FEniCSx BoomerAMG options: PETSc's defaults, the C++ ones, or both")
     ap.add_argument("--no-direct", action="store_true", help="skip the direct solvers")
+    ap.add_argument("--refinements", default="auto",
+                    help="flow_bench --refinements: L or auto (0 = plain gmsh meshes, no cg_gmg)")
     a = ap.parse_args()
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -137,10 +141,13 @@ def main():
     load_before = os.getloadavg()
     cpp_csv = out / "cpp.csv"
     t0 = time.perf_counter()
-    cpp_solvers = "cg_amg" if a.no_direct else "cg_amg,direct"
+    cpp_solvers = "cg_amg" if a.refinements == "0" else "cg_gmg,cg_amg"
+    if not a.no_direct:
+        cpp_solvers += ",direct"
     subprocess.run([str(bench), "--sizes", a.sizes, "--solvers", cpp_solvers, "--exchanges",
                     str(a.exchanges), "--rtol", str(a.rtol), "--csv", str(cpp_csv),
-                    "--mesh-cache", str(cache)], check=True, stdout=subprocess.DEVNULL)
+                    "--mesh-cache", str(cache), "--refinements", a.refinements], check=True,
+                   stdout=subprocess.DEVNULL)
     print(f"C++ side done in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
 
     from coupling_mesh import read_msh
@@ -149,7 +156,9 @@ def main():
     with open(cpp_csv) as f:
         cpp = list(csv.DictReader(f))
     for target in dict.fromkeys(r["target_nodes"] for r in cpp):
-        mesh = read_msh(str(cache / f"perforation_{int(float(target))}.msh"))
+        levels = int(next(r["refinements"] for r in cpp if r["target_nodes"] == target))
+        name = f"perforation_{int(float(target))}" + (f"_L{levels}" if levels else "")
+        mesh = read_msh(str(cache / f"{name}.msh"))
         for r in (r for r in cpp if r["target_nodes"] == target):
             rows.append(dict(code="C++", solver=r["solver"], unknowns=int(r["n_unknowns"]),
                              l2=float(r["l2_error"]), first=float(r["first_total_s"]),
@@ -179,9 +188,10 @@ def main():
     for r in rows:
         ratio = ratio_cpu = ""
         if r["code"] == "FEniCSx":
-            family = "direct" if r["solver"] == "direct" else "cg_amg"
-            ref = next(c for c in rows if c["code"] == "C++" and c["solver"] == family
-                       and c["unknowns"] == r["unknowns"])
+            cpp_rows = [c for c in rows if c["code"] == "C++" and c["unknowns"] == r["unknowns"]]
+            # CG rows against the fastest C++ CG solver (cg_gmg when it ran), direct to direct.
+            families = ["direct"] if r["solver"] == "direct" else ["cg_gmg", "cg_amg"]
+            ref = next(c for f in families for c in cpp_rows if c["solver"] == f)
             ratio = f"{r['per_exchange'] / ref['per_exchange']:.2f}x"
             ratio_cpu = f"{r['cpu'] / ref['cpu']:.2f}x"
         print(f"{r['unknowns']:>9} {r['code']:<8} {r['solver']:<12} {r['l2']:>10.3e} "
@@ -193,7 +203,7 @@ def main():
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
-    style = {("C++", "cg_amg"): "o-", ("C++", "direct"): "s-", ("FEniCSx", "cg_amg"): "o--",
+    style = {("C++", "cg_gmg"): "D-", ("C++", "cg_amg"): "o-", ("C++", "direct"): "s-", ("FEniCSx", "cg_amg"): "o--",
              ("FEniCSx", "cg_amg_tuned"): "^--", ("FEniCSx", "direct"): "s--"}
     for key, fmt in style.items():
         sel = [r for r in rows if (r["code"], r["solver"]) == key]
