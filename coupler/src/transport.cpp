@@ -5,10 +5,14 @@
 #include <sys/un.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
+#include <deque>
 #include <limits>
+#include <mutex>
 #include <stdexcept>
 #include <thread>
 
@@ -50,6 +54,22 @@ std::vector<zmq::message_t> recv_parts(zmq::socket_t& s) {
     parts.push_back(std::move(part));
   } while (parts.back().more());
   return parts;
+}
+
+// Sends the frames without copying them: each zmq message takes over its string's buffer.
+void send_owned_frames(zmq::socket_t& s, std::vector<std::string>&& frames) {
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    const auto flag = i + 1 < frames.size() ? zmq::send_flags::sndmore : zmq::send_flags::none;
+    if (frames[i].size() < 1024) { // small: a copy is cheaper than the allocation
+      s.send(zmq::buffer(frames[i]), flag);
+      continue;
+    }
+    auto* owned = new std::string(std::move(frames[i]));
+    zmq::message_t msg(
+        owned->data(), owned->size(),
+        [](void*, void* hint) { delete static_cast<std::string*>(hint); }, owned);
+    s.send(msg, flag);
+  }
 }
 
 std::vector<std::string> to_strings(const std::vector<zmq::message_t>& parts, std::size_t from) {
@@ -181,9 +201,7 @@ struct Hub::Impl {
   void send_to(const std::string& identity, const Message& m) {
     auto frames = encode(m);
     router.send(zmq::buffer(identity), zmq::send_flags::sndmore);
-    for (std::size_t i = 0; i < frames.size(); ++i)
-      router.send(zmq::buffer(frames[i]),
-                  i + 1 < frames.size() ? zmq::send_flags::sndmore : zmq::send_flags::none);
+    send_owned_frames(router, std::move(frames));
     auto& p = by_identity[identity];
     p.last_sent = Clock::now();
   }
@@ -302,13 +320,27 @@ void Hub::forget(const std::string& peer) {
 // ---------------------------------------------------------------------------------------------
 // Link
 
+// The caller's thread owns the DEALER whenever it is inside send() or receive(): a message goes
+// straight from the solver to the socket and back, with no hand-off through another thread (two
+// thread wake-ups per message less). A keeper thread takes the socket only while the caller is
+// away (it never waits for the lock), to send the heartbeats a long solve would otherwise
+// silence and to drain what cosim sends meanwhile (heartbeats refresh liveness, anything else
+// is queued for the next receive()). The mutex is also the memory fence libzmq asks for when a
+// socket changes threads.
 struct Link::Impl {
   std::string endpoint, name, role;
   TransportOptions options;
   zmq::context_t context{1};
-  zmq::socket_t pipe{context, zmq::socket_type::pair}; ///< caller's end
-  std::thread io;
-  std::atomic<std::int64_t> last_heard_ns{0}; ///< steady clock, from the I/O thread
+  zmq::socket_t dealer{context, zmq::socket_type::dealer};
+  std::mutex mutex; ///< owns `dealer`, `inbox`, `last_sent`, `heartbeats_on`
+  std::deque<std::vector<zmq::message_t>> inbox; ///< non-heartbeats the keeper took off
+  Clock::time_point last_sent = Clock::now();
+  bool heartbeats_on = false; // from the first message on: HELLO opens the conversation
+  std::vector<std::string> heartbeat;
+  std::thread keeper;
+  std::condition_variable wake;
+  bool quit = false;                          ///< under `mutex`
+  std::atomic<std::int64_t> last_heard_ns{0}; ///< steady clock
   std::atomic<std::int64_t> heartbeat_ms{500};
   std::atomic<std::int64_t> timeout_ms{30000};
 
@@ -317,54 +349,53 @@ struct Link::Impl {
         .count();
   }
   double silence() const { return (now_ns() - last_heard_ns.load()) * 1e-9; }
+  std::chrono::milliseconds interval() const {
+    return std::chrono::milliseconds(heartbeat_ms.load());
+  }
 
-  // The I/O thread owns the DEALER: it forwards the caller's messages out, everything but
-  // heartbeats in, and sends HEARTBEAT whenever it has sent nothing for a heartbeat interval.
-  void run(const std::string& pipe_address) {
-    zmq::socket_t peer_pipe(context, zmq::socket_type::pair);
-    peer_pipe.set(zmq::sockopt::linger, 0);
-    peer_pipe.connect(pipe_address);
-    zmq::socket_t dealer(context, zmq::socket_type::dealer);
-    set_common_options(dealer, options);
-    dealer.connect(endpoint);
-    const auto heartbeat = encode(Message(MessageType::Heartbeat, name));
-    bool heartbeats_on = false; // from the first message on: HELLO opens the conversation
-    auto last_sent = Clock::now();
+  // With `mutex` held.
+  void send_heartbeat_if_due() {
+    if (heartbeats_on && Clock::now() - last_sent >= interval()) {
+      for (std::size_t i = 0; i < heartbeat.size(); ++i)
+        dealer.send(zmq::buffer(heartbeat[i]),
+                    i + 1 < heartbeat.size() ? zmq::send_flags::sndmore : zmq::send_flags::none);
+      last_sent = Clock::now();
+    }
+  }
+  // With `mutex` held: everything waiting on the socket, heartbeats dropped after noting the
+  // time, the rest queued.
+  void drain() {
     while (true) {
-      const auto interval = std::chrono::milliseconds(heartbeat_ms.load());
-      auto wait = std::chrono::milliseconds(100);
-      if (heartbeats_on) {
-        auto due = std::chrono::duration_cast<std::chrono::milliseconds>(last_sent + interval -
-                                                                         Clock::now());
-        wait = std::clamp(due, std::chrono::milliseconds(0), wait);
+      zmq::pollitem_t item{static_cast<void*>(dealer), 0, ZMQ_POLLIN, 0};
+      zmq::poll(&item, 1, std::chrono::milliseconds(0));
+      if (!(item.revents & ZMQ_POLLIN))
+        return;
+      auto parts = recv_parts(dealer);
+      last_heard_ns = now_ns();
+      if (!parts.empty() && !is_heartbeat(parts, 0))
+        inbox.push_back(std::move(parts));
+    }
+  }
+
+  void keep() {
+    std::unique_lock lock(mutex, std::defer_lock);
+    while (true) {
+      {
+        // Sleep until the next heartbeat is due (at most 100 ms: liveness stays fresh).
+        std::unique_lock guard(mutex);
+        auto wait = std::chrono::duration_cast<Clock::duration>(std::chrono::milliseconds(100));
+        if (heartbeats_on)
+          wait = std::clamp(last_sent + interval() - Clock::now(), Clock::duration::zero(), wait);
+        wake.wait_for(guard, wait, [&] { return quit; });
+        if (quit)
+          return;
       }
-      zmq::pollitem_t items[] = {{static_cast<void*>(peer_pipe), 0, ZMQ_POLLIN, 0},
-                                 {static_cast<void*>(dealer), 0, ZMQ_POLLIN, 0}};
-      zmq::poll(items, 2, wait);
-      if (items[0].revents & ZMQ_POLLIN) {
-        auto parts = recv_parts(peer_pipe);
-        if (parts.empty() || parts[0].to_string_view() == "Q")
-          break;
-        for (std::size_t i = 1; i < parts.size(); ++i)
-          dealer.send(parts[i],
-                      i + 1 < parts.size() ? zmq::send_flags::sndmore : zmq::send_flags::none);
-        last_sent = Clock::now();
-        heartbeats_on = true;
-      }
-      if (items[1].revents & ZMQ_POLLIN) {
-        auto parts = recv_parts(dealer);
-        last_heard_ns = now_ns();
-        if (!parts.empty() && !is_heartbeat(parts, 0))
-          for (std::size_t i = 0; i < parts.size(); ++i)
-            peer_pipe.send(parts[i],
-                           i + 1 < parts.size() ? zmq::send_flags::sndmore : zmq::send_flags::none);
-      }
-      if (heartbeats_on && Clock::now() - last_sent >= interval) {
-        for (std::size_t i = 0; i < heartbeat.size(); ++i)
-          dealer.send(zmq::buffer(heartbeat[i]),
-                      i + 1 < heartbeat.size() ? zmq::send_flags::sndmore : zmq::send_flags::none);
-        last_sent = Clock::now();
-      }
+      // The caller in send()/receive() holds the socket and sends the heartbeats itself.
+      if (!lock.try_lock())
+        continue;
+      drain();
+      send_heartbeat_if_due();
+      lock.unlock();
     }
   }
 };
@@ -381,20 +412,20 @@ Link::Link(const std::string& endpoint, const std::string& name, const std::stri
   I.heartbeat_ms = to_ms(options.heartbeat_interval).count();
   I.timeout_ms = to_ms(options.peer_timeout).count();
   I.last_heard_ns = Impl::now_ns(); // the peer timeout runs from the moment we connect
-  I.pipe.set(zmq::sockopt::linger, 0);
-  char address[64];
-  std::snprintf(address, sizeof address, "inproc://scp-link-%p", static_cast<void*>(impl_.get()));
-  I.pipe.bind(address);
-  I.io = std::thread([&I, a = std::string(address)] { I.run(a); });
+  I.heartbeat = encode(Message(MessageType::Heartbeat, name));
+  set_common_options(I.dealer, options);
+  I.dealer.connect(endpoint);
+  I.keeper = std::thread([&I] { I.keep(); });
 }
 
 Link::~Link() {
-  try {
-    impl_->pipe.send(zmq::str_buffer("Q"), zmq::send_flags::none);
-  } catch (...) {
+  {
+    std::lock_guard guard(impl_->mutex);
+    impl_->quit = true;
   }
-  if (impl_->io.joinable())
-    impl_->io.join();
+  impl_->wake.notify_all();
+  if (impl_->keeper.joinable())
+    impl_->keeper.join();
 }
 
 const std::string& Link::name() const {
@@ -402,16 +433,24 @@ const std::string& Link::name() const {
 }
 
 void Link::send(const Message& m) {
-  send_frames(encode(m));
+  auto& I = *impl_;
+  auto frames = encode(m);
+  std::lock_guard guard(I.mutex);
+  send_owned_frames(I.dealer, std::move(frames));
+  I.last_sent = Clock::now();
+  I.heartbeats_on = true;
 }
 
 void Link::send_frames(const std::vector<std::string>& frames) {
   if (frames.empty())
     throw std::invalid_argument("Link::send_frames: a message has at least one frame");
-  impl_->pipe.send(zmq::str_buffer("S"), zmq::send_flags::sndmore);
+  auto& I = *impl_;
+  std::lock_guard guard(I.mutex);
   for (std::size_t i = 0; i < frames.size(); ++i)
-    impl_->pipe.send(zmq::buffer(frames[i]),
-                     i + 1 < frames.size() ? zmq::send_flags::sndmore : zmq::send_flags::none);
+    I.dealer.send(zmq::buffer(frames[i]),
+                  i + 1 < frames.size() ? zmq::send_flags::sndmore : zmq::send_flags::none);
+  I.last_sent = Clock::now();
+  I.heartbeats_on = true;
 }
 
 void Link::send_error(const std::string& code, const std::string& text) {
@@ -423,13 +462,32 @@ std::optional<Message> Link::receive_for(std::chrono::milliseconds timeout) {
   const auto deadline = Clock::now() + timeout;
   while (true) {
     const double limit = I.timeout_ms.load() * 1e-3;
-    zmq::pollitem_t item{static_cast<void*>(I.pipe), 0, ZMQ_POLLIN, 0};
-    auto wait =
-        std::min(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()),
-                 std::chrono::milliseconds(50));
-    zmq::poll(&item, 1, std::max(wait, std::chrono::milliseconds(0)));
-    if (item.revents & ZMQ_POLLIN) {
-      auto parts = recv_parts(I.pipe);
+    std::vector<zmq::message_t> parts;
+    {
+      std::unique_lock guard(I.mutex);
+      if (!I.inbox.empty()) {
+        parts = std::move(I.inbox.front());
+        I.inbox.pop_front();
+      } else {
+        // Wait on the socket itself, waking for the heartbeats due meanwhile.
+        auto wait = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
+        wait = std::min(wait, std::chrono::milliseconds(50));
+        if (I.heartbeats_on)
+          wait = std::min(wait, std::chrono::duration_cast<std::chrono::milliseconds>(
+                                    I.last_sent + I.interval() - Clock::now()) +
+                                    std::chrono::milliseconds(1));
+        zmq::pollitem_t item{static_cast<void*>(I.dealer), 0, ZMQ_POLLIN, 0};
+        zmq::poll(&item, 1, std::max(wait, std::chrono::milliseconds(0)));
+        if (item.revents & ZMQ_POLLIN) {
+          parts = recv_parts(I.dealer);
+          I.last_heard_ns = Impl::now_ns();
+          if (parts.empty() || is_heartbeat(parts, 0))
+            parts.clear();
+        }
+        I.send_heartbeat_if_due();
+      }
+    }
+    if (!parts.empty()) {
       Message m;
       try {
         m = decode(to_strings(parts, 0), I.options.limits);

@@ -235,7 +235,7 @@ int run_cosim(const Options& o) {
     d.settings.threads = o.threads;
   fs::create_directories(o.out);
   coupler::Link link(o.endpoint, o.name, "dem");
-  const dem::coupling::CouplingSettings map_cfg = dem::coupling::read_coupling_settings(c);
+  dem::coupling::CouplingSettings map_cfg = dem::coupling::read_coupling_settings(c);
   const coupler::Message welcome =
       link.handshake({{"porosity_map", dem::coupling::to_string(map_cfg.porosity_map)},
                       {"fluid_force", dem::coupling::to_string(map_cfg.fluid_force)}});
@@ -252,6 +252,7 @@ int run_cosim(const Options& o) {
   }();
   dem::SnapshotFile file(fs::path(o.out) / "dem.h5");
   file.write(s, d.output_contacts);
+  map_cfg.threads = s.threads(); // the map and fluid force run on the DEM's threads
 
   auto expect = [&](coupler::MessageType type) {
     coupler::Message m = link.receive();
@@ -359,8 +360,9 @@ int run_cosim(const Options& o) {
     const auto t0 = Clock::now();
     std::vector<double> fx, fy;
     const auto grad = dem::coupling::pressure_gradients(mesh, pressure);
-    fluid_force = dem::coupling::fluid_forces(shapes, map, grad, s.settings().thickness,
-                                              map_cfg.fluid_force, fx, fy, &n_outside);
+    fluid_force =
+        dem::coupling::fluid_forces(shapes, map, grad, s.settings().thickness, map_cfg.fluid_force,
+                                    fx, fy, &n_outside, map_cfg.threads);
     map_seconds += since(t0);
     // A snapshot was just written of this very state (the window starts on an output step):
     // it gets the force, so the force per grain can be checked against the grain's position.

@@ -68,7 +68,6 @@ MeshLocator::MeshLocator(const coupler::CouplingMesh& mesh) : mesh_(mesh) {
         }
       }
   }
-  stamp_.assign(nt, 0);
   if (nt == 0) {
     start_.assign(2, 0);
     return;
@@ -159,18 +158,15 @@ void MeshLocator::candidates_in_box(double x0, double y0, double x1, double y1,
   const int i1 = std::clamp(static_cast<int>(std::floor((x1 - x0_) / bw_)), 0, nx_ - 1);
   const int j0 = std::clamp(static_cast<int>(std::floor((y0 - y0_) / bh_)), 0, ny_ - 1);
   const int j1 = std::clamp(static_cast<int>(std::floor((y1 - y0_) / bh_)), 0, ny_ - 1);
-  if (++epoch_ == 0) { // wrapped: forget every stamp
-    std::fill(stamp_.begin(), stamp_.end(), 0u);
-    epoch_ = 1;
-  }
   for (int j = j0; j <= j1; ++j)
     for (int i = i0; i <= i1; ++i) {
       const std::size_t b = static_cast<std::size_t>(j) * nx_ + i;
       for (std::uint32_t k = start_[b]; k < start_[b + 1]; ++k) {
         const std::int32_t t = items_[k];
-        if (stamp_[t] == epoch_)
+        // A box spans a few buckets, so the list is short: a search keeps the query free of
+        // shared state (the map runs it from several threads) and the first-seen order.
+        if (std::find(out.begin(), out.end(), t) != out.end())
           continue;
-        stamp_[t] = epoch_;
         const double* v = &tri_xy_[6 * static_cast<std::size_t>(t)];
         if (std::max({v[0], v[2], v[4]}) < x0 || std::min({v[0], v[2], v[4]}) > x1 ||
             std::max({v[1], v[3], v[5]}) < y0 || std::min({v[1], v[3], v[5]}) > y1)

@@ -300,39 +300,46 @@ double exact_area_in_mesh(const Shapes& s, std::size_t i, const MeshLocator& loc
   return exact_pieces(s, i, loc, loc.locate(s.x[i], s.y[i]), scratch, nullptr, nullptr);
 }
 
-PorosityMap map_porosity(const Shapes& s, const MeshLocator& loc, const std::vector<double>& areas,
-                         const CouplingSettings& cfg) {
-  const std::size_t nt = areas.size(), np = s.size();
-  PorosityMap m;
-  m.solid.assign(nt, 0.0);
-  m.part_start.assign(np + 1, 0);
-  m.centre_tri.assign(np, -1);
-  m.part_tri.reserve(4 * np);
-  m.part_area.reserve(4 * np);
-  std::vector<std::int32_t> cand, et;
-  std::vector<double> ea;
-  // The exact solid per triangle, whatever the method: the ledger's truth.
-  std::vector<double> exact_solid(nt, 0.0);
+namespace {
+
+// One block's pieces, in particle order: the map's (tri/area, CSR by n_map) and the exact ones
+// the ledger needs besides (xtri/xarea, CSR by n_extra).
+struct BlockPieces {
+  std::vector<std::int32_t> tri, xtri;
+  std::vector<double> area, xarea;
+  std::vector<std::uint32_t> n_map, n_extra;
+};
+
+// Fixed blocks, whatever the thread count: each block is mapped alone and the pieces are summed
+// afterwards in particle order, so the map is bitwise the same on any number of threads.
+constexpr std::size_t kBlock = 512;
+
+void map_block(const Shapes& s, const MeshLocator& loc, const CouplingSettings& cfg,
+               std::size_t begin, std::size_t end, std::vector<std::int32_t>& centre_tri,
+               BlockPieces& out) {
+  std::vector<std::int32_t> cand;
+  out.n_map.assign(end - begin, 0);
+  out.n_extra.assign(end - begin, 0);
+  // The exact solid, whatever the method: the ledger's truth.
   auto add_exact = [&](std::size_t i) {
-    if (bounding_disc_inside(s, i, loc, m.centre_tri[i])) { // cheap: no clipping needed
-      exact_solid[static_cast<std::size_t>(m.centre_tri[i])] += s.area(i);
-      m.particle_area_in_mesh += s.area(i);
-      return;
+    const std::size_t first = out.xtri.size();
+    if (bounding_disc_inside(s, i, loc, centre_tri[i])) { // cheap: no clipping needed
+      out.xtri.push_back(centre_tri[i]);
+      out.xarea.push_back(s.area(i));
+    } else {
+      exact_pieces(s, i, loc, centre_tri[i], cand, &out.xtri, &out.xarea);
     }
-    et.clear(), ea.clear();
-    m.particle_area_in_mesh += exact_pieces(s, i, loc, m.centre_tri[i], cand, &et, &ea);
-    for (std::size_t k = 0; k < et.size(); ++k)
-      exact_solid[static_cast<std::size_t>(et[k])] += ea[k];
+    out.n_extra[i - begin] = static_cast<std::uint32_t>(out.xtri.size() - first);
   };
-  for (std::size_t i = 0; i < np; ++i) {
-    m.centre_tri[i] =
+  for (std::size_t i = begin; i < end; ++i) {
+    centre_tri[i] =
         i < s.hint.size() ? loc.locate_from(s.hint[i], s.x[i], s.y[i]) : loc.locate(s.x[i], s.y[i]);
-    const std::size_t first = m.part_tri.size();
+    const std::size_t first = out.tri.size();
     switch (cfg.porosity_map) {
     case PorosityMethod::Centroid:
-      if (m.centre_tri[i] >= 0) {
-        m.part_tri.push_back(m.centre_tri[i]);
-        m.part_area.push_back(s.area(i));
+      if (centre_tri[i] >= 0) {
+        out.tri.push_back(centre_tri[i]);
+        out.area.push_back(s.area(i));
       }
       add_exact(i);
       break;
@@ -343,28 +350,71 @@ PorosityMap map_porosity(const Shapes& s, const MeshLocator& loc, const std::vec
       for (const std::int32_t t : cand) {
         const double a = disc_triangle_piece(loc, t, s.x[i], s.y[i], s.radius[i]);
         if (a > 0.0)
-          m.part_tri.push_back(t), m.part_area.push_back(a);
+          out.tri.push_back(t), out.area.push_back(a);
       }
       if (s.is_polygon(i))
         add_exact(i);
       break;
     case PorosityMethod::Exact:
-      exact_pieces(s, i, loc, m.centre_tri[i], cand, &m.part_tri, &m.part_area);
+      exact_pieces(s, i, loc, centre_tri[i], cand, &out.tri, &out.area);
       break;
     }
-    if (m.part_tri.size() == first)
-      ++m.n_outside;
-    for (std::size_t k = first; k < m.part_tri.size(); ++k) {
-      const auto t = static_cast<std::size_t>(m.part_tri[k]);
-      m.solid[t] += m.part_area[k];
-      // A disc's own pieces are exact under both exact and bounding_circle.
-      if (cfg.porosity_map == PorosityMethod::Exact ||
-          (cfg.porosity_map == PorosityMethod::BoundingCircle && !s.is_polygon(i))) {
-        exact_solid[t] += m.part_area[k];
-        m.particle_area_in_mesh += m.part_area[k];
+    out.n_map[i - begin] = static_cast<std::uint32_t>(out.tri.size() - first);
+  }
+}
+
+} // namespace
+
+PorosityMap map_porosity(const Shapes& s, const MeshLocator& loc, const std::vector<double>& areas,
+                         const CouplingSettings& cfg) {
+  const std::size_t nt = areas.size(), np = s.size();
+  PorosityMap m;
+  m.solid.assign(nt, 0.0);
+  m.part_start.assign(np + 1, 0);
+  m.centre_tri.assign(np, -1);
+  // 1. The geometry, block by block (the costly part, threaded).
+  const std::size_t n_blocks = (np + kBlock - 1) / kBlock;
+  std::vector<BlockPieces> blocks(n_blocks);
+  const int threads = std::max(1, cfg.threads);
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads) if (threads > 1 && n_blocks > 1)
+  for (std::size_t b = 0; b < n_blocks; ++b)
+    map_block(s, loc, cfg, b * kBlock, std::min(np, (b + 1) * kBlock), m.centre_tri, blocks[b]);
+  // 2. The sums, in particle order (serial: a few adds per piece).
+  std::size_t n_pieces = 0;
+  for (const auto& blk : blocks)
+    n_pieces += blk.tri.size();
+  m.part_tri.reserve(n_pieces);
+  m.part_area.reserve(n_pieces);
+  std::vector<double> exact_solid(nt, 0.0);
+  // A disc's own pieces are exact under both exact and bounding_circle.
+  const bool map_is_exact_for_discs = cfg.porosity_map == PorosityMethod::Exact ||
+                                      cfg.porosity_map == PorosityMethod::BoundingCircle;
+  for (std::size_t b = 0; b < n_blocks; ++b) {
+    const BlockPieces& blk = blocks[b];
+    std::size_t k_map = 0, k_extra = 0;
+    for (std::size_t i = b * kBlock, j = 0; j < blk.n_map.size(); ++i, ++j) {
+      for (std::uint32_t q = 0; q < blk.n_extra[j]; ++q, ++k_extra) {
+        exact_solid[static_cast<std::size_t>(blk.xtri[k_extra])] += blk.xarea[k_extra];
+        m.particle_area_in_mesh += blk.xarea[k_extra];
       }
+      if (blk.n_map[j] == 0)
+        ++m.n_outside;
+      const bool exact_own =
+          map_is_exact_for_discs &&
+          !(cfg.porosity_map == PorosityMethod::BoundingCircle && s.is_polygon(i));
+      for (std::uint32_t q = 0; q < blk.n_map[j]; ++q, ++k_map) {
+        const auto t = static_cast<std::size_t>(blk.tri[k_map]);
+        const double a = blk.area[k_map];
+        m.part_tri.push_back(blk.tri[k_map]);
+        m.part_area.push_back(a);
+        m.solid[t] += a;
+        if (exact_own) {
+          exact_solid[t] += a;
+          m.particle_area_in_mesh += a;
+        }
+      }
+      m.part_start[i + 1] = static_cast<std::uint32_t>(m.part_tri.size());
     }
-    m.part_start[i + 1] = static_cast<std::uint32_t>(m.part_tri.size());
   }
   std::vector<double> solid = m.solid;
   if (cfg.test_drop_solid && nt > 0)
@@ -410,12 +460,15 @@ std::vector<std::array<double, 2>> pressure_gradients(const coupler::CouplingMes
 std::array<double, 2> fluid_forces(const Shapes& s, const PorosityMap& map,
                                    const std::vector<std::array<double, 2>>& grad, double thickness,
                                    ForceModel model, std::vector<double>& fx,
-                                   std::vector<double>& fy, std::int64_t* n_outside) {
+                                   std::vector<double>& fy, std::int64_t* n_outside, int threads) {
   const std::size_t np = s.size();
   fx.assign(np, 0.0);
   fy.assign(np, 0.0);
   std::array<double, 2> sum{0.0, 0.0};
   std::int64_t outside = 0;
+  const int nthreads = std::max(1, threads);
+#pragma omp parallel for schedule(static) num_threads(nthreads) if (nthreads > 1) \
+    reduction(+ : outside)
   for (std::size_t i = 0; i < np; ++i) {
     double f0 = 0.0, f1 = 0.0;
     if (model == ForceModel::Centre) {
@@ -447,8 +500,11 @@ std::array<double, 2> fluid_forces(const Shapes& s, const PorosityMap& map,
     }
     fx[i] = f0;
     fy[i] = f1;
-    sum[0] += f0;
-    sum[1] += f1;
+  }
+  // In particle order, whatever the thread count (a particle with no force adds zeros).
+  for (std::size_t i = 0; i < np; ++i) {
+    sum[0] += fx[i];
+    sum[1] += fy[i];
   }
   if (n_outside)
     *n_outside = outside;

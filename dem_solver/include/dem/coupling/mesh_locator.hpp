@@ -62,8 +62,6 @@ private:
   int nx_ = 1, ny_ = 1;
   std::vector<std::uint32_t> start_; // CSR: bucket b holds items_[start_[b] .. start_[b+1])
   std::vector<std::int32_t> items_;
-  mutable std::vector<std::uint32_t> stamp_; // per triangle, dedups multi-bucket candidates
-  mutable std::uint32_t epoch_ = 0;
 };
 
 } // namespace dem::coupling

@@ -42,6 +42,9 @@ struct CouplingSettings {
   /// Test hook: drop the solid of the fullest triangle from the porosity (not from the ledger's
   /// particle area), so the solid_volume check must fail.
   bool test_drop_solid = false;
+  /// OpenMP threads for the map and the fluid force (dem_solver sets dem.threads); the result
+  /// is bitwise the same for any count.
+  int threads = 1;
 };
 /// Reads dem.coupling.* (defaults from the schema). Throws CaseError naming file, key, value.
 CouplingSettings read_coupling_settings(const coupler::Case& c);
@@ -103,10 +106,12 @@ std::vector<std::array<double, 2>> pressure_gradients(const coupler::CouplingMes
                                                       const std::vector<double>& pressure);
 
 /// The fluid force on each particle (N, into fx/fy, resized) and its sum; particles that get
-/// none because they lie outside the mesh are counted in *n_outside.
+/// none because they lie outside the mesh are counted in *n_outside. `threads` OpenMP threads;
+/// bitwise the same for any count.
 std::array<double, 2> fluid_forces(const Shapes& s, const PorosityMap& map,
                                    const std::vector<std::array<double, 2>>& grad, double thickness,
                                    ForceModel model, std::vector<double>& fx,
-                                   std::vector<double>& fy, std::int64_t* n_outside = nullptr);
+                                   std::vector<double>& fy, std::int64_t* n_outside = nullptr,
+                                   int threads = 1);
 
 } // namespace dem::coupling
