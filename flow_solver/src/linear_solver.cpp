@@ -467,6 +467,7 @@ public:
     }
     top.op = &a;
     inverse_diagonal(a, top.inv_diag);
+    to_single(a, top.value);
     reused_ = have_setup_ && !rebuild;
     if (!reused_) {
       // Galerkin coarse operators, finest to coarsest.
@@ -477,6 +478,7 @@ public:
         coarse.a = fine.pt * ap;
         coarse.op = &coarse.a;
         inverse_diagonal(coarse.a, coarse.inv_diag);
+        to_single(coarse.a, coarse.value);
       }
       Level& bottom = levels_.front();
       coarse_col_ = bottom.a; // symmetric: the column-major copy CHOLMOD wants
@@ -513,9 +515,10 @@ private:
     SparseMatrix a;                   // Galerkin operator (coarse levels)
     const SparseMatrix* op = nullptr; // a, or the caller's A on the finest level
     Eigen::VectorXd inv_diag;
-    SparseMatrix p, pt;   // prolongation from the next coarser level, and its transpose
-    Eigen::VectorXd r, z; // right-hand side and correction (coarse levels)
-    Eigen::VectorXd res;  // residual after pre-smoothing
+    std::vector<float> value; // op's values in single precision, for the smoother and residual
+    SparseMatrix p, pt;       // prolongation from the next coarser level, and its transpose
+    Eigen::VectorXd r, z;     // right-hand side and correction (coarse levels)
+    Eigen::VectorXd res;      // residual after pre-smoothing
   };
 
   static void inverse_diagonal(const SparseMatrix& a, Eigen::VectorXd& inv) {
@@ -534,16 +537,28 @@ private:
         throw SolverError("cg_gmg: non-positive diagonal " + std::to_string(d) + " in row " +
                           std::to_string(i));
       }
-      inv[i] = 1.0 / d;
+      inv[i] = 1.0 / static_cast<double>(static_cast<float>(d)); // the smoother's diagonal
+    }
+  }
+
+  /// The V-cycle reads A three times per level and is bound by memory bandwidth: single
+  /// precision values cut those bytes by a third. The preconditioner stays symmetric (the same
+  /// rounded matrix in both sweeps and the residual) and CG iterates with the double A.
+  static void to_single(const SparseMatrix& a, std::vector<float>& out) {
+    out.resize(static_cast<std::size_t>(a.nonZeros()));
+    const double* v = a.valuePtr();
+    for (std::size_t k = 0; k < out.size(); ++k) {
+      out[k] = static_cast<float>(v[k]);
     }
   }
 
   /// One Gauss-Seidel sweep on A z = r, rows in increasing (forward) or decreasing order.
-  static void gauss_seidel(const SparseMatrix& a, const Eigen::VectorXd& inv_diag,
-                           const Eigen::VectorXd& r, Eigen::VectorXd& z, bool forward) {
+  static void gauss_seidel(const SparseMatrix& a, const std::vector<float>& value,
+                           const Eigen::VectorXd& inv_diag, const Eigen::VectorXd& r,
+                           Eigen::VectorXd& z, bool forward) {
     const int* outer = a.outerIndexPtr();
     const int* inner = a.innerIndexPtr();
-    const double* v = a.valuePtr();
+    const float* v = value.data();
     const double* rd = r.data();
     const double* id = inv_diag.data();
     double* zd = z.data();
@@ -558,6 +573,22 @@ private:
     }
   }
 
+  /// res = r - A z with the single-precision values.
+  static void residual(const SparseMatrix& a, const std::vector<float>& value,
+                       const Eigen::VectorXd& r, const Eigen::VectorXd& z, Eigen::VectorXd& res) {
+    const int* outer = a.outerIndexPtr();
+    const int* inner = a.innerIndexPtr();
+    const float* v = value.data();
+    const double* zd = z.data();
+    for (Eigen::Index i = 0; i < a.rows(); ++i) {
+      double sum = r[i];
+      for (int k = outer[i]; k < outer[i + 1]; ++k) {
+        sum -= v[k] * zd[inner[k]];
+      }
+      res[i] = sum;
+    }
+  }
+
   void vcycle(std::size_t l, const Eigen::VectorXd& r, Eigen::VectorXd& z) {
     if (l == 0) {
       z = llt_.solve(r);
@@ -567,12 +598,12 @@ private:
     Level& coarse = levels_[l - 1];
     const SparseMatrix& a = *level.op;
     z.setZero();
-    gauss_seidel(a, level.inv_diag, r, z, true);
-    level.res.noalias() = r - a * z;
+    gauss_seidel(a, level.value, level.inv_diag, r, z, true);
+    residual(a, level.value, r, z, level.res);
     coarse.r.noalias() = level.pt * level.res;
     vcycle(l - 1, coarse.r, coarse.z);
     z.noalias() += level.p * coarse.z;
-    gauss_seidel(a, level.inv_diag, r, z, false);
+    gauss_seidel(a, level.value, level.inv_diag, r, z, false);
   }
 
   SolverOptions options_;
