@@ -56,7 +56,9 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
     const std::uint8_t* __restrict image = nl.image.data();
     double* __restrict shear = nl.shear.data();
     const double* __restrict meff = nl.m_eff.data();
-    constexpr bool dash = L::has_dashpot;
+    // Exact Verlet dashpot dissipation only when the settings ask for it (a run-time branch
+    // the predictor always gets right: the history costs memory traffic, not the test).
+    const bool dash = L::has_dashpot && s.keep_dashpot_;
     double* __restrict dashpot = nl.dashpot.data();
     double sx[9], sy[9];
     for (std::uint8_t c = 0; c < 9; ++c) {
@@ -103,7 +105,7 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
               tally.dissipated_tangential += law.released(shear[e]);
               shear[e] = 0.0;
             }
-            if constexpr (dash) {
+            if (dash) {
               double* d = dashpot + 2 * e;
               if (d[0] != 0.0 || d[1] != 0.0) { // opened in this step's drift
                 const double r = std::sqrt(r2), nx = dx / r, ny = dy / r;
@@ -172,7 +174,7 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
         if (d >= ri) {
           wt.dissipated_tangential += law.released(nl.wall_shear[k]);
           nl.wall_shear[k] = 0.0;
-          if constexpr (dash) {
+          if (dash) {
             double* dp = wdash + 2 * k;
             if (dp[0] != 0.0 || dp[1] != 0.0)
               law.opened(vx[i] * nx + vy[i] * ny, (nx * vy[i] - ny * vx[i]) - w[i] * ri, dt, dp,
@@ -256,11 +258,11 @@ void System::choose_kernel() {
   const bool periodic = domain_.periodic_x || domain_.periodic_y;
   const bool parallel = threads_ > 1;
   kernel_team_ = !p_.has_polygons();
-  // The disc kernels keep each contact's last dashpot forces when the law has a dashpot.
-  keep_dashpot_ =
-      kernel_team_ && (law_.damping == DampingModel::Gamma ||
-                       (law_.damping == DampingModel::Restitution && law_.restitution < 1.0) ||
-                       law_.tangential == TangentialModel::LinearHistory);
+  // The disc kernels keep each contact's last dashpot forces when asked and there is one.
+  keep_dashpot_ = kernel_team_ && settings_.exact_dissipation &&
+                  (law_.damping == DampingModel::Gamma ||
+                   (law_.damping == DampingModel::Restitution && law_.restitution < 1.0) ||
+                   law_.tangential == TangentialModel::LinearHistory);
   if (p_.has_polygons()) { // only then: disc scenes keep their kernels as they were
     kernel_ = polygon_kernel(*this, periodic);
     return;

@@ -78,6 +78,7 @@ TEST(DemResort, BondedBlockWithSinkIsIndependentOfStorageOrder) {
   st.local_damping = 0.2;
   st.gravity_y = -9.81;
   st.skin = 0.02 * r0; // small: frequent rebuilds, each a full re-sort in the sorted run
+  st.exact_dissipation = true;
   BondLaw bl;
   bl.kn = 1.0e6;
   bl.kt = 1.0e6;
@@ -202,6 +203,7 @@ TEST(DemResort, ManyBlocksAreBitwiseIndependentOfThreadCount) {
   st.thickness = 1e-3;
   st.gravity_y = -9.81;
   st.local_damping = 0.05;
+  st.exact_dissipation = true; // the dashpot history too must follow ids and blocks
   st.skin = 0.02 * a;
   st.overlap_tolerance = 0.05;
   const Domain dom{0.0, 70 * a, 0.0, 60 * a, true, true};

@@ -64,7 +64,7 @@ TEST(DemEnergy, UndampedFrictionlessPackingDoesNotDrift) {
 
 // The frictional settling run (normal and tangential dashpots, Coulomb sliding, Cundall
 // damping, gravity, a floor): its balance relative to the energy flows, at dt = safety * dt_crit.
-double settling_balance(double safety, EnergyLedger* out = nullptr) {
+double settling_balance(double safety, EnergyLedger* out = nullptr, bool exact = false) {
   const double a = 1e-3;
   ContactLaw law;
   law.kn = 1.0e4;
@@ -80,6 +80,7 @@ double settling_balance(double safety, EnergyLedger* out = nullptr) {
   set.local_damping = 0.1;
   set.overlap_tolerance = 0.05;
   set.safety = safety;
+  set.exact_dissipation = exact;
   set.threads = 1;
   Particles p = dense(10, 10, 1.02 * a, 0.5 * a, 0.6 * a, 5, 0.02); // gaps: it falls
   System s(std::move(p), {Wall::line(0, 0, 0, 1)}, Domain{0, 10.2 * a, 0, 0.1, true, false}, law,
@@ -107,6 +108,21 @@ TEST(DemEnergy, DampedFrictionalSettlingClosesTheLedger) {
   // the flows at dt = 0.05 dt_crit (it was 1.5 %, at any dt, when the slider was charged its
   // capped force times the slip and the dashpots c v^2 dt).
   EXPECT_LT(std::abs(fine), 1e-3) << "balance " << l.balance() << " scale " << l.scale();
+}
+
+TEST(DemEnergy, ExactDashpotDissipationChangesOnlyTheLedgersSecondOrder) {
+  // With each contact's last dashpot forces kept, dashpots are charged as Verlet applies them;
+  // without, c v^2 dt overcounts by c dt (delta v)^2 / 4: second order, so the two balances
+  // differ by little (measured 2.215e-3 and 2.180e-3 at 0.1 dt_crit), and both stay small.
+  EnergyLedger plain, exact;
+  const double b_plain = settling_balance(0.1, &plain),
+               b_exact = settling_balance(0.1, &exact, true);
+  EXPECT_LT(b_exact, b_plain); // the overcount made the balance look positive
+  EXPECT_LT(std::abs(b_plain - b_exact), 1e-4);
+  EXPECT_LT(std::abs(b_exact), 4e-3);
+  // Same trajectory: only the booking differs.
+  EXPECT_EQ(plain.kinetic, exact.kinetic);
+  EXPECT_GT(plain.dissipated_normal, exact.dissipated_normal);
 }
 
 TEST(DemEnergy, FrictionalLedgerErrorIsTheIntegratorsSecondOrder) {

@@ -39,6 +39,13 @@ struct Settings {
   /// Re-sort storage by cell at each neighbour rebuild (locality); false only to test that
   /// the order of storage changes nothing physical.
   bool sort_storage = true;
+  /// Charge every dashpot exactly as velocity Verlet applies it (the mean of its last two
+  /// forces over the drift between them): each contact then keeps its last dashpot forces,
+  /// 16 bytes more per contact read and written every step (~15-25 % slower where the run is
+  /// memory-bound). Off: c v^2 dt at the half-step velocity, which overcounts by
+  /// c dt (delta v)^2 / 4 per step, second order in dt (2e-5 of the flows on the frictional
+  /// settling test). The slider and Cundall damping are charged exactly either way.
+  bool exact_dissipation = false;
 };
 
 /// The run was stopped because energy grew without a source (dt too large, or forced).
