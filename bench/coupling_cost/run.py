@@ -97,6 +97,23 @@ def run_one(out, pack, method, every, steps, threads):
             **{f"median_{k}_ms": v for k, v in median.items()}}
 
 
+def map_scene(out, run_dir):
+    """The mesh and the last snapshot's particles of a run, as map_bench reads them."""
+    import h5py
+    with h5py.File(run_dir / "out" / "coupling.h5", "r") as f:
+        xy, tri = f["mesh/xy"][...], f["mesh/triangles"][...]
+    with h5py.File(run_dir / "out" / "dem.h5", "r") as f:
+        last = sorted(f["snapshots"])[-1]
+        pos, rad = f[f"snapshots/{last}/position"][...], f[f"snapshots/{last}/radius"][...]
+    scene = out / "map_scene.txt"
+    with open(scene, "w") as g:
+        g.write(f"{len(xy)} {len(tri)} {len(rad)}\n")
+        g.writelines(f"{x!r} {y!r}\n" for x, y in xy)
+        g.writelines(f"{a} {b} {c}\n" for a, b, c in tri)
+        g.writelines(f"{x!r} {y!r} {r!r}\n" for (x, y), r in zip(pos, rad))
+    return scene
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[1])
     ap.add_argument("--steps", type=int, default=600, help="DEM steps per run")
@@ -104,6 +121,8 @@ def main():
     ap.add_argument("--map", default="exact", help="porosity maps: exact,bounding_circle,centroid")
     ap.add_argument("--threads", type=int, default=1, help="DEM threads")
     ap.add_argument("--repeat", type=int, default=1, help="runs per row: the best is shown")
+    ap.add_argument("--map-bench", action="store_true",
+                    help="also time the mapping alone (bin/map_bench) on the last run's scene")
     ap.add_argument("--out", default=str(SOURCE / "out" / "bench" / "coupling_cost"))
     a = ap.parse_args()
     for tool in ("cosim", "dem_solver", "flow_solver"):
@@ -138,6 +157,9 @@ def main():
         wr.writeheader()
         wr.writerows(rows)
     print(f"written {out / 'results.csv'}")
+    if a.map_bench:
+        scene = map_scene(out, out / f"{rows[-1]['map']}_n{rows[-1]['n']}")
+        subprocess.run([str(BIN / "map_bench"), str(scene)], check=True)
 
 
 if __name__ == "__main__":

@@ -196,8 +196,18 @@ double exact_pieces(const Shapes& s, std::size_t i, const MeshLocator& loc, std:
     const int edge = single_cut_edge(loc, centre, x, y, r);
     const std::int32_t other = edge >= 0 ? loc.neighbour(centre, edge) : -1;
     if (edge == -1 || (other >= 0 && single_cut_edge(loc, other, x, y, r) >= 0)) {
-      const double a = disc_triangle_piece(loc, centre, x, y, r);
-      const double b = other >= 0 ? disc_triangle_piece(loc, other, x, y, r) : 0.0;
+      // The one line cuts the disc into a segment and the rest: one acos for both pieces (the
+      // neighbour's own edge line is the same line, so its piece is the complement).
+      const double disc = std::numbers::pi * r * r;
+      double a = disc, b = 0.0;
+      if (edge >= 0) {
+        const double* line = loc.edge_lines(centre) + 3 * edge;
+        const double d = line[0] * x + line[1] * y + line[2];
+        const double h = std::abs(d);
+        const double seg = r * r * std::acos(h / r) - h * std::sqrt(r * r - h * h);
+        a = std::clamp(d >= 0.0 ? disc - seg : seg, 0.0, disc);
+        b = std::clamp(d >= 0.0 ? seg : disc - seg, 0.0, disc);
+      }
       for (const auto& [t, v] : {std::pair{centre, a}, std::pair{other, b}})
         if (v > 0.0) {
           sum += v;
@@ -319,6 +329,8 @@ void map_block(const Shapes& s, const MeshLocator& loc, const CouplingSettings& 
                BlockPieces& out) {
   std::vector<std::int32_t> cand;
   out.n_map.assign(end - begin, 0);
+  out.tri.reserve(3 * (end - begin)); // about two pieces per grain on the bench mesh
+  out.area.reserve(3 * (end - begin));
   out.n_extra.assign(end - begin, 0);
   // The exact solid, whatever the method: the ledger's truth.
   auto add_exact = [&](std::size_t i) {
@@ -344,7 +356,12 @@ void map_block(const Shapes& s, const MeshLocator& loc, const CouplingSettings& 
       add_exact(i);
       break;
     case PorosityMethod::BoundingCircle:
-      // The bounding circle as if it were a disc particle; exact for discs.
+      // A disc is its own bounding circle: its exact pieces, found by the walk.
+      if (!s.is_polygon(i)) {
+        exact_pieces(s, i, loc, centre_tri[i], cand, &out.tri, &out.area);
+        break;
+      }
+      // The bounding circle as if it were a disc particle.
       loc.candidates_in_box(s.x[i] - s.radius[i], s.y[i] - s.radius[i], s.x[i] + s.radius[i],
                             s.y[i] + s.radius[i], cand);
       for (const std::int32_t t : cand) {
