@@ -7,6 +7,7 @@
 
 #include "flow/darcy_model.hpp"
 #include "flow/darcy_system.hpp"
+#include "flow/flow_config.hpp"
 #include "flow/linear_solver.hpp"
 #include "flow/mesh_builder.hpp"
 #include "flow/mesh_hierarchy.hpp"
@@ -245,6 +246,36 @@ TEST(FlowGmg, DirichletOnOneTagAndMixedTags) {
     EXPECT_LT(err / 3.0e5, 1e-8);
     EXPECT_LE(st.solve.iterations, 12);
     EXPECT_EQ(st.solve.method, "cg_gmg");
+  }
+}
+
+TEST(FlowGmg, CaseKeyBuildsTheHierarchyAndAutoPicksCgGmg) {
+  // Arrange: log-graded rings with 4 and 64 (so 2^2 x 16) cells, refined twice.
+  const std::string text = "[flow.mesh]\nkind = \"rings\"\nn_rings = 16\nn_sectors = 64\n"
+                           "refinements = 2\n[flow.solver]\nauto_threshold = 100\n"
+                           "[flow.boundary.well]\npressure = 0.0\n"
+                           "[flow.boundary.outer]\npressure = 1.0e6\n";
+  const flow::FlowConfig c = flow::parse_flow_config(text, "gmg.toml", ".");
+  // Act
+  flow::MeshHierarchy h = flow::build_mesh_hierarchy(c, {});
+  ASSERT_EQ(h.levels.size(), 3u);
+  EXPECT_EQ(h.levels[0].n_triangles(), 2u * 4 * 16); // 4 rings x 16 sectors, 2 per quad
+  flow::DarcyModel model(std::move(h), c);
+  model.set_porosity(std::vector<double>(model.mesh().n_triangles(), 0.3));
+  const auto st = model.solve();
+  // Assert: auto resolves to cg_gmg above its threshold when levels exist.
+  EXPECT_EQ(st.solve.method, "cg_gmg");
+  EXPECT_EQ(model.mesh().n_triangles(), 2u * 16 * 64);
+  // And a file mesh cannot be refined: the error names the file, the key and the value.
+  try {
+    flow::parse_flow_config("[flow.mesh]\nkind = \"file\"\nfile = \"m.msh\"\nrefinements = 1\n"
+                            "[flow.boundary.well]\npressure = 0\n",
+                            "bad.toml", ".");
+    ADD_FAILURE() << "refinements with kind = file accepted";
+  } catch (const flow::ConfigError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("bad.toml"), std::string::npos) << what;
+    EXPECT_NE(what.find("flow.mesh.refinements"), std::string::npos) << what;
   }
 }
 
