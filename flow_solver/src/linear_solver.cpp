@@ -476,6 +476,9 @@ public:
         Level& coarse = levels_[l - 1];
         const SparseMatrix ap = (*fine.op) * fine.p;
         coarse.a = fine.pt * ap;
+        // The product is symmetric only to round-off; the fused sweep needs it exactly.
+        const SparseMatrix transposed = coarse.a.transpose();
+        coarse.a = 0.5 * (coarse.a + transposed);
         coarse.op = &coarse.a;
         inverse_diagonal(coarse.a, coarse.inv_diag);
         to_single(coarse.a, coarse.value);
@@ -573,19 +576,37 @@ private:
     }
   }
 
-  /// res = r - A z with the single-precision values.
-  static void residual(const SparseMatrix& a, const std::vector<float>& value,
-                       const Eigen::VectorXd& r, const Eigen::VectorXd& z, Eigen::VectorXd& res) {
+  /// Forward Gauss-Seidel from z = 0 and the residual res = r - A z after it, in one pass over
+  /// A: after row i's update, r_i - sum_{j<=i} a_ij z_j is known, and the missing terms
+  /// -a_ij z_j (j > i) are added when row j, whose entries a_ji = a_ij are then in cache, is
+  /// updated. Saves one of the three passes over A per level (A must be symmetric).
+  static void forward_sweep_with_residual(const SparseMatrix& a, const std::vector<float>& value,
+                                          const Eigen::VectorXd& inv_diag, const Eigen::VectorXd& r,
+                                          Eigen::VectorXd& z, Eigen::VectorXd& res) {
     const int* outer = a.outerIndexPtr();
     const int* inner = a.innerIndexPtr();
     const float* v = value.data();
-    const double* zd = z.data();
-    for (Eigen::Index i = 0; i < a.rows(); ++i) {
-      double sum = r[i];
-      for (int k = outer[i]; k < outer[i + 1]; ++k) {
+    const double* rd = r.data();
+    const double* id = inv_diag.data();
+    double* zd = z.data();
+    double* sd = res.data();
+    const auto n = static_cast<int>(a.rows());
+    for (int i = 0; i < n; ++i) {
+      double sum = rd[i];
+      double diag = 0.0;
+      int k = outer[i];
+      for (; k < outer[i + 1] && inner[k] < i; ++k) {
         sum -= v[k] * zd[inner[k]];
       }
-      res[i] = sum;
+      if (k < outer[i + 1] && inner[k] == i) {
+        diag = v[k];
+      }
+      const double zi = sum * id[i];
+      zd[i] = zi;
+      sd[i] = sum - diag * zi;
+      for (int m = outer[i]; m < k; ++m) {
+        sd[inner[m]] -= v[m] * zi;
+      }
     }
   }
 
@@ -597,9 +618,7 @@ private:
     Level& level = levels_[l];
     Level& coarse = levels_[l - 1];
     const SparseMatrix& a = *level.op;
-    z.setZero();
-    gauss_seidel(a, level.value, level.inv_diag, r, z, true);
-    residual(a, level.value, r, z, level.res);
+    forward_sweep_with_residual(a, level.value, level.inv_diag, r, z, level.res);
     coarse.r.noalias() = level.pt * level.res;
     vcycle(l - 1, coarse.r, coarse.z);
     z.noalias() += level.p * coarse.z;
