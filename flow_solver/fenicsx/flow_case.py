@@ -91,9 +91,11 @@ def read_flow_case(path: str, solver_override: str | None = None) -> FlowCase:
         fail("boundary", boundary, "no boundary holds a pressure (flow.boundary.<tag>.pressure)")
 
     solver_type = str(get("solver.type", "auto"))
-    if solver_type not in ("auto", "direct", "cg_amg", "cg_jacobi"):
-        fail("solver.type", solver_type, "expected auto, direct, cg_amg or cg_jacobi")
-    kind = {"direct": "direct", "cg_amg": "cg", "cg_jacobi": "cg_jacobi"}.get(solver_type, "auto")
+    if solver_type not in ("auto", "direct", "cg_amg", "cg_gmg", "cg_jacobi"):
+        fail("solver.type", solver_type, "expected auto, direct, cg_amg, cg_gmg or cg_jacobi")
+    # cg_gmg is the C++ solver's own multigrid; this variant runs CG with its AMG instead.
+    kind = {"direct": "direct", "cg_amg": "cg", "cg_gmg": "cg",
+            "cg_jacobi": "cg_jacobi"}.get(solver_type, "auto")
     if solver_override:
         kind = solver_override
     solver = SolverOptions(kind=kind, rtol=float(get("solver.rtol", 1.0e-10)),
@@ -180,6 +182,11 @@ def build_mesh(fc: FlowCase, out_dir: str | None, mesh_override: str | None = No
 
 def build_mesh_python(fc: FlowCase, out_dir: str | None, mesh_override: str | None = None):
     kind = str(fc.get("mesh.kind", "perforation"))
+    refinements = int(fc.get("mesh.refinements", 0))
+    if refinements and not mesh_override:
+        # The nested refinement lives in the C++ mesher only (flow::build_mesh_hierarchy).
+        raise FlowCaseError(f"{fc.path}: key 'flow.mesh.refinements' = {refinements} needs the "
+                            "C++ mesher (run through flow_fenicsx, or pass the C++ mesh.msh)")
     if mesh_override:
         path = os.path.abspath(mesh_override)
         mesh, source = read_msh(path), path
