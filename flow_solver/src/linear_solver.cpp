@@ -32,10 +32,16 @@ double relative_residual(const SparseMatrix& a, const Eigen::VectorXd& b,
 /// Preconditioned CG on the true residual. `precond(r, z)` applies M^-1. The recursive
 /// residual drifts from the true one at tight tolerances, so after it converges the true
 /// residual is recomputed and CG restarted from there if it is still above the target.
+/// CG's four work vectors, kept by a solver across solves: at 1e6 unknowns allocating (and
+/// page-faulting) 35 MB per exchange is not free.
+struct PcgWorkspace {
+  Eigen::VectorXd r, z, p, q;
+};
+
 int pcg(const SparseMatrix& a, const Eigen::VectorXd& b, Eigen::VectorXd& x, double rtol,
         int max_iterations,
         const std::function<void(const Eigen::VectorXd&, Eigen::VectorXd&)>& precond,
-        double& residual, const std::string& method) {
+        double& residual, const std::string& method, PcgWorkspace& work) {
   const Eigen::Index n = b.size();
   const double nb = b.norm();
   if (x.size() != n) {
@@ -47,7 +53,10 @@ int pcg(const SparseMatrix& a, const Eigen::VectorXd& b, Eigen::VectorXd& x, dou
     return 0;
   }
   const double target = rtol * nb;
-  Eigen::VectorXd r(n), z(n), p(n), q(n);
+  for (Eigen::VectorXd* v : {&work.r, &work.z, &work.p, &work.q}) {
+    v->resize(n); // no-op after the first solve
+  }
+  Eigen::VectorXd &r = work.r, &z = work.z, &p = work.p, &q = work.q;
   int it = 0;
   for (int restart = 0; restart < 5; ++restart) {
     r.noalias() = b - a * x;
@@ -174,13 +183,14 @@ public:
     s.iterations = pcg(
         *a_, b, x, options_.rtol, options_.max_iterations,
         [&](const Eigen::VectorXd& r, Eigen::VectorXd& z) { z = inv_diag_.cwiseProduct(r); },
-        s.residual, name());
+        s.residual, name(), work_);
     s.solve_seconds = seconds_since(t0);
     return s;
   }
 
 private:
   SolverOptions options_;
+  PcgWorkspace work_;
   const SparseMatrix* a_ = nullptr;
   Eigen::VectorXd inv_diag_;
   double setup_seconds_ = 0.0;
@@ -508,7 +518,7 @@ public:
     s.iterations = pcg(
         *a_, b, x, options_.rtol, options_.max_iterations,
         [&](const Eigen::VectorXd& r, Eigen::VectorXd& z) { vcycle(levels_.size() - 1, r, z); },
-        s.residual, name());
+        s.residual, name(), work_);
     s.solve_seconds = seconds_since(t0);
     return s;
   }
@@ -626,6 +636,7 @@ private:
   }
 
   SolverOptions options_;
+  PcgWorkspace work_;
   std::vector<Prolongation> transfers_;
   std::vector<Level> levels_;
   const SparseMatrix* a_ = nullptr;
