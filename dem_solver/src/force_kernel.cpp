@@ -34,6 +34,14 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
   static_assert(Team, "the disc kernels are team kernels; polygon_contact.cpp has its own");
 
   static void run(System& s) {
+    // One branch per step; inside, the dashpot booking is compiled in or out.
+    if (L::has_dashpot && s.keep_dashpot_)
+      body<L::has_dashpot>(s);
+    else
+      body<false>(s);
+  }
+
+  template <bool Dash> static void body(System& s) {
     Particles& p = s.p_;
     NeighborList& nl = s.nl_;
     const L law = contact::make_law<L>(s.law_);
@@ -56,9 +64,7 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
     const std::uint8_t* __restrict image = nl.image.data();
     double* __restrict shear = nl.shear.data();
     const double* __restrict meff = nl.m_eff.data();
-    // Exact Verlet dashpot dissipation only when the settings ask for it (a run-time branch
-    // the predictor always gets right: the history costs memory traffic, not the test).
-    const bool dash = L::has_dashpot && s.keep_dashpot_;
+    constexpr bool dash = Dash; // exact Verlet dashpot booking (Settings::exact_dissipation)
     double* __restrict dashpot = nl.dashpot.data();
     double sx[9], sy[9];
     for (std::uint8_t c = 0; c < 9; ++c) {
@@ -105,7 +111,7 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
               tally.dissipated_tangential += law.released(shear[e]);
               shear[e] = 0.0;
             }
-            if (dash) {
+            if constexpr (dash) {
               double* d = dashpot + 2 * e;
               if (d[0] != 0.0 || d[1] != 0.0) { // opened in this step's drift
                 const double r = std::sqrt(r2), nx = dx / r, ny = dy / r;
@@ -174,7 +180,7 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
         if (d >= ri) {
           wt.dissipated_tangential += law.released(nl.wall_shear[k]);
           nl.wall_shear[k] = 0.0;
-          if (dash) {
+          if constexpr (dash) {
             double* dp = wdash + 2 * k;
             if (dp[0] != 0.0 || dp[1] != 0.0)
               law.opened(vx[i] * nx + vy[i] * ny, (nx * vy[i] - ny * vx[i]) - w[i] * ri, dt, dp,
