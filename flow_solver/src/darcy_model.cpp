@@ -42,10 +42,9 @@ void DarcyModel::set_porosity(std::span<const double> porosity) {
                         "porosity has " + std::to_string(porosity.size()) + " values for " +
                             std::to_string(mesh_.n_triangles()) + " triangles");
   }
-  std::vector<double> k;
-  last_report_ = evaluate(law_, porosity, k); // throws before touching the model's state
+  last_report_ = evaluate(law_, porosity, k_next_); // throws before touching the model's state
   porosity_.assign(porosity.begin(), porosity.end());
-  k_ = std::move(k);
+  k_.swap(k_next_);
 }
 
 ExchangeStats DarcyModel::solve() {

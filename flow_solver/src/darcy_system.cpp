@@ -14,7 +14,9 @@ struct TriangleGeometry {
   double b[3], c[3], area;
 };
 
-TriangleGeometry geometry(const double* xy, const std::int32_t* t) {
+// Forced inline: GCC kept it out of line, a call and a struct through memory per triangle in
+// the assembly loop.
+[[gnu::always_inline]] inline TriangleGeometry geometry(const double* xy, const std::int32_t* t) {
   const double x0 = xy[2 * t[0]], y0 = xy[2 * t[0] + 1];
   const double x1 = xy[2 * t[1]], y1 = xy[2 * t[1] + 1];
   const double x2 = xy[2 * t[2]], y2 = xy[2 * t[2] + 1];
@@ -161,19 +163,6 @@ DarcySystem::DarcySystem(const coupler::CouplingMesh& mesh,
   keys.clear();
   keys.shrink_to_fit();
 
-  // Element entry -> slot in K, in assembly order.
-  element_slot_.resize(9 * n_tri);
-  for (std::size_t k = 0; k < n_tri; ++k) {
-    const std::int32_t* t = &tri_rank_[3 * k];
-    for (int i = 0; i < 3; ++i) {
-      const auto begin = k_col_.begin() + k_row_[t[i]], end = k_col_.begin() + k_row_[t[i] + 1];
-      for (int j = 0; j < 3; ++j) {
-        element_slot_[9 * k + 3 * i + j] =
-            static_cast<std::int32_t>(std::lower_bound(begin, end, t[j]) - k_col_.begin());
-      }
-    }
-  }
-
   // 4. A = K restricted to free rows and columns (free dofs are numbered in rank order, so A's
   //    rows stay sorted), and the free-row / constrained-column entries that go to the rhs.
   const std::size_t nf = free_nodes_.size();
@@ -196,6 +185,32 @@ DarcySystem::DarcySystem(const coupler::CouplingMesh& mesh,
   for (std::size_t s = 0; s < a_source_.size(); ++s) {
     a_.innerIndexPtr()[s] = free_index_[order_[k_col_[a_source_[s]]]];
     a_.valuePtr()[s] = 0.0;
+  }
+  // K slot -> A entry (-1 off A); the K slots off A are the only ones K keeps values for.
+  std::vector<std::int32_t> k_to_a(k_col_.size(), -1);
+  for (std::size_t s = 0; s < a_source_.size(); ++s) {
+    k_to_a[a_source_[s]] = static_cast<std::int32_t>(s);
+  }
+  for (std::size_t s = 0; s < k_col_.size(); ++s) {
+    if (k_to_a[s] < 0) {
+      k_rest_.push_back(static_cast<std::int32_t>(s));
+    }
+  }
+
+  // Element entry -> where it is summed, in assembly order: A's value index if the entry is in
+  // A, else ~(K slot). Assembling into A directly saves zeroing all of K and a gather pass
+  // copying it into A.
+  element_slot_.resize(9 * n_tri);
+  for (std::size_t k = 0; k < n_tri; ++k) {
+    const std::int32_t* t = &tri_rank_[3 * k];
+    for (int i = 0; i < 3; ++i) {
+      const auto begin = k_col_.begin() + k_row_[t[i]], end = k_col_.begin() + k_row_[t[i] + 1];
+      for (int j = 0; j < 3; ++j) {
+        const auto slot =
+            static_cast<std::int32_t>(std::lower_bound(begin, end, t[j]) - k_col_.begin());
+        element_slot_[9 * k + 3 * i + j] = k_to_a[slot] >= 0 ? k_to_a[slot] : ~slot;
+      }
+    }
   }
   b_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(nf));
 }
@@ -238,7 +253,11 @@ void DarcySystem::assemble_system(std::span<const double> mobility) {
     throw std::invalid_argument("assemble_system: " + std::to_string(mobility.size()) +
                                 " mobilities for " + std::to_string(n_triangles()) + " triangles");
   }
-  std::fill(k_val_.begin(), k_val_.end(), 0.0);
+  double* av = a_.valuePtr();
+  std::fill(av, av + a_.nonZeros(), 0.0);
+  for (const std::int32_t s : k_rest_) {
+    k_val_[s] = 0.0;
+  }
   const std::size_t n_tri = n_triangles();
   // The mobility arrives in mesh order, which is unrelated to the assembly order: gathering it
   // in a loop of its own lets the CPU overlap the cache misses (inside the assembly loop each
@@ -253,13 +272,15 @@ void DarcySystem::assemble_system(std::span<const double> mobility) {
     const std::int32_t* slot = &element_slot_[9 * k];
     for (int i = 0; i < 3; ++i) {
       for (int j = 0; j < 3; ++j) {
-        k_val_[slot[3 * i + j]] += scale * (g.b[i] * g.b[j] + g.c[i] * g.c[j]);
+        const double v = scale * (g.b[i] * g.b[j] + g.c[i] * g.c[j]);
+        const std::int32_t at = slot[3 * i + j];
+        if (at >= 0) {
+          av[at] += v;
+        } else {
+          k_val_[~at] += v;
+        }
       }
     }
-  }
-  double* av = a_.valuePtr();
-  for (std::size_t s = 0; s < a_source_.size(); ++s) {
-    av[s] = k_val_[a_source_[s]];
   }
   for (std::size_t r = 0; r < free_nodes_.size(); ++r) {
     b_[static_cast<Eigen::Index>(r)] = load_[free_nodes_[r]];

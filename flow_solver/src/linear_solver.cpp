@@ -29,7 +29,8 @@ double relative_residual(const SparseMatrix& a, const Eigen::VectorXd& b,
   return nb > 0.0 ? nr / nb : nr;
 }
 
-/// Preconditioned CG on the true residual. `precond(r, z)` applies M^-1. The recursive
+/// Preconditioned CG on the true residual. `precond(r, z)` applies M^-1 and returns r.z (a
+/// preconditioner can form it while it writes z, saving a pass). The recursive
 /// residual drifts from the true one at tight tolerances, so after it converges the true
 /// residual is recomputed and CG restarted from there if it is still above the target.
 /// CG's four work vectors, kept by a solver across solves: at 1e6 unknowns allocating (and
@@ -38,9 +39,47 @@ struct PcgWorkspace {
   Eigen::VectorXd r, z, p, q;
 };
 
+/// q = A p and returns p.q: one pass over p and q instead of two (CG's vector work is
+/// bandwidth bound).
+double multiply_and_dot(const SparseMatrix& a, const Eigen::VectorXd& p, Eigen::VectorXd& q) {
+  const int* outer = a.outerIndexPtr();
+  const int* inner = a.innerIndexPtr();
+  const double* v = a.valuePtr();
+  const double* pd = p.data();
+  double* qd = q.data();
+  double pq = 0.0;
+  const auto n = static_cast<int>(a.rows());
+  for (int i = 0; i < n; ++i) {
+    double sum = 0.0;
+    for (int k = outer[i]; k < outer[i + 1]; ++k) {
+      sum += v[k] * pd[inner[k]];
+    }
+    qd[i] = sum;
+    pq += pd[i] * sum;
+  }
+  return pq;
+}
+
+/// x += alpha p, r -= alpha q, and returns r.r, in one pass.
+double update_and_norm2(double alpha, const Eigen::VectorXd& p, const Eigen::VectorXd& q,
+                        Eigen::VectorXd& x, Eigen::VectorXd& r) {
+  const double* pd = p.data();
+  const double* qd = q.data();
+  double* xd = x.data();
+  double* rd = r.data();
+  double rr = 0.0;
+  const Eigen::Index n = r.size();
+  for (Eigen::Index i = 0; i < n; ++i) {
+    xd[i] += alpha * pd[i];
+    rd[i] -= alpha * qd[i];
+    rr += rd[i] * rd[i];
+  }
+  return rr;
+}
+
 int pcg(const SparseMatrix& a, const Eigen::VectorXd& b, Eigen::VectorXd& x, double rtol,
         int max_iterations,
-        const std::function<void(const Eigen::VectorXd&, Eigen::VectorXd&)>& precond,
+        const std::function<double(const Eigen::VectorXd&, Eigen::VectorXd&)>& precond,
         double& residual, const std::string& method, PcgWorkspace& work) {
   const Eigen::Index n = b.size();
   const double nb = b.norm();
@@ -65,21 +104,16 @@ int pcg(const SparseMatrix& a, const Eigen::VectorXd& b, Eigen::VectorXd& x, dou
       residual = rn / nb;
       return it;
     }
-    precond(r, z);
+    double rz = precond(r, z);
     p = z;
-    double rz = r.dot(z);
     while (it < max_iterations) {
       ++it;
-      q.noalias() = a * p;
-      const double pq = p.dot(q);
+      const double pq = multiply_and_dot(a, p, q);
       if (!(pq > 0.0)) {
         throw SolverError(method + ": matrix or preconditioner not positive definite (p.Ap = " +
                           std::to_string(pq) + " at iteration " + std::to_string(it) + ")");
       }
-      const double alpha = rz / pq;
-      x.noalias() += alpha * p;
-      r.noalias() -= alpha * q;
-      rn = r.norm();
+      rn = std::sqrt(update_and_norm2(rz / pq, p, q, x, r));
       if (!std::isfinite(rn)) {
         throw SolverError(method + ": residual became non-finite at iteration " +
                           std::to_string(it));
@@ -87,8 +121,7 @@ int pcg(const SparseMatrix& a, const Eigen::VectorXd& b, Eigen::VectorXd& x, dou
       if (rn <= target) {
         break;
       }
-      precond(r, z);
-      const double rz_new = r.dot(z);
+      const double rz_new = precond(r, z);
       p = z + (rz_new / rz) * p;
       rz = rz_new;
     }
@@ -182,7 +215,10 @@ public:
     const auto t0 = Clock::now();
     s.iterations = pcg(
         *a_, b, x, options_.rtol, options_.max_iterations,
-        [&](const Eigen::VectorXd& r, Eigen::VectorXd& z) { z = inv_diag_.cwiseProduct(r); },
+        [&](const Eigen::VectorXd& r, Eigen::VectorXd& z) {
+          z = inv_diag_.cwiseProduct(r);
+          return r.dot(z);
+        },
         s.residual, name(), work_);
     s.solve_seconds = seconds_since(t0);
     return s;
@@ -476,8 +512,7 @@ public:
                         std::to_string(transfers_.back().n_fine()));
     }
     top.op = &a;
-    inverse_diagonal(a, top.inv_diag);
-    to_single(a, top.value);
+    single_and_inverse_diagonal(a, top.value, top.inv_diag);
     reused_ = have_setup_ && !rebuild;
     if (!reused_) {
       // Galerkin coarse operators, finest to coarsest.
@@ -490,8 +525,7 @@ public:
         const SparseMatrix transposed = coarse.a.transpose();
         coarse.a = 0.5 * (coarse.a + transposed);
         coarse.op = &coarse.a;
-        inverse_diagonal(coarse.a, coarse.inv_diag);
-        to_single(coarse.a, coarse.value);
+        single_and_inverse_diagonal(coarse.a, coarse.value, coarse.inv_diag);
       }
       Level& bottom = levels_.front();
       coarse_col_ = bottom.a; // symmetric: the column-major copy CHOLMOD wants
@@ -517,7 +551,9 @@ public:
     const auto t0 = Clock::now();
     s.iterations = pcg(
         *a_, b, x, options_.rtol, options_.max_iterations,
-        [&](const Eigen::VectorXd& r, Eigen::VectorXd& z) { vcycle(levels_.size() - 1, r, z); },
+        [&](const Eigen::VectorXd& r, Eigen::VectorXd& z) {
+          return vcycle(levels_.size() - 1, r, z);
+        },
         s.residual, name(), work_);
     s.solve_seconds = seconds_since(t0);
     return s;
@@ -534,41 +570,41 @@ private:
     Eigen::VectorXd res;      // residual after pre-smoothing
   };
 
-  static void inverse_diagonal(const SparseMatrix& a, Eigen::VectorXd& inv) {
+  /// The V-cycle reads A three times per level and is bound by memory bandwidth: single
+  /// precision values cut those bytes by a third. The preconditioner stays symmetric (the same
+  /// rounded matrix in both sweeps and the residual) and CG iterates with the double A.
+  /// The inverse of the rounded diagonal is found in the same pass over A.
+  static void single_and_inverse_diagonal(const SparseMatrix& a, std::vector<float>& out,
+                                          Eigen::VectorXd& inv) {
+    out.resize(static_cast<std::size_t>(a.nonZeros()));
     inv.resize(a.rows());
     const int* outer = a.outerIndexPtr();
     const int* inner = a.innerIndexPtr();
     const double* v = a.valuePtr();
+    float* o = out.data();
     for (Eigen::Index i = 0; i < a.rows(); ++i) {
-      double d = 0.0;
+      float d = 0.0f;
       for (int k = outer[i]; k < outer[i + 1]; ++k) {
+        const auto f = static_cast<float>(v[k]);
+        o[k] = f;
         if (inner[k] == i) {
-          d = v[k];
+          d = f;
         }
       }
-      if (!(d > 0.0)) {
+      if (!(d > 0.0f)) {
         throw SolverError("cg_gmg: non-positive diagonal " + std::to_string(d) + " in row " +
                           std::to_string(i));
       }
-      inv[i] = 1.0 / static_cast<double>(static_cast<float>(d)); // the smoother's diagonal
-    }
-  }
-
-  /// The V-cycle reads A three times per level and is bound by memory bandwidth: single
-  /// precision values cut those bytes by a third. The preconditioner stays symmetric (the same
-  /// rounded matrix in both sweeps and the residual) and CG iterates with the double A.
-  static void to_single(const SparseMatrix& a, std::vector<float>& out) {
-    out.resize(static_cast<std::size_t>(a.nonZeros()));
-    const double* v = a.valuePtr();
-    for (std::size_t k = 0; k < out.size(); ++k) {
-      out[k] = static_cast<float>(v[k]);
+      inv[i] = 1.0 / static_cast<double>(d); // the smoother's diagonal
     }
   }
 
   /// One Gauss-Seidel sweep on A z = r, rows in increasing (forward) or decreasing order.
-  static void gauss_seidel(const SparseMatrix& a, const std::vector<float>& value,
-                           const Eigen::VectorXd& inv_diag, const Eigen::VectorXd& r,
-                           Eigen::VectorXd& z, bool forward) {
+  /// Returns sum r_i z_i over the z_i as each row leaves them: r.z after a backward sweep
+  /// that ends a V-cycle, since no later row changes z_i.
+  static double gauss_seidel(const SparseMatrix& a, const std::vector<float>& value,
+                             const Eigen::VectorXd& inv_diag, const Eigen::VectorXd& r,
+                             Eigen::VectorXd& z, bool forward) {
     const int* outer = a.outerIndexPtr();
     const int* inner = a.innerIndexPtr();
     const float* v = value.data();
@@ -576,6 +612,7 @@ private:
     const double* id = inv_diag.data();
     double* zd = z.data();
     const auto n = static_cast<std::int64_t>(a.rows());
+    double rz = 0.0;
     for (std::int64_t step = 0; step < n; ++step) {
       const std::int64_t i = forward ? step : n - 1 - step;
       double sum = rd[i];
@@ -583,7 +620,9 @@ private:
         sum -= v[k] * zd[inner[k]];
       }
       zd[i] += sum * id[i];
+      rz += rd[i] * zd[i];
     }
+    return rz;
   }
 
   /// Forward Gauss-Seidel from z = 0 and the residual res = r - A z after it, in one pass over
@@ -620,10 +659,11 @@ private:
     }
   }
 
-  void vcycle(std::size_t l, const Eigen::VectorXd& r, Eigen::VectorXd& z) {
+  /// One V-cycle z = M^-1 r from level l down; returns r.z.
+  double vcycle(std::size_t l, const Eigen::VectorXd& r, Eigen::VectorXd& z) {
     if (l == 0) {
       z = llt_.solve(r);
-      return;
+      return r.dot(z);
     }
     Level& level = levels_[l];
     Level& coarse = levels_[l - 1];
@@ -632,7 +672,7 @@ private:
     coarse.r.noalias() = level.pt * level.res;
     vcycle(l - 1, coarse.r, coarse.z);
     z.noalias() += level.p * coarse.z;
-    gauss_seidel(a, level.value, level.inv_diag, r, z, false);
+    return gauss_seidel(a, level.value, level.inv_diag, r, z, false);
   }
 
   SolverOptions options_;

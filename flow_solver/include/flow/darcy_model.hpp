@@ -59,6 +59,9 @@ private:
   double viscosity_;
 
   std::vector<double> porosity_, k_, k_setup_, mobility_, pressure_, fluxes_;
+  // set_porosity evaluates k here and swaps it with k_: no allocation (and page faults) per
+  // exchange, and k_ is untouched if the law throws.
+  std::vector<double> k_next_;
   PermeabilityReport last_report_;
   Eigen::VectorXd x_;
   bool have_setup_ = false;

@@ -95,9 +95,12 @@ private:
   // Full stiffness K in CSR and the element-entry -> slot map (9 per triangle, tri_order_).
   std::vector<std::int64_t> k_row_;
   std::vector<std::int32_t> k_col_;
+  // K's values are kept only off A (constrained rows and columns, listed in k_rest_): the
+  // entries in A are summed into A directly. element_slot_ holds A's value index, or ~(K slot).
   std::vector<double> k_val_;
+  std::vector<std::int32_t> k_rest_;
   std::vector<std::int32_t> element_slot_;
-  // A's values are K's values at these slots; the coupling list feeds the rhs.
+  // A's entry s is K's slot a_source_[s]; the coupling list feeds the rhs.
   std::vector<std::int32_t> a_source_;
   struct Coupling {
     std::int32_t free_row;
