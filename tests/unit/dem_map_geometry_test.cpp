@@ -4,6 +4,7 @@
 #include "coupler/coupling_mesh.hpp"
 #include "dem/coupling/mesh_locator.hpp"
 #include "dem/coupling/overlap_area.hpp"
+#include "map_test_mesh.hpp"
 
 #include <gtest/gtest.h>
 
@@ -15,42 +16,14 @@
 
 namespace {
 
+using map_test::jittered_mesh;
+using map_test::tri_of;
+
 using dem::coupling::disc_triangle_area;
 using dem::coupling::MeshLocator;
 using dem::coupling::polygon_area;
 using dem::coupling::polygon_triangle_area;
 constexpr double pi = std::numbers::pi;
-
-// A jittered n x n grid of [0, w]^2, each cell split into two counter-clockwise triangles.
-coupler::CouplingMesh jittered_mesh(int n, double w, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> jit(-0.2, 0.2);
-  // At most 0.2 h per coordinate per node: no triangle can invert (its heights are >= h/sqrt 2).
-  coupler::CouplingMesh m;
-  const double h = w / n;
-  for (int j = 0; j <= n; ++j)
-    for (int i = 0; i <= n; ++i) {
-      const bool inner = i > 0 && i < n && j > 0 && j < n;
-      m.xy.push_back(i * h + (inner ? jit(rng) * h : 0.0));
-      m.xy.push_back(j * h + (inner ? jit(rng) * h : 0.0));
-    }
-  auto id = [&](int i, int j) { return j * (n + 1) + i; };
-  for (int j = 0; j < n; ++j)
-    for (int i = 0; i < n; ++i) {
-      m.triangles.insert(m.triangles.end(), {id(i, j), id(i + 1, j), id(i + 1, j + 1)});
-      m.triangles.insert(m.triangles.end(), {id(i, j), id(i + 1, j + 1), id(i, j + 1)});
-    }
-  return m;
-}
-
-std::array<double, 6> tri_of(const coupler::CouplingMesh& m, std::size_t t) {
-  std::array<double, 6> v{};
-  for (int k = 0; k < 3; ++k) {
-    v[2 * k] = m.xy[2 * m.triangles[3 * t + k]];
-    v[2 * k + 1] = m.xy[2 * m.triangles[3 * t + k] + 1];
-  }
-  return v;
-}
 
 double seg_dist(double px, double py, double ax, double ay, double bx, double by) {
   const double ex = bx - ax, ey = by - ay;

@@ -6,6 +6,7 @@
 #include "dem/coupling/porosity_map.hpp"
 #include "dem/particles.hpp"
 #include "dem/polygon.hpp"
+#include "map_test_mesh.hpp"
 
 #include <gtest/gtest.h>
 
@@ -15,29 +16,10 @@
 
 namespace {
 
+using map_test::jittered_mesh;
+
 using namespace dem::coupling;
 constexpr double pi = std::numbers::pi;
-
-coupler::CouplingMesh grid_mesh(int n, double w, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> jit(-0.2, 0.2);
-  // At most 0.2 h per coordinate per node: no triangle can invert (its heights are >= h/sqrt 2).
-  coupler::CouplingMesh m;
-  const double h = w / n;
-  for (int j = 0; j <= n; ++j)
-    for (int i = 0; i <= n; ++i) {
-      const bool inner = i > 0 && i < n && j > 0 && j < n;
-      m.xy.push_back(i * h + (inner ? jit(rng) * h : 0.0));
-      m.xy.push_back(j * h + (inner ? jit(rng) * h : 0.0));
-    }
-  auto id = [&](int i, int j) { return j * (n + 1) + i; };
-  for (int j = 0; j < n; ++j)
-    for (int i = 0; i < n; ++i) {
-      m.triangles.insert(m.triangles.end(), {id(i, j), id(i + 1, j), id(i + 1, j + 1)});
-      m.triangles.insert(m.triangles.end(), {id(i, j), id(i + 1, j + 1), id(i, j + 1)});
-    }
-  return m;
-}
 
 // Non-overlapping discs on a jittered lattice over [-0.1, 1.1]^2 (some straddle the mesh edge,
 // some lie outside it), plus a few elongated hexagons.
@@ -74,7 +56,7 @@ double sent_solid(const PorosityMap& m, const std::vector<double>& areas) {
 }
 
 TEST(DemMapPorosity, ExactMapHoldsTheParticleAreaInsideTheMesh) {
-  const auto mesh = grid_mesh(20, 1.0, 3);
+  const auto mesh = jittered_mesh(20, 1.0, 3);
   const auto areas = mesh.triangle_areas();
   const MeshLocator loc(mesh);
   for (bool poly : {false, true}) {
@@ -119,7 +101,7 @@ TEST(DemMapPorosity, ExactMapHoldsTheParticleAreaInsideTheMesh) {
 }
 
 TEST(DemMapPorosity, CheaperMapsReportTheirError) {
-  const auto mesh = grid_mesh(20, 1.0, 3);
+  const auto mesh = jittered_mesh(20, 1.0, 3);
   const auto areas = mesh.triangle_areas();
   const MeshLocator loc(mesh);
   const Shapes s = packing(0.02, true);
@@ -141,7 +123,7 @@ TEST(DemMapPorosity, CheaperMapsReportTheirError) {
 }
 
 TEST(DemMapPorosity, OverfilledTrianglesAreClampedAndCounted) {
-  const auto mesh = grid_mesh(40, 1.0, 5);
+  const auto mesh = jittered_mesh(40, 1.0, 5);
   const auto areas = mesh.triangle_areas();
   const MeshLocator loc(mesh);
   Shapes s; // a big disc on small triangles, under the centroid map: far more than A_e
@@ -163,7 +145,7 @@ TEST(DemMapPorosity, OverfilledTrianglesAreClampedAndCounted) {
 }
 
 TEST(DemMapPorosity, OverlappingDiscsClampButTheLedgerCloses) {
-  const auto mesh = grid_mesh(40, 1.0, 6);
+  const auto mesh = jittered_mesh(40, 1.0, 6);
   const auto areas = mesh.triangle_areas();
   const MeshLocator loc(mesh);
   Shapes s; // two discs overlapping by half a radius: triangles in the lens are covered twice
@@ -179,7 +161,7 @@ TEST(DemMapPorosity, OverlappingDiscsClampButTheLedgerCloses) {
 }
 
 TEST(DemMapForce, OverlapForceMatchesTheCosimReference) {
-  const auto mesh = grid_mesh(16, 1.0, 8);
+  const auto mesh = jittered_mesh(16, 1.0, 8);
   const auto areas = mesh.triangle_areas();
   const MeshLocator loc(mesh);
   const Shapes s = packing(0.03, true);
@@ -210,7 +192,7 @@ TEST(DemMapForce, OverlapForceMatchesTheCosimReference) {
 }
 
 TEST(DemMapForce, ModelsOnAUniformGradient) {
-  const auto mesh = grid_mesh(10, 1.0, 2);
+  const auto mesh = jittered_mesh(10, 1.0, 2);
   const auto areas = mesh.triangle_areas();
   const MeshLocator loc(mesh);
   Shapes s;
@@ -264,7 +246,7 @@ TEST(DemMapPorosity, PolygonGrainsOfTheDemMapByTheirShape) {
   EXPECT_NEAR(s.vertex[0][0], 0.5 + std::cos(pi / 6) * -2e-3 - std::sin(pi / 6) * -0.5e-3, 1e-15);
   // Exact vs bounding circle on a mesh with triangles about the grain size: the circle (radius
   // ~2.06 mm, 3.3x the rectangle's area) overstates the solid, the exact map does not.
-  const auto mesh = grid_mesh(300, 1.0, 1);
+  const auto mesh = jittered_mesh(300, 1.0, 1);
   const auto areas = mesh.triangle_areas();
   const MeshLocator loc(mesh);
   CouplingSettings cfg;

@@ -6,6 +6,7 @@
 #include "dem/coupling/mesh_locator.hpp"
 #include "dem/coupling/overlap_area.hpp"
 #include "dem/coupling/porosity_map.hpp"
+#include "map_test_mesh.hpp"
 
 #include <gtest/gtest.h>
 
@@ -17,38 +18,11 @@
 
 namespace {
 
+using map_test::jittered_mesh;
+using map_test::tri_of;
+
 using namespace dem::coupling;
 constexpr double pi = std::numbers::pi;
-
-// A jittered n x n grid of [0, w]^2, two counter-clockwise triangles per cell.
-coupler::CouplingMesh jittered_mesh(int n, double w, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> jit(-0.2, 0.2); // no triangle can invert at 0.2 h
-  coupler::CouplingMesh m;
-  const double h = w / n;
-  for (int j = 0; j <= n; ++j)
-    for (int i = 0; i <= n; ++i) {
-      const bool inner = i > 0 && i < n && j > 0 && j < n;
-      m.xy.push_back(i * h + (inner ? jit(rng) * h : 0.0));
-      m.xy.push_back(j * h + (inner ? jit(rng) * h : 0.0));
-    }
-  auto id = [&](int i, int j) { return j * (n + 1) + i; };
-  for (int j = 0; j < n; ++j)
-    for (int i = 0; i < n; ++i) {
-      m.triangles.insert(m.triangles.end(), {id(i, j), id(i + 1, j), id(i + 1, j + 1)});
-      m.triangles.insert(m.triangles.end(), {id(i, j), id(i + 1, j + 1), id(i, j + 1)});
-    }
-  return m;
-}
-
-std::array<double, 6> tri_of(const coupler::CouplingMesh& m, std::size_t t) {
-  std::array<double, 6> v{};
-  for (int k = 0; k < 3; ++k) {
-    v[2 * k] = m.xy[2 * m.triangles[3 * t + k]];
-    v[2 * k + 1] = m.xy[2 * m.triangles[3 * t + k] + 1];
-  }
-  return v;
-}
 
 TEST(DemMapWalk, AdjacencyAndEdgeLinesMatchTheMesh) {
   const auto mesh = jittered_mesh(12, 1.0, 3);
