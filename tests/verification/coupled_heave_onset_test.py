@@ -155,14 +155,8 @@ class HeaveOnset(unittest.TestCase):
 
     def test_ledger_passes_at_every_window(self):
         for factor in (0.9, 1.1):
-            status = cs.ledger_status(self.out / f"heave_{factor}" / "coupling.h5")
-            rows = len(status["solid_volume"])
-            self.assertEqual(rows, self.case["coupling"]["windows"] + 1)
-            for check, s in status.items():
-                applicable = s != cs.STATUS_NA
-                expected_na = {"action_reaction": {0}, "fluid_mass": {rows - 1}}.get(check, set())
-                self.assertEqual(set(np.flatnonzero(~applicable)), expected_na, check)
-                self.assertTrue(np.all(s[applicable] == 0), f"{factor} {check}: {s}")
+            cs.assert_ledger_passed(self, self.out / f"heave_{factor}" / "coupling.h5",
+                                    self.case["coupling"]["windows"], str(factor))
 
     def test_bed_stays_put_at_0_9(self):
         motion, r = bed_motion(self.out / "heave_0.9" / "dem.h5")

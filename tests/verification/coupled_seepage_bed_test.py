@@ -93,16 +93,7 @@ class SeepageBed(unittest.TestCase):
                         ref_xy=f["ledger/action_reaction/reference_xy"][:])
 
     def test_ledger_passes_at_every_window(self):
-        status = cs.ledger_status(self.out / "coupling.h5")
-        rows = len(status["solid_volume"])
-        self.assertEqual(rows, self.case["coupling"]["windows"] + 1)
-        for check, s in status.items():
-            applicable = s != cs.STATUS_NA
-            # n/a only where the figures cannot exist: no force before window 1, no PRESSURE
-            # in the final row.
-            expected_na = {"action_reaction": {0}, "fluid_mass": {rows - 1}}.get(check, set())
-            self.assertEqual(set(np.flatnonzero(~applicable)), expected_na, check)
-            self.assertTrue(np.all(s[applicable] == 0), f"{check}: {s}")
+        cs.assert_ledger_passed(self, self.out / "coupling.h5", self.case["coupling"]["windows"])
 
     def test_bed_is_held_in_place(self):
         snaps = cs.snapshots(self.out / "dem.h5")

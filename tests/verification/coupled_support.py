@@ -53,6 +53,19 @@ def ledger_status(coupling_h5):
         return {c: f["ledger"][c]["status"][:] for c in LEDGER}
 
 
+def assert_ledger_passed(test, coupling_h5, windows, label=""):
+    """Every ledger check ok in every row of a run of `windows` windows; n/a only where the
+    figures cannot exist: no force before window 1, no PRESSURE in the final row."""
+    status = ledger_status(coupling_h5)
+    rows = len(status["solid_volume"])
+    test.assertEqual(rows, windows + 1)
+    for check, s in status.items():
+        applicable = s != STATUS_NA
+        expected_na = {"action_reaction": {0}, "fluid_mass": {rows - 1}}.get(check, set())
+        test.assertEqual(set(np.flatnonzero(~applicable)), expected_na, check)
+        test.assertTrue(np.all(s[applicable] == 0), f"{label} {check}: {s}")
+
+
 def dem_figure(f, name):
     """Column `ledger.<name>` of /participants/dem/fields, one value per row."""
     names = [n.decode() if isinstance(n, bytes) else n
