@@ -2,7 +2,8 @@
 """Cost of coupling (issue 7): where the wall time of a coupled run goes, for 1e4 particles.
 
     bench/coupling_cost/run.py [--steps 600] [--every 1,10,100] [--map exact,bounding_circle,centroid]
-                               [--threads 1] [--repeat 1] [--out DIR]
+                               [--threads 1,2] [--scene unbonded,bonded] [--repeat 1]
+                               [--ab OTHER_BIN_DIR] [--map-bench] [--out DIR]
 
 1. The packing (packing.toml: 1e4 discs compressed around a well) is made once with
    `dem_solver --standalone packing.toml --steps 0` and cached in OUT/packing.h5 (delete it to
@@ -61,7 +62,23 @@ def packing(out):
     return file
 
 
-def run_one(out, pack, method, every, steps, threads):
+# --scene bonded: bonds between the touching grains of the same packing (the weak sandstone of
+# cases/dem_bonded_perforation: its bond springs and strengths), everything else equal.
+BONDS = """[dem.bonds]
+kn = 1.0e8                # N/m
+kt = 1.0e8                # N/m
+kr = 25.0                 # N m/rad = kn r^2
+tensile_strength = 1000.0 # N
+shear_strength = 1000.0   # N
+gap_tolerance = 1.0e-6    # m: the touching pairs of the compressed packing
+"""
+
+# The split of transport in /timing (coupler/PROTOCOL.md §6.1).
+SPLIT = ("dem_io", "cosim_before", "fluid_outside", "hop_to_dem", "hop_from_dem", "rest",
+         "cosim_after")
+
+
+def run_one(out, pack, method, every, steps, threads, scene="unbonded", bin_dir=None):
     import h5py
     import numpy as np
     text = (HERE / "case.toml.in").read_text()
@@ -69,16 +86,19 @@ def run_one(out, pack, method, every, steps, threads):
     for key, value in {"EVERY": every, "WINDOWS": windows, "THREADS": threads,
                        "PACKING": pack, "OUTPUT_EVERY": 100 if every <= 100 else every,
                        "MAP": method, "SOLID_ACTION": "fail" if method == "exact" else "warn",
-                       "WALLS": walls_toml()}.items():
+                       "WALLS": walls_toml(),
+                       "BONDS": BONDS if scene == "bonded" else ""}.items():
         text = text.replace(f"@{key}@", str(value))
-    run_dir = out / f"{method}_n{every}"
+    run_dir = out / f"{scene}_{method}_n{every}_t{threads}"
     run_dir.mkdir(parents=True, exist_ok=True)
     case = run_dir / "case.toml"
     case.write_text(text)
     t0 = time.perf_counter()
     ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-    r = subprocess.run([str(BIN / "cosim"), "run", str(case), "--quiet", "--no-progress",
-                        "--out", str(run_dir / "out")], capture_output=True, text=True)
+    bin_dir = Path(bin_dir) if bin_dir else BIN
+    env = dict(os.environ, PATH=f"{bin_dir}:{os.environ.get('PATH', '')}")
+    r = subprocess.run([str(bin_dir / "cosim"), "run", str(case), "--quiet", "--no-progress",
+                        "--out", str(run_dir / "out")], capture_output=True, text=True, env=env)
     total = time.perf_counter() - t0
     ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (ru1.ru_utime - ru0.ru_utime) + (ru1.ru_stime - ru0.ru_stime)
@@ -88,8 +108,9 @@ def run_one(out, pack, method, every, steps, threads):
         wall, dem, fluid, mapping, transport = (float(x) for x in f["summary/seconds"][...])
         windows_timed = int(f["summary/counts"][2])
         median = {k: 1e3 * float(np.median(f["timing/" + k][...]))
-                  for k in ("wall", "dem", "fluid", "map", "transport")}
-    return {"map": method, "n": every, "windows": windows_timed, "wall_s": wall,
+                  for k in ("wall", "dem", "fluid", "map", "transport") + SPLIT
+                  if "timing/" + k in f}
+    return {"scene": scene, "map": method, "n": every, "threads": threads, "windows": windows_timed, "wall_s": wall,
             "dem_pct": 100 * dem / wall, "fluid_pct": 100 * fluid / wall,
             "mapping_pct": 100 * mapping / wall, "transport_pct": 100 * transport / wall,
             "map_plus_transport_pct": 100 * (mapping + transport) / wall,
@@ -114,13 +135,32 @@ def map_scene(out, run_dir):
     return scene
 
 
+def print_rows(rows, title):
+    print(title)
+    print("scene    map             n  thr  DEM %  fluid %  map %  transp. %  map+tr. % (spread)"
+          "   wall s  cpu s  median ms/window: DEM fluid map transport | transport split: "
+          + " ".join(SPLIT) + "   build")
+    for w in rows:
+        split = " ".join(f"{w.get(f'median_{k}_ms', float('nan')):.3f}" for k in SPLIT)
+        print(f"{w['scene']:8s} {w['map']:15s} {w['n']:3d}  {w['threads']:3d}  "
+              f"{w['dem_pct']:5.1f}  {w['fluid_pct']:7.1f}  {w['mapping_pct']:5.1f}  "
+              f"{w['transport_pct']:9.1f}  {w['map_plus_transport_pct']:9.1f} "
+              f"({w['spread_lo_pct']:.1f}-{w['spread_hi_pct']:.1f})  {w['wall_s']:6.2f}  "
+              f"{w['cpu_s']:5.2f}  {w['median_dem_ms']:.2f} {w['median_fluid_ms']:.2f} "
+              f"{w['median_map_ms']:.2f} {w['median_transport_ms']:.2f} | {split}   {w['build']}")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[1])
     ap.add_argument("--steps", type=int, default=600, help="DEM steps per run")
     ap.add_argument("--every", default="1,10,100", help="exchange_every values")
     ap.add_argument("--map", default="exact", help="porosity maps: exact,bounding_circle,centroid")
-    ap.add_argument("--threads", type=int, default=1, help="DEM threads")
+    ap.add_argument("--threads", default="1", help="DEM threads, e.g. 1,2")
+    ap.add_argument("--scene", default="unbonded", help="unbonded,bonded")
     ap.add_argument("--repeat", type=int, default=1, help="runs per row: the best is shown")
+    ap.add_argument("--ab", default="",
+                    help="another bin/ folder to run interleaved with BUILD_DIR's (A/B): each "
+                         "repeat runs A then B, one row per build")
     ap.add_argument("--map-bench", action="store_true",
                     help="also time the mapping alone (bin/map_bench) on the last run's scene")
     ap.add_argument("--out", default=str(SOURCE / "out" / "bench" / "coupling_cost"))
@@ -131,34 +171,38 @@ def main():
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     pack = packing(out)
+    builds = [("A", BIN)] + ([("B", Path(a.ab))] if a.ab else [])
     rows = []
-    for method in a.map.split(","):
-        for n in a.every.split(","):
-            runs = [run_one(out, pack, method, int(n), a.steps, a.threads)
-                    for _ in range(max(1, a.repeat))]
-            best = min(runs, key=lambda w: w["map_plus_transport_pct"])
-            best["spread_lo_pct"] = min(w["map_plus_transport_pct"] for w in runs)
-            best["spread_hi_pct"] = max(w["map_plus_transport_pct"] for w in runs)
-            best["repeats"] = len(runs)
-            rows.append(best)
-    print(f"cost of coupling, 1e4 discs, {a.steps} DEM steps, {a.threads} DEM thread(s), "
-          f"best of {max(1, a.repeat)}; load {os.getloadavg()[0]:.2f}")
-    print("map               n  windows  DEM %  fluid %  map %  transp. %  map+tr. % (spread)"
-          "     wall s  cpu s  median ms/window: DEM fluid map transport")
+    for scene in a.scene.split(","):
+        for method in a.map.split(","):
+            for threads in (int(t) for t in a.threads.split(",")):
+                for n in a.every.split(","):
+                    runs = {b: [] for b, _ in builds}
+                    for _ in range(max(1, a.repeat)):
+                        for b, bin_dir in builds:  # interleaved: the load drifts alike
+                            runs[b].append(run_one(out, pack, method, int(n), a.steps, threads,
+                                                   scene, bin_dir))
+                    for b, bin_dir in builds:
+                        rs = runs[b]
+                        best = dict(min(rs, key=lambda w: w["map_plus_transport_pct"]))
+                        best["spread_lo_pct"] = min(w["map_plus_transport_pct"] for w in rs)
+                        best["spread_hi_pct"] = max(w["map_plus_transport_pct"] for w in rs)
+                        best["repeats"] = len(rs)
+                        best["build"] = f"{b}:{bin_dir}"
+                        rows.append(best)
+    print_rows(rows, f"cost of coupling, 1e4 discs, {a.steps} DEM steps, best of "
+                     f"{max(1, a.repeat)}; load {os.getloadavg()[0]:.2f}")
+    keys = []
     for w in rows:
-        print(f"{w['map']:15s} {w['n']:3d}  {w['windows']:7d}  {w['dem_pct']:5.1f}  "
-              f"{w['fluid_pct']:7.1f}  {w['mapping_pct']:5.1f}  {w['transport_pct']:9.1f}  "
-              f"{w['map_plus_transport_pct']:9.1f} ({w['spread_lo_pct']:.1f}-"
-              f"{w['spread_hi_pct']:.1f})  {w['wall_s']:6.2f}  {w['cpu_s']:5.2f}  "
-              f"{w['median_dem_ms']:.2f} {w['median_fluid_ms']:.2f} {w['median_map_ms']:.2f} "
-              f"{w['median_transport_ms']:.2f}")
+        keys += [k for k in w if k not in keys]
     with open(out / "results.csv", "w", newline="") as f:
-        wr = csv.DictWriter(f, fieldnames=list(rows[0]))
+        wr = csv.DictWriter(f, fieldnames=keys)
         wr.writeheader()
         wr.writerows(rows)
     print(f"written {out / 'results.csv'}")
     if a.map_bench:
-        scene = map_scene(out, out / f"{rows[-1]['map']}_n{rows[-1]['n']}")
+        last = rows[-1]
+        scene = map_scene(out, out / f"{last['scene']}_{last['map']}_n{last['n']}_t{last['threads']}")
         subprocess.run([str(BIN / "map_bench"), str(scene)], check=True)
 
 

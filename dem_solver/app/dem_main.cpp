@@ -292,9 +292,16 @@ int run_cosim(const Options& o) {
   // Compute seconds of the window that this POROSITY ends (cosim's cost-of-coupling shares):
   // the fluid force of the window and the map sent now, the DEM steps, the dem.h5 writes.
   double map_seconds = 0.0, dem_seconds = 0.0, output_seconds = 0.0; // s
+  // The split of the rest (PROTOCOL.md §6.1): PRESSURE decoding, the per-window figures and the
+  // message build; and when PRESSURE came out of the Link (steady clock, s), so cosim on the
+  // same host can time its hop to the DEM.
+  double decode_seconds = 0.0, bookkeeping_seconds = 0.0, pressure_at = -1.0; // s
   using Clock = std::chrono::steady_clock;
   const auto since = [](Clock::time_point t0) {
     return std::chrono::duration<double>(Clock::now() - t0).count();
+  };
+  const auto clock_seconds = [] {
+    return std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
   };
   auto send_porosity = [&](std::int64_t k) {
     const auto t0 = Clock::now();
@@ -316,6 +323,7 @@ int run_cosim(const Options& o) {
       last_centre[id] = map.centre_tri[i];
     }
     map_seconds += since(t0);
+    const auto t_book = Clock::now();
     coupler::PorosityData pd;
     pd.porosity = map.porosity;
     // The exact particle area inside the mesh whatever the map, less the clamped solid
@@ -353,7 +361,12 @@ int run_cosim(const Options& o) {
     pm.set("stats.map_seconds", map_seconds);
     pm.set("stats.dem_seconds", dem_seconds + output_seconds);
     pm.set("stats.output_seconds", output_seconds);
-    map_seconds = dem_seconds = output_seconds = 0.0;
+    pm.set("stats.decode_seconds", decode_seconds);
+    pm.set("stats.bookkeeping_seconds", bookkeeping_seconds + since(t_book));
+    if (pressure_at >= 0.0)
+      pm.set("stats.pressure_at", pressure_at);
+    map_seconds = dem_seconds = output_seconds = decode_seconds = bookkeeping_seconds = 0.0;
+    pm.set("stats.sent_at", clock_seconds()); // last: the hop to cosim starts here
     link.send(pm);
   };
   auto apply_fluid_force = [&](const std::vector<double>& pressure) {
@@ -371,15 +384,20 @@ int run_cosim(const Options& o) {
       file.add_fluid_force(fx, fy);
       output_seconds += since(t1);
     }
+    const auto t2 = Clock::now();
     s.set_external_forces(std::move(fx), std::move(fy));
+    bookkeeping_seconds += since(t2);
   };
   std::size_t breaks_seen = 0;
   try {
     for (std::int64_t k = 0; k < windows; ++k) {
       send_porosity(k);
       const coupler::Message pm = expect(coupler::MessageType::Pressure);
+      pressure_at = clock_seconds();
+      const auto t_decode = Clock::now();
       const coupler::PressureData pressure =
           coupler::read_pressure_message(pm, mesh.n_nodes(), mesh.n_tags());
+      decode_seconds += since(t_decode);
       // The fluid force of this window from the map just sent, then advance the window.
       apply_fluid_force(pressure.pressure);
       for (std::int64_t n = 0; n < every;) {

@@ -430,8 +430,11 @@ Hub::Incoming CouplingRun::next_message(bool take_pending) {
   while (true) {
     check_health();
     auto in = receive(50);
-    if (!in)
+    if (!in) {
+      if (recorder_) // the record stays at most a flush interval behind, even in a long wait
+        recorder_->flush_if_due();
       continue;
+    }
     if (in->message.type == MessageType::Hello) {
       on_hello(*in);
       continue;
@@ -650,6 +653,7 @@ void CouplingRun::handshake() {
   try {
     recorder_ = std::make_unique<Recorder>(plan_.out_dir / "coupling.h5", *mesh_, info, ledger_,
                                            has_shadow);
+    recorder_->set_flush_interval(1.0); // s: one HDF5 write per dataset a second, not a window
   } catch (const std::exception& e) {
     throw Stop{kExitInternalError, e.what(), "error"};
   }
@@ -670,7 +674,18 @@ void CouplingRun::exchange_windows() {
   std::map<std::int64_t, Clock::time_point> arrived_early;
   Clock::time_point window_start = Clock::now();
   double fluid_seconds = 0.0; // s, the primary's compute for the window being exchanged
+  // cosim's side of the window being exchanged (the split of transport, PROTOCOL.md §6.1), s:
+  // its work before forwarding, the fluid's round trip less its compute, when PRESSURE went to
+  // the DEM (steady clock) and the checks and record after that.
+  double cosim_before = 0.0, fluid_round = WindowTiming::nan(), cosim_after = 0.0;
+  Clock::time_point pressure_forwarded{};
   RunSummary summary;
+  summary.seconds.dem_io = summary.seconds.cosim_before = summary.seconds.fluid_outside = 0.0;
+  summary.seconds.hop_to_dem = summary.seconds.hop_from_dem = summary.seconds.rest = 0.0;
+  summary.seconds.cosim_after = 0.0;
+  const auto clock_seconds = [](Clock::time_point t) {
+    return std::chrono::duration<double>(t.time_since_epoch()).count();
+  };
   bool dem_timed = true, fluid_timed = true; // every window reported its seconds
   for (std::int64_t k = 0; k <= plan_.windows; ++k) {
     window_ = k;
@@ -680,6 +695,20 @@ void CouplingRun::exchange_windows() {
     const Clock::time_point arrived = early != arrived_early.end() ? early->second : Clock::now();
     if (in.peer != "dem" || in.message.type != MessageType::Porosity || in.message.window != k)
       unexpected(in, wanted);
+    // Forward first, check after: the fluid computes while cosim checks the POROSITY and records
+    // the last window's timing. A bad POROSITY still ends the run (below), before cosim reads
+    // any answer to it.
+    // The forwarding times are taken as the sends start: a receiver may stamp its arrival
+    // before the send returns here.
+    Clock::time_point porosity_forwarded{};
+    const double last_cosim_before = cosim_before; // window k-1's, timed below
+    if (k < plan_.windows) {
+      porosity_forwarded = Clock::now();
+      cosim_before = std::chrono::duration<double>(porosity_forwarded - arrived).count();
+      hub_->send("fluid", in.message);
+      if (has_shadow)
+        hub_->send("shadow", in.message);
+    }
     PorosityData porosity;
     try {
       porosity = read_porosity_message(in.message, n_tri);
@@ -709,21 +738,40 @@ void CouplingRun::exchange_windows() {
       t.map = map_s != dem_stats.end() ? map_s->second : 0.0;
       t.fluid = fluid_seconds;
       t.transport = t.wall - t.dem - t.map - t.fluid;
+      // The split of transport. The hops compare the DEM's steady clock with cosim's: the same
+      // clock on one host; a figure outside [0, wall] (another host) is not a hop and stays NaN.
+      const auto stat = [&](const char* key) {
+        const auto it = dem_stats.find(key);
+        return it != dem_stats.end() ? it->second : WindowTiming::nan();
+      };
+      const auto hop = [&](double v) { return v >= 0.0 && v <= t.wall ? v : WindowTiming::nan(); };
+      t.dem_io = stat("stats.decode_seconds") + stat("stats.bookkeeping_seconds");
+      t.cosim_before = last_cosim_before;
+      t.fluid_outside = fluid_round - fluid_seconds;
+      t.hop_to_dem = hop(stat("stats.pressure_at") - clock_seconds(pressure_forwarded));
+      t.hop_from_dem = hop(clock_seconds(arrived) - stat("stats.sent_at"));
+      t.rest =
+          t.transport - t.dem_io - t.cosim_before - t.fluid_outside - t.hop_to_dem - t.hop_from_dem;
+      t.cosim_after = cosim_after;
       recorder_->record_timing(k - 1, t);
       summary.seconds.wall += t.wall;
       summary.seconds.dem += t.dem;
       summary.seconds.map += t.map;
       summary.seconds.fluid += t.fluid;
       summary.seconds.transport += t.transport;
+      summary.seconds.dem_io += t.dem_io;
+      summary.seconds.cosim_before += t.cosim_before;
+      summary.seconds.fluid_outside += t.fluid_outside;
+      summary.seconds.hop_to_dem += t.hop_to_dem;
+      summary.seconds.hop_from_dem += t.hop_from_dem;
+      summary.seconds.rest += t.rest;
+      summary.seconds.cosim_after += t.cosim_after;
       ++summary.timed_windows;
       window_start = arrived;
     }
 
     std::optional<PressureData> pressure, shadow;
     if (k < plan_.windows) {
-      hub_->send("fluid", in.message);
-      if (has_shadow)
-        hub_->send("shadow", in.message);
       while (!pressure || (has_shadow && !shadow)) {
         auto reply = next_message(false);
         if (pressure && reply.peer == "dem" && reply.message.type == MessageType::Porosity &&
@@ -734,16 +782,23 @@ void CouplingRun::exchange_windows() {
         }
         const bool is_pressure =
             reply.message.type == MessageType::Pressure && reply.message.window == k;
+        const Clock::time_point reply_arrived = Clock::now();
         auto& slot = reply.peer == "fluid" ? pressure : shadow;
         if (!is_pressure || (reply.peer != "fluid" && reply.peer != "shadow") || slot)
           unexpected(reply, "PRESSURE(" + std::to_string(k) + ") from the fluid model(s)");
+        if (reply.peer == "fluid") {
+          // The DEM goes on while cosim checks and records; a bad PRESSURE still ends the run
+          // (below) before the DEM's next POROSITY is taken.
+          pressure_forwarded = Clock::now();
+          hub_->send("dem", reply.message);
+          fluid_round = std::chrono::duration<double>(reply_arrived - porosity_forwarded).count();
+          cosim_before += std::chrono::duration<double>(pressure_forwarded - reply_arrived).count();
+        }
         try {
           slot = read_pressure_message(reply.message, n_nodes, n_tags);
         } catch (const ProtocolError& e) {
           reject(reply, e, "PRESSURE");
         }
-        if (reply.peer == "fluid")
-          hub_->send("dem", reply.message); // the DEM goes on while cosim checks and records
       }
     }
 
@@ -820,6 +875,7 @@ void CouplingRun::exchange_windows() {
     }
     prev_porosity = std::move(porosity);
     prev_pressure = std::move(pressure);
+    cosim_after = std::chrono::duration<double>(Clock::now() - pressure_forwarded).count();
   }
   progress_->clear();
   recorder_->write_summary(summary);

@@ -3,6 +3,7 @@
 #include <hdf5.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -18,7 +19,14 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr std::size_t kNameLength = 64; // fixed-length strings: SWMR cannot write VL data
+constexpr std::size_t kNameLength = 64;
+// The split of transport in /timing and /summary/transport_split (PROTOCOL.md §6.1).
+constexpr std::array<const char*, 7> kSplitNames = {
+    "dem_io", "cosim_before", "fluid_outside", "hop_to_dem", "hop_from_dem", "rest", "cosim_after"};
+std::array<double, 7> split_of(const WindowTiming& t) {
+  return {t.dem_io,       t.cosim_before, t.fluid_outside, t.hop_to_dem,
+          t.hop_from_dem, t.rest,         t.cosim_after};
+} // fixed-length strings: SWMR cannot write VL data
 const double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 hid_t check(hid_t id, const std::string& what) {
@@ -108,19 +116,36 @@ public:
     H5Pclose(dcpl);
     H5Sclose(space);
   }
+  /// Queues row `row` (rows come in order); flush() writes what is queued in one extent and
+  /// one hyperslab write instead of one of each per window.
   void append(hsize_t row, const void* data) {
+    if (id_ < 0)
+      return;
+    if (pending_rows_ == 0)
+      first_pending_ = row;
+    else if (row != first_pending_ + pending_rows_)
+      throw std::logic_error("RowDataset " + name_ + ": row " + std::to_string(row) +
+                             " out of order");
+    const auto* bytes = static_cast<const unsigned char*>(data);
+    pending_.insert(pending_.end(), bytes, bytes + row_bytes());
+    ++pending_rows_;
+  }
+  void flush() {
+    if (id_ < 0 || pending_rows_ == 0)
+      return;
     const int rank = cols_ > 0 ? 2 : 1;
-    hsize_t dims[2] = {row + 1, cols_};
+    hsize_t dims[2] = {first_pending_ + pending_rows_, cols_};
     check_status(H5Dset_extent(id_, dims), "extend " + name_);
     const hid_t fspace = H5Dget_space(id_);
-    hsize_t start[2] = {row, 0}, count[2] = {1, cols_};
+    hsize_t start[2] = {first_pending_, 0}, count[2] = {pending_rows_, cols_};
     H5Sselect_hyperslab(fspace, H5S_SELECT_SET, start, nullptr, count, nullptr);
-    hsize_t mdims[1] = {cols_ > 0 ? cols_ : 1};
-    const hid_t mspace = H5Screate_simple(1, mdims, nullptr);
-    if (cols_ > 0 || rank == 1)
-      check_status(H5Dwrite(id_, type_, mspace, fspace, H5P_DEFAULT, data), "write " + name_);
+    const hid_t mspace = H5Screate_simple(rank, count, nullptr);
+    const herr_t st = H5Dwrite(id_, type_, mspace, fspace, H5P_DEFAULT, pending_.data());
     H5Sclose(mspace);
     H5Sclose(fspace);
+    check_status(st, "write " + name_);
+    pending_.clear();
+    pending_rows_ = 0;
   }
   void close() {
     if (id_ >= 0)
@@ -129,10 +154,14 @@ public:
   }
 
 private:
+  std::size_t row_bytes() const { return H5Tget_size(type_) * std::max<hsize_t>(cols_, 1); }
+
   std::string name_;
   hid_t id_ = -1;
   hid_t type_ = -1;
   hsize_t cols_ = 0;
+  std::vector<unsigned char> pending_; ///< queued rows, in the memory type's bytes
+  hsize_t first_pending_ = 0, pending_rows_ = 0;
 };
 
 /// Named figures of one participant: a (K x kMaxFields) table and the names of its columns,
@@ -149,7 +178,8 @@ struct Recorder::Impl {
   hid_t file = -1;
   RowDataset index, time, porosity, pressure, flux, shadow_pressure, shadow_flux, fluid_solved;
   RowDataset t_wall, t_dem, t_fluid, t_map, t_transport;
-  hid_t summary_counts = -1, summary_seconds = -1, summary_shares = -1;
+  std::array<RowDataset, 7> t_split; // kSplitNames order
+  hid_t summary_counts = -1, summary_seconds = -1, summary_shares = -1, summary_split = -1;
   struct CheckSets {
     RowDataset value, reference, rel_error, status, value_xy, reference_xy;
   };
@@ -236,6 +266,8 @@ Recorder::Recorder(const fs::path& h5_file, const CouplingMesh& mesh, const RunI
   m.t_fluid = RowDataset(g_time, "fluid", H5T_NATIVE_DOUBLE, 0, &kNaN);
   m.t_map = RowDataset(g_time, "map", H5T_NATIVE_DOUBLE, 0, &kNaN);
   m.t_transport = RowDataset(g_time, "transport", H5T_NATIVE_DOUBLE, 0, &kNaN);
+  for (std::size_t i = 0; i < kSplitNames.size(); ++i)
+    m.t_split[i] = RowDataset(g_time, kSplitNames[i], H5T_NATIVE_DOUBLE, 0, &kNaN);
   H5Gclose(g_time);
   const hid_t g_sum =
       check(H5Gcreate2(f, "summary", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "summary");
@@ -256,6 +288,13 @@ Recorder::Recorder(const fs::path& h5_file, const CouplingMesh& mesh, const RunI
   m.summary_counts = fixed_nan("counts", H5T_NATIVE_INT64, 3, &minus_one_i64);
   m.summary_seconds = fixed_nan("seconds", H5T_NATIVE_DOUBLE, 5, &kNaN);
   m.summary_shares = fixed_nan("shares", H5T_NATIVE_DOUBLE, 5, &kNaN);
+  m.summary_split = fixed_nan("transport_split", H5T_NATIVE_DOUBLE, kSplitNames.size(), &kNaN);
+  {
+    std::string cols;
+    for (const char* n : kSplitNames)
+      cols += std::string(cols.empty() ? "" : ", ") + n;
+    write_string_attr(m.summary_split, "columns", cols);
+  }
   H5Gclose(g_sum);
 
   // 3. The ledger: one group per check.
@@ -317,12 +356,15 @@ Recorder::~Recorder() {
 void Recorder::close() {
   if (!impl_ || impl_->file < 0)
     return;
+  flush(); // nothing queued is lost when the run ends, however it ends
   auto& m = *impl_;
   for (auto* d :
        {&m.index, &m.time, &m.porosity, &m.pressure, &m.flux, &m.shadow_pressure, &m.shadow_flux,
         &m.fluid_solved, &m.t_wall, &m.t_dem, &m.t_fluid, &m.t_map, &m.t_transport})
     d->close();
-  for (hid_t* d : {&m.summary_counts, &m.summary_seconds, &m.summary_shares})
+  for (auto& d : m.t_split)
+    d.close();
+  for (hid_t* d : {&m.summary_counts, &m.summary_seconds, &m.summary_shares, &m.summary_split})
     if (*d >= 0) {
       H5Dclose(*d);
       *d = -1;
@@ -417,18 +459,51 @@ void Recorder::record(const WindowRecord& w) {
     }
     table.values.append(row, values.data());
   }
-  // The index goes last: its length is the number of completed windows, even after a kill.
   m.index.append(row, &w.window);
-  check_status(H5Fflush(m.file, H5F_SCOPE_GLOBAL), "flush " + h5_file_.string());
   times_.push_back(w.time);
   has_pressure_.push_back(w.pressure != nullptr);
+  if (flush_interval_ <= 0.0)
+    flush();
+  else
+    flush_if_due();
+}
+
+void Recorder::flush_if_due() {
+  if (!impl_ || impl_->file < 0 || flushed_rows_ == times_.size())
+    return;
+  if (std::chrono::steady_clock::now() - flush_time_ >=
+      std::chrono::duration<double>(flush_interval_))
+    flush();
+}
+
+void Recorder::flush() {
+  auto& m = *impl_;
+  if (m.file < 0)
+    return;
+  flush_time_ = std::chrono::steady_clock::now();
+  if (flushed_rows_ == times_.size() && timing_flushed_ == timing_rows_)
+    return;
+  for (auto* d : {&m.time, &m.porosity, &m.pressure, &m.flux, &m.shadow_pressure, &m.shadow_flux,
+                  &m.fluid_solved, &m.t_wall, &m.t_dem, &m.t_fluid, &m.t_map, &m.t_transport})
+    d->flush();
+  for (auto& d : m.t_split)
+    d.flush();
+  for (auto& [n, c] : m.checks)
+    for (auto* d : {&c.value, &c.reference, &c.rel_error, &c.status, &c.value_xy, &c.reference_xy})
+      d->flush();
+  for (auto& [n, t] : m.fields)
+    t.values.flush();
+  // The index goes last: its length is the number of completed windows, even after a kill.
+  m.index.flush();
+  check_status(H5Fflush(m.file, H5F_SCOPE_GLOBAL), "flush " + h5_file_.string());
+  flushed_rows_ = times_.size();
+  timing_flushed_ = timing_rows_;
   // The XDMF grows by a grid per row and is rewritten whole: after every row that is quadratic
   // in the windows (most of cosim's time at exchange_every = 1). At most twice a second, and
   // at close(), keeps a live view current without that.
-  const auto now = std::chrono::steady_clock::now();
-  if (!xdmf_written_ || now - xdmf_time_ >= std::chrono::milliseconds(500)) {
+  if (!xdmf_written_ || flush_time_ - xdmf_time_ >= std::chrono::milliseconds(500)) {
     write_xdmf();
-    xdmf_time_ = now;
+    xdmf_time_ = flush_time_;
     xdmf_written_ = true;
   }
 }
@@ -443,12 +518,19 @@ void Recorder::record_timing(std::int64_t window, const WindowTiming& t) {
   m.t_fluid.append(row, &t.fluid);
   m.t_map.append(row, &t.map);
   m.t_transport.append(row, &t.transport);
+  const auto split = split_of(t);
+  for (std::size_t i = 0; i < split.size(); ++i)
+    m.t_split[i].append(row, &split[i]);
+  ++timing_rows_;
+  if (flush_interval_ <= 0.0)
+    flush();
 }
 
 void Recorder::write_summary(const RunSummary& s) {
   auto& m = *impl_;
   if (m.file < 0)
     throw std::logic_error("Recorder::write_summary after close");
+  flush();
   const std::int64_t counts[3] = {s.fluid_solves, s.fluid_skipped, s.timed_windows};
   const double secs[5] = {s.seconds.wall, s.seconds.dem, s.seconds.fluid, s.seconds.map,
                           s.seconds.transport};
@@ -461,12 +543,16 @@ void Recorder::write_summary(const RunSummary& s) {
                "write summary/seconds");
   check_status(H5Dwrite(m.summary_shares, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, shares),
                "write summary/shares");
+  const auto split = split_of(s.seconds);
+  check_status(
+      H5Dwrite(m.summary_split, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, split.data()),
+      "write summary/transport_split");
   check_status(H5Fflush(m.file, H5F_SCOPE_GLOBAL), "flush " + h5_file_.string());
 }
 
 void Recorder::write_xdmf() const {
   const std::string h5 = h5_file_.filename().string();
-  const std::size_t rows = times_.size();
+  const std::size_t rows = flushed_rows_; // only rows the file holds
   std::ostringstream x;
   x.precision(17);
   x << "<?xml version=\"1.0\" ?>\n"

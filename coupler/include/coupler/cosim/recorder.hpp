@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cstdint>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <memory>
 #include <string>
@@ -56,6 +57,18 @@ struct WindowRecord {
 /// transport is the rest: messages, copies, cosim's checks when they hold anything up.
 struct WindowTiming {
   double wall = 0.0, dem = 0.0, fluid = 0.0, map = 0.0, transport = 0.0;
+  /// The split of transport (PROTOCOL.md §6.1), s; NaN when a participant did not report the
+  /// figure it needs. dem_io: the DEM's PRESSURE decode, per-window figures and message build;
+  /// cosim_before: cosim's work between taking a message and forwarding it (POROSITY and
+  /// PRESSURE); fluid_outside: PRESSURE arrived - POROSITY forwarded - the fluid's
+  /// total_seconds (its decode/encode and the two hops through it); hop_to_dem: PRESSURE
+  /// forwarded to it coming out of the DEM's Link; hop_from_dem: POROSITY(k+1) sent to cosim
+  /// taking it; rest: transport less all of these (the DEM's untimed work). cosim_after (checks
+  /// and record, beside the DEM's window) is not part of transport unless it holds up the next
+  /// POROSITY, which then shows in hop_from_dem.
+  double dem_io = nan(), cosim_before = nan(), fluid_outside = nan(), hop_to_dem = nan(),
+         hop_from_dem = nan(), rest = nan(), cosim_after = nan();
+  static double nan() { return std::numeric_limits<double>::quiet_NaN(); }
 };
 
 /// Run totals written when the record closes.
@@ -79,10 +92,18 @@ public:
   Recorder(const Recorder&) = delete;
   Recorder& operator=(const Recorder&) = delete;
 
-  /// Appends one row to every dataset and flushes; rewrites the XDMF (temp + rename) when
-  /// 0.5 s have passed since the last rewrite (and at close()).
+  /// Appends one row to every dataset and flushes (with a flush interval: queues it, flushing
+  /// once the interval has passed since the last flush); rewrites the XDMF (temp + rename) at a
+  /// flush when 0.5 s have passed since the last rewrite (and at close()).
   /// Windows must come in order 0, 1, ...
   void record(const WindowRecord& w);
+  /// Seconds between flushes of queued rows; 0 (the default) writes and flushes every row.
+  /// cosim uses 1 s: one HDF5 write per dataset per second instead of per window, and a file
+  /// at most a second behind the run; close() (every way a run ends) writes the rest.
+  void set_flush_interval(double seconds) { flush_interval_ = seconds; }
+  /// Writes the queued rows and flushes the file now / when the interval has passed.
+  void flush();
+  void flush_if_due();
   /// Appends the timing of window `window` (0, 1, ... in order; known once POROSITY(k+1) came).
   void record_timing(std::int64_t window, const WindowTiming& t);
   /// Writes /summary (solve counts, summed seconds and shares); once, before close().
@@ -107,6 +128,10 @@ private:
   std::vector<bool> has_pressure_;
   std::chrono::steady_clock::time_point xdmf_time_; ///< last XDMF rewrite during the run
   bool xdmf_written_ = false;
+  double flush_interval_ = 0.0;                      ///< s
+  std::chrono::steady_clock::time_point flush_time_; ///< last flush
+  std::size_t flushed_rows_ = 0;                     ///< window rows the file holds
+  std::size_t timing_rows_ = 0, timing_flushed_ = 0; ///< /timing rows queued, written
   std::unique_ptr<Impl> impl_;
 };
 
