@@ -128,6 +128,8 @@ def main():
     ap.add_argument("--fenicsx-amg", choices=("default", "tuned", "both"), default="both",
                     help="FEniCSx BoomerAMG options: PETSc's defaults, the C++ ones, or both")
     ap.add_argument("--no-direct", action="store_true", help="skip the direct solvers")
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="processes per code and size; the table gives the best and the median")
     ap.add_argument("--refinements", default="auto",
                     help="flow_bench --refinements: L or auto (0 = plain gmsh meshes, no cg_gmg)")
     a = ap.parse_args()
@@ -139,64 +141,91 @@ def main():
     cache = Path(a.mesh_cache) if a.mesh_cache else out / "meshes"
     cache.mkdir(parents=True, exist_ok=True)
     load_before = os.getloadavg()
-    cpp_csv = out / "cpp.csv"
-    t0 = time.perf_counter()
     cpp_solvers = "cg_amg" if a.refinements == "0" else "cg_gmg,cg_amg"
     if not a.no_direct:
         cpp_solvers += ",direct"
-    subprocess.run([str(bench), "--sizes", a.sizes, "--solvers", cpp_solvers, "--exchanges",
-                    str(a.exchanges), "--rtol", str(a.rtol), "--csv", str(cpp_csv),
-                    "--mesh-cache", str(cache), "--refinements", a.refinements], check=True,
-                   stdout=subprocess.DEVNULL)
-    print(f"C++ side done in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
 
     from coupling_mesh import read_msh
 
+    # Each repeat runs the C++ side (a fresh flow_bench process) and then the FEniCSx side
+    # (a fresh DarcyProblem per solver), so both see the same drift of the machine. A process
+    # keeps its page placement: on this kind of VM one process can run every phase 1.4x slower
+    # than the next, which is why the table reports the best and the median over processes.
+    samples = {}  # (code, solver, unknowns) -> list of per-process dicts
+    meshes = {}
+    for rep in range(a.repeat):
+        t0 = time.perf_counter()
+        cpp_csv = out / f"cpp_{rep}.csv"
+        subprocess.run([str(bench), "--sizes", a.sizes, "--solvers", cpp_solvers, "--exchanges",
+                        str(a.exchanges), "--rtol", str(a.rtol), "--csv", str(cpp_csv),
+                        "--mesh-cache", str(cache), "--refinements", a.refinements], check=True,
+                       stdout=subprocess.DEVNULL)
+        print(f"repeat {rep + 1}/{a.repeat}: C++ side done in {time.perf_counter() - t0:.1f} s",
+              file=sys.stderr)
+        with open(cpp_csv) as f:
+            cpp = list(csv.DictReader(f))
+        for target in dict.fromkeys(r["target_nodes"] for r in cpp):
+            levels = int(next(r["refinements"] for r in cpp if r["target_nodes"] == target))
+            name = f"perforation_{int(float(target))}" + (f"_L{levels}" if levels else "")
+            if name not in meshes:
+                meshes[name] = read_msh(str(cache / f"{name}.msh"))
+            mesh = meshes[name]
+            n = None
+            for r in (r for r in cpp if r["target_nodes"] == target):
+                n = int(r["n_unknowns"])
+                samples.setdefault(("C++", r["solver"], n), []).append(dict(
+                    l2=float(r["l2_error"]), first=float(r["first_total_s"]),
+                    per_exchange=float(r["total_s"]), cpu=float(r["cpu_s"]),
+                    iterations=float(r["iterations"])))
+            runs = []
+            if a.fenicsx_amg in ("default", "both"):
+                runs.append(("cg", False, "cg_amg"))
+            if a.fenicsx_amg in ("tuned", "both"):
+                runs.append(("cg", True, "cg_amg_tuned"))
+            if not a.no_direct:
+                runs.append(("direct", False, "direct"))
+            for kind, tuned, label in runs:
+                l2, first, per, cpu, its = fenicsx_run(mesh, kind, a.exchanges, a.rtol, tuned)
+                samples.setdefault(("FEniCSx", label, n), []).append(dict(
+                    l2=l2, first=first, per_exchange=per, cpu=cpu, iterations=its))
+                print(f"repeat {rep + 1}/{a.repeat}: FEniCSx {label} {n} unknowns: "
+                      f"{per:.4f} s per exchange", file=sys.stderr)
+
+    # One row per (code, solver, size): the best process (least wall time per exchange), the
+    # median and the spread over the repeats.
     rows = []
-    with open(cpp_csv) as f:
-        cpp = list(csv.DictReader(f))
-    for target in dict.fromkeys(r["target_nodes"] for r in cpp):
-        levels = int(next(r["refinements"] for r in cpp if r["target_nodes"] == target))
-        name = f"perforation_{int(float(target))}" + (f"_L{levels}" if levels else "")
-        mesh = read_msh(str(cache / f"{name}.msh"))
-        for r in (r for r in cpp if r["target_nodes"] == target):
-            rows.append(dict(code="C++", solver=r["solver"], unknowns=int(r["n_unknowns"]),
-                             l2=float(r["l2_error"]), first=float(r["first_total_s"]),
-                             per_exchange=float(r["total_s"]), cpu=float(r["cpu_s"]),
-                             iterations=float(r["iterations"])))
-        n = rows[-1]["unknowns"]
-        runs = []
-        if a.fenicsx_amg in ("default", "both"):
-            runs.append(("cg", False, "cg_amg"))
-        if a.fenicsx_amg in ("tuned", "both"):
-            runs.append(("cg", True, "cg_amg_tuned"))
-        if not a.no_direct:
-            runs.append(("direct", False, "direct"))
-        for kind, tuned, label in runs:
-            l2, first, per, cpu, its = fenicsx_run(mesh, kind, a.exchanges, a.rtol, tuned)
-            rows.append(dict(code="FEniCSx", solver=label, unknowns=n, l2=l2, first=first,
-                             per_exchange=per, cpu=cpu, iterations=its))
-            print(f"FEniCSx {label} {n} unknowns: {per:.4f} s per exchange", file=sys.stderr)
+    for (code, solver, n), runs in samples.items():
+        per = sorted(r["per_exchange"] for r in runs)
+        best = min(runs, key=lambda r: r["per_exchange"])
+        rows.append(dict(code=code, solver=solver, unknowns=n, l2=best["l2"], first=best["first"],
+                         per_exchange=best["per_exchange"], median=float(np.median(per)),
+                         slowest=per[-1], cpu=best["cpu"], iterations=best["iterations"],
+                         repeats=len(runs)))
+    rows.sort(key=lambda r: (r["unknowns"], r["code"] != "C++"))
 
     with open(out / "results.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
 
+    print(f"per exchange: best / median / slowest of {a.repeat} processes; FEniCSx/C++ = best over "
+          f"best (median over median)")
     print(f"{'unknowns':>9} {'code':<8} {'solver':<12} {'L2 err':>10} {'first (s)':>10} "
-          f"{'per exch (s)':>12} {'cpu (s)':>9} {'its':>5} {'FEniCSx/C++':>11} {'(cpu)':>7}")
+          f"{'best (s)':>9} {'median':>9} {'slowest':>9} {'cpu (s)':>9} {'its':>4} "
+          f"{'FEniCSx/C++':>11} {'(median)':>8}")
     for r in rows:
-        ratio = ratio_cpu = ""
+        ratio = ratio_median = ""
         if r["code"] == "FEniCSx":
             cpp_rows = [c for c in rows if c["code"] == "C++" and c["unknowns"] == r["unknowns"]]
             # CG rows against the fastest C++ CG solver (cg_gmg when it ran), direct to direct.
             families = ["direct"] if r["solver"] == "direct" else ["cg_gmg", "cg_amg"]
             ref = next(c for f in families for c in cpp_rows if c["solver"] == f)
             ratio = f"{r['per_exchange'] / ref['per_exchange']:.2f}x"
-            ratio_cpu = f"{r['cpu'] / ref['cpu']:.2f}x"
+            ratio_median = f"{r['median'] / ref['median']:.2f}x"
         print(f"{r['unknowns']:>9} {r['code']:<8} {r['solver']:<12} {r['l2']:>10.3e} "
-              f"{r['first']:>10.4f} {r['per_exchange']:>12.4f} {r['cpu']:>9.4f} "
-              f"{r['iterations']:>5.0f} {ratio:>11} {ratio_cpu:>7}")
+              f"{r['first']:>10.4f} {r['per_exchange']:>9.4f} {r['median']:>9.4f} "
+              f"{r['slowest']:>9.4f} {r['cpu']:>9.4f} {r['iterations']:>4.0f} {ratio:>11} "
+              f"{ratio_median:>8}")
 
     import matplotlib
     matplotlib.use("Agg")

@@ -27,6 +27,7 @@ DarcyModel::DarcyModel(MeshHierarchy hierarchy, const FlowConfig& config)
     transfers = make_prolongations(hierarchy, system_);
   }
   solver_ = make_linear_solver(solver_options_, system_.n_free(), std::move(transfers));
+  system_.keep_single_copy(solver_->wants_single_copy());
   x_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(system_.n_free()));
   // A warm start from the mean boundary pressure beats zero on the first solve.
   double mean = 0.0;
@@ -80,7 +81,11 @@ ExchangeStats DarcyModel::solve() {
   if (rebuild) {
     k_setup_ = k_;
   }
-  solver_->update(system_.matrix(), rebuild);
+  if (solver_->wants_single_copy()) {
+    solver_->update(system_.matrix(), rebuild, system_.single_copy());
+  } else {
+    solver_->update(system_.matrix(), rebuild);
+  }
   have_setup_ = true;
   st.solve = solver_->solve(system_.rhs(), x_);
   system_.expand(x_, pressure_);

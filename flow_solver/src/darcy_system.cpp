@@ -191,27 +191,68 @@ DarcySystem::DarcySystem(const coupler::CouplingMesh& mesh,
   for (std::size_t s = 0; s < a_source_.size(); ++s) {
     k_to_a[a_source_[s]] = static_cast<std::int32_t>(s);
   }
-  for (std::size_t s = 0; s < k_col_.size(); ++s) {
-    if (k_to_a[s] < 0) {
-      k_rest_.push_back(static_cast<std::int32_t>(s));
-    }
-  }
 
-  // Element entry -> where it is summed, in assembly order: A's value index if the entry is in
-  // A, else ~(K slot). Assembling into A directly saves zeroing all of K and a gather pass
-  // copying it into A.
-  element_slot_.resize(9 * n_tri);
+  // 5. Row-order records. K_ij (i != j) sums the one or two triangles on edge ij, each
+  //    mobility times a geometric weight w = (b_i b_j + c_i c_j) / (4 A), and a row of the P1
+  //    stiffness sums to zero (the hat functions sum to one), so K_ii = -sum_j K_ij. Refreshing
+  //    K row by row from these records writes A and K once each, in memory order, with no
+  //    zero-fill and no scatter; the diagonal as minus the row sum makes the discrete fluxes
+  //    balance to round-off. (i, j) and (j, i) read the same triangles and weights in the same
+  //    order, so A is exactly symmetric (the multigrid's fused sweep relies on it).
+  const std::size_t n_slots = k_col_.size();
+  diag_slot_.resize(n);
+  for (std::size_t r = 0; r < n; ++r) {
+    const auto begin = k_col_.begin() + k_row_[r], end = k_col_.begin() + k_row_[r + 1];
+    const auto d = std::lower_bound(begin, end, static_cast<std::int32_t>(r));
+    if (d == end || *d != static_cast<std::int32_t>(r)) {
+      throw MeshError("node " + std::to_string(order_[r]) + " is in no triangle");
+    }
+    diag_slot_[r] = static_cast<std::int32_t>(d - k_col_.begin());
+  }
+  // Off-diagonal slot s of row r is record s - r (before the diagonal) or s - r - 1 (after).
+  auto record_of = [&](std::size_t r, std::int32_t s) {
+    return static_cast<std::size_t>(s) - r - (s > diag_slot_[r] ? 1 : 0);
+  };
+  const std::size_t n_off = n_slots - n;
+  offdiag_tri_.assign(2 * n_off, -1);
+  offdiag_w_.assign(2 * n_off, 0.0);
   for (std::size_t k = 0; k < n_tri; ++k) {
     const std::int32_t* t = &tri_rank_[3 * k];
+    const TriangleGeometry g = geometry(xy_rank_.data(), t);
     for (int i = 0; i < 3; ++i) {
-      const auto begin = k_col_.begin() + k_row_[t[i]], end = k_col_.begin() + k_row_[t[i] + 1];
-      for (int j = 0; j < 3; ++j) {
-        const auto slot =
-            static_cast<std::int32_t>(std::lower_bound(begin, end, t[j]) - k_col_.begin());
-        element_slot_[9 * k + 3 * i + j] = k_to_a[slot] >= 0 ? k_to_a[slot] : ~slot;
+      for (int j = i + 1; j < 3; ++j) {
+        const double w = (g.b[i] * g.b[j] + g.c[i] * g.c[j]) / (4.0 * g.area);
+        for (const auto& [row, col] : {std::pair{t[i], t[j]}, std::pair{t[j], t[i]}}) {
+          const auto r = static_cast<std::size_t>(row);
+          const auto begin = k_col_.begin() + k_row_[r], end = k_col_.begin() + k_row_[r + 1];
+          const auto s =
+              static_cast<std::int32_t>(std::lower_bound(begin, end, col) - k_col_.begin());
+          const std::size_t q = record_of(r, s);
+          // Triangles are visited in increasing k: the first one on an edge takes place 0,
+          // in both directions alike.
+          const int place = offdiag_tri_[2 * q] < 0 ? 0 : 1;
+          if (place == 1 && offdiag_tri_[2 * q + 1] >= 0) {
+            throw MeshError("edge shared by more than two triangles (node " +
+                            std::to_string(order_[r]) + ")");
+          }
+          offdiag_tri_[2 * q + place] = static_cast<std::int32_t>(k);
+          offdiag_w_[2 * q + place] = w;
+        }
       }
     }
   }
+  for (std::size_t q = 0; q < n_off; ++q) { // a boundary edge: its one triangle, weight 0
+    if (offdiag_tri_[2 * q + 1] < 0) {
+      offdiag_tri_[2 * q + 1] = offdiag_tri_[2 * q];
+    }
+  }
+  slot_dest_.resize(n_slots);
+  for (std::size_t s = 0; s < n_slots; ++s) {
+    slot_dest_[s] = k_to_a[s] >= 0 ? k_to_a[s] : ~static_cast<std::int32_t>(s);
+  }
+  // Assembly no longer reads these.
+  xy_rank_ = {};
+  tri_rank_ = {};
   b_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(nf));
 }
 
@@ -248,39 +289,79 @@ void DarcySystem::set_load(std::span<const double> f) {
   load_.assign(f.begin(), f.end());
 }
 
+template <bool Single> void DarcySystem::refresh_rows() {
+  const double* m = mobility_sorted_.data();
+  double* av = a_.valuePtr();
+  double* kv = k_val_.data();
+  float* sv = nullptr;
+  double* inv = nullptr;
+  if constexpr (Single) {
+    a_single_.resize(static_cast<std::size_t>(a_.nonZeros()));
+    a_inverse_diagonal_single_.resize(a_.rows());
+    sv = a_single_.data();
+    inv = a_inverse_diagonal_single_.data();
+  }
+  std::size_t free_row = 0;
+  const std::int32_t* tri = offdiag_tri_.data();
+  const double* w = offdiag_w_.data();
+  const std::int32_t* dest = slot_dest_.data();
+  const std::size_t n = n_nodes();
+  for (std::size_t r = 0; r < n; ++r) {
+    const auto d = static_cast<std::int64_t>(diag_slot_[r]);
+    double sum = 0.0;
+    for (std::int64_t s = k_row_[r]; s < k_row_[r + 1]; ++s) {
+      if (s == d) {
+        continue;
+      }
+      const double v = m[tri[0]] * w[0] + m[tri[1]] * w[1];
+      tri += 2;
+      w += 2;
+      sum += v;
+      const std::int32_t at = dest[s];
+      if (at >= 0) {
+        av[at] = v;
+        if constexpr (Single) {
+          sv[at] = static_cast<float>(v);
+        }
+      } else {
+        kv[~at] = v;
+      }
+    }
+    const std::int32_t at = dest[d];
+    if (at >= 0) {
+      av[at] = -sum;
+      if constexpr (Single) {
+        const auto f = static_cast<float>(-sum);
+        if (!(f > 0.0f)) { // a mobility <= 0 got past the permeability law's checks
+          throw std::runtime_error("non-positive diagonal " + std::to_string(f) + " in row " +
+                                   std::to_string(free_row) + " of A");
+        }
+        sv[at] = f;
+        inv[free_row] = 1.0 / static_cast<double>(f);
+      }
+      ++free_row;
+    } else {
+      kv[~at] = -sum;
+    }
+  }
+}
+
 void DarcySystem::assemble_system(std::span<const double> mobility) {
   if (mobility.size() != n_triangles()) {
     throw std::invalid_argument("assemble_system: " + std::to_string(mobility.size()) +
                                 " mobilities for " + std::to_string(n_triangles()) + " triangles");
   }
-  double* av = a_.valuePtr();
-  std::fill(av, av + a_.nonZeros(), 0.0);
-  for (const std::int32_t s : k_rest_) {
-    k_val_[s] = 0.0;
-  }
   const std::size_t n_tri = n_triangles();
   // The mobility arrives in mesh order, which is unrelated to the assembly order: gathering it
-  // in a loop of its own lets the CPU overlap the cache misses (inside the assembly loop each
-  // one stalled it, 0.35 s of 0.4 s at 2e6 triangles).
+  // in a loop of its own lets the CPU overlap the cache misses.
   mobility_sorted_.resize(n_tri);
   for (std::size_t k = 0; k < n_tri; ++k) {
     mobility_sorted_[k] = mobility[tri_order_[k]];
   }
-  for (std::size_t k = 0; k < n_tri; ++k) {
-    const TriangleGeometry g = geometry(xy_rank_.data(), &tri_rank_[3 * k]);
-    const double scale = mobility_sorted_[k] / (4.0 * g.area);
-    const std::int32_t* slot = &element_slot_[9 * k];
-    for (int i = 0; i < 3; ++i) {
-      for (int j = 0; j < 3; ++j) {
-        const double v = scale * (g.b[i] * g.b[j] + g.c[i] * g.c[j]);
-        const std::int32_t at = slot[3 * i + j];
-        if (at >= 0) {
-          av[at] += v;
-        } else {
-          k_val_[~at] += v;
-        }
-      }
-    }
+  if (keep_single_) {
+    refresh_rows<true>();
+  } else {
+    refresh_rows<false>();
   }
   for (std::size_t r = 0; r < free_nodes_.size(); ++r) {
     b_[static_cast<Eigen::Index>(r)] = load_[free_nodes_[r]];

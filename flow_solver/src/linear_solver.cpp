@@ -502,7 +502,9 @@ public:
   }
   std::string name() const override { return "cg_gmg"; }
 
-  void update(const SparseMatrix& a, bool rebuild) override {
+  bool wants_single_copy() const override { return true; }
+  void update(const SparseMatrix& a, bool rebuild) override { update(a, rebuild, SingleCopy{}); }
+  void update(const SparseMatrix& a, bool rebuild, const SingleCopy& single) override {
     const auto t0 = Clock::now();
     a_ = &a;
     Level& top = levels_.back();
@@ -512,7 +514,17 @@ public:
                         std::to_string(transfers_.back().n_fine()));
     }
     top.op = &a;
-    single_and_inverse_diagonal(a, top.value, top.inv_diag);
+    if (single.values != nullptr && single.inverse_diagonal != nullptr) {
+      if (single.values->size() != static_cast<std::size_t>(a.nonZeros()) ||
+          single.inverse_diagonal->size() != a.rows()) {
+        throw std::invalid_argument("cg_gmg: the single-precision copy does not match A");
+      }
+      top.value_of = single.values->data(); // made with A's refresh, no pass of our own
+      top.inv_diag_of = single.inverse_diagonal->data();
+    } else {
+      single_and_inverse_diagonal(a, top.value, top.inv_diag);
+      top.point_at_own();
+    }
     reused_ = have_setup_ && !rebuild;
     if (!reused_) {
       // Galerkin coarse operators, finest to coarsest.
@@ -526,6 +538,7 @@ public:
         coarse.a = 0.5 * (coarse.a + transposed);
         coarse.op = &coarse.a;
         single_and_inverse_diagonal(coarse.a, coarse.value, coarse.inv_diag);
+        coarse.point_at_own();
       }
       Level& bottom = levels_.front();
       coarse_col_ = bottom.a; // symmetric: the column-major copy CHOLMOD wants
@@ -568,6 +581,14 @@ private:
     SparseMatrix p, pt;       // prolongation from the next coarser level, and its transpose
     Eigen::VectorXd r, z;     // right-hand side and correction (coarse levels)
     Eigen::VectorXd res;      // residual after pre-smoothing
+    // What the smoother reads: value / inv_diag, or on the finest level the copy A's refresh
+    // made (DarcySystem::keep_single_copy).
+    const float* value_of = nullptr;
+    const double* inv_diag_of = nullptr;
+    void point_at_own() {
+      value_of = value.data();
+      inv_diag_of = inv_diag.data();
+    }
   };
 
   /// The V-cycle reads A three times per level and is bound by memory bandwidth: single
@@ -602,14 +623,13 @@ private:
   /// One Gauss-Seidel sweep on A z = r, rows in increasing (forward) or decreasing order.
   /// Returns sum r_i z_i over the z_i as each row leaves them: r.z after a backward sweep
   /// that ends a V-cycle, since no later row changes z_i.
-  static double gauss_seidel(const SparseMatrix& a, const std::vector<float>& value,
-                             const Eigen::VectorXd& inv_diag, const Eigen::VectorXd& r,
-                             Eigen::VectorXd& z, bool forward) {
+  static double gauss_seidel(const SparseMatrix& a, const float* value, const double* inv_diag,
+                             const Eigen::VectorXd& r, Eigen::VectorXd& z, bool forward) {
     const int* outer = a.outerIndexPtr();
     const int* inner = a.innerIndexPtr();
-    const float* v = value.data();
+    const float* v = value;
     const double* rd = r.data();
-    const double* id = inv_diag.data();
+    const double* id = inv_diag;
     double* zd = z.data();
     const auto n = static_cast<std::int64_t>(a.rows());
     double rz = 0.0;
@@ -629,14 +649,14 @@ private:
   /// A: after row i's update, r_i - sum_{j<=i} a_ij z_j is known, and the missing terms
   /// -a_ij z_j (j > i) are added when row j, whose entries a_ji = a_ij are then in cache, is
   /// updated. Saves one of the three passes over A per level (A must be symmetric).
-  static void forward_sweep_with_residual(const SparseMatrix& a, const std::vector<float>& value,
-                                          const Eigen::VectorXd& inv_diag, const Eigen::VectorXd& r,
+  static void forward_sweep_with_residual(const SparseMatrix& a, const float* value,
+                                          const double* inv_diag, const Eigen::VectorXd& r,
                                           Eigen::VectorXd& z, Eigen::VectorXd& res) {
     const int* outer = a.outerIndexPtr();
     const int* inner = a.innerIndexPtr();
-    const float* v = value.data();
+    const float* v = value;
     const double* rd = r.data();
-    const double* id = inv_diag.data();
+    const double* id = inv_diag;
     double* zd = z.data();
     double* sd = res.data();
     const auto n = static_cast<int>(a.rows());
@@ -668,11 +688,11 @@ private:
     Level& level = levels_[l];
     Level& coarse = levels_[l - 1];
     const SparseMatrix& a = *level.op;
-    forward_sweep_with_residual(a, level.value, level.inv_diag, r, z, level.res);
+    forward_sweep_with_residual(a, level.value_of, level.inv_diag_of, r, z, level.res);
     coarse.r.noalias() = level.pt * level.res;
     vcycle(l - 1, coarse.r, coarse.z);
     z.noalias() += level.p * coarse.z;
-    return gauss_seidel(a, level.value, level.inv_diag, r, z, false);
+    return gauss_seidel(a, level.value_of, level.inv_diag_of, r, z, false);
   }
 
   SolverOptions options_;

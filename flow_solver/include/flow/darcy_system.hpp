@@ -28,6 +28,13 @@ namespace flow {
 
 using SparseMatrix = Eigen::SparseMatrix<double, Eigen::RowMajor, int>;
 
+/// A's values rounded to single precision (A's value order) and the inverse of each rounded
+/// diagonal entry, 1 / double(float(a_ii)): what a single-precision smoother reads.
+struct SingleCopy {
+  const std::vector<float>* values = nullptr;
+  const Eigen::VectorXd* inverse_diagonal = nullptr;
+};
+
 class DarcySystem {
 public:
   /// `dirichlet_tags`: names of the boundaries whose nodes are constrained. The mesh must have
@@ -52,6 +59,11 @@ public:
 
   /// Refreshes K, A and the rhs from the mobility m = k/mu per triangle (m^2/(Pa s)).
   void assemble_system(std::span<const double> mobility);
+  /// Makes assemble_system() also write A's single-precision copy (single_copy()), in the same
+  /// pass: a solver that smooths in single precision then never reads A for it.
+  void keep_single_copy(bool keep) { keep_single_ = keep; }
+  /// Valid after assemble_system() with keep_single_copy(true).
+  SingleCopy single_copy() const { return {&a_single_, &a_inverse_diagonal_single_}; }
 
   /// The free-free block (symmetric positive definite). Its pattern never changes.
   const SparseMatrix& matrix() const { return a_; }
@@ -75,6 +87,9 @@ public:
   double total_source() const;
 
 private:
+  /// assemble_system's pass over K's rows; Single also writes single_copy().
+  template <bool Single> void refresh_rows();
+
   std::vector<double> xy_;
   std::vector<std::int32_t> triangles_;
   std::vector<std::string> tag_names_;
@@ -92,14 +107,19 @@ private:
   std::vector<std::int32_t> rank_, order_, tri_order_, tri_rank_;
   std::vector<double> xy_rank_;
   std::vector<double> mobility_sorted_; // m^2/(Pa s), per triangle in tri_order_
-  // Full stiffness K in CSR and the element-entry -> slot map (9 per triangle, tri_order_).
+  // Full stiffness K in CSR (rows and columns are ranks).
   std::vector<std::int64_t> k_row_;
   std::vector<std::int32_t> k_col_;
-  // K's values are kept only off A (constrained rows and columns, listed in k_rest_): the
-  // entries in A are summed into A directly. element_slot_ holds A's value index, or ~(K slot).
+  // K's values are kept only off A (constrained rows and columns): the entries in A are
+  // written into A directly. slot_dest_ holds, per K slot, A's value index or ~(K slot).
   std::vector<double> k_val_;
-  std::vector<std::int32_t> k_rest_;
-  std::vector<std::int32_t> element_slot_;
+  std::vector<std::int32_t> slot_dest_;
+  // Row-order refresh (see the constructor): K's diagonal slot per row, and per off-diagonal
+  // slot in CSR order its two triangles (tri_order_ indices; a boundary edge repeats its one
+  // triangle with weight 0) and their geometric weights (m^0: (b_i b_j + c_i c_j) / 4A).
+  std::vector<std::int32_t> diag_slot_;
+  std::vector<std::int32_t> offdiag_tri_;
+  std::vector<double> offdiag_w_;
   // A's entry s is K's slot a_source_[s]; the coupling list feeds the rhs.
   std::vector<std::int32_t> a_source_;
   struct Coupling {
@@ -111,6 +131,9 @@ private:
 
   SparseMatrix a_;
   Eigen::VectorXd b_;
+  bool keep_single_ = false;
+  std::vector<float> a_single_;
+  Eigen::VectorXd a_inverse_diagonal_single_;
 };
 
 } // namespace flow

@@ -65,6 +65,15 @@ public:
   /// New values of A (same pattern as every earlier call). `rebuild` asks an AMG solver to
   /// rebuild its hierarchy; the first call always sets up.
   virtual void update(const SparseMatrix& a, bool rebuild) = 0;
+  /// True for a solver that smooths with A in single precision (cg_gmg): it can take the
+  /// rounded copy from whoever refreshes A (DarcySystem::keep_single_copy) instead of making
+  /// it in a pass of its own over A.
+  virtual bool wants_single_copy() const { return false; }
+  /// update() with that copy; `single` must match `a` and live until the next update().
+  virtual void update(const SparseMatrix& a, bool rebuild, const SingleCopy& single) {
+    (void)single;
+    update(a, rebuild);
+  }
   /// Solves A x = b; x holds the initial guess on entry (iterative solvers warm-start from it).
   virtual SolveStats solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) = 0;
 };
