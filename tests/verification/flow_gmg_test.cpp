@@ -280,3 +280,53 @@ TEST(FlowGmg, CaseKeyBuildsTheHierarchyAndAutoPicksCgGmg) {
 }
 
 } // namespace
+
+TEST(FlowGmg, RefreshSingleCopyMatchesTheSolversOwnBitwise) {
+  // Arrange: random k per triangle (the refresh's rounding must not depend on k being smooth).
+  const flow::MeshHierarchy h = perforation(2);
+  flow::DarcySystem system(h.finest(), {"outer", "well"}, 1.0);
+  system.set_boundary_pressure("outer", kPe);
+  system.set_boundary_pressure("well", kPw);
+  system.keep_single_copy(true);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> k(1e-13, 1e-11);
+  std::vector<double> mobility(h.finest().n_triangles());
+  for (double& m : mobility) {
+    m = k(rng) / kMu;
+  }
+  system.assemble_system(mobility);
+  // Every rounded value is float(A) and every inverse diagonal 1 / float(a_ii).
+  const flow::SingleCopy copy = system.single_copy();
+  const flow::SparseMatrix& a = system.matrix();
+  ASSERT_EQ(copy.values->size(), static_cast<std::size_t>(a.nonZeros()));
+  for (Eigen::Index s = 0; s < a.nonZeros(); ++s) {
+    ASSERT_EQ((*copy.values)[s], static_cast<float>(a.valuePtr()[s])) << "entry " << s;
+  }
+  for (Eigen::Index r = 0; r < a.rows(); ++r) {
+    ASSERT_EQ((*copy.inverse_diagonal)[r],
+              1.0 / static_cast<double>(static_cast<float>(a.coeff(r, r))))
+        << "row " << r;
+  }
+  // Act: the same solve with the copy handed over and with the solver making its own.
+  flow::SolverOptions o;
+  o.kind = "cg_gmg";
+  o.rtol = 1e-10;
+  auto given = flow::make_linear_solver(o, system.n_free(), flow::make_prolongations(h, system));
+  auto own = flow::make_linear_solver(o, system.n_free(), flow::make_prolongations(h, system));
+  ASSERT_TRUE(given->wants_single_copy());
+  given->update(a, true, copy);
+  own->update(a, true);
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(a.rows()), y = x;
+  const flow::SolveStats sx = given->solve(system.rhs(), x);
+  const flow::SolveStats sy = own->solve(system.rhs(), y);
+  // Assert: bitwise the same iterates (same operations on the same numbers), and A exactly
+  // symmetric, as the fused forward sweep needs.
+  EXPECT_EQ(sx.iterations, sy.iterations);
+  EXPECT_EQ((x - y).lpNorm<Eigen::Infinity>(), 0.0);
+  const flow::SparseMatrix at = a.transpose();
+  EXPECT_EQ((a - at).norm(), 0.0);
+  // A copy that does not fit A is refused, not read out of bounds.
+  const std::vector<float> short_values(3, 1.0f);
+  EXPECT_THROW(given->update(a, false, flow::SingleCopy{&short_values, copy.inverse_diagonal}),
+               std::invalid_argument);
+}
