@@ -22,10 +22,35 @@ double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
+/// r = b - A x (r may be null: the norm only) and returns ||r||^2, in one pass with no
+/// temporary vector.
+double residual_norm2(const SparseMatrix& a, const Eigen::VectorXd& b, const Eigen::VectorXd& x,
+                      Eigen::VectorXd* r) {
+  const int* outer = a.outerIndexPtr();
+  const int* inner = a.innerIndexPtr();
+  const double* v = a.valuePtr();
+  const double* xd = x.data();
+  const double* bd = b.data();
+  double* rd = r != nullptr ? r->data() : nullptr;
+  double rr = 0.0;
+  const auto n = static_cast<int>(a.rows());
+  for (int i = 0; i < n; ++i) {
+    double sum = bd[i];
+    for (int k = outer[i]; k < outer[i + 1]; ++k) {
+      sum -= v[k] * xd[inner[k]];
+    }
+    if (rd != nullptr) {
+      rd[i] = sum;
+    }
+    rr += sum * sum;
+  }
+  return rr;
+}
+
 double relative_residual(const SparseMatrix& a, const Eigen::VectorXd& b,
                          const Eigen::VectorXd& x) {
   const double nb = b.norm();
-  const double nr = (b - a * x).norm();
+  const double nr = std::sqrt(residual_norm2(a, b, x, nullptr));
   return nb > 0.0 ? nr / nb : nr;
 }
 
@@ -98,8 +123,7 @@ int pcg(const SparseMatrix& a, const Eigen::VectorXd& b, Eigen::VectorXd& x, dou
   Eigen::VectorXd &r = work.r, &z = work.z, &p = work.p, &q = work.q;
   int it = 0;
   for (int restart = 0; restart < 5; ++restart) {
-    r.noalias() = b - a * x;
-    double rn = r.norm();
+    double rn = std::sqrt(residual_norm2(a, b, x, &r));
     if (rn <= target) {
       residual = rn / nb;
       return it;
@@ -495,6 +519,19 @@ public:
       fine.p.resize(static_cast<Eigen::Index>(t.n_fine()), static_cast<Eigen::Index>(t.n_coarse));
       fine.p.setFromTriplets(entries.begin(), entries.end());
       fine.pt = fine.p.transpose();
+      // The V-cycle's transfers read the two parents directly: 16 bytes per fine dof instead
+      // of two CSR matrices (~50). The weights (1, 1/2 or 0) are exact in single precision;
+      // a missing parent reads dof 0 with weight 0, so the loops have no branch.
+      fine.parent.resize(t.from.size());
+      fine.parent_weight.resize(t.from.size());
+      for (std::size_t k = 0; k < t.from.size(); ++k) {
+        fine.parent[k] = t.from[k] >= 0 ? t.from[k] : 0;
+        fine.parent_weight[k] = t.from[k] >= 0 ? static_cast<float>(t.weight[k]) : 0.0f;
+        if (static_cast<double>(fine.parent_weight[k]) != (t.from[k] >= 0 ? t.weight[k] : 0.0)) {
+          throw std::invalid_argument("cg_gmg: prolongation weight " + std::to_string(t.weight[k]) +
+                                      " is not exact in single precision");
+        }
+      }
       levels_[l].r.resize(static_cast<Eigen::Index>(t.n_coarse));
       levels_[l].z.resize(static_cast<Eigen::Index>(t.n_coarse));
       fine.res.resize(static_cast<Eigen::Index>(t.n_fine()));
@@ -579,8 +616,10 @@ private:
     Eigen::VectorXd inv_diag;
     std::vector<float> value; // op's values in single precision, for the smoother and residual
     SparseMatrix p, pt;       // prolongation from the next coarser level, and its transpose
-    Eigen::VectorXd r, z;     // right-hand side and correction (coarse levels)
-    Eigen::VectorXd res;      // residual after pre-smoothing
+    std::vector<std::int32_t> parent; // 2 per dof: P's columns (the Galerkin products use p)
+    std::vector<float> parent_weight; // 2 per dof: P's values
+    Eigen::VectorXd r, z;             // right-hand side and correction (coarse levels)
+    Eigen::VectorXd res;              // residual after pre-smoothing
     // What the smoother reads: value / inv_diag, or on the finest level the copy A's refresh
     // made (DarcySystem::keep_single_copy).
     const float* value_of = nullptr;
@@ -679,6 +718,33 @@ private:
     }
   }
 
+  /// coarse = P^T res (the transpose of add_prolonged, so the V-cycle stays symmetric).
+  static void restrict_residual(const Level& fine, Eigen::VectorXd& coarse) {
+    coarse.setZero();
+    const std::int32_t* from = fine.parent.data();
+    const float* w = fine.parent_weight.data();
+    const double* res = fine.res.data();
+    double* c = coarse.data();
+    const auto n = static_cast<std::int64_t>(fine.res.size());
+    for (std::int64_t i = 0; i < n; ++i) {
+      c[from[2 * i]] += static_cast<double>(w[2 * i]) * res[i];
+      c[from[2 * i + 1]] += static_cast<double>(w[2 * i + 1]) * res[i];
+    }
+  }
+
+  /// z += P coarse.
+  static void add_prolonged(const Level& fine, const Eigen::VectorXd& coarse, Eigen::VectorXd& z) {
+    const std::int32_t* from = fine.parent.data();
+    const float* w = fine.parent_weight.data();
+    const double* c = coarse.data();
+    double* zd = z.data();
+    const auto n = static_cast<std::int64_t>(z.size());
+    for (std::int64_t i = 0; i < n; ++i) {
+      zd[i] += static_cast<double>(w[2 * i]) * c[from[2 * i]] +
+               static_cast<double>(w[2 * i + 1]) * c[from[2 * i + 1]];
+    }
+  }
+
   /// One V-cycle z = M^-1 r from level l down; returns r.z.
   double vcycle(std::size_t l, const Eigen::VectorXd& r, Eigen::VectorXd& z) {
     if (l == 0) {
@@ -689,9 +755,9 @@ private:
     Level& coarse = levels_[l - 1];
     const SparseMatrix& a = *level.op;
     forward_sweep_with_residual(a, level.value_of, level.inv_diag_of, r, z, level.res);
-    coarse.r.noalias() = level.pt * level.res;
+    restrict_residual(level, coarse.r);
     vcycle(l - 1, coarse.r, coarse.z);
-    z.noalias() += level.p * coarse.z;
+    add_prolonged(level, coarse.z, z);
     return gauss_seidel(a, level.value_of, level.inv_diag_of, r, z, false);
   }
 
