@@ -56,10 +56,22 @@ ExchangeStats DarcyModel::solve() {
   st.permeability = last_report_;
   const auto t0 = Clock::now();
 
-  // 1. assemble_system: refresh values only.
+  // 1. assemble_system: refresh values only. The same pass over k measures how far it moved
+  //    from the k the solver's hierarchy was built for.
   mobility_.resize(k_.size());
-  for (std::size_t e = 0; e < k_.size(); ++e) {
-    mobility_[e] = k_[e] / viscosity_;
+  const double inv_mu = 1.0 / viscosity_;
+  double r_min = 1.0, r_max = 1.0; // of k / k_setup
+  if (have_setup_) {
+    for (std::size_t e = 0; e < k_.size(); ++e) {
+      mobility_[e] = k_[e] * inv_mu;
+      const double r = k_[e] * inv_k_setup_[e];
+      r_min = std::min(r_min, r);
+      r_max = std::max(r_max, r);
+    }
+  } else {
+    for (std::size_t e = 0; e < k_.size(); ++e) {
+      mobility_[e] = k_[e] * inv_mu;
+    }
   }
   system_.assemble_system(mobility_);
   st.refresh_seconds = seconds_since(t0);
@@ -69,17 +81,14 @@ ExchangeStats DarcyModel::solve() {
   bool rebuild = !have_setup_;
   if (have_setup_) {
     // max |ln r| = max(ln max r, -ln min r): two logarithms instead of one per triangle.
-    double r_min = 1.0, r_max = 1.0;
-    for (std::size_t e = 0; e < k_.size(); ++e) {
-      const double r = k_[e] / k_setup_[e];
-      r_min = std::min(r_min, r);
-      r_max = std::max(r_max, r);
-    }
     st.max_log_k_change = std::max(std::log(r_max), -std::log(r_min));
     rebuild = st.max_log_k_change > solver_options_.amg_rebuild_tolerance;
   }
   if (rebuild) {
-    k_setup_ = k_;
+    inv_k_setup_.resize(k_.size());
+    for (std::size_t e = 0; e < k_.size(); ++e) {
+      inv_k_setup_[e] = 1.0 / k_[e];
+    }
   }
   if (solver_->wants_single_copy()) {
     solver_->update(system_.matrix(), rebuild, system_.single_copy());

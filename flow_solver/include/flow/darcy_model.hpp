@@ -58,7 +58,8 @@ private:
   std::unique_ptr<LinearSolver> solver_;
   double viscosity_;
 
-  std::vector<double> porosity_, k_, k_setup_, mobility_, pressure_, fluxes_;
+  std::vector<double> porosity_, k_, mobility_, pressure_, fluxes_;
+  std::vector<double> inv_k_setup_; // 1/(m^2), 1 / k of the last solver set-up
   // set_porosity evaluates k here and swaps it with k_: no allocation (and page faults) per
   // exchange, and k_ is untouched if the law throws.
   std::vector<double> k_next_;
