@@ -1,6 +1,7 @@
 #include "flow/linear_solver.hpp"
 
 #include <Eigen/CholmodSupport>
+#include <Eigen/SparseCholesky>
 #include <HYPRE.h>
 #include <HYPRE_parcsr_ls.h>
 #include <HYPRE_utilities.h>
@@ -578,7 +579,7 @@ public:
         coarse.point_at_own();
       }
       Level& bottom = levels_.front();
-      coarse_col_ = bottom.a; // symmetric: the column-major copy CHOLMOD wants
+      coarse_col_ = bottom.a; // symmetric: the column-major copy the factorisation wants
       if (!analysed_) {
         llt_.analyzePattern(coarse_col_);
         analysed_ = true;
@@ -767,7 +768,9 @@ private:
   std::vector<Level> levels_;
   const SparseMatrix* a_ = nullptr;
   Eigen::SparseMatrix<double> coarse_col_;
-  Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> llt_;
+  // The coarsest level has ~1e3 unknowns: a simplicial factor (Eigen's, AMD ordering) solves
+  // it without the BLAS calls and the dense-block set-up a supernodal solve makes per V-cycle.
+  Eigen::SimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Lower> llt_;
   bool analysed_ = false, have_setup_ = false, reused_ = false;
   double setup_seconds_ = 0.0;
 };
