@@ -1,11 +1,12 @@
 // map_bench: the DEM's per-exchange mapping work on the bench scene, alone (no transport, no
 // other process): porosity map + pressure gradients + fluid force, per method and thread count.
 //
-//   map_bench SCENE.txt [REPS]
+//   map_bench SCENE.txt [REPS] [METHOD] [THREADS]
 //
 // SCENE.txt (written by run.py --map-bench): "n_nodes n_triangles n_particles", then the node
 // x y, the triangles' three node indices, and each particle's x y radius, whitespace separated.
-// Prints the best and the median ms per exchange over REPS (default 50) repetitions.
+// Prints the best and the median ms per exchange over REPS (default 50) repetitions; METHOD
+// (exact, bounding_circle, centroid) and THREADS (1 or 2) restrict the table, e.g. for perf.
 
 #include "coupler/coupling_mesh.hpp"
 #include "dem/coupling/porosity_map.hpp"
@@ -53,9 +54,14 @@ int main(int argc, char** argv) {
     p[k] = 1e6 * (mesh.xy[2 * k] * mesh.xy[2 * k] + mesh.xy[2 * k + 1] * mesh.xy[2 * k + 1]);
   std::printf("%zu particles, %zu triangles, %d repetitions\n", np, nt, reps);
   std::printf("method           threads  best ms  median ms  us/grain  pieces/grain\n");
+  const std::string only_method = argc > 3 ? argv[3] : "";
+  const int only_threads = argc > 4 ? std::stoi(argv[4]) : 0;
   for (auto method :
        {PorosityMethod::Exact, PorosityMethod::BoundingCircle, PorosityMethod::Centroid})
     for (int threads : {1, 2}) {
+      if ((!only_method.empty() && only_method != to_string(method)) ||
+          (only_threads > 0 && threads != only_threads))
+        continue;
       CouplingSettings cfg;
       cfg.porosity_map = method;
       cfg.threads = threads;

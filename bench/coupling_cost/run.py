@@ -70,7 +70,7 @@ kt = 1.0e8                # N/m
 kr = 25.0                 # N m/rad = kn r^2
 tensile_strength = 1000.0 # N
 shear_strength = 1000.0   # N
-gap_tolerance = 1.0e-6    # m: the touching pairs of the compressed packing
+gap_tolerance = 1.0e-5    # m: as cases/dem_bonded_perforation (2 % of a radius)
 """
 
 # The split of transport in /timing (coupler/PROTOCOL.md §6.1).

@@ -36,6 +36,7 @@ MeshLocator::MeshLocator(const coupler::CouplingMesh& mesh) : mesh_(mesh) {
     }
   }
   edge_lines_.resize(9 * nt);
+  edge_angles_.resize(3 * nt);
   for (std::size_t t = 0; t < nt; ++t)
     for (int k = 0; k < 3; ++k) {
       const double* v = &tri_xy_[6 * t];
@@ -47,6 +48,7 @@ MeshLocator::MeshLocator(const coupler::CouplingMesh& mesh) : mesh_(mesh) {
       edge_lines_[9 * t + 3 * k] = nx;
       edge_lines_[9 * t + 3 * k + 1] = ny;
       edge_lines_[9 * t + 3 * k + 2] = -(nx * v[2 * k] + ny * v[2 * k + 1]);
+      edge_angles_[3 * t + k] = std::atan2(ny, nx);
     }
   // Edge adjacency: the two triangles of an interior edge meet it as (a, b) and (b, a).
   neighbours_.assign(3 * nt, -1);

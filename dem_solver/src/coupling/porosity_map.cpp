@@ -103,6 +103,73 @@ std::array<double, 6> triangle(const MeshLocator& loc, std::int32_t t) {
   return {loc.vx(t, 0), loc.vy(t, 0), loc.vx(t, 1), loc.vy(t, 1), loc.vx(t, 2), loc.vy(t, 2)};
 }
 
+// The exact area of the disc (x, y, r) inside triangle t, given the signed distances d[k] of the
+// centre from the three edge lines (inward normals), by Green's theorem about the centre: the
+// boundary of disc ∩ triangle is the edges' chords inside the disc (0.5 cross(p, q) each, no
+// transcendental) and the circle's arcs inside the triangle (0.5 r^2 per radian). The circle
+// inside edge line k is the arc centred on the normal's angle psi_k of half-width
+// acos(-d_k / r): one acos per line that cuts the disc, the arcs intersected as angle
+// intervals, where the wedge formula takes up to three atan2 per edge.
+double disc_triangle_by_arcs(const MeshLocator& loc, std::int32_t t, double x, double y, double r,
+                             const double* d) {
+  constexpr double two_pi = 2.0 * std::numbers::pi;
+  const double* psi = loc.edge_angles(t);
+  // The arcs inside every cut line so far, as intervals [lo, hi] of angle (a few: each
+  // further arc, shifted by whole turns, can split one in two where the others wrap).
+  double lo[8], hi[8];
+  int n = 0;
+  bool whole = true;
+  for (int k = 0; k < 3; ++k) {
+    if (d[k] >= r)
+      continue; // this line leaves the whole circle inside
+    const double h = std::acos(std::clamp(-d[k] / r, -1.0, 1.0));
+    const double a = psi[k] - h, b = psi[k] + h;
+    if (whole) {
+      lo[0] = a, hi[0] = b, n = 1;
+      whole = false;
+      continue;
+    }
+    double nlo[8], nhi[8];
+    int m = 0;
+    for (int i = 0; i < n; ++i)
+      for (int shift = -2; shift <= 2; ++shift) {
+        const double s = shift * two_pi;
+        const double l = std::max(lo[i], a + s), u = std::min(hi[i], b + s);
+        if (u > l && m < 8)
+          nlo[m] = l, nhi[m++] = u;
+      }
+    n = m;
+    for (int i = 0; i < n; ++i)
+      lo[i] = nlo[i], hi[i] = nhi[i];
+  }
+  double arc = 0.0;
+  if (whole)
+    arc = two_pi;
+  for (int i = 0; i < n; ++i)
+    arc += hi[i] - lo[i];
+  // The chords: each edge's part inside the disc, counter-clockwise, relative to the centre.
+  double chords = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    if (d[k] >= r)
+      continue; // the edge line misses the disc
+    const int j = (k + 1) % 3;
+    const double px = loc.vx(t, k) - x, py = loc.vy(t, k) - y;
+    const double ex = loc.vx(t, j) - loc.vx(t, k), ey = loc.vy(t, j) - loc.vy(t, k);
+    // |p + u e|^2 = r^2: the chord of the edge line, clipped to the edge u in [0, 1].
+    const double a = ex * ex + ey * ey, b = px * ex + py * ey, c = px * px + py * py - r * r;
+    const double disc = b * b - a * c;
+    if (disc <= 0.0)
+      continue;
+    const double sq = std::sqrt(disc);
+    const double u0 = std::max(0.0, (-b - sq) / a), u1 = std::min(1.0, (-b + sq) / a);
+    if (u1 <= u0)
+      continue;
+    const double ax = px + u0 * ex, ay = py + u0 * ey, bx = px + u1 * ex, by = py + u1 * ey;
+    chords += 0.5 * (ax * by - ay * bx);
+  }
+  return std::clamp(chords + 0.5 * r * r * arc, 0.0, std::numbers::pi * r * r);
+}
+
 // The exact area of the disc (x, y, r) inside triangle t. The triangle is the intersection of
 // its three edge half-planes, so a disc that one edge line cuts while the other two lie at
 // least r away on the inner side meets the triangle exactly as it meets that half-plane: a
@@ -112,12 +179,13 @@ std::array<double, 6> triangle(const MeshLocator& loc, std::int32_t t) {
 double disc_triangle_piece(const MeshLocator& loc, std::int32_t t, double x, double y, double r) {
   const double* line = loc.edge_lines(t);
   int cut = 0, k_cut[3] = {0, 0, 0};
-  double d_cut[3] = {0.0, 0.0, 0.0};
+  double d_cut[3] = {0.0, 0.0, 0.0}, d_all[3];
   bool centre_inside = true;
   for (int k = 0; k < 3; ++k) {
     const double d = line[3 * k] * x + line[3 * k + 1] * y + line[3 * k + 2];
     if (d <= -r)
       return 0.0; // wholly beyond this edge's line
+    d_all[k] = d;
     if (d < r) {
       k_cut[cut] = k;
       d_cut[cut++] = d;
@@ -163,7 +231,7 @@ double disc_triangle_piece(const MeshLocator& loc, std::int32_t t, double x, dou
     if (!reaches)
       return 0.0;
   }
-  return disc_triangle_area(x, y, r, triangle(loc, t));
+  return disc_triangle_by_arcs(loc, t, x, y, r, d_all);
 }
 
 // The cut edge of a disc in its centre triangle t: -1 when the disc lies inside t, the edge

@@ -47,6 +47,11 @@ public:
   const double* edge_lines(std::int32_t t) const {
     return &edge_lines_[9 * static_cast<std::size_t>(t)];
   }
+  /// The angles (rad, atan2) of the unit inward normals of triangle t's edges k = 0..2: the
+  /// exact disc-triangle area then needs one acos per edge line that cuts the disc, no atan2.
+  const double* edge_angles(std::int32_t t) const {
+    return &edge_angles_[3 * static_cast<std::size_t>(t)];
+  }
   /// The triangle across edge k (vertex k to k+1) of triangle t, or -1 on the mesh boundary.
   std::int32_t neighbour(std::int32_t t, int k) const {
     return neighbours_[3 * static_cast<std::size_t>(t) + k];
@@ -56,6 +61,7 @@ private:
   const coupler::CouplingMesh& mesh_;
   std::vector<double> tri_xy_;           // 6 per triangle, counter-clockwise vertices
   std::vector<double> edge_lines_;       // 9 per triangle: see edge_lines()
+  std::vector<double> edge_angles_;      // 3 per triangle: see edge_angles()
   std::vector<std::int32_t> neighbours_; // 3 per triangle: see neighbour()
   double x0_ = 0, y0_ = 0;               // m, lower-left corner of the grid
   double bw_ = 1, bh_ = 1;               // m, bucket size
