@@ -1,12 +1,14 @@
 // map_bench: the DEM's per-exchange mapping work on the bench scene, alone (no transport, no
 // other process): porosity map + pressure gradients + fluid force, per method and thread count.
 //
-//   map_bench SCENE.txt [REPS] [METHOD] [THREADS]
+//   map_bench SCENE.txt [REPS] [METHOD] [THREADS] [cold]
 //
 // SCENE.txt (written by run.py --map-bench): "n_nodes n_triangles n_particles", then the node
 // x y, the triangles' three node indices, and each particle's x y radius, whitespace separated.
 // Prints the best and the median ms per exchange over REPS (default 50) repetitions; METHOD
-// (exact, bounding_circle, centroid) and THREADS (1 or 2) restrict the table, e.g. for perf.
+// (exact, bounding_circle, centroid) and THREADS (1 or 2) restrict the table, e.g. for perf;
+// `cold` sweeps 16 MB through the caches before each repetition, as the DEM steps of a window
+// do before the map in a coupled run.
 
 #include "coupler/coupling_mesh.hpp"
 #include "dem/coupling/porosity_map.hpp"
@@ -56,6 +58,9 @@ int main(int argc, char** argv) {
   std::printf("method           threads  best ms  median ms  us/grain  pieces/grain\n");
   const std::string only_method = argc > 3 ? argv[3] : "";
   const int only_threads = argc > 4 ? std::stoi(argv[4]) : 0;
+  const bool cold = argc > 5 && std::string(argv[5]) == "cold";
+  std::vector<double> sweep(cold ? 2 * 1024 * 1024 : 0, 1.0); // 16 MB
+  double sink = 0.0;
   for (auto method :
        {PorosityMethod::Exact, PorosityMethod::BoundingCircle, PorosityMethod::Centroid})
     for (int threads : {1, 2}) {
@@ -71,6 +76,8 @@ int main(int argc, char** argv) {
       std::vector<double> times;
       PorosityMap m;
       for (int r = 0; r < reps; ++r) {
+        for (double& v : sweep) // evict the scene (untimed)
+          sink += (v += 1.0);
         const auto t0 = std::chrono::steady_clock::now();
         m = map_porosity(hinted, loc, areas, cfg);
         std::vector<double> fx, fy;
@@ -84,5 +91,7 @@ int main(int argc, char** argv) {
                   1e3 * times[0], 1e3 * times[times.size() / 2], 1e6 * times[0] / np,
                   static_cast<double>(m.part_tri.size()) / np);
     }
+  if (sink < 0.0) // keeps the sweep from being optimised away
+    std::printf("%g\n", sink);
   return 0;
 }

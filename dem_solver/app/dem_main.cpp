@@ -296,6 +296,7 @@ int run_cosim(const Options& o) {
   // message build; and when PRESSURE came out of the Link (steady clock, s), so cosim on the
   // same host can time its hop to the DEM.
   double decode_seconds = 0.0, bookkeeping_seconds = 0.0, pressure_at = -1.0; // s
+  double force_seconds = 0.0; // s, the fluid-force part of map_seconds
   using Clock = std::chrono::steady_clock;
   const auto since = [](Clock::time_point t0) {
     return std::chrono::duration<double>(Clock::now() - t0).count();
@@ -361,11 +362,13 @@ int run_cosim(const Options& o) {
     pm.set("stats.map_seconds", map_seconds);
     pm.set("stats.dem_seconds", dem_seconds + output_seconds);
     pm.set("stats.output_seconds", output_seconds);
+    pm.set("stats.force_seconds", force_seconds);
     pm.set("stats.decode_seconds", decode_seconds);
     pm.set("stats.bookkeeping_seconds", bookkeeping_seconds + since(t_book));
     if (pressure_at >= 0.0)
       pm.set("stats.pressure_at", pressure_at);
     map_seconds = dem_seconds = output_seconds = decode_seconds = bookkeeping_seconds = 0.0;
+    force_seconds = 0.0;
     pm.set("stats.sent_at", clock_seconds()); // last: the hop to cosim starts here
     link.send(pm);
   };
@@ -376,6 +379,7 @@ int run_cosim(const Options& o) {
     fluid_force =
         dem::coupling::fluid_forces(shapes, map, grad, s.settings().thickness, map_cfg.fluid_force,
                                     fx, fy, &n_outside, map_cfg.threads);
+    force_seconds += since(t0);
     map_seconds += since(t0);
     // A snapshot was just written of this very state (the window starts on an output step):
     // it gets the force, so the force per grain can be checked against the grain's position.
