@@ -727,7 +727,7 @@ void CouplingRun::exchange_windows() {
         }
       }
     if (k == 0) {
-      window_start = Clock::now();
+      window_start = arrived; // as every later window: from taking POROSITY(k)
     } else {
       WindowTiming t;
       t.wall = std::chrono::duration<double>(arrived - window_start).count();
