@@ -103,6 +103,35 @@ std::array<double, 6> triangle(const MeshLocator& loc, std::int32_t t) {
   return {loc.vx(t, 0), loc.vy(t, 0), loc.vx(t, 1), loc.vy(t, 1), loc.vx(t, 2), loc.vy(t, 2)};
 }
 
+// acos(d / r) of the edge lines one disc meets, for the walk near a vertex: the triangles on
+// both sides of an interior edge share its line, and the angle from the other side is pi minus
+// this one (d changes sign), so each line crossing the disc costs one acos, not two.
+struct LineAngles {
+  static constexpr int kMax = 48;
+  std::int32_t from[kMax], to[kMax]; // the line of triangle `from`'s edge towards `to`
+  double alpha[kMax];                // rad, acos(d / r) with `from`'s signed d
+  int n = 0;
+};
+
+// acos(d / r) for edge k of triangle t (d its signed distance), from `cache` when the
+// neighbour across that edge has computed it already.
+double line_angle(const MeshLocator& loc, std::int32_t t, int k, double d, double r,
+                  LineAngles* cache) {
+  if (!cache)
+    return std::acos(std::clamp(d / r, -1.0, 1.0));
+  const std::int32_t nb = loc.neighbour(t, k);
+  if (nb >= 0)
+    for (int i = 0; i < cache->n; ++i)
+      if (cache->from[i] == nb && cache->to[i] == t)
+        return std::numbers::pi - cache->alpha[i];
+  const double alpha = std::acos(std::clamp(d / r, -1.0, 1.0));
+  if (nb >= 0 && cache->n < LineAngles::kMax) {
+    cache->from[cache->n] = t, cache->to[cache->n] = nb;
+    cache->alpha[cache->n++] = alpha;
+  }
+  return alpha;
+}
+
 // The exact area of the disc (x, y, r) inside triangle t, given the signed distances d[k] of the
 // centre from the three edge lines (inward normals), by Green's theorem about the centre: the
 // boundary of disc ∩ triangle is the edges' chords inside the disc (0.5 cross(p, q) each, no
@@ -111,7 +140,7 @@ std::array<double, 6> triangle(const MeshLocator& loc, std::int32_t t) {
 // acos(-d_k / r): one acos per line that cuts the disc, the arcs intersected as angle
 // intervals, where the wedge formula takes up to three atan2 per edge.
 double disc_triangle_by_arcs(const MeshLocator& loc, std::int32_t t, double x, double y, double r,
-                             const double* d) {
+                             const double* d, LineAngles* cache) {
   constexpr double two_pi = 2.0 * std::numbers::pi;
   const double* psi = loc.edge_angles(t);
   // The arcs inside every cut line so far, as intervals [lo, hi] of angle (a few: each
@@ -122,7 +151,7 @@ double disc_triangle_by_arcs(const MeshLocator& loc, std::int32_t t, double x, d
   for (int k = 0; k < 3; ++k) {
     if (d[k] >= r)
       continue; // this line leaves the whole circle inside
-    const double h = std::acos(std::clamp(-d[k] / r, -1.0, 1.0));
+    const double h = std::numbers::pi - line_angle(loc, t, k, d[k], r, cache); // acos(-d/r)
     const double a = psi[k] - h, b = psi[k] + h;
     if (whole) {
       lo[0] = a, hi[0] = b, n = 1;
@@ -176,7 +205,8 @@ double disc_triangle_by_arcs(const MeshLocator& loc, std::int32_t t, double x, d
 // circular segment (one acos, one sqrt) instead of three wedge integrals with their atan2s.
 // Most grain/triangle pairs on a mesh of triangles larger than the grains are of that kind
 // (or wholly in, or wholly out); only a disc near a vertex takes the general formula.
-double disc_triangle_piece(const MeshLocator& loc, std::int32_t t, double x, double y, double r) {
+double disc_triangle_piece(const MeshLocator& loc, std::int32_t t, double x, double y, double r,
+                           LineAngles* cache = nullptr) {
   const double* line = loc.edge_lines(t);
   int cut = 0, k_cut[3] = {0, 0, 0};
   double d_cut[3] = {0.0, 0.0, 0.0}, d_all[3];
@@ -193,16 +223,17 @@ double disc_triangle_piece(const MeshLocator& loc, std::int32_t t, double x, dou
     centre_inside = centre_inside && d >= 0.0;
   }
   const double disc = std::numbers::pi * r * r;
-  // The part of the disc beyond a line at signed distance d >= 0 from the centre.
-  const auto segment = [r](double d) {
-    return r * r * std::acos(d / r) - d * std::sqrt(r * r - d * d);
+  // The part of the disc beyond cut line q when the centre is on its inner side (d >= 0), and
+  // the part on the inner side when it is beyond (d < 0): r^2 acos(|d|/r) - |d| sqrt(r^2 - d^2).
+  const auto segment = [&](int q) {
+    const double d = d_cut[q], alpha = line_angle(loc, t, k_cut[q], d, r, cache);
+    const double h = std::abs(d);
+    return r * r * (d >= 0.0 ? alpha : std::numbers::pi - alpha) - h * std::sqrt(r * r - h * h);
   };
   if (cut == 0)
     return disc;
-  if (cut == 1) {
-    const double h = std::abs(d_cut[0]);
-    return std::clamp(d_cut[0] >= 0.0 ? disc - segment(h) : segment(h), 0.0, disc);
-  }
+  if (cut == 1)
+    return std::clamp(d_cut[0] >= 0.0 ? disc - segment(0) : segment(0), 0.0, disc);
   if (cut == 2 && centre_inside) {
     // Two lines cut the disc next to their common vertex V. The parts beyond them overlap only
     // in the disc's part of the angle vertically opposite the triangle's at V, which is empty
@@ -214,7 +245,7 @@ double disc_triangle_piece(const MeshLocator& loc, std::int32_t t, double x, dou
     const double bx = loc.vx(t, (v + 2) % 3) - vx, by = loc.vy(t, (v + 2) % 3) - vy;
     const double cx = x - vx, cy = y - vy;
     if (ax * bx + ay * by >= 0.0 && cx * cx + cy * cy >= r * r)
-      return std::clamp(disc - segment(d_cut[0]) - segment(d_cut[1]), 0.0, disc);
+      return std::clamp(disc - segment(0) - segment(1), 0.0, disc);
   }
   // Near a vertex: a disc outside the triangle may still be within r of two edge lines; it
   // reaches the triangle only if an edge segment comes closer than r.
@@ -231,7 +262,7 @@ double disc_triangle_piece(const MeshLocator& loc, std::int32_t t, double x, dou
     if (!reaches)
       return 0.0;
   }
-  return disc_triangle_by_arcs(loc, t, x, y, r, d_all);
+  return disc_triangle_by_arcs(loc, t, x, y, r, d_all, cache);
 }
 
 // The cut edge of a disc in its centre triangle t: -1 when the disc lies inside t, the edge
@@ -290,12 +321,13 @@ double exact_pieces(const Shapes& s, std::size_t i, const MeshLocator& loc, std:
     // hole narrower than the disc could hide mesh beyond it): then the bucket search below.
     std::int32_t seen[24];
     int n_seen = 0, head = 0;
+    LineAngles angles;
     bool complete = true;
     seen[n_seen++] = centre;
     const std::size_t first = tri ? tri->size() : 0;
     while (head < n_seen && complete) {
       const std::int32_t t = seen[head++];
-      const double a = disc_triangle_piece(loc, t, x, y, r);
+      const double a = disc_triangle_piece(loc, t, x, y, r, &angles);
       if (a > 0.0) {
         sum += a;
         if (tri)
