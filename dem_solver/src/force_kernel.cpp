@@ -63,7 +63,9 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
     const std::uint32_t* __restrict other = nl.other.data();
     const std::uint8_t* __restrict image = nl.image.data();
     double* __restrict shear = nl.shear.data();
-    const double* __restrict meff = nl.m_eff.data();
+    // The effective mass 1/(1/m_i + 1/m_j) from the inverse masses (the value the list once
+    // stored per entry): a division costs less than 8 bytes per entry and step from memory.
+    const double* __restrict im = p.inv_mass.data();
     constexpr bool dash = Dash; // exact Verlet dashpot booking (Settings::exact_dissipation)
     double* __restrict dashpot = nl.dashpot.data();
     double sx[9], sy[9];
@@ -83,18 +85,23 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
       std::vector<System::Far>* far = &s.far_[static_cast<std::size_t>(b * nb)];
       for (long c = 0; c < nb; ++c)
         far[c].clear();
+      // Each force starts from gravity (+ the external force) `reach` particles ahead of the
+      // pair loop, just before the first contribution to it, while its line is hot: a separate
+      // initialising loop over a block evicts the block's forces before the pair loop comes.
+      const std::uint32_t reach = nl.reach();
+      std::uint32_t ready = lo; // forces [lo, ready) are initialised
       for (std::uint32_t i = lo; i < hi; ++i) {
-        fx[i] = mass[i] * gx;
-        fy[i] = mass[i] * gy;
-        tq[i] = 0.0;
-      }
-      if (fxe)
-        for (std::uint32_t i = lo; i < hi; ++i) {
-          fx[i] += fxe[i];
-          fy[i] += fye[i];
+        for (const std::uint32_t end = std::min(hi, i + reach + 1); ready < end; ++ready) {
+          fx[ready] = mass[ready] * gx;
+          fy[ready] = mass[ready] * gy;
+          tq[ready] = 0.0;
+          if (fxe) {
+            fx[ready] += fxe[ready];
+            fy[ready] += fye[ready];
+          }
         }
-      for (std::uint32_t i = lo; i < hi; ++i) {
         const double xi = x[i], yi = y[i], ri = rad[i], vxi = vx[i], vyi = vy[i], wi = w[i];
+        const double imi = im[i];
         double fxi = 0.0, fyi = 0.0, ti = 0.0;
         for (std::uint32_t e = off[i]; e < off[i + 1]; ++e) {
           const std::uint32_t j = other[e];
@@ -127,8 +134,9 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
           const double nx = dx * inv_r, ny = dy * inv_r;
           const double r_eff = ri * rj / rsum;
           double cfx, cfy, cti, ctj;
-          law.evaluate(nx, ny, rsum - r, r_eff, meff[e], ri, rj, vxi - vx[j], vyi - vy[j], wi, w[j],
-                       dt, shear[e], cfx, cfy, cti, ctj, tally, dash ? dashpot + 2 * e : nullptr);
+          law.evaluate(nx, ny, rsum - r, r_eff, 1.0 / (imi + im[j]), ri, rj, vxi - vx[j],
+                       vyi - vy[j], wi, w[j], dt, shear[e], cfx, cfy, cti, ctj, tally,
+                       dash ? dashpot + 2 * e : nullptr);
           fxi += cfx;
           fyi += cfy;
           ti += cti;

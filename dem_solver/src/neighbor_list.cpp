@@ -210,10 +210,19 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
     offset[i + 1] = static_cast<std::uint32_t>(other.size());
   }
 
-  m_eff.resize(other.size());
+  // The disc kernels divide the inverse masses instead of loading m_eff: only polygons use it.
+  m_eff.clear();
+  if (p.has_polygons()) {
+    m_eff.resize(other.size());
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::uint32_t e = offset[i]; e < offset[i + 1]; ++e)
+        m_eff[e] = 1.0 / (p.inv_mass[i] + p.inv_mass[other[e]]);
+  }
+  reach_ = 0;
   for (std::size_t i = 0; i < n; ++i)
     for (std::uint32_t e = offset[i]; e < offset[i + 1]; ++e)
-      m_eff[e] = 1.0 / (p.inv_mass[i] + p.inv_mass[other[e]]);
+      if (other[e] > i)
+        reach_ = std::max(reach_, other[e] - static_cast<std::uint32_t>(i));
 
   // 6. History back by id pair.
   shear.assign(other.size(), 0.0);

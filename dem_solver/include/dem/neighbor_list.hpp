@@ -30,8 +30,8 @@ public:
   std::vector<std::uint32_t> other; ///< index j of the second particle of each entry
   std::vector<std::uint8_t> image;  ///< periodic image code of j (see image_shift), if periodic
   std::vector<double> shear;        ///< m, tangential spring elongation of each entry
-  /// kg, effective mass 1/(1/m_i + 1/m_j) of each entry: masses only change with a rebuild,
-  /// so the kernel loads it instead of dividing.
+  /// kg, effective mass 1/(1/m_i + 1/m_j) of each entry, filled only when there are polygons
+  /// (their kernel loads it); the disc kernels divide instead, which costs less than the load.
   std::vector<double> m_eff;
   /// N, the last normal and tangential dashpot forces of each entry (2 per entry), kept only
   /// when the law has a dashpot (build's keep_dashpot): the exact Verlet dissipation needs them.
@@ -48,6 +48,9 @@ public:
 
   std::size_t n_entries() const { return other.size(); }
   std::size_t n_builds() const { return n_builds_; }
+  /// Largest j - i over the entries with j > i: how far ahead of particle i a force can still
+  /// receive a contribution (one row of cells in cell order).
+  std::uint32_t reach() const { return reach_; }
 
   /// Sorts `p` by cell (permuting every array; not when `sort` is false, for tests), wraps
   /// periodic coordinates, rebuilds the list with cutoff r_i + r_j + skin, and carries contact
@@ -64,6 +67,7 @@ public:
 
 private:
   std::size_t n_builds_ = 0;
+  std::uint32_t reach_ = 0;
   double shift_x_[9] = {}, shift_y_[9] = {};
   // Scratch buffers kept across rebuilds so a rebuild allocates only when N grows.
   std::vector<std::uint32_t> cell_of_, cell_start_, perm_, count_, cell_members_;
