@@ -218,7 +218,10 @@ public:
 private:
   const SparseMatrix* a_ = nullptr;
   Eigen::SparseMatrix<double> col_;
-  Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> llt_;
+  // Simplicial, not supernodal: with Debian's reference BLAS the supernodal refactorisation was
+  // 3-4x slower at 1e3-3e4 unknowns (2.3 vs 0.5 ms at 971, 332 vs 90 ms at 28,874) and still
+  // 1.2x at 1e5 (bench/flow/README.md).
+  Eigen::CholmodSimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Lower> llt_;
   bool analysed_ = false, reused_ = false;
   double setup_seconds_ = 0.0;
 };

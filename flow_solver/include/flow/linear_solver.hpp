@@ -2,7 +2,7 @@
 /// Linear solvers for the SPD free-free Darcy block. The pattern of A never changes, so each
 /// solver does its symbolic work once; update() gives it new values per exchange.
 ///
-///  * "direct":    CHOLMOD supernodal Cholesky (through Eigen's CholmodSupport): the ordering
+///  * "direct":    CHOLMOD simplicial Cholesky (through Eigen's CholmodSupport): the ordering
 ///                 and symbolic factorisation once, a numeric refactorisation per update.
 ///  * "cg_amg":    CG preconditioned by one hypre BoomerAMG V-cycle, the whole iteration inside
 ///                 hypre (HYPRE_ParCSRPCG). The hierarchy is rebuilt only when update() is told
