@@ -185,7 +185,6 @@ void System::setup() {
   choose_kernel();
   try {
     update_neighbors(true);
-    moved_ = 0.0;
   } catch (const std::invalid_argument& e) {
     throw InputError(e.what());
   }
@@ -281,7 +280,6 @@ void System::setup() {
 
 void System::refresh() {
   update_neighbors(true);
-  moved_ = 0.0;
   const EnergyLedger keep = ledger_;
   force_dt_ = 0.0;
   evaluate_forces();
@@ -390,7 +388,7 @@ inline double cundall(double alpha, double f, double v) {
 
 struct Arrays {
   double *x, *y, *vx, *vy, *th, *w;
-  const double *fx, *fy, *tq, *im, *ii, *m;
+  const double *fx, *fy, *tq, *im, *ii, *m, *xr, *yr;
 };
 
 // One pass: [the previous step's second half kick, when Fused] + this step's first half kick
@@ -412,6 +410,8 @@ void kick_drift(const Arrays& a, const std::vector<std::uint32_t>& start,
   const double* __restrict im = a.im;
   const double* __restrict ii = a.ii;
   const double* __restrict m = a.m;
+  const double* __restrict xr = a.xr;
+  const double* __restrict yr = a.yr;
   const long nb = static_cast<long>(start.size()) - 1;
 #pragma omp for schedule(static)
   for (long b = 0; b < nb; ++b) {
@@ -447,7 +447,8 @@ void kick_drift(const Arrays& a, const std::vector<std::uint32_t>& start,
       th[i] += dt * wi;
       // Fixed particles (inv_mass 0) do not move, so they add no work either.
       work += (im[i] > 0.0 ? m[i] : 0.0) * (gx * dx + gy * dy);
-      disp2 = std::max(disp2, dx * dx + dy * dy);
+      const double ex = x[i] - xr[i], ey = y[i] - yr[i];
+      disp2 = std::max(disp2, ex * ex + ey * ey);
     }
     System::BlockSums& sb = sums[static_cast<std::size_t>(b)];
     sb.work = work;
@@ -463,7 +464,8 @@ void System::integrate_first_half(bool fused) {
   // worksharing loop over the blocks, the rest runs once.
   const Arrays a{p_.x.data(),      p_.y.data(),        p_.vx.data(),          p_.vy.data(),
                  p_.theta.data(),  p_.omega.data(),    p_.fx.data(),          p_.fy.data(),
-                 p_.torque.data(), p_.inv_mass.data(), p_.inv_inertia.data(), p_.mass.data()};
+                 p_.torque.data(), p_.inv_mass.data(), p_.inv_inertia.data(), p_.mass.data(),
+                 nl_.x_ref.data(), nl_.y_ref.data()};
   const double gx = settings_.gravity_x, gy = settings_.gravity_y;
   const double alpha = settings_.local_damping;
   if (alpha == 0.0) {
@@ -494,23 +496,10 @@ void System::book_first_half() {
   ledger_.dissipated_local += local;
 }
 
-double System::moved_bound() const {
+double System::block_disp2() const {
   double disp2 = 0.0;
   for (const BlockSums& b : block_sums_)
     disp2 = std::max(disp2, b.disp2);
-  return moved_ + std::sqrt(disp2);
-}
-
-double System::exact_disp2() const {
-  const double* __restrict x = p_.x.data();
-  const double* __restrict y = p_.y.data();
-  const double* __restrict xr = nl_.x_ref.data();
-  const double* __restrict yr = nl_.y_ref.data();
-  double disp2 = 0.0;
-  for (std::size_t i = 0; i < p_.size(); ++i) {
-    const double ex = x[i] - xr[i], ey = y[i] - yr[i];
-    disp2 = std::max(disp2, ex * ex + ey * ey);
-  }
   return disp2;
 }
 
@@ -570,20 +559,13 @@ void System::advance(bool synchronize) {
   auto t1 = t0, t2 = t0;
   kick_end_ = t0;
   std::exception_ptr error; // an exception may not leave a parallel region: carried out
-  const std::size_t builds = nl_.n_builds();
-  double measured = -1.0; // m, the largest displacement since the build, when measured
 #pragma omp parallel num_threads(threads_) if (threads_ > 1)
   {
     integrate_first_half(fused); // ends with a barrier: every block's sums are in
     // Every thread reaches the same decision from the same block sums: nothing writes them
     // before the single below (make_blocks reallocates them only when N changed, which only
     // a sink or a domain limit does, and then serial_scene decides without reading them).
-    // The list stays valid while every particle has moved less than skin/2 since the build.
-    // moved_bound() bounds that from above (the sum of each step's largest drift: no pass over
-    // the build positions); only when the bound reaches skin/2 is the true largest
-    // displacement measured, and the list rebuilt if that too has reached skin/2.
-    const double bound = moved_bound();
-    if (serial_scene || 2.0 * bound > skin_) {
+    if (serial_scene || 4.0 * block_disp2() > skin_ * skin_) {
 #pragma omp single
       {
         book_first_half();
@@ -591,12 +573,7 @@ void System::advance(bool synchronize) {
         try {
           for (const BoundaryGroup& g : groups_)
             ledger_.external_work += g.drift_work(p_, dt_);
-          if (2.0 * bound > skin_) {
-            max_disp2_ = exact_disp2();
-            measured = std::sqrt(max_disp2_);
-          } else {
-            max_disp2_ = 0.0;
-          }
+          max_disp2_ = block_disp2();
           remove_particles();
           update_neighbors(false);
         } catch (...) {
@@ -617,11 +594,6 @@ void System::advance(bool synchronize) {
       kernel_(*this);
     }
   }
-  // Written here, after every thread has read it for this step's decision.
-  if (nl_.n_builds() != builds)
-    moved_ = 0.0;
-  else
-    moved_ = measured >= 0.0 ? measured : moved_bound();
   if (t2 == t0) // no serial phase: forces from the kick's end
     t1 = t2 = kick_end_;
   combine_contact_sums();

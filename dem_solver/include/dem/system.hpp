@@ -135,7 +135,7 @@ public:
     double fx, fy, t; // N, N, N m
   };
   struct alignas(64) BlockSums {                 // per-block partial sums, combined in block order
-    double work = 0.0, local = 0.0, disp2 = 0.0; // integration: J, J, m^2 (largest drift^2)
+    double work = 0.0, local = 0.0, disp2 = 0.0; // integration: J, J, m^2
     double en = 0.0, et = 0.0, dn = 0.0, dtg = 0.0, dr = 0.0; // contacts: J (contact::Tally)
   };
   /// Seconds spent in each phase (neighbours, forces, integration) since setup.
@@ -155,8 +155,7 @@ private:
   void evaluate_forces();       // the contact kernel, then bonds and groups
   void evaluate_extra_forces(); // bonds and groups (one thread)
   void combine_contact_sums();  // the disc kernels' per-block energy figures into the ledger
-  double moved_bound() const;   // m, moved_ + this step's largest drift (from the block sums)
-  double exact_disp2() const;   // m^2, largest squared displacement since the last build
+  double block_disp2() const;   // m^2, largest squared displacement since the last build
   void remove_particles();      // sink and domain limit, then a neighbour rebuild
   void refresh_extra_indices();
 
@@ -177,9 +176,6 @@ private:
   bool set_up_ = false;
   bool kick_pending_ = false; // v is v_{n+1/2}: the second half kick waits for the next pass
   double max_disp2_ = 0.0;
-  // m, an upper bound on every particle's displacement since the last build: the sum of the
-  // steps' largest drifts, reset to the measured largest displacement when that is measured.
-  double moved_ = 0.0;
   // Fixed blocks of storage order (their number depends on N only), the unit of the threads'
   // static schedule and of every summation order: see force_kernel.cpp.
   std::vector<std::uint32_t> block_start_;
