@@ -48,10 +48,14 @@ double residual_norm2(const SparseMatrix& a, const Eigen::VectorXd& b, const Eig
   return rr;
 }
 
+// Kept as an Eigen expression: with residual_norm2 here instead, hypre's PCG (cg_amg) that
+// follows ran 2x slower at 1e4 unknowns, reproducibly (0.0070 vs 0.0035 s per exchange), for
+// a reason not found (same hierarchy, iterations and residuals; not denormals, not malloc
+// tunables).
 double relative_residual(const SparseMatrix& a, const Eigen::VectorXd& b,
                          const Eigen::VectorXd& x) {
   const double nb = b.norm();
-  const double nr = std::sqrt(residual_norm2(a, b, x, nullptr));
+  const double nr = (b - a * x).norm();
   return nb > 0.0 ? nr / nb : nr;
 }
 
