@@ -2,6 +2,7 @@
 // writer killed with SIGKILL keeps every row up to its last flush, close() writes the rest, the
 // XDMF names only rows the file holds, and the /timing split comes back as recorded.
 #include "coupler/cosim/recorder.hpp"
+#include "recorder_test_support.hpp"
 
 #include <gtest/gtest.h>
 
@@ -18,37 +19,9 @@
 using namespace coupler;
 using namespace coupler::cosim;
 namespace fs = std::filesystem;
+using recorder_test::square;
 
 namespace {
-
-CouplingMesh square() {
-  CouplingMesh m;
-  m.xy = {0, 0, 1, 0, 1, 1, 0, 1};
-  m.triangles = {0, 1, 2, 0, 2, 3};
-  m.boundary_edges = {0, 1, 1, 2, 2, 3, 3, 0};
-  m.edge_tags = {0, 1, 1, 0};
-  m.tag_names = {"outer", "well"};
-  return m;
-}
-
-fs::path temp_dir(const std::string& name) {
-  const fs::path d =
-      fs::temp_directory_path() / ("cosim_buf_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
-
-RunInfo info() {
-  RunInfo i;
-  i.case_name = "unit";
-  i.case_file = "/x/case.toml";
-  i.run_id = "0123456789abcdef";
-  i.windows = 8;
-  i.exchange_every = 10;
-  i.participants = {{"dem", "dem", "fake_dem", 1, ""}, {"fluid", "fluid", "fake_fluid", 2, ""}};
-  return i;
-}
 
 // Window k: porosity (0.1 k, 0.1 k + 0.05), pressure (k, 2k, 3k, 4k); the timing of window k-1
 // with every split figure = k + its index / 10.
@@ -90,7 +63,7 @@ void killed_writer(const fs::path& file, int n, int flush_after) {
   if (pid == 0) {
     const CouplingMesh mesh = square();
     const Ledger ledger;
-    auto* r = new Recorder(file, mesh, info(), ledger, false); // never closed
+    auto* r = new Recorder(file, mesh, recorder_test::info(8), ledger, false); // never closed
     r->set_flush_interval(3600.0);
     for (int k = 0; k < n; ++k) {
       write_window(*r, ledger, mesh, k);
@@ -106,30 +79,17 @@ void killed_writer(const fs::path& file, int n, int flush_after) {
 }
 
 hsize_t rows_of(hid_t f, const char* path) {
-  const hid_t d = H5Dopen2(f, path, H5P_DEFAULT);
-  EXPECT_GE(d, 0) << path;
-  const hid_t s = H5Dget_space(d);
-  hsize_t dims[2] = {0, 0};
-  H5Sget_simple_extent_dims(s, dims, nullptr);
-  H5Sclose(s);
-  H5Dclose(d);
-  return dims[0];
+  return recorder_test::dims_of(f, path)[0];
 }
 
 std::vector<double> read_doubles(hid_t f, const char* path) {
-  const hid_t d = H5Dopen2(f, path, H5P_DEFAULT);
-  const hid_t s = H5Dget_space(d);
-  std::vector<double> v(static_cast<std::size_t>(H5Sget_simple_extent_npoints(s)));
-  H5Dread(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data());
-  H5Sclose(s);
-  H5Dclose(d);
-  return v;
+  return recorder_test::read_all<double>(f, path, H5T_NATIVE_DOUBLE);
 }
 
 } // namespace
 
 TEST(CosimRecorderBuffer, AKilledWriterKeepsEveryRowUpToItsLastFlush) {
-  const fs::path d = temp_dir("kill");
+  const fs::path d = recorder_test::temp_dir("cosim_buf", "kill");
   // Flushed after window 4 of 7: rows 0..4 and the timing of windows 0..3 survive; the first
   // row is written at once (the interval counts from the last flush, and there was none).
   killed_writer(d / "coupling.h5", 7, 4);
@@ -159,11 +119,11 @@ TEST(CosimRecorderBuffer, AKilledWriterKeepsEveryRowUpToItsLastFlush) {
 }
 
 TEST(CosimRecorderBuffer, CloseWritesEveryQueuedRowAndTheTimingSplit) {
-  const fs::path d = temp_dir("close");
+  const fs::path d = recorder_test::temp_dir("cosim_buf", "close");
   const CouplingMesh mesh = square();
   const Ledger ledger;
   {
-    Recorder r(d / "coupling.h5", mesh, info(), ledger, false);
+    Recorder r(d / "coupling.h5", mesh, recorder_test::info(8), ledger, false);
     r.set_flush_interval(3600.0);
     for (int k = 0; k < 8; ++k)
       write_window(r, ledger, mesh, k);
@@ -207,13 +167,13 @@ TEST(CosimRecorderBuffer, CloseWritesEveryQueuedRowAndTheTimingSplit) {
 }
 
 TEST(CosimRecorderBuffer, FlushIfDueWritesOnceTheIntervalHasPassed) {
-  const fs::path d = temp_dir("due");
+  const fs::path d = recorder_test::temp_dir("cosim_buf", "due");
   const pid_t pid = ::fork();
   ASSERT_GE(pid, 0);
   if (pid == 0) {
     const CouplingMesh mesh = square();
     const Ledger ledger;
-    auto* r = new Recorder(d / "coupling.h5", mesh, info(), ledger, false);
+    auto* r = new Recorder(d / "coupling.h5", mesh, recorder_test::info(8), ledger, false);
     r->set_flush_interval(0.05); // s
     for (int k = 0; k < 4; ++k)
       write_window(*r, ledger, mesh, k); // row 0 at once, 1..3 queued (well under 50 ms)

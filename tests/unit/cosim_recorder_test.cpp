@@ -1,6 +1,7 @@
 // coupling.h5 and coupling.xdmf: shapes and values read back with the HDF5 C API, the XDMF
 // naming only datasets that exist, and a writer killed with SIGKILL leaving a readable file.
 #include "coupler/cosim/recorder.hpp"
+#include "recorder_test_support.hpp"
 
 #include <gtest/gtest.h>
 
@@ -17,37 +18,11 @@
 using namespace coupler;
 using namespace coupler::cosim;
 namespace fs = std::filesystem;
+using recorder_test::dims_of;
+using recorder_test::read_all;
+using recorder_test::square;
 
 namespace {
-
-CouplingMesh square() {
-  CouplingMesh m;
-  m.xy = {0, 0, 1, 0, 1, 1, 0, 1};
-  m.triangles = {0, 1, 2, 0, 2, 3};
-  m.boundary_edges = {0, 1, 1, 2, 2, 3, 3, 0};
-  m.edge_tags = {0, 1, 1, 0};
-  m.tag_names = {"outer", "well"};
-  return m;
-}
-
-fs::path temp_dir(const std::string& name) {
-  const fs::path d =
-      fs::temp_directory_path() / ("cosim_rec_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
-
-RunInfo info() {
-  RunInfo i;
-  i.case_name = "unit";
-  i.case_file = "/x/case.toml";
-  i.run_id = "0123456789abcdef";
-  i.windows = 3;
-  i.exchange_every = 10;
-  i.participants = {{"dem", "dem", "fake_dem", 1, ""}, {"fluid", "fluid", "fake_fluid", 2, ""}};
-  return i;
-}
 
 // Writes windows 0..n-1 with values that encode (window, index) so reads can be checked.
 void write_windows(Recorder& r, const Ledger& ledger, const CouplingMesh& mesh, int n, bool final) {
@@ -79,36 +54,14 @@ void write_windows(Recorder& r, const Ledger& ledger, const CouplingMesh& mesh, 
   }
 }
 
-std::vector<hsize_t> dims_of(hid_t f, const char* path) {
-  const hid_t d = H5Dopen2(f, path, H5P_DEFAULT);
-  EXPECT_GE(d, 0) << path;
-  const hid_t s = H5Dget_space(d);
-  const int rank = H5Sget_simple_extent_ndims(s);
-  std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
-  H5Sget_simple_extent_dims(s, dims.data(), nullptr);
-  H5Sclose(s);
-  H5Dclose(d);
-  return dims;
-}
-
-template <class T> std::vector<T> read_all(hid_t f, const char* path, hid_t type) {
-  const hid_t d = H5Dopen2(f, path, H5P_DEFAULT);
-  const hid_t s = H5Dget_space(d);
-  std::vector<T> v(static_cast<std::size_t>(H5Sget_simple_extent_npoints(s)));
-  H5Dread(d, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data());
-  H5Sclose(s);
-  H5Dclose(d);
-  return v;
-}
-
 } // namespace
 
 TEST(CosimRecorder, WritesEveryDatasetWithOneRowPerWindow) {
-  const fs::path d = temp_dir("rows");
+  const fs::path d = recorder_test::temp_dir("cosim_rec", "rows");
   const CouplingMesh mesh = square();
   const Ledger ledger({{"solid_volume", {1e-12, CheckAction::Fail}}});
   {
-    Recorder r(d / "coupling.h5", mesh, info(), ledger, false);
+    Recorder r(d / "coupling.h5", mesh, recorder_test::info(3), ledger, false);
     write_windows(r, ledger, mesh, 3, true);
     EXPECT_EQ(r.n_rows(), 4);
   }
@@ -179,13 +132,14 @@ TEST(CosimRecorder, WritesEveryDatasetWithOneRowPerWindow) {
 }
 
 TEST(CosimRecorder, AKilledWriterLeavesEveryCompletedWindowReadable) {
-  const fs::path d = temp_dir("kill");
+  const fs::path d = recorder_test::temp_dir("cosim_rec", "kill");
   const pid_t pid = ::fork();
   ASSERT_GE(pid, 0);
   if (pid == 0) {
     const CouplingMesh mesh = square();
     const Ledger ledger;
-    auto* r = new Recorder(d / "coupling.h5", mesh, info(), ledger, true); // never closed
+    auto* r =
+        new Recorder(d / "coupling.h5", mesh, recorder_test::info(3), ledger, true); // never closed
     write_windows(*r, ledger, mesh, 2, false);
     ::raise(SIGKILL);
     ::_exit(0);

@@ -4,6 +4,7 @@
 
 #include "coupler/coupling_mesh.hpp"
 #include "dem/coupling/porosity_map.hpp"
+#include "map_test_mesh.hpp"
 
 #include <gtest/gtest.h>
 
@@ -19,21 +20,7 @@ using namespace dem::coupling;
 
 TEST(DemMapCost, TenThousandParticlesOnTenThousandTriangles) {
   const int n = 71; // 2 * 71^2 = 10082 triangles over [0, 1]^2
-  coupler::CouplingMesh mesh;
-  std::mt19937 rng(4);
-  std::uniform_real_distribution<double> jit(-0.2, 0.2);
-  // At most 0.2 h per coordinate per node: no triangle can invert (its heights are >= h/sqrt 2).
-  for (int j = 0; j <= n; ++j)
-    for (int i = 0; i <= n; ++i) {
-      const bool inner = i > 0 && i < n && j > 0 && j < n;
-      mesh.xy.push_back((i + (inner ? jit(rng) : 0.0)) / n);
-      mesh.xy.push_back((j + (inner ? jit(rng) : 0.0)) / n);
-    }
-  for (int j = 0; j < n; ++j)
-    for (int i = 0; i < n; ++i) {
-      const int a = j * (n + 1) + i;
-      mesh.triangles.insert(mesh.triangles.end(), {a, a + 1, a + n + 2, a, a + n + 2, a + n + 1});
-    }
+  const coupler::CouplingMesh mesh = map_test::jittered_mesh(n, 1.0, 4);
   const auto areas = mesh.triangle_areas();
   std::vector<double> p(mesh.n_nodes());
   for (std::size_t k = 0; k < p.size(); ++k)

@@ -5,6 +5,7 @@
 
 #include "coupler/coupling_mesh.hpp"
 #include "dem/coupling/porosity_map.hpp"
+#include "map_test_mesh.hpp"
 
 #include <gtest/gtest.h>
 
@@ -29,20 +30,8 @@ bool bitwise_equal(double a, double b) {
 TEST(DemMapThreads, ThreadedMapIsBitwiseTheSerialMap) {
   // A jittered grid mesh over [0, 1]^2 of 2 * 30^2 triangles.
   const int n = 30;
-  coupler::CouplingMesh mesh;
+  const coupler::CouplingMesh mesh = map_test::jittered_mesh(n, 1.0, 7);
   std::mt19937 rng(7);
-  std::uniform_real_distribution<double> jit(-0.2, 0.2);
-  for (int j = 0; j <= n; ++j)
-    for (int i = 0; i <= n; ++i) {
-      const bool inner = i > 0 && i < n && j > 0 && j < n;
-      mesh.xy.push_back((i + (inner ? jit(rng) : 0.0)) / n);
-      mesh.xy.push_back((j + (inner ? jit(rng) : 0.0)) / n);
-    }
-  for (int j = 0; j < n; ++j)
-    for (int i = 0; i < n; ++i) {
-      const int a = j * (n + 1) + i;
-      mesh.triangles.insert(mesh.triangles.end(), {a, a + 1, a + n + 2, a, a + n + 2, a + n + 1});
-    }
   const auto areas = mesh.triangle_areas();
   const MeshLocator loc(mesh);
   // 5000 grains (about ten blocks of the map) of radius 0.1-0.5 h, some over the boundary
@@ -83,8 +72,9 @@ TEST(DemMapThreads, ThreadedMapIsBitwiseTheSerialMap) {
     // The scene must reach every branch the threads could disturb.
     EXPECT_GT(serial.n_clamped, 0);
     EXPECT_GT(serial.n_outside, 0);
-    if (method != PorosityMethod::Centroid) // many grains cross edges: several pieces each
+    if (method != PorosityMethod::Centroid) { // many grains cross edges: several pieces each
       EXPECT_GT(serial.part_tri.size(), 3 * shapes.size() / 2);
+    }
     for (int threads : {2, 3, 8}) {
       SCOPED_TRACE(threads);
       cfg.threads = threads;

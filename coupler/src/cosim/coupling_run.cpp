@@ -754,18 +754,7 @@ void CouplingRun::exchange_windows() {
           t.transport - t.dem_io - t.cosim_before - t.fluid_outside - t.hop_to_dem - t.hop_from_dem;
       t.cosim_after = cosim_after;
       recorder_->record_timing(k - 1, t);
-      summary.seconds.wall += t.wall;
-      summary.seconds.dem += t.dem;
-      summary.seconds.map += t.map;
-      summary.seconds.fluid += t.fluid;
-      summary.seconds.transport += t.transport;
-      summary.seconds.dem_io += t.dem_io;
-      summary.seconds.cosim_before += t.cosim_before;
-      summary.seconds.fluid_outside += t.fluid_outside;
-      summary.seconds.hop_to_dem += t.hop_to_dem;
-      summary.seconds.hop_from_dem += t.hop_from_dem;
-      summary.seconds.rest += t.rest;
-      summary.seconds.cosim_after += t.cosim_after;
+      summary.seconds += t;
       ++summary.timed_windows;
       window_start = arrived;
     }

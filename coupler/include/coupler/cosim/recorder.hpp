@@ -69,6 +69,14 @@ struct WindowTiming {
   double dem_io = nan(), cosim_before = nan(), fluid_outside = nan(), hop_to_dem = nan(),
          hop_from_dem = nan(), rest = nan(), cosim_after = nan();
   static double nan() { return std::numeric_limits<double>::quiet_NaN(); }
+  /// Adds every figure (a NaN stays NaN: a total that misses a window says so).
+  WindowTiming& operator+=(const WindowTiming& t) {
+    wall += t.wall, dem += t.dem, fluid += t.fluid, map += t.map, transport += t.transport;
+    dem_io += t.dem_io, cosim_before += t.cosim_before, fluid_outside += t.fluid_outside;
+    hop_to_dem += t.hop_to_dem, hop_from_dem += t.hop_from_dem, rest += t.rest;
+    cosim_after += t.cosim_after;
+    return *this;
+  }
 };
 
 /// Run totals written when the record closes.
