@@ -3,6 +3,7 @@
 
     bench/coupling_cost/run.py [--steps 600] [--every 1,10,100] [--map exact,bounding_circle,centroid]
                                [--threads 1,2] [--scene unbonded,bonded] [--repeat 1]
+                               [--scheme staggered,pipelined]
                                [--ab OTHER_BIN_DIR] [--map-bench] [--out DIR]
 
 1. The packing (packing.toml: 1e4 discs compressed around a well) is made once with
@@ -16,12 +17,17 @@
    (map method, n), each the best of --repeat runs (least map + transport) with the spread
    (min-max of map + transport %) and the CPU seconds of cosim and its children (getrusage).
    The table is printed and written to OUT/results.csv.
+4. --scheme pipelined (coupling.scheme, docs/COUPLING.md "Coupling schemes"): the map, the
+   transport and the fluid run beside the DEM's steps; what they cost the run is then the DEM's
+   hand-over and its wait for a force (/timing/handoff, /timing/wait), and that is the
+   "map+tr." column; the map, fluid and transport columns are their own seconds beside the DEM.
 
 BUILD_DIR (default build) names the build with bin/cosim.
 """
 
 import argparse
 import csv
+import itertools
 import math
 import os
 import resource
@@ -78,18 +84,19 @@ SPLIT = ("dem_io", "cosim_before", "fluid_outside", "hop_to_dem", "hop_from_dem"
          "cosim_after")
 
 
-def run_one(out, pack, method, every, steps, threads, scene="unbonded", bin_dir=None):
+def run_one(out, pack, method, every, steps, threads, scene="unbonded", bin_dir=None,
+            scheme="staggered"):
     import h5py
     import numpy as np
     text = (HERE / "case.toml.in").read_text()
     windows = max(1, steps // every)
     for key, value in {"EVERY": every, "WINDOWS": windows, "THREADS": threads,
                        "PACKING": pack, "OUTPUT_EVERY": 100 if every <= 100 else every,
-                       "MAP": method, "SOLID_ACTION": "fail" if method == "exact" else "warn",
+                       "MAP": method, "SCHEME": scheme, "SOLID_ACTION": "fail" if method == "exact" else "warn",
                        "WALLS": walls_toml(),
                        "BONDS": BONDS if scene == "bonded" else ""}.items():
         text = text.replace(f"@{key}@", str(value))
-    run_dir = out / f"{scene}_{method}_n{every}_t{threads}"
+    run_dir = out / f"{scene}_{method}_n{every}_t{threads}_{scheme}"
     run_dir.mkdir(parents=True, exist_ok=True)
     case = run_dir / "case.toml"
     case.write_text(text)
@@ -108,12 +115,20 @@ def run_one(out, pack, method, every, steps, threads, scene="unbonded", bin_dir=
         wall, dem, fluid, mapping, transport = (float(x) for x in f["summary/seconds"][...])
         windows_timed = int(f["summary/counts"][2])
         median = {k: 1e3 * float(np.median(f["timing/" + k][...]))
-                  for k in ("wall", "dem", "fluid", "map", "transport") + SPLIT
+                  for k in ("wall", "dem", "fluid", "map", "transport", "handoff", "wait") + SPLIT
                   if "timing/" + k in f}
-    return {"scene": scene, "map": method, "n": every, "threads": threads, "windows": windows_timed, "wall_s": wall,
+        handoff = wait = float("nan")
+        if scheme == "pipelined":
+            _, handoff, wait = (float(x) for x in f["summary/dem_path"][...])
+    # What map + transport cost the wall: staggered, their own seconds (on the DEM's path);
+    # pipelined, the DEM's hand-over and wait (they run beside it).
+    on_path = mapping + transport if scheme == "staggered" else handoff + wait
+    return {"scene": scene, "map": method, "n": every, "threads": threads, "scheme": scheme,
+            "windows": windows_timed, "wall_s": wall,
             "dem_pct": 100 * dem / wall, "fluid_pct": 100 * fluid / wall,
             "mapping_pct": 100 * mapping / wall, "transport_pct": 100 * transport / wall,
-            "map_plus_transport_pct": 100 * (mapping + transport) / wall,
+            "handoff_pct": 100 * handoff / wall, "wait_pct": 100 * wait / wall,
+            "map_plus_transport_pct": 100 * on_path / wall,
             "per_window_ms": 1e3 * wall / windows_timed, "process_s": total, "cpu_s": cpu,
             **{f"median_{k}_ms": v for k, v in median.items()}}
 
@@ -137,14 +152,15 @@ def map_scene(out, run_dir):
 
 def print_rows(rows, title):
     print(title)
-    print("scene    map             n  thr  DEM %  fluid %  map %  transp. %  map+tr. % (spread)"
-          "   wall s  cpu s  median ms/window: DEM fluid map transport | transport split: "
-          + " ".join(SPLIT) + "   build")
+    print("scene    map             scheme     n  thr  DEM %  fluid %  map %  transp. %  "
+          "hand-over %  wait %  map+tr. % (spread)   wall s  cpu s  median ms/window: DEM fluid "
+          "map transport | transport split: " + " ".join(SPLIT) + "   build")
     for w in rows:
         split = " ".join(f"{w.get(f'median_{k}_ms', float('nan')):.3f}" for k in SPLIT)
-        print(f"{w['scene']:8s} {w['map']:15s} {w['n']:3d}  {w['threads']:3d}  "
+        print(f"{w['scene']:8s} {w['map']:15s} {w['scheme']:9s} {w['n']:3d}  {w['threads']:3d}  "
               f"{w['dem_pct']:5.1f}  {w['fluid_pct']:7.1f}  {w['mapping_pct']:5.1f}  "
-              f"{w['transport_pct']:9.1f}  {w['map_plus_transport_pct']:9.1f} "
+              f"{w['transport_pct']:9.1f}  {w['handoff_pct']:11.2f}  {w['wait_pct']:6.2f}  "
+              f"{w['map_plus_transport_pct']:9.1f} "
               f"({w['spread_lo_pct']:.1f}-{w['spread_hi_pct']:.1f})  {w['wall_s']:6.2f}  "
               f"{w['cpu_s']:5.2f}  {w['median_dem_ms']:.2f} {w['median_fluid_ms']:.2f} "
               f"{w['median_map_ms']:.2f} {w['median_transport_ms']:.2f} | {split}   {w['build']}")
@@ -158,6 +174,8 @@ def main():
     ap.add_argument("--threads", default="1", help="DEM threads, e.g. 1,2")
     ap.add_argument("--scene", default="unbonded", help="unbonded,bonded")
     ap.add_argument("--repeat", type=int, default=1, help="runs per row: the best is shown")
+    ap.add_argument("--scheme", default="staggered",
+                    help="coupling.scheme values: staggered,pipelined")
     ap.add_argument("--ab", default="",
                     help="another bin/ folder to run interleaved with BUILD_DIR's (A/B): each "
                          "repeat runs A then B, one row per build")
@@ -173,23 +191,23 @@ def main():
     pack = packing(out)
     builds = [("A", BIN)] + ([("B", Path(a.ab))] if a.ab else [])
     rows = []
-    for scene in a.scene.split(","):
-        for method in a.map.split(","):
-            for threads in (int(t) for t in a.threads.split(",")):
-                for n in a.every.split(","):
-                    runs = {b: [] for b, _ in builds}
-                    for _ in range(max(1, a.repeat)):
-                        for b, bin_dir in builds:  # interleaved: the load drifts alike
-                            runs[b].append(run_one(out, pack, method, int(n), a.steps, threads,
-                                                   scene, bin_dir))
-                    for b, bin_dir in builds:
-                        rs = runs[b]
-                        best = dict(min(rs, key=lambda w: w["map_plus_transport_pct"]))
-                        best["spread_lo_pct"] = min(w["map_plus_transport_pct"] for w in rs)
-                        best["spread_hi_pct"] = max(w["map_plus_transport_pct"] for w in rs)
-                        best["repeats"] = len(rs)
-                        best["build"] = f"{b}:{bin_dir}"
-                        rows.append(best)
+    grid = itertools.product(a.scene.split(","), a.map.split(","), a.scheme.split(","),
+                             (int(t) for t in a.threads.split(",")),
+                             (int(n) for n in a.every.split(",")))
+    for scene, method, scheme, threads, n in grid:
+        runs = {b: [] for b, _ in builds}
+        for _ in range(max(1, a.repeat)):
+            for b, bin_dir in builds:  # interleaved: the load drifts alike
+                runs[b].append(run_one(out, pack, method, n, a.steps, threads, scene, bin_dir,
+                                       scheme))
+        for b, bin_dir in builds:
+            rs = runs[b]
+            best = dict(min(rs, key=lambda w: w["map_plus_transport_pct"]))
+            best["spread_lo_pct"] = min(w["map_plus_transport_pct"] for w in rs)
+            best["spread_hi_pct"] = max(w["map_plus_transport_pct"] for w in rs)
+            best["repeats"] = len(rs)
+            best["build"] = f"{b}:{bin_dir}"
+            rows.append(best)
     print_rows(rows, f"cost of coupling, 1e4 discs, {a.steps} DEM steps, best of "
                      f"{max(1, a.repeat)}; load {os.getloadavg()[0]:.2f}")
     keys = []
@@ -202,7 +220,7 @@ def main():
     print(f"written {out / 'results.csv'}")
     if a.map_bench:
         last = rows[-1]
-        scene = map_scene(out, out / f"{last['scene']}_{last['map']}_n{last['n']}_t{last['threads']}")
+        scene = map_scene(out, out / f"{last['scene']}_{last['map']}_n{last['n']}_t{last['threads']}_{last['scheme']}")
         subprocess.run([str(BIN / "map_bench"), str(scene)], check=True)
 
 

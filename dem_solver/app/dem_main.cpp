@@ -14,6 +14,7 @@
 #include "coupler/coupling_mesh.hpp"
 #include "coupler/transport.hpp"
 #include "dem/coupling/porosity_map.hpp"
+#include "dem/coupling/window_exchange.hpp"
 #include "dem/dem_case.hpp"
 #include "dem/packing.hpp"
 #include "dem/snapshot_file.hpp"
@@ -28,6 +29,7 @@
 #include <filesystem>
 #include <iostream>
 #include <numbers>
+#include <optional>
 #include <string>
 #include <unistd.h>
 
@@ -241,6 +243,7 @@ int run_cosim(const Options& o) {
                       {"fluid_force", dem::coupling::to_string(map_cfg.fluid_force)}});
   const std::int64_t windows = welcome.get_i64("windows");
   const std::int64_t every = welcome.get_i64("exchange_every");
+  const bool pipelined = welcome.has("scheme") && welcome.get("scheme") == "pipelined";
 
   dem::System s = [&] {
     try {
@@ -252,26 +255,12 @@ int run_cosim(const Options& o) {
   }();
   dem::SnapshotFile file(fs::path(o.out) / "dem.h5");
   file.write(s, d.output_contacts);
-  map_cfg.threads = s.threads(); // the map and fluid force run on the DEM's threads
+  // Staggered, the map and the fluid force run on the DEM's threads while they wait; pipelined,
+  // on one thread beside them.
+  map_cfg.threads = pipelined ? 1 : s.threads();
 
-  auto expect = [&](coupler::MessageType type) {
-    coupler::Message m = link.receive();
-    if (m.type == coupler::MessageType::Bye) {
-      coupler::Message bye(coupler::MessageType::Bye, o.name);
-      bye.set("reason", std::string("requested"));
-      link.send(bye);
-      throw std::runtime_error("cosim ended the run (BYE " +
-                               (m.has("reason") ? m.get("reason") : std::string()) + ")");
-    }
-    if (m.type != type) {
-      link.send_error("unexpected", std::string("expected ") + std::string(to_string(type)) +
-                                        ", got " + std::string(to_string(m.type)));
-      throw std::runtime_error("unexpected " + std::string(to_string(m.type)));
-    }
-    return m;
-  };
-
-  const coupler::CouplingMesh mesh = coupler::read_mesh_message(expect(coupler::MessageType::Mesh));
+  const coupler::CouplingMesh mesh =
+      coupler::read_mesh_message(dem::coupling::receive_expected(link, coupler::MessageType::Mesh));
   {
     coupler::Message ready(coupler::MessageType::Ready, o.name);
     char hex[17];
@@ -279,63 +268,27 @@ int run_cosim(const Options& o) {
     ready.set("hash", std::string(hex));
     link.send(ready);
   }
-  // The particles onto the mesh (src/coupling, docs/COUPLING.md); the force of a window comes
-  // from the map sent at its start and is reported in the next POROSITY, as cosim's
-  // action_reaction check expects.
-  const dem::coupling::MeshLocator locator(mesh);
-  const std::vector<double> areas = mesh.triangle_areas();
-  std::array<double, 2> fluid_force{0.0, 0.0}; // N, applied during the last window
-  std::int64_t n_outside = 0;                  // particles that got no fluid force last window
-  dem::coupling::Shapes shapes;
-  dem::coupling::PorosityMap map;
-  std::vector<std::int32_t> last_centre; // by particle id: its centre triangle in the last map
-  // Compute seconds of the window that this POROSITY ends (cosim's cost-of-coupling shares):
-  // the fluid force of the window and the map sent now, the DEM steps, the dem.h5 writes.
-  double map_seconds = 0.0, dem_seconds = 0.0, output_seconds = 0.0; // s
-  // The split of the rest (PROTOCOL.md §6.1): PRESSURE decoding, the per-window figures and the
-  // message build; and when PRESSURE came out of the Link (steady clock, s), so cosim on the
-  // same host can time its hop to the DEM.
-  double decode_seconds = 0.0, bookkeeping_seconds = 0.0, pressure_at = -1.0; // s
-  double force_seconds = 0.0; // s, the fluid-force part of map_seconds
+  // The particles onto the mesh (src/coupling, docs/COUPLING.md "Coupling schemes"). The
+  // force of an exchange is reported in the next POROSITY, as cosim's action_reaction check
+  // expects. Staggered: exchange k runs between windows k-1 and k and window k applies its
+  // force. Pipelined: exchange k runs on a second thread during window k, and window k+1
+  // applies its force (window 0 waits for exchange 0, window 1 applies it again).
+  dem::coupling::WindowExchange exchange(link, mesh, map_cfg, windows, s.settings().thickness);
+  // Seconds of the window a POROSITY ends (cosim's cost-of-coupling shares): the DEM steps,
+  // the dem.h5 writes, the DEM's side of the hand-over (the state copied for the map, the
+  // force put in place) and, pipelined, the wait for a force not yet there.
+  double dem_seconds = 0.0, output_seconds = 0.0, handoff_seconds = 0.0, wait_seconds = 0.0;
   using Clock = std::chrono::steady_clock;
   const auto since = [](Clock::time_point t0) {
     return std::chrono::duration<double>(Clock::now() - t0).count();
   };
-  const auto clock_seconds = [] {
-    return std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
-  };
-  auto send_porosity = [&](std::int64_t k) {
+  auto capture = [&](std::int64_t k) {
     const auto t0 = Clock::now();
-    shapes = dem::coupling::shapes_of(s.particles());
-    // Grains move little in a window: the last map's centre triangles start the search.
-    const auto& ids = s.particles().id;
-    shapes.hint.resize(ids.size());
-    for (std::size_t i = 0; i < ids.size(); ++i) {
-      const auto id = static_cast<std::size_t>(ids[i]); // a negative id wraps: no hint
-      shapes.hint[i] = id < last_centre.size() ? last_centre[id] : -1;
-    }
-    map = dem::coupling::map_porosity(shapes, locator, areas, map_cfg);
-    for (std::size_t i = 0; i < ids.size(); ++i) {
-      if (ids[i] < 0 || ids[i] > (std::int64_t{1} << 26)) // not a dense id: no hint kept
-        continue;
-      const auto id = static_cast<std::size_t>(ids[i]);
-      if (id >= last_centre.size())
-        last_centre.resize(id + 1, -1);
-      last_centre[id] = map.centre_tri[i];
-    }
-    map_seconds += since(t0);
-    const auto t_book = Clock::now();
-    coupler::PorosityData pd;
-    pd.porosity = map.porosity;
-    // The exact particle area inside the mesh whatever the map, less the clamped solid
-    // (counted apart): cosim compares it with sum_e (1 - phi_e) A_e, so a cheap map's error
-    // shows instead of hiding.
-    pd.ledger["solid_area"] = map.ledger_solid_area();
-    pd.ledger["particle_area_in_mesh"] = map.particle_area_in_mesh;
-    pd.ledger["mapped_area"] = map.mapped_area;
-    pd.ledger["clamped_area"] = map.clamped_area;
-    pd.ledger["n_clamped"] = static_cast<double>(map.n_clamped);
-    pd.ledger["n_outside_mesh"] = static_cast<double>(n_outside);
+    dem::coupling::BoundaryState b;
+    b.window = k;
+    b.time = s.time();
+    b.shapes = dem::coupling::shapes_of(s.particles());
+    b.ids = s.particles().id;
     // Inventory: n_initial = n_particles (in the domain now) + n_removed (the sink) + n_left.
     double n_sink = 0.0, n_out = 0.0, removed_area = 0.0;
     for (const dem::Removal& r : s.removals())
@@ -345,65 +298,71 @@ int run_cosim(const Options& o) {
       } else {
         n_out += 1.0;
       }
-    pd.ledger["removed_area"] = removed_area;
-    pd.ledger["n_bond_breaks"] = static_cast<double>(s.bonds().breaks.size());
-    pd.ledger["n_bonds"] = static_cast<double>(s.bonds().size());
-    pd.ledger["n_initial"] = static_cast<double>(s.n_initial());
-    pd.ledger["n_particles"] = static_cast<double>(s.particles().size());
-    pd.ledger["n_removed"] = n_sink;
-    pd.ledger["n_left"] = n_out;
-    pd.ledger["fluid_force_x"] = fluid_force[0];
-    pd.ledger["fluid_force_y"] = fluid_force[1];
-    pd.ledger["thickness"] = s.settings().thickness;
+    b.ledger["removed_area"] = removed_area;
+    b.ledger["n_bond_breaks"] = static_cast<double>(s.bonds().breaks.size());
+    b.ledger["n_bonds"] = static_cast<double>(s.bonds().size());
+    b.ledger["n_initial"] = static_cast<double>(s.n_initial());
+    b.ledger["n_particles"] = static_cast<double>(s.particles().size());
+    b.ledger["n_removed"] = n_sink;
+    b.ledger["n_left"] = n_out;
     const dem::EnergyLedger l = s.ledger();
-    pd.ledger["kinetic"] = l.kinetic;
-    pd.ledger["energy_balance"] = l.balance();
-    coupler::Message pm = coupler::make_porosity_message(pd, k, s.time(), o.name);
-    pm.set("stats.map_seconds", map_seconds);
-    pm.set("stats.dem_seconds", dem_seconds + output_seconds);
-    pm.set("stats.output_seconds", output_seconds);
-    pm.set("stats.force_seconds", force_seconds);
-    pm.set("stats.decode_seconds", decode_seconds);
-    pm.set("stats.bookkeeping_seconds", bookkeeping_seconds + since(t_book));
-    if (pressure_at >= 0.0)
-      pm.set("stats.pressure_at", pressure_at);
-    map_seconds = dem_seconds = output_seconds = decode_seconds = bookkeeping_seconds = 0.0;
-    force_seconds = 0.0;
-    pm.set("stats.sent_at", clock_seconds()); // last: the hop to cosim starts here
-    link.send(pm);
+    b.ledger["kinetic"] = l.kinetic;
+    b.ledger["energy_balance"] = l.balance();
+    handoff_seconds += since(t0);
+    b.stats["stats.dem_seconds"] = dem_seconds + output_seconds;
+    b.stats["stats.output_seconds"] = output_seconds;
+    b.stats["stats.handoff_seconds"] = handoff_seconds;
+    if (pipelined)
+      b.stats["stats.wait_seconds"] = wait_seconds;
+    else // the DEM waits through the whole exchange: its side of it is the DEM's I/O
+      b.stats["stats.bookkeeping_seconds"] = handoff_seconds;
+    dem_seconds = output_seconds = handoff_seconds = wait_seconds = 0.0;
+    return b;
   };
-  auto apply_fluid_force = [&](const std::vector<double>& pressure) {
+  std::vector<std::int64_t> index_of_id; // scratch: storage index + 1 by id, 0 = gone
+  auto apply = [&](dem::coupling::WindowForce f) {
     const auto t0 = Clock::now();
-    std::vector<double> fx, fy;
-    const auto grad = dem::coupling::pressure_gradients(mesh, pressure);
-    fluid_force =
-        dem::coupling::fluid_forces(shapes, map, grad, s.settings().thickness, map_cfg.fluid_force,
-                                    fx, fy, &n_outside, map_cfg.threads);
-    force_seconds += since(t0);
-    map_seconds += since(t0);
-    // A snapshot was just written of this very state (the window starts on an output step):
-    // it gets the force, so the force per grain can be checked against the grain's position.
+    const dem::Particles& p = s.particles();
+    if (f.ids != p.id) { // re-sorted or removed since the state was taken: by id
+      std::vector<double> fx(p.size(), 0.0), fy(p.size(), 0.0);
+      index_of_id.assign(index_of_id.size(), 0);
+      for (std::size_t i = 0; i < p.size(); ++i) {
+        const auto id = static_cast<std::size_t>(p.id[i]);
+        if (id >= index_of_id.size())
+          index_of_id.resize(id + 1, 0);
+        index_of_id[id] = static_cast<std::int64_t>(i) + 1;
+      }
+      for (std::size_t j = 0; j < f.ids.size(); ++j) {
+        const auto id = static_cast<std::size_t>(f.ids[j]);
+        if (id < index_of_id.size() && index_of_id[id] > 0) {
+          fx[static_cast<std::size_t>(index_of_id[id] - 1)] = f.fx[j];
+          fy[static_cast<std::size_t>(index_of_id[id] - 1)] = f.fy[j];
+        }
+      }
+      f.fx = std::move(fx);
+      f.fy = std::move(fy);
+    }
+    s.set_external_forces(std::move(f.fx), std::move(f.fy));
+    handoff_seconds += since(t0);
+  };
+  // A snapshot was just written of this very state (a window starts on an output step): it
+  // gets the force the window applies, so the force per grain can be checked against it.
+  auto snapshot_force = [&] {
     if (s.step_index() % d.output_every == 0) {
       const auto t1 = Clock::now();
-      file.add_fluid_force(fx, fy);
+      file.add_fluid_force(s.particles().fx_ext, s.particles().fy_ext);
       output_seconds += since(t1);
     }
-    const auto t2 = Clock::now();
-    s.set_external_forces(std::move(fx), std::move(fy));
-    bookkeeping_seconds += since(t2);
   };
   std::size_t breaks_seen = 0;
+  std::optional<dem::coupling::ExchangeThread> worker;
   try {
+    std::optional<dem::coupling::WindowForce> f = exchange.exchange(capture(0));
+    apply(std::move(*f));
+    snapshot_force();
+    if (pipelined)
+      worker.emplace(exchange);
     for (std::int64_t k = 0; k < windows; ++k) {
-      send_porosity(k);
-      const coupler::Message pm = expect(coupler::MessageType::Pressure);
-      pressure_at = clock_seconds();
-      const auto t_decode = Clock::now();
-      const coupler::PressureData pressure =
-          coupler::read_pressure_message(pm, mesh.n_nodes(), mesh.n_tags());
-      decode_seconds += since(t_decode);
-      // The fluid force of this window from the map just sent, then advance the window.
-      apply_fluid_force(pressure.pressure);
       for (std::int64_t n = 0; n < every;) {
         const std::int64_t chunk =
             std::min(every - n, d.output_every - s.step_index() % d.output_every);
@@ -418,14 +377,36 @@ int run_cosim(const Options& o) {
           output_seconds += since(t1);
         }
       }
+      if (!pipelined) {
+        f = exchange.exchange(capture(k + 1));
+        if (f)
+          apply(std::move(*f));
+      } else {
+        worker->post(capture(k + 1));
+        if (k >= 1 && k + 1 < windows) {
+          const auto t_wait = Clock::now();
+          dem::coupling::WindowForce wf = worker->take();
+          wait_seconds += since(t_wait);
+          if (wf.window != k)
+            throw std::logic_error("pipelined exchange: force of window " +
+                                   std::to_string(wf.window) + " where " + std::to_string(k) +
+                                   " was due");
+          apply(std::move(wf));
+        }
+      }
+      if (k + 1 < windows)
+        snapshot_force();
     }
+    if (worker)
+      worker->finish();
   } catch (const dem::InstabilityError& e) {
+    worker.reset(); // lets the exchange under way end (its PRESSURE comes) and joins
     file.write(s, d.output_contacts);
     link.send_error("unstable", e.what());
     std::fprintf(stderr, "dem_solver: %s\n", e.what());
     return 3;
   }
-  send_porosity(windows);
+  worker.reset();
   file.write(s, d.output_contacts);
   report_breaks_and_sand(s, breaks_seen);
   print_ledger(s);

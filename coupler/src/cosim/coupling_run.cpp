@@ -110,6 +110,20 @@ std::string cost_summary(const RunSummary& s, bool dem_timed, bool fluid_timed) 
     std::snprintf(b, sizeof b, "%.1f %%", 100.0 * v / t.wall);
     return std::string(b);
   };
+  if (s.scheme == "pipelined") {
+    // The map, transport and fluid run beside the DEM: what they cost the run is the DEM's
+    // hand-over and its wait; their own seconds are shown as shares of the wall for scale.
+    std::snprintf(buf, sizeof buf,
+                  "cost of coupling (pipelined, %lld windows, wall %.3f s): DEM %s, hand-over %s, "
+                  "waiting for the force %s; beside the DEM: mapping %s, fluid %s, transport "
+                  "%s%s",
+                  static_cast<long long>(s.timed_windows), t.wall, pct(t.dem, dem_timed).c_str(),
+                  pct(t.handoff, dem_timed).c_str(), pct(t.wait, dem_timed).c_str(),
+                  pct(t.map, dem_timed).c_str(), pct(t.fluid, fluid_timed).c_str(),
+                  pct(t.transport, dem_timed && fluid_timed).c_str(),
+                  dem_timed && fluid_timed ? "" : " (a participant did not report its seconds)");
+    return out + buf;
+  }
   std::snprintf(buf, sizeof buf,
                 "cost of coupling (%lld windows, wall %.3f s): DEM %s, fluid %s, mapping %s, "
                 "transport %s%s",
@@ -145,6 +159,7 @@ RunPlan make_plan(const Case& c, const RunOptions& o) {
     throw std::runtime_error("--windows: expected an integer >= 1, got " +
                              std::to_string(p.windows));
   p.exchange_every = c.has("coupling.exchange_every") ? c.get_i64("coupling.exchange_every") : 10;
+  p.scheme = opt_string(c, "coupling.scheme", "staggered");
   if (c.has("coupling.heartbeat_interval"))
     p.heartbeat_interval = c.get_f64("coupling.heartbeat_interval");
   if (c.has("coupling.peer_timeout"))
@@ -558,6 +573,7 @@ void CouplingRun::on_hello(const Hub::Incoming& in) {
   w.set("run_id", run_id_);
   w.set("windows", plan_.windows);
   w.set("exchange_every", plan_.exchange_every);
+  w.set("scheme", plan_.scheme);
   w.set("heartbeat_interval", plan_.heartbeat_interval);
   w.set("peer_timeout", plan_.peer_timeout);
   hub_->send(name, w);
@@ -645,6 +661,7 @@ void CouplingRun::handshake() {
   info.run_id = run_id_;
   info.windows = plan_.windows;
   info.exchange_every = plan_.exchange_every;
+  info.scheme = plan_.scheme;
   for (const auto& [name, p] : peers_)
     info.participants.push_back(
         {name, p->plan.role,
@@ -680,6 +697,10 @@ void CouplingRun::exchange_windows() {
   double cosim_before = 0.0, fluid_round = WindowTiming::nan(), cosim_after = 0.0;
   Clock::time_point pressure_forwarded{};
   RunSummary summary;
+  const bool pipelined = plan_.scheme == "pipelined";
+  summary.scheme = plan_.scheme;
+  if (pipelined)
+    summary.seconds.handoff = summary.seconds.wait = 0.0;
   summary.seconds.dem_io = summary.seconds.cosim_before = summary.seconds.fluid_outside = 0.0;
   summary.seconds.hop_to_dem = summary.seconds.hop_from_dem = summary.seconds.rest = 0.0;
   summary.seconds.cosim_after = 0.0;
@@ -737,7 +758,6 @@ void CouplingRun::exchange_windows() {
       t.dem = dem_s != dem_stats.end() ? dem_s->second : 0.0;
       t.map = map_s != dem_stats.end() ? map_s->second : 0.0;
       t.fluid = fluid_seconds;
-      t.transport = t.wall - t.dem - t.map - t.fluid;
       // The split of transport. The hops compare the DEM's steady clock with cosim's: the same
       // clock on one host; a figure outside [0, wall] (another host) is not a hop and stays NaN.
       const auto stat = [&](const char* key) {
@@ -750,8 +770,19 @@ void CouplingRun::exchange_windows() {
       t.fluid_outside = fluid_round - fluid_seconds;
       t.hop_to_dem = hop(stat("stats.pressure_at") - clock_seconds(pressure_forwarded));
       t.hop_from_dem = hop(clock_seconds(arrived) - stat("stats.sent_at"));
-      t.rest =
-          t.transport - t.dem_io - t.cosim_before - t.fluid_outside - t.hop_to_dem - t.hop_from_dem;
+      const double parts =
+          t.dem_io + t.cosim_before + t.fluid_outside + t.hop_to_dem + t.hop_from_dem;
+      if (pipelined) {
+        // Beside the DEM: transport is what its parts add up to; the DEM's path is its steps,
+        // its side of the hand-over and its wait for a force.
+        t.transport = parts;
+        t.handoff = stat("stats.handoff_seconds");
+        t.wait = stat("stats.wait_seconds");
+        dem_timed = dem_timed && std::isfinite(t.handoff) && std::isfinite(t.wait);
+      } else {
+        t.transport = t.wall - t.dem - t.map - t.fluid;
+        t.rest = t.transport - parts;
+      }
       t.cosim_after = cosim_after;
       recorder_->record_timing(k - 1, t);
       summary.seconds += t;

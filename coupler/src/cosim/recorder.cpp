@@ -177,9 +177,10 @@ struct FieldTable {
 struct Recorder::Impl {
   hid_t file = -1;
   RowDataset index, time, porosity, pressure, flux, shadow_pressure, shadow_flux, fluid_solved;
-  RowDataset t_wall, t_dem, t_fluid, t_map, t_transport;
+  RowDataset t_wall, t_dem, t_fluid, t_map, t_transport, t_handoff, t_wait;
   std::array<RowDataset, 7> t_split; // kSplitNames order
-  hid_t summary_counts = -1, summary_seconds = -1, summary_shares = -1, summary_split = -1;
+  hid_t summary_counts = -1, summary_seconds = -1, summary_shares = -1, summary_split = -1,
+        summary_dem_path = -1;
   struct CheckSets {
     RowDataset value, reference, rel_error, status, value_xy, reference_xy;
   };
@@ -207,6 +208,7 @@ Recorder::Recorder(const fs::path& h5_file, const CouplingMesh& mesh, const RunI
   write_string_attr(f, "run_id", info.run_id);
   write_scalar_attr(f, "windows", H5T_NATIVE_INT64, info.windows);
   write_scalar_attr(f, "exchange_every", H5T_NATIVE_INT64, info.exchange_every);
+  write_string_attr(f, "scheme", info.scheme);
   write_scalar_attr(f, "protocol_version", H5T_NATIVE_INT64, std::int64_t{1});
 
   // 1. The mesh, as the fluid participant published it.
@@ -260,12 +262,16 @@ Recorder::Recorder(const fs::path& h5_file, const CouplingMesh& mesh, const RunI
       check(H5Gcreate2(f, "timing", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "timing");
   write_string_attr(g_time, "meaning",
                     "seconds per exchange window k (POROSITY(k) taken to POROSITY(k+1) arrived): "
-                    "wall; dem, fluid, map = the participants' own compute; transport = the rest");
+                    "wall; dem, fluid, map = the participants' own compute; transport = the rest "
+                    "(staggered) or the sum of its parts (pipelined, beside the DEM); handoff, "
+                    "wait = the DEM's hand-over and its wait for a force (pipelined)");
   m.t_wall = RowDataset(g_time, "wall", H5T_NATIVE_DOUBLE, 0, &kNaN);
   m.t_dem = RowDataset(g_time, "dem", H5T_NATIVE_DOUBLE, 0, &kNaN);
   m.t_fluid = RowDataset(g_time, "fluid", H5T_NATIVE_DOUBLE, 0, &kNaN);
   m.t_map = RowDataset(g_time, "map", H5T_NATIVE_DOUBLE, 0, &kNaN);
   m.t_transport = RowDataset(g_time, "transport", H5T_NATIVE_DOUBLE, 0, &kNaN);
+  m.t_handoff = RowDataset(g_time, "handoff", H5T_NATIVE_DOUBLE, 0, &kNaN);
+  m.t_wait = RowDataset(g_time, "wait", H5T_NATIVE_DOUBLE, 0, &kNaN);
   for (std::size_t i = 0; i < kSplitNames.size(); ++i)
     m.t_split[i] = RowDataset(g_time, kSplitNames[i], H5T_NATIVE_DOUBLE, 0, &kNaN);
   H5Gclose(g_time);
@@ -295,6 +301,8 @@ Recorder::Recorder(const fs::path& h5_file, const CouplingMesh& mesh, const RunI
       cols += std::string(cols.empty() ? "" : ", ") + n;
     write_string_attr(m.summary_split, "columns", cols);
   }
+  m.summary_dem_path = fixed_nan("dem_path", H5T_NATIVE_DOUBLE, 3, &kNaN);
+  write_string_attr(m.summary_dem_path, "columns", "dem, handoff, wait");
   H5Gclose(g_sum);
 
   // 3. The ledger: one group per check.
@@ -358,13 +366,14 @@ void Recorder::close() {
     return;
   flush(); // nothing queued is lost when the run ends, however it ends
   auto& m = *impl_;
-  for (auto* d :
-       {&m.index, &m.time, &m.porosity, &m.pressure, &m.flux, &m.shadow_pressure, &m.shadow_flux,
-        &m.fluid_solved, &m.t_wall, &m.t_dem, &m.t_fluid, &m.t_map, &m.t_transport})
+  for (auto* d : {&m.index, &m.time, &m.porosity, &m.pressure, &m.flux, &m.shadow_pressure,
+                  &m.shadow_flux, &m.fluid_solved, &m.t_wall, &m.t_dem, &m.t_fluid, &m.t_map,
+                  &m.t_transport, &m.t_handoff, &m.t_wait})
     d->close();
   for (auto& d : m.t_split)
     d.close();
-  for (hid_t* d : {&m.summary_counts, &m.summary_seconds, &m.summary_shares, &m.summary_split})
+  for (hid_t* d : {&m.summary_counts, &m.summary_seconds, &m.summary_shares, &m.summary_split,
+                   &m.summary_dem_path})
     if (*d >= 0) {
       H5Dclose(*d);
       *d = -1;
@@ -484,7 +493,8 @@ void Recorder::flush() {
   if (flushed_rows_ == times_.size() && timing_flushed_ == timing_rows_)
     return;
   for (auto* d : {&m.time, &m.porosity, &m.pressure, &m.flux, &m.shadow_pressure, &m.shadow_flux,
-                  &m.fluid_solved, &m.t_wall, &m.t_dem, &m.t_fluid, &m.t_map, &m.t_transport})
+                  &m.fluid_solved, &m.t_wall, &m.t_dem, &m.t_fluid, &m.t_map, &m.t_transport,
+                  &m.t_handoff, &m.t_wait})
     d->flush();
   for (auto& d : m.t_split)
     d.flush();
@@ -518,6 +528,8 @@ void Recorder::record_timing(std::int64_t window, const WindowTiming& t) {
   m.t_fluid.append(row, &t.fluid);
   m.t_map.append(row, &t.map);
   m.t_transport.append(row, &t.transport);
+  m.t_handoff.append(row, &t.handoff);
+  m.t_wait.append(row, &t.wait);
   const auto split = split_of(t);
   for (std::size_t i = 0; i < split.size(); ++i)
     m.t_split[i].append(row, &split[i]);
@@ -547,6 +559,9 @@ void Recorder::write_summary(const RunSummary& s) {
   check_status(
       H5Dwrite(m.summary_split, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, split.data()),
       "write summary/transport_split");
+  const double path[3] = {s.seconds.dem, s.seconds.handoff, s.seconds.wait};
+  check_status(H5Dwrite(m.summary_dem_path, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, path),
+               "write summary/dem_path");
   check_status(H5Fflush(m.file, H5F_SCOPE_GLOBAL), "flush " + h5_file_.string());
 }
 

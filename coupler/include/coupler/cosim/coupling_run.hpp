@@ -69,6 +69,7 @@ struct RunPlan {
   std::string endpoint;            ///< to bind (tcp port may be 0)
   std::int64_t windows = 0;
   std::int64_t exchange_every = 0;
+  std::string scheme = "staggered"; ///< coupling.scheme: staggered | pipelined
   double heartbeat_interval = 0.5, peer_timeout = 30.0, startup_timeout = 60.0; ///< s
   std::vector<ParticipantPlan> participants; ///< dem, fluid, then shadow if any
 };

@@ -34,6 +34,7 @@ struct RunInfo {
   std::string run_id;
   std::int64_t windows = 0; ///< N: rows 0..N-1 are exchange windows, row N the final state
   std::int64_t exchange_every = 0;
+  std::string scheme = "staggered"; ///< coupling.scheme
   std::vector<ParticipantInfo> participants;
 };
 
@@ -68,6 +69,11 @@ struct WindowTiming {
   /// POROSITY, which then shows in hop_from_dem.
   double dem_io = nan(), cosim_before = nan(), fluid_outside = nan(), hop_to_dem = nan(),
          hop_from_dem = nan(), rest = nan(), cosim_after = nan();
+  /// coupling.scheme = "pipelined" only (NaN staggered), the DEM's own path, s: handoff = its
+  /// side of the hand-over (the state copied for the map, the force put in place); wait = time
+  /// it waited for a force not yet there (the part of map + transport + fluid it could not
+  /// hide). dem + handoff + wait is the window's wall time less the DEM's untimed loop work.
+  double handoff = nan(), wait = nan();
   static double nan() { return std::numeric_limits<double>::quiet_NaN(); }
   /// Adds every figure (a NaN stays NaN: a total that misses a window says so).
   WindowTiming& operator+=(const WindowTiming& t) {
@@ -75,6 +81,7 @@ struct WindowTiming {
     dem_io += t.dem_io, cosim_before += t.cosim_before, fluid_outside += t.fluid_outside;
     hop_to_dem += t.hop_to_dem, hop_from_dem += t.hop_from_dem, rest += t.rest;
     cosim_after += t.cosim_after;
+    handoff += t.handoff, wait += t.wait;
     return *this;
   }
 };
@@ -84,6 +91,7 @@ struct RunSummary {
   std::int64_t fluid_solves = 0, fluid_skipped = 0; ///< primary fluid, windows 0..N-1
   WindowTiming seconds;                             ///< summed over the timed windows
   std::int64_t timed_windows = 0;
+  std::string scheme = "staggered"; ///< coupling.scheme
 };
 
 class Recorder {

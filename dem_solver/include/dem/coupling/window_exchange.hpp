@@ -1,0 +1,108 @@
+#pragma once
+/// The DEM participant's exchange at a window boundary (coupler/PROTOCOL.md, docs/COUPLING.md
+/// "Coupling schemes"): the state of the particles there, mapped onto the mesh and sent as
+/// POROSITY(k); PRESSURE(k) back and the fluid force of each particle from the same map.
+///
+/// `coupling.scheme = "staggered"` runs an exchange between two windows, the DEM waiting.
+/// `"pipelined"` runs it on a second thread (ExchangeThread) while the DEM steps the next window
+/// with the force of the exchange before: the map, the four process hops and the fluid solve
+/// leave the DEM's critical path, and the force a window applies is one window older.
+
+#include "coupler/coupling_mesh.hpp"
+#include "coupler/message.hpp"
+#include "dem/coupling/porosity_map.hpp"
+
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <exception>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace coupler {
+class Link;
+}
+
+namespace dem::coupling {
+
+/// What POROSITY(k) says about the DEM, taken from the System at the boundary: a copy, so the
+/// map may run while the System steps on.
+struct BoundaryState {
+  std::int64_t window = 0;
+  double time = 0.0;                    ///< s
+  Shapes shapes;                        ///< positions and shapes at the boundary
+  std::vector<std::int64_t> ids;        ///< particle ids, in the order of `shapes`
+  std::map<std::string, double> ledger; ///< the DEM's own ledger.* figures (inventory, energy)
+  std::map<std::string, double> stats;  ///< stats.* of the window that ended here (s)
+};
+
+/// The fluid force from one boundary state's map and the pressure that answered it.
+struct WindowForce {
+  std::int64_t window = 0;
+  std::vector<std::int64_t> ids; ///< the order of fx, fy (the state's)
+  std::vector<double> fx, fy;    ///< N
+};
+
+/// The next message from cosim, which must be of `type`. A BYE is answered and ends the run
+/// (std::runtime_error); anything else is answered with ERROR and thrown.
+coupler::Message receive_expected(coupler::Link& link, coupler::MessageType type);
+
+/// One exchange per call, in window order; keeps what links the exchanges (the centre-triangle
+/// hints of the map, the last force's total and its outside count, the seconds to report).
+class WindowExchange {
+public:
+  WindowExchange(coupler::Link& link, const coupler::CouplingMesh& mesh, CouplingSettings cfg,
+                 std::int64_t windows, double thickness);
+  /// Maps the state and sends POROSITY(state.window); unless it is the final state, waits for
+  /// PRESSURE(state.window) and returns the force on each of the state's particles.
+  std::optional<WindowForce> exchange(BoundaryState state);
+
+private:
+  coupler::Link& link_;
+  const coupler::CouplingMesh& mesh_;
+  CouplingSettings cfg_;
+  std::int64_t windows_;
+  double thickness_; // m
+  MeshLocator locator_;
+  std::vector<double> areas_;             // m^2
+  std::vector<std::int32_t> last_centre_; // by particle id: its centre triangle in the last map
+  double total_[2] = {0.0, 0.0};          // N, the last force's sum (reported in the next POROSITY)
+  std::int64_t n_outside_ = 0;            // particles that got no fluid force from it
+  // Reported with the next POROSITY: the force's compute, the PRESSURE decode, when it came.
+  double force_seconds_ = 0.0, decode_seconds_ = 0.0, pressure_at_ = -1.0; // s
+};
+
+/// Runs WindowExchange::exchange on its own thread, for the pipelined scheme. post() queues a
+/// state, take() waits for the next force; an error of the thread (cosim's BYE, a protocol
+/// error) is rethrown by the next post(), take() or finish().
+class ExchangeThread {
+public:
+  explicit ExchangeThread(WindowExchange& exchange);
+  /// Stops after the exchange under way (its PRESSURE still comes) and joins.
+  ~ExchangeThread();
+  ExchangeThread(const ExchangeThread&) = delete;
+  ExchangeThread& operator=(const ExchangeThread&) = delete;
+
+  void post(BoundaryState state);
+  WindowForce take();
+  /// After the final state's post: waits until it is sent.
+  void finish();
+
+private:
+  void loop();
+  void rethrow_locked();
+  WindowExchange& exchange_;
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  std::deque<BoundaryState> states_;
+  std::deque<WindowForce> forces_;
+  std::exception_ptr error_;
+  bool stop_ = false, done_ = false;
+  std::thread thread_; // last: starts once the rest is built
+};
+
+} // namespace dem::coupling

@@ -1,0 +1,197 @@
+#include "dem/coupling/window_exchange.hpp"
+
+#include "coupler/transport.hpp"
+
+#include <chrono>
+#include <cstdio>
+#include <stdexcept>
+#include <utility>
+
+namespace dem::coupling {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+// The steady clock as seconds: cosim on the same host times the hops with it.
+double clock_seconds() {
+  return std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
+}
+
+} // namespace
+
+coupler::Message receive_expected(coupler::Link& link, coupler::MessageType type) {
+  coupler::Message m = link.receive();
+  if (m.type == coupler::MessageType::Bye) {
+    coupler::Message bye(coupler::MessageType::Bye, link.name());
+    bye.set("reason", std::string("requested"));
+    link.send(bye);
+    throw std::runtime_error("cosim ended the run (BYE " +
+                             (m.has("reason") ? m.get("reason") : std::string()) + ")");
+  }
+  if (m.type != type) {
+    link.send_error("unexpected", std::string("expected ") + std::string(to_string(type)) +
+                                      ", got " + std::string(to_string(m.type)));
+    throw std::runtime_error("unexpected " + std::string(to_string(m.type)));
+  }
+  return m;
+}
+
+WindowExchange::WindowExchange(coupler::Link& link, const coupler::CouplingMesh& mesh,
+                               CouplingSettings cfg, std::int64_t windows, double thickness)
+    : link_(link), mesh_(mesh), cfg_(cfg), windows_(windows), thickness_(thickness), locator_(mesh),
+      areas_(mesh.triangle_areas()) {}
+
+std::optional<WindowForce> WindowExchange::exchange(BoundaryState state) {
+  const auto t0 = Clock::now();
+  Shapes& shapes = state.shapes;
+  // Grains move little in a window: the last map's centre triangles start the search.
+  const auto& ids = state.ids;
+  shapes.hint.resize(ids.size());
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    const auto id = static_cast<std::size_t>(ids[i]); // a negative id wraps: no hint
+    shapes.hint[i] = id < last_centre_.size() ? last_centre_[id] : -1;
+  }
+  const PorosityMap map = map_porosity(shapes, locator_, areas_, cfg_);
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    if (ids[i] < 0 || ids[i] > (std::int64_t{1} << 26)) // not a dense id: no hint kept
+      continue;
+    const auto id = static_cast<std::size_t>(ids[i]);
+    if (id >= last_centre_.size())
+      last_centre_.resize(id + 1, -1);
+    last_centre_[id] = map.centre_tri[i];
+  }
+  // The force of the last exchange is reported with this map, as cosim's action_reaction
+  // check pairs it with the last POROSITY and PRESSURE.
+  const double map_seconds = since(t0) + force_seconds_;
+  const auto t_book = Clock::now();
+  coupler::PorosityData pd;
+  pd.porosity = map.porosity;
+  pd.ledger = std::move(state.ledger);
+  // The exact particle area inside the mesh whatever the map, less the clamped solid (counted
+  // apart): cosim compares it with sum_e (1 - phi_e) A_e, so a cheap map's error shows.
+  pd.ledger["solid_area"] = map.ledger_solid_area();
+  pd.ledger["particle_area_in_mesh"] = map.particle_area_in_mesh;
+  pd.ledger["mapped_area"] = map.mapped_area;
+  pd.ledger["clamped_area"] = map.clamped_area;
+  pd.ledger["n_clamped"] = static_cast<double>(map.n_clamped);
+  pd.ledger["n_outside_mesh"] = static_cast<double>(n_outside_);
+  pd.ledger["fluid_force_x"] = total_[0];
+  pd.ledger["fluid_force_y"] = total_[1];
+  pd.ledger["thickness"] = thickness_;
+  coupler::Message pm = coupler::make_porosity_message(pd, state.window, state.time, link_.name());
+  for (const auto& [key, value] : state.stats)
+    pm.set(key, value);
+  pm.set("stats.map_seconds", map_seconds);
+  pm.set("stats.force_seconds", force_seconds_);
+  pm.set("stats.decode_seconds", decode_seconds_);
+  const auto book = state.stats.find("stats.bookkeeping_seconds");
+  pm.set("stats.bookkeeping_seconds",
+         (book != state.stats.end() ? book->second : 0.0) + since(t_book));
+  if (pressure_at_ >= 0.0)
+    pm.set("stats.pressure_at", pressure_at_);
+  force_seconds_ = decode_seconds_ = 0.0;
+  pm.set("stats.sent_at", clock_seconds()); // last: the hop to cosim starts here
+  link_.send(pm);
+  if (state.window >= windows_)
+    return std::nullopt;
+
+  const coupler::Message in = receive_expected(link_, coupler::MessageType::Pressure);
+  pressure_at_ = clock_seconds();
+  const auto t_decode = Clock::now();
+  const coupler::PressureData pressure =
+      coupler::read_pressure_message(in, mesh_.n_nodes(), mesh_.n_tags());
+  decode_seconds_ = since(t_decode);
+  const auto t_force = Clock::now();
+  WindowForce f;
+  f.window = state.window;
+  const auto grad = pressure_gradients(mesh_, pressure.pressure);
+  const std::array<double, 2> total = fluid_forces(shapes, map, grad, thickness_, cfg_.fluid_force,
+                                                   f.fx, f.fy, &n_outside_, cfg_.threads);
+  total_[0] = total[0];
+  total_[1] = total[1];
+  f.ids = std::move(state.ids);
+  force_seconds_ = since(t_force);
+  return f;
+}
+
+ExchangeThread::ExchangeThread(WindowExchange& exchange)
+    : exchange_(exchange), thread_([this] { loop(); }) {}
+
+ExchangeThread::~ExchangeThread() {
+  {
+    std::lock_guard lock(mutex_);
+    stop_ = true;
+  }
+  wake_.notify_all();
+  if (thread_.joinable())
+    thread_.join();
+}
+
+void ExchangeThread::loop() {
+  try {
+    for (;;) {
+      BoundaryState s;
+      {
+        std::unique_lock lock(mutex_);
+        wake_.wait(lock, [&] { return stop_ || !states_.empty(); });
+        if (stop_)
+          return;
+        s = std::move(states_.front());
+        states_.pop_front();
+      }
+      std::optional<WindowForce> f = exchange_.exchange(std::move(s));
+      std::lock_guard lock(mutex_);
+      if (!f) {
+        done_ = true;
+        wake_.notify_all();
+        return;
+      }
+      forces_.push_back(std::move(*f));
+      wake_.notify_all();
+    }
+  } catch (...) {
+    std::lock_guard lock(mutex_);
+    error_ = std::current_exception();
+    wake_.notify_all();
+  }
+}
+
+void ExchangeThread::rethrow_locked() {
+  if (error_)
+    std::rethrow_exception(error_);
+}
+
+void ExchangeThread::post(BoundaryState state) {
+  {
+    std::lock_guard lock(mutex_);
+    rethrow_locked();
+    states_.push_back(std::move(state));
+  }
+  wake_.notify_all();
+}
+
+WindowForce ExchangeThread::take() {
+  std::unique_lock lock(mutex_);
+  wake_.wait(lock, [&] { return !forces_.empty() || error_ || done_; });
+  if (forces_.empty()) {
+    rethrow_locked();
+    throw std::logic_error("exchange thread: the final state came before the force asked for");
+  }
+  WindowForce f = std::move(forces_.front());
+  forces_.pop_front();
+  return f;
+}
+
+void ExchangeThread::finish() {
+  {
+    std::unique_lock lock(mutex_);
+    wake_.wait(lock, [&] { return done_ || error_; });
+    rethrow_locked();
+  }
+}
+
+} // namespace dem::coupling
