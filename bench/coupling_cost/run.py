@@ -21,6 +21,8 @@
    transport and the fluid run beside the DEM's steps; what they cost the run is then the DEM's
    hand-over and its wait for a force (/timing/handoff, /timing/wait), and that is the
    "map+tr." column; the map, fluid and transport columns are their own seconds beside the DEM.
+   "not DEM %" (wall less the DEM's steps and output) bounds what coupling costs in either
+   scheme: it holds the fluid, the first window's wait and the run's ends too.
 
 BUILD_DIR (default build) names the build with bin/cosim.
 """
@@ -129,6 +131,9 @@ def run_one(out, pack, method, every, steps, threads, scene="unbonded", bin_dir=
             "mapping_pct": 100 * mapping / wall, "transport_pct": 100 * transport / wall,
             "handoff_pct": 100 * handoff / wall, "wait_pct": 100 * wait / wall,
             "map_plus_transport_pct": 100 * on_path / wall,
+            # Everything of the wall that is not the DEM's own steps: an upper bound of what
+            # the coupling costs the run whatever the scheme (fluid and end effects included).
+            "not_dem_pct": 100 * (wall - dem) / wall,
             "per_window_ms": 1e3 * wall / windows_timed, "process_s": total, "cpu_s": cpu,
             **{f"median_{k}_ms": v for k, v in median.items()}}
 
@@ -153,7 +158,7 @@ def map_scene(out, run_dir):
 def print_rows(rows, title):
     print(title)
     print("scene    map             scheme     n  thr  DEM %  fluid %  map %  transp. %  "
-          "hand-over %  wait %  map+tr. % (spread)   wall s  cpu s  median ms/window: DEM fluid "
+          "hand-over %  wait %  map+tr. % (spread)  not DEM %   wall s  cpu s  median ms/window: DEM fluid "
           "map transport | transport split: " + " ".join(SPLIT) + "   build")
     for w in rows:
         split = " ".join(f"{w.get(f'median_{k}_ms', float('nan')):.3f}" for k in SPLIT)
@@ -161,7 +166,8 @@ def print_rows(rows, title):
               f"{w['dem_pct']:5.1f}  {w['fluid_pct']:7.1f}  {w['mapping_pct']:5.1f}  "
               f"{w['transport_pct']:9.1f}  {w['handoff_pct']:11.2f}  {w['wait_pct']:6.2f}  "
               f"{w['map_plus_transport_pct']:9.1f} "
-              f"({w['spread_lo_pct']:.1f}-{w['spread_hi_pct']:.1f})  {w['wall_s']:6.2f}  "
+              f"({w['spread_lo_pct']:.1f}-{w['spread_hi_pct']:.1f})  {w['not_dem_pct']:9.1f}  "
+              f"{w['wall_s']:6.2f}  "
               f"{w['cpu_s']:5.2f}  {w['median_dem_ms']:.2f} {w['median_fluid_ms']:.2f} "
               f"{w['median_map_ms']:.2f} {w['median_transport_ms']:.2f} | {split}   {w['build']}")
 

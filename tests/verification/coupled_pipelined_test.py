@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """coupling.scheme = "pipelined" against "staggered" (docs/COUPLING.md "Coupling schemes").
 
-cases/radial_well (without its FEniCSx shadow), 8 windows, run once per scheme:
+cases/radial_well (without its FEniCSx shadow), 10 windows, run once per scheme:
 
 1. Both pass every ledger check at every window: pipelining moves where the exchange runs, not
    what it exchanges, so the solid volume, action-reaction (the force of exchange k reported in
@@ -10,7 +10,11 @@ cases/radial_well (without its FEniCSx shadow), 8 windows, run once per scheme:
    POROSITY and PRESSURE of windows 0 and 1 are bitwise the same; then staggered window w
    applies the force of exchange w, pipelined window w (w >= 1) that of exchange w - 1 — seen in
    dem.h5, whose snapshot at the start of window w holds the force that window applies, against
-   the totals the DEM reported to cosim. Later windows differ, by what one window of lag moves.
+   the totals the DEM reported to cosim, and grain by grain: a grain wholly inside one triangle
+   gets F = -t pi r^2 grad p of that triangle, from the positions and pressure of the exchange
+   the scheme says (a neighbour re-sort inside a window puts the pipelined force in place by
+   particle id: the run must contain one). Later windows differ, by what one window of lag
+   moves.
 3. The timing says which scheme ran: /timing/handoff and /timing/wait only pipelined, and the
    DEM's path (steps + hand-over + wait) fits in the wall time.
 4. A ledger failure in the middle of a pipelined run ends it with cosim's ledger exit code,
@@ -29,7 +33,7 @@ import coupled_support as cs  # noqa: E402
 
 SKIP = 77
 CASE = cs.SOURCE / "cases" / "radial_well" / "case.toml"
-WINDOWS = 8
+WINDOWS = 10  # enough for a neighbour re-sort inside a window (the force then goes by id)
 EXIT_LEDGER = 3  # kExitLedgerFailure (coupler/include/coupler/cosim/coupling_run.hpp)
 
 
@@ -54,7 +58,9 @@ class Pipelined(unittest.TestCase):
                    "stderr": r.stderr, "h5": d / "out" / "coupling.h5"}
             if r.returncode == 0:
                 with h5py.File(run["h5"], "r") as f:
-                    run["scheme"] = f.attrs["scheme"]
+                    scheme_attr = f.attrs["scheme"]
+                    run["scheme"] = (scheme_attr.decode() if isinstance(scheme_attr, bytes)
+                                     else str(scheme_attr))
                     run["phi"] = f["windows/porosity"][...]
                     run["p"] = f["windows/pressure"][...]
                     run["fx"] = cs.dem_figure(f, "fluid_force_x")
@@ -63,12 +69,18 @@ class Pipelined(unittest.TestCase):
                                      for k in ("wall", "dem", "handoff", "wait")}
                     run["wall"] = float(f["summary/seconds"][0])
                     run["dem_path"] = f["summary/dem_path"][...]
+                    run["xy"], run["tri"] = f["mesh/xy"][...], f["mesh/triangles"][...]
                 with h5py.File(d / "out" / "dem.h5", "r") as g:
-                    # The force each snapshot holds, summed (snapshots at every window start).
+                    # The force each snapshot holds, summed (snapshots at every window start),
+                    # and per grain: id, position, radius, force.
+                    snaps = [g["snapshots"][s] for s in sorted(g["snapshots"])]
                     run["snap_force"] = np.array(
-                        [g["snapshots"][s]["fluid_force"][...].sum(0)
-                         if "fluid_force" in g["snapshots"][s] else [np.nan, np.nan]
-                         for s in sorted(g["snapshots"])])
+                        [s["fluid_force"][...].sum(0) if "fluid_force" in s else [np.nan] * 2
+                         for s in snaps])
+                    run["snaps"] = [
+                        {"id": s["id"][...], "pos": s["position"][...], "r": s["radius"][...],
+                         "force": s["fluid_force"][...] if "fluid_force" in s else None}
+                        for s in snaps]
             cls.runs[scheme] = run
 
     @classmethod
@@ -78,8 +90,7 @@ class Pipelined(unittest.TestCase):
     def test_both_schemes_close_the_ledger_at_every_window(self):
         for scheme, run in self.runs.items():
             self.assertEqual(run["rc"], 0, f"{scheme}: {run['log']}")
-            self.assertEqual(run["scheme"], scheme.encode() if isinstance(run["scheme"], bytes)
-                             else scheme)
+            self.assertEqual(run["scheme"], scheme)
             cs.assert_ledger_passed(self, run["h5"], WINDOWS, scheme)
 
     def test_the_lag_is_one_window(self):
@@ -107,6 +118,53 @@ class Pipelined(unittest.TestCase):
         for w in range(1, WINDOWS):  # pipelined: window w applies exchange w - 1
             np.testing.assert_allclose(p["snap_force"][w], reported[w], rtol=0,
                                        atol=1e-12 * scale, err_msg=f"pipelined window {w}")
+
+    def test_grains_inside_one_triangle_get_the_force_of_the_right_exchange(self):
+        import numpy as np
+        s, p = self.runs["staggered"], self.runs["pipelined"]
+        self.assertEqual((s["rc"], p["rc"]), (0, 0), s["log"] + p["log"])
+        xy, tri = s["xy"], s["tri"]
+        v = xy[tri]  # (T, 3, 2)
+
+        def expected(snap, pressure):
+            """-t pi r^2 grad p for the grains whose disc lies inside one triangle, by id."""
+            gx, gy = cs.p1_gradients(xy, tri, pressure)
+            pos, r = snap["pos"], snap["r"]
+            inside = np.full(len(r), -1)
+            for t in range(len(tri)):  # distance of each centre to each edge line, inward
+                d = []
+                for a in range(3):
+                    e0, e1, opp = v[t, a], v[t, (a + 1) % 3], v[t, (a + 2) % 3]
+                    n = np.array([e1[1] - e0[1], e0[0] - e1[0]])
+                    n /= np.hypot(*n)
+                    if np.dot(opp - e0, n) < 0:
+                        n = -n
+                    d.append((pos - e0) @ n)
+                d = np.min(d, axis=0)
+                inside[d >= r] = t
+            ok = inside >= 0
+            f = -1.0 * np.pi * r[ok, None] ** 2 * np.stack([gx[inside[ok]], gy[inside[ok]]], 1)
+            return dict(zip(snap["id"][ok], f))
+
+        checked = reordered = 0
+        for run, lag in ((s, 0), (p, 1)):
+            for w in range(1, WINDOWS):
+                applied = run["snaps"][w]
+                source = run["snaps"][w - lag]  # the state the exchange was mapped from
+                want = expected(source, run["p"][w - lag])
+                by_id = dict(zip(applied["id"], applied["force"]))
+                got = np.array([by_id[i] for i in want])
+                ref = np.array(list(want.values()))
+                # 1e-12 of the largest: the DEM's overlap area of a wholly inside disc is
+                # pi r^2 up to round-off, and the gradient is the same P1 formula.
+                np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12 * np.abs(ref).max(),
+                                           err_msg=f"{run['scheme']} window {w}")
+                checked += len(want)
+                if lag and not np.array_equal(applied["id"], source["id"]):
+                    reordered += 1
+        self.assertGreater(checked, 1000)
+        self.assertGreater(reordered, 0, "no re-sort inside a pipelined window: the by-id "
+                                         "hand-over of the force is not exercised")
 
     def test_timing_names_the_scheme_and_the_dem_path_fits_the_wall(self):
         import numpy as np
