@@ -31,6 +31,7 @@
 #include <numbers>
 #include <optional>
 #include <string>
+#include <thread>
 #include <unistd.h>
 
 namespace {
@@ -258,6 +259,15 @@ int run_cosim(const Options& o) {
   // Staggered, the map and the fluid force run on the DEM's threads while they wait; pipelined,
   // on one thread beside them.
   map_cfg.threads = pipelined ? 1 : s.threads();
+  if (pipelined) {
+    const unsigned cores = std::thread::hardware_concurrency();
+    std::fprintf(stderr, "dem_solver: coupling.scheme = pipelined: exchanges on a second thread\n");
+    if (cores > 0 && static_cast<unsigned>(s.threads()) >= cores)
+      std::fprintf(stderr,
+                   "dem_solver: warning: %d DEM thread(s) on %u core(s) leave none to the "
+                   "exchange thread; dem.threads = %u lets it run beside them\n",
+                   s.threads(), cores, cores > 1 ? cores - 1 : 1);
+  }
 
   const coupler::CouplingMesh mesh =
       coupler::read_mesh_message(dem::coupling::receive_expected(link, coupler::MessageType::Mesh));
