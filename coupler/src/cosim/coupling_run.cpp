@@ -122,7 +122,14 @@ std::string cost_summary(const RunSummary& s, bool dem_timed, bool fluid_timed) 
                   pct(t.map, dem_timed).c_str(), pct(t.fluid, fluid_timed).c_str(),
                   pct(t.transport, dem_timed && fluid_timed).c_str(),
                   dem_timed && fluid_timed ? "" : " (a participant did not report its seconds)");
-    return out + buf;
+    out += buf;
+    // Waiting most of the time means the windows are shorter than an exchange: the thread's
+    // hand-over then only adds to what staggered costs.
+    if (dem_timed && t.wait > 0.25 * t.wall)
+      out += "\nthe DEM waited for its exchanges for most of the run: a window is shorter than "
+             "an exchange (map, transport, fluid), so staggered or a longer window "
+             "(coupling.exchange_every) costs less here";
+    return out;
   }
   std::snprintf(buf, sizeof buf,
                 "cost of coupling (%lld windows, wall %.3f s): DEM %s, fluid %s, mapping %s, "

@@ -133,9 +133,10 @@ private:
 };
 
 /// The end-of-run lines (cosim prints them on stderr): fluid solves and skipped solves, then
-/// the shares of the wall time of
-/// the timed windows in the DEM, the fluid, mapping and transport (n/a where a participant did
-/// not report its seconds).
+/// the shares of the wall time of the timed windows in the DEM, the fluid, mapping and
+/// transport (n/a where a participant did not report its seconds). Pipelined: the DEM, its
+/// hand-over and its wait, then map, fluid and transport beside it, and a hint when the DEM
+/// waited for more than a quarter of the wall time.
 std::string cost_summary(const RunSummary& s, bool dem_timed, bool fluid_timed);
 
 /// `cosim run`: load the case, run it, return the exit code.
