@@ -47,13 +47,8 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
     const L law = contact::make_law<L>(s.law_);
     const double dt = s.force_dt_;
     const double gx = s.settings_.gravity_x, gy = s.settings_.gravity_y;
-    const double* __restrict x = p.x.data();
-    const double* __restrict y = p.y.data();
-    const double* __restrict vx = p.vx.data();
-    const double* __restrict vy = p.vy.data();
-    const double* __restrict w = p.omega.data();
-    const double* __restrict rad = p.radius.data();
-    const double* __restrict mass = p.mass.data();
+    // Particle i's and each neighbour j's fields from one line (System::Body), not 8 arrays.
+    const System::Body* __restrict bd = s.body_.data();
     double* __restrict fx = p.fx.data();
     double* __restrict fy = p.fy.data();
     double* __restrict tq = p.torque.data();
@@ -63,9 +58,6 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
     const std::uint32_t* __restrict other = nl.other.data();
     const std::uint8_t* __restrict image = nl.image.data();
     double* __restrict shear = nl.shear.data();
-    // The effective mass 1/(1/m_i + 1/m_j) from the inverse masses (the value the list once
-    // stored per entry): a division costs less than 8 bytes per entry and step from memory.
-    const double* __restrict im = p.inv_mass.data();
     constexpr bool dash = Dash; // exact Verlet dashpot booking (Settings::exact_dissipation)
     double* __restrict dashpot = nl.dashpot.data();
     double sx[9], sy[9];
@@ -92,25 +84,27 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
       std::uint32_t ready = lo; // forces [lo, ready) are initialised
       for (std::uint32_t i = lo; i < hi; ++i) {
         for (const std::uint32_t end = std::min(hi, i + reach + 1); ready < end; ++ready) {
-          fx[ready] = mass[ready] * gx;
-          fy[ready] = mass[ready] * gy;
+          fx[ready] = bd[ready].m * gx;
+          fy[ready] = bd[ready].m * gy;
           tq[ready] = 0.0;
           if (fxe) {
             fx[ready] += fxe[ready];
             fy[ready] += fye[ready];
           }
         }
-        const double xi = x[i], yi = y[i], ri = rad[i], vxi = vx[i], vyi = vy[i], wi = w[i];
-        const double imi = im[i];
+        const System::Body& b_i = bd[i];
+        const double xi = b_i.x, yi = b_i.y, ri = b_i.r, vxi = b_i.vx, vyi = b_i.vy, wi = b_i.w;
+        const double imi = b_i.im;
         double fxi = 0.0, fyi = 0.0, ti = 0.0;
         for (std::uint32_t e = off[i]; e < off[i + 1]; ++e) {
           const std::uint32_t j = other[e];
-          double dx = xi - x[j], dy = yi - y[j];
+          const System::Body& b_j = bd[j];
+          double dx = xi - b_j.x, dy = yi - b_j.y;
           if constexpr (Periodic) {
             dx -= sx[image[e]];
             dy -= sy[image[e]];
           }
-          const double rj = rad[j];
+          const double rj = b_j.r;
           const double rsum = ri + rj;
           const double r2 = dx * dx + dy * dy;
           if (r2 >= rsum * rsum) {
@@ -122,8 +116,8 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
               double* d = dashpot + 2 * e;
               if (d[0] != 0.0 || d[1] != 0.0) { // opened in this step's drift
                 const double r = std::sqrt(r2), nx = dx / r, ny = dy / r;
-                const double dvx = vxi - vx[j], dvy = vyi - vy[j];
-                law.opened(dvx * nx + dvy * ny, (nx * dvy - ny * dvx) - (wi * ri + w[j] * rj), dt,
+                const double dvx = vxi - b_j.vx, dvy = vyi - b_j.vy;
+                law.opened(dvx * nx + dvy * ny, (nx * dvy - ny * dvx) - (wi * ri + b_j.w * rj), dt,
                            d, tally);
               }
             }
@@ -134,8 +128,10 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
           const double nx = dx * inv_r, ny = dy * inv_r;
           const double r_eff = ri * rj / rsum;
           double cfx, cfy, cti, ctj;
-          law.evaluate(nx, ny, rsum - r, r_eff, 1.0 / (imi + im[j]), ri, rj, vxi - vx[j],
-                       vyi - vy[j], wi, w[j], dt, shear[e], cfx, cfy, cti, ctj, tally,
+          // The effective mass from the inverse masses (the value the list once stored per
+          // entry): a division costs less than 8 bytes per entry and step from memory.
+          law.evaluate(nx, ny, rsum - r, r_eff, 1.0 / (imi + b_j.im), ri, rj, vxi - b_j.vx,
+                       vyi - b_j.vy, wi, b_j.w, dt, shear[e], cfx, cfy, cti, ctj, tally,
                        dash ? dashpot + 2 * e : nullptr);
           fxi += cfx;
           fyi += cfy;
@@ -182,22 +178,23 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
       double* wdash = nl.wall_dashpot.data();
       for (std::size_t k = k0; k < k1; ++k) {
         const std::uint32_t i = nl.wall_particle[k];
+        const System::Body& b_i = bd[i];
         double d, nx, ny;
-        s.walls_[nl.wall_index[k]].closest(x[i], y[i], d, nx, ny);
-        const double ri = rad[i];
+        s.walls_[nl.wall_index[k]].closest(b_i.x, b_i.y, d, nx, ny);
+        const double ri = b_i.r;
         if (d >= ri) {
           wt.dissipated_tangential += law.released(nl.wall_shear[k]);
           nl.wall_shear[k] = 0.0;
           if constexpr (dash) {
             double* dp = wdash + 2 * k;
             if (dp[0] != 0.0 || dp[1] != 0.0)
-              law.opened(vx[i] * nx + vy[i] * ny, (nx * vy[i] - ny * vx[i]) - w[i] * ri, dt, dp,
-                         wt);
+              law.opened(b_i.vx * nx + b_i.vy * ny, (nx * b_i.vy - ny * b_i.vx) - b_i.w * ri, dt,
+                         dp, wt);
           }
           continue;
         }
         double cfx, cfy, cti, ctj;
-        law.evaluate(nx, ny, ri - d, ri, mass[i], ri, 0.0, vx[i], vy[i], w[i], 0.0, dt,
+        law.evaluate(nx, ny, ri - d, ri, b_i.m, ri, 0.0, b_i.vx, b_i.vy, b_i.w, 0.0, dt,
                      nl.wall_shear[k], cfx, cfy, cti, ctj, wt, dash ? wdash + 2 * k : nullptr);
         fx[i] += cfx;
         fy[i] += cfy;

@@ -299,8 +299,20 @@ void System::update_neighbors(bool force) {
   const auto t0 = std::chrono::steady_clock::now();
   nl_.build(p_, domain_, walls_, skin_, keep_dashpot_, settings_.sort_storage);
   make_blocks();
+  sync_bodies();
   max_disp2_ = 0.0;
   seconds_neighbors += seconds_since(t0);
+}
+
+void System::sync_bodies() {
+  if (!kernel_team_) { // the polygon kernel reads Particles
+    body_.clear();
+    return;
+  }
+  body_.resize(p_.size());
+  for (std::size_t i = 0; i < p_.size(); ++i)
+    body_[i] = {p_.x[i],     p_.y[i],      p_.vx[i],       p_.vy[i],
+                p_.omega[i], p_.radius[i], p_.inv_mass[i], p_.mass[i]};
 }
 
 void System::make_blocks() {
@@ -389,11 +401,12 @@ inline double cundall(double alpha, double f, double v) {
 struct Arrays {
   double *x, *y, *vx, *vy, *th, *w;
   const double *fx, *fy, *tq, *im, *ii, *m, *xr, *yr;
+  System::Body* body; // written when Bodies
 };
 
 // One pass: [the previous step's second half kick, when Fused] + this step's first half kick
 // + drift. The fused kick repeats the separate kick's arithmetic, so fusing is bitwise neutral.
-template <bool Fused, bool Local>
+template <bool Fused, bool Local, bool Bodies>
 void kick_drift(const Arrays& a, const std::vector<std::uint32_t>& start,
                 std::vector<System::BlockSums>& sums, double dt, double gx, double gy,
                 double alpha) {
@@ -412,6 +425,7 @@ void kick_drift(const Arrays& a, const std::vector<std::uint32_t>& start,
   const double* __restrict m = a.m;
   const double* __restrict xr = a.xr;
   const double* __restrict yr = a.yr;
+  System::Body* __restrict body = a.body;
   const long nb = static_cast<long>(start.size()) - 1;
 #pragma omp for schedule(static)
   for (long b = 0; b < nb; ++b) {
@@ -449,6 +463,17 @@ void kick_drift(const Arrays& a, const std::vector<std::uint32_t>& start,
       work += (im[i] > 0.0 ? m[i] : 0.0) * (gx * dx + gy * dy);
       const double ex = x[i] - xr[i], ey = y[i] - yr[i];
       disp2 = std::max(disp2, ex * ex + ey * ey);
+      if constexpr (Bodies) {
+        // Everything but the radius, which only a build or refresh() changes.
+        System::Body& bd = body[i];
+        bd.x = x[i];
+        bd.y = y[i];
+        bd.vx = vxi;
+        bd.vy = vyi;
+        bd.w = wi;
+        bd.im = im[i];
+        bd.m = m[i];
+      }
     }
     System::BlockSums& sb = sums[static_cast<std::size_t>(b)];
     sb.work = work;
@@ -462,23 +487,30 @@ void kick_drift(const Arrays& a, const std::vector<std::uint32_t>& start,
 void System::integrate_first_half(bool fused) {
   // Called by every thread of the step's team (or by one thread): the loop is an orphaned
   // worksharing loop over the blocks, the rest runs once.
-  const Arrays a{p_.x.data(),      p_.y.data(),        p_.vx.data(),          p_.vy.data(),
-                 p_.theta.data(),  p_.omega.data(),    p_.fx.data(),          p_.fy.data(),
-                 p_.torque.data(), p_.inv_mass.data(), p_.inv_inertia.data(), p_.mass.data(),
-                 nl_.x_ref.data(), nl_.y_ref.data()};
+  const Arrays a{p_.x.data(),        p_.y.data(),           p_.vx.data(),
+                 p_.vy.data(),       p_.theta.data(),       p_.omega.data(),
+                 p_.fx.data(),       p_.fy.data(),          p_.torque.data(),
+                 p_.inv_mass.data(), p_.inv_inertia.data(), p_.mass.data(),
+                 nl_.x_ref.data(),   nl_.y_ref.data(),      body_.empty() ? nullptr : body_.data()};
   const double gx = settings_.gravity_x, gy = settings_.gravity_y;
   const double alpha = settings_.local_damping;
-  if (alpha == 0.0) {
-    if (fused)
-      kick_drift<true, false>(a, block_start_, block_sums_, dt_, gx, gy, alpha);
-    else
-      kick_drift<false, false>(a, block_start_, block_sums_, dt_, gx, gy, alpha);
-  } else {
-    if (fused)
-      kick_drift<true, true>(a, block_start_, block_sums_, dt_, gx, gy, alpha);
-    else
-      kick_drift<false, true>(a, block_start_, block_sums_, dt_, gx, gy, alpha);
-  }
+  auto pass = [&]<bool Bodies>() {
+    if (alpha == 0.0) {
+      if (fused)
+        kick_drift<true, false, Bodies>(a, block_start_, block_sums_, dt_, gx, gy, alpha);
+      else
+        kick_drift<false, false, Bodies>(a, block_start_, block_sums_, dt_, gx, gy, alpha);
+    } else {
+      if (fused)
+        kick_drift<true, true, Bodies>(a, block_start_, block_sums_, dt_, gx, gy, alpha);
+      else
+        kick_drift<false, true, Bodies>(a, block_start_, block_sums_, dt_, gx, gy, alpha);
+    }
+  };
+  if (a.body)
+    pass.template operator()<true>();
+  else
+    pass.template operator()<false>();
 }
 
 void System::book_first_half() {

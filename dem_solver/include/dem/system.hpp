@@ -138,6 +138,18 @@ public:
     double work = 0.0, local = 0.0, disp2 = 0.0; // integration: J, J, m^2
     double en = 0.0, et = 0.0, dn = 0.0, dtg = 0.0, dr = 0.0; // contacts: J (contact::Tally)
   };
+  /// What the disc kernels read of a particle, one cache line per particle: a copy of the
+  /// Particles fields (which stay the primary storage), written by the kick/drift pass while
+  /// it holds them in registers and remade from Particles after each neighbour build. The pair
+  /// loop's gather of a neighbour is then one line instead of one per array.
+  struct alignas(64) Body {
+    double x, y;   // m
+    double vx, vy; // m/s
+    double w;      // rad/s
+    double r;      // m
+    double im;     // 1/kg
+    double m;      // kg
+  };
   /// Seconds spent in each phase (neighbours, forces, integration) since setup.
   double seconds_neighbors = 0.0, seconds_forces = 0.0, seconds_integrate = 0.0;
 
@@ -181,7 +193,9 @@ private:
   std::vector<std::uint32_t> block_start_;
   std::vector<std::vector<Far>> far_; // [source block * n_blocks + target block]
   std::vector<BlockSums> block_sums_;
+  std::vector<Body> body_; // disc scenes only (kernel_team_), else empty
   void make_blocks();
+  void sync_bodies(); // body_ from p_
   void (*kernel_)(System&) = nullptr;
   std::chrono::steady_clock::time_point kick_end_; // for the phase timings
   bool kernel_team_ = false;                       // kernel_ runs as a team (else one thread)
