@@ -1,5 +1,7 @@
 #include "dem/system.hpp"
 
+#include "kick.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -393,92 +395,25 @@ void System::remove_particles() {
 
 namespace {
 
-// Cundall: each force component loses alpha |F| against the velocity's sign.
-inline double cundall(double alpha, double f, double v) {
-  return -alpha * std::abs(f) * ((v > 0) - (v < 0));
-}
+using kick::cundall;
 
-struct Arrays {
-  double *x, *y, *vx, *vy, *th, *w;
-  const double *fx, *fy, *tq, *im, *ii, *m, *xr, *yr;
-  System::Body* body; // written when Bodies
-};
-
-// One pass: [the previous step's second half kick, when Fused] + this step's first half kick
-// + drift. The fused kick repeats the separate kick's arithmetic, so fusing is bitwise neutral.
+// The separate integration pass, block by block (the blocks' sums in block order).
 template <bool Fused, bool Local, bool Bodies>
-void kick_drift(const Arrays& a, const std::vector<std::uint32_t>& start,
+void kick_drift(const kick::Arrays& a, const std::vector<std::uint32_t>& start,
                 std::vector<System::BlockSums>& sums, double dt, double gx, double gy,
                 double alpha) {
   const double h = 0.5 * dt;
-  double* __restrict x = a.x;
-  double* __restrict y = a.y;
-  double* __restrict vx = a.vx;
-  double* __restrict vy = a.vy;
-  double* __restrict th = a.th;
-  double* __restrict w = a.w;
-  const double* __restrict fx = a.fx;
-  const double* __restrict fy = a.fy;
-  const double* __restrict tq = a.tq;
-  const double* __restrict im = a.im;
-  const double* __restrict ii = a.ii;
-  const double* __restrict m = a.m;
-  const double* __restrict xr = a.xr;
-  const double* __restrict yr = a.yr;
-  System::Body* __restrict body = a.body;
   const long nb = static_cast<long>(start.size()) - 1;
 #pragma omp for schedule(static)
   for (long b = 0; b < nb; ++b) {
-    double work = 0.0, local = 0.0, disp2 = 0.0;
+    kick::Sums k;
     const long lo = start[static_cast<std::size_t>(b)], hi = start[static_cast<std::size_t>(b) + 1];
-    for (long i = lo; i < hi; ++i) {
-      double vxi = vx[i], vyi = vy[i], wi = w[i];
-      const int kicks = Fused ? 2 : 1;
-      for (int k = 0; k < kicks; ++k) {
-        if constexpr (Local) {
-          const double dfx = cundall(alpha, fx[i], vxi), dfy = cundall(alpha, fy[i], vyi),
-                       dtq = cundall(alpha, tq[i], wi);
-          // The kick's exact share of the kinetic energy change: the force times the mean of
-          // the velocities before and after it.
-          const double ux = vxi + h * (fx[i] + dfx) * im[i], uy = vyi + h * (fy[i] + dfy) * im[i],
-                       uw = wi + h * (tq[i] + dtq) * ii[i];
-          local -= 0.5 * h * (dfx * (vxi + ux) + dfy * (vyi + uy) + dtq * (wi + uw));
-          vxi = ux;
-          vyi = uy;
-          wi = uw;
-        } else {
-          vxi += h * fx[i] * im[i];
-          vyi += h * fy[i] * im[i];
-          wi += h * tq[i] * ii[i];
-        }
-      }
-      vx[i] = vxi;
-      vy[i] = vyi;
-      w[i] = wi;
-      const double dx = dt * vxi, dy = dt * vyi;
-      x[i] += dx;
-      y[i] += dy;
-      th[i] += dt * wi;
-      // Fixed particles (inv_mass 0) do not move, so they add no work either.
-      work += (im[i] > 0.0 ? m[i] : 0.0) * (gx * dx + gy * dy);
-      const double ex = x[i] - xr[i], ey = y[i] - yr[i];
-      disp2 = std::max(disp2, ex * ex + ey * ey);
-      if constexpr (Bodies) {
-        // Everything but the radius, which only a build or refresh() changes.
-        System::Body& bd = body[i];
-        bd.x = x[i];
-        bd.y = y[i];
-        bd.vx = vxi;
-        bd.vy = vyi;
-        bd.w = wi;
-        bd.im = im[i];
-        bd.m = m[i];
-      }
-    }
+    for (long i = lo; i < hi; ++i)
+      kick::one<Fused, Local, Bodies>(a, i, dt, h, gx, gy, alpha, k);
     System::BlockSums& sb = sums[static_cast<std::size_t>(b)];
-    sb.work = work;
-    sb.local = local;
-    sb.disp2 = disp2;
+    sb.work = k.work;
+    sb.local = k.local;
+    sb.disp2 = k.disp2;
   }
 }
 
@@ -487,11 +422,12 @@ void kick_drift(const Arrays& a, const std::vector<std::uint32_t>& start,
 void System::integrate_first_half(bool fused) {
   // Called by every thread of the step's team (or by one thread): the loop is an orphaned
   // worksharing loop over the blocks, the rest runs once.
-  const Arrays a{p_.x.data(),        p_.y.data(),           p_.vx.data(),
-                 p_.vy.data(),       p_.theta.data(),       p_.omega.data(),
-                 p_.fx.data(),       p_.fy.data(),          p_.torque.data(),
-                 p_.inv_mass.data(), p_.inv_inertia.data(), p_.mass.data(),
-                 nl_.x_ref.data(),   nl_.y_ref.data(),      body_.empty() ? nullptr : body_.data()};
+  const kick::Arrays a{
+      p_.x.data(),        p_.y.data(),           p_.vx.data(),
+      p_.vy.data(),       p_.theta.data(),       p_.omega.data(),
+      p_.fx.data(),       p_.fy.data(),          p_.torque.data(),
+      p_.inv_mass.data(), p_.inv_inertia.data(), p_.mass.data(),
+      nl_.x_ref.data(),   nl_.y_ref.data(),      body_.empty() ? nullptr : body_.data()};
   const double gx = settings_.gravity_x, gy = settings_.gravity_y;
   const double alpha = settings_.local_damping;
   auto pass = [&]<bool Bodies>() {
