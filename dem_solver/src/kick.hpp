@@ -13,7 +13,7 @@ namespace dem::kick {
 struct Arrays {
   double *x, *y, *vx, *vy, *th, *w;
   const double *fx, *fy, *tq, *im, *ii, *m, *xr, *yr;
-  System::Body* body; // the disc kernels' copy, written when Bodies
+  System::Body* body; // the disc kernels' copy (see System::Body)
 };
 
 /// Per-block sums of the integration: J, J, m^2 (largest squared displacement since the build).
@@ -77,6 +77,46 @@ template <bool Fused, bool Local, bool Bodies>
     bd.im = imi;
     bd.m = mi;
   }
+}
+
+/// The same kick + drift with the state in the Body record alone (System's lazy mode, where
+/// the record is ahead of Particles and System::sync_particles() copies it back before
+/// anything else reads Particles): one line per particle instead of seven arrays. Bitwise the
+/// arithmetic of one().
+template <bool Fused, bool Local>
+[[gnu::always_inline]] inline void one_body(const Arrays& a, long i, double dt, double h, double gx,
+                                            double gy, double alpha, Sums& s) {
+  System::Body& bd = a.body[i];
+  double vxi = bd.vx, vyi = bd.vy, wi = bd.w;
+  const double fxi = a.fx[i], fyi = a.fy[i], tqi = a.tq[i], imi = bd.im, iii = a.ii[i];
+  const int kicks = Fused ? 2 : 1;
+  for (int k = 0; k < kicks; ++k) {
+    if constexpr (Local) {
+      const double dfx = cundall(alpha, fxi, vxi), dfy = cundall(alpha, fyi, vyi),
+                   dtq = cundall(alpha, tqi, wi);
+      const double ux = vxi + h * (fxi + dfx) * imi, uy = vyi + h * (fyi + dfy) * imi,
+                   uw = wi + h * (tqi + dtq) * iii;
+      s.local -= 0.5 * h * (dfx * (vxi + ux) + dfy * (vyi + uy) + dtq * (wi + uw));
+      vxi = ux;
+      vyi = uy;
+      wi = uw;
+    } else {
+      vxi += h * fxi * imi;
+      vyi += h * fyi * imi;
+      wi += h * tqi * iii;
+    }
+  }
+  const double dx = dt * vxi, dy = dt * vyi;
+  const double xi = bd.x + dx, yi = bd.y + dy;
+  bd.x = xi;
+  bd.y = yi;
+  bd.vx = vxi;
+  bd.vy = vyi;
+  bd.w = wi;
+  a.th[i] += dt * wi;
+  s.work += (imi > 0.0 ? bd.m : 0.0) * (gx * dx + gy * dy);
+  const double ex = xi - a.xr[i], ey = yi - a.yr[i];
+  s.disp2 = std::max(s.disp2, ex * ex + ey * ey);
 }
 
 } // namespace dem::kick

@@ -299,6 +299,8 @@ void System::update_neighbors(bool force) {
   if (!force && 4.0 * max_disp2_ <= skin_ * skin_)
     return;
   const auto t0 = std::chrono::steady_clock::now();
+  if (particles_behind_)
+    sync_particles(); // the build reads and reorders Particles, then remakes the records
   nl_.build(p_, domain_, walls_, skin_, keep_dashpot_, settings_.sort_storage);
   make_blocks();
   sync_bodies();
@@ -312,9 +314,22 @@ void System::sync_bodies() {
     return;
   }
   body_.resize(p_.size());
+  bodies_current_ = true;
   for (std::size_t i = 0; i < p_.size(); ++i)
     body_[i] = {p_.x[i],     p_.y[i],      p_.vx[i],       p_.vy[i],
                 p_.omega[i], p_.radius[i], p_.inv_mass[i], p_.mass[i]};
+}
+
+void System::sync_particles() {
+  for (std::size_t i = 0; i < p_.size(); ++i) {
+    const Body& b = body_[i];
+    p_.x[i] = b.x;
+    p_.y[i] = b.y;
+    p_.vx[i] = b.vx;
+    p_.vy[i] = b.vy;
+    p_.omega[i] = b.w;
+  }
+  particles_behind_ = false;
 }
 
 void System::make_blocks() {
@@ -397,8 +412,12 @@ namespace {
 
 using kick::cundall;
 
+// Where the kick pass keeps the state: in Particles alone (no Body records: polygon scenes),
+// in both, or in the Body records alone (System's lazy mode).
+enum class State { Particles, Both, Bodies };
+
 // The separate integration pass, block by block (the blocks' sums in block order).
-template <bool Fused, bool Local, bool Bodies>
+template <bool Fused, bool Local, State Where>
 void kick_drift(const kick::Arrays& a, const std::vector<std::uint32_t>& start,
                 std::vector<System::BlockSums>& sums, double dt, double gx, double gy,
                 double alpha) {
@@ -408,8 +427,12 @@ void kick_drift(const kick::Arrays& a, const std::vector<std::uint32_t>& start,
   for (long b = 0; b < nb; ++b) {
     kick::Sums k;
     const long lo = start[static_cast<std::size_t>(b)], hi = start[static_cast<std::size_t>(b) + 1];
-    for (long i = lo; i < hi; ++i)
-      kick::one<Fused, Local, Bodies>(a, i, dt, h, gx, gy, alpha, k);
+    if constexpr (Where == State::Bodies)
+      for (long i = lo; i < hi; ++i)
+        kick::one_body<Fused, Local>(a, i, dt, h, gx, gy, alpha, k);
+    else
+      for (long i = lo; i < hi; ++i)
+        kick::one<Fused, Local, Where == State::Both>(a, i, dt, h, gx, gy, alpha, k);
     System::BlockSums& sb = sums[static_cast<std::size_t>(b)];
     sb.work = k.work;
     sb.local = k.local;
@@ -419,7 +442,7 @@ void kick_drift(const kick::Arrays& a, const std::vector<std::uint32_t>& start,
 
 } // namespace
 
-void System::integrate_first_half(bool fused) {
+void System::integrate_first_half(bool fused, bool lazy) {
   // Called by every thread of the step's team (or by one thread): the loop is an orphaned
   // worksharing loop over the blocks, the rest runs once.
   const kick::Arrays a{
@@ -430,23 +453,25 @@ void System::integrate_first_half(bool fused) {
       nl_.x_ref.data(),   nl_.y_ref.data(),      body_.empty() ? nullptr : body_.data()};
   const double gx = settings_.gravity_x, gy = settings_.gravity_y;
   const double alpha = settings_.local_damping;
-  auto pass = [&]<bool Bodies>() {
+  auto pass = [&]<State Where>() {
     if (alpha == 0.0) {
       if (fused)
-        kick_drift<true, false, Bodies>(a, block_start_, block_sums_, dt_, gx, gy, alpha);
+        kick_drift<true, false, Where>(a, block_start_, block_sums_, dt_, gx, gy, alpha);
       else
-        kick_drift<false, false, Bodies>(a, block_start_, block_sums_, dt_, gx, gy, alpha);
+        kick_drift<false, false, Where>(a, block_start_, block_sums_, dt_, gx, gy, alpha);
     } else {
       if (fused)
-        kick_drift<true, true, Bodies>(a, block_start_, block_sums_, dt_, gx, gy, alpha);
+        kick_drift<true, true, Where>(a, block_start_, block_sums_, dt_, gx, gy, alpha);
       else
-        kick_drift<false, true, Bodies>(a, block_start_, block_sums_, dt_, gx, gy, alpha);
+        kick_drift<false, true, Where>(a, block_start_, block_sums_, dt_, gx, gy, alpha);
     }
   };
-  if (a.body)
-    pass.template operator()<true>();
+  if (lazy)
+    pass.template operator()<State::Bodies>();
+  else if (a.body)
+    pass.template operator()<State::Both>();
   else
-    pass.template operator()<false>();
+    pass.template operator()<State::Particles>();
 }
 
 void System::book_first_half() {
@@ -457,9 +482,11 @@ void System::book_first_half() {
     local += b.local;
   }
   if (!p_.fx_ext.empty()) // the drift just done was dt * v
-    for (std::size_t i = 0; i < p_.size(); ++i)
-      work += dt_ * (p_.fx_ext[i] * p_.vx[i] + p_.fy_ext[i] * p_.vy[i]) *
-              (p_.inv_mass[i] > 0.0 ? 1.0 : 0.0);
+    for (std::size_t i = 0; i < p_.size(); ++i) {
+      const double vx = particles_behind_ ? body_[i].vx : p_.vx[i];
+      const double vy = particles_behind_ ? body_[i].vy : p_.vy[i];
+      work += dt_ * (p_.fx_ext[i] * vx + p_.fy_ext[i] * vy) * (p_.inv_mass[i] > 0.0 ? 1.0 : 0.0);
+    }
   ledger_.external_work += work;
   ledger_.dissipated_local += local;
 }
@@ -473,6 +500,9 @@ double System::block_disp2() const {
 
 void System::integrate_second_half() {
   const auto t0 = std::chrono::steady_clock::now();
+  if (particles_behind_)
+    sync_particles();
+  bodies_current_ = false; // the kick below changes Particles' velocities only
   const double h = 0.5 * dt_, alpha = settings_.local_damping;
   double* __restrict vx = p_.vx.data();
   double* __restrict vy = p_.vy.data();
@@ -514,13 +544,25 @@ void System::integrate_second_half() {
   seconds_integrate += seconds_since(t0);
 }
 
-void System::advance(bool synchronize) {
+void System::advance(bool synchronize, bool continuing) {
   if (!set_up_)
     setup();
   // The step's one parallel region: kick + drift, then (one thread, only when there is any)
   // the serial pieces and the neighbour rebuild, then the force kernel. Three barriers in a
   // plain step: after the drift, after the pair forces, and the region's end.
   const bool fused = kick_pending_;
+  // Lazy: the kick takes the state from the Body records and leaves Particles behind (one
+  // line per particle instead of seven arrays), when nothing but this class has run since
+  // the records were last written (continuing a run()) and nothing in the step reads
+  // Particles' state (bonds, groups, sink and domain limit do).
+  const bool lazy = continuing && bodies_current_ && kernel_team_ && bonds_.empty() &&
+                    groups_.empty() && !sink_.enabled && limit_.kind == DomainLimit::Kind::None;
+  if (!lazy && particles_behind_)
+    sync_particles();
+  if (lazy)
+    particles_behind_ = true; // as soon as the kick below has run (book_first_half reads it)
+  else
+    bodies_current_ = !body_.empty(); // the kick below writes both
   const bool serial_scene =
       !groups_.empty() || sink_.enabled || limit_.kind != DomainLimit::Kind::None;
   const auto t0 = std::chrono::steady_clock::now();
@@ -529,7 +571,7 @@ void System::advance(bool synchronize) {
   std::exception_ptr error; // an exception may not leave a parallel region: carried out
 #pragma omp parallel num_threads(threads_) if (threads_ > 1)
   {
-    integrate_first_half(fused); // ends with a barrier: every block's sums are in
+    integrate_first_half(fused, lazy); // ends with a barrier: every block's sums are in
     // Every thread reaches the same decision from the same block sums: nothing writes them
     // before the single below (make_blocks reallocates them only when N changed, which only
     // a sink or a domain limit does, and then serial_scene decides without reading them).
@@ -605,7 +647,7 @@ void System::add_bond(std::int64_t id_i, std::int64_t id_j) {
 }
 
 void System::step() {
-  advance(true);
+  advance(true, false);
 }
 
 void System::set_external_forces(std::vector<double> fx, std::vector<double> fy) {
@@ -623,7 +665,7 @@ void System::set_external_forces(std::vector<double> fx, std::vector<double> fy)
 
 void System::run(std::int64_t n_steps) {
   for (std::int64_t k = 0; k < n_steps; ++k)
-    advance(k + 1 == n_steps);
+    advance(k + 1 == n_steps, k > 0);
 }
 
 double System::kinetic_energy() const {

@@ -176,4 +176,57 @@ TEST(DemKernel, HistoryFollowsIdsAcrossResort) {
   EXPECT_LT(worst, 1e-14);
 }
 
+// run(n) keeps the state in the kernel's Body records between its steps and leaves Particles
+// behind until something reads them (the lazy kick); step() never does. Both must give bitwise
+// the same trajectory and ledger, across rebuilds, energy checks (which end each lazy stretch),
+// external forces, and a velocity set through particles() between two runs.
+TEST(DemKernel, RunKeepsTheStateOfRepeatedSteps) {
+  for (const bool periodic : {true, false}) {
+    System a = make(periodic, 1, full_law());
+    Settings set = a.settings();
+    set.energy_check_every = 7; // stretches of 6 lazy steps, and one that a run's end cuts short
+    set.skin = 5e-6;            // rebuilds (and re-sorts) inside the lazy stretches
+    System b(a.particles(), a.walls(), a.domain(), a.law(), set);
+    System c(a.particles(), a.walls(), a.domain(), a.law(), set);
+    for (System* s : {&b, &c}) {
+      s->setup();
+      const auto& p = s->particles();
+      std::vector<double> fx(p.size()), fy(p.size());
+      for (std::size_t i = 0; i < p.size(); ++i) {
+        fx[i] = 1e-6 * std::sin(static_cast<double>(p.id[i]));
+        fy[i] = 1e-6 * std::cos(static_cast<double>(p.id[i]));
+      }
+      s->set_external_forces(fx, fy);
+    }
+    b.run(250);
+    for (int k = 0; k < 250; ++k)
+      c.step();
+    // A change made between runs must reach the next run's first kick.
+    b.particles().vx[3] += 0.01;
+    c.particles().vx[3] += 0.01;
+    b.run(150);
+    for (int k = 0; k < 150; ++k)
+      c.step();
+    ASSERT_GT(b.neighbors().n_builds(), 2u) << "periodic " << periodic;
+    ASSERT_EQ(b.neighbors().n_builds(), c.neighbors().n_builds());
+    const auto& pb = b.particles();
+    const auto& pc = c.particles();
+    for (std::size_t i = 0; i < pb.size(); ++i) {
+      ASSERT_EQ(pb.id[i], pc.id[i]); // the same rebuilds: the same storage order
+      EXPECT_EQ(pb.x[i], pc.x[i]);
+      EXPECT_EQ(pb.y[i], pc.y[i]);
+      EXPECT_EQ(pb.vx[i], pc.vx[i]);
+      EXPECT_EQ(pb.vy[i], pc.vy[i]);
+      EXPECT_EQ(pb.omega[i], pc.omega[i]);
+      EXPECT_EQ(pb.theta[i], pc.theta[i]);
+      EXPECT_EQ(pb.fx[i], pc.fx[i]);
+    }
+    const EnergyLedger lb = b.ledger(), lc = c.ledger();
+    EXPECT_EQ(lb.kinetic, lc.kinetic);
+    EXPECT_EQ(lb.external_work, lc.external_work);
+    EXPECT_EQ(lb.dissipated(), lc.dissipated());
+    EXPECT_GT(lb.external_work, 0.0);
+  }
+}
+
 } // namespace

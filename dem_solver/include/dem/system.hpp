@@ -157,8 +157,9 @@ private:
   void validate_input() const;
   void choose_time_step();
   void choose_kernel();
-  void advance(bool synchronize);
-  void integrate_first_half(bool fused);
+  // continuing: the last call was this run()'s previous step (no user code in between).
+  void advance(bool synchronize, bool continuing);
+  void integrate_first_half(bool fused, bool lazy);
   void book_first_half(); // the kick's work and Cundall dissipation into the ledger (one thread)
   void update_neighbors(bool force);
   void compute_forces();
@@ -195,7 +196,10 @@ private:
   std::vector<BlockSums> block_sums_;
   std::vector<Body> body_; // disc scenes only (kernel_team_), else empty
   void make_blocks();
-  void sync_bodies(); // body_ from p_
+  void sync_bodies();             // body_ from p_
+  void sync_particles();          // p_'s x, y, vx, vy, omega from body_ (after lazy kicks)
+  bool bodies_current_ = false;   // body_ holds the current state (the last kick or build wrote it)
+  bool particles_behind_ = false; // p_'s x, y, vx, vy, omega are behind body_ (lazy kicks)
   void (*kernel_)(System&) = nullptr;
   std::chrono::steady_clock::time_point kick_end_; // for the phase timings
   bool kernel_team_ = false;                       // kernel_ runs as a team (else one thread)
