@@ -1,0 +1,122 @@
+#pragma once
+// The kick + drift of one particle, shared by the separate integration pass (system.cpp) and
+// the fused force pass that runs it behind the pair loops (force_kernel.cpp): one definition,
+// so both paths do the same arithmetic and give bitwise the same trajectory.
+
+#include "dem/system.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace dem::kick {
+
+struct Arrays {
+  double *x, *y, *vx, *vy, *th, *w;
+  const double *fx, *fy, *tq, *im, *ii, *m, *xr, *yr;
+  System::Body* body; // the disc kernels' copy, written when Bodies
+};
+
+/// Per-block sums of the integration: J, J, m^2 (largest squared displacement since the build).
+struct Sums {
+  double work = 0.0, local = 0.0, disp2 = 0.0;
+};
+
+// Cundall: each force component loses alpha |F| against the velocity's sign.
+inline double cundall(double alpha, double f, double v) {
+  return -alpha * std::abs(f) * ((v > 0) - (v < 0));
+}
+
+/// [the previous step's second half kick, when Fused] + this step's first half kick + drift of
+/// particle i, with h = dt / 2. The fused kick repeats the separate kick's arithmetic, so fusing
+/// is bitwise neutral.
+template <bool Fused, bool Local, bool Bodies>
+[[gnu::always_inline]] inline void one(const Arrays& a, long i, double dt, double h, double gx,
+                                       double gy, double alpha, Sums& s) {
+  double vxi = a.vx[i], vyi = a.vy[i], wi = a.w[i];
+  const double fxi = a.fx[i], fyi = a.fy[i], tqi = a.tq[i], imi = a.im[i], iii = a.ii[i];
+  const int kicks = Fused ? 2 : 1;
+  for (int k = 0; k < kicks; ++k) {
+    if constexpr (Local) {
+      const double dfx = cundall(alpha, fxi, vxi), dfy = cundall(alpha, fyi, vyi),
+                   dtq = cundall(alpha, tqi, wi);
+      // The kick's exact share of the kinetic energy change: the force times the mean of the
+      // velocities before and after it.
+      const double ux = vxi + h * (fxi + dfx) * imi, uy = vyi + h * (fyi + dfy) * imi,
+                   uw = wi + h * (tqi + dtq) * iii;
+      s.local -= 0.5 * h * (dfx * (vxi + ux) + dfy * (vyi + uy) + dtq * (wi + uw));
+      vxi = ux;
+      vyi = uy;
+      wi = uw;
+    } else {
+      vxi += h * fxi * imi;
+      vyi += h * fyi * imi;
+      wi += h * tqi * iii;
+    }
+  }
+  a.vx[i] = vxi;
+  a.vy[i] = vyi;
+  a.w[i] = wi;
+  const double dx = dt * vxi, dy = dt * vyi;
+  const double xi = a.x[i] + dx, yi = a.y[i] + dy;
+  a.x[i] = xi;
+  a.y[i] = yi;
+  a.th[i] += dt * wi;
+  const double mi = a.m[i];
+  // Fixed particles (inv_mass 0) do not move, so they add no work either.
+  s.work += (imi > 0.0 ? mi : 0.0) * (gx * dx + gy * dy);
+  const double ex = xi - a.xr[i], ey = yi - a.yr[i];
+  s.disp2 = std::max(s.disp2, ex * ex + ey * ey);
+  if constexpr (Bodies) {
+    // Everything but the radius, which only a build or refresh() changes.
+    System::Body& bd = a.body[i];
+    bd.x = xi;
+    bd.y = yi;
+    bd.vx = vxi;
+    bd.vy = vyi;
+    bd.w = wi;
+    bd.im = imi;
+    bd.m = mi;
+  }
+}
+
+/// The same kick + drift inside the fused pass, where the Body record is known to equal
+/// Particles (both were written together by the last kick, or synchronised at the last build)
+/// and is in cache just behind the pair loop: the state comes from it and goes back only to it
+/// (and theta), and System::sync_particles() copies it into Particles before anything else
+/// reads them. Bitwise the arithmetic of one().
+template <bool Local>
+[[gnu::always_inline]] inline void one_body(const Arrays& a, long i, double dt, double h, double gx,
+                                            double gy, double alpha, Sums& s) {
+  System::Body& bd = a.body[i];
+  double vxi = bd.vx, vyi = bd.vy, wi = bd.w;
+  const double fxi = a.fx[i], fyi = a.fy[i], tqi = a.tq[i], imi = bd.im, iii = a.ii[i];
+  for (int k = 0; k < 2; ++k) {
+    if constexpr (Local) {
+      const double dfx = cundall(alpha, fxi, vxi), dfy = cundall(alpha, fyi, vyi),
+                   dtq = cundall(alpha, tqi, wi);
+      const double ux = vxi + h * (fxi + dfx) * imi, uy = vyi + h * (fyi + dfy) * imi,
+                   uw = wi + h * (tqi + dtq) * iii;
+      s.local -= 0.5 * h * (dfx * (vxi + ux) + dfy * (vyi + uy) + dtq * (wi + uw));
+      vxi = ux;
+      vyi = uy;
+      wi = uw;
+    } else {
+      vxi += h * fxi * imi;
+      vyi += h * fyi * imi;
+      wi += h * tqi * iii;
+    }
+  }
+  const double dx = dt * vxi, dy = dt * vyi;
+  const double xi = bd.x + dx, yi = bd.y + dy;
+  bd.x = xi;
+  bd.y = yi;
+  bd.vx = vxi;
+  bd.vy = vyi;
+  bd.w = wi;
+  a.th[i] += dt * wi;
+  s.work += (imi > 0.0 ? bd.m : 0.0) * (gx * dx + gy * dy);
+  const double ex = xi - a.xr[i], ey = yi - a.yr[i];
+  s.disp2 = std::max(s.disp2, ex * ex + ey * ey);
+}
+
+} // namespace dem::kick
