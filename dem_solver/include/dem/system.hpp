@@ -78,7 +78,8 @@ public:
   /// One step; the state is synchronised (x, v at the same time) afterwards.
   void step();
   /// n steps, fusing each second half kick into the next step's first pass (bitwise the same
-  /// as n calls of step(), one memory pass cheaper per step).
+  /// as n calls of step(), one memory pass cheaper per step). Between its steps the disc state
+  /// may live in the kernel's Body records only; particles() is up to date when it returns.
   void run(std::int64_t n_steps);
 
   double time() const { return time_; } ///< s
