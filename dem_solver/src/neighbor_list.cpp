@@ -241,13 +241,16 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
         }
       }
 
-  // 8. Wall entries, by particle then wall.
+  // 8. Wall entries, by particle then wall. Only walls that can come within r + skin of the
+  // centre are measured (WallGrid): the annulus scenes have hundreds of chords, and measuring
+  // each against every particle cost more than the rest of the build.
   wall_particle.clear();
   wall_index.clear();
   wall_shear.clear();
   wall_dashpot.clear();
+  wall_grid_.build(walls, rmax + skin, cutoff, n);
   for (std::size_t i = 0; i < n; ++i)
-    for (std::uint32_t w = 0; w < walls.size(); ++w) {
+    for (const std::uint32_t w : wall_grid_.candidates(p.x[i], p.y[i])) {
       double d, wnx, wny;
       walls[w].closest(p.x[i], p.y[i], d, wnx, wny);
       if (d < p.radius[i] + skin) {
@@ -272,6 +275,90 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
   x_ref = p.x;
   y_ref = p.y;
   ++n_builds_;
+}
+
+void WallGrid::build(const std::vector<Wall>& walls, double reach, double cell, std::size_t n) {
+  all_.resize(walls.size());
+  std::iota(all_.begin(), all_.end(), 0u);
+  lines_.clear();
+  nx_ = ny_ = 0;
+  // A segment's box grown by `reach`; a centre outside it is further than reach from it.
+  double gx0 = 0.0, gx1 = 0.0, gy0 = 0.0, gy1 = 0.0;
+  bool any = false;
+  for (std::uint32_t w = 0; w < walls.size(); ++w) {
+    const Wall& wl = walls[w];
+    if (wl.kind == Wall::Kind::Line) {
+      lines_.push_back(w);
+      continue;
+    }
+    const double x0 = std::min(wl.x0, wl.x1) - reach, x1 = std::max(wl.x0, wl.x1) + reach;
+    const double y0 = std::min(wl.y0, wl.y1) - reach, y1 = std::max(wl.y0, wl.y1) + reach;
+    gx0 = any ? std::min(gx0, x0) : x0, gx1 = any ? std::max(gx1, x1) : x1;
+    gy0 = any ? std::min(gy0, y0) : y0, gy1 = any ? std::max(gy1, y1) : y1;
+    any = true;
+  }
+  if (!any || !(cell > 0.0) || !std::isfinite(gx1 - gx0 + gy1 - gy0))
+    return; // lines only (or nothing to bound): every particle tests every wall
+  // Cells about one cutoff wide, at most ~4 per particle, as the particle cells.
+  const double max_cells = std::max<double>(4.0 * static_cast<double>(n), 64.0);
+  double h = cell;
+  while (std::ceil((gx1 - gx0) / h) * std::ceil((gy1 - gy0) / h) > max_cells)
+    h *= 1.5;
+  x0_ = gx0, y0_ = gy0, h_ = h;
+  x1_ = gx1, y1_ = gy1;
+  nx_ = std::max(1, static_cast<int>(std::ceil((gx1 - gx0) / h)));
+  ny_ = std::max(1, static_cast<int>(std::ceil((gy1 - gy0) / h)));
+  const auto cx = [&](double x) {
+    return std::clamp(static_cast<int>((x - x0_) / h_), 0, nx_ - 1);
+  };
+  const auto cy = [&](double y) {
+    return std::clamp(static_cast<int>((y - y0_) / h_), 0, ny_ - 1);
+  };
+  // CSR of the walls per cell, each list in increasing wall index (the entry order), lines in
+  // every cell. Two passes: count, then fill. Too many (long diagonal walls): test them all.
+  const std::size_t n_cells = static_cast<std::size_t>(nx_) * static_cast<std::size_t>(ny_);
+  start_.assign(n_cells + 1, 0);
+  std::size_t total = 0;
+  for (int pass = 0; pass < 2; ++pass) {
+    for (std::uint32_t w = 0; w < walls.size(); ++w) {
+      const Wall& wl = walls[w];
+      int ix0 = 0, ix1 = nx_ - 1, iy0 = 0, iy1 = ny_ - 1;
+      if (wl.kind == Wall::Kind::Segment) {
+        ix0 = cx(std::min(wl.x0, wl.x1) - reach), ix1 = cx(std::max(wl.x0, wl.x1) + reach);
+        iy0 = cy(std::min(wl.y0, wl.y1) - reach), iy1 = cy(std::max(wl.y0, wl.y1) + reach);
+      }
+      for (int j = iy0; j <= iy1; ++j)
+        for (int i = ix0; i <= ix1; ++i) {
+          const std::size_t c = static_cast<std::size_t>(j) * nx_ + i;
+          if (pass == 0)
+            ++start_[c + 1];
+          else
+            list_[fill_[c]++] = w;
+        }
+    }
+    if (pass == 0) {
+      for (std::size_t c = 0; c < n_cells; ++c)
+        start_[c + 1] += start_[c];
+      total = start_[n_cells];
+      if (total > 16 * n + 100000) { // registering them costs more than testing them all
+        nx_ = ny_ = 0;
+        return;
+      }
+      list_.resize(total);
+      fill_.assign(start_.begin(), start_.end() - 1);
+    }
+  }
+}
+
+std::span<const std::uint32_t> WallGrid::candidates(double x, double y) const {
+  if (nx_ == 0)
+    return all_;
+  if (!(x >= x0_ && x <= x1_ && y >= y0_ && y <= y1_))
+    return lines_; // beyond every segment's reach
+  const int i = std::clamp(static_cast<int>((x - x0_) / h_), 0, nx_ - 1);
+  const int j = std::clamp(static_cast<int>((y - y0_) / h_), 0, ny_ - 1);
+  const std::size_t c = static_cast<std::size_t>(j) * nx_ + i;
+  return {list_.data() + start_[c], start_[c + 1] - start_[c]};
 }
 
 } // namespace dem

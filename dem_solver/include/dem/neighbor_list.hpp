@@ -8,6 +8,7 @@
 #include "dem/wall.hpp"
 
 #include <cstdint>
+#include <span>
 #include <vector>
 
 namespace dem {
@@ -21,6 +22,21 @@ struct Domain {
   bool periodic_y = false;
   double lx() const { return xmax - xmin; }
   double ly() const { return ymax - ymin; }
+};
+
+/// The walls that can come within `reach` of a point: a coarse grid over the segments' boxes
+/// grown by reach (lines, unbounded, are in every cell and beyond the grid). The candidates of
+/// a point are in increasing wall index, a superset of the walls within reach.
+class WallGrid {
+public:
+  /// `cell`: the cell width to start from (m); at most ~4 cells per particle of `n`.
+  void build(const std::vector<Wall>& walls, double reach, double cell, std::size_t n);
+  std::span<const std::uint32_t> candidates(double x, double y) const;
+
+private:
+  double x0_ = 0.0, y0_ = 0.0, x1_ = 0.0, y1_ = 0.0, h_ = 1.0; // m
+  int nx_ = 0, ny_ = 0;                                        // 0: no grid, every wall
+  std::vector<std::uint32_t> start_, list_, fill_, all_, lines_;
 };
 
 class NeighborList {
@@ -72,6 +88,7 @@ private:
   // Scratch buffers kept across rebuilds so a rebuild allocates only when N grows.
   std::vector<std::uint32_t> cell_of_, cell_start_, perm_, count_, cell_members_;
   std::vector<double> scratch_;
+  WallGrid wall_grid_;
   struct Saved {
     std::uint64_t key;
     double shear, dn, dt;
