@@ -367,11 +367,20 @@ int run_cosim(const Options& o) {
   std::size_t breaks_seen = 0;
   std::optional<dem::coupling::ExchangeThread> worker;
   try {
-    std::optional<dem::coupling::WindowForce> f = exchange.exchange(capture(0));
+    // Window 0 waits for exchange 0 in both schemes. Pipelined, it runs on the exchange thread
+    // already, so that thread's first (cold) map is not the one a window has to hide.
+    std::optional<dem::coupling::WindowForce> f;
+    if (pipelined) {
+      worker.emplace(exchange);
+      worker->post(capture(0));
+      const auto t_wait = Clock::now();
+      f = worker->take();
+      wait_seconds += since(t_wait);
+    } else {
+      f = exchange.exchange(capture(0));
+    }
     apply(std::move(*f));
     snapshot_force();
-    if (pipelined)
-      worker.emplace(exchange);
     for (std::int64_t k = 0; k < windows; ++k) {
       for (std::int64_t n = 0; n < every;) {
         const std::int64_t chunk =
