@@ -368,14 +368,14 @@ int run_cosim(const Options& o) {
   std::optional<dem::coupling::ExchangeThread> worker;
   try {
     // Window 0 waits for exchange 0 in both schemes. Pipelined, it runs on the exchange thread
-    // already, so that thread's first (cold) map is not the one a window has to hide.
+    // already, so that thread's first (cold) map is not the one a window has to hide. Its wait
+    // is not counted: cosim times from taking POROSITY(0), and until the other participants'
+    // handshake is done it holds that message (the wait would count their start-up).
     std::optional<dem::coupling::WindowForce> f;
     if (pipelined) {
       worker.emplace(exchange);
       worker->post(capture(0));
-      const auto t_wait = Clock::now();
       f = worker->take();
-      wait_seconds += since(t_wait);
     } else {
       f = exchange.exchange(capture(0));
     }
