@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Cost of coupling (issue 7): where the wall time of a coupled run goes, for 1e4 particles.
 
-    bench/coupling_cost/run.py [--steps 600] [--every 1,10,100] [--map exact,bounding_circle,centroid]
+    bench/coupling_cost/run.py [--steps 3000] [--every 1,10,100] [--map exact,bounding_circle,centroid]
                                [--threads 1,2] [--scene unbonded,bonded] [--repeat 1]
                                [--scheme staggered,pipelined]
                                [--ab OTHER_BIN_DIR] [--map-bench] [--out DIR]
@@ -174,7 +174,8 @@ def print_rows(rows, title):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[1])
-    ap.add_argument("--steps", type=int, default=600, help="DEM steps per run")
+    ap.add_argument("--steps", type=int, default=3000,
+                    help="DEM steps per run (3000: the first exchange, a one-off, is ~1 %%)")
     ap.add_argument("--every", default="1,10,100", help="exchange_every values")
     ap.add_argument("--map", default="exact", help="porosity maps: exact,bounding_circle,centroid")
     ap.add_argument("--threads", default="1", help="DEM threads, e.g. 1,2")
