@@ -127,8 +127,8 @@ std::string cost_summary(const RunSummary& s, bool dem_timed, bool fluid_timed) 
     // hand-over then only adds to what staggered costs.
     if (dem_timed && t.wait > 0.25 * t.wall)
       out += "\nthe DEM waited for its exchanges for most of the run: a window is shorter than "
-             "an exchange (map, transport, fluid), so staggered or a longer window "
-             "(coupling.exchange_every) costs less here";
+             "an exchange (map, transport, fluid and any shadow), so staggered or a "
+             "longer window (coupling.exchange_every) costs less here";
     return out;
   }
   std::snprintf(buf, sizeof buf,
