@@ -26,14 +26,12 @@ inline double cundall(double alpha, double f, double v) {
   return -alpha * std::abs(f) * ((v > 0) - (v < 0));
 }
 
-/// [the previous step's second half kick, when Fused] + this step's first half kick + drift of
-/// particle i, with h = dt / 2. The fused kick repeats the separate kick's arithmetic, so fusing
-/// is bitwise neutral.
-template <bool Fused, bool Local, bool Bodies>
-[[gnu::always_inline]] inline void one(const Arrays& a, long i, double dt, double h, double gx,
-                                       double gy, double alpha, Sums& s) {
-  double vxi = a.vx[i], vyi = a.vy[i], wi = a.w[i];
-  const double fxi = a.fx[i], fyi = a.fy[i], tqi = a.tq[i], imi = a.im[i], iii = a.ii[i];
+/// The velocity half kick(s) of one particle (two when Fused: the previous step's second and
+/// this step's first), with the local damping force and its dissipated work when Local.
+template <bool Fused, bool Local>
+[[gnu::always_inline]] inline void half_kicks(double& vxi, double& vyi, double& wi, double fxi,
+                                              double fyi, double tqi, double imi, double iii,
+                                              double h, double alpha, Sums& s) {
   const int kicks = Fused ? 2 : 1;
   for (int k = 0; k < kicks; ++k) {
     if constexpr (Local) {
@@ -53,6 +51,17 @@ template <bool Fused, bool Local, bool Bodies>
       wi += h * tqi * iii;
     }
   }
+}
+
+/// [the previous step's second half kick, when Fused] + this step's first half kick + drift of
+/// particle i, with h = dt / 2. The fused kick repeats the separate kick's arithmetic, so fusing
+/// is bitwise neutral.
+template <bool Fused, bool Local, bool Bodies>
+[[gnu::always_inline]] inline void one(const Arrays& a, long i, double dt, double h, double gx,
+                                       double gy, double alpha, Sums& s) {
+  double vxi = a.vx[i], vyi = a.vy[i], wi = a.w[i];
+  const double fxi = a.fx[i], fyi = a.fy[i], tqi = a.tq[i], imi = a.im[i], iii = a.ii[i];
+  half_kicks<Fused, Local>(vxi, vyi, wi, fxi, fyi, tqi, imi, iii, h, alpha, s);
   a.vx[i] = vxi;
   a.vy[i] = vyi;
   a.w[i] = wi;
@@ -89,23 +98,7 @@ template <bool Fused, bool Local>
   System::Body& bd = a.body[i];
   double vxi = bd.vx, vyi = bd.vy, wi = bd.w;
   const double fxi = a.fx[i], fyi = a.fy[i], tqi = a.tq[i], imi = bd.im, iii = a.ii[i];
-  const int kicks = Fused ? 2 : 1;
-  for (int k = 0; k < kicks; ++k) {
-    if constexpr (Local) {
-      const double dfx = cundall(alpha, fxi, vxi), dfy = cundall(alpha, fyi, vyi),
-                   dtq = cundall(alpha, tqi, wi);
-      const double ux = vxi + h * (fxi + dfx) * imi, uy = vyi + h * (fyi + dfy) * imi,
-                   uw = wi + h * (tqi + dtq) * iii;
-      s.local -= 0.5 * h * (dfx * (vxi + ux) + dfy * (vyi + uy) + dtq * (wi + uw));
-      vxi = ux;
-      vyi = uy;
-      wi = uw;
-    } else {
-      vxi += h * fxi * imi;
-      vyi += h * fyi * imi;
-      wi += h * tqi * iii;
-    }
-  }
+  half_kicks<Fused, Local>(vxi, vyi, wi, fxi, fyi, tqi, imi, iii, h, alpha, s);
   const double dx = dt * vxi, dy = dt * vyi;
   const double xi = bd.x + dx, yi = bd.y + dy;
   bd.x = xi;

@@ -308,12 +308,6 @@ void WallGrid::build(const std::vector<Wall>& walls, double reach, double cell, 
   x1_ = gx1, y1_ = gy1;
   nx_ = std::max(1, static_cast<int>(std::ceil((gx1 - gx0) / h)));
   ny_ = std::max(1, static_cast<int>(std::ceil((gy1 - gy0) / h)));
-  const auto cx = [&](double x) {
-    return std::clamp(static_cast<int>((x - x0_) / h_), 0, nx_ - 1);
-  };
-  const auto cy = [&](double y) {
-    return std::clamp(static_cast<int>((y - y0_) / h_), 0, ny_ - 1);
-  };
   // CSR of the walls per cell, each list in increasing wall index (the entry order), lines in
   // every cell. Two passes: count, then fill. Too many (long diagonal walls): test them all.
   const std::size_t n_cells = static_cast<std::size_t>(nx_) * static_cast<std::size_t>(ny_);
@@ -324,8 +318,8 @@ void WallGrid::build(const std::vector<Wall>& walls, double reach, double cell, 
       const Wall& wl = walls[w];
       int ix0 = 0, ix1 = nx_ - 1, iy0 = 0, iy1 = ny_ - 1;
       if (wl.kind == Wall::Kind::Segment) {
-        ix0 = cx(std::min(wl.x0, wl.x1) - reach), ix1 = cx(std::max(wl.x0, wl.x1) + reach);
-        iy0 = cy(std::min(wl.y0, wl.y1) - reach), iy1 = cy(std::max(wl.y0, wl.y1) + reach);
+        ix0 = col(std::min(wl.x0, wl.x1) - reach), ix1 = col(std::max(wl.x0, wl.x1) + reach);
+        iy0 = row(std::min(wl.y0, wl.y1) - reach), iy1 = row(std::max(wl.y0, wl.y1) + reach);
       }
       for (int j = iy0; j <= iy1; ++j)
         for (int i = ix0; i <= ix1; ++i) {
@@ -355,9 +349,7 @@ std::span<const std::uint32_t> WallGrid::candidates(double x, double y) const {
     return all_;
   if (!(x >= x0_ && x <= x1_ && y >= y0_ && y <= y1_))
     return lines_; // beyond every segment's reach
-  const int i = std::clamp(static_cast<int>((x - x0_) / h_), 0, nx_ - 1);
-  const int j = std::clamp(static_cast<int>((y - y0_) / h_), 0, ny_ - 1);
-  const std::size_t c = static_cast<std::size_t>(j) * nx_ + i;
+  const std::size_t c = static_cast<std::size_t>(row(y)) * nx_ + col(x);
   return {list_.data() + start_[c], start_[c + 1] - start_[c]};
 }
 

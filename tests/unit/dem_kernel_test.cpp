@@ -123,21 +123,25 @@ TEST(DemKernel, ResultIsBitwiseIndependentOfThreadCount) {
   }
 }
 
+// A small external force per particle, a function of its id (as the fluid's would be), set in
+// the system's own storage order.
+void set_forces_by_id(System& s) {
+  const auto& p = s.particles();
+  std::vector<double> fx(p.size()), fy(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    fx[i] = 1e-6 * std::sin(static_cast<double>(p.id[i]));
+    fy[i] = 1e-6 * std::cos(static_cast<double>(p.id[i]));
+  }
+  s.set_external_forces(fx, fy);
+}
+
 TEST(DemKernel, WallsAndExternalForcesAreThreadIndependentToo) {
   System one = make(false, 1, full_law());
   System two = make(false, 2, full_law());
   one.setup();
   two.setup();
-  // A force per particle (by id, as the fluid's would be), set in each system's storage order.
-  for (System* s : {&one, &two}) {
-    const auto& p = s->particles();
-    std::vector<double> fx(p.size()), fy(p.size());
-    for (std::size_t i = 0; i < p.size(); ++i) {
-      fx[i] = 1e-6 * std::sin(static_cast<double>(p.id[i]));
-      fy[i] = 1e-6 * std::cos(static_cast<double>(p.id[i]));
-    }
-    s->set_external_forces(fx, fy);
-  }
+  for (System* s : {&one, &two})
+    set_forces_by_id(*s);
   one.run(1500);
   two.run(1500);
   const auto ib = two.particles().index_of_ids();
@@ -190,13 +194,7 @@ TEST(DemKernel, RunKeepsTheStateOfRepeatedSteps) {
     System c(a.particles(), a.walls(), a.domain(), a.law(), set);
     for (System* s : {&b, &c}) {
       s->setup();
-      const auto& p = s->particles();
-      std::vector<double> fx(p.size()), fy(p.size());
-      for (std::size_t i = 0; i < p.size(); ++i) {
-        fx[i] = 1e-6 * std::sin(static_cast<double>(p.id[i]));
-        fy[i] = 1e-6 * std::cos(static_cast<double>(p.id[i]));
-      }
-      s->set_external_forces(fx, fy);
+      set_forces_by_id(*s);
     }
     b.run(250);
     for (int k = 0; k < 250; ++k)

@@ -7,6 +7,7 @@
 #include "dem/particles.hpp"
 #include "dem/wall.hpp"
 
+#include <algorithm>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -34,6 +35,9 @@ public:
   std::span<const std::uint32_t> candidates(double x, double y) const;
 
 private:
+  // The grid column / row of a coordinate, clamped to the grid.
+  int col(double x) const { return std::clamp(static_cast<int>((x - x0_) / h_), 0, nx_ - 1); }
+  int row(double y) const { return std::clamp(static_cast<int>((y - y0_) / h_), 0, ny_ - 1); }
   double x0_ = 0.0, y0_ = 0.0, x1_ = 0.0, y1_ = 0.0, h_ = 1.0; // m
   int nx_ = 0, ny_ = 0;                                        // 0: no grid, every wall
   std::vector<std::uint32_t> start_, list_, fill_, all_, lines_;
