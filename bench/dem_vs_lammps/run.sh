@@ -7,12 +7,19 @@
 #        THREADS=2 run.sh ...                    also time dem_solver on 2 threads
 #        run.sh scaling [repeats]                dem_solver only: ns per particle-step at
 #                                                ~1e4, 1e5, 1e6 discs on 1 and 2 threads and
-#                                                the 2-thread speed-up (best of `repeats`, 3)
+#                                                the 2-thread speed-up (best of `repeats`, 3):
+#                                                the 9,900-disc scene widened along its
+#                                                periodic x (100, 1,000, 10,000 columns, the
+#                                                same height), timed over the same steps, so
+#                                                every size does the same work per disc
+#        run.sh scaling-square [repeats]         the same for square scenes (100, 316, 1000
+#                                                columns and as many rows): deeper packings,
+#                                                more contacts per disc at the larger sizes
 # dem_solver is taken from $BUILD_DIR/bin (default: build/ at the top of the repository).
 set -euo pipefail
 mode=compare
-if [ "${1:-}" = scaling ]; then
-  mode=scaling
+if [ "${1:-}" = scaling ] || [ "${1:-}" = scaling-square ]; then
+  mode=$1
   shift
   DEM_ONLY=1
 fi
@@ -55,32 +62,57 @@ run_dem() { # threads
     /usr/bin/time -f "cpu %U" -o "$work/dem.cpu" "$dem" --standalone "$work/case.toml" --out "$work/out" --threads "$1" \
     --warmup-steps 500 --steps $((500 + steps)) 2> "$work/dem.err" > "$work/dem.log" ||
     { cat "$work/dem.err"; exit 1; }
-  awk '/particle-steps/ {printf "%d %d %.6f %.6f\n", $2, $4, $6, $8}' "$work/dem.log"
+  # particles, steps, seconds, M particle-steps/s, coordination number at the end
+  awk '/particle-steps/ {z = $NF; printf "%d %d %.6f %.6f %s\n", $2, $4, $6, $8, z}' "$work/dem.log"
 }
 
 echo "machine: $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(nproc) cores; $(date -u +%FT%TZ); load $(cut -d' ' -f1-3 /proc/loadavg)"
 
-if [ "$mode" = scaling ]; then
+if [ "$mode" != compare ]; then
   # Cost per particle-step against N, dem_solver only. On a machine shared with other jobs
   # every figure is the best of the repeats (the least disturbed run), with the spread beside.
+  # Z is the coordination number (2 x touching pairs / discs) at the end of the timed steps:
+  # a pair that touches costs the whole contact law, one that does not a distance test, so
+  # sizes compare like for like only where Z matches.
   repeats=${1:-3}
-  printf "%9s %7s  %-22s %-22s %s\n" discs steps "ns/p-step 1 thread" "ns/p-step 2 threads" "speed-up"
-  for size in "100 100 2000" "316 316 400" "1000 1000 100"; do
-    read -r sx sy st <<< "$size"
-    make_case "$sx" "$sy"
-    steps=$st
-    c1=() c2=()
-    for r in $(seq 1 "$repeats"); do
-      read -r n _ _ d < <(run_dem 1)
-      c1+=("$(echo "1000 / $d" | bc -l)")
-      read -r n _ _ d < <(run_dem 2)
-      c2+=("$(echo "1000 / $d" | bc -l)")
+  if [ "$mode" = scaling ]; then
+    # The 9,900-disc scene (100 columns, 0.0866 m high) repeated along its periodic x: each
+    # column moves as in the small scene, and all sizes are timed over the same steps 500-1000.
+    sizes=("100 100 500" "1000 100 500" "10000 100 500")
+  else
+    # Square scenes (the earlier series): 10x the height at 1e6, whose timed steps fall early in
+    # the packing's relaxation from the initial overlaps, so more of its pairs still touch.
+    sizes=("100 100 2000" "316 316 400" "1000 1000 100")
+  fi
+  printf "%9s %7s  %-22s %-22s %-8s %s\n" discs steps "ns/p-step 1 thread" "ns/p-step 2 threads" "speed-up" "Z"
+  # Repeats outermost: the machine's speed drifts over minutes, so every size samples the same
+  # stretch of it instead of the small sizes all running in one lucky (or unlucky) minute.
+  declare -A c1 c2 zs ns
+  for r in $(seq 1 "$repeats"); do
+    for k in "${!sizes[@]}"; do
+      read -r sx sy st <<< "${sizes[$k]}"
+      make_case "$sx" "$sy"
+      steps=$st
+      read -r n _ _ d z < <(run_dem 1)
+      c1[$k]+="$(echo "1000 / $d" | bc -l) "
+      read -r n _ _ d z2 < <(run_dem 2)
+      c2[$k]+="$(echo "1000 / $d" | bc -l) "
+      # 1 and 2 threads give bitwise the same trajectory, so the same Z
+      [ "$z" = "$z2" ] || { echo "Z differs between 1 and 2 threads: $z vs $z2"; exit 1; }
+      zs[$k]=$z ns[$k]=$n
     done
-    best1=$(printf "%s\n" "${c1[@]}" | sort -g | head -1) worst1=$(printf "%s\n" "${c1[@]}" | sort -g | tail -1)
-    best2=$(printf "%s\n" "${c2[@]}" | sort -g | head -1) worst2=$(printf "%s\n" "${c2[@]}" | sort -g | tail -1)
-    printf "%9d %7d  %-22s %-22s %.2f\n" "$n" "$st" "$(printf "%.1f (%.1f-%.1f)" "$best1" "$best1" "$worst1")" \
-      "$(printf "%.1f (%.1f-%.1f)" "$best2" "$best2" "$worst2")" "$(echo "$best1 / $best2" | bc -l)"
   done
+  for k in "${!sizes[@]}"; do
+    read -r _ _ st <<< "${sizes[$k]}"
+    best1=$(printf "%s\n" ${c1[$k]} | sort -g | head -1) worst1=$(printf "%s\n" ${c1[$k]} | sort -g | tail -1)
+    best2=$(printf "%s\n" ${c2[$k]} | sort -g | head -1) worst2=$(printf "%s\n" ${c2[$k]} | sort -g | tail -1)
+    printf "%9d %7d  %-22s %-22s %-8.2f %s\n" "${ns[$k]}" "$st" "$(printf "%.1f (%.1f-%.1f)" "$best1" "$best1" "$worst1")" \
+      "$(printf "%.1f (%.1f-%.1f)" "$best2" "$best2" "$worst2")" "$(echo "$best1 / $best2" | bc -l)" "${zs[$k]}"
+    if [ -z "${first1:-}" ]; then first1=$best1 first2=$best2; fi
+    last1=$best1 last2=$best2
+  done
+  printf "cost per particle-step, largest / smallest size: %.2f (1 thread), %.2f (2 threads)\n" \
+    "$(echo "$last1 / $first1" | bc -l)" "$(echo "$last2 / $first2" | bc -l)"
   exit 0
 fi
 
@@ -92,12 +124,12 @@ for r in $(seq 1 "$repeats"); do
     printf "lammps:     %d particles, %d steps, %.3f s, %.2f M particle-steps/s\n" "$n" "$s" "$t" "$l"
     lcpu=$(awk '/^cpu/ {print $2}' "$work/lammps.cpu")
   fi
-  read -r n s t d < <(run_dem 1)
+  read -r n s t d z < <(run_dem 1)
   dcpu=$(awk '/^cpu/ {print $2}' "$work/dem.cpu")
   printf "dem_solver: %d particles, %d steps, %.3f s, %.2f M particle-steps/s (1 thread)\n" "$n" "$s" "$t" "$d"
-  printf "  cost: %.1f ns per particle-step\n" "$(echo "1000 / $d" | bc -l)"
+  printf "  cost: %.1f ns per particle-step; coordination number at the end %s\n" "$(echo "1000 / $d" | bc -l)" "$z"
   if [ -n "${THREADS:-}" ]; then
-    read -r n s t d2 < <(run_dem "$THREADS")
+    read -r n s t d2 _ < <(run_dem "$THREADS")
     printf "dem_solver: %d particles, %d steps, %.3f s, %.2f M particle-steps/s (%s threads, speed-up %.2f)\n" \
       "$n" "$s" "$t" "$d2" "$THREADS" "$(echo "$d2 / $d" | bc -l)"
   fi

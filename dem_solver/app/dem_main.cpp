@@ -222,9 +222,16 @@ int run_standalone(const Options& o) {
   if (timed > 0) {
     const double ps = static_cast<double>(s.particles().size()) * static_cast<double>(timed);
     std::printf("dem_solver: %zu particles, %lld steps, %.3f s, %.2f M particle-steps/s "
-                "(neighbours %.2f s, forces %.2f s, integration %.2f s, %zu list builds)\n",
+                "(neighbours %.2f s, forces %.2f s, integration %.2f s, %zu list builds)",
                 s.particles().size(), timed, secs, ps / secs / 1e6, s.seconds_neighbors,
                 s.seconds_forces, s.seconds_integrate, s.neighbors().n_builds());
+    // The work per particle-step follows the contacts: the same scene at another size or
+    // another moment can cost more per particle-step because more of its pairs touch.
+    if (!s.particles().has_polygons() && s.particles().size() > 0)
+      std::printf("; coordination number at the end %.3f",
+                  2.0 * static_cast<double>(s.disc_contacts()) /
+                      static_cast<double>(s.particles().size()));
+    std::printf("\n");
   }
   std::fprintf(stderr, "dem_solver: wrote %d snapshots to %s\n", file.n_snapshots(),
                (fs::path(o.out) / "dem.h5").c_str());

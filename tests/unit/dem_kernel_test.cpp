@@ -228,3 +228,31 @@ TEST(DemKernel, RunKeepsTheStateOfRepeatedSteps) {
 }
 
 } // namespace
+
+// The coordination count that dem_solver prints: every touching pair once, across a periodic
+// seam too, against an all-pairs count with the nearest image.
+TEST(DemKernel, DiscContactsCountsEveryTouchingPairOnce) {
+  for (const bool periodic : {true, false}) {
+    System s = make(periodic, 1, full_law());
+    s.setup();
+    s.run(40);
+    const Particles& p = s.particles();
+    const double lx = s.domain().lx(), ly = s.domain().ly();
+    std::size_t touching = 0;
+    for (std::size_t i = 0; i < p.size(); ++i)
+      for (std::size_t j = i + 1; j < p.size(); ++j) {
+        double dx = p.x[i] - p.x[j], dy = p.y[i] - p.y[j];
+        if (periodic) {
+          dx -= lx * std::round(dx / lx);
+          dy -= ly * std::round(dy / ly);
+        }
+        const double rsum = p.radius[i] + p.radius[j];
+        touching += dx * dx + dy * dy < rsum * rsum ? 1 : 0;
+      }
+    // After 40 steps of its random velocities the jittered lattice still touches along ~N of
+    // its ~2 N lattice bonds: neither no pair nor every list entry, so neither would pass.
+    ASSERT_GT(touching, p.size() / 2);
+    ASSERT_LT(touching, s.neighbors().n_entries());
+    EXPECT_EQ(s.disc_contacts(), touching) << "periodic " << periodic;
+  }
+}

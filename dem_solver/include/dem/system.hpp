@@ -123,6 +123,9 @@ public:
   double initial_mass() const { return initial_mass_; } ///< kg, at setup(), summed in id order
   /// Active contacts at the current state (evaluated with the plain reference routine).
   std::vector<ContactRecord> contacts() const;
+  /// Overlapping particle pairs at the current state, counted without building records (the
+  /// coordination number is 2 x this / N); for disc scenes (polygons: their bounding circles).
+  std::size_t disc_contacts() const;
   /// Forces from a plain all-pairs loop with the same law, without touching the state or
   /// history (for testing the fast kernel): fx, fy, torque per particle in storage order.
   void reference_forces(std::vector<double>& fx, std::vector<double>& fy,
