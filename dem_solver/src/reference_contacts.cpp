@@ -118,11 +118,8 @@ std::size_t System::disc_contacts() const {
   for (std::size_t i = 0; i < p_.size(); ++i)
     for (std::uint32_t e = nl_.offset[i]; e < nl_.offset[i + 1]; ++e) {
       const std::uint32_t j = nl_.other[e];
-      double dx = p_.x[i] - p_.x[j], dy = p_.y[i] - p_.y[j];
-      if (!nl_.image.empty()) {
-        dx -= nl_.shift_x(nl_.image[e]);
-        dy -= nl_.shift_y(nl_.image[e]);
-      }
+      double dx, dy;
+      nl_.separation(p_, i, e, dx, dy);
       const double rsum = p_.radius[i] + p_.radius[j];
       n += dx * dx + dy * dy < rsum * rsum ? 1 : 0;
     }
@@ -134,11 +131,8 @@ std::vector<ContactRecord> System::contacts() const {
   for (std::size_t i = 0; i < p_.size(); ++i)
     for (std::uint32_t e = nl_.offset[i]; e < nl_.offset[i + 1]; ++e) {
       const std::uint32_t j = nl_.other[e];
-      double dx = p_.x[i] - p_.x[j], dy = p_.y[i] - p_.y[j];
-      if (!nl_.image.empty()) {
-        dx -= nl_.shift_x(nl_.image[e]);
-        dy -= nl_.shift_y(nl_.image[e]);
-      }
+      double dx, dy;
+      nl_.separation(p_, i, e, dx, dy);
       const double r = std::hypot(dx, dy), rsum = p_.radius[i] + p_.radius[j];
       if (r >= rsum)
         continue;

@@ -197,11 +197,8 @@ void System::setup() {
       // Bounding circles of polygons may overlap without the shapes touching.
       if (p_.shape[i] != ShapeKind::Disc || p_.shape[j] != ShapeKind::Disc)
         continue;
-      double dx = p_.x[i] - p_.x[j], dy = p_.y[i] - p_.y[j];
-      if (!nl_.image.empty()) {
-        dx -= nl_.shift_x(nl_.image[e]);
-        dy -= nl_.shift_y(nl_.image[e]);
-      }
+      double dx, dy;
+      nl_.separation(p_, i, e, dx, dy);
       const double overlap = p_.radius[i] + p_.radius[j] - std::hypot(dx, dy);
       const double rmin = std::min(p_.radius[i], p_.radius[j]);
       if (overlap > settings_.overlap_tolerance * rmin)
@@ -246,11 +243,8 @@ void System::setup() {
     for (std::size_t i = 0; i < p_.size(); ++i)
       for (std::uint32_t e = nl_.offset[i]; e < nl_.offset[i + 1]; ++e) {
         const std::uint32_t j = nl_.other[e];
-        double dx = p_.x[i] - p_.x[j], dy = p_.y[i] - p_.y[j];
-        if (!nl_.image.empty()) {
-          dx -= nl_.shift_x(nl_.image[e]);
-          dy -= nl_.shift_y(nl_.image[e]);
-        }
+        double dx, dy;
+        nl_.separation(p_, i, e, dx, dy);
         if (std::hypot(dx, dy) - p_.radius[i] - p_.radius[j] < bonds_.law.gap_tolerance &&
             !in_group.count(p_.id[i]) && !in_group.count(p_.id[j]))
           bonds_.add(p_, static_cast<std::uint32_t>(i), j);

@@ -81,6 +81,17 @@ public:
   /// reordering particles behind the list's back (removals), which build() could not map.
   void save_history(const Particles& p);
 
+  /// m, x_i - x_j and y_i - y_j of entry e of particle i, to the entry's periodic image of j
+  /// (for the loops outside the kernels; the list must match p's storage).
+  void separation(const Particles& p, std::size_t i, std::uint32_t e, double& dx,
+                  double& dy) const {
+    dx = p.x[i] - p.x[other[e]];
+    dy = p.y[i] - p.y[other[e]];
+    if (!image.empty()) {
+      dx -= shift_x_[image[e]];
+      dy -= shift_y_[image[e]];
+    }
+  }
   /// m, displacement of (dx, dy) shift for image code c, so that dx = x_i - x_j - sx.
   double shift_x(std::uint8_t c) const { return shift_x_[c]; }
   double shift_y(std::uint8_t c) const { return shift_y_[c]; }
