@@ -480,8 +480,8 @@ void Recorder::record(const WindowRecord& w) {
 void Recorder::flush_if_due() {
   if (!impl_ || impl_->file < 0 || flushed_rows_ == times_.size())
     return;
-  if (std::chrono::steady_clock::now() - flush_time_ >=
-      std::chrono::duration<double>(flush_interval_))
+  if (never_flushed_ || std::chrono::steady_clock::now() - flush_time_ >=
+                            std::chrono::duration<double>(flush_interval_))
     flush();
 }
 
@@ -490,6 +490,7 @@ void Recorder::flush() {
   if (m.file < 0)
     return;
   flush_time_ = std::chrono::steady_clock::now();
+  never_flushed_ = false;
   if (flushed_rows_ == times_.size() && timing_flushed_ == timing_rows_)
     return;
   for (auto* d : {&m.time, &m.porosity, &m.pressure, &m.flux, &m.shadow_pressure, &m.shadow_flux,

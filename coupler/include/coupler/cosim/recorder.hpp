@@ -146,6 +146,10 @@ private:
   bool xdmf_written_ = false;
   double flush_interval_ = 0.0;                      ///< s
   std::chrono::steady_clock::time_point flush_time_; ///< last flush
+  /// No flush yet: the first row is written at once. Not `flush_time_` at its epoch: the steady
+  /// clock counts from the boot, so that would hold only on a machine up for longer than the
+  /// interval.
+  bool never_flushed_ = true;
   std::size_t flushed_rows_ = 0;                     ///< window rows the file holds
   std::size_t timing_rows_ = 0, timing_flushed_ = 0; ///< /timing rows queued, written
   std::unique_ptr<Impl> impl_;
