@@ -4,15 +4,20 @@
 PRESET ?= release
 JOBS ?= $(shell nproc)
 DEFAULT_CASE ?= cases/radial_well/case.toml
-BUILD_DIR := build
+BUILD_DIR := $(if $(filter release,$(PRESET)),build,build-$(PRESET))
 
 .PHONY: deps configure build run test format format-check bench clean
 
 deps:
 	@scripts/install-deps
 
-configure: deps
+# Configured once; afterwards the generated build system re-runs CMake itself whenever a
+# CMakeLists.txt changes, so only a changed preset file calls for a new configure here.
+configure: deps $(BUILD_DIR)/CMakeCache.txt
+
+$(BUILD_DIR)/CMakeCache.txt: CMakePresets.json
 	@cmake --preset $(PRESET) -Wno-dev >/dev/null
+	@touch $@
 
 build: configure
 	@cmake --build --preset $(PRESET) -j $(JOBS)

@@ -3,7 +3,12 @@ find_package(PkgConfig REQUIRED)
 find_package(Threads REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-pkg_check_modules(ZMQ REQUIRED IMPORTED_TARGET libzmq)
+# libzmq by its header and library, not pkg-config: its .pc file carries
+# `-isystem /usr/include/mit-krb5` (Kerberos, which zmq.h does not need), and pkg_check_modules
+# files that flag differently on a first and a later configure, which changed every target's
+# flags and rebuilt the project on the second `cmake --preset` (tests/setup checks this).
+find_path(ZMQ_INCLUDE_DIR zmq.h REQUIRED)
+find_library(ZMQ_LIBRARY zmq REQUIRED)
 find_path(CPPZMQ_INCLUDE_DIR zmq.hpp REQUIRED)
 pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 find_package(HDF5 REQUIRED COMPONENTS C)
@@ -22,5 +27,5 @@ target_link_libraries(sandcosim_hdf5 INTERFACE ${HDF5_LIBRARIES})
 target_compile_definitions(sandcosim_hdf5 INTERFACE ${HDF5_DEFINITIONS})
 
 add_library(sandcosim_zmq INTERFACE)
-target_include_directories(sandcosim_zmq INTERFACE ${CPPZMQ_INCLUDE_DIR})
-target_link_libraries(sandcosim_zmq INTERFACE PkgConfig::ZMQ)
+target_include_directories(sandcosim_zmq INTERFACE ${ZMQ_INCLUDE_DIR} ${CPPZMQ_INCLUDE_DIR})
+target_link_libraries(sandcosim_zmq INTERFACE ${ZMQ_LIBRARY})

@@ -5,6 +5,7 @@
 #   integration/   cosim with real or fake participants, fault injection
 #   verification/  solvers against analytic answers and convergence rates
 #   style/         formatting and project hygiene
+#   setup/         the build set-up (a second configure changes nothing)
 include(${CMAKE_CURRENT_SOURCE_DIR}/TestHelpers.cmake)
 # Tests link every project library that exists.
 set(SANDCOSIM_TEST_LIBRARIES "")
@@ -13,7 +14,7 @@ foreach(lib sandcosim_coupler sandcosim_cosim sandcosim_flow sandcosim_dem)
     list(APPEND SANDCOSIM_TEST_LIBRARIES ${lib})
   endif()
 endforeach()
-foreach(folder unit protocol case_files integration verification cross_check style)
+foreach(folder unit protocol case_files integration verification cross_check style setup)
   if(IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${folder})
     sandcosim_add_test_folder(${folder})
   endif()
