@@ -91,6 +91,7 @@ Options parse(int argc, char** argv) {
 
 // Turns the case into a ready System (generating and saving the packing first if asked).
 dem::System build(dem::DemCase& d, const fs::path& out) {
+  std::optional<dem::ConfinedState> confined;
   if (d.packing) {
     const auto t0 = std::chrono::steady_clock::now();
     dem::PackingResult pr =
@@ -104,17 +105,48 @@ dem::System build(dem::DemCase& d, const fs::path& out) {
                  "fraction %.3f, kinetic energy per disc %.3g J\n",
                  d.particles.size(), static_cast<long long>(pr.steps), secs, pr.solid_fraction,
                  pr.kinetic_per_particle);
+    // The overlap check guards states a user brings; a state this program made under load
+    // overlaps by what the load asks for (F / kn), so only a broken one is refused here.
+    d.settings.overlap_tolerance = std::max(d.settings.overlap_tolerance, 0.2);
     dem::System tmp(d.particles, d.walls, d.domain, d.law, d.settings);
     tmp.setup();
     const fs::path file = out / d.packing_output;
     dem::write_packing(file, tmp);
     std::fprintf(stderr, "dem_solver: packing written to %s\n", file.c_str());
+    if (d.confinement) {
+      const auto t1 = std::chrono::steady_clock::now();
+      dem::PackingResult packed{d.particles, d.walls, 0, 0.0, 0.0};
+      confined = dem::confine(*d.packing, *d.confinement, packed, d.law, d.settings, d.domain);
+      const dem::ConfinedState& cs = *confined;
+      std::fprintf(stderr,
+                   "dem_solver: loaded by %zu arcs (sigma_0 = %.4g Pa: %.4g N each on the ring's "
+                   "inner face b = %.4g m) in %lld steps (%.1f s), kinetic / elastic energy "
+                   "%.2e; the hole held by %zu grains\n",
+                   cs.groups.size(), d.confinement->stress, cs.arc_force, cs.boundary_radius,
+                   static_cast<long long>(cs.steps),
+                   std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count(),
+                   cs.kinetic / std::max(cs.elastic, 1e-300), cs.support.ids.size());
+      for (const dem::RingStress& r : cs.stress)
+        std::fprintf(stderr,
+                     "dem_solver:   stress in %.4g-%.4g m (%zu grains): radial %.4g Pa (%.3f "
+                     "sigma_0), hoop %.4g Pa (%.3f sigma_0)\n",
+                     r.r_min, r.r_max, r.grains, r.radial, r.radial / d.confinement->stress, r.hoop,
+                     r.hoop / d.confinement->stress);
+      d.particles = cs.particles;
+      d.walls = cs.walls;
+    }
   }
   dem::System s(std::move(d.particles), d.walls, d.domain, d.law, d.settings);
   if (d.bonds.enabled())
     s.set_bond_law(d.bonds);
   for (const dem::BoundaryGroup& g : d.groups)
     s.add_group(g);
+  if (confined) {
+    for (const dem::BoundaryGroup& g : confined->groups)
+      s.add_group(g);
+    s.set_support(confined->support);
+    s.adopt_contact_history(confined->history);
+  }
   s.set_sink(d.sink, d.limit);
   s.setup();
   if (s.bonds().law.enabled() || !s.groups().empty() || d.sink.enabled)

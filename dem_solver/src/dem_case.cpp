@@ -124,8 +124,28 @@ void read_bonds_groups_sink(const coupler::Case& c, DemCase& d) {
       if (g.radial_force != 0.0 && region != "sector" && region != "ring")
         fail(c, key + ".radial_force",
              "= " + num(g.radial_force) + " N needs region = \"sector\" or \"ring\"");
+      g.ramp_time = t["ramp"].value<double>().value_or(0.0);
+      g.travel = t["travel"].value<double>().value_or(0.0);
+      if (g.travel > 0.0 && g.dir_x == 0.0 && g.dir_y == 0.0 && g.radial_force == 0.0)
+        fail(c, key + ".travel",
+             "= " + num(g.travel) + " m needs a direction of motion (direction or radial_force)");
       d.groups.push_back(std::move(g));
     }
+  }
+  if (c.has("dem.confinement")) {
+    if (c.get_string("dem.particles.source") != "packing")
+      fail(c, "dem.confinement",
+           "needs dem.particles.source = \"packing\" (the scene is made "
+           "from a packing in the annulus)");
+    ConfinementSpec q;
+    q.stress = c.get_f64("dem.confinement.stress");
+    q.segments = static_cast<int>(c.get_i64("dem.confinement.segments"));
+    q.layer = c.has("dem.confinement.layer") ? c.get_f64("dem.confinement.layer") : 0.0;
+    q.ramp = c.get_f64("dem.confinement.ramp");
+    q.settle_steps = c.get_i64("dem.confinement.settle_steps");
+    q.travel = c.get_f64("dem.confinement.travel");
+    q.hole_release = c.get_f64("dem.confinement.hole_release");
+    d.confinement = q;
   }
   if (c.has("dem.sink")) {
     const auto ctr = pair_of(c, "dem.sink.center");

@@ -96,6 +96,31 @@ void NeighborList::save_history(const Particles& p) {
   std::sort(saved_wall_.begin(), saved_wall_.end(), by_key);
 }
 
+std::vector<NeighborList::HistoryRecord> NeighborList::history(const Particles& p) const {
+  std::vector<HistoryRecord> out;
+  const std::size_t n = p.size();
+  if (offset.size() != n + 1)
+    return out;
+  const bool dash = dashpot.size() == 2 * other.size();
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::uint32_t e = offset[i]; e < offset[i + 1]; ++e) {
+      const double dn = dash ? dashpot[2 * e] : 0.0, dt = dash ? dashpot[2 * e + 1] : 0.0;
+      if (shear[e] != 0.0 || dn != 0.0 || dt != 0.0)
+        out.push_back({pair_key(p.id[i], p.id[other[e]]), shear[e], dn, dt});
+    }
+  std::sort(out.begin(), out.end(),
+            [](const HistoryRecord& a, const HistoryRecord& b) { return a.key < b.key; });
+  return out;
+}
+
+void NeighborList::adopt_history(std::vector<HistoryRecord> pairs) {
+  std::sort(pairs.begin(), pairs.end(),
+            [](const HistoryRecord& a, const HistoryRecord& b) { return a.key < b.key; });
+  saved_ = std::move(pairs);
+  saved_wall_.clear();
+  saved_valid_ = true;
+}
+
 void NeighborList::build(Particles& p, const Domain& domain, const std::vector<Wall>& walls,
                          double skin, bool keep_dashpot, bool sort) {
   const std::size_t n = p.size();
@@ -167,6 +192,7 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
   image.clear();
   offset[0] = 0;
   const std::uint32_t* member = cell_members_.data();
+  const bool grouped = !p.group_of_id.empty();
   if (!sort) { // the slot of each particle in the cell order
     count_.resize(n);
     for (std::size_t k = 0; k < n; ++k)
@@ -200,7 +226,7 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
         const std::size_t j = member[k];
         const double dx = xi - p.x[j] - sx, dy = yi - p.y[j] - sy;
         const double reach = ri + p.radius[j] + skin;
-        if (dx * dx + dy * dy < reach * reach) {
+        if (dx * dx + dy * dy < reach * reach && !(grouped && p.apart(i, j))) {
           other.push_back(static_cast<std::uint32_t>(j));
           if (periodic)
             image.push_back(code);

@@ -26,6 +26,8 @@ std::vector<Wall> annulus_walls(double cx, double cy, double r_in, double r_out,
 
 namespace {
 
+constexpr int kAnnulusChords = 128; // wall segments per circle of an annulus packing
+
 // Random sequential addition with a hash grid; `scale` shrinks the discs while placing.
 bool place(const PackingSpec& spec, const Domain& d, double scale, std::mt19937_64& rng,
            const std::vector<double>& radii, std::vector<double>& xs, std::vector<double>& ys) {
@@ -50,7 +52,9 @@ bool place(const PackingSpec& spec, const Domain& d, double scale, std::mt19937_
         if (d.periodic_x)
           x = d.xmin + d.lx() * u(rng);
       } else {
-        const double lo = spec.inner_radius + r, hi = spec.outer_radius - r;
+        // Inside the outer ring's chords, which cut the circle by their sagitta.
+        const double lo = spec.inner_radius + r,
+                     hi = spec.outer_radius * std::cos(pi / kAnnulusChords) - r;
         const double rho = std::sqrt(lo * lo + (hi * hi - lo * lo) * u(rng));
         const double phi = 2 * pi * u(rng);
         x = spec.center_x + rho * std::cos(phi);
@@ -142,8 +146,8 @@ PackingResult make_packing(const PackingSpec& spec, const ContactLaw& law, Setti
                      " discs without overlap in the region; enlarge it (e.g. dem.domain.ymax "
                      "for a gravity packing) or use method = \"compression\"");
   if (spec.region == PackingSpec::Region::Annulus) {
-    auto ring =
-        annulus_walls(spec.center_x, spec.center_y, spec.inner_radius, spec.outer_radius, 128);
+    auto ring = annulus_walls(spec.center_x, spec.center_y, spec.inner_radius, spec.outer_radius,
+                              kAnnulusChords);
     walls.insert(walls.end(), ring.begin(), ring.end());
   }
   Particles p;

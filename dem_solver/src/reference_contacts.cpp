@@ -84,7 +84,7 @@ void System::reference_forces(std::vector<double>& fx, std::vector<double>& fy,
       if (domain_.periodic_y)
         dy -= domain_.ly() * std::round(dy / domain_.ly());
       const double r = std::hypot(dx, dy), rsum = p_.radius[i] + p_.radius[j];
-      if (r >= rsum)
+      if (r >= rsum || p_.apart(i, j))
         continue;
       auto it = shear.find(key_of(p_.id[i], p_.id[j]));
       const Plain c = plain_contact(

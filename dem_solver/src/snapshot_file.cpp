@@ -102,6 +102,17 @@ void write_logs(hid_t file, const System& s) {
     write_attribute(g, "n_intact", H5T_NATIVE_INT64, &intact);
     H5Gclose(g);
   }
+  if (!s.groups().empty()) { // the boundary groups: members now, travel so far
+    hid_t g = fresh("groups");
+    for (const BoundaryGroup& grp : s.groups()) {
+      hid_t h = H5Gcreate2(g, grp.name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+      write_array(h, "ids", H5T_NATIVE_INT64, grp.ids.data(), grp.ids.size());
+      write_attribute(h, "travelled", H5T_NATIVE_DOUBLE, &grp.travelled);
+      write_attribute(h, "travel", H5T_NATIVE_DOUBLE, &grp.travel);
+      H5Gclose(h);
+    }
+    H5Gclose(g);
+  }
   const auto& r = s.removals();
   if (!r.empty()) {
     const hsize_t m = r.size();
@@ -290,6 +301,16 @@ void SnapshotFile::write(const System& s, bool with_contacts) {
   const long long step = s.step_index();
   write_attribute(g, "time", H5T_NATIVE_DOUBLE, &t);
   write_attribute(g, "step", H5T_NATIVE_LLONG, &step);
+  if (s.bonds().law.enabled()) { // intact bonds per particle, in storage order
+    const Particles& p = s.particles();
+    const std::vector<std::size_t> at = p.index_of_ids();
+    std::vector<std::int32_t> count(p.size(), 0);
+    for (const Bond& b : s.bonds().bonds)
+      for (const std::int64_t id : {b.id_i, b.id_j})
+        if (static_cast<std::size_t>(id) < at.size() && at[static_cast<std::size_t>(id)] < p.size())
+          ++count[at[static_cast<std::size_t>(id)]];
+    write_array(g, "bonds", H5T_NATIVE_INT32, count.data(), count.size());
+  }
   if (with_contacts) {
     const auto c = s.contacts();
     const hsize_t m = c.size();

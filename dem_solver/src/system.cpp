@@ -183,6 +183,37 @@ void System::setup() {
     if (bond_contacts_) // the neighbour list must see every pair to be bonded
       skin_ = std::max(skin_, 1.01 * bonds_.law.gap_tolerance);
   }
+  std::unordered_set<std::int64_t> grouped;
+  for (BoundaryGroup& g : groups_) {
+    if (g.by_region && g.ids.empty())
+      g.select(p_, g.region);
+    if (g.ids.empty())
+      throw InputError("boundary group '" + g.name + "': no particles selected");
+    for (std::int64_t id : g.ids)
+      if (!grouped.insert(id).second)
+        throw InputError("boundary group '" + g.name + "': particle id " + std::to_string(id) +
+                         " is already in another group (a particle moves with one body)");
+    if (g.radial_force != 0.0) {
+      const double mid = 0.5 * (g.region.angle_min + g.region.angle_max);
+      g.dir_x = -std::cos(mid);
+      g.dir_y = -std::sin(mid);
+      g.force_x = g.radial_force * g.dir_x;
+      g.force_y = g.radial_force * g.dir_y;
+    }
+  }
+  // Separate rigid groups are separate bodies of the far field: they never touch each other
+  // (touching arcs of a ring would carry hoop stress as a shell and hold back the load).
+  p_.group_of_id.clear();
+  if (groups_.size() > 1)
+    for (std::size_t k = 0; k < groups_.size(); ++k)
+      for (std::int64_t id : groups_[k].ids) {
+        if (id < 0)
+          continue;
+        const auto u = static_cast<std::size_t>(id);
+        if (u >= p_.group_of_id.size())
+          p_.group_of_id.resize(u + 1, -1);
+        p_.group_of_id[u] = static_cast<std::int32_t>(k);
+      }
   choose_time_step();
   choose_kernel();
   try {
@@ -217,24 +248,6 @@ void System::setup() {
     if (overlap > settings_.overlap_tolerance * p_.radius[i])
       throw InputError("particle id " + std::to_string(p_.id[i]) + " overlaps wall " +
                        std::to_string(nl_.wall_index[k]) + " by " + num(overlap) + " m");
-  }
-  std::unordered_set<std::int64_t> grouped;
-  for (BoundaryGroup& g : groups_) {
-    if (g.by_region && g.ids.empty())
-      g.select(p_, g.region);
-    if (g.ids.empty())
-      throw InputError("boundary group '" + g.name + "': no particles selected");
-    for (std::int64_t id : g.ids)
-      if (!grouped.insert(id).second)
-        throw InputError("boundary group '" + g.name + "': particle id " + std::to_string(id) +
-                         " is already in another group (a particle moves with one body)");
-    if (g.radial_force != 0.0) {
-      const double mid = 0.5 * (g.region.angle_min + g.region.angle_max);
-      g.dir_x = -std::cos(mid);
-      g.dir_y = -std::sin(mid);
-      g.force_x = g.radial_force * g.dir_x;
-      g.force_y = g.radial_force * g.dir_y;
-    }
   }
   if (bond_contacts_) {
     std::unordered_set<std::int64_t> in_group;
@@ -272,6 +285,12 @@ void System::setup() {
   time_ = 0.0;
   step_ = 0;
   set_up_ = true;
+}
+
+std::vector<NeighborList::HistoryRecord> System::contact_history() const {
+  if (particles_behind_)
+    throw std::logic_error("System::contact_history while the state is in the kernel records");
+  return nl_.history(p_);
 }
 
 void System::refresh() {
@@ -358,6 +377,8 @@ void System::refresh_extra_indices() {
   bonds_.refresh_indices(p_);
   for (BoundaryGroup& g : groups_)
     g.refresh_indices(p_);
+  if (!support_.empty())
+    support_.refresh_indices(p_);
 }
 
 void System::evaluate_forces() {
@@ -367,8 +388,8 @@ void System::evaluate_forces() {
 }
 
 void System::evaluate_extra_forces() {
-  if (bonds_.empty() && groups_.empty())
-    return; // a scene without bonds or groups pays one branch
+  if (bonds_.empty() && groups_.empty() && support_.empty())
+    return; // a scene without bonds, groups or a support pays one branch
   refresh_extra_indices();
   if (!bonds_.empty()) {
     const double lx = domain_.periodic_x ? domain_.lx() : 0.0;
@@ -379,8 +400,11 @@ void System::evaluate_extra_forces() {
   } else {
     ledger_.elastic_bond = 0.0;
   }
+  if (!support_.empty())
+    support_.apply(p_, time_ + force_dt_);
+  // A group's stop is an inelastic impact: its energy is booked with the local damping.
   for (const BoundaryGroup& g : groups_)
-    g.apply(p_);
+    ledger_.dissipated_local += g.apply(p_, time_ + force_dt_);
 }
 
 void System::remove_particles() {
@@ -550,15 +574,16 @@ void System::advance(bool synchronize, bool continuing) {
   // the records were last written (continuing a run()) and nothing in the step reads
   // Particles' state (bonds, groups, sink and domain limit do).
   const bool lazy = continuing && bodies_current_ && kernel_team_ && bonds_.empty() &&
-                    groups_.empty() && !sink_.enabled && limit_.kind == DomainLimit::Kind::None;
+                    groups_.empty() && support_.empty() && !sink_.enabled &&
+                    limit_.kind == DomainLimit::Kind::None;
   if (!lazy && particles_behind_)
     sync_particles();
   if (lazy)
     particles_behind_ = true; // as soon as the kick below has run (book_first_half reads it)
   else
     bodies_current_ = !body_.empty(); // the kick below writes both
-  const bool serial_scene =
-      !groups_.empty() || sink_.enabled || limit_.kind != DomainLimit::Kind::None;
+  const bool serial_scene = !groups_.empty() || !support_.empty() || sink_.enabled ||
+                            limit_.kind != DomainLimit::Kind::None;
   const auto t0 = std::chrono::steady_clock::now();
   auto t1 = t0, t2 = t0;
   kick_end_ = t0;
@@ -575,8 +600,10 @@ void System::advance(bool synchronize, bool continuing) {
         book_first_half();
         t1 = std::chrono::steady_clock::now();
         try {
-          for (const BoundaryGroup& g : groups_)
-            ledger_.external_work += g.drift_work(p_, dt_);
+          for (BoundaryGroup& g : groups_)
+            ledger_.external_work += g.drift(p_, dt_, time_);
+          if (!support_.empty())
+            ledger_.external_work += support_.drift_work(p_, dt_, time_);
           max_disp2_ = block_disp2();
           remove_particles();
           update_neighbors(false);

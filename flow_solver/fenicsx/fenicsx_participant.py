@@ -38,6 +38,28 @@ class Commander:
         return self.comm.recv(source=0, tag=CMD_TAG)
 
 
+class Ramp:
+    """[flow.ramp]: boundary pressures from `reference` at `start` to their value at
+    start + duration; steady Darcy is linear in them, so the field is the full one scaled."""
+
+    def __init__(self, start, duration, reference):
+        self.start, self.duration, self.reference = start, duration, reference
+
+    def __call__(self, t):
+        return min(max((t - self.start) / self.duration, 0.0), 1.0)
+
+
+def drawdown_ramp(flow_case):
+    """The case's Ramp, or None when the drawdown is full from the start."""
+    r = flow_case.get("ramp", {}) or {}
+    duration = float(r.get("duration", 0.0))
+    if duration <= 0.0:
+        return None
+    pressures = [float(b["pressure"]) for b in flow_case.get("boundary", {}).values()]
+    reference = float(r.get("reference", max(pressures)))
+    return Ramp(float(r.get("start", 0.0)), duration, reference)
+
+
 def stats_fields(problem, n_floored, n_capped):
     s = problem.stats
     inflow = float(np.sum(np.abs(problem.flux[problem.flux < 0.0])))
@@ -75,6 +97,7 @@ def run_participant(comm, args, setup):
     update = str(flow_case.get("update", "every_window"))
     tolerance = float(flow_case.get("update_tolerance", 1.0e-3))
     law = problem.settings.permeability
+    ramp = drawdown_ramp(flow_case)
     status = 0
     solved_porosity = None
     last = None  # (pressure, flux, stats)
@@ -128,7 +151,14 @@ def run_participant(comm, args, setup):
                 stats = last[2]
             else:
                 stats = dict(last[2], iterations=0.0, solve_seconds=0.0, reused_solution=1.0)
-            link.send(sandcosim.make_pressure_message(last[0], last[1], stats, m.window, m.time,
+            pressure, flux = last[0], last[1]
+            if ramp is not None:  # the full solution scaled, as flow_solver does
+                share = ramp(m.time)
+                stats = dict(stats, ramp=share)
+                if share < 1.0:
+                    pressure = ramp.reference + share * (pressure - ramp.reference)
+                    flux = share * flux
+            link.send(sandcosim.make_pressure_message(pressure, flux, stats, m.window, m.time,
                                                        args.name))
     except (TimeoutError, PeerError, sandcosim.ProtocolError) as e:
         print(f"flow_fenicsx ({args.name}): {e}", flush=True)

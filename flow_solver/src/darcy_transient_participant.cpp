@@ -60,6 +60,10 @@ std::string read_flow_model(const std::filesystem::path& case_file) {
 int run_transient_participant(const coupler::ParticipantArgs& args, const FlowConfig& config,
                               const TransientConfig& transient) {
   const double dt = checked_window(transient, args.case_file);
+  if (config.ramp.duration > 0.0) // a transient field is not the scaled full solution
+    throw ConfigError(args.case_file.string() +
+                      ": flow.ramp is for the steady model; flow.model = \"darcy_transient\" "
+                      "does not ramp its boundary pressures");
   DarcyTransientModel model(build_mesh(config, args.out_dir), config, transient);
   const std::size_t n_tri = model.mesh().n_triangles();
 

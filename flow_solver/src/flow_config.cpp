@@ -164,7 +164,7 @@ FlowConfig read(const toml::table& root, const std::string& file,
     throw ConfigError(file + ": the case has no [flow] section");
   }
   r.only("", {"model", "thickness", "viscosity", "max_nodes", "update", "update_tolerance", "mesh",
-              "boundary", "permeability", "porosity", "solver", "transient"});
+              "boundary", "permeability", "porosity", "solver", "transient", "ramp"});
   c.thickness = r.f64("thickness", 1.0, 0.0, true);
   c.viscosity = r.f64("viscosity", 1e-3, 0.0, true);
   c.max_nodes = static_cast<std::size_t>(r.i64("max_nodes", 2000000, 3));
@@ -232,6 +232,14 @@ FlowConfig read(const toml::table& root, const std::string& file,
     r.fail("boundary", nullptr,
            "no boundary holds a pressure: add [flow.boundary.<tag>] pressure = ... (Pa)");
   }
+
+  r.only("ramp", {"start", "duration", "reference"});
+  c.ramp.start = r.f64("ramp.start", 0.0, 0.0);
+  c.ramp.duration = r.f64("ramp.duration", 0.0, 0.0);
+  double highest = -std::numeric_limits<double>::max();
+  for (const auto& [tag, p] : c.boundary_pressure)
+    highest = std::max(highest, p);
+  c.ramp.reference = r.f64("ramp.reference", highest, -std::numeric_limits<double>::max());
 
   r.only("permeability", {"law", "coefficient", "value", "floor", "cap"});
   PermeabilityLaw& k = c.permeability;

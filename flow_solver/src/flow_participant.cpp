@@ -96,6 +96,20 @@ int run_participant(const coupler::ParticipantArgs& args, const FlowConfig& conf
       link.send(err);
       continue;
     }
+    // The drawdown's share at this window (RampConfig): the full solution scaled.
+    const double share = config.ramp.share(m.time);
+    if (share < 1.0) {
+      coupler::PressureData ramped = last;
+      for (double& p : ramped.pressure)
+        p = config.ramp.reference + share * (p - config.ramp.reference);
+      for (auto& q : ramped.flux)
+        q *= share;
+      ramped.stats["ramp"] = share;
+      link.send(coupler::make_pressure_message(ramped, m.window, m.time, args.name));
+      continue;
+    }
+    if (config.ramp.duration > 0.0)
+      last.stats["ramp"] = 1.0;
     link.send(coupler::make_pressure_message(last, m.window, m.time, args.name));
   }
 

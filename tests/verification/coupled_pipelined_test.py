@@ -189,21 +189,23 @@ class Pipelined(unittest.TestCase):
         base, _ = re.subn(r'(?ms)^\[participants\.shadow\]\n.*?(?=^\[)', "", CASE.read_text())
         d = Path(self.tmp.name) / "failing"
         d.mkdir()
-        # The centre force is not the porosity's own overlap force: action_reaction, checked
-        # from window 1 on (when the DEM reports exchange 0's force), must fail at 1e-12.
+        # The test hook drops a triangle's solid from the porosity from window 1 on, while the
+        # exchange thread has that window in flight: solid_volume must fail there.
         case = cs.write_variant(
             base, [("exchange_every = 20", 'exchange_every = 20\nscheme = "pipelined"'),
-                   ('fluid_force = "overlap"', 'fluid_force = "centre"')], d / "case.toml")
+                   ('fluid_force = "overlap"',
+                    'fluid_force = "overlap"\ntest_drop_solid = true\ntest_drop_solid_window = 1')],
+            d / "case.toml")
         t0 = time.monotonic()
         r = cs.run(["cosim", "run", case, "--windows", WINDOWS, "--no-progress", "--out",
                     d / "out"], timeout=250)
         elapsed = time.monotonic() - t0
         self.assertEqual(r.returncode, EXIT_LEDGER, r.stdout[-2000:] + r.stderr[-2000:])
-        self.assertIn("action_reaction", r.stdout + r.stderr)
+        self.assertIn("solid_volume", r.stdout + r.stderr)
         # The peer timeout is 30 s: a DEM left waiting would hold the run that long.
         self.assertLess(elapsed, 25.0)
         with h5py.File(d / "out" / "coupling.h5", "r") as f:
-            status = f["ledger/action_reaction/status"][...]
+            status = f["ledger/solid_volume/status"][...]
         self.assertEqual(int(status[1]), 2, f"window 1 must be the failing one: {status}")
 
 

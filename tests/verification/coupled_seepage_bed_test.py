@@ -58,14 +58,15 @@ class SeepageBed(unittest.TestCase):
         cls.seconds = time.perf_counter() - t0
         if cls.r.returncode != 0:
             return
-        # 2. The same bed (the packing file of run 1) with seepage forces. cosim's
-        #    action_reaction reference is the overlap force, which the seepage force exceeds by
-        #    1/(1 - phi) by design (docs/COUPLING.md), so that check only warns here.
+        # 2. The same bed (the packing file of run 1) with seepage forces, the ledger as the
+        #    case has it (every check fails the run): cosim's action_reaction reference follows
+        #    the DEM's force model (the seepage identity -t sum_e A_e grad p_e), so a correct
+        #    seepage run passes at round-off.
         text = CASE.read_text()
         variant = cs.write_variant(
             text, [('source = "packing"', f'source = "file"\nfile = "{cls.out / "packing.h5"}"'),
                    ('fluid_force = "overlap"', 'fluid_force = "seepage"')],
-            tmp / "seepage.toml", '\n[ledger.action_reaction]\naction = "warn"\n')
+            tmp / "seepage.toml")
         cls.out_seepage = tmp / "seepage"
         cls.r_seepage = cs.cosim_run(variant, cls.out_seepage)
         print(f"\nseepage_bed: overlap run {cls.seconds:.1f} s (packing included), "
@@ -180,17 +181,15 @@ class SeepageBed(unittest.TestCase):
     def test_seepage_force_is_dp_times_area(self):
         r = self.r_seepage
         self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
-        status = cs.ledger_status(self.out_seepage / "coupling.h5")
-        for check in ("solid_volume", "inventory"):
-            self.assertTrue(np.all(status[check] == 0), check)
+        cs.assert_ledger_passed(self, self.out_seepage / "coupling.h5",
+                                self.case["coupling"]["windows"], "seepage")
         f = self.fields(self.out_seepage)
         for k in range(1, len(f["fx"])):
             # sum over pieces of A_piece / (1 - phi_e) (-grad p_e) = sum_e A_e (-grad p_e), which
             # is -oint p n ds = dp H in x: exact up to the round-off of ~100 terms.
             self.assertAlmostEqual(f["fx"][k] / (self.dp * self.area), 1.0, delta=1e-12)
-            # cosim's overlap reference is this force times (1 - phi_e) per triangle.
-            reference, bound = self.covariance_bound(f, k)
-            self.assertLessEqual(abs(f["ref_xy"][k][0] / reference - 1), bound + 1e-12)
+            # cosim's seepage reference is the same identity, from the fields alone.
+            self.assertAlmostEqual(f["ref_xy"][k][0] / (self.dp * self.area), 1.0, delta=1e-12)
         err = f["fx"][1] / (self.dp * self.area) - 1
         print(f"\nseepage_bed seepage: F_x / (dp A) - 1 = {err:+.1e}")
 

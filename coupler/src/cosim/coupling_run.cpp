@@ -154,6 +154,7 @@ struct CouplingRun::Peer {
   bool said_bye = false;
   std::int64_t pid = 0; ///< from HELLO
   std::string capabilities;
+  std::string fluid_force; ///< HELLO's capability.fluid_force (the DEM's force model), if any
 };
 
 RunPlan make_plan(const Case& c, const RunOptions& o) {
@@ -576,6 +577,7 @@ void CouplingRun::on_hello(const Hub::Incoming& in) {
     }
   }
   p.capabilities = m.has("capabilities") ? m.get("capabilities") : "";
+  p.fluid_force = m.has("capability.fluid_force") ? m.get("capability.fluid_force") : "";
   Message w(MessageType::Welcome, "cosim");
   w.set("run_id", run_id_);
   w.set("windows", plan_.windows);
@@ -854,6 +856,7 @@ void CouplingRun::exchange_windows() {
     w.shadow = shadow ? &*shadow : nullptr;
     w.previous_porosity = prev_porosity ? &*prev_porosity : nullptr;
     w.previous_pressure = prev_pressure ? &*prev_pressure : nullptr;
+    w.fluid_force = peers_.at("dem")->fluid_force;
     const auto results = ledger_.evaluate(w);
 
     WindowRecord rec;

@@ -175,12 +175,20 @@ CheckResult check_action_reaction(const WindowState& w, std::optional<double> ca
     t = case_thickness;
   if (!t)
     return not_available(name, "no thickness (ledger.thickness, flow.thickness or dem.thickness)");
+  if (w.fluid_force == "centre")
+    return not_available(name, "fluid_force = centre: the force at each grain's centre has no "
+                               "exact identity with the fields (overlap and seepage have)");
+  // overlap: each grain feels -t |P ∩ T_e| grad p_e, so the total is -t sum_e S_e grad p_e.
+  // seepage: the overlap force over 1 - phi_e = S_e / A_e, so the total is -t sum_e A_e grad p_e
+  // over the triangles that hold solid (drag and buoyancy on the grains of each triangle).
+  const bool seepage = w.fluid_force == "seepage";
   const auto& phi = w.previous_porosity->porosity;
   const auto g = pressure_gradients(*w.mesh, w.previous_pressure->pressure);
   std::array<double, 2> ref{0.0, 0.0};
   double gross = 0.0; // sum of |force per triangle|, N
   for (std::size_t e = 0; e < g.size(); ++e) {
-    const double s = *t * (1.0 - phi[e]) * (*w.areas)[e];
+    const double solid = 1.0 - phi[e];
+    const double s = *t * (seepage ? (solid > 0.0 ? 1.0 : 0.0) : solid) * (*w.areas)[e];
     ref[0] -= s * g[e][0];
     ref[1] -= s * g[e][1];
     gross += s * std::hypot(g[e][0], g[e][1]);

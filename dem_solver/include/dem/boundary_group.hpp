@@ -36,15 +36,51 @@ struct BoundaryGroup {
   /// N, a force of this magnitude towards the sector's centre along its bisector, with that
   /// as the direction of motion (arcs of a ring pushed radially); 0 = use force_x, force_y.
   double radial_force = 0.0;
+  /// s, the applied force grows linearly from 0 at t = 0 to its full value at t = ramp_time
+  /// (0 = full from the start), so a load is brought in without a shock.
+  double ramp_time = 0.0;
+  /// m, a stop: once the group has moved this far along its direction it moves no further
+  /// inwards (0 = no stop). The paper's boundary particles model the far field; they must not
+  /// be swept into the hole once the material in front of them has gone.
+  double travel = 0.0;
+  double travelled = 0.0;           ///< m, displacement along the direction since the start
   std::vector<std::uint32_t> index; ///< storage indices of `ids`, valid after refresh_indices
+
+  /// The share of the applied force at time t (s): min(1, t / ramp_time).
+  double ramp(double t) const;
+  /// True while the group rests against its stop.
+  bool at_stop() const { return travel > 0.0 && travelled >= travel; }
 
   /// Fills `ids` with the particles whose centre lies in `r`, in id order.
   void select(const Particles& p, const Region& r);
   void refresh_indices(const Particles& p);
-  /// Replaces the members' forces by their share of the group's total (rotation locked).
-  void apply(Particles& p) const;
-  /// J, work of the applied force over the drift just done (velocity * dt).
-  double drift_work(const Particles& p, double dt) const;
+  /// Replaces the members' forces by their share of the group's total (rotation locked), the
+  /// applied force taken at its ramped value at time t. At the stop the inward part of the
+  /// total force and of the velocity are removed; returns the kinetic energy that took (J).
+  double apply(Particles& p, double t) const;
+  /// J, work of the applied force at time t over the drift just done (velocity * dt); adds the
+  /// drift to `travelled`.
+  double drift(const Particles& p, double dt, double t);
+};
+
+/// A support taken away gradually: fixed forces on particles (by id) that fall linearly to zero
+/// over `release_time` — the wall that held the hole while the packing was loaded, replaced
+/// by the forces it exerted and released, as drilling a perforation unloads the rock around
+/// it without a shock.
+struct ReleasedSupport {
+  std::vector<std::int64_t> ids;
+  std::vector<double> fx, fy;       ///< N, the full forces, one per id
+  double release_time = 0.0;        ///< s; 0 = gone from the start
+  std::vector<std::uint32_t> index; ///< storage index per id (UINT32_MAX: removed)
+
+  bool empty() const { return ids.empty(); }
+  /// The share still held at time t (s): max(0, 1 - t / release_time).
+  double share(double t) const;
+  void refresh_indices(const Particles& p);
+  /// Adds the held forces at time t to p.fx, p.fy.
+  void apply(Particles& p, double t) const;
+  /// J, their work over the drift just done (velocity * dt).
+  double drift_work(const Particles& p, double dt, double t) const;
 };
 
 } // namespace dem

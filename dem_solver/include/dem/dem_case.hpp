@@ -2,6 +2,7 @@
 /// The [dem] section of a case file (schema: coupler/schema/dem.toml) turned into a System's
 /// ingredients. Errors name the case file, the key and the value.
 
+#include "dem/confinement.hpp"
 #include "dem/packing.hpp"
 #include "dem/system.hpp"
 
@@ -29,8 +30,11 @@ struct DemCase {
   std::filesystem::path packing_output; ///< relative to the output folder
   BondLaw bonds;                        ///< [dem.bonds]; bonds.enabled() false without it
   std::vector<BoundaryGroup> groups;    ///< [[dem.groups]]
-  Sink sink;                            ///< [dem.sink]
-  DomainLimit limit;                    ///< [dem.limit]
+  /// [dem.confinement]: the packing loaded by an outer ring of arcs, the hole held, then
+  /// released in the run (confinement.hpp)
+  std::optional<ConfinementSpec> confinement;
+  Sink sink;         ///< [dem.sink]
+  DomainLimit limit; ///< [dem.limit]
 };
 
 /// Reads everything but does not generate a packing (see make_packing).

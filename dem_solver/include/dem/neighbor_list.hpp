@@ -80,6 +80,16 @@ public:
   /// Keeps the contact history by id pair for the next build(); call it before erasing or
   /// reordering particles behind the list's back (removals), which build() could not map.
   void save_history(const Particles& p);
+  /// Contact history of one particle pair, keyed by the id pair (for carrying it to another
+  /// System: a staged run's next stage, a restart).
+  struct HistoryRecord {
+    std::uint64_t key; ///< the id pair (lo << 32 | hi)
+    double shear, dn, dt;
+  };
+  /// The particle pairs' history as the list holds it now (wall entries are not included).
+  std::vector<HistoryRecord> history(const Particles& p) const;
+  /// Makes `pairs` the history the next build() restores (instead of the list's own).
+  void adopt_history(std::vector<HistoryRecord> pairs);
 
   /// m, x_i - x_j and y_i - y_j of entry e of particle i, to the entry's periodic image of j
   /// (for the loops outside the kernels; the list must match p's storage).
@@ -104,10 +114,7 @@ private:
   std::vector<std::uint32_t> cell_of_, cell_start_, perm_, count_, cell_members_;
   std::vector<double> scratch_;
   WallGrid wall_grid_;
-  struct Saved {
-    std::uint64_t key;
-    double shear, dn, dt;
-  };
+  using Saved = HistoryRecord;
   std::vector<Saved> saved_, saved_wall_;
   bool saved_valid_ = false;
 };

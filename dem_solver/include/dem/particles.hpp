@@ -37,7 +37,18 @@ struct Particles {
   /// id, not storage order, so re-sorts and removals leave it valid; empty in a disc scene.
   std::vector<std::int32_t> polygon_of_id;
 
+  /// Rigid group of the particle with id k (-1 or beyond the end: none). Two particles of two
+  /// different groups never interact (apart()); empty unless a scene has several groups.
+  std::vector<std::int32_t> group_of_id;
+
   std::size_t size() const { return id.size(); }
+  /// True when the particles at storage indices i and j belong to two different rigid groups.
+  bool apart(std::size_t i, std::size_t j) const {
+    const auto a = static_cast<std::size_t>(id[i]), b = static_cast<std::size_t>(id[j]);
+    if (a >= group_of_id.size() || b >= group_of_id.size())
+      return false;
+    return group_of_id[a] >= 0 && group_of_id[b] >= 0 && group_of_id[a] != group_of_id[b];
+  }
   bool has_polygons() const { return !polygons.empty(); }
   /// Appends a polygonal grain of shape `polygons[shape_index]` (add the shape first),
   /// centroid at (px, py), rotated by `angle` (rad); mass density * area * thickness and

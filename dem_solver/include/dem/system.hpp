@@ -104,6 +104,12 @@ public:
   const ContactLaw& law() const { return law_; }
   const Settings& settings() const { return settings_; }
   const NeighborList& neighbors() const { return nl_; }
+  /// The tangential history of the particle pairs in contact, by id pair.
+  std::vector<NeighborList::HistoryRecord> contact_history() const;
+  /// Before setup(): the pairs start with this history (a stage carried on in a new System).
+  void adopt_contact_history(std::vector<NeighborList::HistoryRecord> h) {
+    nl_.adopt_history(std::move(h));
+  }
   /// Bonds: set the law before setup(), which bonds every pair with a gap below
   /// law.gap_tolerance (members of boundary groups excluded); or add bonds by id pair with
   /// add_bond() after setup(). An empty set costs nothing per step.
@@ -113,6 +119,9 @@ public:
   /// Boundary groups, added before setup().
   void add_group(BoundaryGroup g) { groups_.push_back(std::move(g)); }
   const std::vector<BoundaryGroup>& groups() const { return groups_; }
+  /// A support released over time (a hole's wall taken away), set before setup().
+  void set_support(ReleasedSupport s) { support_ = std::move(s); }
+  const ReleasedSupport& support() const { return support_; }
   /// The sink and the domain limit, set before setup(); removed particles are in removals().
   void set_sink(const Sink& sink, const DomainLimit& limit) {
     sink_ = sink;
@@ -211,6 +220,7 @@ private:
   BondSet bonds_;
   bool bond_contacts_ = false;
   std::vector<BoundaryGroup> groups_;
+  ReleasedSupport support_;
   Sink sink_;
   DomainLimit limit_;
   std::vector<Removal> removals_;

@@ -64,6 +64,7 @@ CouplingSettings read_coupling_settings(const coupler::Case& c) {
   s.fluid_force = parse_force_model(c.get_string("dem.coupling.fluid_force"));
   s.porosity_floor = c.get_f64("dem.coupling.porosity_floor");
   s.test_drop_solid = c.get_bool("dem.coupling.test_drop_solid");
+  s.test_drop_solid_window = c.get_i64("dem.coupling.test_drop_solid_window");
   return s;
 }
 

@@ -55,7 +55,9 @@ std::optional<WindowForce> WindowExchange::exchange(BoundaryState state) {
     const auto id = static_cast<std::size_t>(ids[i]); // a negative id wraps: no hint
     shapes.hint[i] = id < last_centre_.size() ? last_centre_[id] : -1;
   }
-  const PorosityMap map = map_porosity(shapes, locator_, areas_, cfg_);
+  CouplingSettings cfg = cfg_;
+  cfg.test_drop_solid = cfg_.test_drop_solid && state.window >= cfg_.test_drop_solid_window;
+  const PorosityMap map = map_porosity(shapes, locator_, areas_, cfg);
   for (std::size_t i = 0; i < ids.size(); ++i) {
     if (ids[i] < 0 || ids[i] > (std::int64_t{1} << 26)) // not a dense id: no hint kept
       continue;

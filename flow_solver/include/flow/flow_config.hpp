@@ -8,6 +8,7 @@
 #include "flow/mesh_hierarchy.hpp"
 #include "flow/permeability_law.hpp"
 
+#include <algorithm>
 #include <filesystem>
 #include <map>
 #include <stdexcept>
@@ -43,6 +44,22 @@ struct PorosityConfig {
   std::vector<double> values;       ///< layers: n porosities
 };
 
+/// The drawdown brought in over time: every boundary pressure goes linearly from `reference`
+/// (no flow) at t = start to its set value at t = start + duration. Steady Darcy flow is
+/// linear in its Dirichlet data, so the field at a share s is reference + s (p - reference)
+/// of the full solution: the solver solves for the full drawdown and scales.
+struct RampConfig {
+  double start = 0.0;     ///< s
+  double duration = 0.0;  ///< s; 0 = no ramp
+  double reference = 0.0; ///< Pa, default the highest boundary pressure (the reservoir's)
+  /// The share of the drawdown at time t (s), in [0, 1].
+  double share(double t) const {
+    if (!(duration > 0.0))
+      return 1.0;
+    return std::clamp((t - start) / duration, 0.0, 1.0);
+  }
+};
+
 struct FlowConfig {
   std::filesystem::path case_file;
   double thickness = 1.0;  ///< m, out-of-plane thickness t
@@ -55,6 +72,7 @@ struct FlowConfig {
   PermeabilityLaw permeability;
   PorosityConfig porosity;
   SolverOptions solver;
+  RampConfig ramp;
 
   std::vector<std::string> dirichlet_tags() const;
 };

@@ -56,6 +56,9 @@ struct WindowState {
   const PorosityData* previous_porosity = nullptr; ///< POROSITY(k-1)
   const PressureData* previous_pressure = nullptr; ///< primary PRESSURE(k-1)
   std::optional<double> thickness; ///< m, from the case when the DEM does not send it
+  /// The DEM's fluid force model (its HELLO capability): "overlap" (or empty) and "seepage"
+  /// have an exact identity for the total force; "centre" has none.
+  std::string fluid_force;
 };
 
 /// sum_e (1 - phi_e) A_e, m^2.

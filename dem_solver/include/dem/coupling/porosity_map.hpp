@@ -42,6 +42,7 @@ struct CouplingSettings {
   /// Test hook: drop the solid of the fullest triangle from the porosity (not from the ledger's
   /// particle area), so the solid_volume check must fail.
   bool test_drop_solid = false;
+  std::int64_t test_drop_solid_window = 0; ///< the hook acts from this window on
   /// OpenMP threads for the map and the fluid force (dem_solver sets dem.threads); the result
   /// is bitwise the same for any count.
   int threads = 1;
