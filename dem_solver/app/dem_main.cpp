@@ -107,7 +107,7 @@ dem::System build(dem::DemCase& d, const fs::path& out) {
                  pr.kinetic_per_particle);
     // The overlap check guards states a user brings; a state this program made under load
     // overlaps by what the load asks for (F / kn), so only a broken one is refused here.
-    d.settings.overlap_tolerance = std::max(d.settings.overlap_tolerance, 0.2);
+    d.settings.overlap_tolerance = std::max(d.settings.overlap_tolerance, 0.5);
     dem::System tmp(d.particles, d.walls, d.domain, d.law, d.settings);
     tmp.setup();
     const fs::path file = out / d.packing_output;

@@ -186,7 +186,11 @@ ConfinedState confine(const PackingSpec& pack, const ConfinementSpec& spec,
   out.steps = steps;
   out.kinetic = l.kinetic;
   out.elastic = l.elastic();
-  out.stress = ring_stress(s, cx, cy, r_in, out.boundary_radius, 4);
+  // Two grain diameters clear of the hole's wall and of the ring: Love's average counts only
+  // the inner half of the contacts across a ring's edge, which biases the layers next to a
+  // boundary low.
+  const double clear = 4.0 * pack.radius_max;
+  out.stress = ring_stress(s, cx, cy, r_in + clear, out.boundary_radius - clear, 4);
 
   // The inner chords' forces on each grain become the support released in the run.
   std::map<std::int64_t, std::pair<double, double>> held;

@@ -1,0 +1,205 @@
+#!/usr/bin/python3
+"""Runs a sand-production study: a case run for every bond strength x packing seed x fluid
+setting, in parallel up to the cores, resumable, with one summary table and the plots.
+
+    /usr/bin/python3 scripts/sand_study.py cases/sand_production/study.toml [--out DIR]
+                                           [--jobs N] [--only LABEL,...]
+
+The study file (TOML) names the base case and the lists to cross:
+
+    base = "case.toml"                  # relative to the study file
+    strengths = [1000.0, 1700.0, 3000.0]  # N: bonds.tensile_strength = shear_strength
+    seeds = [1, 2, 3]                   # dem.packing.seed
+    fluid = ["off", "once", "every_window"]
+    [set]                               # optional: keys set in every run ("dem.time.safety" = 0.2)
+
+fluid: "off" runs the DEM alone for the same number of steps (dem_solver --standalone);
+"once" solves the flow once (the paper's setting, flow.update = "once"); "every_window"
+re-solves it at every exchange (the paper's future work). Each run lives in
+DIR/<label>/ (label like S1700_seed2_every_window) with its case.toml, logs and
+summary.json (scripts/sand_report.py); a run whose summary.json exists is kept, so a study
+that was stopped goes on where it was. Writes DIR/study.csv (one row per run) and
+DIR/study.png (produced sand against strength per fluid setting, the spread over seeds).
+"""
+from __future__ import annotations
+
+import argparse
+import concurrent.futures as cf
+import csv
+import json
+import os
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+SOURCE = HERE.parent
+sys.path.insert(0, str(SOURCE / "coupler" / "python"))
+from sandcosim.case_variant import write_variant  # noqa: E402
+
+FLUIDS = ("off", "once", "every_window")
+
+
+def bin_dir() -> Path:
+    return Path(os.environ.get("SANDCOSIM_BINARY_DIR", SOURCE / "build")) / "bin"
+
+
+def load_study(path: Path) -> dict:
+    with open(path, "rb") as f:
+        s = tomllib.load(f)
+    for key in ("base", "strengths", "seeds", "fluid"):
+        if key not in s:
+            sys.exit(f"sand_study: {path}: missing key '{key}'")
+    for fl in s["fluid"]:
+        if fl not in FLUIDS:
+            sys.exit(f"sand_study: {path}: key 'fluid' = {fl!r}: expected one of {FLUIDS}")
+    s["base"] = (path.parent / s["base"]).resolve()
+    if not s["base"].exists():
+        sys.exit(f"sand_study: {path}: key 'base' = {s['base']}: no such file")
+    return s
+
+
+def plan(study: dict) -> list[dict]:
+    runs = []
+    for strength in study["strengths"]:
+        for seed in study["seeds"]:
+            for fluid in study["fluid"]:
+                runs.append({"label": f"S{strength:g}_seed{seed}_{fluid}",
+                             "strength": float(strength), "seed": int(seed), "fluid": fluid})
+    return runs
+
+
+def run_one(study: dict, run: dict, out: Path, threads: int) -> dict:
+    d = out / run["label"]
+    summary = d / "summary.json"
+    if summary.exists():  # finished before: kept
+        return {**run, **json.loads(summary.read_text()), "kept": True}
+    d.mkdir(parents=True, exist_ok=True)
+    overrides = dict(study.get("set", {}))
+    overrides.update({"dem.bonds.tensile_strength": run["strength"],
+                      "dem.bonds.shear_strength": run["strength"],
+                      "dem.packing.seed": run["seed"],
+                      "dem.threads": threads})
+    if run["fluid"] != "off":
+        overrides["flow.update"] = run["fluid"]
+    case = write_variant(study["base"], overrides, d / "case.toml")
+    t0 = time.monotonic()
+    with open(d / "run.log", "w") as log:
+        if run["fluid"] == "off":
+            with open(case, "rb") as f:
+                c = tomllib.load(f)
+            steps = c["coupling"]["windows"] * c["coupling"].get("exchange_every", 10)
+            cmd = [bin_dir() / "dem_solver", "--standalone", case, "--out", d,
+                   "--steps", str(steps)]
+        else:
+            cmd = [bin_dir() / "cosim", "run", case, "--out", d, "--quiet", "--no-progress"]
+        r = subprocess.run([str(x) for x in cmd], stdout=log, stderr=subprocess.STDOUT)
+    seconds = time.monotonic() - t0
+    if r.returncode != 0:
+        tail = (d / "run.log").read_text()[-1500:]
+        raise RuntimeError(f"{run['label']}: exit {r.returncode}\n{tail}")
+    rep = subprocess.run([sys.executable, str(HERE / "sand_report.py"), str(d), "--no-plots"],
+                         capture_output=True, text=True)
+    if rep.returncode != 0:
+        raise RuntimeError(f"{run['label']}: sand_report failed\n{rep.stderr[-1500:]}")
+    s = json.loads(summary.read_text())
+    s["run_seconds"] = seconds
+    summary.write_text(json.dumps(s, indent=1))
+    return {**run, **s, "kept": False}
+
+
+def progress(done: int, total: int, t0: float, label: str):
+    el = time.monotonic() - t0
+    eta = el / done * (total - done) if done else float("nan")
+    bar = "#" * int(30 * done / total) + "-" * (30 - int(30 * done / total))
+    line = f"\r[{bar}] {done}/{total}  {el:6.0f} s  ETA {eta:6.0f} s  {label:<32}"
+    print(line, end="" if sys.stderr.isatty() else "\n", file=sys.stderr, flush=True)
+
+
+COLUMNS = ["label", "strength", "seed", "fluid", "produced_grains", "produced_mass",
+           "produced_fraction", "formation_grains", "bonds_broken_tensile",
+           "bonds_broken_shear", "bonds_intact", "cavity_radius_end", "cavity_reached_ring",
+           "run_seconds"]
+
+
+def write_table(out: Path, rows: list[dict]):
+    with open(out / "study.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
+        w.writeheader()
+        for r in sorted(rows, key=lambda r: (r["fluid"], r["strength"], r["seed"])):
+            w.writerow(r)
+
+
+def plot(out: Path, rows: list[dict]):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    for fluid in FLUIDS:
+        sel = [r for r in rows if r["fluid"] == fluid]
+        if not sel:
+            continue
+        strengths = sorted({r["strength"] for r in sel})
+        mean, lo, hi = [], [], []
+        for s in strengths:
+            v = np.array([r["produced_fraction"] for r in sel if r["strength"] == s])
+            mean.append(100 * v.mean())
+            lo.append(100 * v.min())
+            hi.append(100 * v.max())
+        ax.plot(strengths, mean, "o-", label=f"fluid {fluid}")
+        ax.fill_between(strengths, lo, hi, alpha=0.2)
+    ax.set_xlabel("bond strength (N)")
+    ax.set_ylabel("produced sand (% of the formation's grains)")
+    ax.set_yscale("symlog", linthresh=1.0)
+    ax.legend()
+    ax.set_title("mean and range over packing seeds")
+    fig.tight_layout()
+    fig.savefig(out / "study.png", dpi=110)
+    plt.close(fig)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("study", type=Path, help="study file (TOML)")
+    ap.add_argument("--out", type=Path, default=Path("out/study"), help="study folder")
+    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                    help="runs at once (default: the cores)")
+    ap.add_argument("--only", help="comma-separated labels to run (default: all)")
+    a = ap.parse_args()
+    study = load_study(a.study)
+    runs = plan(study)
+    if a.only:
+        keep = set(a.only.split(","))
+        runs = [r for r in runs if r["label"] in keep]
+    a.out.mkdir(parents=True, exist_ok=True)
+    jobs = max(1, min(a.jobs, len(runs)))
+    threads = max(1, (os.cpu_count() or 1) // jobs)
+    print(f"sand_study: {len(runs)} runs ({len(study['strengths'])} strengths x "
+          f"{len(study['seeds'])} seeds x {len(study['fluid'])} fluid settings), {jobs} at once, "
+          f"into {a.out}", file=sys.stderr)
+    rows, failed = [], []
+    t0 = time.monotonic()
+    with cf.ThreadPoolExecutor(max_workers=jobs) as pool:
+        futures = {pool.submit(run_one, study, r, a.out, threads): r for r in runs}
+        for k, fut in enumerate(cf.as_completed(futures), 1):
+            try:
+                rows.append(fut.result())
+            except RuntimeError as e:
+                failed.append(str(e))
+            progress(k, len(runs), t0, futures[fut]["label"])
+    print(file=sys.stderr)
+    if rows:
+        write_table(a.out, rows)
+        plot(a.out, rows)
+        print(f"sand_study: wrote {a.out / 'study.csv'} and {a.out / 'study.png'}")
+    for e in failed:
+        print(f"sand_study: run failed: {e}", file=sys.stderr)
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
