@@ -3,7 +3,10 @@
 #   make test   runs the whole test suite through ctest
 PRESET ?= release
 JOBS ?= $(shell nproc)
-DEFAULT_CASE ?= cases/radial_well/case.toml
+DEFAULT_CASE ?= cases/sand_production/case.toml
+# The report after the run (summary, pictures, animation); REPORT= skips it for other cases.
+REPORT ?= /usr/bin/python3 scripts/sand_report.py --animation
+RUN_OUT = out/$(notdir $(patsubst %/,%,$(dir $(DEFAULT_CASE))))
 BUILD_DIR := $(if $(filter release,$(PRESET)),build,build-$(PRESET))
 
 .PHONY: deps configure build run test format format-check bench clean
@@ -23,7 +26,8 @@ build: configure
 	@cmake --build --preset $(PRESET) -j $(JOBS)
 
 run: build
-	$(BUILD_DIR)/bin/cosim run $(DEFAULT_CASE) --out out/$(notdir $(patsubst %/,%,$(dir $(DEFAULT_CASE))))
+	$(BUILD_DIR)/bin/cosim run $(DEFAULT_CASE) --out $(RUN_OUT) --quiet
+	$(if $(REPORT),$(REPORT) $(RUN_OUT))
 
 test: build
 	ctest --preset $(PRESET) -j $(JOBS)

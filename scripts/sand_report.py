@@ -200,17 +200,23 @@ def draw_state(ax, run_data, snap, center, first_ids=None):
     for i, nb in zip(snap["id"].tolist(),
                      snap["bonds"].tolist() if snap["bonds"] is not None else [0] * len(snap["id"])):
         initial = b0.get(i, 0)
-        share.append(nb / initial if initial > 0 else (np.nan if i in ring else 0.0))
+        share.append(nb / initial if initial > 0 else np.nan)  # nan: never bonded
     share = np.array(share)
     patches = [Circle((x, y), r) for (x, y), r in zip(snap["xy"], snap["r"])]
-    col = PatchCollection(patches, cmap="RdYlGn", edgecolor="none")
-    col.set_array(np.where(np.isnan(share), 1.0, share))
+    ringm = np.array([int(i) in ring for i in snap["id"]], dtype=bool)
+    bonded = ~np.isnan(share) & ~ringm
+    col = PatchCollection([p for p, m in zip(patches, bonded) if m], cmap="RdYlGn",
+                          edgecolor="none")
+    col.set_array(share[bonded])
     col.set_clim(0.0, 1.0)
     ax.add_collection(col)
-    ringm = np.array([int(i) in ring for i in snap["id"]], dtype=bool)
+    loose = np.isnan(share) & ~ringm  # grains that held no bond at the start
+    if loose.any():
+        ax.add_collection(PatchCollection(
+            [p for p, m in zip(patches, loose) if m], facecolor="0.8", edgecolor="0.5", lw=0.3))
     if ringm.any():
         ax.add_collection(PatchCollection(
-            [p for p, m in zip(patches, ringm) if m], facecolor="0.55", edgecolor="none"))
+            [p for p, m in zip(patches, ringm) if m], facecolor="0.45", edgecolor="none"))
     rm = run_data["removed"]
     gone = set(int(i) for i, why in zip(rm["id"], rm["reason"]) if why == 0 and
                rm["time"][list(rm["id"]).index(i)] <= snap["time"])

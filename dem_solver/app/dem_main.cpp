@@ -160,6 +160,17 @@ dem::System build(dem::DemCase& d, const fs::path& out) {
   return s;
 }
 
+// The confined scene's stress, in rings from two grain diameters off the hole to the ring,
+// with every snapshot (/stress of dem.h5): the in-situ stress and the hoop stress at the hole.
+void watch_stress(dem::SnapshotFile& file, const dem::DemCase& d) {
+  if (!d.confinement || !d.packing)
+    return;
+  const dem::PackingSpec& p = *d.packing;
+  const double layer = dem::boundary_layer(*d.confinement, p);
+  file.set_stress_rings(p.center_x, p.center_y, p.inner_radius + 2.0 * p.radius_max,
+                        p.outer_radius - layer - 4.0 * p.radius_max, 6);
+}
+
 // Breaks since the last call and the produced (sink) and left masses so far, one line.
 void report_breaks_and_sand(const dem::System& s, std::size_t& breaks_seen) {
   const auto& b = s.bonds().breaks;
@@ -207,6 +218,7 @@ int run_standalone(const Options& o) {
   fs::create_directories(o.out);
   dem::System s = build(d, o.out);
   dem::SnapshotFile file(fs::path(o.out) / "dem.h5");
+  watch_stress(file, d);
   file.write(s, d.output_contacts);
   std::size_t breaks_seen = 0;
   const bool tty = d.progress && ::isatty(2);
@@ -294,6 +306,7 @@ int run_cosim(const Options& o) {
     }
   }();
   dem::SnapshotFile file(fs::path(o.out) / "dem.h5");
+  watch_stress(file, d);
   file.write(s, d.output_contacts);
   // Staggered, the map and the fluid force run on the DEM's threads while they wait; pipelined,
   // on one thread beside them.

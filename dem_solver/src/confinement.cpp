@@ -67,6 +67,22 @@ std::vector<RingStress> ring_stress(const System& s, double cx, double cy, doubl
     if (c.id_j >= 0)
       add(at[static_cast<std::size_t>(c.id_j)], c.px, c.py, -fx, -fy);
   }
+  // Bonds act in parallel with the contacts: the force of each on i at its lever point.
+  const BondLaw& law = s.bonds().law;
+  for (const Bond& b : s.bonds().bonds) {
+    const std::size_t i = at[static_cast<std::size_t>(b.id_i)];
+    const std::size_t j = at[static_cast<std::size_t>(b.id_j)];
+    if (i >= p.size() || j >= p.size())
+      continue;
+    const double dx = p.x[i] - p.x[j], dy = p.y[i] - p.y[j], dist = std::hypot(dx, dy);
+    const double nx = dx / dist, ny = dy / dist, tx = -ny, ty = nx;
+    const double fn = law.kn * (dist - b.rest_length), ft = -law.kt * b.shear;
+    const double fx = -fn * nx + ft * tx, fy = -fn * ny + ft * ty; // on i
+    const double li = dist * p.radius[i] / (p.radius[i] + p.radius[j]);
+    const double px = p.x[i] - li * nx, py = p.y[i] - li * ny;
+    add(i, px, py, fx, fy);
+    add(j, px, py, -fx, -fy);
+  }
   for (std::size_t i = 0; i < p.size(); ++i) {
     const int k = ring_of(i);
     if (k >= 0)
@@ -96,7 +112,7 @@ ConfinedState confine(const PackingSpec& pack, const ConfinementSpec& spec,
                      ": at least 3 arcs are needed to hold the ring");
   const double cx = pack.center_x, cy = pack.center_y;
   const double r_in = pack.inner_radius, r_out = pack.outer_radius;
-  const double layer = spec.layer > 0.0 ? spec.layer : 2.5 * pack.radius_max;
+  const double layer = boundary_layer(spec, pack);
   if (!(layer < 0.5 * (r_out - r_in)))
     throw InputError("key 'dem.confinement.layer' = " + num(layer) +
                      " m: the boundary ring must be thinner than half the annulus (" +
@@ -148,8 +164,8 @@ ConfinedState confine(const PackingSpec& pack, const ConfinementSpec& spec,
     double a = std::atan2(dy, dx);
     if (a < 0.0)
       a += 2.0 * pi;
-    const auto k = std::min(static_cast<std::size_t>(a / (2.0 * pi) * spec.segments),
-                            arcs.size() - 1);
+    const auto k =
+        std::min(static_cast<std::size_t>(a / (2.0 * pi) * spec.segments), arcs.size() - 1);
     arcs[k].ids.push_back(p0.id[i]);
   }
   for (BoundaryGroup& g : arcs) {

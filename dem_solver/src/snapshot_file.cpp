@@ -1,5 +1,7 @@
 #include "dem/snapshot_file.hpp"
 
+#include "dem/confinement.hpp"
+
 #include <hdf5.h>
 
 #include <cstdio>
@@ -310,6 +312,30 @@ void SnapshotFile::write(const System& s, bool with_contacts) {
         if (static_cast<std::size_t>(id) < at.size() && at[static_cast<std::size_t>(id)] < p.size())
           ++count[at[static_cast<std::size_t>(id)]];
     write_array(g, "bonds", H5T_NATIVE_INT32, count.data(), count.size());
+  }
+  if (!stress_.empty()) { // /stress: one row per snapshot, one column per ring
+    const auto rs = ring_stress(s, stress_[0], stress_[1], stress_[2], stress_[3],
+                                static_cast<int>(stress_[4]));
+    hid_t root = H5Gopen2(file_, "/", H5P_DEFAULT);
+    if (H5Lexists(root, "stress", H5P_DEFAULT) <= 0) {
+      hid_t sg = H5Gcreate2(root, "stress", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+      std::vector<double> lo, hi;
+      for (const RingStress& r : rs) {
+        lo.push_back(r.r_min);
+        hi.push_back(r.r_max);
+      }
+      write_array(sg, "r_min", H5T_NATIVE_DOUBLE, lo.data(), lo.size());
+      write_array(sg, "r_max", H5T_NATIVE_DOUBLE, hi.data(), hi.size());
+      H5Gclose(sg);
+    }
+    hid_t sg = H5Gopen2(root, "stress", H5P_DEFAULT);
+    append(sg, "time", t);
+    for (std::size_t k = 0; k < rs.size(); ++k) {
+      append(sg, ("radial_" + std::to_string(k)).c_str(), rs[k].radial);
+      append(sg, ("hoop_" + std::to_string(k)).c_str(), rs[k].hoop);
+    }
+    H5Gclose(sg);
+    H5Gclose(root);
   }
   if (with_contacts) {
     const auto c = s.contacts();

@@ -145,4 +145,135 @@ TEST(DemGroup, RegionSelection) {
   EXPECT_EQ(g.ids, (std::vector<std::int64_t>{1, 2}));
 }
 
+// A free group of two discs, pushed along +x by `force`, alone in the domain (no contacts):
+// its velocity follows the impulse of the applied force exactly (velocity Verlet is exact for
+// a force that is linear in time, up to the half-step staggering bounded below).
+struct FreeGroup {
+  System s;
+  double mass;
+};
+
+// Particles alone in a large box, no gravity, a fixed step of 10 us.
+System free_system(Particles p) {
+  ContactLaw law;
+  law.kn = 1.0e6;
+  Settings st;
+  st.dt = 1.0e-5;
+  st.gravity_y = 0.0;
+  return System(std::move(p), {}, Domain{-10, 10, -10, 10, false, false}, law, st);
+}
+
+FreeGroup free_group(double force, double ramp, double travel) {
+  Particles p;
+  p.add_disc(0, 0.0, 0.0, kR, kRho, 1.0);
+  p.add_disc(1, 0.0, 3.0 * kR, kR, kRho, 1.0);
+  const double mass = p.mass[0] + p.mass[1];
+  System s = free_system(std::move(p));
+  BoundaryGroup g;
+  g.name = "pushed";
+  g.ids = {0, 1};
+  g.force_x = force;
+  g.dir_x = 1.0;
+  g.ramp_time = ramp;
+  g.travel = travel;
+  s.add_group(g);
+  s.setup();
+  return {std::move(s), mass};
+}
+
+TEST(DemGroup, RampedForceGivesTheImpulseOfALinearRamp) {
+  const double force = 10.0, ramp = 2.0e-3; // N, s
+  FreeGroup fg = free_group(force, ramp, 0.0);
+  fg.s.run(100); // t = 1 ms, half the ramp: impulse F t^2 / (2 T)
+  const double t1 = fg.s.time();
+  const double v1 = fg.s.particles().vx[0];
+  const double expect1 = force * t1 * t1 / (2.0 * ramp) / fg.mass;
+  // The kick uses the force of the step's ends (trapezoid): exact for a linear ramp.
+  EXPECT_NEAR(v1, expect1, 1e-9 * expect1);
+  fg.s.run(400); // t = 5 ms: full force since 2 ms
+  const double t2 = fg.s.time();
+  const double expect2 = (force * ramp / 2.0 + force * (t2 - ramp)) / fg.mass;
+  // One step at the ramp's corner is integrated with the trapezoid across it: an error of at
+  // most F dt / (8 m) (the corner's area), against a total of ~F t / m.
+  EXPECT_NEAR(fg.s.particles().vx[1], expect2, force * 1.0e-5 / fg.mass);
+  EXPECT_NEAR(fg.s.groups()[0].ramp(t2), 1.0, 0.0);
+  EXPECT_NEAR(fg.s.groups()[0].ramp(0.5 * ramp), 0.5, 1e-15);
+}
+
+TEST(DemGroup, StopHoldsTheGroupAfterItsTravelAndBooksTheImpact) {
+  const double force = 10.0, travel = 1.0e-3; // N, m
+  FreeGroup fg = free_group(force, 0.0, travel);
+  fg.s.run(3000); // free flight would cover F t^2 / 2m = 0.44 m: the stop holds it at 1 mm
+  const Particles& p = fg.s.particles();
+  const double x0 = p.x[0] - 0.0;
+  // It stops within one step's travel past the mark (v dt at impact, v = sqrt(2 F d / m)).
+  const double v_impact = std::sqrt(2.0 * force * travel / fg.mass);
+  EXPECT_GE(x0, travel);
+  EXPECT_LE(x0, travel + 2.0 * v_impact * 1.0e-5);
+  EXPECT_EQ(p.vx[0], 0.0);
+  EXPECT_EQ(p.vx[1], 0.0);
+  EXPECT_TRUE(fg.s.groups()[0].at_stop());
+  // The kinetic energy at impact went into the dissipation ledger: the balance closes.
+  const EnergyLedger l = fg.s.ledger();
+  EXPECT_NEAR(l.dissipated_local, force * x0, 0.05 * force * x0);
+  EXPECT_LT(std::abs(l.balance()), 1e-3 * l.scale());
+}
+
+TEST(DemGroup, TwoGroupsNeverTouchButTheirMembersTouchOthers) {
+  // Three discs in a row, overlapping: 0 in group a, 1 in group b, 2 free. a and b are
+  // separate rigid bodies and feel nothing of each other; 2 pushes on b.
+  Particles p;
+  const double d = 2.0 * kR * 0.998, overlap = 2.0 * kR - d;
+  p.add_disc(0, 0.0, 0.0, kR, kRho, 1.0);
+  p.add_disc(1, d, 0.0, kR, kRho, 1.0);
+  p.add_disc(2, 2.0 * d, 0.0, kR, kRho, 1.0);
+  ContactLaw law;
+  law.kn = 1.0e6;
+  Settings st;
+  st.gravity_y = 0.0;
+  System s(std::move(p), {}, Domain{-1, 1, -1, 1, false, false}, law, st);
+  BoundaryGroup a, b;
+  a.name = "left";
+  a.ids = {0};
+  b.name = "right";
+  b.ids = {1};
+  s.add_group(a);
+  s.add_group(b);
+  s.setup();
+  const Particles& q = s.particles();
+  const auto at = q.index_of_ids();
+  EXPECT_EQ(q.fx[at[0]], 0.0);                       // a: nothing touches it
+  EXPECT_NEAR(q.fx[at[1]], -law.kn * overlap, 1e-9); // b: pushed by 2 only
+  EXPECT_NEAR(q.fx[at[2]], law.kn * overlap, 1e-9);
+  std::vector<double> fx, fy, tq; // the plain all-pairs reference agrees
+  s.reference_forces(fx, fy, tq);
+  EXPECT_EQ(fx[at[0]], 0.0);
+}
+
+TEST(DemGroup, ReleasedSupportFallsLinearlyToZero) {
+  // One disc held against a constant pull by a support that is released over 1 ms: the disc
+  // starts to move only as the support lets go, and its impulse is the ramp's.
+  Particles p;
+  p.add_disc(0, 0.0, 0.0, kR, kRho, 1.0);
+  const double m = p.mass[0], pull = 5.0, release = 1.0e-3;
+  System s = free_system(std::move(p));
+  s.set_external_forces({pull}, {0.0});
+  ReleasedSupport sup;
+  sup.ids = {0};
+  sup.fx = {-pull};
+  sup.fy = {0.0};
+  sup.release_time = release;
+  s.set_support(sup);
+  s.setup();
+  EXPECT_EQ(s.particles().fx[0], 0.0); // held exactly at the start
+  s.run(200);                          // t = 2 ms: net force pull * t / T up to T, then pull
+  const double t = s.time();
+  const double expect = (pull * release / 2.0 + pull * (t - release)) / m;
+  EXPECT_NEAR(s.particles().vx[0], expect, pull * 1.0e-5 / m);
+  EXPECT_DOUBLE_EQ(s.support().share(0.25 * release), 0.75);
+  EXPECT_EQ(s.support().share(2.0 * release), 0.0);
+  const EnergyLedger l = s.ledger();
+  EXPECT_LT(std::abs(l.balance()), 1e-3 * l.scale());
+}
+
 } // namespace

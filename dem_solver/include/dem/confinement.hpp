@@ -24,16 +24,21 @@
 namespace dem {
 
 struct ConfinementSpec {
-  double stress = 0.0;             ///< Pa, sigma_0 (compressive)
-  int segments = 16;               ///< rigid arcs of the outer ring
-  double layer = 0.0;              ///< m, the ring's depth (centres within it of r_out)
-  double ramp = 0.0;               ///< s, load ramp of stage 2
-  std::int64_t settle_steps = 0;   ///< most steps of stage 2 after the ramp
-  double settle_ratio = 1e-4;      ///< stage 2 ends when kinetic < this x elastic energy
-  double travel = 0.0;             ///< m, the arcs' stop in the run (0 = none)
-  double hole_release = 0.0;       ///< s, the hole support's release time in the run
-  double local_damping = 0.3;      ///< Cundall's alpha during stage 2 (quasi-static)
+  double stress = 0.0;           ///< Pa, sigma_0 (compressive)
+  int segments = 16;             ///< rigid arcs of the outer ring
+  double layer = 0.0;            ///< m, the ring's depth (centres within it of r_out)
+  double ramp = 0.0;             ///< s, load ramp of stage 2
+  std::int64_t settle_steps = 0; ///< most steps of stage 2 after the ramp
+  double settle_ratio = 1e-4;    ///< stage 2 ends when kinetic < this x elastic energy
+  double travel = 0.0;           ///< m, the arcs' stop in the run (0 = none)
+  double hole_release = 0.0;     ///< s, the hole support's release time in the run
+  double local_damping = 0.3;    ///< Cundall's alpha during stage 2 (quasi-static)
 };
+
+/// m, the ring's depth: spec.layer, or 2.5 radius_max when that is not given.
+inline double boundary_layer(const ConfinementSpec& spec, const PackingSpec& pack) {
+  return spec.layer > 0.0 ? spec.layer : 2.5 * pack.radius_max;
+}
 
 /// Stress averaged over the grains whose centre lies in r_min <= r < r_max (Love-Weber:
 /// sum over their contacts of branch vector x force, over the ring's area times t), in polar
@@ -51,16 +56,16 @@ std::vector<RingStress> ring_stress(const System& s, double cx, double cy, doubl
 
 /// The state of stage 2, ready to be the initial state of the run.
 struct ConfinedState {
-  Particles particles;              ///< at rest
-  std::vector<Wall> walls;          ///< the case's own walls (the ring's chords are gone)
+  Particles particles;               ///< at rest
+  std::vector<Wall> walls;           ///< the case's own walls (the ring's chords are gone)
   std::vector<BoundaryGroup> groups; ///< the arcs, ids and radial force, no ramp, with the stop
   ReleasedSupport support;           ///< the hole's wall as forces
   std::vector<NeighborList::HistoryRecord> history; ///< pair contact history at the end
-  double boundary_radius = 0.0;      ///< m, b: the inner face of the ring (r_out - layer)
-  double arc_force = 0.0;            ///< N, each arc's force sigma_0 t 2 b sin(pi / segments)
-  std::int64_t steps = 0;            ///< steps of stage 2
+  double boundary_radius = 0.0;        ///< m, b: the inner face of the ring (r_out - layer)
+  double arc_force = 0.0;              ///< N, each arc's force sigma_0 t 2 b sin(pi / segments)
+  std::int64_t steps = 0;              ///< steps of stage 2
   double kinetic = 0.0, elastic = 0.0; ///< J at the end
-  std::vector<RingStress> stress;    ///< the formation's stress at the end (stage 2's check)
+  std::vector<RingStress> stress;      ///< the formation's stress at the end (stage 2's check)
 };
 
 /// Stage 2 from a packing made in an annulus (`pack.region` must be Annulus). Throws

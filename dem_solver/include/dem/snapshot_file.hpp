@@ -37,8 +37,14 @@ public:
   /// fluid force a coupled run computed from exactly the state that snapshot holds.
   void add_fluid_force(const std::vector<double>& fx, const std::vector<double>& fy);
   int n_snapshots() const { return n_; }
+  /// With each snapshot, also the stress averaged over `rings` rings between r_in and r_out
+  /// about (cx, cy) (ring_stress: contacts and bonds) into /stress.
+  void set_stress_rings(double cx, double cy, double r_in, double r_out, int rings) {
+    stress_ = {cx, cy, r_in, r_out, static_cast<double>(rings)};
+  }
 
 private:
+  std::vector<double> stress_; // cx, cy, r_in, r_out, rings; empty = no /stress
   void write_xdmf() const;
   std::filesystem::path path_;
   long long file_ = -1;

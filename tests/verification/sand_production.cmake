@@ -1,0 +1,7 @@
+# The sand-production study (issue 14): cases A/B/C x three seeds coupled, B without fluid,
+# the in-situ stress and the thick-walled-cylinder check, through scripts/sand_study.py.
+if(TARGET cosim AND TARGET dem_solver AND TARGET flow_solver)
+  sandcosim_add_python_test(sand_production
+                            ${CMAKE_CURRENT_SOURCE_DIR}/verification/sand_production_test.py
+                            verification 900)
+endif()
