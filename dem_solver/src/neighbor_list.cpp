@@ -113,11 +113,28 @@ std::vector<NeighborList::HistoryRecord> NeighborList::history(const Particles& 
   return out;
 }
 
-void NeighborList::adopt_history(std::vector<HistoryRecord> pairs) {
-  std::sort(pairs.begin(), pairs.end(),
+std::vector<NeighborList::HistoryRecord> NeighborList::wall_history(const Particles& p) const {
+  std::vector<HistoryRecord> out;
+  if (offset.size() != p.size() + 1)
+    return out;
+  const bool wdash = wall_dashpot.size() == 2 * wall_particle.size();
+  for (std::size_t k = 0; k < wall_particle.size(); ++k) {
+    const double dn = wdash ? wall_dashpot[2 * k] : 0.0, dt = wdash ? wall_dashpot[2 * k + 1] : 0.0;
+    if (wall_shear[k] != 0.0 || dn != 0.0 || dt != 0.0)
+      out.push_back({wall_key(p.id[wall_particle[k]], wall_index[k]), wall_shear[k], dn, dt});
+  }
+  std::sort(out.begin(), out.end(),
             [](const HistoryRecord& a, const HistoryRecord& b) { return a.key < b.key; });
+  return out;
+}
+
+void NeighborList::adopt_history(std::vector<HistoryRecord> pairs,
+                                 std::vector<HistoryRecord> walls) {
+  auto by_key = [](const HistoryRecord& a, const HistoryRecord& b) { return a.key < b.key; };
+  std::sort(pairs.begin(), pairs.end(), by_key);
+  std::sort(walls.begin(), walls.end(), by_key);
   saved_ = std::move(pairs);
-  saved_wall_.clear();
+  saved_wall_ = std::move(walls);
   saved_valid_ = true;
 }
 

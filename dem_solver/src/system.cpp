@@ -67,8 +67,11 @@ void System::validate_input() const {
       throw InputError(who + ": mass = " + num(p_.mass[i]) +
                        " kg: must be positive (density and thickness must be positive)");
     const double px = p_.x[i], py = p_.y[i];
-    if (!std::isfinite(px) || !std::isfinite(py) || px < domain_.xmin || px > domain_.xmax ||
-        py < domain_.ymin || py > domain_.ymax)
+    // The open bounds check a run's initial positions; a resumed run's grains go where the
+    // run took them (the periodic ones are wrapped by every build).
+    const bool outside = !resuming_ && (px < domain_.xmin || px > domain_.xmax ||
+                                        py < domain_.ymin || py > domain_.ymax);
+    if (!std::isfinite(px) || !std::isfinite(py) || outside)
       throw InputError(who + ": centre (" + num(px) + ", " + num(py) +
                        ") m is outside the domain [" + num(domain_.xmin) + ", " +
                        num(domain_.xmax) + "] x [" + num(domain_.ymin) + ", " + num(domain_.ymax) +
@@ -291,6 +294,52 @@ std::vector<NeighborList::HistoryRecord> System::contact_history() const {
   if (particles_behind_)
     throw std::logic_error("System::contact_history while the state is in the kernel records");
   return nl_.history(p_);
+}
+
+RunState System::state() const {
+  if (particles_behind_)
+    throw std::logic_error("System::state while the state is in the kernel records");
+  RunState st;
+  st.particles = p_;
+  st.pair_history = nl_.history(p_);
+  st.wall_history = nl_.wall_history(p_);
+  st.bonds = bonds_.bonds;
+  st.breaks = bonds_.breaks;
+  st.groups = groups_;
+  st.support = support_;
+  st.removals = removals_;
+  st.ledger = ledger_;
+  st.time = time_;
+  st.dt = dt_;
+  st.step = step_;
+  st.n_initial = n_initial_;
+  st.initial_mass = initial_mass_;
+  return st;
+}
+
+void System::resume(RunState st) {
+  p_ = std::move(st.particles);
+  groups_ = std::move(st.groups);
+  for (BoundaryGroup& g : groups_)
+    g.by_region = false; // the members are the state's
+  support_ = std::move(st.support);
+  bond_contacts_ = false; // the bonds are the state's, none are made
+  settings_.dt = st.dt;
+  settings_.overlap_tolerance = std::max(settings_.overlap_tolerance, 1.0); // our own state
+  nl_.adopt_history(std::move(st.pair_history), std::move(st.wall_history));
+  resuming_ = true;
+  setup();
+  resuming_ = false;
+  bonds_.bonds = std::move(st.bonds);
+  bonds_.breaks = std::move(st.breaks);
+  extra_builds_ = static_cast<std::size_t>(-1); // storage indices of the bonds: refresh them
+  removals_ = std::move(st.removals);
+  n_initial_ = static_cast<std::size_t>(st.n_initial);
+  initial_mass_ = st.initial_mass;
+  time_ = st.time;
+  step_ = st.step;
+  ledger_ = st.ledger;
+  refresh(); // the list and the forces at the state's time, as when it was taken
 }
 
 void System::refresh() {

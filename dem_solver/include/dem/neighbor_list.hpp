@@ -88,8 +88,11 @@ public:
   };
   /// The particle pairs' history as the list holds it now (wall entries are not included).
   std::vector<HistoryRecord> history(const Particles& p) const;
-  /// Makes `pairs` the history the next build() restores (instead of the list's own).
-  void adopt_history(std::vector<HistoryRecord> pairs);
+  /// The particle-wall entries' history (key: particle id << 16 | wall index).
+  std::vector<HistoryRecord> wall_history(const Particles& p) const;
+  /// Makes `pairs` (and `walls`) the history the next build() restores (instead of the
+  /// list's own).
+  void adopt_history(std::vector<HistoryRecord> pairs, std::vector<HistoryRecord> walls = {});
 
   /// m, x_i - x_j and y_i - y_j of entry e of particle i, to the entry's periodic image of j
   /// (for the loops outside the kernels; the list must match p's storage).

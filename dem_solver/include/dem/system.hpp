@@ -67,6 +67,22 @@ struct ContactRecord {
   double overlap;          ///< m
 };
 
+/// What a System needs to continue from a step (checkpoint.hpp writes and reads it).
+struct RunState {
+  Particles particles; ///< storage order, forces of the last evaluation included
+  std::vector<NeighborList::HistoryRecord> pair_history, wall_history;
+  std::vector<Bond> bonds;
+  std::vector<BondBreak> breaks;
+  std::vector<BoundaryGroup> groups;
+  ReleasedSupport support;
+  std::vector<Removal> removals;
+  EnergyLedger ledger;
+  double time = 0.0, dt = 0.0; ///< s
+  std::int64_t step = 0;
+  std::uint64_t n_initial = 0;
+  double initial_mass = 0.0; ///< kg
+};
+
 class System {
 public:
   System(Particles particles, std::vector<Wall> walls, Domain domain, ContactLaw law,
@@ -119,6 +135,12 @@ public:
   /// Boundary groups, added before setup().
   void add_group(BoundaryGroup g) { groups_.push_back(std::move(g)); }
   const std::vector<BoundaryGroup>& groups() const { return groups_; }
+  /// The state to continue from (after refresh(): list and forces of the synchronised state).
+  RunState state() const;
+  /// Instead of setup(): continues from `st` (walls, domain, law, settings, bond law, sink and
+  /// limit as the run had them; dt is the state's). The list is rebuilt and the forces
+  /// evaluated at the state's time, as refresh() did when the state was taken.
+  void resume(RunState st);
   /// A support released over time (a hole's wall taken away), set before setup().
   void set_support(ReleasedSupport s) { support_ = std::move(s); }
   const ReleasedSupport& support() const { return support_; }
@@ -200,6 +222,7 @@ private:
   std::int64_t step_ = 0;
   int threads_ = 1;
   bool set_up_ = false;
+  bool resuming_ = false;     // setup() called by resume(): the state is a run's, not an input
   bool kick_pending_ = false; // v is v_{n+1/2}: the second half kick waits for the next pass
   double max_disp2_ = 0.0;
   // Fixed blocks of storage order (their number depends on N only), the unit of the threads'

@@ -1,0 +1,331 @@
+#include "dem/checkpoint.hpp"
+
+#include <cstdint>
+#include <cstring>
+#include <fstream>
+#include <stdexcept>
+#include <type_traits>
+
+namespace dem {
+namespace {
+
+constexpr char kMagic[] = "SANDCOSIM-DEM-CHECKPOINT";
+constexpr std::uint32_t kVersion = 1;
+
+// Named arrays of trivially copyable values: name, element size, count, bytes.
+class Writer {
+public:
+  template <class T> void put(const std::string& name, const std::vector<T>& v) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    raw(name, sizeof(T), v.size(), v.data());
+  }
+  template <class T> void put1(const std::string& name, const T& v) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    raw(name, sizeof(T), 1, &v);
+  }
+  void str(const std::string& name, const std::string& s) { raw(name, 1, s.size(), s.data()); }
+  const std::string& bytes() const { return out_; }
+
+private:
+  void raw(const std::string& name, std::size_t elem, std::size_t n, const void* data) {
+    const auto len = static_cast<std::uint32_t>(name.size());
+    const auto e = static_cast<std::uint32_t>(elem);
+    const auto count = static_cast<std::uint64_t>(n);
+    out_.append(reinterpret_cast<const char*>(&len), sizeof len);
+    out_.append(name);
+    out_.append(reinterpret_cast<const char*>(&e), sizeof e);
+    out_.append(reinterpret_cast<const char*>(&count), sizeof count);
+    out_.append(static_cast<const char*>(data), elem * n);
+  }
+  std::string out_;
+};
+
+class Reader {
+public:
+  Reader(std::string bytes, std::string where) : in_(std::move(bytes)), where_(std::move(where)) {
+    while (at_ < in_.size()) {
+      const auto len = take<std::uint32_t>();
+      need(len);
+      std::string name = in_.substr(at_, len);
+      at_ += len;
+      const auto elem = take<std::uint32_t>();
+      const auto count = take<std::uint64_t>();
+      need(elem * count);
+      records_[name] = {elem, count, at_};
+      at_ += elem * count;
+    }
+  }
+  template <class T> std::vector<T> get(const std::string& name) const {
+    const Record& r = find(name, sizeof(T));
+    std::vector<T> v(r.count);
+    if (r.count)
+      std::memcpy(v.data(), in_.data() + r.offset, r.count * sizeof(T));
+    return v;
+  }
+  template <class T> T get1(const std::string& name) const {
+    const std::vector<T> v = get<T>(name);
+    if (v.size() != 1)
+      throw std::runtime_error(where_ + ": record '" + name + "' is not one value");
+    return v[0];
+  }
+  std::string str(const std::string& name) const {
+    const Record& r = find(name, 1);
+    return in_.substr(r.offset, r.count);
+  }
+  bool has(const std::string& name) const { return records_.count(name) > 0; }
+  std::vector<std::string> names_with(const std::string& prefix) const {
+    std::vector<std::string> out;
+    for (const auto& [n, r] : records_)
+      if (n.rfind(prefix, 0) == 0)
+        out.push_back(n);
+    return out;
+  }
+
+private:
+  struct Record {
+    std::uint64_t elem, count, offset;
+  };
+  template <class T> T take() {
+    need(sizeof(T));
+    T v;
+    std::memcpy(&v, in_.data() + at_, sizeof(T));
+    at_ += sizeof(T);
+    return v;
+  }
+  void need(std::uint64_t n) const {
+    if (at_ + n > in_.size())
+      throw std::runtime_error(where_ + ": truncated checkpoint (a record runs past the end)");
+  }
+  const Record& find(const std::string& name, std::size_t elem) const {
+    const auto it = records_.find(name);
+    if (it == records_.end())
+      throw std::runtime_error(where_ + ": checkpoint has no record '" + name + "'");
+    if (it->second.elem != elem)
+      throw std::runtime_error(where_ + ": record '" + name + "' has elements of " +
+                               std::to_string(it->second.elem) + " bytes, expected " +
+                               std::to_string(elem));
+    return it->second;
+  }
+  std::string in_, where_;
+  std::size_t at_ = 0;
+  std::map<std::string, Record> records_;
+};
+
+// Structs written field by field (no padding bytes in the file).
+template <class S, class F> std::vector<F> column(const std::vector<S>& v, F S::*field) {
+  std::vector<F> out;
+  out.reserve(v.size());
+  for (const S& s : v)
+    out.push_back(s.*field);
+  return out;
+}
+
+void put_history(Writer& w, const std::string& name,
+                 const std::vector<NeighborList::HistoryRecord>& h) {
+  w.put(name + ".key", column(h, &NeighborList::HistoryRecord::key));
+  w.put(name + ".shear", column(h, &NeighborList::HistoryRecord::shear));
+  w.put(name + ".dn", column(h, &NeighborList::HistoryRecord::dn));
+  w.put(name + ".dt", column(h, &NeighborList::HistoryRecord::dt));
+}
+
+std::vector<NeighborList::HistoryRecord> get_history(const Reader& r, const std::string& name) {
+  const auto key = r.get<std::uint64_t>(name + ".key");
+  const auto shear = r.get<double>(name + ".shear"), dn = r.get<double>(name + ".dn"),
+             dt = r.get<double>(name + ".dt");
+  std::vector<NeighborList::HistoryRecord> h(key.size());
+  for (std::size_t k = 0; k < h.size(); ++k)
+    h[k] = {key[k], shear[k], dn[k], dt[k]};
+  return h;
+}
+
+#define SANDCOSIM_PARTICLE_ARRAYS(X)                                                            \
+  X(x) X(y) X(vx) X(vy) X(theta) X(omega) X(fx) X(fy) X(torque) X(radius) X(mass) X(inv_mass)  \
+  X(inv_inertia) X(fx_ext) X(fy_ext)
+
+} // namespace
+
+void write_checkpoint(const std::filesystem::path& path, const System& s,
+                      const std::map<std::string, double>& extra) {
+  const RunState st = s.state();
+  Writer w;
+  const Particles& p = st.particles;
+  w.put("p.id", p.id);
+  w.put("p.shape", p.shape);
+#define X(f) w.put("p." #f, p.f);
+  SANDCOSIM_PARTICLE_ARRAYS(X)
+#undef X
+  w.put("p.polygon_of_id", p.polygon_of_id);
+  w.put("p.group_of_id", p.group_of_id);
+  w.put1("p.n_polygons", static_cast<std::uint64_t>(p.polygons.size()));
+  for (std::size_t k = 0; k < p.polygons.size(); ++k) {
+    const Polygon& g = p.polygons[k];
+    const std::string n = "polygon." + std::to_string(k);
+    w.put(n + ".vx", g.vx);
+    w.put(n + ".vy", g.vy);
+    w.put(n + ".props", std::vector<double>{g.area, g.second_moment, g.bounding_radius});
+  }
+  put_history(w, "history.pair", st.pair_history);
+  put_history(w, "history.wall", st.wall_history);
+  w.put("bond.id_i", column(st.bonds, &Bond::id_i));
+  w.put("bond.id_j", column(st.bonds, &Bond::id_j));
+  w.put("bond.rest_length", column(st.bonds, &Bond::rest_length));
+  w.put("bond.rest_angle", column(st.bonds, &Bond::rest_angle));
+  w.put("bond.shear", column(st.bonds, &Bond::shear));
+  w.put("break.time", column(st.breaks, &BondBreak::time));
+  w.put("break.id_i", column(st.breaks, &BondBreak::id_i));
+  w.put("break.id_j", column(st.breaks, &BondBreak::id_j));
+  w.put("break.mode", column(st.breaks, &BondBreak::mode));
+  w.put("break.force", column(st.breaks, &BondBreak::force));
+  w.put1("groups.n", static_cast<std::uint64_t>(st.groups.size()));
+  for (std::size_t k = 0; k < st.groups.size(); ++k) {
+    const BoundaryGroup& g = st.groups[k];
+    const std::string n = "group." + std::to_string(k);
+    w.str(n + ".name", g.name);
+    w.put(n + ".ids", g.ids);
+    w.put(n + ".values", std::vector<double>{g.force_x, g.force_y, g.dir_x, g.dir_y,
+                                             g.radial_force, g.ramp_time, g.travel, g.travelled,
+                                             g.region.angle_min, g.region.angle_max});
+  }
+  w.put("support.ids", st.support.ids);
+  w.put("support.fx", st.support.fx);
+  w.put("support.fy", st.support.fy);
+  w.put1("support.release_time", st.support.release_time);
+  w.put("removal.time", column(st.removals, &Removal::time));
+  w.put("removal.id", column(st.removals, &Removal::id));
+  w.put("removal.mass", column(st.removals, &Removal::mass));
+  w.put("removal.radius", column(st.removals, &Removal::radius));
+  w.put("removal.shape", column(st.removals, &Removal::shape));
+  w.put("removal.reason", column(st.removals, &Removal::reason));
+  const EnergyLedger& l = st.ledger;
+  w.put("ledger", std::vector<double>{l.kinetic, l.elastic_normal, l.elastic_tangential,
+                                      l.dissipated_normal, l.dissipated_tangential,
+                                      l.dissipated_rolling, l.dissipated_local, l.external_work,
+                                      l.initial, l.elastic_bond, l.removed});
+  w.put1("time", st.time);
+  w.put1("dt", st.dt);
+  w.put1("step", st.step);
+  w.put1("n_initial", st.n_initial);
+  w.put1("initial_mass", st.initial_mass);
+  for (const auto& [k, v] : extra)
+    w.put1("extra." + k, v);
+
+  const std::filesystem::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    if (!f)
+      throw std::runtime_error("cannot write checkpoint " + tmp.string());
+    f.write(kMagic, sizeof kMagic);
+    f.write(reinterpret_cast<const char*>(&kVersion), sizeof kVersion);
+    f.write(w.bytes().data(), static_cast<std::streamsize>(w.bytes().size()));
+    if (!f.flush())
+      throw std::runtime_error("cannot write checkpoint " + tmp.string() + " (disk full?)");
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+void read_checkpoint(const std::filesystem::path& path, RunState& st,
+                     std::map<std::string, double>& extra) {
+  const std::string where = path.string();
+  std::ifstream f(path, std::ios::binary);
+  if (!f)
+    throw std::runtime_error(where + ": no such checkpoint file");
+  std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  const std::size_t head = sizeof kMagic + sizeof kVersion;
+  if (bytes.size() < head || std::memcmp(bytes.data(), kMagic, sizeof kMagic) != 0)
+    throw std::runtime_error(where + ": not a dem_solver checkpoint");
+  std::uint32_t version = 0;
+  std::memcpy(&version, bytes.data() + sizeof kMagic, sizeof version);
+  if (version != kVersion)
+    throw std::runtime_error(where + ": checkpoint format " + std::to_string(version) +
+                             ", this dem_solver reads format " + std::to_string(kVersion));
+  const Reader r(bytes.substr(head), where);
+  Particles& p = st.particles;
+  p.id = r.get<std::int64_t>("p.id");
+  p.shape = r.get<ShapeKind>("p.shape");
+#define X(f) p.f = r.get<double>("p." #f);
+  SANDCOSIM_PARTICLE_ARRAYS(X)
+#undef X
+  p.polygon_of_id = r.get<std::int32_t>("p.polygon_of_id");
+  p.group_of_id = r.get<std::int32_t>("p.group_of_id");
+  const auto n_poly = r.get1<std::uint64_t>("p.n_polygons");
+  p.polygons.resize(n_poly);
+  for (std::size_t k = 0; k < n_poly; ++k) {
+    Polygon& g = p.polygons[k];
+    const std::string n = "polygon." + std::to_string(k);
+    g.vx = r.get<double>(n + ".vx");
+    g.vy = r.get<double>(n + ".vy");
+    const auto props = r.get<double>(n + ".props");
+    g.area = props.at(0);
+    g.second_moment = props.at(1);
+    g.bounding_radius = props.at(2);
+  }
+  st.pair_history = get_history(r, "history.pair");
+  st.wall_history = get_history(r, "history.wall");
+  {
+    const auto i = r.get<std::int64_t>("bond.id_i"), j = r.get<std::int64_t>("bond.id_j");
+    const auto len = r.get<double>("bond.rest_length"), ang = r.get<double>("bond.rest_angle"),
+               sh = r.get<double>("bond.shear");
+    st.bonds.resize(i.size());
+    for (std::size_t k = 0; k < i.size(); ++k)
+      st.bonds[k] = Bond{i[k], j[k], 0, 0, len[k], ang[k], sh[k]};
+  }
+  {
+    const auto t = r.get<double>("break.time"), f2 = r.get<double>("break.force");
+    const auto i = r.get<std::int64_t>("break.id_i"), j = r.get<std::int64_t>("break.id_j");
+    const auto m = r.get<BreakMode>("break.mode");
+    st.breaks.resize(t.size());
+    for (std::size_t k = 0; k < t.size(); ++k)
+      st.breaks[k] = BondBreak{t[k], i[k], j[k], m[k], f2[k]};
+  }
+  const auto n_groups = r.get1<std::uint64_t>("groups.n");
+  st.groups.resize(n_groups);
+  for (std::size_t k = 0; k < n_groups; ++k) {
+    BoundaryGroup& g = st.groups[k];
+    const std::string n = "group." + std::to_string(k);
+    g.name = r.str(n + ".name");
+    g.ids = r.get<std::int64_t>(n + ".ids");
+    const auto v = r.get<double>(n + ".values");
+    if (v.size() != 10)
+      throw std::runtime_error(where + ": record '" + n + ".values' has " +
+                               std::to_string(v.size()) + " values, expected 10");
+    g.force_x = v[0];
+    g.force_y = v[1];
+    g.dir_x = v[2];
+    g.dir_y = v[3];
+    g.radial_force = v[4];
+    g.ramp_time = v[5];
+    g.travel = v[6];
+    g.travelled = v[7];
+    g.region.angle_min = v[8];
+    g.region.angle_max = v[9];
+  }
+  st.support.ids = r.get<std::int64_t>("support.ids");
+  st.support.fx = r.get<double>("support.fx");
+  st.support.fy = r.get<double>("support.fy");
+  st.support.release_time = r.get1<double>("support.release_time");
+  {
+    const auto t = r.get<double>("removal.time"), m = r.get<double>("removal.mass"),
+               rad = r.get<double>("removal.radius");
+    const auto id = r.get<std::int64_t>("removal.id");
+    const auto shape = r.get<ShapeKind>("removal.shape");
+    const auto why = r.get<RemovalReason>("removal.reason");
+    st.removals.resize(t.size());
+    for (std::size_t k = 0; k < t.size(); ++k)
+      st.removals[k] = Removal{t[k], id[k], m[k], rad[k], shape[k], why[k]};
+  }
+  const auto l = r.get<double>("ledger");
+  if (l.size() != 11)
+    throw std::runtime_error(where + ": record 'ledger' has " + std::to_string(l.size()) +
+                             " values, expected 11");
+  st.ledger = EnergyLedger{l[0], l[1], l[2], l[3], l[4], l[5], l[6], l[7], l[8], l[9], l[10]};
+  st.time = r.get1<double>("time");
+  st.dt = r.get1<double>("dt");
+  st.step = r.get1<std::int64_t>("step");
+  st.n_initial = r.get1<std::uint64_t>("n_initial");
+  st.initial_mass = r.get1<double>("initial_mass");
+  extra.clear();
+  for (const std::string& n : r.names_with("extra."))
+    extra[n.substr(6)] = r.get1<double>(n);
+}
+
+} // namespace dem
