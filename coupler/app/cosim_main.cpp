@@ -22,7 +22,7 @@ int main(int argc, char** argv) {
   std::string run_case_file, out_dir;
   std::int64_t windows = 0;
   bool no_progress = false;
-  std::string fluid_model, shadow_model;
+  std::string fluid_model, shadow_model, restart_dir;
   auto* run = app.add_subcommand("run", "Run a case: start the participants, couple, record");
   run->add_option("case", run_case_file, "Case file (TOML)")->required();
   run->add_option("--out", out_dir, "Output folder (overrides output.dir)");
@@ -39,6 +39,9 @@ int main(int argc, char** argv) {
   run->add_option("--shadow", shadow_model,
                   "Add a shadow fluid model that receives every POROSITY (no case edit)")
       ->check(CLI::IsMember(models));
+  run->add_option("--restart", restart_dir,
+                  "Continue from a checkpoint folder (OUT/checkpoint/NNNNNN of an earlier run); "
+                  "give a new --out");
 
   std::string check_case_file;
   auto* check = app.add_subcommand("check", "Validate a case file and find its programs");
@@ -63,5 +66,7 @@ int main(int argc, char** argv) {
     options.fluid_model = fluid_model;
   if (!shadow_model.empty())
     options.shadow_model = shadow_model;
+  if (!restart_dir.empty())
+    options.restart = restart_dir;
   return run_case(options);
 }

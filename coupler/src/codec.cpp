@@ -3,6 +3,8 @@
 #include "number_text.hpp"
 
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <limits>
 #include <set>
 
@@ -302,6 +304,43 @@ Message decode(const std::vector<std::string>& frames, const Limits& limits) {
     m.arrays.push_back(std::move(a));
   }
   return m;
+}
+
+void write_message_file(const std::string& path, const Message& m) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    if (!f)
+      throw std::runtime_error("cannot write " + tmp);
+    for (const std::string& frame : encode(m)) {
+      const auto n = static_cast<std::uint64_t>(frame.size());
+      f.write(reinterpret_cast<const char*>(&n), sizeof n);
+      f.write(frame.data(), static_cast<std::streamsize>(frame.size()));
+    }
+    if (!f.flush())
+      throw std::runtime_error("cannot write " + tmp + " (disk full?)");
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+Message read_message_file(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f)
+    throw std::runtime_error(path + ": no such file");
+  std::vector<std::string> frames;
+  for (;;) {
+    std::uint64_t n = 0;
+    if (!f.read(reinterpret_cast<char*>(&n), sizeof n))
+      break;
+    if (n > (std::uint64_t{1} << 32))
+      throw std::runtime_error(path + ": frame of " + std::to_string(n) +
+                               " bytes: not a message file");
+    std::string frame(n, '\0');
+    if (!f.read(frame.data(), static_cast<std::streamsize>(n)))
+      throw std::runtime_error(path + ": truncated (a frame runs past the end)");
+    frames.push_back(std::move(frame));
+  }
+  return decode(frames);
 }
 
 } // namespace coupler

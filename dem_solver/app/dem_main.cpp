@@ -13,6 +13,7 @@
 #include "coupler/case_file.hpp"
 #include "coupler/coupling_mesh.hpp"
 #include "coupler/transport.hpp"
+#include "dem/checkpoint.hpp"
 #include "dem/coupling/porosity_map.hpp"
 #include "dem/coupling/window_exchange.hpp"
 #include "dem/dem_case.hpp"
@@ -28,6 +29,7 @@
 #include <cstring>
 #include <filesystem>
 #include <iostream>
+#include <map>
 #include <numbers>
 #include <optional>
 #include <string>
@@ -40,6 +42,7 @@ namespace fs = std::filesystem;
 
 struct Options {
   std::string standalone, endpoint, name = "dem", case_file, out = ".";
+  std::string restart;   // --restart DIR: continue from DIR/dem.ckpt (cosim passes it)
   long long warmup = -1; // steps excluded from the timing (benchmarks)
   long long steps = -1;  // overrides dem.time.steps
   int threads = -1;      // overrides dem.threads
@@ -48,7 +51,8 @@ struct Options {
 void usage() {
   std::cerr << "usage: dem_solver --standalone CASE.toml --out DIR [--steps N] [--threads N]"
                " [--warmup-steps N]\n"
-               "       dem_solver --cosim ENDPOINT --name NAME --case CASE.toml --out DIR\n";
+               "       dem_solver --cosim ENDPOINT --name NAME --case CASE.toml --out DIR"
+               " [--restart CHECKPOINT]\n";
 }
 
 Options parse(int argc, char** argv) {
@@ -72,6 +76,8 @@ Options parse(int argc, char** argv) {
       o.case_file = value();
     else if (a == "--out")
       o.out = value();
+    else if (a == "--restart")
+      o.restart = value();
     else if (a == "--warmup-steps")
       o.warmup = std::stoll(value());
     else if (a == "--steps")
@@ -157,6 +163,26 @@ dem::System build(dem::DemCase& d, const fs::path& out) {
                "dt_crit = %.4g s, dt/dt_crit = %.3f\n",
                s.particles().size(), s.walls().size(), s.law().describe().c_str(), s.threads(),
                s.dt(), s.dt_crit(), s.dt() / s.dt_crit());
+  return s;
+}
+
+// A System continued from a checkpoint: the case's law, settings, bond law, sink and limit,
+// the checkpoint's particles, walls, bonds, groups, support and history (checkpoint.hpp).
+dem::System resume(const dem::DemCase& d, const fs::path& file,
+                   std::map<std::string, double>& saved) {
+  dem::RunState st;
+  dem::read_checkpoint(file, st, saved);
+  dem::System s(dem::Particles{}, st.walls, d.domain, d.law, d.settings);
+  if (d.bonds.enabled())
+    s.set_bond_law(d.bonds);
+  s.set_sink(d.sink, d.limit);
+  const double t = st.time;
+  s.resume(std::move(st));
+  std::fprintf(stderr,
+               "dem_solver: resumed from %s at t = %.6g s (step %lld): %zu particles, %zu bonds, "
+               "%zu boundary groups; dt = %.4g s\n",
+               file.c_str(), t, static_cast<long long>(s.step_index()), s.particles().size(),
+               s.bonds().size(), s.groups().size(), s.dt());
   return s;
 }
 
@@ -292,19 +318,27 @@ int run_cosim(const Options& o) {
   dem::coupling::CouplingSettings map_cfg = dem::coupling::read_coupling_settings(c);
   const coupler::Message welcome =
       link.handshake({{"porosity_map", dem::coupling::to_string(map_cfg.porosity_map)},
-                      {"fluid_force", dem::coupling::to_string(map_cfg.fluid_force)}});
+                      {"fluid_force", dem::coupling::to_string(map_cfg.fluid_force)},
+                      {"checkpoint", "1"}});
   const std::int64_t windows = welcome.get_i64("windows");
   const std::int64_t every = welcome.get_i64("exchange_every");
   const bool pipelined = welcome.has("scheme") && welcome.get("scheme") == "pipelined";
 
+  std::map<std::string, double> saved_exchange; // of the checkpoint, on a restart
   dem::System s = [&] {
     try {
+      if (!o.restart.empty())
+        return resume(d, fs::path(o.restart) / "dem.ckpt", saved_exchange);
       return build(d, o.out);
     } catch (const std::exception& e) {
       link.send_error("bad_case", e.what());
       throw;
     }
   }();
+  const std::int64_t first_window =
+      welcome.has("start_window") ? welcome.get_i64("start_window") : 0;
+  if (!o.restart.empty() && first_window < 1)
+    throw std::runtime_error("--restart without a start_window in cosim's WELCOME");
   dem::SnapshotFile file(fs::path(o.out) / "dem.h5");
   watch_stress(file, d);
   file.write(s, d.output_contacts);
@@ -336,6 +370,8 @@ int run_cosim(const Options& o) {
   // force. Pipelined: exchange k runs on a second thread during window k, and window k+1
   // applies its force (window 0 waits for exchange 0, window 1 applies it again).
   dem::coupling::WindowExchange exchange(link, mesh, map_cfg, windows, s.settings().thickness);
+  if (!saved_exchange.empty())
+    exchange.restore(saved_exchange);
   // Seconds of the window a POROSITY ends (cosim's cost-of-coupling shares): the DEM steps,
   // the dem.h5 writes, the DEM's side of the hand-over (the state copied for the map, the
   // force put in place) and, pipelined, the wait for a force not yet there.
@@ -381,6 +417,16 @@ int run_cosim(const Options& o) {
     dem_seconds = output_seconds = handoff_seconds = wait_seconds = 0.0;
     return b;
   };
+  // A checkpoint after exchange k (cosim's PRESSURE named a folder): the state the next window
+  // starts from, the list rebuilt and the forces evaluated at it (checkpoint.hpp).
+  auto checkpoint_if_asked = [&] {
+    if (exchange.checkpoint().empty())
+      return;
+    const auto t0 = Clock::now();
+    s.refresh();
+    dem::write_checkpoint(fs::path(exchange.checkpoint()) / "dem.ckpt", s, exchange.saved());
+    output_seconds += since(t0);
+  };
   std::vector<std::int64_t> index_of_id; // scratch: storage index + 1 by id, 0 = gone
   auto apply = [&](dem::coupling::WindowForce f) {
     const auto t0 = Clock::now();
@@ -424,16 +470,20 @@ int run_cosim(const Options& o) {
     // is not counted: cosim times from taking POROSITY(0), and until the other participants'
     // handshake is done it holds that message (the wait would count their start-up).
     std::optional<dem::coupling::WindowForce> f;
-    if (pipelined) {
+    if (first_window > 0) {
+      // Restarted: the checkpoint holds exchange first_window - 1's force, applied already.
+    } else if (pipelined) {
       worker.emplace(exchange);
       worker->post(capture(0));
       f = worker->take();
     } else {
       f = exchange.exchange(capture(0));
     }
-    apply(std::move(*f));
-    snapshot_force();
-    for (std::int64_t k = 0; k < windows; ++k) {
+    if (f) {
+      apply(std::move(*f));
+      snapshot_force();
+    }
+    for (std::int64_t k = std::max<std::int64_t>(first_window - 1, 0); k < windows; ++k) {
       for (std::int64_t n = 0; n < every;) {
         const std::int64_t chunk =
             std::min(every - n, d.output_every - s.step_index() % d.output_every);
@@ -450,8 +500,10 @@ int run_cosim(const Options& o) {
       }
       if (!pipelined) {
         f = exchange.exchange(capture(k + 1));
-        if (f)
+        if (f) {
           apply(std::move(*f));
+          checkpoint_if_asked();
+        }
       } else {
         worker->post(capture(k + 1));
         if (k >= 1 && k + 1 < windows) {

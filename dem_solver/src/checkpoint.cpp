@@ -138,9 +138,26 @@ std::vector<NeighborList::HistoryRecord> get_history(const Reader& r, const std:
   return h;
 }
 
-#define SANDCOSIM_PARTICLE_ARRAYS(X)                                                            \
-  X(x) X(y) X(vx) X(vy) X(theta) X(omega) X(fx) X(fy) X(torque) X(radius) X(mass) X(inv_mass)  \
-  X(inv_inertia) X(fx_ext) X(fy_ext)
+// The particles' double arrays, by name.
+struct NamedArray {
+  const char* name;
+  std::vector<double> Particles::*field;
+};
+const NamedArray kParticleArrays[] = {{"x", &Particles::x},
+                                      {"y", &Particles::y},
+                                      {"vx", &Particles::vx},
+                                      {"vy", &Particles::vy},
+                                      {"theta", &Particles::theta},
+                                      {"omega", &Particles::omega},
+                                      {"fx", &Particles::fx},
+                                      {"fy", &Particles::fy},
+                                      {"torque", &Particles::torque},
+                                      {"radius", &Particles::radius},
+                                      {"mass", &Particles::mass},
+                                      {"inv_mass", &Particles::inv_mass},
+                                      {"inv_inertia", &Particles::inv_inertia},
+                                      {"fx_ext", &Particles::fx_ext},
+                                      {"fy_ext", &Particles::fy_ext}};
 
 } // namespace
 
@@ -151,9 +168,8 @@ void write_checkpoint(const std::filesystem::path& path, const System& s,
   const Particles& p = st.particles;
   w.put("p.id", p.id);
   w.put("p.shape", p.shape);
-#define X(f) w.put("p." #f, p.f);
-  SANDCOSIM_PARTICLE_ARRAYS(X)
-#undef X
+  for (const NamedArray& a : kParticleArrays)
+    w.put(std::string("p.") + a.name, p.*a.field);
   w.put("p.polygon_of_id", p.polygon_of_id);
   w.put("p.group_of_id", p.group_of_id);
   w.put1("p.n_polygons", static_cast<std::uint64_t>(p.polygons.size()));
@@ -164,6 +180,11 @@ void write_checkpoint(const std::filesystem::path& path, const System& s,
     w.put(n + ".vy", g.vy);
     w.put(n + ".props", std::vector<double>{g.area, g.second_moment, g.bounding_radius});
   }
+  w.put("wall.kind", column(st.walls, &Wall::kind));
+  w.put("wall.x0", column(st.walls, &Wall::x0));
+  w.put("wall.y0", column(st.walls, &Wall::y0));
+  w.put("wall.x1", column(st.walls, &Wall::x1));
+  w.put("wall.y1", column(st.walls, &Wall::y1));
   put_history(w, "history.pair", st.pair_history);
   put_history(w, "history.wall", st.wall_history);
   w.put("bond.id_i", column(st.bonds, &Bond::id_i));
@@ -182,9 +203,9 @@ void write_checkpoint(const std::filesystem::path& path, const System& s,
     const std::string n = "group." + std::to_string(k);
     w.str(n + ".name", g.name);
     w.put(n + ".ids", g.ids);
-    w.put(n + ".values", std::vector<double>{g.force_x, g.force_y, g.dir_x, g.dir_y,
-                                             g.radial_force, g.ramp_time, g.travel, g.travelled,
-                                             g.region.angle_min, g.region.angle_max});
+    w.put(n + ".values",
+          std::vector<double>{g.force_x, g.force_y, g.dir_x, g.dir_y, g.radial_force, g.ramp_time,
+                              g.travel, g.travelled, g.region.angle_min, g.region.angle_max});
   }
   w.put("support.ids", st.support.ids);
   w.put("support.fx", st.support.fx);
@@ -197,10 +218,10 @@ void write_checkpoint(const std::filesystem::path& path, const System& s,
   w.put("removal.shape", column(st.removals, &Removal::shape));
   w.put("removal.reason", column(st.removals, &Removal::reason));
   const EnergyLedger& l = st.ledger;
-  w.put("ledger", std::vector<double>{l.kinetic, l.elastic_normal, l.elastic_tangential,
-                                      l.dissipated_normal, l.dissipated_tangential,
-                                      l.dissipated_rolling, l.dissipated_local, l.external_work,
-                                      l.initial, l.elastic_bond, l.removed});
+  w.put("ledger",
+        std::vector<double>{l.kinetic, l.elastic_normal, l.elastic_tangential, l.dissipated_normal,
+                            l.dissipated_tangential, l.dissipated_rolling, l.dissipated_local,
+                            l.external_work, l.initial, l.elastic_bond, l.removed});
   w.put1("time", st.time);
   w.put1("dt", st.dt);
   w.put1("step", st.step);
@@ -242,9 +263,8 @@ void read_checkpoint(const std::filesystem::path& path, RunState& st,
   Particles& p = st.particles;
   p.id = r.get<std::int64_t>("p.id");
   p.shape = r.get<ShapeKind>("p.shape");
-#define X(f) p.f = r.get<double>("p." #f);
-  SANDCOSIM_PARTICLE_ARRAYS(X)
-#undef X
+  for (const NamedArray& a : kParticleArrays)
+    p.*a.field = r.get<double>(std::string("p.") + a.name);
   p.polygon_of_id = r.get<std::int32_t>("p.polygon_of_id");
   p.group_of_id = r.get<std::int32_t>("p.group_of_id");
   const auto n_poly = r.get1<std::uint64_t>("p.n_polygons");
@@ -258,6 +278,19 @@ void read_checkpoint(const std::filesystem::path& path, RunState& st,
     g.area = props.at(0);
     g.second_moment = props.at(1);
     g.bounding_radius = props.at(2);
+  }
+  {
+    const auto kind = r.get<Wall::Kind>("wall.kind");
+    const auto x0 = r.get<double>("wall.x0"), y0 = r.get<double>("wall.y0"),
+               x1 = r.get<double>("wall.x1"), y1 = r.get<double>("wall.y1");
+    st.walls.resize(kind.size());
+    for (std::size_t k = 0; k < kind.size(); ++k) {
+      st.walls[k].kind = kind[k];
+      st.walls[k].x0 = x0[k];
+      st.walls[k].y0 = y0[k];
+      st.walls[k].x1 = x1[k];
+      st.walls[k].y1 = y1[k];
+    }
   }
   st.pair_history = get_history(r, "history.pair");
   st.wall_history = get_history(r, "history.wall");

@@ -301,6 +301,7 @@ RunState System::state() const {
     throw std::logic_error("System::state while the state is in the kernel records");
   RunState st;
   st.particles = p_;
+  st.walls = walls_;
   st.pair_history = nl_.history(p_);
   st.wall_history = nl_.wall_history(p_);
   st.bonds = bonds_.bonds;
@@ -324,22 +325,24 @@ void System::resume(RunState st) {
     g.by_region = false; // the members are the state's
   support_ = std::move(st.support);
   bond_contacts_ = false; // the bonds are the state's, none are made
+  bonds_.bonds = std::move(st.bonds);
+  bonds_.breaks = std::move(st.breaks);
   settings_.dt = st.dt;
   settings_.overlap_tolerance = std::max(settings_.overlap_tolerance, 1.0); // our own state
   nl_.adopt_history(std::move(st.pair_history), std::move(st.wall_history));
+  // setup() builds the list and evaluates the forces once at the current time with no
+  // history increment: exactly what refresh() did when the state was taken (a second
+  // evaluation would not be a no-op: a Coulomb slider at its limit moves by an ulp).
+  time_ = st.time;
   resuming_ = true;
   setup();
   resuming_ = false;
-  bonds_.bonds = std::move(st.bonds);
-  bonds_.breaks = std::move(st.breaks);
-  extra_builds_ = static_cast<std::size_t>(-1); // storage indices of the bonds: refresh them
   removals_ = std::move(st.removals);
   n_initial_ = static_cast<std::size_t>(st.n_initial);
   initial_mass_ = st.initial_mass;
   time_ = st.time;
   step_ = st.step;
   ledger_ = st.ledger;
-  refresh(); // the list and the forces at the state's time, as when it was taken
 }
 
 void System::refresh() {

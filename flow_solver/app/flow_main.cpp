@@ -67,12 +67,13 @@ int run_standalone(const std::filesystem::path& case_file, const std::filesystem
 
 int main(int argc, char** argv) {
   CLI::App app{"flow_solver: steady Darcy flow (P1 FEM) for sandcosim"};
-  std::string standalone, endpoint, name = "fluid", case_file, out = "out/flow", model;
+  std::string standalone, endpoint, name = "fluid", case_file, out = "out/flow", model, restart;
   app.add_option("--standalone", standalone, "Solve the case's [flow] alone (CASE.toml)");
   app.add_option("--cosim", endpoint, "Join a cosim run at this endpoint");
   app.add_option("--name", name, "Participant name (cosim mode)");
   app.add_option("--case", case_file, "Case file (cosim mode)");
   app.add_option("--out", out, "Output folder");
+  app.add_option("--restart", restart, "Continue from a checkpoint folder (cosim passes it)");
   app.add_option("--model", model, "cpp | darcy_transient (overrides flow.model; cosim --fluid)")
       ->check(CLI::IsMember({"cpp", "darcy_transient"}));
   app.allow_extras();
@@ -90,7 +91,7 @@ int main(int argc, char** argv) {
         std::cerr << "flow_solver: --cosim needs --case CASE.toml\n";
         return 2;
       }
-      coupler::ParticipantArgs args{endpoint, name, case_file, out};
+      coupler::ParticipantArgs args{endpoint, name, case_file, out, restart};
       if ((model.empty() ? flow::read_flow_model(case_file) : model) == "darcy_transient") {
         return flow::run_transient_participant(args, flow::read_flow_config(case_file),
                                                flow::read_transient_config(case_file));

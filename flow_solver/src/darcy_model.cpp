@@ -117,4 +117,13 @@ std::vector<double> DarcyModel::darcy_velocity() const {
   return system_.darcy_velocity(pressure_, mobility_);
 }
 
+void DarcyModel::restore(std::span<const double> porosity, std::vector<double> pressure,
+                         std::vector<double> fluxes) {
+  set_porosity(porosity);
+  pressure_ = std::move(pressure);
+  fluxes_ = std::move(fluxes);
+  x_ = system_.restrict_to_free(pressure_); // the warm start of the next solve
+  have_setup_ = false;                      // the solver is set up afresh
+}
+
 } // namespace flow

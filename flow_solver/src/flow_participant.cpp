@@ -1,6 +1,7 @@
 #include "flow/flow_participant.hpp"
 #include "participant_inbox.hpp"
 
+#include "coupler/codec.hpp"
 #include "coupler/coupling_mesh.hpp"
 #include "coupler/transport.hpp"
 #include "flow/darcy_model.hpp"
@@ -8,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <iostream>
 
 namespace flow {
@@ -33,13 +35,27 @@ int run_participant(const coupler::ParticipantArgs& args, const FlowConfig& conf
   const std::size_t n_tri = model.mesh().n_triangles();
 
   coupler::Link link(args.endpoint, args.name, "fluid");
-  link.handshake({{"steady", "1"}, {"flux", "1"}});
+  link.handshake({{"steady", "1"}, {"flux", "1"}, {"checkpoint", "1"}});
   link.send(coupler::make_mesh_message(model.mesh(), args.name));
 
   std::vector<double> solved_porosity;
   coupler::PressureData last;
   ExchangeStats last_stats;
   bool solved = false;
+  // The state between exchanges is the last solve: the porosity it solved for and its answer
+  // (for `once` and `on_change`, and as the warm start). A checkpoint keeps both as messages.
+  const std::string state_file = args.name + "_solved_porosity.msg",
+                    answer_file = args.name + "_pressure.msg";
+  if (!args.restart.empty()) {
+    const coupler::Message sp = coupler::read_message_file((args.restart / state_file).string());
+    const coupler::Message pa = coupler::read_message_file((args.restart / answer_file).string());
+    solved_porosity = coupler::read_porosity_message(sp, n_tri).porosity;
+    last = coupler::read_pressure_message(pa, model.mesh().n_nodes(), model.mesh().n_tags());
+    model.restore(solved_porosity, last.pressure, last.flux);
+    solved = true;
+    std::cerr << args.name << ": resumed from " << args.restart.string() << " (window " << sp.window
+              << ")\n";
+  }
   while (true) {
     std::optional<coupler::Message> next = next_porosity(link, args.name);
     if (!next)
@@ -95,6 +111,16 @@ int run_participant(const coupler::ParticipantArgs& args, const FlowConfig& conf
       err.set("text", std::string(e.what()));
       link.send(err);
       continue;
+    }
+    if (m.has("checkpoint")) { // this exchange's state, before the answer (cosim relies on it)
+      const std::filesystem::path dir = m.get("checkpoint");
+      coupler::PorosityData sp;
+      sp.porosity = solved_porosity;
+      coupler::write_message_file((dir / state_file).string(),
+                                  coupler::make_porosity_message(sp, m.window, m.time, args.name));
+      coupler::write_message_file(
+          (dir / answer_file).string(),
+          coupler::make_pressure_message(last, m.window, m.time, args.name));
     }
     // The drawdown's share at this window (RampConfig): the full solution scaled.
     const double share = config.ramp.share(m.time);

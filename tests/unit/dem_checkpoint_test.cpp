@@ -67,8 +67,8 @@ void split_run(const fs::path& case_file, std::int64_t before, std::int64_t afte
   full.setup();
   full.run(before);
   full.refresh();
-  const fs::path file = fs::temp_directory_path() / ("dem_checkpoint_" +
-                                                     case_file.parent_path().filename().string());
+  const fs::path file =
+      fs::temp_directory_path() / ("dem_checkpoint_" + case_file.parent_path().filename().string());
   write_checkpoint(file, full, {{"fluid_force_x", 1.5}});
   const std::size_t breaks0 = full.bonds().breaks.size(), removed0 = full.removals().size();
   full.run(after);

@@ -5,3 +5,9 @@ if(TARGET cosim AND TARGET dem_solver AND TARGET flow_solver)
                             ${CMAKE_CURRENT_SOURCE_DIR}/verification/sand_production_test.py
                             verification 900)
 endif()
+# Checkpoint and restart of the coupled run: split = full, bitwise (issue 14).
+if(TARGET cosim AND TARGET dem_solver AND TARGET flow_solver)
+  sandcosim_add_python_test(checkpoint_restart
+                            ${CMAKE_CURRENT_SOURCE_DIR}/verification/checkpoint_restart_test.py
+                            verification 600)
+endif()

@@ -22,6 +22,13 @@ std::vector<std::string> encode(const Message& m);
 /// against the header, size limits. Throws ProtocolError with the matching code.
 Message decode(const std::vector<std::string>& frames, const Limits& limits = {});
 
+/// A message kept in a file (a checkpoint's last exchange): its frames, each preceded by its
+/// length (u64, little-endian). Written to a temporary file and renamed.
+void write_message_file(const std::string& path, const Message& m);
+/// Reads and decodes it; throws std::runtime_error naming the file (missing, truncated) or
+/// ProtocolError (frames that do not decode).
+Message read_message_file(const std::string& path);
+
 /// 64-bit FNV-1a, the hash the protocol uses for mesh agreement (same in the Python codec).
 std::uint64_t fnv1a64(const void* data, std::size_t n,
                       std::uint64_t seed = 14695981039346656037ULL);

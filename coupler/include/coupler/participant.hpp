@@ -1,6 +1,6 @@
 #pragma once
 /// What every participant program accepts when cosim starts it:
-///   PROGRAM --cosim ENDPOINT --name NAME --case CASE.toml --out DIR
+///   PROGRAM --cosim ENDPOINT --name NAME --case CASE.toml --out DIR [--restart CHECKPOINT]
 /// plus its own options. A participant run by hand (cosim run --attach) gets the same.
 
 #include <filesystem>
@@ -14,6 +14,8 @@ struct ParticipantArgs {
   std::string name;     ///< participant name, as the case's [participants] names it
   std::filesystem::path case_file;
   std::filesystem::path out_dir;
+  /// --restart DIR: continue from the checkpoint in DIR (cosim passes it on a restart).
+  std::filesystem::path restart;
 };
 
 } // namespace coupler

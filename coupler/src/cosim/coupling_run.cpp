@@ -4,6 +4,7 @@
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <random>
 #include <sstream>
@@ -174,6 +175,21 @@ RunPlan make_plan(const Case& c, const RunOptions& o) {
     p.peer_timeout = c.get_f64("coupling.peer_timeout");
   if (c.has("coupling.startup_timeout"))
     p.startup_timeout = c.get_f64("coupling.startup_timeout");
+  if (c.has("coupling.checkpoint_every"))
+    p.checkpoint_every = c.get_i64("coupling.checkpoint_every");
+  if (o.restart) {
+    p.restart = fs::absolute(*o.restart).lexically_normal();
+    if (p.restart.filename().empty()) // a trailing slash
+      p.restart = p.restart.parent_path();
+    p.first_window = checkpoint_window(p.restart) + 1;
+    if (p.first_window > p.windows)
+      throw std::runtime_error("--restart " + p.restart.string() + ": the checkpoint is after " +
+                               "window " + std::to_string(p.first_window - 1) + " of a run of " +
+                               std::to_string(p.windows) + " windows: nothing is left to run");
+  }
+  if ((p.checkpoint_every > 0 || o.restart) && p.scheme == "pipelined")
+    throw std::runtime_error(file + ": checkpoints need coupling.scheme = \"staggered\" (a "
+                                    "pipelined DEM has a window in flight at every boundary)");
 
   if (o.out_dir) {
     p.out_dir = fs::absolute(*o.out_dir);
@@ -184,6 +200,11 @@ RunPlan make_plan(const Case& c, const RunOptions& o) {
     p.out_dir = dir.empty() ? fs::absolute(fs::path("out") / p.case_name) : c.resolve(dir);
   }
   p.out_dir = p.out_dir.lexically_normal();
+  if (!p.restart.empty() && p.out_dir == p.restart.parent_path().parent_path())
+    throw std::runtime_error("--restart " + p.restart.string() + " into its own run folder " +
+                             p.out_dir.string() +
+                             " would overwrite that run's records: give a "
+                             "new --out");
 
   const std::string transport = opt_string(c, "coupling.transport", "ipc");
   if (transport == "tcp") {
@@ -251,7 +272,28 @@ std::vector<std::string> participant_command(const ParticipantPlan& p, const Run
        {std::string("--cosim"), endpoint, std::string("--name"), p.name, std::string("--case"),
         plan.case_file.string(), std::string("--out"), plan.out_dir.string()})
     argv.push_back(s);
+  if (!plan.restart.empty()) {
+    argv.push_back("--restart");
+    argv.push_back(plan.restart.string());
+  }
   return argv;
+}
+
+fs::path checkpoint_dir(const fs::path& out_dir, std::int64_t window) {
+  char name[32];
+  std::snprintf(name, sizeof name, "%06lld", static_cast<long long>(window));
+  return out_dir / "checkpoint" / name;
+}
+
+std::int64_t checkpoint_window(const fs::path& dir) {
+  if (!fs::is_directory(dir))
+    throw std::runtime_error("--restart " + dir.string() + ": no such checkpoint folder");
+  if (!fs::exists(dir / "complete"))
+    throw std::runtime_error("--restart " + dir.string() +
+                             ": the checkpoint is incomplete (no "
+                             "'complete' marker: the run stopped while it was written)");
+  const Message m = read_message_file((dir / "cosim_porosity.msg").string());
+  return m.window;
 }
 
 CouplingRun::CouplingRun(const Case& c, RunPlan plan, RunOptions options)
@@ -578,7 +620,17 @@ void CouplingRun::on_hello(const Hub::Incoming& in) {
   }
   p.capabilities = m.has("capabilities") ? m.get("capabilities") : "";
   p.fluid_force = m.has("capability.fluid_force") ? m.get("capability.fluid_force") : "";
+  if (plan_.checkpoint_every > 0 || !plan_.restart.empty()) {
+    const std::string caps = "," + p.capabilities + ",";
+    if (caps.find(",checkpoint,") == std::string::npos)
+      throw Stop{kExitParticipantFailure,
+                 label(name) + " cannot write or read checkpoints (no 'checkpoint' capability in "
+                               "its HELLO): run without coupling.checkpoint_every and --restart",
+                 "error"};
+  }
   Message w(MessageType::Welcome, "cosim");
+  if (!plan_.restart.empty())
+    w.set("start_window", plan_.first_window);
   w.set("run_id", run_id_);
   w.set("windows", plan_.windows);
   w.set("exchange_every", plan_.exchange_every);
@@ -695,6 +747,29 @@ void CouplingRun::exchange_windows() {
                     n_tags = mesh_->n_tags();
   std::optional<PorosityData> prev_porosity;
   std::optional<PressureData> prev_pressure;
+  if (!plan_.restart.empty()) { // the checkpoint's exchange, for action_reaction at its next
+    try {
+      prev_porosity = read_porosity_message(
+          read_message_file((plan_.restart / "cosim_porosity.msg").string()), n_tri);
+      prev_pressure = read_pressure_message(
+          read_message_file((plan_.restart / "cosim_pressure.msg").string()), n_nodes, n_tags);
+    } catch (const std::exception& e) {
+      throw Stop{kExitInternalError, "--restart " + plan_.restart.string() + ": " + e.what(),
+                 "error"};
+    }
+    say("restarting from " + plan_.restart.string() + " at window " +
+        std::to_string(plan_.first_window));
+  }
+  // A checkpoint after exchange k: the folder, the messages to keep, and the marker once the
+  // DEM's next POROSITY shows it has written its state (the fluid wrote before answering).
+  fs::path checkpoint_pending;
+  const auto checkpoint_due = [&](std::int64_t k) {
+    if (k >= plan_.windows || k <= plan_.first_window)
+      return false;
+    const bool scheduled = plan_.checkpoint_every > 0 && k % plan_.checkpoint_every == 0;
+    const bool asked = signals_ && signals_->take_checkpoint_request();
+    return scheduled || asked;
+  };
   // Cost of coupling: window k runs from taking POROSITY(k) to POROSITY(k+1) arriving (one
   // put aside while a shadow answers keeps its arrival time).
   std::map<std::int64_t, Clock::time_point> arrived_early;
@@ -717,7 +792,7 @@ void CouplingRun::exchange_windows() {
     return std::chrono::duration<double>(t.time_since_epoch()).count();
   };
   bool dem_timed = true, fluid_timed = true; // every window reported its seconds
-  for (std::int64_t k = 0; k <= plan_.windows; ++k) {
+  for (std::int64_t k = plan_.first_window; k <= plan_.windows; ++k) {
     window_ = k;
     const std::string wanted = "POROSITY(" + std::to_string(k) + ") from 'dem'";
     auto in = next_message();
@@ -732,6 +807,18 @@ void CouplingRun::exchange_windows() {
     // before the send returns here.
     Clock::time_point porosity_forwarded{};
     const double last_cosim_before = cosim_before; // window k-1's, timed below
+    if (!checkpoint_pending.empty()) {             // the DEM wrote its state before this POROSITY
+      std::ofstream(checkpoint_pending / "complete") << "window " << (k - 1) << "\n";
+      say("checkpoint after window " + std::to_string(k - 1) + " in " +
+          checkpoint_pending.string());
+      checkpoint_pending.clear();
+    }
+    fs::path checkpoint_now;
+    if (checkpoint_due(k)) {
+      checkpoint_now = checkpoint_dir(plan_.out_dir, k);
+      fs::create_directories(checkpoint_now);
+      in.message.set("checkpoint", checkpoint_now.string());
+    }
     if (k < plan_.windows) {
       porosity_forwarded = Clock::now();
       cosim_before = std::chrono::duration<double>(porosity_forwarded - arrived).count();
@@ -756,7 +843,7 @@ void CouplingRun::exchange_windows() {
         } catch (const std::exception&) {
         }
       }
-    if (k == 0) {
+    if (k == plan_.first_window) {
       window_start = arrived; // as every later window: from taking POROSITY(k)
     } else {
       WindowTiming t;
@@ -819,7 +906,13 @@ void CouplingRun::exchange_windows() {
           // The DEM goes on while cosim checks and records; a bad PRESSURE still ends the run
           // (below) before the DEM's next POROSITY is taken.
           pressure_forwarded = Clock::now();
-          hub_->send("dem", reply.message);
+          if (!checkpoint_now.empty()) {
+            Message to_dem = reply.message;
+            to_dem.set("checkpoint", checkpoint_now.string());
+            hub_->send("dem", to_dem);
+          } else {
+            hub_->send("dem", reply.message);
+          }
           fluid_round = std::chrono::duration<double>(reply_arrived - porosity_forwarded).count();
           cosim_before += std::chrono::duration<double>(pressure_forwarded - reply_arrived).count();
         }
@@ -828,6 +921,8 @@ void CouplingRun::exchange_windows() {
         } catch (const ProtocolError& e) {
           reject(reply, e, "PRESSURE");
         }
+        if (!checkpoint_now.empty() && reply.peer == "fluid") // cosim's part: this exchange
+          write_message_file((checkpoint_now / "cosim_pressure.msg").string(), reply.message);
       }
     }
 
@@ -902,6 +997,12 @@ void CouplingRun::exchange_windows() {
                     f->name.c_str(), static_cast<long long>(k), f->rel_error,
                     ledger_.setting(f->name).tolerance, f->value, f->reference);
       throw Stop{kExitLedgerFailure, buf, "error"};
+    }
+    if (!checkpoint_now.empty()) {
+      write_message_file((checkpoint_now / "cosim_porosity.msg").string(), in.message);
+      fs::copy_file(plan_.case_file, checkpoint_now / "case.toml",
+                    fs::copy_options::overwrite_existing);
+      checkpoint_pending = checkpoint_now;
     }
     prev_porosity = std::move(porosity);
     prev_pressure = std::move(pressure);

@@ -11,7 +11,12 @@ namespace coupler::cosim {
 namespace {
 
 int g_pipe[2] = {-1, -1};
-struct sigaction g_old_int, g_old_term;
+struct sigaction g_old_int, g_old_term, g_old_usr1;
+volatile std::sig_atomic_t g_checkpoint = 0;
+
+extern "C" void on_checkpoint(int) {
+  g_checkpoint = 1;
+}
 
 extern "C" void on_signal(int signo) {
   const int saved = errno;
@@ -33,11 +38,24 @@ SignalPipe::SignalPipe() {
   sa.sa_flags = SA_RESTART;
   ::sigaction(SIGINT, &sa, &g_old_int);
   ::sigaction(SIGTERM, &sa, &g_old_term);
+  struct sigaction su {};
+  su.sa_handler = on_checkpoint;
+  sigemptyset(&su.sa_mask);
+  su.sa_flags = SA_RESTART;
+  ::sigaction(SIGUSR1, &su, &g_old_usr1);
+}
+
+bool SignalPipe::take_checkpoint_request() {
+  if (g_checkpoint == 0)
+    return false;
+  g_checkpoint = 0;
+  return true;
 }
 
 SignalPipe::~SignalPipe() {
   ::sigaction(SIGINT, &g_old_int, nullptr);
   ::sigaction(SIGTERM, &g_old_term, nullptr);
+  ::sigaction(SIGUSR1, &g_old_usr1, nullptr);
   ::close(g_pipe[0]);
   ::close(g_pipe[1]);
   g_pipe[0] = g_pipe[1] = -1;

@@ -69,7 +69,8 @@ struct ContactRecord {
 
 /// What a System needs to continue from a step (checkpoint.hpp writes and reads it).
 struct RunState {
-  Particles particles; ///< storage order, forces of the last evaluation included
+  Particles particles;     ///< storage order, forces of the last evaluation included
+  std::vector<Wall> walls; ///< the System's (a resumed System is constructed with them)
   std::vector<NeighborList::HistoryRecord> pair_history, wall_history;
   std::vector<Bond> bonds;
   std::vector<BondBreak> breaks;

@@ -103,6 +103,7 @@ std::optional<WindowForce> WindowExchange::exchange(BoundaryState state) {
 
   const coupler::Message in = receive_expected(link_, coupler::MessageType::Pressure);
   pressure_at_ = clock_seconds();
+  checkpoint_ = in.has("checkpoint") ? in.get("checkpoint") : std::string();
   const auto t_decode = Clock::now();
   const coupler::PressureData pressure =
       coupler::read_pressure_message(in, mesh_.n_nodes(), mesh_.n_tags());
@@ -118,6 +119,18 @@ std::optional<WindowForce> WindowExchange::exchange(BoundaryState state) {
   f.ids = std::move(state.ids);
   force_seconds_ = since(t_force);
   return f;
+}
+
+std::map<std::string, double> WindowExchange::saved() const {
+  return {{"fluid_force_x", total_[0]},
+          {"fluid_force_y", total_[1]},
+          {"n_outside_mesh", static_cast<double>(n_outside_)}};
+}
+
+void WindowExchange::restore(const std::map<std::string, double>& saved) {
+  total_[0] = saved.at("fluid_force_x");
+  total_[1] = saved.at("fluid_force_y");
+  n_outside_ = static_cast<std::int64_t>(saved.at("n_outside_mesh"));
 }
 
 ExchangeThread::ExchangeThread(WindowExchange& exchange)

@@ -42,6 +42,10 @@ public:
   void set_porosity(std::span<const double> porosity);
   /// assemble_system -> solve_linear -> compute_fluxes. Needs set_porosity() first.
   ExchangeStats solve();
+  /// Continues from a checkpoint: the porosity of the last solve, its pressure and fluxes (the
+  /// next solve warm-starts from that pressure and sets its solver up afresh).
+  void restore(std::span<const double> porosity, std::vector<double> pressure,
+               std::vector<double> fluxes);
 
   const std::vector<double>& porosity() const { return porosity_; }
   const std::vector<double>& permeability() const { return k_; }    ///< m^2 per triangle

@@ -49,6 +49,8 @@ struct RunOptions {
   bool quiet = false;           ///< no per-window lines (WARN/FAIL still shown)
   std::optional<bool> progress; ///< default: stderr is a terminal
   double grace = 2.0;           ///< s a participant gets to exit after BYE, and again after SIGTERM
+  /// --restart: continue from this checkpoint folder (out/checkpoint/NNNNNN of a run)
+  std::optional<std::filesystem::path> restart;
 };
 
 /// Who plays one role and how cosim starts it.
@@ -72,7 +74,16 @@ struct RunPlan {
   std::string scheme = "staggered"; ///< coupling.scheme: staggered | pipelined
   double heartbeat_interval = 0.5, peer_timeout = 30.0, startup_timeout = 60.0; ///< s
   std::vector<ParticipantPlan> participants; ///< dem, fluid, then shadow if any
+  std::int64_t checkpoint_every = 0;         ///< coupling.checkpoint_every, windows; 0 = never
+  std::filesystem::path restart;             ///< absolute checkpoint folder, or empty
+  std::int64_t first_window = 0;             ///< the checkpoint's window + 1 on a restart
 };
+
+/// A checkpoint folder holds the participants' states after exchange k and cosim's, with a
+/// `complete` marker once all are written (docs/OUTPUT.md "Checkpoints").
+std::filesystem::path checkpoint_dir(const std::filesystem::path& out_dir, std::int64_t window);
+/// The window of a complete checkpoint folder; throws std::runtime_error naming what is wrong.
+std::int64_t checkpoint_window(const std::filesystem::path& dir);
 
 /// Reads the run settings from a loaded case. Throws std::runtime_error naming the file, the
 /// key and the value for what the schema cannot catch (a program that does not exist).

@@ -1,6 +1,7 @@
 #pragma once
 /// SIGINT / SIGTERM turned into something the poll loop reads: the handler only writes the
-/// signal number into a non-blocking pipe (async-signal-safe); cosim does the work.
+/// signal number into a non-blocking pipe (async-signal-safe); cosim does the work. SIGUSR1
+/// asks for a checkpoint at the next window (a flag, not a stop).
 
 namespace coupler::cosim {
 
@@ -14,6 +15,8 @@ public:
 
   /// The first signal received and not yet taken, or 0.
   int take();
+  /// True once after each SIGUSR1 (a checkpoint asked for).
+  bool take_checkpoint_request();
   /// The signal received first since construction (0 if none), kept after take().
   int first() const { return first_; }
 

@@ -60,8 +60,15 @@ public:
   /// Maps the state and sends POROSITY(state.window); unless it is the final state, waits for
   /// PRESSURE(state.window) and returns the force on each of the state's particles.
   std::optional<WindowForce> exchange(BoundaryState state);
+  /// The checkpoint folder the last PRESSURE asked for ("" when it asked for none).
+  const std::string& checkpoint() const { return checkpoint_; }
+  /// What a checkpoint keeps of the exchanges (the last force's total, reported in the next
+  /// POROSITY), and its restore.
+  std::map<std::string, double> saved() const;
+  void restore(const std::map<std::string, double>& saved);
 
 private:
+  std::string checkpoint_;
   coupler::Link& link_;
   const coupler::CouplingMesh& mesh_;
   CouplingSettings cfg_;
