@@ -132,6 +132,13 @@ dem::System build(dem::DemCase& d, const fs::path& out) {
                    static_cast<long long>(cs.steps),
                    std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count(),
                    cs.kinetic / std::max(cs.elastic, 1e-300), cs.support.ids.size());
+      if (cs.outer_wall_force > 0.05 * cs.arc_force * static_cast<double>(cs.groups.size()))
+        std::fprintf(stderr,
+                     "dem_solver: warning: the ring still rests on the outer wall with %.4g N "
+                     "(the arcs push with %.4g N in all): the packing's own pressure exceeds "
+                     "sigma_0; raise dem.confinement.stress or pack fewer grains "
+                     "(dem.packing.n)\n",
+                     cs.outer_wall_force, cs.arc_force * static_cast<double>(cs.groups.size()));
       for (const dem::RingStress& r : cs.stress)
         std::fprintf(stderr,
                      "dem_solver:   stress in %.4g-%.4g m (%zu grains): radial %.4g Pa (%.3f "
@@ -324,6 +331,17 @@ int run_cosim(const Options& o) {
   const std::int64_t every = welcome.get_i64("exchange_every");
   const bool pipelined = welcome.has("scheme") && welcome.get("scheme") == "pipelined";
 
+  // The mesh agreement first: building the scene (a packing, the loading) can take longer
+  // than cosim's start-up timeout, which ends at READY; the Link's heartbeats cover the build.
+  const coupler::CouplingMesh mesh =
+      coupler::read_mesh_message(dem::coupling::receive_expected(link, coupler::MessageType::Mesh));
+  {
+    coupler::Message ready(coupler::MessageType::Ready, o.name);
+    char hex[17];
+    std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(mesh.hash()));
+    ready.set("hash", std::string(hex));
+    link.send(ready);
+  }
   std::map<std::string, double> saved_exchange; // of the checkpoint, on a restart
   dem::System s = [&] {
     try {
@@ -355,15 +373,6 @@ int run_cosim(const Options& o) {
                    s.threads(), cores, cores > 1 ? cores - 1 : 1);
   }
 
-  const coupler::CouplingMesh mesh =
-      coupler::read_mesh_message(dem::coupling::receive_expected(link, coupler::MessageType::Mesh));
-  {
-    coupler::Message ready(coupler::MessageType::Ready, o.name);
-    char hex[17];
-    std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(mesh.hash()));
-    ready.set("hash", std::string(hex));
-    link.send(ready);
-  }
   // The particles onto the mesh (src/coupling, docs/COUPLING.md "Coupling schemes"). The
   // force of an exchange is reported in the next POROSITY, as cosim's action_reaction check
   // expects. Staggered: exchange k runs between windows k-1 and k and window k applies its

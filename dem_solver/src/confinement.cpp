@@ -124,16 +124,21 @@ ConfinedState confine(const PackingSpec& pack, const ConfinementSpec& spec,
   out.arc_force = spec.stress * settings.thickness * 2.0 * out.boundary_radius *
                   std::sin(pi / static_cast<double>(spec.segments));
 
-  // Walls: the outer chords go (the arcs replace them), the inner ones hold the hole.
-  std::vector<Wall> walls, inner;
+  // Walls: the inner chords hold the hole; the outer ones stay while the load comes in, as a
+  // stop behind the arcs (the packing's own pressure would push the arcs out at first and open
+  // gaps between them for grains to escape through), and go for the run.
+  std::vector<Wall> walls, inner, outer;
   for (const Wall& w : packing.walls) {
     if (chord_at(w, cx, cy, r_out))
-      continue;
-    (r_in > 0.0 && chord_at(w, cx, cy, r_in) ? inner : walls).push_back(w);
+      outer.push_back(w);
+    else
+      (r_in > 0.0 && chord_at(w, cx, cy, r_in) ? inner : walls).push_back(w);
   }
   const std::size_t first_inner = walls.size();
   out.walls = walls;
   walls.insert(walls.end(), inner.begin(), inner.end());
+  const std::size_t first_outer = walls.size();
+  walls.insert(walls.end(), outer.begin(), outer.end());
 
   const Particles& p0 = packing.particles;
   // The arcs: every grain with its centre in the ring, by angle.
@@ -214,6 +219,10 @@ ConfinedState confine(const PackingSpec& pack, const ConfinementSpec& spec,
     if (c.id_j >= 0)
       continue;
     const auto wall = static_cast<std::size_t>(-(c.id_j + 1));
+    if (wall >= first_outer) { // the ring resting on its stop: load sigma_0 does not carry
+      out.outer_wall_force += std::abs(c.fn);
+      continue;
+    }
     if (wall < first_inner)
       continue;
     auto& f = held[c.id_i];

@@ -6,11 +6,13 @@
 ///
 /// Stages, all in the DEM before the first step of the run:
 ///  1. the packing (make_packing: radius growth between two rings of wall chords);
-///  2. load: the outer chords go; the grains whose centre lies within `layer` of the outer
-///     radius form `segments` rigid arcs, each pushed towards the centre by the force that
-///     sigma_0 exerts on its chord, ramped in over `ramp`; the inner chords hold the hole; the
-///     grains settle (local damping) until their kinetic energy is a small part of the elastic;
-///  3. for the run: the inner chords are replaced by the forces they exerted at the end of
+///  2. load: the grains whose centre lies within `layer` of the outer radius form `segments`
+///     rigid arcs (which never touch each other), each pushed towards the centre by the force
+///     that sigma_0 exerts on its chord, ramped in over `ramp`; the inner chords hold the hole,
+///     the outer ones stay behind the arcs as a stop; the grains settle (local damping) until
+///     their kinetic energy is a small part of the elastic;
+///  3. for the run: the outer chords go, the inner chords are replaced by the forces they exerted
+///  at the end of
 ///     stage 2 (a ReleasedSupport that falls to zero over `hole_release`), the arcs keep
 ///     their force (no ramp) and get a stop after `travel`, and the contact history carries
 ///     over, so the run starts in the equilibrium of stage 2. The run bonds every contact.
@@ -61,8 +63,11 @@ struct ConfinedState {
   std::vector<BoundaryGroup> groups; ///< the arcs, ids and radial force, no ramp, with the stop
   ReleasedSupport support;           ///< the hole's wall as forces
   std::vector<NeighborList::HistoryRecord> history; ///< pair contact history at the end
-  double boundary_radius = 0.0;        ///< m, b: the inner face of the ring (r_out - layer)
-  double arc_force = 0.0;              ///< N, each arc's force sigma_0 t 2 b sin(pi / segments)
+  double boundary_radius = 0.0; ///< m, b: the inner face of the ring (r_out - layer)
+  double arc_force = 0.0;       ///< N, each arc's force sigma_0 t 2 b sin(pi / segments)
+  /// N, what the outer stop still carries at the end (sum of |F_n| on it): ~0 when sigma_0
+  /// holds the ring; large when the packing's own pressure exceeds sigma_0.
+  double outer_wall_force = 0.0;
   std::int64_t steps = 0;              ///< steps of stage 2
   double kinetic = 0.0, elastic = 0.0; ///< J at the end
   std::vector<RingStress> stress;      ///< the formation's stress at the end (stage 2's check)
