@@ -1,6 +1,8 @@
 #!/usr/bin/python3
-"""Plots a coupled run from its records: pressure and porosity of the last window with the
-particles on top, and every ledger check's relative error per window.
+"""Plots a run from its records. A coupled run: pressure and porosity of the last window with
+the grains on top, and every ledger check's relative error per window. A DEM-only run
+(dem_solver --standalone): the grains of the last snapshot coloured by speed, and the energy
+ledger against time. Polygons are drawn as polygons.
 
     /usr/bin/python3 scripts/plot_run.py out/radial_well [--window K] [--png FILE]
 
@@ -18,8 +20,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import PatchCollection  # noqa: E402
-from matplotlib.patches import Circle  # noqa: E402
 from matplotlib.tri import Triangulation  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from grain_patches import grain_patches, snapshot_shapes  # noqa: E402
 
 
 def main():
@@ -31,7 +35,9 @@ def main():
     a = ap.parse_args()
     rec = a.run / "coupling.h5"
     if not rec.exists():
-        sys.exit(f"plot_run: no {rec}")
+        if (a.run / "dem.h5").exists():
+            return plot_dem_only(a.run, a.png or a.run / "run.png")
+        sys.exit(f"plot_run: no {rec} (nor dem.h5)")
     with h5py.File(rec, "r", swmr=True) as f:
         xy = f["mesh/xy"][:].reshape(-1, 2)
         tri = f["mesh/triangles"][:].reshape(-1, 3)
@@ -53,8 +59,7 @@ def main():
     if dem.exists():
         with h5py.File(dem, "r") as g:
             last = sorted(g["snapshots"])[-1]
-            discs = (g["snapshots"][last]["position"][:].reshape(-1, 2),
-                     g["snapshots"][last]["radius"][:])
+            discs = snapshot_shapes(g["snapshots"][last])
 
     fig, ax = plt.subplots(1, 3, figsize=(16, 5))
     mesh = Triangulation(xy[:, 0], xy[:, 1], tri)
@@ -68,8 +73,8 @@ def main():
         axis.set_xlabel("x (m)")
         axis.set_ylabel("y (m)")
         if discs is not None:
-            axis.add_collection(PatchCollection([Circle(c, r) for c, r in zip(*discs)],
-                                                facecolor="none", edgecolor="w", lw=0.3))
+            axis.add_collection(PatchCollection(grain_patches(*discs)[0], facecolor="none",
+                                                edgecolor="w", lw=0.3))
     for name, (err, status) in checks.items():
         ok = np.isfinite(err) & (err > 0)
         if ok.any():
@@ -82,6 +87,46 @@ def main():
     fig.tight_layout()
     fig.savefig(out, dpi=110)
     print(f"plot_run: wrote {out}")
+
+
+def plot_dem_only(run, out):
+    """The grains of the last snapshot coloured by speed, and the energy ledger."""
+    with h5py.File(run / "dem.h5", "r") as g:
+        names = sorted(g["snapshots"])
+        if not names:
+            sys.exit(f"plot_run: {run / 'dem.h5'} holds no snapshot")
+        snap = g["snapshots"][names[-1]]
+        shapes = snapshot_shapes(snap)
+        speed = np.hypot(*snap["velocity"][:].reshape(-1, 2).T)
+        t = float(snap.attrs["time"])
+        energy = {k: g["energy"][k][:] for k in g["energy"]} if "energy" in g else None
+    fig, ax = plt.subplots(1, 2, figsize=(12, 5))
+    patches, n_poly = grain_patches(*shapes)
+    col = PatchCollection(patches, cmap="viridis", edgecolor="k", lw=0.2)
+    col.set_array(speed)
+    ax[0].add_collection(col)
+    xy, r = shapes[0], shapes[1]
+    ax[0].set_xlim((xy[:, 0] - r).min(), (xy[:, 0] + r).max())
+    ax[0].set_ylim((xy[:, 1] - r).min(), (xy[:, 1] + r).max())
+    ax[0].set_aspect("equal")
+    ax[0].set_title(f"grains at t = {t:.4g} s")
+    ax[0].set_xlabel("x (m)")
+    ax[0].set_ylabel("y (m)")
+    fig.colorbar(col, ax=ax[0], label="speed (m/s)")
+    if energy is not None:
+        for k in ("kinetic", "external_work", "balance"):
+            if k in energy:
+                ax[1].plot(energy["time"], energy[k], ".-", label=k)
+        el = sum(energy[k] for k in ("elastic_normal", "elastic_tangential", "elastic_bond")
+                 if k in energy)
+        ax[1].plot(energy["time"], el, ".-", label="elastic")
+        ax[1].set_xlabel("time (s)")
+        ax[1].set_ylabel("energy (J)")
+        ax[1].set_title("energy ledger")
+        ax[1].legend()
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    print(f"plot_run: drew {len(patches) - n_poly} discs and {n_poly} polygons; wrote {out}")
 
 
 if __name__ == "__main__":

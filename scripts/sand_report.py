@@ -24,6 +24,9 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from grain_patches import grain_patches, snapshot_shapes  # noqa: E402
+
 SECTORS = 36
 
 
@@ -41,11 +44,14 @@ def read_run(run: Path):
         snaps = []
         for n in names:
             g = f["snapshots"][n]
+            xy, r, theta, outlines = snapshot_shapes(g)
             snaps.append({
                 "time": float(g.attrs["time"]),
                 "id": g["id"][:],
-                "xy": g["position"][:].reshape(-1, 2),
-                "r": g["radius"][:],
+                "xy": xy,
+                "r": r,
+                "theta": theta,
+                "outlines": outlines,
                 "bonds": g["bonds"][:] if "bonds" in g else None,
             })
         out["snapshots"] = snaps
@@ -184,7 +190,6 @@ def print_summary(run, s):
 
 def draw_state(ax, run_data, snap, center, first_ids=None):
     from matplotlib.collections import PatchCollection
-    from matplotlib.patches import Circle
     from matplotlib.tri import Triangulation
 
     fl = run_data["fluid"]
@@ -202,7 +207,7 @@ def draw_state(ax, run_data, snap, center, first_ids=None):
         initial = b0.get(i, 0)
         share.append(nb / initial if initial > 0 else np.nan)  # nan: never bonded
     share = np.array(share)
-    patches = [Circle((x, y), r) for (x, y), r in zip(snap["xy"], snap["r"])]
+    patches, _ = grain_patches(snap["xy"], snap["r"], snap["theta"], snap["outlines"])
     ringm = np.array([int(i) in ring for i in snap["id"]], dtype=bool)
     bonded = ~np.isnan(share) & ~ringm
     col = PatchCollection([p for p, m in zip(patches, bonded) if m], cmap="RdYlGn",

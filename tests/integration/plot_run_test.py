@@ -1,5 +1,7 @@
 """scripts/plot_run.py on a real coupled run (cases/radial_well: dem_solver + flow_solver, 3
-windows): it draws the last solved window and refuses a folder with no record, naming it."""
+windows): it draws the last solved window and refuses a folder with no record, naming it; on a
+DEM-only run of discs and superquadric polygons (cases/dem_polygon_settle) it draws each
+polygon as a polygon."""
 import os
 import subprocess
 import sys
@@ -33,6 +35,27 @@ class PlotRun(unittest.TestCase):
                                capture_output=True, text=True, timeout=60)
             self.assertNotEqual(r.returncode, 0)
             self.assertIn("window 7", r.stderr)
+
+    def test_plots_a_dem_only_run_with_polygons(self):
+        import h5py
+        with tempfile.TemporaryDirectory() as tmp:
+            out = Path(tmp) / "dem"
+            r = subprocess.run([str(BIN / "dem_solver"), "--standalone",
+                                str(SOURCE / "cases/dem_polygon_settle/case.toml"), "--out",
+                                str(out), "--steps", "200"], capture_output=True, text=True,
+                               timeout=120)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            with h5py.File(out / "dem.h5", "r") as f:
+                g = f["snapshots"][sorted(f["snapshots"])[-1]]
+                n_poly = int((g["polygon"][:] >= 0).sum())
+                n = len(g["id"])
+            self.assertGreater(n_poly, 0)
+            r = subprocess.run([sys.executable, str(PLOT), str(out)], capture_output=True,
+                               text=True, timeout=120)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            # Every polygon of the snapshot became a polygon patch, every disc a circle.
+            self.assertIn(f"drew {n - n_poly} discs and {n_poly} polygons", r.stdout)
+            self.assertGreater((out / "run.png").stat().st_size, 20_000)
 
     def test_no_record_is_named(self):
         with tempfile.TemporaryDirectory() as tmp:
