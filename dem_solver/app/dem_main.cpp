@@ -28,6 +28,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <numbers>
@@ -242,11 +243,37 @@ void print_ledger(const dem::System& s) {
                l.initial, l.balance(), l.balance() / l.scale());
 }
 
+// [dem.lab]: the virtual laboratory test, its curve to lab.csv, its peak on stdout.
+int run_lab(const dem::DemCase& d, const fs::path& out) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const dem::LabTestResult r =
+      dem::lab_test(*d.packing, *d.lab, d.law, d.bonds, d.settings, d.domain, d.walls, d.density);
+  std::ofstream csv(out / "lab.csv");
+  csv << "time_s,axial_stress_Pa,lateral_stress_Pa,axial_strain,bonds_broken\n";
+  for (std::size_t k = 0; k < r.time.size(); ++k)
+    csv << r.time[k] << ',' << r.axial_stress[k] << ',' << r.lateral_stress[k] << ','
+        << r.axial_strain[k] << ',' << r.bonds_broken[k] << '\n';
+  std::printf("dem_solver: lab test: %zu bonds made under sigma_0 = %.4g Pa; %s at deviator "
+              "q_f = %.6g Pa (%.4g sigma_0; axial stress %.4g Pa), axial strain %.3g; %zu bonds "
+              "broken; %.1f s; curve in %s\n",
+              r.bonds, d.lab->stress, r.failed ? "failed" : "intact", r.peak_deviator,
+              r.peak_deviator / d.lab->stress, r.peak_axial_stress,
+              r.axial_strain.empty() ? 0.0 : r.axial_strain.back(),
+              r.bonds_broken.empty() ? 0 : r.bonds_broken.back(),
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+              (out / "lab.csv").c_str());
+  return 0;
+}
+
 int run_standalone(const Options& o) {
   const coupler::Case c = coupler::Case::load(o.standalone);
   dem::DemCase d = dem::read_dem_case(c);
   if (o.threads >= 0)
     d.settings.threads = o.threads;
+  if (d.lab) {
+    fs::create_directories(o.out);
+    return run_lab(d, o.out);
+  }
   const long long steps = o.steps >= 0 ? o.steps : d.steps;
   fs::create_directories(o.out);
   dem::System s = build(d, o.out);

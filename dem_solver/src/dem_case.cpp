@@ -147,6 +147,24 @@ void read_bonds_groups_sink(const coupler::Case& c, DemCase& d) {
     q.hole_release = c.get_f64("dem.confinement.hole_release");
     d.confinement = q;
   }
+  if (c.has("dem.lab")) {
+    if (c.get_string("dem.particles.source") != "packing" ||
+        c.get_string("dem.packing.region") != "box")
+      fail(c, "dem.lab",
+           "needs dem.particles.source = \"packing\" and dem.packing.region = "
+           "\"box\" (the sample)");
+    if (!c.has("dem.bonds"))
+      fail(c, "dem.lab", "needs [dem.bonds] (the bonds whose strength it measures)");
+    LabTestSpec q;
+    q.stress = c.get_f64("dem.lab.stress");
+    q.layer = c.has("dem.lab.layer") ? c.get_f64("dem.lab.layer") : 0.0;
+    q.ramp = c.get_f64("dem.lab.ramp");
+    q.settle_steps = c.get_i64("dem.lab.settle_steps");
+    q.unload_time = c.get_f64("dem.lab.unload_time");
+    q.rate = c.get_f64("dem.lab.rate");
+    q.max_stress = c.has("dem.lab.max_stress") ? c.get_f64("dem.lab.max_stress") : 0.0;
+    d.lab = q;
+  }
   if (c.has("dem.sink")) {
     const auto ctr = pair_of(c, "dem.sink.center");
     d.sink.enabled = true;

@@ -11,3 +11,8 @@ if(TARGET cosim AND TARGET dem_solver AND TARGET flow_solver)
                             ${CMAKE_CURRENT_SOURCE_DIR}/verification/checkpoint_restart_test.py
                             verification 600)
 endif()
+# The virtual laboratory test and its predicted threshold.
+if(TARGET dem_solver)
+  sandcosim_add_python_test(sand_lab ${CMAKE_CURRENT_SOURCE_DIR}/verification/sand_lab_test.py
+                            verification 600)
+endif()

@@ -3,6 +3,7 @@
 /// ingredients. Errors name the case file, the key and the value.
 
 #include "dem/confinement.hpp"
+#include "dem/lab_test.hpp"
 #include "dem/packing.hpp"
 #include "dem/system.hpp"
 
@@ -33,6 +34,8 @@ struct DemCase {
   /// [dem.confinement]: the packing loaded by an outer ring of arcs, the hole held, then
   /// released in the run (confinement.hpp)
   std::optional<ConfinementSpec> confinement;
+  /// [dem.lab]: a virtual laboratory test instead of a run (lab_test.hpp)
+  std::optional<LabTestSpec> lab;
   Sink sink;         ///< [dem.sink]
   DomainLimit limit; ///< [dem.limit]
 };

@@ -136,6 +136,11 @@ public:
   /// Boundary groups, added before setup().
   void add_group(BoundaryGroup g) { groups_.push_back(std::move(g)); }
   const std::vector<BoundaryGroup>& groups() const { return groups_; }
+  /// Between steps: group k's applied force from now on (N; a load path driven from outside).
+  void set_group_force(std::size_t k, double fx, double fy) {
+    groups_.at(k).force_x = fx;
+    groups_.at(k).force_y = fy;
+  }
   /// The state to continue from (after refresh(): list and forces of the synchronised state).
   RunState state() const;
   /// Instead of setup(): continues from `st` (walls, domain, law, settings, bond law, sink and
