@@ -76,7 +76,7 @@ int main(int argc, char** argv) {
   app.add_option("--restart", restart, "Continue from a checkpoint folder (cosim passes it)");
   app.add_option("--model", model, "cpp | darcy_transient (overrides flow.model; cosim --fluid)")
       ->check(CLI::IsMember({"cpp", "darcy_transient"}));
-  app.allow_extras();
+
   CLI11_PARSE(app, argc, argv);
 
   try {

@@ -4,8 +4,9 @@
 # within the radial_well mesh's 3.2e-3 of Thiem's 3.1514e-2 m^3/s.
 if(TARGET flow_solver)
   add_test(NAME verification.flow_program_gmg
-           COMMAND flow_solver --standalone ${CMAKE_CURRENT_LIST_DIR}/flow_gmg_case.toml
+           COMMAND ${SANDCOSIM_PYTHON} ${CMAKE_SOURCE_DIR}/tests/expect_output.py
+                   "cg_gmg: ([1-9]|1[0-2]) iterations.*flux well +\\+3\\.1[456][0-9]*e-02"
+                   $<TARGET_FILE:flow_solver> --standalone ${CMAKE_CURRENT_LIST_DIR}/flow_gmg_case.toml
                    --out ${CMAKE_BINARY_DIR}/test_out/flow_gmg)
-  set_tests_properties(verification.flow_program_gmg PROPERTIES LABELS verification TIMEOUT 120
-    PASS_REGULAR_EXPRESSION "cg_gmg: ([1-9]|1[0-2]) iterations.*flux well +\\+3\\.1[456][0-9]*e-02")
+  set_tests_properties(verification.flow_program_gmg PROPERTIES LABELS verification TIMEOUT 120)
 endif()
