@@ -1,6 +1,7 @@
 # The two commands of the README. Both install what is missing, configure and build.
 #   make run    runs the default case (cases/README.md says which)
 #   make test   runs the whole test suite through ctest
+SHELL := /bin/bash
 PRESET ?= release
 JOBS ?= $(shell nproc)
 DEFAULT_CASE ?= cases/sand_production/case.toml
@@ -29,8 +30,14 @@ run: build
 	$(BUILD_DIR)/bin/cosim run $(DEFAULT_CASE) --out $(RUN_OUT) --quiet
 	$(if $(REPORT),$(REPORT) $(RUN_OUT))
 
+# The set-up installs everything, so no test has a reason to skip here: a skip fails the target
+# (SANDCOSIM_NO_SKIP=1 makes a unittest file that skipped fail, and any test ctest reports as
+# skipped fails it below).
 test: build
-	ctest --preset $(PRESET) -j $(JOBS)
+	@set -o pipefail; SANDCOSIM_NO_SKIP=1 ctest --preset $(PRESET) -j $(JOBS) 2>&1 | tee $(BUILD_DIR)/ctest.log
+	@if grep -q '(Skipped)' $(BUILD_DIR)/ctest.log; then \
+	  echo "make test: tests were skipped (listed above); everything they need is installed here"; \
+	  exit 1; fi
 
 format:
 	@git ls-files '*.cpp' '*.hpp' | xargs clang-format -i

@@ -151,5 +151,11 @@ class CrossProcess(unittest.TestCase):
         p.proc.send_signal(signal.SIGKILL)
 
 
+import os as _os
+import sys as _sys
+_sys.path.insert(0, _os.path.join(_os.path.dirname(_os.path.abspath(__file__)), ".."))
+import strict_unittest  # noqa: E402
+
+
 if __name__ == "__main__":
-    unittest.main()
+    strict_unittest.main()

@@ -25,9 +25,9 @@
 namespace dem {
 
 struct LabTestSpec {
-  double stress = 0.0;       ///< Pa, sigma_0: the isotropic stress the sample is bonded under
-  double layer = 0.0;        ///< m, platen depth; 0 = 2.5 radius_max
-  double ramp = 1e-3;        ///< s, sigma_0 ramped in
+  double stress = 0.0; ///< Pa, sigma_0: the isotropic stress the sample is bonded under
+  double layer = 0.0;  ///< m, platen depth; 0 = 2.5 radius_max
+  double ramp = 1e-3;  ///< s, sigma_0 ramped in
   std::int64_t settle_steps = 20000;
   double unload_time = 2e-3; ///< s, side stress sigma_0 -> 0
   double rate = 2e8;         ///< Pa/s, axial stress rate after the unloading
@@ -44,8 +44,8 @@ struct LabTestResult {
   /// Pa, the largest deviator (axial - lateral) before failure: below sigma_0 when the sample
   /// fails while its sides are released (it cannot hold sigma_0 at a free face).
   double peak_deviator = 0.0;
-  bool failed = false;            ///< false: max_stress reached intact
-  std::size_t bonds = 0;          ///< bonds made in stage 3
+  bool failed = false;              ///< false: max_stress reached intact
+  std::size_t bonds = 0;            ///< bonds made in stage 3
   double width = 0.0, height = 0.0; ///< m, the platens' inner faces at the start of stage 4
 };
 
