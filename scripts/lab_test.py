@@ -12,12 +12,14 @@ q_f meets the two stresses of the hole's wall.
   (the sample fails while its sides are released);
 * first breaks at the hole: the thick-walled cylinder's hoop stress at a free hole,
   2 sigma_0 b^2 / (b^2 - a^2), exceeds q_f(S).
-Writes OUT/lab.csv (strength, seed, q_f) and OUT/lab.png, and prints both predicted strengths
-(linear interpolation of the seed mean). a, b and sigma_0 come from --case.
+Writes OUT/lab.csv (strength, seed, q_f), OUT/lab_summary.json (the predictions, which
+scripts/sand_study.py --lab OUT draws on its plot) and OUT/lab.png, and prints both predicted
+strengths (linear interpolation of the seed mean). a, b and sigma_0 come from --case.
 """
 import argparse
 import concurrent.futures as cf
 import csv
+import json
 import os
 import re
 import subprocess
@@ -106,6 +108,10 @@ def main():
     print(f"lab_test: predicted first breaks at the hole below S = {s_onset:.0f} N (q_f = "
           f"2 sigma_0 b^2/(b^2 - a^2) = {hoop:.4g} Pa, a = {r_a:g} m, b = {r_b:g} m)")
 
+    (a.out / "lab_summary.json").write_text(json.dumps(
+        {"sigma0": sigma0, "hoop_at_hole": hoop, "collapse_below": s_collapse,
+         "first_breaks_below": s_onset, "strengths": strengths,
+         "q_f_mean": mean}, indent=1))
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -18,8 +18,11 @@ fluid: "off" runs the DEM alone for the same number of steps (dem_solver --stand
 re-solves it at every exchange (the paper's future work). Each run lives in
 DIR/<label>/ (label like S1700_seed2_every_window) with its case.toml, logs and
 summary.json (scripts/sand_report.py); a run whose summary.json exists is kept, so a study
-that was stopped goes on where it was. Writes DIR/study.csv (one row per run) and
-DIR/study.png (produced sand against strength per fluid setting, the spread over seeds).
+that was stopped goes on where it was. Writes DIR/study.csv (one row per run), DIR/study.png
+(produced sand against strength per fluid setting, the spread over seeds, and with --lab the
+virtual laboratory's predicted thresholds), DIR/production.png (produced grains and cavity
+radius against time per strength) and DIR/abc.png (the final states of A, B and C side by
+side, like the paper's Fig. 3).
 """
 from __future__ import annotations
 
@@ -38,6 +41,9 @@ HERE = Path(__file__).resolve().parent
 SOURCE = HERE.parent
 sys.path.insert(0, str(SOURCE / "coupler" / "python"))
 from sandcosim.case_variant import write_variant  # noqa: E402
+
+sys.path.insert(0, str(HERE))
+import sand_report  # noqa: E402
 
 FLUIDS = ("off", "once", "every_window")
 
@@ -74,17 +80,20 @@ def plan(study: dict) -> list[dict]:
 def run_one(study: dict, run: dict, out: Path, threads: int) -> dict:
     d = out / run["label"]
     summary = d / "summary.json"
-    if summary.exists():  # finished before: kept
-        return {**run, **json.loads(summary.read_text()), "kept": True}
-    d.mkdir(parents=True, exist_ok=True)
     overrides = dict(study.get("set", {}))
     overrides.update({"dem.bonds.tensile_strength": run["strength"],
                       "dem.bonds.shear_strength": run["strength"],
-                      "dem.packing.seed": run["seed"],
-                      "dem.threads": threads})
+                      "dem.packing.seed": run["seed"]})
     if run["fluid"] != "off":
         overrides["flow.update"] = run["fluid"]
-    case = write_variant(study["base"], overrides, d / "case.toml")
+    fresh = write_variant(study["base"], overrides, d / "case.next.toml")
+    # Kept when it finished before with this very case (a changed base case runs again).
+    if summary.exists() and (d / "case.toml").exists() and \
+            (d / "case.toml").read_text() == fresh.read_text():
+        fresh.unlink()
+        return {**run, **json.loads(summary.read_text()), "kept": True}
+    summary.unlink(missing_ok=True)
+    case = fresh.replace(d / "case.toml")
     t0 = time.monotonic()
     with open(d / "run.log", "w") as log:
         if run["fluid"] == "off":
@@ -92,10 +101,12 @@ def run_one(study: dict, run: dict, out: Path, threads: int) -> dict:
                 c = tomllib.load(f)
             steps = c["coupling"]["windows"] * c["coupling"].get("exchange_every", 10)
             cmd = [bin_dir() / "dem_solver", "--standalone", case, "--out", d,
-                   "--steps", str(steps)]
+                   "--steps", str(steps), "--threads", str(threads)]
         else:
             cmd = [bin_dir() / "cosim", "run", case, "--out", d, "--quiet", "--no-progress"]
-        r = subprocess.run([str(x) for x in cmd], stdout=log, stderr=subprocess.STDOUT)
+        # The DEM's automatic thread count follows OpenMP's: the runs share the cores.
+        env = {**os.environ, "OMP_NUM_THREADS": str(threads)}
+        r = subprocess.run([str(x) for x in cmd], stdout=log, stderr=subprocess.STDOUT, env=env)
     seconds = time.monotonic() - t0
     if r.returncode != 0:
         tail = (d / "run.log").read_text()[-1500:]
@@ -132,7 +143,10 @@ def write_table(out: Path, rows: list[dict]):
             w.writerow(r)
 
 
-def plot(out: Path, rows: list[dict]):
+def plot(out: Path, rows: list[dict], lab: dict | None):
+    """study.png (produced sand against strength, the seeds' spread, the lab's prediction),
+    production.png (produced grains and cavity radius against time per strength, seed by seed)
+    and abc.png (the final states of the paper's three strengths side by side, its Fig. 3)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -152,14 +166,65 @@ def plot(out: Path, rows: list[dict]):
             hi.append(100 * v.max())
         ax.plot(strengths, mean, "o-", label=f"fluid {fluid}")
         ax.fill_between(strengths, lo, hi, alpha=0.2)
+    if lab:
+        ax.axvline(lab["collapse_below"], color="k", ls="--",
+                   label=f"lab: collapse below {lab['collapse_below']:.0f} N")
+        ax.axvline(lab["first_breaks_below"], color="0.5", ls=":",
+                   label=f"lab: first breaks below {lab['first_breaks_below']:.0f} N")
     ax.set_xlabel("bond strength (N)")
     ax.set_ylabel("produced sand (% of the formation's grains)")
     ax.set_yscale("symlog", linthresh=1.0)
-    ax.legend()
+    ax.legend(fontsize=8)
     ax.set_title("mean and range over packing seeds")
     fig.tight_layout()
     fig.savefig(out / "study.png", dpi=110)
     plt.close(fig)
+
+    fluid = next((f for f in ("every_window", "once", "off") if any(r["fluid"] == f for r in rows)))
+    sel = sorted((r for r in rows if r["fluid"] == fluid), key=lambda r: (r["strength"], r["seed"]))
+    strengths = sorted({r["strength"] for r in sel})
+    colors = plt.cm.viridis(np.linspace(0, 0.9, len(strengths)))
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
+    for c, s in zip(colors, strengths):
+        for k, r in enumerate(x for x in sel if x["strength"] == s):
+            d = out / r["label"]
+            with h5py_file(d / "dem.h5") as f:
+                t = np.sort(f["removed/time"][:][f["removed/reason"][:] == 0]) if "removed" in f \
+                    else np.zeros(0)
+            label = f"{s:g} N" if k == 0 else None
+            ax[0].step(np.concatenate([[0.0], 1e3 * t, [1e3 * r["time_end"]]]),
+                       np.concatenate([[0], np.arange(1, len(t) + 1), [len(t)]]),
+                       where="post", color=c, alpha=1.0 if k == 0 else 0.4, label=label)
+            ax[1].plot(1e3 * np.array(r["times"]), 1e3 * np.array(r["cavity_radius"]), color=c,
+                       alpha=1.0 if k == 0 else 0.4, label=label)
+    ax[0].set_yscale("symlog", linthresh=10)
+    ax[0].set_xlabel("time (ms)")
+    ax[0].set_ylabel("produced grains")
+    ax[0].set_title(f"fluid {fluid}, every seed")
+    ax[0].legend(fontsize=8)
+    ax[1].set_xlabel("time (ms)")
+    ax[1].set_ylabel("cavity radius (mm, mean of 36 sectors)")
+    fig.tight_layout()
+    fig.savefig(out / "production.png", dpi=110)
+    plt.close(fig)
+
+    picks = [s for s in (1000.0, 1700.0, 3000.0) if s in strengths] or strengths[:3]
+    seed = min(r["seed"] for r in sel)
+    fig, ax = plt.subplots(1, len(picks), figsize=(5 * len(picks), 5))
+    ax = np.atleast_1d(ax)
+    for axis, s in zip(ax, picks):
+        r = next(x for x in sel if x["strength"] == s and x["seed"] == seed)
+        data = sand_report.read_run(out / r["label"])
+        sand_report.draw_state(axis, data, data["snapshots"][-1], np.zeros(2))
+        axis.set_title(f"S = {s:g} N, seed {seed}: {r['produced_grains']} grains produced")
+    fig.tight_layout()
+    fig.savefig(out / "abc.png", dpi=90)
+    plt.close(fig)
+
+
+def h5py_file(path):
+    import h5py
+    return h5py.File(path, "r")
 
 
 def main():
@@ -169,6 +234,8 @@ def main():
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
                     help="runs at once (default: the cores)")
     ap.add_argument("--only", help="comma-separated labels to run (default: all)")
+    ap.add_argument("--lab", type=Path,
+                    help="a scripts/lab_test.py output folder: its predicted thresholds on the plot")
     a = ap.parse_args()
     study = load_study(a.study)
     runs = plan(study)
@@ -194,8 +261,11 @@ def main():
     print(file=sys.stderr)
     if rows:
         write_table(a.out, rows)
-        plot(a.out, rows)
-        print(f"sand_study: wrote {a.out / 'study.csv'} and {a.out / 'study.png'}")
+        lab = None
+        if a.lab and (a.lab / "lab_summary.json").exists():
+            lab = json.loads((a.lab / "lab_summary.json").read_text())
+        plot(a.out, rows, lab)
+        print(f"sand_study: wrote {a.out / 'study.csv'}, study.png, production.png, abc.png")
     for e in failed:
         print(f"sand_study: run failed: {e}", file=sys.stderr)
     return 1 if failed else 0
