@@ -170,8 +170,8 @@ def summarise(run_data, center):
 
 def print_summary(run, s):
     print(f"sand_report: {run}")
-    print(f"  produced sand     {s['produced_grains']} grains, {s['produced_mass']:.4g} kg per "
-          f"{1:g} m of thickness ({100 * s['produced_fraction']:.1f} % of the "
+    print(f"  produced sand     {s['produced_grains']} grains, {s['produced_mass']:.4g} kg (for the "
+          f"case's thickness t) ({100 * s['produced_fraction']:.1f} % of the "
           f"{s['formation_grains']} formation grains) by t = {s['time_end']:.4g} s")
     print(f"  production        per fifth of the run: {s['produced_per_fifth']}")
     if "bonds_intact" in s:
@@ -260,7 +260,7 @@ def plots(run, run_data, s, center, animation):
     ax[0].step(np.concatenate([[0.0], 1e3 * t, [1e3 * s["time_end"]]]),
                np.concatenate([[0.0], m, [m[-1] if len(m) else 0.0]]), where="post")
     ax[0].set_xlabel("time (ms)")
-    ax[0].set_ylabel("produced sand (kg per m of thickness)")
+    ax[0].set_ylabel("produced sand (kg, for the case's thickness t)")
     ax[0].set_title(f"{s['produced_grains']} grains produced")
     ax[1].plot(1e3 * np.array(s["times"]), 1e3 * np.array(s["cavity_radius"]), "o-", ms=3)
     if np.isfinite(s["ring_inner_face"]):
