@@ -1,7 +1,9 @@
 # Python with the packages Debian installs (numpy, pyzmq, h5py, dolfinx): never the python3
 # first on PATH, which may be another interpreter.
 set(SANDCOSIM_PYTHON /usr/bin/python3 CACHE FILEPATH "Python interpreter with Debian's packages")
-set(SANDCOSIM_PYTHONPATH ${CMAKE_SOURCE_DIR}/coupler/python)
+# coupler/python for the sandcosim package, tests/ for strict_unittest (every test file ends
+# through it, so a skip shows as a skip).
+set(SANDCOSIM_PYTHONPATH ${CMAKE_SOURCE_DIR}/coupler/python:${CMAKE_SOURCE_DIR}/tests)
 
 # One GoogleTest executable per *_test.cpp in a folder, labelled with the folder name.
 # Every test gets a timeout (TIMEOUT_<name> may be set before to override 120 s).

@@ -139,16 +139,11 @@ class CrossCheck(unittest.TestCase):
         self.assertGreater(n, 500)
 
 
-import os as _os
-import sys as _sys
-_sys.path.insert(0, _os.path.join(_os.path.dirname(_os.path.abspath(__file__)), ".."))
-import strict_unittest  # noqa: E402
-
-
 if __name__ == "__main__":
     if len(sys.argv) < 2 or not os.access(sys.argv[1], os.X_OK):
         print("usage: cross_check.py PATH/TO/case_dump (built by the case_dump target)",
               file=sys.stderr)
         sys.exit(1)
     CASE_DUMP = sys.argv.pop(1)
+    import strict_unittest  # tests/, on ctest's PYTHONPATH
     strict_unittest.main()

@@ -72,11 +72,6 @@ class TimingSplit(unittest.TestCase):
         np.testing.assert_allclose(total, [t[k].sum() for k in SPLIT], rtol=1e-12, atol=0)
 
 
-import os as _os
-import sys as _sys
-_sys.path.insert(0, _os.path.join(_os.path.dirname(_os.path.abspath(__file__)), ".."))
-import strict_unittest  # noqa: E402
-
-
 if __name__ == "__main__":
+    import strict_unittest  # tests/, on ctest's PYTHONPATH
     strict_unittest.main()

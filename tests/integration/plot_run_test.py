@@ -65,14 +65,9 @@ class PlotRun(unittest.TestCase):
             self.assertIn("coupling.h5", r.stderr)
 
 
-import os as _os
-import sys as _sys
-_sys.path.insert(0, _os.path.join(_os.path.dirname(_os.path.abspath(__file__)), ".."))
-import strict_unittest  # noqa: E402
-
-
 if __name__ == "__main__":
     if not (BIN / "cosim").exists() or not (BIN / "dem_solver").exists():
         print(f"skipped: cosim or dem_solver not built in {BIN}")
         raise SystemExit(77)
+    import strict_unittest  # tests/, on ctest's PYTHONPATH
     strict_unittest.main()

@@ -129,14 +129,9 @@ class CheckpointRestart(unittest.TestCase):
             np.testing.assert_array_equal(a[k], b[k], err_msg=k)
 
 
-import os as _os
-import sys as _sys
-_sys.path.insert(0, _os.path.join(_os.path.dirname(_os.path.abspath(__file__)), ".."))
-import strict_unittest  # noqa: E402
-
-
 if __name__ == "__main__":
     if cs.programs_missing():
         print(f"skipped: not built in {cs.BIN}: {cs.programs_missing()}")
         raise SystemExit(77)
+    import strict_unittest  # tests/, on ctest's PYTHONPATH
     strict_unittest.main()

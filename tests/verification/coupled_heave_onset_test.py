@@ -207,14 +207,9 @@ class HeaveOnset(unittest.TestCase):
         # elastic relaxation adds ~0.02 r (measured -14 .. -3 % at 36 ms over four packings).
         self.assertAlmostEqual(rise_mid / plug, 1.0, delta=0.3)
 
-import os as _os
-import sys as _sys
-_sys.path.insert(0, _os.path.join(_os.path.dirname(_os.path.abspath(__file__)), ".."))
-import strict_unittest  # noqa: E402
-
-
 if __name__ == "__main__":
     if cs.programs_missing():
         print(f"skipped: not built in {cs.BIN}: {cs.programs_missing()}")
         raise SystemExit(77)
+    import strict_unittest  # tests/, on ctest's PYTHONPATH
     strict_unittest.main()

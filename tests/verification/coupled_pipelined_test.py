@@ -209,15 +209,10 @@ class Pipelined(unittest.TestCase):
         self.assertEqual(int(status[1]), 2, f"window 1 must be the failing one: {status}")
 
 
-import os as _os
-import sys as _sys
-_sys.path.insert(0, _os.path.join(_os.path.dirname(_os.path.abspath(__file__)), ".."))
-import strict_unittest  # noqa: E402
-
-
 if __name__ == "__main__":
     missing = cs.programs_missing()
     if missing:
         print("not built: " + ", ".join(missing))
         sys.exit(SKIP)
+    import strict_unittest  # tests/, on ctest's PYTHONPATH
     strict_unittest.main()

@@ -123,14 +123,9 @@ class BadInput(unittest.TestCase):
         self.assertIn("already in another group", r.stderr)
 
 
-import os as _os
-import sys as _sys
-_sys.path.insert(0, _os.path.join(_os.path.dirname(_os.path.abspath(__file__)), ".."))
-import strict_unittest  # noqa: E402
-
-
 if __name__ == "__main__":
     if not DEM.exists():
         print(f"skipped: {DEM} not built")
         raise SystemExit(77)
+    import strict_unittest  # tests/, on ctest's PYTHONPATH
     strict_unittest.main()

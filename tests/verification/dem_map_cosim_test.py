@@ -72,11 +72,6 @@ class Maps(unittest.TestCase):
             self.assertTrue(rows and rows[0][2].lower() == "fail", r.stdout)
 
 
-import os as _os
-import sys as _sys
-_sys.path.insert(0, _os.path.join(_os.path.dirname(_os.path.abspath(__file__)), ".."))
-import strict_unittest  # noqa: E402
-
-
 if __name__ == "__main__":
+    import strict_unittest  # tests/, on ctest's PYTHONPATH
     strict_unittest.main()

@@ -64,14 +64,9 @@ class SinkInCosim(unittest.TestCase):
             self.assertIn(f"({np.count_nonzero(reason == 0)} particles)", produced[-1])
 
 
-import os as _os
-import sys as _sys
-_sys.path.insert(0, _os.path.join(_os.path.dirname(_os.path.abspath(__file__)), ".."))
-import strict_unittest  # noqa: E402
-
-
 if __name__ == "__main__":
     if not COSIM.exists() or not (BIN / "dem_solver").exists() or not (BIN / "fake_fluid").exists():
         print(f"skipped: cosim, dem_solver or fake_fluid not built in {BIN}")
         raise SystemExit(77)
+    import strict_unittest  # tests/, on ctest's PYTHONPATH
     strict_unittest.main()

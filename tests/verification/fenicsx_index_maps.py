@@ -126,12 +126,6 @@ class IndexMaps(fc.Case):
         self._run(2)
 
 
-import os as _os
-import sys as _sys
-_sys.path.insert(0, _os.path.join(_os.path.dirname(_os.path.abspath(__file__)), ".."))
-import strict_unittest  # noqa: E402
-
-
 if __name__ == "__main__":
     if "--worker" in sys.argv:
         try:
@@ -144,4 +138,5 @@ if __name__ == "__main__":
             MPI.COMM_WORLD.Abort(1)  # the other ranks may wait in a collective: end them too
         sys.exit(0)
     fc.skip_unless()
+    import strict_unittest  # tests/, on ctest's PYTHONPATH
     strict_unittest.main()

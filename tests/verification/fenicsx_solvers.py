@@ -79,12 +79,7 @@ class Solvers(fc.Case):
         self.assertEqual(problem.stats["setup_reused"], 0.0)
 
 
-import os as _os
-import sys as _sys
-_sys.path.insert(0, _os.path.join(_os.path.dirname(_os.path.abspath(__file__)), ".."))
-import strict_unittest  # noqa: E402
-
-
 if __name__ == "__main__":
     fc.skip_unless()
+    import strict_unittest  # tests/, on ctest's PYTHONPATH
     strict_unittest.main()

@@ -105,12 +105,6 @@ class Thiem(fc.Case):
         self.assertTrue(np.isfinite(got["error"]))
 
 
-import os as _os
-import sys as _sys
-_sys.path.insert(0, _os.path.join(_os.path.dirname(_os.path.abspath(__file__)), ".."))
-import strict_unittest  # noqa: E402
-
-
 if __name__ == "__main__":
     if "--worker" in sys.argv:
         from mpi4py import MPI
@@ -125,4 +119,5 @@ if __name__ == "__main__":
             print(json.dumps({"n_nodes": n, "error": e, "flux": q}))
         sys.exit(0)
     fc.skip_unless()
+    import strict_unittest  # tests/, on ctest's PYTHONPATH
     strict_unittest.main()

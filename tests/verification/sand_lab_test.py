@@ -38,14 +38,9 @@ class SandLab(unittest.TestCase):
             self.assertTrue((Path(tmp) / "lab.png").exists())
 
 
-import os as _os
-import sys as _sys
-_sys.path.insert(0, _os.path.join(_os.path.dirname(_os.path.abspath(__file__)), ".."))
-import strict_unittest  # noqa: E402
-
-
 if __name__ == "__main__":
     if not (cs.BIN / "dem_solver").exists():
         print(f"skipped: dem_solver not built in {cs.BIN}")
         raise SystemExit(77)
+    import strict_unittest  # tests/, on ctest's PYTHONPATH
     strict_unittest.main()

@@ -167,14 +167,9 @@ class SandProduction(unittest.TestCase):
         cs.assert_ledger_passed(self, run / "coupling.h5", self.case["coupling"]["windows"], "B")
 
 
-import os as _os
-import sys as _sys
-_sys.path.insert(0, _os.path.join(_os.path.dirname(_os.path.abspath(__file__)), ".."))
-import strict_unittest  # noqa: E402
-
-
 if __name__ == "__main__":
     if cs.programs_missing():
         print(f"skipped: not built in {cs.BIN}: {cs.programs_missing()}")
         raise SystemExit(77)
+    import strict_unittest  # tests/, on ctest's PYTHONPATH
     strict_unittest.main()
