@@ -12,11 +12,14 @@ The study file (TOML) names the base case and the lists to cross:
     seeds = [1, 2, 3]                   # dem.packing.seed
     fluid = ["off", "once", "every_window"]
     [set]                               # optional: keys set in every run ("dem.time.safety" = 0.2)
+    [shapes.discs]                      # optional: grain shapes to cross too, each a table of
+    [shapes.polygons]                   #   the keys that make it ("dem.packing.polygon_fraction")
 
 fluid: "off" runs the DEM alone for the same number of steps (dem_solver --standalone);
 "once" solves the flow once (the paper's setting, flow.update = "once"); "every_window"
 re-solves it at every exchange (the paper's future work). Each run lives in
-DIR/<label>/ (label like S1700_seed2_every_window) with its case.toml, logs and
+DIR/<label>/ (label like S1700_seed2_every_window, with the shape in front when the study
+has shapes: polygons_S1700_seed2_every_window) with its case.toml, logs and
 summary.json (scripts/sand_report.py); a run whose summary.json exists is kept, so a study
 that was stopped goes on where it was. Writes DIR/study.csv (one row per run), DIR/study.png
 (produced sand against strength per fluid setting, the spread over seeds, and with --lab the
@@ -61,6 +64,12 @@ def load_study(path: Path) -> dict:
     for fl in s["fluid"]:
         if fl not in FLUIDS:
             sys.exit(f"sand_study: {path}: key 'fluid' = {fl!r}: expected one of {FLUIDS}")
+    shapes = s.get("shapes", {"": {}})
+    if not isinstance(shapes, dict) or not shapes or \
+            not all(isinstance(v, dict) for v in shapes.values()):
+        sys.exit(f"sand_study: {path}: key 'shapes' must be a table of tables "
+                 "([shapes.discs], [shapes.polygons], ...)")
+    s["shapes"] = shapes
     s["base"] = (path.parent / s["base"]).resolve()
     if not s["base"].exists():
         sys.exit(f"sand_study: {path}: key 'base' = {s['base']}: no such file")
@@ -69,11 +78,14 @@ def load_study(path: Path) -> dict:
 
 def plan(study: dict) -> list[dict]:
     runs = []
-    for strength in study["strengths"]:
-        for seed in study["seeds"]:
-            for fluid in study["fluid"]:
-                runs.append({"label": f"S{strength:g}_seed{seed}_{fluid}",
-                             "strength": float(strength), "seed": int(seed), "fluid": fluid})
+    for shape in study["shapes"]:
+        for strength in study["strengths"]:
+            for seed in study["seeds"]:
+                for fluid in study["fluid"]:
+                    prefix = f"{shape}_" if shape else ""
+                    runs.append({"label": f"{prefix}S{strength:g}_seed{seed}_{fluid}",
+                                 "shape": shape, "strength": float(strength), "seed": int(seed),
+                                 "fluid": fluid})
     return runs
 
 
@@ -81,6 +93,7 @@ def run_one(study: dict, run: dict, out: Path, threads: int) -> dict:
     d = out / run["label"]
     summary = d / "summary.json"
     overrides = dict(study.get("set", {}))
+    overrides.update(study["shapes"][run["shape"]])
     overrides.update({"dem.bonds.tensile_strength": run["strength"],
                       "dem.bonds.shear_strength": run["strength"],
                       "dem.packing.seed": run["seed"]})
@@ -129,7 +142,7 @@ def progress(done: int, total: int, t0: float, label: str):
     print(line, end="" if sys.stderr.isatty() else "\n", file=sys.stderr, flush=True)
 
 
-COLUMNS = ["label", "strength", "seed", "fluid", "produced_grains", "produced_mass",
+COLUMNS = ["label", "shape", "strength", "seed", "fluid", "produced_grains", "produced_mass",
            "produced_fraction", "formation_grains", "bonds_broken_tensile",
            "bonds_broken_shear", "bonds_intact", "cavity_radius_end", "cavity_reached_ring",
            "run_seconds"]
@@ -139,7 +152,7 @@ def write_table(out: Path, rows: list[dict]):
     with open(out / "study.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
         w.writeheader()
-        for r in sorted(rows, key=lambda r: (r["fluid"], r["strength"], r["seed"])):
+        for r in sorted(rows, key=lambda r: (r["shape"], r["fluid"], r["strength"], r["seed"])):
             w.writerow(r)
 
 
@@ -152,20 +165,24 @@ def plot(out: Path, rows: list[dict], lab: dict | None):
     import matplotlib.pyplot as plt
     import numpy as np
 
+    shapes = sorted({r["shape"] for r in rows}, key=lambda x: (x != "discs", x))
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
-    for fluid in FLUIDS:
-        sel = [r for r in rows if r["fluid"] == fluid]
-        if not sel:
-            continue
-        strengths = sorted({r["strength"] for r in sel})
-        mean, lo, hi = [], [], []
-        for s in strengths:
-            v = np.array([r["produced_fraction"] for r in sel if r["strength"] == s])
-            mean.append(100 * v.mean())
-            lo.append(100 * v.min())
-            hi.append(100 * v.max())
-        ax.plot(strengths, mean, "o-", label=f"fluid {fluid}")
-        ax.fill_between(strengths, lo, hi, alpha=0.2)
+    styles = ["o-", "s--", "^:", "d-."]
+    for k, shape in enumerate(shapes):
+        for fluid in FLUIDS:
+            sel = [r for r in rows if r["fluid"] == fluid and r["shape"] == shape]
+            if not sel:
+                continue
+            strengths = sorted({r["strength"] for r in sel})
+            mean, lo, hi = [], [], []
+            for s in strengths:
+                v = np.array([r["produced_fraction"] for r in sel if r["strength"] == s])
+                mean.append(100 * v.mean())
+                lo.append(100 * v.min())
+                hi.append(100 * v.max())
+            name = f"{shape}, fluid {fluid}" if shape else f"fluid {fluid}"
+            ax.plot(strengths, mean, styles[k % len(styles)], label=name)
+            ax.fill_between(strengths, lo, hi, alpha=0.2)
     if lab:
         ax.axvline(lab["collapse_below"], color="k", ls="--",
                    label=f"lab: collapse below {lab['collapse_below']:.0f} N")
@@ -181,42 +198,51 @@ def plot(out: Path, rows: list[dict], lab: dict | None):
     plt.close(fig)
 
     fluid = next((f for f in ("every_window", "once", "off") if any(r["fluid"] == f for r in rows)))
-    sel = sorted((r for r in rows if r["fluid"] == fluid), key=lambda r: (r["strength"], r["seed"]))
-    strengths = sorted({r["strength"] for r in sel})
-    colors = plt.cm.viridis(np.linspace(0, 0.9, len(strengths)))
-    fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
-    for c, s in zip(colors, strengths):
-        for k, r in enumerate(x for x in sel if x["strength"] == s):
-            d = out / r["label"]
-            with h5py_file(d / "dem.h5") as f:
-                t = np.sort(f["removed/time"][:][f["removed/reason"][:] == 0]) if "removed" in f \
-                    else np.zeros(0)
-            label = f"{s:g} N" if k == 0 else None
-            ax[0].step(np.concatenate([[0.0], 1e3 * t, [1e3 * r["time_end"]]]),
-                       np.concatenate([[0], np.arange(1, len(t) + 1), [len(t)]]),
-                       where="post", color=c, alpha=1.0 if k == 0 else 0.4, label=label)
-            ax[1].plot(1e3 * np.array(r["times"]), 1e3 * np.array(r["cavity_radius"]), color=c,
-                       alpha=1.0 if k == 0 else 0.4, label=label)
-    ax[0].set_yscale("symlog", linthresh=10)
-    ax[0].set_xlabel("time (ms)")
-    ax[0].set_ylabel("produced grains")
-    ax[0].set_title(f"fluid {fluid}, every seed")
-    ax[0].legend(fontsize=8)
-    ax[1].set_xlabel("time (ms)")
-    ax[1].set_ylabel("cavity radius (mm, mean of 36 sectors)")
+    fig, ax = plt.subplots(len(shapes), 2, figsize=(12, 4.5 * len(shapes)), squeeze=False)
+    for row, shape in zip(ax, shapes):
+        sel = sorted((r for r in rows if r["fluid"] == fluid and r["shape"] == shape),
+                     key=lambda r: (r["strength"], r["seed"]))
+        strengths = sorted({r["strength"] for r in sel})
+        colors = plt.cm.viridis(np.linspace(0, 0.9, len(strengths)))
+        for c, s in zip(colors, strengths):
+            for k, r in enumerate(x for x in sel if x["strength"] == s):
+                d = out / r["label"]
+                with h5py_file(d / "dem.h5") as f:
+                    t = np.sort(f["removed/time"][:][f["removed/reason"][:] == 0]) \
+                        if "removed" in f else np.zeros(0)
+                label = f"{s:g} N" if k == 0 else None
+                row[0].step(np.concatenate([[0.0], 1e3 * t, [1e3 * r["time_end"]]]),
+                            np.concatenate([[0], np.arange(1, len(t) + 1), [len(t)]]),
+                            where="post", color=c, alpha=1.0 if k == 0 else 0.4, label=label)
+                row[1].plot(1e3 * np.array(r["times"]), 1e3 * np.array(r["cavity_radius"]),
+                            color=c, alpha=1.0 if k == 0 else 0.4, label=label)
+        row[0].set_yscale("symlog", linthresh=10)
+        row[0].set_xlabel("time (ms)")
+        row[0].set_ylabel("produced grains")
+        row[0].set_title(f"{shape + ', ' if shape else ''}fluid {fluid}, every seed")
+        row[0].legend(fontsize=8)
+        row[1].set_xlabel("time (ms)")
+        row[1].set_ylabel("cavity radius (mm, mean of 36 sectors)")
     fig.tight_layout()
     fig.savefig(out / "production.png", dpi=110)
     plt.close(fig)
 
-    picks = [s for s in (1000.0, 1700.0, 3000.0) if s in strengths] or strengths[:3]
-    seed = min(r["seed"] for r in sel)
-    fig, ax = plt.subplots(1, len(picks), figsize=(5 * len(picks), 5))
-    ax = np.atleast_1d(ax)
-    for axis, s in zip(ax, picks):
-        r = next(x for x in sel if x["strength"] == s and x["seed"] == seed)
-        data = sand_report.read_run(out / r["label"])
-        sand_report.draw_state(axis, data, data["snapshots"][-1], np.zeros(2))
-        axis.set_title(f"S = {s:g} N, seed {seed}: {r['produced_grains']} grains produced")
+    everything = {r["strength"] for r in rows if r["fluid"] == fluid}
+    picks = [s for s in (1000.0, 1700.0, 3000.0) if s in everything] or sorted(everything)[:3]
+    fig, ax = plt.subplots(len(shapes), len(picks), figsize=(5 * len(picks), 5 * len(shapes)),
+                           squeeze=False)
+    for row, shape in zip(ax, shapes):
+        sel = [r for r in rows if r["fluid"] == fluid and r["shape"] == shape]
+        seed = min(r["seed"] for r in sel)
+        for axis, s in zip(row, picks):
+            r = next((x for x in sel if x["strength"] == s and x["seed"] == seed), None)
+            if r is None:
+                axis.set_axis_off()
+                continue
+            data = sand_report.read_run(out / r["label"])
+            sand_report.draw_state(axis, data, data["snapshots"][-1], np.zeros(2))
+            axis.set_title(f"{shape + ': ' if shape else ''}S = {s:g} N, seed {seed}: "
+                           f"{r['produced_grains']} grains produced", fontsize=10)
     fig.tight_layout()
     fig.savefig(out / "abc.png", dpi=90)
     plt.close(fig)
@@ -245,7 +271,8 @@ def main():
     a.out.mkdir(parents=True, exist_ok=True)
     jobs = max(1, min(a.jobs, len(runs)))
     threads = max(1, (os.cpu_count() or 1) // jobs)
-    print(f"sand_study: {len(runs)} runs ({len(study['strengths'])} strengths x "
+    shapes = f"{len(study['shapes'])} shapes x " if len(study["shapes"]) > 1 else ""
+    print(f"sand_study: {len(runs)} runs ({shapes}{len(study['strengths'])} strengths x "
           f"{len(study['seeds'])} seeds x {len(study['fluid'])} fluid settings), {jobs} at once, "
           f"into {a.out}", file=sys.stderr)
     rows, failed = [], []

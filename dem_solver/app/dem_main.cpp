@@ -108,10 +108,10 @@ dem::System build(dem::DemCase& d, const fs::path& out) {
     d.particles = std::move(pr.particles);
     d.walls = std::move(pr.walls);
     std::fprintf(stderr,
-                 "dem_solver: packing of %zu discs settled in %lld steps (%.1f s), solid "
-                 "fraction %.3f, kinetic energy per disc %.3g J\n",
-                 d.particles.size(), static_cast<long long>(pr.steps), secs, pr.solid_fraction,
-                 pr.kinetic_per_particle);
+                 "dem_solver: packing of %zu grains (%zu polygons) settled in %lld steps (%.1f s), "
+                 "solid fraction %.3f, kinetic energy per grain %.3g J\n",
+                 d.particles.size(), d.particles.polygons.size(), static_cast<long long>(pr.steps),
+                 secs, pr.solid_fraction, pr.kinetic_per_particle);
     // The overlap check guards states a user brings; a state this program made under load
     // overlaps by what the load asks for (F / kn), so only a broken one is refused here.
     d.settings.overlap_tolerance = std::max(d.settings.overlap_tolerance, 0.5);

@@ -358,6 +358,9 @@ DemCase read_dem_case(const coupler::Case& c) {
     p.exponent_max = ex[1];
     p.vertices_min = static_cast<int>(c.get_i64("dem.packing.polygon_vertices_min"));
     p.vertices_max = static_cast<int>(c.get_i64("dem.packing.polygon_vertices_max"));
+    p.polygon_radius = c.get_string("dem.packing.polygon_radius") == "equivalent"
+                           ? PackingSpec::PolygonRadius::Equivalent
+                           : PackingSpec::PolygonRadius::Bounding;
     if (!(asp[0] > 0.0 && asp[1] >= asp[0]))
       fail(c, "dem.packing.polygon_aspect",
            "= [" + num(asp[0]) + ", " + num(asp[1]) + "]: need 0 < min <= max");

@@ -116,13 +116,29 @@ Polygon polygon_grain(const PackingSpec& spec, double r, std::mt19937_64& rng) {
     throw InputError(std::string("packing: ") + e.what());
   }
   const Polygon unit = q.polygon();
-  const double f = r / unit.bounding_radius;
+  // r is the bounding radius, or the area-equivalent one (area pi r^2, a disc's mass).
+  const double f = spec.polygon_radius == PackingSpec::PolygonRadius::Equivalent
+                       ? r * std::sqrt(std::numbers::pi / unit.area)
+                       : r / unit.bounding_radius;
   std::vector<double> x(unit.vx), y(unit.vy);
   for (std::size_t k = 0; k < x.size(); ++k) {
     x[k] *= f;
     y[k] *= f;
   }
   return Polygon::from_vertices(std::move(x), std::move(y));
+}
+
+// The shape scaled by f about its centroid.
+Polygon scaled(const Polygon& a, double f) {
+  Polygon b = a;
+  for (std::size_t k = 0; k < b.vx.size(); ++k) {
+    b.vx[k] *= f;
+    b.vy[k] *= f;
+  }
+  b.area *= f * f;
+  b.second_moment *= f * f * f * f;
+  b.bounding_radius *= f;
+  return b;
 }
 
 } // namespace
@@ -138,35 +154,65 @@ PackingResult make_packing(const PackingSpec& spec, const ContactLaw& law, Setti
   std::vector<double> radii(static_cast<std::size_t>(spec.n));
   for (auto& r : radii)
     r = spec.radius_min + (spec.radius_max - spec.radius_min) * u(rng);
-  // Compression starts dilute (radii at 0.6) and grows them; gravity places full-size discs.
-  const double scale0 = spec.method == PackingSpec::Method::Compression ? 0.6 : 1.0;
+  // The shapes first: a polygon's bounding radius (what placing and the broad phase see) is
+  // its drawn radius, or larger when the drawn radius is its area-equivalent one.
+  struct Grain {
+    bool polygon = false;
+    Polygon shape;
+    double angle = 0.0;
+  };
+  std::vector<Grain> grains(radii.size());
+  std::vector<double> bound = radii;
+  if (spec.polygon_fraction > 0.0)
+    for (std::size_t k = 0; k < radii.size(); ++k) {
+      Grain& g = grains[k];
+      g.polygon = u(rng) < spec.polygon_fraction;
+      if (!g.polygon)
+        continue;
+      g.shape = polygon_grain(spec, radii[k], rng);
+      g.angle = 2.0 * std::numbers::pi * u(rng);
+      bound[k] = g.shape.bounding_radius;
+    }
+  // Compression starts dilute (sizes at 0.6, less when that does not fit) and grows them;
+  // gravity places full-size grains.
+  const bool grow = spec.method == PackingSpec::Method::Compression;
+  double scale0 = grow ? 0.6 : 1.0;
   std::vector<double> xs, ys;
-  if (!place(spec, domain, scale0, rng, radii, xs, ys))
+  bool placed = place(spec, domain, scale0, rng, bound, xs, ys);
+  while (!placed && grow && scale0 > 0.3) {
+    scale0 *= 0.85;
+    placed = place(spec, domain, scale0, rng, bound, xs, ys);
+  }
+  if (!placed)
     throw InputError("packing: cannot place " + std::to_string(spec.n) +
-                     " discs without overlap in the region; enlarge it (e.g. dem.domain.ymax "
-                     "for a gravity packing) or use method = \"compression\"");
+                     " grains without overlap in the region; enlarge it (e.g. dem.domain.ymax "
+                     "for a gravity packing), lower dem.packing.n or use method = "
+                     "\"compression\"");
   if (spec.region == PackingSpec::Region::Annulus) {
     auto ring = annulus_walls(spec.center_x, spec.center_y, spec.inner_radius, spec.outer_radius,
                               kAnnulusChords);
     walls.insert(walls.end(), ring.begin(), ring.end());
   }
   Particles p;
-  if (spec.polygon_fraction > 0.0 &&
-      (spec.method != PackingSpec::Method::Gravity || spec.region != PackingSpec::Region::Box))
-    throw InputError("packing: polygon_fraction = " + std::to_string(spec.polygon_fraction) +
-                     " needs method = \"gravity\" and region = \"box\" (polygons do not grow "
-                     "and meet line walls only)");
   for (std::size_t k = 0; k < radii.size(); ++k) {
-    if (spec.polygon_fraction > 0.0 && u(rng) < spec.polygon_fraction) {
-      p.polygons.push_back(polygon_grain(spec, radii[k], rng));
+    if (grains[k].polygon) {
+      // Mass and inertia of the final shape; the shape itself starts at the placing scale.
+      p.polygons.push_back(std::move(grains[k].shape));
       p.add_polygon(static_cast<std::int64_t>(k), p.polygons.size() - 1, xs[k], ys[k],
-                    2.0 * std::numbers::pi * u(rng), density, settings.thickness);
-      continue;
+                    grains[k].angle, density, settings.thickness);
+    } else {
+      // Mass of the final size from the start, so growing the radius does not change inertia.
+      p.add_disc(static_cast<std::int64_t>(k), xs[k], ys[k], radii[k], density, settings.thickness);
     }
-    // Mass of the final size from the start, so growing the radius does not change inertia.
-    p.add_disc(static_cast<std::int64_t>(k), xs[k], ys[k], radii[k], density, settings.thickness);
-    p.radius.back() = radii[k] * scale0;
+    p.radius.back() = bound[k] * scale0;
   }
+  // Polygons grow like the discs: their shapes scaled about the centroid.
+  const std::vector<Polygon> full_shapes = p.polygons;
+  auto scale_shapes = [&](Particles& q, double scale) {
+    for (std::size_t k = 0; k < q.polygons.size(); ++k)
+      q.polygons[k] = scaled(full_shapes[k], scale);
+  };
+  scale_shapes(p, scale0);
   settings.local_damping = std::max(settings.local_damping, 0.3);
   settings.energy_check_every = 0; // growing radii feed energy in on purpose
   settings.dt = 0.0;
@@ -185,7 +231,8 @@ PackingResult make_packing(const PackingSpec& spec, const ContactLaw& law, Setti
       Particles& q = s.particles();
       const auto idx = q.id;
       for (std::size_t i = 0; i < q.size(); ++i)
-        q.radius[i] = radii[static_cast<std::size_t>(idx[i])] * scale;
+        q.radius[i] = bound[static_cast<std::size_t>(idx[i])] * scale;
+      scale_shapes(q, scale);
       if (k % 10 == 0 || k == grow_steps)
         s.refresh();
       s.step();

@@ -2,6 +2,7 @@
 // switches, an all-pairs loop, and the contact list for output. The fast kernels are tested
 // against it (tests/unit/dem_kernel_test.cpp).
 
+#include "dem/polygon_contact.hpp"
 #include "dem/system.hpp"
 
 #include <cmath>
@@ -128,6 +129,20 @@ std::size_t System::disc_contacts() const {
 
 std::vector<ContactRecord> System::contacts() const {
   std::vector<ContactRecord> out;
+  OverlapScratch scratch;
+  OverlapGeometry g;
+  // A polygon contact as the kernel sees it (polygon_contact.hpp): the area spring is a linear
+  // spring of stiffness k_n chord / L_c on the equivalent depth area / chord.
+  auto polygon_record = [&](std::size_t i, std::int64_t other, double l_c, double m_eff, double dvx,
+                            double dvy, double wj, double shear) {
+    ContactLaw law = law_;
+    law.kn = law_.kn * g.chord / l_c;
+    const double depth = g.area / g.chord;
+    const double lever = std::hypot(g.px - p_.x[i], g.py - p_.y[i]);
+    const Plain c = plain_contact(law, g.nx, g.ny, depth, 0.5 * l_c, m_eff, lever, 0.0, dvx, dvy,
+                                  p_.omega[i], wj, shear);
+    out.push_back({p_.id[i], other, c.fn, c.ft, g.nx, g.ny, g.px, g.py, depth});
+  };
   for (std::size_t i = 0; i < p_.size(); ++i)
     for (std::uint32_t e = nl_.offset[i]; e < nl_.offset[i + 1]; ++e) {
       const std::uint32_t j = nl_.other[e];
@@ -136,6 +151,13 @@ std::vector<ContactRecord> System::contacts() const {
       const double r = std::hypot(dx, dy), rsum = p_.radius[i] + p_.radius[j];
       if (r >= rsum)
         continue;
+      if (p_.shape[i] == ShapeKind::Polygon || p_.shape[j] == ShapeKind::Polygon) {
+        const double sx = p_.x[i] - p_.x[j] - dx, sy = p_.y[i] - p_.y[j] - dy;
+        if (particle_overlap(p_, i, j, sx, sy, g, scratch))
+          polygon_record(i, p_.id[j], rsum, 1.0 / (p_.inv_mass[i] + p_.inv_mass[j]),
+                         p_.vx[i] - p_.vx[j], p_.vy[i] - p_.vy[j], p_.omega[j], nl_.shear[e]);
+        continue;
+      }
       const double nx = dx / r, ny = dy / r, delta = rsum - r;
       const Plain c = plain_contact(law_, nx, ny, delta, p_.radius[i] * p_.radius[j] / rsum,
                                     1.0 / (p_.inv_mass[i] + p_.inv_mass[j]), p_.radius[i],
@@ -151,6 +173,12 @@ std::vector<ContactRecord> System::contacts() const {
     walls_[nl_.wall_index[k]].closest(p_.x[i], p_.y[i], d, nx, ny);
     if (d >= p_.radius[i])
       continue;
+    if (p_.shape[i] == ShapeKind::Polygon) {
+      if (wall_overlap(p_, i, walls_[nl_.wall_index[k]], g, scratch))
+        polygon_record(i, -static_cast<std::int64_t>(nl_.wall_index[k]) - 1, 2.0 * p_.radius[i],
+                       p_.mass[i], p_.vx[i], p_.vy[i], 0.0, nl_.wall_shear[k]);
+      continue;
+    }
     const Plain c =
         plain_contact(law_, nx, ny, p_.radius[i] - d, p_.radius[i], p_.mass[i], p_.radius[i], 0.0,
                       p_.vx[i], p_.vy[i], p_.omega[i], 0.0, nl_.wall_shear[k]);

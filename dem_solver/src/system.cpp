@@ -1,5 +1,6 @@
 #include "dem/system.hpp"
 
+#include "dem/polygon_contact.hpp"
 #include "kick.hpp"
 
 #include <algorithm>
@@ -256,14 +257,27 @@ void System::setup() {
     std::unordered_set<std::int64_t> in_group;
     for (const BoundaryGroup& g : groups_)
       in_group.insert(g.ids.begin(), g.ids.end());
+    OverlapScratch scratch;
+    OverlapGeometry g;
     for (std::size_t i = 0; i < p_.size(); ++i)
       for (std::uint32_t e = nl_.offset[i]; e < nl_.offset[i + 1]; ++e) {
         const std::uint32_t j = nl_.other[e];
+        if (in_group.count(p_.id[i]) || in_group.count(p_.id[j]))
+          continue;
         double dx, dy;
         nl_.separation(p_, i, e, dx, dy);
-        if (std::hypot(dx, dy) - p_.radius[i] - p_.radius[j] < bonds_.law.gap_tolerance &&
-            !in_group.count(p_.id[i]) && !in_group.count(p_.id[j]))
-          bonds_.add(p_, static_cast<std::uint32_t>(i), j);
+        const double gap = std::hypot(dx, dy) - p_.radius[i] - p_.radius[j];
+        if (!(gap < bonds_.law.gap_tolerance))
+          continue;
+        if (p_.shape[i] == ShapeKind::Polygon || p_.shape[j] == ShapeKind::Polygon) {
+          // Bounding circles overlap without the shapes touching: bond the shapes that touch
+          // (or come within the tolerance: i's shape grown by it about its centre).
+          const double sx = p_.x[i] - p_.x[j] - dx, sy = p_.y[i] - p_.y[j] - dy;
+          const double grow = 1.0 + bonds_.law.gap_tolerance / p_.radius[i];
+          if (!particle_overlap(p_, i, j, sx, sy, g, scratch, grow))
+            continue;
+        }
+        bonds_.add(p_, static_cast<std::uint32_t>(i), j);
       }
   }
   n_initial_ = p_.size();

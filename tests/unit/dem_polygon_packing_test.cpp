@@ -71,11 +71,4 @@ TEST(DemPolygonPacking, SameSeedSamePacking) {
   }
 }
 
-TEST(DemPolygonPacking, PolygonsNeedGravityInABox) {
-  PackingSpec spec;
-  spec.polygon_fraction = 0.2;
-  spec.method = PackingSpec::Method::Compression;
-  EXPECT_THROW(make_packing(spec, ContactLaw{}, Settings{}, Domain{}, {}, 2650.0), InputError);
-}
-
 } // namespace

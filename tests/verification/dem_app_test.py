@@ -197,7 +197,7 @@ class Packing(unittest.TestCase):
         for out in ("a", "b"):
             r = run(case, self.dir / out)
             self.assertEqual(r.returncode, 0, r.stderr)
-            self.assertIn("packing of 120 discs settled", r.stderr)
+            self.assertIn("packing of 120 grains (0 polygons) settled", r.stderr)
         pa, ra = self.positions(self.dir / "a")
         pb, rb = self.positions(self.dir / "b")
         np.testing.assert_array_equal(pa, pb)  # deterministic for a seed

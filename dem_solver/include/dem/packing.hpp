@@ -27,6 +27,10 @@ struct PackingSpec {
   double aspect_min = 1.0, aspect_max = 1.0;     ///< b/a
   double exponent_min = 2.0, exponent_max = 2.0; ///< m >= 1
   int vertices_min = 6, vertices_max = 6;        ///< n >= 3
+  /// What a polygon's drawn radius is: its bounding radius, or its area-equivalent radius
+  /// (area pi r^2: the mass of the disc of that radius, for comparisons at equal grain size).
+  enum class PolygonRadius { Bounding, Equivalent };
+  PolygonRadius polygon_radius = PolygonRadius::Bounding;
 };
 
 struct PackingResult {

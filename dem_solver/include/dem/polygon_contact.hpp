@@ -24,6 +24,8 @@
 namespace dem {
 
 class System;
+struct Particles;
+struct Wall;
 
 /// The overlap of particle i with particle j (or a wall), ready for the contact law.
 struct OverlapGeometry {
@@ -50,6 +52,27 @@ bool polygon_overlap(const double* xi, const double* yi, std::size_t ni, const d
 /// unit normal (nx, ny) points to the particle side. Returns false when apart.
 bool half_plane_overlap(const double* xi, const double* yi, std::size_t ni, double x0, double y0,
                         double nx, double ny, OverlapGeometry& g, OverlapScratch& s);
+
+/// Overlap of a convex polygon with a segment wall. A segment is the face of a solid on the
+/// side away from the particle's centre (cx, cy): the overlap is the part of the polygon behind
+/// the segment's line and inside the strip the segment spans (its perpendiculars at the ends),
+/// the normal is the segment's, pointing to the centre. A ring of chords (an annulus) is then
+/// the same wall as its polygon, up to wedges of the chords' turning angle at the joints.
+bool segment_overlap(const double* xi, const double* yi, std::size_t ni, double cx, double cy,
+                     const Wall& w, OverlapGeometry& g, OverlapScratch& s);
+
+/// World vertices of the particle at storage index k shifted by (sx, sy): a polygon's rotated
+/// vertices, or a disc's area-equivalent polygon.
+void world_vertices(const Particles& p, std::size_t k, double sx, double sy,
+                    std::vector<double>& vx, std::vector<double>& vy);
+/// Shape overlap of particles i and j (j shifted by (sx, sy), a periodic image) when at least
+/// one of them is a polygon. Fills s.ax/ay (i) and s.bx/by (j). `grow_i` scales i's shape
+/// about its centre first (a bond's gap tolerance).
+bool particle_overlap(const Particles& p, std::size_t i, std::size_t j, double sx, double sy,
+                      OverlapGeometry& g, OverlapScratch& s, double grow_i = 1.0);
+/// Shape overlap of the polygon at index i with a line or segment wall. Fills s.ax/ay.
+bool wall_overlap(const Particles& p, std::size_t i, const Wall& w, OverlapGeometry& g,
+                  OverlapScratch& s);
 
 /// Number of vertices of the polygon that stands for a disc in a disc-polygon contact.
 inline constexpr int disc_polygon_vertices = 32;

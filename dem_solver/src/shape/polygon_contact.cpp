@@ -117,30 +117,88 @@ void disc_polygon(double x, double y, double r, std::vector<double>& vx, std::ve
   }
 }
 
+bool segment_overlap(const double* xi, const double* yi, std::size_t ni, double cx, double cy,
+                     const Wall& w, OverlapGeometry& g, OverlapScratch& s) {
+  const double ex = w.x1 - w.x0, ey = w.y1 - w.y0, len = std::hypot(ex, ey);
+  if (!(len > 0.0))
+    return false;
+  const double ux = ex / len, uy = ey / len;
+  double nx = -uy, ny = ux;
+  if ((cx - w.x0) * nx + (cy - w.y0) * ny < 0.0) {
+    nx = -nx;
+    ny = -ny;
+  }
+  clip_half_plane(xi, yi, ni, w.x0, w.y0, -nx, -ny, s.ox, s.oy); // behind the line
+  if (s.ox.size() < 3)
+    return false;
+  clip_half_plane(s.ox.data(), s.oy.data(), s.ox.size(), w.x0, w.y0, ux, uy, s.tx, s.ty);
+  if (s.tx.size() < 3)
+    return false;
+  clip_half_plane(s.tx.data(), s.ty.data(), s.tx.size(), w.x1, w.y1, -ux, -uy, s.ox, s.oy);
+  if (s.ox.size() < 3)
+    return false;
+  double scale = 0.0;
+  for (std::size_t k = 0; k < ni; ++k)
+    scale = std::max(scale, std::hypot(xi[k] - xi[0], yi[k] - yi[0]));
+  double chx, chy;
+  const double inx = -nx, iny = -ny;
+  chord_vector(s.ox, s.oy, &w.x0, &w.y0, &inx, &iny, 1, 1e-9 * scale, chx, chy);
+  if (!finish(s.ox, s.oy, chx, chy, nx, ny, g))
+    return false;
+  g.nx = nx;
+  g.ny = ny;
+  return true;
+}
+
+void world_vertices(const Particles& p, std::size_t k, double sx, double sy,
+                    std::vector<double>& vx, std::vector<double>& vy) {
+  const double cx = p.x[k] + sx, cy = p.y[k] + sy;
+  const Polygon* shape_k = p.polygon_at(k);
+  if (!shape_k) {
+    disc_polygon(cx, cy, p.radius[k], vx, vy);
+    return;
+  }
+  const Polygon& poly = *shape_k;
+  const double c = std::cos(p.theta[k]), s = std::sin(p.theta[k]);
+  const std::size_t n = poly.n_vertices();
+  vx.resize(n);
+  vy.resize(n);
+  for (std::size_t q = 0; q < n; ++q) {
+    vx[q] = cx + c * poly.vx[q] - s * poly.vy[q];
+    vy[q] = cy + s * poly.vx[q] + c * poly.vy[q];
+  }
+}
+
+bool particle_overlap(const Particles& p, std::size_t i, std::size_t j, double sx, double sy,
+                      OverlapGeometry& g, OverlapScratch& s, double grow_i) {
+  world_vertices(p, i, 0.0, 0.0, s.ax, s.ay);
+  if (grow_i != 1.0)
+    for (std::size_t q = 0; q < s.ax.size(); ++q) {
+      s.ax[q] = p.x[i] + grow_i * (s.ax[q] - p.x[i]);
+      s.ay[q] = p.y[i] + grow_i * (s.ay[q] - p.y[i]);
+    }
+  world_vertices(p, j, sx, sy, s.bx, s.by);
+  return polygon_overlap(s.ax.data(), s.ay.data(), s.ax.size(), s.bx.data(), s.by.data(),
+                         s.bx.size(), p.x[i] - p.x[j] - sx, p.y[i] - p.y[j] - sy, g, s);
+}
+
+bool wall_overlap(const Particles& p, std::size_t i, const Wall& w, OverlapGeometry& g,
+                  OverlapScratch& s) {
+  world_vertices(p, i, 0.0, 0.0, s.ax, s.ay);
+  if (w.kind == Wall::Kind::Line)
+    return half_plane_overlap(s.ax.data(), s.ay.data(), s.ax.size(), w.x0, w.y0, w.x1, w.y1, g, s);
+  return segment_overlap(s.ax.data(), s.ay.data(), s.ax.size(), p.x[i], p.y[i], w, g, s);
+}
+
 template <class L, bool Periodic, bool Parallel> struct ForceKernel;
 
 /// Tag for the polygon-scene kernel of law L.
 template <class L> struct PolygonScene {};
 
 template <class L, bool Periodic> struct ForceKernel<PolygonScene<L>, Periodic, false> {
-  // World vertices of particle k (a disc: its area-equivalent polygon), shifted by (sx, sy).
   static void world(const Particles& p, std::size_t k, double sx, double sy,
                     std::vector<double>& vx, std::vector<double>& vy) {
-    const double cx = p.x[k] + sx, cy = p.y[k] + sy;
-    const Polygon* shape_k = p.polygon_at(k);
-    if (!shape_k) {
-      disc_polygon(cx, cy, p.radius[k], vx, vy);
-      return;
-    }
-    const Polygon& poly = *shape_k;
-    const double c = std::cos(p.theta[k]), s = std::sin(p.theta[k]);
-    const std::size_t n = poly.n_vertices();
-    vx.resize(n);
-    vy.resize(n);
-    for (std::size_t q = 0; q < n; ++q) {
-      vx[q] = cx + c * poly.vx[q] - s * poly.vy[q];
-      vy[q] = cy + s * poly.vx[q] + c * poly.vy[q];
-    }
+    world_vertices(p, k, sx, sy, vx, vy);
   }
 
   // The law at an overlap: area-based normal spring, the case's dashpot and tangential
@@ -260,10 +318,7 @@ template <class L, bool Periodic> struct ForceKernel<PolygonScene<L>, Periodic, 
                        dt, nl.wall_shear[k], cfx, cfy, cti, ctj, tally);
           touching = true;
         } else {
-          // A line wall; validate_input rejects segment walls in a polygon scene.
-          world(p, i, 0.0, 0.0, sc.ax, sc.ay);
-          if (half_plane_overlap(sc.ax.data(), sc.ay.data(), sc.ax.size(), wall.x0, wall.y0, nx, ny,
-                                 g, sc)) {
+          if (wall_overlap(p, i, wall, g, sc)) {
             evaluate(law, g, 2.0 * ri, kn, p.mass[i], g.px - p.x[i], g.py - p.y[i], 0.0, 0.0,
                      p.vx[i], p.vy[i], p.omega[i], 0.0, dt, nl.wall_shear[k], cfx, cfy, cti, ctj,
                      tally);
@@ -314,9 +369,6 @@ PolygonKernelFn polygon_kernel(const System& s, bool periodic) {
   if (c.rolling != RollingModel::None)
     throw InputError("rolling = \"constant\" with polygons: polygons resist rolling by their "
                      "shape; use rolling = \"none\"");
-  for (const Wall& w : s.walls())
-    if (w.kind == Wall::Kind::Segment)
-      throw InputError("segment walls with polygons are not supported yet; use line walls");
   switch (c.damping) {
   case DampingModel::Gamma:
     return pick<contact::DampingGamma>(c, periodic);
