@@ -1,9 +1,10 @@
 // Polygons in the sand-production scene: against segment walls (the chords of an annulus),
-// in the contact records the stress check reads, bonded only where the shapes touch, and
-// packed by compression in an annulus.
+// in the contact records the stress check reads, bonded only where the shapes touch, taken by
+// the sink only when the shape touches it, and packed by compression in an annulus.
 
 #include "dem/packing.hpp"
 #include "dem/polygon_contact.hpp"
+#include "dem/sink.hpp"
 #include "dem/superquadric.hpp"
 #include "dem/system.hpp"
 
@@ -146,6 +147,24 @@ TEST(DemPolygonWalls, PolygonsAreBondedWhereTheShapesTouchNotTheirCircles) {
   // Within the gap tolerance (0.2 h against a gap of 0.1 h): bonded.
   EXPECT_EQ(bonds_between_squares(2.10 * kHalf, 0.2 * kHalf), 1u);
   EXPECT_EQ(bonds_between_squares(2.50 * kHalf, 0.2 * kHalf), 0u);
+}
+
+TEST(DemPolygonWalls, TheSinkTakesAPolygonWhenItsShapeTouches) {
+  // A square with its face 0.1 h from the sink's edge: its bounding circle (1.41 h) reaches
+  // 0.31 h into the sink, its shape does not; turned by 45 degrees its corner is 0.31 h in.
+  const Sink sink{true, 0.0, 0.0, 5e-3};
+  const DomainLimit none;
+  for (const double angle : {0.0, kPi / 4}) {
+    Particles p;
+    p.polygons.push_back(square());
+    p.add_polygon(0, 0, 5e-3 + 1.1 * kHalf, 0.0, angle, kRho, kT);
+    p.add_disc(1, -5e-3 - 1.1 * kHalf, 0.0, 1.2 * kHalf, kRho, kT); // a disc: its circle
+    std::vector<char> gone;
+    std::vector<Removal> log;
+    mark_removals(p, sink, none, 0.0, gone, log);
+    EXPECT_EQ(gone[0], angle == 0.0 ? 0 : 1) << "angle " << angle;
+    EXPECT_EQ(gone[1], 1);
+  }
 }
 
 PackingResult annulus(double polygon_fraction) {

@@ -1,5 +1,6 @@
 #pragma once
-/// The sink (the perforation): a fixed disc that removes every particle touching it, and the
+/// The sink (the perforation): a fixed disc that removes every particle touching it (a polygon by
+/// its shape, not its bounding circle), and the
 /// domain limit outside of which particles are removed as having left the domain. Each removal
 /// is recorded, so the mass inventory initial = remaining + produced + left is exact.
 
