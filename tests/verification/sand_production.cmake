@@ -16,3 +16,9 @@ if(TARGET dem_solver)
   sandcosim_add_python_test(sand_lab ${CMAKE_CURRENT_SOURCE_DIR}/verification/sand_lab_test.py
                             verification 600)
 endif()
+# The study with superquadric polygons against discs (cases/sand_production/polygon_study.toml).
+if(TARGET cosim AND TARGET dem_solver AND TARGET flow_solver)
+  sandcosim_add_python_test(sand_polygons
+                            ${CMAKE_CURRENT_SOURCE_DIR}/verification/sand_polygons_test.py
+                            verification 1500)
+endif()
