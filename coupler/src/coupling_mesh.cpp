@@ -3,6 +3,8 @@
 #include "coupler/codec.hpp"
 #include "number_text.hpp"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <set>
@@ -112,6 +114,129 @@ std::uint64_t CouplingMesh::hash() const {
   return fnv1a64(names.data(), names.size(), h);
 }
 
+namespace {
+
+// Edge (a, b) as one key: the direction a -> b kept.
+std::uint64_t directed(std::int32_t a, std::int32_t b) {
+  return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(a)) << 32) |
+         static_cast<std::uint32_t>(b);
+}
+
+} // namespace
+
+template <class Fail>
+void CouplingMesh::check_geometry(const std::vector<double>& areas, Fail&& fail) const {
+  const std::size_t nt = n_triangles();
+  auto node = [&](std::size_t e, int k) {
+    const auto v = static_cast<std::size_t>(triangles[3 * e + static_cast<std::size_t>(k)]);
+    return std::array<double, 2>{xy[2 * v], xy[2 * v + 1]};
+  };
+  // Slivers: an area far below the square of the longest edge makes gradients of the
+  // interpolant (the fluid force) meaningless. 1e-6 is ~100x below gmsh's worst accepted
+  // element and far above round-off.
+  for (std::size_t e = 0; e < nt; ++e) {
+    double longest = 0.0;
+    for (int k = 0; k < 3; ++k) {
+      const auto a = node(e, k), b = node(e, (k + 1) % 3);
+      longest = std::max(longest, std::hypot(b[0] - a[0], b[1] - a[1]));
+    }
+    const double quality = areas[e] / (longest * longest);
+    if (quality < 1e-6)
+      fail("triangle " + std::to_string(e) + " is a sliver: area " + format_f64(areas[e]) +
+           " m^2 against its longest edge squared " + format_f64(longest * longest) +
+           " m^2 (ratio " + format_f64(quality) + " < 1e-6); remesh");
+  }
+  // A fold: an edge used twice in the same direction (two counter-clockwise triangles on the
+  // same side of it), or more than twice.
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> edges;
+  edges.reserve(3 * nt);
+  for (std::size_t e = 0; e < nt; ++e)
+    for (int k = 0; k < 3; ++k) {
+      const std::int32_t a = triangles[3 * e + static_cast<std::size_t>(k)];
+      const std::int32_t b = triangles[3 * e + static_cast<std::size_t>((k + 1) % 3)];
+      if (a == b)
+        fail("triangle " + std::to_string(e) + " uses node " + std::to_string(a) + " twice");
+      edges.emplace_back(directed(a, b), static_cast<std::uint32_t>(e));
+    }
+  std::sort(edges.begin(), edges.end());
+  for (std::size_t k = 1; k < edges.size(); ++k)
+    if (edges[k].first == edges[k - 1].first)
+      fail("triangles " + std::to_string(edges[k - 1].second) + " and " +
+           std::to_string(edges[k].second) + " both lie on the same side of edge " +
+           std::to_string(edges[k].first >> 32) + "-" +
+           std::to_string(edges[k].first & 0xffffffffu) +
+           ": the mesh is folded (its triangles overlap)");
+  // Overlaps without a shared edge (a tangled mesh): no triangle's centroid may lie inside
+  // another triangle. Triangles in a grid of cells about the mean triangle's size.
+  double xmin = xy[0], xmax = xy[0], ymin = xy[1], ymax = xy[1], total = 0.0;
+  for (std::size_t i = 0; i < n_nodes(); ++i) {
+    xmin = std::min(xmin, xy[2 * i]);
+    xmax = std::max(xmax, xy[2 * i]);
+    ymin = std::min(ymin, xy[2 * i + 1]);
+    ymax = std::max(ymax, xy[2 * i + 1]);
+  }
+  for (double a : areas)
+    total += a;
+  const double cell = std::max(2.0 * std::sqrt(total / static_cast<double>(nt)),
+                               1e-12 * std::max(xmax - xmin, ymax - ymin));
+  const auto nx = static_cast<std::int64_t>(std::min(std::ceil((xmax - xmin) / cell) + 1, 4096.0));
+  const auto ny = static_cast<std::int64_t>(std::min(std::ceil((ymax - ymin) / cell) + 1, 4096.0));
+  const double cx = (xmax - xmin) / static_cast<double>(nx) + 1e-300;
+  const double cy = (ymax - ymin) / static_cast<double>(ny) + 1e-300;
+  auto cell_of = [&](double v, double lo, double w, std::int64_t n) {
+    return std::clamp(static_cast<std::int64_t>((v - lo) / w), std::int64_t{0}, n - 1);
+  };
+  // Triangles by cell, compressed rows: counted, then filled.
+  auto box = [&](std::size_t e, std::int64_t& i0, std::int64_t& i1, std::int64_t& j0,
+                 std::int64_t& j1) {
+    const auto a = node(e, 0), b = node(e, 1), c = node(e, 2);
+    i0 = cell_of(std::min({a[0], b[0], c[0]}), xmin, cx, nx);
+    i1 = cell_of(std::max({a[0], b[0], c[0]}), xmin, cx, nx);
+    j0 = cell_of(std::min({a[1], b[1], c[1]}), ymin, cy, ny);
+    j1 = cell_of(std::max({a[1], b[1], c[1]}), ymin, cy, ny);
+  };
+  std::vector<std::uint32_t> start(static_cast<std::size_t>(nx * ny) + 1, 0);
+  for (std::size_t e = 0; e < nt; ++e) {
+    std::int64_t i0, i1, j0, j1;
+    box(e, i0, i1, j0, j1);
+    for (auto i = i0; i <= i1; ++i)
+      for (auto j = j0; j <= j1; ++j)
+        ++start[static_cast<std::size_t>(i * ny + j) + 1];
+  }
+  for (std::size_t k = 1; k < start.size(); ++k)
+    start[k] += start[k - 1];
+  std::vector<std::uint32_t> fill(start.begin(), start.end() - 1), members(start.back());
+  for (std::size_t e = 0; e < nt; ++e) {
+    std::int64_t i0, i1, j0, j1;
+    box(e, i0, i1, j0, j1);
+    for (auto i = i0; i <= i1; ++i)
+      for (auto j = j0; j <= j1; ++j)
+        members[fill[static_cast<std::size_t>(i * ny + j)]++] = static_cast<std::uint32_t>(e);
+  }
+  for (std::size_t e = 0; e < nt; ++e) {
+    const auto a = node(e, 0), b = node(e, 1), c = node(e, 2);
+    const double px = (a[0] + b[0] + c[0]) / 3.0, py = (a[1] + b[1] + c[1]) / 3.0;
+    const auto cell_e =
+        static_cast<std::size_t>(cell_of(px, xmin, cx, nx) * ny + cell_of(py, ymin, cy, ny));
+    for (std::uint32_t q = start[cell_e]; q < start[cell_e + 1]; ++q) {
+      const std::uint32_t f = members[q];
+      if (f == e)
+        continue;
+      // Strictly inside f (by a margin of 1e-9 of f's area in each barycentric coordinate).
+      bool inside = true;
+      for (int k = 0; k < 3 && inside; ++k) {
+        const auto u = node(f, k), v = node(f, (k + 1) % 3);
+        const double cross = (v[0] - u[0]) * (py - u[1]) - (v[1] - u[1]) * (px - u[0]);
+        inside = cross > 1e-9 * 2.0 * areas[f];
+      }
+      if (inside)
+        fail("the centroid of triangle " + std::to_string(e) + " lies inside triangle " +
+             std::to_string(f) + ": the mesh is folded (its triangles overlap; their areas add " +
+             "up to more than the domain)");
+    }
+  }
+}
+
 void CouplingMesh::validate() const {
   auto fail = [](const std::string& what) { throw ProtocolError("bad_mesh", "mesh: " + what); };
   if (xy.size() % 2 != 0)
@@ -139,6 +264,7 @@ void CouplingMesh::validate() const {
     if (!(areas[e] > 0.0))
       fail("triangle " + std::to_string(e) + " has area " + format_f64(areas[e]) +
            " (clockwise or degenerate)");
+  check_geometry(areas, fail);
   for (std::size_t i = 0; i < boundary_edges.size(); ++i)
     if (boundary_edges[i] < 0 || boundary_edges[i] >= n)
       fail("boundary edge " + std::to_string(i / 2) + " refers to node " +

@@ -178,7 +178,9 @@ TEST(DemResort, PolygonSceneIsIndependentOfStorageOrder) {
   std::size_t pairs = 0;
   for (const ContactRecord& c : a.contacts())
     pairs += c.id_j >= 0;
-  EXPECT_GT(pairs, 20u);
+  // Shape contacts (the records are the shapes' overlaps, not the bounding circles'): 8 at
+  // the end of this scene; more than 4 says pairs are in the sums.
+  EXPECT_GT(pairs, 4u);
   // Round-off of the summation order only (measured: 1.4e-15 m after 3,000 steps).
   EXPECT_LT(worst_position_gap(a, b), 1e-12);
 }

@@ -82,6 +82,40 @@ TEST(CouplingMesh, ValidateNamesTheFirstBadEntry) {
             "bad_mesh: mesh: triangle 1 has area 0 (clockwise or degenerate)");
 }
 
+TEST(CouplingMesh, FoldsAndSliversAreRefused) {
+  // A third triangle laid over the first (same nodes): edge 0-1 used twice on the same side.
+  CouplingMesh m = square();
+  m.triangles.insert(m.triangles.end(), {0, 1, 2});
+  EXPECT_NE(failure([&] { m.validate(); }).find("folded"), std::string::npos);
+  // The same overlap with its own copies of the nodes (a tangled mesh: no shared edge; the
+  // areas add up to 1.5x the square): a centroid lies inside another triangle.
+  m = square();
+  m.xy.insert(m.xy.end(), {0, 0, 1, 0, 1, 1});
+  m.triangles.insert(m.triangles.end(), {4, 5, 6});
+  const std::string tangled = failure([&] { m.validate(); });
+  EXPECT_NE(tangled.find("folded"), std::string::npos) << tangled;
+  EXPECT_NE(tangled.find("inside triangle"), std::string::npos) << tangled;
+  // A sliver: a triangle whose apex sits 1e-8 off its base of 1 (area / edge^2 = 5e-9).
+  m = square();
+  m.xy.insert(m.xy.end(), {0.5, -1e-8});
+  m.triangles.insert(m.triangles.end(), {0, 4, 1});
+  const std::string sliver = failure([&] { m.validate(); });
+  EXPECT_NE(sliver.find("sliver"), std::string::npos) << sliver;
+  EXPECT_NE(sliver.find("triangle 2"), std::string::npos) << sliver;
+  // A fine but valid refinement passes: the square cut into 2 x 200 x 200 triangles.
+  CouplingMesh fine;
+  const int n = 200;
+  for (int j = 0; j <= n; ++j)
+    for (int i = 0; i <= n; ++i)
+      fine.xy.insert(fine.xy.end(), {1.0 * i / n, 1.0 * j / n});
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      const int a = j * (n + 1) + i, b = a + 1, c = a + n + 2, d = a + n + 1;
+      fine.triangles.insert(fine.triangles.end(), {a, b, c, a, c, d});
+    }
+  EXPECT_EQ(failure([&] { fine.validate(); }), "accepted");
+}
+
 TEST(CouplingMesh, MeshMessageRoundTrips) {
   auto m = square();
   auto back = read_mesh_message(decode(encode(make_mesh_message(m, "fluid"))));

@@ -26,9 +26,16 @@ struct CouplingMesh {
   std::vector<double> triangle_areas() const;
   /// FNV-1a over xy, triangles, boundary_edges, edge_tags and the tag names joined by ','.
   std::uint64_t hash() const;
-  /// Index checks (in range, enough nodes, finite coordinates, non-degenerate triangles);
-  /// throws ProtocolError(bad_mesh) naming the first offending entry.
+  /// Index checks (in range, enough nodes, finite coordinates, non-degenerate triangles) and
+  /// geometry checks (no sliver triangles, no fold: no edge used twice on the same side, no
+  /// triangle's centroid inside another); throws ProtocolError(bad_mesh) naming the first
+  /// offending entry.
   void validate() const;
+
+private:
+  template <class Fail> void check_geometry(const std::vector<double>& areas, Fail&& fail) const;
+
+public:
 };
 
 /// CouplingMesh::hash() as the MESH and READY messages carry it: 16 lowercase hex digits.
