@@ -81,7 +81,7 @@ int main(int argc, char** argv) {
         const auto t0 = std::chrono::steady_clock::now();
         m = map_porosity(hinted, loc, areas, cfg);
         std::vector<double> fx, fy;
-        fluid_forces(hinted, m, pressure_gradients(mesh, p), 1.0, ForceModel::Overlap, fx, fy,
+        fluid_forces(hinted, m, pressure_gradients(mesh, p), 1.0, ForceModel::Overlap, 0.7, fx, fy,
                      nullptr, threads);
         times.push_back(
             std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());

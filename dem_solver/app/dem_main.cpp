@@ -342,6 +342,13 @@ int run_standalone(const Options& o) {
   return 0;
 }
 
+// %.17g: a double as text that reads back to the same double.
+std::string shortest(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
 int run_cosim(const Options& o) {
   const coupler::Case c = coupler::Case::load(o.case_file);
   dem::DemCase d = dem::read_dem_case(c);
@@ -353,6 +360,7 @@ int run_cosim(const Options& o) {
   const coupler::Message welcome =
       link.handshake({{"porosity_map", dem::coupling::to_string(map_cfg.porosity_map)},
                       {"fluid_force", dem::coupling::to_string(map_cfg.fluid_force)},
+                      {"seepage_porosity_limit", shortest(map_cfg.seepage_porosity_limit)},
                       {"checkpoint", "1"}});
   const std::int64_t windows = welcome.get_i64("windows");
   const std::int64_t every = welcome.get_i64("exchange_every");

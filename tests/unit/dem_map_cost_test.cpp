@@ -56,7 +56,7 @@ TEST(DemMapCost, TenThousandParticlesOnTenThousandTriangles) {
         const auto a = std::chrono::steady_clock::now();
         m = map_porosity(*s, loc, areas, cfg);
         const auto b = std::chrono::steady_clock::now();
-        fluid_forces(*s, m, pressure_gradients(mesh, p), 1.0, ForceModel::Overlap, fx, fy);
+        fluid_forces(*s, m, pressure_gradients(mesh, p), 1.0, ForceModel::Overlap, 0.7, fx, fy);
         const auto c = std::chrono::steady_clock::now();
         secs_map += std::chrono::duration<double>(b - a).count();
         secs_force += std::chrono::duration<double>(c - b).count();

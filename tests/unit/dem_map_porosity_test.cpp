@@ -177,7 +177,7 @@ TEST(DemMapForce, OverlapForceMatchesTheCosimReference) {
   ASSERT_GT(m.n_clamped, 0);
   std::vector<double> fx, fy;
   std::int64_t outside = -1;
-  const auto f = fluid_forces(s, m, g, t, ForceModel::Overlap, fx, fy, &outside);
+  const auto f = fluid_forces(s, m, g, t, ForceModel::Overlap, 0.7, fx, fy, &outside);
   std::array<double, 2> ref{0, 0};
   double gross = 0.0;
   for (std::size_t e = 0; e < areas.size(); ++e) {
@@ -208,7 +208,7 @@ TEST(DemMapForce, ModelsOnAUniformGradient) {
   const PorosityMap m = map_porosity(s, loc, areas, cfg);
   std::vector<double> fx, fy;
   std::int64_t outside = 0;
-  fluid_forces(s, m, g, t, ForceModel::Overlap, fx, fy, &outside);
+  fluid_forces(s, m, g, t, ForceModel::Overlap, 0.7, fx, fy, &outside);
   // Linear pressure: grad p is exact in every triangle, so F = -t |P ∩ mesh| grad p.
   const double a0 = pi * 0.07 * 0.07, a1 = pi * 0.05 * 0.05 / 2;
   EXPECT_NEAR(fx[0], -t * a0 * gx, 1e-9 * t * a0 * std::abs(gx)); // gradient round-off
@@ -216,18 +216,53 @@ TEST(DemMapForce, ModelsOnAUniformGradient) {
   EXPECT_NEAR(fy[1], -t * a1 * gy, 1e-9 * t * a1 * gy);
   EXPECT_EQ(fx[2], 0.0);
   EXPECT_EQ(outside, 1);
-  fluid_forces(s, m, g, t, ForceModel::Centre, fx, fy, &outside);
+  fluid_forces(s, m, g, t, ForceModel::Centre, 0.7, fx, fy, &outside);
   EXPECT_NEAR(fy[0], -t * a0 * gy, 1e-9 * t * a0 * gy);
   // The half-outside disc's centre is on the boundary edge: it is held, and gets its whole area.
   EXPECT_NEAR(fy[1], -t * 2 * a1 * gy, 1e-9 * t * a1 * gy);
   EXPECT_EQ(outside, 1);
-  // Seepage: each piece divided by its triangle's solid fraction.
-  fluid_forces(s, m, g, t, ForceModel::Seepage, fx, fy, &outside);
+  // Seepage: each piece times its triangle's seepage factor (1 / solid fraction in a matrix).
+  fluid_forces(s, m, g, t, ForceModel::Seepage, 0.7, fx, fy, &outside);
   double want = 0.0;
   for (std::uint32_t k = m.part_start[0]; k < m.part_start[1]; ++k)
-    want -= t * m.part_area[k] * g[m.part_tri[k]][1] / (1.0 - m.porosity[m.part_tri[k]]);
+    want -=
+        t * m.part_area[k] * g[m.part_tri[k]][1] * seepage_factor(m.porosity[m.part_tri[k]], 0.7);
   EXPECT_NEAR(fy[0], want, 1e-12 * std::abs(want));
   EXPECT_GT(std::abs(fy[0]), std::abs(t * a0 * gy)); // dividing by 1 - phi < 1 enlarges it
+}
+
+TEST(DemMapPorosity, SeepageFactorIsBoundedAndReachesTheGrainsOwnVolume) {
+  // In a matrix: 1 / (1 - phi) exactly; continuous at the limit; at most 1 / (1 - limit);
+  // a lone grain (phi -> 1) feels grad p on its own volume (factor -> 1).
+  for (const double phi : {0.0, 0.2, 0.45, 0.7})
+    EXPECT_DOUBLE_EQ(seepage_factor(phi, 0.7), 1.0 / (1.0 - phi));
+  EXPECT_NEAR(seepage_factor(0.7 + 1e-12, 0.7), 1.0 / 0.3, 1e-9);
+  for (double phi = 0.0; phi <= 1.0; phi += 0.001)
+    EXPECT_LE(seepage_factor(phi, 0.7), 1.0 / 0.3 + 1e-12) << phi;
+  EXPECT_DOUBLE_EQ(seepage_factor(1.0, 0.7), 1.0);
+
+  // A grain alone in a triangle: one disc of radius 1 mm in a right triangle of legs 0.1 m,
+  // phi = 1 - 6.3e-4, a linear pressure: F = -t a grad p (1 + 4.9e-3), not 1 / (1 - phi) =
+  // 1,600x larger (what the unbounded factor gave: the 3.9 kN against 0.6 kN).
+  coupler::CouplingMesh mesh;
+  mesh.xy = {0.0, 0.0, 0.1, 0.0, 0.0, 0.1};
+  mesh.triangles = {0, 1, 2};
+  const MeshLocator loc(mesh);
+  const auto areas = mesh.triangle_areas();
+  Shapes s;
+  s.x = {0.02};
+  s.y = {0.02};
+  s.radius = {1e-3};
+  const PorosityMap m = map_porosity(s, loc, areas, CouplingSettings{});
+  const double a = std::numbers::pi * 1e-6, t = 0.01, gx = -2.0e5; // m^2, m, Pa/m
+  ASSERT_NEAR(m.porosity[0], 1.0 - a / areas[0], 1e-12);
+  std::vector<double> p = {0.0, 0.1 * gx, 0.0}, fx, fy;
+  const auto g = pressure_gradients(mesh, p);
+  fluid_forces(s, m, g, t, ForceModel::Seepage, 0.7, fx, fy);
+  const double own = -t * a * gx;
+  EXPECT_NEAR(fx[0] / own, seepage_factor(m.porosity[0], 0.7), 1e-9);
+  EXPECT_LT(fx[0] / own, 1.01);
+  EXPECT_GE(fx[0] / own, 1.0);
 }
 
 TEST(DemMapPorosity, PolygonGrainsOfTheDemMapByTheirShape) {

@@ -68,7 +68,7 @@ TEST(DemMapThreads, ThreadedMapIsBitwiseTheSerialMap) {
     std::vector<double> fx1, fy1;
     std::int64_t out1 = 0;
     const auto f1 =
-        fluid_forces(shapes, serial, grad, 0.01, ForceModel::Seepage, fx1, fy1, &out1, 1);
+        fluid_forces(shapes, serial, grad, 0.01, ForceModel::Seepage, 0.7, fx1, fy1, &out1, 1);
     // The scene must reach every branch the threads could disturb.
     EXPECT_GT(serial.n_clamped, 0);
     EXPECT_GT(serial.n_outside, 0);
@@ -95,7 +95,7 @@ TEST(DemMapThreads, ThreadedMapIsBitwiseTheSerialMap) {
       std::vector<double> fx, fy;
       std::int64_t out = 0;
       const auto f =
-          fluid_forces(shapes, m, grad, 0.01, ForceModel::Seepage, fx, fy, &out, threads);
+          fluid_forces(shapes, m, grad, 0.01, ForceModel::Seepage, 0.7, fx, fy, &out, threads);
       EXPECT_TRUE(bitwise_equal(fx, fx1));
       EXPECT_TRUE(bitwise_equal(fy, fy1));
       EXPECT_TRUE(bitwise_equal(f[0], f1[0]));

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <stdexcept>
@@ -156,6 +157,8 @@ struct CouplingRun::Peer {
   std::int64_t pid = 0; ///< from HELLO
   std::string capabilities;
   std::string fluid_force; ///< HELLO's capability.fluid_force (the DEM's force model), if any
+  /// HELLO's capability.seepage_porosity_limit (the seepage factor's limit), if any
+  std::optional<double> seepage_porosity_limit;
 };
 
 RunPlan make_plan(const Case& c, const RunOptions& o) {
@@ -620,6 +623,8 @@ void CouplingRun::on_hello(const Hub::Incoming& in) {
   }
   p.capabilities = m.has("capabilities") ? m.get("capabilities") : "";
   p.fluid_force = m.has("capability.fluid_force") ? m.get("capability.fluid_force") : "";
+  if (m.has("capability.seepage_porosity_limit"))
+    p.seepage_porosity_limit = m.get_f64("capability.seepage_porosity_limit");
   if (plan_.checkpoint_every > 0 || !plan_.restart.empty()) {
     const std::string caps = "," + p.capabilities + ",";
     if (caps.find(",checkpoint,") == std::string::npos)
@@ -952,6 +957,7 @@ void CouplingRun::exchange_windows() {
     w.previous_porosity = prev_porosity ? &*prev_porosity : nullptr;
     w.previous_pressure = prev_pressure ? &*prev_pressure : nullptr;
     w.fluid_force = peers_.at("dem")->fluid_force;
+    w.seepage_porosity_limit = peers_.at("dem")->seepage_porosity_limit;
     const auto results = ledger_.evaluate(w);
 
     WindowRecord rec;

@@ -179,8 +179,10 @@ CheckResult check_action_reaction(const WindowState& w, std::optional<double> ca
     return not_available(name, "fluid_force = centre: the force at each grain's centre has no "
                                "exact identity with the fields (overlap and seepage have)");
   // overlap: each grain feels -t |P ∩ T_e| grad p_e, so the total is -t sum_e S_e grad p_e.
-  // seepage: the overlap force over 1 - phi_e = S_e / A_e, so the total is -t sum_e A_e grad p_e
-  // over the triangles that hold solid (drag and buoyancy on the grains of each triangle).
+  // seepage: the overlap force times f(phi_e), which is 1 / (1 - phi_e) = A_e / S_e in a matrix,
+  // so the total is -t sum_e A_e grad p_e over the triangles that hold solid (drag and buoyancy
+  // on the grains of each triangle); above the DEM's porosity limit f falls to 1 (a lone grain:
+  // its own volume), the same formula as dem::coupling::seepage_factor.
   const bool seepage = w.fluid_force == "seepage";
   const auto& phi = w.previous_porosity->porosity;
   const auto g = pressure_gradients(*w.mesh, w.previous_pressure->pressure);
@@ -188,7 +190,17 @@ CheckResult check_action_reaction(const WindowState& w, std::optional<double> ca
   double gross = 0.0; // sum of |force per triangle|, N
   for (std::size_t e = 0; e < g.size(); ++e) {
     const double solid = 1.0 - phi[e];
-    const double s = *t * (seepage ? (solid > 0.0 ? 1.0 : 0.0) : solid) * (*w.areas)[e];
+    double share = solid; // the overlap force's
+    if (seepage) {
+      const double limit = w.seepage_porosity_limit.value_or(1.0);
+      if (!(solid > 0.0))
+        share = 0.0;
+      else if (phi[e] <= limit)
+        share = 1.0;
+      else // solid x (1 + (1 / (1 - limit) - 1) solid / (1 - limit))
+        share = solid * (1.0 + (1.0 / (1.0 - limit) - 1.0) * solid / (1.0 - limit));
+    }
+    const double s = *t * share * (*w.areas)[e];
     ref[0] -= s * g[e][0];
     ref[1] -= s * g[e][1];
     gross += s * std::hypot(g[e][0], g[e][1]);

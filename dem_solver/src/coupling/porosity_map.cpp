@@ -63,6 +63,7 @@ CouplingSettings read_coupling_settings(const coupler::Case& c) {
   s.porosity_map = parse_porosity_method(c.get_string("dem.coupling.porosity_map"));
   s.fluid_force = parse_force_model(c.get_string("dem.coupling.fluid_force"));
   s.porosity_floor = c.get_f64("dem.coupling.porosity_floor");
+  s.seepage_porosity_limit = c.get_f64("dem.coupling.seepage_porosity_limit");
   s.test_drop_solid = c.get_bool("dem.coupling.test_drop_solid");
   s.test_drop_solid_window = c.get_i64("dem.coupling.test_drop_solid_window");
   return s;
@@ -577,7 +578,7 @@ std::vector<std::array<double, 2>> pressure_gradients(const coupler::CouplingMes
 
 std::array<double, 2> fluid_forces(const Shapes& s, const PorosityMap& map,
                                    const std::vector<std::array<double, 2>>& grad, double thickness,
-                                   ForceModel model, std::vector<double>& fx,
+                                   ForceModel model, double seepage_limit, std::vector<double>& fx,
                                    std::vector<double>& fy, std::int64_t* n_outside, int threads) {
   const std::size_t np = s.size();
   fx.assign(np, 0.0);
@@ -607,10 +608,9 @@ std::array<double, 2> fluid_forces(const Shapes& s, const PorosityMap& map,
         const auto e = static_cast<std::size_t>(map.part_tri[k]);
         double v = thickness * map.part_area[k] * map.share[e];
         if (model == ForceModel::Seepage) {
-          const double solid_fraction = 1.0 - map.porosity[e];
-          if (solid_fraction <= 0.0)
+          if (!(map.porosity[e] < 1.0))
             continue; // nothing kept in this triangle (test hook): no force either
-          v /= solid_fraction;
+          v *= seepage_factor(map.porosity[e], seepage_limit);
         }
         f0 -= v * grad[e][0];
         f1 -= v * grad[e][1];

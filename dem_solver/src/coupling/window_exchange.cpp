@@ -112,8 +112,9 @@ std::optional<WindowForce> WindowExchange::exchange(BoundaryState state) {
   WindowForce f;
   f.window = state.window;
   const auto grad = pressure_gradients(mesh_, pressure.pressure);
-  const std::array<double, 2> total = fluid_forces(shapes, map, grad, thickness_, cfg_.fluid_force,
-                                                   f.fx, f.fy, &n_outside_, cfg_.threads);
+  const std::array<double, 2> total =
+      fluid_forces(shapes, map, grad, thickness_, cfg_.fluid_force, cfg_.seepage_porosity_limit,
+                   f.fx, f.fy, &n_outside_, cfg_.threads);
   total_[0] = total[0];
   total_[1] = total[1];
   f.ids = std::move(state.ids);

@@ -59,6 +59,9 @@ struct WindowState {
   /// The DEM's fluid force model (its HELLO capability): "overlap" (or empty) and "seepage"
   /// have an exact identity for the total force; "centre" has none.
   std::string fluid_force;
+  /// The DEM's seepage factor limit (capability.seepage_porosity_limit); absent: the factor is
+  /// 1 / (1 - phi) everywhere (a DEM that does not bound it).
+  std::optional<double> seepage_porosity_limit;
 };
 
 /// sum_e (1 - phi_e) A_e, m^2.

@@ -31,14 +31,28 @@ enum class PorosityMethod {
 enum class ForceModel {
   Overlap, ///< F_p = -t sum_e |P_p ∩ T_e| share_e grad p_e (the porosity's own overlaps)
   Centre,  ///< F_p = -t A_p grad p of the triangle holding the centre
-  Seepage  ///< the overlap force divided by (1 - phi_e): drag plus buoyancy of Darcy flow
+  Seepage  ///< the overlap force times seepage_factor(phi_e): drag plus buoyancy of Darcy flow
 };
+
+/// The seepage force's factor on the overlap force -t |P ∩ T_e| grad p_e. In a porous matrix
+/// (phi <= limit) the grains of a triangle take its whole pressure drop, 1 / (1 - phi); above
+/// the limit they no longer form a matrix and the factor falls linearly in the solid fraction
+/// to 1 at phi = 1, where a lone grain feels the pressure gradient on its own volume. Bounded
+/// by 1 / (1 - limit), continuous at the limit.
+inline double seepage_factor(double phi, double limit) {
+  if (phi <= limit)
+    return 1.0 / (1.0 - phi);
+  const double top = 1.0 / (1.0 - limit);
+  return 1.0 + (top - 1.0) * (1.0 - phi) / (1.0 - limit);
+}
 
 /// The [dem.coupling] table.
 struct CouplingSettings {
   PorosityMethod porosity_map = PorosityMethod::Exact;
   ForceModel fluid_force = ForceModel::Overlap;
   double porosity_floor = 0.0; ///< smallest porosity sent; overfilled triangles are clamped
+  /// Porosity above which the seepage factor falls back to 1 (seepage_factor).
+  double seepage_porosity_limit = 0.7;
   /// Test hook: drop the solid of the fullest triangle from the porosity (not from the ledger's
   /// particle area), so the solid_volume check must fail.
   bool test_drop_solid = false;
@@ -107,11 +121,12 @@ std::vector<std::array<double, 2>> pressure_gradients(const coupler::CouplingMes
                                                       const std::vector<double>& pressure);
 
 /// The fluid force on each particle (N, into fx/fy, resized) and its sum; particles that get
-/// none because they lie outside the mesh are counted in *n_outside. `threads` OpenMP threads;
+/// none because they lie outside the mesh are counted in *n_outside. `seepage_limit`: the
+/// porosity limit of seepage_factor (used by ForceModel::Seepage). `threads` OpenMP threads;
 /// bitwise the same for any count.
 std::array<double, 2> fluid_forces(const Shapes& s, const PorosityMap& map,
                                    const std::vector<std::array<double, 2>>& grad, double thickness,
-                                   ForceModel model, std::vector<double>& fx,
+                                   ForceModel model, double seepage_limit, std::vector<double>& fx,
                                    std::vector<double>& fy, std::int64_t* n_outside = nullptr,
                                    int threads = 1);
 
