@@ -13,6 +13,7 @@ so every check cosim computes closes to round-off unless a fault option says oth
 Fault options (window K counted in this participant's own loop):
   --crash-at-window K  --exit-at-window K --exit-code C  --hang-at-window K (SIGSTOP itself)
   --garbage-at-window K  --bad-porosity-at-window K (NaN)  --wrong-hash  --wrong-solid-area
+  --drop-force-at-window K (action_reaction becomes n/a)
   --step-seconds S (sleep per window)
 """
 
@@ -139,7 +140,7 @@ def run_dem(args, link, windows):
         ledger = {"solid_area": float(np.sum((1.0 - phi) * areas)) * (1.01 if args.wrong_solid_area else 1.0),
                   "n_initial": 100, "n_particles": 100 - k, "n_removed": k, "n_left": 0,
                   "thickness": THICKNESS}
-        if prev is not None:
+        if prev is not None and not (0 <= args.drop_force_at_window <= k):
             f = fluid_force(mesh, areas, prev[0], prev[1])
             ledger["fluid_force_x"], ledger["fluid_force_y"] = float(f[0]), float(f[1])
         link.send(make_porosity_message(phi, ledger, k, k * DT, args.name))
@@ -168,6 +169,8 @@ def main():
     ap.add_argument("--exit-code", type=int, default=1)
     ap.add_argument("--wrong-hash", action="store_true")
     ap.add_argument("--wrong-solid-area", action="store_true")
+    ap.add_argument("--drop-force-at-window", type=int, default=-1,
+                    help="stop sending ledger.fluid_force_x/y from window K on")
     ap.add_argument("--step-seconds", type=float, default=0.0)
     args = ap.parse_args()
     role = "dem" if args.name == "dem" else "fluid"

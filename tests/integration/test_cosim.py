@@ -363,6 +363,25 @@ class Faults(CosimTestCase):
             self.assertEqual(list(f["ledger/solid_volume/status"][:]), [2])
             self.assertAlmostEqual(f["ledger/solid_volume/rel_error"][0], 0.01 / 1.01, places=12)
 
+    def test_fail_check_that_lapses_mid_run_is_an_error(self):
+        # action_reaction is evaluated from window 1 (window 0 has no earlier force); the DEM
+        # stops sending its force at window 3: a fail check must not turn silently into n/a.
+        extra = '[ledger.action_reaction]\naction = "fail"\n'
+        case = write_case(self.dir, 10, dem=(str(SCRIPTED), ["--drop-force-at-window", "3"]),
+                          extra=extra)
+        rc, stdout, stderr = run_cosim(case, self.out)
+        self.assertEqual(rc, 3, stderr)
+        self.assertIn("ledger check 'action_reaction' (action = fail) was evaluated in earlier "
+                      "windows and is n/a in window 3: no ledger.fluid_force_x/y from the DEM",
+                      stderr)
+        self.assertRegex(stdout, r"window 2 .*action_reaction \S+ ok")
+        # With warn it lapses and the run goes on.
+        extra = '[ledger.action_reaction]\naction = "warn"\n'
+        case = write_case(self.dir, 10, dem=(str(SCRIPTED), ["--drop-force-at-window", "3"]),
+                          extra=extra)
+        rc, stdout, stderr = run_cosim(case, self.dir / "warn", "--quiet")
+        self.assertEqual(rc, 0, stderr)
+
     def test_ledger_warn_goes_on(self):
         extra = '[ledger.solid_volume]\ntolerance = 1e-9\naction = "warn"\n'
         case = write_case(self.dir, 5, dem=(str(SCRIPTED), ["--wrong-solid-area"]), extra=extra)

@@ -173,6 +173,59 @@ TEST(CosimLedger, ActionReactionComparesWithThePreviousWindowsFields) {
   EXPECT_NEAR(r.rel_error, 0.5, 1e-12);
 }
 
+TEST(CosimLedger, ClampedSolidWarnsWhenTheFloorTakesMostOfTheSolid) {
+  // The case: a floor that clamps 98.8 % of the solid away ran with solid_volume at
+  // 0.0 (both sides clamp alike) and no word; clamped_solid reports the share itself.
+  Fixture f;
+  Ledger ledger; // the default: 1 %, warn
+  f.porosity.ledger["particle_area_in_mesh"] = 2.0;
+  f.porosity.ledger["clamped_area"] = 0.988 * 2.0;
+  auto r = f.find(ledger.evaluate(f.state()), "clamped_solid");
+  EXPECT_EQ(r.status, CheckStatus::Warn);
+  EXPECT_NEAR(r.rel_error, 0.988, 1e-15);
+  EXPECT_EQ(Ledger::first_failure(ledger.evaluate(f.state())), nullptr);
+  f.porosity.ledger["clamped_area"] = 0.005 * 2.0; // half the stated 1 %
+  EXPECT_EQ(f.find(ledger.evaluate(f.state()), "clamped_solid").status, CheckStatus::Ok);
+  // No grains in the mesh (all produced): nothing to clamp is ok, clamping nothing's solid is not.
+  f.porosity.ledger["particle_area_in_mesh"] = 0.0;
+  f.porosity.ledger["clamped_area"] = 0.0;
+  EXPECT_EQ(f.find(ledger.evaluate(f.state()), "clamped_solid").status, CheckStatus::Ok);
+  f.porosity.ledger["clamped_area"] = 1e-9;
+  EXPECT_EQ(f.find(ledger.evaluate(f.state()), "clamped_solid").status, CheckStatus::Warn);
+  f.porosity.ledger.clear();
+  EXPECT_EQ(f.find(ledger.evaluate(f.state()), "clamped_solid").status, CheckStatus::NotAvailable);
+}
+
+TEST(CosimLedger, SeepageIdentityFollowsTheDemsPorosityLimit) {
+  // Triangles at phi 0.3, 0.5, 0.2 (matrix) and 0.9 (above the limit 0.7): the reference is
+  // -t sum_e (1 - phi_e) f(phi_e) A_e grad p, f the DEM's seepage factor.
+  Fixture f;
+  Ledger ledger({{"action_reaction", {1e-12, CheckAction::Fail}}});
+  ledger.set_thickness(0.1);
+  PressureData prev_p;
+  prev_p.pressure = linear_pressure(f.mesh, -50.0, 0.0, 0.0);
+  double share = 0.0;
+  for (std::size_t e = 0; e < 4; ++e) {
+    const double phi = f.porosity.porosity[e];
+    const double factor =
+        phi <= 0.7 ? 1.0 / (1.0 - phi) : 1.0 + (1.0 / 0.3 - 1.0) * (1.0 - phi) / 0.3;
+    share += (1.0 - phi) * factor * f.areas[e];
+  }
+  f.porosity.ledger["fluid_force_x"] = -0.1 * share * -50.0;
+  f.porosity.ledger["fluid_force_y"] = 0.0;
+  auto w = f.state();
+  w.previous_porosity = &f.porosity;
+  w.previous_pressure = &prev_p;
+  w.fluid_force = "seepage";
+  w.seepage_porosity_limit = 0.7;
+  auto r = f.find(ledger.evaluate(w), "action_reaction");
+  EXPECT_EQ(r.status, CheckStatus::Ok) << r.rel_error;
+  // Without the limit the reference is -t sum A_e grad p: the 0.9 triangle's share differs.
+  w.seepage_porosity_limit.reset();
+  r = f.find(ledger.evaluate(w), "action_reaction");
+  EXPECT_EQ(r.status, CheckStatus::Fail);
+}
+
 TEST(CosimLedger, ShadowPressureIsMaxDifferenceOverPrimaryRange) {
   Fixture f;
   Ledger ledger({{"shadow_pressure", {1e-3, CheckAction::Warn}}});

@@ -14,7 +14,7 @@ from pathlib import Path
 BIN = Path(os.environ.get("SANDCOSIM_BINARY_DIR", Path(__file__).resolve().parents[2] / "build")) / "bin"
 SOURCE = Path(os.environ.get("SANDCOSIM_SOURCE_DIR", Path(__file__).resolve().parents[2]))
 BASE = SOURCE / "cases" / "dem_fake_fluid" / "case.toml"
-LINE = re.compile(r"^window (\d+) .*solid_volume (\S+)\s+(\w+)\s+fluid_mass .*action_reaction (\S+)\s+(\w+)")
+LINE = re.compile(r"^window (\d+) .*solid_volume (\S+)\s+(\w+)\s+.*fluid_mass .*action_reaction (\S+)\s+(\w+)")
 
 
 def run(tmp, extra, cells=4):

@@ -995,6 +995,25 @@ void CouplingRun::exchange_windows() {
       std::fflush(stdout);
     }
     progress_->update(std::min(k + 1, plan_.windows), time);
+    // A fail check that was evaluated and now cannot be is an error, not a silent pass (the
+    // final window has no PRESSURE: the checks that need one are n/a there by design).
+    for (const auto& r : results) {
+      if (r.status == CheckStatus::Ok || r.status == CheckStatus::Warn ||
+          r.status == CheckStatus::Fail) {
+        evaluated_checks_.insert(r.name);
+        continue;
+      }
+      if (r.status != CheckStatus::NotAvailable || !evaluated_checks_.count(r.name) ||
+          ledger_.setting(r.name).action != CheckAction::Fail ||
+          (k == plan_.windows && Ledger::needs_pressure(r.name)))
+        continue;
+      throw Stop{kExitLedgerFailure,
+                 "ledger check '" + r.name + "' (action = fail) was evaluated in earlier " +
+                     "windows and is n/a in window " + std::to_string(k) + ": " + r.note +
+                     "; a fail check must stay meaningful (set [ledger." + r.name +
+                     "] action = \"warn\" to let it lapse)",
+                 "error"};
+    }
     if (const CheckResult* f = Ledger::first_failure(results)) {
       char buf[256];
       std::snprintf(buf, sizeof buf,

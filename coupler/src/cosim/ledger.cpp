@@ -96,8 +96,8 @@ std::array<double, 2> fluid_force_on_solid(const CouplingMesh& mesh,
 
 namespace {
 
-const std::vector<std::string> kChecks = {"solid_volume", "fluid_mass", "action_reaction",
-                                          "inventory", "shadow_pressure"};
+const std::vector<std::string> kChecks = {"solid_volume",    "clamped_solid", "fluid_mass",
+                                          "action_reaction", "inventory",     "shadow_pressure"};
 
 double relative(double value, double reference) {
   const double d = std::abs(value - reference);
@@ -139,6 +139,23 @@ CheckResult check_solid_volume(const WindowState& w) {
     return not_available(name, "no ledger.solid_area from the DEM");
   const double s = solid_area(*w.areas, w.porosity->porosity);
   return measured(name, s, *dem, relative(s, *dem));
+}
+
+// The solid the porosity floor took away (overfilled triangles keep (1 - floor) A_e) against
+// the DEM's solid in the mesh: not an identity, a stated bound on what the map may lose.
+CheckResult check_clamped_solid(const WindowState& w) {
+  const std::string name = "clamped_solid";
+  const auto clamped = w.porosity ? figure(w.porosity->ledger, "clamped_area") : std::nullopt;
+  const auto solid =
+      w.porosity ? figure(w.porosity->ledger, "particle_area_in_mesh") : std::nullopt;
+  if (!clamped || !solid)
+    return not_available(name, "no ledger.clamped_area / particle_area_in_mesh from the DEM");
+  double rel = 0.0;
+  if (*solid > 0.0)
+    rel = *clamped / *solid;
+  else if (*clamped > 0.0)
+    rel = std::numeric_limits<double>::infinity();
+  return measured(name, *clamped, 0.0, rel);
 }
 
 CheckResult check_fluid_mass(const WindowState& w) {
@@ -267,6 +284,8 @@ CheckSetting Ledger::default_setting(const std::string& check) {
   // are what the exact maps reach (round-off on sums over ~1e5 triangles) with a margin.
   if (check == "solid_volume")
     return {1e-9, CheckAction::Warn};
+  if (check == "clamped_solid")
+    return {1e-2, CheckAction::Warn};
   if (check == "fluid_mass")
     return {1e-8, CheckAction::Warn};
   if (check == "action_reaction")
@@ -338,6 +357,7 @@ std::vector<CheckResult> Ledger::evaluate(const WindowState& w) const {
     throw std::invalid_argument("ledger: window state without a mesh");
   std::vector<CheckResult> out;
   out.push_back(judge(check_solid_volume(w)));
+  out.push_back(judge(check_clamped_solid(w)));
   out.push_back(judge(check_fluid_mass(w)));
   out.push_back(judge(check_action_reaction(w, thickness_)));
   out.push_back(judge(check_inventory(w)));
@@ -363,6 +383,10 @@ std::string Ledger::summary(std::int64_t window, double time,
     line += buf + to_string(r.status);
   }
   return line;
+}
+
+bool Ledger::needs_pressure(const std::string& check) {
+  return check == "fluid_mass" || check == "shadow_pressure";
 }
 
 const CheckResult* Ledger::first_failure(const std::vector<CheckResult>& results) {

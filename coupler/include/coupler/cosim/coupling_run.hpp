@@ -20,6 +20,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -127,6 +128,7 @@ private:
   RunPlan plan_;
   RunOptions options_;
   Ledger ledger_;
+  std::set<std::string> evaluated_checks_; ///< checks that have had a value (ok, warn, fail)
   std::unique_ptr<SignalPipe> signals_;
   std::unique_ptr<Hub> hub_;
   std::string endpoint_, run_id_;

@@ -98,6 +98,9 @@ public:
   /// (relative errors; off checks left out).
   static std::string summary(std::int64_t window, double time,
                              const std::vector<CheckResult>& results);
+  /// True for the checks that need window k's PRESSURE (n/a in the final window N, which has
+  /// none).
+  static bool needs_pressure(const std::string& check);
   /// The first failing result whose action is fail, if any.
   static const CheckResult* first_failure(const std::vector<CheckResult>& results);
 
