@@ -6,6 +6,7 @@
 #   verification/  solvers against analytic answers and convergence rates
 #   style/         formatting and project hygiene
 #   setup/         the build set-up (a second configure changes nothing)
+#   hard_cases/    scenes that try to break the coupled run (docs/STABILITY.md)
 include(${CMAKE_CURRENT_SOURCE_DIR}/TestHelpers.cmake)
 # Tests link every project library that exists.
 set(SANDCOSIM_TEST_LIBRARIES "")
@@ -14,7 +15,8 @@ foreach(lib sandcosim_coupler sandcosim_cosim sandcosim_flow sandcosim_dem)
     list(APPEND SANDCOSIM_TEST_LIBRARIES ${lib})
   endif()
 endforeach()
-foreach(folder unit protocol case_files integration verification cross_check style setup)
+foreach(folder unit protocol case_files integration verification cross_check style setup
+               hard_cases)
   if(IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${folder})
     sandcosim_add_test_folder(${folder})
   endif()

@@ -349,6 +349,38 @@ std::string shortest(double v) {
   return buf;
 }
 
+// The porosity map stands for a porous medium only where a triangle holds a few grains and the
+// mesh still resolves the grains' arrangement: warns when the median triangle size h (the side
+// of the equilateral triangle of its area) against the grains' equivalent diameter d is below 2
+// (about two grains per triangle: porosity jumps between 0 and 1 as one grain moves) or above
+// 20 (a cavity of a few grains is invisible to the fluid). docs/STABILITY.md.
+void warn_mesh_scale(const coupler::CouplingMesh& mesh, const dem::System& s) {
+  const std::size_t n = s.particles().size();
+  if (n == 0 || mesh.n_triangles() == 0)
+    return;
+  std::vector<double> h;
+  for (double a : mesh.triangle_areas())
+    h.push_back(std::sqrt(4.0 * a / std::sqrt(3.0)));
+  std::nth_element(h.begin(), h.begin() + static_cast<std::ptrdiff_t>(h.size() / 2), h.end());
+  const double h_med = h[h.size() / 2];
+  const double d = 2.0 * std::sqrt(s.solid_area() / static_cast<double>(n) / std::numbers::pi);
+  const double ratio = h_med / d;
+  std::fprintf(stderr,
+               "dem_solver: fluid mesh h = %.3g m (median), grains d = %.3g m: h/d = %.3g\n", h_med,
+               d, ratio);
+  if (ratio < 2.0)
+    std::fprintf(stderr,
+                 "dem_solver: warning: h/d = %.3g < 2: a triangle holds about one grain, so its "
+                 "porosity jumps between 0 and 1 as grains move (a porous-medium porosity needs "
+                 "several); coarsen the fluid mesh (flow.mesh sizes) to h >= 2 d = %.3g m\n",
+                 ratio, 2.0 * d);
+  else if (ratio > 20.0)
+    std::fprintf(stderr,
+                 "dem_solver: warning: h/d = %.3g > 20: the fluid mesh cannot see a cavity of a "
+                 "few grains; refine it (flow.mesh sizes) to h <= 20 d = %.3g m\n",
+                 ratio, 20.0 * d);
+}
+
 int run_cosim(const Options& o) {
   const coupler::Case c = coupler::Case::load(o.case_file);
   dem::DemCase d = dem::read_dem_case(c);
@@ -398,6 +430,7 @@ int run_cosim(const Options& o) {
   // Staggered, the map and the fluid force run on the DEM's threads while they wait; pipelined,
   // on one thread beside them.
   map_cfg.threads = pipelined ? 1 : s.threads();
+  warn_mesh_scale(mesh, s);
   if (pipelined) {
     const unsigned cores = std::thread::hardware_concurrency();
     std::fprintf(stderr, "dem_solver: coupling.scheme = pipelined: exchanges on a second thread\n");

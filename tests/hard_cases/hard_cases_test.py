@@ -1,0 +1,122 @@
+"""Hard cases: scenes that try to break the coupled run (README.md beside this file says what
+each stresses and what must hold; docs/STABILITY.md has the measured limits).
+
+Each scene is a variant of a shipped case (cases/sand_production, cases/seepage_bed) written
+with sandcosim.case_variant, so the suite follows the cases as they change.
+"""
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import unittest
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent / "verification"))
+import coupled_support as cs  # noqa: E402
+from sandcosim.case_variant import write_variant  # noqa: E402
+
+SAND = cs.SOURCE / "cases" / "sand_production" / "case.toml"
+BED = cs.SOURCE / "cases" / "seepage_bed" / "case.toml"
+LINE = re.compile(r"^window (\d+) .*")
+
+
+def cosim(case: Path, out: Path, timeout=600):
+    return subprocess.run([str(cs.BIN / "cosim"), "run", str(case), "--out", str(out)],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def status_of(line: str, check: str) -> str:
+    m = re.search(check + r" (\S+) (\S+)", line)
+    return m.group(2) if m else ""
+
+
+class HardCases(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.TemporaryDirectory(prefix="hard_cases_")
+        cls.dir = Path(cls.tmp.name)
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.tmp.cleanup()
+
+    def variant(self, base: Path, name: str, overrides: dict) -> Path:
+        return write_variant(base, overrides, self.dir / name / "case.toml")
+
+    def test_folded_mesh_is_refused_before_any_step(self):
+        # The bed's rectangle as two triangles plus a third laid over the first with its own
+        # nodes: no shared edge, the areas add up to 1.5x the domain.
+        case = self.variant(BED, "folded", {"flow.mesh.kind": "file",
+                                            "flow.mesh.file": str(HERE / "folded.msh")})
+        out = self.dir / "folded" / "out"
+        r = cosim(case, out)
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("the mesh is folded", r.stderr)
+        self.assertNotRegex(r.stdout, r"(?m)^window ")  # no window ran
+        self.assertFalse((out / "dem.h5").exists())  # the DEM built nothing
+
+    def test_a_floor_that_clamps_most_of_the_solid_warns(self):
+        # Case B's sandstone has porosity ~0.2; a floor of 0.6 clamps half its solid away.
+        case = self.variant(SAND, "floor", {"dem.coupling.porosity_floor": 0.6,
+                                            "coupling.windows": 3})
+        r = cosim(case, self.dir / "floor" / "out")
+        self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+        lines = [x for x in r.stdout.splitlines() if LINE.match(x)]
+        self.assertEqual(len(lines), 4, r.stdout)
+        for line in lines:
+            self.assertEqual(status_of(line, "clamped_solid"), "WARN", line)
+            share = float(re.search(r"clamped_solid (\S+)", line).group(1))
+            self.assertGreater(share, 0.3, line)  # the share itself is reported
+
+    def test_mesh_outside_the_grain_scale_warns(self):
+        # Finer than the grains (h = 0.8 mm against d = 1 mm) and coarser than 20 grains (one
+        # square 40 x 20 mm cut in two: h = 30 mm).
+        fine = self.variant(SAND, "fine", {"flow.mesh.size_well": 0.0008,
+                                           "flow.mesh.size_outer": 0.0008, "coupling.windows": 1})
+        coarse = self.variant(BED, "coarse", {"flow.mesh.nx": 1, "flow.mesh.ny": 1,
+                                              "coupling.windows": 1})
+        for case, word in ((fine, "< 2"), (coarse, "> 20")):
+            out = case.parent / "out"
+            r = cosim(case, out)
+            self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+            log = (out / "dem.log").read_text()
+            self.assertRegex(log, r"warning: h/d = \S+ " + re.escape(word), case)
+        # And the shipped cases are inside the range: no warning.
+        self.assertNotIn("warning: h/d", (self.dir / "floor" / "out" / "dem.log").read_text()
+                         if (self.dir / "floor" / "out" / "dem.log").exists() else "")
+
+    def test_all_grains_produced_ends_cleanly(self):
+        # Case A: the formation collapses and the sink takes every formation grain; the fluid
+        # goes on solving an emptied annulus (porosity 1 in the cavity: the seepage factor's
+        # limit, bounded as tests/unit/dem_map_porosity_test.cpp shows), the ledger still
+        # closes and the run ends with status 0.
+        case = self.variant(SAND, "collapse", {"dem.bonds.tensile_strength": 1000.0,
+                                               "dem.bonds.shear_strength": 1000.0})
+        out = self.dir / "collapse" / "out"
+        r = cosim(case, out)
+        self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+        lines = [x for x in r.stdout.splitlines() if LINE.match(x)]
+        for check in ("solid_volume", "inventory", "action_reaction", "clamped_solid"):
+            self.assertEqual(status_of(lines[-1], check), "ok", lines[-1])
+        self.assertEqual(status_of(lines[-2], "fluid_mass"), "ok", lines[-2])
+        self.assertIn("fluid solved", lines[-2])
+        with h5py.File(out / "coupling.h5", "r") as f:
+            phi_end = f["windows/porosity"][-1]
+            self.assertTrue(np.all(np.isfinite(f["windows/pressure"][-2])))
+        with h5py.File(out / "dem.h5", "r") as f:
+            removed = f["removed/reason"][:]
+            left = len(f["snapshots"][sorted(f["snapshots"])[-1]]["id"])
+        print(f"\nhard_cases: collapse: {int(np.sum(removed == 0))} grains produced, {left} left "
+              f"(the ring's), cavity porosity up to {phi_end.max():.3f}")
+        self.assertGreater(phi_end.max(), 0.999)  # the cavity is empty: phi -> 1 is reached
+        self.assertGreater(np.sum(removed == 0), 1500)
+
+
+if __name__ == "__main__":
+    import strict_unittest
+    strict_unittest.main()
