@@ -244,6 +244,7 @@ DemCase read_dem_case(const coupler::Case& c) {
   s.energy_check_every = static_cast<int>(c.get_i64("dem.time.energy_check_every"));
   s.reference_velocity = c.get_f64("dem.time.reference_velocity");
   s.overlap_tolerance = c.get_f64("dem.time.overlap_tolerance");
+  s.overlap_limit = c.get_f64("dem.time.overlap_limit");
   d.steps = c.get_i64("dem.time.steps");
 
   d.output_every = c.get_i64("dem.output.every");

@@ -703,7 +703,8 @@ void System::advance(bool synchronize, bool continuing) {
   time_ += dt_;
   ++step_;
   const bool check = settings_.energy_check_every > 0 && step_ % settings_.energy_check_every == 0;
-  if (synchronize || check) {
+  const bool guard = settings_.guard_every > 0 && step_ % settings_.guard_every == 0;
+  if (synchronize || check || guard) {
     integrate_second_half();
     kick_pending_ = false;
   } else {
@@ -711,6 +712,53 @@ void System::advance(bool synchronize, bool continuing) {
   }
   if (check)
     check_energy();
+  if (guard) {
+    if (particles_behind_)
+      sync_particles();
+    check_blowup();
+  }
+}
+
+void System::check_blowup() const {
+  // Runs where the energy check is off (a packing's growth, a ramped load) are guarded too.
+  for (std::size_t i = 0; i < p_.size(); ++i)
+    if (!std::isfinite(p_.vx[i]) || !std::isfinite(p_.vy[i]) || !std::isfinite(p_.omega[i]))
+      throw InstabilityError("particle id " + std::to_string(p_.id[i]) +
+                             " has a non-finite velocity at step " + std::to_string(step_) +
+                             " (t = " + num(time_) +
+                             " s): the run blew up; dt/dt_crit = " + num(dt_ / dt_crit_) +
+                             ": lower dt (dem.time.safety or dem.time.dt)." + " Run stopped.");
+  if (!(settings_.overlap_limit > 0.0))
+    return;
+  double worst = 0.0;
+  std::size_t wi = 0, wj = 0;
+  for (std::size_t i = 0; i < p_.size(); ++i) {
+    if (p_.shape[i] != ShapeKind::Disc)
+      continue;
+    for (std::uint32_t e = nl_.offset[i]; e < nl_.offset[i + 1]; ++e) {
+      const std::uint32_t j = nl_.other[e];
+      if (p_.shape[j] != ShapeKind::Disc)
+        continue;
+      double dx, dy;
+      nl_.separation(p_, i, e, dx, dy);
+      const double f =
+          (p_.radius[i] + p_.radius[j] - std::hypot(dx, dy)) / std::min(p_.radius[i], p_.radius[j]);
+      if (f > worst) {
+        worst = f;
+        wi = i;
+        wj = j;
+      }
+    }
+  }
+  if (worst > settings_.overlap_limit)
+    throw InstabilityError(
+        "particles id " + std::to_string(p_.id[wi]) + " and " + std::to_string(p_.id[wj]) +
+        " overlap by " + num(worst) + " of the smaller radius at step " + std::to_string(step_) +
+        " (t = " + num(time_) +
+        " s), beyond dem.time.overlap_limit = " + num(settings_.overlap_limit) +
+        ": the contact law no longer describes them. The load is "
+        "too large for the contacts (raise dem.contact.kn, lower the load) or dt too large " +
+        "(dt/dt_crit = " + num(dt_ / dt_crit_) + "). Run stopped.");
 }
 
 void System::set_bond_law(const BondLaw& law, bool bond_contacts) {

@@ -117,6 +117,49 @@ class HardCases(unittest.TestCase):
         self.assertGreater(np.sum(removed == 0), 1500)
 
 
+    def test_dt_above_the_limit_is_refused_or_stopped_before_nan(self):
+        # The explicit limit dt_crit (dem_solver prints it): a dt above it is refused at set-up;
+        # forced (allow_supercritical), the blow-up guard stops it with dt/dt_crit in the
+        # message before a NaN reaches an output; safety 0.8 runs. (Between 0.9 and 1.3 dt_crit
+        # case B's outcome depends on the run: docs/STABILITY.md.)
+        over = self.variant(SAND, "dt_over", {"dem.time.dt": 6e-6, "coupling.windows": 5})
+        r = cosim(over, over.parent / "out")
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("is above the critical time step", r.stderr)
+        self.assertIn("lower dt", r.stderr)
+        forced = self.variant(SAND, "dt_forced", {"dem.time.dt": 6e-6, "coupling.windows": 5,
+                                                  "dem.time.allow_supercritical": True})
+        r = cosim(forced, forced.parent / "out")
+        self.assertNotEqual(r.returncode, 0)
+        self.assertRegex(r.stderr, r"non-finite velocity|overlap by|energy grew")
+        self.assertIn("dt/dt_crit", r.stderr)
+        self.assertIn("Run stopped", r.stderr)
+        safe = self.variant(SAND, "safety08", {"dem.time.safety": 0.8, "coupling.windows": 40})
+        r = cosim(safe, safe.parent / "out")
+        self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+
+    def test_a_drawdown_that_blows_grains_out_stays_finite_or_stops_clearly(self):
+        # 50 times case B's drawdown (40 MPa against sigma_0 = 1.6 MPa): grains are blown into
+        # the well. Either the run ends with finite fields and every grain accounted for, or it
+        # stops naming the quantity that went wrong.
+        case = self.variant(SAND, "blowout", {"flow.boundary.outer.pressure": 40.0e6})
+        out = case.parent / "out"
+        r = cosim(case, out)
+        if r.returncode == 0:
+            lines = [x for x in r.stdout.splitlines() if LINE.match(x)]
+            self.assertEqual(status_of(lines[-1], "inventory"), "ok", lines[-1])
+            with h5py.File(out / "dem.h5", "r") as f:
+                e = f["energy"]
+                kinetic = e["kinetic"][:]
+            self.assertTrue(np.all(np.isfinite(kinetic)))
+        else:
+            self.assertRegex(r.stderr, r"overlap by|energy grew|non-finite velocity")
+            self.assertIn("Run stopped", r.stderr)
+        with h5py.File(out / "coupling.h5", "r") as f:
+            p = f["windows/pressure"][:]
+            self.assertTrue(np.all(np.isfinite(p[:-1])))  # every window written before is kept
+
+
 if __name__ == "__main__":
     import strict_unittest
     strict_unittest.main()

@@ -34,7 +34,11 @@ struct Settings {
   double overlap_tolerance = 0.01;  ///< largest initial overlap / smaller radius accepted
   double reference_velocity = 1.0; ///< m/s, Hertz: impact speed that sets the stiffness for dt_crit
   int threads = 0; ///< OpenMP threads; 0 = 1 below 4096 particles, else OpenMP's default
-  int energy_check_every = 10;        ///< steps between energy-growth checks
+  int energy_check_every = 10; ///< steps between energy-growth checks
+  /// Largest overlap of two discs, as a fraction of the smaller radius, before the run is
+  /// stopped as unstable (checked with non-finite velocities every guard_every steps); 0 = off.
+  double overlap_limit = 1.0;
+  int guard_every = 100;              ///< steps between the blow-up guard's checks (0 = never)
   double energy_growth_tolerance = 0; ///< relative; 0 = from dt/dt_crit (see check_energy)
   /// Re-sort storage by cell at each neighbour rebuild (locality); false only to test that
   /// the order of storage changes nothing physical.
@@ -48,7 +52,8 @@ struct Settings {
   bool exact_dissipation = false;
 };
 
-/// The run was stopped because energy grew without a source (dt too large, or forced).
+/// The run was stopped because energy grew without a source (dt too large, or forced), a
+/// velocity became non-finite, or two discs overlap beyond the overlap limit.
 class InstabilityError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
@@ -107,6 +112,8 @@ public:
   EnergyLedger ledger() const;
   /// Throws InstabilityError when energy has grown past the tolerance without a source.
   void check_energy() const;
+  /// Non-finite velocities or a disc overlap beyond settings.overlap_limit: InstabilityError.
+  void check_blowup() const;
 
   const Particles& particles() const { return p_; }
   /// Mutable access between steps (e.g. to set velocities); call refresh() afterwards if
