@@ -101,14 +101,42 @@ ExchangeStats DarcyModel::solve() {
 
   // 3. compute_fluxes: reactions; their sum equals the free-row residual, so it measures how
   //    well the solver closed the mass balance.
-  fluxes_ = system_.boundary_fluxes(pressure_);
-  double sum = -system_.total_source(), inflow = 0.0, outflow = 0.0;
-  for (double q : fluxes_) {
-    sum += q;
-    (q < 0.0 ? inflow : outflow) += std::abs(q);
+  auto balance = [&] {
+    fluxes_ = system_.boundary_fluxes(pressure_);
+    double sum = -system_.total_source(), inflow = 0.0, outflow = 0.0;
+    for (double q : fluxes_) {
+      sum += q;
+      (q < 0.0 ? inflow : outflow) += std::abs(q);
+    }
+    const double scale = std::max({inflow, outflow, std::abs(system_.total_source())});
+    return scale > 0.0 ? std::abs(sum) / scale : 0.0;
+  };
+  st.mass_balance = balance();
+  // A relative residual of rtol does not bound the flux where k spans many orders (a 1e8
+  // contrast left 4e-4 of the flux unbalanced at rtol 1e-10): an iterative solve goes on, from
+  // where it stopped, with a 100x tighter residual until the boundary fluxes balance to
+  // kMassBalance (below the ledger's fluid_mass tolerance) or round-off stops it.
+  constexpr double kMassBalance = 1e-9;
+  if (solver_->iterative() && st.mass_balance > kMassBalance) {
+    double rtol = solver_options_.rtol;
+    while (st.mass_balance > kMassBalance && rtol > 1e-15) {
+      rtol = std::max(rtol * 1e-2, 1e-15);
+      solver_->set_rtol(rtol);
+      SolveStats more;
+      try {
+        more = solver_->solve(system_.rhs(), x_);
+      } catch (const std::exception&) {
+        break; // round-off: the tighter residual is out of reach; keep the solution we have
+      }
+      st.solve.iterations += more.iterations;
+      st.solve.residual = more.residual;
+      st.solve.solve_seconds += more.solve_seconds;
+      system_.expand(x_, pressure_);
+      st.mass_balance = balance();
+      ++st.tightened;
+    }
+    solver_->set_rtol(solver_options_.rtol);
   }
-  const double scale = std::max({inflow, outflow, std::abs(system_.total_source())});
-  st.mass_balance = scale > 0.0 ? std::abs(sum) / scale : 0.0;
   st.total_seconds = seconds_since(t0);
   return st;
 }

@@ -232,6 +232,8 @@ private:
 
 class CgJacobiSolver final : public LinearSolver {
 public:
+  void set_rtol(double rtol) override { options_.rtol = rtol; }
+  bool iterative() const override { return true; }
   explicit CgJacobiSolver(const SolverOptions& o) : options_(o) {}
   std::string name() const override { return "cg_jacobi"; }
   void update(const SparseMatrix& a, bool) override {
@@ -316,6 +318,8 @@ void configure_boomeramg(HYPRE_Solver amg) {
 /// setup. Convergence is judged on the true residual, recomputed here after hypre stops.
 class CgAmgSolver final : public LinearSolver {
 public:
+  void set_rtol(double rtol) override { options_.rtol = rtol; }
+  bool iterative() const override { return true; }
   explicit CgAmgSolver(const SolverOptions& o) : options_(o) { ensure_mpi_and_hypre(); }
   ~CgAmgSolver() override { release(); }
   std::string name() const override { return "cg_amg"; }
@@ -505,6 +509,8 @@ private:
 /// SPD coarse operators, including ones that lag behind the current k.
 class CgGmgSolver final : public LinearSolver {
 public:
+  void set_rtol(double rtol) override { options_.rtol = rtol; }
+  bool iterative() const override { return true; }
   CgGmgSolver(const SolverOptions& o, std::vector<Prolongation> transfers)
       : options_(o), transfers_(std::move(transfers)) {
     if (transfers_.empty()) {

@@ -7,6 +7,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <string>
+
 namespace {
 
 constexpr double kWidth = 1.0, kHeight = 0.5, kDp = 1.0e5, kMu = 1.0e-3, kT = 2.0;
@@ -58,6 +61,33 @@ TEST(FlowLayers, ParallelLayersGiveTheArithmeticMean) {
   const double expected = sum / kHeight;
   // As above: the exact solution is linear in x, reproduced by P1 to round-off.
   EXPECT_NEAR(effective_k(c) / expected, 1.0, 1e-10);
+}
+
+// Hard cases: a permeability contrast of 1e8 between bands, and a clogged band (phi = 0: k = 0
+// before the floor), with every linear solver. In series the flux is the harmonic mean's (the
+// clogged band's floor sets it); the iterative solvers must reach it too, not stall on the
+// contrast.
+TEST(FlowLayers, ContrastOf1e8AndACloggedBandWithEverySolver) {
+  // (cg_gmg needs nested meshes: its contrast case is the perforation's, not here.)
+  for (const std::string solver : {"direct", "cg_amg", "cg_jacobi"}) {
+    for (const double phi_low : {0.001, 0.0}) {
+      flow::FlowConfig c = layered("x", {0.0, 0.3, 0.7, 1.0}, {0.35, phi_low, 0.35});
+      c.solver.kind = solver;
+      c.permeability.floor = 1e-21; // m^2: below the 1e-19 band, so only phi = 0 hits it
+      const double k_hi = c.permeability.raw(0.35);
+      const double k_lo = std::max(c.permeability.raw(phi_low), c.permeability.floor);
+      if (phi_low > 0.0)
+        ASSERT_GT(k_hi / k_lo, 1e8); // the contrast the case asks for
+      const double expected = kWidth / (0.6 / k_hi + 0.4 / k_lo);
+      // The direct solve to round-off. An iterative one goes on until the boundary fluxes
+      // balance to 1e-9 (DarcyModel::solve); what remains is the low band's pressure, which a
+      // residual dominated by the high bands barely sees: measured 1.9e-7 (cg_amg) at 1e8 and
+      // 1.9e-5 / 3.8e-5 (cg_amg / cg_jacobi) at the clogged band's 1e10 (before the
+      // tightening: 3.6e-4 and 3.7 %). Bounds: 10x those.
+      const double tol = solver == "direct" ? 1e-9 : phi_low > 0.0 ? 2e-6 : 4e-4;
+      EXPECT_NEAR(effective_k(c) / expected, 1.0, tol) << solver << " phi_low " << phi_low;
+    }
+  }
 }
 
 } // namespace

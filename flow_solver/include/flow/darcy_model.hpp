@@ -26,6 +26,7 @@ struct ExchangeStats {
   double total_seconds = 0.0;    ///< refresh + setup + solve + fluxes
   double mass_balance = 0.0;     ///< |sum of fluxes - sources| / inflow
   double max_log_k_change = 0.0; ///< max |ln k/k_setup| against the AMG setup's k
+  int tightened = 0;             ///< times the residual target was tightened for the mass balance
 };
 
 class DarcyModel {

@@ -76,6 +76,9 @@ public:
   }
   /// Solves A x = b; x holds the initial guess on entry (iterative solvers warm-start from it).
   virtual SolveStats solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) = 0;
+  /// The relative residual an iterative solver stops at (a direct solver ignores it).
+  virtual void set_rtol(double rtol) { (void)rtol; }
+  virtual bool iterative() const { return false; }
 };
 
 /// Interpolation from one multigrid level to the next finer one, in free-dof numbering (both
