@@ -163,6 +163,12 @@ dem::System build(dem::DemCase& d, const fs::path& out) {
   }
   s.set_sink(d.sink, d.limit);
   s.setup();
+  if (s.cut_by_sink() > 0)
+    std::fprintf(stderr,
+                 "dem_solver: the sink (radius %.4g m) cut %zu grains (%.4g kg) out of the initial "
+                 "state: they start inside the perforation, so they are neither in the "
+                 "inventory nor produced sand\n",
+                 d.sink.radius, s.cut_by_sink(), s.cut_by_sink_mass());
   if (s.bonds().law.enabled() || !s.groups().empty() || d.sink.enabled)
     std::fprintf(stderr, "dem_solver: %zu bonds, %zu boundary groups, sink %s\n", s.bonds().size(),
                  s.groups().size(), d.sink.enabled ? "on" : "off");

@@ -168,11 +168,16 @@ void System::setup() {
              : p_.size() < 4096    ? 1
                                    : omp_get_max_threads();
   validate_input();
-  if (sink_.enabled) { // the perforation is cut out of the initial state, unlogged
+  cut_by_sink_ = 0;
+  cut_mass_ = 0.0;
+  if (sink_.enabled) { // the perforation is cut out of the initial state (not produced sand)
     std::vector<char> gone;
     std::vector<Removal> cut;
     if (mark_removals(p_, sink_, DomainLimit{}, 0.0, gone, cut) > 0)
       p_.remove(gone);
+    cut_by_sink_ = cut.size();
+    for (const Removal& r : cut)
+      cut_mass_ += r.mass;
   }
   double r_min = std::numeric_limits<double>::infinity();
   for (double r : p_.radius)

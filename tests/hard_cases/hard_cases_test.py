@@ -160,6 +160,43 @@ class HardCases(unittest.TestCase):
             self.assertTrue(np.all(np.isfinite(p[:-1])))  # every window written before is kept
 
 
+    def test_grains_off_the_mesh_or_out_of_the_domain_are_counted(self):
+        # A fluid mesh that ends at 20 mm inside a packing out to 25 mm (the outer grains get
+        # no fluid force and are counted), and a domain limit at 22.5 mm that removes the
+        # ring and the outer formation while running (the arcs lose their grains).
+        def dem_fields(out):
+            with h5py.File(out / "coupling.h5", "r") as f:
+                d = f["participants/dem"]
+                names = [x.decode() if isinstance(x, bytes) else x for x in d["field_names"][:]]
+                return names, d["fields"][:]
+        mesh = self.variant(SAND, "small_mesh", {"flow.mesh.outer_radius": 0.02,
+                                                 "coupling.windows": 20})
+        limit = self.variant(SAND, "limit", {"dem.limit.radius": 0.0225, "coupling.windows": 20})
+        for case, key in ((mesh, "ledger.n_outside_mesh"), (limit, "ledger.n_left")):
+            out = case.parent / "out"
+            r = cosim(case, out)
+            self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+            lines = [x for x in r.stdout.splitlines() if LINE.match(x)]
+            for check in ("inventory", "action_reaction", "solid_volume"):
+                self.assertEqual(status_of(lines[-1], check), "ok", lines[-1])
+            names, fields = dem_fields(out)
+            counted = fields[-1, names.index(key)]
+            print(f"\nhard_cases: {case.parent.name}: {key} = {counted:.0f}")
+            self.assertGreater(counted, 100, key)
+
+    def test_the_sink_cutting_the_initial_state_is_reported(self):
+        # A sink of 8 mm in the 5 mm hole takes 150 bonded grains at set-up: said, with their
+        # mass, and kept out of the inventory (which still closes).
+        case = self.variant(SAND, "big_sink", {"dem.sink.radius": 0.008, "coupling.windows": 5})
+        out = case.parent / "out"
+        r = cosim(case, out)
+        self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+        self.assertRegex((out / "dem.log").read_text(),
+                         r"the sink \(radius 0\.008 m\) cut \d+ grains \(\S+ kg\) out of the initial")
+        lines = [x for x in r.stdout.splitlines() if LINE.match(x)]
+        self.assertEqual(status_of(lines[-1], "inventory"), "ok", lines[-1])
+
+
 if __name__ == "__main__":
     import strict_unittest
     strict_unittest.main()

@@ -114,6 +114,10 @@ public:
   void check_energy() const;
   /// Non-finite velocities or a disc overlap beyond settings.overlap_limit: InstabilityError.
   void check_blowup() const;
+  /// Grains the sink cut out of the initial state at setup (the perforation's own volume; not
+  /// produced sand, not in the inventory), and their mass in kg.
+  std::size_t cut_by_sink() const { return cut_by_sink_; }
+  double cut_by_sink_mass() const { return cut_mass_; }
 
   const Particles& particles() const { return p_; }
   /// Mutable access between steps (e.g. to set velocities); call refresh() afterwards if
@@ -248,6 +252,8 @@ private:
   void sync_bodies();             // body_ from p_
   void sync_particles();          // p_'s x, y, vx, vy, omega from body_ (after lazy kicks)
   bool bodies_current_ = false;   // body_ holds the current state (the last kick or build wrote it)
+  std::size_t cut_by_sink_ = 0;   // grains the sink cut out of the initial state at setup
+  double cut_mass_ = 0.0;         // kg, their mass
   bool particles_behind_ = false; // p_'s x, y, vx, vy, omega are behind body_ (lazy kicks)
   void (*kernel_)(System&) = nullptr;
   std::chrono::steady_clock::time_point kick_end_; // for the phase timings
