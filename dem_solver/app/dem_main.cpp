@@ -437,6 +437,23 @@ int run_cosim(const Options& o) {
   // on one thread beside them.
   map_cfg.threads = pipelined ? 1 : s.threads();
   warn_mesh_scale(mesh, s);
+  // The fluid force is constant over a window (and lags one more under pipelined): a load
+  // ramped in over fewer than 3 windows comes in as steps (case B at 1.05 ms windows, half
+  // its 2 ms drawdown ramp: 55 grains staggered and 28 pipelined against 8 at 0.53 ms and
+  // below, both schemes; docs/STABILITY.md).
+  if (c.has("flow.ramp.duration")) {
+    const double ramp = c.get_f64("flow.ramp.duration");
+    const double window = static_cast<double>(every) * s.dt();
+    if (ramp > 0.0 && window > ramp / 3.0)
+      std::fprintf(stderr,
+                   "dem_solver: warning: an exchange window (%.3g s = coupling.exchange_every %lld "
+                   "x dt) is longer than a third of flow.ramp.duration (%.3g s): the drawdown "
+                   "comes in in fewer than 3 steps of the fluid force%s; lower "
+                   "coupling.exchange_every to %lld or less\n",
+                   window, static_cast<long long>(every), ramp,
+                   pipelined ? " (one window late: coupling.scheme = pipelined)" : "",
+                   static_cast<long long>(std::max(1.0, std::floor(ramp / 3.0 / s.dt()))));
+  }
   if (pipelined) {
     const unsigned cores = std::thread::hardware_concurrency();
     std::fprintf(stderr, "dem_solver: coupling.scheme = pipelined: exchanges on a second thread\n");

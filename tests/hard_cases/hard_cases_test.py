@@ -197,6 +197,22 @@ class HardCases(unittest.TestCase):
         self.assertEqual(status_of(lines[-1], "inventory"), "ok", lines[-1])
 
 
+    def test_a_window_too_long_for_the_drawdown_ramp_warns(self):
+        # Case B's 2 ms ramp: 1000 steps per window (0.53 ms) agree with 10 for both schemes,
+        # 2000 (1.05 ms) do not (docs/STABILITY.md): the DEM warns for the second only.
+        for n, warns in ((1000, False), (2000, True)):
+            case = self.variant(SAND, f"window{n}", {"coupling.scheme": "pipelined",
+                                                     "coupling.exchange_every": n,
+                                                     "coupling.windows": 4})
+            out = case.parent / "out"
+            r = cosim(case, out)
+            self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+            log = (out / "dem.log").read_text()
+            self.assertEqual("longer than a third of flow.ramp.duration" in log, warns, n)
+            if warns:
+                self.assertRegex(log, r"lower coupling.exchange_every to 1\d\d\d or less")
+
+
 if __name__ == "__main__":
     import strict_unittest
     strict_unittest.main()
