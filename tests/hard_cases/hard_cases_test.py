@@ -213,6 +213,39 @@ class HardCases(unittest.TestCase):
                 self.assertRegex(log, r"lower coupling.exchange_every to 1\d\d\d or less")
 
 
+    def test_sharp_bonded_polygons_under_load(self):
+        # Case B with near-rectangles and sharp squares (superquadric exponent 8-12, 4-6
+        # vertices), bonded and loaded: the stress reaches sigma_0, energy does not grow.
+        case = self.variant(SAND, "sharp", {
+            "dem.packing.polygon_fraction": 1.0, "dem.packing.polygon_radius": "equivalent",
+            "dem.packing.polygon_vertices_min": 4, "dem.packing.polygon_vertices_max": 6,
+            "dem.packing.polygon_exponent": [8.0, 12.0], "dem.packing.polygon_aspect": [0.6, 1.0],
+            "dem.contact.rolling": "none", "dem.time.steps": 8000,
+            "coupling.exchange_every": 200, "coupling.windows": 40})
+        out = case.parent / "out"
+        r = cosim(case, out)
+        self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+        lines = [x for x in r.stdout.splitlines() if LINE.match(x)]
+        self.assertEqual(status_of(lines[-1], "inventory"), "ok", lines[-1])
+        sigma0 = 1.6e6
+        with h5py.File(out / "dem.h5", "r") as f:
+            g = f["stress"]
+            n = len(g["r_min"])
+            lo, hi = g["r_min"][:], g["r_max"][:]
+            radial = np.array([g[f"radial_{k}"][0] for k in range(n)])
+            e = {k: f["energy"][k][-1] for k in f["energy"]}
+        mean = float(np.sum(radial * (hi ** 2 - lo ** 2)) / np.sum(hi ** 2 - lo ** 2))
+        scale = e["elastic_normal"] + e["elastic_tangential"] + e["elastic_bond"] + \
+            e["external_work"] + e["dissipated_normal"] + e["dissipated_tangential"]
+        print(f"\nhard_cases: sharp polygons: radial stress {mean / sigma0:.3f} sigma_0, energy "
+              f"balance {e['balance'] / scale:+.2e} of the energy in play")
+        # 15 %: the packing of sharp grains carries sigma_0 less evenly than rounded ones
+        # (measured 1.04-1.11 by ring).
+        self.assertLess(abs(mean / sigma0 - 1.0), 0.15)
+        # No energy from nowhere: growth (a positive balance) below 1 % of the energy in play.
+        self.assertLess(e["balance"] / scale, 0.01)
+
+
 if __name__ == "__main__":
     import strict_unittest
     strict_unittest.main()
