@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <random>
 
@@ -263,6 +264,60 @@ TEST(DemMapPorosity, SeepageFactorIsBoundedAndReachesTheGrainsOwnVolume) {
   EXPECT_NEAR(fx[0] / own, seepage_factor(m.porosity[0], 0.7), 1e-9);
   EXPECT_LT(fx[0] / own, 1.01);
   EXPECT_GE(fx[0] / own, 1.0);
+}
+
+// Hard case: triangles much smaller than the grains (h/d = 0.2) and much larger (h/d ~ 17).
+// The exact map and the overlap force are exact at any ratio (areas and a linear pressure);
+// the centroid map's porosity field is fair at h/d ~ 17 and meaningless at 0.2 (each triangle
+// empty or full), which is the range dem_solver warns outside (2 <= h/d <= 20).
+TEST(DemMapPorosity, MeshScaleExtremesKeepTheExactFieldsExact) {
+  const double r = 0.01;              // m, mean radius: d ~ 0.02
+  const Shapes s = packing(r, false); // ~40 % solid
+  struct Case {
+    int n;            // cells per side of the unit square
+    double max_l1;    // bound on the centroid map's porosity error (area-weighted L1)
+    bool meaningless; // the error is of the order of the porosity itself
+  };
+  for (const Case c : {Case{250, 1.0, true}, Case{3, 0.05, false}}) {
+    const auto mesh = jittered_mesh(c.n, 1.0, 9);
+    const auto areas = mesh.triangle_areas();
+    const MeshLocator loc(mesh);
+    CouplingSettings cfg;
+    const PorosityMap exact = map_porosity(s, loc, areas, cfg);
+    // Exact at any h/d: the solid sent is the grains' area in the mesh (round-off).
+    EXPECT_NEAR(sent_solid(exact, areas), exact.particle_area_in_mesh,
+                1e-12 * exact.particle_area_in_mesh)
+        << c.n;
+    // The overlap force on a linear pressure is -t a_p grad p for every grain wholly inside.
+    std::vector<double> p(mesh.n_nodes()), fx, fy;
+    for (std::size_t k = 0; k < p.size(); ++k)
+      p[k] = 3.0e4 * mesh.xy[2 * k] - 1.0e4 * mesh.xy[2 * k + 1];
+    const auto g = pressure_gradients(mesh, p);
+    fluid_forces(s, exact, g, 0.01, ForceModel::Overlap, 0.7, fx, fy);
+    double worst = 0.0;
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      const double ri = s.radius[i];
+      if (s.x[i] - ri < 0.0 || s.x[i] + ri > 1.0 || s.y[i] - ri < 0.0 || s.y[i] + ri > 1.0)
+        continue;
+      const double want = -0.01 * pi * ri * ri * 3.0e4;
+      worst = std::max(worst, std::abs(fx[i] / want - 1.0));
+    }
+    EXPECT_LT(worst, 1e-9) << c.n; // the disc-triangle areas' round-off, summed over pieces
+    // The centroid map against the exact porosity field.
+    cfg.porosity_map = PorosityMethod::Centroid;
+    const PorosityMap cheap = map_porosity(s, loc, areas, cfg);
+    double l1 = 0.0, total = 0.0;
+    for (std::size_t e = 0; e < areas.size(); ++e) {
+      l1 += std::abs(cheap.porosity[e] - exact.porosity[e]) * areas[e];
+      total += areas[e];
+    }
+    l1 /= total;
+    std::printf("h = 1/%d: exact-map force error %.2e, centroid porosity L1 error %.3f\n", c.n,
+                worst, l1);
+    EXPECT_LT(l1, c.max_l1) << c.n;
+    if (c.meaningless)
+      EXPECT_GT(l1, 0.2) << "h/d = 0.2: the centroid field should be far from the exact one";
+  }
 }
 
 TEST(DemMapPorosity, PolygonGrainsOfTheDemMapByTheirShape) {
