@@ -73,7 +73,8 @@ class Filling(unittest.TestCase):
         self.assertEqual(c["participants"]["fluid"]["program"], "flow_solver")
         self.assertNotIn("shadow", c["participants"])  # optional table: absent = not set
         self.assertEqual(set(c["ledger"]), {"solid_volume", "clamped_solid", "fluid_mass",
-                                            "action_reaction", "inventory", "shadow_pressure"})
+                                            "action_reaction", "boundary_force", "inventory",
+                                            "shadow_pressure"})
         self.assertEqual(c["ledger"]["fluid_mass"]["tolerance"], 1e-8)  # exact entry beats "*"
         self.assertEqual(c["ledger"]["solid_volume"]["tolerance"], 1e-12)
 

@@ -192,6 +192,16 @@ class SeepageBed(unittest.TestCase):
             self.assertAlmostEqual(f["ref_xy"][k][0] / (self.dp * self.area), 1.0, delta=1e-12)
         err = f["fx"][1] / (self.dp * self.area) - 1
         print(f"\nseepage_bed seepage: F_x / (dp A) - 1 = {err:+.1e}")
+        # The independent road: -t times the boundary integral of p n (every triangle here is a
+        # grain matrix, porosity ~0.16), computed by cosim from the pressure and the boundary.
+        with h5py.File(self.out_seepage / "coupling.h5", "r") as h:
+            status = h["ledger/boundary_force/status"][:]
+            rel = h["ledger/boundary_force/rel_error"][:]
+            ref = h["ledger/boundary_force/reference_xy"][:]
+        self.assertTrue(np.all(status[1:] == 0), status)  # window 0 has no earlier force: n/a
+        self.assertEqual(status[0], cs.STATUS_NA)
+        self.assertLess(np.max(rel[1:]), 1e-12)  # round-off of ~100 edges and triangles
+        self.assertAlmostEqual(ref[1][0] / (self.dp * self.area), 1.0, delta=1e-12)
 
 
 if __name__ == "__main__":

@@ -96,8 +96,9 @@ std::array<double, 2> fluid_force_on_solid(const CouplingMesh& mesh,
 
 namespace {
 
-const std::vector<std::string> kChecks = {"solid_volume",    "clamped_solid", "fluid_mass",
-                                          "action_reaction", "inventory",     "shadow_pressure"};
+const std::vector<std::string> kChecks = {"solid_volume",    "clamped_solid",  "fluid_mass",
+                                          "action_reaction", "boundary_force", "inventory",
+                                          "shadow_pressure"};
 
 double relative(double value, double reference) {
   const double d = std::abs(value - reference);
@@ -237,6 +238,81 @@ CheckResult check_action_reaction(const WindowState& w, std::optional<double> ca
   return r;
 }
 
+// The seepage force's total by another road: where every triangle is a grain matrix
+// (0 < 1 - phi_e, phi_e <= the DEM's limit) the DEM's total -t sum_e A_e grad p_e equals, by the
+// divergence theorem for the continuous P1 pressure, -t times the boundary integral of p n over
+// the mesh's boundary (the edges used by one triangle). Independent of the DEM's per-grain
+// assembly and of the per-triangle gradients: a force applied to the wrong grains, lost pieces
+// or a gradient computed wrongly show here.
+CheckResult check_boundary_force(const WindowState& w, std::optional<double> case_thickness) {
+  const std::string name = "boundary_force";
+  const auto fx = w.porosity ? figure(w.porosity->ledger, "fluid_force_x") : std::nullopt;
+  const auto fy = w.porosity ? figure(w.porosity->ledger, "fluid_force_y") : std::nullopt;
+  if (!fx || !fy)
+    return not_available(name, "no ledger.fluid_force_x/y from the DEM");
+  if (w.fluid_force != "seepage")
+    return not_available(name, "fluid_force is not seepage (the identity is the seepage force's)");
+  if (!w.previous_porosity || !w.previous_pressure)
+    return not_available(name, "no previous window (the force is the one applied in window k-1)");
+  auto t = figure(w.porosity->ledger, "thickness");
+  if (!t)
+    t = case_thickness;
+  if (!t)
+    return not_available(name, "no thickness");
+  const auto& phi = w.previous_porosity->porosity;
+  const double limit = w.seepage_porosity_limit.value_or(1.0);
+  for (std::size_t e = 0; e < phi.size(); ++e)
+    if (!(phi[e] < 1.0) || phi[e] > limit) {
+      char buf[160];
+      std::snprintf(buf, sizeof buf, "triangle %zu is not a grain matrix (porosity %.6g)", e,
+                    phi[e]);
+      return not_available(name, buf);
+    }
+  const CouplingMesh& m = *w.mesh;
+  const auto& p = w.previous_pressure->pressure;
+  // Boundary edges: edges of the counter-clockwise triangles that no other triangle shares.
+  std::vector<std::pair<std::uint64_t, std::pair<std::int32_t, std::int32_t>>> edges;
+  edges.reserve(3 * m.n_triangles());
+  for (std::size_t e = 0; e < m.n_triangles(); ++e)
+    for (int k = 0; k < 3; ++k) {
+      const std::int32_t a = m.triangles[3 * e + static_cast<std::size_t>(k)];
+      const std::int32_t b = m.triangles[3 * e + static_cast<std::size_t>((k + 1) % 3)];
+      const auto lo = static_cast<std::uint64_t>(static_cast<std::uint32_t>(std::min(a, b)));
+      const auto hi = static_cast<std::uint64_t>(static_cast<std::uint32_t>(std::max(a, b)));
+      edges.push_back({(lo << 32) | hi, {a, b}});
+    }
+  std::sort(edges.begin(), edges.end(),
+            [](const auto& x, const auto& y) { return x.first < y.first; });
+  std::array<double, 2> ref{0.0, 0.0};
+  double gross = 0.0;
+  for (std::size_t k = 0; k < edges.size();) {
+    std::size_t j = k + 1;
+    while (j < edges.size() && edges[j].first == edges[k].first)
+      ++j;
+    if (j - k == 1) { // on the boundary: outward normal x length = (dy, -dx) for a -> b
+      const auto [a, b] = edges[k].second;
+      const auto ua = static_cast<std::size_t>(a), ub = static_cast<std::size_t>(b);
+      const double dx = m.xy[2 * ub] - m.xy[2 * ua], dy = m.xy[2 * ub + 1] - m.xy[2 * ua + 1];
+      const double pm = 0.5 * (p[ua] + p[ub]);
+      ref[0] -= *t * pm * dy;
+      ref[1] += *t * pm * dx;
+      gross += *t * std::abs(pm) * std::hypot(dx, dy);
+    }
+    k = j;
+  }
+  const double diff = std::hypot(*fx - ref[0], *fy - ref[1]);
+  // Scaled by the gross boundary force (|p| over the boundary): the net nearly cancels.
+  double rel = 0.0;
+  if (gross > 0.0)
+    rel = diff / gross;
+  else if (diff != 0.0)
+    rel = std::numeric_limits<double>::infinity();
+  CheckResult r = measured(name, std::hypot(*fx, *fy), std::hypot(ref[0], ref[1]), rel);
+  r.value_xy = {*fx, *fy};
+  r.reference_xy = ref;
+  return r;
+}
+
 CheckResult check_inventory(const WindowState& w) {
   const std::string name = "inventory";
   if (!w.porosity)
@@ -286,6 +362,8 @@ CheckSetting Ledger::default_setting(const std::string& check) {
     return {1e-9, CheckAction::Warn};
   if (check == "clamped_solid")
     return {1e-2, CheckAction::Warn};
+  if (check == "boundary_force")
+    return {1e-6, CheckAction::Warn};
   if (check == "fluid_mass")
     return {1e-8, CheckAction::Warn};
   if (check == "action_reaction")
@@ -360,6 +438,7 @@ std::vector<CheckResult> Ledger::evaluate(const WindowState& w) const {
   out.push_back(judge(check_clamped_solid(w)));
   out.push_back(judge(check_fluid_mass(w)));
   out.push_back(judge(check_action_reaction(w, thickness_)));
+  out.push_back(judge(check_boundary_force(w, thickness_)));
   out.push_back(judge(check_inventory(w)));
   out.push_back(judge(check_shadow_pressure(w)));
   return out;

@@ -319,7 +319,7 @@ Recorder::Recorder(const fs::path& h5_file, const CouplingMesh& mesh, const RunI
     c.reference = RowDataset(g, "reference", H5T_NATIVE_DOUBLE, 0, &kNaN);
     c.rel_error = RowDataset(g, "rel_error", H5T_NATIVE_DOUBLE, 0, &kNaN);
     c.status = RowDataset(g, "status", H5T_NATIVE_INT, 0, &na);
-    if (name == "action_reaction") {
+    if (name == "action_reaction" || name == "boundary_force") {
       c.value_xy = RowDataset(g, "value_xy", H5T_NATIVE_DOUBLE, 2, &kNaN);
       c.reference_xy = RowDataset(g, "reference_xy", H5T_NATIVE_DOUBLE, 2, &kNaN);
     }
@@ -430,7 +430,7 @@ void Recorder::record(const WindowRecord& w) {
       c.reference.append(row, &r.reference);
       c.rel_error.append(row, &r.rel_error);
       c.status.append(row, &code);
-      if (r.name == "action_reaction") {
+      if (r.name == "action_reaction" || r.name == "boundary_force") {
         const bool have = r.status != CheckStatus::NotAvailable && r.status != CheckStatus::Off;
         const std::array<double, 2> none{kNaN, kNaN};
         c.value_xy.append(row, have ? r.value_xy.data() : none.data());
