@@ -5,6 +5,7 @@
 
 #include <toml++/toml.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <sstream>
@@ -272,6 +273,23 @@ DemCase read_dem_case(const coupler::Case& c) {
   }
 
   read_bonds_groups_sink(c, d);
+  // What runs but makes no sense: a sink that never touches the domain, two groups of a name.
+  if (d.sink.enabled) {
+    const Domain& m = d.domain;
+    const double nx = std::clamp(d.sink.x, m.xmin, m.xmax),
+                 ny = std::clamp(d.sink.y, m.ymin, m.ymax);
+    if (std::hypot(d.sink.x - nx, d.sink.y - ny) >= d.sink.radius)
+      fail(c, "dem.sink.center",
+           "= [" + num(d.sink.x) + ", " + num(d.sink.y) + "] m with radius " + num(d.sink.radius) +
+               " m lies outside the domain [" + num(m.xmin) + ", " + num(m.xmax) + "] x [" +
+               num(m.ymin) + ", " + num(m.ymax) + "] m: it would take nothing");
+  }
+  for (std::size_t a = 0; a < d.groups.size(); ++a)
+    for (std::size_t b = a + 1; b < d.groups.size(); ++b)
+      if (d.groups[a].name == d.groups[b].name)
+        fail(c, "dem.groups",
+             "two groups are named '" + d.groups[a].name + "' (entries " + std::to_string(a + 1) +
+                 " and " + std::to_string(b + 1) + "): outputs and messages name groups by name");
 
   // Initial state.
   const std::string source = c.get_string("dem.particles.source");

@@ -223,13 +223,24 @@ coupler::CouplingMesh read_msh(const std::filesystem::path& file) {
   if (!std::filesystem::exists(file)) {
     throw MeshError(file.string() + ": mesh file not found");
   }
+  if (std::filesystem::is_directory(file)) {
+    throw MeshError(file.string() + ": is a folder, not a .msh file");
+  }
   GmshSession session;
+  // gmsh reports some errors by throwing a std::string (an element naming a node that does
+  // not exist): caught here with the rest, so a bad file is an error message, not an abort.
   try {
     gmsh::open(file.string());
+    return extract_current_model(file.string());
+  } catch (const MeshError&) {
+    throw;
   } catch (const std::exception& e) {
     throw MeshError(file.string() + ": gmsh cannot read it: " + e.what());
+  } catch (const std::string& what) {
+    throw MeshError(file.string() + ": gmsh cannot read it: " + what);
+  } catch (...) {
+    throw MeshError(file.string() + ": gmsh cannot read it (an unknown error)");
   }
-  return extract_current_model(file.string());
 }
 
 coupler::CouplingMesh make_ring_mesh(double well_radius, double outer_radius, int n_rings,

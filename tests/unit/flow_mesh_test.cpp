@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include <fstream>
+
 #include <cmath>
 #include <filesystem>
 
@@ -115,6 +117,28 @@ TEST(FlowMesh, BadIndicesAndMissingFile) {
   m.triangles[4] = 99;
   EXPECT_NE(error_of(m, needs({"left"})).find("triangle 1 refers to node 99"), std::string::npos);
   EXPECT_THROW(flow::read_msh("/nonexistent/mesh.msh"), flow::MeshError);
+}
+
+// gmsh throws a std::string for some bad files (an element naming a node that does not
+// exist): read_msh turns every failure into a MeshError naming the file and gmsh's reason.
+TEST(FlowMesh, UnreadableMshFilesAreErrorsNotAborts) {
+  const auto dir = std::filesystem::temp_directory_path() / "flow_mesh_bad_msh";
+  std::filesystem::create_directories(dir);
+  const auto missing_node = dir / "missing_node.msh";
+  std::ofstream(missing_node) << "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n3\n1 0 0 0\n"
+                                 "2 1 0 0\n3 0 1 0\n$EndNodes\n$Elements\n1\n1 2 2 1 1 1 2 9\n"
+                                 "$EndElements\n";
+  const auto garbage = dir / "garbage.msh";
+  std::ofstream(garbage) << "this is not a mesh\n";
+  for (const auto& f : {missing_node, garbage, dir}) {
+    try {
+      flow::read_msh(f);
+      ADD_FAILURE() << f << " was read";
+    } catch (const flow::MeshError& e) {
+      EXPECT_NE(std::string(e.what()).find(f.string()), std::string::npos) << e.what();
+    }
+  }
+  std::filesystem::remove_all(dir);
 }
 
 TEST(FlowMesh, CaseNamingAnAbsentBoundaryFailsInBuildMesh) {

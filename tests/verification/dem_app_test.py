@@ -132,6 +132,15 @@ class Standalone(unittest.TestCase):
             last = f["snapshots"][sorted(f["snapshots"].keys())[-1]]
             self.assertTrue(np.all(np.isfinite(last["position"][:])))
 
+    def test_sink_outside_the_domain_is_refused(self):
+        self.expect_error(TWO_DISCS + "[dem.sink]\ncenter = [0.5, 0.5]\nradius = 1.0e-3\n",
+                          "dem.sink.center", "outside the domain", "take nothing")
+
+    def test_two_groups_of_one_name_are_refused(self):
+        groups = ('[[dem.groups]]\nname = "pair"\nids = [0]\n'
+                  '[[dem.groups]]\nname = "pair"\nids = [1]\n')
+        self.expect_error(TWO_DISCS + groups, "dem.groups", "two groups are named 'pair'")
+
     def test_unknown_key_is_an_error(self):
         self.expect_error(TWO_DISCS.replace("kn = 1.0e4", "kn = 1.0e4\nkm = 3.0"), "dem.contact.km")
 
