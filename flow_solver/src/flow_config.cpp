@@ -337,11 +337,46 @@ coupler::CouplingMesh build_mesh(const FlowConfig& c, const std::filesystem::pat
   return std::move(build_mesh_hierarchy(c, out_dir).levels.back());
 }
 
+namespace {
+
+// Nodes the configured mesh will have, estimated before anything is allocated: exact for the
+// structured meshes, an upper estimate for the graded perforation (every element at the well's
+// size; an equilateral triangle of side h covers sqrt(3)/4 h^2, a node ~2 triangles).
+double estimated_nodes(const MeshConfig& m) {
+  if (m.kind == "rectangle")
+    return (static_cast<double>(m.nx) + 1.0) * (static_cast<double>(m.ny) + 1.0);
+  if (m.kind == "rings")
+    return (static_cast<double>(m.n_rings) + 1.0) * static_cast<double>(m.n_sectors);
+  if (m.kind == "perforation") {
+    const PerforationSpec& p = m.perforation;
+    const double r = p.outer_radius,
+                 area = p.outer_shape == "circle" ? 3.14159265 * r * r : 4 * r * r;
+    const double h = std::max(p.size_well, 1e-300);
+    return 0.5 * area / (0.4330127 * h * h); // the sizes are the finest level's
+  }
+  return 0.0; // a file: counted once read
+}
+
+} // namespace
+
 MeshHierarchy build_mesh_hierarchy(const FlowConfig& c, const std::filesystem::path& out_dir) {
   coupler::CouplingMesh mesh;
   MeshRequirements req;
   const MeshConfig& m = c.mesh;
   const int levels = m.refinements;
+  // Refuse a mesh too large before building it (a bad_alloc, or an hour of gmsh, otherwise).
+  // The perforation's estimate assumes the well's size everywhere, so it only guards the
+  // absurd: 100x the limit.
+  const double estimate = estimated_nodes(m);
+  const double allowed = static_cast<double>(c.max_nodes) * (m.kind == "perforation" ? 100.0 : 1.0);
+  if (c.max_nodes != 0 && estimate > allowed)
+    throw MeshError(m.kind + " mesh: about " + std::to_string(static_cast<long long>(estimate)) +
+                    " nodes, more than flow.max_nodes = " + std::to_string(c.max_nodes) +
+                    (m.kind == "perforation" ? " x 100 (the estimate takes the well's size "
+                                               "everywhere): raise flow.mesh.size_well"
+                                             : ": lower the cell counts (flow.mesh) or raise "
+                                               "flow.max_nodes") +
+                    "; nothing was built");
   std::vector<BoundaryCircle> circles;
   if (levels > 0) {
     // The coarse mesh: every size x 2^L, so L refinements give the configured sizes.

@@ -141,6 +141,27 @@ TEST(FlowMesh, UnreadableMshFilesAreErrorsNotAborts) {
   std::filesystem::remove_all(dir);
 }
 
+// A mesh too large is refused from its configuration, before anything is allocated: a
+// rectangle of 1e10 cells (it threw bad_alloc while being built), and a perforation whose
+// well size asks for ~1e12 nodes (hours of gmsh).
+TEST(FlowMesh, TooLargeMeshesAreRefusedBeforeTheyAreBuilt) {
+  for (const char* mesh : {"kind = \"rectangle\"\nnx = 100000\nny = 100000\n",
+                           "kind = \"perforation\"\nouter_radius = 1.0\nwell_radius = 0.01\n"
+                           "size_well = 1.0e-6\nsize_outer = 0.1\n"}) {
+    flow::FlowConfig c = flow::parse_flow_config(std::string("[flow.mesh]\n") + mesh +
+                                                     "[flow.boundary.outer]\npressure = 1.0\n",
+                                                 "case.toml", ".");
+    try {
+      flow::build_mesh(c, {});
+      FAIL() << "built " << mesh;
+    } catch (const flow::MeshError& e) {
+      EXPECT_NE(std::string(e.what()).find("flow.max_nodes = 2000000"), std::string::npos)
+          << e.what();
+      EXPECT_NE(std::string(e.what()).find("nothing was built"), std::string::npos) << e.what();
+    }
+  }
+}
+
 TEST(FlowMesh, CaseNamingAnAbsentBoundaryFailsInBuildMesh) {
   flow::FlowConfig c = flow::parse_flow_config(R"(
 [flow.mesh]
