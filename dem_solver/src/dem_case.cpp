@@ -300,6 +300,17 @@ DemCase read_dem_case(const coupler::Case& c) {
     const double top = c.get_f64("dem.particles.ny_max");
     if (!(r > 0.0))
       fail(c, "dem.particles.radius", "= " + num(r) + " m: a radius must be positive");
+    if (!(a > 0.0))
+      fail(c, "dem.particles.spacing", "= " + num(a) + " m: the spacing must be positive");
+    // Counted before a disc is made: a lattice of 2e9 discs allocated silently for minutes.
+    const double rows = std::max(0.0, std::ceil((top - o[1]) / (a * std::sqrt(3.0) / 2.0)));
+    const double count = rows * static_cast<double>(std::max<std::int64_t>(nx, 0));
+    const auto most = c.get_i64("dem.max_particles");
+    if (count > static_cast<double>(most))
+      fail(c, "dem.particles.ny_max",
+           "= " + num(top) + " m with nx = " + std::to_string(nx) + " and spacing " + num(a) +
+               " m makes " + num(count) + " discs, more than dem.max_particles = " +
+               std::to_string(most) + "; nothing was allocated");
     std::int64_t id = 0;
     // Rows 0.866 a apart (as LAMMPS' 2-D hex lattice), odd rows shifted by a/2.
     for (std::int64_t row = 0;; ++row) {
@@ -348,6 +359,10 @@ DemCase read_dem_case(const coupler::Case& c) {
   } else { // packing
     PackingSpec p;
     p.n = c.get_i64("dem.packing.n");
+    if (p.n > c.get_i64("dem.max_particles"))
+      fail(c, "dem.packing.n",
+           "= " + std::to_string(p.n) + " is more than dem.max_particles = " +
+               std::to_string(c.get_i64("dem.max_particles")) + "; nothing was allocated");
     p.radius_min = c.get_f64("dem.packing.radius_min");
     p.radius_max = c.get_f64("dem.packing.radius_max");
     if (p.radius_max < p.radius_min)

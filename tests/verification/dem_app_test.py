@@ -132,6 +132,15 @@ class Standalone(unittest.TestCase):
             last = f["snapshots"][sorted(f["snapshots"].keys())[-1]]
             self.assertTrue(np.all(np.isfinite(last["position"][:])))
 
+    def test_a_lattice_too_large_is_refused_before_allocation(self):
+        body = TWO_DISCS.replace('source = "list"\nx = [-0.0011, 0.0011]\ny = [0.0, 0.0]\n'
+                                 'r = [1.0e-3, 1.0e-3]\nvx = [0.1, -0.1]',
+                                 'source = "lattice_hex"\nspacing = 1.0e-6\nradius = 4.0e-7\n'
+                                 'nx = 50000\nny_max = 0.05\norigin = [-0.01, -0.01]')
+        self.assertNotEqual(body, TWO_DISCS)
+        self.expect_error(body, "dem.particles.ny_max", "more than dem.max_particles = 50000000",
+                          "nothing was allocated")
+
     def test_sink_outside_the_domain_is_refused(self):
         self.expect_error(TWO_DISCS + "[dem.sink]\ncenter = [0.5, 0.5]\nradius = 1.0e-3\n",
                           "dem.sink.center", "outside the domain", "take nothing")
