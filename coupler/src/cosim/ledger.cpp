@@ -180,19 +180,62 @@ CheckResult check_fluid_mass(const WindowState& w) {
   return measured(name, net, 0.0, rel);
 }
 
-CheckResult check_action_reaction(const WindowState& w, std::optional<double> case_thickness) {
-  const std::string name = "action_reaction";
+// The total fluid force the DEM applied during window k-1 (its POROSITY(k) figures) and the
+// thickness, or why a force check cannot be made.
+struct AppliedForce {
+  double fx = 0.0, fy = 0.0; ///< N
+  double thickness = 0.0;    ///< m
+  std::string missing;       ///< non-empty: why not
+};
+
+AppliedForce applied_force(const WindowState& w, std::optional<double> case_thickness) {
+  AppliedForce a;
   const auto fx = w.porosity ? figure(w.porosity->ledger, "fluid_force_x") : std::nullopt;
   const auto fy = w.porosity ? figure(w.porosity->ledger, "fluid_force_y") : std::nullopt;
-  if (!fx || !fy)
-    return not_available(name, "no ledger.fluid_force_x/y from the DEM");
-  if (!w.previous_porosity || !w.previous_pressure)
-    return not_available(name, "no previous window (the force is the one applied in window k-1)");
+  if (!fx || !fy) {
+    a.missing = "no ledger.fluid_force_x/y from the DEM";
+    return a;
+  }
+  if (!w.previous_porosity || !w.previous_pressure) {
+    a.missing = "no previous window (the force is the one applied in window k-1)";
+    return a;
+  }
   auto t = figure(w.porosity->ledger, "thickness");
   if (!t)
     t = case_thickness;
-  if (!t)
-    return not_available(name, "no thickness (ledger.thickness, flow.thickness or dem.thickness)");
+  if (!t) {
+    a.missing = "no thickness (ledger.thickness, flow.thickness or dem.thickness)";
+    return a;
+  }
+  a.fx = *fx;
+  a.fy = *fy;
+  a.thickness = *t;
+  return a;
+}
+
+// The applied force against a reference, scaled by a gross force (the sum of magnitudes the
+// reference adds up: around a well the net force nearly cancels, and an error relative to it
+// would measure round-off of that cancellation).
+CheckResult force_against(const std::string& name, const AppliedForce& a,
+                          const std::array<double, 2>& ref, double gross) {
+  const double diff = std::hypot(a.fx - ref[0], a.fy - ref[1]);
+  double rel = 0.0;
+  if (gross > 0.0)
+    rel = diff / gross;
+  else if (diff != 0.0)
+    rel = std::numeric_limits<double>::infinity();
+  CheckResult r = measured(name, std::hypot(a.fx, a.fy), std::hypot(ref[0], ref[1]), rel);
+  r.value_xy = {a.fx, a.fy};
+  r.reference_xy = ref;
+  return r;
+}
+
+CheckResult check_action_reaction(const WindowState& w, std::optional<double> case_thickness) {
+  const std::string name = "action_reaction";
+  const AppliedForce a = applied_force(w, case_thickness);
+  if (!a.missing.empty())
+    return not_available(name, a.missing);
+  const double t = a.thickness;
   if (w.fluid_force == "centre")
     return not_available(name, "fluid_force = centre: the force at each grain's centre has no "
                                "exact identity with the fields (overlap and seepage have)");
@@ -218,24 +261,12 @@ CheckResult check_action_reaction(const WindowState& w, std::optional<double> ca
       else // solid x (1 + (1 / (1 - limit) - 1) solid / (1 - limit))
         share = solid * (1.0 + (1.0 / (1.0 - limit) - 1.0) * solid / (1.0 - limit));
     }
-    const double s = *t * share * (*w.areas)[e];
+    const double s = t * share * (*w.areas)[e];
     ref[0] -= s * g[e][0];
     ref[1] -= s * g[e][1];
     gross += s * std::hypot(g[e][0], g[e][1]);
   }
-  const double ref_norm = std::hypot(ref[0], ref[1]);
-  const double diff = std::hypot(*fx - ref[0], *fy - ref[1]);
-  // Scaled by the gross force, not the net one: around a well the net force nearly cancels and
-  // a relative error against it would measure round-off of that cancellation.
-  double rel = 0.0;
-  if (gross > 0.0)
-    rel = diff / gross;
-  else if (diff != 0.0)
-    rel = std::numeric_limits<double>::infinity();
-  CheckResult r = measured(name, std::hypot(*fx, *fy), ref_norm, rel);
-  r.value_xy = {*fx, *fy};
-  r.reference_xy = ref;
-  return r;
+  return force_against(name, a, ref, gross);
 }
 
 // The seepage force's total by another road: where every triangle is a grain matrix
@@ -246,19 +277,12 @@ CheckResult check_action_reaction(const WindowState& w, std::optional<double> ca
 // or a gradient computed wrongly show here.
 CheckResult check_boundary_force(const WindowState& w, std::optional<double> case_thickness) {
   const std::string name = "boundary_force";
-  const auto fx = w.porosity ? figure(w.porosity->ledger, "fluid_force_x") : std::nullopt;
-  const auto fy = w.porosity ? figure(w.porosity->ledger, "fluid_force_y") : std::nullopt;
-  if (!fx || !fy)
-    return not_available(name, "no ledger.fluid_force_x/y from the DEM");
   if (w.fluid_force != "seepage")
     return not_available(name, "fluid_force is not seepage (the identity is the seepage force's)");
-  if (!w.previous_porosity || !w.previous_pressure)
-    return not_available(name, "no previous window (the force is the one applied in window k-1)");
-  auto t = figure(w.porosity->ledger, "thickness");
-  if (!t)
-    t = case_thickness;
-  if (!t)
-    return not_available(name, "no thickness");
+  const AppliedForce a = applied_force(w, case_thickness);
+  if (!a.missing.empty())
+    return not_available(name, a.missing);
+  const double t = a.thickness;
   const auto& phi = w.previous_porosity->porosity;
   const double limit = w.seepage_porosity_limit.value_or(1.0);
   for (std::size_t e = 0; e < phi.size(); ++e)
@@ -294,23 +318,13 @@ CheckResult check_boundary_force(const WindowState& w, std::optional<double> cas
       const auto ua = static_cast<std::size_t>(a), ub = static_cast<std::size_t>(b);
       const double dx = m.xy[2 * ub] - m.xy[2 * ua], dy = m.xy[2 * ub + 1] - m.xy[2 * ua + 1];
       const double pm = 0.5 * (p[ua] + p[ub]);
-      ref[0] -= *t * pm * dy;
-      ref[1] += *t * pm * dx;
-      gross += *t * std::abs(pm) * std::hypot(dx, dy);
+      ref[0] -= t * pm * dy;
+      ref[1] += t * pm * dx;
+      gross += t * std::abs(pm) * std::hypot(dx, dy);
     }
     k = j;
   }
-  const double diff = std::hypot(*fx - ref[0], *fy - ref[1]);
-  // Scaled by the gross boundary force (|p| over the boundary): the net nearly cancels.
-  double rel = 0.0;
-  if (gross > 0.0)
-    rel = diff / gross;
-  else if (diff != 0.0)
-    rel = std::numeric_limits<double>::infinity();
-  CheckResult r = measured(name, std::hypot(*fx, *fy), std::hypot(ref[0], ref[1]), rel);
-  r.value_xy = {*fx, *fy};
-  r.reference_xy = ref;
-  return r;
+  return force_against(name, a, ref, gross); // gross: t x the integral of |p| on the boundary
 }
 
 CheckResult check_inventory(const WindowState& w) {

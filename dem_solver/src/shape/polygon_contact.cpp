@@ -32,6 +32,15 @@ void chord_vector(const std::vector<double>& ox, const std::vector<double>& oy, 
   }
 }
 
+// m, the polygon's size: its largest vertex distance from its first vertex (the scale of the
+// chord test's tolerance).
+double span(const double* x, const double* y, std::size_t n) {
+  double d = 0.0;
+  for (std::size_t k = 0; k < n; ++k)
+    d = std::max(d, std::hypot(x[k] - x[0], y[k] - y[0]));
+  return d;
+}
+
 bool finish(const std::vector<double>& ox, const std::vector<double>& oy, double cx, double cy,
             double fdx, double fdy, OverlapGeometry& g) {
   if (ox.size() < 3)
@@ -90,12 +99,9 @@ bool half_plane_overlap(const double* xi, const double* yi, std::size_t ni, doub
   clip_half_plane(xi, yi, ni, x0, y0, -nx, -ny, s.ox, s.oy);
   if (s.ox.size() < 3)
     return false;
-  double scale = 0.0;
-  for (std::size_t k = 0; k < ni; ++k)
-    scale = std::max(scale, std::hypot(xi[k] - xi[0], yi[k] - yi[0]));
   double cx, cy;
   const double inx = -nx, iny = -ny; // the wall's solid side is the clipping region
-  chord_vector(s.ox, s.oy, &x0, &y0, &inx, &iny, 1, 1e-9 * scale, cx, cy);
+  chord_vector(s.ox, s.oy, &x0, &y0, &inx, &iny, 1, 1e-9 * span(xi, yi, ni), cx, cy);
   if (!finish(s.ox, s.oy, cx, cy, nx, ny, g))
     return false;
   g.nx = nx; // exact, whatever the round-off of the chord
@@ -137,12 +143,9 @@ bool segment_overlap(const double* xi, const double* yi, std::size_t ni, double 
   clip_half_plane(s.tx.data(), s.ty.data(), s.tx.size(), w.x1, w.y1, -ux, -uy, s.ox, s.oy);
   if (s.ox.size() < 3)
     return false;
-  double scale = 0.0;
-  for (std::size_t k = 0; k < ni; ++k)
-    scale = std::max(scale, std::hypot(xi[k] - xi[0], yi[k] - yi[0]));
   double chx, chy;
   const double inx = -nx, iny = -ny;
-  chord_vector(s.ox, s.oy, &w.x0, &w.y0, &inx, &iny, 1, 1e-9 * scale, chx, chy);
+  chord_vector(s.ox, s.oy, &w.x0, &w.y0, &inx, &iny, 1, 1e-9 * span(xi, yi, ni), chx, chy);
   if (!finish(s.ox, s.oy, chx, chy, nx, ny, g))
     return false;
   g.nx = nx;
@@ -196,11 +199,6 @@ template <class L, bool Periodic, bool Parallel> struct ForceKernel;
 template <class L> struct PolygonScene {};
 
 template <class L, bool Periodic> struct ForceKernel<PolygonScene<L>, Periodic, false> {
-  static void world(const Particles& p, std::size_t k, double sx, double sy,
-                    std::vector<double>& vx, std::vector<double>& vy) {
-    world_vertices(p, k, sx, sy, vx, vy);
-  }
-
   // The law at an overlap: area-based normal spring, the case's dashpot and tangential
   // model, forces at the overlap's centroid. (rxi, ryi), (rxj, ryj): contact point relative
   // to the centres. Returns the force on i and the torques on i and j.
@@ -278,10 +276,10 @@ template <class L, bool Periodic> struct ForceKernel<PolygonScene<L>, Periodic, 
             touching = true;
           } else {
             if (!have_i) {
-              world(p, i, 0.0, 0.0, sc.ax, sc.ay);
+              world_vertices(p, i, 0.0, 0.0, sc.ax, sc.ay);
               have_i = true;
             }
-            world(p, j, sx, sy, sc.bx, sc.by);
+            world_vertices(p, j, sx, sy, sc.bx, sc.by);
             if (polygon_overlap(sc.ax.data(), sc.ay.data(), sc.ax.size(), sc.bx.data(),
                                 sc.by.data(), sc.bx.size(), dx, dy, g, sc)) {
               evaluate(law, g, rsum, kn, nl.m_eff[e], g.px - p.x[i], g.py - p.y[i],
