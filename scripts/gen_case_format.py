@@ -127,7 +127,9 @@ doc = "..."
 
 Further fields: `choices = [...]`, `pattern = "regex"` (strings), `length = N` (arrays),
 `default_from = "section.key"` with `default_map = {{ value = default, ... }}` (a default that
-follows another key; `default` applies to values not in the map). A `*` in a path matches any
+follows another key; `default` applies to values not in the map), `also = ["word"]` (a number
+key that also takes these words: `exchange_every = "auto"`), `required_unless = {{ key = "word"
+}}` (a required key a sibling holding the word excuses). A `*` in a path matches any
 sub-table name; `[keys."*"]` with `names = [...]` restricts the names, and with `default = {{}}`
 every named sub-table exists with its defaults. A more specific entry (`fluid_mass.tolerance`)
 wins over a wildcard one (`*.tolerance`). `name[]` is an element of the array of tables `name`.
@@ -166,12 +168,15 @@ def type_text(spec: KeySpec) -> str:
     }[spec.type]
     if spec.length is not None:
         t += f" (length {spec.length})"
+    for word in spec.also:
+        t += f' or "{word}"'
     return t
 
 
 def default_text(spec: KeySpec) -> str:
     if spec.required:
-        return "**required**"
+        unless = ", ".join(f'`{k} = "{w}"`' for k, w in spec.required_unless.items())
+        return "**required**" + (f" (unless {unless})" if unless else "")
     if spec.default_from is not None:
         mapping = ", ".join(f"{k}: {to_json(v)}" for k, v in spec.default_map.items())
         other = f"; otherwise {to_json(spec.default)}" if spec.has_default else ""

@@ -83,7 +83,13 @@ std::optional<Problem> scalar_problem(const KeySpec& spec, const std::string& ty
                                       const toml::node& v, const std::string& index = "") {
   const std::string at = index.empty() ? "" : " at index " + index;
   const std::string got = ", got " + describe(v) + at;
-  const std::string type_noun = noun(spec.type, spec.length);
+  std::string type_noun = noun(spec.type, spec.length);
+  if ((type == "integer" || type == "float") && v.is_string() &&
+      std::find(spec.also.begin(), spec.also.end(), std::string(v.as_string()->get())) !=
+          spec.also.end())
+    return std::nullopt;
+  for (const std::string& a : spec.also)
+    type_noun += " or " + quote(a);
   if (type == "integer") {
     if (!v.is_integer())
       return Problem{"wrong_type", "expected " + type_noun + got};
@@ -411,8 +417,16 @@ private:
       if (node != nullptr && node->contains(last))
         continue;
       const std::string subkey = join_key(key, last);
-      if (spec->required) {
+      bool required = spec->required;
+      for (const auto& [sibling, word] : spec->required_unless) {
+        const toml::node* n = node != nullptr ? node->get(sibling) : nullptr;
+        if (n != nullptr && n->is_string() && n->as_string()->get() == word)
+          required = false;
+      }
+      if (required) {
         err(line, subkey, "missing_key", "missing required key: expected " + spec->expected());
+      } else if (spec->required) {
+        // excused by its sibling: absent, no default
       } else if (spec->type == "table") {
         if (spec->has_default() || spec->implied) {
           std::vector<std::string> sub = parts;
@@ -608,6 +622,11 @@ const toml::node& need(const Case& c, const toml::table& t, std::string_view key
 
 bool Case::has(std::string_view key) const {
   return get_path(impl_->filled, std::string(key)) != nullptr;
+}
+
+bool Case::is_string(std::string_view key) const {
+  const toml::node* n = get_path(impl_->filled, std::string(key));
+  return n != nullptr && n->is_string();
 }
 
 double Case::get_f64(std::string_view key) const {

@@ -23,8 +23,9 @@ const std::vector<std::string> k_types = {"integer",      "float",       "string
                                           "bool",         "array_float", "array_integer",
                                           "array_string", "table_array", "table"};
 const std::set<std::string> k_spec_fields = {
-    "type",    "required", "default", "min",  "max", "min_exclusive", "max_exclusive", "choices",
-    "pattern", "length",   "names",   "unit", "doc", "default_from",  "default_map"};
+    "type",        "required", "default",        "min",   "max",  "min_exclusive", "max_exclusive",
+    "choices",     "pattern",  "length",         "names", "unit", "doc",           "default_from",
+    "default_map", "also",     "required_unless"};
 const std::set<std::string> k_section_fields = {"name", "required", "doc"};
 
 [[noreturn]] void bad(const std::string& file, const std::string& key, const std::string& msg) {
@@ -148,6 +149,20 @@ KeySpec parse_spec(const std::string& section, const std::string& pattern,
     s.names = string_list(*n, file, where + ".names");
   s.unit = string_field(fields, "unit", file, where);
   s.doc = string_field(fields, "doc", file, where);
+  if (const toml::node* m = fields.get("required_unless")) {
+    if (!m->is_table() || !s.required)
+      bad(file, where + ".required_unless", "expected a table of strings, on a required key");
+    for (auto&& [k, v] : *m->as_table()) {
+      if (!v.is_string())
+        bad(file, where + ".required_unless", "expected a table of strings");
+      s.required_unless[std::string(k.str())] = std::string(v.as_string()->get());
+    }
+  }
+  if (const toml::node* a = fields.get("also")) {
+    s.also = string_list(*a, file, where + ".also");
+    if (s.type != "integer" && s.type != "float")
+      bad(file, where + ".also", "expected strings, on an integer or float key");
+  }
   if (fields.contains("default_from"))
     s.default_from = string_field(fields, "default_from", file, where);
   if (const toml::node* m = fields.get("default_map")) {
@@ -280,6 +295,8 @@ std::string KeySpec::expected() const {
   } else if (max) {
     out += std::string(max_exclusive ? " < " : " <= ") + format_number(*max);
   }
+  for (const std::string& a : also)
+    out += " or \"" + a + "\"";
   return out;
 }
 

@@ -44,6 +44,10 @@ struct KeySpec {
   std::string unit, doc;
   std::optional<std::string> default_from;
   std::map<std::string, std::string> default_map;
+  std::vector<std::string> also; ///< strings a number key also takes (exchange_every = "auto")
+  /// A required key is not required where a sibling holds this word (windows unless
+  /// exchange_every = "auto").
+  std::map<std::string, std::string> required_unless;
 
   bool has_default() const { return fields.contains("default"); }
   const toml::node& default_node() const { return *fields.get("default"); }

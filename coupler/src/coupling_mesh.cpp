@@ -334,6 +334,10 @@ Message make_porosity_message(const PorosityData& d, std::int64_t window, double
   m.add(Array::f64("porosity", d.porosity));
   for (const auto& [name, value] : d.ledger)
     m.set("ledger." + name, value);
+  if (d.steps > 0)
+    m.set("steps", d.steps);
+  if (d.final)
+    m.set("final", std::int64_t{1});
   return m;
 }
 
@@ -349,6 +353,19 @@ PorosityData read_porosity_message(const Message& m, std::size_t n_triangles) {
                                               std::to_string(e) + " is " +
                                               format_f64(d.porosity[e]) + ", outside [0, 1]");
   d.ledger = prefixed_figures(m, "ledger.");
+  if (m.has("steps")) {
+    d.steps = m.get_i64("steps");
+    if (d.steps < 1)
+      throw ProtocolError("out_of_range", origin(m) + ": steps = " + std::to_string(d.steps) +
+                                              ", a window covers at least 1 DEM step");
+  }
+  if (m.has("final")) {
+    const std::int64_t f = m.get_i64("final");
+    if (f != 0 && f != 1)
+      throw ProtocolError("out_of_range",
+                          origin(m) + ": final = " + std::to_string(f) + ", expected 0 or 1");
+    d.final = f == 1;
+  }
   return d;
 }
 

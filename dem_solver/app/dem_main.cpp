@@ -14,6 +14,7 @@
 #include "coupler/coupling_mesh.hpp"
 #include "coupler/transport.hpp"
 #include "dem/checkpoint.hpp"
+#include "dem/coupling/exchange_interval.hpp"
 #include "dem/coupling/porosity_map.hpp"
 #include "dem/coupling/window_exchange.hpp"
 #include "dem/dem_case.hpp"
@@ -30,6 +31,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <numbers>
 #include <optional>
@@ -401,7 +403,8 @@ int run_cosim(const Options& o) {
                       {"seepage_porosity_limit", shortest(map_cfg.seepage_porosity_limit)},
                       {"checkpoint", "1"}});
   const std::int64_t windows = welcome.get_i64("windows");
-  const std::int64_t every = welcome.get_i64("exchange_every");
+  const bool auto_every = welcome.get("exchange_every") == "auto";
+  const std::int64_t every = auto_every ? 0 : welcome.get_i64("exchange_every");
   const bool pipelined = welcome.has("scheme") && welcome.get("scheme") == "pipelined";
 
   // The mesh agreement first: building the scene (a packing, the loading) can take longer
@@ -437,11 +440,32 @@ int run_cosim(const Options& o) {
   // on one thread beside them.
   map_cfg.threads = pipelined ? 1 : s.threads();
   warn_mesh_scale(mesh, s);
+  // The window schedule: fixed, or chosen by the scene against the smallest triangle's size.
+  dem::coupling::ExchangeInterval schedule = [&] {
+    if (!auto_every)
+      return dem::coupling::ExchangeInterval::fixed(every, windows);
+    dem::coupling::AutoInterval a;
+    a.steps = welcome.get_i64("auto.steps");
+    a.min = welcome.get_i64("auto.min");
+    a.max = welcome.get_i64("auto.max");
+    a.displacement = welcome.get_f64("auto.displacement");
+    a.force = welcome.get_f64("auto.force");
+    const std::vector<double> areas = mesh.triangle_areas();
+    const double a_min = *std::min_element(areas.begin(), areas.end());
+    auto e = dem::coupling::ExchangeInterval::automatic(a, std::sqrt(4.0 * a_min / std::sqrt(3.0)));
+    // The pressure ramp starts and ends at times the case gives: windows end there.
+    if (c.has("flow.ramp.start") && c.has("flow.ramp.duration")) {
+      const double t0 = c.get_f64("flow.ramp.start"), t1 = t0 + c.get_f64("flow.ramp.duration");
+      for (const double t : {t0, t1})
+        e.add_boundary(static_cast<std::int64_t>(std::llround((t - s.time()) / s.dt())));
+    }
+    return e;
+  }();
   // The fluid force is constant over a window (and lags one more under pipelined): a load
   // ramped in over fewer than 3 windows comes in as steps (case B at 1.05 ms windows, half
   // its 2 ms drawdown ramp: 55 grains staggered and 28 pipelined against 8 at 0.53 ms and
   // below, both schemes; docs/STABILITY.md).
-  if (c.has("flow.ramp.duration")) {
+  if (!auto_every && c.has("flow.ramp.duration")) {
     const double ramp = c.get_f64("flow.ramp.duration");
     const double window = static_cast<double>(every) * s.dt();
     if (ramp > 0.0 && window > ramp / 3.0)
@@ -469,7 +493,7 @@ int run_cosim(const Options& o) {
   // expects. Staggered: exchange k runs between windows k-1 and k and window k applies its
   // force. Pipelined: exchange k runs on a second thread during window k, and window k+1
   // applies its force (window 0 waits for exchange 0, window 1 applies it again).
-  dem::coupling::WindowExchange exchange(link, mesh, map_cfg, windows, s.settings().thickness);
+  dem::coupling::WindowExchange exchange(link, mesh, map_cfg, s.settings().thickness);
   if (!saved_exchange.empty())
     exchange.restore(saved_exchange);
   // Seconds of the window a POROSITY ends (cosim's cost-of-coupling shares): the DEM steps,
@@ -480,11 +504,13 @@ int run_cosim(const Options& o) {
   const auto since = [](Clock::time_point t0) {
     return std::chrono::duration<double>(Clock::now() - t0).count();
   };
-  auto capture = [&](std::int64_t k) {
+  auto capture = [&](std::int64_t k, std::int64_t steps, bool final) {
     const auto t0 = Clock::now();
     dem::coupling::BoundaryState b;
     b.window = k;
     b.time = s.time();
+    b.steps = steps;
+    b.final = final;
     b.shapes = dem::coupling::shapes_of(s.particles());
     b.ids = s.particles().id;
     // Inventory: n_initial = n_particles (in the domain now) + n_removed (the sink) + n_left.
@@ -528,6 +554,10 @@ int run_cosim(const Options& o) {
     output_seconds += since(t0);
   };
   std::vector<std::int64_t> index_of_id; // scratch: storage index + 1 by id, 0 = gone
+  // The fluid force's relative change at the last exchange (exchange_every = "auto"): sum of
+  // |F_new - F_old| over the larger of the sums of |F|; < 0 until there is an old force.
+  double force_change = -1.0;
+  bool had_force = false;
   auto apply = [&](dem::coupling::WindowForce f) {
     const auto t0 = Clock::now();
     const dem::Particles& p = s.particles();
@@ -549,6 +579,17 @@ int run_cosim(const Options& o) {
       }
       f.fx = std::move(fx);
       f.fy = std::move(fy);
+    }
+    if (schedule.is_auto() && p.fx_ext.size() == p.size()) {
+      double diff = 0.0, mag_new = 0.0, mag_old = 0.0;
+      for (std::size_t i = 0; i < p.size(); ++i) {
+        diff += std::hypot(f.fx[i] - p.fx_ext[i], f.fy[i] - p.fy_ext[i]);
+        mag_new += std::hypot(f.fx[i], f.fy[i]);
+        mag_old += std::hypot(p.fx_ext[i], p.fy_ext[i]);
+      }
+      const double mag = std::max(mag_new, mag_old);
+      force_change = !had_force ? -1.0 : mag > 0.0 ? diff / mag : 0.0;
+      had_force = true;
     }
     s.set_external_forces(std::move(f.fx), std::move(f.fy));
     handoff_seconds += since(t0);
@@ -574,19 +615,39 @@ int run_cosim(const Options& o) {
       // Restarted: the checkpoint holds exchange first_window - 1's force, applied already.
     } else if (pipelined) {
       worker.emplace(exchange);
-      worker->post(capture(0));
+      worker->post(capture(0, 0, false));
       f = worker->take();
     } else {
-      f = exchange.exchange(capture(0));
+      f = exchange.exchange(capture(0, 0, false));
     }
     if (f) {
       apply(std::move(*f));
       snapshot_force();
     }
-    for (std::int64_t k = std::max<std::int64_t>(first_window - 1, 0); k < windows; ++k) {
-      for (std::int64_t n = 0; n < every;) {
+    // Window k covers `m` steps from `done`; the last one ends at the schedule's total.
+    std::int64_t k = std::max<std::int64_t>(first_window - 1, 0);
+    std::int64_t done = k * every, shortest = 0, longest = 0;
+    std::vector<double> x0, y0; // by id: positions at the window's start (auto)
+    for (bool last = false; !last; ++k) {
+      const std::int64_t m = schedule.next(done);
+      last = done + m >= schedule.total_steps();
+      shortest = shortest == 0 ? m : std::min(shortest, m);
+      longest = std::max(longest, m);
+      if (schedule.is_auto()) {
+        const dem::Particles& p = s.particles();
+        for (std::size_t i = 0; i < p.size(); ++i) {
+          const auto id = static_cast<std::size_t>(p.id[i]);
+          if (id >= x0.size()) {
+            x0.resize(id + 1, std::numeric_limits<double>::quiet_NaN());
+            y0.resize(id + 1, std::numeric_limits<double>::quiet_NaN());
+          }
+          x0[id] = p.x[i];
+          y0[id] = p.y[i];
+        }
+      }
+      for (std::int64_t n = 0; n < m;) {
         const std::int64_t chunk =
-            std::min(every - n, d.output_every - s.step_index() % d.output_every);
+            std::min(m - n, d.output_every - s.step_index() % d.output_every);
         const auto t0 = Clock::now();
         s.run(chunk);
         dem_seconds += since(t0);
@@ -598,15 +659,25 @@ int run_cosim(const Options& o) {
           output_seconds += since(t1);
         }
       }
+      done += m;
+      double moved = 0.0; // m, the largest displacement of the window (auto)
+      if (schedule.is_auto()) {
+        const dem::Particles& p = s.particles();
+        for (std::size_t i = 0; i < p.size(); ++i) {
+          const auto id = static_cast<std::size_t>(p.id[i]);
+          if (id < x0.size() && std::isfinite(x0[id]))
+            moved = std::max(moved, std::hypot(p.x[i] - x0[id], p.y[i] - y0[id]));
+        }
+      }
       if (!pipelined) {
-        f = exchange.exchange(capture(k + 1));
+        f = exchange.exchange(capture(k + 1, m, last));
         if (f) {
           apply(std::move(*f));
           checkpoint_if_asked();
         }
       } else {
-        worker->post(capture(k + 1));
-        if (k >= 1 && k + 1 < windows) {
+        worker->post(capture(k + 1, m, last));
+        if (k >= 1 && !last) {
           const auto t_wait = Clock::now();
           dem::coupling::WindowForce wf = worker->take();
           wait_seconds += since(t_wait);
@@ -617,9 +688,17 @@ int run_cosim(const Options& o) {
           apply(std::move(wf));
         }
       }
-      if (k + 1 < windows)
+      schedule.observe(m, moved, force_change);
+      if (!last)
         snapshot_force();
     }
+    if (schedule.is_auto())
+      std::fprintf(stderr,
+                   "dem_solver: coupling.exchange_every = \"auto\": %lld steps in %lld windows "
+                   "of %lld to %lld steps (mean %.1f)\n",
+                   static_cast<long long>(done), static_cast<long long>(k),
+                   static_cast<long long>(shortest), static_cast<long long>(longest),
+                   static_cast<double>(done) / static_cast<double>(std::max<std::int64_t>(k, 1)));
     if (worker)
       worker->finish();
   } catch (const dem::InstabilityError& e) {

@@ -173,7 +173,7 @@ FlowConfig read(const toml::table& root, const std::string& file,
 
   r.only("mesh", {"kind", "file", "outer_shape", "outer_radius", "half_width", "well_radius",
                   "size_well", "size_outer", "algorithm", "refinements", "n_rings", "n_sectors",
-                  "width", "height", "nx", "ny"});
+                  "width", "height", "nx", "ny", "untagged_boundary"});
   MeshConfig& m = c.mesh;
   m.kind = r.str("mesh.kind", "perforation", {"perforation", "file", "rings", "rectangle"});
   m.file = r.path("mesh.file");
@@ -189,6 +189,7 @@ FlowConfig read(const toml::table& root, const std::string& file,
   p.size_outer = r.f64("mesh.size_outer", p.size_outer, 0.0, true);
   p.algorithm = static_cast<int>(r.i64("mesh.algorithm", p.algorithm, 1));
   m.refinements = static_cast<int>(r.i64("mesh.refinements", 0, 0));
+  m.untagged_boundary = r.str("mesh.untagged_boundary", "refuse", {"refuse", "no_flow"});
   if (m.refinements > 8) {
     r.fail("mesh.refinements", r.find("mesh.refinements"),
            "must be <= 8 (each refinement multiplies the triangles by 4)");
@@ -413,6 +414,7 @@ MeshHierarchy build_mesh_hierarchy(const FlowConfig& c, const std::filesystem::p
     req.dirichlet_tags = c.dirichlet_tags();
     req.required_tags = req.dirichlet_tags;
     req.max_nodes = c.max_nodes;
+    req.allow_untagged = m.untagged_boundary == "no_flow";
     check_mesh(h.finest(), req);
     return h;
   }
@@ -441,6 +443,7 @@ MeshHierarchy build_mesh_hierarchy(const FlowConfig& c, const std::filesystem::p
   req.dirichlet_tags = c.dirichlet_tags();
   req.required_tags = req.dirichlet_tags;
   req.max_nodes = c.max_nodes;
+  req.allow_untagged = m.untagged_boundary == "no_flow";
   check_mesh(mesh, req);
   return MeshHierarchy{{std::move(mesh)}, {{}}};
 }

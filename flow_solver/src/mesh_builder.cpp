@@ -6,6 +6,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <map>
 #include <numbers>
@@ -396,6 +398,48 @@ void check_mesh(const coupler::CouplingMesh& mesh, const MeshRequirements& req) 
         throw MeshError(src + ": boundary edge " + std::to_string(k) + " refers to node " +
                         std::to_string(v));
       }
+    }
+  }
+  if (!req.allow_untagged) {
+    // The mesh's boundary is the edges one triangle uses; each must be tagged, or the case
+    // would silently get a no-flow wall where the mesh's author meant something else.
+    auto key = [](std::int32_t a, std::int32_t b) {
+      return (static_cast<std::uint64_t>(std::min(a, b)) << 32) |
+             static_cast<std::uint32_t>(std::max(a, b));
+    };
+    std::vector<std::uint64_t> edges;
+    edges.reserve(mesh.triangles.size());
+    for (std::size_t e = 0; e < mesh.n_triangles(); ++e)
+      for (int i = 0; i < 3; ++i)
+        edges.push_back(key(mesh.triangles[3 * e + i], mesh.triangles[3 * e + (i + 1) % 3]));
+    std::sort(edges.begin(), edges.end());
+    std::vector<std::uint64_t> tagged;
+    tagged.reserve(mesh.edge_tags.size());
+    for (std::size_t k = 0; k < mesh.edge_tags.size(); ++k)
+      tagged.push_back(key(mesh.boundary_edges[2 * k], mesh.boundary_edges[2 * k + 1]));
+    std::sort(tagged.begin(), tagged.end());
+    std::size_t untagged = 0;
+    std::uint64_t first = 0;
+    for (std::size_t i = 0; i < edges.size();) {
+      std::size_t j = i + 1;
+      while (j < edges.size() && edges[j] == edges[i])
+        ++j;
+      if (j - i == 1 && !std::binary_search(tagged.begin(), tagged.end(), edges[i])) {
+        if (untagged++ == 0)
+          first = edges[i];
+      }
+      i = j;
+    }
+    if (untagged > 0) {
+      const auto a = static_cast<std::size_t>(first >> 32),
+                 b = static_cast<std::size_t>(first & 0xffffffffu);
+      char where[160];
+      std::snprintf(where, sizeof where, "(%.6g, %.6g) - (%.6g, %.6g)", mesh.xy[2 * a],
+                    mesh.xy[2 * a + 1], mesh.xy[2 * b], mesh.xy[2 * b + 1]);
+      throw MeshError(src + ": " + std::to_string(untagged) +
+                      " boundary edges belong to no tagged boundary (the first " + where +
+                      " m); name them with a physical group, or set flow.mesh.untagged_boundary "
+                      "= \"no_flow\" to make them no-flow walls");
     }
   }
   auto tag_has_edges = [&](int tag) {

@@ -52,13 +52,33 @@ class HardCases(unittest.TestCase):
         # The bed's rectangle as two triangles plus a third laid over the first with its own
         # nodes: no shared edge, the areas add up to 1.5x the domain.
         case = self.variant(BED, "folded", {"flow.mesh.kind": "file",
-                                            "flow.mesh.file": str(HERE / "folded.msh")})
+                                            "flow.mesh.file": str(HERE / "folded.msh"),
+                                            "flow.mesh.untagged_boundary": "no_flow"})
         out = self.dir / "folded" / "out"
         r = cosim(case, out)
         self.assertNotEqual(r.returncode, 0)
         self.assertIn("the mesh is folded", r.stderr)
         self.assertNotRegex(r.stdout, r"(?m)^window ")  # no window ran
         self.assertFalse((out / "dem.h5").exists())  # the DEM built nothing
+
+    def test_a_boundary_without_tags_is_refused_unless_declared_no_flow(self):
+        # The bed's rectangle as two triangles, only "left" and "right" tagged: its top and
+        # bottom belong to no boundary.
+        over = {"flow.mesh.kind": "file", "flow.mesh.file": str(HERE / "untagged.msh"),
+                "coupling.windows": 2}
+        case = self.variant(BED, "untagged", over)
+        out = self.dir / "untagged" / "out"
+        r = cosim(case, out)
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("2 boundary edges belong to no tagged boundary", r.stderr)
+        self.assertIn("flow.mesh.untagged_boundary", r.stderr)
+        self.assertNotRegex(r.stdout, r"(?m)^window ")
+        self.assertFalse((out / "dem.h5").exists())
+        # Declared no-flow, the same mesh runs: the flux leaves through "right" only.
+        case = self.variant(BED, "untagged_ok", {**over, "flow.mesh.untagged_boundary": "no_flow"})
+        r = cosim(case, self.dir / "untagged_ok" / "out")
+        self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+        self.assertRegex(r.stdout, r"(?m)^window 2 ")
 
     def test_a_floor_that_clamps_most_of_the_solid_warns(self):
         # Case B's sandstone has porosity ~0.2; a floor of 0.6 clamps half its solid away.
@@ -115,6 +135,32 @@ class HardCases(unittest.TestCase):
               f"(the ring's), cavity porosity up to {phi_end.max():.3f}")
         self.assertGreater(phi_end.max(), 0.999)  # the cavity is empty: phi -> 1 is reached
         self.assertGreater(np.sum(removed == 0), 1500)
+        # The seepage force stays bounded as phi -> 1 (porosity 1 - A_grain / A_e for a lone
+        # grain in a triangle): grain i feels sum_e a_ie f(phi_e) (-grad p_e) t, with the factor
+        # f at most 1 / (1 - seepage_porosity_limit) = 1 / 0.3, so |F_i| <= A_i t max|grad p| / 0.3
+        # over every snapshot (the unbounded 1 / (1 - phi) gave 1,600x in a nearly empty one).
+        with h5py.File(out / "coupling.h5", "r") as f:
+            xy, tri = f["mesh/xy"][:].reshape(-1, 2), f["mesh/triangles"][:].reshape(-1, 3)
+            grad = 0.0
+            for p in f["windows/pressure"][:]:
+                a, b, c = xy[tri[:, 0]], xy[tri[:, 1]], xy[tri[:, 2]]
+                det = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1])
+                dp1, dp2 = p[tri[:, 1]] - p[tri[:, 0]], p[tri[:, 2]] - p[tri[:, 0]]
+                gx = (dp1 * (c[:, 1] - a[:, 1]) - dp2 * (b[:, 1] - a[:, 1])) / det
+                gy = (dp2 * (b[:, 0] - a[:, 0]) - dp1 * (c[:, 0] - a[:, 0])) / det
+                grad = max(grad, float(np.max(np.hypot(gx, gy))))
+        ratio = 0.0
+        with h5py.File(out / "dem.h5", "r") as f:
+            for name in f["snapshots"]:
+                g = f["snapshots"][name]
+                if "fluid_force" not in g:
+                    continue
+                force = np.hypot(*g["fluid_force"][:].reshape(-1, 2).T)
+                area = np.pi * g["radius"][:] ** 2 * 1.0  # dem.thickness = 1 m
+                ratio = max(ratio, float(np.max(force / (area * grad))))
+        print(f"hard_cases: collapse: largest |F| / (A t max|grad p|) = {ratio:.3f} (bound 3.333)")
+        self.assertGreater(ratio, 0.0)  # the forces were read
+        self.assertLessEqual(ratio, 1.0 / 0.3 * (1 + 1e-9))
 
 
     def test_dt_above_the_limit_is_refused_or_stopped_before_nan(self):

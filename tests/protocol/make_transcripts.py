@@ -72,6 +72,11 @@ def porosity_message(window=3, values=(0.25, 0.5, 0.0, 1.0)):
     return scp.make_porosity_message(np.array(values), ledger, window, window * 1e-3, "dem")
 
 
+def _with(m, key, value):
+    m.set(key, value)
+    return m
+
+
 def pressure_message():
     p = np.array([1.0e6, 0.0, 0.0, 1.0e6, 5.0e5])
     q = np.array([-2.5e-7, 2.5e-7, 0.0])
@@ -118,6 +123,22 @@ def good_entries():
     odd.set("note", "a=b=c, spaces and = signs are fine in values")
     final = porosity_message(window=100, values=(0.3, 0.3, 0.3, 0.3))
     final.time = 0.1
+    final.set("steps", 50)
+    final.set("final", 1)
+    welcome_auto = scp.Message("WELCOME", "cosim")
+    welcome_auto.set("run_id", "sand_production-0002")
+    welcome_auto.set("windows", 20000)
+    welcome_auto.set("exchange_every", "auto")
+    welcome_auto.set("auto.steps", 20000)
+    welcome_auto.set("auto.min", 1)
+    welcome_auto.set("auto.max", 1000)
+    welcome_auto.set("auto.displacement", 0.05)
+    welcome_auto.set("auto.force", 0.05)
+    welcome_auto.set("scheme", "staggered")
+    welcome_auto.set("heartbeat_interval", 0.5)
+    welcome_auto.set("peer_timeout", 30.0)
+    windowed = porosity_message()
+    windowed.set("steps", 37)
     return [
         good("hello", hello),
         good("welcome", welcome),
@@ -130,7 +151,12 @@ def good_entries():
         good("error", error),
         good("bye", bye),
         good("porosity_final_window", final, read=("POROSITY",) + SIZES,
-             comment=["POROSITY(N, t_N) after the last PRESSURE"]),
+             comment=["POROSITY(N, t_N) after the last PRESSURE: the last window's 50 steps, "
+                      "final=1"]),
+        good("welcome_auto", welcome_auto,
+             comment=['exchange_every = "auto": the DEM chooses the windows (windows = the most)']),
+        good("porosity_window_steps", windowed, read=("POROSITY",) + SIZES,
+             comment=["POROSITY(3) ending a window of 37 steps"]),
         good("odd_values", odd, comment=["-0, the smallest denormal, extreme i64, u8, an empty "
                                          "array, '=' in a value"]),
     ]
@@ -244,6 +270,15 @@ def bad_entries():
         bad("ledger_not_a_number", "malformed",
             header_replace(por, b"ledger.n_left=116", b"ledger.n_left=many"),
             "a ledger figure that is not a number", read=("POROSITY",) + SIZES),
+        bad("porosity_zero_steps", "out_of_range", header_replace(
+                scp.encode(_with(porosity_message(), "steps", 37)), b"steps=37", b"steps=0"),
+            "a window of 0 steps", read=("POROSITY",) + SIZES),
+        bad("porosity_final_two", "out_of_range", header_replace(
+                scp.encode(_with(porosity_message(), "final", 1)), b"final=1", b"final=2"),
+            "final is 0 or 1", read=("POROSITY",) + SIZES),
+        bad("porosity_steps_not_integer", "malformed", header_replace(
+                scp.encode(_with(porosity_message(), "steps", 37)), b"steps=37", b"steps=3.5"),
+            "a window length that is not an integer", read=("POROSITY",) + SIZES),
         bad("ledger_inf", "non_finite",
             header_replace(por, b"ledger.n_left=116", b"ledger.n_left=inf"),
             "a ledger figure that is not finite", read=("POROSITY",) + SIZES),

@@ -85,7 +85,8 @@ TEST(CaseFile, ArraysOfStrings) {
 TEST(CaseFile, ErrorTextNamesFileLineKeyAndWhatWasFound) {
   const auto e = error_of(k_minimal + "exchange_every = -3\n");
   EXPECT_STREQ(e.what(),
-               "unit.toml:6: key 'coupling.exchange_every': expected an integer >= 1, got -3");
+               "unit.toml:6: key 'coupling.exchange_every': expected an integer >= 1 or \"auto\", "
+               "got -3");
   EXPECT_EQ(e.file(), "unit.toml");
   EXPECT_EQ(e.line(), 6);
   EXPECT_EQ(e.key(), "coupling.exchange_every");
@@ -217,6 +218,6 @@ TEST(CaseFile, UnknownKeysSuggestTheNearestKnownOne) {
   // Nothing is near "zzz": no guess, only the list.
   const auto f = error_of(k_minimal + "zzz = 1\n");
   EXPECT_EQ(f.message().find("did you mean"), std::string::npos) << f.message();
-  EXPECT_NE(f.message().find("expected one of: address, checkpoint_every, exchange_every,"),
+  EXPECT_NE(f.message().find("expected one of: address, auto, checkpoint_every, exchange_every,"),
             std::string::npos);
 }

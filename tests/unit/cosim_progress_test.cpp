@@ -13,6 +13,9 @@ TEST(CosimProgress, FormatsWindowTimeRateAndEta) {
   EXPECT_EQ(Progress::format(0, 1000, 0.0, 2.0),
             "window 0/1000  t = 0 s  2.0 windows/s  ETA 8 min 20 s");
   EXPECT_EQ(Progress::format(3, 10, 1.5, 0.0), "window 3/10  t = 1.5 s");
+  // exchange_every = "auto": the run's length is known in DEM steps.
+  EXPECT_EQ(Progress::format(5000, 20000, 0.0026, 1000.0, "step"),
+            "step 5000/20000  t = 0.0026 s  1000.0 steps/s  ETA 15 s");
 }
 
 TEST(CosimProgress, DisabledWritesNothing) {

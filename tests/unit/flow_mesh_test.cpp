@@ -112,6 +112,29 @@ TEST(FlowMesh, MissingBoundaryNoDirichletAndTooManyNodes) {
   EXPECT_NE(error_of(m, r).find("exceed flow.max_nodes = 10"), std::string::npos);
 }
 
+// An edge of the mesh's boundary that no tag covers is refused (naming how many and where the
+// first is), unless the case declares such edges no-flow.
+TEST(FlowMesh, BoundaryEdgesWithoutATagAreRefusedUnlessDeclaredNoFlow) {
+  auto m = flow::make_rectangle_mesh(1.0, 1.0, 3, 3); // 3 edges a side
+  const int top = flow::find_tag(m, "top");
+  std::vector<std::int32_t> edges, tags;
+  for (std::size_t k = 0; k < m.edge_tags.size(); ++k)
+    if (m.edge_tags[k] != top) {
+      edges.insert(edges.end(), {m.boundary_edges[2 * k], m.boundary_edges[2 * k + 1]});
+      tags.push_back(m.edge_tags[k]);
+    }
+  m.boundary_edges = edges;
+  m.edge_tags = tags;
+  const std::string e = error_of(m, needs({"left"}));
+  EXPECT_NE(e.find("3 boundary edges belong to no tagged boundary"), std::string::npos) << e;
+  EXPECT_NE(e.find("flow.mesh.untagged_boundary"), std::string::npos) << e;
+  EXPECT_NE(e.find(", 1)"), std::string::npos) << e; // the first edge lies on y = 1
+  auto r = needs({"left"});
+  r.allow_untagged = true;
+  EXPECT_EQ(error_of(m, r), "");
+  EXPECT_EQ(error_of(flow::make_rectangle_mesh(1.0, 1.0, 3, 3), needs({"left"})), "");
+}
+
 TEST(FlowMesh, BadIndicesAndMissingFile) {
   auto m = flow::make_rectangle_mesh(1.0, 1.0, 2, 2);
   m.triangles[4] = 99;

@@ -57,6 +57,8 @@ public:
   std::filesystem::path resolve(const std::string& relative) const;
 
   bool has(std::string_view key) const;
+  /// A number key that also takes a word (coupling.exchange_every = "auto") holds the word.
+  bool is_string(std::string_view key) const;
   double get_f64(std::string_view key) const; ///< integers are accepted where floats are
   std::int64_t get_i64(std::string_view key) const;
   bool get_bool(std::string_view key) const;

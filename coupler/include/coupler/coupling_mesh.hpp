@@ -51,13 +51,16 @@ CouplingMesh read_mesh_message(const Message& m);
 struct PorosityData {
   std::vector<double> porosity;         ///< per triangle, 1 - S_e/A_e, in [0, 1]
   std::map<std::string, double> ledger; ///< named figures (solid_area, removed_area, ...)
+  std::int64_t steps = 0; ///< field `steps`: DEM steps of the window this state ends (0: absent)
+  bool final = false;     ///< field `final=1`: the run's last state (no PRESSURE answers it)
 };
 /// The make_* functions check nothing about the values (the receiver does), so a test double
 /// can send a bad field on purpose.
 Message make_porosity_message(const PorosityData& d, std::int64_t window, double time,
                               const std::string& sender);
 /// Throws ProtocolError(unexpected | bad_array | length_mismatch | non_finite | out_of_range)
-/// naming the triangle; ledger.<name> fields become ledger[name] (must be finite numbers).
+/// naming the triangle; ledger.<name> fields become ledger[name] (must be finite numbers);
+/// `steps` must be an integer >= 1 and `final` 0 or 1 (malformed, out_of_range).
 PorosityData read_porosity_message(const Message& m, std::size_t n_triangles);
 
 /// What a fluid model answers (DESIGN.md §2 step 3).

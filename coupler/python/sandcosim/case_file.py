@@ -66,6 +66,8 @@ SPEC_FIELDS = {
     "doc",
     "default_from",
     "default_map",
+    "also",
+    "required_unless",
 }
 SECTION_FIELDS = {"name", "required", "doc"}
 
@@ -200,6 +202,10 @@ class KeySpec:
         self.doc = fields.get("doc", "")
         self.default_from = fields.get("default_from")
         self.default_map = fields.get("default_map")
+        # Strings a number key also takes (exchange_every = "auto").
+        self.also = fields.get("also") or []
+        # A required key is not required where a sibling holds this word.
+        self.required_unless = fields.get("required_unless") or {}
 
     @property
     def full_key(self) -> str:
@@ -213,7 +219,8 @@ class KeySpec:
 
     def expected(self) -> str:
         """The noun phrase for what the key takes, with its range."""
-        return noun(self.type, self.length) + range_text(self)
+        return noun(self.type, self.length) + range_text(self) + "".join(
+            " or " + quote(a) for a in self.also)
 
 
 def join_key(prefix: str, rest: str) -> str:
@@ -364,6 +371,14 @@ class Schema:
             problem = check_value(spec, spec.default)
             if problem is not None:
                 raise self._bad(f, f"{where}.default", problem[1])
+        if spec.required_unless and (not spec.required or not isinstance(
+                spec.required_unless, dict) or not all(
+                isinstance(v, str) for v in spec.required_unless.values())):
+            raise self._bad(f, f"{where}.required_unless",
+                            "expected a table of strings, on a required key")
+        if spec.also and (spec.type not in ("integer", "float") or
+                          not all(isinstance(a, str) for a in spec.also)):
+            raise self._bad(f, f"{where}.also", "expected strings, on an integer or float key")
         if spec.default_from is not None and not isinstance(spec.default_map, dict):
             raise self._bad(f, where, "default_from needs a default_map table")
 
@@ -634,9 +649,11 @@ def _scalar_problem(spec: KeySpec, type_: str, v, where: str = ""):
     """(code, message) when the scalar `v` does not fit, else None. `where` names an element."""
     at = f" at index {where}" if where != "" else ""
     what = spec.expected()
+    if type_ in ("integer", "float") and isinstance(v, str) and v in spec.also:
+        return None
     if type_ == "integer":
         if not _is_int(v):
-            return "wrong_type", f"expected {noun(spec.type, spec.length)}, got {describe(v)}{at}"
+            return "wrong_type", f"expected {noun(spec.type, spec.length)}{also_text(spec)}, got {describe(v)}{at}"
     elif type_ == "float":
         if not _is_num(v):
             return "wrong_type", f"expected {noun(spec.type, spec.length)}, got {describe(v)}{at}"
@@ -668,6 +685,10 @@ def _scalar_problem(spec: KeySpec, type_: str, v, where: str = ""):
         opts = ", ".join(fmt_number(c) for c in spec.choices)
         return "bad_choice", f"expected one of {opts}, got {describe(v)}{at}"
     return None
+
+
+def also_text(spec: KeySpec) -> str:
+    return "".join(" or " + quote(a) for a in spec.also)
 
 
 def check_value(spec: KeySpec, v):
@@ -851,8 +872,13 @@ class _Validator:
             if last in node:
                 continue
             subkey = join_key(key, last)
-            if spec.required:
+            required = spec.required and not any(
+                isinstance(node.get(k), str) and node.get(k) == w
+                for k, w in spec.required_unless.items())
+            if required:
                 self.err(line, subkey, "missing_key", f"missing required key: expected {spec.expected()}")
+            elif spec.required:
+                pass  # excused by its sibling: absent, no default
             elif spec.type == "table":
                 if spec.has_default or spec.implied:
                     out[last] = self.table(section, parts + [last], {}, None, subkey, line)

@@ -11,7 +11,7 @@ checked by the same readers as any case.
 
 Keys are dotted paths whose last part is the key and the rest its table ("dem.bonds" for
 "dem.bonds.tensile_strength"); a table that is absent is appended. Values are bool, int,
-float, str, or lists of numbers. Relative file paths in the base case are made absolute, so
+float, str, or lists of numbers; None removes the key. Relative file paths in the base case are made absolute, so
 the variant can live in another folder.
 """
 from __future__ import annotations
@@ -40,7 +40,8 @@ _HEADER = re.compile(r"^\s*\[([^\[\]]+)\]\s*(#.*)?$")
 
 
 def set_key(text: str, dotted: str, value) -> str:
-    """Returns `text` with `dotted` = value (replaced where it stands, else added)."""
+    """Returns `text` with `dotted` = value (replaced where it stands, else added; None
+    removes it)."""
     if "." not in dotted:
         table, key = "", dotted
     else:
@@ -60,9 +61,14 @@ def set_key(text: str, dotted: str, value) -> str:
             if current == table:
                 start = n + 1
     if start is None:
+        if value is None:
+            return text
         return text.rstrip("\n") + f"\n\n[{table}]\n{key} = {toml_value(value)}\n"
     for n in range(start, end):
         if line_re.match(lines[n]):
+            if value is None:
+                del lines[n]
+                return "\n".join(lines)
             comment = ""
             if "#" in lines[n]:  # keep the author's comment unless it sat inside a string
                 head, _, tail = lines[n].partition("#")
@@ -70,6 +76,8 @@ def set_key(text: str, dotted: str, value) -> str:
                     comment = "  # " + tail.strip()
             lines[n] = f"{key} = {toml_value(value)}{comment}"
             return "\n".join(lines)
+    if value is None:
+        return text
     lines.insert(start, f"{key} = {toml_value(value)}")
     return "\n".join(lines)
 

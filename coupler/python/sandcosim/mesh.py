@@ -172,13 +172,36 @@ def read_mesh_message(m):
     return mesh
 
 
-def make_porosity_message(porosity, ledger, window, time, sender):
-    """Checks nothing about the values (the receiver does), so a test double can lie."""
+def make_porosity_message(porosity, ledger, window, time, sender, steps=0, final=False):
+    """Checks nothing about the values (the receiver does), so a test double can lie. `steps`
+    (> 0): the DEM steps of the window this state ends; `final`: the run's last state."""
     m = Message("POROSITY", sender, window, time)
     m.add("porosity", porosity, "f64")
     for name in sorted(ledger):
         m.set("ledger." + name, float(ledger[name]))
+    if steps > 0:
+        m.set("steps", int(steps))
+    if final:
+        m.set("final", 1)
     return m
+
+
+def porosity_window(m):
+    """(steps, final) of a POROSITY: the DEM steps of the window it ends (0 when absent) and
+    whether it is the run's last state; ProtocolError for a bad value."""
+    steps = 0
+    if "steps" in m.fields:
+        steps = m.get_i64("steps")
+        if steps < 1:
+            raise ProtocolError("out_of_range", "%s: steps = %d, a window covers at least 1 DEM "
+                                "step" % (_origin(m), steps))
+    final = False
+    if "final" in m.fields:
+        f = m.get_i64("final")
+        if f not in (0, 1):
+            raise ProtocolError("out_of_range", "%s: final = %d, expected 0 or 1" % (_origin(m), f))
+        final = f == 1
+    return steps, final
 
 
 def read_porosity_message(m, n_triangles):
@@ -191,7 +214,9 @@ def read_porosity_message(m, n_triangles):
     if bad.size:
         raise ProtocolError("out_of_range", "%s: porosity of triangle %d is %s, outside [0, 1]"
                             % (_origin(m), bad[0], format_f64(phi[bad[0]])))
-    return phi, _prefixed(m, "ledger.")
+    ledger = _prefixed(m, "ledger.")
+    porosity_window(m)  # steps, final: checked as the C++ reader does
+    return phi, ledger
 
 
 def make_pressure_message(pressure, flux, stats, window, time, sender):

@@ -166,11 +166,39 @@ RunPlan make_plan(const Case& c, const RunOptions& o) {
   const std::string file = c.path().string();
   p.case_file = fs::absolute(c.path()).lexically_normal();
   p.case_name = c.get_string("case.name");
-  p.windows = o.windows ? *o.windows : c.get_i64("coupling.windows");
-  if (p.windows < 1)
-    throw std::runtime_error("--windows: expected an integer >= 1, got " +
-                             std::to_string(p.windows));
-  p.exchange_every = c.has("coupling.exchange_every") ? c.get_i64("coupling.exchange_every") : 10;
+  if (c.is_string("coupling.exchange_every")) { // "auto" (the schema allows no other word)
+    RunPlan::AutoInterval a;
+    if (!c.has("coupling.auto.steps"))
+      throw std::runtime_error(file + ": key 'coupling.auto.steps' is required with "
+                                      "coupling.exchange_every = \"auto\" (the run's DEM steps)");
+    a.steps = c.get_i64("coupling.auto.steps");
+    a.min = c.get_i64("coupling.auto.min");
+    a.max = c.get_i64("coupling.auto.max");
+    a.displacement = c.get_f64("coupling.auto.displacement");
+    a.force = c.get_f64("coupling.auto.force");
+    if (a.max < a.min)
+      throw std::runtime_error(file + ": key 'coupling.auto.max' = " + std::to_string(a.max) +
+                               " is below coupling.auto.min = " + std::to_string(a.min));
+    if (c.has("coupling.windows") || o.windows)
+      throw std::runtime_error(file + ": coupling.windows (or --windows) with coupling."
+                                      "exchange_every = \"auto\": the DEM chooses the windows; "
+                                      "give the run's length as coupling.auto.steps");
+    if (c.has("flow.model") && c.get_string("flow.model") == "darcy_transient")
+      throw std::runtime_error(file +
+                               ": coupling.exchange_every = \"auto\" with flow.model = "
+                               "\"darcy_transient\": the transient model steps a fixed window; "
+                               "give coupling.exchange_every an integer");
+    // An upper bound: every window at least auto.min steps, plus the final state.
+    p.windows = (a.steps + a.min - 1) / a.min;
+    p.exchange_every = 0;
+    p.auto_interval = a;
+  } else {
+    p.windows = o.windows ? *o.windows : c.get_i64("coupling.windows");
+    if (p.windows < 1)
+      throw std::runtime_error("--windows: expected an integer >= 1, got " +
+                               std::to_string(p.windows));
+    p.exchange_every = c.has("coupling.exchange_every") ? c.get_i64("coupling.exchange_every") : 10;
+  }
   p.scheme = opt_string(c, "coupling.scheme", "staggered");
   if (c.has("coupling.heartbeat_interval"))
     p.heartbeat_interval = c.get_f64("coupling.heartbeat_interval");
@@ -190,6 +218,9 @@ RunPlan make_plan(const Case& c, const RunOptions& o) {
                                "window " + std::to_string(p.first_window - 1) + " of a run of " +
                                std::to_string(p.windows) + " windows: nothing is left to run");
   }
+  if ((p.checkpoint_every > 0 || o.restart) && p.auto_interval)
+    throw std::runtime_error(file + ": checkpoints need a fixed coupling.exchange_every (the "
+                                    "\"auto\" schedule is not kept in a checkpoint)");
   if ((p.checkpoint_every > 0 || o.restart) && p.scheme == "pipelined")
     throw std::runtime_error(file + ": checkpoints need coupling.scheme = \"staggered\" (a "
                                     "pipelined DEM has a window in flight at every boundary)");
@@ -638,7 +669,17 @@ void CouplingRun::on_hello(const Hub::Incoming& in) {
     w.set("start_window", plan_.first_window);
   w.set("run_id", run_id_);
   w.set("windows", plan_.windows);
-  w.set("exchange_every", plan_.exchange_every);
+  if (plan_.auto_interval) {
+    const RunPlan::AutoInterval& a = *plan_.auto_interval;
+    w.set("exchange_every", std::string("auto"));
+    w.set("auto.steps", a.steps);
+    w.set("auto.min", a.min);
+    w.set("auto.max", a.max);
+    w.set("auto.displacement", a.displacement);
+    w.set("auto.force", a.force);
+  } else {
+    w.set("exchange_every", plan_.exchange_every);
+  }
   w.set("scheme", plan_.scheme);
   w.set("heartbeat_interval", plan_.heartbeat_interval);
   w.set("peer_timeout", plan_.peer_timeout);
@@ -741,7 +782,9 @@ void CouplingRun::handshake() {
     throw Stop{kExitInternalError, e.what(), "error"};
   }
   const bool show = options_.progress ? *options_.progress : Progress::stderr_is_terminal();
-  progress_ = std::make_unique<Progress>(show, plan_.windows);
+  progress_ = plan_.auto_interval
+                  ? std::make_unique<Progress>(show, plan_.auto_interval->steps, stderr, "step")
+                  : std::make_unique<Progress>(show, plan_.windows);
 }
 
 // 3. The staggered windows: POROSITY(k) -> fluid(s) -> PRESSURE(k) -> DEM, then the final
@@ -805,6 +848,23 @@ void CouplingRun::exchange_windows() {
     const Clock::time_point arrived = early != arrived_early.end() ? early->second : Clock::now();
     if (in.peer != "dem" || in.message.type != MessageType::Porosity || in.message.window != k)
       unexpected(in, wanted);
+    // The run's last state says so (final=1). With exchange_every = "auto" it is the one way
+    // cosim learns the number of windows; with a fixed interval it must be window N.
+    const bool final_state = in.message.has("final") && in.message.get("final") == "1";
+    if (plan_.auto_interval) {
+      if (final_state)
+        plan_.windows = k;
+      else if (k >= plan_.windows)
+        throw Stop{kExitParticipantFailure,
+                   label("dem") + " sent POROSITY(" + std::to_string(k) + ") without final=1: " +
+                       "more windows than coupling.auto.steps / coupling.auto.min allow",
+                   "error"};
+    } else if (final_state && k != plan_.windows) {
+      throw Stop{kExitParticipantFailure,
+                 label("dem") + " sent its final state at window " + std::to_string(k) + " of " +
+                     std::to_string(plan_.windows),
+                 "error"};
+    }
     // Forward first, check after: the fluid computes while cosim checks the POROSITY and records
     // the last window's timing. A bad POROSITY still ends the run (below), before cosim reads
     // any answer to it.
@@ -970,6 +1030,8 @@ void CouplingRun::exchange_windows() {
     rec.fluid_solved = fluid_solved;
     for (const auto& [key, v] : porosity.ledger)
       rec.fields["dem"]["ledger." + key] = v;
+    if (porosity.steps > 0) // the length of the window this state ends
+      rec.fields["dem"]["steps"] = static_cast<double>(porosity.steps);
     for (const auto& [key, v] : dem_stats)
       rec.fields["dem"][key] = v;
     if (pressure)
@@ -994,7 +1056,12 @@ void CouplingRun::exchange_windows() {
       std::fprintf(stdout, "%s\n", line.c_str());
       std::fflush(stdout);
     }
-    progress_->update(std::min(k + 1, plan_.windows), time);
+    if (plan_.auto_interval) {
+      steps_done_ += porosity.steps;
+      progress_->update(std::min(steps_done_, plan_.auto_interval->steps), time);
+    } else {
+      progress_->update(std::min(k + 1, plan_.windows), time);
+    }
     // A fail check that was evaluated and now cannot be is an error, not a silent pass (the
     // final window has no PRESSURE: the checks that need one are n/a there by design).
     for (const auto& r : results) {
@@ -1129,9 +1196,17 @@ int check_case(const fs::path& case_file) {
     RunOptions o;
     o.case_file = case_file;
     const RunPlan plan = make_plan(c, o);
-    std::printf("%s: OK (case '%s', %lld windows of %lld steps)\n", case_file.c_str(),
-                plan.case_name.c_str(), static_cast<long long>(plan.windows),
-                static_cast<long long>(plan.exchange_every));
+    if (plan.auto_interval)
+      std::printf("%s: OK (case '%s', %lld steps in windows of %lld to %lld steps chosen by "
+                  "the DEM)\n",
+                  case_file.c_str(), plan.case_name.c_str(),
+                  static_cast<long long>(plan.auto_interval->steps),
+                  static_cast<long long>(plan.auto_interval->min),
+                  static_cast<long long>(plan.auto_interval->max));
+    else
+      std::printf("%s: OK (case '%s', %lld windows of %lld steps)\n", case_file.c_str(),
+                  plan.case_name.c_str(), static_cast<long long>(plan.windows),
+                  static_cast<long long>(plan.exchange_every));
     for (const auto& p : plan.participants)
       std::printf("  %-6s %s%s\n", p.name.c_str(),
                   p.program.empty() ? p.program_text.c_str() : p.program.c_str(),

@@ -2,11 +2,12 @@
 
 #include <cmath>
 #include <unistd.h>
+#include <utility>
 
 namespace coupler::cosim {
 
-Progress::Progress(bool enabled, std::int64_t n_windows, std::FILE* out)
-    : enabled_(enabled), n_windows_(n_windows), out_(out),
+Progress::Progress(bool enabled, std::int64_t n_windows, std::FILE* out, std::string unit)
+    : enabled_(enabled), n_windows_(n_windows), out_(out), unit_(std::move(unit)),
       start_(std::chrono::steady_clock::now()) {}
 
 bool Progress::stderr_is_terminal() {
@@ -32,16 +33,17 @@ std::string duration_text(double seconds) {
 } // namespace
 
 std::string Progress::format(std::int64_t completed, std::int64_t n_windows, double time,
-                             double rate) {
-  char buf[160];
+                             double rate, const std::string& unit) {
+  char buf[200];
+  const char* u = unit.c_str();
   if (rate > 0.0) {
     const double eta = static_cast<double>(n_windows - completed) / rate;
-    std::snprintf(buf, sizeof buf, "window %lld/%lld  t = %.6g s  %.1f windows/s  ETA %s",
+    std::snprintf(buf, sizeof buf, "%s %lld/%lld  t = %.6g s  %.1f %ss/s  ETA %s", u,
                   static_cast<long long>(completed), static_cast<long long>(n_windows), time, rate,
-                  duration_text(eta).c_str());
+                  u, duration_text(eta).c_str());
   } else {
-    std::snprintf(buf, sizeof buf, "window %lld/%lld  t = %.6g s",
-                  static_cast<long long>(completed), static_cast<long long>(n_windows), time);
+    std::snprintf(buf, sizeof buf, "%s %lld/%lld  t = %.6g s", u, static_cast<long long>(completed),
+                  static_cast<long long>(n_windows), time);
   }
   return buf;
 }
@@ -53,7 +55,7 @@ void Progress::update(std::int64_t completed, double time) {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   const double rate = elapsed > 0.0 ? static_cast<double>(completed) / elapsed : 0.0;
   // \r + erase-line redraws in place; the line never ends in \n while drawn.
-  std::fprintf(out_, "\r\033[K%s", format(completed, n_windows_, time, rate).c_str());
+  std::fprintf(out_, "\r\033[K%s", format(completed, n_windows_, time, rate, unit_).c_str());
   std::fflush(out_);
   drawn_ = true;
 }

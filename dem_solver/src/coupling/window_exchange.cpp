@@ -41,8 +41,8 @@ coupler::Message receive_expected(coupler::Link& link, coupler::MessageType type
 }
 
 WindowExchange::WindowExchange(coupler::Link& link, const coupler::CouplingMesh& mesh,
-                               CouplingSettings cfg, std::int64_t windows, double thickness)
-    : link_(link), mesh_(mesh), cfg_(cfg), windows_(windows), thickness_(thickness), locator_(mesh),
+                               CouplingSettings cfg, double thickness)
+    : link_(link), mesh_(mesh), cfg_(cfg), thickness_(thickness), locator_(mesh),
       areas_(mesh.triangle_areas()) {}
 
 std::optional<WindowForce> WindowExchange::exchange(BoundaryState state) {
@@ -84,6 +84,8 @@ std::optional<WindowForce> WindowExchange::exchange(BoundaryState state) {
   pd.ledger["fluid_force_x"] = total_[0];
   pd.ledger["fluid_force_y"] = total_[1];
   pd.ledger["thickness"] = thickness_;
+  pd.steps = state.steps;
+  pd.final = state.final;
   coupler::Message pm = coupler::make_porosity_message(pd, state.window, state.time, link_.name());
   for (const auto& [key, value] : state.stats)
     pm.set(key, value);
@@ -98,7 +100,7 @@ std::optional<WindowForce> WindowExchange::exchange(BoundaryState state) {
   force_seconds_ = decode_seconds_ = 0.0;
   pm.set("stats.sent_at", clock_seconds()); // last: the hop to cosim starts here
   link_.send(pm);
-  if (state.window >= windows_)
+  if (state.final)
     return std::nullopt;
 
   const coupler::Message in = receive_expected(link_, coupler::MessageType::Pressure);

@@ -32,6 +32,9 @@ struct MeshConfig {
   /// Uniform refinements of a coarse mesh (sizes x 2^L, or n / 2^L cells) that give the
   /// configured mesh as the finest of L + 1 nested levels (cg_gmg); 0 = mesh it directly.
   int refinements = 0;
+  /// Boundary edges no physical group names: "refuse" (the mesh is refused, naming the first)
+  /// or "no_flow" (they are natural, no-flux boundaries).
+  std::string untagged_boundary = "refuse";
 };
 
 struct PorosityConfig {

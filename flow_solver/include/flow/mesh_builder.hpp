@@ -58,11 +58,13 @@ struct MeshRequirements {
   std::vector<std::string> dirichlet_tags; ///< at least one must be given and present
   std::size_t max_nodes = 0;               ///< 0 = no limit
   std::string source;                      ///< file or generator name, for messages
+  bool allow_untagged = false;             ///< boundary edges without a tag are no-flow
 };
 
 /// Throws MeshError for: out-of-range node indices, non-finite coordinates, inverted or
 /// degenerate triangles (area <= 1e-12 of the mean), boundary edges with a bad tag, a named
-/// boundary the mesh lacks, no Dirichlet boundary, more nodes than max_nodes.
+/// boundary the mesh lacks, no Dirichlet boundary, more nodes than max_nodes, and (unless
+/// allow_untagged) an edge of the mesh's boundary that no tag covers.
 void check_mesh(const coupler::CouplingMesh& mesh, const MeshRequirements& req);
 
 /// Signed areas (m^2, positive for counter-clockwise triangles).

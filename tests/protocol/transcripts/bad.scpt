@@ -309,6 +309,33 @@ frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narra
 frame hex 000000000000d03f000000000000e03f0000000000000000000000000000f03f
 end
 
+# a window of 0 steps
+message porosity_zero_steps
+expect error out_of_range
+read POROSITY 5 4 3
+frame text SCP/1
+frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.5625\nsteps=0\n
+frame hex 000000000000d03f000000000000e03f0000000000000000000000000000f03f
+end
+
+# final is 0 or 1
+message porosity_final_two
+expect error out_of_range
+read POROSITY 5 4 3
+frame text SCP/1
+frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\nfinal=2\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.5625\n
+frame hex 000000000000d03f000000000000e03f0000000000000000000000000000f03f
+end
+
+# a window length that is not an integer
+message porosity_steps_not_integer
+expect error malformed
+read POROSITY 5 4 3
+frame text SCP/1
+frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.5625\nsteps=3.5\n
+frame hex 000000000000d03f000000000000e03f0000000000000000000000000000f03f
+end
+
 # a ledger figure that is not finite
 message ledger_inf
 expect error non_finite

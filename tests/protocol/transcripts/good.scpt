@@ -140,17 +140,18 @@ check time 0
 check field reason done
 end
 
-# POROSITY(N, t_N) after the last PRESSURE
+# POROSITY(N, t_N) after the last PRESSURE: the last window's 50 steps, final=1
 message porosity_final_window
 expect ok
 read POROSITY 5 4 3
 frame text SCP/1
-frame text type=POROSITY\nsender=dem\nwindow=100\ntime=0.10000000000000001\narray=porosity f64 4\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.69999999999999996\n
+frame text type=POROSITY\nsender=dem\nwindow=100\ntime=0.10000000000000001\narray=porosity f64 4\nfinal=1\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.69999999999999996\nsteps=50\n
 frame hex 333333333333d33f333333333333d33f333333333333d33f333333333333d33f
 check type POROSITY
 check sender dem
 check window 100
 check time 0.10000000000000001
+check field final 1
 check field ledger.fluid_force_x -0.035000000000000003
 check field ledger.fluid_force_y 1.0000000000000001e-17
 check field ledger.n_left 116
@@ -158,7 +159,52 @@ check field ledger.n_particles 118
 check field ledger.n_removed 2
 check field ledger.removed_area 0.012500000000000001
 check field ledger.solid_area 0.69999999999999996
+check field steps 50
 check array porosity f64 0.29999999999999999 0.29999999999999999 0.29999999999999999 0.29999999999999999
+end
+
+# exchange_every = "auto": the DEM chooses the windows (windows = the most)
+message welcome_auto
+expect ok
+frame text SCP/1
+frame text type=WELCOME\nsender=cosim\nwindow=-1\ntime=0\nauto.displacement=0.050000000000000003\nauto.force=0.050000000000000003\nauto.max=1000\nauto.min=1\nauto.steps=20000\nexchange_every=auto\nheartbeat_interval=0.5\npeer_timeout=30\nrun_id=sand_production-0002\nscheme=staggered\nwindows=20000\n
+check type WELCOME
+check sender cosim
+check window -1
+check time 0
+check field auto.displacement 0.050000000000000003
+check field auto.force 0.050000000000000003
+check field auto.max 1000
+check field auto.min 1
+check field auto.steps 20000
+check field exchange_every auto
+check field heartbeat_interval 0.5
+check field peer_timeout 30
+check field run_id sand_production-0002
+check field scheme staggered
+check field windows 20000
+end
+
+# POROSITY(3) ending a window of 37 steps
+message porosity_window_steps
+expect ok
+read POROSITY 5 4 3
+frame text SCP/1
+frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.5625\nsteps=37\n
+frame hex 000000000000d03f000000000000e03f0000000000000000000000000000f03f
+check type POROSITY
+check sender dem
+check window 3
+check time 0.0030000000000000001
+check field ledger.fluid_force_x -0.035000000000000003
+check field ledger.fluid_force_y 1.0000000000000001e-17
+check field ledger.n_left 116
+check field ledger.n_particles 118
+check field ledger.n_removed 2
+check field ledger.removed_area 0.012500000000000001
+check field ledger.solid_area 0.5625
+check field steps 37
+check array porosity f64 0.25 0.5 0 1
 end
 
 # -0, the smallest denormal, extreme i64, u8, an empty array, '=' in a value

@@ -70,8 +70,14 @@ struct RunPlan {
   std::filesystem::path case_file; ///< absolute
   std::filesystem::path out_dir;   ///< absolute
   std::string endpoint;            ///< to bind (tcp port may be 0)
-  std::int64_t windows = 0;
-  std::int64_t exchange_every = 0;
+  std::int64_t windows = 0;        ///< with auto_interval: the most the DEM may take
+  std::int64_t exchange_every = 0; ///< 0 with auto_interval
+  /// coupling.exchange_every = "auto": the DEM chooses each window's length ([coupling.auto]).
+  struct AutoInterval {
+    std::int64_t steps = 0, min = 1, max = 1000;
+    double displacement = 0.05, force = 0.05;
+  };
+  std::optional<AutoInterval> auto_interval;
   std::string scheme = "staggered"; ///< coupling.scheme: staggered | pipelined
   double heartbeat_interval = 0.5, peer_timeout = 30.0, startup_timeout = 60.0; ///< s
   std::vector<ParticipantPlan> participants; ///< dem, fluid, then shadow if any
@@ -139,7 +145,8 @@ private:
   std::vector<double> areas_;
   std::unique_ptr<Recorder> recorder_;
   std::unique_ptr<Progress> progress_;
-  std::int64_t window_ = -1; ///< window being exchanged; -1 during startup
+  std::int64_t window_ = -1;    ///< window being exchanged; -1 during startup
+  std::int64_t steps_done_ = 0; ///< DEM steps of the windows so far (exchange_every = "auto")
   bool shutting_down_ = false;
   std::chrono::steady_clock::time_point startup_deadline_;
   bool startup_deadline_set_ = false;

@@ -12,12 +12,15 @@ namespace coupler::cosim {
 
 class Progress {
 public:
-  /// `enabled` false: every call does nothing. `out` is where the line is drawn.
-  Progress(bool enabled, std::int64_t n_windows, std::FILE* out = stderr);
+  /// `enabled` false: every call does nothing. `out` is where the line is drawn. `unit` names
+  /// what is counted: "window", or "step" when the DEM chooses the windows (exchange_every =
+  /// "auto") and the run's length is known in steps only.
+  Progress(bool enabled, std::int64_t n_windows, std::FILE* out = stderr,
+           std::string unit = "window");
   /// True when stderr is a terminal (the default for `enabled`).
   static bool stderr_is_terminal();
 
-  /// Window k (0-based) has completed at simulated time t (s).
+  /// `completed` windows (or steps) are done at simulated time t (s).
   void update(std::int64_t completed, double time);
   /// Removes the line so that another line can be printed; the next update() redraws it.
   void clear();
@@ -25,12 +28,13 @@ public:
 
   /// The text of the line, for a given rate (windows/s, <= 0: unknown): exposed for tests.
   static std::string format(std::int64_t completed, std::int64_t n_windows, double time,
-                            double rate);
+                            double rate, const std::string& unit = "window");
 
 private:
   bool enabled_;
   std::int64_t n_windows_;
   std::FILE* out_;
+  std::string unit_;
   bool drawn_ = false;
   std::chrono::steady_clock::time_point start_;
 };

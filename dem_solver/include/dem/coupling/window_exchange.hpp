@@ -38,6 +38,8 @@ struct BoundaryState {
   std::vector<std::int64_t> ids;        ///< particle ids, in the order of `shapes`
   std::map<std::string, double> ledger; ///< the DEM's own ledger.* figures (inventory, energy)
   std::map<std::string, double> stats;  ///< stats.* of the window that ended here (s)
+  std::int64_t steps = 0;               ///< DEM steps of the window that ended here (0: none)
+  bool final = false;                   ///< the run's last state: no PRESSURE answers it
 };
 
 /// The fluid force from one boundary state's map and the pressure that answered it.
@@ -56,7 +58,7 @@ coupler::Message receive_expected(coupler::Link& link, coupler::MessageType type
 class WindowExchange {
 public:
   WindowExchange(coupler::Link& link, const coupler::CouplingMesh& mesh, CouplingSettings cfg,
-                 std::int64_t windows, double thickness);
+                 double thickness);
   /// Maps the state and sends POROSITY(state.window); unless it is the final state, waits for
   /// PRESSURE(state.window) and returns the force on each of the state's particles.
   std::optional<WindowForce> exchange(BoundaryState state);
@@ -72,7 +74,6 @@ private:
   coupler::Link& link_;
   const coupler::CouplingMesh& mesh_;
   CouplingSettings cfg_;
-  std::int64_t windows_;
   double thickness_; // m
   MeshLocator locator_;
   std::vector<double> areas_;             // m^2
