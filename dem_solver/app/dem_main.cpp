@@ -440,6 +440,16 @@ int run_cosim(const Options& o) {
   // on one thread beside them.
   map_cfg.threads = pipelined ? 1 : s.threads();
   warn_mesh_scale(mesh, s);
+  // The smallest triangle's size (the side of the equilateral triangle of its area): the
+  // scale of a porosity change, for the auto interval and the coupling-interval guide.
+  const double h_min = [&] {
+    const std::vector<double> areas = mesh.triangle_areas();
+    return std::sqrt(4.0 * *std::min_element(areas.begin(), areas.end()) / std::sqrt(3.0));
+  }();
+  const double move_fraction = auto_every ? welcome.get_f64("auto.displacement") : 0.05;
+  // The time the fastest grain needs to move move_fraction x h_min from rest under the fluid
+  // force alone (s), for the force last applied; infinite with no force.
+  double move_time = std::numeric_limits<double>::infinity();
   // The window schedule: fixed, or chosen by the scene against the smallest triangle's size.
   dem::coupling::ExchangeInterval schedule = [&] {
     if (!auto_every)
@@ -450,9 +460,7 @@ int run_cosim(const Options& o) {
     a.max = welcome.get_i64("auto.max");
     a.displacement = welcome.get_f64("auto.displacement");
     a.force = welcome.get_f64("auto.force");
-    const std::vector<double> areas = mesh.triangle_areas();
-    const double a_min = *std::min_element(areas.begin(), areas.end());
-    auto e = dem::coupling::ExchangeInterval::automatic(a, std::sqrt(4.0 * a_min / std::sqrt(3.0)));
+    auto e = dem::coupling::ExchangeInterval::automatic(a, h_min);
     // The pressure ramp starts and ends at times the case gives: windows end there.
     if (c.has("flow.ramp.start") && c.has("flow.ramp.duration")) {
       const double t0 = c.get_f64("flow.ramp.start"), t1 = t0 + c.get_f64("flow.ramp.duration");
@@ -511,6 +519,13 @@ int run_cosim(const Options& o) {
     b.time = s.time();
     b.steps = steps;
     b.final = final;
+    // The time scales cosim's coupling-interval guide compares (docs/COUPLING.md).
+    b.scales["dt"] = s.dt();
+    b.scales["dt_crit"] = s.dt_crit();
+    b.scales["h_min"] = h_min;
+    b.scales["move_fraction"] = move_fraction;
+    if (std::isfinite(move_time))
+      b.scales["move_time"] = move_time;
     b.shapes = dem::coupling::shapes_of(s.particles());
     b.ids = s.particles().id;
     // Inventory: n_initial = n_particles (in the domain now) + n_removed (the sink) + n_left.
@@ -591,6 +606,11 @@ int run_cosim(const Options& o) {
       force_change = !had_force ? -1.0 : mag > 0.0 ? diff / mag : 0.0;
       had_force = true;
     }
+    double accel = 0.0; // the largest |F| / m, m/s^2
+    for (std::size_t i = 0; i < p.size(); ++i)
+      accel = std::max(accel, std::hypot(f.fx[i], f.fy[i]) * p.inv_mass[i]);
+    move_time = accel > 0.0 ? std::sqrt(2.0 * move_fraction * h_min / accel)
+                            : std::numeric_limits<double>::infinity();
     s.set_external_forces(std::move(f.fx), std::move(f.fy));
     handoff_seconds += since(t0);
   };

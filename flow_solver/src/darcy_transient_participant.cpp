@@ -7,8 +7,11 @@
 
 #include <toml++/toml.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <iostream>
+#include <limits>
+#include <vector>
 
 namespace flow {
 namespace {
@@ -98,7 +101,29 @@ int run_transient_participant(const coupler::ParticipantArgs& args, const FlowCo
       link.send(error_message(args.name, m.window, "solver_failed", e.what()));
       continue;
     }
-    link.send(coupler::make_pressure_message(last, m.window, m.time, args.name));
+    coupler::Message out = coupler::make_pressure_message(last, m.window, m.time, args.name);
+    // The time scales of cosim's coupling-interval guide: how long the pressure takes to
+    // diffuse over the domain (its largest side, the median k) and over the smallest triangle.
+    {
+      const auto& k = model.permeability();
+      const auto& xy = model.mesh().xy;
+      double x0 = xy[0], x1 = xy[0], y0 = xy[1], y1 = xy[1];
+      for (std::size_t i = 0; i + 1 < xy.size(); i += 2) {
+        x0 = std::min(x0, xy[i]), x1 = std::max(x1, xy[i]);
+        y0 = std::min(y0, xy[i + 1]), y1 = std::max(y1, xy[i + 1]);
+      }
+      std::vector<double> sorted(k.begin(), k.end());
+      std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+      const double L = std::max(x1 - x0, y1 - y0), k_median = sorted[sorted.size() / 2];
+      const double s_mu = transient.storage * config.viscosity;
+      const std::vector<double> areas = model.mesh().triangle_areas();
+      double element = std::numeric_limits<double>::infinity();
+      for (std::size_t e = 0; e < areas.size(); ++e)
+        element = std::min(element, areas[e] * s_mu / k[e]); // h^2 ~ the area
+      out.set("scale.diffusion_time", L * L * s_mu / k_median);
+      out.set("scale.element_diffusion_time", element);
+    }
+    link.send(out);
   }
   if (solved) {
     FlowFields f{model.porosity(),       model.permeability(), model.pressure(),

@@ -52,6 +52,12 @@ class ExchangeAuto(unittest.TestCase):
         for name in ("first", "again"):
             r = cs.run(["cosim", "run", cls.case, "--out", cls.dir / name, "--no-progress"])
             cls.runs.append((r, cls.dir / name))
+        # The same steps in 8 fixed windows of 1000: the guide's warning once the force comes.
+        cls.fixed_case = write_variant(CASE, {"coupling.windows": STEPS // 1000,
+                                              "coupling.exchange_every": 1000},
+                                       cls.dir / "fixed" / "case.toml")
+        cls.fixed = cs.run(["cosim", "run", cls.fixed_case, "--out", cls.dir / "fixed_out",
+                            "--no-progress", "--quiet"])
 
     @classmethod
     def tearDownClass(cls):
@@ -81,6 +87,26 @@ class ExchangeAuto(unittest.TestCase):
                       (out / "dem.log").read_text())
         print(f"\nexchange_auto: {len(m)} windows, {m.min()}..{m.max()} steps "
               f"(fixed n = 100 takes {STEPS // 100})")
+
+    def test_the_interval_guide_prints_the_time_scales_and_warns_on_a_long_window(self):
+        r, _ = self.runs[0]
+        self.assertIn("cosim: time scales: DEM dt = ", r.stderr)
+        self.assertIn('windows chosen by the DEM (exchange_every = "auto")', r.stderr)
+        self.assertNotIn("warning: window", r.stderr)  # auto sizes its own windows
+        f = self.fixed
+        self.assertEqual(f.returncode, 0, f.stderr[-3000:])
+        self.assertIn("window = 1000 dt = ", f.stderr)
+        warnings = [x for x in f.stderr.splitlines() if "the fastest grain needs to move" in x]
+        self.assertEqual(len(warnings), 1, f.stderr)  # once
+        # The interval it names keeps the window below 0.5 x the move time it states.
+        import re
+        m = re.search(r"is ([0-9.]+) x the time .* set coupling.exchange_every <= (\d+)",
+                      warnings[0])
+        self.assertIsNotNone(m, warnings[0])
+        ratio, safe = float(m.group(1)), int(m.group(2))
+        self.assertGreater(ratio, 0.5)
+        self.assertLessEqual(safe * ratio / 1000, 0.5 + 1e-9)
+        self.assertGreater((safe + 1) * ratio / 1000, 0.5 - 1e-3)
 
     def test_a_rerun_chooses_the_same_windows(self):
         (r1, out1), (r2, out2) = self.runs

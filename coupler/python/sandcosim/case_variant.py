@@ -11,7 +11,7 @@ checked by the same readers as any case.
 
 Keys are dotted paths whose last part is the key and the rest its table ("dem.bonds" for
 "dem.bonds.tensile_strength"); a table that is absent is appended. Values are bool, int,
-float, str, or lists of numbers; None removes the key. Relative file paths in the base case are made absolute, so
+float, str, or lists of numbers; None removes the key (or the table it names). Relative file paths in the base case are made absolute, so
 the variant can live in another folder.
 """
 from __future__ import annotations
@@ -39,9 +39,24 @@ def toml_value(v) -> str:
 _HEADER = re.compile(r"^\s*\[([^\[\]]+)\]\s*(#.*)?$")
 
 
+def drop_table(text: str, table: str) -> str:
+    """Returns `text` without the table [table] (its header and keys, up to the next header)."""
+    out, skipping = [], False
+    for line in text.split("\n"):
+        m = _HEADER.match(line)
+        if m:
+            skipping = m.group(1).strip() == table
+        if not skipping:
+            out.append(line)
+    return "\n".join(out)
+
+
 def set_key(text: str, dotted: str, value) -> str:
     """Returns `text` with `dotted` = value (replaced where it stands, else added; None
-    removes it)."""
+    removes it, or the whole table when `dotted` names one)."""
+    if value is None and any((m := _HEADER.match(line)) and m.group(1).strip() == dotted
+                             for line in text.split("\n")):
+        return drop_table(text, dotted)
     if "." not in dotted:
         table, key = "", dotted
     else:

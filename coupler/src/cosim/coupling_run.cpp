@@ -1,4 +1,5 @@
 #include "coupler/cosim/coupling_run.hpp"
+#include "coupler/cosim/interval_guide.hpp"
 
 #include <cerrno>
 #include <cmath>
@@ -840,6 +841,7 @@ void CouplingRun::exchange_windows() {
     return std::chrono::duration<double>(t.time_since_epoch()).count();
   };
   bool dem_timed = true, fluid_timed = true; // every window reported its seconds
+  IntervalGuide guide(plan_.auto_interval ? 0 : plan_.exchange_every);
   for (std::int64_t k = plan_.first_window; k <= plan_.windows; ++k) {
     window_ = k;
     const std::string wanted = "POROSITY(" + std::to_string(k) + ") from 'dem'";
@@ -897,6 +899,8 @@ void CouplingRun::exchange_windows() {
     } catch (const ProtocolError& e) {
       reject(in, e, "POROSITY");
     }
+    for (const std::string& line : guide.porosity(in.message))
+      say(line);
     const double time = in.message.time;
     std::map<std::string, double> dem_stats; // stats.* of the DEM (its compute seconds)
     for (const auto& [key, text] : in.message.fields)
@@ -986,6 +990,9 @@ void CouplingRun::exchange_windows() {
         } catch (const ProtocolError& e) {
           reject(reply, e, "PRESSURE");
         }
+        if (reply.peer == "fluid")
+          for (const std::string& line : guide.pressure(reply.message))
+            say(line);
         if (!checkpoint_now.empty() && reply.peer == "fluid") // cosim's part: this exchange
           write_message_file((checkpoint_now / "cosim_pressure.msg").string(), reply.message);
       }

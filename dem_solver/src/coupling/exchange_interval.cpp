@@ -9,8 +9,9 @@ namespace dem::coupling {
 
 ExchangeInterval ExchangeInterval::fixed(std::int64_t every, std::int64_t windows) {
   if (every < 1 || windows < 1)
-    throw std::invalid_argument("ExchangeInterval: need exchange_every >= 1 and windows >= 1, got " +
-                                std::to_string(every) + " and " + std::to_string(windows));
+    throw std::invalid_argument(
+        "ExchangeInterval: need exchange_every >= 1 and windows >= 1, got " +
+        std::to_string(every) + " and " + std::to_string(windows));
   ExchangeInterval e;
   e.fixed_ = every;
   e.total_ = every * windows;

@@ -3,6 +3,7 @@
 #include "coupler/transport.hpp"
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <stdexcept>
 #include <utility>
@@ -83,12 +84,15 @@ std::optional<WindowForce> WindowExchange::exchange(BoundaryState state) {
   pd.ledger["n_outside_mesh"] = static_cast<double>(n_outside_);
   pd.ledger["fluid_force_x"] = total_[0];
   pd.ledger["fluid_force_y"] = total_[1];
+  pd.ledger["fluid_force_abs"] = total_abs_;
   pd.ledger["thickness"] = thickness_;
   pd.steps = state.steps;
   pd.final = state.final;
   coupler::Message pm = coupler::make_porosity_message(pd, state.window, state.time, link_.name());
   for (const auto& [key, value] : state.stats)
     pm.set(key, value);
+  for (const auto& [key, value] : state.scales)
+    pm.set("scale." + key, value);
   pm.set("stats.map_seconds", map_seconds);
   pm.set("stats.force_seconds", force_seconds_);
   pm.set("stats.decode_seconds", decode_seconds_);
@@ -119,6 +123,9 @@ std::optional<WindowForce> WindowExchange::exchange(BoundaryState state) {
                    f.fx, f.fy, &n_outside_, cfg_.threads);
   total_[0] = total[0];
   total_[1] = total[1];
+  total_abs_ = 0.0; // the magnitude total: a radial flow's forces sum to ~0 as a vector
+  for (std::size_t i = 0; i < f.fx.size(); ++i)
+    total_abs_ += std::hypot(f.fx[i], f.fy[i]);
   f.ids = std::move(state.ids);
   force_seconds_ = since(t_force);
   return f;
@@ -127,12 +134,15 @@ std::optional<WindowForce> WindowExchange::exchange(BoundaryState state) {
 std::map<std::string, double> WindowExchange::saved() const {
   return {{"fluid_force_x", total_[0]},
           {"fluid_force_y", total_[1]},
+          {"fluid_force_abs", total_abs_},
           {"n_outside_mesh", static_cast<double>(n_outside_)}};
 }
 
 void WindowExchange::restore(const std::map<std::string, double>& saved) {
   total_[0] = saved.at("fluid_force_x");
   total_[1] = saved.at("fluid_force_y");
+  const auto abs = saved.find("fluid_force_abs"); // absent in older checkpoints
+  total_abs_ = abs != saved.end() ? abs->second : 0.0;
   n_outside_ = static_cast<std::int64_t>(saved.at("n_outside_mesh"));
 }
 

@@ -47,7 +47,7 @@ private:
   AutoInterval a_;
   double h_ = 0.0;
   std::int64_t total_ = 0, fixed_ = 0;
-  std::int64_t planned_ = 0; ///< the next window's length, from the last observation
+  std::int64_t planned_ = 0;             ///< the next window's length, from the last observation
   std::vector<std::int64_t> boundaries_; ///< sorted steps a window must end at
 };
 

@@ -38,6 +38,7 @@ struct BoundaryState {
   std::vector<std::int64_t> ids;        ///< particle ids, in the order of `shapes`
   std::map<std::string, double> ledger; ///< the DEM's own ledger.* figures (inventory, energy)
   std::map<std::string, double> stats;  ///< stats.* of the window that ended here (s)
+  std::map<std::string, double> scales; ///< scale.* fields: the DEM's time scales (s)
   std::int64_t steps = 0;               ///< DEM steps of the window that ended here (0: none)
   bool final = false;                   ///< the run's last state: no PRESSURE answers it
 };
@@ -79,6 +80,7 @@ private:
   std::vector<double> areas_;             // m^2
   std::vector<std::int32_t> last_centre_; // by particle id: its centre triangle in the last map
   double total_[2] = {0.0, 0.0};          // N, the last force's sum (reported in the next POROSITY)
+  double total_abs_ = 0.0;                // N, the last force's sum of |F_i|
   std::int64_t n_outside_ = 0;            // particles that got no fluid force from it
   // Reported with the next POROSITY: the force's compute, the PRESSURE decode, when it came.
   double force_seconds_ = 0.0, decode_seconds_ = 0.0, pressure_at_ = -1.0; // s
