@@ -32,7 +32,10 @@
 
 namespace {
 
-constexpr double kRw = 0.01, kRe = 0.1, kPe = 1.0e6, kPw = 0.0, kMu = 1.0e-3;
+constexpr double kPe = 1.0e6, kPw = 0.0, kMu = 1.0e-3;
+// The annulus's radii: the generated meshes', or a mesh file's innermost and outermost node
+// (a user's graded annulus about the origin, tags "well" and "outer").
+double kRw = 0.01, kRe = 0.1;
 
 std::vector<std::string> split(const std::string& s) {
   std::vector<std::string> out;
@@ -49,9 +52,11 @@ struct Options {
   int exchanges = 4;
   double rtol = 1e-8;
   std::string csv;
-  double direct_limit = 2e6; // unknowns above which direct is skipped
-  std::string mesh_cache;    // folder of generated meshes reused by later runs
-  int refinements = 0;       // -1 = auto: the coarse mesh keeps >= ~600 nodes
+  double direct_limit = 2e6;       // unknowns above which direct is skipped
+  std::string mesh_cache;          // folder of generated meshes reused by later runs
+  int refinements = 0;             // -1 = auto: the coarse mesh keeps >= ~600 nodes
+  std::vector<std::string> meshes; // .msh files to run instead of the generated sizes
+  bool cold = false; // every exchange a full re-solve: the preconditioner rebuilt, CG from zero
 };
 
 /// --refinements auto: as many levels as leave a coarse mesh of >= ~600 nodes, which CHOLMOD
@@ -144,11 +149,16 @@ int main(int argc, char** argv) {
       o.refinements = v == "auto" ? -1 : std::stoi(v);
     } else if (a == "--direct-limit") {
       o.direct_limit = std::stod(value());
+    } else if (a == "--mesh") {
+      o.meshes = split(value());
+    } else if (a == "--cold") {
+      o.cold = true;
     } else {
       std::fprintf(stderr,
                    "usage: flow_bench [--sizes 1e4,1e5,1e6] [--solvers direct,cg_amg,cg_jacobi]\n"
                    "                  [--exchanges E] [--rtol R] [--csv FILE] [--direct-limit N]\n"
-                   "                  [--mesh-cache DIR] [--refinements L|auto]\n");
+                   "                  [--mesh-cache DIR] [--refinements L|auto]\n"
+                   "                  [--mesh A.msh,B.msh] [--cold]\n");
       return a == "--help" ? 0 : 2;
     }
   }
@@ -165,7 +175,14 @@ int main(int argc, char** argv) {
               "its", "refresh", "setup", "solve", "total", "its", "cpu");
   std::printf("%9s %9s %-9s %10s %10s | %-45s | %-45s\n", "", "", "", "(rel)", "(rel)",
               "first exchange (s)", "mean of later exchanges (s)");
-  for (double target : o.sizes) {
+  // A mesh file runs as its own "size" (target = its index, negative: -1, -2, ...).
+  std::vector<double> targets = o.sizes;
+  if (!o.meshes.empty()) {
+    targets.clear();
+    for (std::size_t k = 0; k < o.meshes.size(); ++k)
+      targets.push_back(-1.0 - static_cast<double>(k));
+  }
+  for (double target : targets) {
     // 7131 nodes at f = 1 (measured); nodes scale as 1/f^2.
     const double f = std::sqrt(7131.0 / target);
     flow::PerforationSpec s;
@@ -181,9 +198,23 @@ int main(int argc, char** argv) {
             ? std::filesystem::path{}
             : std::filesystem::path(o.mesh_cache) /
                   ("perforation_" + std::to_string(static_cast<long>(target)) + ".msh");
-    const int levels = o.refinements < 0 ? auto_refinements(target) : o.refinements;
+    const int levels = target < 0          ? 0
+                       : o.refinements < 0 ? auto_refinements(target)
+                                           : o.refinements;
     flow::MeshHierarchy hierarchy;
-    if (levels == 0) {
+    if (target < 0) { // a user's mesh: read as is, no levels (cg_gmg cannot run on it)
+      const std::string& file = o.meshes[static_cast<std::size_t>(-target - 1.0)];
+      hierarchy.levels.push_back(flow::read_msh(file));
+      hierarchy.parents.emplace_back();
+      const coupler::CouplingMesh& m = hierarchy.levels.back();
+      kRw = 1e300;
+      kRe = 0.0;
+      for (std::size_t i = 0; i < m.n_nodes(); ++i) {
+        const double r = std::hypot(m.xy[2 * i], m.xy[2 * i + 1]);
+        kRw = std::min(kRw, r);
+        kRe = std::max(kRe, r);
+      }
+    } else if (levels == 0) {
       hierarchy.levels.push_back(!cached.empty() && std::filesystem::exists(cached)
                                      ? flow::read_msh(cached)
                                      : flow::generate_perforation_mesh(s, cached));
@@ -219,6 +250,10 @@ int main(int argc, char** argv) {
       c.solver.kind = solver;
       c.solver.rtol = o.rtol;
       c.solver.max_iterations = 200000;
+      if (o.cold) { // any change of k rebuilds; every solve starts from zero
+        c.solver.amg_rebuild_tolerance = 0.0;
+        c.solver.warm_start = false;
+      }
       if (solver == "cg_gmg" && levels == 0) {
         std::printf("%9zu %9s %-9s skipped (needs --refinements >= 1)\n", mesh.n_nodes(), "",
                     solver.c_str());

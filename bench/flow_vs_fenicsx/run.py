@@ -17,6 +17,10 @@ levels cg_gmg uses, which every solver of both codes then solves.
 
     bench/flow_vs_fenicsx/run.py                       # 1e3, 1e4, 1e5 (a few minutes)
     bench/flow_vs_fenicsx/run.py --sizes 1e3,1e4,1e5,1e6
+    bench/flow_vs_fenicsx/run.py --mesh mine_1e4.msh,mine_1e5.msh --mode both   # your meshes
+--mode warm is the coupled exchange (the preconditioner kept while k changes little, CG from the
+last solution, both codes), cold the like-for-like full re-solve (refill, preconditioner rebuilt,
+CG from zero, both codes); both (the default) reports each, labelled.
 Writes out/bench/flow_vs_fenicsx/{results.csv,speed_vs_error.png} and prints the table.
 """
 
@@ -81,7 +85,7 @@ TUNED_AMG = {
 }
 
 
-def fenicsx_run(mesh, kind, exchanges, rtol, tuned=False):
+def fenicsx_run(mesh, kind, exchanges, rtol, tuned=False, cold=False):
     from mpi4py import MPI
     from petsc4py import PETSc
     from darcy_problem import DarcyProblem, FlowSettings, SolverOptions
@@ -96,7 +100,10 @@ def fenicsx_run(mesh, kind, exchanges, rtol, tuned=False):
 
     settings = FlowSettings(viscosity=MU, thickness=1.0, dirichlet={"outer": PE, "well": PW},
                             permeability=PermeabilityLaw(coefficient=1e-10),
-                            solver=SolverOptions(kind=kind, rtol=rtol, max_iterations=200000))
+                            solver=SolverOptions(kind=kind, rtol=rtol, max_iterations=200000,
+                                                 # cold: the AMG rebuilt, CG from zero
+                                                 amg_rebuild_tolerance=0.0 if cold else 0.5,
+                                                 warm_start=not cold))
     prob = DarcyProblem(MPI.COMM_WORLD, mesh, settings)
     prob.make_grid()
     xy = np.asarray(mesh.xy).reshape(-1, 2)
@@ -132,6 +139,13 @@ def main():
                     help="processes per code and size; the table gives the best and the median")
     ap.add_argument("--refinements", default="auto",
                     help="flow_bench --refinements: L or auto (0 = plain gmsh meshes, no cg_gmg)")
+    ap.add_argument("--mesh", default="",
+                    help="your own .msh files (comma separated; an annulus about the origin with "
+                         "tags 'well' and 'outer') instead of the generated sizes")
+    ap.add_argument("--mode", choices=("warm", "cold", "both"), default="both",
+                    help="warm: the coupled exchange (preconditioner kept while k changes "
+                         "little, CG from the last solution), cold: the full re-solve (rebuilt, "
+                         "from zero); both codes the same way")
     a = ap.parse_args()
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -141,7 +155,8 @@ def main():
     cache = Path(a.mesh_cache) if a.mesh_cache else out / "meshes"
     cache.mkdir(parents=True, exist_ok=True)
     load_before = os.getloadavg()
-    cpp_solvers = "cg_amg" if a.refinements == "0" else "cg_gmg,cg_amg"
+    files = [str(Path(m).resolve()) for m in a.mesh.split(",") if m]
+    cpp_solvers = "cg_amg" if a.refinements == "0" or files else "cg_gmg,cg_amg"
     if not a.no_direct:
         cpp_solvers += ",direct"
 
@@ -151,57 +166,68 @@ def main():
     # (a fresh DarcyProblem per solver), so both see the same drift of the machine. A process
     # keeps its page placement: on this kind of VM one process can run every phase 1.4x slower
     # than the next, which is why the table reports the best and the median over processes.
-    samples = {}  # (code, solver, unknowns) -> list of per-process dicts
+    samples = {}  # (mode, code, solver, unknowns) -> list of per-process dicts
     meshes = {}
+    modes = ["warm", "cold"] if a.mode == "both" else [a.mode]
     for rep in range(a.repeat):
-        t0 = time.perf_counter()
-        cpp_csv = out / f"cpp_{rep}.csv"
-        subprocess.run([str(bench), "--sizes", a.sizes, "--solvers", cpp_solvers, "--exchanges",
-                        str(a.exchanges), "--rtol", str(a.rtol), "--csv", str(cpp_csv),
-                        "--mesh-cache", str(cache), "--refinements", a.refinements], check=True,
-                       stdout=subprocess.DEVNULL)
-        print(f"repeat {rep + 1}/{a.repeat}: C++ side done in {time.perf_counter() - t0:.1f} s",
-              file=sys.stderr)
-        with open(cpp_csv) as f:
-            cpp = list(csv.DictReader(f))
-        for target in dict.fromkeys(r["target_nodes"] for r in cpp):
-            levels = int(next(r["refinements"] for r in cpp if r["target_nodes"] == target))
-            name = f"perforation_{int(float(target))}" + (f"_L{levels}" if levels else "")
-            if name not in meshes:
-                meshes[name] = read_msh(str(cache / f"{name}.msh"))
-            mesh = meshes[name]
-            n = None
-            for r in (r for r in cpp if r["target_nodes"] == target):
-                n = int(r["n_unknowns"])
-                samples.setdefault(("C++", r["solver"], n), []).append(dict(
-                    l2=float(r["l2_error"]), first=float(r["first_total_s"]),
-                    per_exchange=float(r["total_s"]), cpu=float(r["cpu_s"]),
-                    iterations=float(r["iterations"])))
-            runs = []
-            if a.fenicsx_amg in ("default", "both"):
-                runs.append(("cg", False, "cg_amg"))
-            if a.fenicsx_amg in ("tuned", "both"):
-                runs.append(("cg", True, "cg_amg_tuned"))
-            if not a.no_direct:
-                runs.append(("direct", False, "direct"))
-            for kind, tuned, label in runs:
-                l2, first, per, cpu, its = fenicsx_run(mesh, kind, a.exchanges, a.rtol, tuned)
-                samples.setdefault(("FEniCSx", label, n), []).append(dict(
-                    l2=l2, first=first, per_exchange=per, cpu=cpu, iterations=its))
-                print(f"repeat {rep + 1}/{a.repeat}: FEniCSx {label} {n} unknowns: "
-                      f"{per:.4f} s per exchange", file=sys.stderr)
+        for mode in modes:
+            t0 = time.perf_counter()
+            cpp_csv = out / f"cpp_{mode}_{rep}.csv"
+            cmd = [str(bench), "--solvers", cpp_solvers, "--exchanges", str(a.exchanges),
+                   "--rtol", str(a.rtol), "--csv", str(cpp_csv), "--mesh-cache", str(cache),
+                   "--refinements", a.refinements]
+            cmd += ["--mesh", ",".join(files)] if files else ["--sizes", a.sizes]
+            if mode == "cold":
+                cmd.append("--cold")
+            subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+            print(f"repeat {rep + 1}/{a.repeat} {mode}: C++ side done in "
+                  f"{time.perf_counter() - t0:.1f} s", file=sys.stderr)
+            with open(cpp_csv) as f:
+                cpp = list(csv.DictReader(f))
+            for target in dict.fromkeys(r["target_nodes"] for r in cpp):
+                levels = int(next(r["refinements"] for r in cpp if r["target_nodes"] == target))
+                t = int(float(target))
+                path = (files[-t - 1] if t < 0 else
+                        str(cache / (f"perforation_{t}" + (f"_L{levels}" if levels else "") +
+                                     ".msh")))
+                if path not in meshes:
+                    meshes[path] = read_msh(path)
+                mesh = meshes[path]
+                n = None
+                for r in (r for r in cpp if r["target_nodes"] == target):
+                    n = int(r["n_unknowns"])
+                    samples.setdefault((mode, "C++", r["solver"], n), []).append(dict(
+                        l2=float(r["l2_error"]), first=float(r["first_total_s"]),
+                        per_exchange=float(r["total_s"]), cpu=float(r["cpu_s"]),
+                        iterations=float(r["iterations"]), mesh=Path(path).name))
+                runs = []
+                if a.fenicsx_amg in ("default", "both"):
+                    runs.append(("cg", False, "cg_amg"))
+                if a.fenicsx_amg in ("tuned", "both"):
+                    runs.append(("cg", True, "cg_amg_tuned"))
+                if not a.no_direct:
+                    runs.append(("direct", False, "direct"))
+                for kind, tuned, label in runs:
+                    l2, first, per, cpu, its = fenicsx_run(mesh, kind, a.exchanges, a.rtol, tuned,
+                                                           cold=mode == "cold")
+                    samples.setdefault((mode, "FEniCSx", label, n), []).append(dict(
+                        l2=l2, first=first, per_exchange=per, cpu=cpu, iterations=its,
+                        mesh=Path(path).name))
+                    print(f"repeat {rep + 1}/{a.repeat} {mode}: FEniCSx {label} {n} unknowns: "
+                          f"{per:.4f} s per exchange", file=sys.stderr)
 
     # One row per (code, solver, size): the best process (least wall time per exchange), the
     # median and the spread over the repeats.
     rows = []
-    for (code, solver, n), runs in samples.items():
+    for (mode, code, solver, n), runs in samples.items():
         per = sorted(r["per_exchange"] for r in runs)
         best = min(runs, key=lambda r: r["per_exchange"])
-        rows.append(dict(code=code, solver=solver, unknowns=n, l2=best["l2"], first=best["first"],
+        rows.append(dict(mode=mode, mesh=best["mesh"], code=code, solver=solver, unknowns=n,
+                         l2=best["l2"], first=best["first"],
                          per_exchange=best["per_exchange"], median=float(np.median(per)),
                          slowest=per[-1], cpu=best["cpu"], iterations=best["iterations"],
                          repeats=len(runs)))
-    rows.sort(key=lambda r: (r["unknowns"], r["code"] != "C++"))
+    rows.sort(key=lambda r: (r["mode"] != "warm", r["unknowns"], r["code"] != "C++"))
 
     with open(out / "results.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
@@ -210,19 +236,20 @@ def main():
 
     print(f"per exchange: best / median / slowest of {a.repeat} processes; FEniCSx/C++ = best over "
           f"best (median over median)")
-    print(f"{'unknowns':>9} {'code':<8} {'solver':<12} {'L2 err':>10} {'first (s)':>10} "
+    print(f"{'mode':<5} {'unknowns':>9} {'code':<8} {'solver':<12} {'L2 err':>10} {'first (s)':>10} "
           f"{'best (s)':>9} {'median':>9} {'slowest':>9} {'cpu (s)':>9} {'its':>4} "
           f"{'FEniCSx/C++':>11} {'(median)':>8}")
     for r in rows:
         ratio = ratio_median = ""
         if r["code"] == "FEniCSx":
-            cpp_rows = [c for c in rows if c["code"] == "C++" and c["unknowns"] == r["unknowns"]]
+            cpp_rows = [c for c in rows if c["code"] == "C++" and c["unknowns"] == r["unknowns"]
+                        and c["mode"] == r["mode"]]
             # CG rows against the fastest C++ CG solver (cg_gmg when it ran), direct to direct.
             families = ["direct"] if r["solver"] == "direct" else ["cg_gmg", "cg_amg"]
             ref = next(c for f in families for c in cpp_rows if c["solver"] == f)
             ratio = f"{r['per_exchange'] / ref['per_exchange']:.2f}x"
             ratio_median = f"{r['median'] / ref['median']:.2f}x"
-        print(f"{r['unknowns']:>9} {r['code']:<8} {r['solver']:<12} {r['l2']:>10.3e} "
+        print(f"{r['mode']:<5} {r['unknowns']:>9} {r['code']:<8} {r['solver']:<12} {r['l2']:>10.3e} "
               f"{r['first']:>10.4f} {r['per_exchange']:>9.4f} {r['median']:>9.4f} "
               f"{r['slowest']:>9.4f} {r['cpu']:>9.4f} {r['iterations']:>4.0f} {ratio:>11} "
               f"{ratio_median:>8}")
@@ -234,13 +261,14 @@ def main():
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     style = {("C++", "cg_gmg"): "D-", ("C++", "cg_amg"): "o-", ("C++", "direct"): "s-", ("FEniCSx", "cg_amg"): "o--",
              ("FEniCSx", "cg_amg_tuned"): "^--", ("FEniCSx", "direct"): "s--"}
-    for key, fmt in style.items():
-        sel = [r for r in rows if (r["code"], r["solver"]) == key]
-        if sel:
-            ax.loglog([r["l2"] for r in sel], [r["per_exchange"] for r in sel], fmt,
-                      label=f"{key[0]} {key[1]}")
+    for mode in modes:
+        for key, fmt in style.items():
+            sel = [r for r in rows if (r["code"], r["solver"]) == key and r["mode"] == mode]
+            if sel:
+                ax.loglog([r["l2"] for r in sel], [r["per_exchange"] for r in sel], fmt,
+                          label=f"{key[0]} {key[1]} ({mode})", alpha=1.0 if mode == "warm" else 0.5)
     ax.set_xlabel("relative L2 pressure error against Thiem")
-    ax.set_ylabel("time per exchange (s), refresh + solve")
+    ax.set_ylabel("time per exchange (s), refresh + solve (warm) / full re-solve (cold)")
     ax.invert_xaxis()
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()

@@ -39,6 +39,7 @@ class SolverOptions:
     max_iterations: int = 5000
     auto_threshold: int = 50000
     amg_rebuild_tolerance: float = 0.5  # cg: rebuild the AMG when max |ln(k/k_setup)| exceeds it
+    warm_start: bool = True  # cg: start from the last solution (False: from zero, the bench's cold mode)
 
     def __post_init__(self):
         if self.kind not in SOLVER_KINDS:
@@ -225,7 +226,8 @@ class DarcyProblem:
             # The C++ criterion, ||b - A x|| <= rtol ||b_free||, as an absolute tolerance on
             # the true residual (PETSc's CG would otherwise test the preconditioned one).
             ksp.setNormType(PETSc.KSP.NormType.UNPRECONDITIONED)
-            ksp.setInitialGuessNonzero(True)  # warm start from the previous window
+            # Warm start from the previous window (or from zero: the bench's full re-solve).
+            ksp.setInitialGuessNonzero(bool(self.settings.solver.warm_start))
         ksp.setFromOptions()
         return ksp
 

@@ -96,6 +96,8 @@ ExchangeStats DarcyModel::solve() {
     solver_->update(system_.matrix(), rebuild);
   }
   have_setup_ = true;
+  if (!solver_options_.warm_start)
+    x_.setZero();
   st.solve = solver_->solve(system_.rhs(), x_);
   system_.expand(x_, pressure_);
 

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <set>
 #include <sstream>
 
@@ -291,6 +292,15 @@ FlowConfig read(const toml::table& root, const std::string& file,
   r.only("solver", {"type", "rtol", "max_iterations", "amg_rebuild_tolerance", "auto_threshold"});
   SolverOptions& s = c.solver;
   s.kind = r.str("solver.type", "auto", {"auto", "direct", "cg_amg", "cg_gmg", "cg_jacobi"});
+  if (s.kind == "cg_gmg" && c.mesh.kind == "file")
+    r.fail("solver.type", r.find("solver.type"),
+           "cg_gmg needs nested meshes, which a mesh file (flow.mesh.kind = \"file\") does not "
+           "have: use cg_amg (or direct), or a generated mesh (kind = perforation, rings or "
+           "rectangle) with flow.mesh.refinements >= 1");
+  if (s.kind == "cg_gmg" && c.mesh.refinements == 0)
+    r.fail("solver.type", r.find("solver.type"),
+           "cg_gmg needs nested meshes: set flow.mesh.refinements >= 1 (the generated mesh is "
+           "then refined that many times), or use cg_amg");
   s.rtol = r.f64("solver.rtol", s.rtol, 0.0, true);
   s.max_iterations = static_cast<int>(r.i64("solver.max_iterations", s.max_iterations, 1));
   s.amg_rebuild_tolerance = r.f64("solver.amg_rebuild_tolerance", s.amg_rebuild_tolerance, 0.0);
@@ -358,6 +368,50 @@ double estimated_nodes(const MeshConfig& m) {
   return 0.0; // a file: counted once read
 }
 
+// A refined mesh is only as good as its coarse mesh (sizes x 2^L): where gmsh could not honour
+// the coarse sizes against the geometry (a well circle of 4 chords at L = 5 on
+// cases/radial_well's sizes / 4) the refinement keeps the coarse mesh's shape, and moving the
+// new boundary midpoints onto the circles distorts the triangles next to it. Their shape
+// (q = 4 sqrt(3) A / sum of squared edges, 1 for an equilateral triangle) says so: gmsh's own
+// meshes of the project's geometries have q >= 0.74, the refined ones above fell to 0.33 at
+// L = 5. Below 0.5 the P1 error is no longer the mesh size's alone: warn; below 0.1 refuse.
+void check_refined_quality(const coupler::CouplingMesh& fine, int levels) {
+  double worst = 1.0;
+  std::size_t at = 0;
+  for (std::size_t e = 0; e < fine.n_triangles(); ++e) {
+    const std::int32_t* t = &fine.triangles[3 * e];
+    double len2 = 0.0;
+    for (int k = 0; k < 3; ++k) {
+      const auto a = static_cast<std::size_t>(t[k]), b = static_cast<std::size_t>(t[(k + 1) % 3]);
+      const double dx = fine.xy[2 * a] - fine.xy[2 * b],
+                   dy = fine.xy[2 * a + 1] - fine.xy[2 * b + 1];
+      len2 += dx * dx + dy * dy;
+    }
+    const double* p0 = &fine.xy[2 * static_cast<std::size_t>(t[0])];
+    const double* p1 = &fine.xy[2 * static_cast<std::size_t>(t[1])];
+    const double* p2 = &fine.xy[2 * static_cast<std::size_t>(t[2])];
+    const double area =
+        0.5 * std::abs((p1[0] - p0[0]) * (p2[1] - p0[1]) - (p2[0] - p0[0]) * (p1[1] - p0[1]));
+    const double q = 4.0 * std::sqrt(3.0) * area / len2;
+    if (q < worst) {
+      worst = q;
+      at = e;
+    }
+  }
+  if (worst >= 0.5)
+    return;
+  char buf[512];
+  std::snprintf(buf, sizeof buf,
+                "mesh refined %d times: triangle %zu has shape quality %.3f (1 = equilateral; "
+                "gmsh's own meshes here have >= 0.74): the coarse mesh at sizes x 2^%d could not "
+                "follow the geometry; lower flow.mesh.refinements or mesh directly "
+                "(refinements = 0, solver cg_amg)",
+                levels, at, worst, levels);
+  if (worst < 0.1)
+    throw MeshError(buf);
+  std::fprintf(stderr, "flow_solver: warning: %s\n", buf);
+}
+
 } // namespace
 
 MeshHierarchy build_mesh_hierarchy(const FlowConfig& c, const std::filesystem::path& out_dir) {
@@ -405,6 +459,7 @@ MeshHierarchy build_mesh_hierarchy(const FlowConfig& c, const std::filesystem::p
     }
     req.source = m.kind + " mesh refined " + std::to_string(levels) + " times";
     MeshHierarchy h = make_hierarchy(std::move(mesh), levels, circles);
+    check_refined_quality(h.finest(), levels);
     if (!out_dir.empty() && m.kind == "perforation") {
       // refine_uniformly numbers the nodes as a reader of this file meets them, and the binary
       // format keeps the coordinate bits: every reader gets this very mesh.

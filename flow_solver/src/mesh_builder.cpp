@@ -33,6 +33,14 @@ public:
     gmsh::clear();
   }
   ~GmshSession() { gmsh::clear(); }
+  /// After gmsh has thrown, its state is poisoned (measured with gmsh 4.8: every later mesh
+  /// generation in the process yields no elements): start it afresh.
+  static void reset() {
+    gmsh::finalize();
+    gmsh::initialize();
+    gmsh::option::setNumber("General.Terminal", 0);
+    gmsh::option::setNumber("General.Verbosity", 1);
+  }
   GmshSession(const GmshSession&) = delete;
   GmshSession& operator=(const GmshSession&) = delete;
 };
@@ -237,10 +245,13 @@ coupler::CouplingMesh read_msh(const std::filesystem::path& file) {
   } catch (const MeshError&) {
     throw;
   } catch (const std::exception& e) {
+    GmshSession::reset();
     throw MeshError(file.string() + ": gmsh cannot read it: " + e.what());
   } catch (const std::string& what) {
+    GmshSession::reset();
     throw MeshError(file.string() + ": gmsh cannot read it: " + what);
   } catch (...) {
+    GmshSession::reset();
     throw MeshError(file.string() + ": gmsh cannot read it (an unknown error)");
   }
 }

@@ -121,8 +121,12 @@ class HardCases(unittest.TestCase):
         r = cosim(case, out)
         self.assertEqual(r.returncode, 0, r.stderr[-2000:])
         lines = [x for x in r.stdout.splitlines() if LINE.match(x)]
-        for check in ("solid_volume", "inventory", "action_reaction", "clamped_solid"):
+        for check in ("solid_volume", "inventory", "action_reaction", "clamped_solid",
+                      "boundary_force"):
             self.assertEqual(status_of(lines[-1], check), "ok", lines[-1])
+        # The independent force check holds through the collapse, the cavity included.
+        for line in lines[1:]:
+            self.assertEqual(status_of(line, "boundary_force"), "ok", line)
         self.assertEqual(status_of(lines[-2], "fluid_mass"), "ok", lines[-2])
         self.assertIn("fluid solved", lines[-2])
         with h5py.File(out / "coupling.h5", "r") as f:

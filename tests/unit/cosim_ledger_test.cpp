@@ -226,6 +226,48 @@ TEST(CosimLedger, SeepageIdentityFollowsTheDemsPorosityLimit) {
   EXPECT_EQ(r.status, CheckStatus::Fail);
 }
 
+TEST(CosimLedger, BoundaryForceHoldsWithACavity) {
+  // A P1 pressure that is not linear (any nodal values: the divergence theorem is exact for
+  // it), triangles in a matrix (0.3, 0.5), one above the limit 0.7 (0.9) and one empty (1):
+  // the DEM's seepage total -t sum_e s_e A_e grad p_e against -t oint p n ds plus what the
+  // cavity's grains do not carry.
+  Fixture f;
+  f.porosity.porosity = {0.3, 0.5, 1.0, 0.9};
+  Ledger ledger({{"boundary_force", {1e-12, CheckAction::Fail}}});
+  ledger.set_thickness(0.1);
+  PressureData prev_p;
+  prev_p.pressure = {3.0, 7.0, -2.0, 5.0, 11.0};
+  const auto g = pressure_gradients(f.mesh, prev_p.pressure);
+  auto applied = [&](bool honour_cavity) {
+    double fx = 0.0, fy = 0.0;
+    for (std::size_t e = 0; e < 4; ++e) {
+      const double phi = f.porosity.porosity[e];
+      double share = 1.0;
+      if (honour_cavity)
+        share = phi >= 1.0  ? 0.0
+                : phi > 0.7 ? (1.0 - phi) * (1.0 + (1.0 / 0.3 - 1.0) * (1.0 - phi) / 0.3)
+                            : 1.0;
+      fx -= 0.1 * share * f.areas[e] * g[e][0];
+      fy -= 0.1 * share * f.areas[e] * g[e][1];
+    }
+    f.porosity.ledger["fluid_force_x"] = fx;
+    f.porosity.ledger["fluid_force_y"] = fy;
+  };
+  auto w = f.state();
+  w.previous_porosity = &f.porosity;
+  w.previous_pressure = &prev_p;
+  w.fluid_force = "seepage";
+  w.seepage_porosity_limit = 0.7;
+  applied(true);
+  auto r = f.find(ledger.evaluate(w), "boundary_force");
+  EXPECT_EQ(r.status, CheckStatus::Ok) << r.rel_error;
+  // A DEM that put the matrix share on the cavity's grains too is caught.
+  applied(false);
+  r = f.find(ledger.evaluate(w), "boundary_force");
+  EXPECT_EQ(r.status, CheckStatus::Fail) << r.rel_error;
+  EXPECT_GT(r.rel_error, 1e-3);
+}
+
 TEST(CosimLedger, ShadowPressureIsMaxDifferenceOverPrimaryRange) {
   Fixture f;
   Ledger ledger({{"shadow_pressure", {1e-3, CheckAction::Warn}}});

@@ -162,6 +162,10 @@ TEST(FlowMesh, UnreadableMshFilesAreErrorsNotAborts) {
     }
   }
   std::filesystem::remove_all(dir);
+  // gmsh is left usable: a mesh generated after the failures has its triangles (gmsh 4.8
+  // generated none after a failed read until it was started afresh).
+  flow::PerforationSpec p;
+  EXPECT_GT(flow::generate_perforation_mesh(p).n_triangles(), 100u);
 }
 
 // A mesh too large is refused from its configuration, before anything is allocated: a
@@ -183,6 +187,46 @@ TEST(FlowMesh, TooLargeMeshesAreRefusedBeforeTheyAreBuilt) {
       EXPECT_NE(std::string(e.what()).find("nothing was built"), std::string::npos) << e.what();
     }
   }
+}
+
+// cg_gmg needs nested meshes: a mesh file, or a generated mesh without refinements, is refused
+// at the configuration, naming what to use instead (it used to point a file mesh's user to
+// mesh.refinements, which files then refuse).
+TEST(FlowMesh, CgGmgWithoutNestedMeshesIsRefusedNamingTheAlternative) {
+  for (const char* mesh : {"kind = \"file\"\nfile = \"m.msh\"\n", "kind = \"rings\"\n"}) {
+    try {
+      flow::parse_flow_config(std::string("[flow.mesh]\n") + mesh +
+                                  "[flow.solver]\ntype = \"cg_gmg\"\n"
+                                  "[flow.boundary.well]\npressure = 0.0\n",
+                              "case.toml", ".");
+      FAIL() << "accepted cg_gmg on " << mesh;
+    } catch (const flow::ConfigError& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("cg_gmg needs nested meshes"), std::string::npos) << what;
+      EXPECT_NE(what.find("cg_amg"), std::string::npos) << what;
+    }
+  }
+}
+
+// A refinement whose coarse mesh could not follow the geometry (cases/radial_well's sizes / 4
+// refined 5 times: a well of 4 chords at the coarse level) distorts the triangles at the
+// circle: the worst one's shape quality is reported with the key to change.
+TEST(FlowMesh, ARefinementThatDistortsTheMeshWarns) {
+  auto config = [](int levels) {
+    return flow::parse_flow_config(
+        "[flow.mesh]\nkind = \"perforation\"\nouter_radius = 0.03\nwell_radius = 0.01\n"
+        "size_well = 0.000625\nsize_outer = 0.000875\nrefinements = " +
+            std::to_string(levels) + "\n[flow.boundary.well]\npressure = 0.0\n",
+        "case.toml", ".");
+  };
+  testing::internal::CaptureStderr();
+  flow::build_mesh_hierarchy(config(5), {});
+  const std::string warned = testing::internal::GetCapturedStderr();
+  EXPECT_NE(warned.find("mesh refined 5 times"), std::string::npos) << warned;
+  EXPECT_NE(warned.find("flow.mesh.refinements"), std::string::npos) << warned;
+  testing::internal::CaptureStderr();
+  flow::build_mesh_hierarchy(config(2), {}); // a coarse mesh that follows the circles
+  EXPECT_EQ(testing::internal::GetCapturedStderr(), "");
 }
 
 TEST(FlowMesh, CaseNamingAnAbsentBoundaryFailsInBuildMesh) {

@@ -1,7 +1,7 @@
 #include "coupler/cosim/interval_guide.hpp"
 
-#include <cmath>
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 namespace coupler::cosim {
@@ -43,8 +43,8 @@ std::vector<std::string> IntervalGuide::porosity(const Message& m) {
       std::snprintf(buf, sizeof buf, " (%.2f dt_crit = %s)", dt / *crit, seconds(*crit).c_str());
       line += buf;
     }
-    line += every_ > 0 ? ", window = " + std::to_string(every_) + " dt = " +
-                             seconds(static_cast<double>(every_) * dt)
+    line += every_ > 0 ? ", window = " + std::to_string(every_) +
+                             " dt = " + seconds(static_cast<double>(every_) * dt)
                        : std::string(", windows chosen by the DEM (exchange_every = \"auto\")");
     if (const auto h = scale(m, "h_min")) {
       char buf[64];
@@ -67,8 +67,8 @@ std::vector<std::string> IntervalGuide::porosity(const Message& m) {
                     "0.87 x and the guide keeps below %.2g x: set coupling.exchange_every <= "
                     "%lld, or \"auto\"",
                     static_cast<long long>(m.window), seconds(window).c_str(), window / *move,
-                    scale(m, "move_fraction").value_or(0.05), seconds(*move).c_str(),
-                    kSafeRatio, std::max(1LL, safe));
+                    scale(m, "move_fraction").value_or(0.05), seconds(*move).c_str(), kSafeRatio,
+                    std::max(1LL, safe));
       out.push_back(buf);
     }
   }

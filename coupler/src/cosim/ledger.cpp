@@ -230,6 +230,18 @@ CheckResult force_against(const std::string& name, const AppliedForce& a,
   return r;
 }
 
+// The share of a triangle's area A_e whose -t grad p_e the seepage force puts on its grains:
+// 1 in a grain matrix (the factor 1 / (1 - phi) times the solid 1 - phi), falling with the solid
+// above the DEM's porosity limit (the same formula as dem::coupling::seepage_factor), 0 empty.
+double seepage_share(double phi, double limit) {
+  const double solid = 1.0 - phi;
+  if (!(solid > 0.0))
+    return 0.0;
+  if (phi <= limit)
+    return 1.0;
+  return solid * (1.0 + (1.0 / (1.0 - limit) - 1.0) * solid / (1.0 - limit));
+}
+
 CheckResult check_action_reaction(const WindowState& w, std::optional<double> case_thickness) {
   const std::string name = "action_reaction";
   const AppliedForce a = applied_force(w, case_thickness);
@@ -249,18 +261,9 @@ CheckResult check_action_reaction(const WindowState& w, std::optional<double> ca
   const auto g = pressure_gradients(*w.mesh, w.previous_pressure->pressure);
   std::array<double, 2> ref{0.0, 0.0};
   double gross = 0.0; // sum of |force per triangle|, N
+  const double limit = w.seepage_porosity_limit.value_or(1.0);
   for (std::size_t e = 0; e < g.size(); ++e) {
-    const double solid = 1.0 - phi[e];
-    double share = solid; // the overlap force's
-    if (seepage) {
-      const double limit = w.seepage_porosity_limit.value_or(1.0);
-      if (!(solid > 0.0))
-        share = 0.0;
-      else if (phi[e] <= limit)
-        share = 1.0;
-      else // solid x (1 + (1 / (1 - limit) - 1) solid / (1 - limit))
-        share = solid * (1.0 + (1.0 / (1.0 - limit) - 1.0) * solid / (1.0 - limit));
-    }
+    const double share = seepage ? seepage_share(phi[e], limit) : 1.0 - phi[e];
     const double s = t * share * (*w.areas)[e];
     ref[0] -= s * g[e][0];
     ref[1] -= s * g[e][1];
@@ -269,12 +272,15 @@ CheckResult check_action_reaction(const WindowState& w, std::optional<double> ca
   return force_against(name, a, ref, gross);
 }
 
-// The seepage force's total by another road: where every triangle is a grain matrix
-// (0 < 1 - phi_e, phi_e <= the DEM's limit) the DEM's total -t sum_e A_e grad p_e equals, by the
-// divergence theorem for the continuous P1 pressure, -t times the boundary integral of p n over
-// the mesh's boundary (the edges used by one triangle). Independent of the DEM's per-grain
-// assembly and of the per-triangle gradients: a force applied to the wrong grains, lost pieces
-// or a gradient computed wrongly show here.
+// The seepage force's total by another road. In a grain matrix (phi_e <= the DEM's limit) the
+// seepage force puts -t A_e grad p_e on the grains of triangle e, so over a mesh of matrix the
+// DEM's total is, by the divergence theorem for the continuous P1 pressure, -t times the
+// boundary integral of p n over the mesh's boundary (the edges one triangle uses). Where a
+// cavity has formed (phi_e above the limit, or 1), the grains there carry only the share
+// s_e < 1 of it, and the part they do not carry, t (1 - s_e) A_e grad p_e, is added back for
+// those triangles alone. Independent of the DEM's per-grain assembly and, outside the cavity,
+// of the per-triangle gradients: a force applied to the wrong grains, lost pieces or a
+// gradient computed wrongly show here.
 CheckResult check_boundary_force(const WindowState& w, std::optional<double> case_thickness) {
   const std::string name = "boundary_force";
   if (w.fluid_force != "seepage")
@@ -285,13 +291,6 @@ CheckResult check_boundary_force(const WindowState& w, std::optional<double> cas
   const double t = a.thickness;
   const auto& phi = w.previous_porosity->porosity;
   const double limit = w.seepage_porosity_limit.value_or(1.0);
-  for (std::size_t e = 0; e < phi.size(); ++e)
-    if (!(phi[e] < 1.0) || phi[e] > limit) {
-      char buf[160];
-      std::snprintf(buf, sizeof buf, "triangle %zu is not a grain matrix (porosity %.6g)", e,
-                    phi[e]);
-      return not_available(name, buf);
-    }
   const CouplingMesh& m = *w.mesh;
   const auto& p = w.previous_pressure->pressure;
   // Boundary edges: edges of the counter-clockwise triangles that no other triangle shares.
@@ -323,6 +322,20 @@ CheckResult check_boundary_force(const WindowState& w, std::optional<double> cas
       gross += t * std::abs(pm) * std::hypot(dx, dy);
     }
     k = j;
+  }
+  // The cavity: what its grains do not carry.
+  std::vector<std::size_t> cavity;
+  for (std::size_t e = 0; e < phi.size(); ++e)
+    if (seepage_share(phi[e], limit) < 1.0)
+      cavity.push_back(e);
+  if (!cavity.empty()) {
+    const auto g = pressure_gradients(m, p);
+    for (const std::size_t e : cavity) {
+      const double s = t * (1.0 - seepage_share(phi[e], limit)) * (*w.areas)[e];
+      ref[0] += s * g[e][0];
+      ref[1] += s * g[e][1];
+      gross += s * std::hypot(g[e][0], g[e][1]);
+    }
   }
   return force_against(name, a, ref, gross); // gross: t x the integral of |p| on the boundary
 }

@@ -47,6 +47,9 @@ struct SolverOptions {
   double amg_rebuild_tolerance =
       0.5; ///< rebuild the AMG hierarchy when max |ln k/k_setup| exceeds this
   std::size_t auto_threshold = 50000; ///< unknowns at which auto switches from direct to cg_amg
+  /// Iterative solves start from the last solution (a coupled run's exchanges); false starts
+  /// each from zero (bench/flow_vs_fenicsx --mode cold: the like-for-like full re-solve).
+  bool warm_start = true;
 };
 
 struct SolveStats {
