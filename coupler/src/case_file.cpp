@@ -3,7 +3,9 @@
 #include "case_schema.hpp"
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <regex>
 #include <sstream>
@@ -541,9 +543,14 @@ Case& Case::operator=(Case&&) noexcept = default;
 Case::~Case() = default;
 
 Case Case::load(const std::filesystem::path& file) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(file, ec))
+    throw CaseError(file.string(), 0, "", "syntax",
+                    "cannot read the file: it is a folder, not a case file");
   std::ifstream in(file, std::ios::binary);
   if (!in)
-    throw CaseError(file.string(), 0, "", "syntax", "cannot read the file");
+    throw CaseError(file.string(), 0, "", "syntax",
+                    std::string("cannot read the file: ") + std::strerror(errno));
   std::stringstream ss;
   ss << in.rdbuf();
   Case c = parse(ss.str(), file.string());

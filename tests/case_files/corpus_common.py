@@ -25,7 +25,8 @@ _EXPECT = re.compile(r"^# expect: (\S+)(?: (\S+))? line (\d+)\s*$")
 
 def expectation(path: Path):
     """(code, key, line) from the first line "# expect: CODE [KEY] line N"."""
-    first = path.read_text(encoding="utf-8").split("\n", 1)[0]
+    # bytes: a file of the corpus may hold invalid UTF-8 after its first line
+    first = path.read_bytes().split(b"\n", 1)[0].decode("utf-8")
     m = _EXPECT.match(first)
     if m is None:
         raise AssertionError(f"{path}: first line is not '# expect: CODE [KEY] line N': {first!r}")

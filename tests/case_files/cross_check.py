@@ -65,6 +65,26 @@ class CrossCheck(unittest.TestCase):
                     n += 1
         self.assertGreaterEqual(n, 25)
 
+    def test_paths_that_are_not_case_files_fail_identically(self):
+        # A folder, and a file that does not exist: code, line and message the same in both.
+        import tempfile
+        from pathlib import Path
+
+        with tempfile.TemporaryDirectory() as d:
+            for path in (Path(d), Path(d) / "missing.toml"):
+                with self.subTest(path=str(path)):
+                    rc, out = run_cpp(path, REAL_SCHEMA)
+                    self.assertEqual(rc, 2, out)
+                    cpp = json.loads(out)
+                    with self.assertRaises(CaseError) as cm:
+                        load_case(path, schema_dir=REAL_SCHEMA)
+                    e = cm.exception
+                    self.assertEqual((cpp["code"], cpp["line"], cpp["message"]),
+                                     (e.code, e.line, e.message))
+                    self.assertIn("cannot read the file", e.message)
+            self.assertIn("it is a folder", e.message if False else json.loads(
+                run_cpp(Path(d), REAL_SCHEMA)[1])["message"])
+
     def test_repository_cases_agree(self):
         # The project's own cases (cases/**): whatever the readers say about them (a case may be
         # mid-edit), they must say the same thing.
@@ -123,11 +143,15 @@ class CrossCheck(unittest.TestCase):
         files += sorted(REAL_SCHEMA.glob("*.toml"))
         n = 0
         for path in files:
-            text = path.read_text(encoding="utf-8")
             try:
+                text = path.read_text(encoding="utf-8")
                 tomllib.loads(text)
-            except tomllib.TOMLDecodeError:
+                load_case(path, schema_dir=REAL_SCHEMA)
+            except (UnicodeDecodeError, tomllib.TOMLDecodeError):
                 continue
+            except CaseError as e:
+                if e.code == "syntax":  # beyond int64 or the double range: not TOML to toml++
+                    continue
             with self.subTest(file=str(path)):
                 r = subprocess.run([CASE_DUMP, "--lines", str(path)], capture_output=True,
                                    text=True, timeout=30)

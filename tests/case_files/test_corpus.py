@@ -39,7 +39,8 @@ class Corpus(unittest.TestCase):
             if not bad:
                 continue
             for path in cases(folder):
-                text = path.read_text(encoding="utf-8")
+                # invalid UTF-8 (a case of its own) is one error by construction
+                text = path.read_bytes().decode("utf-8", errors="replace")
                 second = (text.split("\n") + [""])[1]
                 want = int(second.split(":")[1]) if second.startswith("# errors:") else 1
                 with self.subTest(case=path.name):

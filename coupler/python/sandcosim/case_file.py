@@ -956,6 +956,40 @@ def _syntax_line(text: str, err: tomllib.TOMLDecodeError) -> int:
     return text.rstrip("\n").count("\n") + 1
 
 
+def _unrepresentable(doc, lines, text_lines):
+    """(line, message) of the earliest value the C++ reader cannot represent, or None."""
+    found = []
+
+    def walk(node, path):
+        if isinstance(node, dict):
+            for k, x in node.items():
+                walk(x, path + (k,))
+        elif isinstance(node, list):
+            for i, x in enumerate(node):
+                walk(x, path + (i,))
+        elif _is_int(node) and not (-(2 ** 63) <= node < 2 ** 63):
+            line = _line_of(lines, path)
+            found.append((line, f"'{node}' is not representable in 64 bits"))
+        elif isinstance(node, float) and not math.isfinite(node):
+            line = _line_of(lines, path)
+            raw = text_lines[line - 1] if 0 < line <= len(text_lines) else ""
+            if not re.search(r"(?<![\w.])[+-]?(inf|nan)(?![\w.])", raw.split("#")[0]):
+                found.append((line, "a float literal beyond the double range could not be "
+                                    "interpreted as a value"))
+
+    walk(doc, ())
+    return min(found) if found else None
+
+
+def _line_of(lines, path):
+    """The line of a path, or of its nearest ancestor the scanner recorded."""
+    while path:
+        if path in lines:
+            return lines[path]
+        path = path[:-1]
+    return 1
+
+
 def check_case(text: str, name: str, schema_dir=None):
     """(filled case or None, every error found, earliest first). parse_case raises the first;
     this is for tools and tests that want them all. A syntax error or a wrong version stops the
@@ -968,6 +1002,11 @@ def check_case(text: str, name: str, schema_dir=None):
         return None, [CaseError(name, _syntax_line(text, e), "", "syntax",
                                 "TOML syntax error: " + msg)]
     lines = scan_lines(text)
+    # What toml++ (the C++ reader) refuses as syntax and tomllib accepts: an integer beyond
+    # int64 and a float literal that overflows (1e400; the literal `inf` is valid TOML).
+    bad = _unrepresentable(doc, lines, text.split("\n"))
+    if bad is not None:
+        return None, [CaseError(name, bad[0], "", "syntax", "TOML syntax error: " + bad[1])]
     v = _Validator(schema, name, lines)
     # The version first: a file for another version is not worth checking key by key.
     if "schema" not in doc:
@@ -1002,12 +1041,19 @@ def parse_case(text: str, name: str, schema_dir=None) -> dict:
 def load_case(path, schema_dir=None) -> dict:
     """Read, validate and fill in a case file. Raises CaseError."""
     p = str(path)
+    if Path(path).is_dir():
+        raise CaseError(p, 0, "", "syntax", "cannot read the file: it is a folder, not a case file")
     try:
-        text = Path(path).read_bytes().decode("utf-8")
+        data = Path(path).read_bytes()
     except OSError as e:
         raise CaseError(p, 0, "", "syntax", f"cannot read the file: {e.strerror}") from None
-    except UnicodeDecodeError:
-        raise CaseError(p, 1, "", "syntax", "TOML syntax error: the file is not UTF-8") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:  # the line of the first bad byte, as toml++ reports it
+        raise CaseError(p, data[:e.start].count(b"\n") + 1, "", "syntax",
+                        "TOML syntax error: invalid UTF-8") from None
+    if text.startswith("\ufeff"):  # a UTF-8 byte-order mark: toml++ skips it, so do we
+        text = text[1:]
     return parse_case(text, p, schema_dir)
 
 
