@@ -9,6 +9,7 @@
 // 1. parse the command line   2. read [flow] from the case   3. build and check the mesh
 // 4. porosity -> permeability -> assemble -> solve -> fluxes   5. write flow.h5 + flow.xdmf
 
+#include "coupler/case_file.hpp"
 #include "coupler/participant.hpp"
 #include "flow/darcy_model.hpp"
 #include "flow/darcy_transient.hpp"
@@ -80,6 +81,11 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
 
   try {
+    // Every program reads a case through the same validation as cosim check: unknown keys, a
+    // wrong schema version or a value out of range are refused here too, in the same words.
+    const std::string& checked = !standalone.empty() ? standalone : case_file;
+    if (!checked.empty())
+      (void)coupler::Case::load(checked);
     if (!standalone.empty()) {
       if ((model.empty() ? flow::read_flow_model(standalone) : model) == "darcy_transient") {
         return flow::run_transient_standalone(standalone, out);
