@@ -528,6 +528,50 @@ class Setups(CosimTestCase):
             if p.poll() is None:
                 p.kill()
 
+    def test_a_bye_from_a_stranger_is_refused_and_the_run_goes_on(self):
+        # A connection that never said HELLO sends BYE: it gets ERROR (say HELLO first), the
+        # run does not end (it used to stop with exit 2).
+        import zmq
+        sys.path.insert(0, str(SOURCE / "coupler" / "python"))
+        import sandcosim
+        case = write_case(self.dir, 3)
+        p = start_cosim(case, self.out, "--attach")
+        commands, started = [], []
+        ctx = zmq.Context()
+        stranger = None
+        try:
+            while len(commands) < 2:
+                line = p.stderr.readline()
+                self.assertTrue(line, "cosim ended before printing the commands")
+                if line.startswith("  ") and "--cosim" in line:
+                    commands.append(line.strip())
+            endpoint = re.search(r"--cosim (\S+)", commands[0]).group(1)
+            stranger = ctx.socket(zmq.DEALER)
+            stranger.setsockopt(zmq.LINGER, 0)
+            stranger.connect(endpoint)
+            bye = sandcosim.Message("BYE", "dem")
+            bye.set("reason", "done")
+            stranger.send_multipart(sandcosim.encode(bye))
+            self.assertTrue(stranger.poll(5000), "no answer to the stranger's BYE")
+            answer = sandcosim.decode(stranger.recv_multipart())
+            self.assertEqual(answer.type, "ERROR")
+            self.assertIn("HELLO", answer.get("text"))
+            for c in commands:
+                started.append(subprocess.Popen(c, shell=True, env=ENV))
+            _, stderr = p.communicate(timeout=30)
+            self.assertEqual(p.returncode, 0, stderr)
+            self.assertEqual([s.wait(timeout=10) for s in started], [0, 0])
+        finally:
+            if stranger is not None:
+                stranger.close()  # LINGER 0: term() cannot hang on it
+            ctx.term()
+            for s in started:
+                if s.poll() is None:
+                    s.kill()
+            if p.poll() is None:
+                p.kill()
+        self.assert_record_rows(4)
+
     def test_startup_timeout_names_the_silent_participant(self):
         sleeper = self.dir / "sleeper"
         sleeper.write_text("#!/bin/sh\nexec sleep 100\n")

@@ -546,14 +546,16 @@ Hub::Incoming CouplingRun::next_message(bool take_pending) {
         continue;
       fail_peer_error(*in);
     }
-    if (in->message.type == MessageType::Bye)
+    if (in->message.type == MessageType::Bye && ours)
       throw Stop{kExitParticipantFailure,
                  label(in->peer) + " said BYE" +
                      (in->message.has("reason") ? " (" + in->message.get("reason") + ")" : "") +
                      " " + phase(),
                  "error"};
     if (!ours) {
-      // Not one of ours (or not introduced): refuse and carry on with the run.
+      // Not one of ours (or not introduced): refuse and carry on with the run. A BYE from a
+      // connection that never said HELLO is refused like anything else: any local process
+      // could otherwise end someone's run.
       try {
         hub_->send(in->peer, error_to("unexpected", "say HELLO first", -1));
       } catch (const std::exception&) {
