@@ -1,8 +1,9 @@
 #!/usr/bin/python3
-"""The direct solver (CHOLMOD, supernodal) with the reference BLAS against OpenBLAS, side by side
-in one run: flow_bench --solvers direct on the same cached meshes, each BLAS chosen for the
-process with LD_LIBRARY_PATH (Debian's libblas.so.3 / liblapack.so.3 alternatives), runs
-interleaved, one thread each (OPENBLAS_NUM_THREADS=1).
+"""The direct solver (CHOLMOD) by factorisation and BLAS, side by side in one run: flow_bench
+--solvers direct on the same cached meshes, simplicial (no BLAS: the project's default) and
+supernodal (dense blocks through the BLAS) with the reference BLAS and with OpenBLAS, each BLAS
+chosen for the process with LD_LIBRARY_PATH (Debian's libblas.so.3 / liblapack.so.3
+alternatives), runs interleaved, one thread each (OPENBLAS_NUM_THREADS=1).
 
     bench/flow/blas.py [--sizes 1e4,1e5,1e6] [--repeat 3] [--out DIR]
 
@@ -23,6 +24,10 @@ BLAS = {
     "reference": [LIB / "blas", LIB / "lapack"],
     "openblas": [LIB / "openblas-serial"],
 }
+# (label, factorisation, BLAS)
+VARIANTS = [("simplicial", "simplicial", "reference"),
+            ("supernodal+reference", "supernodal", "reference"),
+            ("supernodal+openblas", "supernodal", "openblas")]
 
 
 def resolved_blas(bench, env):
@@ -53,12 +58,13 @@ def main():
     out.mkdir(parents=True, exist_ok=True)
     best = {}
     for rep in range(a.repeat):
-        for name, dirs in BLAS.items():
+        for name, factorisation, blas in VARIANTS:
             env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1",
-                       LD_LIBRARY_PATH=":".join(str(d) for d in dirs))
+                       LD_LIBRARY_PATH=":".join(str(d) for d in BLAS[blas]))
             f = out / f"{name}_{rep}.csv"
             subprocess.run([str(bench), "--sizes", a.sizes, "--solvers", "direct", "--exchanges",
-                            str(a.exchanges), "--csv", str(f), "--mesh-cache", str(out / "meshes")],
+                            str(a.exchanges), "--csv", str(f), "--mesh-cache", str(out / "meshes"),
+                            "--factorisation", factorisation],
                            env=env, check=True, stdout=subprocess.DEVNULL)
             print(f"repeat {rep + 1}/{a.repeat} {name}: {resolved_blas(bench, env)}",
                   file=sys.stderr)
@@ -67,14 +73,14 @@ def main():
                 row = (float(r["total_s"]), float(r["first_total_s"]), float(r["l2_error"]))
                 if key not in best or row[0] < best[key][0]:
                     best[key] = row
-    print(f"{'unknowns':>9} {'BLAS':<10} {'first (s)':>10} {'per exchange (s)':>17} {'L2 err':>10}")
+    print(f"{'unknowns':>9} {'CHOLMOD':<22} {'first (s)':>10} {'per exchange (s)':>17} "
+          f"{'L2 err':>10} {'simplicial / this':>18}")
     for n in sorted({k[0] for k in best}):
-        for name in BLAS:
+        base = best[(n, "simplicial")][0]
+        for name, _, _ in VARIANTS:
             per, first, l2 = best[(n, name)]
-            print(f"{n:>9} {name:<10} {first:>10.4f} {per:>17.4f} {l2:>10.3e}")
-        ref, ob = best[(n, "reference")], best[(n, "openblas")]
-        print(f"{'':>9} {'ratio':<10} {ref[1] / ob[1]:>9.2f}x {ref[0] / ob[0]:>16.2f}x "
-              "(reference / OpenBLAS)")
+            print(f"{n:>9} {name:<22} {first:>10.4f} {per:>17.4f} {l2:>10.3e} "
+                  f"{base / per:>17.2f}x")
 
 
 if __name__ == "__main__":

@@ -57,6 +57,7 @@ struct Options {
   int refinements = 0;             // -1 = auto: the coarse mesh keeps >= ~600 nodes
   std::vector<std::string> meshes; // .msh files to run instead of the generated sizes
   bool cold = false; // every exchange a full re-solve: the preconditioner rebuilt, CG from zero
+  std::string factorisation = "auto"; // direct: CHOLMOD's simplicial, supernodal or auto
 };
 
 /// --refinements auto: as many levels as leave a coarse mesh of >= ~600 nodes, which CHOLMOD
@@ -153,12 +154,15 @@ int main(int argc, char** argv) {
       o.meshes = split(value());
     } else if (a == "--cold") {
       o.cold = true;
+    } else if (a == "--factorisation") {
+      o.factorisation = value();
     } else {
       std::fprintf(stderr,
                    "usage: flow_bench [--sizes 1e4,1e5,1e6] [--solvers direct,cg_amg,cg_jacobi]\n"
                    "                  [--exchanges E] [--rtol R] [--csv FILE] [--direct-limit N]\n"
                    "                  [--mesh-cache DIR] [--refinements L|auto]\n"
-                   "                  [--mesh A.msh,B.msh] [--cold]\n");
+                   "                  [--mesh A.msh,B.msh] [--cold]\n"
+                   "                  [--factorisation auto|simplicial|supernodal]\n");
       return a == "--help" ? 0 : 2;
     }
   }
@@ -250,6 +254,7 @@ int main(int argc, char** argv) {
       c.solver.kind = solver;
       c.solver.rtol = o.rtol;
       c.solver.max_iterations = 200000;
+      c.solver.factorisation = o.factorisation;
       if (o.cold) { // any change of k rebuilds; every solve starts from zero
         c.solver.amg_rebuild_tolerance = 0.0;
         c.solver.warm_start = false;

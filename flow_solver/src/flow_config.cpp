@@ -289,7 +289,8 @@ FlowConfig read(const toml::table& root, const std::string& file,
     }
   }
 
-  r.only("solver", {"type", "rtol", "max_iterations", "amg_rebuild_tolerance", "auto_threshold"});
+  r.only("solver", {"type", "rtol", "max_iterations", "amg_rebuild_tolerance", "auto_threshold",
+                    "factorisation"});
   SolverOptions& s = c.solver;
   s.kind = r.str("solver.type", "auto", {"auto", "direct", "cg_amg", "cg_gmg", "cg_jacobi"});
   if (s.kind == "cg_gmg" && c.mesh.kind == "file")
@@ -305,6 +306,7 @@ FlowConfig read(const toml::table& root, const std::string& file,
   s.max_iterations = static_cast<int>(r.i64("solver.max_iterations", s.max_iterations, 1));
   s.amg_rebuild_tolerance = r.f64("solver.amg_rebuild_tolerance", s.amg_rebuild_tolerance, 0.0);
   s.auto_threshold = static_cast<std::size_t>(r.i64("solver.auto_threshold", 50000, 0));
+  s.factorisation = r.str("solver.factorisation", "auto", {"auto", "simplicial", "supernodal"});
   return c;
 }
 

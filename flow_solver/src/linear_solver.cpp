@@ -11,6 +11,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <dlfcn.h>
 #include <functional>
 #include <numeric>
 #include <sstream>
@@ -170,6 +171,15 @@ int pcg(const SparseMatrix& a, const Eigen::VectorXd& b, Eigen::VectorXd& x, dou
 
 class DirectSolver final : public LinearSolver {
 public:
+  explicit DirectSolver(const std::string& factorisation) {
+    if (factorisation == "supernodal")
+      llt_.setMode(Eigen::CholmodSupernodalLLt);
+    else if (factorisation == "simplicial")
+      llt_.setMode(Eigen::CholmodSimplicialLLt);
+    else
+      throw std::invalid_argument("direct: factorisation '" + factorisation +
+                                  "' (expected auto, simplicial or supernodal)");
+  }
   std::string name() const override { return "direct"; }
   void update(const SparseMatrix& a, bool) override {
     const auto t0 = Clock::now();
@@ -222,10 +232,9 @@ public:
 private:
   const SparseMatrix* a_ = nullptr;
   Eigen::SparseMatrix<double> col_;
-  // Simplicial, not supernodal: with Debian's reference BLAS the supernodal refactorisation was
-  // 3-4x slower at 1e3-3e4 unknowns (2.3 vs 0.5 ms at 971, 332 vs 90 ms at 28,874) and still
-  // 1.2x at 1e5 (bench/flow/README.md).
-  Eigen::CholmodSimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Lower> llt_;
+  // Simplicial by default (SolverOptions::factorisation): the supernodal factorisation calls
+  // the BLAS on its dense blocks, and bench/flow/blas.py measures which wins with which BLAS.
+  Eigen::CholmodDecomposition<Eigen::SparseMatrix<double>, Eigen::Lower> llt_;
   bool analysed_ = false, reused_ = false;
   double setup_seconds_ = 0.0;
 };
@@ -797,11 +806,28 @@ std::string resolve_solver_kind(const SolverOptions& o, std::size_t n, bool has_
   return o.kind;
 }
 
+bool blas_is_optimised() {
+  // OpenBLAS, loaded as libblas.so.3 through Debian's alternatives, exports this; the
+  // reference BLAS does not.
+  return dlsym(RTLD_DEFAULT, "openblas_get_config") != nullptr;
+}
+
+std::string resolve_factorisation(const std::string& factorisation, std::size_t n,
+                                  bool optimised_blas) {
+  if (factorisation != "auto")
+    return factorisation;
+  // bench/flow/blas.py (2026-12-21, one thread): supernodal + OpenBLAS against simplicial,
+  // per refactorisation and solve: 0.46x at 9.6e3 unknowns, 1.4-2.2x at 9.6e4, 2.4x at 4.3e5;
+  // supernodal + the reference BLAS: 0.4x, 0.76-0.9x, 1.5x.
+  return n >= (optimised_blas ? 50000u : 200000u) ? "supernodal" : "simplicial";
+}
+
 std::unique_ptr<LinearSolver> make_linear_solver(const SolverOptions& o, std::size_t n,
                                                  std::vector<Prolongation> transfers) {
   const std::string kind = resolve_solver_kind(o, n, !transfers.empty());
   if (kind == "direct") {
-    return std::make_unique<DirectSolver>();
+    return std::make_unique<DirectSolver>(
+        resolve_factorisation(o.factorisation, n, blas_is_optimised()));
   }
   if (kind == "cg_amg") {
     return std::make_unique<CgAmgSolver>(o);

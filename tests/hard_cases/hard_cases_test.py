@@ -22,6 +22,7 @@ from sandcosim.case_variant import write_variant  # noqa: E402
 
 SAND = cs.SOURCE / "cases" / "sand_production" / "case.toml"
 BED = cs.SOURCE / "cases" / "seepage_bed" / "case.toml"
+LAYERED = cs.SOURCE / "cases" / "layered" / "case.toml"
 LINE = re.compile(r"^window (\d+) .*")
 
 
@@ -61,6 +62,20 @@ class HardCases(unittest.TestCase):
         self.assertNotRegex(r.stdout, r"(?m)^window ")  # no window ran
         self.assertFalse((out / "dem.h5").exists())  # the DEM built nothing
 
+    def test_a_near_zero_area_triangle_is_refused_before_any_step(self):
+        # The bed's rectangle with a node 1e-9 m above the middle of its bottom edge: the
+        # triangle under it has area 2e-11 m^2 against an edge of 0.04 m (area / edge^2 =
+        # 1.25e-8, below the 1e-6 sliver bound).
+        case = self.variant(BED, "sliver", {"flow.mesh.kind": "file",
+                                            "flow.mesh.file": str(HERE / "sliver.msh"),
+                                            "flow.mesh.untagged_boundary": "no_flow"})
+        out = self.dir / "sliver" / "out"
+        r = cosim(case, out)
+        self.assertNotEqual(r.returncode, 0)
+        self.assertRegex(r.stderr, r"triangle \d+ is a sliver")
+        self.assertNotRegex(r.stdout, r"(?m)^window ")
+        self.assertFalse((out / "dem.h5").exists())
+
     def test_a_boundary_without_tags_is_refused_unless_declared_no_flow(self):
         # The bed's rectangle as two triangles, only "left" and "right" tagged: its top and
         # bottom belong to no boundary.
@@ -79,6 +94,55 @@ class HardCases(unittest.TestCase):
         r = cosim(case, self.dir / "untagged_ok" / "out")
         self.assertEqual(r.returncode, 0, r.stderr[-2000:])
         self.assertRegex(r.stdout, r"(?m)^window 2 ")
+
+    def test_a_contrast_of_1e8_and_a_clogged_band_keep_the_series_flux(self):
+        # cases/layered with three bands across the flow: phi 0.35 | 0.001 (k 1e8 below) |
+        # 0.35, and the same with the middle band clogged (phi 0: k at the floor, 1e10 below).
+        # The flux must be the series (harmonic-mean) one: the direct solver to round-off
+        # (1e-9), cg_amg to 1e-4 (its flux-balance rule: measured 1.9e-7 at 1e8, 1.9e-5
+        # clogged, docs/STABILITY.md).
+        c_kc, floor, cap = 1.0e-10, 1.0e-21, 1.0e-8
+
+        def k_of(phi):
+            e = phi / (1.0 - phi)
+            return min(max(c_kc * e ** 3 / (1.0 + e), floor), cap)
+        for middle in (0.001, 0.0):
+            for solver, tol in (("direct", 1e-9), ("cg_amg", 1e-4)):
+                name = f"contrast_{middle}_{solver}"
+                case = self.variant(LAYERED, name, {
+                    "flow.porosity.bounds": [0.0, 0.3, 0.7, 1.0],
+                    "flow.porosity.values": [0.35, middle, 0.35],
+                    "flow.permeability.floor": floor, "flow.permeability.cap": cap,
+                    "flow.solver.type": solver})
+                out = self.dir / name / "out"
+                r = subprocess.run([str(cs.BIN / "flow_solver"), "--standalone", str(case),
+                                    "--out", str(out)], capture_output=True, text=True,
+                                   timeout=120)
+                self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+                with h5py.File(out / "flow.h5", "r") as f:
+                    names = f["flux"].attrs["tag_names"]
+                    names = (names.decode() if isinstance(names, bytes) else names).split(",")
+                    q_left = float(f["flux"][names.index("left")])
+                    q_right = float(f["flux"][names.index("right")])
+                    # the bands' k as the model has them (its law, floor and cap)
+                    xy = f["mesh/xy"][:].reshape(-1, 2)
+                    tri = f["mesh/triangles"][:].reshape(-1, 3)
+                    cx = xy[tri, 0].mean(axis=1)
+                    k_tri = f["permeability"][:]
+                k = [float(np.median(k_tri[(cx > a) & (cx < b)]))
+                     for a, b in ((0.0, 0.3), (0.3, 0.7), (0.7, 1.0))]
+                self.assertAlmostEqual(k[1] / k_of(middle), 1.0, delta=1e-3)  # the law's k
+                self.assertGreater(k[0] / k[1], 1e8)
+                widths = [0.3, 0.4, 0.3]
+                expected = 1.0 * 0.5 * 2.0e5 / 1.0e-3 / sum(w / ki for w, ki in zip(widths, k))
+                self.assertLess(abs(q_right - expected) / expected, tol, (name, q_right, expected))
+                # The inflow is the reaction on the high-k side, a difference of terms k_hi dp
+                # where the pressure barely changes: its round-off is ~eps x the contrast
+                # (measured: direct 7.2e-7 at 1e8 and 4.8e-6 at 1e10, cg_amg 1.3e-6 and
+                # 9.7e-5), so the two fluxes balance to 100 eps x the contrast, not to 1e-9.
+                contrast = k[0] / k[1]
+                self.assertLess(abs(q_left + q_right) / expected, 100 * 2.2e-16 * contrast,
+                                (name, q_left, q_right))
 
     def test_a_floor_that_clamps_most_of_the_solid_warns(self):
         # Case B's sandstone has porosity ~0.2; a floor of 0.6 clamps half its solid away.

@@ -76,8 +76,9 @@ TEST(FlowLayers, ContrastOf1e8AndACloggedBandWithEverySolver) {
       c.permeability.floor = 1e-21; // m^2: below the 1e-19 band, so only phi = 0 hits it
       const double k_hi = c.permeability.raw(0.35);
       const double k_lo = std::max(c.permeability.raw(phi_low), c.permeability.floor);
-      if (phi_low > 0.0)
+      if (phi_low > 0.0) {
         ASSERT_GT(k_hi / k_lo, 1e8); // the contrast the case asks for
+      }
       const double expected = kWidth / (0.6 / k_hi + 0.4 / k_lo);
       // The direct solve to round-off. An iterative one goes on until the boundary fluxes
       // balance to 1e-9 (DarcyModel::solve); what remains is the low band's pressure, which a

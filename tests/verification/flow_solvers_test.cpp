@@ -77,6 +77,30 @@ TEST(FlowSolvers, EverySolverGivesTheDirectAnswer) {
   }
 }
 
+// CHOLMOD's two factorisations give the same answer to round-off; "auto" picks by the size and
+// the BLAS this process loaded, as bench/flow/blas.py measured.
+TEST(FlowSolvers, SimplicialAndSupernodalFactorisationsAgree) {
+  std::vector<std::vector<double>> p;
+  for (const std::string f : {"simplicial", "supernodal"}) {
+    flow::FlowConfig c = config("direct");
+    c.solver.factorisation = f;
+    flow::DarcyModel model(mesh(), c);
+    model.set_porosity(porosity(0.0));
+    const auto st = model.solve();
+    EXPECT_LT(st.mass_balance, 1e-10) << f;
+    p.push_back(model.pressure());
+  }
+  EXPECT_LT(max_rel_diff(p[0], p[1], 2.0e6), 1e-12);
+  EXPECT_EQ(flow::resolve_factorisation("auto", 10000, true), "simplicial");
+  EXPECT_EQ(flow::resolve_factorisation("auto", 100000, true), "supernodal");
+  EXPECT_EQ(flow::resolve_factorisation("auto", 100000, false), "simplicial");
+  EXPECT_EQ(flow::resolve_factorisation("auto", 500000, false), "supernodal");
+  EXPECT_EQ(flow::resolve_factorisation("simplicial", 500000, true), "simplicial");
+  flow::FlowConfig bad = config("direct");
+  bad.solver.factorisation = "multifrontal";
+  EXPECT_THROW(flow::DarcyModel(mesh(), bad), std::invalid_argument);
+}
+
 TEST(FlowSolvers, AmgHierarchyIsReusedWhileKChangesLittle) {
   flow::FlowConfig c = config("cg_amg");
   c.solver.amg_rebuild_tolerance = 0.5;

@@ -50,6 +50,9 @@ struct SolverOptions {
   /// Iterative solves start from the last solution (a coupled run's exchanges); false starts
   /// each from zero (bench/flow_vs_fenicsx --mode cold: the like-for-like full re-solve).
   bool warm_start = true;
+  /// direct: CHOLMOD's "simplicial" (no BLAS) or "supernodal" (dense blocks through the BLAS)
+  /// factorisation, or "auto": by the size and the BLAS loaded (resolve_factorisation).
+  std::string factorisation = "auto";
 };
 
 struct SolveStats {
@@ -98,6 +101,13 @@ struct Prolongation {
 std::unique_ptr<LinearSolver> make_linear_solver(const SolverOptions& options,
                                                  std::size_t n_unknowns,
                                                  std::vector<Prolongation> transfers = {});
+
+/// "auto" -> "supernodal" from 5e4 unknowns with an optimised BLAS (OpenBLAS), from 2e5 with
+/// the reference BLAS, else "simplicial" (measured by bench/flow/blas.py); others unchanged.
+std::string resolve_factorisation(const std::string& factorisation, std::size_t n_unknowns,
+                                  bool optimised_blas);
+/// Whether the BLAS this process loaded is OpenBLAS.
+bool blas_is_optimised();
 
 /// Resolves "auto" to the solver it picks for n_unknowns (cg_gmg only with a hierarchy).
 std::string resolve_solver_kind(const SolverOptions& options, std::size_t n_unknowns,
