@@ -49,32 +49,29 @@ class HardCases(unittest.TestCase):
     def variant(self, base: Path, name: str, overrides: dict) -> Path:
         return write_variant(base, overrides, self.dir / name / "case.toml")
 
+    def refused_before_any_step(self, name, msh, reason):
+        """The bed on the mesh file `msh` (untagged edges accepted as no-flow, so the mesh's
+        own fault is what is tested): refused with `reason` (a regex), no window, no DEM."""
+        case = self.variant(BED, name, {"flow.mesh.kind": "file",
+                                        "flow.mesh.file": str(HERE / msh),
+                                        "flow.mesh.untagged_boundary": "no_flow"})
+        out = self.dir / name / "out"
+        r = cosim(case, out)
+        self.assertNotEqual(r.returncode, 0)
+        self.assertRegex(r.stderr, reason)
+        self.assertNotRegex(r.stdout, r"(?m)^window ")  # no window ran
+        self.assertFalse((out / "dem.h5").exists())  # the DEM built nothing
+
     def test_folded_mesh_is_refused_before_any_step(self):
         # The bed's rectangle as two triangles plus a third laid over the first with its own
         # nodes: no shared edge, the areas add up to 1.5x the domain.
-        case = self.variant(BED, "folded", {"flow.mesh.kind": "file",
-                                            "flow.mesh.file": str(HERE / "folded.msh"),
-                                            "flow.mesh.untagged_boundary": "no_flow"})
-        out = self.dir / "folded" / "out"
-        r = cosim(case, out)
-        self.assertNotEqual(r.returncode, 0)
-        self.assertIn("the mesh is folded", r.stderr)
-        self.assertNotRegex(r.stdout, r"(?m)^window ")  # no window ran
-        self.assertFalse((out / "dem.h5").exists())  # the DEM built nothing
+        self.refused_before_any_step("folded", "folded.msh", "the mesh is folded")
 
     def test_a_near_zero_area_triangle_is_refused_before_any_step(self):
         # The bed's rectangle with a node 1e-9 m above the middle of its bottom edge: the
         # triangle under it has area 2e-11 m^2 against an edge of 0.04 m (area / edge^2 =
         # 1.25e-8, below the 1e-6 sliver bound).
-        case = self.variant(BED, "sliver", {"flow.mesh.kind": "file",
-                                            "flow.mesh.file": str(HERE / "sliver.msh"),
-                                            "flow.mesh.untagged_boundary": "no_flow"})
-        out = self.dir / "sliver" / "out"
-        r = cosim(case, out)
-        self.assertNotEqual(r.returncode, 0)
-        self.assertRegex(r.stderr, r"triangle \d+ is a sliver")
-        self.assertNotRegex(r.stdout, r"(?m)^window ")
-        self.assertFalse((out / "dem.h5").exists())
+        self.refused_before_any_step("sliver", "sliver.msh", r"triangle \d+ is a sliver")
 
     def test_a_boundary_without_tags_is_refused_unless_declared_no_flow(self):
         # The bed's rectangle as two triangles, only "left" and "right" tagged: its top and
