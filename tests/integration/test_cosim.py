@@ -572,6 +572,21 @@ class Setups(CosimTestCase):
                 p.kill()
         self.assert_record_rows(4)
 
+    def test_attached_participants_that_never_come_time_out(self):
+        # --attach and nobody starts the participants: cosim says how long it waits and ends
+        # after coupling.attach_timeout naming them (it used to wait without limit).
+        case = write_case(self.dir, 3)
+        case.write_text(case.read_text().replace("startup_timeout = 20.0",
+                                                 "startup_timeout = 20.0\nattach_timeout = 1.5"))
+        t0 = time.monotonic()
+        code, _, stderr = run_cosim(case, self.out, "--attach", timeout=30)
+        took = time.monotonic() - t0
+        self.assertNotEqual(code, 0, stderr)
+        self.assertIn("for up to 1.5 s (coupling.attach_timeout)", stderr)
+        self.assertRegex(stderr, r"no HELLO from 'dem', 'fluid' within 1\.5 s "
+                                 r"\(coupling\.attach_timeout\)")
+        self.assertLess(took, 15.0)
+
     def test_startup_timeout_names_the_silent_participant(self):
         sleeper = self.dir / "sleeper"
         sleeper.write_text("#!/bin/sh\nexec sleep 100\n")

@@ -207,6 +207,8 @@ RunPlan make_plan(const Case& c, const RunOptions& o) {
     p.peer_timeout = c.get_f64("coupling.peer_timeout");
   if (c.has("coupling.startup_timeout"))
     p.startup_timeout = c.get_f64("coupling.startup_timeout");
+  if (c.has("coupling.attach_timeout"))
+    p.attach_timeout = c.get_f64("coupling.attach_timeout");
   if (c.has("coupling.checkpoint_every"))
     p.checkpoint_every = c.get_i64("coupling.checkpoint_every");
   if (o.restart) {
@@ -438,8 +440,11 @@ void CouplingRun::start_participants() {
     const auto argv = participant_command(pp, plan_, endpoint_);
     if (pp.attach) {
       any_attached = true;
-      say("waiting for participant '" + pp.name + "' at " + endpoint_ + "; start it with:\n  " +
-          join_command(argv));
+      say("waiting for participant '" + pp.name + "' at " + endpoint_ +
+          (plan_.attach_timeout > 0.0
+               ? " for up to " + seconds_text(plan_.attach_timeout) + " (coupling.attach_timeout)"
+               : std::string(" (coupling.attach_timeout = 0: no limit)")) +
+          "; start it with:\n  " + join_command(argv));
     } else {
       const std::vector<std::string> args(argv.begin() + 1, argv.end());
       try {
@@ -455,6 +460,10 @@ void CouplingRun::start_participants() {
     startup_deadline_ = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                            std::chrono::duration<double>(plan_.startup_timeout));
     startup_deadline_set_ = true;
+  } else if (plan_.attach_timeout > 0.0) {
+    // startup_timeout starts once everyone is here; until then this bounds the wait.
+    attach_deadline_ = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                          std::chrono::duration<double>(plan_.attach_timeout));
   }
 }
 
@@ -496,6 +505,17 @@ void CouplingRun::check_health() {
                        seconds_text(plan_.peer_timeout) + ") " + phase(),
                    "error"};
     }
+  }
+  if (attach_deadline_ && !startup_deadline_set_ && Clock::now() > *attach_deadline_) {
+    std::string missing;
+    for (const auto& [name, p] : peers_)
+      if (!p->welcomed)
+        missing += (missing.empty() ? "" : ", ") + ("'" + name + "'");
+    throw Stop{kExitParticipantFailure,
+               "no HELLO from " + missing + " within " + seconds_text(plan_.attach_timeout) +
+                   " (coupling.attach_timeout): start the attached participants with the "
+                   "commands printed above, or raise coupling.attach_timeout (0 waits forever)",
+               "error"};
   }
   if (startup_deadline_set_ && window_ < 0 && Clock::now() > startup_deadline_) {
     std::string missing;

@@ -80,6 +80,7 @@ struct RunPlan {
   std::optional<AutoInterval> auto_interval;
   std::string scheme = "staggered"; ///< coupling.scheme: staggered | pipelined
   double heartbeat_interval = 0.5, peer_timeout = 30.0, startup_timeout = 60.0; ///< s
+  double attach_timeout = 600.0; ///< s, for attached participants to say HELLO; 0 = no limit
   std::vector<ParticipantPlan> participants; ///< dem, fluid, then shadow if any
   std::int64_t checkpoint_every = 0;         ///< coupling.checkpoint_every, windows; 0 = never
   std::filesystem::path restart;             ///< absolute checkpoint folder, or empty
@@ -150,6 +151,8 @@ private:
   bool shutting_down_ = false;
   std::chrono::steady_clock::time_point startup_deadline_;
   bool startup_deadline_set_ = false;
+  std::optional<std::chrono::steady_clock::time_point>
+      attach_deadline_; ///< attached participants' HELLO by then
 };
 
 /// The end-of-run lines (cosim prints them on stderr): fluid solves and skipped solves, then
