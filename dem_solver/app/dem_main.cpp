@@ -45,6 +45,7 @@ namespace fs = std::filesystem;
 
 struct Options {
   std::string standalone, endpoint, name = "dem", case_file, out = ".";
+  std::string check;     // --check CASE: build what a run would start from, without a step
   std::string restart;   // --restart DIR: continue from DIR/dem.ckpt (cosim passes it)
   long long warmup = -1; // steps excluded from the timing (benchmarks)
   long long steps = -1;  // overrides dem.time.steps
@@ -55,7 +56,8 @@ void usage() {
   std::cerr << "usage: dem_solver --standalone CASE.toml --out DIR [--steps N] [--threads N]"
                " [--warmup-steps N]\n"
                "       dem_solver --cosim ENDPOINT --name NAME --case CASE.toml --out DIR"
-               " [--restart CHECKPOINT]\n";
+               " [--restart CHECKPOINT]\n"
+               "       dem_solver --check CASE.toml\n";
 }
 
 Options parse(int argc, char** argv) {
@@ -71,6 +73,8 @@ Options parse(int argc, char** argv) {
     };
     if (a == "--standalone")
       o.standalone = value();
+    else if (a == "--check")
+      o.check = value();
     else if (a == "--cosim")
       o.endpoint = value();
     else if (a == "--name")
@@ -270,6 +274,32 @@ int run_lab(const dem::DemCase& d, const fs::path& out) {
               r.bonds_broken.empty() ? 0 : r.bonds_broken.back(),
               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
               (out / "lab.csv").c_str());
+  return 0;
+}
+
+// --check: everything a run refuses at start-up, without a step: the case's keys, the
+// particles (a lattice built, a particles file read), the groups, bonds, sink and limit, the
+// overlap and time-step checks of System::setup. A packing is grown by stepping, so only its
+// settings are checked (read_dem_case); cosim check runs this for its DEM participant.
+int run_check(const Options& o) {
+  const coupler::Case c = coupler::Case::load(o.check);
+  dem::DemCase d = dem::read_dem_case(c);
+  if (d.packing || d.lab) {
+    std::printf("%s: DEM OK (a packing of %zu grains to grow: its settings checked)\n",
+                o.check.c_str(), d.packing ? static_cast<std::size_t>(d.packing->n) : 0u);
+    return 0;
+  }
+  dem::System s(std::move(d.particles), d.walls, d.domain, d.law, d.settings);
+  if (d.bonds.enabled())
+    s.set_bond_law(d.bonds);
+  for (const dem::BoundaryGroup& g : d.groups)
+    s.add_group(g);
+  s.set_sink(d.sink, d.limit);
+  s.setup();
+  std::printf("%s: DEM OK (%zu particles, %zu walls, %zu bonds, %zu groups; dt = %.4g s, "
+              "dt/dt_crit = %.3f)\n",
+              o.check.c_str(), s.particles().size(), s.walls().size(), s.bonds().size(),
+              s.groups().size(), s.dt(), s.dt() / s.dt_crit());
   return 0;
 }
 
@@ -750,6 +780,8 @@ int run_cosim(const Options& o) {
 int main(int argc, char** argv) {
   try {
     const Options o = parse(argc, argv);
+    if (!o.check.empty())
+      return run_check(o);
     if (!o.standalone.empty())
       return run_standalone(o);
     if (!o.endpoint.empty()) {

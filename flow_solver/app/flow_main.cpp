@@ -69,7 +69,10 @@ int run_standalone(const std::filesystem::path& case_file, const std::filesystem
 int main(int argc, char** argv) {
   CLI::App app{"flow_solver: steady Darcy flow (P1 FEM) for sandcosim"};
   std::string standalone, endpoint, name = "fluid", case_file, out = "out/flow", model, restart;
+  std::string check;
   app.add_option("--standalone", standalone, "Solve the case's [flow] alone (CASE.toml)");
+  app.add_option("--check", check,
+                 "Build the case's mesh and fields without solving (what cosim check runs)");
   app.add_option("--cosim", endpoint, "Join a cosim run at this endpoint");
   app.add_option("--name", name, "Participant name (cosim mode)");
   app.add_option("--case", case_file, "Case file (cosim mode)");
@@ -83,9 +86,21 @@ int main(int argc, char** argv) {
   try {
     // Every program reads a case through the same validation as cosim check: unknown keys, a
     // wrong schema version or a value out of range are refused here too, in the same words.
-    const std::string& checked = !standalone.empty() ? standalone : case_file;
+    const std::string& checked = !check.empty()        ? check
+                                 : !standalone.empty() ? standalone
+                                                       : case_file;
     if (!checked.empty())
       (void)coupler::Case::load(checked);
+    if (!check.empty()) { // the mesh (built and checked), the permeability law, the porosity
+      const flow::FlowConfig config = flow::read_flow_config(check);
+      const coupler::CouplingMesh mesh = flow::build_mesh(config, {});
+      mesh.validate(); // what cosim and the DEM check on the MESH: folds, slivers
+      const std::vector<double> phi = flow::initial_porosity(config, mesh);
+      std::printf("%s: fluid OK (%zu nodes, %zu triangles, %zu boundary tags)\n", check.c_str(),
+                  mesh.n_nodes(), mesh.n_triangles(), mesh.n_tags());
+      (void)phi;
+      return 0;
+    }
     if (!standalone.empty()) {
       if ((model.empty() ? flow::read_flow_model(standalone) : model) == "darcy_transient") {
         return flow::run_transient_standalone(standalone, out);

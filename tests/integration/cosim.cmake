@@ -13,3 +13,8 @@ foreach(case fake_pair fake_pair_py fake_shadow)
     set_tests_properties(integration.cosim_case_${case} PROPERTIES LABELS integration TIMEOUT 60)
   endif()
 endforeach()
+# cosim check runs each of the project's participants with --check: the run's verdict.
+if(TARGET dem_solver AND TARGET flow_solver)
+  sandcosim_add_python_test(cosim_check ${CMAKE_CURRENT_SOURCE_DIR}/integration/cosim_check_test.py
+                            integration 300)
+endif()

@@ -11,6 +11,7 @@
 #include <random>
 #include <sstream>
 #include <stdexcept>
+#include <sys/wait.h>
 #include <thread>
 #include <unistd.h>
 #include <zmq.hpp>
@@ -1219,12 +1220,62 @@ int run_case(const RunOptions& o) {
   return run.run();
 }
 
+namespace {
+
+std::string shell_quoted(const std::string& s) {
+  std::string out = "'";
+  for (char ch : s)
+    out += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
+  return out + "'";
+}
+
+/// Runs `program --check CASE` (the project's participants build what a run would start from,
+/// without a step) and returns its exit status, its output in `said`.
+int participant_check(const fs::path& program, const fs::path& case_file, std::string& said) {
+  const std::string cmd =
+      shell_quoted(program.string()) + " --check " + shell_quoted(case_file.string()) + " 2>&1";
+  FILE* pipe = ::popen(cmd.c_str(), "r");
+  if (pipe == nullptr)
+    return -1;
+  char buf[4096];
+  while (std::fgets(buf, sizeof buf, pipe) != nullptr)
+    said += buf;
+  const int status = ::pclose(pipe);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+} // namespace
+
 int check_case(const fs::path& case_file) {
   try {
     const Case c = Case::load(case_file);
     RunOptions o;
     o.case_file = case_file;
     const RunPlan plan = make_plan(c, o);
+    // Each participant of the project's own checks what it would refuse at start-up (its
+    // mesh, particles, groups, time step), so check and run give the same verdict.
+    bool failed = false;
+    std::vector<std::string> verdicts;
+    for (const auto& p : plan.participants) {
+      const std::string base = p.program.filename().string();
+      if (p.attach || p.program.empty() || (base != "dem_solver" && base != "flow_solver")) {
+        verdicts.push_back("  " + p.name + ": not checked (" +
+                           (p.attach ? std::string("attached") : base + " has no --check") + ")");
+        continue;
+      }
+      std::string said;
+      const int rc = participant_check(p.program, plan.case_file, said);
+      while (!said.empty() && said.back() == '\n')
+        said.pop_back();
+      if (rc != 0) {
+        failed = true;
+        std::fprintf(stderr, "cosim: %s refuses the case:\n%s\n", p.name.c_str(), said.c_str());
+      } else {
+        verdicts.push_back("  " + p.name + ": " + said.substr(said.rfind('\n') + 1));
+      }
+    }
+    if (failed)
+      return kExitCaseError;
     if (plan.auto_interval)
       std::printf("%s: OK (case '%s', %lld steps in windows of %lld to %lld steps chosen by "
                   "the DEM)\n",
@@ -1240,6 +1291,8 @@ int check_case(const fs::path& case_file) {
       std::printf("  %-6s %s%s\n", p.name.c_str(),
                   p.program.empty() ? p.program_text.c_str() : p.program.c_str(),
                   p.attach ? " (attach)" : "");
+    for (const std::string& v : verdicts)
+      std::printf("%s\n", v.c_str());
     return kExitOk;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "cosim: %s\n", e.what());
