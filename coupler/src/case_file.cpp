@@ -535,6 +535,7 @@ CaseError::CaseError(std::string file, int line, std::string key, std::string co
 struct Case::Impl {
   std::filesystem::path path;
   toml::table filled;
+  toml::table doc; // as written: where each key stands in the file
 };
 
 Case::Case() : impl_(std::make_unique<Impl>()) {}
@@ -592,6 +593,7 @@ Case Case::parse(std::string_view text, const std::string& name) {
   check_consistency(v, doc, c.impl_->filled);
   if (!v.errors.empty())
     throw_first(name, v.errors);
+  c.impl_->doc = std::move(doc); // moved, not copied: a copy drops the source positions
   return c;
 }
 
@@ -629,6 +631,11 @@ const toml::node& need(const Case& c, const toml::table& t, std::string_view key
 
 bool Case::has(std::string_view key) const {
   return get_path(impl_->filled, std::string(key)) != nullptr;
+}
+
+int Case::line(std::string_view key) const {
+  const toml::node* n = get_path(impl_->doc, std::string(key));
+  return n != nullptr ? line_of(*n) : 0;
 }
 
 bool Case::is_string(std::string_view key) const {

@@ -14,8 +14,11 @@ namespace dem {
 
 namespace {
 
+/// "FILE:LINE: key 'K': what", the case readers' form (no LINE for a key left at its default).
 [[noreturn]] void fail(const coupler::Case& c, const std::string& key, const std::string& what) {
-  throw InputError(c.path().string() + ": key '" + key + "': " + what);
+  const int line = c.line(key);
+  throw InputError(c.path().string() + (line > 0 ? ":" + std::to_string(line) : std::string()) +
+                   ": key '" + key + "': " + what);
 }
 
 std::string num(double v) {
@@ -299,9 +302,9 @@ DemCase read_dem_case(const coupler::Case& c) {
     const std::int64_t nx = c.get_i64("dem.particles.nx");
     const double top = c.get_f64("dem.particles.ny_max");
     if (!(r > 0.0))
-      fail(c, "dem.particles.radius", "= " + num(r) + " m: a radius must be positive");
+      fail(c, "dem.particles.radius", "a radius must be positive, got " + num(r) + " m");
     if (!(a > 0.0))
-      fail(c, "dem.particles.spacing", "= " + num(a) + " m: the spacing must be positive");
+      fail(c, "dem.particles.spacing", "the spacing must be positive, got " + num(a) + " m");
     // Counted before a disc is made: a lattice of 2e9 discs allocated silently for minutes.
     const double rows = std::max(0.0, std::ceil((top - o[1]) / (a * std::sqrt(3.0) / 2.0)));
     const double count = rows * static_cast<double>(std::max<std::int64_t>(nx, 0));

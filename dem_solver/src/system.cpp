@@ -244,8 +244,11 @@ void System::setup() {
       if (overlap > settings_.overlap_tolerance * rmin)
         throw InputError("particles id " + std::to_string(p_.id[i]) + " and " +
                          std::to_string(p_.id[j]) + " overlap by " + num(overlap) +
-                         " m = " + num(overlap / rmin) + " of the smaller radius (tolerance " +
-                         num(settings_.overlap_tolerance) + ")");
+                         " m = " + num(overlap / rmin) +
+                         " of the smaller radius, more than "
+                         "dem.time.overlap_tolerance = " +
+                         num(settings_.overlap_tolerance) +
+                         ": space the particles further apart or raise the tolerance");
     }
   for (std::size_t k = 0; k < nl_.wall_particle.size(); ++k) {
     const std::uint32_t i = nl_.wall_particle[k];
@@ -256,7 +259,11 @@ void System::setup() {
     const double overlap = p_.radius[i] - d;
     if (overlap > settings_.overlap_tolerance * p_.radius[i])
       throw InputError("particle id " + std::to_string(p_.id[i]) + " overlaps wall " +
-                       std::to_string(nl_.wall_index[k]) + " by " + num(overlap) + " m");
+                       std::to_string(nl_.wall_index[k]) + " by " + num(overlap) +
+                       " m = " + num(overlap / p_.radius[i]) +
+                       " of its radius, more than dem.time.overlap_tolerance = " +
+                       num(settings_.overlap_tolerance) +
+                       ": move the particles off the wall or raise the tolerance");
   }
   if (bond_contacts_) {
     std::unordered_set<std::int64_t> in_group;

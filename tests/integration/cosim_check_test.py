@@ -4,6 +4,7 @@
 the time step without a step, so what a run refuses at start-up check refuses too, in the
 participant's words; a good case is OK with each participant's summary."""
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -57,6 +58,15 @@ class CosimCheck(unittest.TestCase):
                 # a time step above the explicit limit (a lattice: no packing to grow)
                 "dt_over": (HEAVE, {"dem.particles.source": "lattice_hex", "dem.time.dt": 1e-3},
                             "dt_crit"),
+                # a DEM range error: the file, the line, the key and the value
+                "negative_radius": (HEAVE, {"dem.particles.source": "lattice_hex",
+                                            "dem.particles.radius": -0.0005},
+                                    r"case\.toml:\d+: key 'dem\.particles\.radius': a radius "
+                                    r"must be positive, got -0\.0005 m"),
+                # particles that overlap: the setting that allows it is named
+                "overlap": (HEAVE, {"dem.particles.source": "lattice_hex",
+                                    "dem.particles.spacing": 0.0005},
+                            r"more than dem\.time\.overlap_tolerance = 0\.01"),
             }
             for name, (base, over, needle) in cases.items():
                 with self.subTest(name):
@@ -64,7 +74,8 @@ class CosimCheck(unittest.TestCase):
                     r = check(case)
                     self.assertNotEqual(r.returncode, 0, r.stdout)
                     self.assertIn("refuses the case", r.stderr)
-                    self.assertIn(needle, r.stderr)
+                    self.assertRegex(r.stderr, needle if name in ("negative_radius", "overlap")
+                                     else re.escape(needle))
                     # and a run says the same before any window
                     run = subprocess.run([str(BIN / "cosim"), "run", str(case), "--out",
                                           str(d / name / "out"), "--quiet"],

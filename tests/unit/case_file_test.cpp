@@ -218,6 +218,8 @@ TEST(CaseFile, UnknownKeysSuggestTheNearestKnownOne) {
   // Nothing is near "zzz": no guess, only the list.
   const auto f = error_of(k_minimal + "zzz = 1\n");
   EXPECT_EQ(f.message().find("did you mean"), std::string::npos) << f.message();
-  EXPECT_NE(f.message().find("expected one of: address, attach_timeout, auto, checkpoint_every, exchange_every,"),
-            std::string::npos);
+  EXPECT_NE(
+      f.message().find(
+          "expected one of: address, attach_timeout, auto, checkpoint_every, exchange_every,"),
+      std::string::npos);
 }

@@ -59,6 +59,9 @@ public:
   bool has(std::string_view key) const;
   /// A number key that also takes a word (coupling.exchange_every = "auto") holds the word.
   bool is_string(std::string_view key) const;
+  /// The line of the file where `key` is written (0: not written, its default applies), for
+  /// messages a solver gives in the readers' "FILE:LINE: key 'K': ..." form.
+  int line(std::string_view key) const;
   double get_f64(std::string_view key) const; ///< integers are accepted where floats are
   std::int64_t get_i64(std::string_view key) const;
   bool get_bool(std::string_view key) const;
