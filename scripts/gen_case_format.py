@@ -56,7 +56,9 @@ the fluid model, which read their own sections. The file is validated against th
   of the case file, not to the current directory; absolute paths are used as they are.
 * Check a case without running it:
   `PYTHONPATH=coupler/python /usr/bin/python3 -m sandcosim.case_file CASE.toml` (prints `OK`, or
-  the error and exits 2; `--json` prints the filled-in case), or `cosim check CASE.toml`.
+  the error and exits 2; `--json` prints the filled-in case), or `cosim check CASE.toml`, which
+  also has `dem_solver --check` and `flow_solver --check` build the mesh, particles and time step
+  a run would start from, so check and run give the same verdict.
 
 A minimal case (every other key takes its default):
 
