@@ -441,6 +441,12 @@ void SnapshotFile::write_xdmf() const {
 }
 
 Particles read_last_snapshot(const std::filesystem::path& path, double density, double thickness) {
+  if (!std::filesystem::exists(path))
+    throw std::runtime_error(path.string() + ": file not found");
+  if (H5Fis_hdf5(path.c_str()) <= 0)
+    throw std::runtime_error(path.string() + ": not an HDF5 file");
+  // Our own message, not HDF5's diagnostic stack on stderr.
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
   hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   if (file < 0)
     throw std::runtime_error(path.string() + ": cannot open as HDF5");

@@ -147,7 +147,11 @@ void System::choose_time_step() {
   }
   dt_ = settings_.dt > 0.0 ? settings_.dt : settings_.safety * dt_crit_;
   if (!std::isfinite(dt_))
-    throw InputError("dt: no contact stiffness to derive it from; give dt in the case");
+    throw InputError(
+        p_.size() == 0
+            ? "the scene has no particles (dem.particles gives none): nothing to step"
+            : "dt: no contact or bond stiffness to derive it from (dem.contact.kn = 0?); give "
+              "dem.time.dt in the case");
   const double h = dt_ / dt_crit_;
   if (h > 1.0 && !settings_.allow_supercritical)
     throw InputError(

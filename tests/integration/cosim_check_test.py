@@ -54,7 +54,15 @@ class CosimCheck(unittest.TestCase):
                                 "boundary 'inlet'"),
                 # a particles file that is missing
                 "missing_particles": (HEAVE, {"dem.particles.file": str(d / "nowhere.h5")},
-                                      "nowhere.h5"),
+                                      "nowhere.h5: file not found"),
+                # a lattice whose rows end below its first: no particles (it used to say "dt: no
+                # contact stiffness to derive it from")
+                "no_particles": (HEAVE, {"dem.particles.source": "lattice_hex",
+                                         "dem.particles.ny_max": 0.0001},
+                                 "the scene has no particles"),
+                # a particles file that is not HDF5: our words, not HDF5's diagnostic stack
+                "not_hdf5": (HEAVE, {"dem.particles.file": str(SOURCE / "README.md")},
+                             "README.md: not an HDF5 file"),
                 # a time step above the explicit limit (a lattice: no packing to grow)
                 "dt_over": (HEAVE, {"dem.particles.source": "lattice_hex", "dem.time.dt": 1e-3},
                             "dt_crit"),
@@ -76,6 +84,7 @@ class CosimCheck(unittest.TestCase):
                     self.assertIn("refuses the case", r.stderr)
                     self.assertRegex(r.stderr, needle if name in ("negative_radius", "overlap")
                                      else re.escape(needle))
+                    self.assertNotIn("HDF5-DIAG", r.stderr)
                     # and a run says the same before any window
                     run = subprocess.run([str(BIN / "cosim"), "run", str(case), "--out",
                                           str(d / name / "out"), "--quiet"],
