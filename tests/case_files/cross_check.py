@@ -28,6 +28,14 @@ def run_cpp(path, schema):
 
 
 class CrossCheck(unittest.TestCase):
+    def both_refuse(self, path, schema):
+        """(C++ reader's error as a dict, Python reader's CaseError) for a file both refuse."""
+        rc, out = run_cpp(path, schema)
+        self.assertEqual(rc, 2, out)
+        with self.assertRaises(CaseError) as cm:
+            load_case(path, schema_dir=schema)
+        return json.loads(out), cm.exception
+
     def test_good_cases_fill_identically(self):
         n = 0
         for folder, schema, bad in CORPORA:
@@ -51,12 +59,7 @@ class CrossCheck(unittest.TestCase):
                 continue
             for path in cases(folder):
                 with self.subTest(case=str(path)):
-                    rc, out = run_cpp(path, schema)
-                    self.assertEqual(rc, 2, out)
-                    cpp = json.loads(out)
-                    with self.assertRaises(CaseError) as cm:
-                        load_case(path, schema_dir=schema)
-                    e = cm.exception
+                    cpp, e = self.both_refuse(path, schema)
                     self.assertEqual((cpp["code"], cpp["key"], cpp["line"], cpp["file"]),
                                      (e.code, e.key, e.line, e.file))
                     if e.code != "syntax":
@@ -73,17 +76,12 @@ class CrossCheck(unittest.TestCase):
         with tempfile.TemporaryDirectory() as d:
             for path in (Path(d), Path(d) / "missing.toml"):
                 with self.subTest(path=str(path)):
-                    rc, out = run_cpp(path, REAL_SCHEMA)
-                    self.assertEqual(rc, 2, out)
-                    cpp = json.loads(out)
-                    with self.assertRaises(CaseError) as cm:
-                        load_case(path, schema_dir=REAL_SCHEMA)
-                    e = cm.exception
+                    cpp, e = self.both_refuse(path, REAL_SCHEMA)
                     self.assertEqual((cpp["code"], cpp["line"], cpp["message"]),
                                      (e.code, e.line, e.message))
                     self.assertIn("cannot read the file", e.message)
-            self.assertIn("it is a folder", e.message if False else json.loads(
-                run_cpp(Path(d), REAL_SCHEMA)[1])["message"])
+                    if path.is_dir():
+                        self.assertIn("it is a folder", e.message)
 
     def test_repository_cases_agree(self):
         # The project's own cases (cases/**): whatever the readers say about them (a case may be

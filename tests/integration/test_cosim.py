@@ -73,6 +73,13 @@ def start_cosim(case, out, *extra):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
 
 
+def kill_all(processes):
+    """What a test started and is still running, killed (a failed assertion leaves none)."""
+    for q in processes:
+        if q.poll() is None:
+            q.kill()
+
+
 def run_cosim(case, out, *extra, timeout=60):
     p = start_cosim(case, out, *extra)
     stdout, stderr = p.communicate(timeout=timeout)
@@ -475,17 +482,22 @@ class Signals(CosimTestCase):
 
 
 class Setups(CosimTestCase):
+    def attach_commands(self, p):
+        """The two commands `cosim run --attach` prints, one per participant, to run by hand."""
+        commands = []
+        while len(commands) < 2:
+            line = p.stderr.readline()
+            self.assertTrue(line, "cosim ended before printing the commands")
+            if line.startswith("  ") and "--cosim" in line:
+                commands.append(line.strip())
+        return commands
+
     def test_attach_waits_for_participants_started_by_hand(self):
         case = write_case(self.dir, 10)
         p = start_cosim(case, self.out, "--attach")
-        commands, started = [], []
+        started = []
         try:
-            # cosim prints, per participant, the exact command to run.
-            while len(commands) < 2:
-                line = p.stderr.readline()
-                self.assertTrue(line, "cosim ended before printing the commands")
-                if line.startswith("  ") and "--cosim" in line:
-                    commands.append(line.strip())
+            commands = self.attach_commands(p)
             for c in commands:
                 started.append(subprocess.Popen(c, shell=True, env=ENV))
             stdout, stderr = p.communicate(timeout=30)
@@ -493,23 +505,15 @@ class Setups(CosimTestCase):
             self.assertIn("participant 'dem' (attached, pid", stderr)
             self.assertEqual([s.wait(timeout=10) for s in started], [0, 0])
         finally:
-            for s in started:
-                if s.poll() is None:
-                    s.kill()
-            if p.poll() is None:
-                p.kill()
+            kill_all(started + [p])
         self.assert_record_rows(11)
 
     def test_unknown_participant_is_refused_and_the_run_goes_on(self):
         case = write_case(self.dir, 3)
         p = start_cosim(case, self.out, "--attach")
-        commands, started = [], []
+        started = []
         try:
-            while len(commands) < 2:
-                line = p.stderr.readline()
-                self.assertTrue(line, "cosim ended before printing the commands")
-                if line.startswith("  ") and "--cosim" in line:
-                    commands.append(line.strip())
+            commands = self.attach_commands(p)
             stray = commands[1].replace("--name fluid", "--name bogus")
             r = subprocess.run(stray, shell=True, env=ENV, capture_output=True, text=True,
                                timeout=20)
@@ -522,11 +526,7 @@ class Setups(CosimTestCase):
             self.assertIn("refused unknown participant 'bogus'", stderr)
             self.assertEqual([s.wait(timeout=10) for s in started], [0, 0])
         finally:
-            for s in started:
-                if s.poll() is None:
-                    s.kill()
-            if p.poll() is None:
-                p.kill()
+            kill_all(started + [p])
 
     def test_a_bye_from_a_stranger_is_refused_and_the_run_goes_on(self):
         # A connection that never said HELLO sends BYE: it gets ERROR (say HELLO first), the
@@ -536,15 +536,11 @@ class Setups(CosimTestCase):
         import sandcosim
         case = write_case(self.dir, 3)
         p = start_cosim(case, self.out, "--attach")
-        commands, started = [], []
+        started = []
         ctx = zmq.Context()
         stranger = None
         try:
-            while len(commands) < 2:
-                line = p.stderr.readline()
-                self.assertTrue(line, "cosim ended before printing the commands")
-                if line.startswith("  ") and "--cosim" in line:
-                    commands.append(line.strip())
+            commands = self.attach_commands(p)
             endpoint = re.search(r"--cosim (\S+)", commands[0]).group(1)
             stranger = ctx.socket(zmq.DEALER)
             stranger.setsockopt(zmq.LINGER, 0)
@@ -565,11 +561,7 @@ class Setups(CosimTestCase):
             if stranger is not None:
                 stranger.close()  # LINGER 0: term() cannot hang on it
             ctx.term()
-            for s in started:
-                if s.poll() is None:
-                    s.kill()
-            if p.poll() is None:
-                p.kill()
+            kill_all(started + [p])
         self.assert_record_rows(4)
 
     def test_attached_participants_that_never_come_time_out(self):
