@@ -156,7 +156,7 @@ def main():
     cache.mkdir(parents=True, exist_ok=True)
     load_before = os.getloadavg()
     files = [str(Path(m).resolve()) for m in a.mesh.split(",") if m]
-    cpp_solvers = "cg_amg" if a.refinements == "0" or files else "cg_gmg,cg_amg"
+    cpp_solvers = "cg_sa,cg_amg" if a.refinements == "0" or files else "cg_gmg,cg_sa,cg_amg"
     if not a.no_direct:
         cpp_solvers += ",direct"
 
@@ -245,7 +245,7 @@ def main():
             cpp_rows = [c for c in rows if c["code"] == "C++" and c["unknowns"] == r["unknowns"]
                         and c["mode"] == r["mode"]]
             # CG rows against the fastest C++ CG solver (cg_gmg when it ran), direct to direct.
-            families = ["direct"] if r["solver"] == "direct" else ["cg_gmg", "cg_amg"]
+            families = ["direct"] if r["solver"] == "direct" else ["cg_gmg", "cg_sa", "cg_amg"]
             ref = next(c for f in families for c in cpp_rows if c["solver"] == f)
             ratio = f"{r['per_exchange'] / ref['per_exchange']:.2f}x"
             ratio_median = f"{r['median'] / ref['median']:.2f}x"
@@ -259,7 +259,7 @@ def main():
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
-    style = {("C++", "cg_gmg"): "D-", ("C++", "cg_amg"): "o-", ("C++", "direct"): "s-", ("FEniCSx", "cg_amg"): "o--",
+    style = {("C++", "cg_gmg"): "D-", ("C++", "cg_sa"): "v-", ("C++", "cg_amg"): "o-", ("C++", "direct"): "s-", ("FEniCSx", "cg_amg"): "o--",
              ("FEniCSx", "cg_amg_tuned"): "^--", ("FEniCSx", "direct"): "s--"}
     for mode in modes:
         for key, fmt in style.items():

@@ -91,10 +91,10 @@ def read_flow_case(path: str, solver_override: str | None = None) -> FlowCase:
         fail("boundary", boundary, "no boundary holds a pressure (flow.boundary.<tag>.pressure)")
 
     solver_type = str(get("solver.type", "auto"))
-    if solver_type not in ("auto", "direct", "cg_amg", "cg_gmg", "cg_jacobi"):
-        fail("solver.type", solver_type, "expected auto, direct, cg_amg, cg_gmg or cg_jacobi")
-    # cg_gmg is the C++ solver's own multigrid; this variant runs CG with its AMG instead.
-    kind = {"direct": "direct", "cg_amg": "cg", "cg_gmg": "cg",
+    if solver_type not in ("auto", "direct", "cg_amg", "cg_gmg", "cg_sa", "cg_jacobi"):
+        fail("solver.type", solver_type, "expected auto, direct, cg_amg, cg_gmg, cg_sa or cg_jacobi")
+    # cg_gmg and cg_sa are the C++ solver's own multigrids; this variant runs CG with its AMG.
+    kind = {"direct": "direct", "cg_amg": "cg", "cg_gmg": "cg", "cg_sa": "cg",
             "cg_jacobi": "cg_jacobi"}.get(solver_type, "auto")
     if solver_override:
         kind = solver_override

@@ -292,16 +292,18 @@ FlowConfig read(const toml::table& root, const std::string& file,
   r.only("solver", {"type", "rtol", "max_iterations", "amg_rebuild_tolerance", "auto_threshold",
                     "factorisation"});
   SolverOptions& s = c.solver;
-  s.kind = r.str("solver.type", "auto", {"auto", "direct", "cg_amg", "cg_gmg", "cg_jacobi"});
+  s.kind =
+      r.str("solver.type", "auto", {"auto", "direct", "cg_amg", "cg_gmg", "cg_sa", "cg_jacobi"});
   if (s.kind == "cg_gmg" && c.mesh.kind == "file")
     r.fail("solver.type", r.find("solver.type"),
            "cg_gmg needs nested meshes, which a mesh file (flow.mesh.kind = \"file\") does not "
-           "have: use cg_amg (or direct), or a generated mesh (kind = perforation, rings or "
+           "have: use cg_sa (multigrid on any mesh), cg_amg or direct, or a generated mesh (kind = "
+           "perforation, rings or "
            "rectangle) with flow.mesh.refinements >= 1");
   if (s.kind == "cg_gmg" && c.mesh.refinements == 0)
     r.fail("solver.type", r.find("solver.type"),
            "cg_gmg needs nested meshes: set flow.mesh.refinements >= 1 (the generated mesh is "
-           "then refined that many times), or use cg_amg");
+           "then refined that many times), or use cg_sa (multigrid on any mesh) or cg_amg");
   s.rtol = r.f64("solver.rtol", s.rtol, 0.0, true);
   s.max_iterations = static_cast<int>(r.i64("solver.max_iterations", s.max_iterations, 1));
   s.amg_rebuild_tolerance = r.f64("solver.amg_rebuild_tolerance", s.amg_rebuild_tolerance, 0.0);
@@ -407,7 +409,7 @@ void check_refined_quality(const coupler::CouplingMesh& fine, int levels) {
                 "mesh refined %d times: triangle %zu has shape quality %.3f (1 = equilateral; "
                 "gmsh's own meshes here have >= 0.74): the coarse mesh at sizes x 2^%d could not "
                 "follow the geometry; lower flow.mesh.refinements or mesh directly "
-                "(refinements = 0, solver cg_amg)",
+                "(refinements = 0, solver cg_sa)",
                 levels, at, worst, levels);
   if (worst < 0.1)
     throw MeshError(buf);

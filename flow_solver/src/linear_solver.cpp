@@ -1,5 +1,8 @@
 #include "flow/linear_solver.hpp"
 
+#include "smoothed_aggregation.hpp"
+#include "solver_kernels.hpp"
+
 #include <Eigen/CholmodSupport>
 #include <Eigen/SparseCholesky>
 #include <HYPRE.h>
@@ -19,155 +22,7 @@
 namespace flow {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
-
-/// r = b - A x (r may be null: the norm only) and returns ||r||^2, in one pass with no
-/// temporary vector.
-double residual_norm2(const SparseMatrix& a, const Eigen::VectorXd& b, const Eigen::VectorXd& x,
-                      Eigen::VectorXd* r) {
-  const int* outer = a.outerIndexPtr();
-  const int* inner = a.innerIndexPtr();
-  const double* v = a.valuePtr();
-  const double* xd = x.data();
-  const double* bd = b.data();
-  double* rd = r != nullptr ? r->data() : nullptr;
-  double rr = 0.0;
-  const auto n = static_cast<int>(a.rows());
-  for (int i = 0; i < n; ++i) {
-    double sum = bd[i];
-    for (int k = outer[i]; k < outer[i + 1]; ++k) {
-      sum -= v[k] * xd[inner[k]];
-    }
-    if (rd != nullptr) {
-      rd[i] = sum;
-    }
-    rr += sum * sum;
-  }
-  return rr;
-}
-
-// Kept as an Eigen expression: with residual_norm2 here instead, hypre's PCG (cg_amg) that
-// follows ran 2x slower at 1e4 unknowns, reproducibly (0.0070 vs 0.0035 s per exchange), for
-// a reason not found (same hierarchy, iterations and residuals; not denormals, not malloc
-// tunables).
-double relative_residual(const SparseMatrix& a, const Eigen::VectorXd& b,
-                         const Eigen::VectorXd& x) {
-  const double nb = b.norm();
-  const double nr = (b - a * x).norm();
-  return nb > 0.0 ? nr / nb : nr;
-}
-
-/// Preconditioned CG on the true residual. `precond(r, z)` applies M^-1 and returns r.z (a
-/// preconditioner can form it while it writes z, saving a pass). The recursive
-/// residual drifts from the true one at tight tolerances, so after it converges the true
-/// residual is recomputed and CG restarted from there if it is still above the target.
-/// CG's four work vectors, kept by a solver across solves: at 1e6 unknowns allocating (and
-/// page-faulting) 35 MB per exchange is not free.
-struct PcgWorkspace {
-  Eigen::VectorXd r, z, p, q;
-};
-
-/// q = A p and returns p.q: one pass over p and q instead of two (CG's vector work is
-/// bandwidth bound).
-double multiply_and_dot(const SparseMatrix& a, const Eigen::VectorXd& p, Eigen::VectorXd& q) {
-  const int* outer = a.outerIndexPtr();
-  const int* inner = a.innerIndexPtr();
-  const double* v = a.valuePtr();
-  const double* pd = p.data();
-  double* qd = q.data();
-  double pq = 0.0;
-  const auto n = static_cast<int>(a.rows());
-  for (int i = 0; i < n; ++i) {
-    double sum = 0.0;
-    for (int k = outer[i]; k < outer[i + 1]; ++k) {
-      sum += v[k] * pd[inner[k]];
-    }
-    qd[i] = sum;
-    pq += pd[i] * sum;
-  }
-  return pq;
-}
-
-/// x += alpha p, r -= alpha q, and returns r.r, in one pass.
-double update_and_norm2(double alpha, const Eigen::VectorXd& p, const Eigen::VectorXd& q,
-                        Eigen::VectorXd& x, Eigen::VectorXd& r) {
-  const double* pd = p.data();
-  const double* qd = q.data();
-  double* xd = x.data();
-  double* rd = r.data();
-  double rr = 0.0;
-  const Eigen::Index n = r.size();
-  for (Eigen::Index i = 0; i < n; ++i) {
-    xd[i] += alpha * pd[i];
-    rd[i] -= alpha * qd[i];
-    rr += rd[i] * rd[i];
-  }
-  return rr;
-}
-
-int pcg(const SparseMatrix& a, const Eigen::VectorXd& b, Eigen::VectorXd& x, double rtol,
-        int max_iterations,
-        const std::function<double(const Eigen::VectorXd&, Eigen::VectorXd&)>& precond,
-        double& residual, const std::string& method, PcgWorkspace& work) {
-  const Eigen::Index n = b.size();
-  const double nb = b.norm();
-  if (x.size() != n) {
-    x = Eigen::VectorXd::Zero(n);
-  }
-  if (nb == 0.0) {
-    x.setZero();
-    residual = 0.0;
-    return 0;
-  }
-  const double target = rtol * nb;
-  for (Eigen::VectorXd* v : {&work.r, &work.z, &work.p, &work.q}) {
-    v->resize(n); // no-op after the first solve
-  }
-  Eigen::VectorXd &r = work.r, &z = work.z, &p = work.p, &q = work.q;
-  int it = 0;
-  for (int restart = 0; restart < 5; ++restart) {
-    double rn = std::sqrt(residual_norm2(a, b, x, &r));
-    if (rn <= target) {
-      residual = rn / nb;
-      return it;
-    }
-    double rz = precond(r, z);
-    p = z;
-    while (it < max_iterations) {
-      ++it;
-      const double pq = multiply_and_dot(a, p, q);
-      if (!(pq > 0.0)) {
-        throw SolverError(method + ": matrix or preconditioner not positive definite (p.Ap = " +
-                          std::to_string(pq) + " at iteration " + std::to_string(it) + ")");
-      }
-      rn = std::sqrt(update_and_norm2(rz / pq, p, q, x, r));
-      if (!std::isfinite(rn)) {
-        throw SolverError(method + ": residual became non-finite at iteration " +
-                          std::to_string(it));
-      }
-      if (rn <= target) {
-        break;
-      }
-      const double rz_new = precond(r, z);
-      p = z + (rz_new / rz) * p;
-      rz = rz_new;
-    }
-    if (it >= max_iterations) {
-      break;
-    }
-  }
-  residual = relative_residual(a, b, x);
-  if (residual <= rtol) {
-    return it;
-  }
-  std::ostringstream os;
-  os << method << ": not converged after " << it << " iterations (relative residual " << residual
-     << ", tolerance " << rtol << ")";
-  throw SolverError(os.str());
-}
+using namespace kernels;
 
 class DirectSolver final : public LinearSolver {
 public:
@@ -582,7 +437,7 @@ public:
       top.value_of = single.values->data(); // made with A's refresh, no pass of our own
       top.inv_diag_of = single.inverse_diagonal->data();
     } else {
-      single_and_inverse_diagonal(a, top.value, top.inv_diag);
+      single_and_inverse_diagonal(a, top.value, top.inv_diag, "cg_gmg");
       top.point_at_own();
     }
     reused_ = have_setup_ && !rebuild;
@@ -597,7 +452,7 @@ public:
         const SparseMatrix transposed = coarse.a.transpose();
         coarse.a = 0.5 * (coarse.a + transposed);
         coarse.op = &coarse.a;
-        single_and_inverse_diagonal(coarse.a, coarse.value, coarse.inv_diag);
+        single_and_inverse_diagonal(coarse.a, coarse.value, coarse.inv_diag, "cg_gmg");
         coarse.point_at_own();
       }
       Level& bottom = levels_.front();
@@ -652,94 +507,6 @@ private:
       inv_diag_of = inv_diag.data();
     }
   };
-
-  /// The V-cycle reads A three times per level and is bound by memory bandwidth: single
-  /// precision values cut those bytes by a third. The preconditioner stays symmetric (the same
-  /// rounded matrix in both sweeps and the residual) and CG iterates with the double A.
-  /// The inverse of the rounded diagonal is found in the same pass over A.
-  static void single_and_inverse_diagonal(const SparseMatrix& a, std::vector<float>& out,
-                                          Eigen::VectorXd& inv) {
-    out.resize(static_cast<std::size_t>(a.nonZeros()));
-    inv.resize(a.rows());
-    const int* outer = a.outerIndexPtr();
-    const int* inner = a.innerIndexPtr();
-    const double* v = a.valuePtr();
-    float* o = out.data();
-    for (Eigen::Index i = 0; i < a.rows(); ++i) {
-      float d = 0.0f;
-      for (int k = outer[i]; k < outer[i + 1]; ++k) {
-        const auto f = static_cast<float>(v[k]);
-        o[k] = f;
-        if (inner[k] == i) {
-          d = f;
-        }
-      }
-      if (!(d > 0.0f)) {
-        throw SolverError("cg_gmg: non-positive diagonal " + std::to_string(d) + " in row " +
-                          std::to_string(i));
-      }
-      inv[i] = 1.0 / static_cast<double>(d); // the smoother's diagonal
-    }
-  }
-
-  /// One Gauss-Seidel sweep on A z = r, rows in increasing (forward) or decreasing order.
-  /// Returns sum r_i z_i over the z_i as each row leaves them: r.z after a backward sweep
-  /// that ends a V-cycle, since no later row changes z_i.
-  static double gauss_seidel(const SparseMatrix& a, const float* value, const double* inv_diag,
-                             const Eigen::VectorXd& r, Eigen::VectorXd& z, bool forward) {
-    const int* outer = a.outerIndexPtr();
-    const int* inner = a.innerIndexPtr();
-    const float* v = value;
-    const double* rd = r.data();
-    const double* id = inv_diag;
-    double* zd = z.data();
-    const auto n = static_cast<std::int64_t>(a.rows());
-    double rz = 0.0;
-    for (std::int64_t step = 0; step < n; ++step) {
-      const std::int64_t i = forward ? step : n - 1 - step;
-      double sum = rd[i];
-      for (int k = outer[i]; k < outer[i + 1]; ++k) {
-        sum -= v[k] * zd[inner[k]];
-      }
-      zd[i] += sum * id[i];
-      rz += rd[i] * zd[i];
-    }
-    return rz;
-  }
-
-  /// Forward Gauss-Seidel from z = 0 and the residual res = r - A z after it, in one pass over
-  /// A: after row i's update, r_i - sum_{j<=i} a_ij z_j is known, and the missing terms
-  /// -a_ij z_j (j > i) are added when row j, whose entries a_ji = a_ij are then in cache, is
-  /// updated. Saves one of the three passes over A per level (A must be symmetric).
-  static void forward_sweep_with_residual(const SparseMatrix& a, const float* value,
-                                          const double* inv_diag, const Eigen::VectorXd& r,
-                                          Eigen::VectorXd& z, Eigen::VectorXd& res) {
-    const int* outer = a.outerIndexPtr();
-    const int* inner = a.innerIndexPtr();
-    const float* v = value;
-    const double* rd = r.data();
-    const double* id = inv_diag;
-    double* zd = z.data();
-    double* sd = res.data();
-    const auto n = static_cast<int>(a.rows());
-    for (int i = 0; i < n; ++i) {
-      double sum = rd[i];
-      double diag = 0.0;
-      int k = outer[i];
-      for (; k < outer[i + 1] && inner[k] < i; ++k) {
-        sum -= v[k] * zd[inner[k]];
-      }
-      if (k < outer[i + 1] && inner[k] == i) {
-        diag = v[k];
-      }
-      const double zi = sum * id[i];
-      zd[i] = zi;
-      sd[i] = sum - diag * zi;
-      for (int m = outer[i]; m < k; ++m) {
-        sd[inner[m]] -= v[m] * zi;
-      }
-    }
-  }
 
   /// coarse = P^T res (the transpose of add_prolonged, so the V-cycle stays symmetric).
   static void restrict_residual(const Level& fine, Eigen::VectorXd& coarse) {
@@ -801,7 +568,9 @@ private:
 
 std::string resolve_solver_kind(const SolverOptions& o, std::size_t n, bool has_hierarchy) {
   if (o.kind == "auto") {
-    return n < o.auto_threshold ? "direct" : (has_hierarchy ? "cg_gmg" : "cg_amg");
+    // cg_sa rather than cg_amg without levels: 2.5-3x cheaper on a full re-solve and 1.1-1.2x
+    // in the warm exchange (bench/flow_vs_fenicsx, graded .msh annuli, 1e4-1e6 unknowns).
+    return n < o.auto_threshold ? "direct" : (has_hierarchy ? "cg_gmg" : "cg_sa");
   }
   return o.kind;
 }
@@ -835,11 +604,14 @@ std::unique_ptr<LinearSolver> make_linear_solver(const SolverOptions& o, std::si
   if (kind == "cg_gmg") {
     return std::make_unique<CgGmgSolver>(o, std::move(transfers));
   }
+  if (kind == "cg_sa") {
+    return make_smoothed_aggregation_solver(o);
+  }
   if (kind == "cg_jacobi") {
     return std::make_unique<CgJacobiSolver>(o);
   }
   throw std::invalid_argument("unknown solver '" + o.kind +
-                              "' (expected auto, direct, cg_amg, cg_gmg or cg_jacobi)");
+                              "' (expected auto, direct, cg_amg, cg_gmg, cg_sa or cg_jacobi)");
 }
 
 } // namespace flow

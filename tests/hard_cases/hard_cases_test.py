@@ -96,7 +96,7 @@ class HardCases(unittest.TestCase):
         # cases/layered with three bands across the flow: phi 0.35 | 0.001 (k 1e8 below) |
         # 0.35, and the same with the middle band clogged (phi 0: k at the floor, 1e10 below).
         # The flux must be the series (harmonic-mean) one: the direct solver to round-off
-        # (1e-9), cg_amg to 1e-4 (its flux-balance rule: measured 1.9e-7 at 1e8, 1.9e-5
+        # (1e-9), cg_amg and cg_sa to 1e-4 (the flux-balance rule: measured 1.9e-7 at 1e8, 1.9e-5
         # clogged, docs/STABILITY.md).
         c_kc, floor, cap = 1.0e-10, 1.0e-21, 1.0e-8
 
@@ -104,7 +104,7 @@ class HardCases(unittest.TestCase):
             e = phi / (1.0 - phi)
             return min(max(c_kc * e ** 3 / (1.0 + e), floor), cap)
         for middle in (0.001, 0.0):
-            for solver, tol in (("direct", 1e-9), ("cg_amg", 1e-4)):
+            for solver, tol in (("direct", 1e-9), ("cg_amg", 1e-4), ("cg_sa", 1e-4)):
                 name = f"contrast_{middle}_{solver}"
                 case = self.variant(LAYERED, name, {
                     "flow.porosity.bounds": [0.0, 0.3, 0.7, 1.0],

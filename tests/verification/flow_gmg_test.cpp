@@ -128,15 +128,7 @@ TEST(FlowGmg, SameAnswerAsDirectAndLevelIndependentIterations) {
     flow::DarcySystem system(h.finest(), {"outer", "well"}, 1.0);
     system.set_boundary_pressure("outer", kPe);
     system.set_boundary_pressure("well", kPw);
-    std::vector<double> mobility(h.finest().n_triangles());
-    const auto& m = h.finest();
-    for (std::size_t e = 0; e < mobility.size(); ++e) {
-      const std::int32_t* t = &m.triangles[3 * e];
-      const double x = (m.xy[2 * t[0]] + m.xy[2 * t[1]] + m.xy[2 * t[2]]) / 3.0;
-      const double y = (m.xy[2 * t[0] + 1] + m.xy[2 * t[1] + 1] + m.xy[2 * t[2] + 1]) / 3.0;
-      const double phi = 0.25 + 0.15 * std::sin(40.0 * x) * std::cos(30.0 * y);
-      mobility[e] = 1e-10 * phi * phi * phi / ((1 - phi) * (1 - phi)) / kMu;
-    }
+    const std::vector<double> mobility = flow_test::wave_mobility(h.finest(), kMu);
     system.assemble_system(mobility);
     // Act: from x = 0 (cold) to 1e-10.
     const Comparison c = gmg_against_direct(h, system, 1e-10);
@@ -174,7 +166,7 @@ TEST(FlowGmg, NeedsAHierarchy) {
   o.kind = "auto";
   o.auto_threshold = 10;
   EXPECT_EQ(flow::resolve_solver_kind(o, 100, true), "cg_gmg");
-  EXPECT_EQ(flow::resolve_solver_kind(o, 100, false), "cg_amg");
+  EXPECT_EQ(flow::resolve_solver_kind(o, 100, false), "cg_sa");
 }
 
 TEST(FlowGmg, PermeabilityJumpsOfAThousandAcrossElementEdges) {

@@ -62,7 +62,7 @@ TEST(FlowSolvers, EverySolverGivesTheDirectAnswer) {
   EXPECT_LT(sd.mass_balance, 1e-10); // Cholesky: round-off
   const double q_ref = direct.fluxes()[flow::find_tag(mesh(), "well")];
 
-  for (const std::string kind : {"cg_amg", "cg_jacobi", "auto"}) {
+  for (const std::string kind : {"cg_amg", "cg_sa", "cg_jacobi", "auto"}) {
     flow::DarcyModel model(mesh(), config(kind));
     model.set_porosity(porosity(0.0));
     const auto st = model.solve();

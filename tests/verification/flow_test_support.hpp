@@ -28,6 +28,20 @@ inline const std::array<QuadPoint, 6>& quadrature() {
   return q;
 }
 
+/// Kozeny-Carman mobility (C = 1e-10 m^2, viscosity `mu`) of the porosity wave
+/// phi = 0.25 + 0.15 sin(40 x) cos(30 y) at each triangle's centroid: k spans about two decades.
+inline std::vector<double> wave_mobility(const coupler::CouplingMesh& m, double mu) {
+  std::vector<double> mobility(m.n_triangles());
+  for (std::size_t e = 0; e < mobility.size(); ++e) {
+    const std::int32_t* t = &m.triangles[3 * e];
+    const double x = (m.xy[2 * t[0]] + m.xy[2 * t[1]] + m.xy[2 * t[2]]) / 3.0;
+    const double y = (m.xy[2 * t[0] + 1] + m.xy[2 * t[1] + 1] + m.xy[2 * t[2] + 1]) / 3.0;
+    const double phi = 0.25 + 0.15 * std::sin(40.0 * x) * std::cos(30.0 * y);
+    mobility[e] = 1e-10 * phi * phi * phi / ((1 - phi) * (1 - phi)) / mu;
+  }
+  return mobility;
+}
+
 using Field = std::function<double(double, double)>;
 using Gradient = std::function<std::array<double, 2>(double, double, std::size_t)>;
 

@@ -18,8 +18,11 @@
 ///                 correction, in the Morton order of the dofs) and CHOLMOD on the coarsest
 ///                 level. Like cg_amg, the coarse levels are recomputed only when update() is
 ///                 told to rebuild; the fine level always smooths with the current A.
+///  * "cg_sa":     CG preconditioned by one V-cycle of the project's smoothed-aggregation
+///                 algebraic multigrid (smoothed_aggregation.hpp), for any mesh: the same
+///                 smoother and reuse rule as cg_gmg, coarse levels built from A alone.
 ///  * "auto":      direct below SolverOptions::auto_threshold unknowns; above it cg_gmg when
-///                 the mesh has a hierarchy, else cg_amg.
+///                 the mesh has a hierarchy, else cg_sa.
 ///
 /// Convergence is checked on the true residual ||b - A x|| <= rtol ||b||; a solve that does
 /// not get there throws SolverError.
@@ -41,12 +44,12 @@ class SolverError : public std::runtime_error {
 };
 
 struct SolverOptions {
-  std::string kind = "auto"; ///< auto | direct | cg_amg | cg_gmg | cg_jacobi
+  std::string kind = "auto"; ///< auto | direct | cg_amg | cg_gmg | cg_sa | cg_jacobi
   double rtol = 1e-10;       ///< relative residual the iterative solvers must reach
   int max_iterations = 5000; ///< per solve, iterative solvers
   double amg_rebuild_tolerance =
       0.5; ///< rebuild the AMG hierarchy when max |ln k/k_setup| exceeds this
-  std::size_t auto_threshold = 50000; ///< unknowns at which auto switches from direct to cg_amg
+  std::size_t auto_threshold = 50000; ///< unknowns at which auto switches from direct to multigrid
   /// Iterative solves start from the last solution (a coupled run's exchanges); false starts
   /// each from zero (bench/flow_vs_fenicsx --mode cold: the like-for-like full re-solve).
   bool warm_start = true;
@@ -109,7 +112,7 @@ std::string resolve_factorisation(const std::string& factorisation, std::size_t 
 /// Whether the BLAS this process loaded is OpenBLAS.
 bool blas_is_optimised();
 
-/// Resolves "auto" to the solver it picks for n_unknowns (cg_gmg only with a hierarchy).
+/// Resolves "auto" to the solver it picks for n_unknowns (cg_gmg with a hierarchy, else cg_sa).
 std::string resolve_solver_kind(const SolverOptions& options, std::size_t n_unknowns,
                                 bool has_hierarchy = false);
 

@@ -1,0 +1,58 @@
+#pragma once
+/// The loops the project's own iterative solvers share (internal to flow_solver/src): CG on the
+/// true residual and the single-precision Gauss-Seidel sweeps of the multigrid V-cycles
+/// (cg_gmg on nested meshes, cg_sa on any mesh).
+
+#include "flow/darcy_system.hpp"
+#include "flow/linear_solver.hpp"
+
+#include <Eigen/Dense>
+
+#include <chrono>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace flow::kernels {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0);
+
+/// r = b - A x (r may be null: the norm only) and returns ||r||^2.
+double residual_norm2(const SparseMatrix& a, const Eigen::VectorXd& b, const Eigen::VectorXd& x,
+                      Eigen::VectorXd* r);
+/// ||b - A x|| / ||b||.
+double relative_residual(const SparseMatrix& a, const Eigen::VectorXd& b,
+                         const Eigen::VectorXd& x);
+
+/// CG's four work vectors, kept by a solver across solves: at 1e6 unknowns allocating (and
+/// page-faulting) 35 MB per exchange is not free.
+struct PcgWorkspace {
+  Eigen::VectorXd r, z, p, q;
+};
+
+/// Preconditioned CG from x (resized to zero if empty) until ||b - A x|| <= rtol ||b||;
+/// `precond(r, z)` applies M^-1 and returns r.z. Returns the iterations; throws SolverError
+/// (naming `method`) when it does not converge or the operator is not positive definite.
+int pcg(const SparseMatrix& a, const Eigen::VectorXd& b, Eigen::VectorXd& x, double rtol,
+        int max_iterations,
+        const std::function<double(const Eigen::VectorXd&, Eigen::VectorXd&)>& precond,
+        double& residual, const std::string& method, PcgWorkspace& work);
+
+/// A's values in single precision and the inverse of the rounded diagonal, in one pass; throws
+/// SolverError naming `method` on a non-positive diagonal.
+void single_and_inverse_diagonal(const SparseMatrix& a, std::vector<float>& out,
+                                 Eigen::VectorXd& inv, const std::string& method);
+
+/// One Gauss-Seidel sweep on A z = r (values `value`, rows forward or backward); returns the
+/// sum of r_i z_i as each row leaves them.
+double gauss_seidel(const SparseMatrix& a, const float* value, const double* inv_diag,
+                    const Eigen::VectorXd& r, Eigen::VectorXd& z, bool forward);
+
+/// Forward Gauss-Seidel from z = 0 and res = r - A z after it, in one pass over A (A must be
+/// exactly symmetric with sorted rows).
+void forward_sweep_with_residual(const SparseMatrix& a, const float* value,
+                                 const double* inv_diag, const Eigen::VectorXd& r,
+                                 Eigen::VectorXd& z, Eigen::VectorXd& res);
+
+} // namespace flow::kernels
