@@ -206,7 +206,7 @@ int main(int argc, char** argv) {
                        : o.refinements < 0 ? auto_refinements(target)
                                            : o.refinements;
     flow::MeshHierarchy hierarchy;
-    if (target < 0) { // a user's mesh: read as is, no levels (cg_gmg cannot run on it)
+    if (target < 0) { // a user's mesh: read as is, no nested levels (cg_gmg coarsens it)
       const std::string& file = o.meshes[static_cast<std::size_t>(-target - 1.0)];
       hierarchy.levels.push_back(flow::read_msh(file));
       hierarchy.parents.emplace_back();
@@ -259,12 +259,13 @@ int main(int argc, char** argv) {
         c.solver.amg_rebuild_tolerance = 0.0;
         c.solver.warm_start = false;
       }
-      if (solver == "cg_gmg" && levels == 0) {
-        std::printf("%9zu %9s %-9s skipped (needs --refinements >= 1)\n", mesh.n_nodes(), "",
-                    solver.c_str());
-        continue;
-      }
+      const auto t_model = std::chrono::steady_clock::now();
       flow::DarcyModel model(solver == "cg_gmg" ? hierarchy : flow::MeshHierarchy{{mesh}, {{}}}, c);
+      // The model's set-up (the P1 pattern, cg_gmg's levels: nested, or coarsened from a mesh
+      // without them): once per mesh, outside the exchanges timed below.
+      std::fprintf(
+          stderr, "%s: model set-up %.3f s\n", solver.c_str(),
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t_model).count());
       if (solver == "direct" && static_cast<double>(model.system().n_free()) > o.direct_limit) {
         std::printf("%9zu %9zu %-9s skipped (above --direct-limit)\n", mesh.n_nodes(),
                     model.system().n_free(), solver.c_str());

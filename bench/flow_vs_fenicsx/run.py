@@ -6,14 +6,15 @@ r_e = 0.1 m, p_e = 1 MPa, p_w = 0) this times the per-exchange cost (value refre
 mean over exchanges 1..E-1 after the warm-up exchange 0, the porosity changed by a small
 moving wave between exchanges; wall clock and, beside it, the process CPU time, which on a
 shared machine leaves out the time the scheduler gave to other processes) of
-  * the C++ flow_solver: bench/flow's flow_bench (cg_gmg, cg_amg and direct), and
+  * the C++ flow_solver: bench/flow's flow_bench (cg_gmg, cg_sa, cg_amg and direct), and
   * FEniCSx (DOLFINx 0.5.2, flow_solver/fenicsx/darcy_problem.py in this process, 1 rank):
     CG + hypre BoomerAMG, and the direct solver (MUMPS LU),
 with the relative L2 pressure error against Thiem's solution at exchange 0 (uniform porosity)
 beside each, computed with the same edge-midpoint rule as flow_bench. The meshes are the ones
 flow_bench writes (--mesh-cache), read by the FEniCSx side, so both solve on identical meshes:
 with --refinements (default auto) a coarse gmsh mesh refined L times, the finest of the nested
-levels cg_gmg uses, which every solver of both codes then solves.
+levels cg_gmg uses, which every solver of both codes then solves (on a mesh without levels
+cg_gmg coarsens it at set-up, outside the timed exchanges like the nested levels).
 
     bench/flow_vs_fenicsx/run.py                       # 1e3, 1e4, 1e5 (a few minutes)
     bench/flow_vs_fenicsx/run.py --sizes 1e3,1e4,1e5,1e6
@@ -138,7 +139,7 @@ def main():
     ap.add_argument("--repeat", type=int, default=3,
                     help="processes per code and size; the table gives the best and the median")
     ap.add_argument("--refinements", default="auto",
-                    help="flow_bench --refinements: L or auto (0 = plain gmsh meshes, no cg_gmg)")
+                    help="flow_bench --refinements: L or auto (0 = plain gmsh meshes: cg_gmg coarsens them)")
     ap.add_argument("--mesh", default="",
                     help="your own .msh files (comma separated; an annulus about the origin with "
                          "tags 'well' and 'outer') instead of the generated sizes")
@@ -156,7 +157,7 @@ def main():
     cache.mkdir(parents=True, exist_ok=True)
     load_before = os.getloadavg()
     files = [str(Path(m).resolve()) for m in a.mesh.split(",") if m]
-    cpp_solvers = "cg_sa,cg_amg" if a.refinements == "0" or files else "cg_gmg,cg_sa,cg_amg"
+    cpp_solvers = "cg_gmg,cg_sa,cg_amg"
     if not a.no_direct:
         cpp_solvers += ",direct"
 

@@ -294,16 +294,6 @@ FlowConfig read(const toml::table& root, const std::string& file,
   SolverOptions& s = c.solver;
   s.kind =
       r.str("solver.type", "auto", {"auto", "direct", "cg_amg", "cg_gmg", "cg_sa", "cg_jacobi"});
-  if (s.kind == "cg_gmg" && c.mesh.kind == "file")
-    r.fail("solver.type", r.find("solver.type"),
-           "cg_gmg needs nested meshes, which a mesh file (flow.mesh.kind = \"file\") does not "
-           "have: use cg_sa (multigrid on any mesh), cg_amg or direct, or a generated mesh (kind = "
-           "perforation, rings or "
-           "rectangle) with flow.mesh.refinements >= 1");
-  if (s.kind == "cg_gmg" && c.mesh.refinements == 0)
-    r.fail("solver.type", r.find("solver.type"),
-           "cg_gmg needs nested meshes: set flow.mesh.refinements >= 1 (the generated mesh is "
-           "then refined that many times), or use cg_sa (multigrid on any mesh) or cg_amg");
   s.rtol = r.f64("solver.rtol", s.rtol, 0.0, true);
   s.max_iterations = static_cast<int>(r.i64("solver.max_iterations", s.max_iterations, 1));
   s.amg_rebuild_tolerance = r.f64("solver.amg_rebuild_tolerance", s.amg_rebuild_tolerance, 0.0);

@@ -11,6 +11,8 @@
 #include <_hypre_parcsr_mv.h>
 #include <mpi.h>
 
+#include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -377,29 +379,49 @@ public:
   bool iterative() const override { return true; }
   CgGmgSolver(const SolverOptions& o, std::vector<Prolongation> transfers)
       : options_(o), transfers_(std::move(transfers)) {
-    if (transfers_.empty()) {
-      throw std::invalid_argument("cg_gmg needs nested meshes (flow.mesh.refinements >= 1)");
-    }
+    // No transfers: a mesh already as small as a coarsest level, solved by its factor.
+    width_ = transfers_.empty() ? 2 : transfers_.front().width;
     levels_.resize(transfers_.size() + 1);
     for (std::size_t l = 0; l < transfers_.size(); ++l) {
       const Prolongation& t = transfers_[l];
-      // P as a sparse matrix, for the Galerkin products at setup only.
-      std::vector<Eigen::Triplet<double, int>> entries;
-      entries.reserve(t.from.size());
-      for (std::size_t i = 0; i < t.n_fine(); ++i) {
-        for (int k = 0; k < 2; ++k) {
-          if (t.from[2 * i + k] >= 0) {
-            entries.emplace_back(static_cast<int>(i), t.from[2 * i + k], t.weight[2 * i + k]);
-          }
-        }
+      // P by rows, for the Galerkin products at setup only.
+      const int w = t.width;
+      if (w != 2 && w != 3) {
+        throw std::invalid_argument("cg_gmg: a prolongation of width " + std::to_string(w));
+      }
+      if (l > 0 && w != transfers_[0].width) {
+        throw std::invalid_argument("cg_gmg: prolongations of different widths");
       }
       Level& fine = levels_[l + 1];
-      fine.p.resize(static_cast<Eigen::Index>(t.n_fine()), static_cast<Eigen::Index>(t.n_coarse));
-      fine.p.setFromTriplets(entries.begin(), entries.end());
-      fine.pt = fine.p.transpose();
-      // The V-cycle's transfers read the two parents directly: 16 bytes per fine dof instead
-      // of two CSR matrices (~50). The weights (1, 1/2 or 0) are exact in single precision;
-      // a missing parent reads dof 0 with weight 0, so the loops have no branch.
+      Csr& p = fine.p;
+      p.rows = static_cast<int>(t.n_fine());
+      p.cols = static_cast<int>(t.n_coarse);
+      p.ptr.assign(t.n_fine() + 1, 0);
+      for (std::size_t i = 0; i < t.n_fine(); ++i) {
+        // A dof's parents in increasing order (a copy has one; the Galerkin product adds up
+        // entries in the order given, so the order is fixed for bitwise repeatability).
+        std::array<std::pair<int, double>, 3> e{};
+        int m = 0;
+        for (int k = 0; k < w; ++k) {
+          if (t.from[w * i + k] >= 0) {
+            e[m++] = {t.from[w * i + k], t.weight[w * i + k]};
+          }
+        }
+        std::sort(e.begin(), e.begin() + m);
+        for (int k = 0; k < m; ++k) {
+          if (k > 0 && e[k].first == e[k - 1].first) {
+            p.val.back() += e[k].second;
+            continue;
+          }
+          p.col.push_back(e[k].first);
+          p.val.push_back(e[k].second);
+        }
+        p.ptr[i + 1] = static_cast<int>(p.col.size());
+      }
+      // The V-cycle's transfers read the parents directly: 8 bytes per parent instead of two
+      // CSR matrices. The weights are exact in single precision (1, 1/2 or 0 for nested
+      // levels; coarsened ones are rounded when they are made), so the V-cycle's P is the
+      // Galerkin products' P; a missing parent reads dof 0 with weight 0 (no branch).
       fine.parent.resize(t.from.size());
       fine.parent_weight.resize(t.from.size());
       for (std::size_t k = 0; k < t.from.size(); ++k) {
@@ -423,7 +445,7 @@ public:
     const auto t0 = Clock::now();
     a_ = &a;
     Level& top = levels_.back();
-    if (static_cast<std::size_t>(a.rows()) != transfers_.back().n_fine()) {
+    if (!transfers_.empty() && static_cast<std::size_t>(a.rows()) != transfers_.back().n_fine()) {
       throw SolverError("cg_gmg: A has " + std::to_string(a.rows()) +
                         " rows, the hierarchy's finest level " +
                         std::to_string(transfers_.back().n_fine()));
@@ -446,11 +468,7 @@ public:
       for (std::size_t l = levels_.size() - 1; l >= 1; --l) {
         Level& fine = levels_[l];
         Level& coarse = levels_[l - 1];
-        const SparseMatrix ap = (*fine.op) * fine.p;
-        coarse.a = fine.pt * ap;
-        // The product is symmetric only to round-off; the fused sweep needs it exactly.
-        const SparseMatrix transposed = coarse.a.transpose();
-        coarse.a = 0.5 * (coarse.a + transposed);
+        galerkin(*fine.op, fine.p, galerkin_work_, coarse.a); // exactly symmetric
         coarse.op = &coarse.a;
         single_and_inverse_diagonal(coarse.a, coarse.value, coarse.inv_diag, "cg_gmg");
         coarse.point_at_own();
@@ -493,9 +511,9 @@ private:
     const SparseMatrix* op = nullptr; // a, or the caller's A on the finest level
     Eigen::VectorXd inv_diag;
     std::vector<float> value; // op's values in single precision, for the smoother and residual
-    SparseMatrix p, pt;       // prolongation from the next coarser level, and its transpose
-    std::vector<std::int32_t> parent; // 2 per dof: P's columns (the Galerkin products use p)
-    std::vector<float> parent_weight; // 2 per dof: P's values
+    Csr p; // prolongation from the next coarser level (for the Galerkin products)
+    std::vector<std::int32_t> parent; // width per dof: P's columns (the Galerkin products use p)
+    std::vector<float> parent_weight; // width per dof: P's values
     Eigen::VectorXd r, z;             // right-hand side and correction (coarse levels)
     Eigen::VectorXd res;              // residual after pre-smoothing
     // What the smoother reads: value / inv_diag, or on the finest level the copy A's refresh
@@ -509,7 +527,7 @@ private:
   };
 
   /// coarse = P^T res (the transpose of add_prolonged, so the V-cycle stays symmetric).
-  static void restrict_residual(const Level& fine, Eigen::VectorXd& coarse) {
+  template <int W> static void restrict_residual(const Level& fine, Eigen::VectorXd& coarse) {
     coarse.setZero();
     const std::int32_t* from = fine.parent.data();
     const float* w = fine.parent_weight.data();
@@ -517,12 +535,14 @@ private:
     double* c = coarse.data();
     const auto n = static_cast<std::int64_t>(fine.res.size());
     for (std::int64_t i = 0; i < n; ++i) {
-      c[from[2 * i]] += static_cast<double>(w[2 * i]) * res[i];
-      c[from[2 * i + 1]] += static_cast<double>(w[2 * i + 1]) * res[i];
+      for (int k = 0; k < W; ++k) {
+        c[from[W * i + k]] += static_cast<double>(w[W * i + k]) * res[i];
+      }
     }
   }
 
   /// z += P coarse.
+  template <int W>
   static void add_prolonged(const Level& fine, const Eigen::VectorXd& coarse, Eigen::VectorXd& z) {
     const std::int32_t* from = fine.parent.data();
     const float* w = fine.parent_weight.data();
@@ -530,8 +550,11 @@ private:
     double* zd = z.data();
     const auto n = static_cast<std::int64_t>(z.size());
     for (std::int64_t i = 0; i < n; ++i) {
-      zd[i] += static_cast<double>(w[2 * i]) * c[from[2 * i]] +
-               static_cast<double>(w[2 * i + 1]) * c[from[2 * i + 1]];
+      double sum = 0.0;
+      for (int k = 0; k < W; ++k) {
+        sum += static_cast<double>(w[W * i + k]) * c[from[W * i + k]];
+      }
+      zd[i] += sum;
     }
   }
 
@@ -545,15 +568,18 @@ private:
     Level& coarse = levels_[l - 1];
     const SparseMatrix& a = *level.op;
     forward_sweep_with_residual(a, level.value_of, level.inv_diag_of, r, z, level.res);
-    restrict_residual(level, coarse.r);
+    const bool three = width_ == 3;
+    three ? restrict_residual<3>(level, coarse.r) : restrict_residual<2>(level, coarse.r);
     vcycle(l - 1, coarse.r, coarse.z);
-    add_prolonged(level, coarse.z, z);
+    three ? add_prolonged<3>(level, coarse.z, z) : add_prolonged<2>(level, coarse.z, z);
     return gauss_seidel(a, level.value_of, level.inv_diag_of, r, z, false);
   }
 
   SolverOptions options_;
   PcgWorkspace work_;
   std::vector<Prolongation> transfers_;
+  GalerkinWork galerkin_work_;
+  int width_ = 2;
   std::vector<Level> levels_;
   const SparseMatrix* a_ = nullptr;
   Eigen::SparseMatrix<double> coarse_col_;

@@ -171,6 +171,7 @@ std::vector<Prolongation> make_prolongations(const MeshHierarchy& h, const Darcy
       coarse_dof[static_cast<std::size_t>(copies[k].second)] = static_cast<std::int32_t>(k);
     }
     Prolongation& p = out[static_cast<std::size_t>(l - 1)];
+    p.width = 2;
     p.n_coarse = copies.size();
     std::size_t n_fine = 0;
     for (std::int32_t d : dof) {

@@ -7,24 +7,15 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <utility>
 #include <cstdio>
 #include <cstdlib>
+#include <utility>
 
 namespace flow {
 namespace {
 
 using namespace kernels;
 
-/// Rows of a sparse matrix, compressed (P and its transpose; A's own pattern is Eigen's).
-struct Csr {
-  int rows = 0, cols = 0;
-  std::vector<int> ptr, col;
-  std::vector<double> val;
-};
-
-/// Work arrays of the setup, kept across rebuilds: on this VM a fresh page costs more than
-/// the arithmetic done on it.
 struct SpectralWork {
   std::vector<double> q, q_prev, u, inv_sqrt_d;
 };
@@ -32,10 +23,10 @@ struct SpectralWork {
 struct SetupWork {
   SpectralWork spectral;
   std::vector<char> strong;
-  std::vector<int> agg, first, mark;
+  std::vector<int> agg, first;
   std::vector<double> filtered, diag, x;
   std::vector<std::pair<int, double>> row;
-  Csr b, pt, u;
+  GalerkinWork galerkin;
 };
 
 /// The multigrid hierarchy of one A, finest first. Level l holds its operator (the caller's A
@@ -47,10 +38,10 @@ struct Level {
   Eigen::VectorXd inv_diag;
   const float* value_of = nullptr; // value, or the copy A's refresh made (finest level)
   const double* inv_diag_of = nullptr;
-  Csr p;                        // prolongation from the next coarser level (not on the coarsest)
-  Csr pt;                       // P^T, for the restriction as a gather (a scatter into the
-  std::vector<float> pt_value;  // few coarse entries of neighbouring rows chains stores)
-  Eigen::VectorXd r, z, res;    // right-hand side, correction, residual after pre-smoothing
+  Csr p;                       // prolongation from the next coarser level (not on the coarsest)
+  Csr pt;                      // P^T, for the restriction as a gather (a scatter into the
+  std::vector<float> pt_value; // few coarse entries of neighbouring rows chains stores)
+  Eigen::VectorXd r, z, res;   // right-hand side, correction, residual after pre-smoothing
   void point_at_own() {
     value_of = value.data();
     inv_diag_of = inv_diag.data();
@@ -152,7 +143,7 @@ double spectral_radius(const SparseMatrix& a, const double* v, const std::vector
   for (int i = 0; i < n; ++i) {
     w.inv_sqrt_d[i] = 1.0 / std::sqrt(diag[i]);
     const std::uint32_t h = static_cast<std::uint32_t>(i) * 2654435761u; // Knuth's hash
-    w.q[i] = 0.5 + static_cast<double>(h >> 8) / 16777216.0;           // in [0.5, 1.5)
+    w.q[i] = 0.5 + static_cast<double>(h >> 8) / 16777216.0;             // in [0.5, 1.5)
     qq += w.q[i] * w.q[i];
   }
   for (double& x : w.q) {
@@ -283,150 +274,6 @@ void smoothed_prolongation(const SparseMatrix& a, int n_agg, SetupWork& w, Csr& 
   }
 }
 
-void transpose(const Csr& m, Csr& t) {
-  t.rows = m.cols;
-  t.cols = m.rows;
-  t.ptr.assign(static_cast<std::size_t>(m.cols) + 1, 0);
-  for (int c : m.col) {
-    ++t.ptr[c + 1];
-  }
-  for (int c = 0; c < m.cols; ++c) {
-    t.ptr[c + 1] += t.ptr[c];
-  }
-  t.col.resize(m.col.size());
-  t.val.resize(m.val.size());
-  for (int i = 0; i < m.rows; ++i) {
-    for (int k = m.ptr[i]; k < m.ptr[i + 1]; ++k) {
-      const int slot = t.ptr[m.col[k]]++; // ptr[c] runs ahead as column c fills
-      t.col[slot] = i;
-      t.val[slot] = m.val[k];
-    }
-  }
-  for (int c = m.cols; c > 0; --c) { // and is moved back by one column
-    t.ptr[c] = t.ptr[c - 1];
-  }
-  t.ptr[0] = 0;
-}
-
-/// out = P^T A P, exactly symmetric with sorted rows (the fused Gauss-Seidel sweep needs both):
-/// B = A P row by row, then the upper triangle of P^T B, mirrored.
-void galerkin(const SparseMatrix& a, const Csr& p, SetupWork& w, SparseMatrix& out) {
-  const int n = p.rows, nc = p.cols;
-  const int* outer = a.outerIndexPtr();
-  const int* inner = a.innerIndexPtr();
-  const double* v = a.valuePtr();
-  std::vector<int>& mark = w.mark; // slot of column c in the row being built, or -1
-  mark.assign(static_cast<std::size_t>(nc), -1);
-  Csr& b = w.b;
-  b.rows = n;
-  b.cols = nc;
-  b.ptr.resize(static_cast<std::size_t>(n) + 1);
-  b.ptr[0] = 0;
-  b.col.clear();
-  b.val.clear();
-  for (int i = 0; i < n; ++i) {
-    const int start = static_cast<int>(b.col.size());
-    for (int k = outer[i]; k < outer[i + 1]; ++k) {
-      const int j = inner[k];
-      const double aij = v[k];
-      for (int m = p.ptr[j]; m < p.ptr[j + 1]; ++m) {
-        const int c = p.col[m];
-        if (mark[c] < start) {
-          mark[c] = static_cast<int>(b.col.size());
-          b.col.push_back(c);
-          b.val.push_back(aij * p.val[m]);
-        } else {
-          b.val[mark[c]] += aij * p.val[m];
-        }
-      }
-    }
-    b.ptr[i + 1] = static_cast<int>(b.col.size());
-  }
-  transpose(p, w.pt);
-  const Csr& pt = w.pt;
-  // Upper triangle (J >= I) of P^T B, rows sorted.
-  mark.assign(static_cast<std::size_t>(nc), -1);
-  Csr& u = w.u;
-  u.rows = u.cols = nc;
-  u.ptr.resize(static_cast<std::size_t>(nc) + 1);
-  u.ptr[0] = 0;
-  u.col.clear();
-  u.val.clear();
-  auto& row = w.row;
-  for (int ci = 0; ci < nc; ++ci) {
-    row.clear();
-    for (int k = pt.ptr[ci]; k < pt.ptr[ci + 1]; ++k) {
-      const int i = pt.col[k];
-      const double wi = pt.val[k];
-      for (int m = b.ptr[i]; m < b.ptr[i + 1]; ++m) {
-        const int cj = b.col[m];
-        if (cj < ci) {
-          continue;
-        }
-        if (mark[cj] < 0) {
-          mark[cj] = static_cast<int>(row.size());
-          row.emplace_back(cj, wi * b.val[m]);
-        } else {
-          row[mark[cj]].second += wi * b.val[m];
-        }
-      }
-    }
-    for (const auto& e : row) {
-      mark[e.first] = -1;
-    }
-    std::sort(row.begin(), row.end());
-    for (const auto& [c, x] : row) {
-      u.col.push_back(c);
-      u.val.push_back(x);
-    }
-    u.ptr[ci + 1] = static_cast<int>(u.col.size());
-  }
-  // Mirror: row I is its entries below the diagonal (from the upper rows J < I, met in
-  // increasing J) followed by its own upper row.
-  std::vector<int>& count = w.mark;
-  count.assign(static_cast<std::size_t>(nc), 0);
-  for (int ci = 0; ci < nc; ++ci) {
-    count[ci] += u.ptr[ci + 1] - u.ptr[ci];
-    for (int k = u.ptr[ci]; k < u.ptr[ci + 1]; ++k) {
-      count[u.col[k]] += u.col[k] != ci ? 1 : 0;
-    }
-  }
-  std::int64_t nnz = 0;
-  for (int c : count) {
-    nnz += c;
-  }
-  if (out.rows() != nc || out.nonZeros() != nnz) {
-    out.resize(nc, nc);
-    out.resizeNonZeros(static_cast<Eigen::Index>(nnz));
-  }
-  int* o_outer = out.outerIndexPtr();
-  int* o_inner = out.innerIndexPtr();
-  double* o_val = out.valuePtr();
-  o_outer[0] = 0;
-  for (int ci = 0; ci < nc; ++ci) {
-    o_outer[ci + 1] = o_outer[ci] + count[ci];
-  }
-  std::vector<int>& fill = w.mark;
-  fill.assign(o_outer, o_outer + nc);
-  for (int ci = 0; ci < nc; ++ci) {
-    for (int k = u.ptr[ci]; k < u.ptr[ci + 1]; ++k) {
-      const int cj = u.col[k];
-      if (cj != ci) { // a_(cj, ci), below the diagonal of row cj
-        o_inner[fill[cj]] = ci;
-        o_val[fill[cj]++] = u.val[k];
-      }
-    }
-  }
-  // A row's lower part is complete only once every row above it is done: the upper parts
-  // follow in a second pass.
-  for (int ci = 0; ci < nc; ++ci) {
-    for (int k = u.ptr[ci]; k < u.ptr[ci + 1]; ++k) {
-      o_inner[fill[ci]] = u.col[k];
-      o_val[fill[ci]++] = u.val[k];
-    }
-  }
-}
-
 class CgSaSolver final : public LinearSolver {
 public:
   explicit CgSaSolver(const SolverOptions& o) : options_(o) {}
@@ -475,8 +322,8 @@ public:
     } else {
       s.iterations = pcg(
           *a_, b, x, options_.rtol, options_.max_iterations,
-          [&](const Eigen::VectorXd& r, Eigen::VectorXd& z) { return vcycle(0, r, z); },
-          s.residual, name(), pcg_work_);
+          [&](const Eigen::VectorXd& r, Eigen::VectorXd& z) { return vcycle(0, r, z); }, s.residual,
+          name(), pcg_work_);
     }
     s.solve_seconds = seconds_since(t0);
     return s;
@@ -515,7 +362,7 @@ private:
         }
       }
       Level& coarse = levels_[n_levels];
-      galerkin(*levels_[n_levels - 1].op, levels_[n_levels - 1].p, work_, coarse.a);
+      galerkin(*levels_[n_levels - 1].op, levels_[n_levels - 1].p, work_.galerkin, coarse.a);
       coarse.op = &coarse.a;
       coarse.r.resize(n_agg);
       coarse.z.resize(n_agg);

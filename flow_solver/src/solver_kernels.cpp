@@ -1,6 +1,8 @@
 #include "solver_kernels.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <sstream>
 
 namespace flow::kernels {
@@ -184,7 +186,7 @@ void single_and_inverse_diagonal(const SparseMatrix& a, std::vector<float>& out,
 /// Returns sum r_i z_i over the z_i as each row leaves them: r.z after a backward sweep
 /// that ends a V-cycle, since no later row changes z_i.
 double gauss_seidel(const SparseMatrix& a, const float* value, const double* inv_diag,
-                           const Eigen::VectorXd& r, Eigen::VectorXd& z, bool forward) {
+                    const Eigen::VectorXd& r, Eigen::VectorXd& z, bool forward) {
   const int* outer = a.outerIndexPtr();
   const int* inner = a.innerIndexPtr();
   const float* v = value;
@@ -209,9 +211,9 @@ double gauss_seidel(const SparseMatrix& a, const float* value, const double* inv
 /// A: after row i's update, r_i - sum_{j<=i} a_ij z_j is known, and the missing terms
 /// -a_ij z_j (j > i) are added when row j, whose entries a_ji = a_ij are then in cache, is
 /// updated. Saves one of the three passes over A per level (A must be symmetric).
-void forward_sweep_with_residual(const SparseMatrix& a, const float* value,
-                                        const double* inv_diag, const Eigen::VectorXd& r,
-                                        Eigen::VectorXd& z, Eigen::VectorXd& res) {
+void forward_sweep_with_residual(const SparseMatrix& a, const float* value, const double* inv_diag,
+                                 const Eigen::VectorXd& r, Eigen::VectorXd& z,
+                                 Eigen::VectorXd& res) {
   const int* outer = a.outerIndexPtr();
   const int* inner = a.innerIndexPtr();
   const float* v = value;
@@ -239,5 +241,146 @@ void forward_sweep_with_residual(const SparseMatrix& a, const float* value,
   }
 }
 
+void transpose(const Csr& m, Csr& t) {
+  t.rows = m.cols;
+  t.cols = m.rows;
+  t.ptr.assign(static_cast<std::size_t>(m.cols) + 1, 0);
+  for (int c : m.col) {
+    ++t.ptr[c + 1];
+  }
+  for (int c = 0; c < m.cols; ++c) {
+    t.ptr[c + 1] += t.ptr[c];
+  }
+  t.col.resize(m.col.size());
+  t.val.resize(m.val.size());
+  for (int i = 0; i < m.rows; ++i) {
+    for (int k = m.ptr[i]; k < m.ptr[i + 1]; ++k) {
+      const int slot = t.ptr[m.col[k]]++; // ptr[c] runs ahead as column c fills
+      t.col[slot] = i;
+      t.val[slot] = m.val[k];
+    }
+  }
+  for (int c = m.cols; c > 0; --c) { // and is moved back by one column
+    t.ptr[c] = t.ptr[c - 1];
+  }
+  t.ptr[0] = 0;
+}
+
+void galerkin(const SparseMatrix& a, const Csr& p, GalerkinWork& w, SparseMatrix& out) {
+  const int n = p.rows, nc = p.cols;
+  const int* outer = a.outerIndexPtr();
+  const int* inner = a.innerIndexPtr();
+  const double* v = a.valuePtr();
+  std::vector<int>& mark = w.mark; // slot of column c in the row being built, or -1
+  mark.assign(static_cast<std::size_t>(nc), -1);
+  Csr& b = w.b;
+  b.rows = n;
+  b.cols = nc;
+  b.ptr.resize(static_cast<std::size_t>(n) + 1);
+  b.ptr[0] = 0;
+  b.col.clear();
+  b.val.clear();
+  for (int i = 0; i < n; ++i) {
+    const int start = static_cast<int>(b.col.size());
+    for (int k = outer[i]; k < outer[i + 1]; ++k) {
+      const int j = inner[k];
+      const double aij = v[k];
+      for (int m = p.ptr[j]; m < p.ptr[j + 1]; ++m) {
+        const int c = p.col[m];
+        if (mark[c] < start) {
+          mark[c] = static_cast<int>(b.col.size());
+          b.col.push_back(c);
+          b.val.push_back(aij * p.val[m]);
+        } else {
+          b.val[mark[c]] += aij * p.val[m];
+        }
+      }
+    }
+    b.ptr[i + 1] = static_cast<int>(b.col.size());
+  }
+  transpose(p, w.pt);
+  const Csr& pt = w.pt;
+  // Upper triangle (J >= I) of P^T B, rows sorted.
+  mark.assign(static_cast<std::size_t>(nc), -1);
+  Csr& u = w.u;
+  u.rows = u.cols = nc;
+  u.ptr.resize(static_cast<std::size_t>(nc) + 1);
+  u.ptr[0] = 0;
+  u.col.clear();
+  u.val.clear();
+  auto& row = w.row;
+  for (int ci = 0; ci < nc; ++ci) {
+    row.clear();
+    for (int k = pt.ptr[ci]; k < pt.ptr[ci + 1]; ++k) {
+      const int i = pt.col[k];
+      const double wi = pt.val[k];
+      for (int m = b.ptr[i]; m < b.ptr[i + 1]; ++m) {
+        const int cj = b.col[m];
+        if (cj < ci) {
+          continue;
+        }
+        if (mark[cj] < 0) {
+          mark[cj] = static_cast<int>(row.size());
+          row.emplace_back(cj, wi * b.val[m]);
+        } else {
+          row[mark[cj]].second += wi * b.val[m];
+        }
+      }
+    }
+    for (const auto& e : row) {
+      mark[e.first] = -1;
+    }
+    std::sort(row.begin(), row.end());
+    for (const auto& [c, x] : row) {
+      u.col.push_back(c);
+      u.val.push_back(x);
+    }
+    u.ptr[ci + 1] = static_cast<int>(u.col.size());
+  }
+  // Mirror: row I is its entries below the diagonal (from the upper rows J < I, met in
+  // increasing J) followed by its own upper row.
+  std::vector<int>& count = w.mark;
+  count.assign(static_cast<std::size_t>(nc), 0);
+  for (int ci = 0; ci < nc; ++ci) {
+    count[ci] += u.ptr[ci + 1] - u.ptr[ci];
+    for (int k = u.ptr[ci]; k < u.ptr[ci + 1]; ++k) {
+      count[u.col[k]] += u.col[k] != ci ? 1 : 0;
+    }
+  }
+  std::int64_t nnz = 0;
+  for (int c : count) {
+    nnz += c;
+  }
+  if (out.rows() != nc || out.nonZeros() != nnz) {
+    out.resize(nc, nc);
+    out.resizeNonZeros(static_cast<Eigen::Index>(nnz));
+  }
+  int* o_outer = out.outerIndexPtr();
+  int* o_inner = out.innerIndexPtr();
+  double* o_val = out.valuePtr();
+  o_outer[0] = 0;
+  for (int ci = 0; ci < nc; ++ci) {
+    o_outer[ci + 1] = o_outer[ci] + count[ci];
+  }
+  std::vector<int>& fill = w.mark;
+  fill.assign(o_outer, o_outer + nc);
+  for (int ci = 0; ci < nc; ++ci) {
+    for (int k = u.ptr[ci]; k < u.ptr[ci + 1]; ++k) {
+      const int cj = u.col[k];
+      if (cj != ci) { // a_(cj, ci), below the diagonal of row cj
+        o_inner[fill[cj]] = ci;
+        o_val[fill[cj]++] = u.val[k];
+      }
+    }
+  }
+  // A row's lower part is complete only once every row above it is done: the upper parts
+  // follow in a second pass.
+  for (int ci = 0; ci < nc; ++ci) {
+    for (int k = u.ptr[ci]; k < u.ptr[ci + 1]; ++k) {
+      o_inner[fill[ci]] = u.col[k];
+      o_val[fill[ci]++] = u.val[k];
+    }
+  }
+}
 
 } // namespace flow::kernels

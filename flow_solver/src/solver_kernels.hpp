@@ -11,6 +11,7 @@
 #include <chrono>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace flow::kernels {
@@ -22,8 +23,7 @@ double seconds_since(Clock::time_point t0);
 double residual_norm2(const SparseMatrix& a, const Eigen::VectorXd& b, const Eigen::VectorXd& x,
                       Eigen::VectorXd* r);
 /// ||b - A x|| / ||b||.
-double relative_residual(const SparseMatrix& a, const Eigen::VectorXd& b,
-                         const Eigen::VectorXd& x);
+double relative_residual(const SparseMatrix& a, const Eigen::VectorXd& b, const Eigen::VectorXd& x);
 
 /// CG's four work vectors, kept by a solver across solves: at 1e6 unknowns allocating (and
 /// page-faulting) 35 MB per exchange is not free.
@@ -51,8 +51,32 @@ double gauss_seidel(const SparseMatrix& a, const float* value, const double* inv
 
 /// Forward Gauss-Seidel from z = 0 and res = r - A z after it, in one pass over A (A must be
 /// exactly symmetric with sorted rows).
-void forward_sweep_with_residual(const SparseMatrix& a, const float* value,
-                                 const double* inv_diag, const Eigen::VectorXd& r,
-                                 Eigen::VectorXd& z, Eigen::VectorXd& res);
+void forward_sweep_with_residual(const SparseMatrix& a, const float* value, const double* inv_diag,
+                                 const Eigen::VectorXd& r, Eigen::VectorXd& z,
+                                 Eigen::VectorXd& res);
+
+/// Rows of a sparse matrix, compressed (P and its transpose; A's own pattern is Eigen's).
+struct Csr {
+  int rows = 0, cols = 0;
+  std::vector<int> ptr, col;
+  std::vector<double> val;
+};
+
+/// Work arrays of the setup, kept across rebuilds: on this VM a fresh page costs more than
+/// the arithmetic done on it.
+/// Work arrays of galerkin(), kept across rebuilds (on this VM a fresh page costs more than
+/// the arithmetic done on it).
+struct GalerkinWork {
+  std::vector<int> mark;
+  std::vector<std::pair<int, double>> row;
+  Csr b, pt, u;
+};
+
+/// t = m^T.
+void transpose(const Csr& m, Csr& t);
+
+/// out = P^T A P, exactly symmetric with sorted rows (the fused Gauss-Seidel sweep needs both):
+/// B = A P row by row, then the upper triangle of P^T B, mirrored. A must be symmetric.
+void galerkin(const SparseMatrix& a, const Csr& p, GalerkinWork& w, SparseMatrix& out);
 
 } // namespace flow::kernels

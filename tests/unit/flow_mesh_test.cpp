@@ -1,8 +1,10 @@
 // Meshes: generated perforation geometry (tags, orientation, grading, .msh round trip),
 // structured meshers, and every check_mesh() error with a message naming the problem.
 
+#include "flow/darcy_model.hpp"
 #include "flow/flow_config.hpp"
 #include "flow/mesh_builder.hpp"
+#include "flow/mesh_hierarchy.hpp"
 
 #include <gtest/gtest.h>
 
@@ -189,23 +191,31 @@ TEST(FlowMesh, TooLargeMeshesAreRefusedBeforeTheyAreBuilt) {
   }
 }
 
-// cg_gmg needs nested meshes: a mesh file, or a generated mesh without refinements, is refused
-// at the configuration, naming what to use instead (it used to point a file mesh's user to
-// mesh.refinements, which files then refuse).
-TEST(FlowMesh, CgGmgWithoutNestedMeshesIsRefusedNamingTheAlternative) {
-  for (const char* mesh : {"kind = \"file\"\nfile = \"m.msh\"\n", "kind = \"rings\"\n"}) {
-    try {
-      flow::parse_flow_config(std::string("[flow.mesh]\n") + mesh +
-                                  "[flow.solver]\ntype = \"cg_gmg\"\n"
-                                  "[flow.boundary.well]\npressure = 0.0\n",
-                              "case.toml", ".");
-      FAIL() << "accepted cg_gmg on " << mesh;
-    } catch (const flow::ConfigError& e) {
-      const std::string what = e.what();
-      EXPECT_NE(what.find("cg_gmg needs nested meshes"), std::string::npos) << what;
-      EXPECT_NE(what.find("cg_amg"), std::string::npos) << what;
-    }
-  }
+// cg_gmg runs on a mesh file (and a generated mesh without refinements): the levels are then
+// coarsened from the mesh itself (it used to be refused there, naming cg_amg).
+TEST(FlowMesh, CgGmgOnAMeshFileCoarsensIt) {
+  // Arrange: a graded perforation mesh written as a user's .msh.
+  flow::PerforationSpec spec;
+  spec.size_well = 0.0005;
+  spec.size_outer = 0.005;
+  const auto file = std::filesystem::temp_directory_path() / "sandcosim_flow_mesh_gmg_file.msh";
+  flow::write_msh(flow::generate_perforation_mesh(spec), file);
+  const flow::FlowConfig c = flow::parse_flow_config(
+      "[flow.mesh]\nkind = \"file\"\nfile = \"" + file.string() +
+          "\"\n[flow.solver]\ntype = \"cg_gmg\"\n[flow.boundary.well]\npressure = 0.0\n"
+          "[flow.boundary.outer]\npressure = 1.0e6\n",
+      "case.toml", ".");
+  // Act
+  flow::DarcyModel model(flow::build_mesh_hierarchy(c, {}), c);
+  model.set_porosity(std::vector<double>(model.mesh().n_triangles(), 0.3));
+  const flow::ExchangeStats st = model.solve();
+  std::filesystem::remove(file);
+  // Assert: solved by cg_gmg (not refused, not swapped), to the tolerance, in a multigrid's
+  // count (diagonal scaling needs hundreds here).
+  EXPECT_EQ(st.solve.method, "cg_gmg");
+  EXPECT_LE(st.solve.residual, c.solver.rtol);
+  EXPECT_LE(st.solve.iterations, 16);
+  EXPECT_GT(model.system().n_free(), 5000u); // large enough for two coarsened levels
 }
 
 // A refinement whose coarse mesh could not follow the geometry (cases/radial_well's sizes / 4

@@ -159,10 +159,103 @@ TEST(FlowGmg, ReachingTheToleranceIsChecked) {
   EXPECT_THROW(model.solve(), flow::SolverError);
 }
 
-TEST(FlowGmg, NeedsAHierarchy) {
+// A mesh without nested levels (a user's .msh, refinements = 0) gets coarsened ones: each a
+// maximal independent set of the finer level's nodes, the others interpolated linearly.
+TEST(FlowGmg, CoarsenedLevelsOnAMeshWithoutRefinements) {
+  std::vector<int> iterations;
+  for (const double scale : {1.0, 2.0, 4.0}) {
+    // Arrange: a graded gmsh mesh as it comes (no refinements), the porosity wave.
+    flow::PerforationSpec spec;
+    spec.size_well = 0.001 / scale;
+    spec.size_outer = 0.01 / scale;
+    const coupler::CouplingMesh m = flow::generate_perforation_mesh(spec);
+    flow::DarcySystem system(m, {"outer", "well"}, 1.0);
+    system.set_boundary_pressure("outer", kPe);
+    system.set_boundary_pressure("well", kPw);
+    system.assemble_system(flow_test::wave_mobility(m, kMu));
+    // Act
+    const std::vector<flow::Prolongation> p = flow::make_coarsened_prolongations(m, system);
+    // Assert: each level a quarter to a half of the next finer one (an independent set of a
+    // triangle mesh), down to at most 600 unknowns.
+    ASSERT_GE(p.size(), 1u);
+    EXPECT_LE(p.front().n_coarse, 600u);
+    for (const flow::Prolongation& t : p) {
+      EXPECT_EQ(t.width, 3);
+      EXPECT_LT(t.n_coarse, t.n_fine() / 2);
+      EXPECT_GT(t.n_coarse, t.n_fine() / 6);
+    }
+    // The finest transfer reproduces a linear field wherever a node and its parents are free
+    // (P1 interpolation; float weights: 1e-6 of the field's range), for nearly every node.
+    const flow::Prolongation& fine = p.back();
+    std::vector<double> xc(fine.n_coarse), yc(fine.n_coarse);
+    std::vector<double> xf(fine.n_fine()), yf(fine.n_fine());
+    for (std::size_t i = 0; i < m.n_nodes(); ++i) {
+      if (system.free_index(i) >= 0) {
+        xf[static_cast<std::size_t>(system.free_index(i))] = m.xy[2 * i];
+        yf[static_cast<std::size_t>(system.free_index(i))] = m.xy[2 * i + 1];
+      }
+    }
+    // Coarse dofs are fine dofs' copies: a row with one parent of weight 1 names its copy.
+    std::vector<char> known(fine.n_coarse, 0);
+    for (std::size_t r = 0; r < fine.n_fine(); ++r) {
+      if (fine.from[3 * r + 1] < 0 && fine.weight[3 * r] == 1.0 && fine.from[3 * r] >= 0) {
+        const auto c = static_cast<std::size_t>(fine.from[3 * r]);
+        xc[c] = xf[r];
+        yc[c] = yf[r];
+        known[c] = 1;
+      }
+    }
+    std::size_t exact = 0, complete = 0;
+    for (std::size_t r = 0; r < fine.n_fine(); ++r) {
+      double sum_w = 0.0, fx = 0.0;
+      bool all = true;
+      for (int k = 0; k < 3; ++k) {
+        const std::int32_t c = fine.from[3 * r + k];
+        if (c >= 0) {
+          all = all && known[static_cast<std::size_t>(c)];
+          sum_w += fine.weight[3 * r + k];
+          fx += fine.weight[3 * r + k] * (1.0 + 20.0 * xc[c] + 30.0 * yc[c]);
+        }
+      }
+      if (!all || std::abs(sum_w - 1.0) > 1e-6) {
+        continue; // a parent held by the well or outer pressure (the weight is dropped)
+      }
+      ++complete;
+      exact += std::abs(fx - (1.0 + 20.0 * xf[r] + 30.0 * yf[r])) < 1e-6 * 6.0 ? 1 : 0;
+    }
+    EXPECT_GT(static_cast<double>(exact), 0.97 * static_cast<double>(complete))
+        << exact << " of " << complete;
+    // The solve: the direct answer, in a bounded number of iterations.
+    flow::SolverOptions o;
+    o.kind = "cg_gmg";
+    o.rtol = 1e-10;
+    auto gmg = flow::make_linear_solver(o, system.n_free(), p);
+    gmg->update(system.matrix(), true);
+    Eigen::VectorXd x = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(system.n_free()));
+    const int its = gmg->solve(system.rhs(), x).iterations;
+    o.kind = "direct";
+    auto direct = flow::make_linear_solver(o, system.n_free());
+    direct->update(system.matrix(), true);
+    Eigen::VectorXd y;
+    direct->solve(system.rhs(), y);
+    const double diff = (x - y).lpNorm<Eigen::Infinity>() / y.lpNorm<Eigen::Infinity>();
+    std::printf("coarsened, scale %.0f: %zu unknowns, %zu levels, %d iterations, diff %.2e, "
+                "%zu of %zu rows linear-exact\n",
+                scale, system.n_free(), p.size() + 1, its, diff, exact, complete);
+    EXPECT_LT(diff, 1e-7); // as in the nested-level test
+    iterations.push_back(its);
+  }
+  // Linear interpolation from coarsened levels contracts like the nested levels' (measured
+  // 9, 10, 10 to 1e-10 here, the nested levels 9): 16 fails for a wrong interpolation (tens to
+  // hundreds).
+  for (int its : iterations) {
+    EXPECT_LE(its, 16);
+  }
+  EXPECT_LE(*std::max_element(iterations.begin(), iterations.end()) -
+                *std::min_element(iterations.begin(), iterations.end()),
+            4);
+  // auto: cg_gmg with nested levels, else cg_sa (robust to k jumps without geometry).
   flow::SolverOptions o;
-  o.kind = "cg_gmg";
-  EXPECT_THROW(flow::make_linear_solver(o, 100), std::invalid_argument);
   o.kind = "auto";
   o.auto_threshold = 10;
   EXPECT_EQ(flow::resolve_solver_kind(o, 100, true), "cg_gmg");

@@ -68,8 +68,7 @@ TEST(FlowLayers, ParallelLayersGiveTheArithmeticMean) {
 // clogged band's floor sets it); the iterative solvers must reach it too, not stall on the
 // contrast.
 TEST(FlowLayers, ContrastOf1e8AndACloggedBandWithEverySolver) {
-  // (cg_gmg needs nested meshes: its contrast case is the perforation's, not here.)
-  for (const std::string solver : {"direct", "cg_amg", "cg_sa", "cg_jacobi"}) {
+  for (const std::string solver : {"direct", "cg_amg", "cg_sa", "cg_gmg", "cg_jacobi"}) {
     for (const double phi_low : {0.001, 0.0}) {
       flow::FlowConfig c = layered("x", {0.0, 0.3, 0.7, 1.0}, {0.35, phi_low, 0.35});
       c.solver.kind = solver;

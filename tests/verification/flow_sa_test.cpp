@@ -76,8 +76,8 @@ TEST(FlowSa, SameAnswerAsDirectAndMeshIndependentIterations) {
     flow::DarcySystem system = perforation_system(m);
     system.assemble_system(flow_test::wave_mobility(m, kMu));
     const Comparison c = sa_against_direct(system);
-    std::printf("scale %.0f: %zu unknowns, %d iterations, max diff %.2e\n", scale,
-                system.n_free(), c.iterations, c.difference);
+    std::printf("scale %.0f: %zu unknowns, %d iterations, max diff %.2e\n", scale, system.n_free(),
+                c.iterations, c.difference);
     // Assert: a residual of 1e-10 ||b|| leaves differences of about cond * 1e-10; 1e-7 of
     // max |p| is well above that and far below any wrong answer.
     EXPECT_LT(c.difference, 1e-7);
@@ -141,8 +141,8 @@ TEST(FlowSa, StretchedCellsAndDirichletOnOneSideOnly) {
     const double x = model.mesh().xy[2 * i];
     err = std::max(err, std::abs(model.pressure()[i] - (3.0e5 - 1.0e5 * x)));
   }
-  std::printf("stretched cells: %d iterations, max error %.2e of 3e5 Pa\n",
-              st.solve.iterations, err / 3.0e5);
+  std::printf("stretched cells: %d iterations, max error %.2e of 3e5 Pa\n", st.solve.iterations,
+              err / 3.0e5);
   // Assert: CG at 1e-10 of ||b|| gives about 1e-10 of the pressure scale; the strong links
   // run along the short side, so the aggregates follow them and the count stays bounded.
   EXPECT_EQ(st.solve.method, "cg_sa");
@@ -155,7 +155,7 @@ TEST(FlowSa, StretchedCellsAndDirichletOnOneSideOnly) {
   well_only.set_load(std::vector<double>(m.n_nodes(), 1e-9));
   well_only.assemble_system(std::vector<double>(m.n_triangles(), 1e-12 / kMu));
   const Comparison w = sa_against_direct(well_only);
-  EXPECT_LE(w.iterations, 22);    // as on the two-tag meshes
+  EXPECT_LE(w.iterations, 22);   // as on the two-tag meshes
   EXPECT_LT(w.difference, 1e-7); // as in the mesh test
 }
 

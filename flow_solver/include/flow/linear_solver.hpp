@@ -11,13 +11,15 @@
 ///                 the coarse levels keep the permeability of the last setup: CG stays correct
 ///                 with any fixed SPD preconditioner, it just needs a few more iterations.
 ///  * "cg_jacobi": plain diagonally preconditioned CG, the reference the others are tested against.
-///  * "cg_gmg":    CG preconditioned by one V-cycle of the project's geometric multigrid on
-///                 nested meshes (flow.mesh.refinements >= 1): prolongation from the parent
-///                 nodes (copy, or the mean of an edge's two ends), Galerkin coarse operators
-///                 P^T A P, symmetric Gauss-Seidel (forward before, backward after the coarse
-///                 correction, in the Morton order of the dofs) and CHOLMOD on the coarsest
-///                 level. Like cg_amg, the coarse levels are recomputed only when update() is
-///                 told to rebuild; the fine level always smooths with the current A.
+///  * "cg_gmg":    CG preconditioned by one V-cycle of the project's geometric multigrid:
+///                 on nested meshes (flow.mesh.refinements >= 1) the prolongation from the
+///                 parent nodes (copy, or the mean of an edge's two ends); on any other mesh
+///                 levels coarsened from it (make_coarsened_prolongations: independent sets of
+///                 nodes, linear interpolation from three). Galerkin coarse operators P^T A P,
+///                 symmetric Gauss-Seidel (forward before, backward after the coarse
+///                 correction, in the Morton order of the dofs) and a Cholesky factor on the
+///                 coarsest level. Like cg_amg, the coarse levels are recomputed only when
+///                 update() is told to rebuild; the fine level always smooths with the current A.
 ///  * "cg_sa":     CG preconditioned by one V-cycle of the project's smoothed-aggregation
 ///                 algebraic multigrid (smoothed_aggregation.hpp), for any mesh: the same
 ///                 smoother and reuse rule as cg_gmg, coarse levels built from A alone.
@@ -94,9 +96,10 @@ public:
 /// levels' Dirichlet nodes eliminated: a constrained parent contributes nothing).
 struct Prolongation {
   std::size_t n_coarse = 0;       ///< free dofs of the coarse level
-  std::vector<std::int32_t> from; ///< 2 per fine free dof: coarse free dofs, -1 for none
-  std::vector<double> weight;     ///< 2 per fine free dof
-  std::size_t n_fine() const { return from.size() / 2; }
+  int width = 2;                  ///< parents per fine dof: 2 nested (edge ends), 3 coarsened
+  std::vector<std::int32_t> from; ///< `width` per fine free dof: coarse free dofs, -1 for none
+  std::vector<double> weight;     ///< `width` per fine free dof, exact in single precision
+  std::size_t n_fine() const { return from.size() / static_cast<std::size_t>(width); }
 };
 
 /// Throws std::invalid_argument naming an unknown kind. `transfers` (coarsest first, the last

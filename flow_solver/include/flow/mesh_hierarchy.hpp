@@ -1,10 +1,11 @@
 #pragma once
-/// Nested meshes for the geometric multigrid: a coarse mesh (gmsh, sizes x 2^L) refined L times
-/// uniformly, each triangle into four at its edge midpoints. Every fine node is either a copy
+/// The geometric multigrid's levels. Nested meshes: a coarse mesh (gmsh, sizes x 2^L) refined L
+/// times uniformly, each triangle into four at its edge midpoints. Every fine node is either a copy
 /// of a coarse node or the midpoint of a coarse edge; `parents` records which, so the
 /// prolongation is the P1 interpolation without any geometric search. Midpoints of boundary
 /// edges that lie on a circle are moved onto that circle (the refined well stays round), and
-/// boundary edges keep the tag of the edge they split.
+/// boundary edges keep the tag of the edge they split. A mesh without them (a user's .msh) gets
+/// levels coarsened from its own nodes (make_coarsened_prolongations).
 
 #include "coupler/coupling_mesh.hpp"
 #include "flow/darcy_system.hpp"
@@ -52,6 +53,16 @@ MeshHierarchy make_hierarchy(coupler::CouplingMesh coarse, int refinements,
 /// level inherits the Morton order of the finest.
 std::vector<Prolongation> make_prolongations(const MeshHierarchy& hierarchy,
                                              const DarcySystem& system);
+
+/// Coarse levels for cg_gmg on a mesh without nested ones (a user's .msh, or refinements = 0):
+/// each level is a maximal independent set of the finer level's nodes (boundary nodes first,
+/// in Morton order), and every other node is interpolated linearly from the smallest triangle
+/// of coarse nodes within two edges that contains it (else along the nearest segment, else
+/// from the nearest coarse node). Down to `max_coarse` free dofs; coarsest first, the finest
+/// level's dofs `system`'s. Depends on the mesh only, so it is built once.
+std::vector<Prolongation> make_coarsened_prolongations(const coupler::CouplingMesh& mesh,
+                                                       const DarcySystem& system,
+                                                       std::size_t max_coarse = 600);
 
 /// Writes the mesh as binary MSH 4.1 (exact coordinates) with one physical curve per tag
 /// (physical tag = index + 1, named) and the physical surface "domain".
