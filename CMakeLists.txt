@@ -30,6 +30,7 @@ include(cmake/Warnings.cmake)
 add_subdirectory(coupler)
 add_subdirectory(flow_solver)
 add_subdirectory(dem_solver)
+add_subdirectory(examples)
 
 if(SANDCOSIM_TESTS)
   enable_testing()

@@ -12,7 +12,7 @@
 
 #include "coupler/case_file.hpp"
 #include "coupler/coupling_mesh.hpp"
-#include "coupler/transport.hpp"
+#include "coupler/participant.hpp"
 #include "dem/checkpoint.hpp"
 #include "dem/coupling/exchange_interval.hpp"
 #include "dem/coupling/porosity_map.hpp"
@@ -425,13 +425,20 @@ int run_cosim(const Options& o) {
   if (o.threads >= 0)
     d.settings.threads = o.threads;
   fs::create_directories(o.out);
-  coupler::Link link(o.endpoint, o.name, "dem");
   dem::coupling::CouplingSettings map_cfg = dem::coupling::read_coupling_settings(c);
-  const coupler::Message welcome =
-      link.handshake({{"porosity_map", dem::coupling::to_string(map_cfg.porosity_map)},
-                      {"fluid_force", dem::coupling::to_string(map_cfg.fluid_force)},
-                      {"seepage_porosity_limit", shortest(map_cfg.seepage_porosity_limit)},
-                      {"checkpoint", "1"}});
+  coupler::ParticipantArgs args;
+  args.endpoint = o.endpoint;
+  args.name = o.name;
+  args.case_file = o.case_file;
+  args.out_dir = o.out;
+  args.restart = o.restart;
+  coupler::Participant coupling(
+      args, "dem",
+      {{"porosity_map", dem::coupling::to_string(map_cfg.porosity_map)},
+       {"fluid_force", dem::coupling::to_string(map_cfg.fluid_force)},
+       {"seepage_porosity_limit", shortest(map_cfg.seepage_porosity_limit)},
+       {"checkpoint", "1"}});
+  const coupler::Message& welcome = coupling.welcome();
   const std::int64_t windows = welcome.get_i64("windows");
   const bool auto_every = welcome.get("exchange_every") == "auto";
   const std::int64_t every = auto_every ? 0 : welcome.get_i64("exchange_every");
@@ -439,15 +446,7 @@ int run_cosim(const Options& o) {
 
   // The mesh agreement first: building the scene (a packing, the loading) can take longer
   // than cosim's start-up timeout, which ends at READY; the Link's heartbeats cover the build.
-  const coupler::CouplingMesh mesh =
-      coupler::read_mesh_message(dem::coupling::receive_expected(link, coupler::MessageType::Mesh));
-  {
-    coupler::Message ready(coupler::MessageType::Ready, o.name);
-    char hex[17];
-    std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(mesh.hash()));
-    ready.set("hash", std::string(hex));
-    link.send(ready);
-  }
+  const coupler::CouplingMesh mesh = coupling.receive_mesh();
   std::map<std::string, double> saved_exchange; // of the checkpoint, on a restart
   dem::System s = [&] {
     try {
@@ -455,7 +454,7 @@ int run_cosim(const Options& o) {
         return resume(d, fs::path(o.restart) / "dem.ckpt", saved_exchange);
       return build(d, o.out);
     } catch (const std::exception& e) {
-      link.send_error("bad_case", e.what());
+      coupling.send_error("bad_case", e.what());
       throw;
     }
   }();
@@ -531,7 +530,7 @@ int run_cosim(const Options& o) {
   // expects. Staggered: exchange k runs between windows k-1 and k and window k applies its
   // force. Pipelined: exchange k runs on a second thread during window k, and window k+1
   // applies its force (window 0 waits for exchange 0, window 1 applies it again).
-  dem::coupling::WindowExchange exchange(link, mesh, map_cfg, s.settings().thickness);
+  dem::coupling::WindowExchange exchange(coupling, mesh, map_cfg, s.settings().thickness);
   if (!saved_exchange.empty())
     exchange.restore(saved_exchange);
   // Seconds of the window a POROSITY ends (cosim's cost-of-coupling shares): the DEM steps,
@@ -754,7 +753,7 @@ int run_cosim(const Options& o) {
   } catch (const dem::InstabilityError& e) {
     worker.reset(); // lets the exchange under way end (its PRESSURE comes) and joins
     file.write(s, d.output_contacts);
-    link.send_error("unstable", e.what());
+    coupling.send_error("unstable", e.what());
     std::fprintf(stderr, "dem_solver: %s\n", e.what());
     return 3;
   }
@@ -762,16 +761,7 @@ int run_cosim(const Options& o) {
   file.write(s, d.output_contacts);
   report_breaks_and_sand(s, breaks_seen);
   print_ledger(s);
-  // Wait for cosim's BYE and answer it.
-  for (;;) {
-    coupler::Message m = link.receive();
-    if (m.type == coupler::MessageType::Bye) {
-      coupler::Message bye(coupler::MessageType::Bye, o.name);
-      bye.set("reason", std::string("done"));
-      link.send(bye);
-      break;
-    }
-  }
+  coupling.finalize(); // cosim's BYE, answered
   return 0;
 }
 

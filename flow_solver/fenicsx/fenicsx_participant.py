@@ -1,5 +1,5 @@
 """The participant mode of darcy_fenicsx.py: the coupling dialog of coupler/PROTOCOL.md, spoken
-through the sandcosim Python package (coupler/python/sandcosim).
+through sandcosim's Participant (coupler/python/sandcosim/participant.py), which owns it.
 
     F: HELLO  ->  C: WELCOME
     F: MESH (original .msh order, the same arrays and hash as the C++ flow_solver)
@@ -90,7 +90,8 @@ def run_participant(comm, args, setup):
         return follow(comm, cmd, problem)
 
     import sandcosim
-    from sandcosim.transport import Link, PeerError, TimeoutError
+    from sandcosim.participant import Participant
+    from sandcosim.transport import PeerError, TimeoutError
     from permeability import PorosityError
 
     cm = problem.coupling_mesh
@@ -101,32 +102,19 @@ def run_participant(comm, args, setup):
     status = 0
     solved_porosity = None
     last = None  # (pressure, flux, stats)
-    link = Link(args.cosim, args.name, "fluid")
+    link = None
     try:
-        link.handshake({"steady": "1", "flux": "1", "mpi_ranks": str(comm.size)})
+        link = Participant(args.cosim, args.name, "fluid",
+                           {"steady": "1", "flux": "1", "mpi_ranks": str(comm.size)})
         mesh = sandcosim.CouplingMesh(cm.xy, cm.triangles, cm.boundary_edges, cm.edge_tags,
                                       cm.tag_names)
-        link.send(sandcosim.make_mesh_message(mesh, args.name))
-        while True:
-            m = link.receive()
-            if m.type == "BYE":
-                bye = sandcosim.Message("BYE", args.name)
-                bye.set("reason", "done")
-                link.send(bye)
-                break
-            if m.type != "POROSITY":
-                link.send_error("unexpected", f"{m.type} where POROSITY or BYE was expected")
-                continue
+        link.publish_mesh(mesh)
+        for w in link.windows(cm.n_triangles):
+            phi = w.porosity
             try:
-                phi, _ = sandcosim.read_porosity_message(m, cm.n_triangles)
                 law(phi)  # raises PorosityError naming the triangle, before any rank moves
-            except (sandcosim.ProtocolError, PorosityError) as e:
-                err = sandcosim.Message("ERROR", args.name, m.window, m.time)
-                err.set("code", getattr(e, "code", "out_of_range"))
-                err.set("text", str(getattr(e, "text", e)))
-                if isinstance(e, PorosityError):
-                    err.set("triangle", e.triangle)
-                link.send(err)
+            except PorosityError as e:
+                link.refuse("out_of_range", str(e), {"triangle": e.triangle})
                 continue
             # 2. policy, as the C++ solver: `once` keeps the first solution; `on_change`
             #    re-solves only when some triangle's porosity moved more than the tolerance.
@@ -138,10 +126,7 @@ def run_participant(comm, args, setup):
                 try:
                     pressure, flux = problem.run(phi)
                 except RuntimeError as e:
-                    err = sandcosim.Message("ERROR", args.name, m.window, m.time)
-                    err.set("code", "solver_failed")
-                    err.set("text", str(e))
-                    link.send(err)
+                    link.refuse("solver_failed", str(e))
                     continue
                 raw = law.raw(phi)
                 last = (pressure, flux.copy(),
@@ -153,18 +138,18 @@ def run_participant(comm, args, setup):
                 stats = dict(last[2], iterations=0.0, solve_seconds=0.0, reused_solution=1.0)
             pressure, flux = last[0], last[1]
             if ramp is not None:  # the full solution scaled, as flow_solver does
-                share = ramp(m.time)
+                share = ramp(w.time)
                 stats = dict(stats, ramp=share)
                 if share < 1.0:
                     pressure = ramp.reference + share * (pressure - ramp.reference)
                     flux = share * flux
-            link.send(sandcosim.make_pressure_message(pressure, flux, stats, m.window, m.time,
-                                                       args.name))
+            link.send_pressure(pressure, flux, stats)
     except (TimeoutError, PeerError, sandcosim.ProtocolError) as e:
         print(f"flow_fenicsx ({args.name}): {e}", flush=True)
         status = 3
     finally:
-        link.close()
+        if link is not None:
+            link.close()
     cmd.tell(("stop", status))
     if last is not None:
         permeability = problem.permeability_original()

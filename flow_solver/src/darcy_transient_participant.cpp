@@ -3,7 +3,6 @@
 #include "coupler/transport.hpp"
 #include "flow/darcy_transient.hpp"
 #include "flow/flow_output.hpp"
-#include "participant_inbox.hpp"
 
 #include <toml++/toml.h>
 
@@ -29,15 +28,6 @@ std::map<std::string, double> stats_fields(const TransientStats& st, double time
           {"n_floored", static_cast<double>(st.exchange.permeability.n_floored)},
           {"n_capped", static_cast<double>(st.exchange.permeability.n_capped)},
           {"setup_reused", st.exchange.solve.setup_reused ? 1.0 : 0.0}};
-}
-
-coupler::Message error_message(const std::string& name, std::int64_t window,
-                               const std::string& code, const std::string& text) {
-  coupler::Message err(coupler::MessageType::Error, name);
-  err.window = window;
-  err.set("code", code);
-  err.set("text", text);
-  return err;
 }
 
 double checked_window(const TransientConfig& t, const std::filesystem::path& case_file) {
@@ -70,38 +60,27 @@ int run_transient_participant(const coupler::ParticipantArgs& args, const FlowCo
   DarcyTransientModel model(build_mesh(config, args.out_dir), config, transient);
   const std::size_t n_tri = model.mesh().n_triangles();
 
-  coupler::Link link(args.endpoint, args.name, "fluid");
-  link.handshake({{"steady", "0"}, {"flux", "1"}, {"storage", "1"}});
-  link.send(coupler::make_mesh_message(model.mesh(), args.name));
+  coupler::Participant coupling(args, "fluid", {{"steady", "0"}, {"flux", "1"}, {"storage", "1"}});
+  coupling.publish_mesh(model.mesh());
 
   coupler::PressureData last;
   bool solved = false;
-  while (true) {
-    std::optional<coupler::Message> next = next_porosity(link, args.name);
-    if (!next)
-      break; // cosim said BYE
-    const coupler::Message& m = *next;
+  while (std::optional<coupler::PorosityWindow> w = coupling.receive_porosity(n_tri)) {
     try {
-      const coupler::PorosityData in = coupler::read_porosity_message(m, n_tri);
-      model.set_porosity(in.porosity);
+      model.set_porosity(w->data.porosity);
       const TransientStats st = model.step(dt);
       last.pressure = model.pressure();
       last.flux = model.fluxes();
       last.stats = stats_fields(st, model.time());
       solved = true;
-    } catch (const coupler::ProtocolError& e) {
-      link.send(error_message(args.name, m.window, e.code(), e.what()));
-      continue;
     } catch (const PorosityError& e) {
-      auto err = error_message(args.name, m.window, "out_of_range", e.what());
-      err.set("triangle", static_cast<std::int64_t>(e.triangle()));
-      link.send(err);
+      coupling.refuse("out_of_range", e.what(),
+                      {{"triangle", static_cast<std::int64_t>(e.triangle())}});
       continue;
     } catch (const SolverError& e) {
-      link.send(error_message(args.name, m.window, "solver_failed", e.what()));
+      coupling.refuse("solver_failed", e.what());
       continue;
     }
-    coupler::Message out = coupler::make_pressure_message(last, m.window, m.time, args.name);
     // The time scales of cosim's coupling-interval guide: how long the pressure takes to
     // diffuse over the domain (its largest side, the median k) and over the smallest triangle.
     {
@@ -120,10 +99,9 @@ int run_transient_participant(const coupler::ParticipantArgs& args, const FlowCo
       double element = std::numeric_limits<double>::infinity();
       for (std::size_t e = 0; e < areas.size(); ++e)
         element = std::min(element, areas[e] * s_mu / k[e]); // h^2 ~ the area
-      out.set("scale.diffusion_time", L * L * s_mu / k_median);
-      out.set("scale.element_diffusion_time", element);
+      coupling.send_pressure(last, {{"scale.diffusion_time", L * L * s_mu / k_median},
+                                    {"scale.element_diffusion_time", element}});
     }
-    link.send(out);
   }
   if (solved) {
     FlowFields f{model.porosity(),       model.permeability(), model.pressure(),

@@ -1,9 +1,7 @@
 #include "flow/flow_participant.hpp"
-#include "participant_inbox.hpp"
 
-#include "coupler/codec.hpp"
 #include "coupler/coupling_mesh.hpp"
-#include "coupler/transport.hpp"
+#include "coupler/participant.hpp"
 #include "flow/darcy_model.hpp"
 #include "flow/flow_output.hpp"
 
@@ -34,9 +32,9 @@ int run_participant(const coupler::ParticipantArgs& args, const FlowConfig& conf
   DarcyModel model(build_mesh_hierarchy(config, args.out_dir), config);
   const std::size_t n_tri = model.mesh().n_triangles();
 
-  coupler::Link link(args.endpoint, args.name, "fluid");
-  link.handshake({{"steady", "1"}, {"flux", "1"}, {"checkpoint", "1"}});
-  link.send(coupler::make_mesh_message(model.mesh(), args.name));
+  coupler::Participant coupling(args, "fluid",
+                                {{"steady", "1"}, {"flux", "1"}, {"checkpoint", "1"}});
+  coupling.publish_mesh(model.mesh());
 
   std::vector<double> solved_porosity;
   coupler::PressureData last;
@@ -56,14 +54,10 @@ int run_participant(const coupler::ParticipantArgs& args, const FlowConfig& conf
     std::cerr << args.name << ": resumed from " << args.restart.string() << " (window " << sp.window
               << ")\n";
   }
-  while (true) {
-    std::optional<coupler::Message> next = next_porosity(link, args.name);
-    if (!next)
-      break; // cosim said BYE
-    const coupler::Message& m = *next;
-    coupler::PorosityData in;
+  while (std::optional<coupler::PorosityWindow> w = coupling.receive_porosity(n_tri)) {
+    const coupler::Message& m = w->message;
+    const coupler::PorosityData& in = w->data;
     try {
-      in = coupler::read_porosity_message(m, n_tri);
       // 2. Policy: `once` keeps the first solution; `on_change` re-solves only when some
       //    triangle's porosity moved more than the tolerance since the last solve.
       bool resolve = !solved || config.update == "every_window";
@@ -89,27 +83,12 @@ int run_participant(const coupler::ParticipantArgs& args, const FlowConfig& conf
         last.stats["solve_seconds"] = 0.0;
         last.stats["reused_solution"] = 1.0;
       }
-    } catch (const coupler::ProtocolError& e) {
-      coupler::Message err(coupler::MessageType::Error, args.name);
-      err.window = m.window;
-      err.set("code", e.code());
-      err.set("text", std::string(e.what()));
-      link.send(err);
-      continue;
     } catch (const PorosityError& e) {
-      coupler::Message err(coupler::MessageType::Error, args.name);
-      err.window = m.window;
-      err.set("code", std::string("out_of_range"));
-      err.set("text", std::string(e.what()));
-      err.set("triangle", static_cast<std::int64_t>(e.triangle()));
-      link.send(err);
+      coupling.refuse("out_of_range", e.what(),
+                      {{"triangle", static_cast<std::int64_t>(e.triangle())}});
       continue;
     } catch (const SolverError& e) {
-      coupler::Message err(coupler::MessageType::Error, args.name);
-      err.window = m.window;
-      err.set("code", std::string("solver_failed"));
-      err.set("text", std::string(e.what()));
-      link.send(err);
+      coupling.refuse("solver_failed", e.what());
       continue;
     }
     if (m.has("checkpoint")) { // this exchange's state, before the answer (cosim relies on it)
@@ -131,12 +110,12 @@ int run_participant(const coupler::ParticipantArgs& args, const FlowConfig& conf
       for (auto& q : ramped.flux)
         q *= share;
       ramped.stats["ramp"] = share;
-      link.send(coupler::make_pressure_message(ramped, m.window, m.time, args.name));
+      coupling.send_pressure(ramped);
       continue;
     }
     if (config.ramp.duration > 0.0)
       last.stats["ramp"] = 1.0;
-    link.send(coupler::make_pressure_message(last, m.window, m.time, args.name));
+    coupling.send_pressure(last);
   }
 
   if (solved) {

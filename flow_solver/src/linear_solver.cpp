@@ -407,7 +407,11 @@ public:
             e[m++] = {t.from[w * i + k], t.weight[w * i + k]};
           }
         }
-        std::sort(e.begin(), e.begin() + m);
+        for (int a = 1; a < m; ++a) { // insertion sort of at most 3
+          for (int b = a; b > 0 && e[b].first < e[b - 1].first; --b) {
+            std::swap(e[b], e[b - 1]);
+          }
+        }
         for (int k = 0; k < m; ++k) {
           if (k > 0 && e[k].first == e[k - 1].first) {
             p.val.back() += e[k].second;

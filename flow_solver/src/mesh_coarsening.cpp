@@ -13,11 +13,11 @@ namespace {
 /// One level of the coarsening, over all nodes (constrained ones too: a coarse function must
 /// vanish where the pressure is held, so they take part and are dropped from P at the end).
 struct NodeLevel {
-  std::vector<double> xy;          // 2 per node, m
-  std::vector<std::int32_t> ptr;   // adjacency (CSR, no self loops, sorted)
+  std::vector<double> xy;        // 2 per node, m
+  std::vector<std::int32_t> ptr; // adjacency (CSR, no self loops, sorted)
   std::vector<std::int32_t> adj;
-  std::vector<char> boundary;      // on the domain's boundary (coarsened first, so it survives)
-  std::vector<std::int32_t> orig;  // the finest level's node it is
+  std::vector<char> boundary;     // on the domain's boundary (coarsened first, so it survives)
+  std::vector<std::int32_t> orig; // the finest level's node it is
   std::size_t size() const { return boundary.size(); }
 };
 
@@ -73,7 +73,8 @@ NodeLevel finest_level(const coupler::CouplingMesh& mesh) {
   for (std::size_t i = 0; i < n; ++i) {
     start[i + 1] += start[i];
   }
-  std::vector<std::int32_t> raw(static_cast<std::size_t>(start[n])), fill(start.begin(), start.end() - 1);
+  std::vector<std::int32_t> raw(static_cast<std::size_t>(start[n])),
+      fill(start.begin(), start.end() - 1);
   for (std::size_t e = 0; e < mesh.n_triangles(); ++e) {
     const std::int32_t* t = &mesh.triangles[3 * e];
     for (int k = 0; k < 3; ++k) {
@@ -133,8 +134,8 @@ std::vector<std::int32_t> visit_order(const NodeLevel& l) {
 bool barycentric(const double* p, const double* a, const double* b, const double* c,
                  std::array<double, 3>& l) {
   const double det = (b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]);
-  const double scale = std::abs(b[0] - a[0]) + std::abs(b[1] - a[1]) + std::abs(c[0] - a[0]) +
-                       std::abs(c[1] - a[1]);
+  const double scale =
+      std::abs(b[0] - a[0]) + std::abs(b[1] - a[1]) + std::abs(c[0] - a[0]) + std::abs(c[1] - a[1]);
   if (!(std::abs(det) > 1e-12 * scale * scale)) {
     return false;
   }

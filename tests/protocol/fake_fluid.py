@@ -16,7 +16,8 @@ import sys
 import time
 
 import sandcosim as scp
-from sandcosim.transport import Link, PeerError, TimeoutError
+from sandcosim.participant import Participant
+from sandcosim.transport import PeerError, TimeoutError
 
 
 def annulus(n_r, n_theta, r_well, r_outer):
@@ -80,20 +81,12 @@ def main():
         r = a.r_well * math.pow(a.r_outer / a.r_well, float(n // n_theta) / n_r)
         pressure.append(a.p_well + (a.p_outer - a.p_well) * math.log(r / a.r_well) / log_ratio)
     try:
-        with Link(a.cosim, a.name, "fluid") as link:
-            link.handshake({"model": "thiem", "transient": "0"})
-            link.send(scp.make_mesh_message(mesh, a.name))
-            while True:
-                m = link.receive()
-                if m.type == "BYE":
-                    link.send(scp.Message("BYE", a.name))
-                    return 0
-                if m.type != "POROSITY":
-                    link.send_error("unexpected", "%s from cosim; fake_fluid_py expects "
-                                    "POROSITY or BYE" % m.type)
-                    continue
+        with Participant(a.cosim, a.name, "fluid", {"model": "thiem", "transient": "0"}) as p:
+            link = p.link
+            p.publish_mesh(mesh)
+            for w in p.windows(mesh.n_triangles):
                 t0 = time.monotonic()
-                k = m.window
+                k = w.window
                 if k == a.crash_at_window:
                     print("%s: crashing at window %d" % (who, k), file=sys.stderr, flush=True)
                     os.abort()
@@ -109,7 +102,7 @@ def main():
                     link.send_frames([scp.PROTOCOL_TAG,
                                       b"this is not a header: window %d\n" % k])
                     continue
-                phi_e, _ = scp.read_porosity_message(m, mesh.n_triangles)
+                phi_e = w.porosity
                 area = pore = 0.0
                 for e, A in enumerate(areas):  # sequential, as the C++ dummy sums
                     area += A
@@ -118,12 +111,13 @@ def main():
                 k_perm = a.k0 * phi * phi * phi / ((1 - phi) * (1 - phi))
                 q = (2.0 * math.acos(-1.0) * a.thickness * (k_perm / a.viscosity)
                      * (a.p_outer - a.p_well) / log_ratio)
-                p = list(pressure)
+                pressure_k = list(pressure)
                 if k == a.bad_pressure_at_window:
-                    p[len(p) // 2] = float("nan")
+                    pressure_k[len(pressure_k) // 2] = float("nan")
                 stats = {"iterations": 1.0, "residual": 0.0, "permeability": k_perm,
                          "storage_change": 0.0, "solve_seconds": time.monotonic() - t0}
-                link.send(scp.make_pressure_message(p, [-q, q], stats, k, m.time, a.name))
+                p.send_pressure(pressure_k, [-q, q], stats)
+            return 0
     except PeerError as e:
         print("%s: %s" % (who, e), file=sys.stderr)
         return 2

@@ -21,6 +21,7 @@ file(CHMOD ${_fake_fluid_py} PERMISSIONS OWNER_READ OWNER_WRITE OWNER_EXECUTE GR
      GROUP_EXECUTE WORLD_READ WORLD_EXECUTE)
 
 foreach(script test_transcripts test_codec test_transport test_cross_process test_fake_participants
+       test_participant
        test_differential)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/protocol/${script}.py)
     sandcosim_add_python_test(${script} ${CMAKE_CURRENT_SOURCE_DIR}/protocol/${script}.py protocol 180)

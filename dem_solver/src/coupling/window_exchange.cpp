@@ -1,6 +1,6 @@
 #include "dem/coupling/window_exchange.hpp"
 
-#include "coupler/transport.hpp"
+#include "coupler/participant.hpp"
 
 #include <chrono>
 #include <cmath>
@@ -17,33 +17,12 @@ using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
-// The steady clock as seconds: cosim on the same host times the hops with it.
-double clock_seconds() {
-  return std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
-}
 
 } // namespace
 
-coupler::Message receive_expected(coupler::Link& link, coupler::MessageType type) {
-  coupler::Message m = link.receive();
-  if (m.type == coupler::MessageType::Bye) {
-    coupler::Message bye(coupler::MessageType::Bye, link.name());
-    bye.set("reason", std::string("requested"));
-    link.send(bye);
-    throw std::runtime_error("cosim ended the run (BYE " +
-                             (m.has("reason") ? m.get("reason") : std::string()) + ")");
-  }
-  if (m.type != type) {
-    link.send_error("unexpected", std::string("expected ") + std::string(to_string(type)) +
-                                      ", got " + std::string(to_string(m.type)));
-    throw std::runtime_error("unexpected " + std::string(to_string(m.type)));
-  }
-  return m;
-}
-
-WindowExchange::WindowExchange(coupler::Link& link, const coupler::CouplingMesh& mesh,
+WindowExchange::WindowExchange(coupler::Participant& coupling, const coupler::CouplingMesh& mesh,
                                CouplingSettings cfg, double thickness)
-    : link_(link), mesh_(mesh), cfg_(cfg), thickness_(thickness), locator_(mesh),
+    : coupling_(coupling), mesh_(mesh), cfg_(cfg), thickness_(thickness), locator_(mesh),
       areas_(mesh.triangle_areas()) {}
 
 std::optional<WindowForce> WindowExchange::exchange(BoundaryState state) {
@@ -88,7 +67,8 @@ std::optional<WindowForce> WindowExchange::exchange(BoundaryState state) {
   pd.ledger["thickness"] = thickness_;
   pd.steps = state.steps;
   pd.final = state.final;
-  coupler::Message pm = coupler::make_porosity_message(pd, state.window, state.time, link_.name());
+  coupler::Message pm =
+      coupler::make_porosity_message(pd, state.window, state.time, coupling_.name());
   for (const auto& [key, value] : state.stats)
     pm.set(key, value);
   for (const auto& [key, value] : state.scales)
@@ -99,16 +79,16 @@ std::optional<WindowForce> WindowExchange::exchange(BoundaryState state) {
   const auto book = state.stats.find("stats.bookkeeping_seconds");
   pm.set("stats.bookkeeping_seconds",
          (book != state.stats.end() ? book->second : 0.0) + since(t_book));
-  if (pressure_at_ >= 0.0)
-    pm.set("stats.pressure_at", pressure_at_);
   force_seconds_ = decode_seconds_ = 0.0;
-  pm.set("stats.sent_at", clock_seconds()); // last: the hop to cosim starts here
-  link_.send(pm);
+  coupling_.send_porosity(std::move(pm)); // stamps stats.pressure_at and stats.sent_at
   if (state.final)
     return std::nullopt;
 
-  const coupler::Message in = receive_expected(link_, coupler::MessageType::Pressure);
-  pressure_at_ = clock_seconds();
+  const std::optional<coupler::Message> answer = coupling_.receive_pressure();
+  if (!answer)
+    throw std::runtime_error("cosim ended the run (BYE) before PRESSURE(" +
+                             std::to_string(state.window) + ")");
+  const coupler::Message& in = *answer;
   checkpoint_ = in.has("checkpoint") ? in.get("checkpoint") : std::string();
   const auto t_decode = Clock::now();
   const coupler::PressureData pressure =

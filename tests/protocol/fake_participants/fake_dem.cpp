@@ -22,12 +22,6 @@
 //   fake_dem --wrong-hash --cosim ... --name dem
 #include "fake_common.hpp"
 
-namespace {
-
-struct Bye {}; // cosim said BYE: answer it and leave with status 0
-
-} // namespace
-
 int main(int argc, char** argv) {
   CLI::App app{"fake_dem: solver dummy for the DEM participant"};
   coupler::ParticipantArgs args;
@@ -54,131 +48,123 @@ int main(int argc, char** argv) {
 
   const std::string who = "fake_dem " + args.name;
   return fake::run_reporting(who, [&] {
-    coupler::Link link(args.endpoint, args.name, "dem");
-    auto next = [&]() {
-      coupler::Message m = link.receive();
-      if (m.type == coupler::MessageType::Bye) {
-        link.send(coupler::Message(coupler::MessageType::Bye, args.name));
-        throw Bye{};
-      }
-      return m;
-    };
-    try {
-      const coupler::Message welcome = link.handshake({{"ledger", "1"}, {"fluid_force", "1"}});
-      const auto n_windows = welcome.get_i64("windows");
-      const auto every = welcome.has("exchange_every") ? welcome.get_i64("exchange_every") : 1;
-      if (welcome.has("dt"))
-        dt = welcome.get_f64("dt");
+    coupler::Participant coupling(args, "dem", {{"ledger", "1"}, {"fluid_force", "1"}});
+    const coupler::Message& welcome = coupling.welcome();
+    const auto n_windows = welcome.get_i64("windows");
+    const auto every = welcome.has("exchange_every") ? welcome.get_i64("exchange_every") : 1;
+    if (welcome.has("dt"))
+      dt = welcome.get_f64("dt");
 
-      // 2. Mesh agreement.
-      coupler::Message mesh_msg = next();
-      const coupler::CouplingMesh mesh = coupler::read_mesh_message(mesh_msg);
+    // 2. Mesh agreement (a wrong hash on purpose goes round the Participant's READY).
+    coupler::CouplingMesh mesh;
+    if (wrong_hash) {
+      coupler::Message mesh_msg = coupling.link().receive();
+      mesh = coupler::read_mesh_message(mesh_msg);
       coupler::Message ready(coupler::MessageType::Ready, args.name);
       std::string hash = coupler::mesh_hash_hex(mesh);
-      if (wrong_hash)
-        hash[0] = hash[0] == '0' ? '1' : '0';
+      hash[0] = hash[0] == '0' ? '1' : '0';
       ready.set("hash", hash);
-      link.send(ready);
-
-      // Geometry the porosity pattern and the force need.
-      const auto areas = mesh.triangle_areas();
-      double xmin = mesh.xy[0], xmax = xmin, ymin = mesh.xy[1], ymax = ymin;
-      for (std::size_t n = 0; n < mesh.n_nodes(); ++n) {
-        xmin = std::min(xmin, mesh.xy[2 * n]);
-        xmax = std::max(xmax, mesh.xy[2 * n]);
-        ymin = std::min(ymin, mesh.xy[2 * n + 1]);
-        ymax = std::max(ymax, mesh.xy[2 * n + 1]);
-      }
-      const double cx = 0.5 * (xmin + xmax), cy = 0.5 * (ymin + ymax);
-      const double length = 0.2 * std::max(xmax - xmin, ymax - ymin);
-      std::vector<double> distance(mesh.n_triangles());
-      for (std::size_t e = 0; e < distance.size(); ++e) {
-        double x = 0, y = 0;
-        for (int v = 0; v < 3; ++v) {
-          x += mesh.xy[2 * mesh.triangles[3 * e + v]] / 3;
-          y += mesh.xy[2 * mesh.triangles[3 * e + v] + 1] / 3;
-        }
-        distance[e] = std::hypot(x - cx, y - cy);
-      }
-      auto porosity_at = [&](std::int64_t k) {
-        std::vector<double> phi(mesh.n_triangles());
-        const double s =
-            static_cast<double>(k) / static_cast<double>(std::max<std::int64_t>(n_windows, 1));
-        for (std::size_t e = 0; e < phi.size(); ++e)
-          phi[e] = phi0 + (phi_max - phi0) * s * std::exp(-distance[e] / length);
-        return phi;
-      };
-      auto solid_area = [&](const std::vector<double>& phi) {
-        double s = 0;
-        for (std::size_t e = 0; e < phi.size(); ++e)
-          s += (1 - phi[e]) * areas[e];
-        return s;
-      };
-      const double solid0 = solid_area(porosity_at(0));
-      const double particle_area = solid0 / particles;
-
-      // 3. The window loop; window N is the final state (POROSITY only).
-      double force_x = 0, force_y = 0;
-      for (std::int64_t k = 0; k <= n_windows; ++k) {
-        const double t_k = static_cast<double>(k * every) * dt;
-        if (faults.strike(link, k, who)) {
-          while (true)
-            next(); // garbage sent: wait for cosim's verdict (BYE, or ERROR -> status 2)
-        }
-        coupler::PorosityData d;
-        d.porosity = porosity_at(k);
-        const double solid = solid_area(d.porosity);
-        const double n_remaining = std::round(solid / particle_area);
-        d.ledger = {{"solid_area", solid},
-                    {"removed_area", solid0 - solid},
-                    {"n_initial", static_cast<double>(particles)},
-                    {"n_particles", n_remaining},
-                    {"n_removed", particles - n_remaining},
-                    {"n_left", 0.0},
-                    {"thickness", thickness},
-                    {"fluid_force_x", force_x},
-                    {"fluid_force_y", force_y}};
-        if (k == bad_porosity_at)
-          d.porosity[d.porosity.size() / 2] = std::nan("");
-        link.send(coupler::make_porosity_message(d, k, t_k, args.name));
-        if (k == n_windows)
-          break;
-
-        coupler::Message m = next();
-        const auto p = coupler::read_pressure_message(m, mesh.n_nodes(), mesh.n_tags());
-        if (m.window != k)
-          throw coupler::ProtocolError("unexpected", "PRESSURE for window " +
-                                                         std::to_string(m.window) + " in window " +
-                                                         std::to_string(k));
-        // F = -t sum_e S_e grad(p)_e, grad p of the linear triangle.
-        force_x = force_y = 0;
-        for (std::size_t e = 0; e < mesh.n_triangles(); ++e) {
-          const int a = mesh.triangles[3 * e], b = mesh.triangles[3 * e + 1],
-                    c = mesh.triangles[3 * e + 2];
-          const double xa = mesh.xy[2 * a], ya = mesh.xy[2 * a + 1];
-          const double xb = mesh.xy[2 * b], yb = mesh.xy[2 * b + 1];
-          const double xc = mesh.xy[2 * c], yc = mesh.xy[2 * c + 1];
-          const double two_a = 2 * areas[e];
-          const double gx =
-              (p.pressure[a] * (yb - yc) + p.pressure[b] * (yc - ya) + p.pressure[c] * (ya - yb)) /
-              two_a;
-          const double gy =
-              (p.pressure[a] * (xc - xb) + p.pressure[b] * (xa - xc) + p.pressure[c] * (xb - xa)) /
-              two_a;
-          const double s_e = (1 - d.porosity[e]) * areas[e];
-          force_x -= thickness * s_e * gx;
-          force_y -= thickness * s_e * gy;
-        }
-        if (step_seconds > 0)
-          std::this_thread::sleep_for(std::chrono::duration<double>(step_seconds));
-      }
-      // 4. Wait for BYE.
-      while (true) {
-        coupler::Message m = next();
-        link.send_error("unexpected", std::string(coupler::to_string(m.type)) +
-                                          " after the final POROSITY; expected BYE");
-      }
-    } catch (const Bye&) {
+      coupling.link().send(ready);
+    } else {
+      mesh = coupling.receive_mesh();
     }
+
+    // Geometry the porosity pattern and the force need.
+    const auto areas = mesh.triangle_areas();
+    double xmin = mesh.xy[0], xmax = xmin, ymin = mesh.xy[1], ymax = ymin;
+    for (std::size_t n = 0; n < mesh.n_nodes(); ++n) {
+      xmin = std::min(xmin, mesh.xy[2 * n]);
+      xmax = std::max(xmax, mesh.xy[2 * n]);
+      ymin = std::min(ymin, mesh.xy[2 * n + 1]);
+      ymax = std::max(ymax, mesh.xy[2 * n + 1]);
+    }
+    const double cx = 0.5 * (xmin + xmax), cy = 0.5 * (ymin + ymax);
+    const double length = 0.2 * std::max(xmax - xmin, ymax - ymin);
+    std::vector<double> distance(mesh.n_triangles());
+    for (std::size_t e = 0; e < distance.size(); ++e) {
+      double x = 0, y = 0;
+      for (int v = 0; v < 3; ++v) {
+        x += mesh.xy[2 * mesh.triangles[3 * e + v]] / 3;
+        y += mesh.xy[2 * mesh.triangles[3 * e + v] + 1] / 3;
+      }
+      distance[e] = std::hypot(x - cx, y - cy);
+    }
+    auto porosity_at = [&](std::int64_t k) {
+      std::vector<double> phi(mesh.n_triangles());
+      const double s =
+          static_cast<double>(k) / static_cast<double>(std::max<std::int64_t>(n_windows, 1));
+      for (std::size_t e = 0; e < phi.size(); ++e)
+        phi[e] = phi0 + (phi_max - phi0) * s * std::exp(-distance[e] / length);
+      return phi;
+    };
+    auto solid_area = [&](const std::vector<double>& phi) {
+      double s = 0;
+      for (std::size_t e = 0; e < phi.size(); ++e)
+        s += (1 - phi[e]) * areas[e];
+      return s;
+    };
+    const double solid0 = solid_area(porosity_at(0));
+    const double particle_area = solid0 / particles;
+
+    // 3. The window loop; window N is the final state (POROSITY only).
+    double force_x = 0, force_y = 0;
+    for (std::int64_t k = 0; k <= n_windows; ++k) {
+      const double t_k = static_cast<double>(k * every) * dt;
+      if (faults.strike(coupling.link(), k, who)) {
+        coupling.finalize(); // garbage sent: wait for cosim's verdict (BYE, or ERROR: status 2)
+        return;
+      }
+      coupler::PorosityData d;
+      d.porosity = porosity_at(k);
+      const double solid = solid_area(d.porosity);
+      const double n_remaining = std::round(solid / particle_area);
+      d.ledger = {{"solid_area", solid},
+                  {"removed_area", solid0 - solid},
+                  {"n_initial", static_cast<double>(particles)},
+                  {"n_particles", n_remaining},
+                  {"n_removed", particles - n_remaining},
+                  {"n_left", 0.0},
+                  {"thickness", thickness},
+                  {"fluid_force_x", force_x},
+                  {"fluid_force_y", force_y}};
+      if (k == bad_porosity_at)
+        d.porosity[d.porosity.size() / 2] = std::nan("");
+      coupling.send_porosity(coupler::make_porosity_message(d, k, t_k, args.name));
+      if (k == n_windows)
+        break;
+
+      const std::optional<coupler::Message> answer = coupling.receive_pressure();
+      if (!answer)
+        return; // cosim said BYE (answered)
+      const coupler::Message& m = *answer;
+      const auto p = coupler::read_pressure_message(m, mesh.n_nodes(), mesh.n_tags());
+      if (m.window != k)
+        throw coupler::ProtocolError("unexpected", "PRESSURE for window " +
+                                                       std::to_string(m.window) + " in window " +
+                                                       std::to_string(k));
+      // F = -t sum_e S_e grad(p)_e, grad p of the linear triangle.
+      force_x = force_y = 0;
+      for (std::size_t e = 0; e < mesh.n_triangles(); ++e) {
+        const int a = mesh.triangles[3 * e], b = mesh.triangles[3 * e + 1],
+                  c = mesh.triangles[3 * e + 2];
+        const double xa = mesh.xy[2 * a], ya = mesh.xy[2 * a + 1];
+        const double xb = mesh.xy[2 * b], yb = mesh.xy[2 * b + 1];
+        const double xc = mesh.xy[2 * c], yc = mesh.xy[2 * c + 1];
+        const double two_a = 2 * areas[e];
+        const double gx =
+            (p.pressure[a] * (yb - yc) + p.pressure[b] * (yc - ya) + p.pressure[c] * (ya - yb)) /
+            two_a;
+        const double gy =
+            (p.pressure[a] * (xc - xb) + p.pressure[b] * (xa - xc) + p.pressure[c] * (xb - xa)) /
+            two_a;
+        const double s_e = (1 - d.porosity[e]) * areas[e];
+        force_x -= thickness * s_e * gx;
+        force_y -= thickness * s_e * gy;
+      }
+      if (step_seconds > 0)
+        std::this_thread::sleep_for(std::chrono::duration<double>(step_seconds));
+    }
+    // 4. Wait for BYE.
+    coupling.finalize();
   });
 }

@@ -54,25 +54,15 @@ int main(int argc, char** argv) {
       pressure[n] = p_well + (p_outer - p_well) * std::log(r / r_well) / log_ratio;
     }
 
-    coupler::Link link(args.endpoint, args.name, "fluid");
-    link.handshake({{"model", "thiem"}, {"transient", "0"}});
-    link.send(coupler::make_mesh_message(mesh, args.name));
-    while (true) {
-      coupler::Message m = link.receive();
-      if (m.type == coupler::MessageType::Bye) {
-        link.send(coupler::Message(coupler::MessageType::Bye, args.name));
-        return;
-      }
-      if (m.type != coupler::MessageType::Porosity) {
-        link.send_error("unexpected", std::string(coupler::to_string(m.type)) +
-                                          " from cosim; fake_fluid expects POROSITY or BYE");
-        continue;
-      }
+    coupler::Participant coupling(args, "fluid", {{"model", "thiem"}, {"transient", "0"}});
+    coupling.publish_mesh(mesh);
+    while (std::optional<coupler::PorosityWindow> w =
+               coupling.receive_porosity(mesh.n_triangles())) {
       const auto t0 = std::chrono::steady_clock::now();
-      const auto k = m.window;
-      if (faults.strike(link, k, who))
+      const auto k = w->window;
+      if (faults.strike(coupling.link(), k, who))
         continue;
-      const auto por = coupler::read_porosity_message(m, mesh.n_triangles());
+      const coupler::PorosityData& por = w->data;
       double area = 0, pore = 0;
       for (std::size_t e = 0; e < areas.size(); ++e) {
         area += areas[e];
@@ -94,7 +84,7 @@ int main(int argc, char** argv) {
                    {"storage_change", 0.0},
                    {"solve_seconds",
                     std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
-      link.send(coupler::make_pressure_message(out, k, m.time, args.name));
+      coupling.send_pressure(out);
     }
   });
 }

@@ -24,7 +24,7 @@
 #include <vector>
 
 namespace coupler {
-class Link;
+class Participant;
 }
 
 namespace dem::coupling {
@@ -50,18 +50,15 @@ struct WindowForce {
   std::vector<double> fx, fy;    ///< N
 };
 
-/// The next message from cosim, which must be of `type`. A BYE is answered and ends the run
-/// (std::runtime_error); anything else is answered with ERROR and thrown.
-coupler::Message receive_expected(coupler::Link& link, coupler::MessageType type);
-
 /// One exchange per call, in window order; keeps what links the exchanges (the centre-triangle
 /// hints of the map, the last force's total and its outside count, the seconds to report).
 class WindowExchange {
 public:
-  WindowExchange(coupler::Link& link, const coupler::CouplingMesh& mesh, CouplingSettings cfg,
-                 double thickness);
+  WindowExchange(coupler::Participant& coupling, const coupler::CouplingMesh& mesh,
+                 CouplingSettings cfg, double thickness);
   /// Maps the state and sends POROSITY(state.window); unless it is the final state, waits for
-  /// PRESSURE(state.window) and returns the force on each of the state's particles.
+  /// PRESSURE(state.window) and returns the force on each of the state's particles. A BYE from
+  /// cosim in its place (answered) ends the run: std::runtime_error.
   std::optional<WindowForce> exchange(BoundaryState state);
   /// The checkpoint folder the last PRESSURE asked for ("" when it asked for none).
   const std::string& checkpoint() const { return checkpoint_; }
@@ -72,7 +69,7 @@ public:
 
 private:
   std::string checkpoint_;
-  coupler::Link& link_;
+  coupler::Participant& coupling_;
   const coupler::CouplingMesh& mesh_;
   CouplingSettings cfg_;
   double thickness_; // m
@@ -83,7 +80,7 @@ private:
   double total_abs_ = 0.0;                // N, the last force's sum of |F_i|
   std::int64_t n_outside_ = 0;            // particles that got no fluid force from it
   // Reported with the next POROSITY: the force's compute, the PRESSURE decode, when it came.
-  double force_seconds_ = 0.0, decode_seconds_ = 0.0, pressure_at_ = -1.0; // s
+  double force_seconds_ = 0.0, decode_seconds_ = 0.0; // s
 };
 
 /// Runs WindowExchange::exchange on its own thread, for the pipelined scheme. post() queues a
