@@ -6,8 +6,7 @@
 namespace coupler {
 
 double clock_seconds() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
-      .count();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
 Participant::Participant(const ParticipantArgs& args, const std::string& role,
@@ -125,8 +124,8 @@ std::optional<Message> Participant::receive_pressure() {
     return std::nullopt;
   }
   if (m.type != MessageType::Pressure) {
-    link_.send_error("unexpected", std::string("expected PRESSURE, got ") +
-                                       std::string(to_string(m.type)));
+    link_.send_error("unexpected",
+                     std::string("expected PRESSURE, got ") + std::string(to_string(m.type)));
     throw std::runtime_error("unexpected " + std::string(to_string(m.type)) +
                              " where PRESSURE was expected");
   }

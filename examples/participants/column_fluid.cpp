@@ -16,10 +16,14 @@ int main(int argc, char** argv) {
   coupler::ParticipantArgs args;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string flag = argv[i], value = argv[i + 1];
-    if (flag == "--cosim") args.endpoint = value;
-    else if (flag == "--name") args.name = value;
-    else if (flag == "--case") args.case_file = value;
-    else if (flag == "--out") args.out_dir = value;
+    if (flag == "--cosim")
+      args.endpoint = value;
+    else if (flag == "--name")
+      args.name = value;
+    else if (flag == "--case")
+      args.case_file = value;
+    else if (flag == "--out")
+      args.out_dir = value;
   }
   try {
     const coupler::Case c = coupler::Case::load(args.case_file);
@@ -39,8 +43,9 @@ int main(int argc, char** argv) {
         mesh.xy.insert(mesh.xy.end(), {L * i / nx, H * j / ny});
     for (std::int64_t j = 0; j < ny; ++j)
       for (std::int64_t i = 0; i < nx; ++i)
-        mesh.triangles.insert(mesh.triangles.end(), {node(i, j), node(i + 1, j), node(i + 1, j + 1),
-                                                     node(i, j), node(i + 1, j + 1), node(i, j + 1)});
+        mesh.triangles.insert(mesh.triangles.end(),
+                              {node(i, j), node(i + 1, j), node(i + 1, j + 1), node(i, j),
+                               node(i + 1, j + 1), node(i, j + 1)});
     auto edge = [&](int a, int b, int tag) {
       mesh.boundary_edges.insert(mesh.boundary_edges.end(), {a, b});
       mesh.edge_tags.push_back(tag);
@@ -64,7 +69,7 @@ int main(int argc, char** argv) {
         pore += w->data.porosity[e] * areas[e];
       }
       const double phi = pore / area, e = phi / (1.0 - phi);
-      const double k = C * e * e * e / (1.0 + e); // m^2
+      const double k = C * e * e * e / (1.0 + e);                 // m^2
       const double q = t * H * k * (p_left - p_right) / (mu * L); // m^3/s
       coupler::PressureData out;
       for (std::size_t n = 0; n < mesh.n_nodes(); ++n)

@@ -25,8 +25,8 @@ DarcyModel::DarcyModel(MeshHierarchy hierarchy, const FlowConfig& config)
   std::vector<Prolongation> transfers;
   if (hierarchy.levels.size() > 1) {
     transfers = make_prolongations(hierarchy, system_);
-  } else if (resolve_solver_kind(solver_options_, system_.n_free(), true) == "cg_gmg") {
-    transfers = make_coarsened_prolongations(mesh_, system_); // no nested levels: coarsened
+  } else if (solver_options_.kind == "cg_gmg") { // asked for without nested levels: coarsened
+    transfers = make_coarsened_prolongations(mesh_, system_); // ("auto" picks cg_sa here)
   }
   solver_ = make_linear_solver(solver_options_, system_.n_free(), std::move(transfers));
   system_.keep_single_copy(solver_->wants_single_copy());

@@ -1,4 +1,4 @@
-#include "smoothed_aggregation.hpp"
+#include "solvers.hpp"
 
 #include "solver_kernels.hpp"
 

@@ -229,6 +229,20 @@ TEST(FlowSa, AutoPicksItForAMeshWithoutLevels) {
   EXPECT_EQ(flow::resolve_solver_kind(o, 100, false), "cg_sa");
   EXPECT_EQ(flow::resolve_solver_kind(o, 100, true), "cg_gmg");
   EXPECT_EQ(flow::resolve_solver_kind(o, 5, false), "direct");
+  // And a model on a mesh without levels solves with it (not with coarsened cg_gmg levels,
+  // which only an explicit solver.type = "cg_gmg" builds).
+  flow::FlowConfig c;
+  c.viscosity = kMu;
+  c.permeability.kind = flow::PermeabilityKind::Constant;
+  c.permeability.value = 1e-12;
+  c.solver.auto_threshold = 10;
+  c.boundary_pressure = {{"outer", kPe}, {"well", kPw}};
+  for (const std::string kind : {"auto", "cg_gmg"}) {
+    c.solver.kind = kind;
+    flow::DarcyModel model(graded(1.0), c);
+    model.set_porosity(std::vector<double>(model.mesh().n_triangles(), 0.3));
+    EXPECT_EQ(model.solve().solve.method, kind == "auto" ? "cg_sa" : "cg_gmg");
+  }
 }
 
 } // namespace
