@@ -95,8 +95,8 @@ def run_participant(comm, args, setup):
     from permeability import PorosityError
 
     cm = problem.coupling_mesh
-    update = str(flow_case.get("update", "every_window"))
-    tolerance = float(flow_case.get("update_tolerance", 1.0e-3))
+    update = str(flow_case.get("update"))
+    tolerance = float(flow_case.get("update_tolerance"))
     law = problem.settings.permeability
     ramp = drawdown_ramp(flow_case)
     status = 0

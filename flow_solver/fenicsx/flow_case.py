@@ -38,13 +38,9 @@ class FlowCase:
 
 
 def load_case_dict(path: str) -> dict:
-    """The validated case with defaults (sandcosim.case_file), or plain TOML without it."""
-    try:
-        from sandcosim.case_file import load_case
-    except ImportError:
-        import tomllib
-        with open(path, "rb") as f:
-            return tomllib.load(f)
+    """The validated case with the schema's defaults filled in (sandcosim.case_file: the same
+    reader, schema and verdict as cosim and the C++ solvers)."""
+    from sandcosim.case_file import load_case
     return load_case(path)
 
 
@@ -70,11 +66,11 @@ def read_flow_case(path: str, solver_override: str | None = None) -> FlowCase:
         raise FlowCaseError(f"{path}: key 'flow.{key}' = {value!r}: {why}")
 
     try:
-        law = PermeabilityLaw(law=str(get("permeability.law", "kozeny_carman")),
-                              coefficient=float(get("permeability.coefficient", 1.0e-10)),
-                              value=float(get("permeability.value", 1.0e-12)),
-                              floor=float(get("permeability.floor", 1.0e-18)),
-                              cap=float(get("permeability.cap", 1.0e-6)))
+        law = PermeabilityLaw(law=str(get("permeability.law")),
+                              coefficient=float(get("permeability.coefficient")),
+                              value=float(get("permeability.value")),
+                              floor=float(get("permeability.floor")),
+                              cap=float(get("permeability.cap")))
     except ValueError as e:
         fail("permeability", get("permeability", {}), str(e))
 
@@ -90,7 +86,7 @@ def read_flow_case(path: str, solver_override: str | None = None) -> FlowCase:
     if not dirichlet:
         fail("boundary", boundary, "no boundary holds a pressure (flow.boundary.<tag>.pressure)")
 
-    solver_type = str(get("solver.type", "auto"))
+    solver_type = str(get("solver.type"))
     if solver_type not in ("auto", "direct", "cg_amg", "cg_gmg", "cg_sa", "cg_jacobi"):
         fail("solver.type", solver_type, "expected auto, direct, cg_amg, cg_gmg, cg_sa or cg_jacobi")
     # cg_gmg and cg_sa are the C++ solver's own multigrids; this variant runs CG with its AMG.
@@ -98,27 +94,26 @@ def read_flow_case(path: str, solver_override: str | None = None) -> FlowCase:
             "cg_jacobi": "cg_jacobi"}.get(solver_type, "auto")
     if solver_override:
         kind = solver_override
-    solver = SolverOptions(kind=kind, rtol=float(get("solver.rtol", 1.0e-10)),
-                           max_iterations=int(get("solver.max_iterations", 5000)),
-                           auto_threshold=int(get("solver.auto_threshold", 50000)),
-                           amg_rebuild_tolerance=float(get("solver.amg_rebuild_tolerance", 0.5)))
-    settings = FlowSettings(viscosity=float(get("viscosity", 1.0e-3)),
-                            thickness=float(get("thickness", 1.0)),
+    solver = SolverOptions(kind=kind, rtol=float(get("solver.rtol")),
+                           max_iterations=int(get("solver.max_iterations")),
+                           auto_threshold=int(get("solver.auto_threshold")),
+                           amg_rebuild_tolerance=float(get("solver.amg_rebuild_tolerance")))
+    settings = FlowSettings(viscosity=float(get("viscosity")),
+                            thickness=float(get("thickness")),
                             dirichlet=dirichlet, permeability=law, solver=solver)
     return FlowCase(path=path, settings=settings, section=flow, solver_type=solver_type,
-                    auto_threshold=int(get("solver.auto_threshold", 50000)))
+                    auto_threshold=int(get("solver.auto_threshold")))
 
 
 def perforation_spec(fc: FlowCase) -> PerforationSpec:
-    d = PerforationSpec()
     return PerforationSpec(
-        outer_shape=str(fc.get("mesh.outer_shape", d.outer_shape)),
-        outer_radius=float(fc.get("mesh.outer_radius", d.outer_radius)),
-        half_width=float(fc.get("mesh.half_width", d.half_width)),
-        well_radius=float(fc.get("mesh.well_radius", d.well_radius)),
-        size_well=float(fc.get("mesh.size_well", d.size_well)),
-        size_outer=float(fc.get("mesh.size_outer", d.size_outer)),
-        algorithm=int(fc.get("mesh.algorithm", d.algorithm)))
+        outer_shape=str(fc.get("mesh.outer_shape")),
+        outer_radius=float(fc.get("mesh.outer_radius")),
+        half_width=float(fc.get("mesh.half_width")),
+        well_radius=float(fc.get("mesh.well_radius")),
+        size_well=float(fc.get("mesh.size_well")),
+        size_outer=float(fc.get("mesh.size_outer")),
+        algorithm=int(fc.get("mesh.algorithm")))
 
 
 def read_mesher_output(path: str):
@@ -175,14 +170,14 @@ def build_mesh(fc: FlowCase, out_dir: str | None, mesh_override: str | None = No
     if not mesh_override and out_dir and mesher and os.access(mesher, os.X_OK):
         mesh, phi = run_mesher(mesher, fc, out_dir, with_porosity)
         check_mesh(mesh, fc, "flow_fenicsx_mesh")
-        return mesh, f"C++ build_mesh ({fc.get('mesh.kind', 'perforation')})", phi
+        return mesh, f"C++ build_mesh ({fc.get('mesh.kind')})", phi
     mesh, source = build_mesh_python(fc, out_dir, mesh_override)
     return mesh, source, (initial_porosity(fc, mesh) if with_porosity else None)
 
 
 def build_mesh_python(fc: FlowCase, out_dir: str | None, mesh_override: str | None = None):
-    kind = str(fc.get("mesh.kind", "perforation"))
-    refinements = int(fc.get("mesh.refinements", 0))
+    kind = str(fc.get("mesh.kind"))
+    refinements = int(fc.get("mesh.refinements"))
     if refinements and not mesh_override:
         # The nested refinement lives in the C++ mesher only (flow::build_mesh_hierarchy).
         raise FlowCaseError(f"{fc.path}: key 'flow.mesh.refinements' = {refinements} needs the "
@@ -205,14 +200,14 @@ def build_mesh_python(fc: FlowCase, out_dir: str | None, mesh_override: str | No
         path = os.path.normpath(os.path.join(os.path.dirname(fc.path), rel))
         mesh, source = read_msh(path), path
     elif kind == "rings":
-        mesh = make_ring_mesh(float(fc.get("mesh.well_radius", 0.01)),
-                              float(fc.get("mesh.outer_radius", 0.1)),
-                              int(fc.get("mesh.n_rings", 32)), int(fc.get("mesh.n_sectors", 64)))
+        mesh = make_ring_mesh(float(fc.get("mesh.well_radius")),
+                              float(fc.get("mesh.outer_radius")),
+                              int(fc.get("mesh.n_rings")), int(fc.get("mesh.n_sectors")))
         source = "ring mesh"
     elif kind == "rectangle":
-        mesh = make_rectangle_mesh(float(fc.get("mesh.width", 1.0)),
-                                   float(fc.get("mesh.height", 1.0)),
-                                   int(fc.get("mesh.nx", 32)), int(fc.get("mesh.ny", 32)))
+        mesh = make_rectangle_mesh(float(fc.get("mesh.width")),
+                                   float(fc.get("mesh.height")),
+                                   int(fc.get("mesh.nx")), int(fc.get("mesh.ny")))
         source = "rectangle mesh"
     else:
         raise FlowCaseError(f"{fc.path}: key 'flow.mesh.kind' = '{kind}': expected "
@@ -222,7 +217,7 @@ def build_mesh_python(fc: FlowCase, out_dir: str | None, mesh_override: str | No
 
 
 def check_mesh(mesh: CouplingMesh, fc: FlowCase, source: str):
-    max_nodes = int(fc.get("max_nodes", 2000000))
+    max_nodes = int(fc.get("max_nodes"))
     if mesh.n_nodes > max_nodes:
         raise FlowCaseError(f"{source}: {mesh.n_nodes} nodes exceed flow.max_nodes = "
                             f"{max_nodes} ({fc.path})")

@@ -1,6 +1,6 @@
 #include "flow/darcy_transient.hpp"
 
-#include <toml++/toml.h>
+#include "coupler/case_file.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -16,106 +16,41 @@ double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-[[noreturn]] void fail(const std::string& file, const std::string& key, const toml::node* node,
-                       const std::string& why) {
-  std::ostringstream os;
-  os << file;
-  if (node != nullptr && node->source().begin.line > 0) {
-    os << ":" << node->source().begin.line;
+/// flow.transient.* of a validated case (the schema's ranges and defaults) and the window.
+TransientConfig read_transient(const coupler::Case& c) {
+  TransientConfig t;
+  t.storage = c.get_f64("flow.transient.storage");
+  t.initial = c.get_string("flow.transient.initial");
+  t.initial_pressure = c.get_f64("flow.transient.initial_pressure");
+  t.steps = static_cast<int>(c.get_i64("flow.transient.steps"));
+  // The window length: explicit, or the DEM's step times the exchange interval (the DEM's
+  // dt_crit-based default cannot be known here, so it must then be given).
+  if (c.has("flow.transient.window")) {
+    t.window = c.get_f64("flow.transient.window");
+  } else if (c.has("dem.time.dt")) {
+    const bool fixed = c.has("coupling.exchange_every") && !c.is_string("coupling.exchange_every");
+    t.window = static_cast<double>(fixed ? c.get_i64("coupling.exchange_every") : 1) *
+               c.get_f64("dem.time.dt");
   }
-  os << ": key '" << key << "'";
-  if (node != nullptr) {
-    node->visit([&os](const auto& v) {
-      if constexpr (toml::is_value<decltype(v)>) {
-        os << " = " << v;
-      }
-    });
-  }
-  os << ": " << why;
-  throw ConfigError(os.str());
-}
-
-/// A number (integer or float) at `key`, or nullopt when absent.
-std::optional<double> number(const toml::table& root, const std::string& file,
-                             const std::string& key) {
-  const toml::node* n = root.at_path(key).node();
-  if (n == nullptr) {
-    return std::nullopt;
-  }
-  if (const auto v = n->value<double>()) {
-    return *v;
-  }
-  fail(file, key, n, "must be a number");
+  return t;
 }
 
 } // namespace
 
 TransientConfig parse_transient_config(const std::string& text, const std::string& name) {
-  toml::table root;
   try {
-    root = toml::parse(text, name);
-  } catch (const toml::parse_error& e) {
-    throw ConfigError(name + ": " + std::string(e.description()));
+    return read_transient(coupler::Case::parse(text, name));
+  } catch (const coupler::CaseError& e) {
+    throw ConfigError(e.what());
   }
-  TransientConfig c;
-  if (const toml::table* t = root.at_path("flow.transient").as_table()) {
-    for (const auto& [k, v] : *t) {
-      const std::string key(k.str());
-      if (key != "storage" && key != "initial" && key != "initial_pressure" && key != "window" &&
-          key != "steps") {
-        fail(name, "flow.transient." + key, &v,
-             "unknown key (storage, initial, initial_pressure, window, steps)");
-      }
-    }
-  }
-  if (const auto s = number(root, name, "flow.transient.storage")) {
-    if (!(*s > 0.0)) {
-      fail(name, "flow.transient.storage", root.at_path("flow.transient.storage").node(),
-           "must be > 0 (1/Pa)");
-    }
-    c.storage = *s;
-  }
-  if (const toml::node* n = root.at_path("flow.transient.initial").node()) {
-    const auto v = n->value<std::string>();
-    if (!v || (*v != "uniform" && *v != "steady")) {
-      fail(name, "flow.transient.initial", n, "must be \"uniform\" or \"steady\"");
-    }
-    c.initial = *v;
-  }
-  c.initial_pressure = number(root, name, "flow.transient.initial_pressure").value_or(0.0);
-  if (const auto s = number(root, name, "flow.transient.steps")) {
-    if (!(*s >= 1.0) || std::floor(*s) != *s) {
-      fail(name, "flow.transient.steps", root.at_path("flow.transient.steps").node(),
-           "must be an integer >= 1");
-    }
-    c.steps = static_cast<int>(*s);
-  }
-  // The window length: explicit, or the DEM's step times the exchange interval (the DEM's
-  // dt_crit-based default cannot be known here, so it must then be given).
-  if (const auto w = number(root, name, "flow.transient.window")) {
-    if (!(*w > 0.0)) {
-      fail(name, "flow.transient.window", root.at_path("flow.transient.window").node(),
-           "must be > 0 (s)");
-    }
-    c.window = *w;
-  } else {
-    const auto dt = number(root, name, "dem.time.dt");
-    const double every = number(root, name, "coupling.exchange_every").value_or(1.0);
-    if (dt && *dt > 0.0) {
-      c.window = every * *dt;
-    }
-  }
-  return c;
 }
 
 TransientConfig read_transient_config(const std::filesystem::path& case_file) {
-  std::ifstream in(case_file);
-  if (!in) {
-    throw ConfigError(case_file.string() + ": cannot read the case file");
+  try {
+    return read_transient(coupler::Case::load(case_file));
+  } catch (const coupler::CaseError& e) {
+    throw ConfigError(e.what());
   }
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parse_transient_config(ss.str(), case_file.string());
 }
 
 DarcyTransientModel::DarcyTransientModel(coupler::CouplingMesh mesh, const FlowConfig& config,

@@ -4,7 +4,7 @@
 #include "flow/darcy_transient.hpp"
 #include "flow/flow_output.hpp"
 
-#include <toml++/toml.h>
+#include "coupler/case_file.hpp"
 
 #include <algorithm>
 #include <cstdio>
@@ -43,10 +43,9 @@ double checked_window(const TransientConfig& t, const std::filesystem::path& cas
 
 std::string read_flow_model(const std::filesystem::path& case_file) {
   try {
-    const toml::table root = toml::parse_file(case_file.string());
-    return root.at_path("flow.model").value_or(std::string("cpp"));
-  } catch (const toml::parse_error& e) {
-    throw ConfigError(case_file.string() + ": " + std::string(e.description()));
+    return coupler::Case::load(case_file).get_string("flow.model");
+  } catch (const coupler::CaseError& e) {
+    throw ConfigError(e.what());
   }
 }
 

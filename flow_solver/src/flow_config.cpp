@@ -1,149 +1,52 @@
 #include "flow/flow_config.hpp"
 
+#include "coupler/case_file.hpp"
+
 #include <hdf5.h>
 #include <toml++/toml.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <set>
+#include <limits>
 #include <sstream>
 
 namespace flow {
 namespace {
 
-/// Typed access to [flow] with errors that name the file, line, key and value.
+/// [flow] of a validated case (coupler::Case: the schema's keys, types, ranges and defaults,
+/// one source of truth), plus the messages of the checks across keys the schema cannot make,
+/// in the readers' form "FILE:LINE: key 'flow.K': why".
 class Reader {
 public:
-  Reader(const toml::table& root, std::string file, std::filesystem::path dir)
-      : root_(root), file_(std::move(file)), dir_(std::move(dir)) {}
+  Reader(const coupler::Case& c, std::filesystem::path dir) : c_(c), dir_(std::move(dir)) {}
 
-  [[noreturn]] void fail(const std::string& key, const toml::node* node,
-                         const std::string& why) const {
+  [[noreturn]] void fail(const std::string& key, const std::string& why) const {
     std::ostringstream os;
-    os << file_;
-    if (node != nullptr && node->source().begin.line > 0) {
-      os << ":" << node->source().begin.line;
+    os << c_.path().string();
+    const int line = c_.line("flow." + key);
+    if (line > 0) {
+      os << ":" << line;
     }
-    os << ": key 'flow." << key << "'";
-    if (node != nullptr) {
-      os << " = " << text(*node);
-    }
-    os << ": " << why;
+    os << ": key 'flow." << key << "': " << why;
     throw ConfigError(os.str());
   }
-
-  const toml::node* find(const std::string& key) const {
-    return root_.at_path("flow." + key).node();
-  }
-
-  double f64(const std::string& key, double fallback, double min, bool min_strict = false) const {
-    const toml::node* n = find(key);
-    if (n == nullptr) {
-      return fallback;
-    }
-    double v = 0.0;
-    if (auto d = n->value_exact<double>()) {
-      v = *d;
-    } else if (auto i = n->value_exact<std::int64_t>()) {
-      v = static_cast<double>(*i);
-    } else {
-      fail(key, n, "expected a number");
-    }
-    if (!std::isfinite(v) || v < min || (min_strict && v == min)) {
-      fail(key, n, std::string("must be ") + (min_strict ? "> " : ">= ") + number(min));
-    }
-    return v;
-  }
-  std::int64_t i64(const std::string& key, std::int64_t fallback, std::int64_t min) const {
-    const toml::node* n = find(key);
-    if (n == nullptr) {
-      return fallback;
-    }
-    auto i = n->value_exact<std::int64_t>();
-    if (!i) {
-      fail(key, n, "expected an integer");
-    }
-    if (*i < min) {
-      fail(key, n, "must be >= " + std::to_string(min));
-    }
-    return *i;
-  }
-  std::string str(const std::string& key, const std::string& fallback,
-                  const std::vector<std::string>& choices = {}) const {
-    const toml::node* n = find(key);
-    if (n == nullptr) {
-      return fallback;
-    }
-    auto s = n->value_exact<std::string>();
-    if (!s) {
-      fail(key, n, "expected a string");
-    }
-    if (!choices.empty() && std::find(choices.begin(), choices.end(), *s) == choices.end()) {
-      std::string list;
-      for (const auto& c : choices) {
-        list += (list.empty() ? "" : ", ") + c;
-      }
-      fail(key, n, "expected one of: " + list);
-    }
-    return *s;
-  }
+  bool has(const std::string& key) const { return c_.has("flow." + key); }
+  double f64(const std::string& key) const { return c_.get_f64("flow." + key); }
+  std::int64_t i64(const std::string& key) const { return c_.get_i64("flow." + key); }
+  std::string str(const std::string& key) const { return c_.get_string("flow." + key); }
   std::vector<double> f64_array(const std::string& key) const {
-    const toml::node* n = find(key);
-    if (n == nullptr) {
-      return {};
-    }
-    const toml::array* a = n->as_array();
-    if (a == nullptr) {
-      fail(key, n, "expected an array of numbers");
-    }
-    std::vector<double> v;
-    for (const auto& el : *a) {
-      if (auto d = el.value_exact<double>()) {
-        v.push_back(*d);
-      } else if (auto i = el.value_exact<std::int64_t>()) {
-        v.push_back(static_cast<double>(*i));
-      } else {
-        fail(key, n, "expected an array of numbers");
-      }
-    }
-    return v;
+    return has(key) ? c_.get_f64_array("flow." + key) : std::vector<double>{};
   }
   std::filesystem::path path(const std::string& key) const {
-    const std::string s = str(key, "");
-    if (s.empty()) {
+    if (!has(key)) {
       return {};
     }
-    std::filesystem::path p(s);
+    std::filesystem::path p(str(key));
     return p.is_absolute() ? p : dir_ / p;
   }
-  /// Unknown keys are an error (a typo must not silently fall back to a default).
-  void only(const std::string& table, const std::set<std::string>& allowed) const {
-    const toml::node* n = table.empty() ? root_.get("flow") : find(table);
-    if (n == nullptr) {
-      return;
-    }
-    const toml::table* t = n->as_table();
-    if (t == nullptr) {
-      fail(table, n, "expected a table");
-    }
-    for (const auto& [k, v] : *t) {
-      if (!allowed.count(std::string(k.str()))) {
-        const std::string full =
-            table.empty() ? std::string(k.str()) : table + "." + std::string(k.str());
-        fail(full, &v, "unknown key");
-      }
-    }
-  }
-  const toml::table& root() const { return root_; }
-  const std::string& file() const { return file_; }
+  const coupler::Case& source() const { return c_; }
 
-  static std::string text(const toml::node& n) {
-    std::ostringstream os;
-    n.visit([&](const auto& v) { os << toml::toml_formatter{v}; });
-    std::string s = os.str();
-    return s.size() > 80 ? s.substr(0, 77) + "..." : s;
-  }
   static std::string number(double v) {
     std::ostringstream os;
     os << v;
@@ -151,155 +54,130 @@ public:
   }
 
 private:
-  const toml::table& root_;
-  std::string file_;
+  const coupler::Case& c_;
   std::filesystem::path dir_;
 };
 
-FlowConfig read(const toml::table& root, const std::string& file,
-                const std::filesystem::path& dir) {
-  Reader r(root, file, dir);
+FlowConfig read(const coupler::Case& source, const std::filesystem::path& dir) {
+  const Reader r(source, dir);
   FlowConfig c;
-  c.case_file = file;
-  if (root.get("flow") == nullptr) {
-    throw ConfigError(file + ": the case has no [flow] section");
-  }
-  r.only("", {"model", "thickness", "viscosity", "max_nodes", "update", "update_tolerance", "mesh",
-              "boundary", "permeability", "porosity", "solver", "transient", "ramp"});
-  c.thickness = r.f64("thickness", 1.0, 0.0, true);
-  c.viscosity = r.f64("viscosity", 1e-3, 0.0, true);
-  c.max_nodes = static_cast<std::size_t>(r.i64("max_nodes", 2000000, 3));
-  c.update = r.str("update", "every_window", {"once", "every_window", "on_change"});
-  c.update_tolerance = r.f64("update_tolerance", 1e-3, 0.0);
+  c.case_file = source.path().string();
+  c.thickness = r.f64("thickness");
+  c.viscosity = r.f64("viscosity");
+  c.max_nodes = static_cast<std::size_t>(r.i64("max_nodes"));
+  c.update = r.str("update");
+  c.update_tolerance = r.f64("update_tolerance");
 
-  r.only("mesh", {"kind", "file", "outer_shape", "outer_radius", "half_width", "well_radius",
-                  "size_well", "size_outer", "algorithm", "refinements", "n_rings", "n_sectors",
-                  "width", "height", "nx", "ny", "untagged_boundary"});
   MeshConfig& m = c.mesh;
-  m.kind = r.str("mesh.kind", "perforation", {"perforation", "file", "rings", "rectangle"});
+  m.kind = r.str("mesh.kind");
   m.file = r.path("mesh.file");
   if (m.kind == "file" && m.file.empty()) {
-    r.fail("mesh.file", nullptr, "required when flow.mesh.kind = \"file\"");
+    r.fail("mesh.file", "required when flow.mesh.kind = \"file\"");
   }
   PerforationSpec& p = m.perforation;
-  p.outer_shape = r.str("mesh.outer_shape", "circle", {"circle", "square"});
-  p.outer_radius = r.f64("mesh.outer_radius", p.outer_radius, 0.0, true);
-  p.half_width = r.f64("mesh.half_width", p.half_width, 0.0, true);
-  p.well_radius = r.f64("mesh.well_radius", p.well_radius, 0.0, true);
-  p.size_well = r.f64("mesh.size_well", p.size_well, 0.0, true);
-  p.size_outer = r.f64("mesh.size_outer", p.size_outer, 0.0, true);
-  p.algorithm = static_cast<int>(r.i64("mesh.algorithm", p.algorithm, 1));
-  m.refinements = static_cast<int>(r.i64("mesh.refinements", 0, 0));
-  m.untagged_boundary = r.str("mesh.untagged_boundary", "refuse", {"refuse", "no_flow"});
-  if (m.refinements > 8) {
-    r.fail("mesh.refinements", r.find("mesh.refinements"),
-           "must be <= 8 (each refinement multiplies the triangles by 4)");
-  }
+  p.outer_shape = r.str("mesh.outer_shape");
+  p.outer_radius = r.f64("mesh.outer_radius");
+  p.half_width = r.f64("mesh.half_width");
+  p.well_radius = r.f64("mesh.well_radius");
+  p.size_well = r.f64("mesh.size_well");
+  p.size_outer = r.f64("mesh.size_outer");
+  p.algorithm = static_cast<int>(r.i64("mesh.algorithm"));
+  m.refinements = static_cast<int>(r.i64("mesh.refinements"));
+  m.untagged_boundary = r.str("mesh.untagged_boundary");
   if (m.refinements > 0 && m.kind == "file") {
-    r.fail("mesh.refinements", r.find("mesh.refinements"),
+    r.fail("mesh.refinements",
            "applies to generated meshes (kind = perforation, rings or rectangle), not to a file");
   }
   const double outer = p.outer_shape == "circle" ? p.outer_radius : p.half_width;
   if ((m.kind == "perforation" || m.kind == "rings") && !(outer > p.well_radius)) {
-    r.fail("mesh.well_radius", r.find("mesh.well_radius"),
+    r.fail("mesh.well_radius",
            "must be smaller than the outer boundary (" + Reader::number(outer) + " m)");
   }
   if (m.kind == "perforation" && p.size_outer < p.size_well) {
-    r.fail("mesh.size_outer", r.find("mesh.size_outer"),
-           "must be >= flow.mesh.size_well = " + Reader::number(p.size_well));
+    r.fail("mesh.size_outer", "must be >= flow.mesh.size_well = " + Reader::number(p.size_well));
   }
-  m.n_rings = static_cast<int>(r.i64("mesh.n_rings", m.n_rings, 1));
-  m.n_sectors = static_cast<int>(r.i64("mesh.n_sectors", m.n_sectors, 3));
-  m.width = r.f64("mesh.width", m.width, 0.0, true);
-  m.height = r.f64("mesh.height", m.height, 0.0, true);
-  m.nx = static_cast<int>(r.i64("mesh.nx", m.nx, 1));
-  m.ny = static_cast<int>(r.i64("mesh.ny", m.ny, 1));
+  m.n_rings = static_cast<int>(r.i64("mesh.n_rings"));
+  m.n_sectors = static_cast<int>(r.i64("mesh.n_sectors"));
+  m.width = r.f64("mesh.width");
+  m.height = r.f64("mesh.height");
+  m.nx = static_cast<int>(r.i64("mesh.nx"));
+  m.ny = static_cast<int>(r.i64("mesh.ny"));
 
-  if (const toml::node* b = r.find("boundary")) {
-    const toml::table* bt = b->as_table();
-    if (bt == nullptr) {
-      r.fail("boundary", b, "expected a table of boundaries");
-    }
-    for (const auto& [tag, v] : *bt) {
-      const std::string key = "boundary." + std::string(tag.str());
-      r.only(key, {"pressure"});
-      if (r.find(key + ".pressure") == nullptr) {
-        r.fail(key, &v, "needs a pressure (Pa)");
-      }
-      c.boundary_pressure[std::string(tag.str())] =
-          r.f64(key + ".pressure", 0.0, -std::numeric_limits<double>::max());
+  // [flow.boundary.<tag>] pressure = ...: the tags are the mesh's, so they are listed here.
+  if (const toml::table* b = source.table().at_path("flow.boundary").as_table()) {
+    for (const auto& [tag, v] : *b) {
+      const std::string name(tag.str());
+      c.boundary_pressure[name] = r.f64("boundary." + name + ".pressure");
     }
   }
   if (c.boundary_pressure.empty()) {
-    r.fail("boundary", nullptr,
+    r.fail("boundary",
            "no boundary holds a pressure: add [flow.boundary.<tag>] pressure = ... (Pa)");
   }
 
-  r.only("ramp", {"start", "duration", "reference"});
-  c.ramp.start = r.f64("ramp.start", 0.0, 0.0);
-  c.ramp.duration = r.f64("ramp.duration", 0.0, 0.0);
+  c.ramp.start = r.f64("ramp.start");
+  c.ramp.duration = r.f64("ramp.duration");
   double highest = -std::numeric_limits<double>::max();
-  for (const auto& [tag, p] : c.boundary_pressure)
-    highest = std::max(highest, p);
-  c.ramp.reference = r.f64("ramp.reference", highest, -std::numeric_limits<double>::max());
+  for (const auto& [tag, pressure] : c.boundary_pressure)
+    highest = std::max(highest, pressure);
+  c.ramp.reference = r.has("ramp.reference") ? r.f64("ramp.reference") : highest;
 
-  r.only("permeability", {"law", "coefficient", "value", "floor", "cap"});
   PermeabilityLaw& k = c.permeability;
-  k.kind = PermeabilityLaw::kind_from_string(
-      r.str("permeability.law", "kozeny_carman", {"kozeny_carman", "paper_literal", "constant"}));
-  k.coefficient = r.f64("permeability.coefficient", k.coefficient, 0.0, true);
-  k.value = r.f64("permeability.value", k.value, 0.0, true);
-  k.floor = r.f64("permeability.floor", k.floor, 0.0, true);
-  k.cap = r.f64("permeability.cap", k.cap, 0.0, true);
+  k.kind = PermeabilityLaw::kind_from_string(r.str("permeability.law"));
+  k.coefficient = r.f64("permeability.coefficient");
+  k.value = r.f64("permeability.value");
+  k.floor = r.f64("permeability.floor");
+  k.cap = r.f64("permeability.cap");
   if (k.cap < k.floor) {
-    r.fail("permeability.cap", r.find("permeability.cap"),
-           "must be >= flow.permeability.floor = " + Reader::number(k.floor));
+    r.fail("permeability.cap", "must be >= flow.permeability.floor = " + Reader::number(k.floor));
   }
 
-  r.only("porosity", {"source", "value", "file", "dataset", "direction", "bounds", "values"});
   PorosityConfig& ph = c.porosity;
-  ph.source = r.str("porosity.source", "uniform", {"uniform", "hdf5", "layers"});
-  ph.value = r.f64("porosity.value", ph.value, 0.0);
-  if (ph.value > 1.0) {
-    r.fail("porosity.value", r.find("porosity.value"), "must be in [0, 1]");
-  }
+  ph.source = r.str("porosity.source");
+  ph.value = r.f64("porosity.value");
   ph.file = r.path("porosity.file");
-  ph.dataset = r.str("porosity.dataset", ph.dataset);
-  ph.direction = r.str("porosity.direction", "x", {"x", "y"});
+  ph.dataset = r.str("porosity.dataset");
+  ph.direction = r.str("porosity.direction");
   ph.bounds = r.f64_array("porosity.bounds");
   ph.values = r.f64_array("porosity.values");
   if (ph.source == "hdf5" && ph.file.empty()) {
-    r.fail("porosity.file", nullptr, "required when flow.porosity.source = \"hdf5\"");
+    r.fail("porosity.file", "required when flow.porosity.source = \"hdf5\"");
   }
   if (ph.source == "layers") {
     if (ph.values.empty() || ph.bounds.size() != ph.values.size() + 1) {
-      r.fail("porosity.bounds", r.find("porosity.bounds"),
-             "layers need n+1 bounds for n values (got " + std::to_string(ph.bounds.size()) +
-                 " bounds, " + std::to_string(ph.values.size()) + " values)");
+      r.fail("porosity.bounds", "layers need n+1 bounds for n values (got " +
+                                    std::to_string(ph.bounds.size()) + " bounds, " +
+                                    std::to_string(ph.values.size()) + " values)");
     }
     for (std::size_t i = 0; i + 1 < ph.bounds.size(); ++i) {
       if (!(ph.bounds[i + 1] > ph.bounds[i])) {
-        r.fail("porosity.bounds", r.find("porosity.bounds"), "must increase strictly");
+        r.fail("porosity.bounds", "must increase strictly");
       }
     }
     for (double v : ph.values) {
       if (!(v >= 0.0 && v <= 1.0)) {
-        r.fail("porosity.values", r.find("porosity.values"), "each must be in [0, 1]");
+        r.fail("porosity.values", "each must be in [0, 1]");
       }
     }
   }
 
-  r.only("solver", {"type", "rtol", "max_iterations", "amg_rebuild_tolerance", "auto_threshold",
-                    "factorisation"});
   SolverOptions& s = c.solver;
-  s.kind =
-      r.str("solver.type", "auto", {"auto", "direct", "cg_amg", "cg_gmg", "cg_sa", "cg_jacobi"});
-  s.rtol = r.f64("solver.rtol", s.rtol, 0.0, true);
-  s.max_iterations = static_cast<int>(r.i64("solver.max_iterations", s.max_iterations, 1));
-  s.amg_rebuild_tolerance = r.f64("solver.amg_rebuild_tolerance", s.amg_rebuild_tolerance, 0.0);
-  s.auto_threshold = static_cast<std::size_t>(r.i64("solver.auto_threshold", 50000, 0));
-  s.factorisation = r.str("solver.factorisation", "auto", {"auto", "simplicial", "supernodal"});
+  s.kind = r.str("solver.type");
+  s.rtol = r.f64("solver.rtol");
+  s.max_iterations = static_cast<int>(r.i64("solver.max_iterations"));
+  s.amg_rebuild_tolerance = r.f64("solver.amg_rebuild_tolerance");
+  s.auto_threshold = static_cast<std::size_t>(r.i64("solver.auto_threshold"));
+  s.factorisation = r.str("solver.factorisation");
   return c;
+}
+
+/// The case through the schema-driven reader; its errors become ConfigError (same text).
+template <typename F> coupler::Case load_case(F&& load) {
+  try {
+    return load();
+  } catch (const coupler::CaseError& e) {
+    throw ConfigError(e.what());
+  }
 }
 
 } // namespace
@@ -313,29 +191,14 @@ std::vector<std::string> FlowConfig::dirichlet_tags() const {
 }
 
 FlowConfig read_flow_config(const std::filesystem::path& case_file) {
-  toml::table root;
-  try {
-    root = toml::parse_file(case_file.string());
-  } catch (const toml::parse_error& e) {
-    std::ostringstream os;
-    os << case_file.string() << ":" << e.source().begin.line << ": " << e.description();
-    throw ConfigError(os.str());
-  }
-  const auto abs = std::filesystem::absolute(case_file);
-  return read(root, abs.string(), abs.parent_path());
+  const coupler::Case c = load_case([&] { return coupler::Case::load(case_file); });
+  return read(c, std::filesystem::absolute(case_file).parent_path());
 }
 
 FlowConfig parse_flow_config(const std::string& text, const std::string& name,
                              const std::filesystem::path& dir) {
-  toml::table root;
-  try {
-    root = toml::parse(text, name);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream os;
-    os << name << ":" << e.source().begin.line << ": " << e.description();
-    throw ConfigError(os.str());
-  }
-  return read(root, name, dir);
+  const coupler::Case c = load_case([&] { return coupler::Case::parse(text, name); });
+  return read(c, dir);
 }
 
 coupler::CouplingMesh build_mesh(const FlowConfig& c, const std::filesystem::path& out_dir) {

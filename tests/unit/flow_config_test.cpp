@@ -1,4 +1,5 @@
-// Reading [flow]: defaults, values, and errors that name the file, the key and the value.
+// Reading [flow] through the schema-driven case reader: defaults (the schema's), values, and
+// errors that name the file, the line, the key and the value.
 
 #include "flow/flow_config.hpp"
 
@@ -8,7 +9,8 @@ namespace {
 
 std::string error_of(const std::string& text) {
   try {
-    flow::parse_flow_config(text, "bad.toml", ".");
+    flow::parse_flow_config("schema = 1\n[case]\nname = \"t\"\n[coupling]\nwindows = 1\n" + text,
+                            "bad.toml", ".");
   } catch (const flow::ConfigError& e) {
     return e.what();
   }
@@ -25,7 +27,9 @@ TEST(FlowConfig, ReadsTheRadialWellCase) {
 }
 
 TEST(FlowConfig, DefaultsWhenKeysAreAbsent) {
-  const auto c = flow::parse_flow_config("[flow.boundary.well]\npressure = 0.0\n", "c.toml", ".");
+  const auto c = flow::parse_flow_config("schema = 1\n[case]\nname = \"t\"\n[coupling]\nwindows = "
+                                         "1\n[flow.boundary.well]\npressure = 0.0\n",
+                                         "c.toml", ".");
   EXPECT_DOUBLE_EQ(c.thickness, 1.0);
   EXPECT_DOUBLE_EQ(c.viscosity, 1e-3);
   EXPECT_EQ(c.solver.kind, "auto");
@@ -35,17 +39,18 @@ TEST(FlowConfig, DefaultsWhenKeysAreAbsent) {
 TEST(FlowConfig, ErrorsNameFileKeyAndValue) {
   const std::string unknown =
       error_of("[flow]\nthicknes = 1.0\n[flow.boundary.well]\npressure = 0\n");
-  EXPECT_NE(unknown.find("bad.toml:2"), std::string::npos) << unknown;
+  EXPECT_NE(unknown.find("bad.toml:7"), std::string::npos) << unknown;
   EXPECT_NE(unknown.find("'flow.thicknes'"), std::string::npos) << unknown;
 
   const std::string negative =
       error_of("[flow]\nviscosity = -1.0\n[flow.boundary.well]\npressure = 0\n");
-  EXPECT_NE(negative.find("'flow.viscosity' = -1.0"), std::string::npos) << negative;
+  EXPECT_NE(negative.find("bad.toml:7: key 'flow.viscosity'"), std::string::npos) << negative;
+  EXPECT_NE(negative.find("got -1.0"), std::string::npos) << negative;
 
   const std::string choice =
       error_of("[flow.solver]\ntype = \"lu\"\n[flow.boundary.well]\npressure = 0\n");
-  EXPECT_NE(choice.find("'flow.solver.type' = "), std::string::npos) << choice;
-  EXPECT_NE(choice.find("lu"), std::string::npos) << choice;
+  EXPECT_NE(choice.find("key 'flow.solver.type'"), std::string::npos) << choice;
+  EXPECT_NE(choice.find("got \"lu\""), std::string::npos) << choice;
 
   EXPECT_NE(error_of("[flow]\nthickness = 1.0\n").find("no boundary holds a pressure"),
             std::string::npos);
@@ -93,7 +98,8 @@ TEST(FlowConfig, PorosityFromHdf5RoundTripsAndChecksItsLength) {
   flow::write_flow_output(dir, mesh, f);
   ASSERT_TRUE(std::filesystem::exists(dir / "flow.xdmf"));
 
-  const auto c = flow::parse_flow_config("[flow.porosity]\nsource = \"hdf5\"\nfile = "
+  const auto c = flow::parse_flow_config("schema = 1\n[case]\nname = \"t\"\n[coupling]\nwindows = "
+                                         "1\n[flow.porosity]\nsource = \"hdf5\"\nfile = "
                                          "\"flow.h5\"\n[flow.boundary.left]\npressure = 0\n",
                                          "c.toml", dir);
   EXPECT_EQ(flow::initial_porosity(c, mesh), f.porosity);

@@ -177,9 +177,10 @@ TEST(FlowMesh, TooLargeMeshesAreRefusedBeforeTheyAreBuilt) {
   for (const char* mesh : {"kind = \"rectangle\"\nnx = 100000\nny = 100000\n",
                            "kind = \"perforation\"\nouter_radius = 1.0\nwell_radius = 0.01\n"
                            "size_well = 1.0e-6\nsize_outer = 0.1\n"}) {
-    flow::FlowConfig c = flow::parse_flow_config(std::string("[flow.mesh]\n") + mesh +
-                                                     "[flow.boundary.outer]\npressure = 1.0\n",
-                                                 "case.toml", ".");
+    flow::FlowConfig c = flow::parse_flow_config(
+        std::string("schema = 1\n[case]\nname = \"t\"\n[coupling]\nwindows = 1\n[flow.mesh]\n") +
+            mesh + "[flow.boundary.outer]\npressure = 1.0\n",
+        "case.toml", ".");
     try {
       flow::build_mesh(c, {});
       FAIL() << "built " << mesh;
@@ -201,7 +202,9 @@ TEST(FlowMesh, CgGmgOnAMeshFileCoarsensIt) {
   const auto file = std::filesystem::temp_directory_path() / "sandcosim_flow_mesh_gmg_file.msh";
   flow::write_msh(flow::generate_perforation_mesh(spec), file);
   const flow::FlowConfig c = flow::parse_flow_config(
-      "[flow.mesh]\nkind = \"file\"\nfile = \"" + file.string() +
+      "schema = 1\n[case]\nname = \"t\"\n[coupling]\nwindows = 1\n[flow.mesh]\nkind = "
+      "\"file\"\nfile = \"" +
+          file.string() +
           "\"\n[flow.solver]\ntype = \"cg_gmg\"\n[flow.boundary.well]\npressure = 0.0\n"
           "[flow.boundary.outer]\npressure = 1.0e6\n",
       "case.toml", ".");
@@ -224,7 +227,8 @@ TEST(FlowMesh, CgGmgOnAMeshFileCoarsensIt) {
 TEST(FlowMesh, ARefinementThatDistortsTheMeshWarns) {
   auto config = [](int levels) {
     return flow::parse_flow_config(
-        "[flow.mesh]\nkind = \"perforation\"\nouter_radius = 0.03\nwell_radius = 0.01\n"
+        "schema = 1\n[case]\nname = \"t\"\n[coupling]\nwindows = 1\n[flow.mesh]\nkind = "
+        "\"perforation\"\nouter_radius = 0.03\nwell_radius = 0.01\n"
         "size_well = 0.000625\nsize_outer = 0.000875\nrefinements = " +
             std::to_string(levels) + "\n[flow.boundary.well]\npressure = 0.0\n",
         "case.toml", ".");
@@ -241,6 +245,11 @@ TEST(FlowMesh, ARefinementThatDistortsTheMeshWarns) {
 
 TEST(FlowMesh, CaseNamingAnAbsentBoundaryFailsInBuildMesh) {
   flow::FlowConfig c = flow::parse_flow_config(R"(
+schema = 1
+[case]
+name = "t"
+[coupling]
+windows = 1
 [flow.mesh]
 kind = "rings"
 n_rings = 3

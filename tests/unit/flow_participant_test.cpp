@@ -42,6 +42,11 @@ TEST(FlowParticipant, AnswersPorosityWithPressureAndReportsBadTriangles) {
   std::filesystem::create_directories(dir);
   const std::string endpoint = "ipc://" + (dir / "c.ipc").string();
   const flow::FlowConfig config = flow::parse_flow_config(R"(
+schema = 1
+[case]
+name = "t"
+[coupling]
+windows = 1
 [flow]
 thickness = 1.0
 viscosity = 1.0e-3
@@ -131,6 +136,11 @@ TEST(FlowParticipant, OnChangeReusesThePressureForSmallPorosityChanges) {
   std::filesystem::create_directories(dir);
   const std::string endpoint = "ipc://" + (dir / "c.ipc").string();
   const flow::FlowConfig config = flow::parse_flow_config(R"(
+schema = 1
+[case]
+name = "t"
+[coupling]
+windows = 1
 [flow]
 update = "on_change"
 update_tolerance = 0.01

@@ -336,7 +336,8 @@ TEST(FlowGmg, DirichletOnOneTagAndMixedTags) {
 
 TEST(FlowGmg, CaseKeyBuildsTheHierarchyAndAutoPicksCgGmg) {
   // Arrange: log-graded rings with 4 and 64 (so 2^2 x 16) cells, refined twice.
-  const std::string text = "[flow.mesh]\nkind = \"rings\"\nn_rings = 16\nn_sectors = 64\n"
+  const std::string text = "schema = 1\n[case]\nname = \"t\"\n[coupling]\nwindows = "
+                           "1\n[flow.mesh]\nkind = \"rings\"\nn_rings = 16\nn_sectors = 64\n"
                            "refinements = 2\n[flow.solver]\nauto_threshold = 100\n"
                            "[flow.boundary.well]\npressure = 0.0\n"
                            "[flow.boundary.outer]\npressure = 1.0e6\n";
@@ -353,7 +354,8 @@ TEST(FlowGmg, CaseKeyBuildsTheHierarchyAndAutoPicksCgGmg) {
   EXPECT_EQ(model.mesh().n_triangles(), 2u * 16 * 64);
   // And a file mesh cannot be refined: the error names the file, the key and the value.
   try {
-    flow::parse_flow_config("[flow.mesh]\nkind = \"file\"\nfile = \"m.msh\"\nrefinements = 1\n"
+    flow::parse_flow_config("schema = 1\n[case]\nname = \"t\"\n[coupling]\nwindows = "
+                            "1\n[flow.mesh]\nkind = \"file\"\nfile = \"m.msh\"\nrefinements = 1\n"
                             "[flow.boundary.well]\npressure = 0\n",
                             "bad.toml", ".");
     ADD_FAILURE() << "refinements with kind = file accepted";

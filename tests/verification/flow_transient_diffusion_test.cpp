@@ -176,16 +176,21 @@ TEST(FlowTransient, SteadyLimitEqualsTheSteadySolver) {
 
 TEST(FlowTransient, WindowLengthFromTheCase) {
   const auto c = flow::parse_transient_config(
-      "[dem.time]\ndt = 2e-6\n[coupling]\nexchange_every = 50\n"
+      "schema = 1\n[case]\nname = \"t\"\n[dem.time]\ndt = 2e-6\n[coupling]\nwindows = 1\n"
+      "exchange_every = 50\n"
       "[flow.transient]\nstorage = 3e-9\ninitial = \"uniform\"\ninitial_pressure = 5.0\n",
       "t.toml");
   EXPECT_DOUBLE_EQ(c.window, 1e-4);
   EXPECT_DOUBLE_EQ(c.storage, 3e-9);
   EXPECT_EQ(c.initial, "uniform");
-  const auto w = flow::parse_transient_config("[flow.transient]\nwindow = 0.5\n", "t.toml");
+  const auto w = flow::parse_transient_config(
+      "schema = 1\n[case]\nname = \"t\"\n[coupling]\nwindows = 1\n[flow.transient]\nwindow = 0.5\n",
+      "t.toml");
   EXPECT_DOUBLE_EQ(w.window, 0.5);
   try {
-    flow::parse_transient_config("[flow.transient]\nstorage = -1.0\n", "bad.toml");
+    flow::parse_transient_config("schema = 1\n[case]\nname = \"t\"\n[coupling]\nwindows = "
+                                 "1\n[flow.transient]\nstorage = -1.0\n",
+                                 "bad.toml");
     FAIL() << "negative storage accepted";
   } catch (const flow::ConfigError& e) {
     const std::string what = e.what();

@@ -80,10 +80,12 @@ struct FlowConfig {
   std::vector<std::string> dirichlet_tags() const;
 };
 
-/// Reads [flow] from a case file with toml++ (the key checks the schema also makes, and the
-/// cross-key ones it cannot). Throws ConfigError "FILE: key 'flow.X' = VALUE: why".
+/// Reads [flow] from a case file through the schema-driven case reader (coupler::Case: keys,
+/// types, ranges and defaults from coupler/schema/flow.toml), then makes the checks across keys
+/// the schema cannot. Throws ConfigError "FILE:LINE: key 'flow.X': why".
 FlowConfig read_flow_config(const std::filesystem::path& case_file);
-/// As above, from text (tests); `name` stands for the file in messages, `dir` resolves paths.
+/// As above, from the text of a whole case (tests); `name` stands for the file in messages,
+/// `dir` resolves relative paths.
 FlowConfig parse_flow_config(const std::string& text, const std::string& name,
                              const std::filesystem::path& dir);
 
