@@ -102,11 +102,19 @@ std::string hex_identity(const std::string& id) {
 }
 
 // Frames of a canonical HEARTBEAT (the only kind our encoders write): tag, header, no arrays.
+/// A well-formed HEARTBEAT: dropped after noting the time. One that only starts like one is
+/// not: it goes the way of every other message, so a malformed one is answered as malformed
+/// (PROTOCOL.md §8).
 bool is_heartbeat(const std::vector<zmq::message_t>& parts, std::size_t from) {
   static constexpr std::string_view prefix = "type=HEARTBEAT\n";
-  if (parts.size() != from + 2 || parts[from].to_string_view() != kProtocolTag)
+  if (parts.size() != from + 2 || parts[from].to_string_view() != kProtocolTag ||
+      parts[from + 1].to_string_view().substr(0, prefix.size()) != prefix)
     return false;
-  return parts[from + 1].to_string_view().substr(0, prefix.size()) == prefix;
+  try {
+    return decode(to_strings(parts, from)).type == MessageType::Heartbeat;
+  } catch (const ProtocolError&) {
+    return false;
+  }
 }
 
 std::string bind_address(const std::string& endpoint) {

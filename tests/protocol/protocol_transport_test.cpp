@@ -244,9 +244,13 @@ TEST(Hub, GarbageGetsAnErrorAndTheHubCarriesOn) {
       {"SCP/1", "type=HELLO\nsender=x\nwindow=-1\ntime=0\narray=a f64 2\n", "short"},
       {"SCP/1", std::string("\xff\xfe\x00", 3)},
       {"SCP/1", "type=NOPE\nsender=x\nwindow=-1\ntime=0\n"},
+      // A HEARTBEAT in name only: answered like any malformed message, not taken for liveness.
+      {"SCP/1", "type=HEARTBEAT\nsender=x\nwindow=abc\ntime=0\n"},
+      {"SCP/1", "type=HEARTBEAT\n"},
   };
   const std::vector<std::string> codes = {"malformed", "bad_version", "length_mismatch",
-                                          "malformed", "malformed"};
+                                          "malformed", "malformed",   "malformed",
+                                          "malformed"};
   for (std::size_t i = 0; i < garbage.size(); ++i) {
     SCOPED_TRACE(i);
     send_frames(raw, garbage[i]);

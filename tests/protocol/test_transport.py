@@ -120,7 +120,11 @@ class Garbage(unittest.TestCase):
                      ([b"SCP/0", b"type=HELLO\n"], "bad_version"),
                      ([b"SCP/1", b"type=HELLO\nsender=x\nwindow=-1\ntime=0\narray=a f64 2\n",
                        b"short"], "length_mismatch"),
-                     ([b"SCP/1", b"\xff\xfe\x00"], "malformed")]
+                     ([b"SCP/1", b"\xff\xfe\x00"], "malformed"),
+                     # a HEARTBEAT in name only: answered as malformed, not taken for liveness
+                     ([b"SCP/1", b"type=HEARTBEAT\nsender=x\nwindow=abc\ntime=0\n"],
+                      "malformed"),
+                     ([b"SCP/1", b"type=HEARTBEAT\n"], "malformed")]
             for frames, code in cases:
                 raw.send_multipart(frames)
                 peer, report = hub.receive(5.0)

@@ -62,8 +62,15 @@ def _error_message(sender, code, text):
 
 
 def _is_heartbeat(frames):
-    return (len(frames) == 2 and bytes(frames[0]) == PROTOCOL_TAG
-            and bytes(frames[1]).startswith(b"type=HEARTBEAT\n"))
+    """A well-formed HEARTBEAT. One that only starts like one goes the way of every other
+    message, so a malformed one is answered as malformed (PROTOCOL.md §8)."""
+    if not (len(frames) == 2 and bytes(frames[0]) == PROTOCOL_TAG
+            and bytes(frames[1]).startswith(b"type=HEARTBEAT\n")):
+        return False
+    try:
+        return decode(frames).type == "HEARTBEAT"
+    except ProtocolError:
+        return False
 
 
 def _bind_address(endpoint):
