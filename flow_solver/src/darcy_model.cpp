@@ -57,9 +57,18 @@ ExchangeStats DarcyModel::solve() {
   ExchangeStats st;
   st.permeability = last_report_;
   const auto t0 = Clock::now();
+  const double max_log_k_change = assemble_system();
+  st.refresh_seconds = seconds_since(t0);
+  st.max_log_k_change = max_log_k_change;
+  solve_linear(st);
+  compute_fluxes(st);
+  st.total_seconds = seconds_since(t0);
+  return st;
+}
 
-  // 1. assemble_system: refresh values only. The same pass over k measures how far it moved
-  //    from the k the solver's hierarchy was built for.
+double DarcyModel::assemble_system() {
+  // Values only (the pattern is built once). The same pass over k measures how far it moved
+  // from the k the solver's hierarchy was built for.
   mobility_.resize(k_.size());
   const double inv_mu = 1.0 / viscosity_;
   double r_min = 1.0, r_max = 1.0; // of k / k_setup
@@ -76,16 +85,14 @@ ExchangeStats DarcyModel::solve() {
     }
   }
   system_.assemble_system(mobility_);
-  st.refresh_seconds = seconds_since(t0);
+  // max |ln r| = max(ln max r, -ln min r): two logarithms instead of one per triangle.
+  return have_setup_ ? std::max(std::log(r_max), -std::log(r_min)) : 0.0;
+}
 
-  // 2. solve_linear: the AMG hierarchy is rebuilt only when k moved far from the k it was
-  //    built for; a log measure because k spans orders of magnitude.
-  bool rebuild = !have_setup_;
-  if (have_setup_) {
-    // max |ln r| = max(ln max r, -ln min r): two logarithms instead of one per triangle.
-    st.max_log_k_change = std::max(std::log(r_max), -std::log(r_min));
-    rebuild = st.max_log_k_change > solver_options_.amg_rebuild_tolerance;
-  }
+void DarcyModel::solve_linear(ExchangeStats& st) {
+  // The multigrid hierarchy is rebuilt only when k moved far from the k it was built for; a
+  // log measure because k spans orders of magnitude.
+  const bool rebuild = !have_setup_ || st.max_log_k_change > solver_options_.amg_rebuild_tolerance;
   if (rebuild) {
     inv_k_setup_.resize(k_.size());
     for (std::size_t e = 0; e < k_.size(); ++e) {
@@ -102,47 +109,49 @@ ExchangeStats DarcyModel::solve() {
     x_.setZero();
   st.solve = solver_->solve(system_.rhs(), x_);
   system_.expand(x_, pressure_);
+}
 
-  // 3. compute_fluxes: reactions; their sum equals the free-row residual, so it measures how
-  //    well the solver closed the mass balance.
-  auto balance = [&] {
-    fluxes_ = system_.boundary_fluxes(pressure_);
-    double sum = -system_.total_source(), inflow = 0.0, outflow = 0.0;
-    for (double q : fluxes_) {
-      sum += q;
-      (q < 0.0 ? inflow : outflow) += std::abs(q);
-    }
-    const double scale = std::max({inflow, outflow, std::abs(system_.total_source())});
-    return scale > 0.0 ? std::abs(sum) / scale : 0.0;
-  };
-  st.mass_balance = balance();
+double DarcyModel::flux_balance() {
+  fluxes_ = system_.boundary_fluxes(pressure_);
+  double sum = -system_.total_source(), inflow = 0.0, outflow = 0.0;
+  for (double q : fluxes_) {
+    sum += q;
+    (q < 0.0 ? inflow : outflow) += std::abs(q);
+  }
+  const double scale = std::max({inflow, outflow, std::abs(system_.total_source())});
+  return scale > 0.0 ? std::abs(sum) / scale : 0.0;
+}
+
+void DarcyModel::compute_fluxes(ExchangeStats& st) {
+  // Reactions; their sum equals the free-row residual, so it measures how well the solver
+  // closed the mass balance.
+  st.mass_balance = flux_balance();
   // A relative residual of rtol does not bound the flux where k spans many orders (a 1e8
   // contrast left 4e-4 of the flux unbalanced at rtol 1e-10): an iterative solve goes on, from
   // where it stopped, with a 100x tighter residual until the boundary fluxes balance to
   // kMassBalance (below the ledger's fluid_mass tolerance) or round-off stops it.
   constexpr double kMassBalance = 1e-9;
-  if (solver_->iterative() && st.mass_balance > kMassBalance) {
-    double rtol = solver_options_.rtol;
-    while (st.mass_balance > kMassBalance && rtol > 1e-15) {
-      rtol = std::max(rtol * 1e-2, 1e-15);
-      solver_->set_rtol(rtol);
-      SolveStats more;
-      try {
-        more = solver_->solve(system_.rhs(), x_);
-      } catch (const std::exception&) {
-        break; // round-off: the tighter residual is out of reach; keep the solution we have
-      }
-      st.solve.iterations += more.iterations;
-      st.solve.residual = more.residual;
-      st.solve.solve_seconds += more.solve_seconds;
-      system_.expand(x_, pressure_);
-      st.mass_balance = balance();
-      ++st.tightened;
-    }
-    solver_->set_rtol(solver_options_.rtol);
+  if (!solver_->iterative() || st.mass_balance <= kMassBalance) {
+    return;
   }
-  st.total_seconds = seconds_since(t0);
-  return st;
+  double rtol = solver_options_.rtol;
+  while (st.mass_balance > kMassBalance && rtol > 1e-15) {
+    rtol = std::max(rtol * 1e-2, 1e-15);
+    solver_->set_rtol(rtol);
+    SolveStats more;
+    try {
+      more = solver_->solve(system_.rhs(), x_);
+    } catch (const std::exception&) {
+      break; // round-off: the tighter residual is out of reach; keep the solution we have
+    }
+    st.solve.iterations += more.iterations;
+    st.solve.residual = more.residual;
+    st.solve.solve_seconds += more.solve_seconds;
+    system_.expand(x_, pressure_);
+    st.mass_balance = flux_balance();
+    ++st.tightened;
+  }
+  solver_->set_rtol(solver_options_.rtol);
 }
 
 std::vector<double> DarcyModel::darcy_velocity() const {

@@ -56,6 +56,12 @@ public:
   double viscosity() const { return viscosity_; }
 
 private:
+  // The phases of solve(), in order (the header's list).
+  double assemble_system(); ///< values of A and b; returns max |ln k/k_setup| (0 before setup)
+  void solve_linear(ExchangeStats& st);   ///< set up (or reuse) the solver, solve, expand
+  void compute_fluxes(ExchangeStats& st); ///< reactions; tighten the solve until they balance
+  double flux_balance();                  ///< fluxes_ from pressure_; |sum| / the larger side
+
   coupler::CouplingMesh mesh_;
   DarcySystem system_;
   PermeabilityLaw law_;
