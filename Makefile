@@ -10,7 +10,7 @@ REPORT ?= /usr/bin/python3 scripts/sand_report.py --animation
 RUN_OUT = out/$(notdir $(patsubst %/,%,$(dir $(DEFAULT_CASE))))
 BUILD_DIR := $(if $(filter release,$(PRESET)),build,build-$(PRESET))
 
-.PHONY: deps configure build run test format format-check bench clean
+.PHONY: deps configure build run test ci-builds format format-check bench clean
 
 deps:
 	@scripts/install-deps
@@ -38,6 +38,17 @@ test: build
 	@if grep -q '(Skipped)' $(BUILD_DIR)/ctest.log; then \
 	  echo "make test: tests were skipped (listed above); everything they need is installed here"; \
 	  exit 1; fi
+
+# CI's other two builds (.ci/run, after make test): the dev preset builds everything with
+# warnings as errors, and the asan preset (ASan + UBSan, Debug) builds and runs the unit and
+# protocol tests. unit.dem_map_cost_test bounds an optimised build's mapping time, which a
+# sanitizer build does not have, so it runs in make test only.
+ci-builds: deps
+	@cmake --preset dev -Wno-dev >/dev/null
+	@cmake --build --preset dev -j $(JOBS)
+	@cmake --preset asan -Wno-dev >/dev/null
+	@cmake --build --preset asan -j $(JOBS)
+	@ctest --preset asan -L 'unit|protocol' -E 'dem_map_cost' -j $(JOBS)
 
 format:
 	@git ls-files '*.cpp' '*.hpp' | xargs clang-format -i

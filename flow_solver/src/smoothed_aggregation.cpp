@@ -5,6 +5,7 @@
 #include <Eigen/SparseCholesky>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -126,6 +127,36 @@ int aggregate(const SparseMatrix& a, SetupWork& w) {
   return n_agg;
 }
 
+/// The largest eigenvalue of the symmetric tridiagonal matrix (diagonal a, off-diagonal b, n
+/// rows) by bisection on Sturm sequences inside its Gershgorin interval: exact to round-off,
+/// no dense eigen-solver for a 10 x 10 matrix.
+double largest_tridiagonal_eigenvalue(const double* a, const double* b, int n) {
+  double lo = a[0], hi = a[0];
+  for (int i = 0; i < n; ++i) {
+    const double r = (i > 0 ? std::abs(b[i - 1]) : 0.0) + (i + 1 < n ? std::abs(b[i]) : 0.0);
+    lo = std::min(lo, a[i] - r);
+    hi = std::max(hi, a[i] + r);
+  }
+  // count(x): eigenvalues below x (the negative pivots of T - x I).
+  auto count = [&](double x) {
+    int below = 0;
+    double d = 1.0;
+    for (int i = 0; i < n; ++i) {
+      d = a[i] - x - (i > 0 ? b[i - 1] * b[i - 1] / d : 0.0);
+      if (d == 0.0) {
+        d = -1e-300;
+      }
+      below += d < 0.0 ? 1 : 0;
+    }
+    return below;
+  };
+  for (int it = 0; it < 100 && hi - lo > 1e-14 * std::max(std::abs(lo), std::abs(hi)); ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (count(mid) < n ? lo : hi) = mid; // fewer than n below mid: the largest is above it
+  }
+  return hi;
+}
+
 /// Largest eigenvalue of D^-1 A for A's pattern with values `v`: kLanczosSteps of Lanczos on
 /// the symmetric form M = D^-1/2 A D^-1/2, from a fixed pseudo-random start (the hierarchy is
 /// the same in every run); the largest Ritz value is a lower bound that converges far faster
@@ -149,7 +180,7 @@ double spectral_radius(const SparseMatrix& a, const double* v, const std::vector
   for (double& x : w.q) {
     x /= std::sqrt(qq);
   }
-  Eigen::VectorXd alpha(kLanczosSteps), beta(kLanczosSteps);
+  std::array<double, kLanczosSteps> alpha{}, beta{};
   int steps = 0;
   double b_prev = 0.0;
   for (int j = 0; j < kLanczosSteps; ++j) {
@@ -186,16 +217,7 @@ double spectral_radius(const SparseMatrix& a, const double* v, const std::vector
     }
     b_prev = bj;
   }
-  Eigen::MatrixXd t = Eigen::MatrixXd::Zero(steps, steps);
-  for (int j = 0; j < steps; ++j) {
-    t(j, j) = alpha[j];
-    if (j + 1 < steps) {
-      t(j, j + 1) = t(j + 1, j) = beta[j];
-    }
-  }
-  return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(t, Eigen::EigenvaluesOnly)
-      .eigenvalues()
-      .maxCoeff();
+  return largest_tridiagonal_eigenvalue(alpha.data(), beta.data(), steps);
 }
 
 /// P = (I - omega D_F^-1 A_F) P_tent, where P_tent(i, agg[i]) = 1 carries the constants and

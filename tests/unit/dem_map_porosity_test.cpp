@@ -315,8 +315,9 @@ TEST(DemMapPorosity, MeshScaleExtremesKeepTheExactFieldsExact) {
     std::printf("h = 1/%d: exact-map force error %.2e, centroid porosity L1 error %.3f\n", c.n,
                 worst, l1);
     EXPECT_LT(l1, c.max_l1) << c.n;
-    if (c.meaningless)
+    if (c.meaningless) {
       EXPECT_GT(l1, 0.2) << "h/d = 0.2: the centroid field should be far from the exact one";
+    }
   }
 }
 
