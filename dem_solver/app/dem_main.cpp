@@ -3,7 +3,7 @@
 // Sample runs (the tests run these):
 //   dem_solver --standalone cases/dem_settle/case.toml --out out/dem_settle
 //   dem_solver --standalone bench/dem_vs_lammps/case.toml --out /tmp/b --warmup-steps 500
-//   cosim run cases/dem_coupled/case.toml  (cosim starts:
+//   cosim run cases/radial_well/case.toml  (cosim starts:
 //     dem_solver --cosim ipc://... --name dem --case /abs/case.toml --out /abs/out)
 //
 // 1. read the case ([dem], schema coupler/schema/dem.toml); 2. generate the packing if asked;

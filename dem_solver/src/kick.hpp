@@ -1,7 +1,6 @@
 #pragma once
-// The kick + drift of one particle (the integration pass of system.cpp), kept apart so that
-// a fused force + kick pass (bench/dem_vs_lammps/experiments) can share its arithmetic and
-// give bitwise the same trajectory.
+// The kick + drift of one particle (the integration pass of system.cpp): the arithmetic every
+// path that integrates a particle shares, so they give bitwise the same trajectory.
 
 #include "dem/system.hpp"
 
