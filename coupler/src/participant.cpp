@@ -1,13 +1,8 @@
 #include "coupler/participant.hpp"
 
-#include <chrono>
 #include <stdexcept>
 
 namespace coupler {
-
-double clock_seconds() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
 
 Participant::Participant(const ParticipantArgs& args, const std::string& role,
                          const std::map<std::string, std::string>& capabilities,

@@ -1,5 +1,7 @@
 #include "coupler/transport.hpp"
 
+#include "coupler/clock.hpp"
+
 #include <zmq.hpp>
 
 #include <sys/un.h>
@@ -25,10 +27,6 @@ using Clock = std::chrono::steady_clock;
 // Long enough to flush a BYE on a local socket, short enough that exit never waits on a dead
 // peer.
 constexpr int kLingerMs = 200;
-
-double seconds_since(Clock::time_point t) {
-  return std::chrono::duration<double>(Clock::now() - t).count();
-}
 
 std::chrono::milliseconds to_ms(double seconds) {
   return std::chrono::milliseconds(static_cast<std::int64_t>(std::ceil(seconds * 1000.0)));

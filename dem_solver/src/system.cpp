@@ -3,6 +3,8 @@
 #include "dem/polygon_contact.hpp"
 #include "kick.hpp"
 
+#include "coupler/clock.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -26,9 +28,7 @@ std::string num(double v) {
   return s.str();
 }
 
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
+using coupler::seconds_since;
 
 } // namespace
 

@@ -1,15 +1,15 @@
 #include "flow/darcy_model.hpp"
 
+#include "coupler/clock.hpp"
 #include <algorithm>
+
 #include <chrono>
 #include <cmath>
 
 namespace flow {
 namespace {
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
+using coupler::Clock;
+using coupler::seconds_since;
 } // namespace
 
 DarcyModel::DarcyModel(coupler::CouplingMesh mesh, const FlowConfig& config)

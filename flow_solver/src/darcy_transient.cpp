@@ -2,7 +2,9 @@
 
 #include "coupler/case_file.hpp"
 
+#include "coupler/clock.hpp"
 #include <algorithm>
+
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -11,10 +13,8 @@
 
 namespace flow {
 namespace {
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
+using coupler::Clock;
+using coupler::seconds_since;
 
 /// flow.transient.* of a validated case (the schema's ranges and defaults) and the window.
 TransientConfig read_transient(const coupler::Case& c) {

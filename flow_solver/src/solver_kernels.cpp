@@ -7,10 +7,6 @@
 
 namespace flow::kernels {
 
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
-
 /// r = b - A x (r may be null: the norm only) and returns ||r||^2, in one pass with no
 /// temporary vector.
 double residual_norm2(const SparseMatrix& a, const Eigen::VectorXd& b, const Eigen::VectorXd& x,

@@ -3,6 +3,7 @@
 /// true residual and the single-precision Gauss-Seidel sweeps of the multigrid V-cycles
 /// (cg_gmg on nested meshes, cg_sa on any mesh).
 
+#include "coupler/clock.hpp"
 #include "flow/darcy_system.hpp"
 #include "flow/linear_solver.hpp"
 
@@ -16,8 +17,8 @@
 
 namespace flow::kernels {
 
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0);
+using coupler::Clock;
+using coupler::seconds_since;
 
 /// r = b - A x (r may be null: the norm only) and returns ||r||^2.
 double residual_norm2(const SparseMatrix& a, const Eigen::VectorXd& b, const Eigen::VectorXd& x,

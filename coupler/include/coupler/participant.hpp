@@ -18,6 +18,7 @@
 ///   PROGRAM --cosim ENDPOINT --name NAME --case CASE.toml --out DIR [--restart CHECKPOINT]
 /// plus its own options. A participant run by hand (cosim run --attach) gets the same.
 
+#include "coupler/clock.hpp"
 #include "coupler/coupling_mesh.hpp"
 #include "coupler/message.hpp"
 #include "coupler/transport.hpp"
@@ -111,8 +112,5 @@ private:
   double time_ = 0.0;
   double pressure_at_ = -1.0; ///< steady clock, s, when the last PRESSURE arrived (DEM)
 };
-
-/// The steady clock as seconds: cosim on the same host times the hops with it.
-double clock_seconds();
 
 } // namespace coupler

@@ -12,11 +12,8 @@ namespace dem::coupling {
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
-double since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
+using coupler::Clock;
+using coupler::seconds_since;
 
 } // namespace
 
@@ -48,7 +45,7 @@ std::optional<WindowForce> WindowExchange::exchange(BoundaryState state) {
   }
   // The force of the last exchange is reported with this map, as cosim's action_reaction
   // check pairs it with the last POROSITY and PRESSURE.
-  const double map_seconds = since(t0) + force_seconds_;
+  const double map_seconds = seconds_since(t0) + force_seconds_;
   const auto t_book = Clock::now();
   coupler::PorosityData pd;
   pd.porosity = map.porosity;
@@ -78,7 +75,7 @@ std::optional<WindowForce> WindowExchange::exchange(BoundaryState state) {
   pm.set("stats.decode_seconds", decode_seconds_);
   const auto book = state.stats.find("stats.bookkeeping_seconds");
   pm.set("stats.bookkeeping_seconds",
-         (book != state.stats.end() ? book->second : 0.0) + since(t_book));
+         (book != state.stats.end() ? book->second : 0.0) + seconds_since(t_book));
   force_seconds_ = decode_seconds_ = 0.0;
   coupling_.send_porosity(std::move(pm)); // stamps stats.pressure_at and stats.sent_at
   if (state.final)
@@ -93,7 +90,7 @@ std::optional<WindowForce> WindowExchange::exchange(BoundaryState state) {
   const auto t_decode = Clock::now();
   const coupler::PressureData pressure =
       coupler::read_pressure_message(in, mesh_.n_nodes(), mesh_.n_tags());
-  decode_seconds_ = since(t_decode);
+  decode_seconds_ = seconds_since(t_decode);
   const auto t_force = Clock::now();
   WindowForce f;
   f.window = state.window;
@@ -107,7 +104,7 @@ std::optional<WindowForce> WindowExchange::exchange(BoundaryState state) {
   for (std::size_t i = 0; i < f.fx.size(); ++i)
     total_abs_ += std::hypot(f.fx[i], f.fy[i]);
   f.ids = std::move(state.ids);
-  force_seconds_ = since(t_force);
+  force_seconds_ = seconds_since(t_force);
   return f;
 }
 

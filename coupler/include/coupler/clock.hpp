@@ -1,0 +1,21 @@
+#pragma once
+/// The one clock every component times itself with: the steady clock (CLOCK_MONOTONIC on
+/// Linux, one clock for every process of a host, so cosim can compare participants' stamps).
+
+#include <chrono>
+
+namespace coupler {
+
+using Clock = std::chrono::steady_clock;
+
+/// s since t0.
+inline double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+/// The steady clock as seconds since its epoch (the timing stamps of the protocol).
+inline double clock_seconds() {
+  return std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
+}
+
+} // namespace coupler
