@@ -5,11 +5,13 @@
 //   cosim check cases/fake_pair/case.toml
 //   cosim run cases/fake_pair/case.toml --out /tmp/fake_pair --quiet
 //   cosim run cases/fake_pair/case.toml --windows 5 --attach   (then start the printed commands)
+//   cosim keys run/keys   (CURVE keys for coupling.keys: participants on other hosts)
 //
 // Exit codes: 0 ok, 1 case or command-line error, 2 participant failure, 3 ledger failure,
 // 4 internal error, 130 SIGINT, 143 SIGTERM (docs/OUTPUT.md).
 
 #include "coupler/cosim/coupling_run.hpp"
+#include "coupler/curve_keys.hpp"
 
 #include <CLI/CLI.hpp>
 
@@ -47,6 +49,16 @@ int main(int argc, char** argv) {
   auto* check = app.add_subcommand("check", "Validate a case file and find its programs");
   check->add_option("case", check_case_file, "Case file (TOML)")->required();
 
+  std::string keys_dir;
+  std::vector<std::string> key_names{"dem", "fluid", "shadow"};
+  bool replace_keys = false;
+  auto* keys = app.add_subcommand(
+      "keys", "Make a CURVE key folder for coupling.keys: cosim's pair and one per participant");
+  keys->add_option("dir", keys_dir, "Folder to create (mode 0700)")->required();
+  keys->add_option("--names", key_names, "Participant names (default: dem,fluid,shadow)")
+      ->delimiter(',');
+  keys->add_flag("--replace", replace_keys, "Replace the keys already in the folder");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -55,6 +67,19 @@ int main(int argc, char** argv) {
   }
   if (*check)
     return check_case(check_case_file);
+  if (*keys) {
+    try {
+      for (const auto& f : coupler::make_key_folder(keys_dir, key_names, replace_keys))
+        std::printf("wrote %s\n", f.c_str());
+      std::printf("cosim needs cosim.key and every NAME.pub; participant NAME needs NAME.key and "
+                  "cosim.pub. Set coupling.keys = \"%s\" in the case.\n",
+                  keys_dir.c_str());
+      return kExitOk;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "cosim keys: %s\n", e.what());
+      return kExitCaseError;
+    }
+  }
   options.case_file = run_case_file;
   if (!out_dir.empty())
     options.out_dir = out_dir;

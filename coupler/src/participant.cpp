@@ -4,10 +4,20 @@
 
 namespace coupler {
 
+namespace {
+
+TransportOptions with_keys(TransportOptions options, const ParticipantArgs& args) {
+  if (!args.keys.empty())
+    options.curve = link_curve_settings(args.keys, args.name);
+  return options;
+}
+
+} // namespace
+
 Participant::Participant(const ParticipantArgs& args, const std::string& role,
                          const std::map<std::string, std::string>& capabilities,
                          TransportOptions options)
-    : name_(args.name), link_(args.endpoint, args.name, role, options) {
+    : name_(args.name), link_(args.endpoint, args.name, role, with_keys(options, args)) {
   if (role != "dem" && role != "fluid") {
     throw std::invalid_argument("participant role '" + role + "' (expected dem or fluid)");
   }

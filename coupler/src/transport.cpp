@@ -12,11 +12,13 @@
 #include <cmath>
 #include <condition_variable>
 #include <cstdio>
+#include <cstring>
 #include <deque>
 #include <limits>
 #include <mutex>
 #include <stdexcept>
 #include <thread>
+#include <utility>
 
 namespace coupler {
 
@@ -187,6 +189,63 @@ struct Hub::Impl {
   std::map<std::string, Peer> by_identity;
   std::map<std::string, std::string> identity_of; ///< name -> routing identity
 
+  // CURVE: libzmq asks the ZAP handler (RFC 27) on inproc://zeromq.zap.01 whether a client's
+  // public key may connect; a thread answers, since the handshake must not wait for receive().
+  std::optional<zmq::socket_t> zap;
+  std::thread zap_thread;
+  std::atomic<bool> zap_quit{false};
+  std::mutex refusals_mutex;
+  std::vector<std::string> refusals; ///< under refusals_mutex
+
+  ~Impl() {
+    zap_quit = true;
+    if (zap_thread.joinable())
+      zap_thread.join();
+  }
+
+  void refuse(std::string text) {
+    std::lock_guard guard(refusals_mutex);
+    refusals.push_back(std::move(text));
+  }
+
+  void serve_zap() {
+    while (!zap_quit) {
+      zmq::pollitem_t item{static_cast<void*>(*zap), 0, ZMQ_POLLIN, 0};
+      zmq::poll(&item, 1, std::chrono::milliseconds(100));
+      if (!(item.revents & ZMQ_POLLIN))
+        continue;
+      std::vector<zmq::message_t> req;
+      do {
+        zmq::message_t part;
+        if (!zap->recv(part, zmq::recv_flags::dontwait))
+          break;
+        req.push_back(std::move(part));
+      } while (req.back().more());
+      // version, request id, domain, address, routing id, mechanism, credentials...
+      std::string status = "400", text = "not a CURVE request", user;
+      if (req.size() >= 7 && req[5].to_string_view() == "CURVE" && req[6].size() == 32) {
+        char z85[41];
+        zmq_z85_encode(z85, static_cast<const std::uint8_t*>(req[6].data()), 32);
+        auto it = options.curve.accepted.find(z85);
+        if (it != options.curve.accepted.end()) {
+          status = "200";
+          text = "OK";
+          user = it->second;
+        } else {
+          text = "key not accepted";
+          refuse("refused a connection from " + req[3].to_string() +
+                 ": its CURVE key is none of the participants' keys cosim accepts");
+        }
+      }
+      const std::string version = req.empty() ? "1.0" : req[0].to_string();
+      const std::string id = req.size() > 1 ? req[1].to_string() : "";
+      for (const std::string* f :
+           std::initializer_list<const std::string*>{&version, &id, &status, &text, &user})
+        zap->send(zmq::buffer(*f), zmq::send_flags::sndmore);
+      zap->send(zmq::buffer(std::string()), zmq::send_flags::none);
+    }
+  }
+
   std::string label(const std::string& identity) const {
     auto it = by_identity.find(identity);
     if (it != by_identity.end() && !it->second.name.empty())
@@ -217,6 +276,18 @@ Hub::Hub(const std::string& endpoint, TransportOptions options) : impl_(std::mak
   check_endpoint(endpoint);
   impl_->options = options;
   set_common_options(impl_->router, options);
+  if (options.curve.enabled()) {
+    if (!curve_available())
+      throw std::runtime_error("coupling keys need CURVE, and this libzmq has none (libsodium)");
+    auto& I = *impl_;
+    I.zap.emplace(I.context, zmq::socket_type::rep);
+    I.zap->set(zmq::sockopt::linger, 0);
+    I.zap->bind("inproc://zeromq.zap.01"); // before any connection can start a handshake
+    I.zap_thread = std::thread([&I] { I.serve_zap(); });
+    I.router.set(zmq::sockopt::curve_server, true);
+    I.router.set(zmq::sockopt::curve_secretkey, options.curve.own.secret_key);
+    I.router.set(zmq::sockopt::zap_domain, "sandcosim");
+  }
   try {
     impl_->router.bind(bind_address(endpoint));
   } catch (const zmq::error_t& e) {
@@ -270,6 +341,20 @@ std::optional<Hub::Incoming> Hub::receive(std::chrono::milliseconds timeout) {
       continue;
     if (m.type == MessageType::Hello && peer.name.empty()) {
       const std::string name = m.has("name") ? m.get("name") : m.sender;
+      if (I.options.curve.enabled()) {
+        // A key speaks for the participant it was made for, and for no other.
+        const char* user = parts.back().gets("User-Id");
+        if (!user || name != user) {
+          const std::string owner = user ? user : "?";
+          const std::string text = "a connection with the CURVE key of '" + owner +
+                                   "' cannot say HELLO as '" + name + "'";
+          I.send_to(identity, error_message("cosim", "unauthorised", text));
+          I.refuse("refused " + text);
+          Message report = error_message(I.label(identity), "unauthorised", text);
+          report.set("source", "hub");
+          return Incoming{I.label(identity), std::move(report)};
+        }
+      }
       if (!I.identity_of.count(name)) {
         peer.name = name;
         I.identity_of[name] = identity;
@@ -323,6 +408,11 @@ void Hub::forget(const std::string& peer) {
   impl_->identity_of.erase(it);
 }
 
+std::vector<std::string> Hub::take_refusals() {
+  std::lock_guard guard(impl_->refusals_mutex);
+  return std::exchange(impl_->refusals, {});
+}
+
 // ---------------------------------------------------------------------------------------------
 // Link
 
@@ -349,6 +439,37 @@ struct Link::Impl {
   std::atomic<std::int64_t> last_heard_ns{0}; ///< steady clock
   std::atomic<std::int64_t> heartbeat_ms{500};
   std::atomic<std::int64_t> timeout_ms{30000};
+  // With CURVE, the socket's monitor reports a refused handshake, which otherwise looks like
+  // a silent cosim until the peer timeout.
+  std::optional<zmq::socket_t> monitor;
+  std::string handshake_failure; ///< under `mutex`
+
+  // With `mutex` held.
+  void check_monitor() {
+    if (!monitor)
+      return;
+    while (true) {
+      zmq::message_t event, address;
+      if (!monitor->recv(event, zmq::recv_flags::dontwait))
+        return;
+      if (event.more())
+        (void)monitor->recv(address, zmq::recv_flags::none);
+      if (event.size() < 6 || !handshake_failure.empty())
+        continue;
+      std::uint16_t id;
+      std::uint32_t value;
+      std::memcpy(&id, event.data(), 2);
+      std::memcpy(&value, static_cast<const char*>(event.data()) + 2, 4);
+      if (id == ZMQ_EVENT_HANDSHAKE_FAILED_AUTH)
+        handshake_failure = "cosim at " + endpoint + " refused the CURVE key of '" + name +
+                            "' (status " + std::to_string(value) + "): its key folder holds no " +
+                            name + ".pub of this " + name + ".key";
+      else
+        handshake_failure = "the CURVE handshake with cosim at " + endpoint +
+                            " failed: is cosim.pub the key of this cosim, and does it run with "
+                            "coupling.keys?";
+    }
+  }
 
   static std::int64_t now_ns() {
     return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch())
@@ -362,9 +483,12 @@ struct Link::Impl {
   // With `mutex` held.
   void send_heartbeat_if_due() {
     if (heartbeats_on && Clock::now() - last_sent >= interval()) {
-      for (std::size_t i = 0; i < heartbeat.size(); ++i)
-        dealer.send(zmq::buffer(heartbeat[i]),
-                    i + 1 < heartbeat.size() ? zmq::send_flags::sndmore : zmq::send_flags::none);
+      // Never blocks: with no connection up (a handshake refused, cosim gone) a DEALER would
+      // wait for one, and a heartbeat nobody can receive is worth nothing. A HEARTBEAT is the
+      // tag and one header frame, so it goes whole or not at all.
+      if (dealer.send(zmq::buffer(heartbeat[0]),
+                      zmq::send_flags::sndmore | zmq::send_flags::dontwait))
+        dealer.send(zmq::buffer(heartbeat[1]), zmq::send_flags::none);
       last_sent = Clock::now();
     }
   }
@@ -420,6 +544,22 @@ Link::Link(const std::string& endpoint, const std::string& name, const std::stri
   I.last_heard_ns = Impl::now_ns(); // the peer timeout runs from the moment we connect
   I.heartbeat = encode(Message(MessageType::Heartbeat, name));
   set_common_options(I.dealer, options);
+  if (options.curve.enabled()) {
+    if (!curve_available())
+      throw std::runtime_error("coupling keys need CURVE, and this libzmq has none (libsodium)");
+    I.dealer.set(zmq::sockopt::curve_serverkey, options.curve.server_public);
+    I.dealer.set(zmq::sockopt::curve_publickey, options.curve.own.public_key);
+    I.dealer.set(zmq::sockopt::curve_secretkey, options.curve.own.secret_key);
+    char address[64];
+    std::snprintf(address, sizeof address, "inproc://link-monitor-%p", static_cast<void*>(&I));
+    if (zmq_socket_monitor(static_cast<void*>(I.dealer), address,
+                           ZMQ_EVENT_HANDSHAKE_FAILED_AUTH | ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL |
+                               ZMQ_EVENT_HANDSHAKE_FAILED_NO_DETAIL) != 0)
+      throw std::runtime_error(std::string("zmq_socket_monitor: ") + zmq_strerror(zmq_errno()));
+    I.monitor.emplace(I.context, zmq::socket_type::pair);
+    I.monitor->set(zmq::sockopt::linger, 0);
+    I.monitor->connect(address);
+  }
   I.dealer.connect(endpoint);
   I.keeper = std::thread([&I] { I.keep(); });
 }
@@ -432,6 +572,8 @@ Link::~Link() {
   impl_->wake.notify_all();
   if (impl_->keeper.joinable())
     impl_->keeper.join();
+  if (impl_->monitor)
+    zmq_socket_monitor(static_cast<void*>(impl_->dealer), nullptr, 0);
 }
 
 const std::string& Link::name() const {
@@ -492,6 +634,9 @@ std::optional<Message> Link::receive_for(std::chrono::milliseconds timeout) {
         }
         I.send_heartbeat_if_due();
       }
+      I.check_monitor();
+      if (!I.handshake_failure.empty())
+        throw PeerError("unauthorised", I.handshake_failure);
     }
     if (!parts.empty()) {
       Message m;
@@ -514,7 +659,11 @@ std::optional<Message> Link::receive_for(std::chrono::milliseconds timeout) {
     if (quiet > limit)
       throw TimeoutError("no message from cosim at " + I.endpoint + " for " +
                          std::to_string(quiet) + " s (peer_timeout " + std::to_string(limit) +
-                         " s)");
+                         " s)" +
+                         (I.options.curve.enabled()
+                              ? ": with CURVE keys, a cosim.pub that is not this cosim's key "
+                                "looks like this"
+                              : ""));
     if (Clock::now() >= deadline)
       return std::nullopt;
   }

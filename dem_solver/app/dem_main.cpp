@@ -47,6 +47,7 @@ struct Options {
   std::string standalone, endpoint, name = "dem", case_file, out = ".";
   std::string check;     // --check CASE: build what a run would start from, without a step
   std::string restart;   // --restart DIR: continue from DIR/dem.ckpt (cosim passes it)
+  std::string keys;      // --keys DIR: CURVE keys, dem.key and cosim.pub (cosim passes it)
   long long warmup = -1; // steps excluded from the timing (benchmarks)
   long long steps = -1;  // overrides dem.time.steps
   int threads = -1;      // overrides dem.threads
@@ -56,7 +57,7 @@ void usage() {
   std::cerr << "usage: dem_solver --standalone CASE.toml --out DIR [--steps N] [--threads N]"
                " [--warmup-steps N]\n"
                "       dem_solver --cosim ENDPOINT --name NAME --case CASE.toml --out DIR"
-               " [--restart CHECKPOINT]\n"
+               " [--restart CHECKPOINT] [--keys KEYDIR]\n"
                "       dem_solver --check CASE.toml\n";
 }
 
@@ -85,6 +86,8 @@ Options parse(int argc, char** argv) {
       o.out = value();
     else if (a == "--restart")
       o.restart = value();
+    else if (a == "--keys")
+      o.keys = value();
     else if (a == "--warmup-steps")
       o.warmup = std::stoll(value());
     else if (a == "--steps")
@@ -432,6 +435,7 @@ int run_cosim(const Options& o) {
   args.case_file = o.case_file;
   args.out_dir = o.out;
   args.restart = o.restart;
+  args.keys = o.keys;
   coupler::Participant coupling(
       args, "dem",
       {{"porosity_map", dem::coupling::to_string(map_cfg.porosity_map)},

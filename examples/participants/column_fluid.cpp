@@ -24,6 +24,8 @@ int main(int argc, char** argv) {
       args.case_file = value;
     else if (flag == "--out")
       args.out_dir = value;
+    else if (flag == "--keys")
+      args.keys = value;
   }
   try {
     const coupler::Case c = coupler::Case::load(args.case_file);

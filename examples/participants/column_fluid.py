@@ -41,8 +41,8 @@ def rectangle(L, H, nx, ny):
 
 def main():
     ap = argparse.ArgumentParser(description="column_fluid.py: a minimal fluid participant")
-    for flag in ("--cosim", "--name", "--case", "--out"):
-        ap.add_argument(flag, required=flag != "--out")
+    for flag in ("--cosim", "--name", "--case", "--out", "--keys"):
+        ap.add_argument(flag, required=flag in ("--cosim", "--name", "--case"))
     a = ap.parse_args()
     case = load_case(a.case)
     L, H = get(case, "flow.mesh.width"), get(case, "flow.mesh.height")  # m
@@ -54,7 +54,7 @@ def main():
     mesh = rectangle(L, H, nx, ny)
     areas = mesh.triangle_areas()
     pressure = p_left + (p_right - p_left) * np.asarray(mesh.xy).reshape(-1, 2)[:, 0] / L
-    with Participant(a.cosim, a.name, "fluid", {"steady": "1", "flux": "1"}) as p:
+    with Participant(a.cosim, a.name, "fluid", {"steady": "1", "flux": "1"}, keys=a.keys) as p:
         p.publish_mesh(mesh)
         for w in p.windows(mesh.n_triangles):
             phi = float(np.sum(w.porosity * areas) / np.sum(areas))

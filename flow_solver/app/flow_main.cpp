@@ -69,7 +69,7 @@ int run_standalone(const std::filesystem::path& case_file, const std::filesystem
 int main(int argc, char** argv) {
   CLI::App app{"flow_solver: steady Darcy flow (P1 FEM) for sandcosim"};
   std::string standalone, endpoint, name = "fluid", case_file, out = "out/flow", model, restart;
-  std::string check;
+  std::string check, keys;
   app.add_option("--standalone", standalone, "Solve the case's [flow] alone (CASE.toml)");
   app.add_option("--check", check,
                  "Build the case's mesh and fields without solving (what cosim check runs)");
@@ -78,6 +78,7 @@ int main(int argc, char** argv) {
   app.add_option("--case", case_file, "Case file (cosim mode)");
   app.add_option("--out", out, "Output folder");
   app.add_option("--restart", restart, "Continue from a checkpoint folder (cosim passes it)");
+  app.add_option("--keys", keys, "CURVE key folder: NAME.key and cosim.pub (cosim passes it)");
   app.add_option("--model", model, "cpp | darcy_transient (overrides flow.model; cosim --fluid)")
       ->check(CLI::IsMember({"cpp", "darcy_transient"}));
 
@@ -112,7 +113,7 @@ int main(int argc, char** argv) {
         std::cerr << "flow_solver: --cosim needs --case CASE.toml\n";
         return 2;
       }
-      coupler::ParticipantArgs args{endpoint, name, case_file, out, restart};
+      coupler::ParticipantArgs args{endpoint, name, case_file, out, restart, keys};
       if ((model.empty() ? flow::read_flow_model(case_file) : model) == "darcy_transient") {
         return flow::run_transient_participant(args, flow::read_flow_config(case_file),
                                                flow::read_transient_config(case_file));

@@ -41,6 +41,7 @@ def parse_args(argv):
     mode.add_argument("--cosim", metavar="ENDPOINT", help="join a cosim run at ENDPOINT")
     p.add_argument("--case", help="the case file (participant mode)")
     p.add_argument("--name", default="fluid", help="participant name (participant mode)")
+    p.add_argument("--keys", help="CURVE key folder: NAME.key and cosim.pub (cosim passes it)")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--mesh", help=".msh file to use instead of the case's [flow.mesh]")
     p.add_argument("--solver", choices=("direct", "cg", "cg_jacobi", "auto"),

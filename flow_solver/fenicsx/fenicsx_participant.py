@@ -105,7 +105,8 @@ def run_participant(comm, args, setup):
     link = None
     try:
         link = Participant(args.cosim, args.name, "fluid",
-                           {"steady": "1", "flux": "1", "mpi_ranks": str(comm.size)})
+                           {"steady": "1", "flux": "1", "mpi_ranks": str(comm.size)},
+                           keys=args.keys)
         mesh = sandcosim.CouplingMesh(cm.xy, cm.triangles, cm.boundary_edges, cm.edge_tags,
                                       cm.tag_names)
         link.publish_mesh(mesh)

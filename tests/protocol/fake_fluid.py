@@ -54,6 +54,7 @@ def main():
     ap.add_argument("--name", default="fluid")
     ap.add_argument("--case")
     ap.add_argument("--out")
+    ap.add_argument("--keys")
     ap.add_argument("--cells", type=int, default=4)
     ap.add_argument("--r-well", type=float, default=0.1)
     ap.add_argument("--r-outer", type=float, default=1.0)
@@ -81,7 +82,8 @@ def main():
         r = a.r_well * math.pow(a.r_outer / a.r_well, float(n // n_theta) / n_r)
         pressure.append(a.p_well + (a.p_outer - a.p_well) * math.log(r / a.r_well) / log_ratio)
     try:
-        with Participant(a.cosim, a.name, "fluid", {"model": "thiem", "transient": "0"}) as p:
+        with Participant(a.cosim, a.name, "fluid", {"model": "thiem", "transient": "0"},
+                         keys=a.keys) as p:
             link = p.link
             p.publish_mesh(mesh)
             for w in p.windows(mesh.n_triangles):

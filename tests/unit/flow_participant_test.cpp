@@ -69,7 +69,7 @@ rtol = 1.0e-12
 )",
                                                           "case.toml", dir);
   coupler::Hub hub(endpoint);
-  coupler::ParticipantArgs args{endpoint, "fluid", dir / "case.toml", dir, {}};
+  coupler::ParticipantArgs args{endpoint, "fluid", dir / "case.toml", dir, {}, {}};
   auto participant =
       std::async(std::launch::async, [&] { return flow::run_participant(args, config); });
 
@@ -157,7 +157,7 @@ type = "direct"
 )",
                                                           "case.toml", dir);
   coupler::Hub hub(endpoint);
-  coupler::ParticipantArgs args{endpoint, "fluid", dir / "case.toml", dir, {}};
+  coupler::ParticipantArgs args{endpoint, "fluid", dir / "case.toml", dir, {}, {}};
   auto participant =
       std::async(std::launch::async, [&] { return flow::run_participant(args, config); });
   ASSERT_EQ(next(hub, participant).message.type, coupler::MessageType::Hello);

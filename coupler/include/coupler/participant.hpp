@@ -16,6 +16,7 @@
 ///
 /// What every participant program accepts when cosim starts it:
 ///   PROGRAM --cosim ENDPOINT --name NAME --case CASE.toml --out DIR [--restart CHECKPOINT]
+///           [--keys KEYDIR]
 /// plus its own options. A participant run by hand (cosim run --attach) gets the same.
 
 #include "coupler/clock.hpp"
@@ -37,6 +38,8 @@ struct ParticipantArgs {
   std::filesystem::path out_dir;
   /// --restart DIR: continue from the checkpoint in DIR (cosim passes it on a restart).
   std::filesystem::path restart;
+  /// --keys DIR: CURVE keys (curve_keys.hpp): this participant's NAME.key and cosim.pub.
+  std::filesystem::path keys;
 };
 
 /// One window's porosity, as the fluid side receives it.

@@ -4,6 +4,7 @@
 /// heartbeats going while the solver computes, so a slow peer is never taken for a dead one.
 
 #include "coupler/codec.hpp"
+#include "coupler/curve_keys.hpp"
 #include "coupler/message.hpp"
 
 #include <chrono>
@@ -20,6 +21,9 @@ struct TransportOptions {
   double heartbeat_interval = 0.5; ///< s between heartbeats when nothing else is sent
   double peer_timeout = 30.0;      ///< s of silence after which a peer is declared dead
   Limits limits;
+  /// CURVE encryption and authentication (curve_keys.hpp); off by default. A Hub accepts only
+  /// the keys in `curve.accepted`, and a HELLO only under the name its key was made for.
+  CurveSettings curve;
 };
 
 /// Peer silent past TransportOptions::peer_timeout.
@@ -77,6 +81,9 @@ public:
   std::vector<std::string> peers() const;
   /// Drops a name (e.g. after its process died), so a restarted participant may take it.
   void forget(const std::string& peer);
+  /// Connections refused since the last call (a CURVE key not accepted, a HELLO under another
+  /// key's name), one sentence each, for cosim to report.
+  std::vector<std::string> take_refusals();
 
 private:
   struct Impl;

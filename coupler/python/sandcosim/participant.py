@@ -18,6 +18,7 @@ from __future__ import annotations
 import time as _time
 from dataclasses import dataclass, field
 
+from .curve_keys import link_curve_settings
 from .mesh import (make_mesh_message, make_pressure_message, mesh_hash_hex, read_mesh_message,
                    read_porosity_message)
 from .protocol import Message, ProtocolError
@@ -40,9 +41,12 @@ def clock_seconds():
 
 
 class Participant:
-    def __init__(self, endpoint, name, role, capabilities=None, **link_options):
+    def __init__(self, endpoint, name, role, capabilities=None, keys=None, **link_options):
+        """keys: the --keys folder (CURVE: NAME.key and cosim.pub), or None."""
         if role not in ("dem", "fluid"):
             raise ValueError(f"participant role {role!r} (expected dem or fluid)")
+        if keys:
+            link_options["curve"] = link_curve_settings(keys, name)
         self.name = name
         self.link = Link(endpoint, name, role, **link_options)
         self.ongoing = True

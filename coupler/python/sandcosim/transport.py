@@ -8,10 +8,14 @@ import threading
 import time as _time
 
 import zmq
+import zmq.utils.monitor
 
 from .protocol import PROTOCOL_TAG, Limits, Message, ProtocolError, decode, encode
 
 LINGER_MS = 200  # flushes a BYE locally, never holds exit on a dead peer
+# From the I/O thread to the caller: the CURVE handshake was refused (no protocol frame starts
+# with a NUL byte).
+_HANDSHAKE_FAILED = b"\x00handshake-failed"
 _IPC_MAX = 107   # sizeof(sockaddr_un::sun_path) - 1 on Linux
 
 
@@ -193,8 +197,11 @@ class Link:
     peer_timeout of silence from cosim."""
 
     def __init__(self, endpoint, name, role, heartbeat_interval=0.5, peer_timeout=30.0,
-                 limits=None):
+                 limits=None, curve=None):
+        """curve: {'public', 'secret', 'server'} Z85 keys (curve_keys.link_curve_settings)
+        for CurveZMQ, or None."""
         check_endpoint(endpoint)
+        self.curve = curve
         self.endpoint = endpoint
         self.name = name
         self.role = role
@@ -217,6 +224,15 @@ class Link:
         pipe.connect(address)
         dealer = self._ctx.socket(zmq.DEALER)
         _set_common(dealer, self.limits)
+        monitor = None
+        if self.curve:
+            dealer.curve_serverkey = self.curve["server"].encode()
+            dealer.curve_publickey = self.curve["public"].encode()
+            dealer.curve_secretkey = self.curve["secret"].encode()
+            # A refused handshake otherwise looks like a silent cosim until the peer timeout.
+            monitor = dealer.get_monitor_socket(zmq.EVENT_HANDSHAKE_FAILED_AUTH
+                                                | zmq.EVENT_HANDSHAKE_FAILED_PROTOCOL
+                                                | zmq.EVENT_HANDSHAKE_FAILED_NO_DETAIL)
         dealer.connect(self.endpoint)
         heartbeat = encode(Message("HEARTBEAT", self.name))
         heartbeats_on = False
@@ -224,6 +240,8 @@ class Link:
         poller = zmq.Poller()
         poller.register(pipe, zmq.POLLIN)
         poller.register(dealer, zmq.POLLIN)
+        if monitor is not None:
+            poller.register(monitor, zmq.POLLIN)
         while True:
             wait = 0.1
             if heartbeats_on:
@@ -236,6 +254,16 @@ class Link:
                 dealer.send_multipart(parts[1:], copy=False)
                 last_sent = _time.monotonic()
                 heartbeats_on = True
+            if monitor is not None and monitor in events:
+                event = zmq.utils.monitor.recv_monitor_message(monitor)
+                if event["event"] == zmq.EVENT_HANDSHAKE_FAILED_AUTH:
+                    text = ("cosim at %s refused the CURVE key of '%s' (status %d): its key "
+                            "folder holds no %s.pub of this %s.key"
+                            % (self.endpoint, self.name, event["value"], self.name, self.name))
+                else:
+                    text = ("the CURVE handshake with cosim at %s failed: is cosim.pub the key "
+                            "of this cosim, and does it run with coupling.keys?" % self.endpoint)
+                pipe.send_multipart([_HANDSHAKE_FAILED, text.encode()])
             if dealer in events:
                 parts = dealer.recv_multipart(copy=False)
                 self._last_heard = _time.monotonic()
@@ -244,6 +272,9 @@ class Link:
             if heartbeats_on and _time.monotonic() - last_sent >= self.heartbeat_interval:
                 dealer.send_multipart(heartbeat)
                 last_sent = _time.monotonic()
+        if monitor is not None:
+            dealer.disable_monitor()
+            monitor.close()
         dealer.close()
         pipe.close()
 
@@ -283,6 +314,8 @@ class Link:
             wait = max(0.0, min(deadline - _time.monotonic(), 0.05))
             if self._pipe.poll(int(math.ceil(wait * 1000)), zmq.POLLIN):
                 parts = self._pipe.recv_multipart(copy=False)
+                if bytes(parts[0]) == _HANDSHAKE_FAILED:
+                    raise PeerError("unauthorised", bytes(parts[1]).decode())
                 try:
                     m = decode([p.buffer for p in parts], self.limits)
                 except ProtocolError as e:
@@ -297,8 +330,10 @@ class Link:
                 return m
             quiet = self.silence()
             if quiet > self.peer_timeout:
-                raise TimeoutError("no message from cosim at %s for %.3f s (peer_timeout %.3f s)"
-                                   % (self.endpoint, quiet, self.peer_timeout))
+                raise TimeoutError("no message from cosim at %s for %.3f s (peer_timeout %.3f s)%s"
+                                   % (self.endpoint, quiet, self.peer_timeout,
+                                      ": with CURVE keys, a cosim.pub that is not this cosim's "
+                                      "key looks like this" if self.curve else ""))
             if _time.monotonic() >= deadline:
                 return None
 

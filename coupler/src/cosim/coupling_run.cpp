@@ -249,8 +249,18 @@ RunPlan make_plan(const Case& c, const RunOptions& o) {
     const std::string address = opt_string(c, "coupling.address", "127.0.0.1");
     const std::int64_t port = c.has("coupling.port") ? c.get_i64("coupling.port") : 0;
     p.endpoint = "tcp://" + address + ":" + std::to_string(port);
+    const bool loopback = address == "localhost" || address == "::1" || address == "[::1]" ||
+                          address.rfind("127.", 0) == 0;
+    if (!loopback && !c.has("coupling.keys"))
+      throw std::runtime_error(
+          file + ": key 'coupling.address' = \"" + address +
+          "\": a tcp port beyond loopback lets anyone who reaches it join or stop the run; " +
+          "make keys with `cosim keys DIR` and set coupling.keys = \"DIR\"");
   } else {
     p.endpoint = ipc_endpoint_in(p.out_dir);
+  }
+  if (c.has("coupling.keys")) {
+    p.keys = c.resolve(c.get_string("coupling.keys"));
   }
 
   const fs::path self_dir = self_exe_dir();
@@ -299,6 +309,25 @@ RunPlan make_plan(const Case& c, const RunOptions& o) {
     }
     p.participants.push_back(std::move(pp));
   }
+  if (!p.keys.empty()) { // every participant must be able to join: its NAME.pub is there
+    const std::string where =
+        file + ": key 'coupling.keys' = \"" + c.get_string("coupling.keys") + "\": ";
+    CurveSettings hub;
+    try {
+      hub = hub_curve_settings(p.keys);
+    } catch (const std::exception& e) {
+      throw std::runtime_error(where + e.what());
+    }
+    for (const auto& pp : p.participants) {
+      bool found = false;
+      for (const auto& [key, name] : hub.accepted)
+        found = found || name == pp.name;
+      if (!found)
+        throw std::runtime_error(where + "no " + pp.name + ".pub in " + p.keys.string() +
+                                 " for participant '" + pp.name + "' (make it with `cosim keys " +
+                                 "DIR --names dem,fluid," + pp.name + "`)");
+    }
+  }
   return p;
 }
 
@@ -313,6 +342,10 @@ std::vector<std::string> participant_command(const ParticipantPlan& p, const Run
   if (!plan.restart.empty()) {
     argv.push_back("--restart");
     argv.push_back(plan.restart.string());
+  }
+  if (!plan.keys.empty()) { // the participant reads its own NAME.key and cosim.pub there
+    argv.push_back("--keys");
+    argv.push_back(plan.keys.string());
   }
   return argv;
 }
@@ -427,6 +460,8 @@ void CouplingRun::start_participants() {
   t.heartbeat_interval = plan_.heartbeat_interval;
   t.peer_timeout = plan_.peer_timeout;
   try {
+    if (!plan_.keys.empty())
+      t.curve = hub_curve_settings(plan_.keys);
     hub_ = std::make_unique<Hub>(plan_.endpoint, t);
   } catch (const std::exception& e) {
     throw Stop{kExitInternalError, std::string("cannot listen: ") + e.what(), "error"};
@@ -551,6 +586,8 @@ Hub::Incoming CouplingRun::next_message(bool take_pending) {
   while (true) {
     check_health();
     auto in = receive(50);
+    for (const std::string& r : hub_->take_refusals())
+      say(r);
     if (!in) {
       if (recorder_) // the record stays at most a flush interval behind, even in a long wait
         recorder_->flush_if_due();
@@ -793,6 +830,8 @@ void CouplingRun::handshake() {
   info.windows = plan_.windows;
   info.exchange_every = plan_.exchange_every;
   info.scheme = plan_.scheme;
+  info.endpoint = endpoint_;
+  info.curve = !plan_.keys.empty();
   for (const auto& [name, p] : peers_)
     info.participants.push_back(
         {name, p->plan.role,

@@ -209,6 +209,8 @@ Recorder::Recorder(const fs::path& h5_file, const CouplingMesh& mesh, const RunI
   write_scalar_attr(f, "windows", H5T_NATIVE_INT64, info.windows);
   write_scalar_attr(f, "exchange_every", H5T_NATIVE_INT64, info.exchange_every);
   write_string_attr(f, "scheme", info.scheme);
+  write_string_attr(f, "endpoint", info.endpoint);
+  write_string_attr(f, "security", info.curve ? "curve" : "none");
   write_scalar_attr(f, "protocol_version", H5T_NATIVE_INT64, std::int64_t{1});
 
   // 1. The mesh, as the fluid participant published it.

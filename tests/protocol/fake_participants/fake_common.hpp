@@ -69,6 +69,7 @@ inline void add_participant_args(CLI::App& app, coupler::ParticipantArgs& a) {
   app.add_option("--name", a.name, "participant name");
   app.add_option("--case", a.case_file, "case file (the dummies ignore it)");
   app.add_option("--out", a.out_dir, "output folder (the dummies write nothing)");
+  app.add_option("--keys", a.keys, "CURVE key folder (NAME.key, cosim.pub)");
 }
 
 /// Runs the dialog, mapping failures to exit statuses a test can tell apart:

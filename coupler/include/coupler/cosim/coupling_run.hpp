@@ -70,6 +70,7 @@ struct RunPlan {
   std::filesystem::path case_file; ///< absolute
   std::filesystem::path out_dir;   ///< absolute
   std::string endpoint;            ///< to bind (tcp port may be 0)
+  std::filesystem::path keys;      ///< coupling.keys, absolute; empty: no CURVE
   std::int64_t windows = 0;        ///< with auto_interval: the most the DEM may take
   std::int64_t exchange_every = 0; ///< 0 with auto_interval
   /// coupling.exchange_every = "auto": the DEM chooses each window's length ([coupling.auto]).

@@ -35,6 +35,8 @@ struct RunInfo {
   std::int64_t windows = 0; ///< N: rows 0..N-1 are exchange windows, row N the final state
   std::int64_t exchange_every = 0;
   std::string scheme = "staggered"; ///< coupling.scheme
+  std::string endpoint;             ///< where cosim listened (tcp with its real port)
+  bool curve = false;               ///< CURVE keys (coupling.keys) on
   std::vector<ParticipantInfo> participants;
 };
 
