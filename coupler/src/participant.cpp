@@ -30,6 +30,7 @@ bool Participant::answer_bye(const Message& m) {
   if (m.type != MessageType::Bye) {
     return false;
   }
+  end_reason_ = m.has("reason") ? m.get("reason") : std::string("done");
   Message bye(MessageType::Bye, name_);
   bye.set("reason", std::string("done"));
   link_.send(bye);

@@ -40,8 +40,14 @@ int run_standalone(const std::filesystem::path& case_file, const std::filesystem
       {"mass_balance", st.mass_balance},
       {"n_floored", static_cast<double>(st.permeability.n_floored)},
       {"n_capped", static_cast<double>(st.permeability.n_capped)}};
-  flow::FlowFields fields{model.porosity(),       model.permeability(), model.pressure(),
-                          model.darcy_velocity(), model.fluxes(),       stats};
+  flow::FlowFields fields{model.porosity(),
+                          model.permeability(),
+                          model.pressure(),
+                          model.darcy_velocity(),
+                          model.fluxes(),
+                          stats,
+                          -1,
+                          {}}; // standalone: no window, no BYE
   flow::write_flow_output(out, model.mesh(), fields);
 
   const auto& mesh = model.mesh();

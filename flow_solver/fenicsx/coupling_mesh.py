@@ -4,7 +4,7 @@ DOLFINx renumbers cells and nodes when it builds (and partitions) a mesh, so the
 the mesh exactly as read from the .msh file on rank 0 and maps fields in and out through it:
 porosity arrives per triangle in this order and pressure leaves per node in this order.
 
-Ordering rules, the same as the C++ flow_solver's read_msh (flow_solver/src/mesh_builder.cpp),
+Ordering rules, the same as the C++ flow_solver's read_msh (flow_solver/src/msh_reader.cpp),
 or the MESH hashes differ:
 * triangles: the 3-node triangles of dimension 2 as gmsh lists them for the whole model (any
   other 2-D element type is an error), each turned counter-clockwise if it is clockwise;
@@ -19,6 +19,10 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import signal
+import subprocess
+import sys
+import tempfile
 
 import numpy as np
 
@@ -94,11 +98,35 @@ class CouplingMesh:
 
 
 def read_msh(path: str) -> CouplingMesh:
-    """Reads a gmsh .msh file (any version gmsh reads) into original order. Rank 0 only."""
-    import gmsh
+    """Reads a gmsh .msh file (any version gmsh reads) into original order. Rank 0 only.
 
+    gmsh reads it in a child process: gmsh 4.8 crashes on some malformed files (a node count
+    larger than the nodes listed), which would take this participant, and its MPI ranks, with
+    it. A crash is then a ValueError naming the file. (No fork: forking an MPI process is not
+    safe; the child is a fresh interpreter.)"""
     if not os.path.isfile(path):
         raise FileNotFoundError(f"{path}: mesh file not found")
+    with tempfile.TemporaryDirectory(prefix="sandcosim_msh_") as tmp:
+        out = os.path.join(tmp, "mesh.npz")
+        r = subprocess.run([sys.executable, os.path.abspath(__file__), path, out],
+                           capture_output=True, text=True)
+        if r.returncode < 0:
+            raise ValueError(f"{path}: gmsh crashed reading it ({signal.Signals(-r.returncode).name}"
+                             "): the file is malformed; `flow_solver --check CASE` names the "
+                             "line") from None
+        if r.returncode != 0:
+            said = r.stderr.strip().splitlines()
+            raise ValueError(said[-1] if said else f"{path}: gmsh cannot read it")
+        with np.load(out) as f:
+            return CouplingMesh(xy=f["xy"], triangles=f["triangles"],
+                                boundary_edges=f["boundary_edges"], edge_tags=f["edge_tags"],
+                                tag_names=[str(n) for n in f["tag_names"]])
+
+
+def _read_msh_here(path: str) -> CouplingMesh:
+    """read_msh in this process (the child's side)."""
+    import gmsh
+
     gmsh.initialize(["gmsh"], readConfigFiles=False)
     gmsh.option.setNumber("General.Terminal", 0)
     try:
@@ -182,3 +210,13 @@ def extract_current_model(source: str) -> CouplingMesh:
         bad = int(np.argmax(mesh.triangle_areas() <= 0.0))
         raise ValueError(f"{path}: triangle {bad} is degenerate")
     return mesh
+
+
+if __name__ == "__main__":  # read_msh's child: python3 coupling_mesh.py MESH.msh OUT.npz
+    try:
+        m = _read_msh_here(sys.argv[1])
+    except ValueError as e:
+        print(e, file=sys.stderr)
+        sys.exit(1)
+    np.savez(sys.argv[2], xy=m.xy, triangles=m.triangles, boundary_edges=m.boundary_edges,
+             edge_tags=m.edge_tags, tag_names=np.array(m.tag_names, dtype=str))

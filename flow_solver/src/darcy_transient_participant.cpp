@@ -58,12 +58,14 @@ int run_transient_participant(const coupler::ParticipantArgs& args, const FlowCo
                       "does not ramp its boundary pressures");
   DarcyTransientModel model(build_mesh(config, args.out_dir), config, transient);
   const std::size_t n_tri = model.mesh().n_triangles();
+  clear_flow_output(args.out_dir); // flow.h5 is this run's, written at its clean end
 
   coupler::Participant coupling(args, "fluid", {{"steady", "0"}, {"flux", "1"}, {"storage", "1"}});
   coupling.publish_mesh(model.mesh());
 
   coupler::PressureData last;
   bool solved = false;
+  std::int64_t solved_window = -1; // the window of the last step
   while (std::optional<coupler::PorosityWindow> w = coupling.receive_porosity(n_tri)) {
     try {
       model.set_porosity(w->data.porosity);
@@ -72,6 +74,7 @@ int run_transient_participant(const coupler::ParticipantArgs& args, const FlowCo
       last.flux = model.fluxes();
       last.stats = stats_fields(st, model.time());
       solved = true;
+      solved_window = w->window;
     } catch (const PorosityError& e) {
       coupling.refuse("out_of_range", e.what(),
                       {{"triangle", static_cast<std::int64_t>(e.triangle())}});
@@ -103,8 +106,8 @@ int run_transient_participant(const coupler::ParticipantArgs& args, const FlowCo
     }
   }
   if (solved) {
-    FlowFields f{model.porosity(),       model.permeability(), model.pressure(),
-                 model.darcy_velocity(), model.fluxes(),       last.stats};
+    FlowFields f{model.porosity(), model.permeability(), model.pressure(), model.darcy_velocity(),
+                 model.fluxes(),   last.stats,           solved_window,    coupling.end_reason()};
     write_flow_output(args.out_dir, model.mesh(), f);
   }
   return 0;
@@ -123,8 +126,14 @@ int run_transient_standalone(const std::filesystem::path& case_file,
     st = model.step(dt);
     worst = std::max(worst, st.balance);
   }
-  FlowFields f{model.porosity(),       model.permeability(), model.pressure(),
-               model.darcy_velocity(), model.fluxes(),       stats_fields(st, model.time())};
+  FlowFields f{model.porosity(),
+               model.permeability(),
+               model.pressure(),
+               model.darcy_velocity(),
+               model.fluxes(),
+               stats_fields(st, model.time()),
+               -1,
+               {}}; // standalone: no window, no BYE
   write_flow_output(out, model.mesh(), f);
   const auto& mesh = model.mesh();
   std::printf("flow_solver (darcy_transient): %s\n", case_file.string().c_str());

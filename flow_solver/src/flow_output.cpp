@@ -80,8 +80,9 @@ void write_flow_output(const std::filesystem::path& dir, const coupler::Coupling
   for (const auto& t : mesh.tag_names) {
     tags += (tags.empty() ? "" : ",") + t;
   }
+  const auto h5_part = dir / "flow.h5.part", xdmf_part = dir / "flow.xdmf.part";
   {
-    H5File h5(dir / "flow.h5");
+    H5File h5(h5_part);
     h5.group("/mesh");
     h5.write("/mesh/xy", mesh.xy, 2, H5T_NATIVE_DOUBLE);
     h5.write("/mesh/triangles", mesh.triangles, 3, H5T_NATIVE_INT32);
@@ -94,13 +95,17 @@ void write_flow_output(const std::filesystem::path& dir, const coupler::Coupling
     h5.write("/velocity", f.velocity, 2, H5T_NATIVE_DOUBLE);
     h5.write("/flux", f.flux, 1, H5T_NATIVE_DOUBLE);
     h5.string_attr("/flux", "tag_names", tags);
+    if (!f.end.empty()) {
+      h5.string_attr("/", "end", f.end);
+      h5.double_attr("/", "window", static_cast<double>(f.window));
+    }
     h5.group("/stats");
     for (const auto& [k, v] : f.stats) {
       h5.double_attr("/stats", k, v);
     }
   }
   const std::size_t nn = mesh.n_nodes(), nt = mesh.n_triangles();
-  std::ofstream x(dir / "flow.xdmf");
+  std::ofstream x(xdmf_part);
   x << "<?xml version=\"1.0\" ?>\n<Xdmf Version=\"3.0\">\n <Domain>\n"
     << "  <Grid Name=\"flow\" GridType=\"Uniform\">\n"
     << "   <Topology TopologyType=\"Triangle\" NumberOfElements=\"" << nt << "\">\n"
@@ -124,6 +129,16 @@ void write_flow_output(const std::filesystem::path& dir, const coupler::Coupling
   if (!x) {
     throw std::runtime_error((dir / "flow.xdmf").string() + ": cannot write");
   }
+  x.close();
+  // The fields first: an XDMF in place always names a flow.h5 that is there.
+  std::filesystem::rename(h5_part, dir / "flow.h5");
+  std::filesystem::rename(xdmf_part, dir / "flow.xdmf");
+}
+
+void clear_flow_output(const std::filesystem::path& dir) {
+  std::error_code ec; // nothing to remove is fine
+  for (const char* name : {"flow.h5", "flow.xdmf", "flow.h5.part", "flow.xdmf.part"})
+    std::filesystem::remove(dir / name, ec);
 }
 
 } // namespace flow

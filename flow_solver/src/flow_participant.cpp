@@ -31,6 +31,7 @@ int run_participant(const coupler::ParticipantArgs& args, const FlowConfig& conf
   // 1. make_grid, before connecting: a bad mesh is reported on stderr, not as a half-started run.
   DarcyModel model(build_mesh_hierarchy(config, args.out_dir), config);
   const std::size_t n_tri = model.mesh().n_triangles();
+  clear_flow_output(args.out_dir); // flow.h5 is this run's, written at its clean end
 
   coupler::Participant coupling(args, "fluid",
                                 {{"steady", "1"}, {"flux", "1"}, {"checkpoint", "1"}});
@@ -40,6 +41,7 @@ int run_participant(const coupler::ParticipantArgs& args, const FlowConfig& conf
   coupler::PressureData last;
   ExchangeStats last_stats;
   bool solved = false;
+  std::int64_t solved_window = -1; // the window whose porosity the model's fields answer
   // The state between exchanges is the last solve: the porosity it solved for and its answer
   // (for `once` and `on_change`, and as the warm start). A checkpoint keeps both as messages.
   const std::string state_file = args.name + "_solved_porosity.msg",
@@ -51,6 +53,7 @@ int run_participant(const coupler::ParticipantArgs& args, const FlowConfig& conf
     last = coupler::read_pressure_message(pa, model.mesh().n_nodes(), model.mesh().n_tags());
     model.restore(solved_porosity, last.pressure, last.flux);
     solved = true;
+    solved_window = sp.window;
     std::cerr << args.name << ": resumed from " << args.restart.string() << " (window " << sp.window
               << ")\n";
   }
@@ -77,6 +80,7 @@ int run_participant(const coupler::ParticipantArgs& args, const FlowConfig& conf
         last.stats = stats_fields(last_stats);
         last.stats.erase("reused_solution");
         solved = true;
+        solved_window = m.window;
       } else {
         last.stats = stats_fields(last_stats);
         last.stats["iterations"] = 0.0;
@@ -119,8 +123,8 @@ int run_participant(const coupler::ParticipantArgs& args, const FlowConfig& conf
   }
 
   if (solved) {
-    FlowFields f{model.porosity(),       model.permeability(), model.pressure(),
-                 model.darcy_velocity(), model.fluxes(),       last.stats};
+    FlowFields f{model.porosity(), model.permeability(), model.pressure(), model.darcy_velocity(),
+                 model.fluxes(),   last.stats,           solved_window,    coupling.end_reason()};
     write_flow_output(args.out_dir, model.mesh(), f);
   }
   return 0;

@@ -33,14 +33,6 @@ public:
     gmsh::clear();
   }
   ~GmshSession() { gmsh::clear(); }
-  /// After gmsh has thrown, its state is poisoned (measured with gmsh 4.8: every later mesh
-  /// generation in the process yields no elements): start it afresh.
-  static void reset() {
-    gmsh::finalize();
-    gmsh::initialize();
-    gmsh::option::setNumber("General.Terminal", 0);
-    gmsh::option::setNumber("General.Verbosity", 1);
-  }
   GmshSession(const GmshSession&) = delete;
   GmshSession& operator=(const GmshSession&) = delete;
 };
@@ -227,33 +219,6 @@ coupler::CouplingMesh generate_perforation_mesh(const PerforationSpec& s,
     gmsh::write(msh_out.string());
   }
   return extract_current_model(source);
-}
-
-coupler::CouplingMesh read_msh(const std::filesystem::path& file) {
-  if (!std::filesystem::exists(file)) {
-    throw MeshError(file.string() + ": mesh file not found");
-  }
-  if (std::filesystem::is_directory(file)) {
-    throw MeshError(file.string() + ": is a folder, not a .msh file");
-  }
-  GmshSession session;
-  // gmsh reports some errors by throwing a std::string (an element naming a node that does
-  // not exist): caught here with the rest, so a bad file is an error message, not an abort.
-  try {
-    gmsh::open(file.string());
-    return extract_current_model(file.string());
-  } catch (const MeshError&) {
-    throw;
-  } catch (const std::exception& e) {
-    GmshSession::reset();
-    throw MeshError(file.string() + ": gmsh cannot read it: " + e.what());
-  } catch (const std::string& what) {
-    GmshSession::reset();
-    throw MeshError(file.string() + ": gmsh cannot read it: " + what);
-  } catch (...) {
-    GmshSession::reset();
-    throw MeshError(file.string() + ": gmsh cannot read it (an unknown error)");
-  }
 }
 
 coupler::CouplingMesh make_ring_mesh(double well_radius, double outer_radius, int n_rings,

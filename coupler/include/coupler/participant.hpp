@@ -67,6 +67,9 @@ public:
   const std::string& name() const { return name_; }
   /// False once cosim has ended the coupling (its BYE answered) or finalize() ran.
   bool ongoing() const { return ongoing_; }
+  /// The reason of cosim's BYE once it came ("done" for a run that ended cleanly; "error",
+  /// "interrupted", ... when cosim ends a failed run); empty before.
+  const std::string& end_reason() const { return end_reason_; }
 
   // --- the mesh agreement
   /// Fluid: sends MESH (checked and hashed; throws ProtocolError for a bad mesh).
@@ -111,6 +114,7 @@ private:
   Link link_;
   Message welcome_;
   bool ongoing_ = true;
+  std::string end_reason_;
   std::int64_t window_ = -1; ///< of the last POROSITY received (fluid)
   double time_ = 0.0;
   double pressure_at_ = -1.0; ///< steady clock, s, when the last PRESSURE arrived (DEM)

@@ -50,6 +50,7 @@ class Participant:
         self.name = name
         self.link = Link(endpoint, name, role, **link_options)
         self.ongoing = True
+        self.end_reason = ""
         self._window, self._time = -1, 0.0
         self._pressure_at = None
         try:
@@ -70,6 +71,8 @@ class Participant:
     def _answer_bye(self, m):
         if m.type != "BYE":
             return False
+        # cosim's reason: "done" for a clean end; "error", "interrupted", ... for a failed run
+        self.end_reason = m.fields.get("reason", "done")
         bye = Message("BYE", self.name)
         bye.set("reason", "done")
         self.link.send(bye)

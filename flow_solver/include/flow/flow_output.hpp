@@ -18,11 +18,20 @@ namespace flow {
 struct FlowFields {
   std::vector<double> porosity, permeability, pressure, velocity, flux;
   std::map<std::string, double> stats;
+  /// In a coupled run: the window of the porosity these fields answer, and the reason of
+  /// cosim's BYE ("done": the run ended cleanly). Root attributes `window` and `end`.
+  std::int64_t window = -1;
+  std::string end;
 };
 
-/// Writes DIR/flow.h5 and DIR/flow.xdmf (creating DIR). Throws std::runtime_error naming the
-/// file on an HDF5 failure.
+/// Writes DIR/flow.h5 and DIR/flow.xdmf (creating DIR), with `window` and `end` as root
+/// attributes when `end` is set. Each is written under a temporary
+/// name and renamed into place, so a process killed while writing leaves no half file. Throws
+/// std::runtime_error naming the file on an HDF5 failure.
 void write_flow_output(const std::filesystem::path& dir, const coupler::CouplingMesh& mesh,
                        const FlowFields& fields);
+/// Removes DIR/flow.h5 and DIR/flow.xdmf of an earlier run: a participant calls it at its
+/// start, so a run that does not end cleanly leaves none rather than another run's fields.
+void clear_flow_output(const std::filesystem::path& dir);
 
 } // namespace flow

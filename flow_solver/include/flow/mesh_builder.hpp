@@ -38,9 +38,13 @@ struct PerforationSpec {
 coupler::CouplingMesh generate_perforation_mesh(const PerforationSpec& spec,
                                                 const std::filesystem::path& msh_out = {});
 
-/// Reads triangles and the named physical curves of a .msh file (any version gmsh reads).
-/// Physical curves without a name are called "tag<N>".
+/// Reads triangles and the named physical curves of an ASCII .msh file, MSH 2.2 or 4.1 (what
+/// gmsh writes), with the project's own reader (msh_reader.cpp): a malformed file is a
+/// MeshError naming the file and the line, never a crash. Physical curves without a name are
+/// called "tag<N>". The order is the one gmsh's API gives.
 coupler::CouplingMesh read_msh(const std::filesystem::path& file);
+/// The same from the text of a file; `source` names it in messages.
+coupler::CouplingMesh read_msh_text(std::string text, const std::string& source);
 
 /// A structured annulus r_w <= r <= r_e: n_rings layers of nodes spaced geometrically in r
 /// (each layer a scaled copy of the one inside it) and n_sectors nodes per ring; tags "well"

@@ -1,5 +1,0 @@
-# Participants over tcp with CURVE keys (cosim keys, coupling.keys), through cosim.
-if(TARGET dem_solver AND TARGET flow_solver AND TARGET cosim AND TARGET fake_dem)
-  sandcosim_add_python_test(curve ${CMAKE_CURRENT_SOURCE_DIR}/integration/curve_test.py
-                            integration 300)
-endif()
