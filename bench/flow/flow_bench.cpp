@@ -272,7 +272,7 @@ int main(int argc, char** argv) {
         continue;
       }
       double l2 = 0.0, qerr = 0.0, balance = 0.0;
-      flow::ExchangeStats first;
+      flow::DarcySolveReport first;
       double refresh = 0, setup = 0, solve = 0, total = 0, its = 0, reused = 0;
       double first_cpu = 0, total_cpu = 0;
       int later = 0;

@@ -28,7 +28,7 @@ int run_standalone(const std::filesystem::path& case_file, const std::filesystem
   const flow::FlowConfig config = flow::read_flow_config(case_file);
   flow::DarcyModel model(flow::build_mesh_hierarchy(config, out), config);
   model.set_porosity(flow::initial_porosity(config, model.mesh()));
-  const flow::ExchangeStats st = model.solve();
+  const flow::DarcySolveReport st = model.solve();
 
   std::map<std::string, double> stats = {
       {"iterations", st.solve.iterations},

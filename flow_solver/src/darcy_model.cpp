@@ -50,11 +50,11 @@ void DarcyModel::set_porosity(std::span<const double> porosity) {
   k_.swap(k_next_);
 }
 
-ExchangeStats DarcyModel::solve() {
+DarcySolveReport DarcyModel::solve() {
   if (k_.size() != mesh_.n_triangles()) {
     throw std::logic_error("DarcyModel::solve() before set_porosity()");
   }
-  ExchangeStats st;
+  DarcySolveReport st;
   st.permeability = last_report_;
   const auto t0 = Clock::now();
   const double max_log_k_change = assemble_system();
@@ -89,7 +89,7 @@ double DarcyModel::assemble_system() {
   return have_setup_ ? std::max(std::log(r_max), -std::log(r_min)) : 0.0;
 }
 
-void DarcyModel::solve_linear(ExchangeStats& st) {
+void DarcyModel::solve_linear(DarcySolveReport& st) {
   // The multigrid hierarchy is rebuilt only when k moved far from the k it was built for; a
   // log measure because k spans orders of magnitude.
   const bool rebuild = !have_setup_ || st.max_log_k_change > solver_options_.amg_rebuild_tolerance;
@@ -122,7 +122,7 @@ double DarcyModel::flux_balance() {
   return scale > 0.0 ? std::abs(sum) / scale : 0.0;
 }
 
-void DarcyModel::compute_fluxes(ExchangeStats& st) {
+void DarcyModel::compute_fluxes(DarcySolveReport& st) {
   // Reactions; their sum equals the free-row residual, so it measures how well the solver
   // closed the mass balance.
   st.mass_balance = flux_balance();

@@ -125,7 +125,7 @@ TransientStats DarcyTransientModel::step(double dt) {
   }
   TransientStats st;
   st.dt = dt;
-  st.exchange.permeability = last_report_;
+  st.solve.permeability = last_report_;
   const auto t0 = Clock::now();
   const std::size_t nf = system_.n_free();
 
@@ -162,7 +162,7 @@ TransientStats DarcyTransientModel::step(double dt) {
       }
     }
   }
-  st.exchange.refresh_seconds = seconds_since(t0);
+  st.solve.refresh_seconds = seconds_since(t0);
 
   // 2. Solve, warm-started from p^n; the AMG hierarchy is rebuilt as for the steady model, and
   //    also when dt changes (it scales the diagonal).
@@ -170,10 +170,10 @@ TransientStats DarcyTransientModel::step(double dt) {
     bool rebuild = !have_setup_ || dt != dt_setup_;
     if (!rebuild) {
       for (std::size_t e = 0; e < k_.size(); ++e) {
-        st.exchange.max_log_k_change =
-            std::max(st.exchange.max_log_k_change, std::abs(std::log(k_[e] / k_setup_[e])));
+        st.solve.max_log_k_change =
+            std::max(st.solve.max_log_k_change, std::abs(std::log(k_[e] / k_setup_[e])));
       }
-      rebuild = st.exchange.max_log_k_change > solver_options_.amg_rebuild_tolerance;
+      rebuild = st.solve.max_log_k_change > solver_options_.amg_rebuild_tolerance;
     }
     if (rebuild) {
       k_setup_ = k_;
@@ -184,7 +184,7 @@ TransientStats DarcyTransientModel::step(double dt) {
     k_changed_ = false;
   }
   x_ = p_old;
-  st.exchange.solve = solver_->solve(b, x_);
+  st.solve.solve = solver_->solve(b, x_);
   system_.expand(x_, pressure_);
   time_ += dt;
 
@@ -206,8 +206,8 @@ TransientStats DarcyTransientModel::step(double dt) {
   }
   const double scale = std::max({inflow, outflow, std::abs(st.storage_change)});
   st.balance = scale > 0.0 ? std::abs(sum) / scale : 0.0;
-  st.exchange.mass_balance = st.balance;
-  st.exchange.total_seconds = seconds_since(t0);
+  st.solve.mass_balance = st.balance;
+  st.solve.total_seconds = seconds_since(t0);
   return st;
 }
 

@@ -16,18 +16,18 @@ namespace flow {
 namespace {
 
 std::map<std::string, double> stats_fields(const TransientStats& st, double time) {
-  return {{"iterations", static_cast<double>(st.exchange.solve.iterations)},
-          {"residual", st.exchange.solve.residual},
-          {"solve_seconds", st.exchange.solve.setup_seconds + st.exchange.solve.solve_seconds},
-          {"refresh_seconds", st.exchange.refresh_seconds},
-          {"total_seconds", st.exchange.total_seconds},
+  return {{"iterations", static_cast<double>(st.solve.solve.iterations)},
+          {"residual", st.solve.solve.residual},
+          {"solve_seconds", st.solve.solve.setup_seconds + st.solve.solve.solve_seconds},
+          {"refresh_seconds", st.solve.refresh_seconds},
+          {"total_seconds", st.solve.total_seconds},
           {"mass_balance", st.balance},
           {"storage_change", st.storage_change},
           {"dt", st.dt},
           {"fluid_time", time},
-          {"n_floored", static_cast<double>(st.exchange.permeability.n_floored)},
-          {"n_capped", static_cast<double>(st.exchange.permeability.n_capped)},
-          {"setup_reused", st.exchange.solve.setup_reused ? 1.0 : 0.0}};
+          {"n_floored", static_cast<double>(st.solve.permeability.n_floored)},
+          {"n_capped", static_cast<double>(st.solve.permeability.n_capped)},
+          {"setup_reused", st.solve.solve.setup_reused ? 1.0 : 0.0}};
 }
 
 double checked_window(const TransientConfig& t, const std::filesystem::path& case_file) {

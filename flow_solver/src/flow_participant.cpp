@@ -13,7 +13,7 @@
 namespace flow {
 namespace {
 
-std::map<std::string, double> stats_fields(const ExchangeStats& st) {
+std::map<std::string, double> stats_fields(const DarcySolveReport& st) {
   return {{"iterations", static_cast<double>(st.solve.iterations)},
           {"residual", st.solve.residual},
           {"solve_seconds", st.solve.setup_seconds + st.solve.solve_seconds},
@@ -39,7 +39,7 @@ int run_participant(const coupler::ParticipantArgs& args, const FlowConfig& conf
 
   std::vector<double> solved_porosity;
   coupler::PressureData last;
-  ExchangeStats last_stats;
+  DarcySolveReport last_stats;
   bool solved = false;
   std::int64_t solved_window = -1; // the window whose porosity the model's fields answer
   // The state between exchanges is the last solve: the porosity it solved for and its answer

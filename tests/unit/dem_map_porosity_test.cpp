@@ -217,7 +217,7 @@ TEST(DemMapForce, ModelsOnAUniformGradient) {
   EXPECT_NEAR(fy[1], -t * a1 * gy, 1e-9 * t * a1 * gy);
   EXPECT_EQ(fx[2], 0.0);
   EXPECT_EQ(outside, 1);
-  fluid_forces(s, m, g, t, ForceModel::Centre, 0.7, fx, fy, &outside);
+  fluid_forces(s, m, g, t, ForceModel::Centroid, 0.7, fx, fy, &outside);
   EXPECT_NEAR(fy[0], -t * a0 * gy, 1e-9 * t * a0 * gy);
   // The half-outside disc's centre is on the boundary edge: it is held, and gets its whole area.
   EXPECT_NEAR(fy[1], -t * 2 * a1 * gy, 1e-9 * t * a1 * gy);

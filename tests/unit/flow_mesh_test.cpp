@@ -211,7 +211,7 @@ TEST(FlowMesh, CgGmgOnAMeshFileCoarsensIt) {
   // Act
   flow::DarcyModel model(flow::build_mesh_hierarchy(c, {}), c);
   model.set_porosity(std::vector<double>(model.mesh().n_triangles(), 0.3));
-  const flow::ExchangeStats st = model.solve();
+  const flow::DarcySolveReport st = model.solve();
   std::filesystem::remove(file);
   // Assert: solved by cg_gmg (not refused, not swapped), to the tolerance, in a multigrid's
   // count (diagonal scaling needs hundreds here).

@@ -248,8 +248,8 @@ CheckResult check_action_reaction(const WindowState& w, std::optional<double> ca
   if (!a.missing.empty())
     return not_available(name, a.missing);
   const double t = a.thickness;
-  if (w.fluid_force == "centre")
-    return not_available(name, "fluid_force = centre: the force at each grain's centre has no "
+  if (w.fluid_force == "centroid")
+    return not_available(name, "fluid_force = centroid: the force at each grain's centroid has no "
                                "exact identity with the fields (overlap and seepage have)");
   // overlap: each grain feels -t |P ∩ T_e| grad p_e, so the total is -t sum_e S_e grad p_e.
   // seepage: the overlap force times f(phi_e), which is 1 / (1 - phi_e) = A_e / S_e in a matrix,

@@ -26,8 +26,8 @@ PorosityMethod parse_porosity_method(const std::string& s) {
 ForceModel parse_force_model(const std::string& s) {
   if (s == "overlap")
     return ForceModel::Overlap;
-  if (s == "centre")
-    return ForceModel::Centre;
+  if (s == "centroid")
+    return ForceModel::Centroid;
   if (s == "seepage")
     return ForceModel::Seepage;
   throw std::invalid_argument("fluid force '" + s + "' is not one of overlap, centre, seepage");
@@ -49,8 +49,8 @@ const char* to_string(ForceModel m) {
   switch (m) {
   case ForceModel::Overlap:
     return "overlap";
-  case ForceModel::Centre:
-    return "centre";
+  case ForceModel::Centroid:
+    return "centroid";
   case ForceModel::Seepage:
     return "seepage";
   }
@@ -590,7 +590,7 @@ std::array<double, 2> fluid_forces(const Shapes& s, const PorosityMap& map,
     reduction(+ : outside)
   for (std::size_t i = 0; i < np; ++i) {
     double f0 = 0.0, f1 = 0.0;
-    if (model == ForceModel::Centre) {
+    if (model == ForceModel::Centroid) {
       const std::int32_t e = map.centre_tri[i];
       if (e < 0) {
         ++outside;

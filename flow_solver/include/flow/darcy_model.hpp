@@ -19,7 +19,9 @@
 
 namespace flow {
 
-struct ExchangeStats {
+/// What one DarcyModel::solve() did: the permeability law's report, the linear solve, the
+/// times and the flux balance. (One solve; an exchange window may reuse the last one.)
+struct DarcySolveReport {
   PermeabilityReport permeability;
   SolveStats solve;
   double refresh_seconds = 0.0;  ///< permeability + value refresh of A and b
@@ -42,7 +44,7 @@ public:
   /// Computes k per triangle; throws PorosityError naming a bad triangle (the state is kept).
   void set_porosity(std::span<const double> porosity);
   /// assemble_system -> solve_linear -> compute_fluxes. Needs set_porosity() first.
-  ExchangeStats solve();
+  DarcySolveReport solve();
   /// Continues from a checkpoint: the porosity of the last solve, its pressure and fluxes (the
   /// next solve warm-starts from that pressure and sets its solver up afresh).
   void restore(std::span<const double> porosity, std::vector<double> pressure,
@@ -58,9 +60,9 @@ public:
 private:
   // The phases of solve(), in order (the header's list).
   double assemble_system(); ///< values of A and b; returns max |ln k/k_setup| (0 before setup)
-  void solve_linear(ExchangeStats& st);   ///< set up (or reuse) the solver, solve, expand
-  void compute_fluxes(ExchangeStats& st); ///< reactions; tighten the solve until they balance
-  double flux_balance();                  ///< fluxes_ from pressure_; |sum| / the larger side
+  void solve_linear(DarcySolveReport& st);   ///< set up (or reuse) the solver, solve, expand
+  void compute_fluxes(DarcySolveReport& st); ///< reactions; tighten the solve until they balance
+  double flux_balance();                     ///< fluxes_ from pressure_; |sum| / the larger side
 
   coupler::CouplingMesh mesh_;
   DarcySystem system_;

@@ -42,7 +42,7 @@ TransientConfig read_transient_config(const std::filesystem::path& case_file);
 TransientConfig parse_transient_config(const std::string& text, const std::string& name);
 
 struct TransientStats {
-  ExchangeStats exchange;      ///< refresh / solve / flux figures as for the steady model
+  DarcySolveReport solve;      ///< refresh / solve / flux figures as for the steady model
   double dt = 0.0;             ///< s, the step just taken
   double storage_change = 0.0; ///< m^3/s, d/dt of stored fluid volume t*S*sum m_i p_i
   double balance = 0.0;        ///< |sum of fluxes + storage_change| / inflow

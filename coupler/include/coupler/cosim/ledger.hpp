@@ -57,7 +57,7 @@ struct WindowState {
   const PressureData* previous_pressure = nullptr; ///< primary PRESSURE(k-1)
   std::optional<double> thickness; ///< m, from the case when the DEM does not send it
   /// The DEM's fluid force model (its HELLO capability): "overlap" (or empty) and "seepage"
-  /// have an exact identity for the total force; "centre" has none.
+  /// have an exact identity for the total force; "centroid" has none.
   std::string fluid_force;
   /// The DEM's seepage factor limit (capability.seepage_porosity_limit); absent: the factor is
   /// 1 / (1 - phi) everywhere (a DEM that does not bound it).

@@ -29,9 +29,9 @@ enum class PorosityMethod {
 };
 /// Which fluid force a particle gets.
 enum class ForceModel {
-  Overlap, ///< F_p = -t sum_e |P_p ∩ T_e| share_e grad p_e (the porosity's own overlaps)
-  Centre,  ///< F_p = -t A_p grad p of the triangle holding the centre
-  Seepage  ///< the overlap force times seepage_factor(phi_e): drag plus buoyancy of Darcy flow
+  Overlap,  ///< F_p = -t sum_e |P_p ∩ T_e| share_e grad p_e (the porosity's own overlaps)
+  Centroid, ///< F_p = -t A_p grad p of the triangle holding the centroid (a disc's centre)
+  Seepage   ///< the overlap force times seepage_factor(phi_e): drag plus buoyancy of Darcy flow
 };
 
 /// The seepage force's factor on the overlap force -t |P ∩ T_e| grad p_e. In a porous matrix
