@@ -26,20 +26,6 @@ import tempfile
 
 import numpy as np
 
-FNV_OFFSET = 0xCBF29CE484222325
-FNV_PRIME = 0x100000001B3
-MASK64 = (1 << 64) - 1
-
-
-def fnv1a64(chunks) -> int:
-    """FNV-1a 64 over the concatenation of byte strings (the MESH hash of the protocol)."""
-    h = FNV_OFFSET
-    for chunk in chunks:
-        for byte in chunk:
-            h = ((h ^ byte) * FNV_PRIME) & MASK64
-    return h
-
-
 @dataclasses.dataclass
 class CouplingMesh:
     """Linear triangles in 2-D, in original order. Arrays are owned by this object."""
@@ -72,18 +58,17 @@ class CouplingMesh:
         """m, (n_triangles, 2)."""
         return self.xy[self.triangles].mean(axis=1)
 
-    def array_bytes(self):
-        """The MESH arrays as little-endian bytes, in protocol order."""
-        return [np.ascontiguousarray(self.xy, dtype="<f8").tobytes(),
-                np.ascontiguousarray(self.triangles, dtype="<i4").tobytes(),
-                np.ascontiguousarray(self.boundary_edges, dtype="<i4").tobytes(),
-                np.ascontiguousarray(self.edge_tags, dtype="<i4").tobytes()]
+    def to_protocol(self):
+        """The same mesh as the protocol package's sandcosim.CouplingMesh (what MESH carries)."""
+        import sandcosim
+        return sandcosim.CouplingMesh(self.xy, self.triangles, self.boundary_edges,
+                                      self.edge_tags, self.tag_names)
 
     def hash_hex(self) -> str:
-        """16 lowercase hex digits: FNV-1a 64 over the arrays, then the tag names joined by ','
-        (the MESH hash; equal to sandcosim.mesh_hash_hex, which the tests check)."""
-        chunks = self.array_bytes() + [",".join(self.tag_names).encode("utf-8")]
-        return "%016x" % fnv1a64(chunks)
+        """16 lowercase hex digits: the MESH hash, computed by the protocol package (one
+        implementation of the hash for every Python participant)."""
+        import sandcosim
+        return sandcosim.mesh_hash_hex(self.to_protocol())
 
     def tag_index(self, name: str) -> int:
         try:

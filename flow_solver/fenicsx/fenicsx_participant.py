@@ -107,8 +107,7 @@ def run_participant(comm, args, setup):
         link = Participant(args.cosim, args.name, "fluid",
                            {"steady": "1", "flux": "1", "mpi_ranks": str(comm.size)},
                            keys=args.keys)
-        mesh = sandcosim.CouplingMesh(cm.xy, cm.triangles, cm.boundary_edges, cm.edge_tags,
-                                      cm.tag_names)
+        mesh = cm.to_protocol()
         link.publish_mesh(mesh)
         for w in link.windows(cm.n_triangles):
             phi = w.porosity
