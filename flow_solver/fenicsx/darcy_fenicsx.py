@@ -33,6 +33,8 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import numpy as np  # noqa: E402
 
+from fenicsx_output import write_h5, write_xdmf  # noqa: E402
+
 
 def parse_args(argv):
     p = argparse.ArgumentParser(prog="flow_fenicsx", description=__doc__.splitlines()[0])
@@ -122,37 +124,6 @@ def setup(comm, args, case_path):
     if any(errs):
         raise InputError(next(e for e in errs if e))
     return problem, flow_case, source
-
-
-def write_h5(path, problem, porosity, permeability, pressure, stats, source):
-    """Rank 0: everything in original mesh order."""
-    import h5py
-
-    cm = problem.coupling_mesh
-    with h5py.File(path, "w") as f:
-        f["xy"] = cm.xy
-        f["triangles"] = cm.triangles
-        f["boundary_edges"] = cm.boundary_edges
-        f["edge_tags"] = cm.edge_tags
-        f["porosity"] = porosity
-        f["permeability"] = permeability
-        f["pressure"] = pressure
-        f["flux"] = problem.flux
-        f.attrs["tag_names"] = ",".join(cm.tag_names)
-        f.attrs["mesh_hash"] = cm.hash_hex()
-        f.attrs["mesh_source"] = source
-        f.attrs["solver"] = problem.solver_kind
-        f.attrs["n_ranks"] = problem.comm.size
-        for k, v in stats.items():
-            f.attrs["stats." + k] = v
-
-
-def write_xdmf(path, problem):
-    from dolfinx.io import XDMFFile
-
-    with XDMFFile(problem.comm, path, "w") as xdmf:
-        xdmf.write_mesh(problem.mesh)
-        xdmf.write_function(problem.p)
 
 
 def run_standalone(comm, args):

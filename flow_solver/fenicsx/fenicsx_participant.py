@@ -81,7 +81,7 @@ def stats_fields(problem, n_floored, n_capped):
 
 def run_participant(comm, args, setup):
     """Returns the exit status (0 after an orderly BYE)."""
-    from darcy_fenicsx import write_h5
+    from fenicsx_output import write_h5
 
     # 1. make_grid before connecting: a bad case or mesh is reported on stderr, exit 2.
     problem, flow_case, source = setup(comm, args, args.case)
