@@ -1,21 +1,12 @@
 #include "dem/bond_set.hpp"
+#include "message_number.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <sstream>
 #include <stdexcept>
 
 namespace dem {
-
-namespace {
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
-}
-} // namespace
 
 const char* to_string(BreakMode m) {
   return m == BreakMode::Tensile ? "tensile" : "shear";
@@ -23,19 +14,20 @@ const char* to_string(BreakMode m) {
 
 void BondLaw::validate() const {
   if (!(kn > 0.0))
-    throw std::invalid_argument("bonds.kn = " + num(kn) + " N/m: must be positive");
+    throw std::invalid_argument("bonds.kn = " + message_number(kn) + " N/m: must be positive");
   if (!(kt >= 0.0))
-    throw std::invalid_argument("bonds.kt = " + num(kt) + " N/m: must be >= 0");
+    throw std::invalid_argument("bonds.kt = " + message_number(kt) + " N/m: must be >= 0");
   if (!(kr >= 0.0))
-    throw std::invalid_argument("bonds.kr = " + num(kr) + " N m/rad: must be >= 0");
+    throw std::invalid_argument("bonds.kr = " + message_number(kr) + " N m/rad: must be >= 0");
   if (!(tensile_strength > 0.0))
-    throw std::invalid_argument("bonds.tensile_strength = " + num(tensile_strength) +
+    throw std::invalid_argument("bonds.tensile_strength = " + message_number(tensile_strength) +
                                 " N: must be positive");
   if (!(shear_strength > 0.0))
-    throw std::invalid_argument("bonds.shear_strength = " + num(shear_strength) +
+    throw std::invalid_argument("bonds.shear_strength = " + message_number(shear_strength) +
                                 " N: must be positive");
   if (!(gap_tolerance >= 0.0))
-    throw std::invalid_argument("bonds.gap_tolerance = " + num(gap_tolerance) + " m: must be >= 0");
+    throw std::invalid_argument("bonds.gap_tolerance = " + message_number(gap_tolerance) +
+                                " m: must be >= 0");
 }
 
 void BondSet::add(const Particles& p, std::uint32_t i, std::uint32_t j) {

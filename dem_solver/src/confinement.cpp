@@ -1,4 +1,5 @@
 #include "dem/confinement.hpp"
+#include "message_number.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -9,12 +10,6 @@
 
 namespace dem {
 namespace {
-
-std::string num(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.6g", v);
-  return b;
-}
 
 // A chord of the packing's ring at radius r: both ends at r from the centre (to round-off).
 bool chord_at(const Wall& w, double cx, double cy, double r) {
@@ -105,7 +100,7 @@ ConfinedState confine(const PackingSpec& pack, const ConfinementSpec& spec,
     throw InputError("dem.confinement needs dem.packing.region = \"annulus\" (the hole and the "
                      "outer ring), not \"box\"");
   if (!(spec.stress > 0.0))
-    throw InputError("key 'dem.confinement.stress' = " + num(spec.stress) +
+    throw InputError("key 'dem.confinement.stress' = " + message_number(spec.stress) +
                      " Pa: the in-situ stress must be positive");
   if (spec.segments < 3)
     throw InputError("key 'dem.confinement.segments' = " + std::to_string(spec.segments) +
@@ -114,9 +109,9 @@ ConfinedState confine(const PackingSpec& pack, const ConfinementSpec& spec,
   const double r_in = pack.inner_radius, r_out = pack.outer_radius;
   const double layer = boundary_layer(spec, pack);
   if (!(layer < 0.5 * (r_out - r_in)))
-    throw InputError("key 'dem.confinement.layer' = " + num(layer) +
+    throw InputError("key 'dem.confinement.layer' = " + message_number(layer) +
                      " m: the boundary ring must be thinner than half the annulus (" +
-                     num(0.5 * (r_out - r_in)) + " m)");
+                     message_number(0.5 * (r_out - r_in)) + " m)");
 
   ConfinedState out;
   out.boundary_radius = r_out - layer;

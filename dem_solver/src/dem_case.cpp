@@ -1,4 +1,5 @@
 #include "dem/dem_case.hpp"
+#include "message_number.hpp"
 
 #include "coupler/case_file.hpp"
 #include "dem/snapshot_file.hpp"
@@ -22,10 +23,7 @@ namespace {
 }
 
 std::string num(double v) {
-  std::ostringstream s;
-  s.precision(8);
-  s << v;
-  return s.str();
+  return message_number(v, 8);
 }
 
 std::array<double, 2> pair_of(const coupler::Case& c, const std::string& key) {

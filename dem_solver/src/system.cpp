@@ -1,4 +1,5 @@
 #include "dem/system.hpp"
+#include "message_number.hpp"
 
 #include "dem/polygon_contact.hpp"
 #include "kick.hpp"
@@ -12,7 +13,6 @@
 #include <limits>
 #include <map>
 #include <numbers>
-#include <sstream>
 #include <unordered_set>
 
 #include <omp.h>
@@ -20,13 +20,6 @@
 namespace dem {
 
 namespace {
-
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
-}
 
 using coupler::seconds_since;
 
@@ -40,18 +33,19 @@ System::System(Particles particles, std::vector<Wall> walls, Domain domain, Cont
 void System::validate_input() const {
   const Settings& s = settings_;
   if (!(s.thickness > 0.0))
-    throw InputError("thickness = " + num(s.thickness) + " m: must be positive");
+    throw InputError("thickness = " + message_number(s.thickness) + " m: must be positive");
   if (!(s.safety > 0.0 && s.safety <= 1.0))
-    throw InputError("safety = " + num(s.safety) + ": must be in (0, 1]");
+    throw InputError("safety = " + message_number(s.safety) + ": must be in (0, 1]");
   if (!(s.local_damping >= 0.0 && s.local_damping < 1.0))
-    throw InputError("local_damping = " + num(s.local_damping) + ": must be in [0, 1)");
+    throw InputError("local_damping = " + message_number(s.local_damping) + ": must be in [0, 1)");
   if (!(s.dt >= 0.0) || !std::isfinite(s.dt))
-    throw InputError("dt = " + num(s.dt) + " s: must be positive (or 0 for automatic)");
+    throw InputError("dt = " + message_number(s.dt) + " s: must be positive (or 0 for automatic)");
   if (!(s.skin >= 0.0))
-    throw InputError("skin = " + num(s.skin) + " m: must be >= 0");
+    throw InputError("skin = " + message_number(s.skin) + " m: must be >= 0");
   if (!(domain_.xmax > domain_.xmin) || !(domain_.ymax > domain_.ymin))
-    throw InputError("domain [" + num(domain_.xmin) + ", " + num(domain_.xmax) + "] x [" +
-                     num(domain_.ymin) + ", " + num(domain_.ymax) + "] m: empty");
+    throw InputError("domain [" + message_number(domain_.xmin) + ", " +
+                     message_number(domain_.xmax) + "] x [" + message_number(domain_.ymin) + ", " +
+                     message_number(domain_.ymax) + "] m: empty");
   try {
     law_.validate();
   } catch (const std::invalid_argument& e) {
@@ -63,9 +57,9 @@ void System::validate_input() const {
     if (!ids.insert(p_.id[i]).second)
       throw InputError(who + ": id used twice");
     if (!(p_.radius[i] > 0.0) || !std::isfinite(p_.radius[i]))
-      throw InputError(who + ": radius = " + num(p_.radius[i]) + " m: must be positive");
+      throw InputError(who + ": radius = " + message_number(p_.radius[i]) + " m: must be positive");
     if (!(p_.mass[i] > 0.0) || !std::isfinite(p_.mass[i]))
-      throw InputError(who + ": mass = " + num(p_.mass[i]) +
+      throw InputError(who + ": mass = " + message_number(p_.mass[i]) +
                        " kg: must be positive (density and thickness must be positive)");
     const double px = p_.x[i], py = p_.y[i];
     // The open bounds check a run's initial positions; a resumed run's grains go where the
@@ -73,10 +67,10 @@ void System::validate_input() const {
     const bool outside = !resuming_ && (px < domain_.xmin || px > domain_.xmax ||
                                         py < domain_.ymin || py > domain_.ymax);
     if (!std::isfinite(px) || !std::isfinite(py) || outside)
-      throw InputError(who + ": centre (" + num(px) + ", " + num(py) +
-                       ") m is outside the domain [" + num(domain_.xmin) + ", " +
-                       num(domain_.xmax) + "] x [" + num(domain_.ymin) + ", " + num(domain_.ymax) +
-                       "]");
+      throw InputError(who + ": centre (" + message_number(px) + ", " + message_number(py) +
+                       ") m is outside the domain [" + message_number(domain_.xmin) + ", " +
+                       message_number(domain_.xmax) + "] x [" + message_number(domain_.ymin) +
+                       ", " + message_number(domain_.ymax) + "]");
     if (!std::isfinite(p_.vx[i]) || !std::isfinite(p_.vy[i]) || !std::isfinite(p_.omega[i]))
       throw InputError(who + ": velocity is not finite");
   }
@@ -154,9 +148,10 @@ void System::choose_time_step() {
               "dem.time.dt in the case");
   const double h = dt_ / dt_crit_;
   if (h > 1.0 && !settings_.allow_supercritical)
-    throw InputError(
-        "dt = " + num(dt_) + " s is above the critical time step dt_crit = " + num(dt_crit_) +
-        " s (dt/dt_crit = " + num(h) + "); lower dt or set allow_supercritical = true to force it");
+    throw InputError("dt = " + message_number(dt_) +
+                     " s is above the critical time step dt_crit = " + message_number(dt_crit_) +
+                     " s (dt/dt_crit = " + message_number(h) +
+                     "); lower dt or set allow_supercritical = true to force it");
   // A stable velocity-Verlet oscillator's measured energy overshoots by 1/(1 - h^2)
   // (h = omega dt / 2); allow that much plus the sources before calling it growth.
   // Above dt_crit nothing is stable: any unexplained gain as large as the sources stops it.
@@ -247,11 +242,11 @@ void System::setup() {
       const double rmin = std::min(p_.radius[i], p_.radius[j]);
       if (overlap > settings_.overlap_tolerance * rmin)
         throw InputError("particles id " + std::to_string(p_.id[i]) + " and " +
-                         std::to_string(p_.id[j]) + " overlap by " + num(overlap) +
-                         " m = " + num(overlap / rmin) +
+                         std::to_string(p_.id[j]) + " overlap by " + message_number(overlap) +
+                         " m = " + message_number(overlap / rmin) +
                          " of the smaller radius, more than "
                          "dem.time.overlap_tolerance = " +
-                         num(settings_.overlap_tolerance) +
+                         message_number(settings_.overlap_tolerance) +
                          ": space the particles further apart or raise the tolerance");
     }
   for (std::size_t k = 0; k < nl_.wall_particle.size(); ++k) {
@@ -263,10 +258,10 @@ void System::setup() {
     const double overlap = p_.radius[i] - d;
     if (overlap > settings_.overlap_tolerance * p_.radius[i])
       throw InputError("particle id " + std::to_string(p_.id[i]) + " overlaps wall " +
-                       std::to_string(nl_.wall_index[k]) + " by " + num(overlap) +
-                       " m = " + num(overlap / p_.radius[i]) +
+                       std::to_string(nl_.wall_index[k]) + " by " + message_number(overlap) +
+                       " m = " + message_number(overlap / p_.radius[i]) +
                        " of its radius, more than dem.time.overlap_tolerance = " +
-                       num(settings_.overlap_tolerance) +
+                       message_number(settings_.overlap_tolerance) +
                        ": move the particles off the wall or raise the tolerance");
   }
   if (bond_contacts_) {
@@ -739,11 +734,11 @@ void System::check_blowup() const {
   // Runs where the energy check is off (a packing's growth, a ramped load) are guarded too.
   for (std::size_t i = 0; i < p_.size(); ++i)
     if (!std::isfinite(p_.vx[i]) || !std::isfinite(p_.vy[i]) || !std::isfinite(p_.omega[i]))
-      throw InstabilityError("particle id " + std::to_string(p_.id[i]) +
-                             " has a non-finite velocity at step " + std::to_string(step_) +
-                             " (t = " + num(time_) +
-                             " s): the run blew up; dt/dt_crit = " + num(dt_ / dt_crit_) +
-                             ": lower dt (dem.time.safety or dem.time.dt)." + " Run stopped.");
+      throw InstabilityError(
+          "particle id " + std::to_string(p_.id[i]) + " has a non-finite velocity at step " +
+          std::to_string(step_) + " (t = " + message_number(time_) +
+          " s): the run blew up; dt/dt_crit = " + message_number(dt_ / dt_crit_) +
+          ": lower dt (dem.time.safety or dem.time.dt)." + " Run stopped.");
   if (!(settings_.overlap_limit > 0.0))
     return;
   double worst = 0.0;
@@ -769,12 +764,12 @@ void System::check_blowup() const {
   if (worst > settings_.overlap_limit)
     throw InstabilityError(
         "particles id " + std::to_string(p_.id[wi]) + " and " + std::to_string(p_.id[wj]) +
-        " overlap by " + num(worst) + " of the smaller radius at step " + std::to_string(step_) +
-        " (t = " + num(time_) +
-        " s), beyond dem.time.overlap_limit = " + num(settings_.overlap_limit) +
+        " overlap by " + message_number(worst) + " of the smaller radius at step " +
+        std::to_string(step_) + " (t = " + message_number(time_) +
+        " s), beyond dem.time.overlap_limit = " + message_number(settings_.overlap_limit) +
         ": the contact law no longer describes them. The load is "
         "too large for the contacts (raise dem.contact.kn, lower the load) or dt too large " +
-        "(dt/dt_crit = " + num(dt_ / dt_crit_) + "). Run stopped.");
+        "(dt/dt_crit = " + message_number(dt_ / dt_crit_) + "). Run stopped.");
 }
 
 void System::set_bond_law(const BondLaw& law, bool bond_contacts) {
@@ -839,13 +834,14 @@ void System::check_energy() const {
   const EnergyLedger l = ledger();
   const double growth = l.balance() / l.scale();
   if (!std::isfinite(l.total()) || growth > growth_tolerance_)
-    throw InstabilityError("energy grew without a source at step " + std::to_string(step_) +
-                           " (t = " + num(time_) + " s): kinetic + elastic = " + num(l.total()) +
-                           " J, but initial + external work - "
-                           "dissipated = " +
-                           num(l.initial + l.external_work - l.dissipated()) +
-                           " J; relative growth " + num(growth) + " > " + num(growth_tolerance_) +
-                           ". dt/dt_crit = " + num(dt_ / dt_crit_) + ": lower dt. Run stopped.");
+    throw InstabilityError(
+        "energy grew without a source at step " + std::to_string(step_) +
+        " (t = " + message_number(time_) + " s): kinetic + elastic = " + message_number(l.total()) +
+        " J, but initial + external work - "
+        "dissipated = " +
+        message_number(l.initial + l.external_work - l.dissipated()) + " J; relative growth " +
+        message_number(growth) + " > " + message_number(growth_tolerance_) +
+        ". dt/dt_crit = " + message_number(dt_ / dt_crit_) + ": lower dt. Run stopped.");
 }
 
 double System::solid_area() const {

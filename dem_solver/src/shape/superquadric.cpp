@@ -1,35 +1,27 @@
 #include "dem/superquadric.hpp"
+#include "../message_number.hpp"
 
 #include <cmath>
 #include <numbers>
-#include <sstream>
 #include <stdexcept>
 
 namespace dem {
 
-namespace {
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
-}
-} // namespace
-
 void Superquadric::validate() const {
   if (!(a > 0.0) || !std::isfinite(a))
-    throw std::invalid_argument("superquadric a = " + num(a) + " m: must be positive");
+    throw std::invalid_argument("superquadric a = " + message_number(a) + " m: must be positive");
   if (!(b > 0.0) || !std::isfinite(b))
-    throw std::invalid_argument("superquadric b = " + num(b) + " m: must be positive");
+    throw std::invalid_argument("superquadric b = " + message_number(b) + " m: must be positive");
   if (!(m >= 1.0) || !std::isfinite(m))
-    throw std::invalid_argument("superquadric m = " + num(m) +
+    throw std::invalid_argument("superquadric m = " + message_number(m) +
                                 ": must be >= 1 (m < 1 gives a non-convex shape, which the "
                                 "polygon contact cannot handle)");
   if (n < 3)
     throw std::invalid_argument("superquadric n = " + std::to_string(n) +
                                 " vertices: must be >= 3");
   if (!std::isfinite(angle))
-    throw std::invalid_argument("superquadric angle = " + num(angle) + " rad: must be finite");
+    throw std::invalid_argument("superquadric angle = " + message_number(angle) +
+                                " rad: must be finite");
 }
 
 Polygon Superquadric::polygon() const {
