@@ -81,7 +81,7 @@ shear_strength = 1000.0   # N
 gap_tolerance = 1.0e-5    # m: as cases/dem_bonded_perforation (2 % of a radius)
 """
 
-# The split of transport in /timing (coupler/PROTOCOL.md §6.1).
+# The split of transport in /timing (coupler/PROTOCOL.md Appendix A).
 SPLIT = ("dem_io", "cosim_before", "fluid_outside", "hop_to_dem", "hop_from_dem", "rest",
          "cosim_after")
 

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""The split of transport (coupler/PROTOCOL.md §6.1, docs/OUTPUT.md /timing) in a real coupled
+"""The split of transport (coupler/PROTOCOL.md Appendix A, docs/OUTPUT.md /timing) in a real coupled
 run: cases/radial_well without its shadow, dem_solver + flow_solver through cosim, 8 windows.
 
 * every split dataset has one finite row per timed window; the parts that are durations of

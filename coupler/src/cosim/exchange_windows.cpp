@@ -76,7 +76,7 @@ struct CouplingRun::WindowLoop {
   std::map<std::int64_t, Clock::time_point> arrived_early;
   Clock::time_point window_start = Clock::now();
   double fluid_seconds = 0.0; ///< s, the primary's compute for the window being exchanged
-  /// cosim's side of the window being exchanged (the split of transport, PROTOCOL.md §6.1), s:
+  /// cosim's side of the window being exchanged (the split of transport, PROTOCOL.md Appendix A), s:
   /// its work before forwarding, the fluid's round trip less its compute, when PRESSURE went
   /// to the DEM (steady clock) and the checks and record after that.
   double cosim_before = 0.0, fluid_round = WindowTiming::nan(), cosim_after = 0.0;
@@ -243,7 +243,7 @@ void CouplingRun::take_porosity(WindowLoop& loop, Exchange& x) {
     }
 }
 
-// The cost of window k-1, now that POROSITY(k) has arrived (PROTOCOL.md §6.1).
+// The cost of window k-1, now that POROSITY(k) has arrived (PROTOCOL.md Appendix A).
 void CouplingRun::time_window(WindowLoop& loop, const Exchange& x) {
   if (x.k == plan_.first_window) {
     loop.window_start = x.arrived; // as every later window: from taking POROSITY(k)

@@ -20,7 +20,7 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr std::size_t kNameLength = 64;
-// The split of transport in /timing and /summary/transport_split (PROTOCOL.md §6.1).
+// The split of transport in /timing and /summary/transport_split (PROTOCOL.md Appendix A).
 constexpr std::array<const char*, 7> kSplitNames = {
     "dem_io", "cosim_before", "fluid_outside", "hop_to_dem", "hop_from_dem", "rest", "cosim_after"};
 std::array<double, 7> split_of(const WindowTiming& t) {

@@ -60,7 +60,7 @@ struct WindowRecord {
 /// transport is the rest: messages, copies, cosim's checks when they hold anything up.
 struct WindowTiming {
   double wall = 0.0, dem = 0.0, fluid = 0.0, map = 0.0, transport = 0.0;
-  /// The split of transport (PROTOCOL.md §6.1), s; NaN when a participant did not report the
+  /// The split of transport (PROTOCOL.md Appendix A), s; NaN when a participant did not report the
   /// figure it needs. dem_io: the DEM's PRESSURE decode, per-window figures and message build;
   /// cosim_before: cosim's work between taking a message and forwarding it (POROSITY and
   /// PRESSURE); fluid_outside: PRESSURE arrived - POROSITY forwarded - the fluid's
