@@ -76,9 +76,9 @@ struct CouplingRun::WindowLoop {
   std::map<std::int64_t, Clock::time_point> arrived_early;
   Clock::time_point window_start = Clock::now();
   double fluid_seconds = 0.0; ///< s, the primary's compute for the window being exchanged
-  /// cosim's side of the window being exchanged (the split of transport, PROTOCOL.md Appendix A), s:
-  /// its work before forwarding, the fluid's round trip less its compute, when PRESSURE went
-  /// to the DEM (steady clock) and the checks and record after that.
+  /// cosim's side of the window being exchanged (the split of transport, PROTOCOL.md Appendix A),
+  /// s: its work before forwarding, the fluid's round trip less its compute, when PRESSURE went to
+  /// the DEM (steady clock) and the checks and record after that.
   double cosim_before = 0.0, fluid_round = WindowTiming::nan(), cosim_after = 0.0;
   Clock::time_point pressure_forwarded{};
   RunSummary summary;
