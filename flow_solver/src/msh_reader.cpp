@@ -251,27 +251,39 @@ void add_node(Lines& lines, Parsed& p, std::int64_t tag, double x, double y) {
     lines.fail("node " + std::to_string(tag) + " is defined twice");
 }
 
-void add_element(Lines& lines, Parsed& p, int dim, int type, Element e, Tokens& t) {
-  const std::size_t want = dim == 2 ? 3 : 2;
-  if (dim == 2 && type != 2)
-    lines.fail("only 3-node triangles are supported, found gmsh element type " +
-               std::to_string(type) + " in dimension 2");
-  if (dim == 1 && type != 1) { // kept only to refuse it if a named boundary holds it
+// What the reader keeps of an element, the same for every format: 3-node triangles, 2-node
+// boundary lines, and a curved line only to refuse it if a named boundary holds it.
+/// The refusal of a 2-D element that is not a 3-node triangle, or empty.
+std::string unsupported(int dim, int type) {
+  return dim == 2 && type != 2 ? "only 3-node triangles are supported, found gmsh element type " +
+                                     std::to_string(type) + " in dimension 2"
+                               : std::string();
+}
+/// Node tags kept: 3 for a triangle, 2 for a line, 0 for anything else.
+std::size_t kept_nodes(int dim, int type) {
+  return dim == 2 ? 3 : dim == 1 && type == 1 ? 2 : 0;
+}
+/// `e` with its node tags read: to the triangles or the lines (points and volumes dropped).
+void store(Parsed& p, int dim, int type, Element e) {
+  if (dim == 1 && type != 1)
     e.nonlinear_type = type;
+  if (dim == 1)
     p.lines.push_back(e);
-    return;
-  }
-  if (dim != 1 && dim != 2)
-    return;
-  std::int64_t v[3] = {0, 0, 0};
-  for (std::size_t k = 0; k < want; ++k)
-    v[k] = t.number<std::int64_t>("a node tag");
-  if (!t.done())
+  else if (dim == 2)
+    p.triangles.push_back(e);
+}
+
+// The rest of an ASCII element line after its tags: the node tags.
+void add_element(Lines& lines, Parsed& p, int dim, int type, Element e, Tokens& t) {
+  if (const std::string why = unsupported(dim, type); !why.empty())
+    lines.fail(why);
+  const std::size_t n = kept_nodes(dim, type);
+  std::int64_t* v[3] = {&e.a, &e.b, &e.c};
+  for (std::size_t k = 0; k < n; ++k)
+    *v[k] = t.number<std::int64_t>("a node tag");
+  if (n > 0 && !t.done())
     lines.fail("more node tags than a " + std::string(dim == 2 ? "triangle" : "line") + " has");
-  e.a = v[0];
-  e.b = v[1];
-  e.c = v[2];
-  (dim == 2 ? p.triangles : p.lines).push_back(e);
+  store(p, dim, type, e);
 }
 
 void read_v2_nodes(Lines& lines, Parsed& p) {
@@ -376,8 +388,6 @@ void read_v4_elements(Lines& lines, Parsed& p) {
       (void)e.number<std::int64_t>("an element tag");
       Element el{};
       el.entity = entity;
-      if (dim == 0 || dim == 3)
-        continue;
       add_element(lines, p, dim, type, el, e);
     }
   }
@@ -458,29 +468,21 @@ void read_v4_binary_elements(Lines& lines, Parsed& p) {
     if (per == 0 || dimension_of(type) != dim)
       throw MeshError(lines.source() + ": element type " + std::to_string(type) +
                       " in a block of dimension " + std::to_string(dim));
-    if (dim == 2 && type != 2)
-      throw MeshError(lines.source() +
-                      ": only 3-node triangles are supported, found gmsh "
-                      "element type " +
-                      std::to_string(type) + " in dimension 2");
-    std::vector<std::uint64_t> record(1 + per);
+    if (const std::string why = unsupported(dim, type); !why.empty())
+      throw MeshError(lines.source() + ": " + why);
+    const std::size_t kept = kept_nodes(dim, type);
+    std::vector<std::uint64_t> record(1 + per); // the element's tag, then its nodes
     for (std::size_t i = 0; i < n; ++i) {
       lines.raw(record.data(), 8 * record.size(), "an element");
-      if (dim != 1 && dim != 2)
-        continue;
       Element e{};
       e.entity = entity;
-      if (dim == 1 && type != 1) {
-        e.nonlinear_type = type;
-      } else {
-        for (std::size_t k = 1; k < record.size(); ++k)
-          if (record[k] > static_cast<std::uint64_t>(INT64_MAX))
-            throw MeshError(lines.source() + ": node tag out of range in an element");
-        e.a = static_cast<std::int64_t>(record[1]);
-        e.b = static_cast<std::int64_t>(record[2]);
-        e.c = dim == 2 ? static_cast<std::int64_t>(record[3]) : 0;
+      std::int64_t* v[3] = {&e.a, &e.b, &e.c};
+      for (std::size_t k = 0; k < kept; ++k) {
+        if (record[1 + k] > static_cast<std::uint64_t>(INT64_MAX))
+          throw MeshError(lines.source() + ": node tag out of range in an element");
+        *v[k] = static_cast<std::int64_t>(record[1 + k]);
       }
-      (dim == 2 ? p.triangles : p.lines).push_back(e);
+      store(p, dim, type, e);
     }
   }
   lines.end_binary();

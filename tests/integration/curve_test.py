@@ -14,7 +14,6 @@
 import os
 import shutil
 import stat
-import subprocess
 import sys
 import tempfile
 import time
@@ -27,7 +26,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "verification"))
 import coupled_support as cs  # noqa: E402
 
 BIN = cs.BIN.resolve()
-COSIM = str(BIN / "cosim")
 SEEPAGE = cs.SOURCE / "cases" / "seepage_bed" / "case.toml"
 PEER_TIMEOUT = 20.0  # s: a refusal must come well before it (the test asserts < 10 s)
 
@@ -55,16 +53,13 @@ program = "{BIN / fluid}"
     return path
 
 
-def run(args, timeout=120):
-    return subprocess.run([str(a) for a in args], capture_output=True, text=True, timeout=timeout)
-
 
 class Curve(unittest.TestCase):
     def setUp(self):
         self.tmp = tempfile.TemporaryDirectory()
         self.dir = Path(self.tmp.name)
         self.keys = self.dir / "keys"
-        r = run([COSIM, "keys", self.keys, "--names", "dem,fluid"])
+        r = cs.run(["cosim", "keys", self.keys, "--names", "dem,fluid"])
         self.assertEqual(r.returncode, 0, r.stderr)
 
     def tearDown(self):
@@ -81,16 +76,16 @@ class Curve(unittest.TestCase):
         for p in self.keys.glob("*.pub"):
             self.assertNotIn("secret", p.read_text().split("\n", 1)[1], p)
         before = (self.keys / "dem.key").read_text()
-        r = run([COSIM, "keys", self.keys])
+        r = cs.run(["cosim", "keys", self.keys])
         self.assertEqual(r.returncode, 1)
         self.assertIn("exists: give --replace", r.stderr)
         self.assertEqual((self.keys / "dem.key").read_text(), before)
-        r = run([COSIM, "keys", self.keys, "--names", "dem,fluid", "--replace"])
+        r = cs.run(["cosim", "keys", self.keys, "--names", "dem,fluid", "--replace"])
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertNotEqual((self.keys / "dem.key").read_text(), before)
 
     def check_run(self, case, out, windows):
-        r = run([COSIM, "run", case, "--out", out, "--quiet"], timeout=300)
+        r = cs.run(["cosim", "run", case, "--out", out, "--quiet"], timeout=300)
         self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
         self.assertNotIn("refused", r.stderr)
         with h5py.File(Path(out) / "coupling.h5", "r") as f:
@@ -118,11 +113,11 @@ class Curve(unittest.TestCase):
     def refused(self, fluid):
         # cosim accepts the fluid.pub of its folder; the fluid presents another pair's key.
         other = self.dir / "other"
-        self.assertEqual(run([COSIM, "keys", other, "--names", "fluid"]).returncode, 0)
+        self.assertEqual(cs.run(["cosim", "keys", other, "--names", "fluid"]).returncode, 0)
         shutil.copy(other / "fluid.key", self.keys / "fluid.key")
         case = dummy_case(self.dir, self.keys, fluid)
         t0 = time.monotonic()
-        r = run([COSIM, "run", case, "--out", self.dir / ("refused_" + fluid), "--quiet"])
+        r = cs.run(["cosim", "run", case, "--out", self.dir / ("refused_" + fluid), "--quiet"], 120)
         seconds = time.monotonic() - t0
         said = r.stdout + r.stderr
         self.assertEqual(r.returncode, 2, said)
@@ -139,7 +134,7 @@ class Curve(unittest.TestCase):
 
     def test_check_refuses_what_a_run_would(self):
         os.remove(self.keys / "fluid.pub")
-        r = run([COSIM, "check", dummy_case(self.dir, self.keys)])
+        r = cs.run(["cosim", "check", dummy_case(self.dir, self.keys)])
         self.assertEqual(r.returncode, 1)
         self.assertIn("key 'coupling.keys'", r.stderr)
         self.assertIn("no fluid.pub", r.stderr)
@@ -148,7 +143,7 @@ class Curve(unittest.TestCase):
         case = "\n".join(line for line in case.splitlines() if not line.startswith("keys ="))
         path = self.dir / "open.toml"
         path.write_text(case)
-        r = run([COSIM, "check", path])
+        r = cs.run(["cosim", "check", path])
         self.assertEqual(r.returncode, 1)
         self.assertIn("key 'coupling.address' = \"0.0.0.0\"", r.stderr)
         self.assertIn("cosim keys DIR", r.stderr)

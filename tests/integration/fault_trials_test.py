@@ -33,6 +33,7 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "verification"))
 import coupled_support as cs  # noqa: E402
+from test_cosim import completed as rows_recorded, participant_pids  # noqa: E402
 
 BIN = cs.BIN.resolve()
 CASE = cs.SOURCE / "cases" / "seepage_bed" / "case.toml"
@@ -57,19 +58,6 @@ def run_processes(marker):
         if marker.encode() in cmdline and state not in ("Z", "X"):
             pids.append(int(entry))
     return pids
-
-
-def participant_pids(out):
-    with h5py.File(out / "coupling.h5", "r", swmr=True) as f:
-        return {n: int(g.attrs["pid"]) for n, g in f["participants"].items()}
-
-
-def rows_recorded(out):
-    try:
-        with h5py.File(out / "coupling.h5", "r", swmr=True) as f:
-            return f["windows/index"].shape[0]
-    except (OSError, KeyError):
-        return 0
 
 
 class FaultTrials(unittest.TestCase):
@@ -170,8 +158,7 @@ class FaultTrials(unittest.TestCase):
     def test_a_clean_end_is_said_in_flow_h5(self):
         case = cs.write_variant(CASE.read_text(), [], self.dir / "clean.toml")
         out = self.dir / "clean"
-        r = subprocess.run([str(BIN / "cosim"), "run", str(case), "--out", str(out), "--quiet"],
-                           capture_output=True, text=True, timeout=120)
+        r = cs.cosim_run(case, out, timeout=120)
         self.assertEqual(r.returncode, 0, r.stderr)
         with h5py.File(out / "flow.h5", "r") as f, h5py.File(out / "coupling.h5", "r") as c:
             end = f.attrs["end"].decode() if isinstance(f.attrs["end"], bytes) else f.attrs["end"]

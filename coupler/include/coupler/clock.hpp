@@ -13,9 +13,13 @@ inline double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-/// The steady clock as seconds since its epoch (the timing stamps of the protocol).
+/// A time of the steady clock as seconds since its epoch (the timing stamps of the protocol).
+inline double clock_seconds(Clock::time_point t) {
+  return std::chrono::duration<double>(t.time_since_epoch()).count();
+}
+/// Now, as clock_seconds(t).
 inline double clock_seconds() {
-  return std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
+  return clock_seconds(Clock::now());
 }
 
 } // namespace coupler

@@ -2,6 +2,7 @@
 // model(s), their PRESSURE to the DEM, the ledger checks, the record and the cost of coupling.
 #include "coupling_run_internal.hpp"
 
+#include "coupler/clock.hpp"
 #include "coupler/cosim/interval_guide.hpp"
 
 #include <cmath>
@@ -99,14 +100,6 @@ struct CouplingRun::Exchange {
   std::optional<PressureData> pressure, shadow;
   int fluid_solved = -1; ///< 1 solved, 0 reused the last solution, -1 no PRESSURE
 };
-
-namespace {
-
-double seconds_of_clock(Clock::time_point t) {
-  return std::chrono::duration<double>(t.time_since_epoch()).count();
-}
-
-} // namespace
 
 // 3. The staggered windows: POROSITY(k) -> fluid(s) -> PRESSURE(k) -> DEM, then the final
 //    POROSITY(N). Each window: take_porosity -> time_window -> collect_pressures ->
@@ -267,8 +260,8 @@ void CouplingRun::time_window(WindowLoop& loop, const Exchange& x) {
   t.dem_io = stat("stats.decode_seconds") + stat("stats.bookkeeping_seconds");
   t.cosim_before = x.last_cosim_before;
   t.fluid_outside = loop.fluid_round - loop.fluid_seconds;
-  t.hop_to_dem = hop(stat("stats.pressure_at") - seconds_of_clock(loop.pressure_forwarded));
-  t.hop_from_dem = hop(seconds_of_clock(x.arrived) - stat("stats.sent_at"));
+  t.hop_to_dem = hop(stat("stats.pressure_at") - clock_seconds(loop.pressure_forwarded));
+  t.hop_from_dem = hop(clock_seconds(x.arrived) - stat("stats.sent_at"));
   const double parts = t.dem_io + t.cosim_before + t.fluid_outside + t.hop_to_dem + t.hop_from_dem;
   if (loop.pipelined) {
     // Beside the DEM: transport is what its parts add up to; the DEM's path is its steps, its
@@ -453,7 +446,7 @@ void CouplingRun::end_window(WindowLoop& loop, Exchange& x) {
   }
   loop.prev_porosity = std::move(x.porosity);
   loop.prev_pressure = std::move(x.pressure);
-  loop.cosim_after = std::chrono::duration<double>(Clock::now() - loop.pressure_forwarded).count();
+  loop.cosim_after = seconds_since(loop.pressure_forwarded);
 }
 
 } // namespace coupler::cosim
