@@ -229,58 +229,29 @@ void System::combine_contact_sums() {
   ledger_.dissipated_rolling += t.dissipated_rolling;
 }
 
-namespace {
-
-using KernelFn = void (*)(System&);
-
-template <class N, class D, class T, class R> KernelFn pick(bool periodic, bool) {
-  using L = contact::Law<N, D, T, R>;
-  return periodic ? &ForceKernel<L, true, true>::run : &ForceKernel<L, false, true>::run;
-}
-
-template <class N, class D, class T>
-KernelFn pick(const ContactLaw& c, bool periodic, bool parallel) {
-  if (c.rolling == RollingModel::Constant)
-    return pick<N, D, T, contact::RollingConstant>(periodic, parallel);
-  return pick<N, D, T, contact::RollingNone>(periodic, parallel);
-}
-
-template <class N, class D> KernelFn pick(const ContactLaw& c, bool periodic, bool parallel) {
-  if (c.tangential == TangentialModel::LinearHistory)
-    return pick<N, D, contact::TangentialLinearHistory>(c, periodic, parallel);
-  return pick<N, D, contact::TangentialNone>(c, periodic, parallel);
-}
-
-template <class N> KernelFn pick(const ContactLaw& c, bool periodic, bool parallel) {
-  switch (c.damping) {
-  case DampingModel::Gamma:
-    return pick<N, contact::DampingGamma>(c, periodic, parallel);
-  case DampingModel::Restitution:
-    return c.restitution < 1.0 ? pick<N, contact::DampingRestitution>(c, periodic, parallel)
-                               : pick<N, contact::DampingNone>(c, periodic, parallel);
-  default:
-    return pick<N, contact::DampingNone>(c, periodic, parallel);
-  }
-}
-
-} // namespace
-
 void System::choose_kernel() {
   const bool periodic = domain_.periodic_x || domain_.periodic_y;
-  const bool parallel = threads_ > 1;
   kernel_team_ = !p_.has_polygons();
   // The disc kernels keep each contact's last dashpot forces when asked and there is one.
   keep_dashpot_ = kernel_team_ && settings_.exact_dissipation &&
-                  (law_.damping == DampingModel::Gamma ||
-                   (law_.damping == DampingModel::Restitution && law_.restitution < 1.0) ||
-                   law_.tangential == TangentialModel::LinearHistory);
+                  contact::with_models(law_, []<class N, class D, class T, class R>(
+                                                 std::type_identity<N>, std::type_identity<D>,
+                                                 std::type_identity<T>, std::type_identity<R>) {
+                    return contact::Law<N, D, T, R>::has_dashpot;
+                  });
   if (p_.has_polygons()) { // only then: disc scenes keep their kernels as they were
     kernel_ = polygon_kernel(*this, periodic);
     return;
   }
-  kernel_ = law_.normal == NormalModel::Hertz
-                ? pick<contact::NormalHertz>(law_, periodic, parallel)
-                : pick<contact::NormalHooke>(law_, periodic, parallel);
+  // One compiled kernel per combination of sub-models (and periodic or not).
+  kernel_ = contact::with_models(
+      law_,
+      [periodic]<class N, class D, class T, class R>(std::type_identity<N>, std::type_identity<D>,
+                                                     std::type_identity<T>,
+                                                     std::type_identity<R>) -> void (*)(System&) {
+        using L = contact::Law<N, D, T, R>;
+        return periodic ? &ForceKernel<L, true, true>::run : &ForceKernel<L, false, true>::run;
+      });
 }
 
 } // namespace dem

@@ -2,6 +2,7 @@
 // switches, an all-pairs loop, and the contact list for output. The fast kernels are tested
 // against it (tests/unit/dem_kernel_test.cpp).
 
+#include "contact/catalogue.hpp"
 #include "dem/polygon_contact.hpp"
 #include "dem/system.hpp"
 
@@ -20,39 +21,28 @@ Plain plain_contact(const ContactLaw& law, double nx, double ny, double delta, d
                     double m_eff, double ri, double rj, double dvx, double dvy, double wi,
                     double wj, double shear) {
   Plain out;
-  double fel, stiffness;
-  if (law.normal == NormalModel::Hooke) {
-    fel = law.kn * delta;
-    stiffness = law.kn;
-  } else {
-    const double e_star = law.hertz_effective_modulus();
-    fel = 4.0 / 3.0 * e_star * std::sqrt(r_eff) * std::pow(delta, 1.5);
-    stiffness = 2.0 * e_star * std::sqrt(r_eff * delta);
-  }
-  double c = 0.0;
-  if (law.damping == DampingModel::Gamma)
-    c = law.gamma_n * m_eff;
-  else if (law.damping == DampingModel::Restitution)
-    c = law.restitution_factor() * std::sqrt(m_eff * stiffness);
+  // Each sub-model's plain form, picked at run time (catalogue.hpp), from the ContactLaw.
+  double stiffness;
+  const double fel = contact::with_normal(law, [&](auto m) {
+    return decltype(m)::type::reference_force(law, delta, r_eff, stiffness);
+  });
+  const double c = contact::with_damping(
+      law, [&](auto m) { return decltype(m)::type::reference_coefficient(law, m_eff, stiffness); });
   const double vn = dvx * nx + dvy * ny;
   out.fn = fel - c * vn;
-  if (law.tangential == TangentialModel::LinearHistory) {
-    const double tx = -ny, ty = nx;
-    const double vt = dvx * tx + dvy * ty - (wi * ri + wj * rj);
-    double ft = -law.kt * shear - law.gamma_t * m_eff * vt;
-    if (std::abs(ft) > law.mu * std::abs(out.fn))
-      ft = std::copysign(law.mu * std::abs(out.fn), ft);
-    out.ft = ft;
-  }
+  const double vt = dvx * -ny + dvy * nx - (wi * ri + wj * rj); // along t = (-ny, nx)
+  out.ft = contact::with_tangential(law, [&](auto m) {
+    return decltype(m)::type::reference_force(law, shear, vt, out.fn, m_eff);
+  });
   out.fx = out.fn * nx - out.ft * ny;
   out.fy = out.fn * ny + out.ft * nx;
   out.ti = -ri * out.ft;
   out.tj = -rj * out.ft;
-  if (law.rolling == RollingModel::Constant && wi != wj) {
-    const double m = -std::copysign(law.mu_roll * r_eff * std::abs(out.fn), wi - wj);
-    out.ti += m;
-    out.tj -= m;
-  }
+  const double m = contact::with_rolling(law, [&](auto model) {
+    return decltype(model)::type::reference_torque(law, wi - wj, out.fn, r_eff);
+  });
+  out.ti += m;
+  out.tj -= m;
   return out;
 }
 

@@ -1,4 +1,5 @@
 #include "dem/system.hpp"
+#include "contact/catalogue.hpp"
 #include "message_number.hpp"
 
 #include "dem/polygon_contact.hpp"
@@ -109,34 +110,26 @@ void System::choose_time_step() {
     // rotation: each moving disc adds 1/m + r^2/I = 3/m, so m_t = m/6 (or m/3).
     const bool pair = n_free >= 2;
     const double m_n = pair ? 0.5 * m_min : m_min, m_t = m_min / (pair ? 6.0 : 3.0);
-    double stiffness = law_.kn;
-    if (law_.normal == NormalModel::Hertz) {
-      const double e_star = law_.hertz_effective_modulus(), r_eff = 0.5 * r_max;
-      const double v = settings_.reference_velocity;
-      const double delta = std::pow(15.0 * m_n * v * v / (16.0 * e_star * std::sqrt(r_eff)), 0.4);
-      stiffness = 2.0 * e_star * std::sqrt(r_eff * delta);
-    }
+    const double stiffness = contact::with_normal(law_, [&](auto n) {
+      return decltype(n)::type::critical_stiffness(law_, m_n, r_max, settings_.reference_velocity);
+    });
     const double w_n = std::sqrt(stiffness / m_n);
-    double zeta = 0.0;
-    if (law_.damping == DampingModel::Gamma)
-      zeta = law_.gamma_n / (2.0 * w_n);
-    else if (law_.damping == DampingModel::Restitution)
-      zeta = 0.5 * law_.restitution_factor();
+    const double zeta = contact::with_damping(
+        law_, [&](auto d) { return decltype(d)::type::damping_ratio(law_, w_n); });
     // Central-difference limit of a damped oscillator: (2/w)(sqrt(1 + zeta^2) - zeta).
     dt_crit_ = 2.0 / w_n * (std::sqrt(1.0 + zeta * zeta) - zeta);
-    if (law_.tangential == TangentialModel::LinearHistory) {
-      const double w_t = std::sqrt(law_.kt / m_t);
-      const double zeta_t = law_.gamma_t * m_n / (2.0 * std::sqrt(law_.kt * m_t));
-      dt_crit_ = std::min(dt_crit_, 2.0 / w_t * (std::sqrt(1.0 + zeta_t * zeta_t) - zeta_t));
-    }
+    dt_crit_ = std::min(dt_crit_, contact::with_tangential(law_, [&](auto t) {
+                          return decltype(t)::type::critical_time_step(law_, m_n, m_t);
+                        }));
   }
   if (bonds_.law.enabled() && std::isfinite(m_min)) {
     double inertia_min = std::numeric_limits<double>::infinity();
     for (std::size_t i = 0; i < p_.size(); ++i)
       if (p_.inv_inertia[i] > 0.0)
         inertia_min = std::min(inertia_min, 1.0 / p_.inv_inertia[i]);
-    const double kn_c = law_.normal == NormalModel::Hooke ? law_.kn : 0.0;
-    const double kt_c = law_.tangential == TangentialModel::LinearHistory ? law_.kt : 0.0;
+    auto linear = [&](auto model) { return decltype(model)::type::linear_stiffness(law_); };
+    const double kn_c = contact::with_normal(law_, linear);
+    const double kt_c = contact::with_tangential(law_, linear);
     dt_crit_ = std::min(dt_crit_, bonds_.critical_time_step(m_min, inertia_min, kn_c, kt_c));
   }
   dt_ = settings_.dt > 0.0 ? settings_.dt : settings_.safety * dt_crit_;

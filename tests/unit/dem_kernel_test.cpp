@@ -103,6 +103,49 @@ TEST(DemKernel, MatchesPlainReferenceHertzRestitution) {
   expect_matches_reference(s);
 }
 
+// Every combination of the sub-model lists (dem/contact_law.hpp), so a sub-model added to a
+// list is checked here without an edit: its compiled kernel against its plain form.
+TEST(DemKernel, EveryCombinationOfSubModelsMatchesPlainReference) {
+#define DEM_MODEL_VALUE(e, name) e,
+  using enum NormalModel;
+  const std::vector<NormalModel> normals{DEM_NORMAL_MODELS(DEM_MODEL_VALUE)};
+  const std::vector<DampingModel> dampings = [] {
+    using enum DampingModel;
+    return std::vector<DampingModel>{DEM_DAMPING_MODELS(DEM_MODEL_VALUE)};
+  }();
+  const std::vector<TangentialModel> tangentials = [] {
+    using enum TangentialModel;
+    return std::vector<TangentialModel>{DEM_TANGENTIAL_MODELS(DEM_MODEL_VALUE)};
+  }();
+  const std::vector<RollingModel> rollings = [] {
+    using enum RollingModel;
+    return std::vector<RollingModel>{DEM_ROLLING_MODELS(DEM_MODEL_VALUE)};
+  }();
+#undef DEM_MODEL_VALUE
+  ASSERT_GE(normals.size() * dampings.size() * tangentials.size() * rollings.size(), 24u);
+  std::size_t checked = 0;
+  for (NormalModel n : normals)
+    for (DampingModel d : dampings)
+      for (TangentialModel t : tangentials)
+        for (RollingModel r : rollings) {
+          ContactLaw law = full_law(); // every parameter of every sub-model set
+          law.youngs_modulus = 1e8;
+          law.poisson_ratio = 0.25;
+          law.restitution = 0.4;
+          law.normal = n;
+          law.damping = d;
+          law.tangential = t;
+          law.rolling = r;
+          SCOPED_TRACE(law.describe());
+          System s = make(checked % 2 == 0, 1, law);
+          s.setup();
+          s.run(100);
+          expect_matches_reference(s);
+          ++checked;
+        }
+  EXPECT_EQ(checked, normals.size() * dampings.size() * tangentials.size() * rollings.size());
+}
+
 TEST(DemKernel, ResultIsBitwiseIndependentOfThreadCount) {
   System one = make(true, 1, full_law());
   System two = make(true, 2, full_law());

@@ -10,10 +10,22 @@
 
 namespace dem {
 
-enum class NormalModel { Hooke, Hertz };
-enum class DampingModel { None, Gamma, Restitution };
-enum class TangentialModel { None, LinearHistory };
-enum class RollingModel { None, Constant };
+// The sub-models of each kind, X(Enumerator, "name in the case"): the enums, the names, the
+// readers and, through dem_solver/src/contact/catalogue.hpp, the kernels, the plain reference,
+// the time step and the checks all come from these lists. A new sub-model is one line here,
+// its struct contact::<Kind><Enumerator> in src/contact/<kind>.hpp (and its parameters below),
+// and its name among the schema's choices (coupler/schema/dem.toml).
+#define DEM_NORMAL_MODELS(X) X(Hooke, "hooke") X(Hertz, "hertz")
+#define DEM_DAMPING_MODELS(X) X(None, "none") X(Gamma, "gamma") X(Restitution, "restitution")
+#define DEM_TANGENTIAL_MODELS(X) X(None, "none") X(LinearHistory, "linear_history")
+#define DEM_ROLLING_MODELS(X) X(None, "none") X(Constant, "constant")
+
+#define DEM_MODEL_ENUMERATOR(e, name) e,
+enum class NormalModel { DEM_NORMAL_MODELS(DEM_MODEL_ENUMERATOR) };
+enum class DampingModel { DEM_DAMPING_MODELS(DEM_MODEL_ENUMERATOR) };
+enum class TangentialModel { DEM_TANGENTIAL_MODELS(DEM_MODEL_ENUMERATOR) };
+enum class RollingModel { DEM_ROLLING_MODELS(DEM_MODEL_ENUMERATOR) };
+#undef DEM_MODEL_ENUMERATOR
 
 struct ContactLaw {
   NormalModel normal = NormalModel::Hooke;
@@ -48,9 +60,19 @@ struct ContactLaw {
   void validate() const;
 };
 
+/// Each sub-model's name as the case writes it.
+const char* model_name(NormalModel m);
+const char* model_name(DampingModel m);
+const char* model_name(TangentialModel m);
+const char* model_name(RollingModel m);
+
+/// Throw std::invalid_argument naming the key and its choices for a name not in the list.
 NormalModel normal_model_from_string(const std::string& s);
 DampingModel damping_model_from_string(const std::string& s);
 TangentialModel tangential_model_from_string(const std::string& s);
 RollingModel rolling_model_from_string(const std::string& s);
+
+/// For the sub-models' validate(): throws std::invalid_argument "contact law: KEY = V: WHY".
+void require_parameter(bool ok, const std::string& key, double value, const std::string& why);
 
 } // namespace dem

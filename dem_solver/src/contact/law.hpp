@@ -2,12 +2,8 @@
 // A contact law composed of one normal, damping, tangential and rolling sub-model. The same
 // evaluate() serves particle pairs and particle-wall contacts (wall: r_j = 0, w_j = 0).
 
-#include "contact/damping.hpp"
-#include "contact/normal_hertz.hpp"
-#include "contact/normal_hooke.hpp"
-#include "contact/rolling_constant.hpp"
+#include "contact/catalogue.hpp"
 #include "contact/tally.hpp"
-#include "contact/tangential_linear_history.hpp"
 #include "dem/contact_law.hpp"
 
 namespace dem::contact {
@@ -82,37 +78,9 @@ template <class Normal, class Damping, class Tangential, class Rolling> struct L
   }
 };
 
-inline void init(NormalHooke& m, const ContactLaw& c) {
-  m.kn = c.kn;
-}
-inline void init(NormalHertz& m, const ContactLaw& c) {
-  m.coefficient = 4.0 / 3.0 * c.hertz_effective_modulus();
-}
-inline void init(DampingNone&, const ContactLaw&) {}
-inline void init(DampingGamma& m, const ContactLaw& c) {
-  m.gamma_n = c.gamma_n;
-}
-inline void init(DampingRestitution& m, const ContactLaw& c) {
-  m.factor = c.restitution_factor();
-}
-inline void init(TangentialNone&, const ContactLaw&) {}
-inline void init(TangentialLinearHistory& m, const ContactLaw& c) {
-  m.kt = c.kt;
-  m.gamma_t = c.gamma_t;
-  m.mu = c.mu;
-}
-inline void init(RollingNone&, const ContactLaw&) {}
-inline void init(RollingConstant& m, const ContactLaw& c) {
-  m.mu_roll = c.mu_roll;
-}
-
 template <class L> L make_law(const ContactLaw& c) {
-  L law{};
-  init(law.normal, c);
-  init(law.damping, c);
-  init(law.tangential, c);
-  init(law.rolling, c);
-  return law;
+  return L{decltype(L::normal)::from(c), decltype(L::damping)::from(c),
+           decltype(L::tangential)::from(c), decltype(L::rolling)::from(c)};
 }
 
 } // namespace dem::contact

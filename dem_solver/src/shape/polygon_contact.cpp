@@ -343,39 +343,24 @@ template <class L, bool Periodic> struct ForceKernel<PolygonScene<L>, Periodic, 
   }
 };
 
-namespace {
-
-template <class D, class T> PolygonKernelFn pick(bool periodic) {
-  using L = contact::Law<contact::NormalHooke, D, T, contact::RollingNone>;
-  return periodic ? &ForceKernel<PolygonScene<L>, true, false>::run
-                  : &ForceKernel<PolygonScene<L>, false, false>::run;
-}
-
-template <class D> PolygonKernelFn pick(const ContactLaw& c, bool periodic) {
-  if (c.tangential == TangentialModel::LinearHistory)
-    return pick<D, contact::TangentialLinearHistory>(periodic);
-  return pick<D, contact::TangentialNone>(periodic);
-}
-
-} // namespace
-
 PolygonKernelFn polygon_kernel(const System& s, bool periodic) {
   const ContactLaw& c = s.law();
   if (c.normal != NormalModel::Hooke)
-    throw InputError("normal = \"hertz\" with polygons: polygon contacts use the area-based "
-                     "hooke spring (normal = \"hooke\")");
+    throw InputError(std::string("normal = \"") + model_name(c.normal) +
+                     "\" with polygons: polygon contacts use the area-based hooke spring "
+                     "(normal = \"hooke\")");
   if (c.rolling != RollingModel::None)
-    throw InputError("rolling = \"constant\" with polygons: polygons resist rolling by their "
-                     "shape; use rolling = \"none\"");
-  switch (c.damping) {
-  case DampingModel::Gamma:
-    return pick<contact::DampingGamma>(c, periodic);
-  case DampingModel::Restitution:
-    return c.restitution < 1.0 ? pick<contact::DampingRestitution>(c, periodic)
-                               : pick<contact::DampingNone>(c, periodic);
-  default:
-    return pick<contact::DampingNone>(c, periodic);
-  }
+    throw InputError(std::string("rolling = \"") + model_name(c.rolling) +
+                     "\" with polygons: polygons resist rolling by their shape; use rolling = "
+                     "\"none\"");
+  // One compiled kernel per damping and tangential model (and periodic or not).
+  return contact::with_running_damping(c, [&]<class D>(std::type_identity<D>) {
+    return contact::with_tangential(c, [&]<class T>(std::type_identity<T>) -> PolygonKernelFn {
+      using L = contact::Law<contact::NormalHooke, D, T, contact::RollingNone>;
+      return periodic ? &ForceKernel<PolygonScene<L>, true, false>::run
+                      : &ForceKernel<PolygonScene<L>, false, false>::run;
+    });
+  });
 }
 
 } // namespace dem
