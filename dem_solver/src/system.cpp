@@ -309,13 +309,13 @@ void System::setup() {
 }
 
 std::vector<NeighborList::HistoryRecord> System::contact_history() const {
-  if (particles_behind_)
+  if (current_ == Current::Bodies)
     throw std::logic_error("System::contact_history while the state is in the kernel records");
   return nl_.history(p_);
 }
 
 RunState System::state() const {
-  if (particles_behind_)
+  if (current_ == Current::Bodies)
     throw std::logic_error("System::state while the state is in the kernel records");
   RunState st;
   st.particles = p_;
@@ -382,7 +382,7 @@ void System::update_neighbors(bool force) {
   if (!force && 4.0 * max_disp2_ <= skin_ * skin_)
     return;
   const auto t0 = std::chrono::steady_clock::now();
-  if (particles_behind_)
+  if (current_ == Current::Bodies)
     sync_particles(); // the build reads and reorders Particles, then remakes the records
   nl_.build(p_, domain_, walls_, skin_, keep_dashpot_, settings_.sort_storage);
   make_blocks();
@@ -394,10 +394,11 @@ void System::update_neighbors(bool force) {
 void System::sync_bodies() {
   if (!kernel_team_) { // the polygon kernel reads Particles
     body_.clear();
+    current_ = Current::Particles;
     return;
   }
   body_.resize(p_.size());
-  bodies_current_ = true;
+  current_ = Current::Both;
   for (std::size_t i = 0; i < p_.size(); ++i)
     body_[i] = {p_.x[i],     p_.y[i],      p_.vx[i],       p_.vy[i],
                 p_.omega[i], p_.radius[i], p_.inv_mass[i], p_.mass[i]};
@@ -412,7 +413,7 @@ void System::sync_particles() {
     p_.vy[i] = b.vy;
     p_.omega[i] = b.w;
   }
-  particles_behind_ = false;
+  current_ = Current::Both;
 }
 
 void System::make_blocks() {
@@ -435,9 +436,27 @@ void System::make_blocks() {
 }
 
 void System::compute_forces() {
-  const auto t0 = std::chrono::steady_clock::now();
-  evaluate_forces();
-  seconds_forces += seconds_since(t0);
+  if (kernel_team_) {
+    kernel_(*this);
+  } else {
+#pragma omp single
+    kernel_(*this);
+  }
+}
+
+std::exception_ptr System::move_boundaries_and_update_neighbors() {
+  try {
+    for (BoundaryGroup& g : groups_)
+      ledger_.external_work += g.drift(p_, dt_, time_);
+    if (!support_.empty())
+      ledger_.external_work += support_.drift_work(p_, dt_, time_);
+    max_disp2_ = block_disp2();
+    remove_particles();
+    update_neighbors(false);
+  } catch (...) {
+    return std::current_exception(); // an exception may not leave the parallel region
+  }
+  return nullptr;
 }
 
 void System::refresh_extra_indices() {
@@ -571,8 +590,8 @@ void System::book_first_half() {
   }
   if (!p_.fx_ext.empty()) // the drift just done was dt * v
     for (std::size_t i = 0; i < p_.size(); ++i) {
-      const double vx = particles_behind_ ? body_[i].vx : p_.vx[i];
-      const double vy = particles_behind_ ? body_[i].vy : p_.vy[i];
+      const double vx = current_ == Current::Bodies ? body_[i].vx : p_.vx[i];
+      const double vy = current_ == Current::Bodies ? body_[i].vy : p_.vy[i];
       work += dt_ * (p_.fx_ext[i] * vx + p_.fy_ext[i] * vy) * (p_.inv_mass[i] > 0.0 ? 1.0 : 0.0);
     }
   ledger_.external_work += work;
@@ -588,9 +607,9 @@ double System::block_disp2() const {
 
 void System::integrate_second_half() {
   const auto t0 = std::chrono::steady_clock::now();
-  if (particles_behind_)
+  if (current_ == Current::Bodies)
     sync_particles();
-  bodies_current_ = false; // the kick below changes Particles' velocities only
+  current_ = Current::Particles; // the kick below changes Particles' velocities only
   const double h = 0.5 * dt_, alpha = settings_.local_damping;
   double* __restrict vx = p_.vx.data();
   double* __restrict vy = p_.vy.data();
@@ -643,21 +662,25 @@ void System::advance(bool synchronize, bool continuing) {
   // line per particle instead of seven arrays), when nothing but this class has run since
   // the records were last written (continuing a run()) and nothing in the step reads
   // Particles' state (bonds, groups, sink and domain limit do).
-  const bool lazy = continuing && bodies_current_ && kernel_team_ && bonds_.empty() &&
-                    groups_.empty() && support_.empty() && !sink_.enabled &&
+  const bool lazy = continuing && current_ != Current::Particles && kernel_team_ &&
+                    bonds_.empty() && groups_.empty() && support_.empty() && !sink_.enabled &&
                     limit_.kind == DomainLimit::Kind::None;
-  if (!lazy && particles_behind_)
+  if (!lazy && current_ == Current::Bodies)
     sync_particles();
   if (lazy)
-    particles_behind_ = true; // as soon as the kick below has run (book_first_half reads it)
+    current_ = Current::Bodies; // as soon as the kick below has run (book_first_half reads it)
   else
-    bodies_current_ = !body_.empty(); // the kick below writes both
+    current_ = body_.empty() ? Current::Particles : Current::Both; // the kick writes both
   const bool serial_scene = !groups_.empty() || !support_.empty() || sink_.enabled ||
                             limit_.kind != DomainLimit::Kind::None;
   const auto t0 = std::chrono::steady_clock::now();
   auto t1 = t0, t2 = t0;
   kick_end_ = t0;
   std::exception_ptr error; // an exception may not leave a parallel region: carried out
+  // The phases of a step, in order: integrate_first_half, move_boundaries_and_update_neighbors
+  // (when the scene has boundaries or a sink, or a particle moved half the skin),
+  // compute_forces (then, after the region, combine_contact_sums and evaluate_extra_forces),
+  // integrate_second_half (or fused into the next step's first).
 #pragma omp parallel num_threads(threads_) if (threads_ > 1)
   {
     integrate_first_half(fused, lazy); // ends with a barrier: every block's sums are in
@@ -669,31 +692,15 @@ void System::advance(bool synchronize, bool continuing) {
       {
         book_first_half();
         t1 = std::chrono::steady_clock::now();
-        try {
-          for (BoundaryGroup& g : groups_)
-            ledger_.external_work += g.drift(p_, dt_, time_);
-          if (!support_.empty())
-            ledger_.external_work += support_.drift_work(p_, dt_, time_);
-          max_disp2_ = block_disp2();
-          remove_particles();
-          update_neighbors(false);
-        } catch (...) {
-          error = std::current_exception();
-        }
+        error = move_boundaries_and_update_neighbors();
         t2 = std::chrono::steady_clock::now();
       }
     } else {
 #pragma omp single nowait
       book_first_half(); // reads the integration sums, which the kernel leaves alone
     }
-    if (error) {
-      // every thread sees it after the single's barrier and skips the kernel
-    } else if (kernel_team_) {
-      kernel_(*this);
-    } else {
-#pragma omp single
-      kernel_(*this);
-    }
+    if (!error) // every thread sees it after the single's barrier and skips the kernel
+      compute_forces();
   }
   if (t2 == t0) // no serial phase: forces from the kick's end
     t1 = t2 = kick_end_;
@@ -717,7 +724,7 @@ void System::advance(bool synchronize, bool continuing) {
   if (check)
     check_energy();
   if (guard) {
-    if (particles_behind_)
+    if (current_ == Current::Bodies)
       sync_particles();
     check_blowup();
   }

@@ -14,6 +14,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <exception>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -209,13 +210,16 @@ private:
   void validate_input() const;
   void choose_time_step();
   void choose_kernel();
-  // continuing: the last call was this run()'s previous step (no user code in between).
+  // One step: the phases below in this order (advance() calls them; the first three run in
+  // the step's one parallel region). continuing: the last call was this run()'s previous step
+  // (no user code in between).
   void advance(bool synchronize, bool continuing);
-  void integrate_first_half(bool fused, bool lazy);
+  void integrate_first_half(bool fused, bool lazy); // kick (+ the fused pending one), drift
   void book_first_half(); // the kick's work and Cundall dissipation into the ledger (one thread)
-  void update_neighbors(bool force);
-  void compute_forces();
-  void integrate_second_half();
+  std::exception_ptr move_boundaries_and_update_neighbors(); // one thread; the error, if any
+  void compute_forces();             // the contact kernel: as a team, or one thread of it
+  void integrate_second_half();      // kick
+  void update_neighbors(bool force); // rebuild when a particle moved half the skin (or force)
   double kinetic_energy() const;
   void evaluate_forces();       // the contact kernel, then bonds and groups
   void evaluate_extra_forces(); // bonds and groups (one thread)
@@ -239,8 +243,18 @@ private:
   std::int64_t step_ = 0;
   int threads_ = 1;
   bool set_up_ = false;
-  bool resuming_ = false;     // setup() called by resume(): the state is a run's, not an input
-  bool kick_pending_ = false; // v is v_{n+1/2}: the second half kick waits for the next pass
+  bool resuming_ = false; // setup() called by resume(): the state is a run's, not an input
+  // The state model. The particles' x, y, vx, vy, omega have two copies: Particles p_ (read
+  // by every accessor, the bonds, groups, sink and the polygon kernel) and the disc kernels'
+  // Body records body_ (one line per particle). Which copy is current:
+  //   Particles  body_ is stale or empty (after the second half kick; no disc kernel)
+  //   Both       the last neighbour build or kick wrote both
+  //   Bodies     a lazy kick wrote body_ only: p_ is behind until sync_particles()
+  // Independently, the velocities are v_{n+1/2} while kick_pending_: the step's second half
+  // kick is then fused into the next step's first pass.
+  enum class Current { Particles, Both, Bodies };
+  Current current_ = Current::Particles;
+  bool kick_pending_ = false;
   double max_disp2_ = 0.0;
   // Fixed blocks of storage order (their number depends on N only), the unit of the threads'
   // static schedule and of every summation order: see force_kernel.cpp.
@@ -249,12 +263,10 @@ private:
   std::vector<BlockSums> block_sums_;
   std::vector<Body> body_; // disc scenes only (kernel_team_), else empty
   void make_blocks();
-  void sync_bodies();             // body_ from p_
-  void sync_particles();          // p_'s x, y, vx, vy, omega from body_ (after lazy kicks)
-  bool bodies_current_ = false;   // body_ holds the current state (the last kick or build wrote it)
-  std::size_t cut_by_sink_ = 0;   // grains the sink cut out of the initial state at setup
-  double cut_mass_ = 0.0;         // kg, their mass
-  bool particles_behind_ = false; // p_'s x, y, vx, vy, omega are behind body_ (lazy kicks)
+  void sync_bodies();           // body_ from p_
+  void sync_particles();        // p_'s x, y, vx, vy, omega from body_ (after lazy kicks)
+  std::size_t cut_by_sink_ = 0; // grains the sink cut out of the initial state at setup
+  double cut_mass_ = 0.0;       // kg, their mass
   void (*kernel_)(System&) = nullptr;
   std::chrono::steady_clock::time_point kick_end_; // for the phase timings
   bool kernel_team_ = false;                       // kernel_ runs as a team (else one thread)
