@@ -16,6 +16,7 @@
 //    total time per exchange
 
 #include "flow/darcy_model.hpp"
+#include "flow/flow_config.hpp"
 #include "flow/mesh_builder.hpp"
 #include "flow/mesh_hierarchy.hpp"
 
@@ -189,7 +190,7 @@ int main(int argc, char** argv) {
   for (double target : targets) {
     // 7131 nodes at f = 1 (measured); nodes scale as 1/f^2.
     const double f = std::sqrt(7131.0 / target);
-    flow::PerforationSpec s;
+    flow::PerforationSpec s = flow::schema_defaults().mesh.perforation;
     s.outer_radius = kRe;
     s.well_radius = kRw;
     s.size_well = 0.0005 * f;
@@ -247,7 +248,7 @@ int main(int argc, char** argv) {
                  mesh_seconds);
 
     for (const std::string& solver : o.solvers) {
-      flow::FlowConfig c;
+      flow::FlowConfig c = flow::schema_defaults();
       c.viscosity = kMu;
       c.boundary_pressure = {{"outer", kPe}, {"well", kPw}};
       c.permeability.coefficient = 1e-10;

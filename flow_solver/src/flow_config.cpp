@@ -190,6 +190,20 @@ std::vector<std::string> FlowConfig::dirichlet_tags() const {
   return tags;
 }
 
+FlowConfig schema_defaults() {
+  // The smallest case the schema accepts: the required keys, one boundary pressure (dropped:
+  // the caller names its own tags).
+  FlowConfig c = parse_flow_config("schema = 1\n"
+                                   "[case]\nname = \"defaults\"\n"
+                                   "[coupling]\nwindows = 1\n"
+                                   "[flow.boundary.unset]\npressure = 0.0\n",
+                                   "<the flow schema's defaults>", std::filesystem::current_path());
+  c.boundary_pressure.clear();
+  c.case_file.clear();
+  c.ramp.reference = 0.0;
+  return c;
+}
+
 FlowConfig read_flow_config(const std::filesystem::path& case_file) {
   const coupler::Case c = load_case([&] { return coupler::Case::load(case_file); });
   return read(c, std::filesystem::absolute(case_file).parent_path());

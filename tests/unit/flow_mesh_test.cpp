@@ -33,7 +33,7 @@ std::string error_of(const coupler::CouplingMesh& m, const flow::MeshRequirement
 }
 
 TEST(FlowMesh, PerforationMeshHasTaggedBoundariesOnTheirCircles) {
-  flow::PerforationSpec s;
+  flow::PerforationSpec s = flow::schema_defaults().mesh.perforation;
   s.size_well = 0.002;
   s.size_outer = 0.01;
   const auto m = flow::generate_perforation_mesh(s);
@@ -61,7 +61,7 @@ TEST(FlowMesh, PerforationMeshHasTaggedBoundariesOnTheirCircles) {
 
 TEST(FlowMesh, SquareOuterBoundaryAndMshRoundTrip) {
   const auto dir = std::filesystem::temp_directory_path() / "flow_mesh_test";
-  flow::PerforationSpec s;
+  flow::PerforationSpec s = flow::schema_defaults().mesh.perforation;
   s.outer_shape = "square";
   s.half_width = 0.05;
   s.size_well = 0.002;
@@ -166,7 +166,7 @@ TEST(FlowMesh, UnreadableMshFilesAreErrorsNotAborts) {
   std::filesystem::remove_all(dir);
   // gmsh is left usable: a mesh generated after the failures has its triangles (gmsh 4.8
   // generated none after a failed read until it was started afresh).
-  flow::PerforationSpec p;
+  flow::PerforationSpec p = flow::schema_defaults().mesh.perforation;
   EXPECT_GT(flow::generate_perforation_mesh(p).n_triangles(), 100u);
 }
 
@@ -196,7 +196,7 @@ TEST(FlowMesh, TooLargeMeshesAreRefusedBeforeTheyAreBuilt) {
 // coarsened from the mesh itself (it used to be refused there, naming cg_amg).
 TEST(FlowMesh, CgGmgOnAMeshFileCoarsensIt) {
   // Arrange: a graded perforation mesh written as a user's .msh.
-  flow::PerforationSpec spec;
+  flow::PerforationSpec spec = flow::schema_defaults().mesh.perforation;
   spec.size_well = 0.0005;
   spec.size_outer = 0.005;
   const auto file = std::filesystem::temp_directory_path() / "sandcosim_flow_mesh_gmg_file.msh";

@@ -3,6 +3,7 @@
 // on malformed files it refuses with a MeshError naming the file and the line, where gmsh 4.8
 // crashed (kSliverMiscounted, found by tests/fuzz/fuzz_msh: a node count one short of the nodes
 // listed, so a triangle names a node gmsh skipped).
+#include "flow/flow_config.hpp"
 #include "flow/mesh_builder.hpp"
 #include "flow/mesh_hierarchy.hpp"
 
@@ -54,7 +55,7 @@ void convert(const fs::path& from, const fs::path& to, double version, int binar
 TEST(MshReader, GivesWhatGmshGivesOnGmshFilesInBothVersions) {
   const fs::path d = folder();
   for (const char* shape : {"circle", "square"}) {
-    flow::PerforationSpec s;
+    flow::PerforationSpec s = flow::schema_defaults().mesh.perforation;
     s.outer_shape = shape;
     s.size_well = 0.003;
     s.size_outer = 0.02;

@@ -2,6 +2,7 @@
 // reading differs, bounds bite and are counted, bad porosity names the triangle.
 
 #include "flow/darcy_model.hpp"
+#include "flow/flow_config.hpp"
 #include "flow/mesh_builder.hpp"
 #include "flow/permeability_law.hpp"
 
@@ -13,7 +14,7 @@
 namespace {
 
 TEST(FlowPermeability, PaperFormulaWithVoidRatioIsKozenyCarman) {
-  flow::PermeabilityLaw law;
+  flow::PermeabilityLaw law = flow::schema_defaults().permeability;
   law.coefficient = 3e-11;
   for (double phi : {0.05, 0.2, 0.35, 0.5, 0.8}) {
     const double e = phi / (1.0 - phi);
@@ -24,14 +25,14 @@ TEST(FlowPermeability, PaperFormulaWithVoidRatioIsKozenyCarman) {
 }
 
 TEST(FlowPermeability, LiteralReadingUsesPorosityAsE) {
-  flow::PermeabilityLaw law;
+  flow::PermeabilityLaw law = flow::schema_defaults().permeability;
   law.kind = flow::PermeabilityKind::PaperLiteral;
   law.coefficient = 2e-10;
   EXPECT_DOUBLE_EQ(law.raw(0.3), 2e-10 * 0.027 / 1.3);
 }
 
 TEST(FlowPermeability, FloorAndCapBiteAndAreCounted) {
-  flow::PermeabilityLaw law;
+  flow::PermeabilityLaw law = flow::schema_defaults().permeability;
   law.floor = 1e-16;
   law.cap = 1e-9;
   std::vector<double> k;
@@ -44,7 +45,7 @@ TEST(FlowPermeability, FloorAndCapBiteAndAreCounted) {
 }
 
 TEST(FlowPermeability, BadPorosityNamesTheTriangle) {
-  flow::PermeabilityLaw law;
+  flow::PermeabilityLaw law = flow::schema_defaults().permeability;
   std::vector<double> k;
   for (double bad : {std::numeric_limits<double>::quiet_NaN(), -0.1, 1.5,
                      std::numeric_limits<double>::infinity()}) {
@@ -61,7 +62,7 @@ TEST(FlowPermeability, BadPorosityNamesTheTriangle) {
 }
 
 TEST(FlowPermeability, ModelRejectsBadPorosityAndKeepsItsLastGoodState) {
-  flow::FlowConfig c;
+  flow::FlowConfig c = flow::schema_defaults();
   c.boundary_pressure = {{"outer", 1.0}, {"well", 0.0}};
   c.solver.kind = "direct";
   flow::DarcyModel model(flow::make_ring_mesh(0.01, 0.1, 6, 16), c);
@@ -79,7 +80,7 @@ TEST(FlowPermeability, ModelRejectsBadPorosityAndKeepsItsLastGoodState) {
 }
 
 TEST(FlowPermeability, ConstantLawNeedsPositiveK) {
-  flow::PermeabilityLaw law;
+  flow::PermeabilityLaw law = flow::schema_defaults().permeability;
   law.kind = flow::PermeabilityKind::Constant;
   law.value = 0.0;
   std::vector<double> k;

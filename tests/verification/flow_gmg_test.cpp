@@ -31,14 +31,14 @@ const std::vector<flow::BoundaryCircle> kCircles = {{"well", 0.0, 0.0, kRw},
 
 /// A coarse graded perforation mesh (a few hundred nodes) and its refinements.
 flow::MeshHierarchy perforation(int refinements) {
-  flow::PerforationSpec s;
+  flow::PerforationSpec s = flow::schema_defaults().mesh.perforation;
   s.size_well = 0.004;
   s.size_outer = 0.03;
   return flow::make_hierarchy(flow::generate_perforation_mesh(s), refinements, kCircles);
 }
 
 flow::FlowConfig config(const std::string& solver) {
-  flow::FlowConfig c;
+  flow::FlowConfig c = flow::schema_defaults();
   c.viscosity = kMu;
   c.boundary_pressure = {{"outer", kPe}, {"well", kPw}};
   c.permeability.kind = flow::PermeabilityKind::Constant;
@@ -60,7 +60,7 @@ struct Comparison {
 };
 Comparison gmg_against_direct(const flow::MeshHierarchy& h, const flow::DarcySystem& system,
                               double rtol) {
-  flow::SolverOptions o;
+  flow::SolverOptions o = flow::schema_defaults().solver;
   o.kind = "cg_gmg";
   o.rtol = rtol;
   auto gmg = flow::make_linear_solver(o, system.n_free(), flow::make_prolongations(h, system));
@@ -165,7 +165,7 @@ TEST(FlowGmg, CoarsenedLevelsOnAMeshWithoutRefinements) {
   std::vector<int> iterations;
   for (const double scale : {1.0, 2.0, 4.0}) {
     // Arrange: a graded gmsh mesh as it comes (no refinements), the porosity wave.
-    flow::PerforationSpec spec;
+    flow::PerforationSpec spec = flow::schema_defaults().mesh.perforation;
     spec.size_well = 0.001 / scale;
     spec.size_outer = 0.01 / scale;
     const coupler::CouplingMesh m = flow::generate_perforation_mesh(spec);
@@ -226,7 +226,7 @@ TEST(FlowGmg, CoarsenedLevelsOnAMeshWithoutRefinements) {
     EXPECT_GT(static_cast<double>(exact), 0.97 * static_cast<double>(complete))
         << exact << " of " << complete;
     // The solve: the direct answer, in a bounded number of iterations.
-    flow::SolverOptions o;
+    flow::SolverOptions o = flow::schema_defaults().solver;
     o.kind = "cg_gmg";
     o.rtol = 1e-10;
     auto gmg = flow::make_linear_solver(o, system.n_free(), p);
@@ -255,7 +255,7 @@ TEST(FlowGmg, CoarsenedLevelsOnAMeshWithoutRefinements) {
                 *std::min_element(iterations.begin(), iterations.end()),
             4);
   // auto: cg_gmg with nested levels, else cg_sa (robust to k jumps without geometry).
-  flow::SolverOptions o;
+  flow::SolverOptions o = flow::schema_defaults().solver;
   o.kind = "auto";
   o.auto_threshold = 10;
   EXPECT_EQ(flow::resolve_solver_kind(o, 100, true), "cg_gmg");
@@ -283,7 +283,7 @@ TEST(FlowGmg, PermeabilityJumpsOfAThousandAcrossElementEdges) {
   system.assemble_system(mobility);
   // Act
   const Comparison c = gmg_against_direct(h, system, 1e-10);
-  flow::SolverOptions o;
+  flow::SolverOptions o = flow::schema_defaults().solver;
   o.kind = "cg_jacobi";
   o.rtol = 1e-10;
   auto jacobi = flow::make_linear_solver(o, system.n_free());
@@ -395,7 +395,7 @@ TEST(FlowGmg, RefreshSingleCopyMatchesTheSolversOwnBitwise) {
         << "row " << r;
   }
   // Act: the same solve with the copy handed over and with the solver making its own.
-  flow::SolverOptions o;
+  flow::SolverOptions o = flow::schema_defaults().solver;
   o.kind = "cg_gmg";
   o.rtol = 1e-10;
   auto given = flow::make_linear_solver(o, system.n_free(), flow::make_prolongations(h, system));

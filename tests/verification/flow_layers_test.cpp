@@ -3,6 +3,7 @@
 // element edges the P1 solution is exact, so the effective k matches to round-off.
 
 #include "flow/darcy_model.hpp"
+#include "flow/flow_config.hpp"
 #include "flow/mesh_builder.hpp"
 
 #include <gtest/gtest.h>
@@ -16,7 +17,7 @@ constexpr double kWidth = 1.0, kHeight = 0.5, kDp = 1.0e5, kMu = 1.0e-3, kT = 2.
 
 flow::FlowConfig layered(const std::string& direction, std::vector<double> bounds,
                          std::vector<double> phi) {
-  flow::FlowConfig c;
+  flow::FlowConfig c = flow::schema_defaults();
   c.thickness = kT;
   c.viscosity = kMu;
   c.boundary_pressure = {{"left", kDp}, {"right", 0.0}};

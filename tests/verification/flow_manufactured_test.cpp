@@ -4,6 +4,7 @@
 // does not depend on k. Expected: L2 rate 2, H1 rate 1.
 
 #include "flow/darcy_system.hpp"
+#include "flow/flow_config.hpp"
 #include "flow/linear_solver.hpp"
 #include "flow/mesh_builder.hpp"
 #include "flow_test_support.hpp"
@@ -50,7 +51,7 @@ Errors run(int n) {
     return 5 * kPi * kPi * std::sin(2 * kPi * x) * std::cos(kPi * y);
   }));
   sys.assemble_system(mobility);
-  flow::SolverOptions o;
+  flow::SolverOptions o = flow::schema_defaults().solver;
   o.kind = "direct";
   auto solver = flow::make_linear_solver(o, sys.n_free());
   solver->update(sys.matrix(), true);

@@ -28,7 +28,7 @@ constexpr double kMu = 1e-3;             // Pa s
 /// A gmsh perforation mesh graded 10:1 from the well to the outer circle (no refinements:
 /// what a user's own mesh looks like to the solver). `scale` divides both sizes.
 coupler::CouplingMesh graded(double scale) {
-  flow::PerforationSpec s;
+  flow::PerforationSpec s = flow::schema_defaults().mesh.perforation;
   s.size_well = 0.001 / scale;
   s.size_outer = 0.01 / scale;
   return flow::generate_perforation_mesh(s);
@@ -43,7 +43,7 @@ flow::DarcySystem perforation_system(const coupler::CouplingMesh& m) {
 
 std::unique_ptr<flow::LinearSolver> solver(const std::string& kind, std::size_t n,
                                            double rtol = 1e-10) {
-  flow::SolverOptions o;
+  flow::SolverOptions o = flow::schema_defaults().solver;
   o.kind = kind;
   o.rtol = rtol;
   return flow::make_linear_solver(o, n);
@@ -125,7 +125,7 @@ TEST(FlowSa, StretchedCellsAndDirichletOnOneSideOnly) {
   // Arrange: a 2 m x 1 m rectangle of 400 x 8 cells (aspect 1:25 after the diagonal split),
   // pressure on the left and right, top and bottom sealed: the answer is linear in x, which
   // P1 reproduces exactly.
-  flow::FlowConfig c;
+  flow::FlowConfig c = flow::schema_defaults();
   c.viscosity = kMu;
   c.permeability.kind = flow::PermeabilityKind::Constant;
   c.permeability.value = 1e-12;
@@ -201,7 +201,7 @@ TEST(FlowSa, AKeptHierarchyConvergesToTheNewAnswerAndRunsRepeatBitwise) {
 
 TEST(FlowSa, SmallSystemsAreFactorisedAndTheToleranceIsChecked) {
   // Arrange: a mesh below the coarsest-level size: one level, solved by its factor.
-  flow::FlowConfig c;
+  flow::FlowConfig c = flow::schema_defaults();
   c.viscosity = kMu;
   c.permeability.kind = flow::PermeabilityKind::Constant;
   c.permeability.value = 1e-12;
@@ -223,7 +223,7 @@ TEST(FlowSa, SmallSystemsAreFactorisedAndTheToleranceIsChecked) {
 }
 
 TEST(FlowSa, AutoPicksItForAMeshWithoutLevels) {
-  flow::SolverOptions o;
+  flow::SolverOptions o = flow::schema_defaults().solver;
   o.kind = "auto";
   o.auto_threshold = 10;
   EXPECT_EQ(flow::resolve_solver_kind(o, 100, false), "cg_sa");
@@ -231,7 +231,7 @@ TEST(FlowSa, AutoPicksItForAMeshWithoutLevels) {
   EXPECT_EQ(flow::resolve_solver_kind(o, 5, false), "direct");
   // And a model on a mesh without levels solves with it (not with coarsened cg_gmg levels,
   // which only an explicit solver.type = "cg_gmg" builds).
-  flow::FlowConfig c;
+  flow::FlowConfig c = flow::schema_defaults();
   c.viscosity = kMu;
   c.permeability.kind = flow::PermeabilityKind::Constant;
   c.permeability.value = 1e-12;

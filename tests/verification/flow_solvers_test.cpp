@@ -3,6 +3,7 @@
 // AMG hierarchy is reused across exchanges while k changes little and CG warm-starts.
 
 #include "flow/darcy_model.hpp"
+#include "flow/flow_config.hpp"
 #include "flow/mesh_builder.hpp"
 
 #include <gtest/gtest.h>
@@ -17,7 +18,7 @@ constexpr double kRtol = 1e-10;
 
 const coupler::CouplingMesh& mesh() {
   static const coupler::CouplingMesh m = [] {
-    flow::PerforationSpec s;
+    flow::PerforationSpec s = flow::schema_defaults().mesh.perforation;
     s.size_well = 0.0008;
     s.size_outer = 0.006;
     return flow::generate_perforation_mesh(s);
@@ -26,7 +27,7 @@ const coupler::CouplingMesh& mesh() {
 }
 
 flow::FlowConfig config(const std::string& solver) {
-  flow::FlowConfig c;
+  flow::FlowConfig c = flow::schema_defaults();
   c.boundary_pressure = {{"outer", 2.0e6}, {"well", 1.0e5}};
   c.permeability.coefficient = 1e-10;
   c.solver.kind = solver;
@@ -137,7 +138,7 @@ TEST(FlowSolvers, AmgHierarchyIsReusedWhileKChangesLittle) {
 const coupler::CouplingMesh& fine_mesh() {
   static const coupler::CouplingMesh m = [] {
     const double f = std::sqrt(7131.0 / 3.0e4);
-    flow::PerforationSpec s;
+    flow::PerforationSpec s = flow::schema_defaults().mesh.perforation;
     s.size_well = 0.0005 * f;
     s.size_outer = 0.005 * f;
     return flow::generate_perforation_mesh(s);

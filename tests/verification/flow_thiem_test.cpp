@@ -3,6 +3,7 @@
 // values at round-off) and on graded gmsh perforation meshes (L2 and flux rates 2).
 
 #include "flow/darcy_model.hpp"
+#include "flow/flow_config.hpp"
 #include "flow/mesh_builder.hpp"
 #include "flow_test_support.hpp"
 
@@ -19,7 +20,7 @@ constexpr double kPw = 0.0, kPe = 1.0e6;               // Pa
 constexpr double kK = 2.0e-12, kMu = 1.0e-3, kT = 0.5; // m^2, Pa s, m
 
 flow::FlowConfig thiem_config(const std::string& solver) {
-  flow::FlowConfig c;
+  flow::FlowConfig c = flow::schema_defaults();
   c.thickness = kT;
   c.viscosity = kMu;
   c.boundary_pressure = {{"outer", kPe}, {"well", kPw}};
@@ -72,7 +73,7 @@ TEST(FlowThiem, LogGradedRingsReproduceNodalValuesToRoundOff) {
 TEST(FlowThiem, GmshMeshesConvergeAtRateTwoInL2AndFlux) {
   std::vector<ThiemRun> runs;
   for (double f : {1.0, 0.5, 0.25, 0.125}) {
-    flow::PerforationSpec s;
+    flow::PerforationSpec s = flow::schema_defaults().mesh.perforation;
     s.outer_radius = kRe;
     s.well_radius = kRw;
     s.size_well = 0.002 * f;

@@ -6,6 +6,7 @@
 
 #include "flow/darcy_model.hpp"
 #include "flow/darcy_transient.hpp"
+#include "flow/flow_config.hpp"
 #include "flow/mesh_builder.hpp"
 
 #include <gtest/gtest.h>
@@ -30,7 +31,7 @@ double series(double x, double t) {
 }
 
 flow::FlowConfig strip_config() {
-  flow::FlowConfig c;
+  flow::FlowConfig c = flow::schema_defaults();
   c.viscosity = kMu;
   c.boundary_pressure = {{"left", 0.0}};
   c.permeability.kind = flow::PermeabilityKind::Constant;
@@ -126,7 +127,7 @@ TEST(FlowTransient, MassBalancePerStep) {
 
 TEST(FlowTransient, SteadyLimitEqualsTheSteadySolver) {
   // A heterogeneous case on the perforation-like rectangle with two pressure boundaries.
-  flow::FlowConfig c;
+  flow::FlowConfig c = flow::schema_defaults();
   c.viscosity = kMu;
   c.boundary_pressure = {{"left", kP0}, {"right", 0.0}};
   c.permeability.kind = flow::PermeabilityKind::KozenyCarman;

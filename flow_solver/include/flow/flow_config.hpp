@@ -23,28 +23,28 @@ class ConfigError : public std::runtime_error {
 };
 
 struct MeshConfig {
-  std::string kind = "perforation"; ///< perforation | file | rings | rectangle
-  std::filesystem::path file;       ///< kind = file: the .msh, absolute
+  std::string kind;           ///< perforation | file | rings | rectangle
+  std::filesystem::path file; ///< kind = file: the .msh, absolute
   PerforationSpec perforation;
-  int n_rings = 32, n_sectors = 64; ///< kind = rings
-  double width = 1.0, height = 1.0; ///< m, kind = rectangle
-  int nx = 32, ny = 32;             ///< kind = rectangle
+  int n_rings{}, n_sectors{}; ///< kind = rings
+  double width{}, height{};   ///< m, kind = rectangle
+  int nx{}, ny{};             ///< kind = rectangle
   /// Uniform refinements of a coarse mesh (sizes x 2^L, or n / 2^L cells) that give the
   /// configured mesh as the finest of L + 1 nested levels (cg_gmg); 0 = mesh it directly.
-  int refinements = 0;
+  int refinements{};
   /// Boundary edges no physical group names: "refuse" (the mesh is refused, naming the first)
   /// or "no_flow" (they are natural, no-flux boundaries).
-  std::string untagged_boundary = "refuse";
+  std::string untagged_boundary;
 };
 
 struct PorosityConfig {
-  std::string source = "uniform";   ///< uniform | hdf5 | layers
-  double value = 0.3;               ///< uniform porosity
-  std::filesystem::path file;       ///< hdf5: file, absolute
-  std::string dataset = "porosity"; ///< hdf5: dataset with one value per triangle
-  std::string direction = "x";      ///< layers: the coordinate that crosses the layers
-  std::vector<double> bounds;       ///< layers: m, n+1 increasing interface positions
-  std::vector<double> values;       ///< layers: n porosities
+  std::string source;         ///< uniform | hdf5 | layers
+  double value{};             ///< uniform porosity
+  std::filesystem::path file; ///< hdf5: file, absolute
+  std::string dataset;        ///< hdf5: dataset with one value per triangle
+  std::string direction;      ///< layers: the coordinate that crosses the layers
+  std::vector<double> bounds; ///< layers: m, n+1 increasing interface positions
+  std::vector<double> values; ///< layers: n porosities
 };
 
 /// The drawdown brought in over time: every boundary pressure goes linearly from `reference`
@@ -52,9 +52,9 @@ struct PorosityConfig {
 /// linear in its Dirichlet data, so the field at a share s is reference + s (p - reference)
 /// of the full solution: the solver solves for the full drawdown and scales.
 struct RampConfig {
-  double start = 0.0;     ///< s
-  double duration = 0.0;  ///< s; 0 = no ramp
-  double reference = 0.0; ///< Pa, default the highest boundary pressure (the reservoir's)
+  double start{};     ///< s
+  double duration{};  ///< s; 0 = no ramp
+  double reference{}; ///< Pa, default the highest boundary pressure (the reservoir's)
   /// The share of the drawdown at time t (s), in [0, 1].
   double share(double t) const {
     if (!(duration > 0.0))
@@ -63,13 +63,15 @@ struct RampConfig {
   }
 };
 
+/// The values come from the case (read_flow_config) or, in code, from schema_defaults(): no
+/// struct here repeats a default of coupler/schema/flow.toml.
 struct FlowConfig {
   std::filesystem::path case_file;
-  double thickness = 1.0;  ///< m, out-of-plane thickness t
-  double viscosity = 1e-3; ///< Pa s, mu
-  std::size_t max_nodes = 2000000;
-  std::string update = "every_window"; ///< once | every_window | on_change
-  double update_tolerance = 1e-3;      ///< on_change: max |delta phi| that triggers a re-solve
+  double thickness{}; ///< m, out-of-plane thickness t
+  double viscosity{}; ///< Pa s, mu
+  std::size_t max_nodes{};
+  std::string update;        ///< once | every_window | on_change
+  double update_tolerance{}; ///< on_change: max |delta phi| that triggers a re-solve
   MeshConfig mesh;
   std::map<std::string, double> boundary_pressure; ///< Pa per Dirichlet tag
   PermeabilityLaw permeability;
@@ -88,6 +90,11 @@ FlowConfig read_flow_config(const std::filesystem::path& case_file);
 /// `dir` resolves relative paths.
 FlowConfig parse_flow_config(const std::string& text, const std::string& name,
                              const std::filesystem::path& dir);
+
+/// Every [flow] key at its schema default (coupler/schema/flow.toml, the one place defaults are
+/// written) and no boundary pressure: the start of a configuration made in code (tests,
+/// benchmarks). The structs above hold no defaults of their own.
+FlowConfig schema_defaults();
 
 /// Generates (writing out_dir/mesh.msh for kind = perforation) or reads the mesh, then runs
 /// check_mesh() against the case's boundaries and limits.

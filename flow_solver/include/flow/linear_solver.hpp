@@ -46,18 +46,19 @@ class SolverError : public std::runtime_error {
 };
 
 struct SolverOptions {
-  std::string kind = "auto"; ///< auto | direct | cg_amg | cg_gmg | cg_sa | cg_jacobi
-  double rtol = 1e-10;       ///< relative residual the iterative solvers must reach
-  int max_iterations = 5000; ///< per solve, iterative solvers
-  double amg_rebuild_tolerance =
-      0.5; ///< rebuild the AMG hierarchy when max |ln k/k_setup| exceeds this
-  std::size_t auto_threshold = 50000; ///< unknowns at which auto switches from direct to multigrid
+  // [flow.solver]: the defaults are the schema's (flow::schema_defaults().solver).
+  std::string kind;     ///< auto | direct | cg_amg | cg_gmg | cg_sa | cg_jacobi
+  double rtol{};        ///< relative residual the iterative solvers must reach
+  int max_iterations{}; ///< per solve, iterative solvers
+  double
+      amg_rebuild_tolerance{};  ///< rebuild the AMG hierarchy when max |ln k/k_setup| exceeds this
+  std::size_t auto_threshold{}; ///< unknowns at which auto switches from direct to multigrid
   /// Iterative solves start from the last solution (a coupled run's exchanges); false starts
   /// each from zero (bench/flow_vs_fenicsx --mode cold: the like-for-like full re-solve).
   bool warm_start = true;
   /// direct: CHOLMOD's "simplicial" (no BLAS) or "supernodal" (dense blocks through the BLAS)
   /// factorisation, or "auto": by the size and the BLAS loaded (resolve_factorisation).
-  std::string factorisation = "auto";
+  std::string factorisation;
 };
 
 struct SolveStats {

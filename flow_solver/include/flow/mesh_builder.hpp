@@ -22,15 +22,16 @@ class MeshError : public std::runtime_error {
 /// The perforation cross-section: an outer boundary ("outer", holds the reservoir pressure)
 /// around a circular well ("well") of radius well_radius centred at the origin.
 struct PerforationSpec {
-  std::string outer_shape = "circle"; ///< "circle" (radius outer_radius) or "square"
-  double outer_radius = 0.1;          ///< m, r_e (circle)
-  double half_width = 0.1;            ///< m, half the side of the square
-  double well_radius = 0.01;          ///< m, r_w
-  double size_well = 0.001;           ///< m, element size at the well
-  double size_outer = 0.01;           ///< m, element size far from the well
+  // [flow.mesh]: the defaults are the schema's (flow::schema_defaults().mesh.perforation).
+  std::string outer_shape; ///< "circle" (radius outer_radius) or "square"
+  double outer_radius{};   ///< m, r_e (circle)
+  double half_width{};     ///< m, half the side of the square
+  double well_radius{};    ///< m, r_w
+  double size_well{};      ///< m, element size at the well
+  double size_outer{};     ///< m, element size far from the well
   /// Element size grows linearly with the distance from the centre, h = size_well r / r_w,
   /// capped at size_outer: the grading a log-radial solution asks for.
-  int algorithm = 6; ///< gmsh Mesh.Algorithm (5 Delaunay is faster for huge meshes)
+  int algorithm{}; ///< gmsh Mesh.Algorithm (5 Delaunay is faster for huge meshes)
 };
 
 /// Generates the mesh with the gmsh API and, if `msh_out` is not empty, writes it there

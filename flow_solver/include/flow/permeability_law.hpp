@@ -33,11 +33,12 @@ private:
 enum class PermeabilityKind { KozenyCarman, PaperLiteral, Constant };
 
 struct PermeabilityLaw {
-  PermeabilityKind kind = PermeabilityKind::KozenyCarman;
-  double coefficient = 1e-10; ///< m^2, C
-  double value = 1e-12;       ///< m^2, the constant law's k
-  double floor = 1e-18;       ///< m^2, lower bound on k (phi -> 0)
-  double cap = 1e-6;          ///< m^2, upper bound on k (phi -> 1)
+  // [flow.permeability]: the defaults are the schema's (flow::schema_defaults().permeability).
+  PermeabilityKind kind{};
+  double coefficient{}; ///< m^2, C
+  double value{};       ///< m^2, the constant law's k
+  double floor{};       ///< m^2, lower bound on k (phi -> 0)
+  double cap{};         ///< m^2, upper bound on k (phi -> 1)
 
   /// "kozeny_carman" | "paper_literal" | "constant"; throws std::invalid_argument otherwise.
   static PermeabilityKind kind_from_string(const std::string& name);
