@@ -1,8 +1,7 @@
 #include "solvers.hpp"
 
+#include "multigrid.hpp"
 #include "solver_kernels.hpp"
-
-#include <Eigen/SparseCholesky>
 
 #include <algorithm>
 #include <array>
@@ -30,22 +29,45 @@ struct SetupWork {
   GalerkinWork galerkin;
 };
 
-/// The multigrid hierarchy of one A, finest first. Level l holds its operator (the caller's A
-/// on level 0, P^T A P below) and the prolongation P from level l+1 to level l.
-struct Level {
-  SparseMatrix a;                   // Galerkin operator (coarse levels)
-  const SparseMatrix* op = nullptr; // a, or the caller's A on the finest level
-  std::vector<float> value;         // op's values in single precision, for the smoother
-  Eigen::VectorXd inv_diag;
-  const float* value_of = nullptr; // value, or the copy A's refresh made (finest level)
-  const double* inv_diag_of = nullptr;
-  Csr p;                       // prolongation from the next coarser level (not on the coarsest)
-  Csr pt;                      // P^T, for the restriction as a gather (a scatter into the
-  std::vector<float> pt_value; // few coarse entries of neighbouring rows chains stores)
-  Eigen::VectorXd r, z, res;   // right-hand side, correction, residual after pre-smoothing
-  void point_at_own() {
-    value_of = value.data();
-    inv_diag_of = inv_diag.data();
+/// The transfers of one hierarchy, per level l but the coarsest: P from level l + 1 to level l
+/// by rows (for the Galerkin product) and P^T, for the restriction as a gather (a scatter into
+/// the few coarse entries of neighbouring rows chains stores) and the prolongation.
+struct AggregateTransfers {
+  std::vector<Csr> p, pt;
+  std::vector<std::vector<float>> pt_value; // P^T's values in single precision
+
+  /// coarse = P^T res.
+  void restrict_residual(std::size_t l, const Eigen::VectorXd& res, Eigen::VectorXd& coarse) const {
+    const Csr& t = pt[l];
+    const int* ptr = t.ptr.data();
+    const int* col = t.col.data();
+    const float* w = pt_value[l].data();
+    const double* r = res.data();
+    double* c = coarse.data();
+    for (int ci = 0; ci < t.rows; ++ci) {
+      double sum = 0.0;
+      for (int k = ptr[ci]; k < ptr[ci + 1]; ++k) {
+        sum += static_cast<double>(w[k]) * r[col[k]];
+      }
+      c[ci] = sum;
+    }
+  }
+
+  /// z += P coarse, column by column of P (P^T's rows): long inner loops, where P's own rows
+  /// (a few entries each) cost a branch miss per row.
+  void add_prolonged(std::size_t l, const Eigen::VectorXd& coarse, Eigen::VectorXd& z) const {
+    const Csr& t = pt[l];
+    const int* ptr = t.ptr.data();
+    const int* col = t.col.data();
+    const float* w = pt_value[l].data();
+    const double* c = coarse.data();
+    double* zd = z.data();
+    for (int ci = 0; ci < t.rows; ++ci) {
+      const double cc = c[ci];
+      for (int k = ptr[ci]; k < ptr[ci + 1]; ++k) {
+        zd[col[k]] += static_cast<double>(w[k]) * cc;
+      }
+    }
   }
 };
 
@@ -307,46 +329,23 @@ public:
 
   void update(const SparseMatrix& a, bool rebuild, const SingleCopy& single) override {
     const auto t0 = Clock::now();
-    if (have_setup_ && a.rows() != levels_.front().op->rows()) {
+    if (have_setup_ && a.rows() != mg_.levels.front().op->rows()) {
       throw SolverError("cg_sa: A has " + std::to_string(a.rows()) + " rows, the hierarchy " +
-                        std::to_string(levels_.front().op->rows()));
+                        std::to_string(mg_.levels.front().op->rows()));
     }
-    a_ = &a;
     reused_ = have_setup_ && !rebuild;
     if (!reused_) {
       build(a);
     }
-    Level& top = levels_.front();
-    top.op = &a;
-    if (single.values != nullptr && single.inverse_diagonal != nullptr) {
-      if (single.values->size() != static_cast<std::size_t>(a.nonZeros()) ||
-          single.inverse_diagonal->size() != a.rows()) {
-        throw std::invalid_argument("cg_sa: the single-precision copy does not match A");
-      }
-      top.value_of = single.values->data();
-      top.inv_diag_of = single.inverse_diagonal->data();
-    } else {
-      single_and_inverse_diagonal(a, top.value, top.inv_diag, name());
-      top.point_at_own();
-    }
+    mg_.set_finest(a, single, name());
     setup_seconds_ = seconds_since(t0);
   }
 
   SolveStats solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) override {
-    SolveStats s;
-    s.method = name();
+    const auto t0 = Clock::now();
+    SolveStats s = mg_.solve(t_, options_, name(), b, x);
     s.setup_seconds = setup_seconds_;
     s.setup_reused = reused_;
-    const auto t0 = Clock::now();
-    if (levels_.size() == 1) { // small enough to factorise outright
-      x = llt_.solve(b);
-      s.residual = relative_residual(*a_, b, x);
-    } else {
-      s.iterations = pcg(
-          *a_, b, x, options_.rtol, options_.max_iterations,
-          [&](const Eigen::VectorXd& r, Eigen::VectorXd& z) { return vcycle(0, r, z); }, s.residual,
-          name(), pcg_work_);
-    }
     s.solve_seconds = seconds_since(t0);
     return s;
   }
@@ -356,14 +355,14 @@ private:
   /// unknowns, then the coarsest level's Cholesky factor. The levels of the last build are
   /// reused (their arrays keep their capacity).
   void build(const SparseMatrix& a) {
+    std::vector<MultigridLevel>& levels = mg_.levels;
     std::size_t n_levels = 1;
-    if (levels_.empty()) {
-      levels_.emplace_back();
+    if (levels.empty()) {
+      levels.emplace_back();
     }
-    levels_.front().op = &a;
+    levels.front().op = &a;
     while (true) {
-      Level& fine = levels_[n_levels - 1];
-      const SparseMatrix& af = *fine.op;
+      const SparseMatrix& af = *levels[n_levels - 1].op;
       const int n = static_cast<int>(af.rows());
       if (n <= kMaxCoarse) {
         break;
@@ -373,37 +372,35 @@ private:
       if (n_agg > kMinCoarsening * n || n_agg == 0) {
         break;
       }
-      smoothed_prolongation(af, n_agg, work_, fine.p);
-      transpose(fine.p, fine.pt);
-      fine.pt_value.assign(fine.pt.val.begin(), fine.pt.val.end());
-      fine.res.resize(n);
-      if (levels_.size() == n_levels) {
-        levels_.emplace_back(); // may move the levels: coarse ones point at themselves again
-        for (std::size_t l = 1; l < levels_.size(); ++l) {
-          levels_[l].op = &levels_[l].a;
+      if (t_.p.size() < n_levels) {
+        t_.p.resize(n_levels);
+        t_.pt.resize(n_levels);
+        t_.pt_value.resize(n_levels);
+      }
+      Csr& p = t_.p[n_levels - 1];
+      smoothed_prolongation(af, n_agg, work_, p);
+      transpose(p, t_.pt[n_levels - 1]);
+      t_.pt_value[n_levels - 1].assign(t_.pt[n_levels - 1].val.begin(),
+                                       t_.pt[n_levels - 1].val.end());
+      levels[n_levels - 1].res.resize(n);
+      if (levels.size() == n_levels) {
+        levels.emplace_back(); // may move the levels: coarse ones point at themselves again
+        for (std::size_t l = 1; l < levels.size(); ++l) {
+          levels[l].op = &levels[l].a;
         }
       }
-      Level& coarse = levels_[n_levels];
-      galerkin(*levels_[n_levels - 1].op, levels_[n_levels - 1].p, work_.galerkin, coarse.a);
+      MultigridLevel& coarse = levels[n_levels];
+      galerkin(*levels[n_levels - 1].op, p, work_.galerkin, coarse.a);
       coarse.op = &coarse.a;
       coarse.r.resize(n_agg);
       coarse.z.resize(n_agg);
       ++n_levels;
     }
-    levels_.resize(n_levels);
-    for (std::size_t l = 1; l < levels_.size(); ++l) {
-      Level& level = levels_[l];
-      level.op = &level.a;
-      single_and_inverse_diagonal(level.a, level.value, level.inv_diag, name());
-      level.point_at_own();
+    levels.resize(n_levels);
+    for (std::size_t l = 1; l < levels.size(); ++l) {
+      mg_.make_single(l, name());
     }
-    const SparseMatrix& bottom = *levels_.back().op;
-    coarse_col_ = bottom; // symmetric: the column-major copy the factorisation wants
-    llt_.compute(coarse_col_);
-    if (llt_.info() != Eigen::Success) {
-      throw SolverError("cg_sa: coarsest-level factorisation failed (" +
-                        std::to_string(coarse_col_.rows()) + " unknowns, not positive definite)");
-    }
+    mg_.factor_coarsest(false, name()); // the aggregates, and so the pattern, are new
     have_setup_ = true;
   }
 
@@ -433,65 +430,10 @@ private:
     }
   }
 
-  /// coarse = P^T res.
-  static void restrict_residual(const Level& fine, Eigen::VectorXd& coarse) {
-    const int* ptr = fine.pt.ptr.data();
-    const int* col = fine.pt.col.data();
-    const float* w = fine.pt_value.data();
-    const double* res = fine.res.data();
-    double* c = coarse.data();
-    for (int ci = 0; ci < fine.pt.rows; ++ci) {
-      double sum = 0.0;
-      for (int k = ptr[ci]; k < ptr[ci + 1]; ++k) {
-        sum += static_cast<double>(w[k]) * res[col[k]];
-      }
-      c[ci] = sum;
-    }
-  }
-
-  /// z += P coarse, column by column of P (P^T's rows): long inner loops, where P's own rows
-  /// (a few entries each) cost a branch miss per row.
-  static void add_prolonged(const Level& fine, const Eigen::VectorXd& coarse, Eigen::VectorXd& z) {
-    const int* ptr = fine.pt.ptr.data();
-    const int* col = fine.pt.col.data();
-    const float* w = fine.pt_value.data();
-    const double* c = coarse.data();
-    double* zd = z.data();
-    for (int ci = 0; ci < fine.pt.rows; ++ci) {
-      const double cc = c[ci];
-      for (int k = ptr[ci]; k < ptr[ci + 1]; ++k) {
-        zd[col[k]] += static_cast<double>(w[k]) * cc;
-      }
-    }
-  }
-
-  /// One V-cycle z = M^-1 r from level l down (symmetric Gauss-Seidel around the coarse
-  /// correction, so CG may use it); returns r.z.
-  double vcycle(std::size_t l, const Eigen::VectorXd& r, Eigen::VectorXd& z) {
-    if (l + 1 == levels_.size()) {
-      z = llt_.solve(r);
-      return r.dot(z);
-    }
-    Level& level = levels_[l];
-    Level& coarse = levels_[l + 1];
-    const SparseMatrix& a = *level.op;
-    if (z.size() != r.size()) {
-      z.resize(r.size());
-    }
-    forward_sweep_with_residual(a, level.value_of, level.inv_diag_of, r, z, level.res);
-    restrict_residual(level, coarse.r);
-    vcycle(l + 1, coarse.r, coarse.z);
-    add_prolonged(level, coarse.z, z);
-    return gauss_seidel(a, level.value_of, level.inv_diag_of, r, z, false);
-  }
-
   SolverOptions options_;
-  PcgWorkspace pcg_work_;
   SetupWork work_;
-  std::vector<Level> levels_;
-  const SparseMatrix* a_ = nullptr;
-  Eigen::SparseMatrix<double> coarse_col_;
-  Eigen::SimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Lower> llt_;
+  Multigrid mg_;
+  AggregateTransfers t_;
   bool have_setup_ = false, reused_ = false;
   double setup_seconds_ = 0.0;
 };
