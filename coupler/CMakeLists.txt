@@ -10,7 +10,8 @@ target_link_libraries(sandcosim_coupler PUBLIC sandcosim_zmq PkgConfig::TOMLPP T
 target_compile_definitions(sandcosim_coupler PRIVATE
   SANDCOSIM_SCHEMA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/schema")
 
-# cosim internals (schedule, ledger, recorder, process control) as a library so tests reach them.
+# cosim internals (schedule, conservation checks, recorder, process control) as a library so
+# tests reach them.
 file(GLOB cosim_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/cosim/*.cpp)
 if(cosim_sources)
   add_library(sandcosim_cosim STATIC ${cosim_sources})

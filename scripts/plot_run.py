@@ -1,6 +1,6 @@
 #!/usr/bin/python3
 """Plots a run from its records. A coupled run: pressure and porosity of the last window with
-the grains on top, and every ledger check's relative error per window. A DEM-only run
+the grains on top, and every conservation check's relative error per window. A DEM-only run
 (dem_solver --standalone): the grains of the last snapshot coloured by speed, and the energy
 ledger against time. Polygons are drawn as polygons.
 
@@ -52,8 +52,8 @@ def main():
         p = f["windows/pressure"][k]
         phi = f["windows/porosity"][k]
         t = f["windows/time"][k]
-        checks = {name: (f[f"ledger/{name}/rel_error"][:], f[f"ledger/{name}/status"][:])
-                  for name in f["ledger"]}
+        checks = {name: (f[f"checks/{name}/rel_error"][:], f[f"checks/{name}/status"][:])
+                  for name in f["checks"]}
     discs = None
     dem = a.run / "dem.h5"
     if dem.exists():
@@ -81,7 +81,7 @@ def main():
             ax[2].semilogy(np.nonzero(ok)[0], err[ok], ".-", label=name)
     ax[2].set_xlabel("window")
     ax[2].set_ylabel("relative error")
-    ax[2].set_title("conservation ledger")
+    ax[2].set_title("conservation checks")
     ax[2].legend()
     out = a.png or a.run / "run.png"
     fig.tight_layout()

@@ -108,9 +108,9 @@ def knob_runs(steps, base_n, quick):
         runs[f"pipe{n}"] = (fixed(n, **{"coupling.scheme": "pipelined"}),
                             f"pipelined, n = {n}", "scheme")
     for m in ("centroid", "bounding_circle"):
-        # A cheap map's solid differs from the grains' area by design: the ledger warns.
+        # A cheap map's solid differs from the grains' area by design: the solid_volume check warns.
         runs[f"map_{m}"] = (fixed(base_n, **{"dem.coupling.porosity_map": m,
-                                             "ledger.solid_volume.action": "warn"}),
+                                             "checks.solid_volume.action": "warn"}),
                             f"map {m}", "map")
     for s in (2.0, 1.4, 0.8):
         runs[f"mesh{s}"] = (fixed(base_n, **mesh_scale(s)), f"mesh h x {s}", "mesh")
@@ -181,8 +181,8 @@ def measure(out: Path):
 
         def col(name):
             return fields[:, names.index(name)] if name in names else np.full(len(times), np.nan)
-        force_abs = col("ledger.fluid_force_abs")
-        breaks = col("ledger.n_bond_breaks")
+        force_abs = col("totals.fluid_force_abs")
+        breaks = col("totals.n_bond_breaks")
     with h5py.File(out / "dem.h5", "r") as f:
         rm_time = f["removed/time"][:] if "removed/time" in f else np.zeros(0)
         rm_reason = f["removed/reason"][:] if "removed/reason" in f else np.zeros(0)

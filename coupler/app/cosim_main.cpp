@@ -1,5 +1,5 @@
 // cosim: the coupler program. It starts the participants a case names, runs the exchange
-// windows, checks the conservation ledger and writes coupling.h5 + coupling.xdmf.
+// windows, runs the conservation checks and writes coupling.h5 + coupling.xdmf.
 //
 // Sample runs (tests/integration runs these with the solver dummies):
 //   cosim check cases/fake_pair/case.toml
@@ -7,8 +7,8 @@
 //   cosim run cases/fake_pair/case.toml --windows 5 --attach   (then start the printed commands)
 //   cosim keys run/keys   (CURVE keys for coupling.keys: participants on other hosts)
 //
-// Exit codes: 0 ok, 1 case or command-line error, 2 participant failure, 3 ledger failure,
-// 4 internal error, 130 SIGINT, 143 SIGTERM (docs/OUTPUT.md).
+// Exit codes: 0 ok, 1 case or command-line error, 2 participant failure, 3 conservation check
+// failure, 4 internal error, 130 SIGINT, 143 SIGTERM (docs/OUTPUT.md).
 
 #include "coupler/cosim/coupling_run.hpp"
 #include "coupler/curve_keys.hpp"
@@ -32,7 +32,7 @@ int main(int argc, char** argv) {
                 "Start no participant: wait for each to be started by hand");
   run->add_option("--windows", windows, "Number of windows (overrides coupling.windows)")
       ->check(CLI::PositiveNumber);
-  run->add_flag("--quiet", options.quiet, "No per-window ledger lines (WARN/FAIL still shown)");
+  run->add_flag("--quiet", options.quiet, "No per-window check lines (WARN/FAIL still shown)");
   run->add_flag("--no-progress", no_progress, "No progress line, even on a terminal");
   const std::vector<std::string> models = {"cpp", "fenicsx", "darcy_transient"};
   run->add_option("--fluid", fluid_model,

@@ -332,8 +332,8 @@ Message make_porosity_message(const PorosityData& d, std::int64_t window, double
   m.window = window;
   m.time = time;
   m.add(Array::f64("porosity", d.porosity));
-  for (const auto& [name, value] : d.ledger)
-    m.set("ledger." + name, value);
+  for (const auto& [name, value] : d.totals)
+    m.set("totals." + name, value);
   if (d.steps > 0)
     m.set("steps", d.steps);
   if (d.final)
@@ -352,7 +352,7 @@ PorosityData read_porosity_message(const Message& m, std::size_t n_triangles) {
       throw ProtocolError("out_of_range", origin(m) + ": porosity of triangle " +
                                               std::to_string(e) + " is " +
                                               format_f64(d.porosity[e]) + ", outside [0, 1]");
-  d.ledger = prefixed_figures(m, "ledger.");
+  d.totals = prefixed_figures(m, "totals.");
   if (m.has("steps")) {
     d.steps = m.get_i64("steps");
     if (d.steps < 1)

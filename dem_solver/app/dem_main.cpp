@@ -570,16 +570,16 @@ int run_cosim(const Options& o) {
       } else {
         n_out += 1.0;
       }
-    b.ledger["removed_area"] = removed_area;
-    b.ledger["n_bond_breaks"] = static_cast<double>(s.bonds().breaks.size());
-    b.ledger["n_bonds"] = static_cast<double>(s.bonds().size());
-    b.ledger["n_initial"] = static_cast<double>(s.n_initial());
-    b.ledger["n_particles"] = static_cast<double>(s.particles().size());
-    b.ledger["n_removed"] = n_sink;
-    b.ledger["n_left"] = n_out;
+    b.totals["removed_area"] = removed_area;
+    b.totals["n_bond_breaks"] = static_cast<double>(s.bonds().breaks.size());
+    b.totals["n_bonds"] = static_cast<double>(s.bonds().size());
+    b.totals["n_initial"] = static_cast<double>(s.n_initial());
+    b.totals["n_particles"] = static_cast<double>(s.particles().size());
+    b.totals["n_removed"] = n_sink;
+    b.totals["n_left"] = n_out;
     const dem::EnergyLedger l = s.ledger();
-    b.ledger["kinetic"] = l.kinetic;
-    b.ledger["energy_balance"] = l.balance();
+    b.totals["kinetic"] = l.kinetic;
+    b.totals["energy_balance"] = l.balance();
     handoff_seconds += since(t0);
     b.stats["stats.dem_seconds"] = dem_seconds + output_seconds;
     b.stats["stats.output_seconds"] = output_seconds;

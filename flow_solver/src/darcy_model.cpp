@@ -129,7 +129,7 @@ void DarcyModel::compute_fluxes(DarcySolveReport& st) {
   // A relative residual of rtol does not bound the flux where k spans many orders (a 1e8
   // contrast left 4e-4 of the flux unbalanced at rtol 1e-10): an iterative solve goes on, from
   // where it stopped, with a 100x tighter residual until the boundary fluxes balance to
-  // kMassBalance (below the ledger's fluid_mass tolerance) or round-off stops it.
+  // kMassBalance (below the fluid_mass check's tolerance) or round-off stops it.
   constexpr double kMassBalance = 1e-9;
   if (!solver_->iterative() || st.mass_balance <= kMassBalance) {
     return;

@@ -73,11 +73,11 @@ class Filling(unittest.TestCase):
         self.assertIsInstance(c["coupling"]["peer_timeout"], float)
         self.assertEqual(c["participants"]["fluid"]["program"], "flow_solver")
         self.assertNotIn("shadow", c["participants"])  # optional table: absent = not set
-        self.assertEqual(set(c["ledger"]), {"solid_volume", "clamped_solid", "fluid_mass",
+        self.assertEqual(set(c["checks"]), {"solid_volume", "clamped_solid", "fluid_mass",
                                             "action_reaction", "boundary_force", "inventory",
                                             "shadow_pressure"})
-        self.assertEqual(c["ledger"]["fluid_mass"]["tolerance"], 1e-8)  # exact entry beats "*"
-        self.assertEqual(c["ledger"]["solid_volume"]["tolerance"], 1e-12)
+        self.assertEqual(c["checks"]["fluid_mass"]["tolerance"], 1e-8)  # exact entry beats "*"
+        self.assertEqual(c["checks"]["solid_volume"]["tolerance"], 1e-12)
 
     def test_integer_given_for_float_becomes_float(self):
         c = load_case(HERE / "good" / "full.toml")
@@ -185,7 +185,7 @@ class Schema(unittest.TestCase):
 
     def test_every_real_schema_file_loads(self):
         schema = case_file.Schema(REAL_SCHEMA)
-        for name in ("", "case", "coupling", "participants", "ledger", "output"):
+        for name in ("", "case", "coupling", "participants", "checks", "output"):
             self.assertIn(name, schema.sections)
 
 

@@ -2,7 +2,7 @@
 """The FEniCSx model in a real cosim run, chosen by the case key alone: flow.model = "fenicsx"
 makes flow_fenicsx the primary fluid (here on 2 MPI ranks), with the C++ flow_solver as the
 shadow and the DEM dummy (fake_dem) as the DEM. cosim compares the two pressures every window
-(ledger.shadow_pressure, action "fail" past 1e-9 of the pressure span), so a clean exit means
+(checks.shadow_pressure, action "fail" past 1e-9 of the pressure span), so a clean exit means
 the FEniCSx and C++ answers agreed at every window and both spoke the dialog to the end.
 Skipped (77) when dolfinx, cosim, fake_dem or a fluid program is missing.
 """
@@ -46,7 +46,7 @@ program = "fake_dem"
 args = ["--np", "2"]
 [participants.shadow]
 program = "flow_solver"
-[ledger.shadow_pressure]
+[checks.shadow_pressure]
 tolerance = 1e-9
 action = "fail"
 """

@@ -174,7 +174,7 @@ class HardCases(unittest.TestCase):
     def test_all_grains_produced_ends_cleanly(self):
         # Case A: the formation collapses and the sink takes every formation grain; the fluid
         # goes on solving an emptied annulus (porosity 1 in the cavity: the seepage factor's
-        # limit, bounded as tests/unit/dem_map_porosity_test.cpp shows), the ledger still
+        # limit, bounded as tests/unit/dem_map_porosity_test.cpp shows), the checks still
         # closes and the run ends with status 0.
         case = self.variant(SAND, "collapse", {"dem.bonds.tensile_strength": 1000.0,
                                                "dem.bonds.shear_strength": 1000.0})
@@ -283,7 +283,7 @@ class HardCases(unittest.TestCase):
         mesh = self.variant(SAND, "small_mesh", {"flow.mesh.outer_radius": 0.02,
                                                  "coupling.windows": 20})
         limit = self.variant(SAND, "limit", {"dem.limit.radius": 0.0225, "coupling.windows": 20})
-        for case, key in ((mesh, "ledger.n_outside_mesh"), (limit, "ledger.n_left")):
+        for case, key in ((mesh, "totals.n_outside_mesh"), (limit, "totals.n_left")):
             out = case.parent / "out"
             r = cosim(case, out)
             self.assertEqual(r.returncode, 0, r.stderr[-2000:])

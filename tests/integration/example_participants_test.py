@@ -3,7 +3,7 @@
 a whole fluid model on the Participant API) swapped into cases/seepage_bed in place of
 flow_solver, through cosim with the real DEM:
 
-* the run ends cleanly (cosim's ledger checks pass, every participant says BYE);
+* the run ends cleanly (cosim's conservation checks pass, every participant says BYE);
 * the flux is the example's Darcy column, t H k(phi) dp / (mu L) with the Kozeny-Carman k of the
   area-weighted mean of the porosity the DEM sent, balanced in and out;
 * the DEM's total fluid force is -t sum_e (1 - phi_e) A_e grad p: with the example's linear
@@ -65,7 +65,7 @@ class ExampleParticipants(unittest.TestCase):
         for program, (r, out) in self.runs.items():
             with self.subTest(program=program):
                 self.assertEqual(r.returncode, 0, r.stdout[-2000:] + r.stderr[-3000:])
-                cs.assert_ledger_passed(self, out / "coupling.h5", windows, program)
+                cs.assert_checks_passed(self, out / "coupling.h5", windows, program)
                 f = self.fields(out)
                 for k in range(windows):
                     phi = np.sum(f["phi"][k] * f["areas"]) / np.sum(f["areas"])

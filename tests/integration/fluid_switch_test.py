@@ -5,7 +5,7 @@
   coupling.h5 must hold a shadow pressure equal to the primary's to 1e-9 of the pressure span
   at every window, and cosim must exit 0. Skipped (77) when dolfinx cannot be imported.
 * `--fluid darcy_transient` on a sudden drawdown (fake_dem as the DEM): the boundary fluxes do
-  not balance (the reservoir is draining), and the ledger's fluid_mass check, which adds the
+  not balance (the reservoir is draining), and the fluid_mass conservation check, which adds the
   model's storage_change, closes to solver accuracy.
 """
 
@@ -88,10 +88,10 @@ class FluidSwitch(unittest.TestCase):
             self.assertGreater(span, 0.0)
             # The cross-check tests' bound: both solve the same P1 system to rtol 1e-10.
             self.assertLessEqual(np.abs(p - ps).max() / span, 1e-9)
-            rel = f["ledger/shadow_pressure/rel_error"][...]
+            rel = f["checks/shadow_pressure/rel_error"][...]
             self.assertLessEqual(np.nanmax(rel), 1e-9)
 
-    def test_darcy_transient_closes_the_fluid_mass_ledger(self):
+    def test_darcy_transient_closes_the_fluid_mass_check(self):
         if not (BINARY / "bin" / "fake_dem").exists():
             self.skipTest("fake_dem not built")
         import h5py
@@ -112,7 +112,7 @@ class FluidSwitch(unittest.TestCase):
             # are far from balanced (steady Darcy would give ~1e-12 here).
             for row in q:
                 self.assertGreater(abs(row.sum()) / np.abs(row).max(), 0.1)
-            rel = f["ledger/fluid_mass/rel_error"][...]
+            rel = f["checks/fluid_mass/rel_error"][...]
             # Direct solves: the storage change matches the reactions to round-off.
             self.assertLess(np.nanmax(rel), 1e-9)
 

@@ -1,14 +1,14 @@
 #!/usr/bin/python3
 """A scripted coupling participant for the cosim integration tests (a test double, never run by
 `make run`). It plays the DEM (--name dem) or a fluid model (any other name) over the Python
-Link, follows the protocol-v1 dialog exactly, and sends fields whose ledger figures are exact,
+Link, follows the protocol-v1 dialog exactly, and sends fields whose totals are exact,
 so every check cosim computes closes to round-off unless a fault option says otherwise:
 
   fluid: a structured (cells x cells) triangulation of the unit square, tags outer (x = 0),
          well (x = 1), wall (y = 0, 1); pressure p = P0 (1 - x) (linear, so cosim's gradient is
          exact) and fluxes -q, +q, 0 that balance.
-  dem:   porosity 0.4 + 0.1 sin(e + k); ledger.solid_area = sum (1 - phi_e) A_e; counts that
-         add up; ledger.fluid_force_x/y = -t sum S_e grad p from the previous window.
+  dem:   porosity 0.4 + 0.1 sin(e + k); totals.solid_area = sum (1 - phi_e) A_e; counts that
+         add up; totals.fluid_force_x/y = -t sum S_e grad p from the previous window.
 
 Fault options (window K counted in this participant's own loop):
   --crash-at-window K  --exit-at-window K --exit-code C  --hang-at-window K (SIGSTOP itself)
@@ -137,13 +137,13 @@ def run_dem(args, link, windows):
         phi = 0.4 + 0.1 * np.sin(np.arange(n_tri) + k)
         if args.bad_porosity_at_window == k:
             phi[n_tri // 2] = math.nan
-        ledger = {"solid_area": float(np.sum((1.0 - phi) * areas)) * (1.01 if args.wrong_solid_area else 1.0),
+        totals = {"solid_area": float(np.sum((1.0 - phi) * areas)) * (1.01 if args.wrong_solid_area else 1.0),
                   "n_initial": 100, "n_particles": 100 - k, "n_removed": k, "n_left": 0,
                   "thickness": THICKNESS}
         if prev is not None and not (0 <= args.drop_force_at_window <= k):
             f = fluid_force(mesh, areas, prev[0], prev[1])
-            ledger["fluid_force_x"], ledger["fluid_force_y"] = float(f[0]), float(f[1])
-        link.send(make_porosity_message(phi, ledger, k, k * DT, args.name))
+            totals["fluid_force_x"], totals["fluid_force_y"] = float(f[0]), float(f[1])
+        link.send(make_porosity_message(phi, totals, k, k * DT, args.name))
         if k == windows:
             break
         while True:
@@ -170,7 +170,7 @@ def main():
     ap.add_argument("--wrong-hash", action="store_true")
     ap.add_argument("--wrong-solid-area", action="store_true")
     ap.add_argument("--drop-force-at-window", type=int, default=-1,
-                    help="stop sending ledger.fluid_force_x/y from window K on")
+                    help="stop sending totals.fluid_force_x/y from window K on")
     ap.add_argument("--step-seconds", type=float, default=0.0)
     args = ap.parse_args()
     role = "dem" if args.name == "dem" else "fluid"

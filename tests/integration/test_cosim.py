@@ -193,8 +193,8 @@ class CosimTestCase(unittest.TestCase):
             np.testing.assert_array_equal(w["index"][:], np.arange(rows))
             for name in ("time", "porosity", "pressure", "flux"):
                 self.assertEqual(w[name].shape[0], rows, name)
-            for check in f["ledger"]:
-                self.assertEqual(f["ledger"][check]["status"].shape, (rows,), check)
+            for check in f["checks"]:
+                self.assertEqual(f["checks"][check]["status"].shape, (rows,), check)
 
 
 class HundredWindows(CosimTestCase):
@@ -223,16 +223,16 @@ class HundredWindows(CosimTestCase):
                 self.assertEqual(f["windows/time"][k], k * 1.0e-3)
             self.assertTrue(np.all(np.isnan(f["windows/pressure"][100])))  # final state
             for check in ("solid_volume", "action_reaction", "inventory", "fluid_mass"):
-                status = f["ledger"][check]["status"][:]
+                status = f["checks"][check]["status"][:]
                 expected_na = {"action_reaction": [0], "fluid_mass": [100]}.get(check, [])
                 for k, s in enumerate(status):
                     self.assertEqual(s, -1 if k in expected_na else 0, (check, k))
-            # The exact fields close the ledger to round-off.
-            self.assertLess(np.nanmax(f["ledger/solid_volume/rel_error"][:]), 1e-13)
-            self.assertLess(np.nanmax(f["ledger/action_reaction/rel_error"][:]), 1e-12)
+            # The exact fields close the checks to round-off.
+            self.assertLess(np.nanmax(f["checks/solid_volume/rel_error"][:]), 1e-13)
+            self.assertLess(np.nanmax(f["checks/action_reaction/rel_error"][:]), 1e-12)
             names = [n.decode() for n in f["participants/dem/field_names"][:] if n]
-            self.assertIn("ledger.solid_area", names)
-            col = names.index("ledger.n_removed")
+            self.assertIn("totals.solid_area", names)
+            col = names.index("totals.n_removed")
             np.testing.assert_array_equal(f["participants/dem/fields"][:, col], np.arange(101))
             names = [n.decode() for n in f["participants/fluid/field_names"][:] if n]
             col = names.index("stats.iterations")
@@ -265,7 +265,7 @@ class HundredWindows(CosimTestCase):
                     self.assertTrue(np.all(np.isfinite(w["pressure"][:100])))
                     # The dummies' solid_area is sum (1 - phi) A: the check passes (or the
                     # dummy did not send it).
-                    self.assertTrue(set(f["ledger/solid_volume/status"][:]) <= {0, -1})
+                    self.assertTrue(set(f["checks/solid_volume/status"][:]) <= {0, -1})
                 check_xdmf(self, out, 101)
 
 
@@ -358,39 +358,40 @@ class Faults(CosimTestCase):
         self.assertIn("mesh hash", stderr)
         self.assertIn("participant 'shadow'", stderr)
 
-    def test_ledger_fail_ends_the_run_with_code_3(self):
-        extra = '[ledger.solid_volume]\ntolerance = 1e-9\naction = "fail"\n'
+    def test_check_fail_ends_the_run_with_code_3(self):
+        extra = '[checks.solid_volume]\ntolerance = 1e-9\naction = "fail"\n'
         case = write_case(self.dir, 20, dem=(str(SCRIPTED), ["--wrong-solid-area"]), extra=extra)
         rc, stdout, stderr = run_cosim(case, self.out)
         self.assertEqual(rc, 3, stderr)
-        self.assertIn("ledger check 'solid_volume' failed in window 0", stderr)
+        self.assertIn("conservation check 'solid_volume' failed in window 0", stderr)
         self.assertRegex(stdout, r"window 0  t = 0 s  solid_volume 9\.9e-03 FAIL")
         # The failing window is recorded with its status.
         with h5py.File(self.out / "coupling.h5", "r") as f:
-            self.assertEqual(list(f["ledger/solid_volume/status"][:]), [2])
-            self.assertAlmostEqual(f["ledger/solid_volume/rel_error"][0], 0.01 / 1.01, places=12)
+            self.assertEqual(list(f["checks/solid_volume/status"][:]), [2])
+            self.assertAlmostEqual(f["checks/solid_volume/rel_error"][0], 0.01 / 1.01, places=12)
 
     def test_fail_check_that_lapses_mid_run_is_an_error(self):
         # action_reaction is evaluated from window 1 (window 0 has no earlier force); the DEM
         # stops sending its force at window 3: a fail check must not turn silently into n/a.
-        extra = '[ledger.action_reaction]\naction = "fail"\n'
+        extra = '[checks.action_reaction]\naction = "fail"\n'
         case = write_case(self.dir, 10, dem=(str(SCRIPTED), ["--drop-force-at-window", "3"]),
                           extra=extra)
         rc, stdout, stderr = run_cosim(case, self.out)
         self.assertEqual(rc, 3, stderr)
-        self.assertIn("ledger check 'action_reaction' (action = fail) was evaluated in earlier "
-                      "windows and is n/a in window 3: no ledger.fluid_force_x/y from the DEM",
+        self.assertIn("conservation check 'action_reaction' (action = fail) was evaluated in "
+                      "earlier windows and is n/a in window 3: no totals.fluid_force_x/y from the "
+                      "DEM",
                       stderr)
         self.assertRegex(stdout, r"window 2 .*action_reaction \S+ ok")
         # With warn it lapses and the run goes on.
-        extra = '[ledger.action_reaction]\naction = "warn"\n'
+        extra = '[checks.action_reaction]\naction = "warn"\n'
         case = write_case(self.dir, 10, dem=(str(SCRIPTED), ["--drop-force-at-window", "3"]),
                           extra=extra)
         rc, stdout, stderr = run_cosim(case, self.dir / "warn", "--quiet")
         self.assertEqual(rc, 0, stderr)
 
-    def test_ledger_warn_goes_on(self):
-        extra = '[ledger.solid_volume]\ntolerance = 1e-9\naction = "warn"\n'
+    def test_check_warn_goes_on(self):
+        extra = '[checks.solid_volume]\ntolerance = 1e-9\naction = "warn"\n'
         case = write_case(self.dir, 5, dem=(str(SCRIPTED), ["--wrong-solid-area"]), extra=extra)
         rc, stdout, stderr = run_cosim(case, self.out, "--quiet")
         self.assertEqual(rc, 0, stderr)
@@ -600,7 +601,7 @@ class Setups(CosimTestCase):
         self.assertIn("shadow_pressure 0.0e+00 ok", stdout)
         with open_record(self.out) as f:
             np.testing.assert_array_equal(f["windows/shadow_pressure"][:5], f["windows/pressure"][:5])
-            self.assertEqual(list(f["ledger/shadow_pressure/status"][:]), [0] * 5 + [-1])
+            self.assertEqual(list(f["checks/shadow_pressure/status"][:]), [0] * 5 + [-1])
 
     def test_tcp_transport(self):
         case = write_case(self.dir, 5, extra='')

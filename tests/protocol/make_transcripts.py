@@ -66,10 +66,10 @@ def bad(name, code, frames, comment, limits=None, read=None):
 
 def porosity_message(window=3, values=(0.25, 0.5, 0.0, 1.0)):
     areas = MESH.triangle_areas()[:len(values)]
-    ledger = {"solid_area": float(np.dot(1.0 - np.array(values), areas)),
+    totals = {"solid_area": float(np.dot(1.0 - np.array(values), areas)),
               "removed_area": 0.0125, "n_particles": 118.0, "n_removed": 2.0, "n_left": 116.0,
               "fluid_force_x": -3.5e-2, "fluid_force_y": 1.0e-17}
-    return scp.make_porosity_message(np.array(values), ledger, window, window * 1e-3, "dem")
+    return scp.make_porosity_message(np.array(values), totals, window, window * 1e-3, "dem")
 
 
 def _with(m, key, value):
@@ -97,9 +97,9 @@ def good_entries():
     hello.set("role", "dem")
     hello.set("protocol", 1)
     hello.set("pid", 4242)
-    hello.set("capabilities", "ledger,fluid_force")
+    hello.set("capabilities", "totals,fluid_force")
     hello.set("capability.fluid_force", "overlap")
-    hello.set("capability.ledger", "1")
+    hello.set("capability.totals", "1")
     welcome = scp.Message("WELCOME", "cosim")
     welcome.set("run_id", "radial_well-0001")
     welcome.set("windows", 100)
@@ -119,7 +119,7 @@ def good_entries():
     odd.add("ids", np.array([-(2**63), 2**63 - 1, 0], dtype="<i8"))
     odd.add("flags", np.array([0, 1, 255], dtype="u1"))
     odd.add("empty", np.zeros(0, dtype="<i4"))
-    odd.set("ledger.solid_area", 2.5e-300)
+    odd.set("totals.solid_area", 2.5e-300)
     odd.set("note", "a=b=c, spaces and = signs are fine in values")
     final = porosity_message(window=100, values=(0.3, 0.3, 0.3, 0.3))
     final.time = 0.1
@@ -200,7 +200,7 @@ def bad_entries():
             "an empty header line"),
         bad("header_not_utf8", "malformed", header_replace(hb, b"sender=dem", b"sender=d\xffm"),
             "header bytes that are not UTF-8"),
-        bad("header_bad_key", "malformed", header_replace(por, b"ledger.n_left", b"ledger n_left"),
+        bad("header_bad_key", "malformed", header_replace(por, b"totals.n_left", b"totals n_left"),
             "a key with a space"),
         bad("unknown_type", "malformed", header_replace(hb, b"HEARTBEAT", b"HEARTBEEP"),
             "a message type that does not exist"),
@@ -210,7 +210,7 @@ def bad_entries():
                                                             b"window=-1\nwindow=2\n"),
             "window twice"),
         bad("duplicate_field", "malformed",
-            header_replace(por, b"ledger.n_left=116\n", b"ledger.n_left=116\nledger.n_left=1\n"),
+            header_replace(por, b"totals.n_left=116\n", b"totals.n_left=116\ntotals.n_left=1\n"),
             "a scalar field twice"),
         bad("missing_time", "malformed", header_replace(hb, b"time=0\n", b""), "no time line"),
         bad("missing_sender", "malformed", header_replace(hb, b"sender=dem\n", b""),
@@ -267,9 +267,9 @@ def bad_entries():
         bad("porosity_wrong_dtype", "bad_array",
             [por[0], por[1].replace(b"porosity f64 4", b"porosity i64 4"), por[2]],
             "porosity sent as i64", read=("POROSITY",) + SIZES),
-        bad("ledger_not_a_number", "malformed",
-            header_replace(por, b"ledger.n_left=116", b"ledger.n_left=many"),
-            "a ledger figure that is not a number", read=("POROSITY",) + SIZES),
+        bad("totals_not_a_number", "malformed",
+            header_replace(por, b"totals.n_left=116", b"totals.n_left=many"),
+            "a totals figure that is not a number", read=("POROSITY",) + SIZES),
         bad("porosity_zero_steps", "out_of_range", header_replace(
                 scp.encode(_with(porosity_message(), "steps", 37)), b"steps=37", b"steps=0"),
             "a window of 0 steps", read=("POROSITY",) + SIZES),
@@ -279,9 +279,9 @@ def bad_entries():
         bad("porosity_steps_not_integer", "malformed", header_replace(
                 scp.encode(_with(porosity_message(), "steps", 37)), b"steps=37", b"steps=3.5"),
             "a window length that is not an integer", read=("POROSITY",) + SIZES),
-        bad("ledger_inf", "non_finite",
-            header_replace(por, b"ledger.n_left=116", b"ledger.n_left=inf"),
-            "a ledger figure that is not finite", read=("POROSITY",) + SIZES),
+        bad("totals_inf", "non_finite",
+            header_replace(por, b"totals.n_left=116", b"totals.n_left=inf"),
+            "a totals figure that is not finite", read=("POROSITY",) + SIZES),
         bad("pressure_inf", "non_finite", prs_inf, "pressure +inf at node 4",
             read=("PRESSURE",) + SIZES),
         bad("pressure_flux_per_tag", "length_mismatch",

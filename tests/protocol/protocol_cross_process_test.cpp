@@ -98,7 +98,7 @@ TEST(CrossProcess, PythonPeerAgreesOnTheMeshHashAndEchoesBitForBit) {
   PorosityData por;
   for (std::size_t e = 0; e < mesh.n_triangles(); ++e)
     por.porosity.push_back(u(rng));
-  por.ledger = {{"solid_area", u(rng)}, {"n_particles", 1234}};
+  por.totals = {{"solid_area", u(rng)}, {"n_particles", 1234}};
   peer.hub.send("fluid", make_porosity_message(por, 5, 5 * 1.1e-4, "cosim"));
   auto echo = peer.next();
   EXPECT_EQ(echo.message.sender, "fluid");
@@ -106,7 +106,7 @@ TEST(CrossProcess, PythonPeerAgreesOnTheMeshHashAndEchoesBitForBit) {
   EXPECT_EQ(echo.message.time, 5 * 1.1e-4);
   auto back = read_porosity_message(echo.message, mesh.n_triangles());
   EXPECT_EQ(back.porosity, por.porosity); // exact: doubles compared with ==
-  EXPECT_EQ(back.ledger, por.ledger);
+  EXPECT_EQ(back.totals, por.totals);
 
   PressureData prs;
   for (std::size_t n = 0; n < mesh.n_nodes(); ++n)

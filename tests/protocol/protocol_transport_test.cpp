@@ -108,7 +108,7 @@ TEST(HubLink, HandshakeAndArraysArriveIntact) {
     phi[i] = 1.0 / static_cast<double>(i + 3);
   auto peer = std::async(std::launch::async, [&] {
     Link link(hub.endpoint(), "dem", "dem", fast());
-    Message w = link.handshake({{"ledger", "1"}});
+    Message w = link.handshake({{"totals", "1"}});
     link.send(make_porosity_message({phi, {{"solid_area", 0.25}}}, 0, 0.0, "dem"));
     Message bye = link.receive();
     link.send(Message(MessageType::Bye, "dem"));
@@ -118,8 +118,8 @@ TEST(HubLink, HandshakeAndArraysArriveIntact) {
   EXPECT_EQ(hello.peer, "dem");
   EXPECT_EQ(hello.message.get("role"), "dem");
   EXPECT_EQ(hello.message.get("protocol"), "1");
-  EXPECT_EQ(hello.message.get("capabilities"), "ledger");
-  EXPECT_EQ(hello.message.get("capability.ledger"), "1");
+  EXPECT_EQ(hello.message.get("capabilities"), "totals");
+  EXPECT_EQ(hello.message.get("capability.totals"), "1");
   EXPECT_EQ(hello.message.get_i64("pid"), ::getpid());
   EXPECT_TRUE(hub.knows("dem"));
   EXPECT_EQ(hub.peers(), std::vector<std::string>{"dem"});
@@ -127,7 +127,7 @@ TEST(HubLink, HandshakeAndArraysArriveIntact) {
   auto por = expect_message(hub);
   auto d = read_porosity_message(por.message, phi.size());
   EXPECT_EQ(d.porosity, phi);
-  EXPECT_EQ(d.ledger.at("solid_area"), 0.25);
+  EXPECT_EQ(d.totals.at("solid_area"), 0.25);
   Message bye(MessageType::Bye, "cosim");
   bye.set("reason", std::string("done"));
   hub.send("dem", bye);

@@ -160,8 +160,8 @@ class Mesh(unittest.TestCase):
 
     def test_typed_readers(self):
         msg = scp.make_porosity_message([0.25, 0.75], {"solid_area": 0.5}, 4, 0.004, "dem")
-        phi, ledger = scp.read_porosity_message(scp.decode(scp.encode(msg)), 2)
-        self.assertEqual((list(phi), ledger), ([0.25, 0.75], {"solid_area": 0.5}))
+        phi, totals = scp.read_porosity_message(scp.decode(scp.encode(msg)), 2)
+        self.assertEqual((list(phi), totals), ([0.25, 0.75], {"solid_area": 0.5}))
         self.assertEqual(code_of(lambda: scp.read_porosity_message(msg, 3)), "length_mismatch")
         for value, code in ((float("nan"), "non_finite"), (-math.inf, "non_finite"),
                             (1.0000000000000002, "out_of_range"), (-0.0, "accepted")):

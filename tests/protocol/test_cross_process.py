@@ -100,13 +100,13 @@ class CrossProcess(unittest.TestCase):
         self.assertEqual(ready.get("hash"), scp.mesh_hash_hex(mesh))
 
         phi = rng.uniform(0, 1, mesh.n_triangles)
-        ledger = {"solid_area": float(rng.uniform()), "n_particles": 77.0}
-        p.hub.send("dem", scp.make_porosity_message(phi, ledger, 9, 9 * 1.1e-4, "cosim"))
+        totals = {"solid_area": float(rng.uniform()), "n_particles": 77.0}
+        p.hub.send("dem", scp.make_porosity_message(phi, totals, 9, 9 * 1.1e-4, "cosim"))
         echo = p.next()[1]
         self.assertEqual((echo.sender, echo.window, echo.time), ("dem", 9, 9 * 1.1e-4))
-        phi_back, ledger_back = scp.read_porosity_message(echo, mesh.n_triangles)
+        phi_back, totals_back = scp.read_porosity_message(echo, mesh.n_triangles)
         self.assertEqual(phi_back.tobytes(), phi.tobytes())
-        self.assertEqual(ledger_back, ledger)
+        self.assertEqual(totals_back, totals)
 
         pressure = rng.uniform(-5e6, 5e6, mesh.n_nodes)
         flux = np.array([-1e-6, 0.0, 5e-324])

@@ -207,21 +207,21 @@ class Dialog(unittest.TestCase):
         for k, (por, answers) in enumerate(record + [(final, None)]):
             self.assertEqual(por.window, k)
             self.assertEqual(por.time, k * EVERY * DT)  # same product as fake_dem: exact
-            phi, ledger = scp.read_porosity_message(por, mesh.n_triangles)
+            phi, totals = scp.read_porosity_message(por, mesh.n_triangles)
             solid = float(np.dot(1 - phi, areas))
             # different summation order from the C++ loop: a few ulps of the sum
-            self.assertAlmostEqual(ledger["solid_area"] / solid, 1.0, delta=1e-12)
-            self.assertEqual(ledger["n_initial"],
-                             ledger["n_particles"] + ledger["n_removed"] + ledger["n_left"])
-            self.assertGreaterEqual(ledger["removed_area"], 0.0)
+            self.assertAlmostEqual(totals["solid_area"] / solid, 1.0, delta=1e-12)
+            self.assertEqual(totals["n_initial"],
+                             totals["n_particles"] + totals["n_removed"] + totals["n_left"])
+            self.assertGreaterEqual(totals["removed_area"], 0.0)
             if prev is None:
-                self.assertEqual((ledger["fluid_force_x"], ledger["fluid_force_y"]), (0.0, 0.0))
+                self.assertEqual((totals["fluid_force_x"], totals["fluid_force_y"]), (0.0, 0.0))
             else:
                 fx, fy, scale = force_from(mesh, *prev)
                 self.assertGreater(scale, 0.0)
                 # summation order again: 1e-12 of the summed magnitudes (~1e-16 per term)
-                self.assertLess(abs(ledger["fluid_force_x"] - fx), 1e-12 * scale)
-                self.assertLess(abs(ledger["fluid_force_y"] - fy), 1e-12 * scale)
+                self.assertLess(abs(totals["fluid_force_x"] - fx), 1e-12 * scale)
+                self.assertLess(abs(totals["fluid_force_y"] - fy), 1e-12 * scale)
             if answers is None:
                 break
             p, q, stats = scp.read_pressure_message(answers["fluid"], mesh.n_nodes, 2)

@@ -44,11 +44,11 @@ TEST(CaseFile, GettersReturnValuesAndDefaults) {
   EXPECT_EQ(c.get_string("participants.dem.program"), "dem_solver");
   EXPECT_EQ(c.get_string("participants.fluid.program"), "flow_solver");
   EXPECT_TRUE(c.get_string_array("participants.fluid.args").empty());
-  EXPECT_EQ(c.get_string("ledger.inventory.action"), "fail");
-  EXPECT_EQ(c.get_f64("ledger.fluid_mass.tolerance"), 1e-8);
+  EXPECT_EQ(c.get_string("checks.inventory.action"), "fail");
+  EXPECT_EQ(c.get_f64("checks.fluid_mass.tolerance"), 1e-8);
   EXPECT_TRUE(c.has("case.description"));
   EXPECT_FALSE(c.has("participants.shadow"));
-  EXPECT_TRUE(c.table()["ledger"]["solid_volume"].is_table());
+  EXPECT_TRUE(c.table()["checks"]["solid_volume"].is_table());
 }
 
 TEST(CaseFile, FloatKeysHoldFloatsEvenWhenWrittenAsIntegers) {
@@ -108,7 +108,7 @@ TEST(CaseFile, TheEarliestErrorInTheFileIsReported) {
 
 TEST(CaseFile, FloatsPrintAsPythonReprDoes) {
   // The Python reader prints with repr(); identical JSON needs identical float text.
-  const auto c = coupler::Case::parse(k_minimal + R"([ledger]
+  const auto c = coupler::Case::parse(k_minimal + R"([checks]
 solid_volume.tolerance = 1e16
 fluid_mass.tolerance = 1e15
 action_reaction.tolerance = 0.0001

@@ -25,7 +25,8 @@ namespace {
 
 // Window k: porosity (0.1 k, 0.1 k + 0.05), pressure (k, 2k, 3k, 4k); the timing of window k-1
 // with every split figure = k + its index / 10.
-void write_window(Recorder& r, const Ledger& ledger, const CouplingMesh& mesh, int k) {
+void write_window(Recorder& r, const ConservationChecks& conservation, const CouplingMesh& mesh,
+                  int k) {
   const auto areas = mesh.triangle_areas();
   PorosityData por{{0.1 * k, 0.1 * k + 0.05}, {{"solid_area", 1.0 - 0.1 * k - 0.025}}};
   PressureData pre;
@@ -37,7 +38,7 @@ void write_window(Recorder& r, const Ledger& ledger, const CouplingMesh& mesh, i
   w.areas = &areas;
   w.porosity = &por;
   w.pressure = &pre;
-  const auto checks = ledger.evaluate(w);
+  const auto checks = conservation.evaluate(w);
   if (k > 0) {
     WindowTiming t;
     t.wall = 1.0 * k;
@@ -51,7 +52,7 @@ void write_window(Recorder& r, const Ledger& ledger, const CouplingMesh& mesh, i
   rec.porosity = &por;
   rec.pressure = &pre;
   rec.checks = &checks;
-  rec.fields["dem"]["ledger.solid_area"] = por.ledger["solid_area"];
+  rec.fields["dem"]["totals.solid_area"] = por.totals["solid_area"];
   r.record(rec);
 }
 
@@ -62,11 +63,11 @@ void killed_writer(const fs::path& file, int n, int flush_after) {
   ASSERT_GE(pid, 0);
   if (pid == 0) {
     const CouplingMesh mesh = square();
-    const Ledger ledger;
-    auto* r = new Recorder(file, mesh, recorder_test::info(8), ledger, false); // never closed
+    const ConservationChecks conservation;
+    auto* r = new Recorder(file, mesh, recorder_test::info(8), conservation, false); // never closed
     r->set_flush_interval(3600.0);
     for (int k = 0; k < n; ++k) {
-      write_window(*r, ledger, mesh, k);
+      write_window(*r, conservation, mesh, k);
       if (k == flush_after)
         r->flush();
     }
@@ -98,7 +99,7 @@ TEST(CosimRecorderBuffer, AKilledWriterKeepsEveryRowUpToItsLastFlush) {
   ASSERT_GE(f, 0);
   EXPECT_EQ(rows_of(f, "/windows/index"), 5u);
   EXPECT_EQ(rows_of(f, "/windows/porosity"), 5u);
-  EXPECT_EQ(rows_of(f, "/ledger/solid_volume/value"), 5u);
+  EXPECT_EQ(rows_of(f, "/checks/solid_volume/value"), 5u);
   EXPECT_EQ(rows_of(f, "/timing/wall"), 4u);
   EXPECT_EQ(rows_of(f, "/timing/hop_from_dem"), 4u);
   const auto p = read_doubles(f, "/windows/pressure");
@@ -121,12 +122,12 @@ TEST(CosimRecorderBuffer, AKilledWriterKeepsEveryRowUpToItsLastFlush) {
 TEST(CosimRecorderBuffer, CloseWritesEveryQueuedRowAndTheTimingSplit) {
   const fs::path d = recorder_test::temp_dir("cosim_buf", "close");
   const CouplingMesh mesh = square();
-  const Ledger ledger;
+  const ConservationChecks conservation;
   {
-    Recorder r(d / "coupling.h5", mesh, recorder_test::info(8), ledger, false);
+    Recorder r(d / "coupling.h5", mesh, recorder_test::info(8), conservation, false);
     r.set_flush_interval(3600.0);
     for (int k = 0; k < 8; ++k)
-      write_window(r, ledger, mesh, k);
+      write_window(r, conservation, mesh, k);
     RunSummary s;
     s.timed_windows = 7;
     s.seconds.wall = 28.0;
@@ -172,11 +173,11 @@ TEST(CosimRecorderBuffer, FlushIfDueWritesOnceTheIntervalHasPassed) {
   ASSERT_GE(pid, 0);
   if (pid == 0) {
     const CouplingMesh mesh = square();
-    const Ledger ledger;
-    auto* r = new Recorder(d / "coupling.h5", mesh, recorder_test::info(8), ledger, false);
+    const ConservationChecks conservation;
+    auto* r = new Recorder(d / "coupling.h5", mesh, recorder_test::info(8), conservation, false);
     r->set_flush_interval(0.05); // s
     for (int k = 0; k < 4; ++k)
-      write_window(*r, ledger, mesh, k); // row 0 at once, 1..3 queued (well under 50 ms)
+      write_window(*r, conservation, mesh, k); // row 0 at once, 1..3 queued (well under 50 ms)
     // What cosim does while it waits for a message: the queued rows land within the interval.
     std::this_thread::sleep_for(std::chrono::milliseconds(80));
     r->flush_if_due();

@@ -25,7 +25,8 @@ using recorder_test::square;
 namespace {
 
 // Writes windows 0..n-1 with values that encode (window, index) so reads can be checked.
-void write_windows(Recorder& r, const Ledger& ledger, const CouplingMesh& mesh, int n, bool final) {
+void write_windows(Recorder& r, const ConservationChecks& conservation, const CouplingMesh& mesh,
+                   int n, bool final) {
   const auto areas = mesh.triangle_areas();
   for (int k = 0; k < n + (final ? 1 : 0); ++k) {
     PorosityData por{{0.1 * k, 0.1 * k + 0.05}, {{"solid_area", 1.0 - 0.1 * k - 0.025}}};
@@ -40,14 +41,14 @@ void write_windows(Recorder& r, const Ledger& ledger, const CouplingMesh& mesh, 
     w.areas = &areas;
     w.porosity = &por;
     w.pressure = has_pressure ? &pre : nullptr;
-    const auto checks = ledger.evaluate(w);
+    const auto checks = conservation.evaluate(w);
     WindowRecord rec;
     rec.window = k;
     rec.time = 0.001 * k;
     rec.porosity = &por;
     rec.pressure = has_pressure ? &pre : nullptr;
     rec.checks = &checks;
-    rec.fields["dem"]["ledger.solid_area"] = por.ledger["solid_area"];
+    rec.fields["dem"]["totals.solid_area"] = por.totals["solid_area"];
     if (has_pressure)
       rec.fields["fluid"]["stats.iterations"] = pre.stats["iterations"];
     r.record(rec);
@@ -59,10 +60,10 @@ void write_windows(Recorder& r, const Ledger& ledger, const CouplingMesh& mesh, 
 TEST(CosimRecorder, WritesEveryDatasetWithOneRowPerWindow) {
   const fs::path d = recorder_test::temp_dir("cosim_rec", "rows");
   const CouplingMesh mesh = square();
-  const Ledger ledger({{"solid_volume", {1e-12, CheckAction::Fail}}});
+  const ConservationChecks conservation({{"solid_volume", {1e-12, CheckAction::Fail}}});
   {
-    Recorder r(d / "coupling.h5", mesh, recorder_test::info(3), ledger, false);
-    write_windows(r, ledger, mesh, 3, true);
+    Recorder r(d / "coupling.h5", mesh, recorder_test::info(3), conservation, false);
+    write_windows(r, conservation, mesh, 3, true);
     EXPECT_EQ(r.n_rows(), 4);
   }
   const hid_t f = H5Fopen((d / "coupling.h5").c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
@@ -74,7 +75,7 @@ TEST(CosimRecorder, WritesEveryDatasetWithOneRowPerWindow) {
   EXPECT_EQ(dims_of(f, "/windows/pressure"), (std::vector<hsize_t>{4, 4}));
   EXPECT_EQ(dims_of(f, "/windows/flux"), (std::vector<hsize_t>{4, 2}));
   EXPECT_EQ(dims_of(f, "/windows/index"), (std::vector<hsize_t>{4}));
-  EXPECT_EQ(dims_of(f, "/ledger/solid_volume/status"), (std::vector<hsize_t>{4}));
+  EXPECT_EQ(dims_of(f, "/checks/solid_volume/status"), (std::vector<hsize_t>{4}));
 
   const auto idx = read_all<std::int64_t>(f, "/windows/index", H5T_NATIVE_INT64);
   EXPECT_EQ(idx, (std::vector<std::int64_t>{0, 1, 2, 3}));
@@ -85,9 +86,9 @@ TEST(CosimRecorder, WritesEveryDatasetWithOneRowPerWindow) {
   EXPECT_EQ(por[2 * 2 + 1], 0.1 * 2 + 0.05);
   const auto areas = read_all<double>(f, "/mesh/areas", H5T_NATIVE_DOUBLE);
   EXPECT_DOUBLE_EQ(areas[0], 0.5);
-  const auto status = read_all<int>(f, "/ledger/solid_volume/status", H5T_NATIVE_INT);
+  const auto status = read_all<int>(f, "/checks/solid_volume/status", H5T_NATIVE_INT);
   EXPECT_EQ(status, (std::vector<int>{0, 0, 0, 0})); // solid_area matches by construction
-  const auto fluid_inventory = read_all<int>(f, "/ledger/inventory/status", H5T_NATIVE_INT);
+  const auto fluid_inventory = read_all<int>(f, "/checks/inventory/status", H5T_NATIVE_INT);
   EXPECT_EQ(fluid_inventory, (std::vector<int>{-1, -1, -1, -1})); // n/a
   const auto fields = read_all<double>(f, "/participants/fluid/fields", H5T_NATIVE_DOUBLE);
   EXPECT_EQ(fields[0 * Recorder::kMaxFields + 0], 5.0);
@@ -137,10 +138,10 @@ TEST(CosimRecorder, AKilledWriterLeavesEveryCompletedWindowReadable) {
   ASSERT_GE(pid, 0);
   if (pid == 0) {
     const CouplingMesh mesh = square();
-    const Ledger ledger;
-    auto* r =
-        new Recorder(d / "coupling.h5", mesh, recorder_test::info(3), ledger, true); // never closed
-    write_windows(*r, ledger, mesh, 2, false);
+    const ConservationChecks conservation;
+    auto* r = new Recorder(d / "coupling.h5", mesh, recorder_test::info(3), conservation,
+                           true); // never closed
+    write_windows(*r, conservation, mesh, 2, false);
     ::raise(SIGKILL);
     ::_exit(0);
   }

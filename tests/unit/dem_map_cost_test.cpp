@@ -63,11 +63,11 @@ TEST(DemMapCost, TenThousandParticlesOnTenThousandTriangles) {
       }
       const double per = (secs_map + secs_force) / reps;
       std::printf("%-8s %-15s map %.2f ms + force %.2f ms per exchange, %.2f pieces/particle, "
-                  "ledger rel. error %.1e\n",
+                  "solid_volume rel. error %.1e\n",
                   s == &discs ? "discs" : "hexagons", to_string(method), 1e3 * secs_map / reps,
                   1e3 * secs_force / reps,
                   static_cast<double>(m.part_tri.size()) / static_cast<double>(s->size()),
-                  std::abs(m.mapped_area - m.ledger_solid_area()) / m.ledger_solid_area());
+                  std::abs(m.mapped_area - m.totals_solid_area()) / m.totals_solid_area());
       // A generous bound (the measured cost is a few ms in Release): only a lost locator or
       // an O(N n_t) search gets near it, even in a Debug build on a busy machine.
       EXPECT_LT(per, 0.5) << to_string(method);

@@ -112,11 +112,11 @@ TEST(DemMapPorosity, CheaperMapsReportTheirError) {
   for (auto method : {PorosityMethod::Centroid, PorosityMethod::BoundingCircle}) {
     cfg.porosity_map = method;
     const PorosityMap m = map_porosity(s, loc, areas, cfg);
-    // The ledger's truth is the same whatever the map (same pieces, same sums).
+    // The checks' truth is the same whatever the map (same pieces, same sums).
     EXPECT_NEAR(m.particle_area_in_mesh, exact.particle_area_in_mesh,
                 1e-13 * exact.particle_area_in_mesh);
     const double rel =
-        std::abs(sent_solid(m, areas) - m.ledger_solid_area()) / m.particle_area_in_mesh;
+        std::abs(sent_solid(m, areas) - m.totals_solid_area()) / m.particle_area_in_mesh;
     // Centroid: particles straddling the mesh edge count whole or not at all; bounding circle:
     // the hexagons' circles are ~2.6x their area. Both errors are far above round-off.
     EXPECT_GT(rel, 1e-4) << to_string(method);
@@ -140,12 +140,12 @@ TEST(DemMapPorosity, OverfilledTrianglesAreClampedAndCounted) {
   EXPECT_DOUBLE_EQ(m.porosity[e], 0.2);
   EXPECT_NEAR(m.mapped_area + m.clamped_area, pi * 0.01, 1e-15);
   EXPECT_NEAR(m.mapped_area, 0.8 * areas[e], 1e-15);
-  // The ledger's reference is the exact solid clamped per triangle (a disc over ~200 triangles
-  // keeps about 0.8 of its area): the centroid map's overfilling shows as a large error.
-  EXPECT_GT(m.ledger_solid_area() - sent_solid(m, areas), 0.5 * pi * 0.01);
+  // The solid_volume check's reference is the exact solid clamped per triangle (a disc over ~200
+  // triangles keeps about 0.8 of its area): the centroid map's overfilling shows as a large error.
+  EXPECT_GT(m.totals_solid_area() - sent_solid(m, areas), 0.5 * pi * 0.01);
 }
 
-TEST(DemMapPorosity, OverlappingDiscsClampButTheLedgerCloses) {
+TEST(DemMapPorosity, OverlappingDiscsClampButTheSolidVolumeCheckCloses) {
   const auto mesh = jittered_mesh(40, 1.0, 6);
   const auto areas = mesh.triangle_areas();
   const MeshLocator loc(mesh);
@@ -158,7 +158,7 @@ TEST(DemMapPorosity, OverlappingDiscsClampButTheLedgerCloses) {
   EXPECT_GT(m.clamped_area, 0.0);
   EXPECT_NEAR(m.particle_area_in_mesh, 2 * pi * 0.0025, 1e-15); // both wholly inside
   // Round-off of ~100 pieces.
-  EXPECT_NEAR(sent_solid(m, areas), m.ledger_solid_area(), 1e-13 * m.particle_area_in_mesh);
+  EXPECT_NEAR(sent_solid(m, areas), m.totals_solid_area(), 1e-13 * m.particle_area_in_mesh);
 }
 
 TEST(DemMapForce, OverlapForceMatchesTheCosimReference) {

@@ -121,7 +121,7 @@ TEST(DemMapWalk, SmallGrainPiecesEqualBruteForceAndHintsChangeNothing) {
   EXPECT_EQ(hinted.centre_tri, plain.centre_tri);
   EXPECT_EQ(hinted.porosity, plain.porosity);
   EXPECT_EQ(hinted.part_area, plain.part_area);
-  EXPECT_EQ(hinted.ledger_solid_area(), plain.ledger_solid_area());
+  EXPECT_EQ(hinted.totals_solid_area(), plain.totals_solid_area());
 }
 
 TEST(DemMapWalk, DiscNearARightAngleIsTheDiscLessTwoSegments) {

@@ -137,7 +137,7 @@ TEST(Porosity, ReaderChecksAgainstTheMesh) {
   auto msg = make_porosity_message(d, 4, 0.004, "dem");
   auto back = read_porosity_message(decode(encode(msg)), 2);
   EXPECT_EQ(back.porosity, d.porosity);
-  EXPECT_EQ(back.ledger, d.ledger);
+  EXPECT_EQ(back.totals, d.totals);
   EXPECT_EQ(failure([&] { read_porosity_message(msg, 3); }),
             "length_mismatch: POROSITY from 'dem' (window 4): array 'porosity' has 2 values, the "
             "mesh has 3 triangles");

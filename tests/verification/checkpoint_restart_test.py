@@ -1,8 +1,8 @@
 """Checkpoint and restart of a coupled run (cosim + dem_solver + flow_solver), on the
 sand-production case B: a run split in two at a checkpoint equals the uninterrupted run bitwise
 — positions, velocities and angles of every grain, the bonds broken (when, which), the sand
-produced (when, which), the pressure of every window after the checkpoint — and every ledger
-check of the restarted run passes from its first window (cosim keeps the exchange the
+produced (when, which), the pressure of every window after the checkpoint — and every
+conservation check of the restarted run passes from its first window (cosim keeps the exchange the
 action_reaction check needs). A checkpoint asked for with SIGUSR1 restarts the same way. What
 cannot be restarted is refused with a message that names it.
 """
@@ -82,7 +82,7 @@ class CheckpointRestart(unittest.TestCase):
             np.testing.assert_array_equal(index, np.arange(EVERY + 1, WINDOWS + 1))
             np.testing.assert_array_equal(g["windows/pressure"][:], f["windows/pressure"][EVERY + 1:])
             np.testing.assert_array_equal(g["windows/porosity"][:], f["windows/porosity"][EVERY + 1:])
-        status = cs.ledger_status(self.second / "coupling.h5")
+        status = cs.check_status(self.second / "coupling.h5")
         for check in ("solid_volume", "action_reaction", "inventory"):
             self.assertTrue(np.all(status[check] == 0), f"{check}: {status[check]}")
         self.assertTrue(np.all(status["fluid_mass"][:-1] == 0))

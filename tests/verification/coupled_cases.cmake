@@ -10,7 +10,8 @@ if(TARGET cosim AND TARGET dem_solver AND TARGET flow_solver)
                             verification 300)
 endif()
 # coupling.scheme = "pipelined" against "staggered" on cases/radial_well (issue 7's cost of
-# coupling): the same ledger closure, a lag of exactly one window, the DEM's path in /timing.
+# coupling): the same conservation checks closing, a lag of exactly one window, the DEM's path
+# in /timing.
 if(TARGET cosim AND TARGET dem_solver AND TARGET flow_solver)
   sandcosim_add_python_test(coupled_pipelined
                             ${CMAKE_CURRENT_SOURCE_DIR}/verification/coupled_pipelined_test.py

@@ -17,7 +17,7 @@ pressure of onset, dp_c = dp_probe / max_y R(y), at the weakest level. The test
 3. runs 0.9 dp_c: the bed stays put (top surface and centroid rise far below a radius, at rest
    in the second half); 1.1 dp_c: the bed lifts by more than a radius, still rising, at about
    the plug acceleration (R - 1) g'.
-The ledger (exact map + overlap force) passes at every window of every run.
+The conservation checks (exact map + overlap force) pass at every window of every run.
 """
 
 import tempfile
@@ -153,9 +153,9 @@ class HeaveOnset(unittest.TestCase):
         self.assertGreater(ratio, 1.02)
         self.assertLess(ratio, 1.25)
 
-    def test_ledger_passes_at_every_window(self):
+    def test_checks_pass_at_every_window(self):
         for factor in (0.9, 1.1):
-            cs.assert_ledger_passed(self, self.out / f"heave_{factor}" / "coupling.h5",
+            cs.assert_checks_passed(self, self.out / f"heave_{factor}" / "coupling.h5",
                                     self.case["coupling"]["windows"], str(factor))
 
     def test_bed_stays_put_at_0_9(self):

@@ -3,7 +3,7 @@
 
 cases/radial_well (without its FEniCSx shadow), 10 windows, run once per scheme:
 
-1. Both pass every ledger check at every window: pipelining moves where the exchange runs, not
+1. Both pass every conservation check at every window: pipelining moves where the exchange runs, not
    what it exchanges, so the solid volume, action-reaction (the force of exchange k reported in
    POROSITY(k+1), from the map and pressure of exchange k) and inventory close as tightly.
 2. The lag is exactly one window: window 0 applies the force of exchange 0 in both schemes, so
@@ -17,7 +17,7 @@ cases/radial_well (without its FEniCSx shadow), 10 windows, run once per scheme:
    moves.
 3. The timing says which scheme ran: /timing/handoff and /timing/wait only pipelined, and the
    DEM's path (steps + hand-over + wait) fits in the wall time.
-4. A ledger failure in the middle of a pipelined run ends it with cosim's ledger exit code,
+4. A check failure in the middle of a pipelined run ends it with cosim's check exit code,
    soon, with the DEM told (not waiting out the peer timeout).
 """
 
@@ -34,7 +34,7 @@ import coupled_support as cs  # noqa: E402
 SKIP = 77
 CASE = cs.SOURCE / "cases" / "radial_well" / "case.toml"
 WINDOWS = 10  # enough for a neighbour re-sort inside a window (the force then goes by id)
-EXIT_LEDGER = 3  # kExitLedgerFailure (coupler/include/coupler/cosim/coupling_run.hpp)
+EXIT_CHECK = 3  # kExitCheckFailure (coupler/include/coupler/cosim/run_plan.hpp)
 
 
 class Pipelined(unittest.TestCase):
@@ -87,11 +87,11 @@ class Pipelined(unittest.TestCase):
     def tearDownClass(cls):
         cls.tmp.cleanup()
 
-    def test_both_schemes_close_the_ledger_at_every_window(self):
+    def test_both_schemes_pass_the_checks_at_every_window(self):
         for scheme, run in self.runs.items():
             self.assertEqual(run["rc"], 0, f"{scheme}: {run['log']}")
             self.assertEqual(run["scheme"], scheme)
-            cs.assert_ledger_passed(self, run["h5"], WINDOWS, scheme)
+            cs.assert_checks_passed(self, run["h5"], WINDOWS, scheme)
 
     def test_the_lag_is_one_window(self):
         import numpy as np
@@ -184,7 +184,7 @@ class Pipelined(unittest.TestCase):
         self.assertIn("cost of coupling (pipelined", p["stderr"])
         self.assertIn("waiting for the force", p["stderr"])
 
-    def test_ledger_failure_mid_run_ends_the_pipelined_run(self):
+    def test_check_failure_mid_run_ends_the_pipelined_run(self):
         import h5py
         base, _ = re.subn(r'(?ms)^\[participants\.shadow\]\n.*?(?=^\[)', "", CASE.read_text())
         d = Path(self.tmp.name) / "failing"
@@ -200,12 +200,12 @@ class Pipelined(unittest.TestCase):
         r = cs.run(["cosim", "run", case, "--windows", WINDOWS, "--no-progress", "--out",
                     d / "out"], timeout=250)
         elapsed = time.monotonic() - t0
-        self.assertEqual(r.returncode, EXIT_LEDGER, r.stdout[-2000:] + r.stderr[-2000:])
+        self.assertEqual(r.returncode, EXIT_CHECK, r.stdout[-2000:] + r.stderr[-2000:])
         self.assertIn("solid_volume", r.stdout + r.stderr)
         # The peer timeout is 30 s: a DEM left waiting would hold the run that long.
         self.assertLess(elapsed, 25.0)
         with h5py.File(d / "out" / "coupling.h5", "r") as f:
-            status = f["ledger/solid_volume/status"][...]
+            status = f["checks/solid_volume/status"][...]
         self.assertEqual(int(status[1]), 2, f"window 1 must be the failing one: {status}")
 
 

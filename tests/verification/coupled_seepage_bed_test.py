@@ -9,7 +9,7 @@ pressure difference dp across it. Derivations in docs/COUPLING.md "Seepage throu
 * Force: with `overlap` forces the DEM's total fluid force is (1 - phi) dp A (A = t H), to the
   Cauchy-Schwarz bound of the porosity/gradient covariance; with `seepage` it is dp A to
   round-off.
-* The ledger passes at every window (exact map + overlap force); the bed does not move.
+* The conservation checks pass at every window (exact map + overlap force); the bed does not move.
 """
 
 import tempfile
@@ -58,7 +58,7 @@ class SeepageBed(unittest.TestCase):
         cls.seconds = time.perf_counter() - t0
         if cls.r.returncode != 0:
             return
-        # 2. The same bed (the packing file of run 1) with seepage forces, the ledger as the
+        # 2. The same bed (the packing file of run 1) with seepage forces, the checks as the
         #    case has it (every check fails the run): cosim's action_reaction reference follows
         #    the DEM's force model (the seepage identity -t sum_e A_e grad p_e), so a correct
         #    seepage run passes at round-off.
@@ -91,10 +91,10 @@ class SeepageBed(unittest.TestCase):
                         phi=f["windows/porosity"][:], p=f["windows/pressure"][:],
                         flux=f["windows/flux"][:], tags=tags,
                         fx=cs.dem_figure(f, "fluid_force_x"), fy=cs.dem_figure(f, "fluid_force_y"),
-                        ref_xy=f["ledger/action_reaction/reference_xy"][:])
+                        ref_xy=f["checks/action_reaction/reference_xy"][:])
 
-    def test_ledger_passes_at_every_window(self):
-        cs.assert_ledger_passed(self, self.out / "coupling.h5", self.case["coupling"]["windows"])
+    def test_checks_pass_at_every_window(self):
+        cs.assert_checks_passed(self, self.out / "coupling.h5", self.case["coupling"]["windows"])
 
     def test_bed_is_held_in_place(self):
         snaps = cs.snapshots(self.out / "dem.h5")
@@ -181,7 +181,7 @@ class SeepageBed(unittest.TestCase):
     def test_seepage_force_is_dp_times_area(self):
         r = self.r_seepage
         self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
-        cs.assert_ledger_passed(self, self.out_seepage / "coupling.h5",
+        cs.assert_checks_passed(self, self.out_seepage / "coupling.h5",
                                 self.case["coupling"]["windows"], "seepage")
         f = self.fields(self.out_seepage)
         for k in range(1, len(f["fx"])):
@@ -195,9 +195,9 @@ class SeepageBed(unittest.TestCase):
         # The independent road: -t times the boundary integral of p n (every triangle here is a
         # grain matrix, porosity ~0.16), computed by cosim from the pressure and the boundary.
         with h5py.File(self.out_seepage / "coupling.h5", "r") as h:
-            status = h["ledger/boundary_force/status"][:]
-            rel = h["ledger/boundary_force/rel_error"][:]
-            ref = h["ledger/boundary_force/reference_xy"][:]
+            status = h["checks/boundary_force/status"][:]
+            rel = h["checks/boundary_force/rel_error"][:]
+            ref = h["checks/boundary_force/reference_xy"][:]
         self.assertTrue(np.all(status[1:] == 0), status)  # window 0 has no earlier force: n/a
         self.assertEqual(status[0], cs.STATUS_NA)
         self.assertLess(np.max(rel[1:]), 1e-12)  # round-off of ~100 edges and triangles

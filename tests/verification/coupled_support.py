@@ -17,8 +17,8 @@ sys.path.insert(0, str(SOURCE / "coupler" / "python"))
 
 from sandcosim.case_file import load_case  # noqa: E402  (needs the path above)
 
-# The ledger checks the cases must pass ("ok" = status 0) whenever they apply.
-LEDGER = ("solid_volume", "fluid_mass", "action_reaction", "inventory")
+# The conservation checks the cases must pass ("ok" = status 0) whenever they apply.
+CHECKS = ("solid_volume", "fluid_mass", "action_reaction", "inventory")
 STATUS_NA = -1
 
 
@@ -47,16 +47,16 @@ def write_variant(text, replacements, path, extra=""):
     return Path(path)
 
 
-def ledger_status(coupling_h5):
-    """{check: status per row} from /ledger (0 ok, 1 warn, 2 fail, -1 n/a, -2 off)."""
+def check_status(coupling_h5):
+    """{check: status per row} from /checks (0 ok, 1 warn, 2 fail, -1 n/a, -2 off)."""
     with h5py.File(coupling_h5, "r") as f:
-        return {c: f["ledger"][c]["status"][:] for c in LEDGER}
+        return {c: f["checks"][c]["status"][:] for c in CHECKS}
 
 
-def assert_ledger_passed(test, coupling_h5, windows, label=""):
-    """Every ledger check ok in every row of a run of `windows` windows; n/a only where the
-    figures cannot exist: no force before window 1, no PRESSURE in the final row."""
-    status = ledger_status(coupling_h5)
+def assert_checks_passed(test, coupling_h5, windows, label=""):
+    """Every conservation check ok in every row of a run of `windows` windows; n/a only where
+    the figures cannot exist: no force before window 1, no PRESSURE in the final row."""
+    status = check_status(coupling_h5)
     rows = len(status["solid_volume"])
     test.assertEqual(rows, windows + 1)
     for check, s in status.items():
@@ -67,10 +67,10 @@ def assert_ledger_passed(test, coupling_h5, windows, label=""):
 
 
 def dem_figure(f, name):
-    """Column `ledger.<name>` of /participants/dem/fields, one value per row."""
+    """Column `totals.<name>` of /participants/dem/fields, one value per row."""
     names = [n.decode() if isinstance(n, bytes) else n
              for n in f["participants/dem/field_names"][:]]
-    return f["participants/dem/fields"][:, names.index("ledger." + name)]
+    return f["participants/dem/fields"][:, names.index("totals." + name)]
 
 
 def p1_gradients(xy, tri, p):

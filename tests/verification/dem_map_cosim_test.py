@@ -57,7 +57,7 @@ class Maps(unittest.TestCase):
     def test_cheaper_map_reports_its_error(self):
         with tempfile.TemporaryDirectory() as tmp:
             r, rows = run(tmp, '[dem.coupling]\nporosity_map = "centroid"\n\n'
-                               '[ledger.solid_volume]\naction = "warn"\n', 16)
+                               '[checks.solid_volume]\naction = "warn"\n', 16)
             self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
             # Discs straddling triangle edges and the mesh boundary move solid between
             # triangles and out of the mesh: far more than round-off, and said so.

@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """The sink and the domain limit in a coupled run: cases/dem_fake_fluid with a sink at the
 centre, a circular domain limit inside the packing and strong gravity, run by cosim. cosim's
-inventory check (ledger.n_initial = n_particles + n_removed + n_left) must close at every
+inventory check (totals.n_initial = n_particles + n_removed + n_left) must close at every
 window while particles really are removed by both."""
 
 import os
@@ -51,7 +51,7 @@ class SinkInCosim(unittest.TestCase):
             self.assertGreater(np.count_nonzero(reason == 1), 0)  # left the domain
             self.assertEqual(n_first, n_last + len(reason))
             with h5py.File(out / "coupling.h5") as g:
-                inv = g["ledger/inventory"]
+                inv = g["checks/inventory"]
                 value, reference = inv["value"][:], inv["reference"][:]
                 status = inv["status"][:]
             self.assertTrue(np.all(status == 0), status)  # ok at every window

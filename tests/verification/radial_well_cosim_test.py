@@ -3,7 +3,7 @@
 
 1. The case as it is (2200 discs, exact maps, overlap forces, Kozeny-Carman permeability,
    flow_solver primary and the FEniCSx model as shadow): cosim exits 0 and coupling.h5 shows
-   every ledger check passing at every window (status ok, or n/a only where the check has no
+   every conservation check passing at every window (status ok, or n/a only where the check has no
    data: action_reaction in window 0, fluid_mass and shadow_pressure in the final state). The
    force per grain is radial and, binned in r, equals the FEM pressure gradient the grains sit
    in; its departure from Thiem is that of the FEM gradient itself (the mapped porosity is not
@@ -121,7 +121,7 @@ def print_rows(title, rows):
 
 
 class RadialWell(unittest.TestCase):
-    def test_case_ledger_every_window_and_force_follows_the_fem_gradient(self):
+    def test_case_checks_every_window_and_force_follows_the_fem_gradient(self):
         import h5py
         import numpy as np
         shadow = have_dolfinx()
@@ -133,7 +133,7 @@ class RadialWell(unittest.TestCase):
                 self.assertEqual(len(f["windows/index"]), n + 1)
                 for name in ["solid_volume", "fluid_mass", "action_reaction", "inventory",
                              "shadow_pressure"]:
-                    g = f["ledger"][name]
+                    g = f["checks"][name]
                     self.assertEqual(g.attrs["action"].decode() if isinstance(
                         g.attrs["action"], bytes) else g.attrs["action"], "fail", name)
                     status = g["status"][...]

@@ -8,7 +8,7 @@ project's own sweep (scripts/sand_study.py): the paper's trend and what the scen
   packing (contacts, Love-Weber, in rings) is sigma_0 within 10 %; after the release, in the
   intact bonded state (C, no fluid), the hoop stress next to the hole follows the thick-walled
   cylinder, sigma_tt(r) = sigma_0 b^2 / (b^2 - a^2) (1 + a^2 / r^2), within 15 %.
-* The drawdown's ramp goes from no flow to its full value; every ledger check of case B passes
+* The drawdown's ramp goes from no flow to its full value; every conservation check of case B passes
   (the seepage identity closes to round-off).
 """
 import json
@@ -164,7 +164,7 @@ class SandProduction(unittest.TestCase):
         # Before the ramp: no flow (the pressure is the reservoir's everywhere).
         p_e = max(b["pressure"] for b in flow["boundary"].values())
         np.testing.assert_allclose(p[0], p_e, rtol=0, atol=1e-6 * p_e)
-        cs.assert_ledger_passed(self, run / "coupling.h5", self.case["coupling"]["windows"], "B")
+        cs.assert_checks_passed(self, run / "coupling.h5", self.case["coupling"]["windows"], "B")
 
 
 if __name__ == "__main__":

@@ -50,7 +50,7 @@ CouplingMesh read_mesh_message(const Message& m);
 /// What the DEM sends each window (DESIGN.md §2 step 1).
 struct PorosityData {
   std::vector<double> porosity;         ///< per triangle, 1 - S_e/A_e, in [0, 1]
-  std::map<std::string, double> ledger; ///< named figures (solid_area, removed_area, ...)
+  std::map<std::string, double> totals; ///< named figures (solid_area, removed_area, ...)
   std::int64_t steps = 0; ///< field `steps`: DEM steps of the window this state ends (0: absent)
   bool final = false;     ///< field `final=1`: the run's last state (no PRESSURE answers it)
 };
@@ -59,7 +59,7 @@ struct PorosityData {
 Message make_porosity_message(const PorosityData& d, std::int64_t window, double time,
                               const std::string& sender);
 /// Throws ProtocolError(unexpected | bad_array | length_mismatch | non_finite | out_of_range)
-/// naming the triangle; ledger.<name> fields become ledger[name] (must be finite numbers);
+/// naming the triangle; totals.<name> fields become totals[name] (must be finite numbers);
 /// `steps` must be an integer >= 1 and `final` 0 or 1 (malformed, out_of_range).
 PorosityData read_porosity_message(const Message& m, std::size_t n_triangles);
 

@@ -26,7 +26,7 @@ enum class MessageType {
   Welcome,   ///< cosim -> participant: run settings
   Mesh,      ///< fluid -> cosim -> dem: the coupling mesh
   Ready,     ///< dem -> cosim: mesh received, with the hash it computed
-  Porosity,  ///< dem -> cosim -> fluid: per-triangle porosity + DEM ledger figures
+  Porosity,  ///< dem -> cosim -> fluid: per-triangle porosity + DEM totals
   Pressure,  ///< fluid -> cosim -> dem: nodal pressure + boundary fluxes + solver statistics
   Heartbeat, ///< either way, while alive
   Error,     ///< either way: code + text; the receiver decides whether to stop

@@ -293,7 +293,7 @@ class Schema:
                     )
 
     def ordered_sections(self) -> list[Section]:
-        preferred = ["", "case", "coupling", "participants", "dem", "flow", "ledger", "output"]
+        preferred = ["", "case", "coupling", "participants", "dem", "flow", "checks", "output"]
         first = [self.sections[n] for n in preferred if n in self.sections]
         rest = [self.sections[n] for n in sorted(self.sections) if n not in preferred]
         return first + rest

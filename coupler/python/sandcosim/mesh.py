@@ -172,13 +172,13 @@ def read_mesh_message(m):
     return mesh
 
 
-def make_porosity_message(porosity, ledger, window, time, sender, steps=0, final=False):
+def make_porosity_message(porosity, totals, window, time, sender, steps=0, final=False):
     """Checks nothing about the values (the receiver does), so a test double can lie. `steps`
     (> 0): the DEM steps of the window this state ends; `final`: the run's last state."""
     m = Message("POROSITY", sender, window, time)
     m.add("porosity", porosity, "f64")
-    for name in sorted(ledger):
-        m.set("ledger." + name, float(ledger[name]))
+    for name in sorted(totals):
+        m.set("totals." + name, float(totals[name]))
     if steps > 0:
         m.set("steps", int(steps))
     if final:
@@ -205,7 +205,7 @@ def porosity_window(m):
 
 
 def read_porosity_message(m, n_triangles):
-    """(porosity array, ledger dict); ProtocolError naming the triangle."""
+    """(porosity array, totals dict); ProtocolError naming the triangle."""
     _expect_type(m, "POROSITY")
     phi = m.array("porosity", "f64")
     _check_length(m, "porosity", phi.size, n_triangles, "triangles")
@@ -214,9 +214,9 @@ def read_porosity_message(m, n_triangles):
     if bad.size:
         raise ProtocolError("out_of_range", "%s: porosity of triangle %d is %s, outside [0, 1]"
                             % (_origin(m), bad[0], format_f64(phi[bad[0]])))
-    ledger = _prefixed(m, "ledger.")
+    totals = _prefixed(m, "totals.")
     porosity_window(m)  # steps, final: checked as the C++ reader does
-    return phi, ledger
+    return phi, totals
 
 
 def make_pressure_message(pressure, flux, stats, window, time, sender):

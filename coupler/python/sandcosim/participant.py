@@ -31,7 +31,7 @@ class PorosityWindow:
     window: int
     time: float  # s, the simulated time at the window's start
     porosity: object  # numpy array, per triangle, checked against the mesh
-    ledger: dict = field(default_factory=dict)
+    totals: dict = field(default_factory=dict)
     message: Message = None  # as received: its other fields (checkpoint, scale.*, stats.*)
 
 
@@ -112,11 +112,11 @@ class Participant:
                 continue
             self._window, self._time = m.window, m.time
             try:
-                phi, ledger = read_porosity_message(m, n_triangles)
+                phi, totals = read_porosity_message(m, n_triangles)
             except ProtocolError as e:
                 self.refuse(e.code, e.text)
                 continue
-            return PorosityWindow(m.window, m.time, phi, ledger, m)
+            return PorosityWindow(m.window, m.time, phi, totals, m)
         return None
 
     def windows(self, n_triangles):

@@ -76,7 +76,7 @@ Message error_to(const std::string& code, const std::string& text, std::int64_t 
 
 CouplingRun::CouplingRun(const Case& c, RunPlan plan, RunOptions options)
     : case_(c), plan_(std::move(plan)), options_(std::move(options)),
-      ledger_(Ledger::from_case(c)) {}
+      checks_(ConservationChecks::from_case(c)) {}
 
 CouplingRun::~CouplingRun() = default;
 
@@ -545,7 +545,7 @@ void CouplingRun::handshake() {
          p->plan.program.empty() ? p->plan.program_text : p->plan.program.string(),
          p->child ? p->child->pid() : p->pid, p->capabilities});
   try {
-    recorder_ = std::make_unique<Recorder>(plan_.out_dir / "coupling.h5", *mesh_, info, ledger_,
+    recorder_ = std::make_unique<Recorder>(plan_.out_dir / "coupling.h5", *mesh_, info, checks_,
                                            has_shadow);
     recorder_->set_flush_interval(1.0); // s: one HDF5 write per dataset a second, not a window
   } catch (const std::exception& e) {

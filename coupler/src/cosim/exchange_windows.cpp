@@ -1,5 +1,6 @@
 // The exchange windows of a run (DESIGN.md §2): each window's POROSITY forwarded to the fluid
-// model(s), their PRESSURE to the DEM, the ledger checks, the record and the cost of coupling.
+// model(s), their PRESSURE to the DEM, the conservation checks, the record and the cost of
+// coupling.
 #include "coupling_run_internal.hpp"
 
 #include "coupler/clock.hpp"
@@ -346,7 +347,7 @@ void CouplingRun::count_fluid_solve(WindowLoop& loop, Exchange& x) {
                                            : 0.0;
 }
 
-// The ledger's checks of the window, its row of the record, its line and the progress; a
+// The conservation checks of the window, its row of the record, its line and the progress; a
 // failed fail-check (or one that lapsed) ends the run.
 void CouplingRun::check_and_record(WindowLoop& loop, const Exchange& x) {
   const std::int64_t k = x.k;
@@ -362,7 +363,7 @@ void CouplingRun::check_and_record(WindowLoop& loop, const Exchange& x) {
   w.previous_pressure = loop.prev_pressure ? &*loop.prev_pressure : nullptr;
   w.fluid_force = peers_.at("dem")->fluid_force;
   w.seepage_porosity_limit = peers_.at("dem")->seepage_porosity_limit;
-  const auto results = ledger_.evaluate(w);
+  const auto results = checks_.evaluate(w);
 
   WindowRecord rec;
   rec.window = k;
@@ -372,8 +373,8 @@ void CouplingRun::check_and_record(WindowLoop& loop, const Exchange& x) {
   rec.shadow = w.shadow;
   rec.checks = &results;
   rec.fluid_solved = x.fluid_solved;
-  for (const auto& [key, v] : x.porosity.ledger)
-    rec.fields["dem"]["ledger." + key] = v;
+  for (const auto& [key, v] : x.porosity.totals)
+    rec.fields["dem"]["totals." + key] = v;
   if (x.porosity.steps > 0) // the length of the window this state ends
     rec.fields["dem"]["steps"] = static_cast<double>(x.porosity.steps);
   for (const auto& [key, v] : x.dem_stats)
@@ -394,7 +395,7 @@ void CouplingRun::check_and_record(WindowLoop& loop, const Exchange& x) {
   if (!options_.quiet || loud) {
     if (progress_)
       progress_->clear();
-    std::string line = Ledger::summary(k, time, results);
+    std::string line = ConservationChecks::summary(k, time, results);
     if (x.fluid_solved >= 0)
       line += x.fluid_solved ? "  fluid solved" : "  fluid skipped";
     std::fprintf(stdout, "%s\n", line.c_str());
@@ -415,24 +416,24 @@ void CouplingRun::check_and_record(WindowLoop& loop, const Exchange& x) {
       continue;
     }
     if (r.status != CheckStatus::NotAvailable || !evaluated_checks_.count(r.name) ||
-        ledger_.setting(r.name).action != CheckAction::Fail ||
-        (k == plan_.windows && Ledger::needs_pressure(r.name)))
+        checks_.setting(r.name).action != CheckAction::Fail ||
+        (k == plan_.windows && ConservationChecks::needs_pressure(r.name)))
       continue;
-    throw Stop{kExitLedgerFailure,
-               "ledger check '" + r.name + "' (action = fail) was evaluated in earlier " +
+    throw Stop{kExitCheckFailure,
+               "conservation check '" + r.name + "' (action = fail) was evaluated in earlier " +
                    "windows and is n/a in window " + std::to_string(k) + ": " + r.note +
-                   "; a fail check must stay meaningful (set [ledger." + r.name +
+                   "; a fail check must stay meaningful (set [checks." + r.name +
                    "] action = \"warn\" to let it lapse)",
                "error"};
   }
-  if (const CheckResult* f = Ledger::first_failure(results)) {
+  if (const CheckResult* f = ConservationChecks::first_failure(results)) {
     char buf[256];
     std::snprintf(buf, sizeof buf,
-                  "ledger check '%s' failed in window %lld: relative error %.3e > tolerance "
+                  "conservation check '%s' failed in window %lld: relative error %.3e > tolerance "
                   "%.3e (value %.17g, reference %.17g)",
                   f->name.c_str(), static_cast<long long>(k), f->rel_error,
-                  ledger_.setting(f->name).tolerance, f->value, f->reference);
-    throw Stop{kExitLedgerFailure, buf, "error"};
+                  checks_.setting(f->name).tolerance, f->value, f->reference);
+    throw Stop{kExitCheckFailure, buf, "error"};
   }
 }
 

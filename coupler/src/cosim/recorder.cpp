@@ -190,7 +190,7 @@ struct Recorder::Impl {
 };
 
 Recorder::Recorder(const fs::path& h5_file, const CouplingMesh& mesh, const RunInfo& info,
-                   const Ledger& ledger, bool shadow)
+                   const ConservationChecks& checks, bool shadow)
     : h5_file_(h5_file), xdmf_file_(fs::path(h5_file).replace_extension(".xdmf")),
       n_nodes_(mesh.n_nodes()), n_triangles_(mesh.n_triangles()), n_tags_(mesh.n_tags()),
       shadow_(shadow), impl_(std::make_unique<Impl>()) {
@@ -307,15 +307,15 @@ Recorder::Recorder(const fs::path& h5_file, const CouplingMesh& mesh, const RunI
   write_string_attr(m.summary_dem_path, "columns", "dem, handoff, wait");
   H5Gclose(g_sum);
 
-  // 3. The ledger: one group per check.
-  const hid_t g_led =
-      check(H5Gcreate2(f, "ledger", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "ledger");
-  write_string_attr(g_led, "status_codes", "0 ok, 1 warn, 2 fail, -1 n/a, -2 off");
+  // 3. The conservation checks: one group per check.
+  const hid_t g_chk =
+      check(H5Gcreate2(f, "checks", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "checks");
+  write_string_attr(g_chk, "status_codes", "0 ok, 1 warn, 2 fail, -1 n/a, -2 off");
   const int na = -1;
-  for (const auto& name : Ledger::check_names()) {
-    const hid_t g = H5Gcreate2(g_led, name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
-    write_scalar_attr(g, "tolerance", H5T_NATIVE_DOUBLE, ledger.setting(name).tolerance);
-    write_string_attr(g, "action", to_string(ledger.setting(name).action));
+  for (const auto& name : ConservationChecks::check_names()) {
+    const hid_t g = H5Gcreate2(g_chk, name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    write_scalar_attr(g, "tolerance", H5T_NATIVE_DOUBLE, checks.setting(name).tolerance);
+    write_string_attr(g, "action", to_string(checks.setting(name).action));
     auto& c = m.checks[name];
     c.value = RowDataset(g, "value", H5T_NATIVE_DOUBLE, 0, &kNaN);
     c.reference = RowDataset(g, "reference", H5T_NATIVE_DOUBLE, 0, &kNaN);
@@ -327,9 +327,9 @@ Recorder::Recorder(const fs::path& h5_file, const CouplingMesh& mesh, const RunI
     }
     H5Gclose(g);
   }
-  H5Gclose(g_led);
+  H5Gclose(g_chk);
 
-  // 4. Participants and the figures they send (ledger.*, stats.*).
+  // 4. Participants and the figures they send (totals.*, stats.*).
   const hid_t g_par =
       check(H5Gcreate2(f, "participants", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "participants");
   for (const auto& p : info.participants) {

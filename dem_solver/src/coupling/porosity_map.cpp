@@ -415,7 +415,7 @@ double exact_area_in_mesh(const Shapes& s, std::size_t i, const MeshLocator& loc
 namespace {
 
 // One block's pieces, in particle order: the map's (tri/area, CSR by n_map) and the exact ones
-// the ledger needs besides (xtri/xarea, CSR by n_extra).
+// the checks need besides (xtri/xarea, CSR by n_extra).
 struct BlockPieces {
   std::vector<std::int32_t> tri, xtri;
   std::vector<double> area, xarea;
@@ -434,7 +434,7 @@ void map_block(const Shapes& s, const MeshLocator& loc, const CouplingSettings& 
   out.tri.reserve(3 * (end - begin)); // about two pieces per grain on the bench mesh
   out.area.reserve(3 * (end - begin));
   out.n_extra.assign(end - begin, 0);
-  // The exact solid, whatever the method: the ledger's truth.
+  // The exact solid, whatever the method: the checks' truth.
   auto add_exact = [&](std::size_t i) {
     const std::size_t first = out.xtri.size();
     if (bounding_disc_inside(s, i, loc, centre_tri[i])) { // cheap: no clipping needed
@@ -539,8 +539,8 @@ PorosityMap map_porosity(const Shapes& s, const MeshLocator& loc, const std::vec
   if (cfg.test_drop_solid && nt > 0)
     *std::max_element(solid.begin(), solid.end()) = 0.0;
   // Overfilled triangles (particle overlaps, or grains large against the mesh) keep
-  // (1 - floor) A_e; what is lost is counted. The ledger's reference clamps the exact solid
-  // the same way, so contact overlaps pass and a cheap map's overfilling shows.
+  // (1 - floor) A_e; what is lost is counted. The solid_volume check's reference clamps the exact
+  // solid the same way, so contact overlaps pass and a cheap map's overfilling shows.
   m.porosity.resize(nt);
   m.share.assign(nt, 1.0);
   const double floor = std::clamp(cfg.porosity_floor, 0.0, 1.0);

@@ -49,19 +49,19 @@ std::optional<WindowForce> WindowExchange::exchange(BoundaryState state) {
   const auto t_book = Clock::now();
   coupler::PorosityData pd;
   pd.porosity = map.porosity;
-  pd.ledger = std::move(state.ledger);
+  pd.totals = std::move(state.totals);
   // The exact particle area inside the mesh whatever the map, less the clamped solid (counted
   // apart): cosim compares it with sum_e (1 - phi_e) A_e, so a cheap map's error shows.
-  pd.ledger["solid_area"] = map.ledger_solid_area();
-  pd.ledger["particle_area_in_mesh"] = map.particle_area_in_mesh;
-  pd.ledger["mapped_area"] = map.mapped_area;
-  pd.ledger["clamped_area"] = map.clamped_area;
-  pd.ledger["n_clamped"] = static_cast<double>(map.n_clamped);
-  pd.ledger["n_outside_mesh"] = static_cast<double>(n_outside_);
-  pd.ledger["fluid_force_x"] = total_[0];
-  pd.ledger["fluid_force_y"] = total_[1];
-  pd.ledger["fluid_force_abs"] = total_abs_;
-  pd.ledger["thickness"] = thickness_;
+  pd.totals["solid_area"] = map.totals_solid_area();
+  pd.totals["particle_area_in_mesh"] = map.particle_area_in_mesh;
+  pd.totals["mapped_area"] = map.mapped_area;
+  pd.totals["clamped_area"] = map.clamped_area;
+  pd.totals["n_clamped"] = static_cast<double>(map.n_clamped);
+  pd.totals["n_outside_mesh"] = static_cast<double>(n_outside_);
+  pd.totals["fluid_force_x"] = total_[0];
+  pd.totals["fluid_force_y"] = total_[1];
+  pd.totals["fluid_force_abs"] = total_abs_;
+  pd.totals["thickness"] = thickness_;
   pd.steps = state.steps;
   pd.final = state.final;
   coupler::Message pm =

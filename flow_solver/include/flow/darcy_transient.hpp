@@ -8,8 +8,8 @@
 /// with the Dirichlet values eliminated exactly as in DarcySystem. M is the LUMPED P1 mass matrix
 /// (row sums, A_e/3 per vertex): it keeps the system an M-matrix, so a sudden drawdown gives no
 /// under/overshoot (a consistent mass matrix oscillates near the jump for dt < h^2 S mu/k), it
-/// adds to A's diagonal only (same pattern, same solvers) and it keeps the ledger exact: the
-/// boundary reactions of K sum to minus the storage change of the free nodes to solver accuracy.
+/// adds to A's diagonal only (same pattern, same solvers) and it keeps the fluid_mass check exact:
+/// the boundary reactions of K sum to minus the free nodes' storage change to solver accuracy.
 
 #include "coupler/coupling_mesh.hpp"
 #include "flow/darcy_model.hpp"
@@ -105,7 +105,8 @@ std::string read_flow_model(const std::filesystem::path& case_file);
 
 /// The flow_solver participant loop for flow.model = "darcy_transient": one backward Euler step
 /// of length TransientConfig::window per POROSITY, whatever flow.update says (time moves on even
-/// when the porosity does not). PRESSURE's stats carry storage_change (m^3/s) for the ledger.
+/// when the porosity does not). PRESSURE's stats carry storage_change (m^3/s) for the fluid_mass
+/// check.
 int run_transient_participant(const coupler::ParticipantArgs& args, const FlowConfig& config,
                               const TransientConfig& transient);
 

@@ -4,15 +4,15 @@
 //
 // The porosity is a plausible, deterministic erosion pattern: phi_e = phi0 + (phi_max - phi0)
 // (k / N) exp(-d_e / l), d_e the distance of triangle e's centroid from the mesh's bounding-box
-// centre (the well of an annulus), l a fifth of the box size. The ledger closes exactly:
-//   ledger.solid_area     = sum_e (1 - phi_e) A_e                     (m^2)
-//   ledger.removed_area   = solid_area(window 0) - solid_area          (m^2)
-//   ledger.n_initial      = --particles (the initial count)
-//   ledger.n_particles    = round(solid_area / a_p), a_p = solid_area(0) / n_initial
-//   ledger.n_removed      = n_initial - n_particles (all "produced"; none leaves the domain)
-//   ledger.n_left         = 0
-//   ledger.thickness      = --thickness (m)
-//   ledger.fluid_force_x/y = the force applied over window k-1 (0 at k = 0), N per --thickness:
+// centre (the well of an annulus), l a fifth of the box size. The totals close the checks exactly:
+//   totals.solid_area     = sum_e (1 - phi_e) A_e                     (m^2)
+//   totals.removed_area   = solid_area(window 0) - solid_area          (m^2)
+//   totals.n_initial      = --particles (the initial count)
+//   totals.n_particles    = round(solid_area / a_p), a_p = solid_area(0) / n_initial
+//   totals.n_removed      = n_initial - n_particles (all "produced"; none leaves the domain)
+//   totals.n_left         = 0
+//   totals.thickness      = --thickness (m)
+//   totals.fluid_force_x/y = the force applied over window k-1 (0 at k = 0), N per --thickness:
 //                            -t sum_e S_e grad(p)_e with S_e = (1 - phi_e) A_e from POROSITY(k-1)
 //                            and p from PRESSURE(k-1), so cosim can check action-reaction.
 //
@@ -48,7 +48,7 @@ int main(int argc, char** argv) {
 
   const std::string who = "fake_dem " + args.name;
   return fake::run_reporting(who, [&] {
-    coupler::Participant coupling(args, "dem", {{"ledger", "1"}, {"fluid_force", "1"}});
+    coupler::Participant coupling(args, "dem", {{"totals", "1"}, {"fluid_force", "1"}});
     const coupler::Message& welcome = coupling.welcome();
     const auto n_windows = welcome.get_i64("windows");
     const auto every = welcome.has("exchange_every") ? welcome.get_i64("exchange_every") : 1;
@@ -118,7 +118,7 @@ int main(int argc, char** argv) {
       d.porosity = porosity_at(k);
       const double solid = solid_area(d.porosity);
       const double n_remaining = std::round(solid / particle_area);
-      d.ledger = {{"solid_area", solid},
+      d.totals = {{"solid_area", solid},
                   {"removed_area", solid0 - solid},
                   {"n_initial", static_cast<double>(particles)},
                   {"n_particles", n_remaining},

@@ -58,7 +58,7 @@ end
 message header_bad_key
 expect error malformed
 frame text SCP/1
-frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.5625\n
+frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\ntotals.fluid_force_x=-0.035000000000000003\ntotals.fluid_force_y=1.0000000000000001e-17\ntotals n_left=116\ntotals.n_particles=118\ntotals.n_removed=2\ntotals.removed_area=0.012500000000000001\ntotals.solid_area=0.5625\n
 frame hex 000000000000d03f000000000000e03f0000000000000000000000000000f03f
 end
 
@@ -87,7 +87,7 @@ end
 message duplicate_field
 expect error malformed
 frame text SCP/1
-frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_left=1\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.5625\n
+frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\ntotals.fluid_force_x=-0.035000000000000003\ntotals.fluid_force_y=1.0000000000000001e-17\ntotals.n_left=116\ntotals.n_left=1\ntotals.n_particles=118\ntotals.n_removed=2\ntotals.removed_area=0.012500000000000001\ntotals.solid_area=0.5625\n
 frame hex 000000000000d03f000000000000e03f0000000000000000000000000000f03f
 end
 
@@ -116,7 +116,7 @@ end
 message window_not_integer
 expect error malformed
 frame text SCP/1
-frame text type=POROSITY\nsender=dem\nwindow=3.0\ntime=0.0030000000000000001\narray=porosity f64 4\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.5625\n
+frame text type=POROSITY\nsender=dem\nwindow=3.0\ntime=0.0030000000000000001\narray=porosity f64 4\ntotals.fluid_force_x=-0.035000000000000003\ntotals.fluid_force_y=1.0000000000000001e-17\ntotals.n_left=116\ntotals.n_particles=118\ntotals.n_removed=2\ntotals.removed_area=0.012500000000000001\ntotals.solid_area=0.5625\n
 frame hex 000000000000d03f000000000000e03f0000000000000000000000000000f03f
 end
 
@@ -124,7 +124,7 @@ end
 message window_overflow
 expect error malformed
 frame text SCP/1
-frame text type=POROSITY\nsender=dem\nwindow=99999999999999999999\ntime=0.0030000000000000001\narray=porosity f64 4\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.5625\n
+frame text type=POROSITY\nsender=dem\nwindow=99999999999999999999\ntime=0.0030000000000000001\narray=porosity f64 4\ntotals.fluid_force_x=-0.035000000000000003\ntotals.fluid_force_y=1.0000000000000001e-17\ntotals.n_left=116\ntotals.n_particles=118\ntotals.n_removed=2\ntotals.removed_area=0.012500000000000001\ntotals.solid_area=0.5625\n
 frame hex 000000000000d03f000000000000e03f0000000000000000000000000000f03f
 end
 
@@ -132,7 +132,7 @@ end
 message window_below_minus_one
 expect error out_of_range
 frame text SCP/1
-frame text type=POROSITY\nsender=dem\nwindow=-2\ntime=0.0030000000000000001\narray=porosity f64 4\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.5625\n
+frame text type=POROSITY\nsender=dem\nwindow=-2\ntime=0.0030000000000000001\narray=porosity f64 4\ntotals.fluid_force_x=-0.035000000000000003\ntotals.fluid_force_y=1.0000000000000001e-17\ntotals.n_left=116\ntotals.n_particles=118\ntotals.n_removed=2\ntotals.removed_area=0.012500000000000001\ntotals.solid_area=0.5625\n
 frame hex 000000000000d03f000000000000e03f0000000000000000000000000000f03f
 end
 
@@ -168,7 +168,7 @@ end
 message array_unknown_dtype
 expect error bad_array
 frame text SCP/1
-frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f32 4\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.5625\n
+frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f32 4\ntotals.fluid_force_x=-0.035000000000000003\ntotals.fluid_force_y=1.0000000000000001e-17\ntotals.n_left=116\ntotals.n_particles=118\ntotals.n_removed=2\ntotals.removed_area=0.012500000000000001\ntotals.solid_area=0.5625\n
 frame hex 000000000000d03f000000000000e03f0000000000000000000000000000f03f
 end
 
@@ -176,7 +176,7 @@ end
 message array_negative_count
 expect error malformed
 frame text SCP/1
-frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 -4\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.5625\n
+frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 -4\ntotals.fluid_force_x=-0.035000000000000003\ntotals.fluid_force_y=1.0000000000000001e-17\ntotals.n_left=116\ntotals.n_particles=118\ntotals.n_removed=2\ntotals.removed_area=0.012500000000000001\ntotals.solid_area=0.5625\n
 frame hex 000000000000d03f000000000000e03f0000000000000000000000000000f03f
 end
 
@@ -184,7 +184,7 @@ end
 message array_line_two_parts
 expect error malformed
 frame text SCP/1
-frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.5625\n
+frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64\ntotals.fluid_force_x=-0.035000000000000003\ntotals.fluid_force_y=1.0000000000000001e-17\ntotals.n_left=116\ntotals.n_particles=118\ntotals.n_removed=2\ntotals.removed_area=0.012500000000000001\ntotals.solid_area=0.5625\n
 frame hex 000000000000d03f000000000000e03f0000000000000000000000000000f03f
 end
 
@@ -192,7 +192,7 @@ end
 message array_missing_frame
 expect error bad_array
 frame text SCP/1
-frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.5625\n
+frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\ntotals.fluid_force_x=-0.035000000000000003\ntotals.fluid_force_y=1.0000000000000001e-17\ntotals.n_left=116\ntotals.n_particles=118\ntotals.n_removed=2\ntotals.removed_area=0.012500000000000001\ntotals.solid_area=0.5625\n
 end
 
 # a frame the header does not list
@@ -207,7 +207,7 @@ end
 message array_length_mismatch
 expect error length_mismatch
 frame text SCP/1
-frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.5625\n
+frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\ntotals.fluid_force_x=-0.035000000000000003\ntotals.fluid_force_y=1.0000000000000001e-17\ntotals.n_left=116\ntotals.n_particles=118\ntotals.n_removed=2\ntotals.removed_area=0.012500000000000001\ntotals.solid_area=0.5625\n
 frame hex 000000000000d03f000000000000e03f0000000000000000
 end
 
@@ -215,7 +215,7 @@ end
 message array_partial_element
 expect error length_mismatch
 frame text SCP/1
-frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.5625\n
+frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\ntotals.fluid_force_x=-0.035000000000000003\ntotals.fluid_force_y=1.0000000000000001e-17\ntotals.n_left=116\ntotals.n_particles=118\ntotals.n_removed=2\ntotals.removed_area=0.012500000000000001\ntotals.solid_area=0.5625\n
 frame hex 000000000000d03f000000000000e03f0000000000000000000000000000f03f00
 end
 
@@ -233,7 +233,7 @@ message oversize_message
 expect error oversize
 limits 256 256 8
 frame text SCP/1
-frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.5625\n
+frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\ntotals.fluid_force_x=-0.035000000000000003\ntotals.fluid_force_y=1.0000000000000001e-17\ntotals.n_left=116\ntotals.n_particles=118\ntotals.n_removed=2\ntotals.removed_area=0.012500000000000001\ntotals.solid_area=0.5625\n
 frame hex 000000000000d03f000000000000e03f0000000000000000000000000000f03f
 end
 
@@ -242,7 +242,7 @@ message oversize_header
 expect error oversize
 limits 1048576 64 8
 frame text SCP/1
-frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.5625\n
+frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\ntotals.fluid_force_x=-0.035000000000000003\ntotals.fluid_force_y=1.0000000000000001e-17\ntotals.n_left=116\ntotals.n_particles=118\ntotals.n_removed=2\ntotals.removed_area=0.012500000000000001\ntotals.solid_area=0.5625\n
 frame hex 000000000000d03f000000000000e03f0000000000000000000000000000f03f
 end
 
@@ -250,7 +250,7 @@ end
 message oversize_declared_array
 expect error oversize
 frame text SCP/1
-frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4000000000000\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.5625\n
+frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4000000000000\ntotals.fluid_force_x=-0.035000000000000003\ntotals.fluid_force_y=1.0000000000000001e-17\ntotals.n_left=116\ntotals.n_particles=118\ntotals.n_removed=2\ntotals.removed_area=0.012500000000000001\ntotals.solid_area=0.5625\n
 frame hex 000000000000d03f000000000000e03f0000000000000000000000000000f03f
 end
 
@@ -269,7 +269,7 @@ message porosity_nan
 expect error non_finite
 read POROSITY 5 4 3
 frame text SCP/1
-frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=nan\n
+frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\ntotals.fluid_force_x=-0.035000000000000003\ntotals.fluid_force_y=1.0000000000000001e-17\ntotals.n_left=116\ntotals.n_particles=118\ntotals.n_removed=2\ntotals.removed_area=0.012500000000000001\ntotals.solid_area=nan\n
 frame hex 000000000000d03f000000000000f87f0000000000000000000000000000f03f
 end
 
@@ -278,7 +278,7 @@ message porosity_above_one
 expect error out_of_range
 read POROSITY 5 4 3
 frame text SCP/1
-frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.1875\n
+frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\ntotals.fluid_force_x=-0.035000000000000003\ntotals.fluid_force_y=1.0000000000000001e-17\ntotals.n_left=116\ntotals.n_particles=118\ntotals.n_removed=2\ntotals.removed_area=0.012500000000000001\ntotals.solid_area=0.1875\n
 frame hex 000000000000d03f000000000000e03f000000000000f83f000000000000f03f
 end
 
@@ -287,7 +287,7 @@ message porosity_length_vs_mesh
 expect error length_mismatch
 read POROSITY 5 4 3
 frame text SCP/1
-frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 3\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.5625\n
+frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 3\ntotals.fluid_force_x=-0.035000000000000003\ntotals.fluid_force_y=1.0000000000000001e-17\ntotals.n_left=116\ntotals.n_particles=118\ntotals.n_removed=2\ntotals.removed_area=0.012500000000000001\ntotals.solid_area=0.5625\n
 frame hex 000000000000d03f000000000000e03f0000000000000000
 end
 
@@ -296,16 +296,16 @@ message porosity_wrong_dtype
 expect error bad_array
 read POROSITY 5 4 3
 frame text SCP/1
-frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity i64 4\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.5625\n
+frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity i64 4\ntotals.fluid_force_x=-0.035000000000000003\ntotals.fluid_force_y=1.0000000000000001e-17\ntotals.n_left=116\ntotals.n_particles=118\ntotals.n_removed=2\ntotals.removed_area=0.012500000000000001\ntotals.solid_area=0.5625\n
 frame hex 000000000000d03f000000000000e03f0000000000000000000000000000f03f
 end
 
-# a ledger figure that is not a number
-message ledger_not_a_number
+# a totals figure that is not a number
+message totals_not_a_number
 expect error malformed
 read POROSITY 5 4 3
 frame text SCP/1
-frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=many\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.5625\n
+frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\ntotals.fluid_force_x=-0.035000000000000003\ntotals.fluid_force_y=1.0000000000000001e-17\ntotals.n_left=many\ntotals.n_particles=118\ntotals.n_removed=2\ntotals.removed_area=0.012500000000000001\ntotals.solid_area=0.5625\n
 frame hex 000000000000d03f000000000000e03f0000000000000000000000000000f03f
 end
 
@@ -314,7 +314,7 @@ message porosity_zero_steps
 expect error out_of_range
 read POROSITY 5 4 3
 frame text SCP/1
-frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.5625\nsteps=0\n
+frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\nsteps=0\ntotals.fluid_force_x=-0.035000000000000003\ntotals.fluid_force_y=1.0000000000000001e-17\ntotals.n_left=116\ntotals.n_particles=118\ntotals.n_removed=2\ntotals.removed_area=0.012500000000000001\ntotals.solid_area=0.5625\n
 frame hex 000000000000d03f000000000000e03f0000000000000000000000000000f03f
 end
 
@@ -323,7 +323,7 @@ message porosity_final_two
 expect error out_of_range
 read POROSITY 5 4 3
 frame text SCP/1
-frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\nfinal=2\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.5625\n
+frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\nfinal=2\ntotals.fluid_force_x=-0.035000000000000003\ntotals.fluid_force_y=1.0000000000000001e-17\ntotals.n_left=116\ntotals.n_particles=118\ntotals.n_removed=2\ntotals.removed_area=0.012500000000000001\ntotals.solid_area=0.5625\n
 frame hex 000000000000d03f000000000000e03f0000000000000000000000000000f03f
 end
 
@@ -332,16 +332,16 @@ message porosity_steps_not_integer
 expect error malformed
 read POROSITY 5 4 3
 frame text SCP/1
-frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.5625\nsteps=3.5\n
+frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\nsteps=3.5\ntotals.fluid_force_x=-0.035000000000000003\ntotals.fluid_force_y=1.0000000000000001e-17\ntotals.n_left=116\ntotals.n_particles=118\ntotals.n_removed=2\ntotals.removed_area=0.012500000000000001\ntotals.solid_area=0.5625\n
 frame hex 000000000000d03f000000000000e03f0000000000000000000000000000f03f
 end
 
-# a ledger figure that is not finite
-message ledger_inf
+# a totals figure that is not finite
+message totals_inf
 expect error non_finite
 read POROSITY 5 4 3
 frame text SCP/1
-frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=inf\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.5625\n
+frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\ntotals.fluid_force_x=-0.035000000000000003\ntotals.fluid_force_y=1.0000000000000001e-17\ntotals.n_left=inf\ntotals.n_particles=118\ntotals.n_removed=2\ntotals.removed_area=0.012500000000000001\ntotals.solid_area=0.5625\n
 frame hex 000000000000d03f000000000000e03f0000000000000000000000000000f03f
 end
 
@@ -370,7 +370,7 @@ message porosity_read_as_pressure
 expect error unexpected
 read PRESSURE 5 4 3
 frame text SCP/1
-frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.5625\n
+frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\ntotals.fluid_force_x=-0.035000000000000003\ntotals.fluid_force_y=1.0000000000000001e-17\ntotals.n_left=116\ntotals.n_particles=118\ntotals.n_removed=2\ntotals.removed_area=0.012500000000000001\ntotals.solid_area=0.5625\n
 frame hex 000000000000d03f000000000000e03f0000000000000000000000000000f03f
 end
 

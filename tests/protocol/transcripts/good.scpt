@@ -4,14 +4,14 @@
 message hello
 expect ok
 frame text SCP/1
-frame text type=HELLO\nsender=dem\nwindow=-1\ntime=0\ncapabilities=ledger,fluid_force\ncapability.fluid_force=overlap\ncapability.ledger=1\nname=dem\npid=4242\nprotocol=1\nrole=dem\n
+frame text type=HELLO\nsender=dem\nwindow=-1\ntime=0\ncapabilities=totals,fluid_force\ncapability.fluid_force=overlap\ncapability.totals=1\nname=dem\npid=4242\nprotocol=1\nrole=dem\n
 check type HELLO
 check sender dem
 check window -1
 check time 0
-check field capabilities ledger,fluid_force
+check field capabilities totals,fluid_force
 check field capability.fluid_force overlap
-check field capability.ledger 1
+check field capability.totals 1
 check field name dem
 check field pid 4242
 check field protocol 1
@@ -72,19 +72,19 @@ message porosity
 expect ok
 read POROSITY 5 4 3
 frame text SCP/1
-frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.5625\n
+frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\ntotals.fluid_force_x=-0.035000000000000003\ntotals.fluid_force_y=1.0000000000000001e-17\ntotals.n_left=116\ntotals.n_particles=118\ntotals.n_removed=2\ntotals.removed_area=0.012500000000000001\ntotals.solid_area=0.5625\n
 frame hex 000000000000d03f000000000000e03f0000000000000000000000000000f03f
 check type POROSITY
 check sender dem
 check window 3
 check time 0.0030000000000000001
-check field ledger.fluid_force_x -0.035000000000000003
-check field ledger.fluid_force_y 1.0000000000000001e-17
-check field ledger.n_left 116
-check field ledger.n_particles 118
-check field ledger.n_removed 2
-check field ledger.removed_area 0.012500000000000001
-check field ledger.solid_area 0.5625
+check field totals.fluid_force_x -0.035000000000000003
+check field totals.fluid_force_y 1.0000000000000001e-17
+check field totals.n_left 116
+check field totals.n_particles 118
+check field totals.n_removed 2
+check field totals.removed_area 0.012500000000000001
+check field totals.solid_area 0.5625
 check array porosity f64 0.25 0.5 0 1
 end
 
@@ -145,21 +145,21 @@ message porosity_final_window
 expect ok
 read POROSITY 5 4 3
 frame text SCP/1
-frame text type=POROSITY\nsender=dem\nwindow=100\ntime=0.10000000000000001\narray=porosity f64 4\nfinal=1\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.69999999999999996\nsteps=50\n
+frame text type=POROSITY\nsender=dem\nwindow=100\ntime=0.10000000000000001\narray=porosity f64 4\nfinal=1\nsteps=50\ntotals.fluid_force_x=-0.035000000000000003\ntotals.fluid_force_y=1.0000000000000001e-17\ntotals.n_left=116\ntotals.n_particles=118\ntotals.n_removed=2\ntotals.removed_area=0.012500000000000001\ntotals.solid_area=0.69999999999999996\n
 frame hex 333333333333d33f333333333333d33f333333333333d33f333333333333d33f
 check type POROSITY
 check sender dem
 check window 100
 check time 0.10000000000000001
 check field final 1
-check field ledger.fluid_force_x -0.035000000000000003
-check field ledger.fluid_force_y 1.0000000000000001e-17
-check field ledger.n_left 116
-check field ledger.n_particles 118
-check field ledger.n_removed 2
-check field ledger.removed_area 0.012500000000000001
-check field ledger.solid_area 0.69999999999999996
 check field steps 50
+check field totals.fluid_force_x -0.035000000000000003
+check field totals.fluid_force_y 1.0000000000000001e-17
+check field totals.n_left 116
+check field totals.n_particles 118
+check field totals.n_removed 2
+check field totals.removed_area 0.012500000000000001
+check field totals.solid_area 0.69999999999999996
 check array porosity f64 0.29999999999999999 0.29999999999999999 0.29999999999999999 0.29999999999999999
 end
 
@@ -190,20 +190,20 @@ message porosity_window_steps
 expect ok
 read POROSITY 5 4 3
 frame text SCP/1
-frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\nledger.fluid_force_x=-0.035000000000000003\nledger.fluid_force_y=1.0000000000000001e-17\nledger.n_left=116\nledger.n_particles=118\nledger.n_removed=2\nledger.removed_area=0.012500000000000001\nledger.solid_area=0.5625\nsteps=37\n
+frame text type=POROSITY\nsender=dem\nwindow=3\ntime=0.0030000000000000001\narray=porosity f64 4\nsteps=37\ntotals.fluid_force_x=-0.035000000000000003\ntotals.fluid_force_y=1.0000000000000001e-17\ntotals.n_left=116\ntotals.n_particles=118\ntotals.n_removed=2\ntotals.removed_area=0.012500000000000001\ntotals.solid_area=0.5625\n
 frame hex 000000000000d03f000000000000e03f0000000000000000000000000000f03f
 check type POROSITY
 check sender dem
 check window 3
 check time 0.0030000000000000001
-check field ledger.fluid_force_x -0.035000000000000003
-check field ledger.fluid_force_y 1.0000000000000001e-17
-check field ledger.n_left 116
-check field ledger.n_particles 118
-check field ledger.n_removed 2
-check field ledger.removed_area 0.012500000000000001
-check field ledger.solid_area 0.5625
 check field steps 37
+check field totals.fluid_force_x -0.035000000000000003
+check field totals.fluid_force_y 1.0000000000000001e-17
+check field totals.n_left 116
+check field totals.n_particles 118
+check field totals.n_removed 2
+check field totals.removed_area 0.012500000000000001
+check field totals.solid_area 0.5625
 check array porosity f64 0.25 0.5 0 1
 end
 
@@ -211,7 +211,7 @@ end
 message odd_values
 expect ok
 frame text SCP/1
-frame text type=POROSITY\nsender=dem\nwindow=0\ntime=0\narray=porosity f64 4\narray=ids i64 3\narray=flags u8 3\narray=empty i32 0\nledger.solid_area=2.5e-300\nnote=a=b=c, spaces and = signs are fine in values\n
+frame text type=POROSITY\nsender=dem\nwindow=0\ntime=0\narray=porosity f64 4\narray=ids i64 3\narray=flags u8 3\narray=empty i32 0\nnote=a=b=c, spaces and = signs are fine in values\ntotals.solid_area=2.5e-300\n
 frame hex 00000000000000800100000000000000ffffffffffffef3f9a9999999999b93f
 frame hex 0000000000000080ffffffffffffff7f0000000000000000
 frame hex 0001ff
@@ -220,8 +220,8 @@ check type POROSITY
 check sender dem
 check window 0
 check time 0
-check field ledger.solid_area 2.5e-300
 check field note a=b=c, spaces and = signs are fine in values
+check field totals.solid_area 2.5e-300
 check array porosity f64 -0 4.9406564584124654e-324 0.99999999999999989 0.10000000000000001
 check array ids i64 -9223372036854775808 9223372036854775807 0
 check array flags u8 0 1 255

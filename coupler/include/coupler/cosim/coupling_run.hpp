@@ -1,14 +1,14 @@
 #pragma once
 /// One cosim run: start the participants, shake hands, run the staggered exchange windows of
-/// DESIGN.md §2 with the ledger and the record, and shut everything down, cleanly or not.
-/// The phases, in order (run() calls them):
+/// DESIGN.md §2 with the conservation checks and the record, and shut everything down, cleanly or
+/// not. The phases, in order (run() calls them):
 ///   start_participants -> handshake -> exchange_windows -> shut_down
 /// coupling_run.cpp holds the process control, the dialog and the shut-down,
 /// exchange_windows.cpp the windows; the plan they follow is run_plan.hpp
 
 #include "coupler/case_file.hpp"
 #include "coupler/cosim/child_process.hpp"
-#include "coupler/cosim/ledger.hpp"
+#include "coupler/cosim/conservation_checks.hpp"
 #include "coupler/cosim/progress.hpp"
 #include "coupler/cosim/recorder.hpp"
 #include "coupler/cosim/run_plan.hpp"
@@ -77,7 +77,7 @@ private:
   const Case& case_;
   RunPlan plan_;
   RunOptions options_;
-  Ledger ledger_;
+  ConservationChecks checks_;
   std::set<std::string> evaluated_checks_; ///< checks that have had a value (ok, warn, fail)
   std::unique_ptr<SignalPipe> signals_;
   std::unique_ptr<Hub> hub_;

@@ -4,7 +4,7 @@
 /// writing and is flushed after each window, so a run killed at any point (cosim included)
 /// leaves a file that opens with every completed window. docs/OUTPUT.md has the layout.
 
-#include "coupler/cosim/ledger.hpp"
+#include "coupler/cosim/conservation_checks.hpp"
 #include "coupler/coupling_mesh.hpp"
 
 #include <chrono>
@@ -98,14 +98,14 @@ struct RunSummary {
 
 class Recorder {
 public:
-  /// Most named figures (ledger.* / stats.*) one participant can add; more are dropped with a
+  /// Most named figures (totals.* / stats.*) one participant can add; more are dropped with a
   /// warning, because SWMR allows no new datasets once the windows are being written.
   static constexpr std::size_t kMaxFields = 64;
 
   /// Creates `h5_file` (truncating) and writes the mesh; the XDMF goes beside it with the
   /// same stem and suffix .xdmf. `shadow` adds the shadow pressure/flux datasets.
   Recorder(const std::filesystem::path& h5_file, const CouplingMesh& mesh, const RunInfo& info,
-           const Ledger& ledger, bool shadow);
+           const ConservationChecks& checks, bool shadow);
   ~Recorder();
   Recorder(const Recorder&) = delete;
   Recorder& operator=(const Recorder&) = delete;

@@ -18,7 +18,7 @@ enum ExitCode : int {
   kExitOk = 0,
   kExitCaseError = 1,          ///< bad case file, bad command line, program not found
   kExitParticipantFailure = 2, ///< a participant crashed, exited, hung, sent ERROR or garbage
-  kExitLedgerFailure = 3,      ///< a ledger check with action = "fail" failed
+  kExitCheckFailure = 3,       ///< a conservation check with action = "fail" failed
   kExitInternalError = 4,      ///< cosim itself could not go on (output folder, HDF5, ...)
   kExitInterrupted = 130,      ///< SIGINT
   kExitTerminated = 143,       ///< SIGTERM

@@ -53,8 +53,8 @@ struct CouplingSettings {
   double porosity_floor = 0.0; ///< smallest porosity sent; overfilled triangles are clamped
   /// Porosity above which the seepage factor falls back to 1 (seepage_factor).
   double seepage_porosity_limit = 0.7;
-  /// Test hook: drop the solid of the fullest triangle from the porosity (not from the ledger's
-  /// particle area), so the solid_volume check must fail.
+  /// Test hook: drop the solid of the fullest triangle from the porosity (not from the
+  /// totals' particle area), so the solid_volume check must fail.
   bool test_drop_solid = false;
   std::int64_t test_drop_solid_window = 0; ///< the hook acts from this window on
   /// OpenMP threads for the map and the fluid force (dem_solver sets dem.threads); the result
@@ -95,7 +95,7 @@ struct PorosityMap {
   std::vector<std::int32_t> part_tri;
   std::vector<double> part_area;
   std::vector<std::int32_t> centre_tri; ///< triangle holding each centre, -1 outside
-  double particle_area_in_mesh = 0.0;   ///< m^2, exact, whatever the method (the ledger's truth)
+  double particle_area_in_mesh = 0.0;   ///< m^2, exact, whatever the method (the checks' truth)
   double mapped_area = 0.0;             ///< m^2, sum_e (1 - phi_e) A_e as sent
   double clamped_area = 0.0;            ///< m^2, solid lost to the floor in overfilled triangles
   std::int64_t n_clamped = 0;           ///< triangles clamped
@@ -105,7 +105,7 @@ struct PorosityMap {
   /// m^2, what cosim's solid_volume check compares with sum_e (1 - phi_e) A_e: the exact
   /// particle area in the mesh, clamped per triangle as the porosity is (contact overlaps
   /// pass), so only a map's own error (and the test hook) shows.
-  double ledger_solid_area() const { return exact_kept_area; }
+  double totals_solid_area() const { return exact_kept_area; }
 };
 
 /// The exact area of particle i inside the mesh (discs: disc-triangle; polygons: clipping), m^2.

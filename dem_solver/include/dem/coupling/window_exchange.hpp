@@ -36,7 +36,7 @@ struct BoundaryState {
   double time = 0.0;                    ///< s
   Shapes shapes;                        ///< positions and shapes at the boundary
   std::vector<std::int64_t> ids;        ///< particle ids, in the order of `shapes`
-  std::map<std::string, double> ledger; ///< the DEM's own ledger.* figures (inventory, energy)
+  std::map<std::string, double> totals; ///< the DEM's own totals.* figures (inventory, energy)
   std::map<std::string, double> stats;  ///< stats.* of the window that ended here (s)
   std::map<std::string, double> scales; ///< scale.* fields: the DEM's time scales (s)
   std::int64_t steps = 0;               ///< DEM steps of the window that ended here (0: none)

@@ -1,4 +1,4 @@
-#include "coupler/cosim/ledger.hpp"
+#include "coupler/cosim/conservation_checks.hpp"
 
 #include "coupler/case_file.hpp"
 
@@ -135,9 +135,9 @@ CheckResult measured(const std::string& name, double value, double reference, do
 
 CheckResult check_solid_volume(const WindowState& w) {
   const std::string name = "solid_volume";
-  const auto dem = w.porosity ? figure(w.porosity->ledger, "solid_area") : std::nullopt;
+  const auto dem = w.porosity ? figure(w.porosity->totals, "solid_area") : std::nullopt;
   if (!dem)
-    return not_available(name, "no ledger.solid_area from the DEM");
+    return not_available(name, "no totals.solid_area from the DEM");
   const double s = solid_area(*w.areas, w.porosity->porosity);
   return measured(name, s, *dem, relative(s, *dem));
 }
@@ -146,11 +146,11 @@ CheckResult check_solid_volume(const WindowState& w) {
 // the DEM's solid in the mesh: not an identity, a stated bound on what the map may lose.
 CheckResult check_clamped_solid(const WindowState& w) {
   const std::string name = "clamped_solid";
-  const auto clamped = w.porosity ? figure(w.porosity->ledger, "clamped_area") : std::nullopt;
+  const auto clamped = w.porosity ? figure(w.porosity->totals, "clamped_area") : std::nullopt;
   const auto solid =
-      w.porosity ? figure(w.porosity->ledger, "particle_area_in_mesh") : std::nullopt;
+      w.porosity ? figure(w.porosity->totals, "particle_area_in_mesh") : std::nullopt;
   if (!clamped || !solid)
-    return not_available(name, "no ledger.clamped_area / particle_area_in_mesh from the DEM");
+    return not_available(name, "no totals.clamped_area / particle_area_in_mesh from the DEM");
   double rel = 0.0;
   if (*solid > 0.0)
     rel = *clamped / *solid;
@@ -190,21 +190,21 @@ struct AppliedForce {
 
 AppliedForce applied_force(const WindowState& w, std::optional<double> case_thickness) {
   AppliedForce a;
-  const auto fx = w.porosity ? figure(w.porosity->ledger, "fluid_force_x") : std::nullopt;
-  const auto fy = w.porosity ? figure(w.porosity->ledger, "fluid_force_y") : std::nullopt;
+  const auto fx = w.porosity ? figure(w.porosity->totals, "fluid_force_x") : std::nullopt;
+  const auto fy = w.porosity ? figure(w.porosity->totals, "fluid_force_y") : std::nullopt;
   if (!fx || !fy) {
-    a.missing = "no ledger.fluid_force_x/y from the DEM";
+    a.missing = "no totals.fluid_force_x/y from the DEM";
     return a;
   }
   if (!w.previous_porosity || !w.previous_pressure) {
     a.missing = "no previous window (the force is the one applied in window k-1)";
     return a;
   }
-  auto t = figure(w.porosity->ledger, "thickness");
+  auto t = figure(w.porosity->totals, "thickness");
   if (!t)
     t = case_thickness;
   if (!t) {
-    a.missing = "no thickness (ledger.thickness, flow.thickness or dem.thickness)";
+    a.missing = "no thickness (totals.thickness, flow.thickness or dem.thickness)";
     return a;
   }
   a.fx = *fx;
@@ -344,11 +344,11 @@ CheckResult check_inventory(const WindowState& w) {
   const std::string name = "inventory";
   if (!w.porosity)
     return not_available(name, "no POROSITY");
-  const auto& l = w.porosity->ledger;
+  const auto& l = w.porosity->totals;
   const auto n0 = figure(l, "n_initial"), np = figure(l, "n_particles"),
              nr = figure(l, "n_removed"), nl = figure(l, "n_left");
   if (!n0 || !np || !nr || !nl)
-    return not_available(name, "needs ledger.n_initial, n_particles, n_removed, n_left");
+    return not_available(name, "needs totals.n_initial, n_particles, n_removed, n_left");
   const double total = *np + *nr + *nl;
   return measured(name, total, *n0, relative(total, *n0));
 }
@@ -378,11 +378,11 @@ CheckResult check_shadow_pressure(const WindowState& w) {
 
 } // namespace
 
-const std::vector<std::string>& Ledger::check_names() {
+const std::vector<std::string>& ConservationChecks::check_names() {
   return kChecks;
 }
 
-CheckSetting Ledger::default_setting(const std::string& check) {
+CheckSetting ConservationChecks::default_setting(const std::string& check) {
   // Unconfigured checks only warn: a case that wants a run stopped says so. The tolerances
   // are what the exact maps reach (round-off on sums over ~1e5 triangles) with a margin.
   if (check == "solid_volume")
@@ -399,24 +399,24 @@ CheckSetting Ledger::default_setting(const std::string& check) {
     return {0.0, CheckAction::Warn};
   if (check == "shadow_pressure")
     return {1e-3, CheckAction::Warn};
-  throw std::invalid_argument("unknown ledger check '" + check + "'");
+  throw std::invalid_argument("unknown conservation check '" + check + "'");
 }
 
-Ledger::Ledger(std::map<std::string, CheckSetting> settings) {
+ConservationChecks::ConservationChecks(std::map<std::string, CheckSetting> settings) {
   for (const auto& name : kChecks) {
     const auto it = settings.find(name);
     settings_[name] = it != settings.end() ? it->second : default_setting(name);
   }
   for (const auto& [name, s] : settings)
     if (std::find(kChecks.begin(), kChecks.end(), name) == kChecks.end())
-      throw std::invalid_argument("unknown ledger check '" + name + "'");
+      throw std::invalid_argument("unknown conservation check '" + name + "'");
 }
 
-Ledger Ledger::from_case(const Case& c) {
+ConservationChecks ConservationChecks::from_case(const Case& c) {
   std::map<std::string, CheckSetting> settings;
   for (const auto& name : kChecks) {
     CheckSetting s = default_setting(name);
-    const std::string base = "ledger." + name + ".";
+    const std::string base = "checks." + name + ".";
     if (c.has(base + "tolerance"))
       s.tolerance = c.get_f64(base + "tolerance");
     if (c.has(base + "action")) {
@@ -433,7 +433,7 @@ Ledger Ledger::from_case(const Case& c) {
     }
     settings[name] = s;
   }
-  Ledger l(std::move(settings));
+  ConservationChecks l(std::move(settings));
   for (const char* key : {"flow.thickness", "dem.thickness"})
     if (c.has(key)) {
       l.thickness_ = c.get_f64(key);
@@ -442,7 +442,7 @@ Ledger Ledger::from_case(const Case& c) {
   return l;
 }
 
-CheckResult Ledger::judge(CheckResult r) const {
+CheckResult ConservationChecks::judge(CheckResult r) const {
   const CheckSetting& s = settings_.at(r.name);
   if (s.action == CheckAction::Off) {
     r.status = CheckStatus::Off;
@@ -457,9 +457,9 @@ CheckResult Ledger::judge(CheckResult r) const {
   return r;
 }
 
-std::vector<CheckResult> Ledger::evaluate(const WindowState& w) const {
+std::vector<CheckResult> ConservationChecks::evaluate(const WindowState& w) const {
   if (!w.mesh || !w.areas)
-    throw std::invalid_argument("ledger: window state without a mesh");
+    throw std::invalid_argument("conservation checks: window state without a mesh");
   std::vector<CheckResult> out;
   out.push_back(judge(check_solid_volume(w)));
   out.push_back(judge(check_clamped_solid(w)));
@@ -471,8 +471,8 @@ std::vector<CheckResult> Ledger::evaluate(const WindowState& w) const {
   return out;
 }
 
-std::string Ledger::summary(std::int64_t window, double time,
-                            const std::vector<CheckResult>& results) {
+std::string ConservationChecks::summary(std::int64_t window, double time,
+                                        const std::vector<CheckResult>& results) {
   char head[64];
   std::snprintf(head, sizeof head, "window %lld  t = %.6g s", static_cast<long long>(window), time);
   std::string line = head;
@@ -491,11 +491,11 @@ std::string Ledger::summary(std::int64_t window, double time,
   return line;
 }
 
-bool Ledger::needs_pressure(const std::string& check) {
+bool ConservationChecks::needs_pressure(const std::string& check) {
   return check == "fluid_mass" || check == "shadow_pressure";
 }
 
-const CheckResult* Ledger::first_failure(const std::vector<CheckResult>& results) {
+const CheckResult* ConservationChecks::first_failure(const std::vector<CheckResult>& results) {
   for (const auto& r : results)
     if (r.status == CheckStatus::Fail)
       return &r;

@@ -1,6 +1,6 @@
 #pragma once
-/// The conservation ledger: named checks cosim evaluates at every exchange window from the
-/// data the participants exchange (and the figures they add as ledger.* / stats.* fields).
+/// The conservation checks: named checks cosim evaluates at every exchange window from the
+/// data the participants exchange (and the figures they add as totals.* / stats.* fields).
 /// A solver only has to send its figures; the checks and their reporting live here.
 
 #include "coupler/coupling_mesh.hpp"
@@ -44,7 +44,7 @@ struct CheckResult {
   std::string note; ///< why n/a, or what is off
 };
 
-/// What the ledger sees of window k. Pointers are null where the data does not exist (no
+/// What the checks see of window k. Pointers are null where the data does not exist (no
 /// shadow model; the final state N has no PRESSURE; window 0 has no previous window).
 struct WindowState {
   std::int64_t window = 0;
@@ -76,7 +76,7 @@ std::array<double, 2> fluid_force_on_solid(const CouplingMesh& mesh,
                                            const std::vector<double>& porosity,
                                            const std::vector<double>& pressure, double thickness);
 
-class Ledger {
+class ConservationChecks {
 public:
   /// The checks, in the order they are evaluated and printed.
   static const std::vector<std::string>& check_names();
@@ -84,9 +84,9 @@ public:
   static CheckSetting default_setting(const std::string& check);
 
   /// Unconfigured checks get default_setting().
-  explicit Ledger(std::map<std::string, CheckSetting> settings = {});
-  /// Settings from [ledger.<check>] tables; thickness from flow.thickness or dem.thickness.
-  static Ledger from_case(const Case& c);
+  explicit ConservationChecks(std::map<std::string, CheckSetting> settings = {});
+  /// Settings from [checks.<check>] tables; thickness from flow.thickness or dem.thickness.
+  static ConservationChecks from_case(const Case& c);
 
   const CheckSetting& setting(const std::string& check) const { return settings_.at(check); }
   std::optional<double> thickness() const { return thickness_; }

@@ -1,6 +1,6 @@
-// The ledger checks against hand-computable answers: a linear pressure field has an exact
+// The conservation checks against hand-computable answers: a linear pressure field has an exact
 // per-triangle gradient, so the fluid force on the solid is known in closed form.
-#include "coupler/cosim/ledger.hpp"
+#include "coupler/cosim/conservation_checks.hpp"
 
 #include <gtest/gtest.h>
 
@@ -54,7 +54,7 @@ struct Fixture {
 
 } // namespace
 
-TEST(CosimLedger, GradientOfLinearPressureIsExact) {
+TEST(CosimConservationChecks, GradientOfLinearPressureIsExact) {
   const CouplingMesh m = rectangle();
   const auto g = pressure_gradients(m, linear_pressure(m, 3.0, -7.0, 11.0));
   ASSERT_EQ(g.size(), 4u);
@@ -65,7 +65,7 @@ TEST(CosimLedger, GradientOfLinearPressureIsExact) {
   }
 }
 
-TEST(CosimLedger, FluidForceIsMinusThicknessTimesSolidAreaTimesGradient) {
+TEST(CosimConservationChecks, FluidForceIsMinusThicknessTimesSolidAreaTimesGradient) {
   Fixture f;
   const double t = 0.25;
   const auto p = linear_pressure(f.mesh, 100.0, 40.0, 5.0);
@@ -75,7 +75,7 @@ TEST(CosimLedger, FluidForceIsMinusThicknessTimesSolidAreaTimesGradient) {
   EXPECT_NEAR(force[1], -t * s * 40.0, 1e-11);
 }
 
-TEST(CosimLedger, SolidAreaIsSumOfOneMinusPorosityTimesArea) {
+TEST(CosimConservationChecks, SolidAreaIsSumOfOneMinusPorosityTimesArea) {
   Fixture f;
   double total = 0;
   for (double a : f.areas)
@@ -85,123 +85,123 @@ TEST(CosimLedger, SolidAreaIsSumOfOneMinusPorosityTimesArea) {
   EXPECT_EQ(solid_area(f.areas, {1, 1, 1, 1}), 0.0);
 }
 
-TEST(CosimLedger, SolidVolumePassesWithTheDemsOwnFigureAndFailsWithAWrongOne) {
+TEST(CosimConservationChecks, SolidVolumePassesWithTheDemsOwnFigureAndFailsWithAWrongOne) {
   Fixture f;
-  Ledger ledger({{"solid_volume", {1e-12, CheckAction::Fail}}});
-  f.porosity.ledger["solid_area"] = solid_area(f.areas, f.porosity.porosity);
-  auto r = f.find(ledger.evaluate(f.state()), "solid_volume");
+  ConservationChecks checks({{"solid_volume", {1e-12, CheckAction::Fail}}});
+  f.porosity.totals["solid_area"] = solid_area(f.areas, f.porosity.porosity);
+  auto r = f.find(checks.evaluate(f.state()), "solid_volume");
   EXPECT_EQ(r.status, CheckStatus::Ok);
   EXPECT_LT(r.rel_error, 1e-15);
 
-  f.porosity.ledger["solid_area"] *= 1.01;
-  r = f.find(ledger.evaluate(f.state()), "solid_volume");
+  f.porosity.totals["solid_area"] *= 1.01;
+  r = f.find(checks.evaluate(f.state()), "solid_volume");
   EXPECT_EQ(r.status, CheckStatus::Fail);
   EXPECT_NEAR(r.rel_error, 0.01 / 1.01, 1e-12);
-  EXPECT_NE(Ledger::first_failure(ledger.evaluate(f.state())), nullptr);
+  EXPECT_NE(ConservationChecks::first_failure(checks.evaluate(f.state())), nullptr);
 
-  Ledger warn({{"solid_volume", {1e-12, CheckAction::Warn}}});
+  ConservationChecks warn({{"solid_volume", {1e-12, CheckAction::Warn}}});
   EXPECT_EQ(f.find(warn.evaluate(f.state()), "solid_volume").status, CheckStatus::Warn);
-  EXPECT_EQ(Ledger::first_failure(warn.evaluate(f.state())), nullptr);
-  Ledger off({{"solid_volume", {1e-12, CheckAction::Off}}});
+  EXPECT_EQ(ConservationChecks::first_failure(warn.evaluate(f.state())), nullptr);
+  ConservationChecks off({{"solid_volume", {1e-12, CheckAction::Off}}});
   EXPECT_EQ(f.find(off.evaluate(f.state()), "solid_volume").status, CheckStatus::Off);
 }
 
-TEST(CosimLedger, MissingFiguresAreNotAvailableNeverPassed) {
+TEST(CosimConservationChecks, MissingFiguresAreNotAvailableNeverPassed) {
   Fixture f;
-  Ledger ledger(
+  ConservationChecks checks(
       {{"solid_volume", {1.0, CheckAction::Fail}}, {"inventory", {1.0, CheckAction::Fail}}});
-  const auto r = ledger.evaluate(f.state());
+  const auto r = checks.evaluate(f.state());
   EXPECT_EQ(f.find(r, "solid_volume").status, CheckStatus::NotAvailable);
   EXPECT_EQ(f.find(r, "inventory").status, CheckStatus::NotAvailable);
   EXPECT_EQ(f.find(r, "action_reaction").status, CheckStatus::NotAvailable);
   EXPECT_EQ(f.find(r, "shadow_pressure").status, CheckStatus::NotAvailable);
-  EXPECT_EQ(Ledger::first_failure(r), nullptr);
+  EXPECT_EQ(ConservationChecks::first_failure(r), nullptr);
 }
 
-TEST(CosimLedger, FluidMassBalancesAndTransientStorageClosesIt) {
+TEST(CosimConservationChecks, FluidMassBalancesAndTransientStorageClosesIt) {
   Fixture f;
-  Ledger ledger({{"fluid_mass", {1e-12, CheckAction::Fail}}});
+  ConservationChecks checks({{"fluid_mass", {1e-12, CheckAction::Fail}}});
   f.pressure.flux = {-2.5e-3, 2.5e-3};
-  EXPECT_EQ(f.find(ledger.evaluate(f.state()), "fluid_mass").status, CheckStatus::Ok);
+  EXPECT_EQ(f.find(checks.evaluate(f.state()), "fluid_mass").status, CheckStatus::Ok);
 
   f.pressure.flux = {-2.0e-3, 1.5e-3}; // 0.5e-3 of 2e-3 inflow missing: 25 %
-  auto r = f.find(ledger.evaluate(f.state()), "fluid_mass");
+  auto r = f.find(checks.evaluate(f.state()), "fluid_mass");
   EXPECT_EQ(r.status, CheckStatus::Fail);
   EXPECT_NEAR(r.rel_error, 0.25, 1e-12);
 
   f.pressure.stats["storage_change"] = 0.5e-3; // stored in the domain: balanced again
-  r = f.find(ledger.evaluate(f.state()), "fluid_mass");
+  r = f.find(checks.evaluate(f.state()), "fluid_mass");
   EXPECT_EQ(r.status, CheckStatus::Ok);
   EXPECT_LT(r.rel_error, 1e-12);
 }
 
-TEST(CosimLedger, InventoryCountsEveryParticle) {
+TEST(CosimConservationChecks, InventoryCountsEveryParticle) {
   Fixture f;
-  Ledger ledger({{"inventory", {0.0, CheckAction::Fail}}});
-  f.porosity.ledger = {{"n_initial", 100}, {"n_particles", 90}, {"n_removed", 7}, {"n_left", 3}};
-  EXPECT_EQ(f.find(ledger.evaluate(f.state()), "inventory").status, CheckStatus::Ok);
-  f.porosity.ledger["n_left"] = 2;
-  const auto r = f.find(ledger.evaluate(f.state()), "inventory");
+  ConservationChecks checks({{"inventory", {0.0, CheckAction::Fail}}});
+  f.porosity.totals = {{"n_initial", 100}, {"n_particles", 90}, {"n_removed", 7}, {"n_left", 3}};
+  EXPECT_EQ(f.find(checks.evaluate(f.state()), "inventory").status, CheckStatus::Ok);
+  f.porosity.totals["n_left"] = 2;
+  const auto r = f.find(checks.evaluate(f.state()), "inventory");
   EXPECT_EQ(r.status, CheckStatus::Fail);
   EXPECT_DOUBLE_EQ(r.rel_error, 0.01);
 }
 
-TEST(CosimLedger, ActionReactionComparesWithThePreviousWindowsFields) {
+TEST(CosimConservationChecks, ActionReactionComparesWithThePreviousWindowsFields) {
   Fixture f;
-  Ledger ledger({{"action_reaction", {1e-10, CheckAction::Fail}}});
-  ledger.set_thickness(0.1);
+  ConservationChecks checks({{"action_reaction", {1e-10, CheckAction::Fail}}});
+  checks.set_thickness(0.1);
   PorosityData prev{{0.4, 0.4, 0.6, 0.1}, {}};
   PressureData prev_p;
   prev_p.pressure = linear_pressure(f.mesh, -50.0, 20.0, 0.0);
   const double s = solid_area(f.areas, prev.porosity);
-  f.porosity.ledger["fluid_force_x"] = -0.1 * s * -50.0;
-  f.porosity.ledger["fluid_force_y"] = -0.1 * s * 20.0;
+  f.porosity.totals["fluid_force_x"] = -0.1 * s * -50.0;
+  f.porosity.totals["fluid_force_y"] = -0.1 * s * 20.0;
 
   auto w = f.state();
-  EXPECT_EQ(f.find(ledger.evaluate(w), "action_reaction").status, CheckStatus::NotAvailable)
+  EXPECT_EQ(f.find(checks.evaluate(w), "action_reaction").status, CheckStatus::NotAvailable)
       << "window without a previous one";
   w.previous_porosity = &prev;
   w.previous_pressure = &prev_p;
-  auto r = f.find(ledger.evaluate(w), "action_reaction");
+  auto r = f.find(checks.evaluate(w), "action_reaction");
   EXPECT_EQ(r.status, CheckStatus::Ok) << r.rel_error;
   EXPECT_NEAR(r.reference_xy[0], 0.1 * s * 50.0, 1e-10);
 
-  // ledger.thickness from the DEM wins over the case's: twice the thickness, twice the force.
-  f.porosity.ledger["thickness"] = 0.2;
-  r = f.find(ledger.evaluate(w), "action_reaction");
+  // totals.thickness from the DEM wins over the case's: twice the thickness, twice the force.
+  f.porosity.totals["thickness"] = 0.2;
+  r = f.find(checks.evaluate(w), "action_reaction");
   EXPECT_EQ(r.status, CheckStatus::Fail);
   EXPECT_NEAR(r.rel_error, 0.5, 1e-12);
 }
 
-TEST(CosimLedger, ClampedSolidWarnsWhenTheFloorTakesMostOfTheSolid) {
+TEST(CosimConservationChecks, ClampedSolidWarnsWhenTheFloorTakesMostOfTheSolid) {
   // The case: a floor that clamps 98.8 % of the solid away ran with solid_volume at
   // 0.0 (both sides clamp alike) and no word; clamped_solid reports the share itself.
   Fixture f;
-  Ledger ledger; // the default: 1 %, warn
-  f.porosity.ledger["particle_area_in_mesh"] = 2.0;
-  f.porosity.ledger["clamped_area"] = 0.988 * 2.0;
-  auto r = f.find(ledger.evaluate(f.state()), "clamped_solid");
+  ConservationChecks checks; // the default: 1 %, warn
+  f.porosity.totals["particle_area_in_mesh"] = 2.0;
+  f.porosity.totals["clamped_area"] = 0.988 * 2.0;
+  auto r = f.find(checks.evaluate(f.state()), "clamped_solid");
   EXPECT_EQ(r.status, CheckStatus::Warn);
   EXPECT_NEAR(r.rel_error, 0.988, 1e-15);
-  EXPECT_EQ(Ledger::first_failure(ledger.evaluate(f.state())), nullptr);
-  f.porosity.ledger["clamped_area"] = 0.005 * 2.0; // half the stated 1 %
-  EXPECT_EQ(f.find(ledger.evaluate(f.state()), "clamped_solid").status, CheckStatus::Ok);
+  EXPECT_EQ(ConservationChecks::first_failure(checks.evaluate(f.state())), nullptr);
+  f.porosity.totals["clamped_area"] = 0.005 * 2.0; // half the stated 1 %
+  EXPECT_EQ(f.find(checks.evaluate(f.state()), "clamped_solid").status, CheckStatus::Ok);
   // No grains in the mesh (all produced): nothing to clamp is ok, clamping nothing's solid is not.
-  f.porosity.ledger["particle_area_in_mesh"] = 0.0;
-  f.porosity.ledger["clamped_area"] = 0.0;
-  EXPECT_EQ(f.find(ledger.evaluate(f.state()), "clamped_solid").status, CheckStatus::Ok);
-  f.porosity.ledger["clamped_area"] = 1e-9;
-  EXPECT_EQ(f.find(ledger.evaluate(f.state()), "clamped_solid").status, CheckStatus::Warn);
-  f.porosity.ledger.clear();
-  EXPECT_EQ(f.find(ledger.evaluate(f.state()), "clamped_solid").status, CheckStatus::NotAvailable);
+  f.porosity.totals["particle_area_in_mesh"] = 0.0;
+  f.porosity.totals["clamped_area"] = 0.0;
+  EXPECT_EQ(f.find(checks.evaluate(f.state()), "clamped_solid").status, CheckStatus::Ok);
+  f.porosity.totals["clamped_area"] = 1e-9;
+  EXPECT_EQ(f.find(checks.evaluate(f.state()), "clamped_solid").status, CheckStatus::Warn);
+  f.porosity.totals.clear();
+  EXPECT_EQ(f.find(checks.evaluate(f.state()), "clamped_solid").status, CheckStatus::NotAvailable);
 }
 
-TEST(CosimLedger, SeepageIdentityFollowsTheDemsPorosityLimit) {
+TEST(CosimConservationChecks, SeepageIdentityFollowsTheDemsPorosityLimit) {
   // Triangles at phi 0.3, 0.5, 0.2 (matrix) and 0.9 (above the limit 0.7): the reference is
   // -t sum_e (1 - phi_e) f(phi_e) A_e grad p, f the DEM's seepage factor.
   Fixture f;
-  Ledger ledger({{"action_reaction", {1e-12, CheckAction::Fail}}});
-  ledger.set_thickness(0.1);
+  ConservationChecks checks({{"action_reaction", {1e-12, CheckAction::Fail}}});
+  checks.set_thickness(0.1);
   PressureData prev_p;
   prev_p.pressure = linear_pressure(f.mesh, -50.0, 0.0, 0.0);
   double share = 0.0;
@@ -211,30 +211,30 @@ TEST(CosimLedger, SeepageIdentityFollowsTheDemsPorosityLimit) {
         phi <= 0.7 ? 1.0 / (1.0 - phi) : 1.0 + (1.0 / 0.3 - 1.0) * (1.0 - phi) / 0.3;
     share += (1.0 - phi) * factor * f.areas[e];
   }
-  f.porosity.ledger["fluid_force_x"] = -0.1 * share * -50.0;
-  f.porosity.ledger["fluid_force_y"] = 0.0;
+  f.porosity.totals["fluid_force_x"] = -0.1 * share * -50.0;
+  f.porosity.totals["fluid_force_y"] = 0.0;
   auto w = f.state();
   w.previous_porosity = &f.porosity;
   w.previous_pressure = &prev_p;
   w.fluid_force = "seepage";
   w.seepage_porosity_limit = 0.7;
-  auto r = f.find(ledger.evaluate(w), "action_reaction");
+  auto r = f.find(checks.evaluate(w), "action_reaction");
   EXPECT_EQ(r.status, CheckStatus::Ok) << r.rel_error;
   // Without the limit the reference is -t sum A_e grad p: the 0.9 triangle's share differs.
   w.seepage_porosity_limit.reset();
-  r = f.find(ledger.evaluate(w), "action_reaction");
+  r = f.find(checks.evaluate(w), "action_reaction");
   EXPECT_EQ(r.status, CheckStatus::Fail);
 }
 
-TEST(CosimLedger, BoundaryForceHoldsWithACavity) {
+TEST(CosimConservationChecks, BoundaryForceHoldsWithACavity) {
   // A P1 pressure that is not linear (any nodal values: the divergence theorem is exact for
   // it), triangles in a matrix (0.3, 0.5), one above the limit 0.7 (0.9) and one empty (1):
   // the DEM's seepage total -t sum_e s_e A_e grad p_e against -t oint p n ds plus what the
   // cavity's grains do not carry.
   Fixture f;
   f.porosity.porosity = {0.3, 0.5, 1.0, 0.9};
-  Ledger ledger({{"boundary_force", {1e-12, CheckAction::Fail}}});
-  ledger.set_thickness(0.1);
+  ConservationChecks checks({{"boundary_force", {1e-12, CheckAction::Fail}}});
+  checks.set_thickness(0.1);
   PressureData prev_p;
   prev_p.pressure = {3.0, 7.0, -2.0, 5.0, 11.0};
   const auto g = pressure_gradients(f.mesh, prev_p.pressure);
@@ -250,8 +250,8 @@ TEST(CosimLedger, BoundaryForceHoldsWithACavity) {
       fx -= 0.1 * share * f.areas[e] * g[e][0];
       fy -= 0.1 * share * f.areas[e] * g[e][1];
     }
-    f.porosity.ledger["fluid_force_x"] = fx;
-    f.porosity.ledger["fluid_force_y"] = fy;
+    f.porosity.totals["fluid_force_x"] = fx;
+    f.porosity.totals["fluid_force_y"] = fy;
   };
   auto w = f.state();
   w.previous_porosity = &f.porosity;
@@ -259,38 +259,38 @@ TEST(CosimLedger, BoundaryForceHoldsWithACavity) {
   w.fluid_force = "seepage";
   w.seepage_porosity_limit = 0.7;
   applied(true);
-  auto r = f.find(ledger.evaluate(w), "boundary_force");
+  auto r = f.find(checks.evaluate(w), "boundary_force");
   EXPECT_EQ(r.status, CheckStatus::Ok) << r.rel_error;
   // A DEM that put the matrix share on the cavity's grains too is caught.
   applied(false);
-  r = f.find(ledger.evaluate(w), "boundary_force");
+  r = f.find(checks.evaluate(w), "boundary_force");
   EXPECT_EQ(r.status, CheckStatus::Fail) << r.rel_error;
   EXPECT_GT(r.rel_error, 1e-3);
 }
 
-TEST(CosimLedger, ShadowPressureIsMaxDifferenceOverPrimaryRange) {
+TEST(CosimConservationChecks, ShadowPressureIsMaxDifferenceOverPrimaryRange) {
   Fixture f;
-  Ledger ledger({{"shadow_pressure", {1e-3, CheckAction::Warn}}});
+  ConservationChecks checks({{"shadow_pressure", {1e-3, CheckAction::Warn}}});
   f.pressure.pressure = {0, 100, 200, 300, 400};
   PressureData sh;
   sh.pressure = {0, 100, 200.2, 300, 400};
   auto w = f.state();
   w.shadow = &sh;
-  auto r = f.find(ledger.evaluate(w), "shadow_pressure");
+  auto r = f.find(checks.evaluate(w), "shadow_pressure");
   EXPECT_NEAR(r.rel_error, 0.2 / 400.0, 1e-12);
   EXPECT_EQ(r.status, CheckStatus::Ok);
   sh.pressure[4] = 401;
-  r = f.find(ledger.evaluate(w), "shadow_pressure");
+  r = f.find(checks.evaluate(w), "shadow_pressure");
   EXPECT_EQ(r.status, CheckStatus::Warn);
 }
 
-TEST(CosimLedger, SummaryLineNamesEachCheckAndLeavesOffChecksOut) {
+TEST(CosimConservationChecks, SummaryLineNamesEachCheckAndLeavesOffChecksOut) {
   Fixture f;
-  Ledger ledger({{"solid_volume", {1e-12, CheckAction::Fail}},
-                 {"shadow_pressure", {1e-3, CheckAction::Off}}});
-  f.porosity.ledger["solid_area"] = 1.0;
+  ConservationChecks checks({{"solid_volume", {1e-12, CheckAction::Fail}},
+                             {"shadow_pressure", {1e-3, CheckAction::Off}}});
+  f.porosity.totals["solid_area"] = 1.0;
   f.pressure.flux = {-1.0, 1.0};
-  const std::string line = Ledger::summary(4, 0.004, ledger.evaluate(f.state()));
+  const std::string line = ConservationChecks::summary(4, 0.004, checks.evaluate(f.state()));
   EXPECT_NE(line.find("window 4  t = 0.004 s"), std::string::npos) << line;
   EXPECT_NE(line.find("solid_volume"), std::string::npos) << line;
   EXPECT_NE(line.find("FAIL"), std::string::npos) << line;
@@ -299,6 +299,7 @@ TEST(CosimLedger, SummaryLineNamesEachCheckAndLeavesOffChecksOut) {
   EXPECT_EQ(line.find("shadow_pressure"), std::string::npos) << line;
 }
 
-TEST(CosimLedger, UnknownCheckIsRejected) {
-  EXPECT_THROW(Ledger({{"solid_volumes", {1.0, CheckAction::Warn}}}), std::invalid_argument);
+TEST(CosimConservationChecks, UnknownCheckIsRejected) {
+  EXPECT_THROW(ConservationChecks({{"solid_volumes", {1.0, CheckAction::Warn}}}),
+               std::invalid_argument);
 }
