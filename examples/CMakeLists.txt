@@ -1,7 +1,7 @@
 # examples/: short programs that show how to use the project's APIs; each one is run by a test
 # (tests/integration/example_participants_test.py).
 add_executable(column_fluid ${CMAKE_CURRENT_SOURCE_DIR}/participants/column_fluid.cpp)
-target_link_libraries(column_fluid PRIVATE sandcosim_coupler sandcosim_flags)
+target_link_libraries(column_fluid PRIVATE sandcosim_transport sandcosim_case sandcosim_flags)
 
 # build/bin/column_fluid_py: the Python example, run with Debian's Python and our package, so
 # a case names it like any program (participants.fluid.program = "column_fluid_py").

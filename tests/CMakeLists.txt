@@ -11,7 +11,8 @@
 include(${CMAKE_CURRENT_SOURCE_DIR}/TestHelpers.cmake)
 # Tests link every project library that exists.
 set(SANDCOSIM_TEST_LIBRARIES "")
-foreach(lib sandcosim_coupler sandcosim_cosim sandcosim_flow sandcosim_dem)
+foreach(lib sandcosim_protocol sandcosim_case sandcosim_transport sandcosim_cosim sandcosim_flow
+            sandcosim_flow_participant sandcosim_dem sandcosim_dem_participant)
   if(TARGET ${lib})
     list(APPEND SANDCOSIM_TEST_LIBRARIES ${lib})
   endif()

@@ -79,7 +79,7 @@ def case_seeds(folder):
             (folder / ("%03d_%s" % (i, f.name))).write_bytes(data)
     words = {b"schema = 1", b"[case]", b"name = ", b"true", b"false", b"[[", b"]]", b"=",
              b'"', b"'''", b'"""', b"1e400", b"-inf", b"nan", b"0x", b"\xef\xbb\xbf"}
-    for s in sorted((SOURCE / "coupler" / "schema").glob("*.toml")):
+    for s in sorted((SOURCE / "coupler" / "case" / "schema").glob("*.toml")):
         for m in re.finditer(r'^\[keys\."?([^"\]]+)"?\]', s.read_text(), re.M):
             for part in m.group(1).split("."):
                 words.add(part.encode())

@@ -6,7 +6,7 @@
 //   cosim run cases/radial_well/case.toml  (cosim starts:
 //     dem_solver --cosim ipc://... --name dem --case /abs/case.toml --out /abs/out)
 //
-// 1. read the case ([dem], schema coupler/schema/dem.toml); 2. generate the packing if asked;
+// 1. read the case ([dem], schema coupler/case/schema/dem.toml); 2. generate the packing if asked;
 // 3. set up the System (dt, kernel, neighbour list) and print dt/dt_crit; 4. run, writing
 // dem.h5 + dem.xdmf; 5. print the energy ledger and the speed.
 

@@ -1,4 +1,4 @@
-"""The [flow] section of a case (coupler/schema/flow.toml), read for the FEniCSx model with the
+"""The [flow] section of a case (coupler/case/schema/flow.toml), read for the FEniCSx model with the
 keys, defaults and meanings of the C++ flow_solver (flow_solver/src/flow_config.cpp):
 the mesh (build_mesh), the standalone porosity (initial_porosity) and the solver settings.
 sandcosim.case_file validates the file and fills the defaults, so a case the C++ side rejects

@@ -9,7 +9,7 @@ SOURCE_DIR = Path(os.environ.get("SANDCOSIM_SOURCE_DIR", Path(__file__).resolve(
 sys.path.insert(0, str(SOURCE_DIR / "coupler" / "python"))
 
 HERE = SOURCE_DIR / "tests" / "case_files"
-REAL_SCHEMA = SOURCE_DIR / "coupler" / "schema"
+REAL_SCHEMA = SOURCE_DIR / "coupler" / "case" / "schema"
 TYPES_SCHEMA = HERE / "types" / "schema"
 
 # (folder of cases, schema folder, bad?)

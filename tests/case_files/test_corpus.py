@@ -95,7 +95,7 @@ class Filling(unittest.TestCase):
     def test_fluid_program_follows_flow_model_when_flow_schema_has_it(self):
         schema = case_file.load_schema(REAL_SCHEMA)
         if "flow" not in schema.sections or schema.sections["flow"].lookup(["model"]) is None:
-            self.skipTest("coupler/schema/flow.toml has no flow.model yet")
+            self.skipTest("coupler/case/schema/flow.toml has no flow.model yet")
         text = (HERE / "good" / "minimal.toml").read_text() + '\n[flow]\nmodel = "fenicsx"\n'
         try:
             c = parse_case(text, "m.toml")

@@ -3,12 +3,12 @@
 foreach(dummy fake_dem fake_fluid scp_echo_peer)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/protocol/fake_participants/${dummy}.cpp)
     add_executable(${dummy} ${CMAKE_CURRENT_SOURCE_DIR}/protocol/fake_participants/${dummy}.cpp)
-    target_link_libraries(${dummy} PRIVATE sandcosim_coupler sandcosim_flags)
+    target_link_libraries(${dummy} PRIVATE sandcosim_transport sandcosim_flags)
   endif()
 endforeach()
 
 add_executable(scp_decode ${CMAKE_CURRENT_SOURCE_DIR}/protocol/tools/scp_decode.cpp)
-target_link_libraries(scp_decode PRIVATE sandcosim_coupler sandcosim_flags)
+target_link_libraries(scp_decode PRIVATE sandcosim_transport sandcosim_flags)
 
 # build/bin/fake_fluid_py: the Python fluid dummy, run with Debian's Python and our package.
 set(_fake_fluid_py ${CMAKE_BINARY_DIR}/bin/fake_fluid_py)

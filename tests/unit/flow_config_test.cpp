@@ -65,7 +65,7 @@ TEST(FlowConfig, ErrorsNameFileKeyAndValue) {
 
 namespace {
 
-// The shared case reader validates the same files against coupler/schema/flow.toml.
+// The shared case reader validates the same files against coupler/case/schema/flow.toml.
 TEST(FlowConfig, CasesPassTheSchemaReader) {
   for (const char* name : {"radial_well", "layered"}) {
     const std::string file = std::string(SANDCOSIM_SOURCE_DIR) + "/cases/" + name + "/case.toml";

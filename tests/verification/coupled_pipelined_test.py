@@ -34,7 +34,7 @@ import coupled_support as cs  # noqa: E402
 SKIP = 77
 CASE = cs.SOURCE / "cases" / "radial_well" / "case.toml"
 WINDOWS = 10  # enough for a neighbour re-sort inside a window (the force then goes by id)
-EXIT_CHECK = 3  # kExitCheckFailure (coupler/include/coupler/cosim/run_plan.hpp)
+EXIT_CHECK = 3  # kExitCheckFailure (coupler/cosim/include/coupler/cosim/run_plan.hpp)
 
 
 class Pipelined(unittest.TestCase):

@@ -1,6 +1,6 @@
-"""Reading and validating a sandcosim case file (the Python twin of coupler/src/case_file.cpp).
+"""Reading and validating a sandcosim case file (the Python twin of coupler/case/src/case_file.cpp).
 
-Both readers load every coupler/schema/*.toml and apply the same rules in the same order, so a
+Both readers load every coupler/case/schema/*.toml and apply the same rules in the same order, so a
 bad case is rejected by both with the same code, key, line and message. The rules are written
 down in docs/CASE_FORMAT.md (generated from the schema by scripts/gen_case_format.py).
 

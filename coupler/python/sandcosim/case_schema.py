@@ -1,4 +1,4 @@
-"""The schema of case files (coupler/schema/*.toml): its key specifications and sections, read
+"""The schema of case files (coupler/case/schema/*.toml): its key specifications and sections, read
 once per folder. Shared by the case reader (case_file.py) and the generator of
 docs/CASE_FORMAT.md."""
 
@@ -303,7 +303,7 @@ def default_schema_dir() -> Path:
     env = os.environ.get("SANDCOSIM_SCHEMA_DIR")
     if env:
         return Path(env)
-    return Path(__file__).resolve().parents[2] / "schema"
+    return Path(__file__).resolve().parents[2] / "case" / "schema"
 
 
 _schema_cache: dict[str, Schema] = {}

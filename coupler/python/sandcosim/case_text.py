@@ -1,5 +1,5 @@
 """The case reader's errors and the text of values, written as the C++ reader
-(coupler/src/case_file.cpp) writes them, so both readers give the same messages."""
+(coupler/case/src/case_file.cpp) writes them, so both readers give the same messages."""
 
 from __future__ import annotations
 

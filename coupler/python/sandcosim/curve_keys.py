@@ -1,4 +1,4 @@
-"""CURVE key folders (`cosim keys DIR`), twin of coupler/src/curve_keys.cpp: a participant reads
+"""CURVE key folders (`cosim keys DIR`), twin of coupler/transport/src/curve_keys.cpp: a participant reads
 its own NAME.key and cosim's cosim.pub (PROTOCOL.md §12)."""
 
 import os

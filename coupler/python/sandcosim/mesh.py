@@ -1,5 +1,5 @@
 """The coupling mesh (MESH) and the typed payloads of POROSITY and PRESSURE, with the checks a
-receiver runs against the mesh: twins of coupler/src/coupling_mesh.cpp (same codes)."""
+receiver runs against the mesh: twins of coupler/protocol/src/coupling_mesh.cpp (same codes)."""
 
 import re
 

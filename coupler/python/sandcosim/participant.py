@@ -1,5 +1,5 @@
 """The participant side of the coupling protocol (coupler/PROTOCOL.md), twin of the C++
-coupler::Participant (coupler/include/coupler/participant.hpp), so that a solver keeps only its
+coupler::Participant (coupler/transport/include/coupler/participant.hpp), so that a solver keeps only its
 physics. It owns the dialog: HELLO / WELCOME with the solver's capabilities, the mesh agreement,
 each window's POROSITY and PRESSURE with their checks, ERROR for a message it cannot use, the
 heartbeats (the Link's thread), and the end: cosim's BYE, at any point, answered with BYE

@@ -1,7 +1,7 @@
 """Coupling protocol v1: the Message type and its wire codec (ZeroMQ multipart frames).
 
 Frames: b"SCP/1", a UTF-8 header of key=value lines, then one raw little-endian frame per
-array. Same checks, same order and the same error codes as coupler/src/codec.cpp, so both
+array. Same checks, same order and the same error codes as coupler/protocol/src/codec.cpp, so both
 codecs reject a bad message with the same code (tests/protocol/transcripts/ holds the proof).
 """
 

@@ -1,4 +1,4 @@
-"""ZeroMQ transport, twin of coupler/src/transport.cpp: a Hub (cosim's ROUTER, used by tests
+"""ZeroMQ transport, twin of coupler/transport/src/transport.cpp: a Hub (cosim's ROUTER, used by tests
 and Python cosim-side peers) and a Link (a participant's DEALER with an I/O thread that sends
 HEARTBEAT while the solver computes)."""
 

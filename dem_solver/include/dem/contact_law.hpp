@@ -14,7 +14,7 @@ namespace dem {
 // readers and, through dem_solver/src/contact/catalogue.hpp, the kernels, the plain reference,
 // the time step and the checks all come from these lists. A new sub-model is one line here,
 // its struct contact::<Kind><Enumerator> in src/contact/<kind>.hpp (and its parameters below),
-// and its name among the schema's choices (coupler/schema/dem.toml).
+// and its name among the schema's choices (coupler/case/schema/dem.toml).
 #define DEM_NORMAL_MODELS(X) X(Hooke, "hooke") X(Hertz, "hertz")
 #define DEM_DAMPING_MODELS(X) X(None, "none") X(Gamma, "gamma") X(Restitution, "restitution")
 #define DEM_TANGENTIAL_MODELS(X) X(None, "none") X(LinearHistory, "linear_history")

@@ -1,5 +1,5 @@
 #pragma once
-/// The [dem] section of a case file (schema: coupler/schema/dem.toml) turned into a System's
+/// The [dem] section of a case file (schema: coupler/case/schema/dem.toml) turned into a System's
 /// ingredients. Errors name the case file, the key and the value.
 
 #include "dem/confinement.hpp"

@@ -26,7 +26,7 @@
 
 namespace flow {
 
-/// The [flow.transient] keys (coupler/schema/flow.toml documents them).
+/// The [flow.transient] keys (coupler/case/schema/flow.toml documents them).
 struct TransientConfig {
   double storage = 1e-9;          ///< 1/Pa, storage coefficient S = phi c_f + c_pore
   std::string initial = "steady"; ///< uniform | steady (the steady solution of the first k)

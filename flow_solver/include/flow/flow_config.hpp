@@ -1,5 +1,5 @@
 #pragma once
-/// The [flow] section of a case (coupler/schema/flow.toml documents every key), and the mesh
+/// The [flow] section of a case (coupler/case/schema/flow.toml documents every key), and the mesh
 /// and porosity it describes.
 
 #include "coupler/coupling_mesh.hpp"
@@ -64,7 +64,7 @@ struct RampConfig {
 };
 
 /// The values come from the case (read_flow_config) or, in code, from schema_defaults(): no
-/// struct here repeats a default of coupler/schema/flow.toml.
+/// struct here repeats a default of coupler/case/schema/flow.toml.
 struct FlowConfig {
   std::filesystem::path case_file;
   double thickness{}; ///< m, out-of-plane thickness t
@@ -83,7 +83,7 @@ struct FlowConfig {
 };
 
 /// Reads [flow] from a case file through the schema-driven case reader (coupler::Case: keys,
-/// types, ranges and defaults from coupler/schema/flow.toml), then makes the checks across keys
+/// types, ranges and defaults from coupler/case/schema/flow.toml), then makes the checks across keys
 /// the schema cannot. Throws ConfigError "FILE:LINE: key 'flow.X': why".
 FlowConfig read_flow_config(const std::filesystem::path& case_file);
 /// As above, from the text of a whole case (tests); `name` stands for the file in messages,
@@ -91,7 +91,7 @@ FlowConfig read_flow_config(const std::filesystem::path& case_file);
 FlowConfig parse_flow_config(const std::string& text, const std::string& name,
                              const std::filesystem::path& dir);
 
-/// Every [flow] key at its schema default (coupler/schema/flow.toml, the one place defaults are
+/// Every [flow] key at its schema default (coupler/case/schema/flow.toml, the one place defaults are
 /// written) and no boundary pressure: the start of a configuration made in code (tests,
 /// benchmarks). The structs above hold no defaults of their own.
 FlowConfig schema_defaults();

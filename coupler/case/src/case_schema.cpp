@@ -12,7 +12,7 @@
 #include <sstream>
 
 #ifndef SANDCOSIM_SCHEMA_DIR
-#define SANDCOSIM_SCHEMA_DIR "coupler/schema"
+#define SANDCOSIM_SCHEMA_DIR "coupler/case/schema"
 #endif
 
 namespace coupler::detail {

@@ -1,7 +1,7 @@
 #pragma once
 /// Reading and validating a case file. One TOML file drives every participant; the schema
 /// that says which keys exist, their types, ranges, defaults and units lives in
-/// coupler/schema/*.toml and is read by this reader and by the Python one
+/// coupler/case/schema/*.toml and is read by this reader and by the Python one
 /// (coupler/python/sandcosim/case_file.py), so both reject the same files the same way.
 
 #include <cstdint>
@@ -43,7 +43,7 @@ private:
 /// A validated case with defaults filled in. Keys are dotted paths ("coupling.exchange_every");
 /// an element of an array of tables is named with its index ("dem.groups[1].force").
 /// The schema comes from SANDCOSIM_SCHEMA_DIR in the environment, else the source tree's
-/// coupler/schema.
+/// coupler/case/schema.
 class Case {
 public:
   /// Reads, validates against the schema, fills defaults. Throws CaseError.

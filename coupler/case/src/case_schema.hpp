@@ -1,6 +1,6 @@
 #pragma once
-// The case schema (coupler/schema/*.toml) as the C++ reader holds it, and the value formatting
-// both readers share. Private to coupler/src: coupler::Case is the public face. Every rule here
+// The case schema (coupler/case/schema/*.toml) as the C++ reader holds it, and the value formatting
+// both readers share. Private to coupler/case: coupler::Case is the public face. Every rule here
 // has a twin in coupler/python/sandcosim/case_file.py; change both together.
 
 #include <cstdint>
