@@ -10,7 +10,7 @@ REPORT ?= /usr/bin/python3 scripts/sand_report.py --animation
 RUN_OUT = out/$(notdir $(patsubst %/,%,$(dir $(DEFAULT_CASE))))
 BUILD_DIR := $(if $(filter release,$(PRESET)),build,build-$(PRESET))
 
-.PHONY: deps configure build run test ci-builds format format-check bench clean
+.PHONY: deps configure build run test ci-builds tidy format format-check bench clean
 
 deps:
 	@scripts/install-deps
@@ -39,16 +39,27 @@ test: build
 	  echo "make test: tests were skipped (listed above); everything they need is installed here"; \
 	  exit 1; fi
 
-# CI's other two builds (.ci/run, after make test): the dev preset builds everything with
-# warnings as errors, and the asan preset (ASan + UBSan, Debug) builds and runs the unit and
-# protocol tests. unit.dem_map_cost_test bounds an optimised build's mapping time, which a
+# CI's other builds (.ci/run, after make test): the dev preset builds everything with warnings
+# as errors, clang-tidy runs the checks of .clang-tidy on its compile commands (make tidy), and
+# the asan preset (ASan + UBSan, Debug) builds and runs the unit and protocol tests. unit.dem_map_cost_test bounds an optimised build's mapping time, which a
 # sanitizer build does not have, so it runs in make test only.
 ci-builds: deps
 	@cmake --preset dev -Wno-dev >/dev/null
 	@cmake --build --preset dev -j $(JOBS)
+	@$(MAKE) --no-print-directory tidy
 	@cmake --preset asan -Wno-dev >/dev/null
 	@cmake --build --preset asan -j $(JOBS)
 	@ctest --preset asan -L 'unit|protocol' -E 'dem_map_cost' -j $(JOBS)
+
+# The sources of the three components, their programs, tests, benchmarks and examples (not the
+# fuzz targets, which build with clang in their own preset); any finding fails. The dev build's
+# compile commands are GCC's: clang-tidy is told to ignore GCC-only warning options.
+TIDY_FILES = '/(dem_solver|flow_solver|coupler|tests|bench|examples)/.*\.cpp$$'
+tidy: deps
+	@test -f build-dev/compile_commands.json || cmake --preset dev -Wno-dev >/dev/null
+	@run-clang-tidy -p build-dev -quiet -j $(JOBS) -extra-arg=-Wno-unknown-warning-option $(TIDY_FILES) > build-dev/tidy.log 2>&1 \
+	  || { grep -E 'warning:|error:' build-dev/tidy.log | sort -u; echo "make tidy: findings above"; exit 1; }
+	@echo "make tidy: no findings"
 
 format:
 	@git ls-files '*.cpp' '*.hpp' | xargs clang-format -i

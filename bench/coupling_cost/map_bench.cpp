@@ -36,14 +36,17 @@ int main(int argc, char** argv) {
   coupler::CouplingMesh mesh;
   mesh.xy.resize(2 * nn);
   mesh.triangles.resize(3 * nt);
-  for (auto& v : mesh.xy)
+  for (auto& v : mesh.xy) {
     in >> v;
-  for (auto& v : mesh.triangles)
+  }
+  for (auto& v : mesh.triangles) {
     in >> v;
+  }
   Shapes s;
   s.x.resize(np), s.y.resize(np), s.radius.resize(np);
-  for (std::size_t i = 0; i < np; ++i)
+  for (std::size_t i = 0; i < np; ++i) {
     in >> s.x[i] >> s.y[i] >> s.radius[i];
+  }
   if (!in) {
     std::cerr << "map_bench: " << argv[1] << ": truncated\n";
     return 2;
@@ -52,8 +55,9 @@ int main(int argc, char** argv) {
   const MeshLocator loc(mesh);
   const auto areas = mesh.triangle_areas();
   std::vector<double> p(nn);
-  for (std::size_t k = 0; k < nn; ++k)
+  for (std::size_t k = 0; k < nn; ++k) {
     p[k] = 1e6 * (mesh.xy[2 * k] * mesh.xy[2 * k] + mesh.xy[2 * k + 1] * mesh.xy[2 * k + 1]);
+  }
   std::printf("%zu particles, %zu triangles, %d repetitions\n", np, nt, reps);
   std::printf("method           threads  best ms  median ms  us/grain  pieces/grain\n");
   const std::string only_method = argc > 3 ? argv[3] : "";
@@ -62,11 +66,12 @@ int main(int argc, char** argv) {
   std::vector<double> sweep(cold ? 2 * 1024 * 1024 : 0, 1.0); // 16 MB
   double sink = 0.0;
   for (auto method :
-       {PorosityMethod::Exact, PorosityMethod::BoundingCircle, PorosityMethod::Centroid})
+       {PorosityMethod::Exact, PorosityMethod::BoundingCircle, PorosityMethod::Centroid}) {
     for (int threads : {1, 2}) {
       if ((!only_method.empty() && only_method != to_string(method)) ||
-          (only_threads > 0 && threads != only_threads))
+          (only_threads > 0 && threads != only_threads)) {
         continue;
+      }
       CouplingSettings cfg;
       cfg.porosity_map = method;
       cfg.threads = threads;
@@ -76,8 +81,9 @@ int main(int argc, char** argv) {
       std::vector<double> times;
       PorosityMap m;
       for (int r = 0; r < reps; ++r) {
-        for (double& v : sweep) // evict the scene (untimed)
+        for (double& v : sweep) { // evict the scene (untimed)
           sink += (v += 1.0);
+        }
         const auto t0 = std::chrono::steady_clock::now();
         m = map_porosity(hinted, loc, areas, cfg);
         std::vector<double> fx, fy;
@@ -91,7 +97,9 @@ int main(int argc, char** argv) {
                   1e3 * times[0], 1e3 * times[times.size() / 2], 1e6 * times[0] / np,
                   static_cast<double>(m.part_tri.size()) / np);
     }
-  if (sink < 0.0) // keeps the sweep from being optimised away
+  }
+  if (sink < 0.0) { // keeps the sweep from being optimised away
     std::printf("%g\n", sink);
+  }
   return 0;
 }

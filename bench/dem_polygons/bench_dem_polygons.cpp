@@ -31,17 +31,20 @@ Figure run(bool polygons, int nx, int ny, int steps) {
   const double f = 0.995;                                       // lattice compression
   const double dxl = 1.5 * r_vertex * f, dyl = 2.0 * h * f;     // m
   Particles p;
-  if (polygons)
+  if (polygons) {
     p.polygons.push_back(Superquadric{r_vertex, r_vertex, 2.0, 6, 0.0}.polygon());
+  }
   std::int64_t id = 0;
-  for (int i = 0; i < nx; ++i)
+  for (int i = 0; i < nx; ++i) {
     for (int j = 0; j < ny; ++j) {
       const double x = (i + 0.5) * dxl, y = (j + 0.25 + (i % 2 ? 0.5 : 0.0)) * dyl;
-      if (polygons)
+      if (polygons) {
         p.add_polygon(id++, 0, x, y, 0.0, 2650.0, 1e-3);
-      else
+      } else {
         p.add_disc(id++, x, y, h, 2650.0, 1e-3);
+      }
     }
+  }
   ContactLaw law;
   law.kn = 1.0e4;
   law.damping = DampingModel::Restitution;

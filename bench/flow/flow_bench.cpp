@@ -184,8 +184,9 @@ int main(int argc, char** argv) {
   std::vector<double> targets = o.sizes;
   if (!o.meshes.empty()) {
     targets.clear();
-    for (std::size_t k = 0; k < o.meshes.size(); ++k)
+    for (std::size_t k = 0; k < o.meshes.size(); ++k) {
       targets.push_back(-1.0 - static_cast<double>(k));
+    }
   }
   for (double target : targets) {
     // 7131 nodes at f = 1 (measured); nodes scale as 1/f^2.

@@ -72,29 +72,29 @@ Options parse(int argc, char** argv) {
       }
       return argv[++i];
     };
-    if (a == "--standalone")
+    if (a == "--standalone") {
       o.standalone = value();
-    else if (a == "--check")
+    } else if (a == "--check") {
       o.check = value();
-    else if (a == "--cosim")
+    } else if (a == "--cosim") {
       o.endpoint = value();
-    else if (a == "--name")
+    } else if (a == "--name") {
       o.name = value();
-    else if (a == "--case")
+    } else if (a == "--case") {
       o.case_file = value();
-    else if (a == "--out")
+    } else if (a == "--out") {
       o.out = value();
-    else if (a == "--restart")
+    } else if (a == "--restart") {
       o.restart = value();
-    else if (a == "--keys")
+    } else if (a == "--keys") {
       o.keys = value();
-    else if (a == "--warmup-steps")
+    } else if (a == "--warmup-steps") {
       o.warmup = std::stoll(value());
-    else if (a == "--steps")
+    } else if (a == "--steps") {
       o.steps = std::stoll(value());
-    else if (a == "--threads")
+    } else if (a == "--threads") {
       o.threads = std::stoi(value());
-    else if (a == "--help" || a == "-h") {
+    } else if (a == "--help" || a == "-h") {
       usage();
       std::exit(0);
     } else {
@@ -142,45 +142,52 @@ dem::System build(dem::DemCase& d, const fs::path& out) {
                    static_cast<long long>(cs.steps),
                    std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count(),
                    cs.kinetic / std::max(cs.elastic, 1e-300), cs.support.ids.size());
-      if (cs.outer_wall_force > 0.05 * cs.arc_force * static_cast<double>(cs.groups.size()))
+      if (cs.outer_wall_force > 0.05 * cs.arc_force * static_cast<double>(cs.groups.size())) {
         std::fprintf(stderr,
                      "dem_solver: warning: the ring still rests on the outer wall with %.4g N "
                      "(the arcs push with %.4g N in all): the packing's own pressure exceeds "
                      "sigma_0; raise dem.confinement.stress or pack fewer grains "
                      "(dem.packing.n)\n",
                      cs.outer_wall_force, cs.arc_force * static_cast<double>(cs.groups.size()));
-      for (const dem::RingStress& r : cs.stress)
+      }
+      for (const dem::RingStress& r : cs.stress) {
         std::fprintf(stderr,
                      "dem_solver:   stress in %.4g-%.4g m (%zu grains): radial %.4g Pa (%.3f "
                      "sigma_0), hoop %.4g Pa (%.3f sigma_0)\n",
                      r.r_min, r.r_max, r.grains, r.radial, r.radial / d.confinement->stress, r.hoop,
                      r.hoop / d.confinement->stress);
+      }
       d.particles = cs.particles;
       d.walls = cs.walls;
     }
   }
   dem::System s(std::move(d.particles), d.walls, d.domain, d.law, d.settings);
-  if (d.bonds.enabled())
+  if (d.bonds.enabled()) {
     s.set_bond_law(d.bonds);
-  for (const dem::BoundaryGroup& g : d.groups)
+  }
+  for (const dem::BoundaryGroup& g : d.groups) {
     s.add_group(g);
+  }
   if (confined) {
-    for (const dem::BoundaryGroup& g : confined->groups)
+    for (const dem::BoundaryGroup& g : confined->groups) {
       s.add_group(g);
+    }
     s.set_support(confined->support);
     s.adopt_contact_history(confined->history);
   }
   s.set_sink(d.sink, d.limit);
   s.setup();
-  if (s.cut_by_sink() > 0)
+  if (s.cut_by_sink() > 0) {
     std::fprintf(stderr,
                  "dem_solver: the sink (radius %.4g m) cut %zu grains (%.4g kg) out of the initial "
                  "state: they start inside the perforation, so they are neither in the "
                  "inventory nor produced sand\n",
                  d.sink.radius, s.cut_by_sink(), s.cut_by_sink_mass());
-  if (s.bonds().law.enabled() || !s.groups().empty() || d.sink.enabled)
+  }
+  if (s.bonds().law.enabled() || !s.groups().empty() || d.sink.enabled) {
     std::fprintf(stderr, "dem_solver: %zu bonds, %zu boundary groups, sink %s\n", s.bonds().size(),
                  s.groups().size(), d.sink.enabled ? "on" : "off");
+  }
   std::fprintf(stderr,
                "dem_solver: %zu particles, %zu walls, law %s, %d thread(s); dt = %.4g s, "
                "dt_crit = %.4g s, dt/dt_crit = %.3f\n",
@@ -196,8 +203,9 @@ dem::System resume(const dem::DemCase& d, const fs::path& file,
   dem::RunState st;
   dem::read_checkpoint(file, st, saved);
   dem::System s(dem::Particles{}, st.walls, d.domain, d.law, d.settings);
-  if (d.bonds.enabled())
+  if (d.bonds.enabled()) {
     s.set_bond_law(d.bonds);
+  }
   s.set_sink(d.sink, d.limit);
   const double t = st.time;
   s.resume(std::move(st));
@@ -212,8 +220,9 @@ dem::System resume(const dem::DemCase& d, const fs::path& file,
 // The confined scene's stress, in rings from two grain diameters off the hole to the ring,
 // with every snapshot (/stress of dem.h5): the in-situ stress and the hoop stress at the hole.
 void watch_stress(dem::SnapshotFile& file, const dem::DemCase& d) {
-  if (!d.confinement || !d.packing)
+  if (!d.confinement || !d.packing) {
     return;
+  }
   const dem::PackingSpec& p = *d.packing;
   const double layer = dem::boundary_layer(*d.confinement, p);
   file.set_stress_rings(p.center_x, p.center_y, p.inner_radius + 2.0 * p.radius_max,
@@ -224,15 +233,17 @@ void watch_stress(dem::SnapshotFile& file, const dem::DemCase& d) {
 void report_breaks_and_sand(const dem::System& s, std::size_t& breaks_seen) {
   const auto& b = s.bonds().breaks;
   const bool any_removal_source = !s.removals().empty() || s.n_initial() != s.particles().size();
-  if (!s.bonds().law.enabled() && !any_removal_source)
+  if (!s.bonds().law.enabled() && !any_removal_source) {
     return;
+  }
   std::size_t tensile = 0, shear = 0;
-  for (std::size_t k = breaks_seen; k < b.size(); ++k)
+  for (std::size_t k = breaks_seen; k < b.size(); ++k) {
     (b[k].mode == dem::BreakMode::Tensile ? tensile : shear)++;
+  }
   breaks_seen = b.size();
   double produced = 0.0, left = 0.0;
   std::size_t n_produced = 0, n_left = 0;
-  for (const dem::Removal& r : s.removals())
+  for (const dem::Removal& r : s.removals()) {
     if (r.reason == dem::RemovalReason::Sink) {
       produced += r.mass;
       ++n_produced;
@@ -240,6 +251,7 @@ void report_breaks_and_sand(const dem::System& s, std::size_t& breaks_seen) {
       left += r.mass;
       ++n_left;
     }
+  }
   std::fprintf(stderr,
                "dem_solver: t = %.6g s: %zu bonds broke (%zu tensile, %zu shear), %zu intact; "
                "produced sand %.6g kg (%zu particles), left the domain %.6g kg (%zu)\n",
@@ -265,9 +277,10 @@ int run_lab(const dem::DemCase& d, const fs::path& out) {
       dem::lab_test(*d.packing, *d.lab, d.law, d.bonds, d.settings, d.domain, d.walls, d.density);
   std::ofstream csv(out / "lab.csv");
   csv << "time_s,axial_stress_Pa,lateral_stress_Pa,axial_strain,bonds_broken\n";
-  for (std::size_t k = 0; k < r.time.size(); ++k)
+  for (std::size_t k = 0; k < r.time.size(); ++k) {
     csv << r.time[k] << ',' << r.axial_stress[k] << ',' << r.lateral_stress[k] << ','
         << r.axial_strain[k] << ',' << r.bonds_broken[k] << '\n';
+  }
   std::printf("dem_solver: lab test: %zu bonds made under sigma_0 = %.4g Pa; %s at deviator "
               "q_f = %.6g Pa (%.4g sigma_0; axial stress %.4g Pa), axial strain %.3g; %zu bonds "
               "broken; %.1f s; curve in %s\n",
@@ -293,10 +306,12 @@ int run_check(const Options& o) {
     return 0;
   }
   dem::System s(std::move(d.particles), d.walls, d.domain, d.law, d.settings);
-  if (d.bonds.enabled())
+  if (d.bonds.enabled()) {
     s.set_bond_law(d.bonds);
-  for (const dem::BoundaryGroup& g : d.groups)
+  }
+  for (const dem::BoundaryGroup& g : d.groups) {
     s.add_group(g);
+  }
   s.set_sink(d.sink, d.limit);
   s.setup();
   std::printf("%s: DEM OK (%zu particles, %zu walls, %zu bonds, %zu groups; dt = %.4g s, "
@@ -309,8 +324,9 @@ int run_check(const Options& o) {
 int run_standalone(const Options& o) {
   const coupler::Case c = coupler::Case::load(o.standalone);
   dem::DemCase d = dem::read_dem_case(c);
-  if (o.threads >= 0)
+  if (o.threads >= 0) {
     d.settings.threads = o.threads;
+  }
   if (d.lab) {
     fs::create_directories(o.out);
     return run_lab(d, o.out);
@@ -329,11 +345,13 @@ int run_standalone(const Options& o) {
   try {
     // run() in chunks (it fuses the kicks); chunks end at snapshots, the warm-up and progress.
     for (long long k = 0; k < steps;) {
-      if (k == timed_from)
+      if (k == timed_from) {
         t_timed = std::chrono::steady_clock::now();
+      }
       long long n = std::min<long long>({steps - k, d.output_every - k % d.output_every, 256});
-      if (k < timed_from)
+      if (k < timed_from) {
         n = std::min(n, timed_from - k);
+      }
       s.run(n);
       k += n;
       if (k % d.output_every == 0 && k != steps) {
@@ -350,16 +368,18 @@ int run_standalone(const Options& o) {
       }
     }
   } catch (const dem::InstabilityError& e) {
-    if (tty)
+    if (tty) {
       std::fprintf(stderr, "\n");
+    }
     file.write(s, d.output_contacts);
     std::fprintf(stderr, "dem_solver: %s\n", e.what());
     return 3;
   }
   const double secs =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t_timed).count();
-  if (tty)
+  if (tty) {
     std::fprintf(stderr, "\n");
+  }
   file.write(s, d.output_contacts);
   report_breaks_and_sand(s, breaks_seen);
   print_ledger(s);
@@ -372,10 +392,11 @@ int run_standalone(const Options& o) {
                 s.seconds_forces, s.seconds_integrate, s.neighbors().n_builds());
     // The work per particle-step follows the contacts: the same scene at another size or
     // another moment can cost more per particle-step because more of its pairs touch.
-    if (!s.particles().has_polygons() && s.particles().size() > 0)
+    if (!s.particles().has_polygons() && s.particles().size() > 0) {
       std::printf("; coordination number at the end %.3f",
                   2.0 * static_cast<double>(s.disc_contacts()) /
                       static_cast<double>(s.particles().size()));
+    }
     std::printf("\n");
   }
   std::fprintf(stderr, "dem_solver: wrote %d snapshots to %s\n", file.n_snapshots(),
@@ -397,11 +418,13 @@ std::string shortest(double v) {
 // 20 (a cavity of a few grains is invisible to the fluid). docs/STABILITY.md.
 void warn_mesh_scale(const coupler::CouplingMesh& mesh, const dem::System& s) {
   const std::size_t n = s.particles().size();
-  if (n == 0 || mesh.n_triangles() == 0)
+  if (n == 0 || mesh.n_triangles() == 0) {
     return;
+  }
   std::vector<double> h;
-  for (double a : mesh.triangle_areas())
+  for (double a : mesh.triangle_areas()) {
     h.push_back(std::sqrt(4.0 * a / std::sqrt(3.0)));
+  }
   std::nth_element(h.begin(), h.begin() + static_cast<std::ptrdiff_t>(h.size() / 2), h.end());
   const double h_med = h[h.size() / 2];
   const double d = 2.0 * std::sqrt(s.solid_area() / static_cast<double>(n) / std::numbers::pi);
@@ -409,24 +432,26 @@ void warn_mesh_scale(const coupler::CouplingMesh& mesh, const dem::System& s) {
   std::fprintf(stderr,
                "dem_solver: fluid mesh h = %.3g m (median), grains d = %.3g m: h/d = %.3g\n", h_med,
                d, ratio);
-  if (ratio < 2.0)
+  if (ratio < 2.0) {
     std::fprintf(stderr,
                  "dem_solver: warning: h/d = %.3g < 2: a triangle holds about one grain, so its "
                  "porosity jumps between 0 and 1 as grains move (a porous-medium porosity needs "
                  "several); coarsen the fluid mesh (flow.mesh sizes) to h >= 2 d = %.3g m\n",
                  ratio, 2.0 * d);
-  else if (ratio > 20.0)
+  } else if (ratio > 20.0) {
     std::fprintf(stderr,
                  "dem_solver: warning: h/d = %.3g > 20: the fluid mesh cannot see a cavity of a "
                  "few grains; refine it (flow.mesh sizes) to h <= 20 d = %.3g m\n",
                  ratio, 20.0 * d);
+  }
 }
 
 int run_cosim(const Options& o) {
   const coupler::Case c = coupler::Case::load(o.case_file);
   dem::DemCase d = dem::read_dem_case(c);
-  if (o.threads >= 0)
+  if (o.threads >= 0) {
     d.settings.threads = o.threads;
+  }
   fs::create_directories(o.out);
   dem::coupling::CouplingSettings map_cfg = dem::coupling::read_coupling_settings(c);
   coupler::ParticipantArgs args;
@@ -454,8 +479,9 @@ int run_cosim(const Options& o) {
   std::map<std::string, double> saved_exchange; // of the checkpoint, on a restart
   dem::System s = [&] {
     try {
-      if (!o.restart.empty())
+      if (!o.restart.empty()) {
         return resume(d, fs::path(o.restart) / "dem.ckpt", saved_exchange);
+      }
       return build(d, o.out);
     } catch (const std::exception& e) {
       coupling.send_error("bad_case", e.what());
@@ -464,8 +490,9 @@ int run_cosim(const Options& o) {
   }();
   const std::int64_t first_window =
       welcome.has("start_window") ? welcome.get_i64("start_window") : 0;
-  if (!o.restart.empty() && first_window < 1)
+  if (!o.restart.empty() && first_window < 1) {
     throw std::runtime_error("--restart without a start_window in cosim's WELCOME");
+  }
   dem::SnapshotFile file(fs::path(o.out) / "dem.h5");
   watch_stress(file, d);
   file.write(s, d.output_contacts);
@@ -485,8 +512,9 @@ int run_cosim(const Options& o) {
   double move_time = std::numeric_limits<double>::infinity();
   // The window schedule: fixed, or chosen by the scene against the smallest triangle's size.
   dem::coupling::ExchangeInterval schedule = [&] {
-    if (!auto_every)
+    if (!auto_every) {
       return dem::coupling::ExchangeInterval::fixed(every, windows);
+    }
     dem::coupling::AutoInterval a;
     a.steps = welcome.get_i64("auto.steps");
     a.min = welcome.get_i64("auto.min");
@@ -497,8 +525,9 @@ int run_cosim(const Options& o) {
     // The pressure ramp starts and ends at times the case gives: windows end there.
     if (c.has("flow.ramp.start") && c.has("flow.ramp.duration")) {
       const double t0 = c.get_f64("flow.ramp.start"), t1 = t0 + c.get_f64("flow.ramp.duration");
-      for (const double t : {t0, t1})
+      for (const double t : {t0, t1}) {
         e.add_boundary(static_cast<std::int64_t>(std::llround((t - s.time()) / s.dt())));
+      }
     }
     return e;
   }();
@@ -509,7 +538,7 @@ int run_cosim(const Options& o) {
   if (!auto_every && c.has("flow.ramp.duration")) {
     const double ramp = c.get_f64("flow.ramp.duration");
     const double window = static_cast<double>(every) * s.dt();
-    if (ramp > 0.0 && window > ramp / 3.0)
+    if (ramp > 0.0 && window > ramp / 3.0) {
       std::fprintf(stderr,
                    "dem_solver: warning: an exchange window (%.3g s = coupling.exchange_every %lld "
                    "x dt) is longer than a third of flow.ramp.duration (%.3g s): the drawdown "
@@ -518,15 +547,17 @@ int run_cosim(const Options& o) {
                    window, static_cast<long long>(every), ramp,
                    pipelined ? " (one window late: coupling.scheme = pipelined)" : "",
                    static_cast<long long>(std::max(1.0, std::floor(ramp / 3.0 / s.dt()))));
+    }
   }
   if (pipelined) {
     const unsigned cores = std::thread::hardware_concurrency();
     std::fprintf(stderr, "dem_solver: coupling.scheme = pipelined: exchanges on a second thread\n");
-    if (cores > 0 && static_cast<unsigned>(s.threads()) >= cores)
+    if (cores > 0 && static_cast<unsigned>(s.threads()) >= cores) {
       std::fprintf(stderr,
                    "dem_solver: warning: %d DEM thread(s) on %u core(s) leave none to the "
                    "exchange thread; dem.threads = %u lets it run beside them\n",
                    s.threads(), cores, cores > 1 ? cores - 1 : 1);
+    }
   }
 
   // The particles onto the mesh (src/coupling, docs/COUPLING.md "Coupling schemes"). The
@@ -535,8 +566,9 @@ int run_cosim(const Options& o) {
   // force. Pipelined: exchange k runs on a second thread during window k, and window k+1
   // applies its force (window 0 waits for exchange 0, window 1 applies it again).
   dem::coupling::WindowExchange exchange(coupling, mesh, map_cfg, s.settings().thickness);
-  if (!saved_exchange.empty())
+  if (!saved_exchange.empty()) {
     exchange.restore(saved_exchange);
+  }
   // Seconds of the window a POROSITY ends (cosim's cost-of-coupling shares): the DEM steps,
   // the dem.h5 writes, the DEM's side of the hand-over (the state copied for the map, the
   // force put in place) and, pipelined, the wait for a force not yet there.
@@ -557,19 +589,21 @@ int run_cosim(const Options& o) {
     b.scales["dt_crit"] = s.dt_crit();
     b.scales["h_min"] = h_min;
     b.scales["move_fraction"] = move_fraction;
-    if (std::isfinite(move_time))
+    if (std::isfinite(move_time)) {
       b.scales["move_time"] = move_time;
+    }
     b.shapes = dem::coupling::shapes_of(s.particles());
     b.ids = s.particles().id;
     // Inventory: n_initial = n_particles (in the domain now) + n_removed (the sink) + n_left.
     double n_sink = 0.0, n_out = 0.0, removed_area = 0.0;
-    for (const dem::Removal& r : s.removals())
+    for (const dem::Removal& r : s.removals()) {
       if (r.reason == dem::RemovalReason::Sink) {
         n_sink += 1.0;
         removed_area += std::numbers::pi * r.radius * r.radius;
       } else {
         n_out += 1.0;
       }
+    }
     b.totals["removed_area"] = removed_area;
     b.totals["n_bond_breaks"] = static_cast<double>(s.bonds().breaks.size());
     b.totals["n_bonds"] = static_cast<double>(s.bonds().size());
@@ -584,18 +618,20 @@ int run_cosim(const Options& o) {
     b.stats["stats.dem_seconds"] = dem_seconds + output_seconds;
     b.stats["stats.output_seconds"] = output_seconds;
     b.stats["stats.handoff_seconds"] = handoff_seconds;
-    if (pipelined)
+    if (pipelined) {
       b.stats["stats.wait_seconds"] = wait_seconds;
-    else // the DEM waits through the whole exchange: its side of it is the DEM's I/O
+    } else { // the DEM waits through the whole exchange: its side of it is the DEM's I/O
       b.stats["stats.bookkeeping_seconds"] = handoff_seconds;
+    }
     dem_seconds = output_seconds = handoff_seconds = wait_seconds = 0.0;
     return b;
   };
   // A checkpoint after exchange k (cosim's PRESSURE named a folder): the state the next window
   // starts from, the list rebuilt and the forces evaluated at it (checkpoint.hpp).
   auto checkpoint_if_asked = [&] {
-    if (exchange.checkpoint().empty())
+    if (exchange.checkpoint().empty()) {
       return;
+    }
     const auto t0 = Clock::now();
     s.refresh();
     dem::write_checkpoint(fs::path(exchange.checkpoint()) / "dem.ckpt", s, exchange.saved());
@@ -614,8 +650,9 @@ int run_cosim(const Options& o) {
       index_of_id.assign(index_of_id.size(), 0);
       for (std::size_t i = 0; i < p.size(); ++i) {
         const auto id = static_cast<std::size_t>(p.id[i]);
-        if (id >= index_of_id.size())
+        if (id >= index_of_id.size()) {
           index_of_id.resize(id + 1, 0);
+        }
         index_of_id[id] = static_cast<std::int64_t>(i) + 1;
       }
       for (std::size_t j = 0; j < f.ids.size(); ++j) {
@@ -640,8 +677,9 @@ int run_cosim(const Options& o) {
       had_force = true;
     }
     double accel = 0.0; // the largest |F| / m, m/s^2
-    for (std::size_t i = 0; i < p.size(); ++i)
+    for (std::size_t i = 0; i < p.size(); ++i) {
       accel = std::max(accel, std::hypot(f.fx[i], f.fy[i]) * p.inv_mass[i]);
+    }
     move_time = accel > 0.0 ? std::sqrt(2.0 * move_fraction * h_min / accel)
                             : std::numeric_limits<double>::infinity();
     s.set_external_forces(std::move(f.fx), std::move(f.fy));
@@ -718,8 +756,9 @@ int run_cosim(const Options& o) {
         const dem::Particles& p = s.particles();
         for (std::size_t i = 0; i < p.size(); ++i) {
           const auto id = static_cast<std::size_t>(p.id[i]);
-          if (id < x0.size() && std::isfinite(x0[id]))
+          if (id < x0.size() && std::isfinite(x0[id])) {
             moved = std::max(moved, std::hypot(p.x[i] - x0[id], p.y[i] - y0[id]));
+          }
         }
       }
       if (!pipelined) {
@@ -734,26 +773,30 @@ int run_cosim(const Options& o) {
           const auto t_wait = Clock::now();
           dem::coupling::WindowForce wf = worker->take();
           wait_seconds += since(t_wait);
-          if (wf.window != k)
+          if (wf.window != k) {
             throw std::logic_error("pipelined exchange: force of window " +
                                    std::to_string(wf.window) + " where " + std::to_string(k) +
                                    " was due");
+          }
           apply(std::move(wf));
         }
       }
       schedule.observe(m, moved, force_change);
-      if (!last)
+      if (!last) {
         snapshot_force();
+      }
     }
-    if (schedule.is_auto())
+    if (schedule.is_auto()) {
       std::fprintf(stderr,
                    "dem_solver: coupling.exchange_every = \"auto\": %lld steps in %lld windows "
                    "of %lld to %lld steps (mean %.1f)\n",
                    static_cast<long long>(done), static_cast<long long>(k),
                    static_cast<long long>(shortest), static_cast<long long>(longest),
                    static_cast<double>(done) / static_cast<double>(std::max<std::int64_t>(k, 1)));
-    if (worker)
+    }
+    if (worker) {
       worker->finish();
+    }
   } catch (const dem::InstabilityError& e) {
     worker.reset(); // lets the exchange under way end (its PRESSURE comes) and joins
     file.write(s, d.output_contacts);
@@ -774,13 +817,16 @@ int run_cosim(const Options& o) {
 int main(int argc, char** argv) {
   try {
     const Options o = parse(argc, argv);
-    if (!o.check.empty())
+    if (!o.check.empty()) {
       return run_check(o);
-    if (!o.standalone.empty())
+    }
+    if (!o.standalone.empty()) {
       return run_standalone(o);
+    }
     if (!o.endpoint.empty()) {
-      if (o.case_file.empty())
+      if (o.case_file.empty()) {
         throw std::invalid_argument("--cosim needs --case CASE.toml");
+      }
       return run_cosim(o);
     }
     usage();

@@ -13,21 +13,27 @@ const char* to_string(BreakMode m) {
 }
 
 void BondLaw::validate() const {
-  if (!(kn > 0.0))
+  if (!(kn > 0.0)) {
     throw std::invalid_argument("bonds.kn = " + message_number(kn) + " N/m: must be positive");
-  if (!(kt >= 0.0))
+  }
+  if (!(kt >= 0.0)) {
     throw std::invalid_argument("bonds.kt = " + message_number(kt) + " N/m: must be >= 0");
-  if (!(kr >= 0.0))
+  }
+  if (!(kr >= 0.0)) {
     throw std::invalid_argument("bonds.kr = " + message_number(kr) + " N m/rad: must be >= 0");
-  if (!(tensile_strength > 0.0))
+  }
+  if (!(tensile_strength > 0.0)) {
     throw std::invalid_argument("bonds.tensile_strength = " + message_number(tensile_strength) +
                                 " N: must be positive");
-  if (!(shear_strength > 0.0))
+  }
+  if (!(shear_strength > 0.0)) {
     throw std::invalid_argument("bonds.shear_strength = " + message_number(shear_strength) +
                                 " N: must be positive");
-  if (!(gap_tolerance >= 0.0))
+  }
+  if (!(gap_tolerance >= 0.0)) {
     throw std::invalid_argument("bonds.gap_tolerance = " + message_number(gap_tolerance) +
                                 " m: must be >= 0");
+  }
 }
 
 void BondSet::add(const Particles& p, std::uint32_t i, std::uint32_t j) {
@@ -47,8 +53,9 @@ std::size_t BondSet::refresh_indices(const Particles& p) {
   std::size_t k = 0;
   for (const Bond& b : bonds) {
     const std::size_t i = find(b.id_i), j = find(b.id_j);
-    if (i == n || j == n)
+    if (i == n || j == n) {
       continue; // a removed particle takes its bonds with it
+    }
     Bond kept = b;
     kept.i = static_cast<std::uint32_t>(i);
     kept.j = static_cast<std::uint32_t>(j);
@@ -67,10 +74,12 @@ double BondSet::add_forces(Particles& p, double dt, double time, double lx, doub
     Bond bond = bonds[b];
     const std::uint32_t i = bond.i, j = bond.j;
     double dx = p.x[i] - p.x[j], dy = p.y[i] - p.y[j];
-    if (lx > 0.0)
+    if (lx > 0.0) {
       dx -= lx * std::round(dx / lx);
-    if (ly > 0.0)
+    }
+    if (ly > 0.0) {
       dy -= ly * std::round(dy / ly);
+    }
     const double dist = std::hypot(dx, dy);
     const double nx = dx / dist, ny = dy / dist, tx = -ny, ty = nx;
     // Levers split the centre distance in the ratio of the radii, so that a rigid rotation of
@@ -111,24 +120,29 @@ double BondSet::add_forces(Particles& p, double dt, double time, double lx, doub
 
 double BondSet::critical_time_step(double m_min, double inertia_min, double kn_contact,
                                    double kt_contact) const {
-  if (!law.enabled() || !(m_min > 0.0) || !std::isfinite(m_min))
+  if (!law.enabled() || !(m_min > 0.0) || !std::isfinite(m_min)) {
     return std::numeric_limits<double>::infinity();
+  }
   // Two of the lightest particles, contact and bond springs in parallel: normal mode m/2,
   // shear with rotation m/6 (as for contacts), relative rotation I/2.
   double dt = 2.0 / std::sqrt((law.kn + kn_contact) / (0.5 * m_min));
-  if (law.kt + kt_contact > 0.0)
+  if (law.kt + kt_contact > 0.0) {
     dt = std::min(dt, 2.0 / std::sqrt((law.kt + kt_contact) / (m_min / 6.0)));
-  if (law.kr > 0.0 && inertia_min > 0.0 && std::isfinite(inertia_min))
+  }
+  if (law.kr > 0.0 && inertia_min > 0.0 && std::isfinite(inertia_min)) {
     dt = std::min(dt, 2.0 / std::sqrt(law.kr / (0.5 * inertia_min)));
+  }
   return dt;
 }
 
 bool BondSet::consistent(const Particles& p) const {
   for (const Bond& b : bonds) {
-    if (b.i >= p.size() || b.j >= p.size() || b.i == b.j)
+    if (b.i >= p.size() || b.j >= p.size() || b.i == b.j) {
       return false;
-    if (p.id[b.i] != b.id_i || p.id[b.j] != b.id_j)
+    }
+    if (p.id[b.i] != b.id_i || p.id[b.j] != b.id_j) {
       return false;
+    }
   }
   return true;
 }

@@ -58,14 +58,16 @@ public:
   template <class T> std::vector<T> get(const std::string& name) const {
     const Record& r = find(name, sizeof(T));
     std::vector<T> v(r.count);
-    if (r.count)
+    if (r.count) {
       std::memcpy(v.data(), in_.data() + r.offset, r.count * sizeof(T));
+    }
     return v;
   }
   template <class T> T get1(const std::string& name) const {
     const std::vector<T> v = get<T>(name);
-    if (v.size() != 1)
+    if (v.size() != 1) {
       throw std::runtime_error(where_ + ": record '" + name + "' is not one value");
+    }
     return v[0];
   }
   std::string str(const std::string& name) const {
@@ -75,9 +77,11 @@ public:
   bool has(const std::string& name) const { return records_.count(name) > 0; }
   std::vector<std::string> names_with(const std::string& prefix) const {
     std::vector<std::string> out;
-    for (const auto& [n, r] : records_)
-      if (n.rfind(prefix, 0) == 0)
+    for (const auto& [n, r] : records_) {
+      if (n.rfind(prefix, 0) == 0) {
         out.push_back(n);
+      }
+    }
     return out;
   }
 
@@ -93,17 +97,20 @@ private:
     return v;
   }
   void need(std::uint64_t n) const {
-    if (at_ + n > in_.size())
+    if (at_ + n > in_.size()) {
       throw std::runtime_error(where_ + ": truncated checkpoint (a record runs past the end)");
+    }
   }
   const Record& find(const std::string& name, std::size_t elem) const {
     const auto it = records_.find(name);
-    if (it == records_.end())
+    if (it == records_.end()) {
       throw std::runtime_error(where_ + ": checkpoint has no record '" + name + "'");
-    if (it->second.elem != elem)
+    }
+    if (it->second.elem != elem) {
       throw std::runtime_error(where_ + ": record '" + name + "' has elements of " +
                                std::to_string(it->second.elem) + " bytes, expected " +
                                std::to_string(elem));
+    }
     return it->second;
   }
   std::string in_, where_;
@@ -115,8 +122,9 @@ private:
 template <class S, class F> std::vector<F> column(const std::vector<S>& v, F S::*field) {
   std::vector<F> out;
   out.reserve(v.size());
-  for (const S& s : v)
+  for (const S& s : v) {
     out.push_back(s.*field);
+  }
   return out;
 }
 
@@ -133,8 +141,9 @@ std::vector<NeighborList::HistoryRecord> get_history(const Reader& r, const std:
   const auto shear = r.get<double>(name + ".shear"), dn = r.get<double>(name + ".dn"),
              dt = r.get<double>(name + ".dt");
   std::vector<NeighborList::HistoryRecord> h(key.size());
-  for (std::size_t k = 0; k < h.size(); ++k)
+  for (std::size_t k = 0; k < h.size(); ++k) {
     h[k] = {key[k], shear[k], dn[k], dt[k]};
+  }
   return h;
 }
 
@@ -168,8 +177,9 @@ void write_checkpoint(const std::filesystem::path& path, const System& s,
   const Particles& p = st.particles;
   w.put("p.id", p.id);
   w.put("p.shape", p.shape);
-  for (const NamedArray& a : kParticleArrays)
+  for (const NamedArray& a : kParticleArrays) {
     w.put(std::string("p.") + a.name, p.*a.field);
+  }
   w.put("p.polygon_of_id", p.polygon_of_id);
   w.put("p.group_of_id", p.group_of_id);
   w.put1("p.n_polygons", static_cast<std::uint64_t>(p.polygons.size()));
@@ -227,19 +237,22 @@ void write_checkpoint(const std::filesystem::path& path, const System& s,
   w.put1("step", st.step);
   w.put1("n_initial", st.n_initial);
   w.put1("initial_mass", st.initial_mass);
-  for (const auto& [k, v] : extra)
+  for (const auto& [k, v] : extra) {
     w.put1("extra." + k, v);
+  }
 
   const std::filesystem::path tmp = path.string() + ".tmp";
   {
     std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f)
+    if (!f) {
       throw std::runtime_error("cannot write checkpoint " + tmp.string());
+    }
     f.write(kMagic, sizeof kMagic);
     f.write(reinterpret_cast<const char*>(&kVersion), sizeof kVersion);
     f.write(w.bytes().data(), static_cast<std::streamsize>(w.bytes().size()));
-    if (!f.flush())
+    if (!f.flush()) {
       throw std::runtime_error("cannot write checkpoint " + tmp.string() + " (disk full?)");
+    }
   }
   std::filesystem::rename(tmp, path);
 }
@@ -248,23 +261,27 @@ void read_checkpoint(const std::filesystem::path& path, RunState& st,
                      std::map<std::string, double>& extra) {
   const std::string where = path.string();
   std::ifstream f(path, std::ios::binary);
-  if (!f)
+  if (!f) {
     throw std::runtime_error(where + ": no such checkpoint file");
+  }
   std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
   const std::size_t head = sizeof kMagic + sizeof kVersion;
-  if (bytes.size() < head || std::memcmp(bytes.data(), kMagic, sizeof kMagic) != 0)
+  if (bytes.size() < head || std::memcmp(bytes.data(), kMagic, sizeof kMagic) != 0) {
     throw std::runtime_error(where + ": not a dem_solver checkpoint");
+  }
   std::uint32_t version = 0;
   std::memcpy(&version, bytes.data() + sizeof kMagic, sizeof version);
-  if (version != kVersion)
+  if (version != kVersion) {
     throw std::runtime_error(where + ": checkpoint format " + std::to_string(version) +
                              ", this dem_solver reads format " + std::to_string(kVersion));
+  }
   const Reader r(bytes.substr(head), where);
   Particles& p = st.particles;
   p.id = r.get<std::int64_t>("p.id");
   p.shape = r.get<ShapeKind>("p.shape");
-  for (const NamedArray& a : kParticleArrays)
+  for (const NamedArray& a : kParticleArrays) {
     p.*a.field = r.get<double>(std::string("p.") + a.name);
+  }
   p.polygon_of_id = r.get<std::int32_t>("p.polygon_of_id");
   p.group_of_id = r.get<std::int32_t>("p.group_of_id");
   const auto n_poly = r.get1<std::uint64_t>("p.n_polygons");
@@ -299,16 +316,18 @@ void read_checkpoint(const std::filesystem::path& path, RunState& st,
     const auto len = r.get<double>("bond.rest_length"), ang = r.get<double>("bond.rest_angle"),
                sh = r.get<double>("bond.shear");
     st.bonds.resize(i.size());
-    for (std::size_t k = 0; k < i.size(); ++k)
+    for (std::size_t k = 0; k < i.size(); ++k) {
       st.bonds[k] = Bond{i[k], j[k], 0, 0, len[k], ang[k], sh[k]};
+    }
   }
   {
     const auto t = r.get<double>("break.time"), f2 = r.get<double>("break.force");
     const auto i = r.get<std::int64_t>("break.id_i"), j = r.get<std::int64_t>("break.id_j");
     const auto m = r.get<BreakMode>("break.mode");
     st.breaks.resize(t.size());
-    for (std::size_t k = 0; k < t.size(); ++k)
+    for (std::size_t k = 0; k < t.size(); ++k) {
       st.breaks[k] = BondBreak{t[k], i[k], j[k], m[k], f2[k]};
+    }
   }
   const auto n_groups = r.get1<std::uint64_t>("groups.n");
   st.groups.resize(n_groups);
@@ -318,9 +337,10 @@ void read_checkpoint(const std::filesystem::path& path, RunState& st,
     g.name = r.str(n + ".name");
     g.ids = r.get<std::int64_t>(n + ".ids");
     const auto v = r.get<double>(n + ".values");
-    if (v.size() != 10)
+    if (v.size() != 10) {
       throw std::runtime_error(where + ": record '" + n + ".values' has " +
                                std::to_string(v.size()) + " values, expected 10");
+    }
     g.force_x = v[0];
     g.force_y = v[1];
     g.dir_x = v[2];
@@ -343,13 +363,15 @@ void read_checkpoint(const std::filesystem::path& path, RunState& st,
     const auto shape = r.get<ShapeKind>("removal.shape");
     const auto why = r.get<RemovalReason>("removal.reason");
     st.removals.resize(t.size());
-    for (std::size_t k = 0; k < t.size(); ++k)
+    for (std::size_t k = 0; k < t.size(); ++k) {
       st.removals[k] = Removal{t[k], id[k], m[k], rad[k], shape[k], why[k]};
+    }
   }
   const auto l = r.get<double>("ledger");
-  if (l.size() != 11)
+  if (l.size() != 11) {
     throw std::runtime_error(where + ": record 'ledger' has " + std::to_string(l.size()) +
                              " values, expected 11");
+  }
   st.ledger = EnergyLedger{l[0], l[1], l[2], l[3], l[4], l[5], l[6], l[7], l[8], l[9], l[10]};
   st.time = r.get1<double>("time");
   st.dt = r.get1<double>("dt");
@@ -357,8 +379,9 @@ void read_checkpoint(const std::filesystem::path& path, RunState& st,
   st.n_initial = r.get1<std::uint64_t>("n_initial");
   st.initial_mass = r.get1<double>("initial_mass");
   extra.clear();
-  for (const std::string& n : r.names_with("extra."))
+  for (const std::string& n : r.names_with("extra.")) {
     extra[n.substr(6)] = r.get1<double>(n);
+  }
 }
 
 } // namespace dem

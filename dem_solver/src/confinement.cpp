@@ -13,8 +13,9 @@ namespace {
 
 // A chord of the packing's ring at radius r: both ends at r from the centre (to round-off).
 bool chord_at(const Wall& w, double cx, double cy, double r) {
-  if (w.kind != Wall::Kind::Segment)
+  if (w.kind != Wall::Kind::Segment) {
     return false;
+  }
   const double tol = 1e-9 * std::max(r, 1e-12);
   return std::abs(std::hypot(w.x0 - cx, w.y0 - cy) - r) < tol &&
          std::abs(std::hypot(w.x1 - cx, w.y1 - cy) - r) < tol;
@@ -34,16 +35,18 @@ std::vector<RingStress> ring_stress(const System& s, double cx, double cy, doubl
   const std::vector<std::size_t> at = p.index_of_ids();
   auto ring_of = [&](std::size_t i) -> int {
     const double r = std::hypot(p.x[i] - cx, p.y[i] - cy);
-    if (r < r_in || r >= r_out)
+    if (r < r_in || r >= r_out) {
       return -1;
+    }
     return std::min(static_cast<int>((r - r_in) / w), static_cast<int>(out.size()) - 1);
   };
   // sigma of a grain = sum over its contacts of (x_c - x_i) (x) f_i, in the polar frame at
   // its centre; compression positive, so minus the usual tensile-positive sign.
   auto add = [&](std::size_t i, double px, double py, double fx, double fy) {
     const int k = ring_of(i);
-    if (k < 0)
+    if (k < 0) {
       return;
+    }
     const double rx = px - p.x[i], ry = py - p.y[i];
     const double r = std::hypot(p.x[i] - cx, p.y[i] - cy);
     const double ex = (p.x[i] - cx) / r, ey = (p.y[i] - cy) / r; // radial unit vector
@@ -59,16 +62,18 @@ std::vector<RingStress> ring_stress(const System& s, double cx, double cy, doubl
     // along t = (-n_y, n_x).
     const double fx = c.fn * c.nx - c.ft * c.ny, fy = c.fn * c.ny + c.ft * c.nx;
     add(at[static_cast<std::size_t>(c.id_i)], c.px, c.py, fx, fy);
-    if (c.id_j >= 0)
+    if (c.id_j >= 0) {
       add(at[static_cast<std::size_t>(c.id_j)], c.px, c.py, -fx, -fy);
+    }
   }
   // Bonds act in parallel with the contacts: the force of each on i at its lever point.
   const BondLaw& law = s.bonds().law;
   for (const Bond& b : s.bonds().bonds) {
     const std::size_t i = at[static_cast<std::size_t>(b.id_i)];
     const std::size_t j = at[static_cast<std::size_t>(b.id_j)];
-    if (i >= p.size() || j >= p.size())
+    if (i >= p.size() || j >= p.size()) {
       continue;
+    }
     const double dx = p.x[i] - p.x[j], dy = p.y[i] - p.y[j], dist = std::hypot(dx, dy);
     const double nx = dx / dist, ny = dy / dist, tx = -ny, ty = nx;
     const double fn = law.kn * (dist - b.rest_length), ft = -law.kt * b.shear;
@@ -80,8 +85,9 @@ std::vector<RingStress> ring_stress(const System& s, double cx, double cy, doubl
   }
   for (std::size_t i = 0; i < p.size(); ++i) {
     const int k = ring_of(i);
-    if (k >= 0)
+    if (k >= 0) {
       ++out[static_cast<std::size_t>(k)].grains;
+    }
   }
   const double t = s.settings().thickness;
   for (RingStress& q : out) {
@@ -96,22 +102,26 @@ std::vector<RingStress> ring_stress(const System& s, double cx, double cy, doubl
 ConfinedState confine(const PackingSpec& pack, const ConfinementSpec& spec,
                       const PackingResult& packing, const ContactLaw& law, Settings settings,
                       const Domain& domain) {
-  if (pack.region != PackingSpec::Region::Annulus)
+  if (pack.region != PackingSpec::Region::Annulus) {
     throw InputError("dem.confinement needs dem.packing.region = \"annulus\" (the hole and the "
                      "outer ring), not \"box\"");
-  if (!(spec.stress > 0.0))
+  }
+  if (!(spec.stress > 0.0)) {
     throw InputError("key 'dem.confinement.stress' = " + message_number(spec.stress) +
                      " Pa: the in-situ stress must be positive");
-  if (spec.segments < 3)
+  }
+  if (spec.segments < 3) {
     throw InputError("key 'dem.confinement.segments' = " + std::to_string(spec.segments) +
                      ": at least 3 arcs are needed to hold the ring");
+  }
   const double cx = pack.center_x, cy = pack.center_y;
   const double r_in = pack.inner_radius, r_out = pack.outer_radius;
   const double layer = boundary_layer(spec, pack);
-  if (!(layer < 0.5 * (r_out - r_in)))
+  if (!(layer < 0.5 * (r_out - r_in))) {
     throw InputError("key 'dem.confinement.layer' = " + message_number(layer) +
                      " m: the boundary ring must be thinner than half the annulus (" +
                      message_number(0.5 * (r_out - r_in)) + " m)");
+  }
 
   ConfinedState out;
   out.boundary_radius = r_out - layer;
@@ -124,10 +134,11 @@ ConfinedState confine(const PackingSpec& pack, const ConfinementSpec& spec,
   // gaps between them for grains to escape through), and go for the run.
   std::vector<Wall> walls, inner, outer;
   for (const Wall& w : packing.walls) {
-    if (chord_at(w, cx, cy, r_out))
+    if (chord_at(w, cx, cy, r_out)) {
       outer.push_back(w);
-    else
+    } else {
       (r_in > 0.0 && chord_at(w, cx, cy, r_in) ? inner : walls).push_back(w);
+    }
   }
   const std::size_t first_inner = walls.size();
   out.walls = walls;
@@ -159,19 +170,22 @@ ConfinedState confine(const PackingSpec& pack, const ConfinementSpec& spec,
   }
   for (std::size_t i = 0; i < p0.size(); ++i) {
     const double dx = p0.x[i] - cx, dy = p0.y[i] - cy;
-    if (std::hypot(dx, dy) < out.boundary_radius)
+    if (std::hypot(dx, dy) < out.boundary_radius) {
       continue;
+    }
     double a = std::atan2(dy, dx);
-    if (a < 0.0)
+    if (a < 0.0) {
       a += 2.0 * pi;
+    }
     const auto k =
         std::min(static_cast<std::size_t>(a / (2.0 * pi) * spec.segments), arcs.size() - 1);
     arcs[k].ids.push_back(p0.id[i]);
   }
   for (BoundaryGroup& g : arcs) {
-    if (g.ids.empty())
+    if (g.ids.empty()) {
       throw InputError("dem.confinement: arc '" + g.name + "' holds no grain; use fewer " +
                        "segments or a deeper layer (dem.confinement.layer)");
+    }
     std::sort(g.ids.begin(), g.ids.end());
     g.ramp_time = spec.ramp;
   }
@@ -180,8 +194,9 @@ ConfinedState confine(const PackingSpec& pack, const ConfinementSpec& spec,
   settings.energy_check_every = 0; // the ramp feeds energy in on purpose
   settings.gravity_x = settings.gravity_y = 0.0;
   System s(packing.particles, walls, domain, law, settings);
-  for (const BoundaryGroup& g : arcs)
+  for (const BoundaryGroup& g : arcs) {
     s.add_group(g);
+  }
   s.setup();
   const auto ramp_steps = static_cast<std::int64_t>(std::ceil(spec.ramp / s.dt()));
   std::int64_t steps = 0;
@@ -195,8 +210,9 @@ ConfinedState confine(const PackingSpec& pack, const ConfinementSpec& spec,
     s.run(200);
     steps += 200;
     const EnergyLedger l = s.ledger();
-    if (l.kinetic < spec.settle_ratio * l.elastic())
+    if (l.kinetic < spec.settle_ratio * l.elastic()) {
       break;
+    }
   }
   const EnergyLedger l = s.ledger();
   out.steps = steps;
@@ -211,15 +227,17 @@ ConfinedState confine(const PackingSpec& pack, const ConfinementSpec& spec,
   // The inner chords' forces on each grain become the support released in the run.
   std::map<std::int64_t, std::pair<double, double>> held;
   for (const ContactRecord& c : s.contacts()) {
-    if (c.id_j >= 0)
+    if (c.id_j >= 0) {
       continue;
+    }
     const auto wall = static_cast<std::size_t>(-(c.id_j + 1));
     if (wall >= first_outer) { // the ring resting on its stop: load sigma_0 does not carry
       out.outer_wall_force += std::abs(c.fn);
       continue;
     }
-    if (wall < first_inner)
+    if (wall < first_inner) {
       continue;
+    }
     auto& f = held[c.id_i];
     f.first += c.fn * c.nx - c.ft * c.ny;
     f.second += c.fn * c.ny + c.ft * c.nx;

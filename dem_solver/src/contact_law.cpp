@@ -13,17 +13,20 @@ double ContactLaw::hertz_effective_modulus() const {
 }
 
 double ContactLaw::damping_ratio() const {
-  if (damping != DampingModel::Restitution || restitution >= 1.0)
+  if (damping != DampingModel::Restitution || restitution >= 1.0) {
     return 0.0;
+  }
   const double le = std::log(restitution);
   return -le / std::sqrt(std::numbers::pi * std::numbers::pi + le * le);
 }
 
 double ContactLaw::restitution_factor() const {
-  if (damping != DampingModel::Restitution || restitution >= 1.0)
+  if (damping != DampingModel::Restitution || restitution >= 1.0) {
     return 0.0;
-  if (normal == NormalModel::Hooke)
+  }
+  if (normal == NormalModel::Hooke) {
     return 2.0 * damping_ratio(); // c = 2 zeta sqrt(m_eff kn)
+  }
   // Tsuji et al. (1992) / LAMMPS: c = 2 sqrt(5/6) |beta| sqrt(m_eff S_n).
   return 2.0 * std::sqrt(5.0 / 6.0) * damping_ratio();
 }
@@ -56,8 +59,9 @@ DEM_MODEL_FUNCTIONS(TangentialModel, DEM_TANGENTIAL_MODELS, tangential)
 DEM_MODEL_FUNCTIONS(RollingModel, DEM_ROLLING_MODELS, rolling)
 
 void require_parameter(bool ok, const std::string& key, double value, const std::string& why) {
-  if (!ok)
+  if (!ok) {
     throw std::invalid_argument("contact law: " + key + " = " + std::to_string(value) + ": " + why);
+  }
 }
 
 std::string ContactLaw::describe() const {

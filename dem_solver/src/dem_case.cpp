@@ -28,27 +28,31 @@ std::string num(double v) {
 
 std::array<double, 2> pair_of(const coupler::Case& c, const std::string& key) {
   const auto v = c.get_f64_array(key);
-  if (v.size() != 2)
+  if (v.size() != 2) {
     fail(c, key, "expected 2 numbers, got " + std::to_string(v.size()));
+  }
   return {v[0], v[1]};
 }
 
 std::array<double, 2> pair_in(const coupler::Case& c, const toml::table& t, const std::string& key,
                               const std::string& name) {
   const auto* a = t[name].as_array();
-  if (!a || a->size() != 2)
+  if (!a || a->size() != 2) {
     fail(c, key + "." + name, "expected an array of 2 numbers");
+  }
   return {a->get(0)->value<double>().value_or(NAN), a->get(1)->value<double>().value_or(NAN)};
 }
 
 std::vector<double> numbers_in(const coupler::Case& c, const toml::table& t, const std::string& key,
                                const std::string& name, std::size_t n) {
   const auto* a = t[name].as_array();
-  if (!a || a->size() != n)
+  if (!a || a->size() != n) {
     fail(c, key + "." + name, "expected an array of " + std::to_string(n) + " numbers");
+  }
   std::vector<double> v;
-  for (std::size_t k = 0; k < n; ++k)
+  for (std::size_t k = 0; k < n; ++k) {
     v.push_back(a->get(k)->value<double>().value_or(NAN));
+  }
   return v;
 }
 
@@ -75,12 +79,15 @@ void read_bonds_groups_sink(const coupler::Case& c, DemCase& d) {
       const std::string key = "dem.groups[" + std::to_string(k) + "]";
       BoundaryGroup g;
       g.name = t["name"].value<std::string>().value_or("");
-      if (const auto* ids = t["ids"].as_array())
-        for (std::size_t i = 0; i < ids->size(); ++i)
+      if (const auto* ids = t["ids"].as_array()) {
+        for (std::size_t i = 0; i < ids->size(); ++i) {
           g.ids.push_back(ids->get(i)->value<std::int64_t>().value_or(-1));
+        }
+      }
       const std::string region = t["region"].value<std::string>().value_or("");
-      if (g.ids.empty() == region.empty())
+      if (g.ids.empty() == region.empty()) {
         fail(c, key, "give either ids or a region (group '" + g.name + "')");
+      }
       if (region == "box") {
         const auto b = numbers_in(c, t, key, "box", 4);
         g.region.kind = Region::Kind::Box;
@@ -99,9 +106,10 @@ void read_bonds_groups_sink(const coupler::Case& c, DemCase& d) {
         const auto r = numbers_in(c, t, key, "radii", 2);
         g.region.r_min = r[0];
         g.region.r_max = r[1];
-        if (!(r[1] > r[0]))
+        if (!(r[1] > r[0])) {
           fail(c, key + ".radii",
                "[" + num(r[0]) + ", " + num(r[1]) + "]: r_max must exceed r_min");
+        }
         if (region == "sector" && t["angles"]) {
           const auto a = numbers_in(c, t, key, "angles", 2);
           g.region.angle_min = a[0];
@@ -117,28 +125,32 @@ void read_bonds_groups_sink(const coupler::Case& c, DemCase& d) {
       if (t["direction"]) {
         const auto u = numbers_in(c, t, key, "direction", 2);
         const double len = std::hypot(u[0], u[1]);
-        if (!(len > 0.0))
+        if (!(len > 0.0)) {
           fail(c, key + ".direction", "zero vector");
+        }
         g.dir_x = u[0] / len;
         g.dir_y = u[1] / len;
       }
       g.radial_force = t["radial_force"].value<double>().value_or(0.0);
-      if (g.radial_force != 0.0 && region != "sector" && region != "ring")
+      if (g.radial_force != 0.0 && region != "sector" && region != "ring") {
         fail(c, key + ".radial_force",
              "= " + num(g.radial_force) + " N needs region = \"sector\" or \"ring\"");
+      }
       g.ramp_time = t["ramp"].value<double>().value_or(0.0);
       g.travel = t["travel"].value<double>().value_or(0.0);
-      if (g.travel > 0.0 && g.dir_x == 0.0 && g.dir_y == 0.0 && g.radial_force == 0.0)
+      if (g.travel > 0.0 && g.dir_x == 0.0 && g.dir_y == 0.0 && g.radial_force == 0.0) {
         fail(c, key + ".travel",
              "= " + num(g.travel) + " m needs a direction of motion (direction or radial_force)");
+      }
       d.groups.push_back(std::move(g));
     }
   }
   if (c.has("dem.confinement")) {
-    if (c.get_string("dem.particles.source") != "packing")
+    if (c.get_string("dem.particles.source") != "packing") {
       fail(c, "dem.confinement",
            "needs dem.particles.source = \"packing\" (the scene is made "
            "from a packing in the annulus)");
+    }
     ConfinementSpec q;
     q.stress = c.get_f64("dem.confinement.stress");
     q.segments = static_cast<int>(c.get_i64("dem.confinement.segments"));
@@ -151,12 +163,14 @@ void read_bonds_groups_sink(const coupler::Case& c, DemCase& d) {
   }
   if (c.has("dem.lab")) {
     if (c.get_string("dem.particles.source") != "packing" ||
-        c.get_string("dem.packing.region") != "box")
+        c.get_string("dem.packing.region") != "box") {
       fail(c, "dem.lab",
            "needs dem.particles.source = \"packing\" and dem.packing.region = "
            "\"box\" (the sample)");
-    if (!c.has("dem.bonds"))
+    }
+    if (!c.has("dem.bonds")) {
       fail(c, "dem.lab", "needs [dem.bonds] (the bonds whose strength it measures)");
+    }
     LabTestSpec q;
     q.stress = c.get_f64("dem.lab.stress");
     q.layer = c.has("dem.lab.layer") ? c.get_f64("dem.lab.layer") : 0.0;
@@ -176,8 +190,9 @@ void read_bonds_groups_sink(const coupler::Case& c, DemCase& d) {
   }
   if (c.has("dem.limit")) {
     if (c.get_string("dem.limit.kind") == "box") {
-      if (!c.has("dem.limit.box"))
+      if (!c.has("dem.limit.box")) {
         fail(c, "dem.limit.box", "required with limit.kind = \"box\"");
+      }
       const auto b = c.get_f64_array("dem.limit.box");
       d.limit.kind = DomainLimit::Kind::Box;
       d.limit.xmin = b[0];
@@ -185,8 +200,9 @@ void read_bonds_groups_sink(const coupler::Case& c, DemCase& d) {
       d.limit.ymin = b[2];
       d.limit.ymax = b[3];
     } else {
-      if (!c.has("dem.limit.radius"))
+      if (!c.has("dem.limit.radius")) {
         fail(c, "dem.limit.radius", "required with limit.kind = \"circle\"");
+      }
       const auto ctr = pair_of(c, "dem.limit.center");
       d.limit.kind = DomainLimit::Kind::Circle;
       d.limit.cx = ctr[0];
@@ -213,12 +229,14 @@ DemCase read_dem_case(const coupler::Case& c) {
   d.domain.ymax = c.get_f64("dem.domain.ymax");
   d.domain.periodic_x = c.get_bool("dem.domain.periodic_x");
   d.domain.periodic_y = c.get_bool("dem.domain.periodic_y");
-  if (!(d.domain.xmax > d.domain.xmin))
+  if (!(d.domain.xmax > d.domain.xmin)) {
     fail(c, "dem.domain.xmax",
          "= " + num(d.domain.xmax) + " m must exceed dem.domain.xmin = " + num(d.domain.xmin));
-  if (!(d.domain.ymax > d.domain.ymin))
+  }
+  if (!(d.domain.ymax > d.domain.ymin)) {
     fail(c, "dem.domain.ymax",
          "= " + num(d.domain.ymax) + " m must exceed dem.domain.ymin = " + num(d.domain.ymin));
+  }
 
   ContactLaw& law = d.law;
   law.normal = normal_model_from_string(c.get_string("dem.contact.normal"));
@@ -236,12 +254,14 @@ DemCase read_dem_case(const coupler::Case& c) {
   law.mu_roll = c.get_f64("dem.contact.mu_roll");
 
   Settings& s = d.settings;
-  if (c.has("dem.time.dt"))
+  if (c.has("dem.time.dt")) {
     s.dt = c.get_f64("dem.time.dt");
+  }
   s.safety = c.get_f64("dem.time.safety");
   s.allow_supercritical = c.get_bool("dem.time.allow_supercritical");
-  if (c.has("dem.time.skin"))
+  if (c.has("dem.time.skin")) {
     s.skin = c.get_f64("dem.time.skin");
+  }
   s.local_damping = c.get_f64("dem.time.local_damping");
   s.energy_check_every = static_cast<int>(c.get_i64("dem.time.energy_check_every"));
   s.reference_velocity = c.get_f64("dem.time.reference_velocity");
@@ -261,13 +281,15 @@ DemCase read_dem_case(const coupler::Case& c) {
       const std::string kind = (*t)["kind"].value<std::string>().value_or("");
       if (kind == "line") {
         const auto p = pair_in(c, *t, key, "point"), n = pair_in(c, *t, key, "normal");
-        if (std::hypot(n[0], n[1]) == 0.0)
+        if (std::hypot(n[0], n[1]) == 0.0) {
           fail(c, key + ".normal", "zero vector");
+        }
         d.walls.push_back(Wall::line(p[0], p[1], n[0], n[1]));
       } else {
         const auto a = pair_in(c, *t, key, "p0"), b = pair_in(c, *t, key, "p1");
-        if (a == b)
+        if (a == b) {
           fail(c, key + ".p1", "equals p0: a segment needs two distinct ends");
+        }
         d.walls.push_back(Wall::segment(a[0], a[1], b[0], b[1]));
       }
     }
@@ -279,18 +301,22 @@ DemCase read_dem_case(const coupler::Case& c) {
     const Domain& m = d.domain;
     const double nx = std::clamp(d.sink.x, m.xmin, m.xmax),
                  ny = std::clamp(d.sink.y, m.ymin, m.ymax);
-    if (std::hypot(d.sink.x - nx, d.sink.y - ny) >= d.sink.radius)
+    if (std::hypot(d.sink.x - nx, d.sink.y - ny) >= d.sink.radius) {
       fail(c, "dem.sink.center",
            "= [" + num(d.sink.x) + ", " + num(d.sink.y) + "] m with radius " + num(d.sink.radius) +
                " m lies outside the domain [" + num(m.xmin) + ", " + num(m.xmax) + "] x [" +
                num(m.ymin) + ", " + num(m.ymax) + "] m: it would take nothing");
+    }
   }
-  for (std::size_t a = 0; a < d.groups.size(); ++a)
-    for (std::size_t b = a + 1; b < d.groups.size(); ++b)
-      if (d.groups[a].name == d.groups[b].name)
+  for (std::size_t a = 0; a < d.groups.size(); ++a) {
+    for (std::size_t b = a + 1; b < d.groups.size(); ++b) {
+      if (d.groups[a].name == d.groups[b].name) {
         fail(c, "dem.groups",
              "two groups are named '" + d.groups[a].name + "' (entries " + std::to_string(a + 1) +
                  " and " + std::to_string(b + 1) + "): outputs and messages name groups by name");
+      }
+    }
+  }
 
   // Initial state.
   const std::string source = c.get_string("dem.particles.source");
@@ -299,58 +325,70 @@ DemCase read_dem_case(const coupler::Case& c) {
     const auto o = pair_of(c, "dem.particles.origin");
     const std::int64_t nx = c.get_i64("dem.particles.nx");
     const double top = c.get_f64("dem.particles.ny_max");
-    if (!(r > 0.0))
+    if (!(r > 0.0)) {
       fail(c, "dem.particles.radius", "a radius must be positive, got " + num(r) + " m");
-    if (!(a > 0.0))
+    }
+    if (!(a > 0.0)) {
       fail(c, "dem.particles.spacing", "the spacing must be positive, got " + num(a) + " m");
+    }
     // Counted before a disc is made: a lattice of 2e9 discs allocated silently for minutes.
     const double rows = std::max(0.0, std::ceil((top - o[1]) / (a * std::sqrt(3.0) / 2.0)));
     const double count = rows * static_cast<double>(std::max<std::int64_t>(nx, 0));
     const auto most = c.get_i64("dem.max_particles");
-    if (count > static_cast<double>(most))
+    if (count > static_cast<double>(most)) {
       fail(c, "dem.particles.ny_max",
            "= " + num(top) + " m with nx = " + std::to_string(nx) + " and spacing " + num(a) +
                " m makes " + num(count) + " discs, more than dem.max_particles = " +
                std::to_string(most) + "; nothing was allocated");
+    }
     std::int64_t id = 0;
     // Rows 0.866 a apart (as LAMMPS' 2-D hex lattice), odd rows shifted by a/2.
     for (std::int64_t row = 0;; ++row) {
       const double y = o[1] + row * a * std::sqrt(3.0) / 2.0;
-      if (y >= top)
+      if (y >= top) {
         break;
+      }
       const double shift = (row % 2) * 0.5 * a;
       for (std::int64_t i = 0; i < nx; ++i) {
         double x = o[0] + shift + i * a;
-        if (d.domain.periodic_x && x >= d.domain.xmax) // the shifted row wraps around
+        if (d.domain.periodic_x && x >= d.domain.xmax) { // the shifted row wraps around
           x -= d.domain.lx();
+        }
         d.particles.add_disc(id++, x, y, r, d.density, s.thickness);
       }
     }
   } else if (source == "list") {
-    for (const char* k : {"dem.particles.x", "dem.particles.y", "dem.particles.r"})
-      if (!c.has(k))
+    for (const char* k : {"dem.particles.x", "dem.particles.y", "dem.particles.r"}) {
+      if (!c.has(k)) {
         fail(c, k, "required with particles.source = \"list\"");
+      }
+    }
     const auto x = c.get_f64_array("dem.particles.x"), y = c.get_f64_array("dem.particles.y"),
                r = c.get_f64_array("dem.particles.r");
     std::vector<double> vx(x.size(), 0.0), vy(x.size(), 0.0);
-    if (c.has("dem.particles.vx"))
+    if (c.has("dem.particles.vx")) {
       vx = c.get_f64_array("dem.particles.vx");
-    if (c.has("dem.particles.vy"))
+    }
+    if (c.has("dem.particles.vy")) {
       vy = c.get_f64_array("dem.particles.vy");
+    }
     if (y.size() != x.size() || r.size() != x.size() || vx.size() != x.size() ||
-        vy.size() != x.size())
+        vy.size() != x.size()) {
       fail(c, "dem.particles.y",
            "x, y, r (and vx, vy) must have the same length (" + std::to_string(x.size()) + ")");
+    }
     for (std::size_t i = 0; i < x.size(); ++i) {
-      if (!(r[i] > 0.0))
+      if (!(r[i] > 0.0)) {
         fail(c, "dem.particles.r",
              "entry " + std::to_string(i) + " = " + num(r[i]) + " m: a radius must be positive");
+      }
       d.particles.add_disc(static_cast<std::int64_t>(i), x[i], y[i], r[i], d.density, s.thickness,
                            vx[i], vy[i]);
     }
   } else if (source == "file") {
-    if (!c.has("dem.particles.file"))
+    if (!c.has("dem.particles.file")) {
       fail(c, "dem.particles.file", "required with particles.source = \"file\"");
+    }
     const auto path = c.resolve(c.get_string("dem.particles.file"));
     try {
       d.particles = read_last_snapshot(path, d.density, s.thickness);
@@ -360,15 +398,17 @@ DemCase read_dem_case(const coupler::Case& c) {
   } else { // packing
     PackingSpec p;
     p.n = c.get_i64("dem.packing.n");
-    if (p.n > c.get_i64("dem.max_particles"))
+    if (p.n > c.get_i64("dem.max_particles")) {
       fail(c, "dem.packing.n",
            "= " + std::to_string(p.n) + " is more than dem.max_particles = " +
                std::to_string(c.get_i64("dem.max_particles")) + "; nothing was allocated");
+    }
     p.radius_min = c.get_f64("dem.packing.radius_min");
     p.radius_max = c.get_f64("dem.packing.radius_max");
-    if (p.radius_max < p.radius_min)
+    if (p.radius_max < p.radius_min) {
       fail(c, "dem.packing.radius_max",
            "= " + num(p.radius_max) + " m is below radius_min = " + num(p.radius_min));
+    }
     p.region = c.get_string("dem.packing.region") == "annulus" ? PackingSpec::Region::Annulus
                                                                : PackingSpec::Region::Box;
     const auto ctr = pair_of(c, "dem.packing.center");
@@ -376,9 +416,10 @@ DemCase read_dem_case(const coupler::Case& c) {
     p.center_y = ctr[1];
     p.inner_radius = c.get_f64("dem.packing.inner_radius");
     p.outer_radius = c.get_f64("dem.packing.outer_radius");
-    if (p.region == PackingSpec::Region::Annulus && !(p.outer_radius > p.inner_radius))
+    if (p.region == PackingSpec::Region::Annulus && !(p.outer_radius > p.inner_radius)) {
       fail(c, "dem.packing.outer_radius",
            "= " + num(p.outer_radius) + " m must exceed inner_radius = " + num(p.inner_radius));
+    }
     p.method = c.get_string("dem.packing.method") == "compression"
                    ? PackingSpec::Method::Compression
                    : PackingSpec::Method::Gravity;
@@ -396,17 +437,20 @@ DemCase read_dem_case(const coupler::Case& c) {
     p.polygon_radius = c.get_string("dem.packing.polygon_radius") == "equivalent"
                            ? PackingSpec::PolygonRadius::Equivalent
                            : PackingSpec::PolygonRadius::Bounding;
-    if (!(asp[0] > 0.0 && asp[1] >= asp[0]))
+    if (!(asp[0] > 0.0 && asp[1] >= asp[0])) {
       fail(c, "dem.packing.polygon_aspect",
            "= [" + num(asp[0]) + ", " + num(asp[1]) + "]: need 0 < min <= max");
-    if (!(ex[0] >= 1.0 && ex[1] >= ex[0]))
+    }
+    if (!(ex[0] >= 1.0 && ex[1] >= ex[0])) {
       fail(c, "dem.packing.polygon_exponent",
            "= [" + num(ex[0]) + ", " + num(ex[1]) +
                "]: need 1 <= min <= max (m < 1 is non-convex)");
-    if (p.vertices_max < p.vertices_min)
+    }
+    if (p.vertices_max < p.vertices_min) {
       fail(c, "dem.packing.polygon_vertices_max",
            "= " + std::to_string(p.vertices_max) +
                " is below polygon_vertices_min = " + std::to_string(p.vertices_min));
+    }
     d.packing = p;
     d.packing_output = c.get_string("dem.packing.output");
   }

@@ -35,10 +35,11 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
 
   static void run(System& s) {
     // One branch per step; inside, the dashpot booking is compiled in or out.
-    if (L::has_dashpot && s.keep_dashpot_)
+    if (L::has_dashpot && s.keep_dashpot_) {
       body<L::has_dashpot>(s);
-    else
+    } else {
       body<false>(s);
+    }
   }
 
   template <bool Dash> static void body(System& s) {
@@ -75,8 +76,9 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
       const std::uint32_t lo = start[static_cast<std::size_t>(b)];
       const std::uint32_t hi = start[static_cast<std::size_t>(b) + 1];
       std::vector<System::Far>* far = &s.far_[static_cast<std::size_t>(b * nb)];
-      for (long c = 0; c < nb; ++c)
+      for (long c = 0; c < nb; ++c) {
         far[c].clear();
+      }
       // Each force starts from gravity (+ the external force) `reach` particles ahead of the
       // pair loop, just before the first contribution to it, while its line is hot: a separate
       // initialising loop over a block evicts the block's forces before the pair loop comes.
@@ -160,12 +162,13 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
     // No barrier after it: the caller's (the region's end) closes the step.
 #pragma omp for schedule(static) nowait
     for (long b = 0; b < nb; ++b) {
-      for (long c = 0; c < nb; ++c)
+      for (long c = 0; c < nb; ++c) {
         for (const System::Far& f : s.far_[static_cast<std::size_t>(c * nb + b)]) {
           fx[f.j] += f.fx;
           fy[f.j] += f.fy;
           tq[f.j] += f.t;
         }
+      }
       const std::uint32_t lo = start[static_cast<std::size_t>(b)];
       const std::uint32_t hi = start[static_cast<std::size_t>(b) + 1];
       const auto k0 = static_cast<std::size_t>(
@@ -187,9 +190,10 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
           nl.wall_shear[k] = 0.0;
           if constexpr (dash) {
             double* dp = wdash + 2 * k;
-            if (dp[0] != 0.0 || dp[1] != 0.0)
+            if (dp[0] != 0.0 || dp[1] != 0.0) {
               law.opened(b_i.vx * nx + b_i.vy * ny, (nx * b_i.vy - ny * b_i.vx) - b_i.w * ri, dt,
                          dp, wt);
+            }
           }
           continue;
         }
@@ -211,8 +215,9 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
 };
 
 void System::combine_contact_sums() {
-  if (!kernel_team_)
+  if (!kernel_team_) {
     return; // the polygon kernel books its own figures
+  }
   // Block order, so the ledger is thread-independent too.
   Tally t;
   for (const BlockSums& u : block_sums_) {

@@ -8,10 +8,12 @@ namespace dem {
 LabTestResult lab_test(const PackingSpec& pack, const LabTestSpec& spec, const ContactLaw& law,
                        const BondLaw& bonds, Settings settings, const Domain& domain,
                        const std::vector<Wall>& walls, double density) {
-  if (pack.region != PackingSpec::Region::Box)
+  if (pack.region != PackingSpec::Region::Box) {
     throw InputError("dem.lab needs dem.packing.region = \"box\" (the sample)");
-  if (!(spec.stress > 0.0))
+  }
+  if (!(spec.stress > 0.0)) {
     throw InputError("key 'dem.lab.stress': the confining stress must be positive");
+  }
   const PackingResult pr = make_packing(pack, law, settings, domain, walls, density);
   const double layer = spec.layer > 0.0 ? spec.layer : 2.5 * pack.radius_max;
   const double w = domain.lx(), h = domain.ly(), t = settings.thickness;
@@ -33,16 +35,18 @@ LabTestResult lab_test(const PackingSpec& pack, const LabTestSpec& spec, const C
   for (std::size_t i = 0; i < p0.size(); ++i) {
     const double x = p0.x[i], y = p0.y[i];
     int k = -1;
-    if (y < domain.ymin + layer)
+    if (y < domain.ymin + layer) {
       k = 0;
-    else if (y > domain.ymax - layer)
+    } else if (y > domain.ymax - layer) {
       k = 1;
-    else if (x < domain.xmin + layer)
+    } else if (x < domain.xmin + layer) {
       k = 2;
-    else if (x > domain.xmax - layer)
+    } else if (x > domain.xmax - layer) {
       k = 3;
-    if (k >= 0)
+    }
+    if (k >= 0) {
       platens[static_cast<std::size_t>(k)].ids.push_back(p0.id[i]);
+    }
   }
 
   // 2. Loaded to sigma_0, the walls behind the platens as stops.
@@ -51,16 +55,18 @@ LabTestResult lab_test(const PackingSpec& pack, const LabTestSpec& spec, const C
   quiet.energy_check_every = 0;
   quiet.overlap_tolerance = std::max(settings.overlap_tolerance, 0.5);
   System s1(p0, pr.walls, domain, law, quiet);
-  for (const BoundaryGroup& g : platens)
+  for (const BoundaryGroup& g : platens) {
     s1.add_group(g);
+  }
   s1.setup();
   const auto ramp_steps = static_cast<std::int64_t>(std::ceil(spec.ramp / s1.dt()));
   s1.run(std::max<std::int64_t>(ramp_steps, 1));
   for (std::int64_t k = 0; k < spec.settle_steps; k += 200) {
     s1.run(200);
     const EnergyLedger l = s1.ledger();
-    if (l.kinetic < 1e-4 * l.elastic())
+    if (l.kinetic < 1e-4 * l.elastic()) {
       break;
+    }
   }
 
   // 3. Bonded at every contact of that state; the walls go.
@@ -117,8 +123,9 @@ LabTestResult lab_test(const PackingSpec& pack, const LabTestSpec& spec, const C
     out.peak_axial_stress = axial;
     out.peak_deviator = std::max(out.peak_deviator, axial - lateral);
     ++k_chunk;
-    if (axial >= max_stress)
+    if (axial >= max_stress) {
       break;
+    }
   }
   return out;
 }

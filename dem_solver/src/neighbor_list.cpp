@@ -21,13 +21,16 @@ std::uint64_t wall_key(std::int64_t a, std::uint32_t wall) {
 }
 
 double wrap(double v, double lo, double len) {
-  if (v >= lo && v < lo + len)
+  if (v >= lo && v < lo + len) {
     return v;
+  }
   double w = lo + std::fmod(v - lo, len);
-  if (w < lo)
+  if (w < lo) {
     w += len;
-  if (w >= lo + len) // fmod round-off at the upper end
+  }
+  if (w >= lo + len) { // fmod round-off at the upper end
     w = lo;
+  }
   return w;
 }
 
@@ -44,10 +47,11 @@ Axis make_axis(bool periodic, double lo, double hi, const std::vector<double>& v
   if (periodic) {
     const double len = hi - lo;
     a.n = static_cast<int>(std::floor(len / cutoff));
-    if (a.n < 3)
+    if (a.n < 3) {
       throw std::invalid_argument(std::string("periodic ") + name + " length " +
                                   std::to_string(len) + " m is shorter than 3 neighbour cutoffs (" +
                                   std::to_string(3 * cutoff) + " m)");
+    }
     a.origin = lo;
     a.width = len / a.n;
     return a;
@@ -75,21 +79,25 @@ void NeighborList::save_history(const Particles& p) {
   saved_wall_.clear();
   saved_valid_ = true;
   const std::size_t n = p.size();
-  if (offset.size() != n + 1)
+  if (offset.size() != n + 1) {
     return; // nothing built for these particles yet
+  }
   const bool dash = dashpot.size() == 2 * other.size();
-  for (std::size_t i = 0; i < n; ++i)
+  for (std::size_t i = 0; i < n; ++i) {
     for (std::uint32_t e = offset[i]; e < offset[i + 1]; ++e) {
       const double dn = dash ? dashpot[2 * e] : 0.0, dt = dash ? dashpot[2 * e + 1] : 0.0;
-      if (shear[e] != 0.0 || dn != 0.0 || dt != 0.0)
+      if (shear[e] != 0.0 || dn != 0.0 || dt != 0.0) {
         saved_.push_back({pair_key(p.id[i], p.id[other[e]]), shear[e], dn, dt});
+      }
     }
+  }
   const bool wdash = wall_dashpot.size() == 2 * wall_particle.size();
   for (std::size_t k = 0; k < wall_particle.size(); ++k) {
     const double dn = wdash ? wall_dashpot[2 * k] : 0.0, dt = wdash ? wall_dashpot[2 * k + 1] : 0.0;
-    if (wall_shear[k] != 0.0 || dn != 0.0 || dt != 0.0)
+    if (wall_shear[k] != 0.0 || dn != 0.0 || dt != 0.0) {
       saved_wall_.push_back(
           {wall_key(p.id[wall_particle[k]], wall_index[k]), wall_shear[k], dn, dt});
+    }
   }
   auto by_key = [](const Saved& a, const Saved& b) { return a.key < b.key; };
   std::sort(saved_.begin(), saved_.end(), by_key);
@@ -99,15 +107,18 @@ void NeighborList::save_history(const Particles& p) {
 std::vector<NeighborList::HistoryRecord> NeighborList::history(const Particles& p) const {
   std::vector<HistoryRecord> out;
   const std::size_t n = p.size();
-  if (offset.size() != n + 1)
+  if (offset.size() != n + 1) {
     return out;
+  }
   const bool dash = dashpot.size() == 2 * other.size();
-  for (std::size_t i = 0; i < n; ++i)
+  for (std::size_t i = 0; i < n; ++i) {
     for (std::uint32_t e = offset[i]; e < offset[i + 1]; ++e) {
       const double dn = dash ? dashpot[2 * e] : 0.0, dt = dash ? dashpot[2 * e + 1] : 0.0;
-      if (shear[e] != 0.0 || dn != 0.0 || dt != 0.0)
+      if (shear[e] != 0.0 || dn != 0.0 || dt != 0.0) {
         out.push_back({pair_key(p.id[i], p.id[other[e]]), shear[e], dn, dt});
+      }
     }
+  }
   std::sort(out.begin(), out.end(),
             [](const HistoryRecord& a, const HistoryRecord& b) { return a.key < b.key; });
   return out;
@@ -115,13 +126,15 @@ std::vector<NeighborList::HistoryRecord> NeighborList::history(const Particles& 
 
 std::vector<NeighborList::HistoryRecord> NeighborList::wall_history(const Particles& p) const {
   std::vector<HistoryRecord> out;
-  if (offset.size() != p.size() + 1)
+  if (offset.size() != p.size() + 1) {
     return out;
+  }
   const bool wdash = wall_dashpot.size() == 2 * wall_particle.size();
   for (std::size_t k = 0; k < wall_particle.size(); ++k) {
     const double dn = wdash ? wall_dashpot[2 * k] : 0.0, dt = wdash ? wall_dashpot[2 * k + 1] : 0.0;
-    if (wall_shear[k] != 0.0 || dn != 0.0 || dt != 0.0)
+    if (wall_shear[k] != 0.0 || dn != 0.0 || dt != 0.0) {
       out.push_back({wall_key(p.id[wall_particle[k]], wall_index[k]), wall_shear[k], dn, dt});
+    }
   }
   std::sort(out.begin(), out.end(),
             [](const HistoryRecord& a, const HistoryRecord& b) { return a.key < b.key; });
@@ -143,23 +156,29 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
   const std::size_t n = p.size();
 
   // 1. Keep the history of live contacts by id pair: storage order is about to change.
-  if (!saved_valid_)
+  if (!saved_valid_) {
     save_history(p);
+  }
   saved_valid_ = false;
   auto by_key = [](const Saved& a, const Saved& b) { return a.key < b.key; };
 
   // 2. Periodic coordinates back into the box; image codes below assume it.
-  if (domain.periodic_x)
-    for (auto& v : p.x)
+  if (domain.periodic_x) {
+    for (auto& v : p.x) {
       v = wrap(v, domain.xmin, domain.lx());
-  if (domain.periodic_y)
-    for (auto& v : p.y)
+    }
+  }
+  if (domain.periodic_y) {
+    for (auto& v : p.y) {
       v = wrap(v, domain.ymin, domain.ly());
+    }
+  }
 
   // 3. Cells at least one cutoff wide (cap their number so a stray particle cannot explode it).
   double rmax = 0.0;
-  for (double r : p.radius)
+  for (double r : p.radius) {
     rmax = std::max(rmax, r);
+  }
   double cutoff = 2.0 * rmax + skin;
   Axis ax = make_axis(domain.periodic_x, domain.xmin, domain.xmax, p.x, cutoff, "x");
   Axis ay = make_axis(domain.periodic_y, domain.ymin, domain.ymax, p.y, cutoff, "y");
@@ -177,24 +196,29 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
 
   // 4. Stable counting sort by cell (row-major), then reorder every particle array.
   cell_of_.resize(n);
-  for (std::size_t i = 0; i < n; ++i)
+  for (std::size_t i = 0; i < n; ++i) {
     cell_of_[i] =
         static_cast<std::uint32_t>(cell_coord(ay, p.y[i]) * ax.n + cell_coord(ax, p.x[i]));
+  }
   cell_start_.assign(n_cells + 1, 0);
-  for (std::size_t i = 0; i < n; ++i)
+  for (std::size_t i = 0; i < n; ++i) {
     ++cell_start_[cell_of_[i] + 1];
-  for (std::size_t c = 0; c < n_cells; ++c)
+  }
+  for (std::size_t c = 0; c < n_cells; ++c) {
     cell_start_[c + 1] += cell_start_[c];
+  }
   count_.assign(cell_start_.begin(), cell_start_.end() - 1);
   perm_.resize(n);
-  for (std::size_t i = 0; i < n; ++i)
+  for (std::size_t i = 0; i < n; ++i) {
     perm_[count_[cell_of_[i]]++] = static_cast<std::uint32_t>(i);
+  }
   if (sort) {
     p.permute(perm_, scratch_);
     std::vector<std::uint32_t>& sorted_cell = count_;
     sorted_cell.resize(n);
-    for (std::size_t k = 0; k < n; ++k)
+    for (std::size_t k = 0; k < n; ++k) {
       sorted_cell[k] = cell_of_[perm_[k]];
+    }
     cell_of_.swap(sorted_cell);
     std::iota(perm_.begin(), perm_.end(), 0u); // storage is now in cell order
   }
@@ -212,8 +236,9 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
   const bool grouped = !p.group_of_id.empty();
   if (!sort) { // the slot of each particle in the cell order
     count_.resize(n);
-    for (std::size_t k = 0; k < n; ++k)
+    for (std::size_t k = 0; k < n; ++k) {
       count_[member[k]] = static_cast<std::uint32_t>(k);
+    }
   }
   for (std::size_t i = 0; i < n; ++i) {
     const int cx = static_cast<int>(cell_of_[i] % static_cast<std::uint32_t>(ax.n));
@@ -222,14 +247,16 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
     for (const auto& s : kStencil) {
       int nx = cx + s[0], ny = cy + s[1], ix = 0, iy = 0;
       if (nx < 0 || nx >= ax.n) {
-        if (!ax.periodic)
+        if (!ax.periodic) {
           continue;
+        }
         ix = nx < 0 ? -1 : 1;
         nx -= ix * ax.n;
       }
       if (ny >= ay.n) {
-        if (!ay.periodic)
+        if (!ay.periodic) {
           continue;
+        }
         iy = 1;
         ny -= ay.n;
       }
@@ -237,16 +264,18 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
       const double sx = shift_x_[code], sy = shift_y_[code];
       const std::size_t c = static_cast<std::size_t>(ny) * ax.n + nx;
       std::size_t first = cell_start_[c];
-      if (s[0] == 0 && s[1] == 0)
+      if (s[0] == 0 && s[1] == 0) {
         first = (sort ? i : count_[i]) + 1;
+      }
       for (std::size_t k = first; k < cell_start_[c + 1]; ++k) {
         const std::size_t j = member[k];
         const double dx = xi - p.x[j] - sx, dy = yi - p.y[j] - sy;
         const double reach = ri + p.radius[j] + skin;
         if (dx * dx + dy * dy < reach * reach && !(grouped && p.apart(i, j))) {
           other.push_back(static_cast<std::uint32_t>(j));
-          if (periodic)
+          if (periodic) {
             image.push_back(code);
+          }
         }
       }
     }
@@ -257,21 +286,26 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
   m_eff.clear();
   if (p.has_polygons()) {
     m_eff.resize(other.size());
-    for (std::size_t i = 0; i < n; ++i)
-      for (std::uint32_t e = offset[i]; e < offset[i + 1]; ++e)
+    for (std::size_t i = 0; i < n; ++i) {
+      for (std::uint32_t e = offset[i]; e < offset[i + 1]; ++e) {
         m_eff[e] = 1.0 / (p.inv_mass[i] + p.inv_mass[other[e]]);
+      }
+    }
   }
   reach_ = 0;
-  for (std::size_t i = 0; i < n; ++i)
-    for (std::uint32_t e = offset[i]; e < offset[i + 1]; ++e)
-      if (other[e] > i)
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::uint32_t e = offset[i]; e < offset[i + 1]; ++e) {
+      if (other[e] > i) {
         reach_ = std::max(reach_, other[e] - static_cast<std::uint32_t>(i));
+      }
+    }
+  }
 
   // 6. History back by id pair.
   shear.assign(other.size(), 0.0);
   dashpot.assign(keep_dashpot ? 2 * other.size() : 0, 0.0);
-  if (!saved_.empty())
-    for (std::size_t i = 0; i < n; ++i)
+  if (!saved_.empty()) {
+    for (std::size_t i = 0; i < n; ++i) {
       for (std::uint32_t e = offset[i]; e < offset[i + 1]; ++e) {
         const auto key = pair_key(p.id[i], p.id[other[e]]);
         auto it = std::lower_bound(saved_.begin(), saved_.end(), Saved{key, 0.0, 0.0, 0.0}, by_key);
@@ -283,6 +317,8 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
           }
         }
       }
+    }
+  }
 
   // 8. Wall entries, by particle then wall. Only walls that can come within r + skin of the
   // centre are measured (WallGrid): the annulus scenes have hundreds of chords, and measuring
@@ -292,7 +328,7 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
   wall_shear.clear();
   wall_dashpot.clear();
   wall_grid_.build(walls, rmax + skin, cutoff, n);
-  for (std::size_t i = 0; i < n; ++i)
+  for (std::size_t i = 0; i < n; ++i) {
     for (const std::uint32_t w : wall_grid_.candidates(p.x[i], p.y[i])) {
       double d, wnx, wny;
       walls[w].closest(p.x[i], p.y[i], d, wnx, wny);
@@ -304,8 +340,9 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
           const auto key = wall_key(p.id[i], w);
           auto it = std::lower_bound(saved_wall_.begin(), saved_wall_.end(),
                                      Saved{key, 0.0, 0.0, 0.0}, by_key);
-          if (it != saved_wall_.end() && it->key == key)
+          if (it != saved_wall_.end() && it->key == key) {
             s = *it;
+          }
         }
         wall_shear.push_back(s.shear);
         if (keep_dashpot) {
@@ -314,6 +351,7 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
         }
       }
     }
+  }
 
   x_ref = p.x;
   y_ref = p.y;
@@ -340,13 +378,15 @@ void WallGrid::build(const std::vector<Wall>& walls, double reach, double cell, 
     gy0 = any ? std::min(gy0, y0) : y0, gy1 = any ? std::max(gy1, y1) : y1;
     any = true;
   }
-  if (!any || !(cell > 0.0) || !std::isfinite(gx1 - gx0 + gy1 - gy0))
+  if (!any || !(cell > 0.0) || !std::isfinite(gx1 - gx0 + gy1 - gy0)) {
     return; // lines only (or nothing to bound): every particle tests every wall
+  }
   // Cells about one cutoff wide, at most ~4 per particle, as the particle cells.
   const double max_cells = std::max<double>(4.0 * static_cast<double>(n), 64.0);
   double h = cell;
-  while (std::ceil((gx1 - gx0) / h) * std::ceil((gy1 - gy0) / h) > max_cells)
+  while (std::ceil((gx1 - gx0) / h) * std::ceil((gy1 - gy0) / h) > max_cells) {
     h *= 1.5;
+  }
   x0_ = gx0, y0_ = gy0, h_ = h;
   x1_ = gx1, y1_ = gy1;
   nx_ = std::max(1, static_cast<int>(std::ceil((gx1 - gx0) / h)));
@@ -364,18 +404,21 @@ void WallGrid::build(const std::vector<Wall>& walls, double reach, double cell, 
         ix0 = col(std::min(wl.x0, wl.x1) - reach), ix1 = col(std::max(wl.x0, wl.x1) + reach);
         iy0 = row(std::min(wl.y0, wl.y1) - reach), iy1 = row(std::max(wl.y0, wl.y1) + reach);
       }
-      for (int j = iy0; j <= iy1; ++j)
+      for (int j = iy0; j <= iy1; ++j) {
         for (int i = ix0; i <= ix1; ++i) {
           const std::size_t c = static_cast<std::size_t>(j) * nx_ + i;
-          if (pass == 0)
+          if (pass == 0) {
             ++start_[c + 1];
-          else
+          } else {
             list_[fill_[c]++] = w;
+          }
         }
+      }
     }
     if (pass == 0) {
-      for (std::size_t c = 0; c < n_cells; ++c)
+      for (std::size_t c = 0; c < n_cells; ++c) {
         start_[c + 1] += start_[c];
+      }
       total = start_[n_cells];
       if (total > 16 * n + 100000) { // registering them costs more than testing them all
         nx_ = ny_ = 0;
@@ -388,10 +431,12 @@ void WallGrid::build(const std::vector<Wall>& walls, double reach, double cell, 
 }
 
 std::span<const std::uint32_t> WallGrid::candidates(double x, double y) const {
-  if (nx_ == 0)
+  if (nx_ == 0) {
     return all_;
-  if (!(x >= x0_ && x <= x1_ && y >= y0_ && y <= y1_))
+  }
+  if (!(x >= x0_ && x <= x1_ && y >= y0_ && y <= y1_)) {
     return lines_; // beyond every segment's reach
+  }
   const std::size_t c = static_cast<std::size_t>(row(y)) * nx_ + col(x);
   return {list_.data() + start_[c], start_[c + 1] - start_[c]};
 }

@@ -17,9 +17,10 @@ std::vector<Wall> annulus_walls(double cx, double cy, double r_in, double r_out,
     const double a0 = 2 * pi * k / segments, a1 = 2 * pi * (k + 1) / segments;
     w.push_back(Wall::segment(cx + r_out * std::cos(a0), cy + r_out * std::sin(a0),
                               cx + r_out * std::cos(a1), cy + r_out * std::sin(a1)));
-    if (r_in > 0.0)
+    if (r_in > 0.0) {
       w.push_back(Wall::segment(cx + r_in * std::cos(a0), cy + r_in * std::sin(a0),
                                 cx + r_in * std::cos(a1), cy + r_in * std::sin(a1)));
+    }
   }
   return w;
 }
@@ -49,8 +50,9 @@ bool place(const PackingSpec& spec, const Domain& d, double scale, std::mt19937_
       if (spec.region == PackingSpec::Region::Box) {
         x = d.xmin + r + (d.lx() - 2 * r) * u(rng);
         y = d.ymin + r + (d.ly() - 2 * r) * u(rng);
-        if (d.periodic_x)
+        if (d.periodic_x) {
           x = d.xmin + d.lx() * u(rng);
+        }
       } else {
         // Inside the outer ring's chords, which cut the circle by their sagitta.
         const double lo = spec.inner_radius + r,
@@ -63,39 +65,45 @@ bool place(const PackingSpec& spec, const Domain& d, double scale, std::mt19937_
       ok = true;
       const auto cx = static_cast<std::int64_t>(std::floor(x / cell));
       const auto cy = static_cast<std::int64_t>(std::floor(y / cell));
-      for (std::int64_t gx = cx - 1; gx <= cx + 1 && ok; ++gx)
+      for (std::int64_t gx = cx - 1; gx <= cx + 1 && ok; ++gx) {
         for (std::int64_t gy = cy - 1; gy <= cy + 1 && ok; ++gy) {
           auto it = grid.find((gx << 32) ^ (gy + (1LL << 30)));
-          if (it == grid.end())
+          if (it == grid.end()) {
             continue;
+          }
           for (std::size_t j : it->second) {
             const double rr = r + radii[j] * scale;
             double dx = x - xs[j];
-            if (d.periodic_x)
+            if (d.periodic_x) {
               dx -= d.lx() * std::round(dx / d.lx());
+            }
             if (dx * dx + (y - ys[j]) * (y - ys[j]) < rr * rr) {
               ok = false;
               break;
             }
           }
         }
+      }
       // Periodic seam: check the discs near the other side too.
-      if (ok && d.periodic_x && (x - d.xmin < cell || d.xmax - x < cell))
+      if (ok && d.periodic_x && (x - d.xmin < cell || d.xmax - x < cell)) {
         for (std::size_t j = 0; j < xs.size() && ok; ++j) {
           double dx = x - xs[j];
           dx -= d.lx() * std::round(dx / d.lx());
           const double rr = r + radii[j] * scale;
-          if (dx * dx + (y - ys[j]) * (y - ys[j]) < rr * rr)
+          if (dx * dx + (y - ys[j]) * (y - ys[j]) < rr * rr) {
             ok = false;
+          }
         }
+      }
       if (ok) {
         xs.push_back(x);
         ys.push_back(y);
         grid[key(x, y)].push_back(k);
       }
     }
-    if (!ok)
+    if (!ok) {
       return false;
+    }
   }
   return true;
 }
@@ -145,15 +153,17 @@ Polygon scaled(const Polygon& a, double f) {
 
 PackingResult make_packing(const PackingSpec& spec, const ContactLaw& law, Settings settings,
                            const Domain& domain, std::vector<Wall> walls, double density) {
-  if (!(spec.radius_min > 0.0) || spec.radius_max < spec.radius_min)
+  if (!(spec.radius_min > 0.0) || spec.radius_max < spec.radius_min) {
     throw InputError("packing: radius_min = " + std::to_string(spec.radius_min) +
                      " m, radius_max = " + std::to_string(spec.radius_max) +
                      " m: need 0 < radius_min <= radius_max");
+  }
   std::mt19937_64 rng(spec.seed);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   std::vector<double> radii(static_cast<std::size_t>(spec.n));
-  for (auto& r : radii)
+  for (auto& r : radii) {
     r = spec.radius_min + (spec.radius_max - spec.radius_min) * u(rng);
+  }
   // The shapes first: a polygon's bounding radius (what placing and the broad phase see) is
   // its drawn radius, or larger when the drawn radius is its area-equivalent one.
   struct Grain {
@@ -163,16 +173,18 @@ PackingResult make_packing(const PackingSpec& spec, const ContactLaw& law, Setti
   };
   std::vector<Grain> grains(radii.size());
   std::vector<double> bound = radii;
-  if (spec.polygon_fraction > 0.0)
+  if (spec.polygon_fraction > 0.0) {
     for (std::size_t k = 0; k < radii.size(); ++k) {
       Grain& g = grains[k];
       g.polygon = u(rng) < spec.polygon_fraction;
-      if (!g.polygon)
+      if (!g.polygon) {
         continue;
+      }
       g.shape = polygon_grain(spec, radii[k], rng);
       g.angle = 2.0 * std::numbers::pi * u(rng);
       bound[k] = g.shape.bounding_radius;
     }
+  }
   // Compression starts dilute (sizes at 0.6, less when that does not fit) and grows them;
   // gravity places full-size grains.
   const bool grow = spec.method == PackingSpec::Method::Compression;
@@ -183,11 +195,12 @@ PackingResult make_packing(const PackingSpec& spec, const ContactLaw& law, Setti
     scale0 *= 0.85;
     placed = place(spec, domain, scale0, rng, bound, xs, ys);
   }
-  if (!placed)
+  if (!placed) {
     throw InputError("packing: cannot place " + std::to_string(spec.n) +
                      " grains without overlap in the region; enlarge it (e.g. dem.domain.ymax "
                      "for a gravity packing), lower dem.packing.n or use method = "
                      "\"compression\"");
+  }
   if (spec.region == PackingSpec::Region::Annulus) {
     auto ring = annulus_walls(spec.center_x, spec.center_y, spec.inner_radius, spec.outer_radius,
                               kAnnulusChords);
@@ -209,8 +222,9 @@ PackingResult make_packing(const PackingSpec& spec, const ContactLaw& law, Setti
   // Polygons grow like the discs: their shapes scaled about the centroid.
   const std::vector<Polygon> full_shapes = p.polygons;
   auto scale_shapes = [&](Particles& q, double scale) {
-    for (std::size_t k = 0; k < q.polygons.size(); ++k)
+    for (std::size_t k = 0; k < q.polygons.size(); ++k) {
       q.polygons[k] = scaled(full_shapes[k], scale);
+    }
   };
   scale_shapes(p, scale0);
   settings.local_damping = std::max(settings.local_damping, 0.3);
@@ -230,11 +244,13 @@ PackingResult make_packing(const PackingSpec& spec, const ContactLaw& law, Setti
       const double scale = scale0 + (1.0 - scale0) * static_cast<double>(k) / grow_steps;
       Particles& q = s.particles();
       const auto idx = q.id;
-      for (std::size_t i = 0; i < q.size(); ++i)
+      for (std::size_t i = 0; i < q.size(); ++i) {
         q.radius[i] = bound[static_cast<std::size_t>(idx[i])] * scale;
+      }
       scale_shapes(q, scale);
-      if (k % 10 == 0 || k == grow_steps)
+      if (k % 10 == 0 || k == grow_steps) {
         s.refresh();
+      }
       s.step();
       ++steps;
     }
@@ -256,8 +272,9 @@ PackingResult make_packing(const PackingSpec& spec, const ContactLaw& law, Setti
     steps += 100;
     const EnergyLedger l = s.ledger();
     const double ref = g > 0.0 ? m_mean * g * r_mean : std::max(l.elastic() / n, 1e-30);
-    if (l.kinetic / n < 1e-6 * ref)
+    if (l.kinetic / n < 1e-6 * ref) {
       break;
+    }
   }
   const EnergyLedger l = s.ledger();
   out.kinetic_per_particle = l.kinetic / n;

@@ -35,17 +35,20 @@ namespace {
 template <class T>
 void apply(std::vector<T>& v, const std::vector<std::uint32_t>& perm, std::vector<T>& tmp) {
   tmp.resize(v.size());
-  for (std::size_t k = 0; k < perm.size(); ++k)
+  for (std::size_t k = 0; k < perm.size(); ++k) {
     tmp[k] = v[perm[k]];
+  }
   v.swap(tmp);
 }
 } // namespace
 
 void Particles::permute(const std::vector<std::uint32_t>& perm, std::vector<double>& scratch) {
   for (auto* v : {&x, &y, &vx, &vy, &theta, &omega, &fx, &fy, &torque, &radius, &mass, &inv_mass,
-                  &inv_inertia, &fx_ext, &fy_ext})
-    if (!v->empty())
+                  &inv_inertia, &fx_ext, &fy_ext}) {
+    if (!v->empty()) {
       apply(*v, perm, scratch);
+    }
+  }
   std::vector<std::int64_t> tmp_id;
   apply(id, perm, tmp_id);
   std::vector<ShapeKind> tmp_shape;
@@ -55,37 +58,46 @@ void Particles::permute(const std::vector<std::uint32_t>& perm, std::vector<doub
 void Particles::remove(const std::vector<char>& gone) {
   // Kept indices in order, then the same permutation as a re-sort, then truncation.
   std::vector<std::uint32_t> keep;
-  for (std::size_t k = 0; k < size(); ++k)
-    if (!gone[k])
+  for (std::size_t k = 0; k < size(); ++k) {
+    if (!gone[k]) {
       keep.push_back(static_cast<std::uint32_t>(k));
-  for (std::size_t k = 0; k < size(); ++k)
-    if (gone[k])
+    }
+  }
+  for (std::size_t k = 0; k < size(); ++k) {
+    if (gone[k]) {
       keep.push_back(static_cast<std::uint32_t>(k));
+    }
+  }
   const auto n = static_cast<std::size_t>(std::count(gone.begin(), gone.end(), 0));
   std::vector<double> scratch;
   permute(keep, scratch);
   for (auto* v : {&x, &y, &vx, &vy, &theta, &omega, &fx, &fy, &torque, &radius, &mass, &inv_mass,
-                  &inv_inertia, &fx_ext, &fy_ext})
-    if (!v->empty())
+                  &inv_inertia, &fx_ext, &fy_ext}) {
+    if (!v->empty()) {
       v->resize(n);
+    }
+  }
   id.resize(n);
   shape.resize(n);
 }
 
 std::vector<std::size_t> Particles::index_of_ids() const {
   std::int64_t max_id = 0;
-  for (auto i : id)
+  for (auto i : id) {
     max_id = std::max(max_id, i);
+  }
   std::vector<std::size_t> index(static_cast<std::size_t>(max_id) + 1, size());
-  for (std::size_t k = 0; k < size(); ++k)
+  for (std::size_t k = 0; k < size(); ++k) {
     index[static_cast<std::size_t>(id[k])] = k;
+  }
   return index;
 }
 
 std::int64_t Particles::next_id() const {
   std::int64_t next = 0;
-  for (auto i : id)
+  for (auto i : id) {
     next = std::max(next, i + 1);
+  }
   return next;
 }
 

@@ -57,9 +57,11 @@ void System::reference_forces(std::vector<double>& fx, std::vector<double>& fy,
                               std::vector<double>& torque) const {
   const std::size_t n = p_.size();
   std::unordered_map<std::uint64_t, double> shear;
-  for (std::size_t i = 0; i < n; ++i)
-    for (std::uint32_t e = nl_.offset[i]; e < nl_.offset[i + 1]; ++e)
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::uint32_t e = nl_.offset[i]; e < nl_.offset[i + 1]; ++e) {
       shear[key_of(p_.id[i], p_.id[nl_.other[e]])] = nl_.shear[e];
+    }
+  }
   fx.assign(n, 0.0);
   fy.assign(n, 0.0);
   torque.assign(n, 0.0);
@@ -67,16 +69,19 @@ void System::reference_forces(std::vector<double>& fx, std::vector<double>& fy,
     fx[i] = p_.mass[i] * settings_.gravity_x;
     fy[i] = p_.mass[i] * settings_.gravity_y;
   }
-  for (std::size_t i = 0; i < n; ++i)
+  for (std::size_t i = 0; i < n; ++i) {
     for (std::size_t j = i + 1; j < n; ++j) {
       double dx = p_.x[i] - p_.x[j], dy = p_.y[i] - p_.y[j];
-      if (domain_.periodic_x)
+      if (domain_.periodic_x) {
         dx -= domain_.lx() * std::round(dx / domain_.lx());
-      if (domain_.periodic_y)
+      }
+      if (domain_.periodic_y) {
         dy -= domain_.ly() * std::round(dy / domain_.ly());
+      }
       const double r = std::hypot(dx, dy), rsum = p_.radius[i] + p_.radius[j];
-      if (r >= rsum || p_.apart(i, j))
+      if (r >= rsum || p_.apart(i, j)) {
         continue;
+      }
       auto it = shear.find(key_of(p_.id[i], p_.id[j]));
       const Plain c = plain_contact(
           law_, dx / r, dy / r, rsum - r, p_.radius[i] * p_.radius[j] / rsum,
@@ -89,12 +94,14 @@ void System::reference_forces(std::vector<double>& fx, std::vector<double>& fy,
       fy[j] -= c.fy;
       torque[j] += c.tj;
     }
+  }
   for (std::size_t k = 0; k < nl_.wall_particle.size(); ++k) {
     const std::uint32_t i = nl_.wall_particle[k];
     double d, nx, ny;
     walls_[nl_.wall_index[k]].closest(p_.x[i], p_.y[i], d, nx, ny);
-    if (d >= p_.radius[i])
+    if (d >= p_.radius[i]) {
       continue;
+    }
     const Plain c =
         plain_contact(law_, nx, ny, p_.radius[i] - d, p_.radius[i], p_.mass[i], p_.radius[i], 0.0,
                       p_.vx[i], p_.vy[i], p_.omega[i], 0.0, nl_.wall_shear[k]);
@@ -106,7 +113,7 @@ void System::reference_forces(std::vector<double>& fx, std::vector<double>& fy,
 
 std::size_t System::disc_contacts() const {
   std::size_t n = 0;
-  for (std::size_t i = 0; i < p_.size(); ++i)
+  for (std::size_t i = 0; i < p_.size(); ++i) {
     for (std::uint32_t e = nl_.offset[i]; e < nl_.offset[i + 1]; ++e) {
       const std::uint32_t j = nl_.other[e];
       double dx, dy;
@@ -114,6 +121,7 @@ std::size_t System::disc_contacts() const {
       const double rsum = p_.radius[i] + p_.radius[j];
       n += dx * dx + dy * dy < rsum * rsum ? 1 : 0;
     }
+  }
   return n;
 }
 
@@ -133,19 +141,21 @@ std::vector<ContactRecord> System::contacts() const {
                                   p_.omega[i], wj, shear);
     out.push_back({p_.id[i], other, c.fn, c.ft, g.nx, g.ny, g.px, g.py, depth});
   };
-  for (std::size_t i = 0; i < p_.size(); ++i)
+  for (std::size_t i = 0; i < p_.size(); ++i) {
     for (std::uint32_t e = nl_.offset[i]; e < nl_.offset[i + 1]; ++e) {
       const std::uint32_t j = nl_.other[e];
       double dx, dy;
       nl_.separation(p_, i, e, dx, dy);
       const double r = std::hypot(dx, dy), rsum = p_.radius[i] + p_.radius[j];
-      if (r >= rsum)
+      if (r >= rsum) {
         continue;
+      }
       if (p_.shape[i] == ShapeKind::Polygon || p_.shape[j] == ShapeKind::Polygon) {
         const double sx = p_.x[i] - p_.x[j] - dx, sy = p_.y[i] - p_.y[j] - dy;
-        if (particle_overlap(p_, i, j, sx, sy, g, scratch))
+        if (particle_overlap(p_, i, j, sx, sy, g, scratch)) {
           polygon_record(i, p_.id[j], rsum, 1.0 / (p_.inv_mass[i] + p_.inv_mass[j]),
                          p_.vx[i] - p_.vx[j], p_.vy[i] - p_.vy[j], p_.omega[j], nl_.shear[e]);
+        }
         continue;
       }
       const double nx = dx / r, ny = dy / r, delta = rsum - r;
@@ -157,16 +167,19 @@ std::vector<ContactRecord> System::contacts() const {
       out.push_back({p_.id[i], p_.id[j], c.fn, c.ft, nx, ny, p_.x[i] - reach * nx,
                      p_.y[i] - reach * ny, delta});
     }
+  }
   for (std::size_t k = 0; k < nl_.wall_particle.size(); ++k) {
     const std::uint32_t i = nl_.wall_particle[k];
     double d, nx, ny;
     walls_[nl_.wall_index[k]].closest(p_.x[i], p_.y[i], d, nx, ny);
-    if (d >= p_.radius[i])
+    if (d >= p_.radius[i]) {
       continue;
+    }
     if (p_.shape[i] == ShapeKind::Polygon) {
-      if (wall_overlap(p_, i, walls_[nl_.wall_index[k]], g, scratch))
+      if (wall_overlap(p_, i, walls_[nl_.wall_index[k]], g, scratch)) {
         polygon_record(i, -static_cast<std::int64_t>(nl_.wall_index[k]) - 1, 2.0 * p_.radius[i],
                        p_.mass[i], p_.vx[i], p_.vy[i], 0.0, nl_.wall_shear[k]);
+      }
       continue;
     }
     const Plain c =

@@ -29,8 +29,9 @@ double distance_to_polygon(const std::vector<double>& vx, const std::vector<doub
   const std::size_t n = vx.size();
   for (std::size_t k = 0, l = n - 1; k < n; l = k++) {
     const double ex = vx[k] - vx[l], ey = vy[k] - vy[l], len2 = ex * ex + ey * ey;
-    if (ex * (y - vy[l]) - ey * (x - vx[l]) < 0.0)
+    if (ex * (y - vy[l]) - ey * (x - vx[l]) < 0.0) {
       inside = false; // right of a counter-clockwise edge
+    }
     const double t =
         len2 > 0.0 ? std::clamp(((x - vx[l]) * ex + (y - vy[l]) * ey) / len2, 0.0, 1.0) : 0.0;
     best = std::min(best, std::hypot(x - vx[l] - t * ex, y - vy[l] - t * ey));
@@ -53,21 +54,24 @@ std::size_t mark_removals(const Particles& p, const Sink& sink, const DomainLimi
   // corners: a bonded grain resting at the hole's wall is not in the perforation).
   auto touches_sink = [&](std::size_t k) {
     const double d = std::hypot(p.x[k] - sink.x, p.y[k] - sink.y);
-    if (!(d < sink.radius + p.radius[k]))
+    if (!(d < sink.radius + p.radius[k])) {
       return false;
-    if (p.shape[k] != ShapeKind::Polygon)
+    }
+    if (p.shape[k] != ShapeKind::Polygon) {
       return true;
+    }
     world_vertices(p, k, 0.0, 0.0, vx, vy);
     return distance_to_polygon(vx, vy, sink.x, sink.y) < sink.radius;
   };
   for (std::size_t k = 0; k < p.size(); ++k) {
     RemovalReason why;
-    if (sink.enabled && touches_sink(k))
+    if (sink.enabled && touches_sink(k)) {
       why = RemovalReason::Sink;
-    else if (limit.outside(p.x[k], p.y[k]))
+    } else if (limit.outside(p.x[k], p.y[k])) {
       why = RemovalReason::LeftDomain;
-    else
+    } else {
       continue;
+    }
     gone[k] = 1;
     ++n;
     log.push_back(Removal{time, p.id[k], p.mass[k], p.radius[k], p.shape[k], why});

@@ -20,8 +20,9 @@ std::string snap_name(int k) {
 }
 
 void check(herr_t status, const std::string& what) {
-  if (status < 0)
+  if (status < 0) {
     throw std::runtime_error("HDF5: " + what + " failed");
+  }
 }
 
 void write_array(hid_t group, const char* name, hid_t type, const void* data, hsize_t n,
@@ -29,10 +30,12 @@ void write_array(hid_t group, const char* name, hid_t type, const void* data, hs
   hsize_t dims[2] = {n, cols};
   hid_t space = H5Screate_simple(cols == 1 ? 1 : 2, dims, nullptr);
   hid_t set = H5Dcreate2(group, name, type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
-  if (set < 0)
+  if (set < 0) {
     throw std::runtime_error(std::string("HDF5: cannot create dataset ") + name);
-  if (n > 0)
+  }
+  if (n > 0) {
     check(H5Dwrite(set, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), name);
+  }
   H5Dclose(set);
   H5Sclose(space);
 }
@@ -78,8 +81,9 @@ void append(hid_t group, const char* name, double value) {
 // at each snapshot (they are small); absent when the case has neither bonds nor removals.
 void write_logs(hid_t file, const System& s) {
   auto fresh = [&](const char* name) {
-    if (H5Lexists(file, name, H5P_DEFAULT) > 0)
+    if (H5Lexists(file, name, H5P_DEFAULT) > 0) {
       H5Ldelete(file, name, H5P_DEFAULT);
+    }
     return H5Gcreate2(file, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   };
   if (s.bonds().law.enabled()) {
@@ -152,8 +156,9 @@ void write_shapes(hid_t g, const Particles& p) {
   for (std::size_t i = 0; i < n; ++i) {
     kind[i] = static_cast<std::int64_t>(p.shape[i]);
     const auto pid = static_cast<std::size_t>(p.id[i]);
-    if (pid >= p.polygon_of_id.size() || p.polygon_of_id[pid] < 0)
+    if (pid >= p.polygon_of_id.size() || p.polygon_of_id[pid] < 0) {
       continue;
+    }
     const auto s = static_cast<std::size_t>(p.polygon_of_id[pid]);
     if (row_of_shape[s] < 0) {
       const Polygon& q = p.polygons[s];
@@ -196,14 +201,16 @@ void write_particles(hid_t g, const Particles& p) {
   write_array(g, "theta", H5T_NATIVE_DOUBLE, p.theta.data(), n);
   write_array(g, "omega", H5T_NATIVE_DOUBLE, p.omega.data(), n);
   write_array(g, "radius", H5T_NATIVE_DOUBLE, p.radius.data(), n);
-  if (p.has_polygons())
+  if (p.has_polygons()) {
     write_shapes(g, p);
+  }
 }
 
 std::vector<double> read_array(hid_t g, const char* name, hid_t type, std::size_t elem,
                                const std::string& where, std::size_t& rows) {
-  if (H5Lexists(g, name, H5P_DEFAULT) <= 0)
+  if (H5Lexists(g, name, H5P_DEFAULT) <= 0) {
     throw std::runtime_error(where + ": no dataset '" + name + "'");
+  }
   hid_t set = H5Dopen2(g, name, H5P_DEFAULT);
   hid_t space = H5Dget_space(set);
   hsize_t dims[2] = {0, 1};
@@ -211,8 +218,9 @@ std::vector<double> read_array(hid_t g, const char* name, hid_t type, std::size_
   rows = dims[0];
   const std::size_t count = static_cast<std::size_t>(H5Sget_simple_extent_npoints(space));
   std::vector<double> out(count * elem / sizeof(double) + 1);
-  if (count > 0)
+  if (count > 0) {
     check(H5Dread(set, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()), where + ":" + name);
+  }
   H5Sclose(space);
   H5Dclose(set);
   return out;
@@ -230,11 +238,13 @@ std::vector<std::int64_t> read_int64(hid_t g, const char* name, const std::strin
 void read_shapes(hid_t g, const std::string& where, std::size_t n, std::vector<Polygon>& polygons,
                  std::vector<std::int64_t>& row) {
   row = read_int64(g, "polygon", where);
-  if (row.size() != n)
+  if (row.size() != n) {
     throw std::runtime_error(where + "/polygon: " + std::to_string(row.size()) + " entries for " +
                              std::to_string(n) + " particles");
-  if (H5Lexists(g, "polygons", H5P_DEFAULT) <= 0)
+  }
+  if (H5Lexists(g, "polygons", H5P_DEFAULT) <= 0) {
     throw std::runtime_error(where + ": no group 'polygons' beside dataset 'polygon'");
+  }
   hid_t t = H5Gopen2(g, "polygons", H5P_DEFAULT);
   const std::string tw = where + "/polygons";
   std::size_t rows = 0, m = 0, nv = 0;
@@ -252,16 +262,18 @@ void read_shapes(hid_t g, const std::string& where, std::size_t n, std::vector<P
   }
   H5Gclose(t);
   if (offset.size() != m + 1 || offset.front() != 0 ||
-      offset.back() != static_cast<std::int64_t>(nv))
+      offset.back() != static_cast<std::int64_t>(nv)) {
     throw std::runtime_error(tw + "/offset: " + std::to_string(offset.size()) +
                              " entries must be the " + std::to_string(m + 1) +
                              " row starts of 'vertices' (" + std::to_string(nv) + " rows)");
+  }
   polygons.resize(m);
   for (std::size_t s = 0; s < m; ++s) {
     const auto b = offset[s], e = offset[s + 1];
-    if (e - b < 3)
+    if (e - b < 3) {
       throw std::runtime_error(tw + "/offset: shape " + std::to_string(s) + " has " +
                                std::to_string(e - b) + " vertices (need >= 3)");
+    }
     Polygon& q = polygons[s];
     for (auto v = b; v < e; ++v) {
       q.vx.push_back(vert[2 * static_cast<std::size_t>(v)]);
@@ -271,19 +283,22 @@ void read_shapes(hid_t g, const std::string& where, std::size_t n, std::vector<P
     q.second_moment = second[s];
     q.bounding_radius = bound[s];
   }
-  for (std::size_t i = 0; i < n; ++i)
-    if (row[i] >= static_cast<std::int64_t>(m))
+  for (std::size_t i = 0; i < n; ++i) {
+    if (row[i] >= static_cast<std::int64_t>(m)) {
       throw std::runtime_error(where + "/polygon: entry " + std::to_string(i) + " = " +
                                std::to_string(row[i]) + " but the table has " + std::to_string(m) +
                                " shapes");
+    }
+  }
 }
 
 } // namespace
 
 SnapshotFile::SnapshotFile(const std::filesystem::path& path) : path_(path) {
   file_ = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
-  if (file_ < 0)
+  if (file_ < 0) {
     throw std::runtime_error("cannot create " + path.string());
+  }
   hid_t g = H5Gcreate2(file_, "snapshots", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   H5Gclose(g);
   g = H5Gcreate2(file_, "energy", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
@@ -291,8 +306,9 @@ SnapshotFile::SnapshotFile(const std::filesystem::path& path) : path_(path) {
 }
 
 SnapshotFile::~SnapshotFile() {
-  if (file_ >= 0)
+  if (file_ >= 0) {
     H5Fclose(file_);
+  }
 }
 
 void SnapshotFile::write(const System& s, bool with_contacts) {
@@ -307,10 +323,14 @@ void SnapshotFile::write(const System& s, bool with_contacts) {
     const Particles& p = s.particles();
     const std::vector<std::size_t> at = p.index_of_ids();
     std::vector<std::int32_t> count(p.size(), 0);
-    for (const Bond& b : s.bonds().bonds)
-      for (const std::int64_t id : {b.id_i, b.id_j})
-        if (static_cast<std::size_t>(id) < at.size() && at[static_cast<std::size_t>(id)] < p.size())
+    for (const Bond& b : s.bonds().bonds) {
+      for (const std::int64_t id : {b.id_i, b.id_j}) {
+        if (static_cast<std::size_t>(id) < at.size() &&
+            at[static_cast<std::size_t>(id)] < p.size()) {
           ++count[at[static_cast<std::size_t>(id)]];
+        }
+      }
+    }
     write_array(g, "bonds", H5T_NATIVE_INT32, count.data(), count.size());
   }
   if (!stress_.empty()) { // /stress: one row per snapshot, one column per ring
@@ -385,9 +405,10 @@ void SnapshotFile::write(const System& s, bool with_contacts) {
 }
 
 void SnapshotFile::add_fluid_force(const std::vector<double>& fx, const std::vector<double>& fy) {
-  if (n_ == 0 || fx.size() != fy.size() || fx.size() != index_.back().second)
+  if (n_ == 0 || fx.size() != fy.size() || fx.size() != index_.back().second) {
     throw std::invalid_argument("SnapshotFile::add_fluid_force: " + std::to_string(fx.size()) +
                                 " forces for the last snapshot's particles");
+  }
   const std::string name = "snapshots/" + snap_name(n_ - 1);
   hid_t g = H5Gopen2(file_, name.c_str(), H5P_DEFAULT);
   const hsize_t n = fx.size();
@@ -431,8 +452,9 @@ void SnapshotFile::write_xdmf() const {
       attr("theta", "Scalar", "", "Float", 8);
       attr("omega", "Scalar", "", "Float", 8);
       attr("id", "Scalar", "", "Int", 8);
-      if (has_shape_[k])
+      if (has_shape_[k]) {
         attr("shape", "Scalar", "", "Int", 8);
+      }
       f << "</Grid>\n";
     }
     f << "</Grid>\n</Domain>\n</Xdmf>\n";
@@ -441,30 +463,36 @@ void SnapshotFile::write_xdmf() const {
 }
 
 Particles read_last_snapshot(const std::filesystem::path& path, double density, double thickness) {
-  if (!std::filesystem::exists(path))
+  if (!std::filesystem::exists(path)) {
     throw std::runtime_error(path.string() + ": file not found");
-  if (H5Fis_hdf5(path.c_str()) <= 0)
+  }
+  if (H5Fis_hdf5(path.c_str()) <= 0) {
     throw std::runtime_error(path.string() + ": not an HDF5 file");
+  }
   // Our own message, not HDF5's diagnostic stack on stderr.
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
   hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
-  if (file < 0)
+  if (file < 0) {
     throw std::runtime_error(path.string() + ": cannot open as HDF5");
+  }
   Particles p;
   try {
-    if (H5Lexists(file, "snapshots", H5P_DEFAULT) <= 0)
+    if (H5Lexists(file, "snapshots", H5P_DEFAULT) <= 0) {
       throw std::runtime_error(path.string() + ": no group /snapshots");
+    }
     hid_t sg = H5Gopen2(file, "snapshots", H5P_DEFAULT);
     hsize_t count = 0;
     H5Gget_num_objs(sg, &count);
     H5Gclose(sg);
-    if (count == 0)
+    if (count == 0) {
       throw std::runtime_error(path.string() + ": /snapshots is empty");
+    }
     const std::string name = "snapshots/" + snap_name(static_cast<int>(count - 1));
     const std::string where = path.string() + ":/" + name;
     hid_t g = H5Gopen2(file, name.c_str(), H5P_DEFAULT);
-    if (g < 0)
+    if (g < 0) {
       throw std::runtime_error(where + ": missing");
+    }
     std::size_t n = 0, rows = 0;
     auto ids = read_array(g, "id", H5T_NATIVE_INT64, sizeof(std::int64_t), where, n);
     auto pos = read_array(g, "position", H5T_NATIVE_DOUBLE, sizeof(double), where, rows);
@@ -485,9 +513,10 @@ Particles read_last_snapshot(const std::filesystem::path& path, double density, 
     H5Gclose(g);
     const auto* id64 = reinterpret_cast<const std::int64_t*>(ids.data());
     for (std::size_t i = 0; i < n; ++i) {
-      if (id64[i] < 0)
+      if (id64[i] < 0) {
         throw std::runtime_error(where + "/id: entry " + std::to_string(i) + " = " +
                                  std::to_string(id64[i]) + ": ids must be >= 0");
+      }
       if (row[i] >= 0) {
         p.add_polygon(id64[i], static_cast<std::size_t>(row[i]), pos[2 * i], pos[2 * i + 1], th[i],
                       density, thickness, vel[2 * i], vel[2 * i + 1], om[i]);

@@ -33,20 +33,26 @@ System::System(Particles particles, std::vector<Wall> walls, Domain domain, Cont
 
 void System::validate_input() const {
   const Settings& s = settings_;
-  if (!(s.thickness > 0.0))
+  if (!(s.thickness > 0.0)) {
     throw InputError("thickness = " + message_number(s.thickness) + " m: must be positive");
-  if (!(s.safety > 0.0 && s.safety <= 1.0))
+  }
+  if (!(s.safety > 0.0 && s.safety <= 1.0)) {
     throw InputError("safety = " + message_number(s.safety) + ": must be in (0, 1]");
-  if (!(s.local_damping >= 0.0 && s.local_damping < 1.0))
+  }
+  if (!(s.local_damping >= 0.0 && s.local_damping < 1.0)) {
     throw InputError("local_damping = " + message_number(s.local_damping) + ": must be in [0, 1)");
-  if (!(s.dt >= 0.0) || !std::isfinite(s.dt))
+  }
+  if (!(s.dt >= 0.0) || !std::isfinite(s.dt)) {
     throw InputError("dt = " + message_number(s.dt) + " s: must be positive (or 0 for automatic)");
-  if (!(s.skin >= 0.0))
+  }
+  if (!(s.skin >= 0.0)) {
     throw InputError("skin = " + message_number(s.skin) + " m: must be >= 0");
-  if (!(domain_.xmax > domain_.xmin) || !(domain_.ymax > domain_.ymin))
+  }
+  if (!(domain_.xmax > domain_.xmin) || !(domain_.ymax > domain_.ymin)) {
     throw InputError("domain [" + message_number(domain_.xmin) + ", " +
                      message_number(domain_.xmax) + "] x [" + message_number(domain_.ymin) + ", " +
                      message_number(domain_.ymax) + "] m: empty");
+  }
   try {
     law_.validate();
   } catch (const std::invalid_argument& e) {
@@ -55,34 +61,40 @@ void System::validate_input() const {
   std::unordered_set<std::int64_t> ids;
   for (std::size_t i = 0; i < p_.size(); ++i) {
     const std::string who = "particle id " + std::to_string(p_.id[i]);
-    if (!ids.insert(p_.id[i]).second)
+    if (!ids.insert(p_.id[i]).second) {
       throw InputError(who + ": id used twice");
-    if (!(p_.radius[i] > 0.0) || !std::isfinite(p_.radius[i]))
+    }
+    if (!(p_.radius[i] > 0.0) || !std::isfinite(p_.radius[i])) {
       throw InputError(who + ": radius = " + message_number(p_.radius[i]) + " m: must be positive");
-    if (!(p_.mass[i] > 0.0) || !std::isfinite(p_.mass[i]))
+    }
+    if (!(p_.mass[i] > 0.0) || !std::isfinite(p_.mass[i])) {
       throw InputError(who + ": mass = " + message_number(p_.mass[i]) +
                        " kg: must be positive (density and thickness must be positive)");
+    }
     const double px = p_.x[i], py = p_.y[i];
     // The open bounds check a run's initial positions; a resumed run's grains go where the
     // run took them (the periodic ones are wrapped by every build).
     const bool outside = !resuming_ && (px < domain_.xmin || px > domain_.xmax ||
                                         py < domain_.ymin || py > domain_.ymax);
-    if (!std::isfinite(px) || !std::isfinite(py) || outside)
+    if (!std::isfinite(px) || !std::isfinite(py) || outside) {
       throw InputError(who + ": centre (" + message_number(px) + ", " + message_number(py) +
                        ") m is outside the domain [" + message_number(domain_.xmin) + ", " +
                        message_number(domain_.xmax) + "] x [" + message_number(domain_.ymin) +
                        ", " + message_number(domain_.ymax) + "]");
-    if (!std::isfinite(p_.vx[i]) || !std::isfinite(p_.vy[i]) || !std::isfinite(p_.omega[i]))
+    }
+    if (!std::isfinite(p_.vx[i]) || !std::isfinite(p_.vy[i]) || !std::isfinite(p_.omega[i])) {
       throw InputError(who + ": velocity is not finite");
+    }
   }
   for (std::size_t w = 0; w < walls_.size(); ++w) {
     const Wall& wall = walls_[w];
     const bool bad = wall.kind == Wall::Kind::Line
                          ? std::hypot(wall.x1, wall.y1) == 0.0
                          : std::hypot(wall.x1 - wall.x0, wall.y1 - wall.y0) == 0.0;
-    if (bad)
+    if (bad) {
       throw InputError("wall " + std::to_string(w) +
                        (wall.kind == Wall::Kind::Line ? ": zero normal" : ": zero length"));
+    }
   }
 }
 
@@ -124,27 +136,31 @@ void System::choose_time_step() {
   }
   if (bonds_.law.enabled() && std::isfinite(m_min)) {
     double inertia_min = std::numeric_limits<double>::infinity();
-    for (std::size_t i = 0; i < p_.size(); ++i)
-      if (p_.inv_inertia[i] > 0.0)
+    for (std::size_t i = 0; i < p_.size(); ++i) {
+      if (p_.inv_inertia[i] > 0.0) {
         inertia_min = std::min(inertia_min, 1.0 / p_.inv_inertia[i]);
+      }
+    }
     auto linear = [&](auto model) { return decltype(model)::type::linear_stiffness(law_); };
     const double kn_c = contact::with_normal(law_, linear);
     const double kt_c = contact::with_tangential(law_, linear);
     dt_crit_ = std::min(dt_crit_, bonds_.critical_time_step(m_min, inertia_min, kn_c, kt_c));
   }
   dt_ = settings_.dt > 0.0 ? settings_.dt : settings_.safety * dt_crit_;
-  if (!std::isfinite(dt_))
+  if (!std::isfinite(dt_)) {
     throw InputError(
         p_.size() == 0
             ? "the scene has no particles (dem.particles gives none): nothing to step"
             : "dt: no contact or bond stiffness to derive it from (dem.contact.kn = 0?); give "
               "dem.time.dt in the case");
+  }
   const double h = dt_ / dt_crit_;
-  if (h > 1.0 && !settings_.allow_supercritical)
+  if (h > 1.0 && !settings_.allow_supercritical) {
     throw InputError("dt = " + message_number(dt_) +
                      " s is above the critical time step dt_crit = " + message_number(dt_crit_) +
                      " s (dt/dt_crit = " + message_number(h) +
                      "); lower dt or set allow_supercritical = true to force it");
+  }
   // A stable velocity-Verlet oscillator's measured energy overshoots by 1/(1 - h^2)
   // (h = omega dt / 2); allow that much plus the sources before calling it growth.
   // Above dt_crit nothing is stable: any unexplained gain as large as the sources stops it.
@@ -165,15 +181,18 @@ void System::setup() {
   if (sink_.enabled) { // the perforation is cut out of the initial state (not produced sand)
     std::vector<char> gone;
     std::vector<Removal> cut;
-    if (mark_removals(p_, sink_, DomainLimit{}, 0.0, gone, cut) > 0)
+    if (mark_removals(p_, sink_, DomainLimit{}, 0.0, gone, cut) > 0) {
       p_.remove(gone);
+    }
     cut_by_sink_ = cut.size();
-    for (const Removal& r : cut)
+    for (const Removal& r : cut) {
       cut_mass_ += r.mass;
+    }
   }
   double r_min = std::numeric_limits<double>::infinity();
-  for (double r : p_.radius)
+  for (double r : p_.radius) {
     r_min = std::min(r_min, r);
+  }
   skin_ = settings_.skin > 0.0 ? settings_.skin : (std::isfinite(r_min) ? 0.2 * r_min : 0.0);
   if (bonds_.law.enabled()) {
     try {
@@ -181,19 +200,24 @@ void System::setup() {
     } catch (const std::invalid_argument& e) {
       throw InputError(e.what());
     }
-    if (bond_contacts_) // the neighbour list must see every pair to be bonded
+    if (bond_contacts_) { // the neighbour list must see every pair to be bonded
       skin_ = std::max(skin_, 1.01 * bonds_.law.gap_tolerance);
+    }
   }
   std::unordered_set<std::int64_t> grouped;
   for (BoundaryGroup& g : groups_) {
-    if (g.by_region && g.ids.empty())
+    if (g.by_region && g.ids.empty()) {
       g.select(p_, g.region);
-    if (g.ids.empty())
+    }
+    if (g.ids.empty()) {
       throw InputError("boundary group '" + g.name + "': no particles selected");
-    for (std::int64_t id : g.ids)
-      if (!grouped.insert(id).second)
+    }
+    for (std::int64_t id : g.ids) {
+      if (!grouped.insert(id).second) {
         throw InputError("boundary group '" + g.name + "': particle id " + std::to_string(id) +
                          " is already in another group (a particle moves with one body)");
+      }
+    }
     if (g.radial_force != 0.0) {
       const double mid = 0.5 * (g.region.angle_min + g.region.angle_max);
       g.dir_x = -std::cos(mid);
@@ -205,16 +229,20 @@ void System::setup() {
   // Separate rigid groups are separate bodies of the far field: they never touch each other
   // (touching arcs of a ring would carry hoop stress as a shell and hold back the load).
   p_.group_of_id.clear();
-  if (groups_.size() > 1)
-    for (std::size_t k = 0; k < groups_.size(); ++k)
+  if (groups_.size() > 1) {
+    for (std::size_t k = 0; k < groups_.size(); ++k) {
       for (std::int64_t id : groups_[k].ids) {
-        if (id < 0)
+        if (id < 0) {
           continue;
+        }
         const auto u = static_cast<std::size_t>(id);
-        if (u >= p_.group_of_id.size())
+        if (u >= p_.group_of_id.size()) {
           p_.group_of_id.resize(u + 1, -1);
+        }
         p_.group_of_id[u] = static_cast<std::int32_t>(k);
       }
+    }
+  }
   choose_time_step();
   choose_kernel();
   try {
@@ -223,17 +251,18 @@ void System::setup() {
     throw InputError(e.what());
   }
   // Initial overlaps beyond the tolerance are input errors, not a force to explode with.
-  for (std::size_t i = 0; i < p_.size(); ++i)
+  for (std::size_t i = 0; i < p_.size(); ++i) {
     for (std::uint32_t e = nl_.offset[i]; e < nl_.offset[i + 1]; ++e) {
       const std::uint32_t j = nl_.other[e];
       // Bounding circles of polygons may overlap without the shapes touching.
-      if (p_.shape[i] != ShapeKind::Disc || p_.shape[j] != ShapeKind::Disc)
+      if (p_.shape[i] != ShapeKind::Disc || p_.shape[j] != ShapeKind::Disc) {
         continue;
+      }
       double dx, dy;
       nl_.separation(p_, i, e, dx, dy);
       const double overlap = p_.radius[i] + p_.radius[j] - std::hypot(dx, dy);
       const double rmin = std::min(p_.radius[i], p_.radius[j]);
-      if (overlap > settings_.overlap_tolerance * rmin)
+      if (overlap > settings_.overlap_tolerance * rmin) {
         throw InputError("particles id " + std::to_string(p_.id[i]) + " and " +
                          std::to_string(p_.id[j]) + " overlap by " + message_number(overlap) +
                          " m = " + message_number(overlap / rmin) +
@@ -241,58 +270,69 @@ void System::setup() {
                          "dem.time.overlap_tolerance = " +
                          message_number(settings_.overlap_tolerance) +
                          ": space the particles further apart or raise the tolerance");
+      }
     }
+  }
   for (std::size_t k = 0; k < nl_.wall_particle.size(); ++k) {
     const std::uint32_t i = nl_.wall_particle[k];
-    if (p_.shape[i] != ShapeKind::Disc)
+    if (p_.shape[i] != ShapeKind::Disc) {
       continue;
+    }
     double d, nx, ny;
     walls_[nl_.wall_index[k]].closest(p_.x[i], p_.y[i], d, nx, ny);
     const double overlap = p_.radius[i] - d;
-    if (overlap > settings_.overlap_tolerance * p_.radius[i])
+    if (overlap > settings_.overlap_tolerance * p_.radius[i]) {
       throw InputError("particle id " + std::to_string(p_.id[i]) + " overlaps wall " +
                        std::to_string(nl_.wall_index[k]) + " by " + message_number(overlap) +
                        " m = " + message_number(overlap / p_.radius[i]) +
                        " of its radius, more than dem.time.overlap_tolerance = " +
                        message_number(settings_.overlap_tolerance) +
                        ": move the particles off the wall or raise the tolerance");
+    }
   }
   if (bond_contacts_) {
     std::unordered_set<std::int64_t> in_group;
-    for (const BoundaryGroup& g : groups_)
+    for (const BoundaryGroup& g : groups_) {
       in_group.insert(g.ids.begin(), g.ids.end());
+    }
     OverlapScratch scratch;
     OverlapGeometry g;
-    for (std::size_t i = 0; i < p_.size(); ++i)
+    for (std::size_t i = 0; i < p_.size(); ++i) {
       for (std::uint32_t e = nl_.offset[i]; e < nl_.offset[i + 1]; ++e) {
         const std::uint32_t j = nl_.other[e];
-        if (in_group.count(p_.id[i]) || in_group.count(p_.id[j]))
+        if (in_group.count(p_.id[i]) || in_group.count(p_.id[j])) {
           continue;
+        }
         double dx, dy;
         nl_.separation(p_, i, e, dx, dy);
         const double gap = std::hypot(dx, dy) - p_.radius[i] - p_.radius[j];
-        if (!(gap < bonds_.law.gap_tolerance))
+        if (!(gap < bonds_.law.gap_tolerance)) {
           continue;
+        }
         if (p_.shape[i] == ShapeKind::Polygon || p_.shape[j] == ShapeKind::Polygon) {
           // Bounding circles overlap without the shapes touching: bond the shapes that touch
           // (or come within the tolerance: i's shape grown by it about its centre).
           const double sx = p_.x[i] - p_.x[j] - dx, sy = p_.y[i] - p_.y[j] - dy;
           const double grow = 1.0 + bonds_.law.gap_tolerance / p_.radius[i];
-          if (!particle_overlap(p_, i, j, sx, sy, g, scratch, grow))
+          if (!particle_overlap(p_, i, j, sx, sy, g, scratch, grow)) {
             continue;
+          }
         }
         bonds_.add(p_, static_cast<std::uint32_t>(i), j);
       }
+    }
   }
   n_initial_ = p_.size();
   {
     std::vector<std::pair<std::int64_t, double>> by_id;
-    for (std::size_t i = 0; i < p_.size(); ++i)
+    for (std::size_t i = 0; i < p_.size(); ++i) {
       by_id.emplace_back(p_.id[i], p_.mass[i]);
+    }
     std::sort(by_id.begin(), by_id.end());
     initial_mass_ = 0.0;
-    for (const auto& [id, m] : by_id)
+    for (const auto& [id, m] : by_id) {
       initial_mass_ += m;
+    }
   }
   removals_.clear();
   extra_builds_ = 0;
@@ -309,14 +349,16 @@ void System::setup() {
 }
 
 std::vector<NeighborList::HistoryRecord> System::contact_history() const {
-  if (current_ == Current::Bodies)
+  if (current_ == Current::Bodies) {
     throw std::logic_error("System::contact_history while the state is in the kernel records");
+  }
   return nl_.history(p_);
 }
 
 RunState System::state() const {
-  if (current_ == Current::Bodies)
+  if (current_ == Current::Bodies) {
     throw std::logic_error("System::state while the state is in the kernel records");
+  }
   RunState st;
   st.particles = p_;
   st.walls = walls_;
@@ -339,8 +381,9 @@ RunState System::state() const {
 void System::resume(RunState st) {
   p_ = std::move(st.particles);
   groups_ = std::move(st.groups);
-  for (BoundaryGroup& g : groups_)
+  for (BoundaryGroup& g : groups_) {
     g.by_region = false; // the members are the state's
+  }
   support_ = std::move(st.support);
   bond_contacts_ = false; // the bonds are the state's, none are made
   bonds_.bonds = std::move(st.bonds);
@@ -379,11 +422,13 @@ void System::refresh() {
 }
 
 void System::update_neighbors(bool force) {
-  if (!force && 4.0 * max_disp2_ <= skin_ * skin_)
+  if (!force && 4.0 * max_disp2_ <= skin_ * skin_) {
     return;
+  }
   const auto t0 = std::chrono::steady_clock::now();
-  if (current_ == Current::Bodies)
+  if (current_ == Current::Bodies) {
     sync_particles(); // the build reads and reorders Particles, then remakes the records
+  }
   nl_.build(p_, domain_, walls_, skin_, keep_dashpot_, settings_.sort_storage);
   make_blocks();
   sync_bodies();
@@ -399,9 +444,10 @@ void System::sync_bodies() {
   }
   body_.resize(p_.size());
   current_ = Current::Both;
-  for (std::size_t i = 0; i < p_.size(); ++i)
+  for (std::size_t i = 0; i < p_.size(); ++i) {
     body_[i] = {p_.x[i],     p_.y[i],      p_.vx[i],       p_.vy[i],
                 p_.omega[i], p_.radius[i], p_.inv_mass[i], p_.mass[i]};
+  }
 }
 
 void System::sync_particles() {
@@ -422,17 +468,20 @@ void System::make_blocks() {
   // depends on N only, never on the thread count, so neither does any summation order.
   const std::size_t n = p_.size();
   std::size_t nb = 1;
-  while (nb < 16 && 2 * nb * 1024 <= n)
+  while (nb < 16 && 2 * nb * 1024 <= n) {
     nb *= 2;
+  }
   block_start_.resize(nb + 1);
-  for (std::size_t b = 0; b <= nb; ++b)
+  for (std::size_t b = 0; b <= nb; ++b) {
     block_start_[b] = static_cast<std::uint32_t>(b * n / nb);
+  }
   if (far_.size() != nb * nb) {
     far_.clear();
     far_.resize(nb * nb);
   }
-  if (block_sums_.size() != nb) // not otherwise: other threads may be reading them
+  if (block_sums_.size() != nb) { // not otherwise: other threads may be reading them
     block_sums_.assign(nb, BlockSums{});
+  }
 }
 
 void System::compute_forces() {
@@ -446,10 +495,12 @@ void System::compute_forces() {
 
 std::exception_ptr System::move_boundaries_and_update_neighbors() {
   try {
-    for (BoundaryGroup& g : groups_)
+    for (BoundaryGroup& g : groups_) {
       ledger_.external_work += g.drift(p_, dt_, time_);
-    if (!support_.empty())
+    }
+    if (!support_.empty()) {
       ledger_.external_work += support_.drift_work(p_, dt_, time_);
+    }
     max_disp2_ = block_disp2();
     remove_particles();
     update_neighbors(false);
@@ -460,14 +511,17 @@ std::exception_ptr System::move_boundaries_and_update_neighbors() {
 }
 
 void System::refresh_extra_indices() {
-  if (nl_.n_builds() == extra_builds_)
+  if (nl_.n_builds() == extra_builds_) {
     return;
+  }
   extra_builds_ = nl_.n_builds();
   bonds_.refresh_indices(p_);
-  for (BoundaryGroup& g : groups_)
+  for (BoundaryGroup& g : groups_) {
     g.refresh_indices(p_);
-  if (!support_.empty())
+  }
+  if (!support_.empty()) {
     support_.refresh_indices(p_);
+  }
 }
 
 void System::evaluate_forces() {
@@ -477,8 +531,9 @@ void System::evaluate_forces() {
 }
 
 void System::evaluate_extra_forces() {
-  if (bonds_.empty() && groups_.empty() && support_.empty())
+  if (bonds_.empty() && groups_.empty() && support_.empty()) {
     return; // a scene without bonds, groups or a support pays one branch
+  }
   refresh_extra_indices();
   if (!bonds_.empty()) {
     const double lx = domain_.periodic_x ? domain_.lx() : 0.0;
@@ -489,25 +544,30 @@ void System::evaluate_extra_forces() {
   } else {
     ledger_.elastic_bond = 0.0;
   }
-  if (!support_.empty())
+  if (!support_.empty()) {
     support_.apply(p_, time_ + force_dt_);
+  }
   // A group's stop is an inelastic impact: its energy is booked with the local damping.
-  for (const BoundaryGroup& g : groups_)
+  for (const BoundaryGroup& g : groups_) {
     ledger_.dissipated_local += g.apply(p_, time_ + force_dt_);
+  }
 }
 
 void System::remove_particles() {
-  if (!sink_.enabled && limit_.kind == DomainLimit::Kind::None)
+  if (!sink_.enabled && limit_.kind == DomainLimit::Kind::None) {
     return;
+  }
   std::vector<char> gone;
-  if (mark_removals(p_, sink_, limit_, time_ + dt_, gone, removals_) == 0)
+  if (mark_removals(p_, sink_, limit_, time_ + dt_, gone, removals_) == 0) {
     return;
-  for (std::size_t k = 0; k < p_.size(); ++k)
+  }
+  for (std::size_t k = 0; k < p_.size(); ++k) {
     if (gone[k]) {
       const double inertia = p_.inv_inertia[k] > 0.0 ? 1.0 / p_.inv_inertia[k] : 0.0;
       ledger_.removed += 0.5 * p_.mass[k] * (p_.vx[k] * p_.vx[k] + p_.vy[k] * p_.vy[k]) +
                          0.5 * inertia * p_.omega[k] * p_.omega[k];
     }
+  }
   nl_.save_history(p_); // by id, while the list's indices still match the storage
   p_.remove(gone);
   // The rebuild drops the contact history of the removed (it is carried by id pair) and the
@@ -534,12 +594,15 @@ void kick_drift(const kick::Arrays& a, const std::vector<std::uint32_t>& start,
   for (long b = 0; b < nb; ++b) {
     kick::Sums k;
     const long lo = start[static_cast<std::size_t>(b)], hi = start[static_cast<std::size_t>(b) + 1];
-    if constexpr (Where == State::Bodies)
-      for (long i = lo; i < hi; ++i)
+    if constexpr (Where == State::Bodies) {
+      for (long i = lo; i < hi; ++i) {
         kick::one_body<Fused, Local>(a, i, dt, h, gx, gy, alpha, k);
-    else
-      for (long i = lo; i < hi; ++i)
+      }
+    } else {
+      for (long i = lo; i < hi; ++i) {
         kick::one<Fused, Local, Where == State::Both>(a, i, dt, h, gx, gy, alpha, k);
+      }
+    }
     System::BlockSums& sb = sums[static_cast<std::size_t>(b)];
     sb.work = k.work;
     sb.local = k.local;
@@ -562,23 +625,26 @@ void System::integrate_first_half(bool fused, bool lazy) {
   const double alpha = settings_.local_damping;
   auto pass = [&]<State Where>() {
     if (alpha == 0.0) {
-      if (fused)
+      if (fused) {
         kick_drift<true, false, Where>(a, block_start_, block_sums_, dt_, gx, gy, alpha);
-      else
+      } else {
         kick_drift<false, false, Where>(a, block_start_, block_sums_, dt_, gx, gy, alpha);
+      }
     } else {
-      if (fused)
+      if (fused) {
         kick_drift<true, true, Where>(a, block_start_, block_sums_, dt_, gx, gy, alpha);
-      else
+      } else {
         kick_drift<false, true, Where>(a, block_start_, block_sums_, dt_, gx, gy, alpha);
+      }
     }
   };
-  if (lazy)
+  if (lazy) {
     pass.template operator()<State::Bodies>();
-  else if (a.body)
+  } else if (a.body) {
     pass.template operator()<State::Both>();
-  else
+  } else {
     pass.template operator()<State::Particles>();
+  }
 }
 
 void System::book_first_half() {
@@ -588,27 +654,30 @@ void System::book_first_half() {
     work += b.work;
     local += b.local;
   }
-  if (!p_.fx_ext.empty()) // the drift just done was dt * v
+  if (!p_.fx_ext.empty()) { // the drift just done was dt * v
     for (std::size_t i = 0; i < p_.size(); ++i) {
       const double vx = current_ == Current::Bodies ? body_[i].vx : p_.vx[i];
       const double vy = current_ == Current::Bodies ? body_[i].vy : p_.vy[i];
       work += dt_ * (p_.fx_ext[i] * vx + p_.fy_ext[i] * vy) * (p_.inv_mass[i] > 0.0 ? 1.0 : 0.0);
     }
+  }
   ledger_.external_work += work;
   ledger_.dissipated_local += local;
 }
 
 double System::block_disp2() const {
   double disp2 = 0.0;
-  for (const BlockSums& b : block_sums_)
+  for (const BlockSums& b : block_sums_) {
     disp2 = std::max(disp2, b.disp2);
+  }
   return disp2;
 }
 
 void System::integrate_second_half() {
   const auto t0 = std::chrono::steady_clock::now();
-  if (current_ == Current::Bodies)
+  if (current_ == Current::Bodies) {
     sync_particles();
+  }
   current_ = Current::Particles; // the kick below changes Particles' velocities only
   const double h = 0.5 * dt_, alpha = settings_.local_damping;
   double* __restrict vx = p_.vx.data();
@@ -645,15 +714,18 @@ void System::integrate_second_half() {
     }
     block_sums_[static_cast<std::size_t>(b)].local = local;
   }
-  if (alpha != 0.0)
-    for (const BlockSums& b : block_sums_)
+  if (alpha != 0.0) {
+    for (const BlockSums& b : block_sums_) {
       ledger_.dissipated_local += b.local;
+    }
+  }
   seconds_integrate += seconds_since(t0);
 }
 
 void System::advance(bool synchronize, bool continuing) {
-  if (!set_up_)
+  if (!set_up_) {
     setup();
+  }
   // The step's one parallel region: kick + drift, then (one thread, only when there is any)
   // the serial pieces and the neighbour rebuild, then the force kernel. Three barriers in a
   // plain step: after the drift, after the pair forces, and the region's end.
@@ -665,12 +737,14 @@ void System::advance(bool synchronize, bool continuing) {
   const bool lazy = continuing && current_ != Current::Particles && kernel_team_ &&
                     bonds_.empty() && groups_.empty() && support_.empty() && !sink_.enabled &&
                     limit_.kind == DomainLimit::Kind::None;
-  if (!lazy && current_ == Current::Bodies)
+  if (!lazy && current_ == Current::Bodies) {
     sync_particles();
-  if (lazy)
+  }
+  if (lazy) {
     current_ = Current::Bodies; // as soon as the kick below has run (book_first_half reads it)
-  else
+  } else {
     current_ = body_.empty() ? Current::Particles : Current::Both; // the kick writes both
+  }
   const bool serial_scene = !groups_.empty() || !support_.empty() || sink_.enabled ||
                             limit_.kind != DomainLimit::Kind::None;
   const auto t0 = std::chrono::steady_clock::now();
@@ -699,14 +773,17 @@ void System::advance(bool synchronize, bool continuing) {
 #pragma omp single nowait
       book_first_half(); // reads the integration sums, which the kernel leaves alone
     }
-    if (!error) // every thread sees it after the single's barrier and skips the kernel
+    if (!error) { // every thread sees it after the single's barrier and skips the kernel
       compute_forces();
+    }
   }
-  if (t2 == t0) // no serial phase: forces from the kick's end
+  if (t2 == t0) { // no serial phase: forces from the kick's end
     t1 = t2 = kick_end_;
+  }
   combine_contact_sums();
-  if (error)
+  if (error) {
     std::rethrow_exception(error);
+  }
   evaluate_extra_forces();
   const auto t3 = std::chrono::steady_clock::now();
   seconds_integrate += std::chrono::duration<double>(t1 - t0).count();
@@ -721,35 +798,42 @@ void System::advance(bool synchronize, bool continuing) {
   } else {
     kick_pending_ = true; // done by the next step's first pass
   }
-  if (check)
+  if (check) {
     check_energy();
+  }
   if (guard) {
-    if (current_ == Current::Bodies)
+    if (current_ == Current::Bodies) {
       sync_particles();
+    }
     check_blowup();
   }
 }
 
 void System::check_blowup() const {
   // Runs where the energy check is off (a packing's growth, a ramped load) are guarded too.
-  for (std::size_t i = 0; i < p_.size(); ++i)
-    if (!std::isfinite(p_.vx[i]) || !std::isfinite(p_.vy[i]) || !std::isfinite(p_.omega[i]))
+  for (std::size_t i = 0; i < p_.size(); ++i) {
+    if (!std::isfinite(p_.vx[i]) || !std::isfinite(p_.vy[i]) || !std::isfinite(p_.omega[i])) {
       throw InstabilityError(
           "particle id " + std::to_string(p_.id[i]) + " has a non-finite velocity at step " +
           std::to_string(step_) + " (t = " + message_number(time_) +
           " s): the run blew up; dt/dt_crit = " + message_number(dt_ / dt_crit_) +
           ": lower dt (dem.time.safety or dem.time.dt)." + " Run stopped.");
-  if (!(settings_.overlap_limit > 0.0))
+    }
+  }
+  if (!(settings_.overlap_limit > 0.0)) {
     return;
+  }
   double worst = 0.0;
   std::size_t wi = 0, wj = 0;
   for (std::size_t i = 0; i < p_.size(); ++i) {
-    if (p_.shape[i] != ShapeKind::Disc)
+    if (p_.shape[i] != ShapeKind::Disc) {
       continue;
+    }
     for (std::uint32_t e = nl_.offset[i]; e < nl_.offset[i + 1]; ++e) {
       const std::uint32_t j = nl_.other[e];
-      if (p_.shape[j] != ShapeKind::Disc)
+      if (p_.shape[j] != ShapeKind::Disc) {
         continue;
+      }
       double dx, dy;
       nl_.separation(p_, i, e, dx, dy);
       const double f =
@@ -761,7 +845,7 @@ void System::check_blowup() const {
       }
     }
   }
-  if (worst > settings_.overlap_limit)
+  if (worst > settings_.overlap_limit) {
     throw InstabilityError(
         "particles id " + std::to_string(p_.id[wi]) + " and " + std::to_string(p_.id[wj]) +
         " overlap by " + message_number(worst) + " of the smaller radius at step " +
@@ -770,6 +854,7 @@ void System::check_blowup() const {
         ": the contact law no longer describes them. The load is "
         "too large for the contacts (raise dem.contact.kn, lower the load) or dt too large " +
         "(dt/dt_crit = " + message_number(dt_ / dt_crit_) + "). Run stopped.");
+  }
 }
 
 void System::set_bond_law(const BondLaw& law, bool bond_contacts) {
@@ -778,15 +863,18 @@ void System::set_bond_law(const BondLaw& law, bool bond_contacts) {
 }
 
 void System::add_bond(std::int64_t id_i, std::int64_t id_j) {
-  if (!bonds_.law.enabled())
+  if (!bonds_.law.enabled()) {
     throw InputError("add_bond: no bond law (call set_bond_law before setup)");
-  if (!set_up_)
+  }
+  if (!set_up_) {
     setup();
+  }
   const std::vector<std::size_t> at = p_.index_of_ids();
   auto index = [&](std::int64_t id) {
     if (id < 0 || static_cast<std::size_t>(id) >= at.size() ||
-        at[static_cast<std::size_t>(id)] >= p_.size())
+        at[static_cast<std::size_t>(id)] >= p_.size()) {
       throw InputError("add_bond: no particle id " + std::to_string(id));
+    }
     return static_cast<std::uint32_t>(at[static_cast<std::size_t>(id)]);
   };
   bonds_.add(p_, index(id_i), index(id_j));
@@ -797,9 +885,10 @@ void System::step() {
 }
 
 void System::set_external_forces(std::vector<double> fx, std::vector<double> fy) {
-  if (fx.size() != p_.size() || fy.size() != p_.size())
+  if (fx.size() != p_.size() || fy.size() != p_.size()) {
     throw InputError("external forces: " + std::to_string(fx.size()) + " values for " +
                      std::to_string(p_.size()) + " particles");
+  }
   // The current forces (which start the next kick) swap the old external force for the new.
   for (std::size_t i = 0; i < p_.size(); ++i) {
     p_.fx[i] += fx[i] - (p_.fx_ext.empty() ? 0.0 : p_.fx_ext[i]);
@@ -810,8 +899,9 @@ void System::set_external_forces(std::vector<double> fx, std::vector<double> fy)
 }
 
 void System::run(std::int64_t n_steps) {
-  for (std::int64_t k = 0; k < n_steps; ++k)
+  for (std::int64_t k = 0; k < n_steps; ++k) {
     advance(k + 1 == n_steps, k > 0);
+  }
 }
 
 double System::kinetic_energy() const {
@@ -833,7 +923,7 @@ EnergyLedger System::ledger() const {
 void System::check_energy() const {
   const EnergyLedger l = ledger();
   const double growth = l.balance() / l.scale();
-  if (!std::isfinite(l.total()) || growth > growth_tolerance_)
+  if (!std::isfinite(l.total()) || growth > growth_tolerance_) {
     throw InstabilityError(
         "energy grew without a source at step " + std::to_string(step_) +
         " (t = " + message_number(time_) + " s): kinetic + elastic = " + message_number(l.total()) +
@@ -842,6 +932,7 @@ void System::check_energy() const {
         message_number(l.initial + l.external_work - l.dissipated()) + " J; relative growth " +
         message_number(growth) + " > " + message_number(growth_tolerance_) +
         ". dt/dt_crit = " + message_number(dt_ / dt_crit_) + ": lower dt. Run stopped.");
+  }
 }
 
 double System::solid_area() const {

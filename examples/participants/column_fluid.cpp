@@ -16,16 +16,17 @@ int main(int argc, char** argv) {
   coupler::ParticipantArgs args;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string flag = argv[i], value = argv[i + 1];
-    if (flag == "--cosim")
+    if (flag == "--cosim") {
       args.endpoint = value;
-    else if (flag == "--name")
+    } else if (flag == "--name") {
       args.name = value;
-    else if (flag == "--case")
+    } else if (flag == "--case") {
       args.case_file = value;
-    else if (flag == "--out")
+    } else if (flag == "--out") {
       args.out_dir = value;
-    else if (flag == "--keys")
+    } else if (flag == "--keys") {
       args.keys = value;
+    }
   }
   try {
     const coupler::Case c = coupler::Case::load(args.case_file);
@@ -40,14 +41,18 @@ int main(int argc, char** argv) {
     coupler::CouplingMesh mesh;
     mesh.tag_names = {"left", "right", "bottom", "top"};
     auto node = [&](std::int64_t i, std::int64_t j) { return static_cast<int>(j * (nx + 1) + i); };
-    for (std::int64_t j = 0; j <= ny; ++j)
-      for (std::int64_t i = 0; i <= nx; ++i)
+    for (std::int64_t j = 0; j <= ny; ++j) {
+      for (std::int64_t i = 0; i <= nx; ++i) {
         mesh.xy.insert(mesh.xy.end(), {L * i / nx, H * j / ny});
-    for (std::int64_t j = 0; j < ny; ++j)
-      for (std::int64_t i = 0; i < nx; ++i)
+      }
+    }
+    for (std::int64_t j = 0; j < ny; ++j) {
+      for (std::int64_t i = 0; i < nx; ++i) {
         mesh.triangles.insert(mesh.triangles.end(),
                               {node(i, j), node(i + 1, j), node(i + 1, j + 1), node(i, j),
                                node(i + 1, j + 1), node(i, j + 1)});
+      }
+    }
     auto edge = [&](int a, int b, int tag) {
       mesh.boundary_edges.insert(mesh.boundary_edges.end(), {a, b});
       mesh.edge_tags.push_back(tag);
@@ -74,8 +79,9 @@ int main(int argc, char** argv) {
       const double k = C * e * e * e / (1.0 + e);                 // m^2
       const double q = t * H * k * (p_left - p_right) / (mu * L); // m^3/s
       coupler::PressureData out;
-      for (std::size_t n = 0; n < mesh.n_nodes(); ++n)
+      for (std::size_t n = 0; n < mesh.n_nodes(); ++n) {
         out.pressure.push_back(p_left + (p_right - p_left) * mesh.xy[2 * n] / L);
+      }
       out.flux = {-q, q, 0.0, 0.0}; // positive out of the domain: in on the left, out right
       out.stats = {{"iterations", 0.0}, {"residual", 0.0}, {"permeability", k}};
       coupling.send_pressure(out);

@@ -96,8 +96,9 @@ int main(int argc, char** argv) {
     const std::string& checked = !check.empty()        ? check
                                  : !standalone.empty() ? standalone
                                                        : case_file;
-    if (!checked.empty())
+    if (!checked.empty()) {
       (void)coupler::Case::load(checked);
+    }
     if (!check.empty()) { // the mesh (built and checked), the permeability law, the porosity
       const flow::FlowConfig config = flow::read_flow_config(check);
       const coupler::CouplingMesh mesh = flow::build_mesh(config, {});

@@ -105,8 +105,9 @@ void DarcyModel::solve_linear(DarcySolveReport& st) {
     solver_->update(system_.matrix(), rebuild);
   }
   have_setup_ = true;
-  if (!solver_options_.warm_start)
+  if (!solver_options_.warm_start) {
     x_.setZero();
+  }
   st.solve = solver_->solve(system_.rhs(), x_);
   system_.expand(x_, pressure_);
 }

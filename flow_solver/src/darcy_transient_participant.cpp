@@ -52,10 +52,11 @@ std::string read_flow_model(const std::filesystem::path& case_file) {
 int run_transient_participant(const coupler::ParticipantArgs& args, const FlowConfig& config,
                               const TransientConfig& transient) {
   const double dt = checked_window(transient, args.case_file);
-  if (config.ramp.duration > 0.0) // a transient field is not the scaled full solution
+  if (config.ramp.duration > 0.0) { // a transient field is not the scaled full solution
     throw ConfigError(args.case_file.string() +
                       ": flow.ramp is for the steady model; flow.model = \"darcy_transient\" "
                       "does not ramp its boundary pressures");
+  }
   DarcyTransientModel model(build_mesh(config, args.out_dir), config, transient);
   const std::size_t n_tri = model.mesh().n_triangles();
   clear_flow_output(args.out_dir); // flow.h5 is this run's, written at its clean end
@@ -99,8 +100,9 @@ int run_transient_participant(const coupler::ParticipantArgs& args, const FlowCo
       const double s_mu = transient.storage * config.viscosity;
       const std::vector<double> areas = model.mesh().triangle_areas();
       double element = std::numeric_limits<double>::infinity();
-      for (std::size_t e = 0; e < areas.size(); ++e)
+      for (std::size_t e = 0; e < areas.size(); ++e) {
         element = std::min(element, areas[e] * s_mu / k[e]); // h^2 ~ the area
+      }
       coupling.send_pressure(last, {{"scale.diffusion_time", L * L * s_mu / k_median},
                                     {"scale.element_diffusion_time", element}});
     }

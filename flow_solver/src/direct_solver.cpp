@@ -14,13 +14,14 @@ using namespace kernels;
 class DirectSolver final : public LinearSolver {
 public:
   explicit DirectSolver(const std::string& factorisation) {
-    if (factorisation == "supernodal")
+    if (factorisation == "supernodal") {
       llt_.setMode(Eigen::CholmodSupernodalLLt);
-    else if (factorisation == "simplicial")
+    } else if (factorisation == "simplicial") {
       llt_.setMode(Eigen::CholmodSimplicialLLt);
-    else
+    } else {
       throw std::invalid_argument("direct: factorisation '" + factorisation +
                                   "' (expected auto, simplicial or supernodal)");
+    }
   }
   std::string name() const override { return "direct"; }
   void update(const SparseMatrix& a, bool) override {

@@ -118,8 +118,9 @@ FlowConfig read(const coupler::Case& source, const std::filesystem::path& dir) {
   c.ramp.start = r.f64("ramp.start");
   c.ramp.duration = r.f64("ramp.duration");
   double highest = -std::numeric_limits<double>::max();
-  for (const auto& [tag, pressure] : c.boundary_pressure)
+  for (const auto& [tag, pressure] : c.boundary_pressure) {
     highest = std::max(highest, pressure);
+  }
   c.ramp.reference = r.has("ramp.reference") ? r.f64("ramp.reference") : highest;
 
   PermeabilityLaw& k = c.permeability;
@@ -225,10 +226,12 @@ namespace {
 // structured meshes, an upper estimate for the graded perforation (every element at the well's
 // size; an equilateral triangle of side h covers sqrt(3)/4 h^2, a node ~2 triangles).
 double estimated_nodes(const MeshConfig& m) {
-  if (m.kind == "rectangle")
+  if (m.kind == "rectangle") {
     return (static_cast<double>(m.nx) + 1.0) * (static_cast<double>(m.ny) + 1.0);
-  if (m.kind == "rings")
+  }
+  if (m.kind == "rings") {
     return (static_cast<double>(m.n_rings) + 1.0) * static_cast<double>(m.n_sectors);
+  }
   if (m.kind == "perforation") {
     const PerforationSpec& p = m.perforation;
     const double r = p.outer_radius,
@@ -269,8 +272,9 @@ void check_refined_quality(const coupler::CouplingMesh& fine, int levels) {
       at = e;
     }
   }
-  if (worst >= 0.5)
+  if (worst >= 0.5) {
     return;
+  }
   char buf[512];
   std::snprintf(buf, sizeof buf,
                 "mesh refined %d times: triangle %zu has shape quality %.3f (1 = equilateral; "
@@ -278,8 +282,9 @@ void check_refined_quality(const coupler::CouplingMesh& fine, int levels) {
                 "follow the geometry; lower flow.mesh.refinements or mesh directly "
                 "(refinements = 0, solver cg_sa)",
                 levels, at, worst, levels);
-  if (worst < 0.1)
+  if (worst < 0.1) {
     throw MeshError(buf);
+  }
   std::fprintf(stderr, "flow_solver: warning: %s\n", buf);
 }
 
@@ -295,7 +300,7 @@ MeshHierarchy build_mesh_hierarchy(const FlowConfig& c, const std::filesystem::p
   // absurd: 100x the limit.
   const double estimate = estimated_nodes(m);
   const double allowed = static_cast<double>(c.max_nodes) * (m.kind == "perforation" ? 100.0 : 1.0);
-  if (c.max_nodes != 0 && estimate > allowed)
+  if (c.max_nodes != 0 && estimate > allowed) {
     throw MeshError(m.kind + " mesh: about " + std::to_string(static_cast<long long>(estimate)) +
                     " nodes, more than flow.max_nodes = " + std::to_string(c.max_nodes) +
                     (m.kind == "perforation" ? " x 100 (the estimate takes the well's size "
@@ -303,6 +308,7 @@ MeshHierarchy build_mesh_hierarchy(const FlowConfig& c, const std::filesystem::p
                                              : ": lower the cell counts (flow.mesh) or raise "
                                                "flow.max_nodes") +
                     "; nothing was built");
+  }
   std::vector<BoundaryCircle> circles;
   if (levels > 0) {
     // The coarse mesh: every size x 2^L, so L refinements give the configured sizes.

@@ -137,8 +137,9 @@ void write_flow_output(const std::filesystem::path& dir, const coupler::Coupling
 
 void clear_flow_output(const std::filesystem::path& dir) {
   std::error_code ec; // nothing to remove is fine
-  for (const char* name : {"flow.h5", "flow.xdmf", "flow.h5.part", "flow.xdmf.part"})
+  for (const char* name : {"flow.h5", "flow.xdmf", "flow.h5.part", "flow.xdmf.part"}) {
     std::filesystem::remove(dir / name, ec);
+  }
 }
 
 } // namespace flow

@@ -109,16 +109,19 @@ int run_participant(const coupler::ParticipantArgs& args, const FlowConfig& conf
     const double share = config.ramp.share(m.time);
     if (share < 1.0) {
       coupler::PressureData ramped = last;
-      for (double& p : ramped.pressure)
+      for (double& p : ramped.pressure) {
         p = config.ramp.reference + share * (p - config.ramp.reference);
-      for (auto& q : ramped.flux)
+      }
+      for (auto& q : ramped.flux) {
         q *= share;
+      }
       ramped.stats["ramp"] = share;
       coupling.send_pressure(ramped);
       continue;
     }
-    if (config.ramp.duration > 0.0)
+    if (config.ramp.duration > 0.0) {
       last.stats["ramp"] = 1.0;
+    }
     coupling.send_pressure(last);
   }
 

@@ -65,8 +65,9 @@ bool blas_is_optimised() {
 
 std::string resolve_factorisation(const std::string& factorisation, std::size_t n,
                                   bool optimised_blas) {
-  if (factorisation != "auto")
+  if (factorisation != "auto") {
     return factorisation;
+  }
   // bench/flow/blas.py (2026-12-21, one thread): supernodal + OpenBLAS against simplicial,
   // per refactorisation and solve: 0.46x at 9.6e3 unknowns, 1.4-2.2x at 9.6e4, 2.4x at 4.3e5;
   // supernodal + the reference BLAS: 0.4x, 0.76-0.9x, 1.5x.

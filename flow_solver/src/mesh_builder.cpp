@@ -385,24 +385,29 @@ void check_mesh(const coupler::CouplingMesh& mesh, const MeshRequirements& req) 
     };
     std::vector<std::uint64_t> edges;
     edges.reserve(mesh.triangles.size());
-    for (std::size_t e = 0; e < mesh.n_triangles(); ++e)
-      for (int i = 0; i < 3; ++i)
+    for (std::size_t e = 0; e < mesh.n_triangles(); ++e) {
+      for (int i = 0; i < 3; ++i) {
         edges.push_back(key(mesh.triangles[3 * e + i], mesh.triangles[3 * e + (i + 1) % 3]));
+      }
+    }
     std::sort(edges.begin(), edges.end());
     std::vector<std::uint64_t> tagged;
     tagged.reserve(mesh.edge_tags.size());
-    for (std::size_t k = 0; k < mesh.edge_tags.size(); ++k)
+    for (std::size_t k = 0; k < mesh.edge_tags.size(); ++k) {
       tagged.push_back(key(mesh.boundary_edges[2 * k], mesh.boundary_edges[2 * k + 1]));
+    }
     std::sort(tagged.begin(), tagged.end());
     std::size_t untagged = 0;
     std::uint64_t first = 0;
     for (std::size_t i = 0; i < edges.size();) {
       std::size_t j = i + 1;
-      while (j < edges.size() && edges[j] == edges[i])
+      while (j < edges.size() && edges[j] == edges[i]) {
         ++j;
+      }
       if (j - i == 1 && !std::binary_search(tagged.begin(), tagged.end(), edges[i])) {
-        if (untagged++ == 0)
+        if (untagged++ == 0) {
           first = edges[i];
+        }
       }
       i = j;
     }

@@ -38,21 +38,24 @@ public:
 
   /// The next line (without '\n' or '\r'); false at the end.
   bool next(std::string_view& line) {
-    if (pos_ >= text_.size())
+    if (pos_ >= text_.size()) {
       return false;
+    }
     const auto end = text_.find('\n', pos_);
     const std::size_t stop = end == std::string::npos ? text_.size() : end;
     line = std::string_view(text_).substr(pos_, stop - pos_);
-    if (!line.empty() && line.back() == '\r')
+    if (!line.empty() && line.back() == '\r') {
       line.remove_suffix(1);
+    }
     pos_ = stop + 1;
     ++number_;
     return true;
   }
   std::string_view need(const char* what) {
     std::string_view line;
-    if (!next(line))
+    if (!next(line)) {
       throw MeshError(source_ + ": the file ends where " + std::string(what) + " was expected");
+    }
     return line;
   }
   [[noreturn]] void fail(const std::string& what) const {
@@ -62,11 +65,13 @@ public:
   /// Binary MSH 4.1: `n` raw bytes at the current position (native little-endian, checked by
   /// the format's endianness word).
   void raw(void* to, std::size_t n, const char* what) {
-    if (n > bytes_left())
+    if (n > bytes_left()) {
       throw MeshError(source_ + ": the file ends inside " + std::string(what) +
                       " (binary section after line " + std::to_string(number_) + ")");
-    if (n == 0) // an empty block: no pointer to copy to (memcpy of nullptr is undefined)
+    }
+    if (n == 0) { // an empty block: no pointer to copy to (memcpy of nullptr is undefined)
       return;
+    }
     std::memcpy(to, text_.data() + pos_, n);
     pos_ += n;
   }
@@ -77,8 +82,9 @@ public:
   }
   /// After a binary section: the newline before its $End line.
   void end_binary() {
-    if (pos_ < text_.size() && text_[pos_] == '\n')
+    if (pos_ < text_.size() && text_[pos_] == '\n') {
       ++pos_;
+    }
   }
   const std::string& source() const { return source_; }
 
@@ -103,11 +109,12 @@ public:
     const char* first = rest_.data();
     const char* last = first + rest_.size();
     const auto [ptr, ec] = std::from_chars(first, last, v);
-    if (ec != std::errc() || (ptr != last && *ptr != ' ' && *ptr != '\t'))
+    if (ec != std::errc() || (ptr != last && *ptr != ' ' && *ptr != '\t')) {
       lines_.fail(
           "expected " + std::string(what) + ", got '" +
           std::string(rest_.substr(0, std::min<std::size_t>(rest_.find_first_of(" \t"), 32))) +
           "'");
+    }
     rest_.remove_prefix(static_cast<std::size_t>(ptr - first));
     return v;
   }
@@ -118,8 +125,9 @@ public:
 
 private:
   void skip() {
-    while (!rest_.empty() && (rest_.front() == ' ' || rest_.front() == '\t'))
+    while (!rest_.empty() && (rest_.front() == ' ' || rest_.front() == '\t')) {
       rest_.remove_prefix(1);
+    }
   }
   std::string_view rest_;
   Lines& lines_;
@@ -129,11 +137,13 @@ private:
 /// item at least), so a forged count allocates nothing.
 std::size_t count(Tokens& t, Lines& lines, const char* what) {
   const auto n = t.number<std::int64_t>(what);
-  if (n < 0)
+  if (n < 0) {
     lines.fail(std::string(what) + " is negative: " + std::to_string(n));
-  if (static_cast<std::uint64_t>(n) > lines.bytes_left() / 2 + 1)
+  }
+  if (static_cast<std::uint64_t>(n) > lines.bytes_left() / 2 + 1) {
     lines.fail(std::string(what) + " = " + std::to_string(n) + " is more than the rest of the " +
                "file can hold");
+  }
   return static_cast<std::size_t>(n);
 }
 
@@ -196,8 +206,9 @@ struct Parsed {
 
 void expect_end(Lines& lines, std::string_view end) {
   const std::string_view l = lines.need(std::string(end).c_str());
-  if (l != end)
+  if (l != end) {
     lines.fail("expected " + std::string(end) + ", got '" + std::string(l.substr(0, 40)) + "'");
+  }
 }
 
 void read_format(Lines& lines, Parsed& p) {
@@ -205,24 +216,29 @@ void read_format(Lines& lines, Parsed& p) {
   const auto v = t.number<double>("the format version");
   const auto binary = t.number<int>("the file type (0 ASCII, 1 binary)");
   const auto size_t_bytes = t.number<int>("the data size");
-  if (binary != 0 && binary != 1)
+  if (binary != 0 && binary != 1) {
     lines.fail("the file type is " + std::to_string(binary) + " (0 ASCII, 1 binary)");
-  if (v >= 2.0 && v < 3.0)
+  }
+  if (v >= 2.0 && v < 3.0) {
     p.version = 2;
-  else if (v == 4.1)
+  } else if (v == 4.1) {
     p.version = 4;
-  else
+  } else {
     lines.fail("MSH format version " + std::to_string(v) +
                ": this reader takes 2.2 and 4.1 (gmsh -format msh41 or msh22 writes them)");
+  }
   p.binary = binary == 1;
-  if (p.binary && p.version == 2)
+  if (p.binary && p.version == 2) {
     lines.fail("a binary MSH 2 file: save it as MSH 4.1 or as ASCII (Mesh.MshFileVersion = "
                "4.1, or Mesh.Binary = 0)");
+  }
   if (p.binary) {
-    if (size_t_bytes != 8)
+    if (size_t_bytes != 8) {
       lines.fail("binary data size " + std::to_string(size_t_bytes) + " (this reader takes 8)");
-    if (lines.value<std::int32_t>("the endianness word") != 1)
+    }
+    if (lines.value<std::int32_t>("the endianness word") != 1) {
       lines.fail("a binary .msh file of the other byte order");
+    }
     lines.end_binary();
   }
   expect_end(lines, "$EndMeshFormat");
@@ -236,19 +252,22 @@ void read_names(Lines& lines, Parsed& p) {
     const int dim = t.number<int>("a dimension");
     const int tag = t.number<int>("a physical tag");
     std::string_view name = t.rest();
-    if (name.size() < 2 || name.front() != '"' || name.back() != '"')
+    if (name.size() < 2 || name.front() != '"' || name.back() != '"') {
       lines.fail("expected a quoted physical name");
+    }
     name = name.substr(1, name.size() - 2);
-    if (!p.names.emplace(std::pair{dim, tag}, std::string(name)).second)
+    if (!p.names.emplace(std::pair{dim, tag}, std::string(name)).second) {
       lines.fail("physical group (" + std::to_string(dim) + ", " + std::to_string(tag) +
                  ") named twice");
+    }
   }
   expect_end(lines, "$EndPhysicalNames");
 }
 
 void add_node(Lines& lines, Parsed& p, std::int64_t tag, double x, double y) {
-  if (!p.nodes.emplace(tag, std::pair{x, y}).second)
+  if (!p.nodes.emplace(tag, std::pair{x, y}).second) {
     lines.fail("node " + std::to_string(tag) + " is defined twice");
+  }
 }
 
 // What the reader keeps of an element, the same for every format: 3-node triangles, 2-node
@@ -265,24 +284,29 @@ std::size_t kept_nodes(int dim, int type) {
 }
 /// `e` with its node tags read: to the triangles or the lines (points and volumes dropped).
 void store(Parsed& p, int dim, int type, Element e) {
-  if (dim == 1 && type != 1)
+  if (dim == 1 && type != 1) {
     e.nonlinear_type = type;
-  if (dim == 1)
+  }
+  if (dim == 1) {
     p.lines.push_back(e);
-  else if (dim == 2)
+  } else if (dim == 2) {
     p.triangles.push_back(e);
+  }
 }
 
 // The rest of an ASCII element line after its tags: the node tags.
 void add_element(Lines& lines, Parsed& p, int dim, int type, Element e, Tokens& t) {
-  if (const std::string why = unsupported(dim, type); !why.empty())
+  if (const std::string why = unsupported(dim, type); !why.empty()) {
     lines.fail(why);
+  }
   const std::size_t n = kept_nodes(dim, type);
   std::int64_t* v[3] = {&e.a, &e.b, &e.c};
-  for (std::size_t k = 0; k < n; ++k)
+  for (std::size_t k = 0; k < n; ++k) {
     *v[k] = t.number<std::int64_t>("a node tag");
-  if (n > 0 && !t.done())
+  }
+  if (n > 0 && !t.done()) {
     lines.fail("more node tags than a " + std::string(dim == 2 ? "triangle" : "line") + " has");
+  }
   store(p, dim, type, e);
 }
 
@@ -308,18 +332,21 @@ void read_v2_elements(Lines& lines, Parsed& p) {
     (void)t.number<std::int64_t>("an element tag");
     const int type = t.number<int>("an element type");
     const int dim = dimension_of(type);
-    if (dim < 0)
+    if (dim < 0) {
       lines.fail("unknown gmsh element type " + std::to_string(type));
+    }
     const int ntags = t.number<int>("the number of tags");
-    if (ntags < 0 || ntags > 64)
+    if (ntags < 0 || ntags > 64) {
       lines.fail("the number of tags is " + std::to_string(ntags));
+    }
     Element e{};
     for (int k = 0; k < ntags; ++k) {
       const int tag = t.number<int>("a tag");
-      if (k == 0)
+      if (k == 0) {
         e.physical = tag;
-      else if (k == 1)
+      } else if (k == 1) {
         e.entity = tag;
+      }
     }
     add_element(lines, p, dim, type, e, t);
   }
@@ -329,22 +356,27 @@ void read_v2_elements(Lines& lines, Parsed& p) {
 void read_v4_entities(Lines& lines, Parsed& p) {
   Tokens head(lines.need("the entity counts"), lines);
   std::size_t n[4];
-  for (auto& k : n)
+  for (auto& k : n) {
     k = count(head, lines, "an entity count");
-  for (int dim = 0; dim < 4; ++dim)
+  }
+  for (int dim = 0; dim < 4; ++dim) {
     for (std::size_t i = 0; i < n[dim]; ++i) {
       Tokens t(lines.need("an entity"), lines);
       const int tag = t.number<int>("an entity tag");
-      for (int k = 0; k < (dim == 0 ? 3 : 6); ++k)
+      for (int k = 0; k < (dim == 0 ? 3 : 6); ++k) {
         (void)t.number<double>("a bounding-box coordinate");
+      }
       const std::size_t np = count(t, lines, "the number of physical tags");
       std::vector<int> phys;
-      for (std::size_t k = 0; k < np; ++k)
+      for (std::size_t k = 0; k < np; ++k) {
         phys.push_back(t.number<int>("a physical tag"));
-      if (dim == 1 && !p.curve_physicals.emplace(tag, std::move(phys)).second)
+      }
+      if (dim == 1 && !p.curve_physicals.emplace(tag, std::move(phys)).second) {
         lines.fail("curve " + std::to_string(tag) + " is defined twice");
+      }
       // The bounding entities that follow are not needed.
     }
+  }
   expect_end(lines, "$EndEntities");
 }
 
@@ -359,8 +391,9 @@ void read_v4_nodes(Lines& lines, Parsed& p) {
     (void)t.number<int>("the parametric flag");
     const std::size_t n = count(t, lines, "the number of nodes in the block");
     std::vector<std::int64_t> tags(n);
-    for (auto& tag : tags)
+    for (auto& tag : tags) {
       tag = Tokens(lines.need("a node tag"), lines).number<std::int64_t>("a node tag");
+    }
     for (const auto tag : tags) {
       Tokens c(lines.need("node coordinates"), lines);
       const auto x = c.number<double>("x"), y = c.number<double>("y");
@@ -380,9 +413,10 @@ void read_v4_elements(Lines& lines, Parsed& p) {
     const int entity = t.number<int>("an entity tag");
     const int type = t.number<int>("an element type");
     const std::size_t n = count(t, lines, "the number of elements in the block");
-    if (dimension_of(type) != dim)
+    if (dimension_of(type) != dim) {
       lines.fail("element type " + std::to_string(type) + " in a block of dimension " +
                  std::to_string(dim));
+    }
     for (std::size_t i = 0; i < n; ++i) {
       Tokens e(lines.need("an element"), lines);
       (void)e.number<std::int64_t>("an element tag");
@@ -399,30 +433,37 @@ void read_v4_elements(Lines& lines, Parsed& p) {
 // nothing beyond what the file could hold.
 std::size_t binary_count(Lines& lines, const char* what, std::size_t item_bytes = 1) {
   const auto n = lines.value<std::uint64_t>(what);
-  if (n > lines.bytes_left() / item_bytes)
+  if (n > lines.bytes_left() / item_bytes) {
     throw MeshError(lines.source() + ": " + what + " = " + std::to_string(n) +
                     " is more than the rest of the file can hold");
+  }
   return static_cast<std::size_t>(n);
 }
 
 void read_v4_binary_entities(Lines& lines, Parsed& p) {
   std::size_t n[4];
-  for (auto& k : n)
+  for (auto& k : n) {
     k = binary_count(lines, "an entity count");
-  for (int dim = 0; dim < 4; ++dim)
+  }
+  for (int dim = 0; dim < 4; ++dim) {
     for (std::size_t i = 0; i < n[dim]; ++i) {
       const auto tag = lines.value<std::int32_t>("an entity tag");
       double box[6];
       lines.raw(box, sizeof(double) * (dim == 0 ? 3 : 6), "a bounding box");
       std::vector<int> phys(binary_count(lines, "the number of physical tags", 4));
-      for (auto& ph : phys)
+      for (auto& ph : phys) {
         ph = lines.value<std::int32_t>("a physical tag");
-      if (dim > 0)
-        for (std::size_t k = binary_count(lines, "the number of bounding entities"); k > 0; --k)
+      }
+      if (dim > 0) {
+        for (std::size_t k = binary_count(lines, "the number of bounding entities"); k > 0; --k) {
           (void)lines.value<std::int32_t>("a bounding entity");
-      if (dim == 1 && !p.curve_physicals.emplace(tag, std::move(phys)).second)
+        }
+      }
+      if (dim == 1 && !p.curve_physicals.emplace(tag, std::move(phys)).second) {
         throw MeshError(lines.source() + ": curve " + std::to_string(tag) + " is defined twice");
+      }
     }
+  }
   lines.end_binary();
   expect_end(lines, "$EndEntities");
 }
@@ -443,10 +484,12 @@ void read_v4_binary_nodes(Lines& lines, Parsed& p) {
     std::vector<double> xyz(per);
     for (const auto tag : tags) {
       lines.raw(xyz.data(), sizeof(double) * per, "node coordinates");
-      if (tag > static_cast<std::uint64_t>(INT64_MAX))
+      if (tag > static_cast<std::uint64_t>(INT64_MAX)) {
         throw MeshError(lines.source() + ": node tag " + std::to_string(tag) + " out of range");
-      if (!p.nodes.emplace(static_cast<std::int64_t>(tag), std::pair{xyz[0], xyz[1]}).second)
+      }
+      if (!p.nodes.emplace(static_cast<std::int64_t>(tag), std::pair{xyz[0], xyz[1]}).second) {
         throw MeshError(lines.source() + ": node " + std::to_string(tag) + " is defined twice");
+      }
     }
   }
   lines.end_binary();
@@ -465,11 +508,13 @@ void read_v4_binary_elements(Lines& lines, Parsed& p) {
     const std::size_t per = nodes_of(type);
     const std::size_t n = binary_count(lines, "the number of elements in the block",
                                        8 * (1 + std::max<std::size_t>(per, 1)));
-    if (per == 0 || dimension_of(type) != dim)
+    if (per == 0 || dimension_of(type) != dim) {
       throw MeshError(lines.source() + ": element type " + std::to_string(type) +
                       " in a block of dimension " + std::to_string(dim));
-    if (const std::string why = unsupported(dim, type); !why.empty())
+    }
+    if (const std::string why = unsupported(dim, type); !why.empty()) {
       throw MeshError(lines.source() + ": " + why);
+    }
     const std::size_t kept = kept_nodes(dim, type);
     std::vector<std::uint64_t> record(1 + per); // the element's tag, then its nodes
     for (std::size_t i = 0; i < n; ++i) {
@@ -478,8 +523,9 @@ void read_v4_binary_elements(Lines& lines, Parsed& p) {
       e.entity = entity;
       std::int64_t* v[3] = {&e.a, &e.b, &e.c};
       for (std::size_t k = 0; k < kept; ++k) {
-        if (record[1 + k] > static_cast<std::uint64_t>(INT64_MAX))
+        if (record[1 + k] > static_cast<std::uint64_t>(INT64_MAX)) {
           throw MeshError(lines.source() + ": node tag out of range in an element");
+        }
         *v[k] = static_cast<std::int64_t>(record[1 + k]);
       }
       store(p, dim, type, e);
@@ -494,32 +540,38 @@ Parsed parse(Lines& lines) {
   std::string_view line;
   bool nodes = false, elements = false;
   while (lines.next(line)) {
-    if (line.empty())
+    if (line.empty()) {
       continue;
-    if (line.front() != '$')
+    }
+    if (line.front() != '$') {
       lines.fail("expected a section ($MeshFormat, $Nodes, ...), got '" +
                  std::string(line.substr(0, 40)) + "'");
+    }
     const std::string section(line.substr(1));
-    if (p.version == 0 && section != "MeshFormat")
+    if (p.version == 0 && section != "MeshFormat") {
       lines.fail("not a .msh file: it does not start with $MeshFormat");
+    }
     if (section == "MeshFormat") {
-      if (p.version != 0)
+      if (p.version != 0) {
         lines.fail("a second $MeshFormat");
+      }
       read_format(lines, p);
     } else if (section == "PhysicalNames") {
       read_names(lines, p);
     } else if (section == "Entities" && p.version == 4) {
       p.binary ? read_v4_binary_entities(lines, p) : read_v4_entities(lines, p);
     } else if (section == "Nodes") {
-      if (nodes)
+      if (nodes) {
         lines.fail("a second $Nodes section");
+      }
       nodes = true;
       p.version == 2 ? read_v2_nodes(lines, p)
       : p.binary     ? read_v4_binary_nodes(lines, p)
                      : read_v4_nodes(lines, p);
     } else if (section == "Elements") {
-      if (elements)
+      if (elements) {
         lines.fail("a second $Elements section");
+      }
       elements = true;
       p.version == 2 ? read_v2_elements(lines, p)
       : p.binary     ? read_v4_binary_elements(lines, p)
@@ -532,15 +584,18 @@ Parsed parse(Lines& lines) {
       const std::string end = "$End" + section;
       while (true) {
         const std::string_view l = lines.need(end.c_str());
-        if (l == end)
+        if (l == end) {
           break;
+        }
       }
     }
   }
-  if (p.version == 0)
+  if (p.version == 0) {
     throw MeshError(lines.source() + ": an empty file, not a .msh file");
-  if (!nodes || !elements)
+  }
+  if (!nodes || !elements) {
     throw MeshError(lines.source() + ": no $" + (nodes ? "Elements" : "Nodes") + " section");
+  }
   return p;
 }
 
@@ -549,8 +604,9 @@ Parsed parse(Lines& lines) {
 coupler::CouplingMesh read_msh_text(std::string text, const std::string& source) {
   Lines lines(std::move(text), source);
   Parsed p = parse(lines);
-  if (p.triangles.empty())
+  if (p.triangles.empty()) {
     throw MeshError(source + ": the mesh has no triangles");
+  }
 
   std::stable_sort(p.triangles.begin(), p.triangles.end(),
                    [](const Element& a, const Element& b) { return a.entity < b.entity; });
@@ -558,13 +614,16 @@ coupler::CouplingMesh read_msh_text(std::string text, const std::string& source)
   std::unordered_map<std::int64_t, std::int32_t> index;
   index.reserve(p.triangles.size());
   auto index_of = [&](std::int64_t tag) {
-    if (auto it = index.find(tag); it != index.end())
+    if (auto it = index.find(tag); it != index.end()) {
       return it->second;
+    }
     auto node = p.nodes.find(tag);
-    if (node == p.nodes.end())
+    if (node == p.nodes.end()) {
       throw MeshError(source + ": element refers to unknown node " + std::to_string(tag));
-    if (mesh.xy.size() / 2 >= static_cast<std::size_t>(INT32_MAX))
+    }
+    if (mesh.xy.size() / 2 >= static_cast<std::size_t>(INT32_MAX)) {
       throw MeshError(source + ": more nodes than a mesh may have (2^31 - 1)");
+    }
     const auto i = static_cast<std::int32_t>(mesh.xy.size() / 2);
     mesh.xy.push_back(node->second.first);
     mesh.xy.push_back(node->second.second);
@@ -579,26 +638,30 @@ coupler::CouplingMesh read_msh_text(std::string text, const std::string& source)
     const double* pc = &mesh.xy[2 * c];
     const double area = (pb[0] - pa[0]) * (pc[1] - pa[1]) - (pc[0] - pa[0]) * (pb[1] - pa[1]);
     // gmsh orients plane-surface triangles by the surface normal; CCW in the xy plane here.
-    if (area < 0.0)
+    if (area < 0.0) {
       mesh.triangles.insert(mesh.triangles.end(), {a, c, b});
-    else
+    } else {
       mesh.triangles.insert(mesh.triangles.end(), {a, b, c});
+    }
   }
 
   // Boundary groups: physical curves by tag; each one's curve entities by tag; file order.
   std::map<int, std::vector<const Element*>> groups; // physical tag -> lines
   std::vector<const Element*> by_entity;
-  for (const Element& e : p.lines)
+  for (const Element& e : p.lines) {
     by_entity.push_back(&e);
+  }
   std::stable_sort(by_entity.begin(), by_entity.end(),
                    [](const Element* a, const Element* b) { return a->entity < b->entity; });
   for (const Element* e : by_entity) {
     if (p.version == 2) {
-      if (e->physical != 0)
+      if (e->physical != 0) {
         groups[e->physical].push_back(e);
+      }
     } else if (auto it = p.curve_physicals.find(e->entity); it != p.curve_physicals.end()) {
-      for (int phys : it->second)
+      for (int phys : it->second) {
         groups[phys].push_back(e);
+      }
     }
   }
   for (const auto& [tag, members] : groups) {
@@ -609,14 +672,16 @@ coupler::CouplingMesh read_msh_text(std::string text, const std::string& source)
     const auto tag_index = static_cast<std::int32_t>(mesh.tag_names.size());
     mesh.tag_names.push_back(name);
     for (const Element* e : members) {
-      if (e->nonlinear_type != 0)
+      if (e->nonlinear_type != 0) {
         throw MeshError(source + ": boundary '" + name +
                         "' holds non-linear line elements (gmsh type " +
                         std::to_string(e->nonlinear_type) + ")");
+      }
       auto a = index.find(e->a), b = index.find(e->b);
-      if (a == index.end() || b == index.end())
+      if (a == index.end() || b == index.end()) {
         throw MeshError(source + ": boundary '" + name + "' has an edge on node " +
                         std::to_string(a == index.end() ? e->a : e->b) + " that no triangle uses");
+      }
       mesh.boundary_edges.push_back(a->second);
       mesh.boundary_edges.push_back(b->second);
       mesh.edge_tags.push_back(tag_index);
@@ -627,13 +692,16 @@ coupler::CouplingMesh read_msh_text(std::string text, const std::string& source)
 
 coupler::CouplingMesh read_msh(const std::filesystem::path& file) {
   std::error_code ec;
-  if (!std::filesystem::exists(file, ec))
+  if (!std::filesystem::exists(file, ec)) {
     throw MeshError(file.string() + ": mesh file not found");
-  if (std::filesystem::is_directory(file, ec))
+  }
+  if (std::filesystem::is_directory(file, ec)) {
     throw MeshError(file.string() + ": is a folder, not a .msh file");
+  }
   std::ifstream in(file, std::ios::binary);
-  if (!in)
+  if (!in) {
     throw MeshError(file.string() + ": cannot be read");
+  }
   std::ostringstream text;
   text << in.rdbuf();
   return read_msh_text(std::move(text).str(), file.string());

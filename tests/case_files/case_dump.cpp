@@ -16,8 +16,9 @@ namespace {
 std::string quote(const std::string& s) {
   std::string out = "\"";
   for (char c : s) {
-    if (c == '"' || c == '\\')
+    if (c == '"' || c == '\\') {
       out += '\\';
+    }
     if (c == '\n') {
       out += "\\n";
       continue;
@@ -32,12 +33,16 @@ void walk(const toml::node& n, const std::string& path, bool& first) {
     first = false;
   }
   const std::string sep = path.empty() ? "" : ",";
-  if (auto t = n.as_table())
-    for (auto&& [k, v] : *t)
+  if (auto t = n.as_table()) {
+    for (auto&& [k, v] : *t) {
       walk(v, path + sep + quote(std::string(k.str())), first);
-  if (auto a = n.as_array())
-    for (std::size_t i = 0; i < a->size(); ++i)
+    }
+  }
+  if (auto a = n.as_array()) {
+    for (std::size_t i = 0; i < a->size(); ++i) {
       walk((*a)[i], path + sep + std::to_string(i), first);
+    }
+  }
 }
 
 int dump_lines(const char* file) {
@@ -57,8 +62,9 @@ int dump_lines(const char* file) {
 } // namespace
 
 int main(int argc, char** argv) {
-  if (argc == 3 && std::string(argv[1]) == "--lines")
+  if (argc == 3 && std::string(argv[1]) == "--lines") {
     return dump_lines(argv[2]);
+  }
   if (argc != 2) {
     std::cerr << "usage: case_dump CASE.toml | case_dump --lines FILE.toml\n";
     return 64;

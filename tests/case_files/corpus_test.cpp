@@ -34,8 +34,9 @@ Expectation read_expectation(const fs::path& file) {
   EXPECT_EQ(first.rfind(tag, 0), 0u) << file << " does not start with '# expect:'";
   std::istringstream words(first.substr(tag.size()));
   std::vector<std::string> w;
-  for (std::string s; words >> s;)
+  for (std::string s; words >> s;) {
     w.push_back(s);
+  }
   Expectation e;
   // CODE [KEY] line N
   if (w.size() == 3 && w[1] == "line") {
@@ -53,9 +54,11 @@ Expectation read_expectation(const fs::path& file) {
 
 std::vector<fs::path> files_in(const fs::path& dir) {
   std::vector<fs::path> out;
-  for (const auto& entry : fs::directory_iterator(dir))
-    if (entry.path().extension() == ".toml")
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    if (entry.path().extension() == ".toml") {
       out.push_back(entry.path());
+    }
+  }
   std::sort(out.begin(), out.end());
   return out;
 }
@@ -64,18 +67,21 @@ std::vector<fs::path> files_in(const fs::path& dir) {
 class SchemaDir {
 public:
   explicit SchemaDir(const fs::path& dir) {
-    if (const char* old = std::getenv("SANDCOSIM_SCHEMA_DIR"))
+    if (const char* old = std::getenv("SANDCOSIM_SCHEMA_DIR")) {
       old_ = old;
-    if (dir.empty())
+    }
+    if (dir.empty()) {
       unsetenv("SANDCOSIM_SCHEMA_DIR");
-    else
+    } else {
       setenv("SANDCOSIM_SCHEMA_DIR", dir.c_str(), 1);
+    }
   }
   ~SchemaDir() {
-    if (old_.empty())
+    if (old_.empty()) {
       unsetenv("SANDCOSIM_SCHEMA_DIR");
-    else
+    } else {
       setenv("SANDCOSIM_SCHEMA_DIR", old_.c_str(), 1);
+    }
   }
 
 private:
@@ -153,11 +159,14 @@ TEST(CaseCorpus, GoodTypeCasesLoad) {
 
 TEST(CaseCorpus, CoversEveryErrorCode) {
   std::vector<std::string> seen;
-  for (const fs::path& dir : {k_root / "bad", k_root / "types" / "bad"})
-    for (const fs::path& f : files_in(dir))
+  for (const fs::path& dir : {k_root / "bad", k_root / "types" / "bad"}) {
+    for (const fs::path& f : files_in(dir)) {
       seen.push_back(read_expectation(f).code);
+    }
+  }
   for (const char* code : {"syntax", "unknown_key", "wrong_type", "out_of_range", "bad_choice",
-                           "missing_key", "bad_schema_version", "inconsistent"})
+                           "missing_key", "bad_schema_version", "inconsistent"}) {
     EXPECT_NE(std::find(seen.begin(), seen.end(), code), seen.end()) << code;
+  }
   EXPECT_GE(seen.size(), 25u);
 }

@@ -23,19 +23,24 @@ public:
   /// Runs argv[0] (a path) with the environment plus `extra_env` ("KEY=VALUE").
   explicit ChildProcess(std::vector<std::string> argv, std::vector<std::string> extra_env = {}) {
     std::vector<std::string> env;
-    for (char** e = environ; *e; ++e)
+    for (char** e = environ; *e; ++e) {
       env.emplace_back(*e);
-    for (auto& x : extra_env)
+    }
+    for (auto& x : extra_env) {
       env.push_back(x);
+    }
     std::vector<char*> a, e;
-    for (auto& s : argv)
+    for (auto& s : argv) {
       a.push_back(s.data());
+    }
     a.push_back(nullptr);
-    for (auto& s : env)
+    for (auto& s : env) {
       e.push_back(s.data());
+    }
     e.push_back(nullptr);
-    if (posix_spawn(&pid_, a[0], nullptr, nullptr, a.data(), e.data()) != 0)
+    if (posix_spawn(&pid_, a[0], nullptr, nullptr, a.data(), e.data()) != 0) {
       throw std::runtime_error("cannot start " + argv[0]);
+    }
   }
   ~ChildProcess() {
     if (!status_) {
@@ -55,12 +60,13 @@ public:
     const auto deadline = std::chrono::steady_clock::now() + timeout;
     while (!status_) {
       int s;
-      if (::waitpid(pid_, &s, WNOHANG) == pid_)
+      if (::waitpid(pid_, &s, WNOHANG) == pid_) {
         status_ = s;
-      else if (std::chrono::steady_clock::now() > deadline)
+      } else if (std::chrono::steady_clock::now() > deadline) {
         break;
-      else
+      } else {
         std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
     }
     return status_;
   }
@@ -68,8 +74,9 @@ public:
   bool is_stopped() const {
     std::string path = "/proc/" + std::to_string(pid_) + "/stat";
     FILE* f = std::fopen(path.c_str(), "r");
-    if (!f)
+    if (!f) {
       return false;
+    }
     char buf[512] = {};
     std::fread(buf, 1, sizeof buf - 1, f);
     std::fclose(f);

@@ -32,17 +32,19 @@ TransportOptions options() {
 CouplingMesh jittered_mesh(std::mt19937_64& rng) {
   std::uniform_real_distribution<double> jitter(-0.1, 0.1);
   CouplingMesh m;
-  for (int j = 0; j < 3; ++j)
+  for (int j = 0; j < 3; ++j) {
     for (int i = 0; i < 3; ++i) {
       const bool inner = i == 1 && j == 1;
       m.xy.push_back(i + (inner ? jitter(rng) : 0.0));
       m.xy.push_back(j + (inner ? jitter(rng) : 0.0));
     }
-  for (int j = 0; j < 2; ++j)
+  }
+  for (int j = 0; j < 2; ++j) {
     for (int i = 0; i < 2; ++i) {
       int a = 3 * j + i, b = a + 1, c = a + 4, d = a + 3;
       m.triangles.insert(m.triangles.end(), {a, b, c, a, c, d});
     }
+  }
   m.boundary_edges = {0, 1, 1, 2, 2, 5, 5, 8, 8, 7, 7, 6, 6, 3, 3, 0};
   m.edge_tags = {0, 0, 1, 1, 0, 0, 2, 2};
   m.tag_names = {"wall", "outlet", "inlet"};
@@ -70,10 +72,12 @@ struct Peer {
   }
   Hub::Incoming next(std::chrono::milliseconds t = 5000ms) {
     auto in = hub.receive(t);
-    if (!in)
+    if (!in) {
       throw std::runtime_error("no message from the Python peer");
-    if (in->message.type == MessageType::Error)
+    }
+    if (in->message.type == MessageType::Error) {
       throw std::runtime_error("ERROR: " + in->message.get("text"));
+    }
     return *in;
   }
   void bye() {
@@ -96,8 +100,9 @@ TEST(CrossProcess, PythonPeerAgreesOnTheMeshHashAndEchoesBitForBit) {
 
   std::uniform_real_distribution<double> u(0.0, 1.0);
   PorosityData por;
-  for (std::size_t e = 0; e < mesh.n_triangles(); ++e)
+  for (std::size_t e = 0; e < mesh.n_triangles(); ++e) {
     por.porosity.push_back(u(rng));
+  }
   por.totals = {{"solid_area", u(rng)}, {"n_particles", 1234}};
   peer.hub.send("fluid", make_porosity_message(por, 5, 5 * 1.1e-4, "cosim"));
   auto echo = peer.next();
@@ -109,8 +114,9 @@ TEST(CrossProcess, PythonPeerAgreesOnTheMeshHashAndEchoesBitForBit) {
   EXPECT_EQ(back.totals, por.totals);
 
   PressureData prs;
-  for (std::size_t n = 0; n < mesh.n_nodes(); ++n)
+  for (std::size_t n = 0; n < mesh.n_nodes(); ++n) {
     prs.pressure.push_back(1e7 * u(rng) - 5e6);
+  }
   prs.flux = {-1e-6 * u(rng), 0.0, 3e-300};
   prs.stats = {{"iterations", 17}, {"residual", 1e-13}};
   peer.hub.send("fluid", make_pressure_message(prs, 5, 5 * 1.1e-4, "cosim"));
@@ -131,8 +137,9 @@ TEST(CrossProcess, HeartbeatsKeepASlowPythonPeerAlive) {
     m.add(Array::f64("porosity", std::vector<double>{0.5}));
     peer.hub.send("fluid", m);
     std::optional<Hub::Incoming> in;
-    while (!(in = peer.hub.receive(50ms)))
+    while (!(in = peer.hub.receive(50ms))) {
       worst = std::max(worst, peer.hub.silence("fluid"));
+    }
     EXPECT_EQ(in->message.window, k);
   }
   // Heard every 0.2 s while it slept (0.8 s of silence otherwise); 0.5 s of slack for Python's

@@ -32,9 +32,11 @@ CouplingMesh square() {
 }
 
 Message next(Hub& hub) {
-  for (int i = 0; i < 30; ++i)
-    if (auto in = hub.receive(100ms))
+  for (int i = 0; i < 30; ++i) {
+    if (auto in = hub.receive(100ms)) {
       return in->message;
+    }
+  }
   throw std::runtime_error("nothing from the participant");
 }
 

@@ -28,32 +28,37 @@ void read_against_mesh(const Entry& e, const Message& m) {
 std::vector<std::string> tokens(const std::string& s) {
   std::vector<std::string> out;
   std::istringstream is(s);
-  for (std::string t; is >> t;)
+  for (std::string t; is >> t;) {
     out.push_back(t);
+  }
   return out;
 }
 
 // Bit-exact: the printed values are %.17g, which round-trips every double (NaN as NaN).
 bool same_bits(const Array& a, const std::vector<std::string>& values) {
-  if (a.size() != values.size())
+  if (a.size() != values.size()) {
     return false;
+  }
   for (std::size_t i = 0; i < values.size(); ++i) {
     if (a.dtype == DType::F64) {
       double got;
       std::memcpy(&got, a.bytes.data() + 8 * i, 8);
       double want = std::strtod(values[i].c_str(), nullptr);
-      if (std::isnan(want) ? !std::isnan(got) : std::memcmp(&got, &want, 8) != 0)
+      if (std::isnan(want) ? !std::isnan(got) : std::memcmp(&got, &want, 8) != 0) {
         return false;
+      }
     } else {
       std::int64_t got = 0;
-      if (a.dtype == DType::I32)
+      if (a.dtype == DType::I32) {
         got = a.to_i32()[i];
-      else if (a.dtype == DType::I64)
+      } else if (a.dtype == DType::I64) {
         got = a.to_i64()[i];
-      else
+      } else {
         got = a.to_u8()[i];
-      if (got != std::stoll(values[i]))
+      }
+      if (got != std::stoll(values[i])) {
         return false;
+      }
     }
   }
   return true;
@@ -61,14 +66,18 @@ bool same_bits(const Array& a, const std::vector<std::string>& values) {
 
 TEST(Transcripts, GoodOnesCoverEveryMessageType) {
   std::set<std::string> types;
-  for (const auto& e : read_transcript("good.scpt"))
-    for (const auto& c : e.checks)
-      if (c.rfind("type ", 0) == 0)
+  for (const auto& e : read_transcript("good.scpt")) {
+    for (const auto& c : e.checks) {
+      if (c.rfind("type ", 0) == 0) {
         types.insert(c.substr(5));
+      }
+    }
+  }
   EXPECT_EQ(types.size(), 9u);
   for (auto t :
-       {"HELLO", "WELCOME", "MESH", "READY", "POROSITY", "PRESSURE", "HEARTBEAT", "ERROR", "BYE"})
+       {"HELLO", "WELCOME", "MESH", "READY", "POROSITY", "PRESSURE", "HEARTBEAT", "ERROR", "BYE"}) {
     EXPECT_TRUE(types.count(t)) << t;
+  }
 }
 
 TEST(Transcripts, GoodOnesDecodeToTheirChecksAndReencodeByteIdentically) {

@@ -38,16 +38,18 @@ Message welcome() {
 // Receives until a non-Error message or the deadline.
 Hub::Incoming expect_message(Hub& hub, std::chrono::milliseconds timeout = 3000ms) {
   auto in = hub.receive(timeout);
-  if (!in)
+  if (!in) {
     throw std::runtime_error("nothing received");
+  }
   return *in;
 }
 
 std::vector<std::string> recv_frames(zmq::socket_t& s, int timeout_ms) {
   std::vector<std::string> frames;
   zmq::pollitem_t item{static_cast<void*>(s), 0, ZMQ_POLLIN, 0};
-  if (zmq::poll(&item, 1, std::chrono::milliseconds(timeout_ms)) == 0)
+  if (zmq::poll(&item, 1, std::chrono::milliseconds(timeout_ms)) == 0) {
     return frames;
+  }
   zmq::message_t part;
   do {
     (void)s.recv(part);
@@ -57,9 +59,10 @@ std::vector<std::string> recv_frames(zmq::socket_t& s, int timeout_ms) {
 }
 
 void send_frames(zmq::socket_t& s, const std::vector<std::string>& frames) {
-  for (std::size_t i = 0; i < frames.size(); ++i)
+  for (std::size_t i = 0; i < frames.size(); ++i) {
     s.send(zmq::buffer(frames[i]),
            i + 1 < frames.size() ? zmq::send_flags::sndmore : zmq::send_flags::none);
+  }
 }
 
 TEST(Endpoint, ChecksSchemeAndIpcLength) {
@@ -104,8 +107,9 @@ TEST(Hub, TcpPortZeroReportsTheRealPort) {
 TEST(HubLink, HandshakeAndArraysArriveIntact) {
   Hub hub(scp_test::fresh_ipc("hs"), fast());
   std::vector<double> phi(1000);
-  for (std::size_t i = 0; i < phi.size(); ++i)
+  for (std::size_t i = 0; i < phi.size(); ++i) {
     phi[i] = 1.0 / static_cast<double>(i + 3);
+  }
   auto peer = std::async(std::launch::async, [&] {
     Link link(hub.endpoint(), "dem", "dem", fast());
     Message w = link.handshake({{"totals", "1"}});
@@ -176,8 +180,9 @@ TEST(HubLink, LinkTimesOutOnASilentHubAndHubHeartbeatsPreventIt) {
   Hub hub2(scp_test::fresh_ipc("to2"), fast(0.1, 0.5));
   std::atomic<bool> stop{false};
   std::thread cosim([&] {
-    while (!stop)
+    while (!stop) {
       hub2.receive(20ms); // sends heartbeats while it waits
+    }
   });
   {
     Link link(hub2.endpoint(), "dem", "dem", fast(0.1, 0.5));
@@ -322,11 +327,13 @@ TEST(Link, GarbageFromCosimIsAnsweredAndThrown) {
   // The Link told cosim (heartbeats may come first).
   for (int i = 0; i < 50; ++i) {
     auto f = recv_frames(router, 200);
-    if (f.size() < 3)
+    if (f.size() < 3) {
       continue;
+    }
     Message m = decode({f.begin() + 1, f.end()});
-    if (m.type == MessageType::Heartbeat)
+    if (m.type == MessageType::Heartbeat) {
       continue;
+    }
     EXPECT_EQ(m.type, MessageType::Error);
     EXPECT_EQ(m.get("code"), "length_mismatch");
     return;

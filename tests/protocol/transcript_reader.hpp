@@ -48,21 +48,24 @@ inline std::string unescape(const std::string& s) {
 
 inline std::string unhex(const std::string& s) {
   std::string out;
-  for (std::size_t i = 0; i + 1 < s.size(); i += 2)
-    out += static_cast<char>(std::stoi(s.substr(i, 2), nullptr, 16));
+  for (std::size_t i = 0; i + 1 < s.size(); i += 2) {
+    { out += static_cast<char>(std::stoi(s.substr(i, 2), nullptr, 16)); }
+  }
   return out;
 }
 
 inline std::vector<Entry> read_transcript_file(const std::string& file) {
   std::ifstream in(file);
-  if (!in)
-    throw std::runtime_error("cannot open transcript " + file);
+  if (!in) {
+    { throw std::runtime_error("cannot open transcript " + file); }
+  }
   std::vector<Entry> entries;
   Entry e;
   std::string line;
   while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#')
-      continue;
+    if (line.empty() || line[0] == '#') {
+      { continue; }
+    }
     auto sp = line.find(' ');
     std::string word = line.substr(0, sp);
     std::string rest = sp == std::string::npos ? "" : line.substr(sp + 1);
@@ -99,8 +102,9 @@ inline void read_against_mesh_sizes(const Entry& e, const Message& m) {
   if (e.read_kind == "MESH") {
     auto mesh = read_mesh_message(m);
     if (mesh.n_nodes() != e.n_nodes || mesh.n_triangles() != e.n_triangles ||
-        mesh.n_tags() != e.n_tags)
-      throw std::runtime_error(e.name + ": mesh sizes differ from the read line");
+        mesh.n_tags() != e.n_tags) {
+      { throw std::runtime_error(e.name + ": mesh sizes differ from the read line"); }
+    }
   } else if (e.read_kind == "POROSITY") {
     read_porosity_message(m, e.n_triangles);
   } else if (e.read_kind == "PRESSURE") {

@@ -122,8 +122,9 @@ shadow_pressure.tolerance = 123.456
                            R"("action_reaction":{"action":"fail","tolerance":0.0001})",
                            R"("inventory":{"action":"fail","tolerance":1.5e-05})",
                            R"("shadow_pressure":{"action":"warn","tolerance":123.456})",
-                           R"("heartbeat_interval":0.5,)", R"("peer_timeout":30.0,)"})
+                           R"("heartbeat_interval":0.5,)", R"("peer_timeout":30.0,)"}) {
     EXPECT_NE(json.find(want), std::string::npos) << want << "\nin " << json;
+  }
 }
 
 TEST(CaseFile, RelativePathsResolveAgainstTheCaseFolder) {

@@ -25,8 +25,9 @@ CouplingMesh rectangle() {
 
 std::vector<double> linear_pressure(const CouplingMesh& m, double a, double b, double c) {
   std::vector<double> p(m.n_nodes());
-  for (std::size_t i = 0; i < p.size(); ++i)
+  for (std::size_t i = 0; i < p.size(); ++i) {
     p[i] = a * m.xy[2 * i] + b * m.xy[2 * i + 1] + c;
+  }
   return p;
 }
 
@@ -45,9 +46,11 @@ struct Fixture {
     return w;
   }
   const CheckResult& find(const std::vector<CheckResult>& r, const std::string& name) {
-    for (const auto& x : r)
-      if (x.name == name)
+    for (const auto& x : r) {
+      if (x.name == name) {
         return x;
+      }
+    }
     throw std::runtime_error("no check " + name);
   }
 };
@@ -78,8 +81,9 @@ TEST(CosimConservationChecks, FluidForceIsMinusThicknessTimesSolidAreaTimesGradi
 TEST(CosimConservationChecks, SolidAreaIsSumOfOneMinusPorosityTimesArea) {
   Fixture f;
   double total = 0;
-  for (double a : f.areas)
+  for (double a : f.areas) {
     total += a;
+  }
   EXPECT_NEAR(total, 2.0, 1e-15); // the triangles tile the 2 x 1 rectangle
   EXPECT_NEAR(solid_area(f.areas, {0, 0, 0, 0}), 2.0, 1e-15);
   EXPECT_EQ(solid_area(f.areas, {1, 1, 1, 1}), 0.0);
@@ -243,10 +247,11 @@ TEST(CosimConservationChecks, BoundaryForceHoldsWithACavity) {
     for (std::size_t e = 0; e < 4; ++e) {
       const double phi = f.porosity.porosity[e];
       double share = 1.0;
-      if (honour_cavity)
+      if (honour_cavity) {
         share = phi >= 1.0  ? 0.0
                 : phi > 0.7 ? (1.0 - phi) * (1.0 + (1.0 / 0.3 - 1.0) * (1.0 - phi) / 0.3)
                             : 1.0;
+      }
       fx -= 0.1 * share * f.areas[e] * g[e][0];
       fy -= 0.1 * share * f.areas[e] * g[e][1];
     }

@@ -18,15 +18,17 @@ Message porosity(std::int64_t k, double move_time) {
   m.set("scale.dt_crit", 2.5e-6);
   m.set("scale.h_min", 1.9e-3);
   m.set("scale.move_fraction", 0.05);
-  if (move_time > 0.0)
+  if (move_time > 0.0) {
     m.set("scale.move_time", move_time);
+  }
   return m;
 }
 
 std::string joined(const std::vector<std::string>& lines) {
   std::string s;
-  for (const auto& l : lines)
+  for (const auto& l : lines) {
     s += l + "\n";
+  }
   return s;
 }
 

@@ -29,9 +29,11 @@ struct TempCase {
 };
 
 const ParticipantPlan& role(const RunPlan& p, const std::string& name) {
-  for (const auto& x : p.participants)
-    if (x.name == name)
+  for (const auto& x : p.participants) {
+    if (x.name == name) {
       return x;
+    }
+  }
   throw std::runtime_error("no participant " + name);
 }
 

@@ -68,8 +68,9 @@ void killed_writer(const fs::path& file, int n, int flush_after) {
     r->set_flush_interval(3600.0);
     for (int k = 0; k < n; ++k) {
       write_window(*r, conservation, mesh, k);
-      if (k == flush_after)
+      if (k == flush_after) {
         r->flush();
+      }
     }
     ::raise(SIGKILL);
     ::_exit(0);
@@ -104,8 +105,9 @@ TEST(CosimRecorderBuffer, AKilledWriterKeepsEveryRowUpToItsLastFlush) {
   EXPECT_EQ(rows_of(f, "/timing/hop_from_dem"), 4u);
   const auto p = read_doubles(f, "/windows/pressure");
   ASSERT_EQ(p.size(), 5u * 4u);
-  for (int k = 0; k < 5; ++k)
+  for (int k = 0; k < 5; ++k) {
     EXPECT_EQ(p[4 * k + 3], 4.0 * k) << "window " << k;
+  }
   H5Fclose(f);
 
   // Never flushed after the first row: only that row (the documented loss on SIGKILL of cosim
@@ -126,8 +128,9 @@ TEST(CosimRecorderBuffer, CloseWritesEveryQueuedRowAndTheTimingSplit) {
   {
     Recorder r(d / "coupling.h5", mesh, recorder_test::info(8), conservation, false);
     r.set_flush_interval(3600.0);
-    for (int k = 0; k < 8; ++k)
+    for (int k = 0; k < 8; ++k) {
       write_window(r, conservation, mesh, k);
+    }
     RunSummary s;
     s.timed_windows = 7;
     s.seconds.wall = 28.0;
@@ -141,28 +144,32 @@ TEST(CosimRecorderBuffer, CloseWritesEveryQueuedRowAndTheTimingSplit) {
   EXPECT_EQ(rows_of(f, "/windows/index"), 8u);
   const auto phi = read_doubles(f, "/windows/porosity");
   ASSERT_EQ(phi.size(), 16u);
-  for (int k = 0; k < 8; ++k)
+  for (int k = 0; k < 8; ++k) {
     EXPECT_DOUBLE_EQ(phi[2 * k + 1], 0.1 * k + 0.05) << "window " << k;
+  }
   const char* split[] = {"dem_io",       "cosim_before", "fluid_outside", "hop_to_dem",
                          "hop_from_dem", "rest",         "cosim_after"};
   for (int i = 0; i < 7; ++i) {
     const auto v = read_doubles(f, (std::string("/timing/") + split[i]).c_str());
     ASSERT_EQ(v.size(), 7u) << split[i];
-    for (int w = 0; w < 7; ++w) // window w was timed when window w + 1 came
+    for (int w = 0; w < 7; ++w) { // window w was timed when window w + 1 came
       EXPECT_DOUBLE_EQ(v[w], (w + 1) + 0.1 * i) << split[i] << " window " << w;
+    }
   }
   const auto sum = read_doubles(f, "/summary/transport_split");
   ASSERT_EQ(sum.size(), 7u);
-  for (int i = 0; i < 7; ++i)
+  for (int i = 0; i < 7; ++i) {
     EXPECT_DOUBLE_EQ(sum[i], 1.5 + i) << split[i];
+  }
   H5Fclose(f);
   // The XDMF names every row once the file is closed.
   std::ifstream in(d / "coupling.xdmf");
   const std::string xml((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   std::size_t grids = 0;
   for (std::size_t pos = 0; (pos = xml.find("GridType=\"Uniform\"", pos)) != std::string::npos;
-       ++pos)
+       ++pos) {
     ++grids;
+  }
   EXPECT_EQ(grids, 8u);
   fs::remove_all(d);
 }
@@ -176,8 +183,9 @@ TEST(CosimRecorderBuffer, FlushIfDueWritesOnceTheIntervalHasPassed) {
     const ConservationChecks conservation;
     auto* r = new Recorder(d / "coupling.h5", mesh, recorder_test::info(8), conservation, false);
     r->set_flush_interval(0.05); // s
-    for (int k = 0; k < 4; ++k)
+    for (int k = 0; k < 4; ++k) {
       write_window(*r, conservation, mesh, k); // row 0 at once, 1..3 queued (well under 50 ms)
+    }
     // What cosim does while it waits for a message: the queued rows land within the interval.
     std::this_thread::sleep_for(std::chrono::milliseconds(80));
     r->flush_if_due();

@@ -49,8 +49,9 @@ void write_windows(Recorder& r, const ConservationChecks& conservation, const Co
     rec.pressure = has_pressure ? &pre : nullptr;
     rec.checks = &checks;
     rec.fields["dem"]["totals.solid_area"] = por.totals["solid_area"];
-    if (has_pressure)
+    if (has_pressure) {
       rec.fields["fluid"]["stats.iterations"] = pre.stats["iterations"];
+    }
     r.record(rec);
   }
 }
@@ -113,8 +114,9 @@ TEST(CosimRecorder, WritesEveryDatasetWithOneRowPerWindow) {
   const std::string xml = ss.str();
   std::size_t grids = 0;
   for (std::size_t pos = 0; (pos = xml.find("GridType=\"Uniform\"", pos)) != std::string::npos;
-       ++pos)
+       ++pos) {
     ++grids;
+  }
   EXPECT_EQ(grids, 4u);
   std::smatch time;
   ASSERT_TRUE(std::regex_search(
@@ -124,8 +126,9 @@ TEST(CosimRecorder, WritesEveryDatasetWithOneRowPerWindow) {
   const hid_t f2 = H5Fopen((d / "coupling.h5").c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   std::size_t refs = 0;
   for (auto it = std::sregex_iterator(xml.begin(), xml.end(), ref); it != std::sregex_iterator();
-       ++it, ++refs)
+       ++it, ++refs) {
     EXPECT_GT(H5Lexists(f2, (*it)[1].str().c_str(), H5P_DEFAULT), 0) << (*it)[1];
+  }
   EXPECT_EQ(refs, 4u * 3 + 3); // mesh x2 + porosity per grid, pressure in the 3 windows
   H5Fclose(f2);
   EXPECT_FALSE(fs::exists(d / "coupling.xdmf.tmp"));

@@ -21,10 +21,12 @@ namespace fs = std::filesystem;
 
 System make(const DemCase& d) {
   System s(d.particles, d.walls, d.domain, d.law, d.settings);
-  if (d.bonds.enabled())
+  if (d.bonds.enabled()) {
     s.set_bond_law(d.bonds);
-  for (const BoundaryGroup& g : d.groups)
+  }
+  for (const BoundaryGroup& g : d.groups) {
     s.add_group(g);
+  }
   s.set_sink(d.sink, d.limit);
   return s;
 }
@@ -40,11 +42,13 @@ void expect_same(const System& a, const System& b) {
   EXPECT_EQ(p.omega, q.omega);
   EXPECT_EQ(p.fx, q.fx);
   ASSERT_EQ(a.bonds().size(), b.bonds().size());
-  for (std::size_t k = 0; k < a.bonds().size(); ++k)
+  for (std::size_t k = 0; k < a.bonds().size(); ++k) {
     EXPECT_EQ(a.bonds().bonds[k].shear, b.bonds().bonds[k].shear);
+  }
   ASSERT_EQ(a.bonds().breaks.size(), b.bonds().breaks.size());
-  for (std::size_t k = 0; k < a.bonds().breaks.size(); ++k)
+  for (std::size_t k = 0; k < a.bonds().breaks.size(); ++k) {
     EXPECT_EQ(a.bonds().breaks[k].time, b.bonds().breaks[k].time);
+  }
   ASSERT_EQ(a.removals().size(), b.removals().size());
   for (std::size_t k = 0; k < a.removals().size(); ++k) {
     EXPECT_EQ(a.removals()[k].id, b.removals()[k].id);
@@ -81,10 +85,12 @@ void split_run(const fs::path& case_file, std::int64_t before, std::int64_t afte
   resumed.resume(std::move(st));
   resumed.run(after);
   expect_same(full, resumed);
-  if (breaks_after)
+  if (breaks_after) {
     *breaks_after = full.bonds().breaks.size() - breaks0;
-  if (removed_after)
+  }
+  if (removed_after) {
     *removed_after = full.removals().size() - removed0;
+  }
   fs::remove(file);
 }
 

@@ -18,12 +18,13 @@ Particles jammed(int nx, int ny, double a, unsigned seed) {
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   Particles p;
   std::int64_t id = 0;
-  for (int j = 0; j < ny; ++j)
+  for (int j = 0; j < ny; ++j) {
     for (int i = 0; i < nx; ++i) {
       const double r = 0.5 * a * (1.0 + 0.004 * u(rng));
       p.add_disc(id++, (i + 0.5) * a + 0.003 * a * u(rng), (j + 0.5) * a + 0.003 * a * u(rng), r,
                  2650.0, 1e-3, 0.05 * u(rng), 0.05 * u(rng), 20.0 * u(rng));
     }
+  }
   return p;
 }
 
@@ -51,8 +52,9 @@ System make(bool periodic, int threads, const ContactLaw& law) {
   set.overlap_tolerance = 0.05; // the jittered lattice overlaps up to ~2 %
   Domain d{0.0, 12 * a, 0.0, 10 * a, periodic, periodic};
   std::vector<Wall> walls;
-  if (!periodic)
+  if (!periodic) {
     walls = {Wall::line(0, 0, 0, 1), Wall::segment(0, 10 * a, 12 * a, 10 * a)};
+  }
   return System(jammed(12, 10, a, 7), walls, d, law, set);
 }
 
@@ -62,8 +64,9 @@ void expect_matches_reference(System& s) {
   s.reference_forces(fx, fy, tq);
   const auto& p = s.particles();
   double fmax = 0.0;
-  for (std::size_t i = 0; i < p.size(); ++i)
+  for (std::size_t i = 0; i < p.size(); ++i) {
     fmax = std::max(fmax, std::hypot(fx[i], fy[i]));
+  }
   ASSERT_GT(fmax, 0.0);
   for (std::size_t i = 0; i < p.size(); ++i) {
     // Same formulas summed in another order: round-off only.
@@ -124,9 +127,9 @@ TEST(DemKernel, EveryCombinationOfSubModelsMatchesPlainReference) {
 #undef DEM_MODEL_VALUE
   ASSERT_GE(normals.size() * dampings.size() * tangentials.size() * rollings.size(), 24u);
   std::size_t checked = 0;
-  for (NormalModel n : normals)
-    for (DampingModel d : dampings)
-      for (TangentialModel t : tangentials)
+  for (NormalModel n : normals) {
+    for (DampingModel d : dampings) {
+      for (TangentialModel t : tangentials) {
         for (RollingModel r : rollings) {
           ContactLaw law = full_law(); // every parameter of every sub-model set
           law.youngs_modulus = 1e8;
@@ -143,6 +146,9 @@ TEST(DemKernel, EveryCombinationOfSubModelsMatchesPlainReference) {
           expect_matches_reference(s);
           ++checked;
         }
+      }
+    }
+  }
   EXPECT_EQ(checked, normals.size() * dampings.size() * tangentials.size() * rollings.size());
 }
 
@@ -183,8 +189,9 @@ TEST(DemKernel, WallsAndExternalForcesAreThreadIndependentToo) {
   System two = make(false, 2, full_law());
   one.setup();
   two.setup();
-  for (System* s : {&one, &two})
+  for (System* s : {&one, &two}) {
     set_forces_by_id(*s);
+  }
   one.run(1500);
   two.run(1500);
   const auto ib = two.particles().index_of_ids();
@@ -240,14 +247,16 @@ TEST(DemKernel, RunKeepsTheStateOfRepeatedSteps) {
       set_forces_by_id(*s);
     }
     b.run(250);
-    for (int k = 0; k < 250; ++k)
+    for (int k = 0; k < 250; ++k) {
       c.step();
+    }
     // A change made between runs must reach the next run's first kick.
     b.particles().vx[3] += 0.01;
     c.particles().vx[3] += 0.01;
     b.run(150);
-    for (int k = 0; k < 150; ++k)
+    for (int k = 0; k < 150; ++k) {
       c.step();
+    }
     ASSERT_GT(b.neighbors().n_builds(), 2u) << "periodic " << periodic;
     ASSERT_EQ(b.neighbors().n_builds(), c.neighbors().n_builds());
     const auto& pb = b.particles();
@@ -282,7 +291,7 @@ TEST(DemKernel, DiscContactsCountsEveryTouchingPairOnce) {
     const Particles& p = s.particles();
     const double lx = s.domain().lx(), ly = s.domain().ly();
     std::size_t touching = 0;
-    for (std::size_t i = 0; i < p.size(); ++i)
+    for (std::size_t i = 0; i < p.size(); ++i) {
       for (std::size_t j = i + 1; j < p.size(); ++j) {
         double dx = p.x[i] - p.x[j], dy = p.y[i] - p.y[j];
         if (periodic) {
@@ -292,6 +301,7 @@ TEST(DemKernel, DiscContactsCountsEveryTouchingPairOnce) {
         const double rsum = p.radius[i] + p.radius[j];
         touching += dx * dx + dy * dy < rsum * rsum ? 1 : 0;
       }
+    }
     // After 40 steps of its random velocities the jittered lattice still touches along ~N of
     // its ~2 N lattice bonds: neither no pair nor every list entry, so neither would pass.
     ASSERT_GT(touching, p.size() / 2);

@@ -23,10 +23,11 @@ TEST(DemMapCost, TenThousandParticlesOnTenThousandTriangles) {
   const coupler::CouplingMesh mesh = map_test::jittered_mesh(n, 1.0, 4);
   const auto areas = mesh.triangle_areas();
   std::vector<double> p(mesh.n_nodes());
-  for (std::size_t k = 0; k < p.size(); ++k)
+  for (std::size_t k = 0; k < p.size(); ++k) {
     p[k] = 1e6 * (1.0 - mesh.xy[2 * k]);
+  }
   Shapes discs, hexagons;
-  for (int j = 0; j < 100; ++j)
+  for (int j = 0; j < 100; ++j) {
     for (int i = 0; i < 100; ++i) {
       const double x = (i + 0.5) / 100, y = (j + 0.5) / 100, r = 0.0045;
       for (Shapes* s : {&discs, &hexagons}) {
@@ -39,11 +40,12 @@ TEST(DemMapCost, TenThousandParticlesOnTenThousandTriangles) {
       }
       hexagons.vertex.push_back(v);
     }
+  }
   const auto t0 = std::chrono::steady_clock::now();
   const MeshLocator loc(mesh);
   const double setup = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::printf("locator setup (%zu triangles): %.2f ms\n", mesh.n_triangles(), 1e3 * setup);
-  for (const auto* s : {&discs, &hexagons})
+  for (const auto* s : {&discs, &hexagons}) {
     for (auto method :
          {PorosityMethod::Centroid, PorosityMethod::BoundingCircle, PorosityMethod::Exact}) {
       CouplingSettings cfg;
@@ -72,6 +74,7 @@ TEST(DemMapCost, TenThousandParticlesOnTenThousandTriangles) {
       // an O(N n_t) search gets near it, even in a Debug build on a busy machine.
       EXPECT_LT(per, 0.5) << to_string(method);
     }
+  }
 }
 
 } // namespace

@@ -62,11 +62,14 @@ TEST(DemMapLocator, PointsAndDiscsMatchBruteForce) {
     for (std::size_t t = 0; t < mesh.n_triangles(); ++t) {
       const auto v = tri_of(mesh, t);
       const bool in = inside(v, x, y);
-      if (in && want < 0)
+      if (in && want < 0) {
         want = static_cast<std::int32_t>(t);
+      }
       if (in || seg_dist(x, y, v[0], v[1], v[2], v[3]) < r ||
-          seg_dist(x, y, v[2], v[3], v[4], v[5]) < r || seg_dist(x, y, v[4], v[5], v[0], v[1]) < r)
+          seg_dist(x, y, v[2], v[3], v[4], v[5]) < r ||
+          seg_dist(x, y, v[4], v[5], v[0], v[1]) < r) {
         want_disc.push_back(static_cast<std::int32_t>(t));
+      }
     }
     // Random points never land on a shared edge, so the holder is unique.
     ASSERT_EQ(loc.locate(x, y), want) << x << " " << y;
@@ -106,8 +109,9 @@ TEST(DemMapArea, RandomCasesMatchRefinedPolygonisation) {
   int n_partial = 0;
   for (int q = 0; q < 200; ++q) {
     std::array<double, 6> t{};
-    for (double& c : t)
+    for (double& c : t) {
       c = u(rng);
+    }
     const double cx = u(rng), cy = u(rng), r = ur(rng);
     const double exact = disc_triangle_area(cx, cy, r, t);
     // Inscribed polygons converge as 1/N^2; Richardson on N and 2N leaves O(1/N^3).
@@ -131,8 +135,9 @@ TEST(DemMapArea, DiscPiecesOverAMeshSumToItsArea) {
     const double x = u(rng), y = u(rng), r = ur(rng);
     loc.triangles_overlapping_disc(x, y, r, cand);
     double sum = 0.0;
-    for (const auto t : cand)
+    for (const auto t : cand) {
       sum += disc_triangle_area(x, y, r, tri_of(mesh, t));
+    }
     // Round-off of up to a few hundred pieces, each exact to a few ulps.
     EXPECT_NEAR(sum, pi * r * r, 1e-13 * pi * r * r) << cand.size() << " pieces";
   }
@@ -167,8 +172,9 @@ TEST(DemMapArea, PolygonClipping) {
     }
     loc.candidates_in_box(cx - 0.2, cy - 0.2, cx + 0.2, cy + 0.2, cand);
     double sum = 0.0;
-    for (const auto t : cand)
+    for (const auto t : cand) {
       sum += polygon_triangle_area(p, tri_of(mesh, t));
+    }
     EXPECT_NEAR(sum, polygon_area(p), 1e-13 * polygon_area(p)); // round-off of the clipping
   }
 }

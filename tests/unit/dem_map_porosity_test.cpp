@@ -29,12 +29,13 @@ Shapes packing(double r, bool with_polygons) {
   std::mt19937 rng(1);
   std::uniform_real_distribution<double> u(-0.1, 0.1), ua(0.0, pi);
   const double step = 2.5 * r;
-  for (double y = -0.1; y < 1.1; y += step)
+  for (double y = -0.1; y < 1.1; y += step) {
     for (double x = -0.1; x < 1.1; x += step) {
       s.x.push_back(x + u(rng) * r);
       s.y.push_back(y + u(rng) * r);
       s.radius.push_back(r * (0.8 + u(rng)));
     }
+  }
   if (with_polygons) {
     s.vertex.resize(s.size());
     for (std::size_t i = 0; i < s.size(); i += 7) {
@@ -51,8 +52,9 @@ Shapes packing(double r, bool with_polygons) {
 
 double sent_solid(const PorosityMap& m, const std::vector<double>& areas) {
   double s = 0.0;
-  for (std::size_t e = 0; e < areas.size(); ++e)
+  for (std::size_t e = 0; e < areas.size(); ++e) {
     s += (1.0 - m.porosity[e]) * areas[e];
+  }
   return s;
 }
 
@@ -76,19 +78,22 @@ TEST(DemMapPorosity, ExactMapHoldsTheParticleAreaInsideTheMesh) {
         truth += full; // wholly inside the square
         continue;
       }
-      if (x + r < 0 || x - r > 1 || y + r < 0 || y - r > 1)
+      if (x + r < 0 || x - r > 1 || y + r < 0 || y - r > 1) {
         continue; // wholly outside
+      }
       std::vector<double> shape = s.is_polygon(i) ? s.vertex[i] : std::vector<double>{};
-      if (shape.empty())
+      if (shape.empty()) {
         for (int k = 0; k < 8192; ++k) {
           shape.push_back(s.x[i] + s.radius[i] * std::cos(2 * pi * k / 8192));
           shape.push_back(s.y[i] + s.radius[i] * std::sin(2 * pi * k / 8192));
         }
+      }
       double in = polygon_triangle_area(shape, {0, 0, 1, 0, 1, 1}) +
                   polygon_triangle_area(shape, {0, 0, 1, 1, 0, 1});
       // The polygonised disc misses (2 pi / N)^2 / 6 of its area: scale it back.
-      if (!s.is_polygon(i))
+      if (!s.is_polygon(i)) {
         in *= full / polygon_area(shape);
+      }
       truth += in;
     }
     EXPECT_LT(truth, 0.95 * total); // the packing straddles the mesh edge
@@ -168,8 +173,9 @@ TEST(DemMapForce, OverlapForceMatchesTheCosimReference) {
   const Shapes s = packing(0.03, true);
   // A nonlinear nodal pressure, so the gradient differs per triangle.
   std::vector<double> p(mesh.n_nodes());
-  for (std::size_t k = 0; k < p.size(); ++k)
+  for (std::size_t k = 0; k < p.size(); ++k) {
     p[k] = 1e5 * std::sin(3 * mesh.xy[2 * k]) * std::cos(2 * mesh.xy[2 * k + 1]);
+  }
   const auto g = pressure_gradients(mesh, p);
   const double t = 0.01;
   CouplingSettings cfg;
@@ -202,8 +208,9 @@ TEST(DemMapForce, ModelsOnAUniformGradient) {
   s.radius = {0.07, 0.05, 0.05};
   std::vector<double> p(mesh.n_nodes());
   const double gx = -300.0, gy = 1200.0, t = 0.5; // Pa/m, m
-  for (std::size_t k = 0; k < p.size(); ++k)
+  for (std::size_t k = 0; k < p.size(); ++k) {
     p[k] = gx * mesh.xy[2 * k] + gy * mesh.xy[2 * k + 1];
+  }
   const auto g = pressure_gradients(mesh, p);
   CouplingSettings cfg;
   const PorosityMap m = map_porosity(s, loc, areas, cfg);
@@ -225,9 +232,10 @@ TEST(DemMapForce, ModelsOnAUniformGradient) {
   // Seepage: each piece times its triangle's seepage factor (1 / solid fraction in a matrix).
   fluid_forces(s, m, g, t, ForceModel::Seepage, 0.7, fx, fy, &outside);
   double want = 0.0;
-  for (std::uint32_t k = m.part_start[0]; k < m.part_start[1]; ++k)
+  for (std::uint32_t k = m.part_start[0]; k < m.part_start[1]; ++k) {
     want -=
         t * m.part_area[k] * g[m.part_tri[k]][1] * seepage_factor(m.porosity[m.part_tri[k]], 0.7);
+  }
   EXPECT_NEAR(fy[0], want, 1e-12 * std::abs(want));
   EXPECT_GT(std::abs(fy[0]), std::abs(t * a0 * gy)); // dividing by 1 - phi < 1 enlarges it
 }
@@ -235,11 +243,13 @@ TEST(DemMapForce, ModelsOnAUniformGradient) {
 TEST(DemMapPorosity, SeepageFactorIsBoundedAndReachesTheGrainsOwnVolume) {
   // In a matrix: 1 / (1 - phi) exactly; continuous at the limit; at most 1 / (1 - limit);
   // a lone grain (phi -> 1) feels grad p on its own volume (factor -> 1).
-  for (const double phi : {0.0, 0.2, 0.45, 0.7})
+  for (const double phi : {0.0, 0.2, 0.45, 0.7}) {
     EXPECT_DOUBLE_EQ(seepage_factor(phi, 0.7), 1.0 / (1.0 - phi));
+  }
   EXPECT_NEAR(seepage_factor(0.7 + 1e-12, 0.7), 1.0 / 0.3, 1e-9);
-  for (double phi = 0.0; phi <= 1.0; phi += 0.001)
+  for (double phi = 0.0; phi <= 1.0; phi += 0.001) {
     EXPECT_LE(seepage_factor(phi, 0.7), 1.0 / 0.3 + 1e-12) << phi;
+  }
   EXPECT_DOUBLE_EQ(seepage_factor(1.0, 0.7), 1.0);
 
   // A grain alone in a triangle: one disc of radius 1 mm in a right triangle of legs 0.1 m,
@@ -290,15 +300,17 @@ TEST(DemMapPorosity, MeshScaleExtremesKeepTheExactFieldsExact) {
         << c.n;
     // The overlap force on a linear pressure is -t a_p grad p for every grain wholly inside.
     std::vector<double> p(mesh.n_nodes()), fx, fy;
-    for (std::size_t k = 0; k < p.size(); ++k)
+    for (std::size_t k = 0; k < p.size(); ++k) {
       p[k] = 3.0e4 * mesh.xy[2 * k] - 1.0e4 * mesh.xy[2 * k + 1];
+    }
     const auto g = pressure_gradients(mesh, p);
     fluid_forces(s, exact, g, 0.01, ForceModel::Overlap, 0.7, fx, fy);
     double worst = 0.0;
     for (std::size_t i = 0; i < s.size(); ++i) {
       const double ri = s.radius[i];
-      if (s.x[i] - ri < 0.0 || s.x[i] + ri > 1.0 || s.y[i] - ri < 0.0 || s.y[i] + ri > 1.0)
+      if (s.x[i] - ri < 0.0 || s.x[i] + ri > 1.0 || s.y[i] - ri < 0.0 || s.y[i] + ri > 1.0) {
         continue;
+      }
       const double want = -0.01 * pi * ri * ri * 3.0e4;
       worst = std::max(worst, std::abs(fx[i] / want - 1.0));
     }

@@ -53,8 +53,9 @@ TEST(DemMapThreads, ThreadedMapIsBitwiseTheSerialMap) {
     shapes.vertex.push_back(v);
   }
   std::vector<double> p(mesh.n_nodes());
-  for (std::size_t k = 0; k < p.size(); ++k)
+  for (std::size_t k = 0; k < p.size(); ++k) {
     p[k] = 1e6 * (1.0 - mesh.xy[2 * k]) + 3e5 * mesh.xy[2 * k + 1] * mesh.xy[2 * k + 1];
+  }
   const auto grad = pressure_gradients(mesh, p);
 
   for (auto method :

@@ -37,15 +37,17 @@ TEST(DemMapWalk, AdjacencyAndEdgeLinesMatchTheMesh) {
         ++boundary;
       } else { // u has the same edge, the other way round
         bool found = false;
-        for (int q = 0; q < 3; ++q)
+        for (int q = 0; q < 3; ++q) {
           found = found || (mesh.triangles[3 * u + q] == mesh.triangles[3 * t + j] &&
                             mesh.triangles[3 * u + (q + 1) % 3] == mesh.triangles[3 * t + k]);
+        }
         EXPECT_TRUE(found) << "triangle " << t << " edge " << k;
         EXPECT_EQ(loc.neighbour(u,
                                 [&] {
-                                  for (int q = 0; q < 3; ++q)
+                                  for (int q = 0; q < 3; ++q) {
                                     if (mesh.triangles[3 * u + q] == mesh.triangles[3 * t + j])
                                       return q;
+                                  }
                                   return -1;
                                 }()),
                   t);
@@ -103,18 +105,22 @@ TEST(DemMapWalk, SmallGrainPiecesEqualBruteForceAndHintsChangeNothing) {
   const PorosityMap m = map_porosity(s, loc, areas, cfg);
   // Brute force: every triangle, the wedge formula.
   std::vector<double> solid(mesh.n_triangles(), 0.0);
-  for (std::size_t i = 0; i < s.size(); ++i)
-    for (std::size_t t = 0; t < mesh.n_triangles(); ++t)
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    for (std::size_t t = 0; t < mesh.n_triangles(); ++t) {
       solid[t] += disc_triangle_area(s.x[i], s.y[i], s.radius[i], tri_of(mesh, t));
+    }
+  }
   const double scale = pi * std::pow(0.4 / n, 2);
-  for (std::size_t t = 0; t < solid.size(); ++t)
+  for (std::size_t t = 0; t < solid.size(); ++t) {
     // The segment formula and the wedge sum agree to round-off of a grain's area.
     EXPECT_NEAR(m.solid[t], solid[t], 1e-12 * scale) << "triangle " << t;
+  }
   // Hints (the centres moved a little since the last map): bitwise the same map.
   Shapes moved = s;
   std::normal_distribution<double> step(0.0, 0.05 / n);
-  for (std::size_t i = 0; i < s.size(); ++i)
+  for (std::size_t i = 0; i < s.size(); ++i) {
     moved.x[i] += step(rng), moved.y[i] += step(rng);
+  }
   const PorosityMap plain = map_porosity(moved, loc, areas, cfg);
   moved.hint = m.centre_tri;
   const PorosityMap hinted = map_porosity(moved, loc, areas, cfg);

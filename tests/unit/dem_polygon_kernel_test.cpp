@@ -19,10 +19,12 @@ Particles disc_lattice(std::uint64_t seed) {
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   Particles p;
   std::int64_t id = 0;
-  for (int i = 0; i < 12; ++i)
-    for (int j = 0; j < 12; ++j)
+  for (int i = 0; i < 12; ++i) {
+    for (int j = 0; j < 12; ++j) {
       p.add_disc(id++, 0.01 + i * 1.9e-3 + 5e-5 * u(rng), 0.01 + j * 1.9e-3 + 5e-5 * u(rng), 1e-3,
                  2650.0, 1e-3, 0.01 * u(rng), 0.01 * u(rng), 5.0 * u(rng));
+    }
+  }
   return p;
 }
 
@@ -57,8 +59,9 @@ TEST(DemPolygonKernel, DiscPairsMatchTheDiscKernel) {
   }
   const auto ia = a.particles().index_of_ids(), ib = b.particles().index_of_ids();
   double scale = 0.0;
-  for (std::int64_t id = 0; id < 144; ++id)
+  for (std::int64_t id = 0; id < 144; ++id) {
     scale = std::max(scale, std::abs(a.particles().fy[ia[static_cast<std::size_t>(id)]]));
+  }
   ASSERT_GT(scale, 0.0);
   for (std::int64_t id = 0; id < 144; ++id) {
     const std::size_t i = ia[static_cast<std::size_t>(id)], j = ib[static_cast<std::size_t>(id)];

@@ -68,8 +68,9 @@ Particles make_mixed_state() {
   heavy.gravity_y = -1000.0; // m/s^2
   PackingResult r = make_packing(spec, law(), heavy, kDomain, kWalls, kDensity);
   std::vector<char> gone(r.particles.size(), 0);
-  for (std::size_t k = 0; k < gone.size(); k += 7)
+  for (std::size_t k = 0; k < gone.size(); k += 7) {
     gone[k] = 1;
+  }
   r.particles.remove(gone);
   // Stir it (the packing comes at rest) so velocities round-trip too and the runs collide.
   Particles& p = r.particles;
@@ -116,8 +117,9 @@ void expect_same_state(const Particles& a, const Particles& b) {
     EXPECT_EQ(a.inv_inertia[k], b.inv_inertia[k]);
     const Polygon *pa = a.polygon_at(k), *pb = b.polygon_at(k);
     ASSERT_EQ(pa == nullptr, pb == nullptr);
-    if (!pa)
+    if (!pa) {
       continue;
+    }
     EXPECT_EQ(pa->vx, pb->vx);
     EXPECT_EQ(pa->vy, pb->vy);
     EXPECT_EQ(pa->area, pb->area);
@@ -128,8 +130,9 @@ void expect_same_state(const Particles& a, const Particles& b) {
 
 std::size_t count_polygons(const Particles& p) {
   std::size_t n = 0;
-  for (std::size_t k = 0; k < p.size(); ++k)
+  for (std::size_t k = 0; k < p.size(); ++k) {
     n += p.polygon_at(k) != nullptr;
+  }
   return n;
 }
 
@@ -194,8 +197,9 @@ TEST(DemPolygonPersistence, FileWithoutShapeDatasetsLoadsAsDiscs) {
   hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
   ASSERT_GE(f, 0);
   for (const char* name :
-       {"snapshots/000000/shape", "snapshots/000000/polygon", "snapshots/000000/polygons"})
+       {"snapshots/000000/shape", "snapshots/000000/polygon", "snapshots/000000/polygons"}) {
     ASSERT_GE(H5Ldelete(f, name, H5P_DEFAULT), 0) << name;
+  }
   H5Fclose(f);
   const Particles back = read_last_snapshot(file, kDensity, kThickness);
   const Particles& p = mem.particles();

@@ -50,8 +50,9 @@ double worst_position_gap(const System& a, const System& b) {
   for (std::size_t i = 0; i < pa.size(); ++i) {
     const std::size_t k = ib[static_cast<std::size_t>(pa.id[i])];
     EXPECT_LT(k, b.particles().size()) << "id " << pa.id[i] << " missing in the other run";
-    if (k >= b.particles().size())
+    if (k >= b.particles().size()) {
       continue;
+    }
     worst = std::max(worst, std::hypot(pa.x[i] - b.particles().x[k], pa.y[i] - b.particles().y[k]));
   }
   return worst;
@@ -64,7 +65,7 @@ TEST(DemResort, BondedBlockWithSinkIsIndependentOfStorageOrder) {
   constexpr double r0 = 0.005, h = 1.7320508075688772 * r0; // m
   Particles p;
   std::int64_t id = 0;
-  for (int j = 0; j < 14; ++j)
+  for (int j = 0; j < 14; ++j) {
     for (int i = 0; i < 14; ++i) {
       const double r = r0 * (1.0 - 0.02 * ((i * 7 + j * 3) % 5));
       p.add_disc(id++, 2.0 * r0 * i + (j % 2) * r0, h * j, r, 2650.0, 1.0);
@@ -73,6 +74,7 @@ TEST(DemResort, BondedBlockWithSinkIsIndependentOfStorageOrder) {
         p.inv_inertia.back() = 0.0;
       }
     }
+  }
   ContactLaw law = frictional_law(1.0e6);
   Settings st;
   st.local_damping = 0.2;
@@ -114,15 +116,17 @@ TEST(DemResort, BondedBlockWithSinkIsIndependentOfStorageOrder) {
   // the domain, the same bonds broke, and the trajectories agree by id.
   ASSERT_GT(a.neighbors().n_builds(), 10u);
   std::size_t same_slot = 0;
-  for (std::size_t k = 0; k < std::min(a.particles().size(), b.particles().size()); ++k)
+  for (std::size_t k = 0; k < std::min(a.particles().size(), b.particles().size()); ++k) {
     same_slot += a.particles().id[k] == b.particles().id[k];
+  }
   EXPECT_LT(same_slot, a.particles().size() / 4);
   ASSERT_EQ(a.removals().size(), b.removals().size());
   EXPECT_GE(a.removals().size(), 14u); // the bottom row at least
   auto ids = [](const System& s) {
     std::vector<std::int64_t> v;
-    for (const Removal& r : s.removals())
+    for (const Removal& r : s.removals()) {
       v.push_back(r.id);
+    }
     std::sort(v.begin(), v.end());
     return v;
   };
@@ -145,14 +149,16 @@ TEST(DemResort, PolygonSceneIsIndependentOfStorageOrder) {
   Particles p;
   p.polygons.push_back(Superquadric{1e-3, 0.7e-3, 3.0, 12, 0.0}.polygon());
   std::int64_t id = 0;
-  for (int j = 0; j < 8; ++j)
+  for (int j = 0; j < 8; ++j) {
     for (int i = 0; i < 10; ++i) {
       const double x = 2.02e-3 * (i + 0.5), y = 1.01e-3 + 2.02e-3 * j;
-      if ((i + j) % 2 == 0)
+      if ((i + j) % 2 == 0) {
         p.add_polygon(id++, 0, x, y, u(rng), 2650.0, 1e-3, 0.2 * u(rng), 0.2 * u(rng), 0.0);
-      else
+      } else {
         p.add_disc(id++, x, y, 0.9e-3, 2650.0, 1e-3, 0.2 * u(rng), 0.2 * u(rng), 0.0);
+      }
     }
+  }
   Settings st;
   st.thickness = 1e-3;
   st.gravity_y = -9.81;
@@ -176,8 +182,9 @@ TEST(DemResort, PolygonSceneIsIndependentOfStorageOrder) {
   // particle order-free), and the runs agree by id.
   ASSERT_GT(a.neighbors().n_builds(), 10u);
   std::size_t pairs = 0;
-  for (const ContactRecord& c : a.contacts())
+  for (const ContactRecord& c : a.contacts()) {
     pairs += c.id_j >= 0;
+  }
   // Shape contacts (the records are the shapes' overlaps, not the bounding circles'): 8 at
   // the end of this scene; more than 4 says pairs are in the sums.
   EXPECT_GT(pairs, 4u);
@@ -193,11 +200,13 @@ TEST(DemResort, ManyBlocksAreBitwiseIndependentOfThreadCount) {
   const double a = 1e-3;
   Particles p;
   std::int64_t id = 0;
-  for (int j = 0; j < 60; ++j)
-    for (int i = 0; i < 70; ++i)
+  for (int j = 0; j < 60; ++j) {
+    for (int i = 0; i < 70; ++i) {
       p.add_disc(id++, (i + 0.5) * a + 0.003 * a * u(rng), (j + 0.5) * a + 0.003 * a * u(rng),
                  0.5 * a * (1.0 + 0.004 * u(rng)), 2650.0, 1e-3, 0.05 * u(rng), 0.05 * u(rng),
                  20.0 * u(rng));
+    }
+  }
   ContactLaw law = frictional_law(1.0e4);
   law.rolling = RollingModel::Constant;
   law.mu_roll = 0.01;

@@ -120,11 +120,12 @@ TEST(FlowMesh, BoundaryEdgesWithoutATagAreRefusedUnlessDeclaredNoFlow) {
   auto m = flow::make_rectangle_mesh(1.0, 1.0, 3, 3); // 3 edges a side
   const int top = flow::find_tag(m, "top");
   std::vector<std::int32_t> edges, tags;
-  for (std::size_t k = 0; k < m.edge_tags.size(); ++k)
+  for (std::size_t k = 0; k < m.edge_tags.size(); ++k) {
     if (m.edge_tags[k] != top) {
       edges.insert(edges.end(), {m.boundary_edges[2 * k], m.boundary_edges[2 * k + 1]});
       tags.push_back(m.edge_tags[k]);
     }
+  }
   m.boundary_edges = edges;
   m.edge_tags = tags;
   const std::string e = error_of(m, needs({"left"}));

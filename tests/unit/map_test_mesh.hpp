@@ -17,18 +17,20 @@ inline coupler::CouplingMesh jittered_mesh(int n, double w, unsigned seed) {
   std::uniform_real_distribution<double> jit(-0.2, 0.2);
   coupler::CouplingMesh m;
   const double h = w / n;
-  for (int j = 0; j <= n; ++j)
+  for (int j = 0; j <= n; ++j) {
     for (int i = 0; i <= n; ++i) {
       const bool inner = i > 0 && i < n && j > 0 && j < n;
       m.xy.push_back(i * h + (inner ? jit(rng) * h : 0.0));
       m.xy.push_back(j * h + (inner ? jit(rng) * h : 0.0));
     }
+  }
   auto id = [&](int i, int j) { return j * (n + 1) + i; };
-  for (int j = 0; j < n; ++j)
+  for (int j = 0; j < n; ++j) {
     for (int i = 0; i < n; ++i) {
       m.triangles.insert(m.triangles.end(), {id(i, j), id(i + 1, j), id(i + 1, j + 1)});
       m.triangles.insert(m.triangles.end(), {id(i, j), id(i + 1, j + 1), id(i, j + 1)});
     }
+  }
   return m;
 }
 

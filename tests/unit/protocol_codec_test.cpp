@@ -36,8 +36,9 @@ TEST(Codec, RoundTripsEveryDtypeBitForBit) {
   for (auto& v : f) {
     std::uint64_t bits = rng();
     std::memcpy(&v, &bits, 8);
-    if (!std::isfinite(v))
+    if (!std::isfinite(v)) {
       v = 0.5; // arrays may carry NaN at the codec level, but bit-compare needs a fixed NaN
+    }
   }
   std::vector<std::int32_t> i32 = {std::numeric_limits<std::int32_t>::min(), -1, 0, 1,
                                    std::numeric_limits<std::int32_t>::max()};
@@ -78,8 +79,9 @@ TEST(Codec, TimeTextRoundTripsEveryDouble) {
     std::uint64_t bits = rng();
     double t;
     std::memcpy(&t, &bits, 8);
-    if (!std::isfinite(t))
+    if (!std::isfinite(t)) {
       continue;
+    }
     Message m(MessageType::Heartbeat, "x");
     m.time = t;
     double back = decode(encode(m)).time;
@@ -114,8 +116,9 @@ TEST(Codec, NumberGrammarIsStrict) {
   EXPECT_EQ(f64("1e999"), HUGE_VAL); // overflow reads as infinity, as Python's float() does
   EXPECT_EQ(f64("1e-999"), 0.0);
   for (const char* bad :
-       {"", " 1", "1 ", "1_0", "0x10", "infinity", "1e", "e5", ".", "1.2.3", "--1", "NaN"})
+       {"", " 1", "1 ", "1_0", "0x10", "infinity", "1e", "e5", ".", "1.2.3", "--1", "NaN"}) {
     EXPECT_EQ(code_of([&] { f64(bad); }), "malformed") << "'" << bad << "'";
+  }
   m.fields["n"] = "-12";
   EXPECT_EQ(m.get_i64("n"), -12);
   for (const char* bad : {"+1", "1.0", "99999999999999999999", "", "1e3"}) {
@@ -178,8 +181,9 @@ TEST(Codec, ArrayAccessorsCheckTheDtype) {
 TEST(Codec, TypeAndDtypeNamesRoundTrip) {
   for (auto t : {MessageType::Hello, MessageType::Welcome, MessageType::Mesh, MessageType::Ready,
                  MessageType::Porosity, MessageType::Pressure, MessageType::Heartbeat,
-                 MessageType::Error, MessageType::Bye})
+                 MessageType::Error, MessageType::Bye}) {
     EXPECT_EQ(message_type_from_string(to_string(t)), t);
+  }
   EXPECT_FALSE(message_type_from_string("hello"));
   for (auto d : {DType::F64, DType::I32, DType::I64, DType::U8}) {
     EXPECT_EQ(dtype_from_string(to_string(d)), d);

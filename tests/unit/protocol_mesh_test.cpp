@@ -52,8 +52,9 @@ TEST(CouplingMesh, HashSeesEveryPart) {
   auto edges = square();
   edges.boundary_edges[0] = 1;
   edges.boundary_edges[1] = 0;
-  for (const auto* m : {&moved, &renumbered, &retagged, &renamed, &edges})
+  for (const auto* m : {&moved, &renumbered, &retagged, &renamed, &edges}) {
     EXPECT_NE(m->hash(), h);
+  }
   EXPECT_EQ(mesh_hash_hex(square()).size(), 16u);
 }
 
@@ -105,14 +106,17 @@ TEST(CouplingMesh, FoldsAndSliversAreRefused) {
   // A fine but valid refinement passes: the square cut into 2 x 200 x 200 triangles.
   CouplingMesh fine;
   const int n = 200;
-  for (int j = 0; j <= n; ++j)
-    for (int i = 0; i <= n; ++i)
+  for (int j = 0; j <= n; ++j) {
+    for (int i = 0; i <= n; ++i) {
       fine.xy.insert(fine.xy.end(), {1.0 * i / n, 1.0 * j / n});
-  for (int j = 0; j < n; ++j)
+    }
+  }
+  for (int j = 0; j < n; ++j) {
     for (int i = 0; i < n; ++i) {
       const int a = j * (n + 1) + i, b = a + 1, c = a + n + 2, d = a + n + 1;
       fine.triangles.insert(fine.triangles.end(), {a, b, c, a, c, d});
     }
+  }
   EXPECT_EQ(failure([&] { fine.validate(); }), "accepted");
 }
 

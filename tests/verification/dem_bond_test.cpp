@@ -157,8 +157,9 @@ TEST(DemBond, ChainCantileverMatchesBeamFormula) {
   const double gap = 0.5e-4, l = 2.0 * kR + gap;  // m: a gap keeps the contact law out of it
   const double kr = 100.0, kt = 1.0e6, tip = 1.0; // N m/rad, N/m, N
   Particles p;
-  for (int k = 0; k <= n; ++k)
+  for (int k = 0; k <= n; ++k) {
     p.add_disc(k, k * l, 0.0, kR, kRho, 1.0);
+  }
   fix(p, 0);
   Settings st;
   st.local_damping = 0.8; // static answer wanted
@@ -170,19 +171,24 @@ TEST(DemBond, ChainCantileverMatchesBeamFormula) {
   s.setup();
   ASSERT_EQ(s.bonds().size(), static_cast<std::size_t>(n));
   std::vector<double> fx(n + 1, 0.0), fy(n + 1, 0.0);
-  for (std::size_t k = 0; k < s.particles().size(); ++k)
-    if (s.particles().id[k] == n)
+  for (std::size_t k = 0; k < s.particles().size(); ++k) {
+    if (s.particles().id[k] == n) {
       fy[k] = -tip;
+    }
+  }
   s.set_external_forces(fx, fy);
   double prev = 0.0, deflection = 0.0;
   for (int chunk = 0; chunk < 400; ++chunk) {
     s.run(2000);
     const Particles& q = s.particles();
-    for (std::size_t k = 0; k < q.size(); ++k)
-      if (q.id[k] == n)
+    for (std::size_t k = 0; k < q.size(); ++k) {
+      if (q.id[k] == n) {
         deflection = -q.y[k];
-    if (chunk > 5 && std::abs(deflection - prev) < 1e-7 * deflection)
+      }
+    }
+    if (chunk > 5 && std::abs(deflection - prev) < 1e-7 * deflection) {
       break;
+    }
     prev = deflection;
   }
   const double length = n * l;
@@ -204,16 +210,18 @@ double block_failure_load(double strength) {
   std::vector<char> left, right;
   std::int64_t id = 0;
   const double r = 0.005, h = std::sqrt(3.0) * r;
-  for (int j = 0; j < ny; ++j)
+  for (int j = 0; j < ny; ++j) {
     for (int i = 0; i < nx; ++i) {
       const double x = 2.0 * r * i + (j % 2) * r, y = h * j;
       p.add_disc(id++, x, y, r, kRho, 1.0);
     }
+  }
   const double xmax = 2.0 * r * (nx - 1);
   std::vector<std::int64_t> pulled;
   for (std::size_t k = 0; k < p.size(); ++k) {
-    if (p.x[k] < 0.5 * r)
+    if (p.x[k] < 0.5 * r) {
       fix(p, k);
+    }
     if (p.x[k] > xmax - 0.5 * r) {
       fix(p, k);
       p.vx[k] = 0.01; // m/s, slow against the block's wave transit time (~2e-4 s)
@@ -232,12 +240,15 @@ double block_failure_load(double strength) {
     s.run(100);
     double load = 0.0;
     const Particles& q = s.particles();
-    for (std::size_t i = 0; i < q.size(); ++i)
-      if (std::find(pulled.begin(), pulled.end(), q.id[i]) != pulled.end())
+    for (std::size_t i = 0; i < q.size(); ++i) {
+      if (std::find(pulled.begin(), pulled.end(), q.id[i]) != pulled.end()) {
         load -= q.fx[i];
+      }
+    }
     peak = std::max(peak, load);
-    if (peak > 0.0 && load < 0.05 * peak && !s.bonds().breaks.empty())
+    if (peak > 0.0 && load < 0.05 * peak && !s.bonds().breaks.empty()) {
       break; // separated
+    }
   }
   return peak;
 }

@@ -20,10 +20,12 @@ Particles dense(int nx, int ny, double a, double r0, double y0, unsigned seed, d
   std::int64_t id = 0;
   // A hexagonal lattice (rows 0.866 a apart): compressed, it stays put instead of buckling
   // the way a square one does, so the test measures the integrator, not a collapse.
-  for (int j = 0; j < ny; ++j)
-    for (int i = 0; i < nx; ++i)
+  for (int j = 0; j < ny; ++j) {
+    for (int i = 0; i < nx; ++i) {
       p.add_disc(id++, (i + 0.25 + 0.5 * (j % 2)) * a, y0 + j * 0.866 * a,
                  r0 * (1.004 + 0.003 * u(rng)), 2650.0, 1e-3, v * u(rng), v * u(rng), 0.0);
+    }
+  }
   return p;
 }
 
@@ -45,14 +47,17 @@ TEST(DemEnergy, UndampedFrictionlessPackingDoesNotDrift) {
   const int n = 100000, block = 10000;
   for (int k = 1; k <= n; ++k) {
     s.step();
-    if (k % 10 != 0)
+    if (k % 10 != 0) {
       continue;
+    }
     const double e = s.ledger().total();
     worst = std::max(worst, std::abs(e - e0) / e0);
-    if (k <= block)
+    if (k <= block) {
       first += e;
-    if (k > n - block)
+    }
+    if (k > n - block) {
       last += e;
+    }
   }
   first /= block / 10;
   last /= block / 10;
@@ -88,8 +93,9 @@ double settling_balance(double safety, EnergyLedger* out = nullptr, bool exact =
   s.setup();
   s.run(static_cast<std::int64_t>(std::lround(2000.0 / safety))); // the same 20,000 steps at 0.1
   const EnergyLedger l = s.ledger();
-  if (out)
+  if (out) {
     *out = l;
+  }
   return l.balance() / l.scale();
 }
 

@@ -22,7 +22,7 @@ Scene hex_block(int nx, int ny) {
   Scene s;
   const double h = std::sqrt(3.0) * kR;
   std::int64_t id = 0;
-  for (int j = 0; j < ny; ++j)
+  for (int j = 0; j < ny; ++j) {
     for (int i = 0; i < nx; ++i) {
       s.p.add_disc(id, 2.0 * kR * i + (j % 2) * kR, h * j, kR, kRho, 1.0);
       if (j == 0) {
@@ -30,10 +30,12 @@ Scene hex_block(int nx, int ny) {
         s.p.inv_inertia.back() = 0.0;
         s.base.push_back(id);
       }
-      if (j == ny - 1)
+      if (j == ny - 1) {
         s.top.push_back(id);
+      }
       ++id;
     }
+  }
   return s;
 }
 
@@ -68,10 +70,13 @@ TEST(DemGroup, PressingGroupRestsWhereContactForceEqualsAppliedForce) {
   }
   auto members = [&](const Particles& q) {
     std::vector<std::size_t> out;
-    for (std::int64_t id : sc.top)
-      for (std::size_t k = 0; k < q.size(); ++k)
-        if (q.id[k] == id)
+    for (std::int64_t id : sc.top) {
+      for (std::size_t k = 0; k < q.size(); ++k) {
+        if (q.id[k] == id) {
           out.push_back(k);
+        }
+      }
+    }
     return out;
   };
   const Particles& q0 = s.particles();
@@ -94,19 +99,24 @@ TEST(DemGroup, PressingGroupRestsWhereContactForceEqualsAppliedForce) {
       EXPECT_EQ(q.x[m[a]], x0[a]); // the direction constraint: no sideways motion at all
     }
     const double y = q.y[m[0]];
-    if (chunk > 10 && std::abs(y - y_prev) < 1e-12)
+    if (chunk > 10 && std::abs(y - y_prev) < 1e-12) {
       break;
+    }
     y_prev = y;
   }
   const Particles& q = s.particles();
   // The members' forces are their shares of (applied + contact); at rest this is ~0.
   double net_y = 0.0, base_y = 0.0;
-  for (std::size_t k : members(q))
+  for (std::size_t k : members(q)) {
     net_y += q.fy[k];
-  for (std::int64_t id : sc.base)
-    for (std::size_t k = 0; k < q.size(); ++k)
-      if (q.id[k] == id)
+  }
+  for (std::int64_t id : sc.base) {
+    for (std::size_t k = 0; k < q.size(); ++k) {
+      if (q.id[k] == id) {
         base_y += q.fy[k];
+      }
+    }
+  }
   const double contact = net_y - g.force_y; // N, the contact force the group feels
   // 1%: the tolerance.
   EXPECT_NEAR(contact, load, 0.01 * load);

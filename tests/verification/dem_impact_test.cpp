@@ -41,8 +41,9 @@ Impact run_impact(System& s, Overlap overlap, Normal normal_velocity, int max_st
   for (int k = 0; k < max_steps; ++k) {
     s.step();
     const double now = overlap();
-    if (prev <= 0.0 && now > 0.0 && t_in < 0.0)
+    if (prev <= 0.0 && now > 0.0 && t_in < 0.0) {
       t_in = s.time() - s.dt() * now / (now - prev);
+    }
     if (prev > 0.0 && now <= 0.0 && t_in >= 0.0) {
       const double t_out = s.time() - s.dt() * now / (now - prev);
       out.t_contact = t_out - t_in;
@@ -168,11 +169,13 @@ Incline incline(double theta, double mu) {
   s.setup();
   // Let the normal vibration die, then fit the velocity's slope over a later interval.
   const double t1 = 0.02, t2 = 0.06;
-  while (s.time() < t1)
+  while (s.time() < t1) {
     s.step();
+  }
   const double v1 = s.particles().vx[0], time1 = s.time();
-  while (s.time() < t2)
+  while (s.time() < t2) {
     s.step();
+  }
   const double v2 = s.particles().vx[0];
   const double slip = std::abs(v2 + s.particles().omega[0] * kR) / std::abs(v2);
   return {(v2 - v1) / (s.time() - time1), slip};
@@ -281,8 +284,9 @@ TEST(DemImpact, SupercriticalStepIsStoppedBeforeNaN) {
     EXPECT_NE(std::string(e.what()).find("energy grew"), std::string::npos);
   }
   EXPECT_TRUE(stopped);
-  for (double v : s.particles().vy)
+  for (double v : s.particles().vy) {
     EXPECT_TRUE(std::isfinite(v));
+  }
   EXPECT_LT(s.step_index(), 2000); // caught early, long before any overflow
 }
 

@@ -32,9 +32,10 @@ Domain big_box() {
 
 double kinetic(const Particles& p) {
   double e = 0.0;
-  for (std::size_t k = 0; k < p.size(); ++k)
+  for (std::size_t k = 0; k < p.size(); ++k) {
     e += 0.5 * p.mass[k] * (p.vx[k] * p.vx[k] + p.vy[k] * p.vy[k]) +
          0.5 / p.inv_inertia[k] * p.omega[k] * p.omega[k];
+  }
   return e;
 }
 
@@ -46,8 +47,9 @@ void run_collision(System& s, int max_steps) {
     const Particles& p = s.particles();
     const bool loaded = std::abs(p.fx[0]) + std::abs(p.fy[0]) > 0.0;
     touched = touched || loaded;
-    if (touched && !loaded)
+    if (touched && !loaded) {
       return;
+    }
   }
   FAIL() << "the collision did not end in " << max_steps << " steps";
 }
@@ -211,8 +213,9 @@ std::vector<double> sweep(int which, int n_samples) {
 
 double max_jump(const std::vector<double>& f) {
   double m = 0.0;
-  for (std::size_t k = 3; k < f.size(); ++k)
+  for (std::size_t k = 3; k < f.size(); ++k) {
     m = std::max(m, std::abs(f[k] - f[k - 3]));
+  }
   return m;
 }
 
@@ -220,10 +223,12 @@ TEST(DemPolygonContact, ForceIsContinuousFromVertexEdgeToEdgeEdge) {
   for (int which : {0, 1}) {
     const std::vector<double> coarse = sweep(which, 2000), fine = sweep(which, 4000);
     double f_max = 0.0, f_end = 0.0;
-    for (double v : fine)
+    for (double v : fine) {
       f_max = std::max(f_max, std::abs(v));
-    for (std::size_t c = 0; c < 3; ++c)
+    }
+    for (std::size_t c = 0; c < 3; ++c) {
       f_end += std::abs(fine[fine.size() - 3 + c]);
+    }
     ASSERT_GT(f_max, 0.0) << which; // the contact is on for (most of) the sweep
     if (which == 1) {
       EXPECT_EQ(f_end, 0.0); // the vertex has left the slab

@@ -19,7 +19,7 @@ TEST(DemSink, RemovalKeepsBondGraphConsistentAndMassExact) {
   Particles p;
   const double h = std::sqrt(3.0) * kR;
   std::int64_t id = 0;
-  for (int j = 0; j < ny; ++j)
+  for (int j = 0; j < ny; ++j) {
     for (int i = 0; i < nx; ++i) {
       // Radii vary so the masses are not all equal (an exact sum is then a real check).
       const double r = kR * (1.0 - 0.02 * ((i * 7 + j * 3) % 5));
@@ -29,10 +29,12 @@ TEST(DemSink, RemovalKeepsBondGraphConsistentAndMassExact) {
         p.inv_inertia.back() = 0.0;
       }
     }
+  }
   const double cx = 2.0 * kR * (nx / 2), cy = h * (ny / 2);
   std::size_t n_cut = 0;
-  for (std::size_t k = 0; k < p.size(); ++k)
+  for (std::size_t k = 0; k < p.size(); ++k) {
     n_cut += std::hypot(p.x[k] - cx, p.y[k] - cy) < 1.5 * kR + p.radius[k];
+  }
   ContactLaw law;
   law.kn = 1.0e6;
   Settings st;
@@ -67,8 +69,9 @@ TEST(DemSink, RemovalKeepsBondGraphConsistentAndMassExact) {
   EXPECT_EQ(n0, static_cast<std::size_t>(nx * ny) - n_cut);
   EXPECT_GT(n_cut, 0u);
   std::vector<std::pair<std::int64_t, double>> all;
-  for (std::size_t k = 0; k < s.particles().size(); ++k)
+  for (std::size_t k = 0; k < s.particles().size(); ++k) {
     all.emplace_back(s.particles().id[k], s.particles().mass[k]);
+  }
 
   s.run(3000);
 
@@ -87,10 +90,12 @@ TEST(DemSink, RemovalKeepsBondGraphConsistentAndMassExact) {
   // ones between survivors, less the ones that broke (each logged).
   EXPECT_TRUE(s.bonds().consistent(q));
   std::set<std::pair<std::int64_t, std::int64_t>> now, broken;
-  for (const Bond& bd : s.bonds().bonds)
+  for (const Bond& bd : s.bonds().bonds) {
     now.insert({bd.id_i, bd.id_j});
-  for (const BondBreak& br : s.bonds().breaks)
+  }
+  for (const BondBreak& br : s.bonds().breaks) {
     broken.insert({br.id_i, br.id_j});
+  }
   std::size_t expected = 0;
   for (const Bond& bd : initial_bonds) {
     const bool alive = present.count(bd.id_i) && present.count(bd.id_j);
@@ -103,22 +108,26 @@ TEST(DemSink, RemovalKeepsBondGraphConsistentAndMassExact) {
   // The neighbour list names only existing particles.
   const NeighborList& nl = s.neighbors();
   ASSERT_EQ(nl.offset.size(), q.size() + 1);
-  for (std::uint32_t j : nl.other)
+  for (std::uint32_t j : nl.other) {
     EXPECT_LT(j, q.size());
+  }
 
   // Mass inventory: every initial particle is exactly once remaining or removed, with its
   // mass unchanged, so the sums in id order agree to the last bit.
   std::vector<std::pair<std::int64_t, double>> after;
-  for (std::size_t k = 0; k < q.size(); ++k)
+  for (std::size_t k = 0; k < q.size(); ++k) {
     after.emplace_back(q.id[k], q.mass[k]);
-  for (const Removal& r : s.removals())
+  }
+  for (const Removal& r : s.removals()) {
     after.emplace_back(r.id, r.mass);
+  }
   std::sort(after.begin(), after.end());
   std::sort(all.begin(), all.end());
   ASSERT_EQ(after, all);
   double m_after = 0.0;
-  for (const auto& [i, m] : after)
+  for (const auto& [i, m] : after) {
     m_after += m;
+  }
   EXPECT_EQ(m_after, s.initial_mass());
 }
 

@@ -29,6 +29,8 @@ constexpr double kMu = 1e-3;             // Pa s
 /// what a user's own mesh looks like to the solver). `scale` divides both sizes.
 coupler::CouplingMesh graded(double scale) {
   flow::PerforationSpec s = flow::schema_defaults().mesh.perforation;
+  s.well_radius = kRw;
+  s.outer_radius = kRe;
   s.size_well = 0.001 / scale;
   s.size_outer = 0.01 / scale;
   return flow::generate_perforation_mesh(s);

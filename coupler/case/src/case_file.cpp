@@ -28,16 +28,19 @@ namespace {
 std::string format_what(const std::string& file, int line, const std::string& key,
                         const std::string& message) {
   std::string out = file + ":" + std::to_string(line) + ": ";
-  if (!key.empty())
+  if (!key.empty()) {
     out += "key '" + key + "': ";
+  }
   return out + message;
 }
 
 std::string join_key(const std::string& prefix, const std::string& rest) {
-  if (prefix.empty())
+  if (prefix.empty()) {
     return rest;
-  if (rest.empty())
+  }
+  if (rest.empty()) {
     return prefix;
+  }
   return prefix + "." + rest;
 }
 
@@ -50,15 +53,18 @@ struct Problem {
 };
 
 bool in_choices(const KeySpec& spec, const toml::node& v) {
-  if (!spec.number_choices)
+  if (!spec.number_choices) {
     return true;
+  }
   for (const auto& c : *spec.number_choices) {
     if (auto i = v.as_integer()) {
-      if (c.is_integer ? c.i == i->get() : c.d == static_cast<double>(i->get()))
+      if (c.is_integer ? c.i == i->get() : c.d == static_cast<double>(i->get())) {
         return true;
+      }
     } else if (auto d = v.as_floating_point()) {
-      if (c.d == d->get())
+      if (c.d == d->get()) {
         return true;
+      }
     }
   }
   return false;
@@ -66,16 +72,18 @@ bool in_choices(const KeySpec& spec, const toml::node& v) {
 
 bool below(const detail::Number& bound, const toml::node& v, bool exclusive) {
   // v < bound (or v <= bound when exclusive), comparing integers exactly.
-  if (auto i = v.as_integer(); i && bound.is_integer)
+  if (auto i = v.as_integer(); i && bound.is_integer) {
     return exclusive ? i->get() <= bound.i : i->get() < bound.i;
+  }
   const double x =
       v.as_integer() ? static_cast<double>(v.as_integer()->get()) : v.as_floating_point()->get();
   return exclusive ? x <= bound.d : x < bound.d;
 }
 
 bool above(const detail::Number& bound, const toml::node& v, bool exclusive) {
-  if (auto i = v.as_integer(); i && bound.is_integer)
+  if (auto i = v.as_integer(); i && bound.is_integer) {
     return exclusive ? i->get() >= bound.i : i->get() > bound.i;
+  }
   const double x =
       v.as_integer() ? static_cast<double>(v.as_integer()->get()) : v.as_floating_point()->get();
   return exclusive ? x >= bound.d : x > bound.d;
@@ -88,48 +96,61 @@ std::optional<Problem> scalar_problem(const KeySpec& spec, const std::string& ty
   std::string type_noun = noun(spec.type, spec.length);
   if ((type == "integer" || type == "float") && v.is_string() &&
       std::find(spec.also.begin(), spec.also.end(), std::string(v.as_string()->get())) !=
-          spec.also.end())
+          spec.also.end()) {
     return std::nullopt;
-  for (const std::string& a : spec.also)
+  }
+  for (const std::string& a : spec.also) {
     type_noun += " or " + quote(a);
+  }
   if (type == "integer") {
-    if (!v.is_integer())
+    if (!v.is_integer()) {
       return Problem{"wrong_type", "expected " + type_noun + got};
+    }
   } else if (type == "float") {
-    if (!v.is_integer() && !v.is_floating_point())
+    if (!v.is_integer() && !v.is_floating_point()) {
       return Problem{"wrong_type", "expected " + type_noun + got};
-    if (v.is_floating_point() && !std::isfinite(v.as_floating_point()->get()))
+    }
+    if (v.is_floating_point() && !std::isfinite(v.as_floating_point()->get())) {
       return Problem{"out_of_range", "expected a finite float" + got};
+    }
   } else if (type == "string") {
-    if (!v.is_string())
+    if (!v.is_string()) {
       return Problem{"wrong_type", "expected " + type_noun + got};
+    }
     const std::string s(v.as_string()->get());
     if (spec.string_choices && std::find(spec.string_choices->begin(), spec.string_choices->end(),
                                          s) == spec.string_choices->end()) {
       std::string opts;
-      for (std::size_t i = 0; i < spec.string_choices->size(); ++i)
+      for (std::size_t i = 0; i < spec.string_choices->size(); ++i) {
         opts += (i ? ", " : "") + quote((*spec.string_choices)[i]);
+      }
       return Problem{"bad_choice", "expected one of " + opts + got};
     }
-    if (spec.pattern_re && !std::regex_match(s, std::regex(*spec.pattern_re)))
+    if (spec.pattern_re && !std::regex_match(s, std::regex(*spec.pattern_re))) {
       return Problem{"bad_choice", "expected a string matching " + *spec.pattern_re + got};
+    }
     return std::nullopt;
   } else if (type == "bool") {
-    if (!v.is_boolean())
+    if (!v.is_boolean()) {
       return Problem{"wrong_type", "expected " + noun(spec.type) + got};
+    }
     return std::nullopt;
   }
   bool bad = false;
-  if (spec.min && below(*spec.min, v, spec.min_exclusive))
+  if (spec.min && below(*spec.min, v, spec.min_exclusive)) {
     bad = true;
-  if (spec.max && above(*spec.max, v, spec.max_exclusive))
+  }
+  if (spec.max && above(*spec.max, v, spec.max_exclusive)) {
     bad = true;
-  if (bad)
+  }
+  if (bad) {
     return Problem{"out_of_range", "expected " + spec.expected() + got};
+  }
   if (!in_choices(spec, v)) {
     std::string opts;
-    for (std::size_t i = 0; i < spec.number_choices->size(); ++i)
+    for (std::size_t i = 0; i < spec.number_choices->size(); ++i) {
       opts += (i ? ", " : "") + format_number((*spec.number_choices)[i]);
+    }
     return Problem{"bad_choice", "expected one of " + opts + got};
   }
   return std::nullopt;
@@ -137,30 +158,38 @@ std::optional<Problem> scalar_problem(const KeySpec& spec, const std::string& ty
 
 std::optional<Problem> check_value(const KeySpec& spec, const toml::node& v) {
   if (spec.type == "table") {
-    if (!v.is_table())
+    if (!v.is_table()) {
       return Problem{"wrong_type", "expected a table, got " + describe(v)};
+    }
     return std::nullopt;
   }
   if (spec.type == "table_array") {
     const toml::array* a = v.as_array();
-    if (a == nullptr)
+    if (a == nullptr) {
       return Problem{"wrong_type", "expected an array of tables, got " + describe(v)};
-    for (std::size_t i = 0; i < a->size(); ++i)
-      if (!(*a)[i].is_table())
+    }
+    for (std::size_t i = 0; i < a->size(); ++i) {
+      if (!(*a)[i].is_table()) {
         return Problem{"wrong_type", "expected an array of tables, got " + describe((*a)[i]) +
                                          " at index " + std::to_string(i)};
+      }
+    }
     return std::nullopt;
   }
   const std::string et = spec.element_type();
-  if (et.empty())
+  if (et.empty()) {
     return scalar_problem(spec, spec.type, v);
+  }
   const toml::array* a = v.as_array();
   const std::string expected = noun(spec.type, spec.length);
-  if (a == nullptr || (spec.length && static_cast<std::int64_t>(a->size()) != *spec.length))
+  if (a == nullptr || (spec.length && static_cast<std::int64_t>(a->size()) != *spec.length)) {
     return Problem{"wrong_type", "expected " + expected + ", got " + describe(v)};
-  for (std::size_t i = 0; i < a->size(); ++i)
-    if (auto p = scalar_problem(spec, et, (*a)[i], std::to_string(i)))
+  }
+  for (std::size_t i = 0; i < a->size(); ++i) {
+    if (auto p = scalar_problem(spec, et, (*a)[i], std::to_string(i))) {
       return p;
+    }
+  }
   return std::nullopt;
 }
 
@@ -173,9 +202,10 @@ void insert_converted(toml::table& out, const std::string& key, const KeySpec& s
     out.insert_or_assign(key, d);
   } else if (spec.type == "array_float") {
     toml::array a;
-    for (const toml::node& e : *v.as_array())
+    for (const toml::node& e : *v.as_array()) {
       a.push_back(e.is_integer() ? static_cast<double>(e.as_integer()->get())
                                  : e.as_floating_point()->get());
+    }
     out.insert_or_assign(key, std::move(a));
   } else {
     out.insert_or_assign(key, v);
@@ -193,8 +223,9 @@ const toml::node* get_path(const toml::table& root, const std::string& dotted) {
     std::vector<std::size_t> indices;
     while (part.ends_with("]")) {
       const std::size_t open = part.rfind('[');
-      if (open == std::string::npos)
+      if (open == std::string::npos) {
         return nullptr;
+      }
       try {
         indices.insert(indices.begin(), std::stoul(part.substr(open + 1)));
       } catch (const std::exception&) {
@@ -208,8 +239,9 @@ const toml::node* get_path(const toml::table& root, const std::string& dotted) {
       const toml::array* a = cur ? cur->as_array() : nullptr;
       cur = (a && i < a->size()) ? a->get(i) : nullptr;
     }
-    if (dot == std::string::npos)
+    if (dot == std::string::npos) {
       return cur;
+    }
     start = dot + 1;
   }
   return nullptr;
@@ -218,12 +250,14 @@ const toml::node* get_path(const toml::table& root, const std::string& dotted) {
 /// Levenshtein distance (insert, delete, substitute), for "did you mean" hints.
 std::size_t edit_distance(const std::string& a, const std::string& b) {
   std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j)
+  for (std::size_t j = 0; j <= b.size(); ++j) {
     prev[j] = j;
+  }
   for (std::size_t i = 1; i <= a.size(); ++i) {
     cur[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j)
+    for (std::size_t j = 1; j <= b.size(); ++j) {
       cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] != b[j - 1])});
+    }
     std::swap(prev, cur);
   }
   return prev[b.size()];
@@ -275,11 +309,13 @@ public:
         err(line_of(v), key, "unknown_key", unknown_message(nullptr, {}, key));
       }
     }
-    if (root != nullptr)
+    if (root != nullptr) {
       fill(*root, {}, &doc_, out, "", 1);
+    }
     for (const auto& [name, sec] : schema_.sections) {
-      if (name.empty() || doc_.contains(name))
+      if (name.empty() || doc_.contains(name)) {
         continue;
+      }
       if (sec.required) {
         err(1, name, "missing_key", "missing required section: expected a [" + name + "] table");
         continue;
@@ -322,19 +358,25 @@ private:
                               const std::string& name) {
     std::vector<std::string> known;
     if (section == nullptr) {
-      for (const auto& [name, sec] : schema_.sections)
-        if (!name.empty())
+      for (const auto& [name, sec] : schema_.sections) {
+        if (!name.empty()) {
           known.push_back(name);
-      if (const Section* root = find_section(""))
-        for (const KeySpec& s : root->keys)
-          if (s.parts.size() == 1)
+        }
+      }
+      if (const Section* root = find_section("")) {
+        for (const KeySpec& s : root->keys) {
+          if (s.parts.size() == 1) {
             known.push_back(s.pattern);
+          }
+        }
+      }
     } else {
       for (const KeySpec* spec : section->children(parts)) {
         const std::string& last = spec->parts.back();
         if (last == "*") {
-          if (spec->names)
+          if (spec->names) {
             known.insert(known.end(), spec->names->begin(), spec->names->end());
+          }
         } else {
           known.push_back(last);
         }
@@ -342,14 +384,17 @@ private:
     }
     std::sort(known.begin(), known.end());
     known.erase(std::unique(known.begin(), known.end()), known.end());
-    if (known.empty())
+    if (known.empty()) {
       return "unknown key; this table takes no keys";
+    }
     std::string out = "unknown key";
-    if (auto near = closest(name, known))
+    if (auto near = closest(name, known)) {
       out += " (did you mean '" + *near + "'?)";
+    }
     out += "; expected one of: ";
-    for (std::size_t i = 0; i < known.size(); ++i)
+    for (std::size_t i = 0; i < known.size(); ++i) {
       out += (i ? ", " : "") + known[i];
+    }
     return out;
   }
 
@@ -406,24 +451,28 @@ private:
     for (const KeySpec* spec : section.children(parts)) {
       const std::string& last = spec->parts.back();
       if (last == "*") {
-        if (spec->type == "table" && spec->names && spec->has_default())
-          for (const std::string& n : *spec->names)
+        if (spec->type == "table" && spec->names && spec->has_default()) {
+          for (const std::string& n : *spec->names) {
             if (node == nullptr || !node->contains(n)) {
               std::vector<std::string> sub = parts;
               sub.push_back(n);
               toml::table& child = new_table(out, n);
               table(section, sub, nullptr, child, join_key(key, n), line);
             }
+          }
+        }
         continue;
       }
-      if (node != nullptr && node->contains(last))
+      if (node != nullptr && node->contains(last)) {
         continue;
+      }
       const std::string subkey = join_key(key, last);
       bool required = spec->required;
       for (const auto& [sibling, word] : spec->required_unless) {
         const toml::node* n = node != nullptr ? node->get(sibling) : nullptr;
-        if (n != nullptr && n->is_string() && n->as_string()->get() == word)
+        if (n != nullptr && n->is_string() && n->as_string()->get() == word) {
           required = false;
+        }
       }
       if (required) {
         err(line, subkey, "missing_key", "missing required key: expected " + spec->expected());
@@ -458,26 +507,29 @@ private:
 /// Rules that involve more than one key; the same list, in the same order, as case_file.py.
 void check_consistency(Validator& v, const toml::table& doc, const toml::table& filled) {
   const toml::table* c = filled["coupling"].as_table();
-  if (c == nullptr)
+  if (c == nullptr) {
     return;
+  }
   auto line_in_doc = [&](const std::string& path, int fallback) {
     const toml::node* n = get_path(doc, path);
     return n ? line_of(*n) : fallback;
   };
   const std::string transport = (*c)["transport"].value_or(std::string());
   const std::int64_t port = (*c)["port"].value_or(std::int64_t{0});
-  if (transport == "ipc" && port != 0)
+  if (transport == "ipc" && port != 0) {
     v.err(line_in_doc("coupling.port", 1), "coupling.port", "inconsistent",
           "expected port = 0 with transport = \"ipc\" (a port is only used with \"tcp\"), got " +
               std::to_string(port));
+  }
   const toml::node* hb = c->get("heartbeat_interval");
   const toml::node* pt = c->get("peer_timeout");
   if (hb && pt && hb->is_floating_point() && pt->is_floating_point()) {
     const double h = hb->as_floating_point()->get(), p = pt->as_floating_point()->get();
     if (!(p > h)) {
       int line = line_in_doc("coupling.peer_timeout", 0);
-      if (line == 0)
+      if (line == 0) {
         line = line_in_doc("coupling.heartbeat_interval", line_in_doc("coupling", 1));
+      }
       v.err(line, "coupling.peer_timeout", "inconsistent",
             "expected peer_timeout > heartbeat_interval = " + format_float(h) + ", got " +
                 format_float(p) + " (a live peer would be declared dead between two heartbeats)");
@@ -495,12 +547,16 @@ void check_consistency(Validator& v, const toml::table& doc, const toml::table& 
 
 /// The schema's own defaults must pass the schema's checks.
 void check_defaults(const Schema& schema) {
-  for (const auto& [name, sec] : schema.sections)
-    for (const KeySpec& spec : sec.keys)
-      if (spec.has_default() && spec.type != "table")
-        if (auto p = check_value(spec, spec.default_node()))
+  for (const auto& [name, sec] : schema.sections) {
+    for (const KeySpec& spec : sec.keys) {
+      if (spec.has_default() && spec.type != "table") {
+        if (auto p = check_value(spec, spec.default_node())) {
           throw CaseError(spec.file, 0, "keys." + spec.pattern + ".default", "invalid_schema",
                           p->message);
+        }
+      }
+    }
+  }
 }
 
 void write_json(std::ostream& os, const toml::node& n) {
@@ -545,13 +601,15 @@ Case::~Case() = default;
 
 Case Case::load(const std::filesystem::path& file) {
   std::error_code ec;
-  if (std::filesystem::is_directory(file, ec))
+  if (std::filesystem::is_directory(file, ec)) {
     throw CaseError(file.string(), 0, "", "syntax",
                     "cannot read the file: it is a folder, not a case file");
+  }
   std::ifstream in(file, std::ios::binary);
-  if (!in)
+  if (!in) {
     throw CaseError(file.string(), 0, "", "syntax",
                     std::string("cannot read the file: ") + std::strerror(errno));
+  }
   std::stringstream ss;
   ss << in.rdbuf();
   Case c = parse(ss.str(), file.string());
@@ -571,28 +629,33 @@ Case Case::parse(std::string_view text, const std::string& name) {
   }
   // The version first: a file for another version is not worth checking key by key.
   const toml::node* ver = doc.get("schema");
-  if (ver == nullptr)
+  if (ver == nullptr) {
     throw CaseError(name, 1, "schema", "missing_key",
                     "missing required key: expected an integer (the case-format version, " +
                         std::to_string(detail::case_format_version) + " for this build)");
-  if (!ver->is_integer())
+  }
+  if (!ver->is_integer()) {
     throw CaseError(name, line_of(*ver), "schema", "wrong_type",
                     "expected an integer, got " + describe(*ver));
-  if (ver->as_integer()->get() != detail::case_format_version)
+  }
+  if (ver->as_integer()->get() != detail::case_format_version) {
     throw CaseError(name, line_of(*ver), "schema", "bad_schema_version",
                     "expected " + std::to_string(detail::case_format_version) +
                         " (the case-format version this build reads), got " +
                         std::to_string(ver->as_integer()->get()));
+  }
   Case c;
   c.impl_->path = name;
   Validator v(schema, doc);
   v.run(c.impl_->filled);
-  if (!v.errors.empty())
+  if (!v.errors.empty()) {
     throw_first(name, v.errors);
+  }
   v.resolve_deferred(c.impl_->filled);
   check_consistency(v, doc, c.impl_->filled);
-  if (!v.errors.empty())
+  if (!v.errors.empty()) {
     throw_first(name, v.errors);
+  }
   c.impl_->doc = std::move(doc); // moved, not copied: a copy drops the source positions
   return c;
 }
@@ -608,17 +671,19 @@ std::filesystem::path Case::dir() const {
 
 std::filesystem::path Case::resolve(const std::string& relative) const {
   const std::filesystem::path r(relative);
-  if (r.is_absolute())
+  if (r.is_absolute()) {
     return r;
+  }
   return (std::filesystem::absolute(dir()) / r).lexically_normal();
 }
 
 namespace {
 const toml::node& need(const Case& c, const toml::table& t, std::string_view key) {
   const toml::node* n = get_path(t, std::string(key));
-  if (n == nullptr)
+  if (n == nullptr) {
     throw CaseError(c.path().string(), 0, std::string(key), "missing_key",
                     "not set in the case and without a default");
+  }
   return *n;
 }
 
@@ -645,47 +710,54 @@ bool Case::is_string(std::string_view key) const {
 
 double Case::get_f64(std::string_view key) const {
   const toml::node& n = need(*this, impl_->filled, key);
-  if (auto d = n.as_floating_point())
+  if (auto d = n.as_floating_point()) {
     return d->get();
-  if (auto i = n.as_integer())
+  }
+  if (auto i = n.as_integer()) {
     return static_cast<double>(i->get());
+  }
   wrong(*this, key, "a float", n);
 }
 
 std::int64_t Case::get_i64(std::string_view key) const {
   const toml::node& n = need(*this, impl_->filled, key);
-  if (auto i = n.as_integer())
+  if (auto i = n.as_integer()) {
     return i->get();
+  }
   wrong(*this, key, "an integer", n);
 }
 
 bool Case::get_bool(std::string_view key) const {
   const toml::node& n = need(*this, impl_->filled, key);
-  if (auto b = n.as_boolean())
+  if (auto b = n.as_boolean()) {
     return b->get();
+  }
   wrong(*this, key, "a boolean", n);
 }
 
 std::string Case::get_string(std::string_view key) const {
   const toml::node& n = need(*this, impl_->filled, key);
-  if (auto s = n.as_string())
+  if (auto s = n.as_string()) {
     return s->get();
+  }
   wrong(*this, key, "a string", n);
 }
 
 std::vector<double> Case::get_f64_array(std::string_view key) const {
   const toml::node& n = need(*this, impl_->filled, key);
   const toml::array* a = n.as_array();
-  if (a == nullptr)
+  if (a == nullptr) {
     wrong(*this, key, "an array of floats", n);
+  }
   std::vector<double> out;
   for (const toml::node& e : *a) {
-    if (auto d = e.as_floating_point())
+    if (auto d = e.as_floating_point()) {
       out.push_back(d->get());
-    else if (auto i = e.as_integer())
+    } else if (auto i = e.as_integer()) {
       out.push_back(static_cast<double>(i->get()));
-    else
+    } else {
       wrong(*this, key, "an array of floats", n);
+    }
   }
   return out;
 }
@@ -693,14 +765,16 @@ std::vector<double> Case::get_f64_array(std::string_view key) const {
 std::vector<std::string> Case::get_string_array(std::string_view key) const {
   const toml::node& n = need(*this, impl_->filled, key);
   const toml::array* a = n.as_array();
-  if (a == nullptr)
+  if (a == nullptr) {
     wrong(*this, key, "an array of strings", n);
+  }
   std::vector<std::string> out;
   for (const toml::node& e : *a) {
-    if (auto s = e.as_string())
+    if (auto s = e.as_string()) {
       out.push_back(s->get());
-    else
+    } else {
       wrong(*this, key, "an array of strings", n);
+    }
   }
   return out;
 }

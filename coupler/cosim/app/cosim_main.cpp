@@ -65,12 +65,14 @@ int main(int argc, char** argv) {
     const int code = app.exit(e);
     return code == 0 ? 0 : kExitCaseError;
   }
-  if (*check)
+  if (*check) {
     return check_case(check_case_file);
+  }
   if (*keys) {
     try {
-      for (const auto& f : coupler::make_key_folder(keys_dir, key_names, replace_keys))
+      for (const auto& f : coupler::make_key_folder(keys_dir, key_names, replace_keys)) {
         std::printf("wrote %s\n", f.c_str());
+      }
       std::printf("cosim needs cosim.key and every NAME.pub; participant NAME needs NAME.key and "
                   "cosim.pub. Set coupling.keys = \"%s\" in the case.\n",
                   keys_dir.c_str());
@@ -81,17 +83,23 @@ int main(int argc, char** argv) {
     }
   }
   options.case_file = run_case_file;
-  if (!out_dir.empty())
+  if (!out_dir.empty()) {
     options.out_dir = out_dir;
-  if (windows > 0)
+  }
+  if (windows > 0) {
     options.windows = windows;
-  if (no_progress)
+  }
+  if (no_progress) {
     options.progress = false;
-  if (!fluid_model.empty())
+  }
+  if (!fluid_model.empty()) {
     options.fluid_model = fluid_model;
-  if (!shadow_model.empty())
+  }
+  if (!shadow_model.empty()) {
     options.shadow_model = shadow_model;
-  if (!restart_dir.empty())
+  }
+  if (!restart_dir.empty()) {
     options.restart = restart_dir;
+  }
   return run_case(options);
 }

@@ -71,8 +71,9 @@ std::string signal_name(int signal) {
 }
 
 std::string ExitStatus::describe() const {
-  if (exited)
+  if (exited) {
     return "exited with status " + std::to_string(code);
+  }
   return "was killed by signal " + std::to_string(signal) + " (" + signal_name(signal) + ")";
 }
 
@@ -93,18 +94,21 @@ bool is_executable_file(const fs::path& p) {
 
 fs::path resolve_program(const std::string& program, const fs::path& case_dir,
                          const fs::path& self_dir) {
-  if (program.empty())
+  if (program.empty()) {
     throw std::runtime_error("empty program name");
+  }
   if (program.find('/') != std::string::npos) {
     fs::path p = program;
-    if (p.is_relative())
+    if (p.is_relative()) {
       p = case_dir / p;
+    }
     p = p.lexically_normal();
-    if (!is_executable_file(p))
+    if (!is_executable_file(p)) {
       throw std::runtime_error("program '" + program + "': " + p.string() +
                                " is not an executable file (a path with '/' is relative to the "
                                "case folder " +
                                case_dir.string() + ")");
+    }
     return p;
   }
   std::vector<fs::path> searched{self_dir};
@@ -113,14 +117,17 @@ fs::path resolve_program(const std::string& program, const fs::path& case_dir,
     std::size_t start = 0;
     while (start <= s.size()) {
       const std::size_t end = std::min(s.find(':', start), s.size());
-      if (end > start)
+      if (end > start) {
         searched.emplace_back(s.substr(start, end - start));
+      }
       start = end + 1;
     }
   }
-  for (const auto& dir : searched)
-    if (is_executable_file(dir / program))
+  for (const auto& dir : searched) {
+    if (is_executable_file(dir / program)) {
       return dir / program;
+    }
+  }
   std::string where = self_dir.string() + " (beside cosim) and PATH";
   throw std::runtime_error("program '" + program + "' not found in " + where);
 }
@@ -131,23 +138,27 @@ ChildProcess::ChildProcess(std::string name, const fs::path& program,
   std::vector<std::string> argv_s{program.string()};
   argv_s.insert(argv_s.end(), args.begin(), args.end());
   std::vector<char*> argv;
-  for (auto& a : argv_s)
+  argv.reserve(argv_s.size() + 1);
+  for (auto& a : argv_s) {
     argv.push_back(a.data());
+  }
   argv.push_back(nullptr);
 
   // Everything the child needs is prepared before fork: after it only async-signal-safe calls.
   int log_fd = -1;
   if (!log_file.empty()) {
     log_fd = ::open(log_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-    if (log_fd < 0)
+    if (log_fd < 0) {
       throw std::runtime_error("cannot open log file " + log_file.string() + ": " +
                                std::strerror(errno));
+    }
   }
   const int null_fd = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
   // The child reports an exec failure through this pipe; a successful exec closes it.
   int report[2];
-  if (::pipe2(report, O_CLOEXEC) != 0)
+  if (::pipe2(report, O_CLOEXEC) != 0) {
     throw std::runtime_error(std::string("pipe: ") + std::strerror(errno));
+  }
   const pid_t parent = ::getpid();
 
   const pid_t pid = ::fork();
@@ -155,22 +166,26 @@ ChildProcess::ChildProcess(std::string name, const fs::path& program,
     const int err = errno;
     ::close(report[0]);
     ::close(report[1]);
-    if (log_fd >= 0)
+    if (log_fd >= 0) {
       ::close(log_fd);
-    if (null_fd >= 0)
+    }
+    if (null_fd >= 0) {
       ::close(null_fd);
+    }
     throw std::runtime_error("cannot start " + label() + ": fork: " + std::strerror(err));
   }
   if (pid == 0) {
     ::setpgid(0, 0);
     ::prctl(PR_SET_PDEATHSIG, SIGKILL);
-    if (::getppid() != parent) // cosim died before prctl took effect
+    if (::getppid() != parent) { // cosim died before prctl took effect
       ::_exit(127);
+    }
     sigset_t none;
     sigemptyset(&none);
     ::sigprocmask(SIG_SETMASK, &none, nullptr);
-    if (null_fd >= 0)
+    if (null_fd >= 0) {
       ::dup2(null_fd, 0);
+    }
     if (log_fd >= 0) {
       ::dup2(log_fd, 1);
       ::dup2(log_fd, 2);
@@ -183,15 +198,17 @@ ChildProcess::ChildProcess(std::string name, const fs::path& program,
   pid_ = pid;
   ::setpgid(pid, pid); // also here, so the group exists before we might signal it
   ::close(report[1]);
-  if (log_fd >= 0)
+  if (log_fd >= 0) {
     ::close(log_fd);
-  if (null_fd >= 0)
+  }
+  if (null_fd >= 0) {
     ::close(null_fd);
+  }
   int err = 0;
   ssize_t n;
-  do
+  do {
     n = ::read(report[0], &err, sizeof err);
-  while (n < 0 && errno == EINTR);
+  } while (n < 0 && errno == EINTR);
   ::close(report[0]);
   if (n == static_cast<ssize_t>(sizeof err)) {
     int status = 0;
@@ -218,12 +235,14 @@ std::string ChildProcess::label() const {
 }
 
 std::optional<ExitStatus> ChildProcess::poll() {
-  if (status_ || pid_ <= 0)
+  if (status_ || pid_ <= 0) {
     return status_;
+  }
   int status = 0;
   const pid_t r = ::waitpid(pid_, &status, WNOHANG);
-  if (r == pid_)
+  if (r == pid_) {
     status_ = ExitStatus::from_wait_status(status);
+  }
   return status_;
 }
 
@@ -231,21 +250,25 @@ std::optional<ExitStatus> ChildProcess::wait_for(double seconds) {
   const auto deadline =
       std::chrono::steady_clock::now() + std::chrono::duration<double>(std::max(0.0, seconds));
   while (true) {
-    if (auto s = poll())
+    if (auto s = poll()) {
       return s;
-    if (std::chrono::steady_clock::now() >= deadline)
+    }
+    if (std::chrono::steady_clock::now() >= deadline) {
       return std::nullopt;
+    }
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
 }
 
 ExitStatus ChildProcess::stop(double grace) {
-  if (auto s = wait_for(grace))
+  if (auto s = wait_for(grace)) {
     return *s;
+  }
   ::kill(-pid_, SIGTERM);
   ::kill(-pid_, SIGCONT); // a stopped (hung) child acts on SIGTERM only once continued
-  if (auto s = wait_for(grace))
+  if (auto s = wait_for(grace)) {
     return *s;
+  }
   ::kill(-pid_, SIGKILL);
   ::kill(pid_, SIGKILL);
   int status = 0;
@@ -256,21 +279,24 @@ ExitStatus ChildProcess::stop(double grace) {
 }
 
 void ChildProcess::send_signal(int signal) {
-  if (pid_ > 0 && !poll())
+  if (pid_ > 0 && !poll()) {
     ::kill(-pid_, signal);
+  }
 }
 
 std::vector<std::string> ChildProcess::log_tail(std::size_t n) const {
   std::vector<std::string> out;
-  if (log_file_.empty() || n == 0)
+  if (log_file_.empty() || n == 0) {
     return out;
+  }
   std::ifstream in(log_file_);
   std::deque<std::string> lines;
   std::string line;
   while (std::getline(in, line)) {
     lines.push_back(line);
-    if (lines.size() > n)
+    if (lines.size() > n) {
       lines.pop_front();
+    }
   }
   out.assign(lines.begin(), lines.end());
   return out;

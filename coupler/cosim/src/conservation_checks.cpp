@@ -56,8 +56,9 @@ int status_code(CheckStatus s) {
 
 double solid_area(const std::vector<double>& areas, const std::vector<double>& porosity) {
   double s = 0.0;
-  for (std::size_t e = 0; e < areas.size() && e < porosity.size(); ++e)
+  for (std::size_t e = 0; e < areas.size() && e < porosity.size(); ++e) {
     s += (1.0 - porosity[e]) * areas[e];
+  }
   return s;
 }
 
@@ -102,15 +103,17 @@ const std::vector<std::string> kChecks = {"solid_volume",    "clamped_solid",  "
 
 double relative(double value, double reference) {
   const double d = std::abs(value - reference);
-  if (reference != 0.0)
+  if (reference != 0.0) {
     return d / std::abs(reference);
+  }
   return d == 0.0 ? 0.0 : std::numeric_limits<double>::infinity();
 }
 
 std::optional<double> figure(const std::map<std::string, double>& m, const std::string& key) {
   const auto it = m.find(key);
-  if (it == m.end())
+  if (it == m.end()) {
     return std::nullopt;
+  }
   return it->second;
 }
 
@@ -136,8 +139,9 @@ CheckResult measured(const std::string& name, double value, double reference, do
 CheckResult check_solid_volume(const WindowState& w) {
   const std::string name = "solid_volume";
   const auto dem = w.porosity ? figure(w.porosity->totals, "solid_area") : std::nullopt;
-  if (!dem)
+  if (!dem) {
     return not_available(name, "no totals.solid_area from the DEM");
+  }
   const double s = solid_area(*w.areas, w.porosity->porosity);
   return measured(name, s, *dem, relative(s, *dem));
 }
@@ -149,20 +153,23 @@ CheckResult check_clamped_solid(const WindowState& w) {
   const auto clamped = w.porosity ? figure(w.porosity->totals, "clamped_area") : std::nullopt;
   const auto solid =
       w.porosity ? figure(w.porosity->totals, "particle_area_in_mesh") : std::nullopt;
-  if (!clamped || !solid)
+  if (!clamped || !solid) {
     return not_available(name, "no totals.clamped_area / particle_area_in_mesh from the DEM");
+  }
   double rel = 0.0;
-  if (*solid > 0.0)
+  if (*solid > 0.0) {
     rel = *clamped / *solid;
-  else if (*clamped > 0.0)
+  } else if (*clamped > 0.0) {
     rel = std::numeric_limits<double>::infinity();
+  }
   return measured(name, *clamped, 0.0, rel);
 }
 
 CheckResult check_fluid_mass(const WindowState& w) {
   const std::string name = "fluid_mass";
-  if (!w.pressure)
+  if (!w.pressure) {
     return not_available(name, "no PRESSURE for this window");
+  }
   double net = 0.0, inflow = 0.0, outflow = 0.0;
   for (double q : w.pressure->flux) {
     net += q;
@@ -173,10 +180,11 @@ CheckResult check_fluid_mass(const WindowState& w) {
   // The inflow is the scale; a model with only outflow (a pure source) is scaled by that.
   const double scale = inflow > 0.0 ? inflow : outflow;
   double rel = 0.0;
-  if (scale > 0.0)
+  if (scale > 0.0) {
     rel = std::abs(net) / scale;
-  else if (net != 0.0)
+  } else if (net != 0.0) {
     rel = std::numeric_limits<double>::infinity();
+  }
   return measured(name, net, 0.0, rel);
 }
 
@@ -201,8 +209,9 @@ AppliedForce applied_force(const WindowState& w, std::optional<double> case_thic
     return a;
   }
   auto t = figure(w.porosity->totals, "thickness");
-  if (!t)
+  if (!t) {
     t = case_thickness;
+  }
   if (!t) {
     a.missing = "no thickness (totals.thickness, flow.thickness or dem.thickness)";
     return a;
@@ -220,10 +229,11 @@ CheckResult force_against(const std::string& name, const AppliedForce& a,
                           const std::array<double, 2>& ref, double gross) {
   const double diff = std::hypot(a.fx - ref[0], a.fy - ref[1]);
   double rel = 0.0;
-  if (gross > 0.0)
+  if (gross > 0.0) {
     rel = diff / gross;
-  else if (diff != 0.0)
+  } else if (diff != 0.0) {
     rel = std::numeric_limits<double>::infinity();
+  }
   CheckResult r = measured(name, std::hypot(a.fx, a.fy), std::hypot(ref[0], ref[1]), rel);
   r.value_xy = {a.fx, a.fy};
   r.reference_xy = ref;
@@ -235,22 +245,26 @@ CheckResult force_against(const std::string& name, const AppliedForce& a,
 // above the DEM's porosity limit (the same formula as dem::coupling::seepage_factor), 0 empty.
 double seepage_share(double phi, double limit) {
   const double solid = 1.0 - phi;
-  if (!(solid > 0.0))
+  if (!(solid > 0.0)) {
     return 0.0;
-  if (phi <= limit)
+  }
+  if (phi <= limit) {
     return 1.0;
+  }
   return solid * (1.0 + (1.0 / (1.0 - limit) - 1.0) * solid / (1.0 - limit));
 }
 
 CheckResult check_action_reaction(const WindowState& w, std::optional<double> case_thickness) {
   const std::string name = "action_reaction";
   const AppliedForce a = applied_force(w, case_thickness);
-  if (!a.missing.empty())
+  if (!a.missing.empty()) {
     return not_available(name, a.missing);
+  }
   const double t = a.thickness;
-  if (w.fluid_force == "centroid")
+  if (w.fluid_force == "centroid") {
     return not_available(name, "fluid_force = centroid: the force at each grain's centroid has no "
                                "exact identity with the fields (overlap and seepage have)");
+  }
   // overlap: each grain feels -t |P ∩ T_e| grad p_e, so the total is -t sum_e S_e grad p_e.
   // seepage: the overlap force times f(phi_e), which is 1 / (1 - phi_e) = A_e / S_e in a matrix,
   // so the total is -t sum_e A_e grad p_e over the triangles that hold solid (drag and buoyancy
@@ -283,11 +297,13 @@ CheckResult check_action_reaction(const WindowState& w, std::optional<double> ca
 // gradient computed wrongly show here.
 CheckResult check_boundary_force(const WindowState& w, std::optional<double> case_thickness) {
   const std::string name = "boundary_force";
-  if (w.fluid_force != "seepage")
+  if (w.fluid_force != "seepage") {
     return not_available(name, "fluid_force is not seepage (the identity is the seepage force's)");
+  }
   const AppliedForce a = applied_force(w, case_thickness);
-  if (!a.missing.empty())
+  if (!a.missing.empty()) {
     return not_available(name, a.missing);
+  }
   const double t = a.thickness;
   const auto& phi = w.previous_porosity->porosity;
   const double limit = w.seepage_porosity_limit.value_or(1.0);
@@ -296,7 +312,7 @@ CheckResult check_boundary_force(const WindowState& w, std::optional<double> cas
   // Boundary edges: edges of the counter-clockwise triangles that no other triangle shares.
   std::vector<std::pair<std::uint64_t, std::pair<std::int32_t, std::int32_t>>> edges;
   edges.reserve(3 * m.n_triangles());
-  for (std::size_t e = 0; e < m.n_triangles(); ++e)
+  for (std::size_t e = 0; e < m.n_triangles(); ++e) {
     for (int k = 0; k < 3; ++k) {
       const std::int32_t a = m.triangles[3 * e + static_cast<std::size_t>(k)];
       const std::int32_t b = m.triangles[3 * e + static_cast<std::size_t>((k + 1) % 3)];
@@ -304,14 +320,16 @@ CheckResult check_boundary_force(const WindowState& w, std::optional<double> cas
       const auto hi = static_cast<std::uint64_t>(static_cast<std::uint32_t>(std::max(a, b)));
       edges.push_back({(lo << 32) | hi, {a, b}});
     }
+  }
   std::sort(edges.begin(), edges.end(),
             [](const auto& x, const auto& y) { return x.first < y.first; });
   std::array<double, 2> ref{0.0, 0.0};
   double gross = 0.0;
   for (std::size_t k = 0; k < edges.size();) {
     std::size_t j = k + 1;
-    while (j < edges.size() && edges[j].first == edges[k].first)
+    while (j < edges.size() && edges[j].first == edges[k].first) {
       ++j;
+    }
     if (j - k == 1) { // on the boundary: outward normal x length = (dy, -dx) for a -> b
       const auto [a, b] = edges[k].second;
       const auto ua = static_cast<std::size_t>(a), ub = static_cast<std::size_t>(b);
@@ -325,9 +343,11 @@ CheckResult check_boundary_force(const WindowState& w, std::optional<double> cas
   }
   // The cavity: what its grains do not carry.
   std::vector<std::size_t> cavity;
-  for (std::size_t e = 0; e < phi.size(); ++e)
-    if (seepage_share(phi[e], limit) < 1.0)
+  for (std::size_t e = 0; e < phi.size(); ++e) {
+    if (seepage_share(phi[e], limit) < 1.0) {
       cavity.push_back(e);
+    }
+  }
   if (!cavity.empty()) {
     const auto g = pressure_gradients(m, p);
     for (const std::size_t e : cavity) {
@@ -342,25 +362,29 @@ CheckResult check_boundary_force(const WindowState& w, std::optional<double> cas
 
 CheckResult check_inventory(const WindowState& w) {
   const std::string name = "inventory";
-  if (!w.porosity)
+  if (!w.porosity) {
     return not_available(name, "no POROSITY");
+  }
   const auto& l = w.porosity->totals;
   const auto n0 = figure(l, "n_initial"), np = figure(l, "n_particles"),
              nr = figure(l, "n_removed"), nl = figure(l, "n_left");
-  if (!n0 || !np || !nr || !nl)
+  if (!n0 || !np || !nr || !nl) {
     return not_available(name, "needs totals.n_initial, n_particles, n_removed, n_left");
+  }
   const double total = *np + *nr + *nl;
   return measured(name, total, *n0, relative(total, *n0));
 }
 
 CheckResult check_shadow_pressure(const WindowState& w) {
   const std::string name = "shadow_pressure";
-  if (!w.pressure || !w.shadow)
+  if (!w.pressure || !w.shadow) {
     return not_available(name, w.pressure ? "no shadow model" : "no PRESSURE for this window");
+  }
   const auto& p = w.pressure->pressure;
   const auto& q = w.shadow->pressure;
-  if (p.empty() || p.size() != q.size())
+  if (p.empty() || p.size() != q.size()) {
     return not_available(name, "primary and shadow pressure differ in length");
+  }
   double dmax = 0.0, pmin = p[0], pmax = p[0];
   for (std::size_t i = 0; i < p.size(); ++i) {
     dmax = std::max(dmax, std::abs(p[i] - q[i]));
@@ -369,10 +393,11 @@ CheckResult check_shadow_pressure(const WindowState& w) {
   }
   const double range = pmax - pmin;
   double rel = 0.0;
-  if (range > 0.0)
+  if (range > 0.0) {
     rel = dmax / range;
-  else if (dmax != 0.0)
+  } else if (dmax != 0.0) {
     rel = std::numeric_limits<double>::infinity();
+  }
   return measured(name, dmax, range, rel);
 }
 
@@ -385,20 +410,27 @@ const std::vector<std::string>& ConservationChecks::check_names() {
 CheckSetting ConservationChecks::default_setting(const std::string& check) {
   // Unconfigured checks only warn: a case that wants a run stopped says so. The tolerances
   // are what the exact maps reach (round-off on sums over ~1e5 triangles) with a margin.
-  if (check == "solid_volume")
+  if (check == "solid_volume") {
     return {1e-9, CheckAction::Warn};
-  if (check == "clamped_solid")
+  }
+  if (check == "clamped_solid") {
     return {1e-2, CheckAction::Warn};
-  if (check == "boundary_force")
+  }
+  if (check == "boundary_force") {
     return {1e-6, CheckAction::Warn};
-  if (check == "fluid_mass")
+  }
+  if (check == "fluid_mass") {
     return {1e-8, CheckAction::Warn};
-  if (check == "action_reaction")
+  }
+  if (check == "action_reaction") {
     return {1e-6, CheckAction::Warn};
-  if (check == "inventory")
+  }
+  if (check == "inventory") {
     return {0.0, CheckAction::Warn};
-  if (check == "shadow_pressure")
+  }
+  if (check == "shadow_pressure") {
     return {1e-3, CheckAction::Warn};
+  }
   throw std::invalid_argument("unknown conservation check '" + check + "'");
 }
 
@@ -407,9 +439,11 @@ ConservationChecks::ConservationChecks(std::map<std::string, CheckSetting> setti
     const auto it = settings.find(name);
     settings_[name] = it != settings.end() ? it->second : default_setting(name);
   }
-  for (const auto& [name, s] : settings)
-    if (std::find(kChecks.begin(), kChecks.end(), name) == kChecks.end())
+  for (const auto& [name, s] : settings) {
+    if (std::find(kChecks.begin(), kChecks.end(), name) == kChecks.end()) {
       throw std::invalid_argument("unknown conservation check '" + name + "'");
+    }
+  }
 }
 
 ConservationChecks ConservationChecks::from_case(const Case& c) {
@@ -417,28 +451,31 @@ ConservationChecks ConservationChecks::from_case(const Case& c) {
   for (const auto& name : kChecks) {
     CheckSetting s = default_setting(name);
     const std::string base = "checks." + name + ".";
-    if (c.has(base + "tolerance"))
+    if (c.has(base + "tolerance")) {
       s.tolerance = c.get_f64(base + "tolerance");
+    }
     if (c.has(base + "action")) {
       const std::string a = c.get_string(base + "action");
-      if (a == "warn")
+      if (a == "warn") {
         s.action = CheckAction::Warn;
-      else if (a == "fail")
+      } else if (a == "fail") {
         s.action = CheckAction::Fail;
-      else if (a == "off")
+      } else if (a == "off") {
         s.action = CheckAction::Off;
-      else
+      } else {
         throw std::invalid_argument(c.path().string() + ": key '" + base + "action': expected " +
                                     "warn, fail or off, got '" + a + "'");
+      }
     }
     settings[name] = s;
   }
   ConservationChecks l(std::move(settings));
-  for (const char* key : {"flow.thickness", "dem.thickness"})
+  for (const char* key : {"flow.thickness", "dem.thickness"}) {
     if (c.has(key)) {
       l.thickness_ = c.get_f64(key);
       break;
     }
+  }
   return l;
 }
 
@@ -448,18 +485,21 @@ CheckResult ConservationChecks::judge(CheckResult r) const {
     r.status = CheckStatus::Off;
     return r;
   }
-  if (r.status == CheckStatus::NotAvailable)
+  if (r.status == CheckStatus::NotAvailable) {
     return r;
-  if (r.rel_error <= s.tolerance) // NaN fails this comparison, as it should
+  }
+  if (r.rel_error <= s.tolerance) { // NaN fails this comparison, as it should
     r.status = CheckStatus::Ok;
-  else
+  } else {
     r.status = s.action == CheckAction::Fail ? CheckStatus::Fail : CheckStatus::Warn;
+  }
   return r;
 }
 
 std::vector<CheckResult> ConservationChecks::evaluate(const WindowState& w) const {
-  if (!w.mesh || !w.areas)
+  if (!w.mesh || !w.areas) {
     throw std::invalid_argument("conservation checks: window state without a mesh");
+  }
   std::vector<CheckResult> out;
   out.push_back(judge(check_solid_volume(w)));
   out.push_back(judge(check_clamped_solid(w)));
@@ -477,8 +517,9 @@ std::string ConservationChecks::summary(std::int64_t window, double time,
   std::snprintf(head, sizeof head, "window %lld  t = %.6g s", static_cast<long long>(window), time);
   std::string line = head;
   for (const auto& r : results) {
-    if (r.status == CheckStatus::Off)
+    if (r.status == CheckStatus::Off) {
       continue;
+    }
     line += "  " + r.name + " ";
     if (r.status == CheckStatus::NotAvailable) {
       line += "n/a";
@@ -496,9 +537,11 @@ bool ConservationChecks::needs_pressure(const std::string& check) {
 }
 
 const CheckResult* ConservationChecks::first_failure(const std::vector<CheckResult>& results) {
-  for (const auto& r : results)
-    if (r.status == CheckStatus::Fail)
+  for (const auto& r : results) {
+    if (r.status == CheckStatus::Fail) {
       return &r;
+    }
+  }
   return nullptr;
 }
 

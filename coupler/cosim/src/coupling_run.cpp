@@ -39,15 +39,17 @@ std::string make_run_id() {
 std::string join_command(const std::vector<std::string>& argv) {
   std::string s;
   for (const auto& a : argv) {
-    if (!s.empty())
+    if (!s.empty()) {
       s += ' ';
+    }
     const bool plain = !a.empty() && a.find_first_of(" \t'\"\\$`*?;&|<>()") == std::string::npos;
     if (plain) {
       s += a;
     } else {
       s += '\'';
-      for (char ch : a)
+      for (char ch : a) {
         s += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
+      }
       s += '\'';
     }
   }
@@ -64,9 +66,11 @@ Message error_to(const std::string& code, const std::string& text, std::int64_t 
   Message m(MessageType::Error, "cosim");
   m.set("code", code);
   std::string one_line = text;
-  for (char& ch : one_line)
-    if (ch == '\n')
+  for (char& ch : one_line) {
+    if (ch == '\n') {
       ch = ' ';
+    }
+  }
   m.set("text", one_line);
   m.window = window; // the header's window line; "window" is not a free field
   return m;
@@ -81,29 +85,35 @@ CouplingRun::CouplingRun(const Case& c, RunPlan plan, RunOptions options)
 CouplingRun::~CouplingRun() = default;
 
 std::string CouplingRun::phase() const {
-  if (shutting_down_)
+  if (shutting_down_) {
     return "during shutdown";
-  if (window_ < 0)
+  }
+  if (window_ < 0) {
     return "during startup";
-  if (window_ >= plan_.windows)
+  }
+  if (window_ >= plan_.windows) {
     return "in the final state (window " + std::to_string(window_) + ")";
+  }
   return "during window " + std::to_string(window_);
 }
 
 std::string CouplingRun::label(const std::string& name) const {
   const auto it = peers_.find(name);
-  if (it == peers_.end())
+  if (it == peers_.end()) {
     return "peer '" + name + "'";
+  }
   const Peer& p = *it->second;
-  if (p.child)
+  if (p.child) {
     return p.child->label();
+  }
   return "participant '" + name + "' (attached" +
          (p.pid > 0 ? ", pid " + std::to_string(p.pid) : std::string()) + ")";
 }
 
 void CouplingRun::say(const std::string& line) const {
-  if (progress_)
+  if (progress_) {
     progress_->clear();
+  }
   std::fprintf(stderr, "cosim: %s\n", line.c_str());
   std::fflush(stderr);
 }
@@ -129,25 +139,29 @@ int CouplingRun::run() {
     shut_down(reason, code != kExitOk);
   } catch (const Stop& s) {
     say(s.message);
-    if (code == kExitOk)
+    if (code == kExitOk) {
       code = s.code;
+    }
   } catch (const std::exception& e) {
     say(std::string("during shutdown: ") + e.what());
-    if (code == kExitOk)
+    if (code == kExitOk) {
       code = kExitInternalError;
+    }
   }
   if (recorder_) {
     try {
       recorder_->close();
     } catch (const std::exception& e) {
       say(e.what());
-      if (code == kExitOk)
+      if (code == kExitOk) {
         code = kExitInternalError;
+      }
     }
   }
-  if (code == kExitOk)
+  if (code == kExitOk) {
     say("done: " + std::to_string(plan_.windows) + " windows, record in " +
         (plan_.out_dir / "coupling.h5").string());
+  }
   if (endpoint_.rfind("ipc://", 0) == 0) {
     std::error_code ec;
     fs::remove(endpoint_.substr(6), ec);
@@ -159,16 +173,18 @@ int CouplingRun::run() {
 void CouplingRun::start_participants() {
   std::error_code ec;
   fs::create_directories(plan_.out_dir, ec);
-  if (ec)
+  if (ec) {
     throw Stop{kExitInternalError,
                "cannot create the output folder " + plan_.out_dir.string() + ": " + ec.message(),
                "error"};
+  }
   TransportOptions t;
   t.heartbeat_interval = plan_.heartbeat_interval;
   t.peer_timeout = plan_.peer_timeout;
   try {
-    if (!plan_.keys.empty())
+    if (!plan_.keys.empty()) {
       t.curve = hub_curve_settings(plan_.keys);
+    }
     hub_ = std::make_unique<Hub>(plan_.endpoint, t);
   } catch (const std::exception& e) {
     throw Stop{kExitInternalError, std::string("cannot listen: ") + e.what(), "error"};
@@ -224,36 +240,41 @@ void CouplingRun::check_health() {
       if (auto s = p->child->poll()) {
         std::string msg = p->child->label() + " " + s->describe() + " " + phase();
         // What it said before it went (an ERROR explains the exit) is likely still queued.
-        while (auto in = receive(0))
+        while (auto in = receive(0)) {
           if (in->peer == name && in->message.type == MessageType::Error) {
             const Message& m = in->message;
             msg += " after sending ERROR " + (m.has("code") ? m.get("code") : "?") + ": " +
                    (m.has("text") ? m.get("text") : "");
             break;
           }
+        }
         const auto tail = p->child->log_tail(10);
         if (!tail.empty()) {
           msg += "\n  last lines of " + p->child->log_file().string() + ":";
-          for (const auto& l : tail)
+          for (const auto& l : tail) {
             msg += "\n    " + l;
+          }
         }
         throw Stop{kExitParticipantFailure, msg, "error"};
       }
     }
     if (p->welcomed) {
       const double quiet = hub_->silence(name);
-      if (quiet > plan_.peer_timeout)
+      if (quiet > plan_.peer_timeout) {
         throw Stop{kExitParticipantFailure,
                    label(name) + " sent nothing for " + seconds_text(quiet) + " (peer_timeout " +
                        seconds_text(plan_.peer_timeout) + ") " + phase(),
                    "error"};
+      }
     }
   }
   if (attach_deadline_ && !startup_deadline_set_ && Clock::now() > *attach_deadline_) {
     std::string missing;
-    for (const auto& [name, p] : peers_)
-      if (!p->welcomed)
+    for (const auto& [name, p] : peers_) {
+      if (!p->welcomed) {
         missing += (missing.empty() ? "" : ", ") + ("'" + name + "'");
+      }
+    }
     throw Stop{kExitParticipantFailure,
                "no HELLO from " + missing + " within " + seconds_text(plan_.attach_timeout) +
                    " (coupling.attach_timeout): start the attached participants with the "
@@ -262,9 +283,11 @@ void CouplingRun::check_health() {
   }
   if (startup_deadline_set_ && window_ < 0 && Clock::now() > startup_deadline_) {
     std::string missing;
-    for (const auto& [name, p] : peers_)
-      if (!p->welcomed)
+    for (const auto& [name, p] : peers_) {
+      if (!p->welcomed) {
         missing += (missing.empty() ? "" : ", ") + ("'" + name + "'");
+      }
+    }
     throw Stop{
         kExitParticipantFailure,
         "startup did not finish within " + seconds_text(plan_.startup_timeout) +
@@ -278,8 +301,9 @@ std::optional<Hub::Incoming> CouplingRun::receive(int milliseconds) {
   try {
     return hub_->receive(std::chrono::milliseconds(milliseconds));
   } catch (const zmq::error_t& e) {
-    if (e.num() == EINTR) // a signal arrived while polling: the caller looks at it next
+    if (e.num() == EINTR) { // a signal arrived while polling: the caller looks at it next
       return std::nullopt;
+    }
     throw;
   }
 }
@@ -293,11 +317,13 @@ Hub::Incoming CouplingRun::next_message(bool take_pending) {
   while (true) {
     check_health();
     auto in = receive(50);
-    for (const std::string& r : hub_->take_refusals())
+    for (const std::string& r : hub_->take_refusals()) {
       say(r);
+    }
     if (!in) {
-      if (recorder_) // the record stays at most a flush interval behind, even in a long wait
+      if (recorder_) { // the record stays at most a flush interval behind, even in a long wait
         recorder_->flush_if_due();
+      }
       continue;
     }
     if (in->message.type == MessageType::Hello) {
@@ -307,16 +333,18 @@ Hub::Incoming CouplingRun::next_message(bool take_pending) {
     const bool ours = peers_.count(in->peer) && peers_.at(in->peer)->welcomed;
     if (in->message.type == MessageType::Error) {
       // Garbage from a stranger (a connection that never said HELLO) must not end the run.
-      if (!ours)
+      if (!ours) {
         continue;
+      }
       fail_peer_error(*in);
     }
-    if (in->message.type == MessageType::Bye && ours)
+    if (in->message.type == MessageType::Bye && ours) {
       throw Stop{kExitParticipantFailure,
                  label(in->peer) + " said BYE" +
                      (in->message.has("reason") ? " (" + in->message.get("reason") + ")" : "") +
                      " " + phase(),
                  "error"};
+    }
     if (!ours) {
       // Not one of ours (or not introduced): refuse and carry on with the run. A BYE from a
       // connection that never said HELLO is refused like anything else: any local process
@@ -339,8 +367,9 @@ void CouplingRun::fail_peer_error(const Hub::Incoming& in) {
   std::string msg =
       label(in.peer) + (from_hub ? " sent a malformed message (" + code + ": " + text + ")"
                                  : " sent ERROR " + code + ": " + text);
-  if (!from_hub && m.window >= 0)
+  if (!from_hub && m.window >= 0) {
     msg += " (its window " + std::to_string(m.window) + ")";
+  }
   throw Stop{kExitParticipantFailure, msg + " " + phase(), "error"};
 }
 
@@ -422,19 +451,22 @@ void CouplingRun::on_hello(const Hub::Incoming& in) {
   }
   p.capabilities = m.has("capabilities") ? m.get("capabilities") : "";
   p.fluid_force = m.has("capability.fluid_force") ? m.get("capability.fluid_force") : "";
-  if (m.has("capability.seepage_porosity_limit"))
+  if (m.has("capability.seepage_porosity_limit")) {
     p.seepage_porosity_limit = m.get_f64("capability.seepage_porosity_limit");
+  }
   if (plan_.checkpoint_every > 0 || !plan_.restart.empty()) {
     const std::string caps = "," + p.capabilities + ",";
-    if (caps.find(",checkpoint,") == std::string::npos)
+    if (caps.find(",checkpoint,") == std::string::npos) {
       throw Stop{kExitParticipantFailure,
                  label(name) + " cannot write or read checkpoints (no 'checkpoint' capability in "
                                "its HELLO): run without coupling.checkpoint_every and --restart",
                  "error"};
+    }
   }
   Message w(MessageType::Welcome, "cosim");
-  if (!plan_.restart.empty())
+  if (!plan_.restart.empty()) {
     w.set("start_window", plan_.first_window);
+  }
   w.set("run_id", run_id_);
   w.set("windows", plan_.windows);
   if (plan_.auto_interval) {
@@ -452,15 +484,18 @@ void CouplingRun::on_hello(const Hub::Incoming& in) {
   w.set("heartbeat_interval", plan_.heartbeat_interval);
   w.set("peer_timeout", plan_.peer_timeout);
   hub_->send(name, w);
-  if (p.plan.attach)
+  if (p.plan.attach) {
     say(label(name) + " attached");
-  if (name == "dem" && mesh_message_)
+  }
+  if (name == "dem" && mesh_message_) {
     hub_->send("dem", *mesh_message_);
+  }
 
   if (!startup_deadline_set_) {
     bool all = true;
-    for (const auto& [n, q] : peers_)
+    for (const auto& [n, q] : peers_) {
       all = all && q->welcomed;
+    }
     if (all) { // with attached participants the clock starts once everyone is here
       startup_deadline_ = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                              std::chrono::duration<double>(plan_.startup_timeout));
@@ -487,13 +522,15 @@ void CouplingRun::handshake() {
       }
       const std::string hash = mesh_hash_hex(mesh);
       if (in.peer == "fluid") {
-        if (mesh_)
+        if (mesh_) {
           unexpected(in, "READY from 'dem' (MESH was already received)");
+        }
         mesh_ = std::move(mesh);
         mesh_message_ = m;
         areas_ = mesh_->triangle_areas();
-        if (peers_.at("dem")->welcomed)
+        if (peers_.at("dem")->welcomed) {
           hub_->send("dem", *mesh_message_);
+        }
       } else {
         shadow_hash = hash;
       }
@@ -527,8 +564,9 @@ void CouplingRun::handshake() {
     }
   }
 
-  for (auto& in : early)
+  for (auto& in : early) {
     pending_.push_back(std::move(in));
+  }
 
   RunInfo info;
   info.case_name = plan_.case_name;
@@ -539,11 +577,12 @@ void CouplingRun::handshake() {
   info.scheme = plan_.scheme;
   info.endpoint = endpoint_;
   info.curve = !plan_.keys.empty();
-  for (const auto& [name, p] : peers_)
+  for (const auto& [name, p] : peers_) {
     info.participants.push_back(
         {name, p->plan.role,
          p->plan.program.empty() ? p->plan.program_text : p->plan.program.string(),
          p->child ? p->child->pid() : p->pid, p->capabilities});
+  }
   try {
     recorder_ = std::make_unique<Recorder>(plan_.out_dir / "coupling.h5", *mesh_, info, checks_,
                                            has_shadow);
@@ -560,13 +599,16 @@ void CouplingRun::handshake() {
 // 4. BYE to everyone; children get `grace` to exit, then SIGTERM, then SIGKILL.
 void CouplingRun::shut_down(const std::string& reason, bool failed) {
   shutting_down_ = true;
-  if (progress_)
+  if (progress_) {
     progress_->clear();
-  if (!hub_)
+  }
+  if (!hub_) {
     return;
+  }
   for (auto& [name, p] : peers_) {
-    if (!p->welcomed || (p->child && p->child->poll()))
+    if (!p->welcomed || (p->child && p->child->poll())) {
       continue;
+    }
     try {
       hub_->send(name, control(MessageType::Bye, "reason", reason));
     } catch (const std::exception&) {
@@ -578,45 +620,55 @@ void CouplingRun::shut_down(const std::string& reason, bool failed) {
     while (Clock::now() < deadline) {
       bool all = true;
       for (auto& [name, p] : peers_) {
-        if (p->child)
+        if (p->child) {
           all = all && p->child->poll().has_value();
-        else if (p->welcomed)
+        } else if (p->welcomed) {
           all = all && p->said_bye;
+        }
       }
-      if (all)
+      if (all) {
         return;
-      if (signals_ && signals_->take()) // a second Ctrl-C: no more waiting
+      }
+      if (signals_ && signals_->take()) { // a second Ctrl-C: no more waiting
         return;
-      while (auto in = receive(0))
-        if (in->message.type == MessageType::Bye && peers_.count(in->peer))
+      }
+      while (auto in = receive(0)) {
+        if (in->message.type == MessageType::Bye && peers_.count(in->peer)) {
           peers_.at(in->peer)->said_bye = true;
+        }
+      }
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
   };
   wait_all(options_.grace);
   bool forced = false;
-  for (auto& [name, p] : peers_)
+  for (auto& [name, p] : peers_) {
     if (p->child && !p->child->poll()) {
       p->child->send_signal(SIGTERM);
       p->child->send_signal(SIGCONT); // a stopped child acts on SIGTERM only once continued
       forced = true;
     }
-  if (forced)
+  }
+  if (forced) {
     wait_all(options_.grace);
+  }
   std::string late;
   for (auto& [name, p] : peers_) {
-    if (!p->child)
+    if (!p->child) {
       continue;
+    }
     if (!p->child->poll()) {
       p->child->send_signal(SIGKILL);
       say(p->child->label() + " did not stop after BYE and SIGTERM: killed");
     }
     const ExitStatus s = p->child->stop(0.0);
-    if (!failed && !s.success())
+    if (!failed && !s.success()) {
       late += (late.empty() ? "" : "; ") + p->child->label() + " " + s.describe() + " after BYE";
+    }
   }
-  if (!late.empty())
+  if (!late.empty()) {
     throw Stop{kExitParticipantFailure, late, "error"};
+  }
 }
 
 int run_case(const RunOptions& o) {

@@ -23,11 +23,13 @@ std::string cost_summary(const RunSummary& s, bool dem_timed, bool fluid_timed) 
                 static_cast<long long>(s.fluid_solves), static_cast<long long>(s.fluid_skipped));
   std::string out = buf;
   const WindowTiming& t = s.seconds;
-  if (s.timed_windows == 0 || !(t.wall > 0.0))
+  if (s.timed_windows == 0 || !(t.wall > 0.0)) {
     return out + "cost of coupling: no timed window";
+  }
   const auto pct = [&](double v, bool known) {
-    if (!known)
+    if (!known) {
       return std::string("n/a");
+    }
     char b[32];
     std::snprintf(b, sizeof b, "%.1f %%", 100.0 * v / t.wall);
     return std::string(b);
@@ -47,10 +49,11 @@ std::string cost_summary(const RunSummary& s, bool dem_timed, bool fluid_timed) 
     out += buf;
     // Waiting most of the time means the windows are shorter than an exchange: the thread's
     // hand-over then only adds to what staggered costs.
-    if (dem_timed && t.wait > 0.25 * t.wall)
+    if (dem_timed && t.wait > 0.25 * t.wall) {
       out += "\nthe DEM waited for its exchanges for most of the run: a window is shorter than "
              "an exchange (map, transport, fluid and any shadow), so staggered or a "
              "longer window (coupling.exchange_every) costs less here";
+    }
     return out;
   }
   std::snprintf(buf, sizeof buf,
@@ -113,8 +116,9 @@ void CouplingRun::exchange_windows() {
     x.k = k;
     take_porosity(loop, x);
     time_window(loop, x);
-    if (k < plan_.windows)
+    if (k < plan_.windows) {
       collect_pressures(loop, x);
+    }
     count_fluid_solve(loop, x);
     check_and_record(loop, x);
     end_window(loop, x);
@@ -153,8 +157,9 @@ CouplingRun::WindowLoop CouplingRun::start_windows() {
   loop.pipelined = plan_.scheme == "pipelined";
   loop.summary.scheme = plan_.scheme;
   auto& s = loop.summary.seconds;
-  if (loop.pipelined)
+  if (loop.pipelined) {
     s.handoff = s.wait = 0.0;
+  }
   s.dem_io = s.cosim_before = s.fluid_outside = 0.0;
   s.hop_to_dem = s.hop_from_dem = s.rest = 0.0;
   s.cosim_after = 0.0;
@@ -163,8 +168,9 @@ CouplingRun::WindowLoop CouplingRun::start_windows() {
 }
 
 bool CouplingRun::checkpoint_due(std::int64_t k) {
-  if (k >= plan_.windows || k <= plan_.first_window)
+  if (k >= plan_.windows || k <= plan_.first_window) {
     return false;
+  }
   const bool scheduled = plan_.checkpoint_every > 0 && k % plan_.checkpoint_every == 0;
   const bool asked = signals_ && signals_->take_checkpoint_request();
   return scheduled || asked;
@@ -179,19 +185,21 @@ void CouplingRun::take_porosity(WindowLoop& loop, Exchange& x) {
   const auto early = loop.arrived_early.find(k);
   x.arrived = early != loop.arrived_early.end() ? early->second : Clock::now();
   Message& m = x.in.message;
-  if (x.in.peer != "dem" || m.type != MessageType::Porosity || m.window != k)
+  if (x.in.peer != "dem" || m.type != MessageType::Porosity || m.window != k) {
     unexpected(x.in, "POROSITY(" + std::to_string(k) + ") from 'dem'");
+  }
   // The run's last state says so (final=1). With exchange_every = "auto" it is the one way
   // cosim learns the number of windows; with a fixed interval it must be window N.
   const bool final_state = m.has("final") && m.get("final") == "1";
   if (plan_.auto_interval) {
-    if (final_state)
+    if (final_state) {
       plan_.windows = k;
-    else if (k >= plan_.windows)
+    } else if (k >= plan_.windows) {
       throw Stop{kExitParticipantFailure,
                  label("dem") + " sent POROSITY(" + std::to_string(k) + ") without final=1: " +
                      "more windows than coupling.auto.steps / coupling.auto.min allow",
                  "error"};
+    }
   } else if (final_state && k != plan_.windows) {
     throw Stop{kExitParticipantFailure,
                label("dem") + " sent its final state at window " + std::to_string(k) + " of " +
@@ -216,25 +224,29 @@ void CouplingRun::take_porosity(WindowLoop& loop, Exchange& x) {
     x.porosity_forwarded = Clock::now();
     loop.cosim_before = std::chrono::duration<double>(x.porosity_forwarded - x.arrived).count();
     hub_->send("fluid", m);
-    if (loop.has_shadow)
+    if (loop.has_shadow) {
       hub_->send("shadow", m);
+    }
   }
   try {
     x.porosity = read_porosity_message(m, loop.n_tri);
   } catch (const ProtocolError& e) {
     reject(x.in, e, "POROSITY");
   }
-  for (const std::string& line : loop.guide.porosity(m))
+  for (const std::string& line : loop.guide.porosity(m)) {
     say(line);
-  for (const auto& [key, text] : m.fields)
+  }
+  for (const auto& [key, text] : m.fields) {
     if (key.rfind("stats.", 0) == 0) {
       try {
         const double v = m.get_f64(key);
-        if (std::isfinite(v))
+        if (std::isfinite(v)) {
           x.dem_stats[key] = v;
+        }
       } catch (const std::exception&) {
       }
     }
+  }
 }
 
 // The cost of window k-1, now that POROSITY(k) has arrived (PROTOCOL.md Appendix A).
@@ -298,8 +310,9 @@ void CouplingRun::collect_pressures(WindowLoop& loop, Exchange& x) {
         reply.message.type == MessageType::Pressure && reply.message.window == k;
     const Clock::time_point reply_arrived = Clock::now();
     auto& slot = reply.peer == "fluid" ? x.pressure : x.shadow;
-    if (!is_pressure || (reply.peer != "fluid" && reply.peer != "shadow") || slot)
+    if (!is_pressure || (reply.peer != "fluid" && reply.peer != "shadow") || slot) {
       unexpected(reply, "PRESSURE(" + std::to_string(k) + ") from the fluid model(s)");
+    }
     if (reply.peer == "fluid") {
       // The DEM goes on while cosim checks and records; a bad PRESSURE still ends the run
       // (below) before the DEM's next POROSITY is taken.
@@ -321,18 +334,22 @@ void CouplingRun::collect_pressures(WindowLoop& loop, Exchange& x) {
     } catch (const ProtocolError& e) {
       reject(reply, e, "PRESSURE");
     }
-    if (reply.peer == "fluid")
-      for (const std::string& line : loop.guide.pressure(reply.message))
+    if (reply.peer == "fluid") {
+      for (const std::string& line : loop.guide.pressure(reply.message)) {
         say(line);
-    if (!x.checkpoint_now.empty() && reply.peer == "fluid") // cosim's part: this exchange
+      }
+    }
+    if (!x.checkpoint_now.empty() && reply.peer == "fluid") { // cosim's part: this exchange
       write_message_file((x.checkpoint_now / "cosim_pressure.msg").string(), reply.message);
+    }
   }
 }
 
 // Whether the fluid solved or reused its last solution, and what its compute cost.
 void CouplingRun::count_fluid_solve(WindowLoop& loop, Exchange& x) {
-  if (!x.pressure)
+  if (!x.pressure) {
     return;
+  }
   const auto& st = x.pressure->stats;
   const auto reused = st.find("reused_solution");
   x.fluid_solved = reused != st.end() && reused->second != 0.0 ? 0 : 1;
@@ -373,31 +390,42 @@ void CouplingRun::check_and_record(WindowLoop& loop, const Exchange& x) {
   rec.shadow = w.shadow;
   rec.checks = &results;
   rec.fluid_solved = x.fluid_solved;
-  for (const auto& [key, v] : x.porosity.totals)
+  for (const auto& [key, v] : x.porosity.totals) {
     rec.fields["dem"]["totals." + key] = v;
-  if (x.porosity.steps > 0) // the length of the window this state ends
+  }
+  if (x.porosity.steps > 0) { // the length of the window this state ends
     rec.fields["dem"]["steps"] = static_cast<double>(x.porosity.steps);
-  for (const auto& [key, v] : x.dem_stats)
+  }
+  for (const auto& [key, v] : x.dem_stats) {
     rec.fields["dem"][key] = v;
-  if (x.pressure)
-    for (const auto& [key, v] : x.pressure->stats)
+  }
+  if (x.pressure) {
+    for (const auto& [key, v] : x.pressure->stats) {
       rec.fields["fluid"]["stats." + key] = v;
-  if (x.shadow)
-    for (const auto& [key, v] : x.shadow->stats)
+    }
+  }
+  if (x.shadow) {
+    for (const auto& [key, v] : x.shadow->stats) {
       rec.fields["shadow"]["stats." + key] = v;
+    }
+  }
   recorder_->record(rec);
-  for (const auto& warning : recorder_->take_warnings())
+  for (const auto& warning : recorder_->take_warnings()) {
     say(warning);
+  }
 
   bool loud = false;
-  for (const auto& r : results)
+  for (const auto& r : results) {
     loud = loud || r.status == CheckStatus::Warn || r.status == CheckStatus::Fail;
+  }
   if (!options_.quiet || loud) {
-    if (progress_)
+    if (progress_) {
       progress_->clear();
+    }
     std::string line = ConservationChecks::summary(k, time, results);
-    if (x.fluid_solved >= 0)
+    if (x.fluid_solved >= 0) {
       line += x.fluid_solved ? "  fluid solved" : "  fluid skipped";
+    }
     std::fprintf(stdout, "%s\n", line.c_str());
     std::fflush(stdout);
   }
@@ -417,8 +445,9 @@ void CouplingRun::check_and_record(WindowLoop& loop, const Exchange& x) {
     }
     if (r.status != CheckStatus::NotAvailable || !evaluated_checks_.count(r.name) ||
         checks_.setting(r.name).action != CheckAction::Fail ||
-        (k == plan_.windows && ConservationChecks::needs_pressure(r.name)))
+        (k == plan_.windows && ConservationChecks::needs_pressure(r.name))) {
       continue;
+    }
     throw Stop{kExitCheckFailure,
                "conservation check '" + r.name + "' (action = fail) was evaluated in earlier " +
                    "windows and is n/a in window " + std::to_string(k) + ": " + r.note +

@@ -10,8 +10,9 @@ namespace {
 
 std::optional<double> scale(const Message& m, const std::string& key) {
   const std::string k = "scale." + key;
-  if (!m.has(k))
+  if (!m.has(k)) {
     return std::nullopt;
+  }
   try {
     const double v = m.get_f64(k);
     return std::isfinite(v) && v > 0.0 ? std::optional<double>(v) : std::nullopt;
@@ -30,10 +31,12 @@ std::string seconds(double s) {
 
 std::vector<std::string> IntervalGuide::porosity(const Message& m) {
   std::vector<std::string> out;
-  if (!dt_)
+  if (!dt_) {
     dt_ = scale(m, "dt");
-  if (!dt_)
+  }
+  if (!dt_) {
     return out; // a DEM that reports no scales
+  }
   const double dt = *dt_;
   if (!printed_) {
     printed_ = true;
@@ -78,12 +81,14 @@ std::vector<std::string> IntervalGuide::porosity(const Message& m) {
 std::vector<std::string> IntervalGuide::pressure(const Message& m) {
   std::vector<std::string> out;
   const auto domain = scale(m, "diffusion_time");
-  if (printed_fluid_ || !domain)
+  if (printed_fluid_ || !domain) {
     return out;
+  }
   printed_fluid_ = true;
   std::string line = "time scales: fluid diffusion over the domain " + seconds(*domain);
-  if (const auto element = scale(m, "element_diffusion_time"))
+  if (const auto element = scale(m, "element_diffusion_time")) {
     line += ", over the smallest triangle " + seconds(*element);
+  }
   if (dt_ && every_ > 0) {
     const double window = static_cast<double>(every_) * *dt_;
     char buf[160];

@@ -18,15 +18,17 @@ namespace {
 
 std::string duration_text(double seconds) {
   char buf[32];
-  if (!std::isfinite(seconds))
+  if (!std::isfinite(seconds)) {
     return "?";
+  }
   const long s = std::lround(seconds);
-  if (s < 60)
+  if (s < 60) {
     std::snprintf(buf, sizeof buf, "%ld s", s);
-  else if (s < 3600)
+  } else if (s < 3600) {
     std::snprintf(buf, sizeof buf, "%ld min %02ld s", s / 60, s % 60);
-  else
+  } else {
     std::snprintf(buf, sizeof buf, "%ld h %02ld min", s / 3600, (s % 3600) / 60);
+  }
   return buf;
 }
 
@@ -49,8 +51,9 @@ std::string Progress::format(std::int64_t completed, std::int64_t n_windows, dou
 }
 
 void Progress::update(std::int64_t completed, double time) {
-  if (!enabled_)
+  if (!enabled_) {
     return;
+  }
   const double elapsed =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   const double rate = elapsed > 0.0 ? static_cast<double>(completed) / elapsed : 0.0;
@@ -61,8 +64,9 @@ void Progress::update(std::int64_t completed, double time) {
 }
 
 void Progress::clear() {
-  if (!enabled_ || !drawn_)
+  if (!enabled_ || !drawn_) {
     return;
+  }
   std::fprintf(out_, "\r\033[K");
   std::fflush(out_);
   drawn_ = false;

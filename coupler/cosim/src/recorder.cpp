@@ -30,14 +30,16 @@ std::array<double, 7> split_of(const WindowTiming& t) {
 const double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 hid_t check(hid_t id, const std::string& what) {
-  if (id < 0)
+  if (id < 0) {
     throw std::runtime_error("HDF5: cannot " + what);
+  }
   return id;
 }
 
 void check_status(herr_t s, const std::string& what) {
-  if (s < 0)
+  if (s < 0) {
     throw std::runtime_error("HDF5: cannot " + what);
+  }
 }
 
 /// A fixed-length, null-padded string type of `n` bytes.
@@ -78,18 +80,21 @@ void write_fixed(hid_t loc, const std::string& name, hid_t mem_type, hid_t file_
       check(H5Dcreate2(loc, name.c_str(), file_type, s, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
             "create dataset " + name);
   hsize_t n = 1;
-  for (auto x : dims)
+  for (auto x : dims) {
     n *= x;
-  if (n > 0)
+  }
+  if (n > 0) {
     check_status(H5Dwrite(d, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), "write " + name);
+  }
   H5Dclose(d);
   H5Sclose(s);
 }
 
 std::vector<char> pack_names(const std::vector<std::string>& names) {
   std::vector<char> buf(std::max<std::size_t>(names.size(), 1) * kNameLength, '\0');
-  for (std::size_t i = 0; i < names.size(); ++i)
+  for (std::size_t i = 0; i < names.size(); ++i) {
     std::memcpy(&buf[i * kNameLength], names[i].data(), std::min(names[i].size(), kNameLength));
+  }
   return buf;
 }
 
@@ -104,13 +109,15 @@ public:
     hsize_t dims[2] = {0, cols}, maxdims[2] = {H5S_UNLIMITED, cols};
     // One window per chunk (capped at ~1 MiB) keeps each append a single chunk write.
     hsize_t chunk[2] = {1, std::max<hsize_t>(1, std::min<hsize_t>(cols, 131072))};
-    if (rank == 1)
+    if (rank == 1) {
       chunk[0] = 1024;
+    }
     const hid_t space = H5Screate_simple(rank, dims, maxdims);
     const hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
     H5Pset_chunk(dcpl, rank, chunk);
-    if (fill)
+    if (fill) {
       H5Pset_fill_value(dcpl, type, fill);
+    }
     id_ = check(H5Dcreate2(loc, name.c_str(), type, space, H5P_DEFAULT, dcpl, H5P_DEFAULT),
                 "create dataset " + name);
     H5Pclose(dcpl);
@@ -119,20 +126,23 @@ public:
   /// Queues row `row` (rows come in order); flush() writes what is queued in one extent and
   /// one hyperslab write instead of one of each per window.
   void append(hsize_t row, const void* data) {
-    if (id_ < 0)
+    if (id_ < 0) {
       return;
-    if (pending_rows_ == 0)
+    }
+    if (pending_rows_ == 0) {
       first_pending_ = row;
-    else if (row != first_pending_ + pending_rows_)
+    } else if (row != first_pending_ + pending_rows_) {
       throw std::logic_error("RowDataset " + name_ + ": row " + std::to_string(row) +
                              " out of order");
+    }
     const auto* bytes = static_cast<const unsigned char*>(data);
     pending_.insert(pending_.end(), bytes, bytes + row_bytes());
     ++pending_rows_;
   }
   void flush() {
-    if (id_ < 0 || pending_rows_ == 0)
+    if (id_ < 0 || pending_rows_ == 0) {
       return;
+    }
     const int rank = cols_ > 0 ? 2 : 1;
     hsize_t dims[2] = {first_pending_ + pending_rows_, cols_};
     check_status(H5Dset_extent(id_, dims), "extend " + name_);
@@ -148,8 +158,9 @@ public:
     pending_rows_ = 0;
   }
   void close() {
-    if (id_ >= 0)
+    if (id_ >= 0) {
       H5Dclose(id_);
+    }
     id_ = -1;
   }
 
@@ -274,8 +285,9 @@ Recorder::Recorder(const fs::path& h5_file, const CouplingMesh& mesh, const RunI
   m.t_transport = RowDataset(g_time, "transport", H5T_NATIVE_DOUBLE, 0, &kNaN);
   m.t_handoff = RowDataset(g_time, "handoff", H5T_NATIVE_DOUBLE, 0, &kNaN);
   m.t_wait = RowDataset(g_time, "wait", H5T_NATIVE_DOUBLE, 0, &kNaN);
-  for (std::size_t i = 0; i < kSplitNames.size(); ++i)
+  for (std::size_t i = 0; i < kSplitNames.size(); ++i) {
     m.t_split[i] = RowDataset(g_time, kSplitNames[i], H5T_NATIVE_DOUBLE, 0, &kNaN);
+  }
   H5Gclose(g_time);
   const hid_t g_sum =
       check(H5Gcreate2(f, "summary", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "summary");
@@ -299,8 +311,9 @@ Recorder::Recorder(const fs::path& h5_file, const CouplingMesh& mesh, const RunI
   m.summary_split = fixed_nan("transport_split", H5T_NATIVE_DOUBLE, kSplitNames.size(), &kNaN);
   {
     std::string cols;
-    for (const char* n : kSplitNames)
+    for (const char* n : kSplitNames) {
       cols += std::string(cols.empty() ? "" : ", ") + n;
+    }
     write_string_attr(m.summary_split, "columns", cols);
   }
   m.summary_dem_path = fixed_nan("dem_path", H5T_NATIVE_DOUBLE, 3, &kNaN);
@@ -364,29 +377,37 @@ Recorder::~Recorder() {
 }
 
 void Recorder::close() {
-  if (!impl_ || impl_->file < 0)
+  if (!impl_ || impl_->file < 0) {
     return;
+  }
   flush(); // nothing queued is lost when the run ends, however it ends
   auto& m = *impl_;
   for (auto* d : {&m.index, &m.time, &m.porosity, &m.pressure, &m.flux, &m.shadow_pressure,
                   &m.shadow_flux, &m.fluid_solved, &m.t_wall, &m.t_dem, &m.t_fluid, &m.t_map,
-                  &m.t_transport, &m.t_handoff, &m.t_wait})
+                  &m.t_transport, &m.t_handoff, &m.t_wait}) {
     d->close();
-  for (auto& d : m.t_split)
+  }
+  for (auto& d : m.t_split) {
     d.close();
+  }
   for (hid_t* d : {&m.summary_counts, &m.summary_seconds, &m.summary_shares, &m.summary_split,
-                   &m.summary_dem_path})
+                   &m.summary_dem_path}) {
     if (*d >= 0) {
       H5Dclose(*d);
       *d = -1;
     }
-  for (auto& [n, c] : m.checks)
-    for (auto* d : {&c.value, &c.reference, &c.rel_error, &c.status, &c.value_xy, &c.reference_xy})
+  }
+  for (auto& [n, c] : m.checks) {
+    for (auto* d :
+         {&c.value, &c.reference, &c.rel_error, &c.status, &c.value_xy, &c.reference_xy}) {
       d->close();
+    }
+  }
   for (auto& [n, t] : m.fields) {
     t.values.close();
-    if (t.names_id >= 0)
+    if (t.names_id >= 0) {
       H5Dclose(t.names_id);
+    }
     t.names_id = -1;
   }
   const hid_t f = m.file;
@@ -404,10 +425,12 @@ std::vector<std::string> Recorder::take_warnings() {
 
 void Recorder::record(const WindowRecord& w) {
   auto& m = *impl_;
-  if (m.file < 0)
+  if (m.file < 0) {
     throw std::logic_error("Recorder::record after close");
-  if (!w.porosity)
+  }
+  if (!w.porosity) {
     throw std::invalid_argument("Recorder::record without porosity");
+  }
   const hsize_t row = times_.size();
   const auto nan_row = [](std::size_t n) { return std::vector<double>(n, kNaN); };
 
@@ -421,11 +444,12 @@ void Recorder::record(const WindowRecord& w) {
     m.shadow_flux.append(row, w.shadow ? w.shadow->flux.data() : blank_q.data());
   }
   m.fluid_solved.append(row, &w.fluid_solved);
-  if (w.checks)
+  if (w.checks) {
     for (const auto& r : *w.checks) {
       auto it = m.checks.find(r.name);
-      if (it == m.checks.end())
+      if (it == m.checks.end()) {
         continue;
+      }
       auto& c = it->second;
       const int code = status_code(r.status);
       c.value.append(row, &r.value);
@@ -439,6 +463,7 @@ void Recorder::record(const WindowRecord& w) {
         c.reference_xy.append(row, have ? r.reference_xy.data() : none.data());
       }
     }
+  }
   for (auto& [participant, table] : m.fields) {
     std::vector<double> values(kMaxFields, kNaN);
     const auto it = w.fields.find(participant);
@@ -473,39 +498,50 @@ void Recorder::record(const WindowRecord& w) {
   m.index.append(row, &w.window);
   times_.push_back(w.time);
   has_pressure_.push_back(w.pressure != nullptr);
-  if (flush_interval_ <= 0.0)
+  if (flush_interval_ <= 0.0) {
     flush();
-  else
+  } else {
     flush_if_due();
+  }
 }
 
 void Recorder::flush_if_due() {
-  if (!impl_ || impl_->file < 0 || flushed_rows_ == times_.size())
+  if (!impl_ || impl_->file < 0 || flushed_rows_ == times_.size()) {
     return;
+  }
   if (never_flushed_ || std::chrono::steady_clock::now() - flush_time_ >=
-                            std::chrono::duration<double>(flush_interval_))
+                            std::chrono::duration<double>(flush_interval_)) {
     flush();
+  }
 }
 
 void Recorder::flush() {
   auto& m = *impl_;
-  if (m.file < 0)
+  if (m.file < 0) {
     return;
+  }
   flush_time_ = std::chrono::steady_clock::now();
   never_flushed_ = false;
-  if (flushed_rows_ == times_.size() && timing_flushed_ == timing_rows_)
+  if (flushed_rows_ == times_.size() && timing_flushed_ == timing_rows_) {
     return;
+  }
   for (auto* d : {&m.time, &m.porosity, &m.pressure, &m.flux, &m.shadow_pressure, &m.shadow_flux,
                   &m.fluid_solved, &m.t_wall, &m.t_dem, &m.t_fluid, &m.t_map, &m.t_transport,
-                  &m.t_handoff, &m.t_wait})
+                  &m.t_handoff, &m.t_wait}) {
     d->flush();
-  for (auto& d : m.t_split)
+  }
+  for (auto& d : m.t_split) {
     d.flush();
-  for (auto& [n, c] : m.checks)
-    for (auto* d : {&c.value, &c.reference, &c.rel_error, &c.status, &c.value_xy, &c.reference_xy})
+  }
+  for (auto& [n, c] : m.checks) {
+    for (auto* d :
+         {&c.value, &c.reference, &c.rel_error, &c.status, &c.value_xy, &c.reference_xy}) {
       d->flush();
-  for (auto& [n, t] : m.fields)
+    }
+  }
+  for (auto& [n, t] : m.fields) {
     t.values.flush();
+  }
   // The index goes last: its length is the number of completed windows, even after a kill.
   m.index.flush();
   check_status(H5Fflush(m.file, H5F_SCOPE_GLOBAL), "flush " + h5_file_.string());
@@ -523,8 +559,9 @@ void Recorder::flush() {
 
 void Recorder::record_timing(std::int64_t window, const WindowTiming& t) {
   auto& m = *impl_;
-  if (m.file < 0)
+  if (m.file < 0) {
     throw std::logic_error("Recorder::record_timing after close");
+  }
   const hsize_t row = static_cast<hsize_t>(window);
   m.t_wall.append(row, &t.wall);
   m.t_dem.append(row, &t.dem);
@@ -534,24 +571,28 @@ void Recorder::record_timing(std::int64_t window, const WindowTiming& t) {
   m.t_handoff.append(row, &t.handoff);
   m.t_wait.append(row, &t.wait);
   const auto split = split_of(t);
-  for (std::size_t i = 0; i < split.size(); ++i)
+  for (std::size_t i = 0; i < split.size(); ++i) {
     m.t_split[i].append(row, &split[i]);
+  }
   ++timing_rows_;
-  if (flush_interval_ <= 0.0)
+  if (flush_interval_ <= 0.0) {
     flush();
+  }
 }
 
 void Recorder::write_summary(const RunSummary& s) {
   auto& m = *impl_;
-  if (m.file < 0)
+  if (m.file < 0) {
     throw std::logic_error("Recorder::write_summary after close");
+  }
   flush();
   const std::int64_t counts[3] = {s.fluid_solves, s.fluid_skipped, s.timed_windows};
   const double secs[5] = {s.seconds.wall, s.seconds.dem, s.seconds.fluid, s.seconds.map,
                           s.seconds.transport};
   double shares[5];
-  for (int i = 0; i < 5; ++i)
+  for (int i = 0; i < 5; ++i) {
     shares[i] = s.seconds.wall > 0.0 ? secs[i] / s.seconds.wall : kNaN;
+  }
   check_status(H5Dwrite(m.summary_counts, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, counts),
                "write summary/counts");
   check_status(H5Dwrite(m.summary_seconds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, secs),
@@ -608,10 +649,11 @@ void Recorder::write_xdmf() const {
     if (has_pressure_[r]) {
       x << "        <Attribute Name=\"pressure\" AttributeType=\"Scalar\" Center=\"Node\">\n"
         << slab("/windows/pressure", r, n_nodes_) << "        </Attribute>\n";
-      if (shadow_)
+      if (shadow_) {
         x << "        <Attribute Name=\"shadow_pressure\" AttributeType=\"Scalar\" "
              "Center=\"Node\">\n"
           << slab("/windows/shadow_pressure", r, n_nodes_) << "        </Attribute>\n";
+      }
     }
     x << "      </Grid>\n";
   }
@@ -623,8 +665,9 @@ void Recorder::write_xdmf() const {
     std::ofstream out(tmp, std::ios::trunc);
     out << x.str();
     out.flush();
-    if (!out)
+    if (!out) {
       throw std::runtime_error("cannot write " + tmp.string());
+    }
   }
   fs::rename(tmp, xdmf_file_);
 }

@@ -23,10 +23,12 @@ std::string opt_string(const Case& c, const std::string& key, const std::string&
 }
 
 std::string fluid_program_for(const std::string& model) {
-  if (model == "fenicsx")
+  if (model == "fenicsx") {
     return "flow_fenicsx";
-  if (model == "cpp" || model == "darcy_transient")
+  }
+  if (model == "cpp" || model == "darcy_transient") {
     return "flow_solver"; // both are flow_solver models
+  }
   throw std::runtime_error("fluid model '" + model +
                            "': expected one of cpp, fenicsx, darcy_transient");
 }
@@ -37,8 +39,9 @@ std::string default_fluid_program(const Case& c) {
 
 /// The arguments that make a fluid program run `model` whatever flow.model says.
 std::vector<std::string> fluid_model_args(const std::string& model) {
-  if (model == "fenicsx")
+  if (model == "fenicsx") {
     return {};
+  }
   return {"--model", model};
 }
 
@@ -51,64 +54,78 @@ RunPlan make_plan(const Case& c, const RunOptions& o) {
   p.case_name = c.get_string("case.name");
   if (c.is_string("coupling.exchange_every")) { // "auto" (the schema allows no other word)
     RunPlan::AutoInterval a;
-    if (!c.has("coupling.auto.steps"))
+    if (!c.has("coupling.auto.steps")) {
       throw std::runtime_error(file + ": key 'coupling.auto.steps' is required with "
                                       "coupling.exchange_every = \"auto\" (the run's DEM steps)");
+    }
     a.steps = c.get_i64("coupling.auto.steps");
     a.min = c.get_i64("coupling.auto.min");
     a.max = c.get_i64("coupling.auto.max");
     a.displacement = c.get_f64("coupling.auto.displacement");
     a.force = c.get_f64("coupling.auto.force");
-    if (a.max < a.min)
+    if (a.max < a.min) {
       throw std::runtime_error(file + ": key 'coupling.auto.max' = " + std::to_string(a.max) +
                                " is below coupling.auto.min = " + std::to_string(a.min));
-    if (c.has("coupling.windows") || o.windows)
+    }
+    if (c.has("coupling.windows") || o.windows) {
       throw std::runtime_error(file + ": coupling.windows (or --windows) with coupling."
                                       "exchange_every = \"auto\": the DEM chooses the windows; "
                                       "give the run's length as coupling.auto.steps");
-    if (c.has("flow.model") && c.get_string("flow.model") == "darcy_transient")
+    }
+    if (c.has("flow.model") && c.get_string("flow.model") == "darcy_transient") {
       throw std::runtime_error(file +
                                ": coupling.exchange_every = \"auto\" with flow.model = "
                                "\"darcy_transient\": the transient model steps a fixed window; "
                                "give coupling.exchange_every an integer");
+    }
     // An upper bound: every window at least auto.min steps, plus the final state.
     p.windows = (a.steps + a.min - 1) / a.min;
     p.exchange_every = 0;
     p.auto_interval = a;
   } else {
     p.windows = o.windows ? *o.windows : c.get_i64("coupling.windows");
-    if (p.windows < 1)
+    if (p.windows < 1) {
       throw std::runtime_error("--windows: expected an integer >= 1, got " +
                                std::to_string(p.windows));
+    }
     p.exchange_every = c.has("coupling.exchange_every") ? c.get_i64("coupling.exchange_every") : 10;
   }
   p.scheme = opt_string(c, "coupling.scheme", "staggered");
-  if (c.has("coupling.heartbeat_interval"))
+  if (c.has("coupling.heartbeat_interval")) {
     p.heartbeat_interval = c.get_f64("coupling.heartbeat_interval");
-  if (c.has("coupling.peer_timeout"))
+  }
+  if (c.has("coupling.peer_timeout")) {
     p.peer_timeout = c.get_f64("coupling.peer_timeout");
-  if (c.has("coupling.startup_timeout"))
+  }
+  if (c.has("coupling.startup_timeout")) {
     p.startup_timeout = c.get_f64("coupling.startup_timeout");
-  if (c.has("coupling.attach_timeout"))
+  }
+  if (c.has("coupling.attach_timeout")) {
     p.attach_timeout = c.get_f64("coupling.attach_timeout");
-  if (c.has("coupling.checkpoint_every"))
+  }
+  if (c.has("coupling.checkpoint_every")) {
     p.checkpoint_every = c.get_i64("coupling.checkpoint_every");
+  }
   if (o.restart) {
     p.restart = fs::absolute(*o.restart).lexically_normal();
-    if (p.restart.filename().empty()) // a trailing slash
+    if (p.restart.filename().empty()) { // a trailing slash
       p.restart = p.restart.parent_path();
+    }
     p.first_window = checkpoint_window(p.restart) + 1;
-    if (p.first_window > p.windows)
+    if (p.first_window > p.windows) {
       throw std::runtime_error("--restart " + p.restart.string() + ": the checkpoint is after " +
                                "window " + std::to_string(p.first_window - 1) + " of a run of " +
                                std::to_string(p.windows) + " windows: nothing is left to run");
+    }
   }
-  if ((p.checkpoint_every > 0 || o.restart) && p.auto_interval)
+  if ((p.checkpoint_every > 0 || o.restart) && p.auto_interval) {
     throw std::runtime_error(file + ": checkpoints need a fixed coupling.exchange_every (the "
                                     "\"auto\" schedule is not kept in a checkpoint)");
-  if ((p.checkpoint_every > 0 || o.restart) && p.scheme == "pipelined")
+  }
+  if ((p.checkpoint_every > 0 || o.restart) && p.scheme == "pipelined") {
     throw std::runtime_error(file + ": checkpoints need coupling.scheme = \"staggered\" (a "
                                     "pipelined DEM has a window in flight at every boundary)");
+  }
 
   if (o.out_dir) {
     p.out_dir = fs::absolute(*o.out_dir);
@@ -119,11 +136,12 @@ RunPlan make_plan(const Case& c, const RunOptions& o) {
     p.out_dir = dir.empty() ? fs::absolute(fs::path("out") / p.case_name) : c.resolve(dir);
   }
   p.out_dir = p.out_dir.lexically_normal();
-  if (!p.restart.empty() && p.out_dir == p.restart.parent_path().parent_path())
+  if (!p.restart.empty() && p.out_dir == p.restart.parent_path().parent_path()) {
     throw std::runtime_error("--restart " + p.restart.string() + " into its own run folder " +
                              p.out_dir.string() +
                              " would overwrite that run's records: give a "
                              "new --out");
+  }
 
   const std::string transport = opt_string(c, "coupling.transport", "ipc");
   if (transport == "tcp") {
@@ -132,11 +150,12 @@ RunPlan make_plan(const Case& c, const RunOptions& o) {
     p.endpoint = "tcp://" + address + ":" + std::to_string(port);
     const bool loopback = address == "localhost" || address == "::1" || address == "[::1]" ||
                           address.rfind("127.", 0) == 0;
-    if (!loopback && !c.has("coupling.keys"))
+    if (!loopback && !c.has("coupling.keys")) {
       throw std::runtime_error(
           file + ": key 'coupling.address' = \"" + address +
           "\": a tcp port beyond loopback lets anyone who reaches it join or stop the run; " +
           "make keys with `cosim keys DIR` and set coupling.keys = \"DIR\"");
+    }
   } else {
     p.endpoint = ipc_endpoint_in(p.out_dir);
   }
@@ -153,8 +172,9 @@ RunPlan make_plan(const Case& c, const RunOptions& o) {
   const bool shadow = o.shadow_model || c.has("participants.shadow") ||
                       c.has("participants.shadow.program") || c.has("participants.shadow.args") ||
                       c.has("participants.shadow.attach");
-  if (shadow)
+  if (shadow) {
     roles.push_back({"shadow", "fluid", ""});
+  }
   for (const auto& r : roles) {
     ParticipantPlan pp;
     pp.name = r.name;
@@ -175,18 +195,21 @@ RunPlan make_plan(const Case& c, const RunOptions& o) {
       pp.args = fluid_model_args(*model);
     } else {
       pp.program_text = opt_string(c, base + "program", r.fallback);
-      if (pp.program_text.empty())
+      if (pp.program_text.empty()) {
         throw std::runtime_error(file + ": key '" + base + "program': a shadow fluid model must " +
                                  "name its program");
-      if (c.has(base + "args"))
+      }
+      if (c.has(base + "args")) {
         pp.args = c.get_string_array(base + "args");
+      }
     }
     pp.attach = o.attach_all || (c.has(base + "attach") && c.get_bool(base + "attach"));
     try {
       pp.program = resolve_program(pp.program_text, c.dir(), self_dir);
     } catch (const std::exception& e) {
-      if (!pp.attach) // a participant started by hand may live elsewhere
+      if (!pp.attach) { // a participant started by hand may live elsewhere
         throw std::runtime_error(file + ": key '" + base + "program': " + e.what());
+      }
     }
     p.participants.push_back(std::move(pp));
   }
@@ -201,12 +224,14 @@ RunPlan make_plan(const Case& c, const RunOptions& o) {
     }
     for (const auto& pp : p.participants) {
       bool found = false;
-      for (const auto& [key, name] : hub.accepted)
+      for (const auto& [key, name] : hub.accepted) {
         found = found || name == pp.name;
-      if (!found)
+      }
+      if (!found) {
         throw std::runtime_error(where + "no " + pp.name + ".pub in " + p.keys.string() +
                                  " for participant '" + pp.name + "' (make it with `cosim keys " +
                                  "DIR --names dem,fluid," + pp.name + "`)");
+      }
     }
   }
   return p;
@@ -218,8 +243,9 @@ std::vector<std::string> participant_command(const ParticipantPlan& p, const Run
   argv.insert(argv.end(), p.args.begin(), p.args.end());
   for (const std::string& s :
        {std::string("--cosim"), endpoint, std::string("--name"), p.name, std::string("--case"),
-        plan.case_file.string(), std::string("--out"), plan.out_dir.string()})
+        plan.case_file.string(), std::string("--out"), plan.out_dir.string()}) {
     argv.push_back(s);
+  }
   if (!plan.restart.empty()) {
     argv.push_back("--restart");
     argv.push_back(plan.restart.string());
@@ -238,12 +264,14 @@ fs::path checkpoint_dir(const fs::path& out_dir, std::int64_t window) {
 }
 
 std::int64_t checkpoint_window(const fs::path& dir) {
-  if (!fs::is_directory(dir))
+  if (!fs::is_directory(dir)) {
     throw std::runtime_error("--restart " + dir.string() + ": no such checkpoint folder");
-  if (!fs::exists(dir / "complete"))
+  }
+  if (!fs::exists(dir / "complete")) {
     throw std::runtime_error("--restart " + dir.string() +
                              ": the checkpoint is incomplete (no "
                              "'complete' marker: the run stopped while it was written)");
+  }
   const Message m = read_message_file((dir / "cosim_porosity.msg").string());
   return m.window;
 }
@@ -252,8 +280,9 @@ namespace {
 
 std::string shell_quoted(const std::string& s) {
   std::string out = "'";
-  for (char ch : s)
+  for (char ch : s) {
     out += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
+  }
   return out + "'";
 }
 
@@ -263,11 +292,13 @@ int participant_check(const fs::path& program, const fs::path& case_file, std::s
   const std::string cmd =
       shell_quoted(program.string()) + " --check " + shell_quoted(case_file.string()) + " 2>&1";
   FILE* pipe = ::popen(cmd.c_str(), "r");
-  if (pipe == nullptr)
+  if (pipe == nullptr) {
     return -1;
+  }
   char buf[4096];
-  while (std::fgets(buf, sizeof buf, pipe) != nullptr)
+  while (std::fgets(buf, sizeof buf, pipe) != nullptr) {
     said += buf;
+  }
   const int status = ::pclose(pipe);
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
@@ -293,8 +324,9 @@ int check_case(const fs::path& case_file) {
       }
       std::string said;
       const int rc = participant_check(p.program, plan.case_file, said);
-      while (!said.empty() && said.back() == '\n')
+      while (!said.empty() && said.back() == '\n') {
         said.pop_back();
+      }
       if (rc != 0) {
         failed = true;
         std::fprintf(stderr, "cosim: %s refuses the case:\n%s\n", p.name.c_str(), said.c_str());
@@ -302,25 +334,29 @@ int check_case(const fs::path& case_file) {
         verdicts.push_back("  " + p.name + ": " + said.substr(said.rfind('\n') + 1));
       }
     }
-    if (failed)
+    if (failed) {
       return kExitCaseError;
-    if (plan.auto_interval)
+    }
+    if (plan.auto_interval) {
       std::printf("%s: OK (case '%s', %lld steps in windows of %lld to %lld steps chosen by "
                   "the DEM)\n",
                   case_file.c_str(), plan.case_name.c_str(),
                   static_cast<long long>(plan.auto_interval->steps),
                   static_cast<long long>(plan.auto_interval->min),
                   static_cast<long long>(plan.auto_interval->max));
-    else
+    } else {
       std::printf("%s: OK (case '%s', %lld windows of %lld steps)\n", case_file.c_str(),
                   plan.case_name.c_str(), static_cast<long long>(plan.windows),
                   static_cast<long long>(plan.exchange_every));
-    for (const auto& p : plan.participants)
+    }
+    for (const auto& p : plan.participants) {
       std::printf("  %-6s %s%s\n", p.name.c_str(),
                   p.program.empty() ? p.program_text.c_str() : p.program.c_str(),
                   p.attach ? " (attach)" : "");
-    for (const std::string& v : verdicts)
+    }
+    for (const std::string& v : verdicts) {
       std::printf("%s\n", v.c_str());
+    }
     return kExitOk;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "cosim: %s\n", e.what());

@@ -28,10 +28,12 @@ extern "C" void on_signal(int signo) {
 } // namespace
 
 SignalPipe::SignalPipe() {
-  if (g_pipe[0] >= 0)
+  if (g_pipe[0] >= 0) {
     throw std::logic_error("SignalPipe: only one per process");
-  if (::pipe2(g_pipe, O_NONBLOCK | O_CLOEXEC) != 0)
+  }
+  if (::pipe2(g_pipe, O_NONBLOCK | O_CLOEXEC) != 0) {
     throw std::runtime_error("SignalPipe: pipe2 failed");
+  }
   struct sigaction sa {};
   sa.sa_handler = on_signal;
   sigemptyset(&sa.sa_mask);
@@ -46,8 +48,9 @@ SignalPipe::SignalPipe() {
 }
 
 bool SignalPipe::take_checkpoint_request() {
-  if (g_checkpoint == 0)
+  if (g_checkpoint == 0) {
     return false;
+  }
   g_checkpoint = 0;
   return true;
 }
@@ -64,11 +67,14 @@ SignalPipe::~SignalPipe() {
 int SignalPipe::take() {
   unsigned char b = 0;
   int got = 0;
-  while (::read(g_pipe[0], &b, 1) == 1)
-    if (got == 0)
+  while (::read(g_pipe[0], &b, 1) == 1) {
+    if (got == 0) {
       got = b;
-  if (got != 0 && first_ == 0)
+    }
+  }
+  if (got != 0 && first_ == 0) {
     first_ = got;
+  }
   return got;
 }
 

@@ -36,49 +36,60 @@ template <typename T> Array make_array(std::string name, DType d, std::span<cons
   a.name = std::move(name);
   a.dtype = d;
   a.bytes.resize(v.size_bytes());
-  if (!v.empty())
+  if (!v.empty()) {
     std::memcpy(a.bytes.data(), v.data(), v.size_bytes());
+  }
   return a;
 }
 
 template <typename T> std::vector<T> copy_out(const Array& a, DType want) {
-  if (a.dtype != want)
+  if (a.dtype != want) {
     throw ProtocolError("bad_array", "array '" + a.name + "' is " +
                                          std::string(to_string(a.dtype)) + ", expected " +
                                          std::string(to_string(want)));
+  }
   std::vector<T> v(a.bytes.size() / sizeof(T));
-  if (!v.empty())
+  if (!v.empty()) {
     std::memcpy(v.data(), a.bytes.data(), v.size() * sizeof(T));
+  }
   return v;
 }
 
 } // namespace
 
 std::string_view to_string(MessageType t) {
-  for (const auto& [type, name] : kTypeNames)
-    if (type == t)
+  for (const auto& [type, name] : kTypeNames) {
+    if (type == t) {
       return name;
+    }
+  }
   return "UNKNOWN";
 }
 
 std::optional<MessageType> message_type_from_string(std::string_view s) {
-  for (const auto& [type, name] : kTypeNames)
-    if (name == s)
+  for (const auto& [type, name] : kTypeNames) {
+    if (name == s) {
       return type;
+    }
+  }
   return std::nullopt;
 }
 
 std::string_view to_string(DType d) {
-  for (const auto& [dtype, name] : kDTypeNames)
-    if (dtype == d)
+  for (const auto& [dtype, name] : kDTypeNames) {
+    if (dtype == d) {
       return name;
+    }
+  }
   return "unknown";
 }
 
 std::optional<DType> dtype_from_string(std::string_view s) {
-  for (const auto& [dtype, name] : kDTypeNames)
-    if (name == s)
+  for (const auto& [dtype, name] : kDTypeNames) {
+    if (name == s) {
       return dtype;
+    }
+  }
   return std::nullopt;
 }
 
@@ -129,43 +140,49 @@ void Message::set(const std::string& key, std::int64_t value) {
 
 const std::string& Message::get(const std::string& key) const {
   auto it = fields.find(key);
-  if (it == fields.end())
+  if (it == fields.end()) {
     throw ProtocolError("malformed", std::string(to_string(type)) + " from '" + sender +
                                          "': missing field '" + key + "'");
+  }
   return it->second;
 }
 
 double Message::get_f64(const std::string& key) const {
   const std::string& text = get(key);
   auto v = parse_f64(text);
-  if (!v)
+  if (!v) {
     throw ProtocolError("malformed", std::string(to_string(type)) + " from '" + sender +
                                          "': field '" + key + "' = '" + text + "' is not a number");
+  }
   return *v;
 }
 
 std::int64_t Message::get_i64(const std::string& key) const {
   const std::string& text = get(key);
   auto v = parse_i64(text);
-  if (!v)
+  if (!v) {
     throw ProtocolError("malformed", std::string(to_string(type)) + " from '" + sender +
                                          "': field '" + key + "' = '" + text +
                                          "' is not an integer");
+  }
   return *v;
 }
 
 const Array* Message::find_array(const std::string& name) const {
-  for (const auto& a : arrays)
-    if (a.name == name)
+  for (const auto& a : arrays) {
+    if (a.name == name) {
       return &a;
+    }
+  }
   return nullptr;
 }
 
 const Array& Message::array(const std::string& name) const {
   const Array* a = find_array(name);
-  if (!a)
+  if (!a) {
     throw ProtocolError("bad_array", std::string(to_string(type)) + " from '" + sender +
                                          "': no array '" + name + "'");
+  }
   return *a;
 }
 

@@ -25,17 +25,21 @@ inline std::string format_f64(double v) {
 inline std::optional<double> parse_f64(std::string_view s) {
   std::size_t i = 0;
   bool negative = false;
-  if (i < s.size() && (s[i] == '+' || s[i] == '-'))
+  if (i < s.size() && (s[i] == '+' || s[i] == '-')) {
     negative = s[i++] == '-';
+  }
   std::string_view rest = s.substr(i);
-  if (rest == "inf")
+  if (rest == "inf") {
     return negative ? -HUGE_VAL : HUGE_VAL;
-  if (rest == "nan")
+  }
+  if (rest == "nan") {
     return std::nan("");
+  }
   auto digits = [&](std::size_t& j) {
     std::size_t start = j;
-    while (j < s.size() && s[j] >= '0' && s[j] <= '9')
+    while (j < s.size() && s[j] >= '0' && s[j] <= '9') {
       ++j;
+    }
     return j - start;
   };
   std::size_t j = i;
@@ -45,17 +49,21 @@ inline std::optional<double> parse_f64(std::string_view s) {
     ++j;
     n_frac = digits(j);
   }
-  if (n_int + n_frac == 0)
+  if (n_int + n_frac == 0) {
     return std::nullopt;
+  }
   if (j < s.size() && (s[j] == 'e' || s[j] == 'E')) {
     ++j;
-    if (j < s.size() && (s[j] == '+' || s[j] == '-'))
+    if (j < s.size() && (s[j] == '+' || s[j] == '-')) {
       ++j;
-    if (digits(j) == 0)
+    }
+    if (digits(j) == 0) {
       return std::nullopt;
+    }
   }
-  if (j != s.size())
+  if (j != s.size()) {
     return std::nullopt;
+  }
   // from_chars takes no '+' sign; the sign is applied here instead.
   double v = 0.0;
   auto r = std::from_chars(s.data() + i, s.data() + s.size(), v, std::chars_format::general);
@@ -70,12 +78,14 @@ inline std::optional<double> parse_f64(std::string_view s) {
 
 /// -?D+ in the int64 range.
 inline std::optional<std::int64_t> parse_i64(std::string_view s) {
-  if (s.empty() || s[0] == '+')
+  if (s.empty() || s[0] == '+') {
     return std::nullopt;
+  }
   std::int64_t v = 0;
   auto r = std::from_chars(s.data(), s.data() + s.size(), v);
-  if (r.ec != std::errc() || r.ptr != s.data() + s.size())
+  if (r.ec != std::errc() || r.ptr != s.data() + s.size()) {
     return std::nullopt;
+  }
   return v;
 }
 

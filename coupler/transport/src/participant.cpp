@@ -7,8 +7,9 @@ namespace coupler {
 namespace {
 
 TransportOptions with_keys(TransportOptions options, const ParticipantArgs& args) {
-  if (!args.keys.empty())
+  if (!args.keys.empty()) {
     options.curve = link_curve_settings(args.keys, args.name);
+  }
   return options;
 }
 

@@ -49,8 +49,9 @@ std::vector<zmq::message_t> recv_parts(zmq::socket_t& s) {
   std::vector<zmq::message_t> parts;
   do {
     zmq::message_t part;
-    if (!s.recv(part, zmq::recv_flags::dontwait))
+    if (!s.recv(part, zmq::recv_flags::dontwait)) {
       break;
+    }
     parts.push_back(std::move(part));
   } while (parts.back().more());
   return parts;
@@ -75,8 +76,9 @@ void send_owned_frames(zmq::socket_t& s, std::vector<std::string>&& frames) {
 std::vector<std::string> to_strings(const std::vector<zmq::message_t>& parts, std::size_t from) {
   std::vector<std::string> frames;
   frames.reserve(parts.size() - std::min(from, parts.size()));
-  for (std::size_t i = from; i < parts.size(); ++i)
+  for (std::size_t i = from; i < parts.size(); ++i) {
     frames.emplace_back(static_cast<const char*>(parts[i].data()), parts[i].size());
+  }
   return frames;
 }
 
@@ -84,9 +86,11 @@ Message error_message(const std::string& sender, const std::string& code, const 
   Message e(MessageType::Error, sender);
   e.set("code", code);
   std::string one_line = text;
-  for (char& c : one_line)
-    if (c == '\n')
+  for (char& c : one_line) {
+    if (c == '\n') {
       c = ' ';
+    }
+  }
   e.set("text", one_line);
   return e;
 }
@@ -108,8 +112,9 @@ std::string hex_identity(const std::string& id) {
 bool is_heartbeat(const std::vector<zmq::message_t>& parts, std::size_t from) {
   static constexpr std::string_view prefix = "type=HEARTBEAT\n";
   if (parts.size() != from + 2 || parts[from].to_string_view() != kProtocolTag ||
-      parts[from + 1].to_string_view().substr(0, prefix.size()) != prefix)
+      parts[from + 1].to_string_view().substr(0, prefix.size()) != prefix) {
     return false;
+  }
   try {
     return decode(to_strings(parts, from)).type == MessageType::Heartbeat;
   } catch (const ProtocolError&) {
@@ -120,8 +125,9 @@ bool is_heartbeat(const std::vector<zmq::message_t>& parts, std::size_t from) {
 std::string bind_address(const std::string& endpoint) {
   // libzmq spells "any port" as '*'; the protocol lets a case say 0.
   if (endpoint.rfind("tcp://", 0) == 0 && endpoint.size() > 2 &&
-      endpoint.compare(endpoint.size() - 2, 2, ":0") == 0)
+      endpoint.compare(endpoint.size() - 2, 2, ":0") == 0) {
     return endpoint.substr(0, endpoint.size() - 1) + "*";
+  }
   return endpoint;
 }
 
@@ -130,27 +136,31 @@ std::string bind_address(const std::string& endpoint) {
 void check_endpoint(const std::string& endpoint) {
   if (endpoint.rfind("ipc://", 0) == 0) {
     const std::string path = endpoint.substr(6);
-    if (path.empty())
+    if (path.empty()) {
       throw std::invalid_argument("endpoint '" + endpoint + "': empty ipc path");
+    }
     constexpr std::size_t max_path = sizeof(sockaddr_un::sun_path) - 1;
-    if (path.size() > max_path)
+    if (path.size() > max_path) {
       throw std::invalid_argument(
           "endpoint '" + endpoint + "': ipc path of " + std::to_string(path.size()) +
           " bytes is too long for a unix socket (at most " + std::to_string(max_path) + ")");
+    }
     return;
   }
   if (endpoint.rfind("tcp://", 0) == 0) {
     const std::string rest = endpoint.substr(6);
     const auto colon = rest.rfind(':');
-    if (colon == std::string::npos || colon == 0)
+    if (colon == std::string::npos || colon == 0) {
       throw std::invalid_argument("endpoint '" + endpoint + "': expected tcp://HOST:PORT");
+    }
     const std::string port = rest.substr(colon + 1);
     bool ok = port == "*" || (!port.empty() && port.size() <= 5 &&
                               port.find_first_not_of("0123456789") == std::string::npos &&
                               std::stoi(port) <= 65535);
-    if (!ok)
+    if (!ok) {
       throw std::invalid_argument("endpoint '" + endpoint + "': port '" + port +
                                   "' is not 0..65535");
+    }
     return;
   }
   throw std::invalid_argument("endpoint '" + endpoint +
@@ -199,8 +209,9 @@ struct Hub::Impl {
 
   ~Impl() {
     zap_quit = true;
-    if (zap_thread.joinable())
+    if (zap_thread.joinable()) {
       zap_thread.join();
+    }
   }
 
   void refuse(std::string text) {
@@ -212,13 +223,15 @@ struct Hub::Impl {
     while (!zap_quit) {
       zmq::pollitem_t item{static_cast<void*>(*zap), 0, ZMQ_POLLIN, 0};
       zmq::poll(&item, 1, std::chrono::milliseconds(100));
-      if (!(item.revents & ZMQ_POLLIN))
+      if (!(item.revents & ZMQ_POLLIN)) {
         continue;
+      }
       std::vector<zmq::message_t> req;
       do {
         zmq::message_t part;
-        if (!zap->recv(part, zmq::recv_flags::dontwait))
+        if (!zap->recv(part, zmq::recv_flags::dontwait)) {
           break;
+        }
         req.push_back(std::move(part));
       } while (req.back().more());
       // version, request id, domain, address, routing id, mechanism, credentials...
@@ -240,26 +253,31 @@ struct Hub::Impl {
       const std::string version = req.empty() ? "1.0" : req[0].to_string();
       const std::string id = req.size() > 1 ? req[1].to_string() : "";
       for (const std::string* f :
-           std::initializer_list<const std::string*>{&version, &id, &status, &text, &user})
+           std::initializer_list<const std::string*>{&version, &id, &status, &text, &user}) {
         zap->send(zmq::buffer(*f), zmq::send_flags::sndmore);
+      }
       zap->send(zmq::buffer(std::string()), zmq::send_flags::none);
     }
   }
 
   std::string label(const std::string& identity) const {
     auto it = by_identity.find(identity);
-    if (it != by_identity.end() && !it->second.name.empty())
+    if (it != by_identity.end() && !it->second.name.empty()) {
       return it->second.name;
+    }
     return hex_identity(identity);
   }
 
   const std::string* resolve(const std::string& peer) const {
     auto it = identity_of.find(peer);
-    if (it != identity_of.end())
+    if (it != identity_of.end()) {
       return &it->second;
-    for (const auto& [id, p] : by_identity)
-      if (hex_identity(id) == peer)
+    }
+    for (const auto& [id, p] : by_identity) {
+      if (hex_identity(id) == peer) {
         return &id;
+      }
+    }
     return nullptr;
   }
 
@@ -277,8 +295,9 @@ Hub::Hub(const std::string& endpoint, TransportOptions options) : impl_(std::mak
   impl_->options = options;
   set_common_options(impl_->router, options);
   if (options.curve.enabled()) {
-    if (!curve_available())
+    if (!curve_available()) {
       throw std::runtime_error("coupling keys need CURVE, and this libzmq has none (libsodium)");
+    }
     auto& I = *impl_;
     I.zap.emplace(I.context, zmq::socket_type::rep);
     I.zap->set(zmq::sockopt::linger, 0);
@@ -309,25 +328,29 @@ std::optional<Hub::Incoming> Hub::receive(std::chrono::milliseconds timeout) {
   while (true) {
     send_heartbeats();
     const auto now = Clock::now();
-    if (now >= deadline && timeout.count() > 0)
+    if (now >= deadline && timeout.count() > 0) {
       return std::nullopt;
+    }
     auto wait =
         std::min(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - now), slice);
     zmq::pollitem_t item{static_cast<void*>(I.router), 0, ZMQ_POLLIN, 0};
     zmq::poll(&item, 1, std::max(wait, std::chrono::milliseconds(0)));
     if (!(item.revents & ZMQ_POLLIN)) {
-      if (timeout.count() <= 0)
+      if (timeout.count() <= 0) {
         return std::nullopt;
+      }
       continue;
     }
     auto parts = recv_parts(I.router);
-    if (parts.empty())
+    if (parts.empty()) {
       continue;
+    }
     const std::string identity = parts[0].to_string();
     auto& peer = I.by_identity[identity];
     peer.last_heard = Clock::now();
-    if (is_heartbeat(parts, 1))
+    if (is_heartbeat(parts, 1)) {
       continue;
+    }
     Message m;
     try {
       m = decode(to_strings(parts, 1), I.options.limits);
@@ -337,8 +360,9 @@ std::optional<Hub::Incoming> Hub::receive(std::chrono::milliseconds timeout) {
       report.set("source", "hub");
       return Incoming{I.label(identity), std::move(report)};
     }
-    if (m.type == MessageType::Heartbeat)
+    if (m.type == MessageType::Heartbeat) {
       continue;
+    }
     if (m.type == MessageType::Hello && peer.name.empty()) {
       const std::string name = m.has("name") ? m.get("name") : m.sender;
       if (I.options.curve.enabled()) {
@@ -366,8 +390,9 @@ std::optional<Hub::Incoming> Hub::receive(std::chrono::milliseconds timeout) {
 
 void Hub::send(const std::string& peer, const Message& m) {
   const std::string* id = impl_->resolve(peer);
-  if (!id)
+  if (!id) {
     throw std::invalid_argument("Hub: no peer named '" + peer + "'");
+  }
   impl_->send_to(std::string(*id), m);
 }
 
@@ -375,17 +400,20 @@ void Hub::send_heartbeats() {
   auto& I = *impl_;
   const auto now = Clock::now();
   for (auto& [identity, p] : I.by_identity) {
-    if (p.name.empty())
+    if (p.name.empty()) {
       continue;
-    if (std::chrono::duration<double>(now - p.last_sent).count() >= I.options.heartbeat_interval)
+    }
+    if (std::chrono::duration<double>(now - p.last_sent).count() >= I.options.heartbeat_interval) {
       I.send_to(identity, Message(MessageType::Heartbeat, "cosim"));
+    }
   }
 }
 
 double Hub::silence(const std::string& peer) const {
   const std::string* id = impl_->resolve(peer);
-  if (!id)
+  if (!id) {
     return std::numeric_limits<double>::infinity();
+  }
   return seconds_since(impl_->by_identity.at(*id).last_heard);
 }
 
@@ -395,15 +423,17 @@ bool Hub::knows(const std::string& peer) const {
 
 std::vector<std::string> Hub::peers() const {
   std::vector<std::string> names;
-  for (const auto& [name, id] : impl_->identity_of)
+  for (const auto& [name, id] : impl_->identity_of) {
     names.push_back(name);
+  }
   return names;
 }
 
 void Hub::forget(const std::string& peer) {
   auto it = impl_->identity_of.find(peer);
-  if (it == impl_->identity_of.end())
+  if (it == impl_->identity_of.end()) {
     return;
+  }
   impl_->by_identity.erase(it->second);
   impl_->identity_of.erase(it);
 }
@@ -446,28 +476,33 @@ struct Link::Impl {
 
   // With `mutex` held.
   void check_monitor() {
-    if (!monitor)
+    if (!monitor) {
       return;
+    }
     while (true) {
       zmq::message_t event, address;
-      if (!monitor->recv(event, zmq::recv_flags::dontwait))
+      if (!monitor->recv(event, zmq::recv_flags::dontwait)) {
         return;
-      if (event.more())
+      }
+      if (event.more()) {
         (void)monitor->recv(address, zmq::recv_flags::none);
-      if (event.size() < 6 || !handshake_failure.empty())
+      }
+      if (event.size() < 6 || !handshake_failure.empty()) {
         continue;
+      }
       std::uint16_t id;
       std::uint32_t value;
       std::memcpy(&id, event.data(), 2);
       std::memcpy(&value, static_cast<const char*>(event.data()) + 2, 4);
-      if (id == ZMQ_EVENT_HANDSHAKE_FAILED_AUTH)
+      if (id == ZMQ_EVENT_HANDSHAKE_FAILED_AUTH) {
         handshake_failure = "cosim at " + endpoint + " refused the CURVE key of '" + name +
                             "' (status " + std::to_string(value) + "): its key folder holds no " +
                             name + ".pub of this " + name + ".key";
-      else
+      } else {
         handshake_failure = "the CURVE handshake with cosim at " + endpoint +
                             " failed: is cosim.pub the key of this cosim, and does it run with "
                             "coupling.keys?";
+      }
     }
   }
 
@@ -487,8 +522,9 @@ struct Link::Impl {
       // wait for one, and a heartbeat nobody can receive is worth nothing. A HEARTBEAT is the
       // tag and one header frame, so it goes whole or not at all.
       if (dealer.send(zmq::buffer(heartbeat[0]),
-                      zmq::send_flags::sndmore | zmq::send_flags::dontwait))
+                      zmq::send_flags::sndmore | zmq::send_flags::dontwait)) {
         dealer.send(zmq::buffer(heartbeat[1]), zmq::send_flags::none);
+      }
       last_sent = Clock::now();
     }
   }
@@ -498,12 +534,14 @@ struct Link::Impl {
     while (true) {
       zmq::pollitem_t item{static_cast<void*>(dealer), 0, ZMQ_POLLIN, 0};
       zmq::poll(&item, 1, std::chrono::milliseconds(0));
-      if (!(item.revents & ZMQ_POLLIN))
+      if (!(item.revents & ZMQ_POLLIN)) {
         return;
+      }
       auto parts = recv_parts(dealer);
       last_heard_ns = now_ns();
-      if (!parts.empty() && !is_heartbeat(parts, 0))
+      if (!parts.empty() && !is_heartbeat(parts, 0)) {
         inbox.push_back(std::move(parts));
+      }
     }
   }
 
@@ -514,15 +552,18 @@ struct Link::Impl {
         // Sleep until the next heartbeat is due (at most 100 ms: liveness stays fresh).
         std::unique_lock guard(mutex);
         auto wait = std::chrono::duration_cast<Clock::duration>(std::chrono::milliseconds(100));
-        if (heartbeats_on)
+        if (heartbeats_on) {
           wait = std::clamp(last_sent + interval() - Clock::now(), Clock::duration::zero(), wait);
+        }
         wake.wait_for(guard, wait, [&] { return quit; });
-        if (quit)
+        if (quit) {
           return;
+        }
       }
       // The caller in send()/receive() holds the socket and sends the heartbeats itself.
-      if (!lock.try_lock())
+      if (!lock.try_lock()) {
         continue;
+      }
       drain();
       send_heartbeat_if_due();
       lock.unlock();
@@ -545,8 +586,9 @@ Link::Link(const std::string& endpoint, const std::string& name, const std::stri
   I.heartbeat = encode(Message(MessageType::Heartbeat, name));
   set_common_options(I.dealer, options);
   if (options.curve.enabled()) {
-    if (!curve_available())
+    if (!curve_available()) {
       throw std::runtime_error("coupling keys need CURVE, and this libzmq has none (libsodium)");
+    }
     I.dealer.set(zmq::sockopt::curve_serverkey, options.curve.server_public);
     I.dealer.set(zmq::sockopt::curve_publickey, options.curve.own.public_key);
     I.dealer.set(zmq::sockopt::curve_secretkey, options.curve.own.secret_key);
@@ -554,8 +596,9 @@ Link::Link(const std::string& endpoint, const std::string& name, const std::stri
     std::snprintf(address, sizeof address, "inproc://link-monitor-%p", static_cast<void*>(&I));
     if (zmq_socket_monitor(static_cast<void*>(I.dealer), address,
                            ZMQ_EVENT_HANDSHAKE_FAILED_AUTH | ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL |
-                               ZMQ_EVENT_HANDSHAKE_FAILED_NO_DETAIL) != 0)
+                               ZMQ_EVENT_HANDSHAKE_FAILED_NO_DETAIL) != 0) {
       throw std::runtime_error(std::string("zmq_socket_monitor: ") + zmq_strerror(zmq_errno()));
+    }
     I.monitor.emplace(I.context, zmq::socket_type::pair);
     I.monitor->set(zmq::sockopt::linger, 0);
     I.monitor->connect(address);
@@ -570,10 +613,12 @@ Link::~Link() {
     impl_->quit = true;
   }
   impl_->wake.notify_all();
-  if (impl_->keeper.joinable())
+  if (impl_->keeper.joinable()) {
     impl_->keeper.join();
-  if (impl_->monitor)
+  }
+  if (impl_->monitor) {
     zmq_socket_monitor(static_cast<void*>(impl_->dealer), nullptr, 0);
+  }
 }
 
 const std::string& Link::name() const {
@@ -590,13 +635,15 @@ void Link::send(const Message& m) {
 }
 
 void Link::send_frames(const std::vector<std::string>& frames) {
-  if (frames.empty())
+  if (frames.empty()) {
     throw std::invalid_argument("Link::send_frames: a message has at least one frame");
+  }
   auto& I = *impl_;
   std::lock_guard guard(I.mutex);
-  for (std::size_t i = 0; i < frames.size(); ++i)
+  for (std::size_t i = 0; i < frames.size(); ++i) {
     I.dealer.send(zmq::buffer(frames[i]),
                   i + 1 < frames.size() ? zmq::send_flags::sndmore : zmq::send_flags::none);
+  }
   I.last_sent = Clock::now();
   I.heartbeats_on = true;
 }
@@ -620,23 +667,26 @@ std::optional<Message> Link::receive_for(std::chrono::milliseconds timeout) {
         // Wait on the socket itself, waking for the heartbeats due meanwhile.
         auto wait = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
         wait = std::min(wait, std::chrono::milliseconds(50));
-        if (I.heartbeats_on)
+        if (I.heartbeats_on) {
           wait = std::min(wait, std::chrono::duration_cast<std::chrono::milliseconds>(
                                     I.last_sent + I.interval() - Clock::now()) +
                                     std::chrono::milliseconds(1));
+        }
         zmq::pollitem_t item{static_cast<void*>(I.dealer), 0, ZMQ_POLLIN, 0};
         zmq::poll(&item, 1, std::max(wait, std::chrono::milliseconds(0)));
         if (item.revents & ZMQ_POLLIN) {
           parts = recv_parts(I.dealer);
           I.last_heard_ns = Impl::now_ns();
-          if (parts.empty() || is_heartbeat(parts, 0))
+          if (parts.empty() || is_heartbeat(parts, 0)) {
             parts.clear();
+          }
         }
         I.send_heartbeat_if_due();
       }
       I.check_monitor();
-      if (!I.handshake_failure.empty())
+      if (!I.handshake_failure.empty()) {
         throw PeerError("unauthorised", I.handshake_failure);
+      }
     }
     if (!parts.empty()) {
       Message m;
@@ -646,8 +696,9 @@ std::optional<Message> Link::receive_for(std::chrono::milliseconds timeout) {
         send_error(e.code(), e.what());
         throw;
       }
-      if (m.type == MessageType::Heartbeat)
+      if (m.type == MessageType::Heartbeat) {
         continue;
+      }
       if (m.type == MessageType::Error) {
         const std::string code = m.has("code") ? m.get("code") : "unknown";
         const std::string text = m.has("text") ? m.get("text") : "";
@@ -656,7 +707,7 @@ std::optional<Message> Link::receive_for(std::chrono::milliseconds timeout) {
       return m;
     }
     const double quiet = I.silence();
-    if (quiet > limit)
+    if (quiet > limit) {
       throw TimeoutError("no message from cosim at " + I.endpoint + " for " +
                          std::to_string(quiet) + " s (peer_timeout " + std::to_string(limit) +
                          " s)" +
@@ -664,15 +715,19 @@ std::optional<Message> Link::receive_for(std::chrono::milliseconds timeout) {
                               ? ": with CURVE keys, a cosim.pub that is not this cosim's key "
                                 "looks like this"
                               : ""));
-    if (Clock::now() >= deadline)
+    }
+    if (Clock::now() >= deadline) {
       return std::nullopt;
+    }
   }
 }
 
 Message Link::receive() {
-  while (true)
-    if (auto m = receive_for(std::chrono::hours(24)))
+  while (true) {
+    if (auto m = receive_for(std::chrono::hours(24))) {
       return *m;
+    }
+  }
 }
 
 Message Link::handshake(const std::map<std::string, std::string>& capabilities) {
@@ -690,14 +745,17 @@ Message Link::handshake(const std::map<std::string, std::string>& capabilities) 
   hello.set("capabilities", list);
   send(hello);
   Message welcome = receive();
-  if (welcome.type != MessageType::Welcome)
+  if (welcome.type != MessageType::Welcome) {
     throw ProtocolError("unexpected", std::string(to_string(welcome.type)) + " from '" +
                                           welcome.sender + "' where WELCOME was expected");
+  }
   // cosim's settings win: both ends then use the same clock for liveness.
-  if (welcome.has("heartbeat_interval"))
+  if (welcome.has("heartbeat_interval")) {
     I.heartbeat_ms = to_ms(welcome.get_f64("heartbeat_interval")).count();
-  if (welcome.has("peer_timeout"))
+  }
+  if (welcome.has("peer_timeout")) {
     I.timeout_ms = to_ms(welcome.get_f64("peer_timeout")).count();
+  }
   return welcome;
 }
 

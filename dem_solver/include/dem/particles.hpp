@@ -45,8 +45,9 @@ struct Particles {
   /// True when the particles at storage indices i and j belong to two different rigid groups.
   bool apart(std::size_t i, std::size_t j) const {
     const auto a = static_cast<std::size_t>(id[i]), b = static_cast<std::size_t>(id[j]);
-    if (a >= group_of_id.size() || b >= group_of_id.size())
+    if (a >= group_of_id.size() || b >= group_of_id.size()) {
       return false;
+    }
     return group_of_id[a] >= 0 && group_of_id[b] >= 0 && group_of_id[a] != group_of_id[b];
   }
   bool has_polygons() const { return !polygons.empty(); }
@@ -59,8 +60,9 @@ struct Particles {
   /// The polygon of the particle at storage index k, or nullptr for a disc.
   const Polygon* polygon_at(std::size_t k) const {
     const auto pid = static_cast<std::size_t>(id[k]);
-    if (pid >= polygon_of_id.size() || polygon_of_id[pid] < 0)
+    if (pid >= polygon_of_id.size() || polygon_of_id[pid] < 0) {
       return nullptr;
+    }
     return &polygons[static_cast<std::size_t>(polygon_of_id[pid])];
   }
   /// Appends a disc of density `density` (kg/m^3) and thickness `thickness` (m).

@@ -38,9 +38,11 @@ template <class F> decltype(auto) with_damping(const ContactLaw& c, F&& f) {
 /// The damping the kernels run: a model idle for these parameters (restitution 1) runs as none.
 template <class F> decltype(auto) with_running_damping(const ContactLaw& c, F&& f) {
   return with_damping(c, [&]<class D>(std::type_identity<D> t) -> decltype(auto) {
-    if constexpr (requires { D::idle(c); })
-      if (D::idle(c))
+    if constexpr (requires { D::idle(c); }) {
+      if (D::idle(c)) {
         return f(std::type_identity<DampingNone>{});
+      }
+    }
     return f(t);
   });
 }

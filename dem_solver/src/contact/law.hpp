@@ -36,8 +36,9 @@ template <class Normal, class Damping, class Tangential, class Rolling> struct L
       const double fd = c * vn;
       fn -= fd;
       tally.dissipated_normal += dashpot ? 0.5 * (dashpot[0] + fd) * vn * dt : fd * vn * dt;
-      if (dashpot)
+      if (dashpot) {
         dashpot[0] = fd;
+      }
     }
     fx = fn * nx;
     fy = fn * ny;
@@ -71,10 +72,11 @@ template <class Normal, class Damping, class Tangential, class Rolling> struct L
 
   /// Energy lost when a contact with tangential displacement `shear` opens.
   double released(double shear) const {
-    if constexpr (Tangential::active)
+    if constexpr (Tangential::active) {
       return 0.5 * tangential.kt * shear * shear;
-    else
+    } else {
       return 0.0;
+    }
   }
 };
 

@@ -28,8 +28,9 @@ struct RollingConstant {
 
   /// Torque on i (N m); j gets the opposite.
   double torque(double w_rel, double fn, double r_eff, double dt, double& dissipated) const {
-    if (w_rel == 0.0)
+    if (w_rel == 0.0) {
       return 0.0;
+    }
     const double m = -std::copysign(mu_roll * r_eff * std::abs(fn), w_rel);
     dissipated += -m * w_rel * dt;
     return m;

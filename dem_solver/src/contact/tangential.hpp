@@ -66,8 +66,9 @@ struct TangentialLinearHistory {
     // is dissipated. Without the last force, c vt^2 dt overcounts by c dt (delta vt)^2 / 4.
     const double fd = ct * vt;
     double lost = dashpot ? 0.5 * (*dashpot + fd) * vt * dt : fd * vt * dt;
-    if (dashpot)
+    if (dashpot) {
       *dashpot = fd;
+    }
     double s = s_trial;
     if (std::abs(ft) > fmax) {
       ft = std::copysign(fmax, ft);

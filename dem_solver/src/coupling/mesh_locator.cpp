@@ -37,7 +37,7 @@ MeshLocator::MeshLocator(const coupler::CouplingMesh& mesh) : mesh_(mesh) {
   }
   edge_lines_.resize(9 * nt);
   edge_angles_.resize(3 * nt);
-  for (std::size_t t = 0; t < nt; ++t)
+  for (std::size_t t = 0; t < nt; ++t) {
     for (int k = 0; k < 3; ++k) {
       const double* v = &tri_xy_[6 * t];
       const int j = (k + 1) % 3;
@@ -50,12 +50,13 @@ MeshLocator::MeshLocator(const coupler::CouplingMesh& mesh) : mesh_(mesh) {
       edge_lines_[9 * t + 3 * k + 2] = -(nx * v[2 * k] + ny * v[2 * k + 1]);
       edge_angles_[3 * t + k] = std::atan2(ny, nx);
     }
+  }
   // Edge adjacency: the two triangles of an interior edge meet it as (a, b) and (b, a).
   neighbours_.assign(3 * nt, -1);
   {
     std::unordered_map<std::uint64_t, std::int32_t> open;
     open.reserve(3 * nt);
-    for (std::size_t t = 0; t < nt; ++t)
+    for (std::size_t t = 0; t < nt; ++t) {
       for (int k = 0; k < 3; ++k) {
         const auto a = static_cast<std::uint32_t>(mesh.triangles[3 * t + k]);
         const auto b = static_cast<std::uint32_t>(mesh.triangles[3 * t + (k + 1) % 3]);
@@ -69,6 +70,7 @@ MeshLocator::MeshLocator(const coupler::CouplingMesh& mesh) : mesh_(mesh) {
           open.emplace((std::uint64_t{a} << 32) | b, static_cast<std::int32_t>(3 * t + k));
         }
       }
+    }
   }
   if (nt == 0) {
     start_.assign(2, 0);
@@ -96,18 +98,21 @@ MeshLocator::MeshLocator(const coupler::CouplingMesh& mesh) : mesh_(mesh) {
     for (std::size_t t = 0; t < nt; ++t) {
       int i0, i1, j0, j1;
       range(t, i0, i1, j0, j1);
-      for (int j = j0; j <= j1; ++j)
+      for (int j = j0; j <= j1; ++j) {
         for (int i = i0; i <= i1; ++i) {
           const std::size_t b = static_cast<std::size_t>(j) * nx_ + i;
-          if (pass == 0)
+          if (pass == 0) {
             ++count[b + 1];
-          else
+          } else {
             items_[count[b]++] = static_cast<std::int32_t>(t);
+          }
         }
+      }
     }
     if (pass == 0) {
-      for (std::size_t b = 0; b < nb; ++b)
+      for (std::size_t b = 0; b < nb; ++b) {
         count[b + 1] += count[b];
+      }
       start_ = count;
       items_.resize(count[nb]);
     }
@@ -115,8 +120,9 @@ MeshLocator::MeshLocator(const coupler::CouplingMesh& mesh) : mesh_(mesh) {
 }
 
 std::int32_t MeshLocator::locate(double x, double y) const {
-  if (items_.empty() || !(x >= x0_ && x <= x0_ + nx_ * bw_ && y >= y0_ && y <= y0_ + ny_ * bh_))
+  if (items_.empty() || !(x >= x0_ && x <= x0_ + nx_ * bw_ && y >= y0_ && y <= y0_ + ny_ * bh_)) {
     return -1;
+  }
   const int i = std::clamp(static_cast<int>((x - x0_) / bw_), 0, nx_ - 1);
   const int j = std::clamp(static_cast<int>((y - y0_) / bh_), 0, ny_ - 1);
   const std::size_t b = static_cast<std::size_t>(j) * nx_ + i;
@@ -127,8 +133,9 @@ std::int32_t MeshLocator::locate(double x, double y) const {
     const double d1 = (v[2] - v[0]) * (y - v[1]) - (v[3] - v[1]) * (x - v[0]);
     const double d2 = (v[4] - v[2]) * (y - v[3]) - (v[5] - v[3]) * (x - v[2]);
     const double d3 = (v[0] - v[4]) * (y - v[5]) - (v[1] - v[5]) * (x - v[4]);
-    if (d1 >= 0.0 && d2 >= 0.0 && d3 >= 0.0)
+    if (d1 >= 0.0 && d2 >= 0.0 && d3 >= 0.0) {
       return t;
+    }
   }
   return -1;
 }
@@ -141,11 +148,13 @@ std::int32_t MeshLocator::locate_from(std::int32_t hint, double x, double y) con
     double d_worst = 0.0;
     for (int k = 0; k < 3; ++k) {
       const double d = line[3 * k] * x + line[3 * k + 1] * y + line[3 * k + 2];
-      if (d < d_worst)
+      if (d < d_worst) {
         d_worst = d, worst = k;
+      }
     }
-    if (worst < 0)
+    if (worst < 0) {
       return t;
+    }
     t = neighbour(t, worst);
   }
   return locate(x, y);
@@ -154,28 +163,32 @@ std::int32_t MeshLocator::locate_from(std::int32_t hint, double x, double y) con
 void MeshLocator::candidates_in_box(double x0, double y0, double x1, double y1,
                                     std::vector<std::int32_t>& out) const {
   out.clear();
-  if (items_.empty() || x1 < x0_ || y1 < y0_ || x0 > x0_ + nx_ * bw_ || y0 > y0_ + ny_ * bh_)
+  if (items_.empty() || x1 < x0_ || y1 < y0_ || x0 > x0_ + nx_ * bw_ || y0 > y0_ + ny_ * bh_) {
     return;
+  }
   const int i0 = std::clamp(static_cast<int>(std::floor((x0 - x0_) / bw_)), 0, nx_ - 1);
   const int i1 = std::clamp(static_cast<int>(std::floor((x1 - x0_) / bw_)), 0, nx_ - 1);
   const int j0 = std::clamp(static_cast<int>(std::floor((y0 - y0_) / bh_)), 0, ny_ - 1);
   const int j1 = std::clamp(static_cast<int>(std::floor((y1 - y0_) / bh_)), 0, ny_ - 1);
-  for (int j = j0; j <= j1; ++j)
+  for (int j = j0; j <= j1; ++j) {
     for (int i = i0; i <= i1; ++i) {
       const std::size_t b = static_cast<std::size_t>(j) * nx_ + i;
       for (std::uint32_t k = start_[b]; k < start_[b + 1]; ++k) {
         const std::int32_t t = items_[k];
         // A box spans a few buckets, so the list is short: a search keeps the query free of
         // shared state (the map runs it from several threads) and the first-seen order.
-        if (std::find(out.begin(), out.end(), t) != out.end())
+        if (std::find(out.begin(), out.end(), t) != out.end()) {
           continue;
+        }
         const double* v = &tri_xy_[6 * static_cast<std::size_t>(t)];
         if (std::max({v[0], v[2], v[4]}) < x0 || std::min({v[0], v[2], v[4]}) > x1 ||
-            std::max({v[1], v[3], v[5]}) < y0 || std::min({v[1], v[3], v[5]}) > y1)
+            std::max({v[1], v[3], v[5]}) < y0 || std::min({v[1], v[3], v[5]}) > y1) {
           continue;
+        }
         out.push_back(t);
       }
     }
+  }
 }
 
 void MeshLocator::triangles_overlapping_disc(double x, double y, double r,
@@ -191,8 +204,9 @@ void MeshLocator::triangles_overlapping_disc(double x, double y, double r,
     const bool inside = d1 >= 0.0 && d2 >= 0.0 && d3 >= 0.0;
     if (inside || segment_distance2(x, y, v[0], v[1], v[2], v[3]) < r2 ||
         segment_distance2(x, y, v[2], v[3], v[4], v[5]) < r2 ||
-        segment_distance2(x, y, v[4], v[5], v[0], v[1]) < r2)
+        segment_distance2(x, y, v[4], v[5], v[0], v[1]) < r2) {
       out[kept++] = t;
+    }
   }
   out.resize(kept);
 }

@@ -13,23 +13,29 @@
 namespace dem::coupling {
 
 PorosityMethod parse_porosity_method(const std::string& s) {
-  if (s == "centroid")
+  if (s == "centroid") {
     return PorosityMethod::Centroid;
-  if (s == "bounding_circle")
+  }
+  if (s == "bounding_circle") {
     return PorosityMethod::BoundingCircle;
-  if (s == "exact")
+  }
+  if (s == "exact") {
     return PorosityMethod::Exact;
+  }
   throw std::invalid_argument("porosity map '" + s +
                               "' is not one of centroid, bounding_circle, exact");
 }
 
 ForceModel parse_force_model(const std::string& s) {
-  if (s == "overlap")
+  if (s == "overlap") {
     return ForceModel::Overlap;
-  if (s == "centroid")
+  }
+  if (s == "centroid") {
     return ForceModel::Centroid;
-  if (s == "seepage")
+  }
+  if (s == "seepage") {
     return ForceModel::Seepage;
+  }
   throw std::invalid_argument("fluid force '" + s + "' is not one of overlap, centre, seepage");
 }
 
@@ -70,8 +76,9 @@ CouplingSettings read_coupling_settings(const coupler::Case& c) {
 }
 
 double Shapes::area(std::size_t i) const {
-  if (is_polygon(i))
+  if (is_polygon(i)) {
     return polygon_area(vertex[i]);
+  }
   return std::numbers::pi * radius[i] * radius[i];
 }
 
@@ -80,13 +87,15 @@ Shapes shapes_of(const Particles& p) {
   s.x = p.x;
   s.y = p.y;
   s.radius = p.radius;
-  if (!p.has_polygons())
+  if (!p.has_polygons()) {
     return s;
+  }
   s.vertex.resize(p.size());
   for (std::size_t k = 0; k < p.size(); ++k) {
     const Polygon* poly = p.polygon_at(k);
-    if (!poly)
+    if (!poly) {
       continue;
+    }
     // Body frame (centroid at the origin) to world: rotate by theta, shift to the centre.
     const double c = std::cos(p.theta[k]), sn = std::sin(p.theta[k]);
     auto& v = s.vertex[k];
@@ -119,13 +128,17 @@ struct LineAngles {
 // neighbour across that edge has computed it already.
 double line_angle(const MeshLocator& loc, std::int32_t t, int k, double d, double r,
                   LineAngles* cache) {
-  if (!cache)
+  if (!cache) {
     return std::acos(std::clamp(d / r, -1.0, 1.0));
+  }
   const std::int32_t nb = loc.neighbour(t, k);
-  if (nb >= 0)
-    for (int i = 0; i < cache->n; ++i)
-      if (cache->from[i] == nb && cache->to[i] == t)
+  if (nb >= 0) {
+    for (int i = 0; i < cache->n; ++i) {
+      if (cache->from[i] == nb && cache->to[i] == t) {
         return std::numbers::pi - cache->alpha[i];
+      }
+    }
+  }
   const double alpha = std::acos(std::clamp(d / r, -1.0, 1.0));
   if (nb >= 0 && cache->n < LineAngles::kMax) {
     cache->from[cache->n] = t, cache->to[cache->n] = nb;
@@ -151,8 +164,9 @@ double disc_triangle_by_arcs(const MeshLocator& loc, std::int32_t t, double x, d
   int n = 0;
   bool whole = true;
   for (int k = 0; k < 3; ++k) {
-    if (d[k] >= r)
+    if (d[k] >= r) {
       continue; // this line leaves the whole circle inside
+    }
     const double h = std::numbers::pi - line_angle(loc, t, k, d[k], r, cache); // acos(-d/r)
     const double a = psi[k] - h, b = psi[k] + h;
     if (whole) {
@@ -162,39 +176,47 @@ double disc_triangle_by_arcs(const MeshLocator& loc, std::int32_t t, double x, d
     }
     double nlo[8], nhi[8];
     int m = 0;
-    for (int i = 0; i < n; ++i)
+    for (int i = 0; i < n; ++i) {
       for (int shift = -2; shift <= 2; ++shift) {
         const double s = shift * two_pi;
         const double l = std::max(lo[i], a + s), u = std::min(hi[i], b + s);
-        if (u > l && m < 8)
+        if (u > l && m < 8) {
           nlo[m] = l, nhi[m++] = u;
+        }
       }
+    }
     n = m;
-    for (int i = 0; i < n; ++i)
+    for (int i = 0; i < n; ++i) {
       lo[i] = nlo[i], hi[i] = nhi[i];
+    }
   }
   double arc = 0.0;
-  if (whole)
+  if (whole) {
     arc = two_pi;
-  for (int i = 0; i < n; ++i)
+  }
+  for (int i = 0; i < n; ++i) {
     arc += hi[i] - lo[i];
+  }
   // The chords: each edge's part inside the disc, counter-clockwise, relative to the centre.
   double chords = 0.0;
   for (int k = 0; k < 3; ++k) {
-    if (d[k] >= r)
+    if (d[k] >= r) {
       continue; // the edge line misses the disc
+    }
     const int j = (k + 1) % 3;
     const double px = loc.vx(t, k) - x, py = loc.vy(t, k) - y;
     const double ex = loc.vx(t, j) - loc.vx(t, k), ey = loc.vy(t, j) - loc.vy(t, k);
     // |p + u e|^2 = r^2: the chord of the edge line, clipped to the edge u in [0, 1].
     const double a = ex * ex + ey * ey, b = px * ex + py * ey, c = px * px + py * py - r * r;
     const double disc = b * b - a * c;
-    if (disc <= 0.0)
+    if (disc <= 0.0) {
       continue;
+    }
     const double sq = std::sqrt(disc);
     const double u0 = std::max(0.0, (-b - sq) / a), u1 = std::min(1.0, (-b + sq) / a);
-    if (u1 <= u0)
+    if (u1 <= u0) {
       continue;
+    }
     const double ax = px + u0 * ex, ay = py + u0 * ey, bx = px + u1 * ex, by = py + u1 * ey;
     chords += 0.5 * (ax * by - ay * bx);
   }
@@ -215,8 +237,9 @@ double disc_triangle_piece(const MeshLocator& loc, std::int32_t t, double x, dou
   bool centre_inside = true;
   for (int k = 0; k < 3; ++k) {
     const double d = line[3 * k] * x + line[3 * k + 1] * y + line[3 * k + 2];
-    if (d <= -r)
+    if (d <= -r) {
       return 0.0; // wholly beyond this edge's line
+    }
     d_all[k] = d;
     if (d < r) {
       k_cut[cut] = k;
@@ -232,10 +255,12 @@ double disc_triangle_piece(const MeshLocator& loc, std::int32_t t, double x, dou
     const double h = std::abs(d);
     return r * r * (d >= 0.0 ? alpha : std::numbers::pi - alpha) - h * std::sqrt(r * r - h * h);
   };
-  if (cut == 0)
+  if (cut == 0) {
     return disc;
-  if (cut == 1)
+  }
+  if (cut == 1) {
     return std::clamp(d_cut[0] >= 0.0 ? disc - segment(0) : segment(0), 0.0, disc);
+  }
   if (cut == 2 && centre_inside) {
     // Two lines cut the disc next to their common vertex V. The parts beyond them overlap only
     // in the disc's part of the angle vertically opposite the triangle's at V, which is empty
@@ -246,8 +271,9 @@ double disc_triangle_piece(const MeshLocator& loc, std::int32_t t, double x, dou
     const double ax = loc.vx(t, (v + 1) % 3) - vx, ay = loc.vy(t, (v + 1) % 3) - vy;
     const double bx = loc.vx(t, (v + 2) % 3) - vx, by = loc.vy(t, (v + 2) % 3) - vy;
     const double cx = x - vx, cy = y - vy;
-    if (ax * bx + ay * by >= 0.0 && cx * cx + cy * cy >= r * r)
+    if (ax * bx + ay * by >= 0.0 && cx * cx + cy * cy >= r * r) {
       return std::clamp(disc - segment(0) - segment(1), 0.0, disc);
+    }
   }
   // Near a vertex: a disc outside the triangle may still be within r of two edge lines; it
   // reaches the triangle only if an edge segment comes closer than r.
@@ -261,8 +287,9 @@ double disc_triangle_piece(const MeshLocator& loc, std::int32_t t, double x, dou
       const double dx = ax + u * ex - x, dy = ay + u * ey - y;
       reaches = dx * dx + dy * dy < r * r;
     }
-    if (!reaches)
+    if (!reaches) {
       return 0.0;
+    }
   }
   return disc_triangle_by_arcs(loc, t, x, y, r, d_all, cache);
 }
@@ -275,8 +302,9 @@ int single_cut_edge(const MeshLocator& loc, std::int32_t t, double x, double y, 
   for (int k = 0; k < 3; ++k) {
     const double d = line[3 * k] * x + line[3 * k + 1] * y + line[3 * k + 2];
     if (d < r) {
-      if (edge != -1)
+      if (edge != -1) {
         return -2;
+      }
       edge = k;
     }
   }
@@ -309,12 +337,14 @@ double exact_pieces(const Shapes& s, std::size_t i, const MeshLocator& loc, std:
         a = std::clamp(d >= 0.0 ? disc - seg : seg, 0.0, disc);
         b = std::clamp(d >= 0.0 ? seg : disc - seg, 0.0, disc);
       }
-      for (const auto& [t, v] : {std::pair{centre, a}, std::pair{other, b}})
+      for (const auto& [t, v] : {std::pair{centre, a}, std::pair{other, b}}) {
         if (v > 0.0) {
           sum += v;
-          if (tri)
+          if (tri) {
             tri->push_back(t), area->push_back(v);
+          }
         }
+      }
       return sum;
     }
     // Near a vertex: the triangles the disc reaches, walked across the edges it crosses. A
@@ -332,8 +362,9 @@ double exact_pieces(const Shapes& s, std::size_t i, const MeshLocator& loc, std:
       const double a = disc_triangle_piece(loc, t, x, y, r, &angles);
       if (a > 0.0) {
         sum += a;
-        if (tri)
+        if (tri) {
           tri->push_back(t), area->push_back(a);
+        }
       }
       for (int k = 0; k < 3 && complete; ++k) {
         const int j = (k + 1) % 3;
@@ -342,22 +373,26 @@ double exact_pieces(const Shapes& s, std::size_t i, const MeshLocator& loc, std:
         const double u =
             std::clamp(((x - ax) * ex + (y - ay) * ey) / (ex * ex + ey * ey), 0.0, 1.0);
         const double dx = ax + u * ex - x, dy = ay + u * ey - y;
-        if (dx * dx + dy * dy >= r * r)
+        if (dx * dx + dy * dy >= r * r) {
           continue; // the disc does not cross this edge
+        }
         const std::int32_t n = loc.neighbour(t, k);
         if (n < 0 || n_seen == 24) {
           complete = false;
           break;
         }
-        if (std::find(seen, seen + n_seen, n) == seen + n_seen)
+        if (std::find(seen, seen + n_seen, n) == seen + n_seen) {
           seen[n_seen++] = n;
+        }
       }
     }
-    if (complete)
+    if (complete) {
       return sum;
+    }
     sum = 0.0;
-    if (tri)
+    if (tri) {
       tri->resize(first), area->resize(first);
+    }
   }
   if (s.is_polygon(i)) {
     const auto& v = s.vertex[i];
@@ -371,8 +406,9 @@ double exact_pieces(const Shapes& s, std::size_t i, const MeshLocator& loc, std:
       const double a = polygon_triangle_area(v, triangle(loc, t));
       if (a > 0.0) {
         sum += a;
-        if (tri)
+        if (tri) {
           tri->push_back(t), area->push_back(a);
+        }
       }
     }
     return sum;
@@ -383,8 +419,9 @@ double exact_pieces(const Shapes& s, std::size_t i, const MeshLocator& loc, std:
     const double a = disc_triangle_piece(loc, t, x, y, r);
     if (a > 0.0) {
       sum += a;
-      if (tri)
+      if (tri) {
         tri->push_back(t), area->push_back(a);
+      }
     }
   }
   return sum;
@@ -393,14 +430,16 @@ double exact_pieces(const Shapes& s, std::size_t i, const MeshLocator& loc, std:
 // True when the bounding disc of particle i lies inside triangle t (every edge at least r
 // away, inner side): then the whole particle is inside the mesh, with no clipping needed.
 bool bounding_disc_inside(const Shapes& s, std::size_t i, const MeshLocator& loc, std::int32_t t) {
-  if (t < 0)
+  if (t < 0) {
     return false;
+  }
   for (int k = 0; k < 3; ++k) {
     const int j = (k + 1) % 3;
     const double ex = loc.vx(t, j) - loc.vx(t, k), ey = loc.vy(t, j) - loc.vy(t, k);
     const double side = ex * (s.y[i] - loc.vy(t, k)) - ey * (s.x[i] - loc.vx(t, k));
-    if (side < s.radius[i] * std::hypot(ex, ey))
+    if (side < s.radius[i] * std::hypot(ex, ey)) {
       return false;
+    }
   }
   return true;
 }
@@ -468,11 +507,13 @@ void map_block(const Shapes& s, const MeshLocator& loc, const CouplingSettings& 
                             s.y[i] + s.radius[i], cand);
       for (const std::int32_t t : cand) {
         const double a = disc_triangle_piece(loc, t, s.x[i], s.y[i], s.radius[i]);
-        if (a > 0.0)
+        if (a > 0.0) {
           out.tri.push_back(t), out.area.push_back(a);
+        }
       }
-      if (s.is_polygon(i))
+      if (s.is_polygon(i)) {
         add_exact(i);
+      }
       break;
     case PorosityMethod::Exact:
       exact_pieces(s, i, loc, centre_tri[i], cand, &out.tri, &out.area);
@@ -496,12 +537,14 @@ PorosityMap map_porosity(const Shapes& s, const MeshLocator& loc, const std::vec
   std::vector<BlockPieces> blocks(n_blocks);
   const int threads = std::max(1, cfg.threads);
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads) if (threads > 1 && n_blocks > 1)
-  for (std::size_t b = 0; b < n_blocks; ++b)
+  for (std::size_t b = 0; b < n_blocks; ++b) {
     map_block(s, loc, cfg, b * kBlock, std::min(np, (b + 1) * kBlock), m.centre_tri, blocks[b]);
+  }
   // 2. The sums, in particle order (serial: a few adds per piece).
   std::size_t n_pieces = 0;
-  for (const auto& blk : blocks)
+  for (const auto& blk : blocks) {
     n_pieces += blk.tri.size();
+  }
   m.part_tri.reserve(n_pieces);
   m.part_area.reserve(n_pieces);
   std::vector<double> exact_solid(nt, 0.0);
@@ -516,8 +559,9 @@ PorosityMap map_porosity(const Shapes& s, const MeshLocator& loc, const std::vec
         exact_solid[static_cast<std::size_t>(blk.xtri[k_extra])] += blk.xarea[k_extra];
         m.particle_area_in_mesh += blk.xarea[k_extra];
       }
-      if (blk.n_map[j] == 0)
+      if (blk.n_map[j] == 0) {
         ++m.n_outside;
+      }
       const bool exact_own =
           map_is_exact_for_discs &&
           !(cfg.porosity_map == PorosityMethod::BoundingCircle && s.is_polygon(i));
@@ -536,8 +580,9 @@ PorosityMap map_porosity(const Shapes& s, const MeshLocator& loc, const std::vec
     }
   }
   std::vector<double> solid = m.solid;
-  if (cfg.test_drop_solid && nt > 0)
+  if (cfg.test_drop_solid && nt > 0) {
     *std::max_element(solid.begin(), solid.end()) = 0.0;
+  }
   // Overfilled triangles (particle overlaps, or grains large against the mesh) keep
   // (1 - floor) A_e; what is lost is counted. The solid_volume check's reference clamps the exact
   // solid the same way, so contact overlaps pass and a cheap map's overfilling shows.
@@ -552,8 +597,9 @@ PorosityMap map_porosity(const Shapes& s, const MeshLocator& loc, const std::vec
     }
     m.porosity[t] = std::min(phi, 1.0);
     const double kept = (1.0 - m.porosity[t]) * areas[t];
-    if (m.solid[t] > 0.0)
+    if (m.solid[t] > 0.0) {
       m.share[t] = kept / m.solid[t];
+    }
     m.clamped_area += std::max(0.0, solid[t] - kept);
     m.mapped_area += kept;
     m.exact_kept_area += std::min(exact_solid[t], (1.0 - floor) * areas[t]);
@@ -608,8 +654,9 @@ std::array<double, 2> fluid_forces(const Shapes& s, const PorosityMap& map,
         const auto e = static_cast<std::size_t>(map.part_tri[k]);
         double v = thickness * map.part_area[k] * map.share[e];
         if (model == ForceModel::Seepage) {
-          if (!(map.porosity[e] < 1.0))
+          if (!(map.porosity[e] < 1.0)) {
             continue; // nothing kept in this triangle (test hook): no force either
+          }
           v *= seepage_factor(map.porosity[e], seepage_limit);
         }
         f0 -= v * grad[e][0];
@@ -624,8 +671,9 @@ std::array<double, 2> fluid_forces(const Shapes& s, const PorosityMap& map,
     sum[0] += fx[i];
     sum[1] += fy[i];
   }
-  if (n_outside)
+  if (n_outside) {
     *n_outside = outside;
+  }
   return sum;
 }
 

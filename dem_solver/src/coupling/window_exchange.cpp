@@ -36,11 +36,13 @@ std::optional<WindowForce> WindowExchange::exchange(BoundaryState state) {
   cfg.test_drop_solid = cfg_.test_drop_solid && state.window >= cfg_.test_drop_solid_window;
   const PorosityMap map = map_porosity(shapes, locator_, areas_, cfg);
   for (std::size_t i = 0; i < ids.size(); ++i) {
-    if (ids[i] < 0 || ids[i] > (std::int64_t{1} << 26)) // not a dense id: no hint kept
+    if (ids[i] < 0 || ids[i] > (std::int64_t{1} << 26)) { // not a dense id: no hint kept
       continue;
+    }
     const auto id = static_cast<std::size_t>(ids[i]);
-    if (id >= last_centre_.size())
+    if (id >= last_centre_.size()) {
       last_centre_.resize(id + 1, -1);
+    }
     last_centre_[id] = map.centre_tri[i];
   }
   // The force of the last exchange is reported with this map, as cosim's action_reaction
@@ -66,10 +68,12 @@ std::optional<WindowForce> WindowExchange::exchange(BoundaryState state) {
   pd.final = state.final;
   coupler::Message pm =
       coupler::make_porosity_message(pd, state.window, state.time, coupling_.name());
-  for (const auto& [key, value] : state.stats)
+  for (const auto& [key, value] : state.stats) {
     pm.set(key, value);
-  for (const auto& [key, value] : state.scales)
+  }
+  for (const auto& [key, value] : state.scales) {
     pm.set("scale." + key, value);
+  }
   pm.set("stats.map_seconds", map_seconds);
   pm.set("stats.force_seconds", force_seconds_);
   pm.set("stats.decode_seconds", decode_seconds_);
@@ -78,13 +82,15 @@ std::optional<WindowForce> WindowExchange::exchange(BoundaryState state) {
          (book != state.stats.end() ? book->second : 0.0) + seconds_since(t_book));
   force_seconds_ = decode_seconds_ = 0.0;
   coupling_.send_porosity(std::move(pm)); // stamps stats.pressure_at and stats.sent_at
-  if (state.final)
+  if (state.final) {
     return std::nullopt;
+  }
 
   const std::optional<coupler::Message> answer = coupling_.receive_pressure();
-  if (!answer)
+  if (!answer) {
     throw std::runtime_error("cosim ended the run (BYE) before PRESSURE(" +
                              std::to_string(state.window) + ")");
+  }
   const coupler::Message& in = *answer;
   checkpoint_ = in.has("checkpoint") ? in.get("checkpoint") : std::string();
   const auto t_decode = Clock::now();
@@ -101,8 +107,9 @@ std::optional<WindowForce> WindowExchange::exchange(BoundaryState state) {
   total_[0] = total[0];
   total_[1] = total[1];
   total_abs_ = 0.0; // the magnitude total: a radial flow's forces sum to ~0 as a vector
-  for (std::size_t i = 0; i < f.fx.size(); ++i)
+  for (std::size_t i = 0; i < f.fx.size(); ++i) {
     total_abs_ += std::hypot(f.fx[i], f.fy[i]);
+  }
   f.ids = std::move(state.ids);
   force_seconds_ = seconds_since(t_force);
   return f;
@@ -132,8 +139,9 @@ ExchangeThread::~ExchangeThread() {
     stop_ = true;
   }
   wake_.notify_all();
-  if (thread_.joinable())
+  if (thread_.joinable()) {
     thread_.join();
+  }
 }
 
 void ExchangeThread::loop() {
@@ -143,8 +151,9 @@ void ExchangeThread::loop() {
       {
         std::unique_lock lock(mutex_);
         wake_.wait(lock, [&] { return stop_ || !states_.empty(); });
-        if (stop_)
+        if (stop_) {
           return;
+        }
         s = std::move(states_.front());
         states_.pop_front();
       }
@@ -166,8 +175,9 @@ void ExchangeThread::loop() {
 }
 
 void ExchangeThread::rethrow_locked() {
-  if (error_)
+  if (error_) {
     std::rethrow_exception(error_);
+  }
 }
 
 void ExchangeThread::post(BoundaryState state) {

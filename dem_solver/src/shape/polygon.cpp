@@ -9,16 +9,18 @@ namespace dem {
 
 double polygon_area(const double* x, const double* y, std::size_t n) {
   double a = 0.0;
-  for (std::size_t k = 0, l = n - 1; k < n; l = k++)
+  for (std::size_t k = 0, l = n - 1; k < n; l = k++) {
     a += x[l] * y[k] - x[k] * y[l];
+  }
   return 0.5 * a;
 }
 
 void polygon_area_centroid(const double* x, const double* y, std::size_t n, double& area,
                            double& cx, double& cy) {
   area = cx = cy = 0.0;
-  if (n == 0)
+  if (n == 0) {
     return;
+  }
   // Relative to the first vertex, so a small polygon far from the origin keeps its digits.
   const double x0 = x[0], y0 = y[0];
   double a2 = 0.0, sx = 0.0, sy = 0.0;
@@ -56,24 +58,28 @@ double polygon_second_moment(const double* x, const double* y, std::size_t n) {
 Polygon Polygon::from_vertices(std::vector<double> x, std::vector<double> y, double* cx_out,
                                double* cy_out) {
   const std::size_t n = x.size();
-  if (n < 3 || y.size() != n)
+  if (n < 3 || y.size() != n) {
     throw std::invalid_argument("polygon: " + std::to_string(n) +
                                 " vertices; at least 3 are needed");
+  }
   double area, cx, cy;
   polygon_area_centroid(x.data(), y.data(), n, area, cx, cy);
-  if (!(area > 0.0))
+  if (!(area > 0.0)) {
     throw std::invalid_argument("polygon: area " + std::to_string(area) +
                                 " m^2; vertices must be counter-clockwise with a positive area");
+  }
   double scale = 0.0;
-  for (std::size_t k = 0; k < n; ++k)
+  for (std::size_t k = 0; k < n; ++k) {
     scale = std::max(scale, std::hypot(x[k] - cx, y[k] - cy));
+  }
   for (std::size_t k = 0; k < n; ++k) {
     const std::size_t l = (k + n - 1) % n, m = (k + 1) % n;
     const double turn = (x[k] - x[l]) * (y[m] - y[k]) - (y[k] - y[l]) * (x[m] - x[k]);
     // Collinear vertices (a turn of zero, e.g. m = 1 samples on a rhombus side) are allowed.
-    if (turn < -1e-12 * scale * scale)
+    if (turn < -1e-12 * scale * scale) {
       throw std::invalid_argument("polygon: vertex " + std::to_string(k) +
                                   " turns clockwise; the polygon is not convex");
+    }
   }
   Polygon p;
   for (std::size_t k = 0; k < n; ++k) {
@@ -85,10 +91,12 @@ Polygon Polygon::from_vertices(std::vector<double> x, std::vector<double> y, dou
   p.area = area;
   p.second_moment = polygon_second_moment(p.vx.data(), p.vy.data(), n);
   p.bounding_radius = scale;
-  if (cx_out)
+  if (cx_out) {
     *cx_out = cx;
-  if (cy_out)
+  }
+  if (cy_out) {
     *cy_out = cy;
+  }
   return p;
 }
 
@@ -96,8 +104,9 @@ void clip_half_plane(const double* sx, const double* sy, std::size_t ns, double 
                      double nx, double ny, std::vector<double>& ox, std::vector<double>& oy) {
   ox.clear();
   oy.clear();
-  if (ns == 0)
+  if (ns == 0) {
     return;
+  }
   double dl = (sx[ns - 1] - x0) * nx + (sy[ns - 1] - y0) * ny;
   for (std::size_t k = 0, l = ns - 1; k < ns; l = k++) {
     const double dk = (sx[k] - x0) * nx + (sy[k] - y0) * ny;

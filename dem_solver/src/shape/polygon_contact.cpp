@@ -23,8 +23,9 @@ void chord_vector(const std::vector<double>& ox, const std::vector<double>& oy, 
   for (std::size_t k = 0, l = n - 1; k < n; l = k++) {
     const double mx = 0.5 * (ox[k] + ox[l]), my = 0.5 * (oy[k] + oy[l]);
     bool on = false;
-    for (std::size_t q = 0; q < nl && !on; ++q)
+    for (std::size_t q = 0; q < nl && !on; ++q) {
       on = std::abs((mx - lx[q]) * lnx[q] + (my - ly[q]) * lny[q]) <= tol;
+    }
     if (on) {
       cx += oy[k] - oy[l];
       cy -= ox[k] - ox[l];
@@ -36,18 +37,21 @@ void chord_vector(const std::vector<double>& ox, const std::vector<double>& oy, 
 // chord test's tolerance).
 double span(const double* x, const double* y, std::size_t n) {
   double d = 0.0;
-  for (std::size_t k = 0; k < n; ++k)
+  for (std::size_t k = 0; k < n; ++k) {
     d = std::max(d, std::hypot(x[k] - x[0], y[k] - y[0]));
+  }
   return d;
 }
 
 bool finish(const std::vector<double>& ox, const std::vector<double>& oy, double cx, double cy,
             double fdx, double fdy, OverlapGeometry& g) {
-  if (ox.size() < 3)
+  if (ox.size() < 3) {
     return false;
+  }
   polygon_area_centroid(ox.data(), oy.data(), ox.size(), g.area, g.px, g.py);
-  if (!(g.area > 0.0))
+  if (!(g.area > 0.0)) {
     return false;
+  }
   const double len = std::hypot(cx, cy);
   // No chord: one shape holds the other (a deep, abnormal overlap); push along the given
   // direction with the chord of a square of the overlap's area.
@@ -70,8 +74,9 @@ bool polygon_overlap(const double* xi, const double* yi, std::size_t ni, const d
                      const double* yj, std::size_t nj, double fdx, double fdy, OverlapGeometry& g,
                      OverlapScratch& s) {
   clip_convex(xi, yi, ni, xj, yj, nj, s.ox, s.oy, s.tx, s.ty);
-  if (s.ox.size() < 3)
+  if (s.ox.size() < 3) {
     return false;
+  }
   // Lines of j's edges (inward unit normals), for the chord; tx/ty are free again.
   double lnx[64], lny[64];
   const std::size_t nl = std::min<std::size_t>(nj, 64);
@@ -97,13 +102,15 @@ bool polygon_overlap(const double* xi, const double* yi, std::size_t ni, const d
 bool half_plane_overlap(const double* xi, const double* yi, std::size_t ni, double x0, double y0,
                         double nx, double ny, OverlapGeometry& g, OverlapScratch& s) {
   clip_half_plane(xi, yi, ni, x0, y0, -nx, -ny, s.ox, s.oy);
-  if (s.ox.size() < 3)
+  if (s.ox.size() < 3) {
     return false;
+  }
   double cx, cy;
   const double inx = -nx, iny = -ny; // the wall's solid side is the clipping region
   chord_vector(s.ox, s.oy, &x0, &y0, &inx, &iny, 1, 1e-9 * span(xi, yi, ni), cx, cy);
-  if (!finish(s.ox, s.oy, cx, cy, nx, ny, g))
+  if (!finish(s.ox, s.oy, cx, cy, nx, ny, g)) {
     return false;
+  }
   g.nx = nx; // exact, whatever the round-off of the chord
   g.ny = ny;
   return true;
@@ -126,8 +133,9 @@ void disc_polygon(double x, double y, double r, std::vector<double>& vx, std::ve
 bool segment_overlap(const double* xi, const double* yi, std::size_t ni, double cx, double cy,
                      const Wall& w, OverlapGeometry& g, OverlapScratch& s) {
   const double ex = w.x1 - w.x0, ey = w.y1 - w.y0, len = std::hypot(ex, ey);
-  if (!(len > 0.0))
+  if (!(len > 0.0)) {
     return false;
+  }
   const double ux = ex / len, uy = ey / len;
   double nx = -uy, ny = ux;
   if ((cx - w.x0) * nx + (cy - w.y0) * ny < 0.0) {
@@ -135,19 +143,23 @@ bool segment_overlap(const double* xi, const double* yi, std::size_t ni, double 
     ny = -ny;
   }
   clip_half_plane(xi, yi, ni, w.x0, w.y0, -nx, -ny, s.ox, s.oy); // behind the line
-  if (s.ox.size() < 3)
+  if (s.ox.size() < 3) {
     return false;
+  }
   clip_half_plane(s.ox.data(), s.oy.data(), s.ox.size(), w.x0, w.y0, ux, uy, s.tx, s.ty);
-  if (s.tx.size() < 3)
+  if (s.tx.size() < 3) {
     return false;
+  }
   clip_half_plane(s.tx.data(), s.ty.data(), s.tx.size(), w.x1, w.y1, -ux, -uy, s.ox, s.oy);
-  if (s.ox.size() < 3)
+  if (s.ox.size() < 3) {
     return false;
+  }
   double chx, chy;
   const double inx = -nx, iny = -ny;
   chord_vector(s.ox, s.oy, &w.x0, &w.y0, &inx, &iny, 1, 1e-9 * span(xi, yi, ni), chx, chy);
-  if (!finish(s.ox, s.oy, chx, chy, nx, ny, g))
+  if (!finish(s.ox, s.oy, chx, chy, nx, ny, g)) {
     return false;
+  }
   g.nx = nx;
   g.ny = ny;
   return true;
@@ -175,11 +187,12 @@ void world_vertices(const Particles& p, std::size_t k, double sx, double sy,
 bool particle_overlap(const Particles& p, std::size_t i, std::size_t j, double sx, double sy,
                       OverlapGeometry& g, OverlapScratch& s, double grow_i) {
   world_vertices(p, i, 0.0, 0.0, s.ax, s.ay);
-  if (grow_i != 1.0)
+  if (grow_i != 1.0) {
     for (std::size_t q = 0; q < s.ax.size(); ++q) {
       s.ax[q] = p.x[i] + grow_i * (s.ax[q] - p.x[i]);
       s.ay[q] = p.y[i] + grow_i * (s.ay[q] - p.y[i]);
     }
+  }
   world_vertices(p, j, sx, sy, s.bx, s.by);
   return polygon_overlap(s.ax.data(), s.ay.data(), s.ax.size(), s.bx.data(), s.by.data(),
                          s.bx.size(), p.x[i] - p.x[j] - sx, p.y[i] - p.y[j] - sy, g, s);
@@ -188,8 +201,9 @@ bool particle_overlap(const Particles& p, std::size_t i, std::size_t j, double s
 bool wall_overlap(const Particles& p, std::size_t i, const Wall& w, OverlapGeometry& g,
                   OverlapScratch& s) {
   world_vertices(p, i, 0.0, 0.0, s.ax, s.ay);
-  if (w.kind == Wall::Kind::Line)
+  if (w.kind == Wall::Kind::Line) {
     return half_plane_overlap(s.ax.data(), s.ay.data(), s.ax.size(), w.x0, w.y0, w.x1, w.y1, g, s);
+  }
   return segment_overlap(s.ax.data(), s.ay.data(), s.ax.size(), p.x[i], p.y[i], w, g, s);
 }
 
@@ -345,14 +359,16 @@ template <class L, bool Periodic> struct ForceKernel<PolygonScene<L>, Periodic, 
 
 PolygonKernelFn polygon_kernel(const System& s, bool periodic) {
   const ContactLaw& c = s.law();
-  if (c.normal != NormalModel::Hooke)
+  if (c.normal != NormalModel::Hooke) {
     throw InputError(std::string("normal = \"") + model_name(c.normal) +
                      "\" with polygons: polygon contacts use the area-based hooke spring "
                      "(normal = \"hooke\")");
-  if (c.rolling != RollingModel::None)
+  }
+  if (c.rolling != RollingModel::None) {
     throw InputError(std::string("rolling = \"") + model_name(c.rolling) +
                      "\" with polygons: polygons resist rolling by their shape; use rolling = "
                      "\"none\"");
+  }
   // One compiled kernel per damping and tangential model (and periodic or not).
   return contact::with_running_damping(c, [&]<class D>(std::type_identity<D>) {
     return contact::with_tangential(c, [&]<class T>(std::type_identity<T>) -> PolygonKernelFn {

@@ -8,19 +8,22 @@ namespace dem {
 void Particles::add_polygon(std::int64_t pid, std::size_t shape_index, double px, double py,
                             double angle, double density, double thickness, double pvx, double pvy,
                             double pomega) {
-  if (shape_index >= polygons.size())
+  if (shape_index >= polygons.size()) {
     throw std::invalid_argument("particle id " + std::to_string(pid) + ": polygon shape " +
                                 std::to_string(shape_index) + " does not exist (" +
                                 std::to_string(polygons.size()) + " shapes)");
-  if (pid < 0)
+  }
+  if (pid < 0) {
     throw std::invalid_argument("particle id " + std::to_string(pid) + ": ids must be >= 0");
+  }
   const Polygon& shape_k = polygons[shape_index];
   // Per unit thickness the inertia is the polygon's own second moment, not the disc formula.
   const double m = density * shape_k.area * thickness;
   const double inertia = density * thickness * shape_k.second_moment;
   const auto key = static_cast<std::size_t>(pid);
-  if (polygon_of_id.size() <= key)
+  if (polygon_of_id.size() <= key) {
     polygon_of_id.resize(key + 1, -1);
+  }
   polygon_of_id[key] = static_cast<std::int32_t>(shape_index);
   id.push_back(pid);
   shape.push_back(ShapeKind::Polygon);

@@ -8,20 +8,25 @@
 namespace dem {
 
 void Superquadric::validate() const {
-  if (!(a > 0.0) || !std::isfinite(a))
+  if (!(a > 0.0) || !std::isfinite(a)) {
     throw std::invalid_argument("superquadric a = " + message_number(a) + " m: must be positive");
-  if (!(b > 0.0) || !std::isfinite(b))
+  }
+  if (!(b > 0.0) || !std::isfinite(b)) {
     throw std::invalid_argument("superquadric b = " + message_number(b) + " m: must be positive");
-  if (!(m >= 1.0) || !std::isfinite(m))
+  }
+  if (!(m >= 1.0) || !std::isfinite(m)) {
     throw std::invalid_argument("superquadric m = " + message_number(m) +
                                 ": must be >= 1 (m < 1 gives a non-convex shape, which the "
                                 "polygon contact cannot handle)");
-  if (n < 3)
+  }
+  if (n < 3) {
     throw std::invalid_argument("superquadric n = " + std::to_string(n) +
                                 " vertices: must be >= 3");
-  if (!std::isfinite(angle))
+  }
+  if (!std::isfinite(angle)) {
     throw std::invalid_argument("superquadric angle = " + message_number(angle) +
                                 " rad: must be finite");
+  }
 }
 
 Polygon Superquadric::polygon() const {

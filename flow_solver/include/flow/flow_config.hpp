@@ -57,8 +57,9 @@ struct RampConfig {
   double reference{}; ///< Pa, default the highest boundary pressure (the reservoir's)
   /// The share of the drawdown at time t (s), in [0, 1].
   double share(double t) const {
-    if (!(duration > 0.0))
+    if (!(duration > 0.0)) {
       return 1.0;
+    }
     return std::clamp((t - start) / duration, 0.0, 1.0);
   }
 };
@@ -83,16 +84,16 @@ struct FlowConfig {
 };
 
 /// Reads [flow] from a case file through the schema-driven case reader (coupler::Case: keys,
-/// types, ranges and defaults from coupler/case/schema/flow.toml), then makes the checks across keys
-/// the schema cannot. Throws ConfigError "FILE:LINE: key 'flow.X': why".
+/// types, ranges and defaults from coupler/case/schema/flow.toml), then makes the checks across
+/// keys the schema cannot. Throws ConfigError "FILE:LINE: key 'flow.X': why".
 FlowConfig read_flow_config(const std::filesystem::path& case_file);
 /// As above, from the text of a whole case (tests); `name` stands for the file in messages,
 /// `dir` resolves relative paths.
 FlowConfig parse_flow_config(const std::string& text, const std::string& name,
                              const std::filesystem::path& dir);
 
-/// Every [flow] key at its schema default (coupler/case/schema/flow.toml, the one place defaults are
-/// written) and no boundary pressure: the start of a configuration made in code (tests,
+/// Every [flow] key at its schema default (coupler/case/schema/flow.toml, the one place defaults
+/// are written) and no boundary pressure: the start of a configuration made in code (tests,
 /// benchmarks). The structs above hold no defaults of their own.
 FlowConfig schema_defaults();
 

@@ -51,8 +51,9 @@ struct Faults {
       std::cerr << who << ": stopping at window " << k << " (--hang-at-window)" << std::endl;
       std::raise(SIGSTOP);
     }
-    if (slow_seconds > 0)
+    if (slow_seconds > 0) {
       std::this_thread::sleep_for(std::chrono::duration<double>(slow_seconds));
+    }
     if (k == garbage_at) {
       std::cerr << who << ": sending garbage at window " << k << " (--garbage-at-window)"
                 << std::endl;
@@ -106,12 +107,13 @@ inline coupler::CouplingMesh annulus(int n_r, int n_theta, double r_well, double
     }
   }
   auto node = [&](int i, int j) { return i * n_theta + (j % n_theta); };
-  for (int i = 0; i < n_r; ++i)
+  for (int i = 0; i < n_r; ++i) {
     for (int j = 0; j < n_theta; ++j) {
       const int a = node(i, j), b = node(i, j + 1), c = node(i + 1, j + 1), d = node(i + 1, j);
       // (r, theta) is a right-handed frame, so a -> d -> c is counter-clockwise.
       m.triangles.insert(m.triangles.end(), {a, d, c, a, c, b});
     }
+  }
   for (int j = 0; j < n_theta; ++j) {
     m.boundary_edges.insert(m.boundary_edges.end(), {node(n_r, j), node(n_r, j + 1)});
     m.edge_tags.push_back(0);

@@ -52,8 +52,9 @@ int main(int argc, char** argv) {
     const coupler::Message& welcome = coupling.welcome();
     const auto n_windows = welcome.get_i64("windows");
     const auto every = welcome.has("exchange_every") ? welcome.get_i64("exchange_every") : 1;
-    if (welcome.has("dt"))
+    if (welcome.has("dt")) {
       dt = welcome.get_f64("dt");
+    }
 
     // 2. Mesh agreement (a wrong hash on purpose goes round the Participant's READY).
     coupler::CouplingMesh mesh;
@@ -93,14 +94,16 @@ int main(int argc, char** argv) {
       std::vector<double> phi(mesh.n_triangles());
       const double s =
           static_cast<double>(k) / static_cast<double>(std::max<std::int64_t>(n_windows, 1));
-      for (std::size_t e = 0; e < phi.size(); ++e)
+      for (std::size_t e = 0; e < phi.size(); ++e) {
         phi[e] = phi0 + (phi_max - phi0) * s * std::exp(-distance[e] / length);
+      }
       return phi;
     };
     auto solid_area = [&](const std::vector<double>& phi) {
       double s = 0;
-      for (std::size_t e = 0; e < phi.size(); ++e)
+      for (std::size_t e = 0; e < phi.size(); ++e) {
         s += (1 - phi[e]) * areas[e];
+      }
       return s;
     };
     const double solid0 = solid_area(porosity_at(0));
@@ -127,21 +130,25 @@ int main(int argc, char** argv) {
                   {"thickness", thickness},
                   {"fluid_force_x", force_x},
                   {"fluid_force_y", force_y}};
-      if (k == bad_porosity_at)
+      if (k == bad_porosity_at) {
         d.porosity[d.porosity.size() / 2] = std::nan("");
+      }
       coupling.send_porosity(coupler::make_porosity_message(d, k, t_k, args.name));
-      if (k == n_windows)
+      if (k == n_windows) {
         break;
+      }
 
       const std::optional<coupler::Message> answer = coupling.receive_pressure();
-      if (!answer)
+      if (!answer) {
         return; // cosim said BYE (answered)
+      }
       const coupler::Message& m = *answer;
       const auto p = coupler::read_pressure_message(m, mesh.n_nodes(), mesh.n_tags());
-      if (m.window != k)
+      if (m.window != k) {
         throw coupler::ProtocolError("unexpected", "PRESSURE for window " +
                                                        std::to_string(m.window) + " in window " +
                                                        std::to_string(k));
+      }
       // F = -t sum_e S_e grad(p)_e, grad p of the linear triangle.
       force_x = force_y = 0;
       for (std::size_t e = 0; e < mesh.n_triangles(); ++e) {
@@ -161,8 +168,9 @@ int main(int argc, char** argv) {
         force_x -= thickness * s_e * gx;
         force_y -= thickness * s_e * gy;
       }
-      if (step_seconds > 0)
+      if (step_seconds > 0) {
         std::this_thread::sleep_for(std::chrono::duration<double>(step_seconds));
+      }
     }
     // 4. Wait for BYE.
     coupling.finalize();

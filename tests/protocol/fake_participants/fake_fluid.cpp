@@ -60,8 +60,9 @@ int main(int argc, char** argv) {
                coupling.receive_porosity(mesh.n_triangles())) {
       const auto t0 = std::chrono::steady_clock::now();
       const auto k = w->window;
-      if (faults.strike(coupling.link(), k, who))
+      if (faults.strike(coupling.link(), k, who)) {
         continue;
+      }
       const coupler::PorosityData& por = w->data;
       double area = 0, pore = 0;
       for (std::size_t e = 0; e < areas.size(); ++e) {
@@ -75,8 +76,9 @@ int main(int argc, char** argv) {
       const double q = two_pi * thickness * (k_perm / viscosity) * (p_outer - p_well) / log_ratio;
       coupler::PressureData out;
       out.pressure = pressure;
-      if (k == bad_pressure_at)
+      if (k == bad_pressure_at) {
         out.pressure[out.pressure.size() / 2] = std::nan("");
+      }
       out.flux = {-q, q};
       out.stats = {{"iterations", 1.0},
                    {"residual", 0.0},

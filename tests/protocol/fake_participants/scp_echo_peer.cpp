@@ -36,10 +36,12 @@ int main(int argc, char** argv) {
         link.send(coupler::Message(coupler::MessageType::Bye, name));
         return 0;
       }
-      if (count == hang_at)
+      if (count == hang_at) {
         std::raise(SIGSTOP);
-      if (slow > 0)
+      }
+      if (slow > 0) {
         std::this_thread::sleep_for(std::chrono::duration<double>(slow));
+      }
       if (m.type == coupler::MessageType::Mesh) {
         coupler::Message ready(coupler::MessageType::Ready, name);
         ready.set("hash", coupler::mesh_hash_hex(coupler::read_mesh_message(m)));

@@ -17,8 +17,9 @@ int main(int argc, char** argv) {
         auto m = coupler::decode(e.frames, e.limits.value_or(coupler::Limits{}));
         scp_test::read_against_mesh_sizes(e, m);
         // A decodable message must re-encode to a message that decodes the same way.
-        if (coupler::encode(coupler::decode(coupler::encode(m))) != coupler::encode(m))
+        if (coupler::encode(coupler::decode(coupler::encode(m))) != coupler::encode(m)) {
           result = "reencode_differs";
+        }
       } catch (const coupler::ProtocolError& err) {
         result = err.code();
       }

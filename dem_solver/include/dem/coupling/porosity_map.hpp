@@ -40,8 +40,9 @@ enum class ForceModel {
 /// to 1 at phi = 1, where a lone grain feels the pressure gradient on its own volume. Bounded
 /// by 1 / (1 - limit), continuous at the limit.
 inline double seepage_factor(double phi, double limit) {
-  if (phi <= limit)
+  if (phi <= limit) {
     return 1.0 / (1.0 - phi);
+  }
   const double top = 1.0 / (1.0 - limit);
   return 1.0 + (top - 1.0) * (1.0 - phi) / (1.0 - limit);
 }
