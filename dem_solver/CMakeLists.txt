@@ -21,3 +21,4 @@ target_link_libraries(sandcosim_dem_participant PUBLIC sandcosim_dem sandcosim_t
 
 add_executable(dem_solver app/dem_main.cpp)
 target_link_libraries(dem_solver PRIVATE sandcosim_dem_participant sandcosim_flags)
+add_subdirectory(lammps)

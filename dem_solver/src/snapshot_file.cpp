@@ -311,6 +311,17 @@ SnapshotFile::~SnapshotFile() {
   }
 }
 
+void SnapshotFile::write_state(const Particles& p, double time, std::int64_t step) {
+  const std::string name = "snapshots/" + snap_name(n_);
+  hid_t g = H5Gcreate2(file_, name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  write_particles(g, p);
+  const auto st = static_cast<long long>(step);
+  write_attribute(g, "time", H5T_NATIVE_DOUBLE, &time);
+  write_attribute(g, "step", H5T_NATIVE_LLONG, &st);
+  H5Gclose(g);
+  ++n_;
+}
+
 void SnapshotFile::write(const System& s, bool with_contacts) {
   const std::string name = "snapshots/" + snap_name(n_);
   hid_t g = H5Gcreate2(file_, name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);

@@ -9,6 +9,16 @@ if(TARGET cosim AND TARGET dem_solver AND TARGET flow_solver)
                             ${CMAKE_CURRENT_SOURCE_DIR}/verification/coupled_heave_onset_test.py
                             verification 300)
 endif()
+# The same two cases with LAMMPS as the DEM (dem_solver/lammps): the same assertions.
+if(TARGET cosim AND TARGET lammps_dem AND TARGET flow_solver)
+  foreach(case seepage_bed heave_onset)
+    sandcosim_add_python_test(coupled_${case}_lammps
+                              ${CMAKE_CURRENT_SOURCE_DIR}/verification/coupled_${case}_test.py
+                              verification 300)
+    set_property(TEST verification.coupled_${case}_lammps APPEND PROPERTY ENVIRONMENT
+                 "SANDCOSIM_DEM=lammps")
+  endforeach()
+endif()
 # coupling.scheme = "pipelined" against "staggered" on cases/radial_well (issue 7's cost of
 # coupling): the same conservation checks closing, a lag of exactly one window, the DEM's path
 # in /timing.

@@ -23,7 +23,8 @@ STATUS_NA = -1
 
 
 def programs_missing():
-    return [p for p in ("cosim", "dem_solver", "flow_solver") if not (BIN / p).exists()]
+    dem = "lammps_dem" if DEM_ENGINE == "lammps" else "dem_solver"
+    return [p for p in ("cosim", dem, "flow_solver") if not (BIN / p).exists()]
 
 
 def run(args, timeout=300):
@@ -32,8 +33,13 @@ def run(args, timeout=300):
                           text=True, timeout=timeout)
 
 
-def cosim_run(case, out, timeout=300):
-    return run(["cosim", "run", case, "--out", out, "--quiet"], timeout)
+#: The DEM engine the coupled cases run with: "cpp" (dem_solver) unless SANDCOSIM_DEM names
+#: another (lammps: the LAMMPS participant), so one test file checks both engines.
+DEM_ENGINE = os.environ.get("SANDCOSIM_DEM", "cpp")
+
+
+def cosim_run(case, out, timeout=300, dem=None):
+    return run(["cosim", "run", case, "--out", out, "--quiet", "--dem", dem or DEM_ENGINE], timeout)
 
 
 def write_variant(text, replacements, path, extra=""):

@@ -24,7 +24,7 @@ int main(int argc, char** argv) {
   std::string run_case_file, out_dir;
   std::int64_t windows = 0;
   bool no_progress = false;
-  std::string fluid_model, shadow_model, restart_dir;
+  std::string fluid_model, shadow_model, dem_model, restart_dir;
   auto* run = app.add_subcommand("run", "Run a case: start the participants, couple, record");
   run->add_option("case", run_case_file, "Case file (TOML)")->required();
   run->add_option("--out", out_dir, "Output folder (overrides output.dir)");
@@ -38,6 +38,10 @@ int main(int argc, char** argv) {
   run->add_option("--fluid", fluid_model,
                   "Primary fluid model (overrides flow.model and participants.fluid)")
       ->check(CLI::IsMember(models));
+  run->add_option("--dem", dem_model,
+                  "DEM engine: cpp (dem_solver) or lammps (lammps_dem, unbonded discs; "
+                  "dem_solver/lammps/README.md); overrides participants.dem")
+      ->check(CLI::IsMember(std::vector<std::string>{"cpp", "lammps"}));
   run->add_option("--shadow", shadow_model,
                   "Add a shadow fluid model that receives every POROSITY (no case edit)")
       ->check(CLI::IsMember(models));
@@ -97,6 +101,9 @@ int main(int argc, char** argv) {
   }
   if (!shadow_model.empty()) {
     options.shadow_model = shadow_model;
+  }
+  if (!dem_model.empty()) {
+    options.dem_model = dem_model;
   }
   if (!restart_dir.empty()) {
     options.restart = restart_dir;

@@ -185,7 +185,9 @@ RunPlan make_plan(const Case& c, const RunOptions& o) {
     const std::optional<std::string>& model = r.name == "fluid"    ? o.fluid_model
                                               : r.name == "shadow" ? o.shadow_model
                                                                    : std::nullopt;
-    if (model) {
+    if (r.name == "dem" && o.dem_model) {
+      pp.program_text = *o.dem_model == "lammps" ? "lammps_dem" : "dem_solver";
+    } else if (model) {
       try {
         pp.program_text = fluid_program_for(*model);
       } catch (const std::exception& e) {

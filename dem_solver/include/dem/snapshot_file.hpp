@@ -33,6 +33,9 @@ public:
 
   /// Appends one snapshot (and the ledger row), flushes, rewrites the XDMF.
   void write(const System& system, bool with_contacts);
+  /// A snapshot of particles another engine holds (lammps_dem): the particle datasets and the
+  /// time and step, no bonds, contacts or energy row.
+  void write_state(const Particles& particles, double time, std::int64_t step);
   /// Adds `fluid_force` (N x 2, N, storage order of that snapshot) to the last snapshot: the
   /// fluid force a coupled run computed from exactly the state that snapshot holds.
   void add_fluid_force(const std::vector<double>& fx, const std::vector<double>& fy);

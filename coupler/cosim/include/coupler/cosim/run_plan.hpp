@@ -32,6 +32,9 @@ struct RunOptions {
   /// --fluid: the primary fluid model (cpp | fenicsx | darcy_transient), overriding flow.model
   /// and participants.fluid.program/args.
   std::optional<std::string> fluid_model;
+  /// --dem: the DEM engine (cpp = dem_solver | lammps = lammps_dem), overriding
+  /// participants.dem.program/args.
+  std::optional<std::string> dem_model;
   /// --shadow: adds (or replaces) the shadow participant with this fluid model.
   std::optional<std::string> shadow_model;
   bool quiet = false;           ///< no per-window lines (WARN/FAIL still shown)
