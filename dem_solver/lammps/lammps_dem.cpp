@@ -22,6 +22,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <numbers>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -43,13 +44,66 @@ std::string num(double v) {
   return os.str();
 }
 
+/// A circle of segment walls (dem::annulus_walls: the rings that hold an annulus packing).
+struct Ring {
+  double cx = 0.0, cy = 0.0; ///< m, centre
+  double radius = 0.0;       ///< m, the polygon's mean distance from the centre
+  std::size_t segments = 0;
+};
+
+/// The segment walls as rings about one centre, when that is what they are (every segment's
+/// ends on one of at most two circles about the mean of all ends); nothing otherwise.
+std::optional<std::vector<Ring>> rings_of(const std::vector<dem::Wall>& walls) {
+  std::vector<const dem::Wall*> seg;
+  for (const dem::Wall& w : walls) {
+    if (w.kind == dem::Wall::Kind::Segment) {
+      seg.push_back(&w);
+    }
+  }
+  if (seg.empty()) {
+    return std::vector<Ring>{};
+  }
+  double cx = 0.0, cy = 0.0;
+  for (const dem::Wall* w : seg) {
+    cx += 0.5 * (w->x0 + w->x1) / static_cast<double>(seg.size());
+    cy += 0.5 * (w->y0 + w->y1) / static_cast<double>(seg.size());
+  }
+  std::vector<Ring> rings;
+  for (const dem::Wall* w : seg) {
+    const double r0 = std::hypot(w->x0 - cx, w->y0 - cy), r1 = std::hypot(w->x1 - cx, w->y1 - cy);
+    if (std::abs(r0 - r1) > 1e-9 * r0) {
+      return std::nullopt;
+    }
+    auto it = std::find_if(rings.begin(), rings.end(),
+                           [&](const Ring& g) { return std::abs(g.radius - r0) <= 1e-9 * r0; });
+    if (it == rings.end()) {
+      rings.push_back({cx, cy, r0, 0});
+      it = rings.end() - 1;
+    }
+    ++it->segments;
+  }
+  if (rings.size() > 2) {
+    return std::nullopt;
+  }
+  for (Ring& g : rings) {
+    if (g.segments < 8) {
+      return std::nullopt;
+    }
+    // A chord's mean distance from the centre: R cos(a) ln(sec a + tan a) / a, a = pi / N.
+    const double a = std::numbers::pi / static_cast<double>(g.segments);
+    g.radius *= std::cos(a) * std::log(1.0 / std::cos(a) + std::tan(a)) / a;
+  }
+  return rings;
+}
+
 /// The case's scene must be one LAMMPS 20220106 runs as dem_solver does: unbonded discs, a
 /// Hooke contact, walls that are axis-aligned lines.
 void check_supported(const dem::DemCase& d) {
   const auto refuse = [](const std::string& key, const std::string& why) {
-    throw Unsupported("key 'dem." + key + "': " + why +
-                      " (the LAMMPS participant runs unbonded discs on axis-aligned line walls; "
-                      "run this case with dem_solver)");
+    throw Unsupported(
+        "key 'dem." + key + "': " + why +
+        " (the LAMMPS participant runs unbonded discs between axis-aligned line walls "
+        "or rings; run this case with dem_solver)");
   };
   if (d.bonds.enabled()) {
     refuse("bonds", "LAMMPS 20220106 has no bonded-particle package");
@@ -72,10 +126,6 @@ void check_supported(const dem::DemCase& d) {
   if (!d.particles.polygons.empty() || (d.packing && d.packing->polygon_fraction > 0.0)) {
     refuse("particles", "polygons are dem_solver's (LAMMPS granular particles are spheres)");
   }
-  if (d.packing && d.packing->region == dem::PackingSpec::Region::Annulus) {
-    refuse("packing.region", "an annulus is held by segment walls (LAMMPS's wall/gran has planes "
-                             "and an inner-side cylinder only)");
-  }
   const dem::ContactLaw& law = d.law;
   if (law.normal != dem::NormalModel::Hooke) {
     refuse("contact.normal", "only \"hooke\"");
@@ -84,11 +134,14 @@ void check_supported(const dem::DemCase& d) {
     refuse("contact.rolling", "only \"none\"");
   }
   for (const dem::Wall& w : d.walls) {
-    const bool axis = w.kind == dem::Wall::Kind::Line && ((std::abs(w.x1) == 1.0 && w.y1 == 0.0) ||
-                                                          (w.x1 == 0.0 && std::abs(w.y1) == 1.0));
-    if (!axis) {
+    const bool axis =
+        (std::abs(w.x1) == 1.0 && w.y1 == 0.0) || (w.x1 == 0.0 && std::abs(w.y1) == 1.0);
+    if (w.kind == dem::Wall::Kind::Line && !axis) {
       refuse("walls", "only lines with normal (+-1, 0) or (0, +-1)");
     }
+  }
+  if (!rings_of(d.walls)) {
+    refuse("walls", "segments only as rings about one centre (an annulus packing's walls)");
   }
 }
 
@@ -270,6 +323,9 @@ int run(const Options& o) {
   // Line walls: lower and upper planes in x and in y (their normals point into the domain).
   std::string xlo = "NULL", xhi = "NULL", ylo = "NULL", yhi = "NULL";
   for (const dem::Wall& w : d.walls) {
+    if (w.kind != dem::Wall::Kind::Line) {
+      continue;
+    }
     (w.x1 > 0.0 ? xlo : w.x1 < 0.0 ? xhi : w.y1 > 0.0 ? ylo : yhi) = num(w.x1 != 0.0 ? w.x0 : w.y0);
   }
   if (xlo != "NULL" || xhi != "NULL") {
@@ -277,6 +333,19 @@ int run(const Options& o) {
   }
   if (ylo != "NULL" || yhi != "NULL") {
     lmp.command("fix wall_y all wall/gran granular " + coeff + " yplane " + ylo + " " + yhi);
+  }
+  // Rings (an annulus packing's): a cylinder region each, the grains on the side they are.
+  const std::vector<Ring> rings = *rings_of(d.walls);
+  for (std::size_t k = 0; k < rings.size(); ++k) {
+    const Ring& g = rings[k];
+    std::size_t inside = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      inside += std::hypot(x[3 * i] - g.cx, x[3 * i + 1] - g.cy) < g.radius ? 1 : 0;
+    }
+    const std::string id = "ring" + std::to_string(k);
+    lmp.command("region " + id + " cylinder z " + num(g.cx) + " " + num(g.cy) + " " +
+                num(g.radius) + " -0.5 0.5 side " + (2 * inside > n ? "in" : "out"));
+    lmp.command("fix wall_" + id + " all wall/gran/region granular " + coeff + " region " + id);
   }
   lmp.command("fix integrate all nve/sphere disc"); // discs: I = m r^2 / 2
   lmp.command("fix plane all enforce2d");
@@ -347,6 +416,7 @@ int run(const Options& o) {
     b.totals["kinetic"] = kinetic;
     return b;
   };
+  std::vector<double> applied_x(n, 0.0), applied_y(n, 0.0); // N, the force in place, id order
   // The force of an exchange on every local atom (by LAMMPS id), until the next exchange.
   const auto apply = [&](const dem::coupling::WindowForce& f) {
     std::vector<double> fx(n + 1, 0.0), fy(n + 1, 0.0); // by LAMMPS id
@@ -357,6 +427,10 @@ int run(const Options& o) {
         fx[tag] = f.fx[j];
         fy[tag] = f.fy[j];
       }
+    }
+    for (std::size_t k = 0; k < n; ++k) { // in id order, as the snapshots store the grains
+      applied_x[k] = fx[k + 1];
+      applied_y[k] = fy[k + 1];
     }
     double** fext = lammps_fix_external_get_force(lmp.handle(), "fluid");
     const int* tag = static_cast<const int*>(lammps_extract_atom(lmp.handle(), "id"));
@@ -376,9 +450,17 @@ int run(const Options& o) {
                "lammps_dem: %zu grains, %s, dt %.4g s, %lld windows of %lld steps (LAMMPS %d)\n", n,
                coeff.c_str(), dt, static_cast<long long>(windows), static_cast<long long>(every),
                lammps_version(lmp.handle()));
+  // A snapshot of the state a window starts from gets the force that window applies (as
+  // dem_solver's), so the force per grain can be checked against the pressure.
+  const auto snapshot_force = [&] {
+    if (step % output_every == 0) {
+      file.add_fluid_force(applied_x, applied_y);
+    }
+  };
   snapshot();
   if (auto f = exchange.exchange(capture(0, 0, false))) {
     apply(*f);
+    snapshot_force();
   }
   for (std::int64_t k = 0; k < windows; ++k) {
     for (std::int64_t m = 0; m < every;) {
@@ -393,6 +475,9 @@ int run(const Options& o) {
     const bool last = k + 1 == windows;
     if (auto f = exchange.exchange(capture(k + 1, every, last))) {
       apply(*f);
+      if (!last) {
+        snapshot_force();
+      }
     }
     if ((k + 1) % std::max<std::int64_t>(windows / 10, 1) == 0) {
       std::fprintf(stderr, "lammps_dem: window %lld of %lld (t = %.4g s)\n",

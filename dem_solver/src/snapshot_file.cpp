@@ -319,7 +319,9 @@ void SnapshotFile::write_state(const Particles& p, double time, std::int64_t ste
   write_attribute(g, "time", H5T_NATIVE_DOUBLE, &time);
   write_attribute(g, "step", H5T_NATIVE_LLONG, &st);
   H5Gclose(g);
+  index_.emplace_back(time, p.size());
   ++n_;
+  check(H5Fflush(file_, H5F_SCOPE_GLOBAL), "flush");
 }
 
 void SnapshotFile::write(const System& s, bool with_contacts) {

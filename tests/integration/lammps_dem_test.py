@@ -2,7 +2,8 @@
 """What the LAMMPS DEM participant (dem_solver/lammps) refuses, and how: a case it cannot run
 ends the run at once, with cosim's exit status 2 and a message in both logs that names the
 case file, the key and what to run instead. (What it runs is checked by the coupled cases it
-shares with dem_solver: verification.coupled_seepage_bed_lammps, coupled_heave_onset_lammps.)
+shares with dem_solver: verification.coupled_seepage_bed_lammps, coupled_heave_onset_lammps,
+radial_well_cosim_lammps.)
 """
 
 import sys
@@ -42,9 +43,12 @@ class LammpsDemRefuses(unittest.TestCase):
         self.refused(CASES / "sand_production" / "case.toml", "dem.bonds",
                      ["no bonded-particle package", "dem_solver"])
 
-    def test_annulus_held_by_segment_walls(self):
-        self.refused(CASES / "radial_well" / "case.toml", "dem.packing.region",
-                     ["segment walls", "dem_solver"])
+    def test_tilted_wall(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            variant = cs.write_variant(
+                (CASES / "seepage_bed" / "case.toml").read_text(),
+                [("normal = [1.0, 0.0]", "normal = [0.8, 0.6]")], Path(tmp) / "tilted.toml")
+            self.refused(variant, "dem.walls", ["axis-aligned", "dem_solver"])
 
     def test_pipelined_scheme(self):
         with tempfile.TemporaryDirectory() as tmp:

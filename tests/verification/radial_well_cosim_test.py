@@ -59,7 +59,9 @@ def run_case(text, windows, tmp):
     case = Path(tmp) / "case.toml"
     case.write_text(text)
     out = Path(tmp) / "out"
-    args = [str(COSIM), "run", str(case), "--no-progress", "--out", str(out)]
+    # SANDCOSIM_DEM names the DEM engine (cpp: dem_solver; lammps: dem_solver/lammps).
+    args = [str(COSIM), "run", str(case), "--no-progress", "--out", str(out),
+            "--dem", os.environ.get("SANDCOSIM_DEM", "cpp")]
     if windows:
         args += ["--windows", str(windows)]
     r = subprocess.run(args, capture_output=True, text=True, timeout=500)
