@@ -2,8 +2,9 @@
 // sandcosim run. The scene is the case's [dem] section, translated into LAMMPS commands; the
 // grains are mapped onto the coupling mesh and given the fluid force by the project's own
 // porosity map and window exchange (dem::coupling::WindowExchange, the code dem_solver runs),
-// and the force reaches LAMMPS through `fix external pf/array`. What this participant supports
-// and refuses is in dem_solver/lammps/README.md.
+// and the force reaches LAMMPS through `fix external pf/array`. Under mpirun LAMMPS runs on
+// every rank and rank 0 alone speaks the protocol: it gathers the grains, exchanges, and
+// broadcasts the force. What this participant supports and refuses: dem_solver/lammps/README.md.
 
 #include "coupler/case_file.hpp"
 #include "coupler/participant.hpp"
@@ -15,12 +16,16 @@
 #include "dem/system.hpp"
 
 #include <CLI/CLI.hpp>
+#include <mpi.h>
+#define LAMMPS_LIB_MPI 1 // lammps_open with a communicator
 #include <lammps/library.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 #include <filesystem>
+#include <map>
 #include <numbers>
 #include <optional>
 #include <sstream>
@@ -145,7 +150,8 @@ void check_supported(const dem::DemCase& d) {
   }
 }
 
-/// One LAMMPS instance, serial, its log in the run folder; every command checked.
+/// One LAMMPS instance on every rank of MPI_COMM_WORLD, its log in the run folder; every
+/// command checked.
 class Lammps {
 public:
   explicit Lammps(const fs::path& log) {
@@ -156,7 +162,7 @@ public:
     for (std::string& a : args) {
       argv.push_back(a.data());
     }
-    handle_ = lammps_open_no_mpi(static_cast<int>(argv.size()), argv.data(), nullptr);
+    handle_ = lammps_open(static_cast<int>(argv.size()), argv.data(), MPI_COMM_WORLD, nullptr);
     if (handle_ == nullptr) {
       throw std::runtime_error("LAMMPS did not start");
     }
@@ -207,42 +213,60 @@ struct Options {
 };
 
 int run(const Options& o) {
+  int rank = 0, ranks = 1;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &ranks);
+  const bool root = rank == 0;
   const coupler::Case c = coupler::Case::load(o.case_file);
   dem::DemCase d = dem::read_dem_case(c);
-  fs::create_directories(o.out);
+  if (root) {
+    fs::create_directories(o.out);
+  }
   dem::coupling::CouplingSettings map_cfg = dem::coupling::read_coupling_settings(c);
-  coupler::ParticipantArgs args;
-  args.endpoint = o.endpoint;
-  args.name = o.name;
-  args.case_file = o.case_file;
-  args.out_dir = o.out;
-  args.restart = o.restart;
-  args.keys = o.keys;
-  coupler::Participant coupling(args, "dem",
-                                {{"porosity_map", dem::coupling::to_string(map_cfg.porosity_map)},
-                                 {"fluid_force", dem::coupling::to_string(map_cfg.fluid_force)},
-                                 {"seepage_porosity_limit", num(map_cfg.seepage_porosity_limit)},
-                                 {"engine", "lammps"}});
-  const coupler::Message& welcome = coupling.welcome();
-  const coupler::CouplingMesh mesh = coupling.receive_mesh();
-  const auto bad_case = [&](const std::string& why) {
-    coupling.send_error("bad_case", "lammps_dem: " + o.case_file + ": " + why);
-    std::fprintf(stderr, "lammps_dem: %s: %s\n", o.case_file.c_str(), why.c_str());
-    return 2;
-  };
-  if (welcome.get("exchange_every") == "auto") {
-    return bad_case("key 'coupling.exchange_every' = \"auto\": the LAMMPS participant runs "
-                    "fixed windows; give a number of DEM steps");
+  // Rank 0 speaks the protocol; the others run LAMMPS beside it.
+  std::optional<coupler::Participant> coupling;
+  std::optional<coupler::CouplingMesh> mesh;
+  std::int64_t plan[3] = {0, 0, 0}; // status (0: go, else the exit code), windows, every
+  if (root) {
+    coupler::ParticipantArgs args;
+    args.endpoint = o.endpoint;
+    args.name = o.name;
+    args.case_file = o.case_file;
+    args.out_dir = o.out;
+    args.restart = o.restart;
+    args.keys = o.keys;
+    coupling.emplace(args, "dem",
+                     std::map<std::string, std::string>{
+                         {"porosity_map", dem::coupling::to_string(map_cfg.porosity_map)},
+                         {"fluid_force", dem::coupling::to_string(map_cfg.fluid_force)},
+                         {"seepage_porosity_limit", num(map_cfg.seepage_porosity_limit)},
+                         {"engine", "lammps"},
+                         {"ranks", std::to_string(ranks)}});
+    const coupler::Message& welcome = coupling->welcome();
+    mesh = coupling->receive_mesh();
+    const auto bad_case = [&](const std::string& why) {
+      coupling->send_error("bad_case", "lammps_dem: " + o.case_file + ": " + why);
+      std::fprintf(stderr, "lammps_dem: %s: %s\n", o.case_file.c_str(), why.c_str());
+      plan[0] = 2;
+    };
+    if (welcome.get("exchange_every") == "auto") {
+      bad_case("key 'coupling.exchange_every' = \"auto\": the LAMMPS participant runs "
+               "fixed windows; give a number of DEM steps");
+    } else if (welcome.has("scheme") && welcome.get("scheme") == "pipelined") {
+      bad_case("key 'coupling.scheme' = \"pipelined\": the LAMMPS participant runs the "
+               "staggered scheme");
+    } else if (!o.restart.empty()) {
+      bad_case("--restart: the LAMMPS participant keeps no checkpoints");
+    } else {
+      plan[1] = welcome.get_i64("windows");
+      plan[2] = welcome.get_i64("exchange_every");
+    }
   }
-  if (welcome.has("scheme") && welcome.get("scheme") == "pipelined") {
-    return bad_case("key 'coupling.scheme' = \"pipelined\": the LAMMPS participant runs the "
-                    "staggered scheme");
+  MPI_Bcast(plan, 3, MPI_INT64_T, 0, MPI_COMM_WORLD);
+  if (plan[0] != 0) {
+    return static_cast<int>(plan[0]);
   }
-  if (!o.restart.empty()) {
-    return bad_case("--restart: the LAMMPS participant keeps no checkpoints");
-  }
-  const std::int64_t windows = welcome.get_i64("windows");
-  const std::int64_t every = welcome.get_i64("exchange_every");
+  const std::int64_t windows = plan[1], every = plan[2];
 
   // The initial state is dem_solver's (a packing it generates, a file, a list), so both DEMs
   // start from the same grains; dt is the one dem_solver would choose for them.
@@ -259,12 +283,14 @@ int run(const Options& o) {
       check_supported(d); // the packing's walls too
       dem::System s(d.particles, d.walls, d.domain, d.law, d.settings);
       s.setup();
-      if (d.packing) { // as dem_solver does: the packing for later runs of the same bed
+      if (d.packing && root) { // as dem_solver does: the packing for later runs of the same bed
         dem::write_packing(fs::path(o.out) / d.packing_output, s);
       }
       return s;
-    } catch (const std::exception& e) {
-      coupling.send_error("bad_case", "lammps_dem: " + o.case_file + ": " + e.what());
+    } catch (const std::exception& e) { // every rank builds the same state: all throw
+      if (root) {
+        coupling->send_error("bad_case", "lammps_dem: " + o.case_file + ": " + e.what());
+      }
       throw;
     }
   }();
@@ -369,12 +395,19 @@ int run(const Options& o) {
   lmp.command("run 0 post no");
 
   const double h_min = [&] {
-    const std::vector<double> areas = mesh.triangle_areas();
+    if (!root) {
+      return 0.0;
+    }
+    const std::vector<double> areas = mesh->triangle_areas();
     return std::sqrt(4.0 * *std::min_element(areas.begin(), areas.end()) / std::sqrt(3.0));
   }();
   map_cfg.threads = 1;
-  dem::coupling::WindowExchange exchange(coupling, mesh, map_cfg, thickness);
-  dem::SnapshotFile file(fs::path(o.out) / "dem.h5");
+  std::optional<dem::coupling::WindowExchange> exchange;
+  std::optional<dem::SnapshotFile> file;
+  if (root) {
+    exchange.emplace(*coupling, *mesh, map_cfg, thickness);
+    file.emplace(fs::path(o.out) / "dem.h5");
+  }
   std::int64_t step = 0;
   // The grains as they are now, in id order (positions and velocities gathered from LAMMPS).
   dem::Particles state;
@@ -418,8 +451,10 @@ int run(const Options& o) {
   };
   std::vector<double> applied_x(n, 0.0), applied_y(n, 0.0); // N, the force in place, id order
   // The force of an exchange on every local atom (by LAMMPS id), until the next exchange.
+  std::vector<double> fx(n + 1, 0.0), fy(n + 1, 0.0); // N, by LAMMPS id
   const auto apply = [&](const dem::coupling::WindowForce& f) {
-    std::vector<double> fx(n + 1, 0.0), fy(n + 1, 0.0); // by LAMMPS id
+    std::fill(fx.begin(), fx.end(), 0.0);
+    std::fill(fy.begin(), fy.end(), 0.0);
     for (std::size_t j = 0; j < f.ids.size(); ++j) {
       const auto it = std::lower_bound(our_id.begin(), our_id.end(), f.ids[j]);
       if (it != our_id.end() && *it == f.ids[j]) {
@@ -428,6 +463,9 @@ int run(const Options& o) {
         fy[tag] = f.fy[j];
       }
     }
+  };
+  // Every rank puts the force on its own atoms (fx, fy broadcast from rank 0).
+  const auto apply_local = [&] {
     for (std::size_t k = 0; k < n; ++k) { // in id order, as the snapshots store the grains
       applied_x[k] = fx[k + 1];
       applied_y[k] = fy[k + 1];
@@ -444,22 +482,58 @@ int run(const Options& o) {
   const std::int64_t output_every = std::max<std::int64_t>(d.output_every, 1);
   const auto snapshot = [&] {
     gather();
-    file.write_state(state, static_cast<double>(step) * dt, step);
+    if (root) {
+      file->write_state(state, static_cast<double>(step) * dt, step);
+    }
   };
-  std::fprintf(stderr,
-               "lammps_dem: %zu grains, %s, dt %.4g s, %lld windows of %lld steps (LAMMPS %d)\n", n,
-               coeff.c_str(), dt, static_cast<long long>(windows), static_cast<long long>(every),
-               lammps_version(lmp.handle()));
+  if (root) {
+    std::fprintf(stderr,
+                 "lammps_dem: %zu grains, %s, dt %.4g s, %lld windows of %lld steps (LAMMPS %d, "
+                 "%d MPI rank(s))\n",
+                 n, coeff.c_str(), dt, static_cast<long long>(windows),
+                 static_cast<long long>(every), lammps_version(lmp.handle()), ranks);
+  }
   // A snapshot of the state a window starts from gets the force that window applies (as
   // dem_solver's), so the force per grain can be checked against the pressure.
   const auto snapshot_force = [&] {
-    if (step % output_every == 0) {
-      file.add_fluid_force(applied_x, applied_y);
+    if (root && step % output_every == 0) {
+      file->add_fluid_force(applied_x, applied_y);
     }
   };
+  // One exchange: rank 0 sends POROSITY(k) and gets the force; every rank then learns whether
+  // there is one (0), none (1: the final state) or the run ends (2: rank 0 failed, rethrown
+  // there), and applies it.
+  const auto exchange_window = [&](std::int64_t k, std::int64_t steps, bool final) {
+    dem::coupling::BoundaryState b = capture(k, steps, final); // gathers on every rank
+    int status = 1;
+    std::exception_ptr error;
+    if (root) {
+      try {
+        if (auto f = exchange->exchange(std::move(b))) {
+          apply(*f);
+          status = 0;
+        }
+      } catch (...) {
+        error = std::current_exception();
+        status = 2;
+      }
+    }
+    MPI_Bcast(&status, 1, MPI_INT, 0, MPI_COMM_WORLD);
+    if (status == 2) {
+      if (error) {
+        std::rethrow_exception(error);
+      }
+      throw std::runtime_error("rank 0 ended the run");
+    }
+    if (status == 0) {
+      MPI_Bcast(fx.data(), static_cast<int>(fx.size()), MPI_DOUBLE, 0, MPI_COMM_WORLD);
+      MPI_Bcast(fy.data(), static_cast<int>(fy.size()), MPI_DOUBLE, 0, MPI_COMM_WORLD);
+      apply_local();
+    }
+    return status == 0;
+  };
   snapshot();
-  if (auto f = exchange.exchange(capture(0, 0, false))) {
-    apply(*f);
+  if (exchange_window(0, 0, false)) {
     snapshot_force();
   }
   for (std::int64_t k = 0; k < windows; ++k) {
@@ -473,19 +547,18 @@ int run(const Options& o) {
       }
     }
     const bool last = k + 1 == windows;
-    if (auto f = exchange.exchange(capture(k + 1, every, last))) {
-      apply(*f);
-      if (!last) {
-        snapshot_force();
-      }
+    if (exchange_window(k + 1, every, last) && !last) {
+      snapshot_force();
     }
-    if ((k + 1) % std::max<std::int64_t>(windows / 10, 1) == 0) {
+    if (root && (k + 1) % std::max<std::int64_t>(windows / 10, 1) == 0) {
       std::fprintf(stderr, "lammps_dem: window %lld of %lld (t = %.4g s)\n",
                    static_cast<long long>(k + 1), static_cast<long long>(windows),
                    static_cast<double>(step) * dt);
     }
   }
-  coupling.finalize();
+  if (root) {
+    coupling->finalize();
+  }
   return 0;
 }
 
@@ -503,13 +576,21 @@ int main(int argc, char** argv) {
   int threads = 1;
   app.add_option("--threads", threads, "ignored: LAMMPS runs serial here (MPI: mpirun)");
   CLI11_PARSE(app, argc, argv);
+  MPI_Init(&argc, &argv);
+  int rank = 0;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  int code = 0;
   try {
-    return run(o);
+    code = run(o);
   } catch (const Unsupported& e) {
-    std::fprintf(stderr, "lammps_dem: %s: %s\n", o.case_file.c_str(), e.what());
-    return 2;
+    if (rank == 0) {
+      std::fprintf(stderr, "lammps_dem: %s: %s\n", o.case_file.c_str(), e.what());
+    }
+    code = 2;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "lammps_dem: %s\n", e.what());
-    return 1;
+    std::fprintf(stderr, "lammps_dem: rank %d: %s\n", rank, e.what());
+    code = 1;
   }
+  MPI_Finalize();
+  return code;
 }

@@ -1,6 +1,7 @@
-# The LAMMPS DEM participant's refusals (what it runs: verification/coupled_cases.cmake).
+# The LAMMPS DEM participant under MPI (with the FEniCSx fluid) and its refusals (what it runs:
+# verification/coupled_cases.cmake, radial_well.cmake).
 if(TARGET cosim AND TARGET lammps_dem AND TARGET flow_solver)
-  sandcosim_add_python_test(lammps_dem_refusals
+  sandcosim_add_python_test(lammps_dem
                             ${CMAKE_CURRENT_SOURCE_DIR}/integration/lammps_dem_test.py
-                            integration 120)
+                            integration 300)
 endif()

@@ -207,7 +207,7 @@ void CouplingRun::start_participants() {
     } else {
       const std::vector<std::string> args(argv.begin() + 1, argv.end());
       try {
-        peer->child = std::make_unique<ChildProcess>(pp.name, pp.program, args,
+        peer->child = std::make_unique<ChildProcess>(pp.name, argv[0], args,
                                                      plan_.out_dir / (pp.name + ".log"));
       } catch (const std::exception& e) {
         throw Stop{kExitCaseError, e.what(), "error"};

@@ -11,6 +11,7 @@
 #include <fstream>
 #include <stdexcept>
 #include <sys/wait.h>
+#include <unistd.h>
 
 namespace coupler::cosim {
 
@@ -206,6 +207,7 @@ RunPlan make_plan(const Case& c, const RunOptions& o) {
       }
     }
     pp.attach = o.attach_all || (c.has(base + "attach") && c.get_bool(base + "attach"));
+    pp.ranks = c.has(base + "ranks") ? static_cast<int>(c.get_i64(base + "ranks")) : 1;
     try {
       pp.program = resolve_program(pp.program_text, c.dir(), self_dir);
     } catch (const std::exception& e) {
@@ -241,7 +243,21 @@ RunPlan make_plan(const Case& c, const RunOptions& o) {
 
 std::vector<std::string> participant_command(const ParticipantPlan& p, const RunPlan& plan,
                                              const std::string& endpoint) {
-  std::vector<std::string> argv{p.program.empty() ? p.program_text : p.program.string()};
+  std::vector<std::string> argv;
+  if (p.ranks > 1) {
+    // Open MPI's launcher: no binding (two participants' rank 0s would share core 0), more
+    // ranks than cores allowed, and root allowed (containers, CI).
+    argv = {"mpirun", "-n", std::to_string(p.ranks), "--bind-to", "none", "--oversubscribe"};
+    if (geteuid() == 0) {
+      argv.emplace_back("--allow-run-as-root");
+    }
+    try {
+      argv[0] = resolve_program("mpirun", plan.case_file.parent_path(), self_exe_dir()).string();
+    } catch (const std::exception&) {
+      // an attached participant's command is printed as is
+    }
+  }
+  argv.push_back(p.program.empty() ? p.program_text : p.program.string());
   argv.insert(argv.end(), p.args.begin(), p.args.end());
   for (const std::string& s :
        {std::string("--cosim"), endpoint, std::string("--name"), p.name, std::string("--case"),

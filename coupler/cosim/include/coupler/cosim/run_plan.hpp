@@ -52,6 +52,7 @@ struct ParticipantPlan {
   std::filesystem::path program; ///< resolved (empty for an attached one that is not found)
   std::vector<std::string> args; ///< the case's args, before the standard participant args
   bool attach = false;
+  int ranks = 1; ///< participants.NAME.ranks: above 1 the program runs under mpirun -n ranks
 };
 
 /// Everything the case decides, resolved: tested without starting anything.
