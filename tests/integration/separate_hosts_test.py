@@ -32,18 +32,20 @@ def sh(*args):
 
 
 class Hosts:
-    """Two namespaces <TAG>dem, <TAG>fluid, each with a veth pair to this namespace:
-    cosim's side 10.<k>.<j>.1, the participant's 10.<k>.<j>.2 (k, j from the pid)."""
+    """Two namespaces <TAG>dem, <TAG>fluid, each with a veth pair to this namespace: cosim's
+    side 198.18.<j>.1 (dem) or 198.19.<j>.1 (fluid), the participant's .2, j from the pid. The
+    addresses are from 198.18.0.0/15, the block RFC 2544 sets aside for such tests, so they
+    shadow no network the machine uses."""
 
     def __init__(self):
         self.names = {}
         self.made = []
-        k, j = 200 + os.getpid() % 50, os.getpid() // 50 % 120
+        j = os.getpid() % 250
         self.cosim_address = None
         for i, role in enumerate(("dem", "fluid")):
             ns = f"{TAG}{role}"
             near, far = f"{TAG}{i}a", f"{TAG}{i}b"
-            net = f"10.{k}.{j + i * 120 % 240}"
+            net = f"198.{18 + i}.{j}"
             steps = [("ip", "netns", "add", ns),
                      ("ip", "link", "add", near, "type", "veth", "peer", "name", far),
                      ("ip", "link", "set", far, "netns", ns),
