@@ -209,8 +209,28 @@ std::string granular_coefficients(const dem::ContactLaw& law, double mean_mass) 
 }
 
 struct Options {
-  std::string endpoint, name = "dem", case_file, out, restart, keys;
+  std::string endpoint, name = "dem", case_file, out, restart, keys, check;
 };
+
+/// --check CASE (what `cosim check` runs): the case read and everything this participant would
+/// refuse at start-up, without a packing or LAMMPS. Exit 0 with a one-line verdict, or 2.
+int check_case(const std::string& file) {
+  const coupler::Case c = coupler::Case::load(file);
+  const dem::DemCase d = dem::read_dem_case(c);
+  check_supported(d);
+  if (c.is_string("coupling.exchange_every")) {
+    throw Unsupported("key 'coupling.exchange_every' = \"auto\": the LAMMPS participant runs "
+                      "fixed windows; give a number of DEM steps");
+  }
+  if (c.has("coupling.scheme") && c.get_string("coupling.scheme") == "pipelined") {
+    throw Unsupported("key 'coupling.scheme' = \"pipelined\": the LAMMPS participant runs the "
+                      "staggered scheme");
+  }
+  std::printf("%s: dem OK (LAMMPS participant: %s; %s)\n", file.c_str(), d.law.describe().c_str(),
+              d.packing ? "grains from a packing made at start-up"
+                        : (std::to_string(d.particles.size()) + " grains").c_str());
+  return 0;
+}
 
 int run(const Options& o) {
   int rank = 0, ranks = 1;
@@ -567,15 +587,29 @@ int run(const Options& o) {
 int main(int argc, char** argv) {
   CLI::App app{"lammps_dem: LAMMPS as the DEM participant of a sandcosim run"};
   Options o;
-  app.add_option("--cosim", o.endpoint, "cosim's endpoint")->required();
+  auto* check = app.add_option("--check", o.check, "check a case as a run would, then exit")
+                    ->check(CLI::ExistingFile);
+  app.add_option("--cosim", o.endpoint, "cosim's endpoint")->excludes(check);
   app.add_option("--name", o.name, "participant name");
-  app.add_option("--case", o.case_file, "case file")->required()->check(CLI::ExistingFile);
-  app.add_option("--out", o.out, "output folder")->required();
+  app.add_option("--case", o.case_file, "case file")->check(CLI::ExistingFile);
+  app.add_option("--out", o.out, "output folder");
   app.add_option("--restart", o.restart, "refused: no checkpoints");
   app.add_option("--keys", o.keys, "CURVE key folder (cosim passes it)");
   int threads = 1;
   app.add_option("--threads", threads, "ignored: LAMMPS runs serial here (MPI: mpirun)");
   CLI11_PARSE(app, argc, argv);
+  if (!o.check.empty()) {
+    try {
+      return check_case(o.check);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "lammps_dem: %s: %s\n", o.check.c_str(), e.what());
+      return 2;
+    }
+  }
+  if (o.endpoint.empty() || o.case_file.empty() || o.out.empty()) {
+    std::fprintf(stderr, "lammps_dem: --cosim, --case and --out are required (or --check CASE)\n");
+    return 2;
+  }
   MPI_Init(&argc, &argv);
   int rank = 0;
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);

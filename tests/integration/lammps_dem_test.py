@@ -94,6 +94,24 @@ class LammpsDemRefuses(unittest.TestCase):
         # measured), far from the 60 s a packing of these cases takes.
         self.assertLess(seconds, 20.0)
 
+    def test_cosim_check_gives_the_same_verdicts(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            for name, ok in (("seepage_bed", True), ("sand_production", False)):
+                case = cs.write_variant(
+                    (CASES / name / "case.toml").read_text(),
+                    [("[participants.fluid]",
+                      '[participants.dem]\nprogram = "lammps_dem"\n\n[participants.fluid]')],
+                    Path(tmp) / f"{name}.toml")
+                r = cs.run(["cosim", "check", case], timeout=60)
+                said = r.stdout + r.stderr
+                if ok:
+                    self.assertEqual(r.returncode, 0, said)
+                    self.assertIn("dem OK (LAMMPS participant", said)
+                else:
+                    self.assertNotEqual(r.returncode, 0, said)
+                    self.assertIn("key 'dem.bonds'", said)
+                    self.assertIn("no bonded-particle package", said)
+
     def test_bonded_case(self):
         self.refused(CASES / "sand_production" / "case.toml", "dem.bonds",
                      ["no bonded-particle package", "dem_solver"])

@@ -335,7 +335,8 @@ int check_case(const fs::path& case_file) {
     std::vector<std::string> verdicts;
     for (const auto& p : plan.participants) {
       const std::string base = p.program.filename().string();
-      if (p.attach || p.program.empty() || (base != "dem_solver" && base != "flow_solver")) {
+      if (p.attach || p.program.empty() ||
+          (base != "dem_solver" && base != "flow_solver" && base != "lammps_dem")) {
         verdicts.push_back("  " + p.name + ": not checked (" +
                            (p.attach ? std::string("attached") : base + " has no --check") + ")");
         continue;
