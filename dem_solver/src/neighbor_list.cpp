@@ -67,6 +67,22 @@ Axis make_axis(bool periodic, double lo, double hi, const std::vector<double>& v
   return a;
 }
 
+// Pieces of a build's loops: a fixed number for a size (not the thread count), so the list is
+// the same whatever runs them.
+std::size_t chunk_count(std::size_t n) {
+  return std::clamp<std::size_t>(n / 2048, 1, 64);
+}
+
+// Runs f(c) for every chunk c as tasks: inside a parallel region (the System's step, where
+// the build runs in a `single`) the team's other threads take them while they wait at the
+// single's barrier; outside one the calling thread runs them all. Returns when all are done.
+template <class F> void for_each_chunk(std::size_t n_chunks, const F& f) {
+#pragma omp taskloop grainsize(1) default(shared)
+  for (std::size_t c = 0; c < n_chunks; ++c) {
+    f(c);
+  }
+}
+
 int cell_coord(const Axis& a, double v) {
   int c = static_cast<int>((v - a.origin) / a.width);
   return std::clamp(c, 0, a.n - 1);
@@ -154,13 +170,26 @@ void NeighborList::adopt_history(std::vector<HistoryRecord> pairs,
 void NeighborList::build(Particles& p, const Domain& domain, const std::vector<Wall>& walls,
                          double skin, bool keep_dashpot, bool sort) {
   const std::size_t n = p.size();
+  const std::size_t n_chunks = chunk_count(n);
+  const auto lo = [&](std::size_t c) { return n * c / n_chunks; };
 
-  // 1. Keep the history of live contacts by id pair: storage order is about to change.
-  if (!saved_valid_) {
-    save_history(p);
+  // 1. Keep the history of live contacts: storage order is about to change. Normally the list
+  // still matches the storage, so each particle's partners are kept by its storage index
+  // (found again through old_index_, a short scan per entry); after a removal or a restart
+  // the history comes by id pair (saved_, a binary search per entry).
+  const bool by_partner = !saved_valid_ && offset.size() == n + 1;
+  if (by_partner) {
+    keep_partners(p);
+  } else if (!saved_valid_) {
+    saved_.clear(); // nothing built for these particles: no history
+    saved_wall_.clear();
+  }
+  if (!by_partner) {
+    partner_start_.assign(n + 1, 0);
+    old_wall_start_.assign(n + 1, 0);
+    old_wall_index_.clear();
   }
   saved_valid_ = false;
-  auto by_key = [](const Saved& a, const Saved& b) { return a.key < b.key; };
 
   // 2. Periodic coordinates back into the box; image codes below assume it.
   if (domain.periodic_x) {
@@ -196,10 +225,12 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
 
   // 4. Stable counting sort by cell (row-major), then reorder every particle array.
   cell_of_.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    cell_of_[i] =
-        static_cast<std::uint32_t>(cell_coord(ay, p.y[i]) * ax.n + cell_coord(ax, p.x[i]));
-  }
+  for_each_chunk(n_chunks, [&](std::size_t c) {
+    for (std::size_t i = lo(c); i < lo(c + 1); ++i) {
+      cell_of_[i] =
+          static_cast<std::uint32_t>(cell_coord(ay, p.y[i]) * ax.n + cell_coord(ax, p.x[i]));
+    }
+  });
   cell_start_.assign(n_cells + 1, 0);
   for (std::size_t i = 0; i < n; ++i) {
     ++cell_start_[cell_of_[i] + 1];
@@ -212,25 +243,31 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
   for (std::size_t i = 0; i < n; ++i) {
     perm_[count_[cell_of_[i]]++] = static_cast<std::uint32_t>(i);
   }
+  old_index_.resize(n);
   if (sort) {
     p.permute(perm_, scratch_);
     std::vector<std::uint32_t>& sorted_cell = count_;
     sorted_cell.resize(n);
-    for (std::size_t k = 0; k < n; ++k) {
-      sorted_cell[k] = cell_of_[perm_[k]];
-    }
+    for_each_chunk(n_chunks, [&](std::size_t c) {
+      for (std::size_t k = lo(c); k < lo(c + 1); ++k) {
+        sorted_cell[k] = cell_of_[perm_[k]];
+      }
+    });
     cell_of_.swap(sorted_cell);
+    old_index_.swap(perm_); // new storage index k held old index perm[k]
+    perm_.resize(n);
     std::iota(perm_.begin(), perm_.end(), 0u); // storage is now in cell order
+  } else {
+    std::iota(old_index_.begin(), old_index_.end(), 0u);
   }
   // cell_members_[cell_start_[c] ..] are the particles of cell c (the identity when sorted).
   cell_members_.swap(perm_);
 
-  // 5. Half stencil: own cell (j > i) and E, NW, N, NE.
+  // 5. Half stencil: own cell (j > i) and E, NW, N, NE; each chunk of particles into its own
+  // buffer, joined in chunk order, so the list is the same for any number of threads.
   static constexpr int kStencil[5][2] = {{0, 0}, {1, 0}, {-1, 1}, {0, 1}, {1, 1}};
   const bool periodic = domain.periodic_x || domain.periodic_y;
   offset.resize(n + 1);
-  other.clear();
-  image.clear();
   offset[0] = 0;
   const std::uint32_t* member = cell_members_.data();
   const bool grouped = !p.group_of_id.empty();
@@ -240,110 +277,167 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
       count_[member[k]] = static_cast<std::uint32_t>(k);
     }
   }
-  for (std::size_t i = 0; i < n; ++i) {
-    const int cx = static_cast<int>(cell_of_[i] % static_cast<std::uint32_t>(ax.n));
-    const int cy = static_cast<int>(cell_of_[i] / static_cast<std::uint32_t>(ax.n));
-    const double xi = p.x[i], yi = p.y[i], ri = p.radius[i];
-    for (const auto& s : kStencil) {
-      int nx = cx + s[0], ny = cy + s[1], ix = 0, iy = 0;
-      if (nx < 0 || nx >= ax.n) {
-        if (!ax.periodic) {
-          continue;
+  chunks_.resize(n_chunks);
+  for_each_chunk(n_chunks, [&](std::size_t ch) {
+    Chunk& out = chunks_[ch];
+    out.other.clear();
+    out.image.clear();
+    for (std::size_t i = lo(ch); i < lo(ch + 1); ++i) {
+      const int cx = static_cast<int>(cell_of_[i] % static_cast<std::uint32_t>(ax.n));
+      const int cy = static_cast<int>(cell_of_[i] / static_cast<std::uint32_t>(ax.n));
+      const double xi = p.x[i], yi = p.y[i], ri = p.radius[i];
+      for (const auto& s : kStencil) {
+        int nx = cx + s[0], ny = cy + s[1], ix = 0, iy = 0;
+        if (nx < 0 || nx >= ax.n) {
+          if (!ax.periodic) {
+            continue;
+          }
+          ix = nx < 0 ? -1 : 1;
+          nx -= ix * ax.n;
         }
-        ix = nx < 0 ? -1 : 1;
-        nx -= ix * ax.n;
-      }
-      if (ny >= ay.n) {
-        if (!ay.periodic) {
-          continue;
+        if (ny >= ay.n) {
+          if (!ay.periodic) {
+            continue;
+          }
+          iy = 1;
+          ny -= ay.n;
         }
-        iy = 1;
-        ny -= ay.n;
-      }
-      const std::uint8_t code = static_cast<std::uint8_t>((ix + 1) + 3 * (iy + 1));
-      const double sx = shift_x_[code], sy = shift_y_[code];
-      const std::size_t c = static_cast<std::size_t>(ny) * ax.n + nx;
-      std::size_t first = cell_start_[c];
-      if (s[0] == 0 && s[1] == 0) {
-        first = (sort ? i : count_[i]) + 1;
-      }
-      for (std::size_t k = first; k < cell_start_[c + 1]; ++k) {
-        const std::size_t j = member[k];
-        const double dx = xi - p.x[j] - sx, dy = yi - p.y[j] - sy;
-        const double reach = ri + p.radius[j] + skin;
-        if (dx * dx + dy * dy < reach * reach && !(grouped && p.apart(i, j))) {
-          other.push_back(static_cast<std::uint32_t>(j));
-          if (periodic) {
-            image.push_back(code);
+        const std::uint8_t code = static_cast<std::uint8_t>((ix + 1) + 3 * (iy + 1));
+        const double sx = shift_x_[code], sy = shift_y_[code];
+        const std::size_t c = static_cast<std::size_t>(ny) * ax.n + nx;
+        std::size_t first = cell_start_[c];
+        if (s[0] == 0 && s[1] == 0) {
+          first = (sort ? i : count_[i]) + 1;
+        }
+        for (std::size_t k = first; k < cell_start_[c + 1]; ++k) {
+          const std::size_t j = member[k];
+          const double dx = xi - p.x[j] - sx, dy = yi - p.y[j] - sy;
+          const double reach = ri + p.radius[j] + skin;
+          if (dx * dx + dy * dy < reach * reach && !(grouped && p.apart(i, j))) {
+            out.other.push_back(static_cast<std::uint32_t>(j));
+            if (periodic) {
+              out.image.push_back(code);
+            }
           }
         }
       }
+      offset[i + 1] = static_cast<std::uint32_t>(out.other.size()); // within the chunk
     }
-    offset[i + 1] = static_cast<std::uint32_t>(other.size());
+  });
+  std::size_t total = 0;
+  for (auto& ch : chunks_) {
+    ch.base = total;
+    total += ch.other.size();
   }
-
+  other.resize(total);
+  image.resize(periodic ? total : 0);
+  shear.resize(total);
+  dashpot.resize(keep_dashpot ? 2 * total : 0);
   // The disc kernels divide the inverse masses instead of loading m_eff: only polygons use it.
-  m_eff.clear();
-  if (p.has_polygons()) {
-    m_eff.resize(other.size());
-    for (std::size_t i = 0; i < n; ++i) {
-      for (std::uint32_t e = offset[i]; e < offset[i + 1]; ++e) {
-        m_eff[e] = 1.0 / (p.inv_mass[i] + p.inv_mass[other[e]]);
-      }
-    }
-  }
-  reach_ = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    for (std::uint32_t e = offset[i]; e < offset[i + 1]; ++e) {
-      if (other[e] > i) {
-        reach_ = std::max(reach_, other[e] - static_cast<std::uint32_t>(i));
-      }
-    }
-  }
+  const bool polygons = p.has_polygons();
+  m_eff.resize(polygons ? total : 0);
 
-  // 6. History back by id pair.
-  shear.assign(other.size(), 0.0);
-  dashpot.assign(keep_dashpot ? 2 * other.size() : 0, 0.0);
-  if (!saved_.empty()) {
-    for (std::size_t i = 0; i < n; ++i) {
-      for (std::uint32_t e = offset[i]; e < offset[i + 1]; ++e) {
-        const auto key = pair_key(p.id[i], p.id[other[e]]);
-        auto it = std::lower_bound(saved_.begin(), saved_.end(), Saved{key, 0.0, 0.0, 0.0}, by_key);
-        if (it != saved_.end() && it->key == key) {
-          shear[e] = it->shear;
-          if (keep_dashpot) {
-            dashpot[2 * e] = it->dn;
-            dashpot[2 * e + 1] = it->dt;
+  // 6. Join the chunks, and bring the history back, by partner or by id pair.
+  const auto by_key = [](const Saved& a, const Saved& b) { return a.key < b.key; };
+  for_each_chunk(n_chunks, [&](std::size_t ch) {
+    Chunk& out = chunks_[ch];
+    const auto base = static_cast<std::uint32_t>(out.base);
+    std::copy(out.other.begin(), out.other.end(), other.begin() + base);
+    if (periodic) {
+      std::copy(out.image.begin(), out.image.end(), image.begin() + base);
+    }
+    std::uint32_t far = 0;
+    for (std::size_t i = lo(ch); i < lo(ch + 1); ++i) {
+      offset[i + 1] += base;
+      const std::uint32_t first = i == lo(ch) ? base : offset[i];
+      for (std::uint32_t e = first; e < offset[i + 1]; ++e) {
+        const std::uint32_t j = other[e];
+        if (j > i) {
+          far = std::max(far, j - static_cast<std::uint32_t>(i));
+        }
+        if (polygons) {
+          m_eff[e] = 1.0 / (p.inv_mass[i] + p.inv_mass[j]);
+        }
+        double sh = 0.0, dn = 0.0, dt = 0.0;
+        if (by_partner) {
+          const bool i_first = p.id[i] < p.id[j];
+          const std::uint32_t o = old_index_[i_first ? i : j];
+          const std::int64_t partner = i_first ? p.id[j] : p.id[i];
+          for (std::uint32_t r = partner_start_[o]; r < partner_start_[o + 1]; ++r) {
+            if (partners_[r].id == partner) {
+              sh = partners_[r].shear, dn = partners_[r].dn, dt = partners_[r].dt;
+              break;
+            }
           }
+        } else if (!saved_.empty()) {
+          const auto key = pair_key(p.id[i], p.id[j]);
+          auto it =
+              std::lower_bound(saved_.begin(), saved_.end(), Saved{key, 0.0, 0.0, 0.0}, by_key);
+          if (it != saved_.end() && it->key == key) {
+            sh = it->shear, dn = it->dn, dt = it->dt;
+          }
+        }
+        shear[e] = sh;
+        if (keep_dashpot) {
+          dashpot[2 * e] = dn;
+          dashpot[2 * e + 1] = dt;
         }
       }
     }
+    out.reach = far;
+  });
+  reach_ = 0;
+  for (const auto& ch : chunks_) {
+    reach_ = std::max(reach_, ch.reach);
   }
 
-  // 8. Wall entries, by particle then wall. Only walls that can come within r + skin of the
+  // 7. Wall entries, by particle then wall. Only walls that can come within r + skin of the
   // centre are measured (WallGrid): the annulus scenes have hundreds of chords, and measuring
   // each against every particle cost more than the rest of the build.
+  wall_grid_.build(walls, rmax + skin, cutoff, n);
+  for_each_chunk(walls.empty() ? 0 : n_chunks, [&](std::size_t ch) {
+    Chunk& out = chunks_[ch];
+    out.wall_particle.clear();
+    out.wall_index.clear();
+    out.wall_history.clear();
+    for (std::size_t i = lo(ch); i < lo(ch + 1); ++i) {
+      for (const std::uint32_t w : wall_grid_.candidates(p.x[i], p.y[i])) {
+        double d, wnx, wny;
+        walls[w].closest(p.x[i], p.y[i], d, wnx, wny);
+        if (d < p.radius[i] + skin) {
+          out.wall_particle.push_back(static_cast<std::uint32_t>(i));
+          out.wall_index.push_back(w);
+          Saved s{0, 0.0, 0.0, 0.0};
+          if (by_partner) {
+            const std::uint32_t o = old_index_[i];
+            for (std::uint32_t r = old_wall_start_[o]; r < old_wall_start_[o + 1]; ++r) {
+              if (old_wall_index_[r] == w) {
+                s = old_wall_history_[r];
+                break;
+              }
+            }
+          } else if (!saved_wall_.empty()) {
+            const auto key = wall_key(p.id[i], w);
+            auto it = std::lower_bound(saved_wall_.begin(), saved_wall_.end(),
+                                       Saved{key, 0.0, 0.0, 0.0}, by_key);
+            if (it != saved_wall_.end() && it->key == key) {
+              s = *it;
+            }
+          }
+          out.wall_history.push_back(s);
+        }
+      }
+    }
+  });
   wall_particle.clear();
   wall_index.clear();
   wall_shear.clear();
   wall_dashpot.clear();
-  wall_grid_.build(walls, rmax + skin, cutoff, n);
-  for (std::size_t i = 0; i < n; ++i) {
-    for (const std::uint32_t w : wall_grid_.candidates(p.x[i], p.y[i])) {
-      double d, wnx, wny;
-      walls[w].closest(p.x[i], p.y[i], d, wnx, wny);
-      if (d < p.radius[i] + skin) {
-        wall_particle.push_back(static_cast<std::uint32_t>(i));
-        wall_index.push_back(w);
-        Saved s{0, 0.0, 0.0, 0.0};
-        if (!saved_wall_.empty()) {
-          const auto key = wall_key(p.id[i], w);
-          auto it = std::lower_bound(saved_wall_.begin(), saved_wall_.end(),
-                                     Saved{key, 0.0, 0.0, 0.0}, by_key);
-          if (it != saved_wall_.end() && it->key == key) {
-            s = *it;
-          }
-        }
+  if (!walls.empty()) {
+    for (const auto& ch : chunks_) {
+      wall_particle.insert(wall_particle.end(), ch.wall_particle.begin(), ch.wall_particle.end());
+      wall_index.insert(wall_index.end(), ch.wall_index.begin(), ch.wall_index.end());
+      for (const Saved& s : ch.wall_history) {
         wall_shear.push_back(s.shear);
         if (keep_dashpot) {
           wall_dashpot.push_back(s.dn);
@@ -356,6 +450,57 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
   x_ref = p.x;
   y_ref = p.y;
   ++n_builds_;
+}
+
+// The history of the list as built, for build() to find again after the re-sort: each pair's
+// (partner id, shear, dashpot) under the particle of the two with the lower id, by storage
+// index (CSR, two passes, no sort); the wall entries' by particle.
+void NeighborList::keep_partners(const Particles& p) {
+  const std::size_t n = p.size();
+  const bool dash = dashpot.size() == 2 * other.size();
+  const auto has_history = [&](std::uint32_t e) {
+    return shear[e] != 0.0 || (dash && (dashpot[2 * e] != 0.0 || dashpot[2 * e + 1] != 0.0));
+  };
+  partner_start_.assign(n + 1, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::uint32_t e = offset[i]; e < offset[i + 1]; ++e) {
+      if (has_history(e)) {
+        const std::uint32_t j = other[e];
+        ++partner_start_[(p.id[i] < p.id[j] ? i : j) + 1];
+      }
+    }
+  }
+  for (std::size_t k = 0; k < n; ++k) {
+    partner_start_[k + 1] += partner_start_[k];
+  }
+  partners_.resize(partner_start_[n]);
+  count_.assign(partner_start_.begin(), partner_start_.end() - 1);
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::uint32_t e = offset[i]; e < offset[i + 1]; ++e) {
+      if (has_history(e)) {
+        const std::uint32_t j = other[e];
+        const bool i_first = p.id[i] < p.id[j];
+        partners_[count_[i_first ? i : j]++] = {i_first ? p.id[j] : p.id[i], shear[e],
+                                                dash ? dashpot[2 * e] : 0.0,
+                                                dash ? dashpot[2 * e + 1] : 0.0};
+      }
+    }
+  }
+  // Wall entries are sorted by particle: their start per particle, the history beside.
+  const bool wdash = wall_dashpot.size() == 2 * wall_particle.size();
+  old_wall_start_.assign(n + 1, 0);
+  for (const std::uint32_t i : wall_particle) {
+    ++old_wall_start_[i + 1];
+  }
+  for (std::size_t k = 0; k < n; ++k) {
+    old_wall_start_[k + 1] += old_wall_start_[k];
+  }
+  old_wall_index_ = wall_index;
+  old_wall_history_.resize(wall_particle.size());
+  for (std::size_t k = 0; k < wall_particle.size(); ++k) {
+    old_wall_history_[k] = {0, wall_shear[k], wdash ? wall_dashpot[2 * k] : 0.0,
+                            wdash ? wall_dashpot[2 * k + 1] : 0.0};
+  }
 }
 
 void WallGrid::build(const std::vector<Wall>& walls, double reach, double cell, std::size_t n) {

@@ -35,7 +35,10 @@ namespace {
 template <class T>
 void apply(std::vector<T>& v, const std::vector<std::uint32_t>& perm, std::vector<T>& tmp) {
   tmp.resize(v.size());
-  for (std::size_t k = 0; k < perm.size(); ++k) {
+  const std::size_t n = perm.size();
+  // Tasks of the enclosing team when the list build runs in a parallel region's single.
+#pragma omp taskloop grainsize(16384) default(shared)
+  for (std::size_t k = 0; k < n; ++k) {
     tmp[k] = v[perm[k]];
   }
   v.swap(tmp);

@@ -10,7 +10,8 @@ window (max |phi_k - phi_0| grows from ~4e-4 to ~2e-2 over the run).
   carries bitwise the last solved pressure.
 * both: the per-window lines (stdout) say `fluid solved` / `fluid skipped`, the end summary
   (stderr) gives the counts, coupling.h5 has /windows/fluid_solved and /summary/counts, and the cost-of-coupling
-  shares are reported (stderr and /summary/shares) and sum to 100 %.
+  shares are reported (stderr and /summary/shares) and sum to 100 %; each participant's peak
+  resident memory is printed and in /summary/peak_memory (MiB, one column per participant).
 """
 
 import os
@@ -78,6 +79,20 @@ class FlowUpdate(unittest.TestCase):
             self.assertAlmostEqual(shares[0], 1.0, places=12)
             self.assertAlmostEqual(shares[1:].sum(), 1.0, places=9)
             self.assertTrue(np.all(shares[1:4] > 0.0), shares)
+            # Peak memory: one column per participant, what the printed line says (to the MiB
+            # it rounds to); a real solver process holds more than 2 MiB and this small case
+            # far less than 2 GiB.
+            mem = f["summary/peak_memory"]
+            cols = mem.attrs["columns"]
+            cols = [c.strip() for c in (cols.decode() if isinstance(cols, bytes) else cols).split(",")]
+            self.assertEqual(sorted(cols), ["dem", "fluid"])
+            m = re.search(r"peak resident memory: (.*)", r.stderr)
+            self.assertIsNotNone(m, r.stderr[-2000:])
+            for name, mib in zip(cols, mem[...]):
+                self.assertTrue(2.0 < mib < 2048.0, (name, mib))
+                printed = re.search(name + r" \([a-z_]+\) (\d+) MiB", m.group(1))
+                self.assertIsNotNone(printed, m.group(1))
+                self.assertLessEqual(abs(float(printed.group(1)) - mib), 0.5)
             p = f["windows/pressure"][:WINDOWS]
             last = None
             for k, flag in enumerate(solved_expected):

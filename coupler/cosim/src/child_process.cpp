@@ -9,6 +9,7 @@
 #include <fstream>
 #include <stdexcept>
 #include <sys/prctl.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <thread>
 #include <unistd.h>
@@ -239,9 +240,11 @@ std::optional<ExitStatus> ChildProcess::poll() {
     return status_;
   }
   int status = 0;
-  const pid_t r = ::waitpid(pid_, &status, WNOHANG);
+  struct rusage usage {};
+  const pid_t r = ::wait4(pid_, &status, WNOHANG, &usage);
   if (r == pid_) {
     status_ = ExitStatus::from_wait_status(status);
+    peak_rss_kib_ = usage.ru_maxrss;
   }
   return status_;
 }
@@ -272,9 +275,11 @@ ExitStatus ChildProcess::stop(double grace) {
   ::kill(-pid_, SIGKILL);
   ::kill(pid_, SIGKILL);
   int status = 0;
-  while (::waitpid(pid_, &status, 0) < 0 && errno == EINTR) {
+  struct rusage usage {};
+  while (::wait4(pid_, &status, 0, &usage) < 0 && errno == EINTR) {
   }
   status_ = ExitStatus::from_wait_status(status);
+  peak_rss_kib_ = usage.ru_maxrss;
   return *status_;
 }
 

@@ -10,6 +10,7 @@
 #include <random>
 #include <sstream>
 #include <stdexcept>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <thread>
 #include <unistd.h>
@@ -148,6 +149,7 @@ int CouplingRun::run() {
       code = kExitInternalError;
     }
   }
+  report_memory();
   if (recorder_) {
     try {
       recorder_->close();
@@ -167,6 +169,39 @@ int CouplingRun::run() {
     fs::remove(endpoint_.substr(6), ec);
   }
   return code;
+}
+
+// Each started participant's peak resident memory (and cosim's own), printed and recorded, so a
+// run that grows says where its memory went.
+void CouplingRun::report_memory() {
+  std::map<std::string, double> mib;
+  std::string line;
+  const auto add = [&](const std::string& who, long kib) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%s %.0f MiB", who.c_str(), static_cast<double>(kib) / 1024.0);
+    line += (line.empty() ? "" : ", ") + std::string(buf);
+  };
+  for (const auto& [name, p] : peers_) {
+    if (p->child && p->child->peak_rss_kib()) {
+      const long kib = *p->child->peak_rss_kib();
+      mib[name] = static_cast<double>(kib) / 1024.0;
+      add(name + " (" + p->child->program().filename().string() + ")", kib);
+    }
+  }
+  struct rusage self {};
+  if (::getrusage(RUSAGE_SELF, &self) == 0) {
+    add("cosim", self.ru_maxrss);
+  }
+  if (!mib.empty()) {
+    say("peak resident memory: " + line);
+  }
+  if (recorder_) {
+    try {
+      recorder_->write_peak_memory(mib);
+    } catch (const std::exception& e) {
+      say(e.what());
+    }
+  }
 }
 
 // 1. Bind the hub, then start (or wait for) each participant.

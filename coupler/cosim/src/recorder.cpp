@@ -191,7 +191,8 @@ struct Recorder::Impl {
   RowDataset t_wall, t_dem, t_fluid, t_map, t_transport, t_handoff, t_wait;
   std::array<RowDataset, 7> t_split; // kSplitNames order
   hid_t summary_counts = -1, summary_seconds = -1, summary_shares = -1, summary_split = -1,
-        summary_dem_path = -1;
+        summary_dem_path = -1, summary_memory = -1;
+  std::vector<std::string> participant_names; // summary_memory's columns
   struct CheckSets {
     RowDataset value, reference, rel_error, status, value_xy, reference_xy;
   };
@@ -318,6 +319,17 @@ Recorder::Recorder(const fs::path& h5_file, const CouplingMesh& mesh, const RunI
   }
   m.summary_dem_path = fixed_nan("dem_path", H5T_NATIVE_DOUBLE, 3, &kNaN);
   write_string_attr(m.summary_dem_path, "columns", "dem, handoff, wait");
+  {
+    std::string cols;
+    for (const auto& p : info.participants) {
+      m.participant_names.push_back(p.name);
+      cols += (cols.empty() ? "" : ", ") + p.name;
+    }
+    m.summary_memory = fixed_nan("peak_memory", H5T_NATIVE_DOUBLE,
+                                 std::max<hsize_t>(1, m.participant_names.size()), &kNaN);
+    write_string_attr(m.summary_memory, "columns", cols);
+    write_string_attr(m.summary_memory, "units", "MiB");
+  }
   H5Gclose(g_sum);
 
   // 3. The conservation checks: one group per check.
@@ -391,7 +403,7 @@ void Recorder::close() {
     d.close();
   }
   for (hid_t* d : {&m.summary_counts, &m.summary_seconds, &m.summary_shares, &m.summary_split,
-                   &m.summary_dem_path}) {
+                   &m.summary_dem_path, &m.summary_memory}) {
     if (*d >= 0) {
       H5Dclose(*d);
       *d = -1;
@@ -607,6 +619,22 @@ void Recorder::write_summary(const RunSummary& s) {
   check_status(H5Dwrite(m.summary_dem_path, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, path),
                "write summary/dem_path");
   check_status(H5Fflush(m.file, H5F_SCOPE_GLOBAL), "flush " + h5_file_.string());
+}
+
+void Recorder::write_peak_memory(const std::map<std::string, double>& mib) {
+  auto& m = *impl_;
+  if (m.file < 0) {
+    throw std::logic_error("Recorder::write_peak_memory after close");
+  }
+  std::vector<double> row(std::max<std::size_t>(1, m.participant_names.size()), kNaN);
+  for (std::size_t i = 0; i < m.participant_names.size(); ++i) {
+    if (auto it = mib.find(m.participant_names[i]); it != mib.end()) {
+      row[i] = it->second;
+    }
+  }
+  check_status(
+      H5Dwrite(m.summary_memory, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, row.data()),
+      "write summary/peak_memory");
 }
 
 void Recorder::write_xdmf() const {

@@ -113,11 +113,32 @@ private:
   std::size_t n_builds_ = 0;
   std::uint32_t reach_ = 0;
   double shift_x_[9] = {}, shift_y_[9] = {};
+  using Saved = HistoryRecord;
+  void keep_partners(const Particles& p);
   // Scratch buffers kept across rebuilds so a rebuild allocates only when N grows.
   std::vector<std::uint32_t> cell_of_, cell_start_, perm_, count_, cell_members_;
   std::vector<double> scratch_;
   WallGrid wall_grid_;
-  using Saved = HistoryRecord;
+  /// One piece of a build's particles: its entries, then joined in order.
+  struct Chunk {
+    std::vector<std::uint32_t> other;
+    std::vector<std::uint8_t> image;
+    std::vector<std::uint32_t> wall_particle, wall_index;
+    std::vector<Saved> wall_history;
+    std::size_t base = 0;    ///< its first entry in the joined list
+    std::uint32_t reach = 0; ///< reach() over its entries
+  };
+  std::vector<Chunk> chunks_;
+  // The history across a re-sort (keep_partners): by storage index before the build, found
+  // again through old_index_ (the old index of each particle after it).
+  struct Partner {
+    std::int64_t id; ///< the pair's other particle (the one of higher id)
+    double shear, dn, dt;
+  };
+  std::vector<std::uint32_t> partner_start_, old_index_, old_wall_start_, old_wall_index_;
+  std::vector<Partner> partners_;
+  std::vector<Saved> old_wall_history_;
+  // By id pair instead, after save_history() (a removal) or adopt_history() (a restart).
   std::vector<Saved> saved_, saved_wall_;
   bool saved_valid_ = false;
 };

@@ -63,6 +63,9 @@ public:
   ExitStatus stop(double grace);
   /// Sends `signal` to the child's process group (nothing once it has been reaped).
   void send_signal(int signal);
+  /// Peak resident memory, KiB, once reaped (wait4's ru_maxrss: the largest of the child and
+  /// the descendants it reaped, so under mpirun the largest rank); empty before.
+  std::optional<long> peak_rss_kib() const { return peak_rss_kib_; }
   /// The last `n` lines of the log file (empty without one).
   std::vector<std::string> log_tail(std::size_t n) const;
 
@@ -71,6 +74,7 @@ private:
   std::filesystem::path program_, log_file_;
   pid_t pid_ = -1;
   std::optional<ExitStatus> status_;
+  std::optional<long> peak_rss_kib_;
 };
 
 } // namespace coupler::cosim

@@ -44,6 +44,7 @@ private:
   void handshake();
   void exchange_windows();
   void shut_down(const std::string& reason, bool failed);
+  void report_memory(); ///< prints and records each participant's peak resident memory
 
   // The windows (exchange_windows.cpp), each one:
   //   take_porosity -> time_window -> collect_pressures -> count_fluid_solve ->

@@ -126,6 +126,9 @@ public:
   void record_timing(std::int64_t window, const WindowTiming& t);
   /// Writes /summary (solve counts, summed seconds and shares); once, before close().
   void write_summary(const RunSummary& s);
+  /// Writes /summary/peak_memory: each participant's peak resident memory, MiB, in the order of
+  /// RunInfo::participants (its "columns"); NaN for one not given (an attached participant).
+  void write_peak_memory(const std::map<std::string, double>& mib);
   /// Flushes and closes the file (the destructor does it too); later record() calls throw.
   void close();
 
