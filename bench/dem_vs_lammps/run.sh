@@ -50,10 +50,13 @@ make_case "$nx" "$ny"
 run_lammps() {
   OMP_NUM_THREADS=1 /usr/bin/time -f "cpu %U" -o "$work/lammps.cpu" lmp -in "$here/in.gran2d_hex" \
     -var nx "$nx" -var ny "$ny" -var steps "$steps" -log none -echo none > "$work/lammps.log" 2>&1
-  # the second 'Loop time' line is the timed run (the first is the 500-step settle)
-  awk '/^Loop time/ {n++; if (n == 2) {t = $4; s = $9; a = $12}} END {
+  # the second 'Loop time' line is the timed run (the first is the 500-step settle), and so
+  # are the second 'Neigh' timing row and 'Neighbor list builds' line
+  awk '/^Loop time/ {n++; if (n == 2) {t = $4; s = $9; a = $12}}
+       /^Neigh / {m++; if (m == 2) {nt = $5}}
+       /^Neighbor list builds/ {b++; if (b == 2) {nb = $NF}} END {
     if (!t) {print "lammps run failed" > "/dev/stderr"; exit 1}
-    printf "%d %d %.6f %.6f\n", a, s, t, a * s / t / 1e6 }' "$work/lammps.log"
+    printf "%d %d %.6f %.6f %.6f %d\n", a, s, t, a * s / t / 1e6, nt, nb }' "$work/lammps.log"
 }
 run_dem() { # threads
   # Passive waiting: on a machine shared with other jobs, spinning OpenMP threads that wait at
@@ -62,8 +65,11 @@ run_dem() { # threads
     /usr/bin/time -f "cpu %U" -o "$work/dem.cpu" "$dem" --standalone "$work/case.toml" --out "$work/out" --threads "$1" \
     --warmup-steps 500 --steps $((500 + steps)) 2> "$work/dem.err" > "$work/dem.log" ||
     { cat "$work/dem.err"; exit 1; }
-  # particles, steps, seconds, M particle-steps/s, coordination number at the end
-  awk '/particle-steps/ {z = $NF; printf "%d %d %.6f %.6f %s\n", $2, $4, $6, $8, z}' "$work/dem.log"
+  # particles, steps, seconds, M particle-steps/s, coordination number at the end,
+  # neighbour-list seconds and builds of the timed steps
+  awk '/particle-steps/ {z = $NF; nb = $0; sub(/ list builds.*/, "", nb); sub(/.* /, "", nb)
+    ns = $0; sub(/.*\(neighbours /, "", ns); sub(/ s,.*/, "", ns)
+    printf "%d %d %.6f %.6f %s %s %s\n", $2, $4, $6, $8, z, ns, nb}' "$work/dem.log"
 }
 
 echo "machine: $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(nproc) cores; $(date -u +%FT%TZ); load $(cut -d' ' -f1-3 /proc/loadavg)"
@@ -93,9 +99,9 @@ if [ "$mode" != compare ]; then
       read -r sx sy st <<< "${sizes[$k]}"
       make_case "$sx" "$sy"
       steps=$st
-      read -r n _ _ d z < <(run_dem 1)
+      read -r n _ _ d z _ _ < <(run_dem 1)
       c1[$k]+="$(echo "1000 / $d" | bc -l) "
-      read -r n _ _ d z2 < <(run_dem 2)
+      read -r n _ _ d z2 _ _ < <(run_dem 2)
       c2[$k]+="$(echo "1000 / $d" | bc -l) "
       # 1 and 2 threads give bitwise the same trajectory, so the same Z
       [ "$z" = "$z2" ] || { echo "Z differs between 1 and 2 threads: $z vs $z2"; exit 1; }
@@ -120,18 +126,28 @@ echo "scene: nx=$nx ny=$ny, $steps timed steps after 500 settle steps, dt 1e-6 s
 ratios=()
 for r in $(seq 1 "$repeats"); do
   if [ -z "${DEM_ONLY:-}" ]; then
-    read -r n s t l < <(run_lammps)
+    read -r n s t l lns lnb < <(run_lammps)
     printf "lammps:     %d particles, %d steps, %.3f s, %.2f M particle-steps/s\n" "$n" "$s" "$t" "$l"
     lcpu=$(awk '/^cpu/ {print $2}' "$work/lammps.cpu")
   fi
-  read -r n s t d z < <(run_dem 1)
+  read -r n s t d z dns dnb < <(run_dem 1)
   dcpu=$(awk '/^cpu/ {print $2}' "$work/dem.cpu")
   printf "dem_solver: %d particles, %d steps, %.3f s, %.2f M particle-steps/s (1 thread)\n" "$n" "$s" "$t" "$d"
   printf "  cost: %.1f ns per particle-step; coordination number at the end %s\n" "$(echo "1000 / $d" | bc -l)" "$z"
+  if [ -z "${DEM_ONLY:-}" ] && [ "${lnb:-0}" -gt 0 ] && [ "${dnb:-0}" -gt 0 ]; then
+    # The list build alone: seconds per build per disc (LAMMPS' Neigh row of the timed run).
+    awk -v ls="$lns" -v lb="$lnb" -v ds="$dns" -v db="$dnb" -v n="$n" 'BEGIN {
+      l = 1e9 * ls / lb / n; d = 1e9 * ds / db / n
+      printf "  neighbour list: lammps %d builds, %.0f ns per disc per build; dem_solver %d builds, %.0f ns (ratio dem_solver/lammps cost %.2f)\n", lb, l, db, d, d / l }'
+  fi
   if [ -n "${THREADS:-}" ]; then
-    read -r n s t d2 _ < <(run_dem "$THREADS")
+    read -r n s t d2 _ dns2 dnb2 < <(run_dem "$THREADS")
     printf "dem_solver: %d particles, %d steps, %.3f s, %.2f M particle-steps/s (%s threads, speed-up %.2f)\n" \
       "$n" "$s" "$t" "$d2" "$THREADS" "$(echo "$d2 / $d" | bc -l)"
+    if [ "${dnb2:-0}" -gt 0 ]; then
+      awk -v t="$THREADS" -v s1="$dns" -v b1="$dnb" -v s2="$dns2" -v b2="$dnb2" -v n="$n" 'BEGIN {
+        printf "  neighbour list on %s threads: %.0f ns per disc per build (speed-up %.2f)\n", t, 1e9 * s2 / b2 / n, (s1 / b1) / (s2 / b2) }'
+    fi
   fi
   if [ -z "${DEM_ONLY:-}" ]; then
     ratios+=("$(echo "$d / $l" | bc -l)")

@@ -342,11 +342,16 @@ int run_standalone(const Options& o) {
   auto t_start = std::chrono::steady_clock::now(), t_print = t_start;
   long long timed_from = o.warmup > 0 ? o.warmup : 0;
   auto t_timed = t_start;
+  // The phase seconds and list builds at the start of the timed steps (after a warm-up).
+  double neighbors0 = 0.0, forces0 = 0.0, integrate0 = 0.0;
+  std::size_t builds0 = 0;
   try {
     // run() in chunks (it fuses the kicks); chunks end at snapshots, the warm-up and progress.
     for (long long k = 0; k < steps;) {
       if (k == timed_from) {
         t_timed = std::chrono::steady_clock::now();
+        neighbors0 = s.seconds_neighbors, forces0 = s.seconds_forces;
+        integrate0 = s.seconds_integrate, builds0 = s.neighbors().n_builds();
       }
       long long n = std::min<long long>({steps - k, d.output_every - k % d.output_every, 256});
       if (k < timed_from) {
@@ -386,10 +391,18 @@ int run_standalone(const Options& o) {
   const long long timed = steps - timed_from;
   if (timed > 0) {
     const double ps = static_cast<double>(s.particles().size()) * static_cast<double>(timed);
+    const std::size_t builds = s.neighbors().n_builds() - builds0;
+    const double neighbors = s.seconds_neighbors - neighbors0;
     std::printf("dem_solver: %zu particles, %lld steps, %.3f s, %.2f M particle-steps/s "
-                "(neighbours %.2f s, forces %.2f s, integration %.2f s, %zu list builds)",
-                s.particles().size(), timed, secs, ps / secs / 1e6, s.seconds_neighbors,
-                s.seconds_forces, s.seconds_integrate, s.neighbors().n_builds());
+                "(neighbours %.4g s, forces %.2f s, integration %.2f s, %zu list builds",
+                s.particles().size(), timed, secs, ps / secs / 1e6, neighbors,
+                s.seconds_forces - forces0, s.seconds_integrate - integrate0, builds);
+    if (builds > 0 && s.particles().size() > 0) {
+      std::printf(", %.0f ns per particle per build",
+                  1e9 * neighbors / static_cast<double>(builds) /
+                      static_cast<double>(s.particles().size()));
+    }
+    std::printf(")");
     // The work per particle-step follows the contacts: the same scene at another size or
     // another moment can cost more per particle-step because more of its pairs touch.
     if (!s.particles().has_polygons() && s.particles().size() > 0) {

@@ -77,11 +77,13 @@ std::size_t chunk_count(std::size_t n) {
 // the build runs in a `single`) the team's other threads take them while they wait at the
 // single's barrier; outside one the calling thread runs them all. Returns when all are done.
 template <class F> void for_each_chunk(std::size_t n_chunks, const F& f) {
-#pragma omp taskloop grainsize(1) default(shared)
+#pragma omp taskloop grainsize(1) default(shared) if (n_chunks > 1)
   for (std::size_t c = 0; c < n_chunks; ++c) {
     f(c);
   }
 }
+
+constexpr std::uint32_t kNone = ~std::uint32_t{0};
 
 int cell_coord(const Axis& a, double v) {
   int c = static_cast<int>((v - a.origin) / a.width);
@@ -178,16 +180,26 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
   // (found again through old_index_, a short scan per entry); after a removal or a restart
   // the history comes by id pair (saved_, a binary search per entry).
   const bool by_partner = !saved_valid_ && offset.size() == n + 1;
-  if (by_partner) {
-    keep_partners(p);
+  if (by_partner) { // the list as it is becomes the old one: no copy
+    offset.swap(old_offset_);
+    other.swap(old_other_);
+    shear.swap(old_shear_);
+    dashpot.swap(old_dashpot_);
+    old_dash_ = old_dashpot_.size() == 2 * old_other_.size();
+    wall_index.swap(old_wall_index_);
+    wall_shear.swap(old_wall_shear_);
+    wall_dashpot.swap(old_wall_dashpot_);
+    old_wall_dash_ = old_wall_dashpot_.size() == 2 * old_wall_index_.size();
+    old_wall_start_.assign(n + 1, 0); // wall entries are sorted by particle
+    for (const std::uint32_t i : wall_particle) {
+      ++old_wall_start_[i + 1];
+    }
+    for (std::size_t k = 0; k < n; ++k) {
+      old_wall_start_[k + 1] += old_wall_start_[k];
+    }
   } else if (!saved_valid_) {
     saved_.clear(); // nothing built for these particles: no history
     saved_wall_.clear();
-  }
-  if (!by_partner) {
-    partner_start_.assign(n + 1, 0);
-    old_wall_start_.assign(n + 1, 0);
-    old_wall_index_.clear();
   }
   saved_valid_ = false;
 
@@ -225,12 +237,10 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
 
   // 4. Stable counting sort by cell (row-major), then reorder every particle array.
   cell_of_.resize(n);
-  for_each_chunk(n_chunks, [&](std::size_t c) {
-    for (std::size_t i = lo(c); i < lo(c + 1); ++i) {
-      cell_of_[i] =
-          static_cast<std::uint32_t>(cell_coord(ay, p.y[i]) * ax.n + cell_coord(ax, p.x[i]));
-    }
-  });
+  for (std::size_t i = 0; i < n; ++i) {
+    cell_of_[i] =
+        static_cast<std::uint32_t>(cell_coord(ay, p.y[i]) * ax.n + cell_coord(ax, p.x[i]));
+  }
   cell_start_.assign(n_cells + 1, 0);
   for (std::size_t i = 0; i < n; ++i) {
     ++cell_start_[cell_of_[i] + 1];
@@ -248,11 +258,9 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
     p.permute(perm_, scratch_);
     std::vector<std::uint32_t>& sorted_cell = count_;
     sorted_cell.resize(n);
-    for_each_chunk(n_chunks, [&](std::size_t c) {
-      for (std::size_t k = lo(c); k < lo(c + 1); ++k) {
-        sorted_cell[k] = cell_of_[perm_[k]];
-      }
-    });
+    for (std::size_t k = 0; k < n; ++k) {
+      sorted_cell[k] = cell_of_[perm_[k]];
+    }
     cell_of_.swap(sorted_cell);
     old_index_.swap(perm_); // new storage index k held old index perm[k]
     perm_.resize(n);
@@ -359,14 +367,27 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
           m_eff[e] = 1.0 / (p.inv_mass[i] + p.inv_mass[j]);
         }
         double sh = 0.0, dn = 0.0, dt = 0.0;
-        if (by_partner) {
-          const bool i_first = p.id[i] < p.id[j];
-          const std::uint32_t o = old_index_[i_first ? i : j];
-          const std::int64_t partner = i_first ? p.id[j] : p.id[i];
-          for (std::uint32_t r = partner_start_[o]; r < partner_start_[o + 1]; ++r) {
-            if (partners_[r].id == partner) {
-              sh = partners_[r].shear, dn = partners_[r].dn, dt = partners_[r].dt;
+        if (by_partner) { // the old entry of the pair, under either particle
+          const std::uint32_t oi = old_index_[i], oj = old_index_[j];
+          std::uint32_t found = kNone;
+          for (std::uint32_t r = old_offset_[oi]; r < old_offset_[oi + 1]; ++r) {
+            if (old_other_[r] == oj) {
+              found = r;
               break;
+            }
+          }
+          if (found == kNone) {
+            for (std::uint32_t r = old_offset_[oj]; r < old_offset_[oj + 1]; ++r) {
+              if (old_other_[r] == oi) {
+                found = r;
+                break;
+              }
+            }
+          }
+          if (found != kNone) {
+            sh = old_shear_[found];
+            if (old_dash_) {
+              dn = old_dashpot_[2 * found], dt = old_dashpot_[2 * found + 1];
             }
           }
         } else if (!saved_.empty()) {
@@ -412,7 +433,10 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
             const std::uint32_t o = old_index_[i];
             for (std::uint32_t r = old_wall_start_[o]; r < old_wall_start_[o + 1]; ++r) {
               if (old_wall_index_[r] == w) {
-                s = old_wall_history_[r];
+                s.shear = old_wall_shear_[r];
+                if (old_wall_dash_) {
+                  s.dn = old_wall_dashpot_[2 * r], s.dt = old_wall_dashpot_[2 * r + 1];
+                }
                 break;
               }
             }
@@ -450,57 +474,6 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
   x_ref = p.x;
   y_ref = p.y;
   ++n_builds_;
-}
-
-// The history of the list as built, for build() to find again after the re-sort: each pair's
-// (partner id, shear, dashpot) under the particle of the two with the lower id, by storage
-// index (CSR, two passes, no sort); the wall entries' by particle.
-void NeighborList::keep_partners(const Particles& p) {
-  const std::size_t n = p.size();
-  const bool dash = dashpot.size() == 2 * other.size();
-  const auto has_history = [&](std::uint32_t e) {
-    return shear[e] != 0.0 || (dash && (dashpot[2 * e] != 0.0 || dashpot[2 * e + 1] != 0.0));
-  };
-  partner_start_.assign(n + 1, 0);
-  for (std::size_t i = 0; i < n; ++i) {
-    for (std::uint32_t e = offset[i]; e < offset[i + 1]; ++e) {
-      if (has_history(e)) {
-        const std::uint32_t j = other[e];
-        ++partner_start_[(p.id[i] < p.id[j] ? i : j) + 1];
-      }
-    }
-  }
-  for (std::size_t k = 0; k < n; ++k) {
-    partner_start_[k + 1] += partner_start_[k];
-  }
-  partners_.resize(partner_start_[n]);
-  count_.assign(partner_start_.begin(), partner_start_.end() - 1);
-  for (std::size_t i = 0; i < n; ++i) {
-    for (std::uint32_t e = offset[i]; e < offset[i + 1]; ++e) {
-      if (has_history(e)) {
-        const std::uint32_t j = other[e];
-        const bool i_first = p.id[i] < p.id[j];
-        partners_[count_[i_first ? i : j]++] = {i_first ? p.id[j] : p.id[i], shear[e],
-                                                dash ? dashpot[2 * e] : 0.0,
-                                                dash ? dashpot[2 * e + 1] : 0.0};
-      }
-    }
-  }
-  // Wall entries are sorted by particle: their start per particle, the history beside.
-  const bool wdash = wall_dashpot.size() == 2 * wall_particle.size();
-  old_wall_start_.assign(n + 1, 0);
-  for (const std::uint32_t i : wall_particle) {
-    ++old_wall_start_[i + 1];
-  }
-  for (std::size_t k = 0; k < n; ++k) {
-    old_wall_start_[k + 1] += old_wall_start_[k];
-  }
-  old_wall_index_ = wall_index;
-  old_wall_history_.resize(wall_particle.size());
-  for (std::size_t k = 0; k < wall_particle.size(); ++k) {
-    old_wall_history_[k] = {0, wall_shear[k], wdash ? wall_dashpot[2 * k] : 0.0,
-                            wdash ? wall_dashpot[2 * k + 1] : 0.0};
-  }
 }
 
 void WallGrid::build(const std::vector<Wall>& walls, double reach, double cell, std::size_t n) {

@@ -35,10 +35,7 @@ namespace {
 template <class T>
 void apply(std::vector<T>& v, const std::vector<std::uint32_t>& perm, std::vector<T>& tmp) {
   tmp.resize(v.size());
-  const std::size_t n = perm.size();
-  // Tasks of the enclosing team when the list build runs in a parallel region's single.
-#pragma omp taskloop grainsize(16384) default(shared)
-  for (std::size_t k = 0; k < n; ++k) {
+  for (std::size_t k = 0; k < perm.size(); ++k) {
     tmp[k] = v[perm[k]];
   }
   v.swap(tmp);
@@ -46,16 +43,35 @@ void apply(std::vector<T>& v, const std::vector<std::uint32_t>& perm, std::vecto
 } // namespace
 
 void Particles::permute(const std::vector<std::uint32_t>& perm, std::vector<double>& scratch) {
+  std::vector<std::vector<double>*> arrays;
   for (auto* v : {&x, &y, &vx, &vy, &theta, &omega, &fx, &fy, &torque, &radius, &mass, &inv_mass,
                   &inv_inertia, &fx_ext, &fy_ext}) {
     if (!v->empty()) {
-      apply(*v, perm, scratch);
+      arrays.push_back(v);
     }
   }
-  std::vector<std::int64_t> tmp_id;
-  apply(id, perm, tmp_id);
-  std::vector<ShapeKind> tmp_shape;
-  apply(shape, perm, tmp_shape);
+  // One task per array (and id, shape): inside a parallel region (the list build runs in the
+  // step's `single`) the team's other threads take some; each thread permutes through its own
+  // scratch, kept for the next build. Small sets run on the calling thread.
+  const std::size_t n_tasks = arrays.size() + 2;
+  const bool parallel = perm.size() >= 16384;
+#pragma omp taskloop grainsize(1) default(shared) if (parallel)
+  for (std::size_t a = 0; a < n_tasks; ++a) {
+    if (a < arrays.size()) {
+      if (!parallel) {
+        apply(*arrays[a], perm, scratch);
+      } else {
+        thread_local std::vector<double> tmp;
+        apply(*arrays[a], perm, tmp);
+      }
+    } else if (a == arrays.size()) {
+      std::vector<std::int64_t> tmp_id;
+      apply(id, perm, tmp_id);
+    } else {
+      std::vector<ShapeKind> tmp_shape;
+      apply(shape, perm, tmp_shape);
+    }
+  }
 }
 
 void Particles::remove(const std::vector<char>& gone) {

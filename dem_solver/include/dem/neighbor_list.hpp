@@ -114,7 +114,6 @@ private:
   std::uint32_t reach_ = 0;
   double shift_x_[9] = {}, shift_y_[9] = {};
   using Saved = HistoryRecord;
-  void keep_partners(const Particles& p);
   // Scratch buffers kept across rebuilds so a rebuild allocates only when N grows.
   std::vector<std::uint32_t> cell_of_, cell_start_, perm_, count_, cell_members_;
   std::vector<double> scratch_;
@@ -129,15 +128,12 @@ private:
     std::uint32_t reach = 0; ///< reach() over its entries
   };
   std::vector<Chunk> chunks_;
-  // The history across a re-sort (keep_partners): by storage index before the build, found
-  // again through old_index_ (the old index of each particle after it).
-  struct Partner {
-    std::int64_t id; ///< the pair's other particle (the one of higher id)
-    double shear, dn, dt;
-  };
-  std::vector<std::uint32_t> partner_start_, old_index_, old_wall_start_, old_wall_index_;
-  std::vector<Partner> partners_;
-  std::vector<Saved> old_wall_history_;
+  // The list before this build, its indices the storage's before the re-sort: the history
+  // is found again through old_index_ (the old index of each particle now), the pair's entry
+  // under either of its particles.
+  std::vector<std::uint32_t> old_index_, old_offset_, old_other_, old_wall_start_, old_wall_index_;
+  std::vector<double> old_shear_, old_dashpot_, old_wall_shear_, old_wall_dashpot_;
+  bool old_dash_ = false, old_wall_dash_ = false;
   // By id pair instead, after save_history() (a removal) or adopt_history() (a restart).
   std::vector<Saved> saved_, saved_wall_;
   bool saved_valid_ = false;
