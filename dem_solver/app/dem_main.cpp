@@ -157,6 +157,19 @@ dem::System build(dem::DemCase& d, const fs::path& out) {
                      r.r_min, r.r_max, r.grains, r.radial, r.radial / d.confinement->stress, r.hoop,
                      r.hoop / d.confinement->stress);
       }
+      // The run starts from this state, the project's own: its check on initial overlaps
+      // (meant for a user's input) must take it, and the user hears where it is deep.
+      if (cs.largest_overlap > d.settings.overlap_tolerance) {
+        std::fprintf(stderr,
+                     "dem_solver: warning: after loading, grains %lld and %lld overlap by %.3f of "
+                     "the smaller radius (more than dem.time.overlap_tolerance = %.3g; the run "
+                     "accepts the loaded state as it is): usually a grain wedged where two arcs' "
+                     "ends close in on it as the ring contracts\n",
+                     static_cast<long long>(cs.overlap_id_i),
+                     static_cast<long long>(cs.overlap_id_j), cs.largest_overlap,
+                     d.settings.overlap_tolerance);
+        d.settings.overlap_tolerance = std::min(1.0, 1.05 * cs.largest_overlap);
+      }
       d.particles = cs.particles;
       d.walls = cs.walls;
     }

@@ -226,8 +226,18 @@ ConfinedState confine(const PackingSpec& pack, const ConfinementSpec& spec,
 
   // The inner chords' forces on each grain become the support released in the run.
   std::map<std::int64_t, std::pair<double, double>> held;
+  const auto index = s.particles().index_of_ids();
+  const Particles& loaded = s.particles();
   for (const ContactRecord& c : s.contacts()) {
     if (c.id_j >= 0) {
+      const std::size_t i = index[static_cast<std::size_t>(c.id_i)];
+      const std::size_t j = index[static_cast<std::size_t>(c.id_j)];
+      if (loaded.shape[i] == ShapeKind::Disc && loaded.shape[j] == ShapeKind::Disc) {
+        const double ratio = c.overlap / std::min(loaded.radius[i], loaded.radius[j]);
+        if (ratio > out.largest_overlap) {
+          out.largest_overlap = ratio, out.overlap_id_i = c.id_i, out.overlap_id_j = c.id_j;
+        }
+      }
       continue;
     }
     const auto wall = static_cast<std::size_t>(-(c.id_j + 1));

@@ -71,6 +71,11 @@ struct ConfinedState {
   std::int64_t steps = 0;              ///< steps of stage 2
   double kinetic = 0.0, elastic = 0.0; ///< J at the end
   std::vector<RingStress> stress;      ///< the formation's stress at the end (stage 2's check)
+  /// The deepest grain-grain overlap of the loaded state, over the smaller radius, and its
+  /// pair: the run starts from it, so the run's overlap check must accept it (a grain wedged
+  /// where two arcs' ends close in on it as the ring contracts is the usual culprit).
+  double largest_overlap = 0.0;
+  std::int64_t overlap_id_i = -1, overlap_id_j = -1;
 };
 
 /// Stage 2 from a packing made in an annulus (`pack.region` must be Annulus). Throws
