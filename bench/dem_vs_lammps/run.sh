@@ -3,6 +3,8 @@
 # scene (README.md), one thread each, back to back, and the ratio of particle-steps per second.
 #
 # Usage: run.sh [nx] [ny] [steps] [repeats]     defaults 100 100 2000 3 (9,900 discs)
+#        run.sh poly [n] [spread] [steps] [repeats]  the polydisperse bed with side walls
+#                                                (poly_scene.py; defaults 20000 0.2 2000 3)
 #        DEM_ONLY=1 run.sh ...                   dem_solver only (for the cost-vs-N sweep)
 #        THREADS=2 run.sh ...                    also time dem_solver on 2 threads
 #        run.sh scaling [repeats]                dem_solver only: ns per particle-step at
@@ -18,12 +20,20 @@
 # dem_solver is taken from $BUILD_DIR/bin (default: build/ at the top of the repository).
 set -euo pipefail
 mode=compare
+scene=hex
 if [ "${1:-}" = scaling ] || [ "${1:-}" = scaling-square ]; then
   mode=$1
   shift
   DEM_ONLY=1
 fi
-nx=${1:-100} ny=${2:-100} steps=${3:-2000} repeats=${4:-3}
+if [ "${1:-}" = poly ]; then
+  scene=poly
+  shift
+  n_poly=${1:-20000} spread=${2:-0.2} steps=${3:-2000} repeats=${4:-3}
+  nx=0 ny=0
+else
+  nx=${1:-100} ny=${2:-100} steps=${3:-2000} repeats=${4:-3}
+fi
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/../.." && pwd)
 build=${BUILD_DIR:-$root/build}
@@ -45,18 +55,28 @@ make_case() { # nx ny
     /^ny_max = / { printf "ny_max = %.17g\n", ny * a * 0.866; next }
     { print }' "$here/case.toml" > "$work/case.toml"
 }
-make_case "$nx" "$ny"
+if [ "$scene" = poly ]; then
+  # The polydisperse bed with side walls: one packing, both codes start from its discs.
+  width=$(/usr/bin/python3 "$here/poly_scene.py" --n "$n_poly" --spread "$spread" --dem "$dem" \
+    --out "$work" --steps $((500 + steps)))
+  lammps_args=(-in "$here/in.gran2d_poly" -var data "$work/poly.data" -var W "$width")
+else
+  make_case "$nx" "$ny"
+  lammps_args=(-in "$here/in.gran2d_hex" -var nx "$nx" -var ny "$ny")
+fi
 
 run_lammps() {
-  OMP_NUM_THREADS=1 /usr/bin/time -f "cpu %U" -o "$work/lammps.cpu" lmp -in "$here/in.gran2d_hex" \
-    -var nx "$nx" -var ny "$ny" -var steps "$steps" -log none -echo none > "$work/lammps.log" 2>&1
+  OMP_NUM_THREADS=1 /usr/bin/time -f "cpu %U" -o "$work/lammps.cpu" lmp "${lammps_args[@]}" \
+    -var steps "$steps" -log none -echo none > "$work/lammps.log" 2>&1
   # the second 'Loop time' line is the timed run (the first is the 500-step settle), and so
   # are the second 'Neigh' timing row and 'Neighbor list builds' line
-  awk '/^Loop time/ {n++; if (n == 2) {t = $4; s = $9; a = $12}}
+  # (and the last thermo row before it: step, atoms, contacts per atom, kinetic energy)
+  awk '/^Loop time/ {n++; if (n == 2) {t = $4; s = $9; a = $12; z = last}}
+       /^ *[0-9]+ +[0-9]+ +[0-9.eE+-]+ +[0-9.eE+-]+ *$/ {last = $3}
        /^Neigh / {m++; if (m == 2) {nt = $5}}
        /^Neighbor list builds/ {b++; if (b == 2) {nb = $NF}} END {
     if (!t) {print "lammps run failed" > "/dev/stderr"; exit 1}
-    printf "%d %d %.6f %.6f %.6f %d\n", a, s, t, a * s / t / 1e6, nt, nb }' "$work/lammps.log"
+    printf "%d %d %.6f %.6f %.6f %d %s\n", a, s, t, a * s / t / 1e6, nt, nb, z }' "$work/lammps.log"
 }
 run_dem() { # threads
   # Passive waiting: on a machine shared with other jobs, spinning OpenMP threads that wait at
@@ -122,12 +142,16 @@ if [ "$mode" != compare ]; then
   exit 0
 fi
 
-echo "scene: nx=$nx ny=$ny, $steps timed steps after 500 settle steps, dt 1e-6 s, skin 1e-4 m"
+if [ "$scene" = poly ]; then
+  echo "scene: polydisperse bed, $n_poly discs, radii 0.5 mm (1 +- $spread), walls at both sides and the floor (width $width m), $steps timed steps after 500, dt 1e-6 s, skin 1e-4 m"
+else
+  echo "scene: nx=$nx ny=$ny, $steps timed steps after 500 settle steps, dt 1e-6 s, skin 1e-4 m"
+fi
 ratios=()
 for r in $(seq 1 "$repeats"); do
   if [ -z "${DEM_ONLY:-}" ]; then
-    read -r n s t l lns lnb < <(run_lammps)
-    printf "lammps:     %d particles, %d steps, %.3f s, %.2f M particle-steps/s\n" "$n" "$s" "$t" "$l"
+    read -r n s t l lns lnb lz < <(run_lammps)
+    printf "lammps:     %d particles, %d steps, %.3f s, %.2f M particle-steps/s; contacts per disc at the end %s\n" "$n" "$s" "$t" "$l" "$lz"
     lcpu=$(awk '/^cpu/ {print $2}' "$work/lammps.cpu")
   fi
   read -r n s t d z dns dnb < <(run_dem 1)
