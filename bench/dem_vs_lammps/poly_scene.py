@@ -107,8 +107,11 @@ progress = false
     if run.returncode != 0:
         sys.exit(f"poly_scene: the packing failed:\n{run.stderr[-2000:]}")
     packing = a.out / "pack" / "packing.h5"
+    # The packing ends with the overlaps its settling left (about 1 % of r): accepted, as
+    # LAMMPS accepts them.
     (a.out / "case.toml").write_text(common.replace("GRAVITY", "-9.81") + f"""steps = {a.steps}
 energy_check_every = 100
+overlap_tolerance = 0.5
 
 [case]
 name = "dem_vs_lammps_poly"
