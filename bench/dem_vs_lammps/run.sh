@@ -66,7 +66,7 @@ else
 fi
 
 run_lammps() {
-  OMP_NUM_THREADS=1 /usr/bin/time -f "cpu %U" -o "$work/lammps.cpu" lmp "${lammps_args[@]}" \
+  OMP_NUM_THREADS=1 /usr/bin/time -f "cpu %U rss %M" -o "$work/lammps.cpu" lmp "${lammps_args[@]}" \
     -var steps "$steps" -log none -echo none > "$work/lammps.log" 2>&1
   # the second 'Loop time' line is the timed run (the first is the 500-step settle), and so
   # are the second 'Neigh' timing row and 'Neighbor list builds' line
@@ -82,7 +82,7 @@ run_dem() { # threads
   # Passive waiting: on a machine shared with other jobs, spinning OpenMP threads that wait at
   # a barrier for a descheduled partner make a 2-thread run 10x slower than 1 thread.
   OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-passive} OMP_NUM_THREADS=$1 \
-    /usr/bin/time -f "cpu %U" -o "$work/dem.cpu" "$dem" --standalone "$work/case.toml" --out "$work/out" --threads "$1" \
+    /usr/bin/time -f "cpu %U rss %M" -o "$work/dem.cpu" "$dem" --standalone "$work/case.toml" --out "$work/out" --threads "$1" \
     --warmup-steps 500 --steps $((500 + steps)) 2> "$work/dem.err" > "$work/dem.log" ||
     { cat "$work/dem.err"; exit 1; }
   # particles, steps, seconds, M particle-steps/s, coordination number at the end,
@@ -158,6 +158,17 @@ for r in $(seq 1 "$repeats"); do
   dcpu=$(awk '/^cpu/ {print $2}' "$work/dem.cpu")
   printf "dem_solver: %d particles, %d steps, %.3f s, %.2f M particle-steps/s (1 thread)\n" "$n" "$s" "$t" "$d"
   printf "  cost: %.1f ns per particle-step; coordination number at the end %s\n" "$(echo "1000 / $d" | bc -l)" "$z"
+  # Peak resident memory of each whole process (wait4's ru_maxrss via /usr/bin/time), and
+  # where dem_solver's is (its memory line).
+  drss=$(awk '/^cpu/ {print $4}' "$work/dem.cpu")
+  if [ -z "${DEM_ONLY:-}" ]; then
+    lrss=$(awk '/^cpu/ {print $4}' "$work/lammps.cpu")
+    awk -v l="$lrss" -v d="$drss" -v n="$n" 'BEGIN {
+      printf "  peak resident memory: lammps %.1f MiB (%.0f B per disc), dem_solver %.1f MiB (%.0f B per disc)\n", l / 1024, 1024 * l / n, d / 1024, 1024 * d / n }'
+  else
+    awk -v d="$drss" -v n="$n" 'BEGIN { printf "  peak resident memory: dem_solver %.1f MiB (%.0f B per disc)\n", d / 1024, 1024 * d / n }'
+  fi
+  sed -n 's/^dem_solver: memory: /  dem_solver memory: /p' "$work/dem.log"
   if [ -z "${DEM_ONLY:-}" ] && [ "${lnb:-0}" -gt 0 ] && [ "${dnb:-0}" -gt 0 ]; then
     # The list build alone: seconds per build per disc (LAMMPS' Neigh row of the timed run).
     awk -v ls="$lns" -v lb="$lnb" -v ds="$dns" -v db="$dnb" -v n="$n" 'BEGIN {

@@ -36,6 +36,7 @@
 #include <numbers>
 #include <optional>
 #include <string>
+#include <sys/resource.h>
 #include <thread>
 #include <unistd.h>
 
@@ -272,6 +273,27 @@ void report_breaks_and_sand(const dem::System& s, std::size_t& breaks_seen) {
                left, n_left);
 }
 
+// Where the memory is: the state's main parts (their capacities) per particle and per list
+// entry, and the process's peak resident set (the rest: libraries, output buffers, the map).
+void print_memory(const dem::System& s) {
+  const std::size_t n = s.particles().size();
+  if (n == 0) {
+    return;
+  }
+  const dem::System::Memory m = s.memory();
+  const auto entries = static_cast<double>(std::max<std::size_t>(1, s.neighbors().n_entries()));
+  const double per = static_cast<double>(n);
+  struct rusage usage {};
+  ::getrusage(RUSAGE_SELF, &usage);
+  const double peak = static_cast<double>(usage.ru_maxrss) * 1024.0; // bytes
+  std::printf("dem_solver: memory: particles %.0f B each, kernel records %.0f B each, neighbour "
+              "list %.0f B per entry (%.2f entries per particle, both builds' lists and buffers), "
+              "bonds %.0f B per particle; peak resident %.1f MiB, %.0f B per particle\n",
+              static_cast<double>(m.particles) / per, static_cast<double>(m.bodies) / per,
+              static_cast<double>(m.neighbor_list) / entries, entries / per,
+              static_cast<double>(m.bonds) / per, peak / 1048576.0, peak / per);
+}
+
 void print_ledger(const dem::System& s) {
   const dem::EnergyLedger l = s.ledger();
   std::fprintf(stderr,
@@ -424,6 +446,7 @@ int run_standalone(const Options& o) {
                       static_cast<double>(s.particles().size()));
     }
     std::printf("\n");
+    print_memory(s);
   }
   std::fprintf(stderr, "dem_solver: wrote %d snapshots to %s\n", file.n_snapshots(),
                (fs::path(o.out) / "dem.h5").c_str());

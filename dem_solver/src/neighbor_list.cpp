@@ -476,6 +476,24 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
   ++n_builds_;
 }
 
+namespace {
+template <class... V> std::size_t capacity_bytes(const V&... v) {
+  return ((v.capacity() * sizeof(typename V::value_type)) + ...);
+}
+} // namespace
+
+std::size_t NeighborList::bytes() const {
+  std::size_t b = capacity_bytes(offset, other, image, shear, m_eff, dashpot, wall_particle,
+                                 wall_index, wall_shear, wall_dashpot, x_ref, y_ref);
+  b += capacity_bytes(cell_of_, cell_start_, perm_, count_, cell_members_, scratch_, old_index_,
+                      old_offset_, old_other_, old_wall_start_, old_wall_index_, old_shear_,
+                      old_dashpot_, old_wall_shear_, old_wall_dashpot_, saved_, saved_wall_);
+  for (const Chunk& c : chunks_) {
+    b += capacity_bytes(c.other, c.image, c.wall_particle, c.wall_index, c.wall_history);
+  }
+  return b;
+}
+
 void WallGrid::build(const std::vector<Wall>& walls, double reach, double cell, std::size_t n) {
   all_.resize(walls.size());
   std::iota(all_.begin(), all_.end(), 0u);

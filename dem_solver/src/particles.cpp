@@ -100,6 +100,17 @@ void Particles::remove(const std::vector<char>& gone) {
   shape.resize(n);
 }
 
+std::size_t Particles::bytes() const {
+  std::size_t b = id.capacity() * sizeof(std::int64_t) + shape.capacity() * sizeof(ShapeKind) +
+                  polygons.capacity() * sizeof(Polygon) +
+                  (polygon_of_id.capacity() + group_of_id.capacity()) * sizeof(std::int32_t);
+  for (const auto* v : {&x, &y, &vx, &vy, &theta, &omega, &fx, &fy, &torque, &radius, &mass,
+                        &inv_mass, &inv_inertia, &fx_ext, &fy_ext}) {
+    b += v->capacity() * sizeof(double);
+  }
+  return b;
+}
+
 std::vector<std::size_t> Particles::index_of_ids() const {
   std::int64_t max_id = 0;
   for (auto i : id) {

@@ -421,6 +421,15 @@ void System::refresh() {
   ledger_.removed = removed;
 }
 
+System::Memory System::memory() const {
+  Memory m;
+  m.particles = p_.bytes();
+  m.bodies = body_.capacity() * sizeof(Body);
+  m.neighbor_list = nl_.bytes();
+  m.bonds = bonds_.bonds.capacity() * sizeof(Bond);
+  return m;
+}
+
 void System::update_neighbors(bool force) {
   if (!force && 4.0 * max_disp2_ <= skin_ * skin_) {
     return;

@@ -67,6 +67,9 @@ public:
   std::vector<double> x_ref, y_ref;
 
   std::size_t n_entries() const { return other.size(); }
+  /// Bytes the list holds: entries, wall entries, the previous build's list (the history
+  /// across the next re-sort), the build's buffers (capacities).
+  std::size_t bytes() const;
   std::size_t n_builds() const { return n_builds_; }
   /// Largest j - i over the entries with j > i: how far ahead of particle i a force can still
   /// receive a contribution (one row of cells in cell order).

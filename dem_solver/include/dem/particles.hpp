@@ -72,6 +72,8 @@ struct Particles {
   void permute(const std::vector<std::uint32_t>& perm, std::vector<double>& scratch);
   /// Erases the particles with gone[k] != 0 from every array, keeping the order of the rest.
   void remove(const std::vector<char>& gone);
+  /// Bytes the arrays hold (their capacities; polygon outlines not counted).
+  std::size_t bytes() const;
   /// Index of each id (for tests and output); O(N).
   std::vector<std::size_t> index_of_ids() const;
   /// Largest id + 1 (0 when empty).

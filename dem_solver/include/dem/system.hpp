@@ -133,6 +133,11 @@ public:
   const ContactLaw& law() const { return law_; }
   const Settings& settings() const { return settings_; }
   const NeighborList& neighbors() const { return nl_; }
+  /// Bytes held by the main parts of the state (capacities), for the memory report.
+  struct Memory {
+    std::size_t particles = 0, bodies = 0, neighbor_list = 0, bonds = 0;
+  };
+  Memory memory() const;
   /// The tangential history of the particle pairs in contact, by id pair.
   std::vector<NeighborList::HistoryRecord> contact_history() const;
   /// Before setup(): the pairs start with this history (a stage carried on in a new System).
