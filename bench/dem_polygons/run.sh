@@ -2,6 +2,7 @@
 # Polygon contacts beside discs (README.md): the dense periodic hexagon lattice, one thread,
 # `repeats` runs, each printing both figures; the best run is the one to quote (a shared
 # machine only ever slows a run down).
+# Then the polygon collision per pair against Box2D 2.4 (bench_polygon_pairs, 4-, 6-, 8-gons).
 # Usage: run.sh [nx] [ny] [steps] [repeats]     defaults 100 100 200 3 (10,000 grains)
 # bench_dem_polygons is taken from $BUILD_DIR/bin (default: build/ at the top of the repository).
 set -euo pipefail
@@ -15,3 +16,13 @@ for k in $(seq "$repeats"); do
   echo "== run $k"
   "$exe" "$nx" "$ny" "$steps"
 done
+# The collision per pair against Box2D on the same pairs (built when libbox2d-dev is there).
+pairs="$build/bin/bench_polygon_pairs"
+if [ -x "$pairs" ]; then
+  for v in 4 6 8; do
+    echo "== pairs of ${v}-gons"
+    "$pairs" 20000 20 "$v"
+  done
+else
+  echo "no $pairs (libbox2d-dev missing at configure time): the Box2D comparison is skipped"
+fi

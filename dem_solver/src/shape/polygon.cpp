@@ -132,6 +132,15 @@ void clip_convex(const double* sx, const double* sy, std::size_t ns, const doubl
   for (std::size_t k = 0, l = nc - 1; k < nc && !ox.empty(); l = k++) {
     // Inward normal of the counter-clockwise edge l -> k: (-ey, ex).
     const double ex = cx[k] - cx[l], ey = cy[k] - cy[l];
+    // Most edges of a contact leave the polygon whole (the overlap is near one or two of
+    // them): then the clip would copy it unchanged, vertex for vertex, so it is skipped.
+    bool whole = true;
+    for (std::size_t q = 0; q < ox.size() && whole; ++q) {
+      whole = (ox[q] - cx[l]) * -ey + (oy[q] - cy[l]) * ex >= 0.0;
+    }
+    if (whole) {
+      continue;
+    }
     tx.swap(ox);
     ty.swap(oy);
     clip_half_plane(tx.data(), ty.data(), tx.size(), cx[l], cy[l], -ey, ex, ox, oy);
