@@ -2,7 +2,9 @@
 /// Linear-cell broad phase and a half Verlet list with a skin. Entries of particle i are the
 /// pairs (i, j) found in i's cell (j after i) and in the four "forward" neighbour cells, so
 /// each pair appears once. Contact history (the tangential spring) lives beside the entry and
-/// is carried across rebuilds by particle-id pair, so storage order never leaks into physics.
+/// is carried across rebuilds by particle pair (through the previous list and each particle's
+/// storage index before the re-sort; by id pair after a removal or a restart), so storage
+/// order never leaks into physics.
 
 #include "dem/particles.hpp"
 #include "dem/wall.hpp"
