@@ -132,8 +132,8 @@ int main(int argc, char** argv) {
   }
   const double box = std::chrono::duration<double>(Clock::now() - t0).count();
   const double evals = static_cast<double>(n_pairs) * repeats;
-  std::printf("polygon pairs: %d %d-gons (circumradius 1), %d repeats, one thread\n", n_pairs,
-              nv, repeats);
+  std::printf("polygon pairs: %d %d-gons (circumradius 1), %d repeats, one thread\n", n_pairs, nv,
+              repeats);
   std::printf("ours (world vertices + polygon_overlap: overlap area, centroid, chord): %.1f ns "
               "per pair, %ld touching\n",
               1e9 * ours / evals, ours_touch);
