@@ -2,7 +2,9 @@
 // pressed against its six neighbours, 0.5 % closer than touching) once with regular hexagons
 // and once with discs of the hexagons' inscribed radius, the same law, dt and steps, one
 // thread. Prints particle-steps per second for both, the cost per polygon-polygon contact
-// evaluation, and their ratio.
+// evaluation, and their ratio; then what a simulated second costs each at its own automatic
+// time step (the run's wall time per step over safety 0.1 x dt_crit, which for polygons also
+// counts the normal force's lever arm, System::choose_time_step).
 //
 // Usage: bench_dem_polygons [nx] [ny] [steps]     defaults 100 100 200 (10,000 grains)
 
@@ -22,7 +24,9 @@ using namespace dem;
 struct Figure {
   double particle_steps_per_s = 0.0;
   double force_seconds = 0.0;
-  double contacts = 0.0; // touching pairs at the end
+  double contacts = 0.0;         // touching pairs at the end
+  double seconds_per_step = 0.0; // s of wall
+  double dt_crit = 0.0;          // s, the scene's automatic critical step
 };
 
 Figure run(bool polygons, int nx, int ny, int steps) {
@@ -67,6 +71,8 @@ Figure run(bool polygons, int nx, int ny, int steps) {
   out.particle_steps_per_s = static_cast<double>(nx) * ny * steps / sec;
   out.force_seconds = s.seconds_forces;
   out.contacts = static_cast<double>(s.contacts().size());
+  out.seconds_per_step = sec / steps;
+  out.dt_crit = s.dt_crit();
   return out;
 }
 
@@ -93,6 +99,16 @@ int main(int argc, char** argv) {
               poly.particle_steps_per_s, 1e9 * poly.force_seconds / (pairs * steps));
   std::printf("ratio polygons/discs particle-steps/s: %.4g\n",
               poly.particle_steps_per_s / disc.particle_steps_per_s);
+  // A simulated second at each scene's automatic dt (safety 0.1, the default): the step's cost
+  // times the steps it takes.
+  const double safety = 0.1;
+  const double disc_cost = disc.seconds_per_step / (safety * disc.dt_crit);
+  const double poly_cost = poly.seconds_per_step / (safety * poly.dt_crit);
+  std::printf("automatic dt_crit: discs %.4g s, polygons %.4g s (ratio %.3g)\n", disc.dt_crit,
+              poly.dt_crit, poly.dt_crit / disc.dt_crit);
+  std::printf("wall per simulated second at 0.1 dt_crit: discs %.4g s, polygons %.4g s (ratio "
+              "%.3g)\n",
+              disc_cost, poly_cost, poly_cost / disc_cost);
   (void)n;
   return 0;
 }
