@@ -176,11 +176,11 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
   const auto lo = [&](std::size_t c) { return n * c / n_chunks; };
 
   // 1. Keep the history of live contacts: storage order is about to change. Normally the list
-  // still matches the storage, so each particle's partners are kept by its storage index
-  // (found again through old_index_, a short scan per entry); after a removal or a restart
-  // the history comes by id pair (saved_, a binary search per entry).
-  const bool by_partner = !saved_valid_ && offset.size() == n + 1;
-  if (by_partner) { // the list as it is becomes the old one: no copy
+  // still matches the storage, so it becomes the old list, searched through each particle's
+  // old storage index (old_index_, a short scan per entry); after a removal or a restart the
+  // history comes by id pair (saved_, a binary search per entry).
+  const bool from_old_list = !saved_valid_ && offset.size() == n + 1;
+  if (from_old_list) { // the list as it is becomes the old one: no copy
     offset.swap(old_offset_);
     other.swap(old_other_);
     shear.swap(old_shear_);
@@ -345,7 +345,7 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
   const bool polygons = p.has_polygons();
   m_eff.resize(polygons ? total : 0);
 
-  // 6. Join the chunks, and bring the history back, by partner or by id pair.
+  // 6. Join the chunks, and bring the history back, from the old list or by id pair.
   const auto by_key = [](const Saved& a, const Saved& b) { return a.key < b.key; };
   for_each_chunk(n_chunks, [&](std::size_t ch) {
     Chunk& out = chunks_[ch];
@@ -367,7 +367,7 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
           m_eff[e] = 1.0 / (p.inv_mass[i] + p.inv_mass[j]);
         }
         double sh = 0.0, dn = 0.0, dt = 0.0;
-        if (by_partner) { // the old entry of the pair, under either particle
+        if (from_old_list) { // the old entry of the pair, under either particle
           const std::uint32_t oi = old_index_[i], oj = old_index_[j];
           std::uint32_t found = kNone;
           for (std::uint32_t r = old_offset_[oi]; r < old_offset_[oi + 1]; ++r) {
@@ -429,7 +429,7 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
           out.wall_particle.push_back(static_cast<std::uint32_t>(i));
           out.wall_index.push_back(w);
           Saved s{0, 0.0, 0.0, 0.0};
-          if (by_partner) {
+          if (from_old_list) {
             const std::uint32_t o = old_index_[i];
             for (std::uint32_t r = old_wall_start_[o]; r < old_wall_start_[o + 1]; ++r) {
               if (old_wall_index_[r] == w) {
