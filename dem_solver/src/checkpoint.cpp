@@ -75,6 +75,7 @@ public:
     return in_.substr(r.offset, r.count);
   }
   bool has(const std::string& name) const { return records_.count(name) > 0; }
+  const std::string& where() const { return where_; }
   std::vector<std::string> names_with(const std::string& prefix) const {
     std::vector<std::string> out;
     for (const auto& [n, r] : records_) {
@@ -134,15 +135,24 @@ void put_history(Writer& w, const std::string& name,
   w.put(name + ".shear", column(h, &NeighborList::HistoryRecord::shear));
   w.put(name + ".dn", column(h, &NeighborList::HistoryRecord::dn));
   w.put(name + ".dt", column(h, &NeighborList::HistoryRecord::dt));
+  w.put(name + ".roll", column(h, &NeighborList::HistoryRecord::roll));
 }
 
 std::vector<NeighborList::HistoryRecord> get_history(const Reader& r, const std::string& name) {
   const auto key = r.get<std::uint64_t>(name + ".key");
   const auto shear = r.get<double>(name + ".shear"), dn = r.get<double>(name + ".dn"),
              dt = r.get<double>(name + ".dt");
+  // `.roll` (the last rolling torques) came after format 1's first files: absent means none.
+  const auto roll =
+      r.has(name + ".roll") ? r.get<double>(name + ".roll") : std::vector<double>(key.size(), 0.0);
+  for (const auto* column : {&shear, &dn, &dt, &roll}) {
+    if (column->size() != key.size()) {
+      throw std::runtime_error(r.where() + ": the records of '" + name + "' differ in length");
+    }
+  }
   std::vector<NeighborList::HistoryRecord> h(key.size());
   for (std::size_t k = 0; k < h.size(); ++k) {
-    h[k] = {key[k], shear[k], dn[k], dt[k]};
+    h[k] = {key[k], shear[k], dn[k], dt[k], roll[k]};
   }
   return h;
 }

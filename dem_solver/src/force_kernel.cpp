@@ -61,6 +61,8 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
     double* __restrict shear = nl.shear.data();
     constexpr bool dash = Dash; // exact Verlet dashpot booking (Settings::exact_dissipation)
     double* __restrict dashpot = nl.dashpot.data();
+    constexpr bool rolls = decltype(L::rolling)::active; // the list keeps the last torques
+    double* __restrict roll = nl.roll.data();
     double sx[9], sy[9];
     for (std::uint8_t c = 0; c < 9; ++c) {
       sx[c] = nl.shift_x(c);
@@ -123,6 +125,11 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
                            d, tally);
               }
             }
+            if constexpr (rolls) {
+              if (roll[e] != 0.0) {
+                law.opened_rolling(wi - b_j.w, dt, roll[e], tally);
+              }
+            }
             continue;
           }
           const double r = std::sqrt(r2);
@@ -134,7 +141,7 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
           // entry): a division costs less than 8 bytes per entry and step from memory.
           law.evaluate(nx, ny, rsum - r, r_eff, 1.0 / (imi + b_j.im), ri, rj, vxi - b_j.vx,
                        vyi - b_j.vy, wi, b_j.w, dt, shear[e], cfx, cfy, cti, ctj, tally,
-                       dash ? dashpot + 2 * e : nullptr);
+                       dash ? dashpot + 2 * e : nullptr, rolls ? roll + e : nullptr);
           fxi += cfx;
           fyi += cfy;
           ti += cti;
@@ -195,11 +202,17 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
                          dp, wt);
             }
           }
+          if constexpr (rolls) {
+            if (nl.wall_roll[k] != 0.0) {
+              law.opened_rolling(b_i.w, dt, nl.wall_roll[k], wt);
+            }
+          }
           continue;
         }
         double cfx, cfy, cti, ctj;
         law.evaluate(nx, ny, ri - d, ri, b_i.m, ri, 0.0, b_i.vx, b_i.vy, b_i.w, 0.0, dt,
-                     nl.wall_shear[k], cfx, cfy, cti, ctj, wt, dash ? wdash + 2 * k : nullptr);
+                     nl.wall_shear[k], cfx, cfy, cti, ctj, wt, dash ? wdash + 2 * k : nullptr,
+                     rolls ? &nl.wall_roll[k] : nullptr);
         fx[i] += cfx;
         fy[i] += cfy;
         tq[i] += cti;
@@ -244,6 +257,7 @@ void System::choose_kernel() {
                                                  std::type_identity<T>, std::type_identity<R>) {
                     return contact::Law<N, D, T, R>::has_dashpot;
                   });
+  keep_roll_ = kernel_team_ && law_.rolling != RollingModel::None;
   if (p_.has_polygons()) { // only then: disc scenes keep their kernels as they were
     kernel_ = polygon_kernel(*this, periodic);
     return;

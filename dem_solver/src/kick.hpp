@@ -25,6 +25,22 @@ inline double cundall(double alpha, double f, double v) {
   return -alpha * std::abs(f) * ((v > 0) - (v < 0));
 }
 
+/// J, the local damping's share of the kinetic energy change in one half kick of h = dt/2 of
+/// one degree of freedom (inverse mass im, force f, damping force df, velocity v before it).
+/// The kick changes the energy by h (f + df) (v + u) / 2 exactly (u after it); the ledger
+/// charges the other forces the trapezoid rule over the drift plus Verlet's bounded term
+/// h^2 im f^2 / 2 at each end, which leaves the damping h df v + h^2 im (df^2 / 2 + f df) in a
+/// step's second kick and h df v + h^2 im df^2 / 2 in its first. Charging h df (v + u) / 2 in
+/// both instead books h^2 im f (df' - df) / 2 too much each time the velocity changes sign
+/// between the two kicks around a force evaluation (df' and df of opposite signs): that is
+/// every step where a chattering torque (constant rolling resistance) keeps a grain at rest,
+/// and it was 24 J of case B's 25 J of local damping.
+template <bool SecondKick>
+[[gnu::always_inline]] inline double local_share(double h, double im, double f, double df,
+                                                 double v) {
+  return h * df * v + h * h * im * df * (0.5 * df + (SecondKick ? f : 0.0));
+}
+
 /// The velocity half kick(s) of one particle (two when Fused: the previous step's second and
 /// this step's first), with the local damping force and its dissipated work when Local.
 template <bool Fused, bool Local>
@@ -36,11 +52,18 @@ template <bool Fused, bool Local>
     if constexpr (Local) {
       const double dfx = cundall(alpha, fxi, vxi), dfy = cundall(alpha, fyi, vyi),
                    dtq = cundall(alpha, tqi, wi);
-      // The kick's exact share of the kinetic energy change: the force times the mean of the
-      // velocities before and after it.
       const double ux = vxi + h * (fxi + dfx) * imi, uy = vyi + h * (fyi + dfy) * imi,
                    uw = wi + h * (tqi + dtq) * iii;
-      s.local -= 0.5 * h * (dfx * (vxi + ux) + dfy * (vyi + uy) + dtq * (wi + uw));
+      // Fused: the first is the previous step's second kick.
+      if (Fused && k == 0) {
+        s.local -= local_share<true>(h, imi, fxi, dfx, vxi) +
+                   local_share<true>(h, imi, fyi, dfy, vyi) +
+                   local_share<true>(h, iii, tqi, dtq, wi);
+      } else {
+        s.local -= local_share<false>(h, imi, fxi, dfx, vxi) +
+                   local_share<false>(h, imi, fyi, dfy, vyi) +
+                   local_share<false>(h, iii, tqi, dtq, wi);
+      }
       vxi = ux;
       vyi = uy;
       wi = uw;

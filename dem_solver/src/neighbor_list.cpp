@@ -93,33 +93,9 @@ int cell_coord(const Axis& a, double v) {
 } // namespace
 
 void NeighborList::save_history(const Particles& p) {
-  saved_.clear();
-  saved_wall_.clear();
+  saved_ = history(p); // sorted by key; empty when nothing is built for these particles yet
+  saved_wall_ = wall_history(p);
   saved_valid_ = true;
-  const std::size_t n = p.size();
-  if (offset.size() != n + 1) {
-    return; // nothing built for these particles yet
-  }
-  const bool dash = dashpot.size() == 2 * other.size();
-  for (std::size_t i = 0; i < n; ++i) {
-    for (std::uint32_t e = offset[i]; e < offset[i + 1]; ++e) {
-      const double dn = dash ? dashpot[2 * e] : 0.0, dt = dash ? dashpot[2 * e + 1] : 0.0;
-      if (shear[e] != 0.0 || dn != 0.0 || dt != 0.0) {
-        saved_.push_back({pair_key(p.id[i], p.id[other[e]]), shear[e], dn, dt});
-      }
-    }
-  }
-  const bool wdash = wall_dashpot.size() == 2 * wall_particle.size();
-  for (std::size_t k = 0; k < wall_particle.size(); ++k) {
-    const double dn = wdash ? wall_dashpot[2 * k] : 0.0, dt = wdash ? wall_dashpot[2 * k + 1] : 0.0;
-    if (wall_shear[k] != 0.0 || dn != 0.0 || dt != 0.0) {
-      saved_wall_.push_back(
-          {wall_key(p.id[wall_particle[k]], wall_index[k]), wall_shear[k], dn, dt});
-    }
-  }
-  auto by_key = [](const Saved& a, const Saved& b) { return a.key < b.key; };
-  std::sort(saved_.begin(), saved_.end(), by_key);
-  std::sort(saved_wall_.begin(), saved_wall_.end(), by_key);
 }
 
 std::vector<NeighborList::HistoryRecord> NeighborList::history(const Particles& p) const {
@@ -129,11 +105,13 @@ std::vector<NeighborList::HistoryRecord> NeighborList::history(const Particles& 
     return out;
   }
   const bool dash = dashpot.size() == 2 * other.size();
+  const bool rolls = roll.size() == other.size();
   for (std::size_t i = 0; i < n; ++i) {
     for (std::uint32_t e = offset[i]; e < offset[i + 1]; ++e) {
       const double dn = dash ? dashpot[2 * e] : 0.0, dt = dash ? dashpot[2 * e + 1] : 0.0;
-      if (shear[e] != 0.0 || dn != 0.0 || dt != 0.0) {
-        out.push_back({pair_key(p.id[i], p.id[other[e]]), shear[e], dn, dt});
+      const double m = rolls ? roll[e] : 0.0;
+      if (shear[e] != 0.0 || dn != 0.0 || dt != 0.0 || m != 0.0) {
+        out.push_back({pair_key(p.id[i], p.id[other[e]]), shear[e], dn, dt, m});
       }
     }
   }
@@ -148,10 +126,12 @@ std::vector<NeighborList::HistoryRecord> NeighborList::wall_history(const Partic
     return out;
   }
   const bool wdash = wall_dashpot.size() == 2 * wall_particle.size();
+  const bool wrolls = wall_roll.size() == wall_particle.size();
   for (std::size_t k = 0; k < wall_particle.size(); ++k) {
     const double dn = wdash ? wall_dashpot[2 * k] : 0.0, dt = wdash ? wall_dashpot[2 * k + 1] : 0.0;
-    if (wall_shear[k] != 0.0 || dn != 0.0 || dt != 0.0) {
-      out.push_back({wall_key(p.id[wall_particle[k]], wall_index[k]), wall_shear[k], dn, dt});
+    const double m = wrolls ? wall_roll[k] : 0.0;
+    if (wall_shear[k] != 0.0 || dn != 0.0 || dt != 0.0 || m != 0.0) {
+      out.push_back({wall_key(p.id[wall_particle[k]], wall_index[k]), wall_shear[k], dn, dt, m});
     }
   }
   std::sort(out.begin(), out.end(),
@@ -170,7 +150,7 @@ void NeighborList::adopt_history(std::vector<HistoryRecord> pairs,
 }
 
 void NeighborList::build(Particles& p, const Domain& domain, const std::vector<Wall>& walls,
-                         double skin, bool keep_dashpot, bool sort) {
+                         double skin, bool keep_dashpot, bool keep_roll, bool sort) {
   const std::size_t n = p.size();
   const std::size_t n_chunks = chunk_count(n);
   const auto lo = [&](std::size_t c) { return n * c / n_chunks; };
@@ -186,10 +166,14 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
     shear.swap(old_shear_);
     dashpot.swap(old_dashpot_);
     old_dash_ = old_dashpot_.size() == 2 * old_other_.size();
+    roll.swap(old_roll_);
+    old_roll_kept_ = old_roll_.size() == old_other_.size();
     wall_index.swap(old_wall_index_);
     wall_shear.swap(old_wall_shear_);
     wall_dashpot.swap(old_wall_dashpot_);
     old_wall_dash_ = old_wall_dashpot_.size() == 2 * old_wall_index_.size();
+    wall_roll.swap(old_wall_roll_);
+    old_wall_roll_kept_ = old_wall_roll_.size() == old_wall_index_.size();
     old_wall_start_.assign(n + 1, 0); // wall entries are sorted by particle
     for (const std::uint32_t i : wall_particle) {
       ++old_wall_start_[i + 1];
@@ -341,6 +325,7 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
   image.resize(periodic ? total : 0);
   shear.resize(total);
   dashpot.resize(keep_dashpot ? 2 * total : 0);
+  roll.resize(keep_roll ? total : 0);
   // The disc kernels divide the inverse masses instead of loading m_eff: only polygons use it.
   const bool polygons = p.has_polygons();
   m_eff.resize(polygons ? total : 0);
@@ -366,7 +351,7 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
         if (polygons) {
           m_eff[e] = 1.0 / (p.inv_mass[i] + p.inv_mass[j]);
         }
-        double sh = 0.0, dn = 0.0, dt = 0.0;
+        double sh = 0.0, dn = 0.0, dt = 0.0, m = 0.0;
         if (from_old_list) { // the old entry of the pair, under either particle
           const std::uint32_t oi = old_index_[i], oj = old_index_[j];
           std::uint32_t found = kNone;
@@ -389,19 +374,25 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
             if (old_dash_) {
               dn = old_dashpot_[2 * found], dt = old_dashpot_[2 * found + 1];
             }
+            if (old_roll_kept_) {
+              m = old_roll_[found];
+            }
           }
         } else if (!saved_.empty()) {
           const auto key = pair_key(p.id[i], p.id[j]);
           auto it =
               std::lower_bound(saved_.begin(), saved_.end(), Saved{key, 0.0, 0.0, 0.0}, by_key);
           if (it != saved_.end() && it->key == key) {
-            sh = it->shear, dn = it->dn, dt = it->dt;
+            sh = it->shear, dn = it->dn, dt = it->dt, m = it->roll;
           }
         }
         shear[e] = sh;
         if (keep_dashpot) {
           dashpot[2 * e] = dn;
           dashpot[2 * e + 1] = dt;
+        }
+        if (keep_roll) {
+          roll[e] = m;
         }
       }
     }
@@ -437,6 +428,9 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
                 if (old_wall_dash_) {
                   s.dn = old_wall_dashpot_[2 * r], s.dt = old_wall_dashpot_[2 * r + 1];
                 }
+                if (old_wall_roll_kept_) {
+                  s.roll = old_wall_roll_[r];
+                }
                 break;
               }
             }
@@ -457,6 +451,7 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
   wall_index.clear();
   wall_shear.clear();
   wall_dashpot.clear();
+  wall_roll.clear();
   if (!walls.empty()) {
     for (const auto& ch : chunks_) {
       wall_particle.insert(wall_particle.end(), ch.wall_particle.begin(), ch.wall_particle.end());
@@ -466,6 +461,9 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
         if (keep_dashpot) {
           wall_dashpot.push_back(s.dn);
           wall_dashpot.push_back(s.dt);
+        }
+        if (keep_roll) {
+          wall_roll.push_back(s.roll);
         }
       }
     }
@@ -483,11 +481,12 @@ template <class... V> std::size_t capacity_bytes(const V&... v) {
 } // namespace
 
 std::size_t NeighborList::bytes() const {
-  std::size_t b = capacity_bytes(offset, other, image, shear, m_eff, dashpot, wall_particle,
-                                 wall_index, wall_shear, wall_dashpot, x_ref, y_ref);
+  std::size_t b = capacity_bytes(offset, other, image, shear, m_eff, dashpot, roll, wall_particle,
+                                 wall_index, wall_shear, wall_dashpot, wall_roll, x_ref, y_ref);
   b += capacity_bytes(cell_of_, cell_start_, perm_, count_, cell_members_, scratch_, old_index_,
                       old_offset_, old_other_, old_wall_start_, old_wall_index_, old_shear_,
-                      old_dashpot_, old_wall_shear_, old_wall_dashpot_, saved_, saved_wall_);
+                      old_dashpot_, old_roll_, old_wall_shear_, old_wall_dashpot_, old_wall_roll_,
+                      saved_, saved_wall_);
   for (const Chunk& c : chunks_) {
     b += capacity_bytes(c.other, c.image, c.wall_particle, c.wall_index, c.wall_history);
   }

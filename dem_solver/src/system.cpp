@@ -438,7 +438,7 @@ void System::update_neighbors(bool force) {
   if (current_ == Current::Bodies) {
     sync_particles(); // the build reads and reorders Particles, then remakes the records
   }
-  nl_.build(p_, domain_, walls_, skin_, keep_dashpot_, settings_.sort_storage);
+  nl_.build(p_, domain_, walls_, skin_, keep_dashpot_, keep_roll_, settings_.sort_storage);
   make_blocks();
   sync_bodies();
   max_disp2_ = 0.0;
@@ -715,7 +715,9 @@ void System::integrate_second_half() {
                      dtq = cundall(alpha, tq[i], w[i]);
         const double ux = vx[i] + h * (fx[i] + dfx) * im[i], uy = vy[i] + h * (fy[i] + dfy) * im[i],
                      uw = w[i] + h * (tq[i] + dtq) * ii[i];
-        local -= 0.5 * h * (dfx * (vx[i] + ux) + dfy * (vy[i] + uy) + dtq * (w[i] + uw));
+        local -= kick::local_share<true>(h, im[i], fx[i], dfx, vx[i]) +
+                 kick::local_share<true>(h, im[i], fy[i], dfy, vy[i]) +
+                 kick::local_share<true>(h, ii[i], tq[i], dtq, w[i]);
         vx[i] = ux;
         vy[i] = uy;
         w[i] = uw;

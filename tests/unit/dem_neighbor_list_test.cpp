@@ -59,8 +59,8 @@ double pair_value(std::int64_t a, std::int64_t b) {
   return 1.0e-9 * static_cast<double>(1 + lo) + 1.0e-15 * static_cast<double>(hi);
 }
 
-// Gives every touching entry its pair's history (shear and both dashpot forces) and every wall
-// entry its own; returns how many entries got one.
+// Gives every touching entry its pair's history (shear, both dashpot forces, the rolling torque)
+// and every wall entry its own; returns how many entries got one.
 std::size_t mark_touching(NeighborList& nl, const Particles& p) {
   std::size_t marked = 0;
   for (std::size_t i = 0; i < p.size(); ++i) {
@@ -73,6 +73,7 @@ std::size_t mark_touching(NeighborList& nl, const Particles& p) {
         nl.shear[e] = v;
         nl.dashpot[2 * e] = 2.0 * v;
         nl.dashpot[2 * e + 1] = -3.0 * v;
+        nl.roll[e] = 5.0 * v;
         ++marked;
       }
     }
@@ -83,6 +84,7 @@ std::size_t mark_touching(NeighborList& nl, const Particles& p) {
     nl.wall_shear[k] = v;
     nl.wall_dashpot[2 * k] = v;
     nl.wall_dashpot[2 * k + 1] = -v;
+    nl.wall_roll[k] = 7.0 * v;
     ++marked;
   }
   return marked;
@@ -103,7 +105,7 @@ void build_on(int threads, NeighborList& nl, Scene& s, double skin) {
 #pragma omp parallel num_threads(threads) if (threads > 1)
   {
 #pragma omp single
-    nl.build(s.p, s.domain, s.walls, skin, true);
+    nl.build(s.p, s.domain, s.walls, skin, true, true);
   }
 }
 
@@ -112,10 +114,12 @@ void expect_same_list(const NeighborList& a, const NeighborList& b) {
   EXPECT_EQ(a.other, b.other);
   EXPECT_EQ(a.shear, b.shear);
   EXPECT_EQ(a.dashpot, b.dashpot);
+  EXPECT_EQ(a.roll, b.roll);
   EXPECT_EQ(a.wall_particle, b.wall_particle);
   EXPECT_EQ(a.wall_index, b.wall_index);
   EXPECT_EQ(a.wall_shear, b.wall_shear);
   EXPECT_EQ(a.wall_dashpot, b.wall_dashpot);
+  EXPECT_EQ(a.wall_roll, b.wall_roll);
   EXPECT_EQ(a.reach(), b.reach());
 }
 
@@ -124,7 +128,7 @@ TEST(DemNeighborList, HistoryByStorageIndexEqualsHistoryByIdPair) {
   const double skin = 1.0e-4; // m
   Scene s = make_scene(160, 60, 7);
   NeighborList nl;
-  nl.build(s.p, s.domain, s.walls, skin, true);
+  nl.build(s.p, s.domain, s.walls, skin, true, true);
   for (int round = 0; round < 3; ++round) {
     const std::size_t marked = mark_touching(nl, s.p);
     ASSERT_GT(marked, s.p.size()); // a bed with contacts: the carry has work to do
@@ -132,8 +136,8 @@ TEST(DemNeighborList, HistoryByStorageIndexEqualsHistoryByIdPair) {
     Scene by_id = s;
     NeighborList nl_by_id = nl;
     nl_by_id.save_history(by_id.p); // what a removal does: the next build goes by id pair
-    nl.build(s.p, s.domain, s.walls, skin, true);
-    nl_by_id.build(by_id.p, by_id.domain, by_id.walls, skin, true);
+    nl.build(s.p, s.domain, s.walls, skin, true, true);
+    nl_by_id.build(by_id.p, by_id.domain, by_id.walls, skin, true, true);
     ASSERT_EQ(s.p.id, by_id.p.id);
     expect_same_list(nl, nl_by_id);
     // And the carried values are their pairs' own: every non-zero shear names its pair.
@@ -143,6 +147,7 @@ TEST(DemNeighborList, HistoryByStorageIndexEqualsHistoryByIdPair) {
         if (nl.shear[e] != 0.0) {
           ASSERT_EQ(nl.shear[e], pair_value(s.p.id[i], s.p.id[nl.other[e]]));
           ASSERT_EQ(nl.dashpot[2 * e + 1], -3.0 * nl.shear[e]);
+          ASSERT_EQ(nl.roll[e], 5.0 * nl.shear[e]);
           ++carried;
         }
       }

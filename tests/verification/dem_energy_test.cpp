@@ -68,8 +68,9 @@ TEST(DemEnergy, UndampedFrictionlessPackingDoesNotDrift) {
 }
 
 // The frictional settling run (normal and tangential dashpots, Coulomb sliding, Cundall
-// damping, gravity, a floor): its balance relative to the energy flows, at dt = safety * dt_crit.
-double settling_balance(double safety, EnergyLedger* out = nullptr, bool exact = false) {
+// damping, gravity, a floor), at dt = safety * dt_crit; mu_roll > 0 adds a constant rolling
+// torque.
+System settling_run(double safety, bool exact = false, double mu_roll = 0.0) {
   const double a = 1e-3;
   ContactLaw law;
   law.kn = 1.0e4;
@@ -79,6 +80,10 @@ double settling_balance(double safety, EnergyLedger* out = nullptr, bool exact =
   law.kt = 2.0 / 7.0 * law.kn;
   law.gamma_t = 25.0;
   law.mu = 0.5;
+  if (mu_roll > 0.0) {
+    law.rolling = RollingModel::Constant;
+    law.mu_roll = mu_roll;
+  }
   Settings set;
   set.thickness = 1e-3;
   set.gravity_y = -9.81;
@@ -92,6 +97,12 @@ double settling_balance(double safety, EnergyLedger* out = nullptr, bool exact =
            set);
   s.setup();
   s.run(static_cast<std::int64_t>(std::lround(2000.0 / safety))); // the same 20,000 steps at 0.1
+  return s;
+}
+
+// The settling run's balance relative to the energy flows.
+double settling_balance(double safety, EnergyLedger* out = nullptr, bool exact = false) {
+  const System s = settling_run(safety, exact);
   const EnergyLedger l = s.ledger();
   if (out) {
     *out = l;
@@ -110,16 +121,17 @@ TEST(DemEnergy, DampedFrictionalSettlingClosesTheLedger) {
   // Each dissipation is charged as the integrator applies it: dashpots with the mean of the
   // last two evaluations' forces over the drift, the slider with the spring's mean force
   // over its slip, Cundall damping with the mean velocity of each kick. What is left is
-  // velocity Verlet's own O(dt^2) error where contacts open and close: measured 5.5e-4 of
+  // velocity Verlet's own O(dt^2) error where contacts open and close: measured 4.4e-4 of
   // the flows at dt = 0.05 dt_crit (it was 1.5 %, at any dt, when the slider was charged its
-  // capped force times the slip and the dashpots c v^2 dt).
+  // capped force times the slip and the dashpots c v^2 dt; 5.5e-4 when Cundall damping was
+  // charged its force times the kick's mean velocity, kick.hpp local_share).
   EXPECT_LT(std::abs(fine), 1e-3) << "balance " << l.balance() << " scale " << l.scale();
 }
 
 TEST(DemEnergy, ExactDashpotDissipationChangesOnlyTheLedgersSecondOrder) {
   // With each contact's last dashpot forces kept, dashpots are charged as Verlet applies them;
   // without, c v^2 dt overcounts by c dt (delta v)^2 / 4: second order, so the two balances
-  // differ by little (measured 2.215e-3 and 2.180e-3 at 0.1 dt_crit), and both stay small.
+  // differ by little (measured 1.780e-3 and 1.744e-3 at 0.1 dt_crit), and both stay small.
   EnergyLedger plain, exact;
   const double b_plain = settling_balance(0.1, &plain),
                b_exact = settling_balance(0.1, &exact, true);
@@ -135,10 +147,35 @@ TEST(DemEnergy, ExactDashpotDissipationChangesOnlyTheLedgersSecondOrder) {
 TEST(DemEnergy, FrictionalLedgerErrorIsTheIntegratorsSecondOrder) {
   // An accounting error would stay as dt falls; the integrator's falls as dt^2.
   const double coarse = settling_balance(0.1), fine = settling_balance(0.05);
-  // Measured 2.18e-3 and 5.45e-4: a ratio of 4.0. Below 3 would mean a dt-independent part
+  // Measured 1.78e-3 and 4.43e-4: a ratio of 4.0. Below 3 would mean a dt-independent part
   // of at least a third of the coarse error.
   EXPECT_GT(std::abs(coarse / fine), 3.0) << "coarse " << coarse << " fine " << fine;
-  EXPECT_LT(std::abs(coarse), 4e-3); // 2.2e-3 measured
+  EXPECT_LT(std::abs(coarse), 4e-3); // 1.8e-3 measured
+}
+
+TEST(DemEnergy, ConstantRollingTorqueIsChargedAsVerletAppliesIt) {
+  // A packing at rest with a constant rolling torque: the torque flips sign with the relative
+  // rotation nearly every step, so charging M w dt with the torque just evaluated books
+  // |M w| dt each step, energy the grains never had. Verlet applies the mean of the last two
+  // torques over the drift, and that is what the ledger charges: at rest it is about zero.
+  // The chatter flips the spin between the two kicks around each force evaluation, which the
+  // Cundall damping's booking must follow too (kick.hpp local_share).
+  System s = settling_run(0.05, false, 0.1);
+  const EnergyLedger settled = s.ledger();
+  EXPECT_GT(settled.dissipated_rolling, 0.0);         // the torque worked while the grains fell
+  EXPECT_LT(settled.kinetic, 1e-6 * settled.scale()); // and they have settled
+  s.run(40000);                                       // at rest as long again
+  const EnergyLedger rest = s.ledger();
+  const double booked = rest.dissipated_rolling - settled.dissipated_rolling;
+  const double drift = (rest.balance() - settled.balance()) / settled.scale();
+  // What the grains could still give up at rest is their kinetic energy (< 1e-6 of the flows,
+  // above) and the springs' small relaxation. Measured: 3e-14 of the flows booked, the balance
+  // moved 1.3e-8; charging M w dt booked 5.9e-4 and moved it 6.2e-4 (2.1e-3 in all), and
+  // charging Cundall damping its force times each kick's mean velocity moved it 2.9e-5.
+  EXPECT_LT(std::abs(booked), 1e-4 * settled.scale()) << "rolling booked at rest " << booked;
+  EXPECT_LT(std::abs(drift), 1e-6) << "balance moved by " << drift << " of the flows at rest";
+  // And over the whole run the balance is the integrator's O(dt^2), as without rolling.
+  EXPECT_LT(std::abs(rest.balance() / rest.scale()), 1e-3);
 }
 
 } // namespace

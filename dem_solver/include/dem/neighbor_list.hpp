@@ -58,12 +58,16 @@ public:
   /// N, the last normal and tangential dashpot forces of each entry (2 per entry), kept only
   /// when the law has a dashpot (build's keep_dashpot): the exact Verlet dissipation needs them.
   std::vector<double> dashpot;
+  /// N m, the rolling torque of each entry's last evaluation, kept only when the law has
+  /// rolling resistance (build's keep_roll): the ledger books the mean of the last two.
+  std::vector<double> roll;
 
   /// Particle-wall entries, sorted by particle index.
   std::vector<std::uint32_t> wall_particle;
   std::vector<std::uint32_t> wall_index;
   std::vector<double> wall_shear;   ///< m
   std::vector<double> wall_dashpot; ///< N, as `dashpot`, 2 per wall entry
+  std::vector<double> wall_roll;    ///< N m, as `roll`
 
   /// Positions at the last build, for the skin/2 displacement check.
   std::vector<double> x_ref, y_ref;
@@ -81,7 +85,7 @@ public:
   /// periodic coordinates, rebuilds the list with cutoff r_i + r_j + skin, and carries contact
   /// history over by id pair.
   void build(Particles& p, const Domain& domain, const std::vector<Wall>& walls, double skin,
-             bool keep_dashpot, bool sort = true);
+             bool keep_dashpot, bool keep_roll, bool sort = true);
   /// Keeps the contact history by id pair for the next build(); call it before erasing or
   /// reordering particles behind the list's back (removals), which build() could not map.
   void save_history(const Particles& p);
@@ -90,6 +94,7 @@ public:
   struct HistoryRecord {
     std::uint64_t key; ///< the id pair (lo << 32 | hi)
     double shear, dn, dt;
+    double roll = 0.0; ///< N m, the last rolling torque
   };
   /// The particle pairs' history as the list holds it now (wall entries are not included).
   std::vector<HistoryRecord> history(const Particles& p) const;
@@ -137,8 +142,10 @@ private:
   // is found again through old_index_ (the old index of each particle now), the pair's entry
   // under either of its particles.
   std::vector<std::uint32_t> old_index_, old_offset_, old_other_, old_wall_start_, old_wall_index_;
-  std::vector<double> old_shear_, old_dashpot_, old_wall_shear_, old_wall_dashpot_;
-  bool old_dash_ = false, old_wall_dash_ = false;
+  std::vector<double> old_shear_, old_dashpot_, old_roll_, old_wall_shear_, old_wall_dashpot_,
+      old_wall_roll_;
+  bool old_dash_ = false, old_wall_dash_ = false, old_roll_kept_ = false,
+       old_wall_roll_kept_ = false;
   // By id pair instead, after save_history() (a removal) or adopt_history() (a restart).
   std::vector<Saved> saved_, saved_wall_;
   bool saved_valid_ = false;

@@ -276,6 +276,7 @@ private:
   std::chrono::steady_clock::time_point kick_end_; // for the phase timings
   bool kernel_team_ = false;                       // kernel_ runs as a team (else one thread)
   bool keep_dashpot_ = false; // the list keeps dashpot forces for the exact dissipation
+  bool keep_roll_ = false;    // the list keeps rolling torques (the rolling ledger needs them)
   BondSet bonds_;
   bool bond_contacts_ = false;
   std::vector<BoundaryGroup> groups_;

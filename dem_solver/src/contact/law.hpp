@@ -23,10 +23,11 @@ template <class Normal, class Damping, class Tangential, class Rolling> struct L
   /// velocities (rad/s). Outputs the force on i (N) and the torques on i and j (N m).
   /// `dashpot` (optional): the contact's last normal and tangential dashpot forces (N),
   /// updated; with it the dashpot dissipation is the integrator's (mean force times the drift).
+  /// `roll`: the contact's last rolling torque (N m), updated; needed when Rolling::active.
   inline void evaluate(double nx, double ny, double delta, double r_eff, double m_eff, double ri,
                        double rj, double dvx, double dvy, double wi, double wj, double dt,
                        double& shear, double& fx, double& fy, double& ti, double& tj, Tally& tally,
-                       double* dashpot = nullptr) const {
+                       double* dashpot = nullptr, double* roll = nullptr) const {
     double stiffness, energy;
     double fn = normal.force(delta, r_eff, stiffness, energy);
     tally.elastic_normal += energy;
@@ -56,7 +57,7 @@ template <class Normal, class Damping, class Tangential, class Rolling> struct L
       tj = -rj * ft;
     }
     if constexpr (Rolling::active) {
-      const double m = rolling.torque(wi - wj, fn, r_eff, dt, tally.dissipated_rolling);
+      const double m = rolling.torque(wi - wj, fn, r_eff, dt, tally.dissipated_rolling, *roll);
       ti += m;
       tj -= m;
     }
@@ -68,6 +69,14 @@ template <class Normal, class Damping, class Tangential, class Rolling> struct L
     tally.dissipated_normal += 0.5 * dashpot[0] * vn * dt;
     tally.dissipated_tangential += 0.5 * dashpot[1] * vt * dt;
     dashpot[0] = dashpot[1] = 0.0;
+  }
+
+  /// Energy the last rolling torque `roll` took in the half step after the contact opened
+  /// (relative rate w_rel, rad/s); zeroes it.
+  void opened_rolling(double w_rel, double dt, double& roll, Tally& tally) const {
+    if constexpr (Rolling::active) {
+      Rolling::opened(w_rel, dt, roll, tally.dissipated_rolling);
+    }
   }
 
   /// Energy lost when a contact with tangential displacement `shear` opens.
