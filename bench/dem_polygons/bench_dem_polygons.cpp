@@ -4,9 +4,11 @@
 // thread. Prints particle-steps per second for both, the cost per polygon-polygon contact
 // evaluation, and their ratio; then what a simulated second costs each at its own automatic
 // time step (the run's wall time per step over safety 0.1 x dt_crit, which for polygons also
-// counts the normal force's lever arm, System::choose_time_step).
+// counts the normal force's lever arm, System::choose_time_step). With THREADS > 1 the
+// polygons run again on that many threads (the kernel's contacts as tasks of the team): the
+// speed-up, and whether the end state is bitwise the one-thread state.
 //
-// Usage: bench_dem_polygons [nx] [ny] [steps]     defaults 100 100 200 (10,000 grains)
+// Usage: bench_dem_polygons [nx] [ny] [steps] [threads]   defaults 100 100 200 1 (10,000 grains)
 
 #include "dem/superquadric.hpp"
 #include "dem/system.hpp"
@@ -16,6 +18,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <numbers>
+#include <vector>
 
 namespace {
 
@@ -27,9 +30,10 @@ struct Figure {
   double contacts = 0.0;         // touching pairs at the end
   double seconds_per_step = 0.0; // s of wall
   double dt_crit = 0.0;          // s, the scene's automatic critical step
+  std::vector<double> state;     // x, y, theta, omega at the end, for the bitwise comparison
 };
 
-Figure run(bool polygons, int nx, int ny, int steps) {
+Figure run(bool polygons, int nx, int ny, int steps, int threads = 1) {
   const double r_vertex = 1.0e-3;                               // m, hexagon circumradius
   const double h = r_vertex * std::cos(std::numbers::pi / 6.0); // m, apothem
   const double f = 0.995;                                       // lattice compression
@@ -59,7 +63,7 @@ Figure run(bool polygons, int nx, int ny, int steps) {
   Settings set;
   set.thickness = 1e-3;
   set.dt = 1.0e-7; // s, the same for both (below both critical steps)
-  set.threads = 1;
+  set.threads = threads;
   set.overlap_tolerance = 0.02;
   const Domain dom{0.0, nx * dxl, 0.0, ny * dyl, true, true};
   System s(std::move(p), {}, dom, law, set);
@@ -73,6 +77,10 @@ Figure run(bool polygons, int nx, int ny, int steps) {
   out.contacts = static_cast<double>(s.contacts().size());
   out.seconds_per_step = sec / steps;
   out.dt_crit = s.dt_crit();
+  const Particles& q = s.particles();
+  for (const auto* v : {&q.x, &q.y, &q.theta, &q.omega}) {
+    out.state.insert(out.state.end(), v->begin(), v->end());
+  }
   return out;
 }
 
@@ -82,8 +90,10 @@ int main(int argc, char** argv) {
   const int nx = argc > 1 ? std::atoi(argv[1]) : 100;
   const int ny = argc > 2 ? std::atoi(argv[2]) : 100;
   const int steps = argc > 3 ? std::atoi(argv[3]) : 200;
-  if (nx < 4 || nx % 2 || ny < 4 || steps < 1) {
-    std::fprintf(stderr, "usage: bench_dem_polygons [nx (even, >= 4)] [ny >= 4] [steps >= 1]\n");
+  const int threads = argc > 4 ? std::atoi(argv[4]) : 1;
+  if (nx < 4 || nx % 2 || ny < 4 || steps < 1 || threads < 1) {
+    std::fprintf(stderr, "usage: bench_dem_polygons [nx (even, >= 4)] [ny >= 4] [steps >= 1] "
+                         "[threads >= 1]\n");
     return 2;
   }
   const Figure disc = run(false, nx, ny, steps);
@@ -110,5 +120,14 @@ int main(int argc, char** argv) {
               "%.3g)\n",
               disc_cost, poly_cost, poly_cost / disc_cost);
   (void)n;
+  if (threads > 1) {
+    const Figure team = run(true, nx, ny, steps, threads);
+    std::printf("polygons on %d threads: particle-steps/s %.4g, %.3gx one thread; end state "
+                "%s\n",
+                threads, team.particle_steps_per_s,
+                team.particle_steps_per_s / poly.particle_steps_per_s,
+                team.state == poly.state ? "bitwise the same" : "DIFFERS");
+    return team.state == poly.state ? 0 : 1;
+  }
   return 0;
 }

@@ -100,15 +100,28 @@ void System::validate_input() const {
 
 void System::choose_time_step() {
   double m_min = std::numeric_limits<double>::infinity(), r_max = 0.0;
+  double mt_min = m_min; // the smallest mass a tangential spring sees through one grain
   std::size_t n_free = 0;
+  // A polygon's normal force turns it too, about a lever arm d up to Polygon::lever_arm()
+  // (r/2 for a hexagon, not its bounding radius r), so the contact spring sees the mass
+  // 1 / (1/m + d^2/I). One arm per shape, not per grain. The tangential force's arm is up to
+  // the bounding radius r: 1 / (1/m + r^2/I), m/3 for a disc.
+  std::vector<double> arm(p_.polygons.size(), -1.0);
   for (std::size_t i = 0; i < p_.size(); ++i) {
     if (p_.inv_mass[i] > 0.0) {
-      // A polygon's normal force has a lever arm up to its bounding radius r, which lowers
-      // the mass the contact spring sees to 1 / (1/m + r^2/I).
-      const double m_i =
-          p_.shape[i] == ShapeKind::Polygon
-              ? 1.0 / (p_.inv_mass[i] + p_.radius[i] * p_.radius[i] * p_.inv_inertia[i])
-              : p_.mass[i];
+      double m_i = p_.mass[i];
+      if (p_.shape[i] == ShapeKind::Polygon) {
+        const Polygon* g = p_.polygon_at(i);
+        double& d = arm[static_cast<std::size_t>(g - p_.polygons.data())];
+        if (d < 0.0) {
+          d = g->lever_arm();
+        }
+        m_i = 1.0 / (p_.inv_mass[i] + d * d * p_.inv_inertia[i]);
+        mt_min = std::min(mt_min,
+                          1.0 / (p_.inv_mass[i] + p_.radius[i] * p_.radius[i] * p_.inv_inertia[i]));
+      } else {
+        mt_min = std::min(mt_min, p_.mass[i] / 3.0);
+      }
       m_min = std::min(m_min, m_i);
       ++n_free;
     }
@@ -121,7 +134,7 @@ void System::choose_time_step() {
     // (m_eff = m/2), else against a wall or a fixed particle (m_eff = m). Tangential mode with
     // rotation: each moving disc adds 1/m + r^2/I = 3/m, so m_t = m/6 (or m/3).
     const bool pair = n_free >= 2;
-    const double m_n = pair ? 0.5 * m_min : m_min, m_t = m_min / (pair ? 6.0 : 3.0);
+    const double m_n = pair ? 0.5 * m_min : m_min, m_t = pair ? 0.5 * mt_min : mt_min;
     const double stiffness = contact::with_normal(law_, [&](auto n) {
       return decltype(n)::type::critical_stiffness(law_, m_n, r_max, settings_.reference_velocity);
     });
@@ -171,10 +184,12 @@ void System::choose_time_step() {
 
 void System::setup() {
   // Automatic: small scenes on one thread (a fork/join per loop costs more than it saves, and
-  // on a busy machine an idle spinning thread costs a lot more).
-  threads_ = settings_.threads > 0 ? settings_.threads
-             : p_.size() < 4096    ? 1
-                                   : omp_get_max_threads();
+  // on a busy machine an idle spinning thread costs a lot more). A polygon contact costs ~16x
+  // a disc's, so polygon scenes pay for a team from fewer grains (1,750: 1.55x on two threads).
+  const std::size_t serial_below = p_.has_polygons() ? 512 : 4096;
+  threads_ = settings_.threads > 0      ? settings_.threads
+             : p_.size() < serial_below ? 1
+                                        : omp_get_max_threads();
   validate_input();
   cut_by_sink_ = 0;
   cut_mass_ = 0.0;
@@ -494,12 +509,7 @@ void System::make_blocks() {
 }
 
 void System::compute_forces() {
-  if (kernel_team_) {
-    kernel_(*this);
-  } else {
-#pragma omp single
-    kernel_(*this);
-  }
+  kernel_(*this); // every kernel's loops are worksharing loops of the step's team
 }
 
 std::exception_ptr System::move_boundaries_and_update_neighbors() {

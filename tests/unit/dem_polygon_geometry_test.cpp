@@ -52,6 +52,20 @@ TEST(DemPolygonGeometry, RectangleAndRhombusLimits) {
   EXPECT_LT(el.area, kPi * a * b); // inscribed
 }
 
+TEST(DemPolygonGeometry, LeverArmOfTheNormalForce) {
+  // The largest |(p - c) x n| over the boundary points p with their normals n: half the edge
+  // for a regular polygon (the foot of the apothem is the edge's midpoint), r sin(pi/n) with
+  // circumradius r; half the long side for a rectangle. Round-off only.
+  const double r = 1.5e-3;
+  for (int n : {3, 4, 6, 8}) {
+    const Polygon p = Superquadric{r, r, 2.0, n, 0.4}.polygon();
+    EXPECT_NEAR(p.lever_arm(), r * std::sin(kPi / n), 1e-12 * r) << n;
+  }
+  const Polygon rect = Polygon::from_vertices({0.0, 4.0, 4.0, 0.0}, {0.0, 0.0, 1.0, 1.0});
+  EXPECT_NEAR(rect.lever_arm(), 2.0, 1e-12);
+  EXPECT_LT(rect.lever_arm(), rect.bounding_radius); // sqrt(4.25): the arm is always shorter
+}
+
 TEST(DemPolygonGeometry, CentroidAtOriginAndRotationInvariant) {
   const Superquadric q{1.0, 0.6, 3.5, 11, 0.0};
   const Polygon p0 = q.polygon();

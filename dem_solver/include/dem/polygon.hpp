@@ -18,6 +18,12 @@ struct Polygon {
   double bounding_radius = 0.0; ///< m, largest vertex distance from the centroid
 
   std::size_t n_vertices() const { return vx.size(); }
+  /// m, the largest lever arm a contact's normal force can have about the centroid: the
+  /// normal at a point of edge e is e's normal (or, at a vertex, in the cone between its two
+  /// edges' normals), so the arm |(p - c) x n| is at most the largest |v . t_e| over each edge's
+  /// end points v (t_e along the edge). r/2 for a regular hexagon of circumradius r, r/sqrt(2)
+  /// for a square, half the long side for a long rectangle.
+  double lever_arm() const;
   /// Builds a body-frame polygon from world vertices (any convex, counter-clockwise list):
   /// shifts them to the centroid and fills area, second moment and bounding radius. Returns
   /// the centroid (cx, cy) it removed. Throws std::invalid_argument for fewer than 3 vertices,

@@ -34,7 +34,8 @@ struct Settings {
   double local_damping = 0.0;       ///< Cundall's alpha in [0, 1)
   double overlap_tolerance = 0.01;  ///< largest initial overlap / smaller radius accepted
   double reference_velocity = 1.0; ///< m/s, Hertz: impact speed that sets the stiffness for dt_crit
-  int threads = 0; ///< OpenMP threads; 0 = 1 below 4096 particles, else OpenMP's default
+  int threads =
+      0; ///< OpenMP threads; 0 = 1 below 4096 particles (512 with polygons), else OpenMP's default
   int energy_check_every = 10; ///< steps between energy-growth checks
   /// Largest overlap of two discs, as a fraction of the smaller radius, before the run is
   /// stopped as unstable (checked with non-finite velocities every guard_every steps); 0 = off.
@@ -267,6 +268,14 @@ private:
   std::vector<std::vector<Far>> far_; // [source block * n_blocks + target block]
   std::vector<BlockSums> block_sums_;
   std::vector<Body> body_; // disc scenes only (kernel_team_), else empty
+  // The polygon kernel's contact of each pair and wall entry and its chunks' energy figures
+  // (shape/polygon_contact.cpp), kept across steps.
+  struct ContactResult {
+    double fx, fy, ti, tj; // N, N m: on i, and the torque on j
+    bool touching;
+  };
+  std::vector<ContactResult> pair_results_, wall_results_;
+  std::vector<BlockSums> chunk_sums_;
   void make_blocks();
   void sync_bodies();           // body_ from p_
   void sync_particles();        // p_'s x, y, vx, vy, omega from body_ (after lazy kicks)

@@ -7,6 +7,20 @@
 
 namespace dem {
 
+double Polygon::lever_arm() const {
+  const std::size_t n = vx.size();
+  double arm = 0.0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::size_t m = (k + 1) % n;
+    const double ex = vx[m] - vx[k], ey = vy[m] - vy[k], len = std::hypot(ex, ey);
+    if (len > 0.0) {
+      arm = std::max(
+          {arm, std::abs(vx[k] * ex + vy[k] * ey) / len, std::abs(vx[m] * ex + vy[m] * ey) / len});
+    }
+  }
+  return arm;
+}
+
 double polygon_area(const double* x, const double* y, std::size_t n) {
   double a = 0.0;
   for (std::size_t k = 0, l = n - 1; k < n; l = k++) {

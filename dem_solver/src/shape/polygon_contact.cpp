@@ -246,17 +246,150 @@ template <class L, bool Periodic> struct ForceKernel<PolygonScene<L>, Periodic, 
     tj = -(rxj * fy - ryj * fx);
   }
 
+  using Result = System::ContactResult; // of one pair or wall entry, scattered afterwards
+
+  // Pair entry e of particle i (`have_i`: sc.ax, sc.ay already hold i's world vertices).
+  static Result pair(System& s, const L& law, std::size_t i, std::uint32_t e, double kn, double dt,
+                     bool& have_i, OverlapScratch& sc, contact::Tally& tally) {
+    const Particles& p = s.p_;
+    NeighborList& nl = s.nl_; // a task writes its own entries' shear only
+    const std::uint32_t j = nl.other[e];
+    double sx = 0.0, sy = 0.0;
+    if constexpr (Periodic) {
+      sx = nl.shift_x(nl.image[e]);
+      sy = nl.shift_y(nl.image[e]);
+    }
+    const double dx = p.x[i] - p.x[j] - sx, dy = p.y[i] - p.y[j] - sy;
+    const double rsum = p.radius[i] + p.radius[j];
+    const double r2 = dx * dx + dy * dy;
+    Result out{0.0, 0.0, 0.0, 0.0, false};
+    if (r2 < rsum * rsum) {
+      if (p.shape[i] != ShapeKind::Polygon && p.shape[j] != ShapeKind::Polygon) {
+        const double r = std::sqrt(r2), nx = dx / r, ny = dy / r;
+        law.evaluate(nx, ny, rsum - r, p.radius[i] * p.radius[j] / rsum, nl.m_eff[e], p.radius[i],
+                     p.radius[j], p.vx[i] - p.vx[j], p.vy[i] - p.vy[j], p.omega[i], p.omega[j], dt,
+                     nl.shear[e], out.fx, out.fy, out.ti, out.tj, tally);
+        out.touching = true;
+      } else {
+        if (!have_i) {
+          world_vertices(p, i, 0.0, 0.0, sc.ax, sc.ay);
+          have_i = true;
+        }
+        world_vertices(p, j, sx, sy, sc.bx, sc.by);
+        OverlapGeometry g;
+        if (polygon_overlap(sc.ax.data(), sc.ay.data(), sc.ax.size(), sc.bx.data(), sc.by.data(),
+                            sc.bx.size(), dx, dy, g, sc)) {
+          evaluate(law, g, rsum, kn, nl.m_eff[e], g.px - p.x[i], g.py - p.y[i], g.px - p.x[j] - sx,
+                   g.py - p.y[j] - sy, p.vx[i] - p.vx[j], p.vy[i] - p.vy[j], p.omega[i], p.omega[j],
+                   dt, nl.shear[e], out.fx, out.fy, out.ti, out.tj, tally);
+          out.touching = true;
+        }
+      }
+    }
+    if (!out.touching) {
+      tally.dissipated_tangential += law.released(nl.shear[e]);
+      nl.shear[e] = 0.0;
+    }
+    return out;
+  }
+
+  static Result wall(System& s, const L& law, std::size_t k, double kn, double dt,
+                     OverlapScratch& sc, contact::Tally& tally) {
+    const Particles& p = s.p_;
+    NeighborList& nl = s.nl_; // a task writes its own entries' shear only
+    const std::uint32_t i = nl.wall_particle[k];
+    const Wall& w = s.walls_[nl.wall_index[k]];
+    double d, nx, ny;
+    w.closest(p.x[i], p.y[i], d, nx, ny);
+    const double ri = p.radius[i];
+    Result out{0.0, 0.0, 0.0, 0.0, false};
+    if (d < ri) {
+      if (p.shape[i] != ShapeKind::Polygon) {
+        law.evaluate(nx, ny, ri - d, ri, p.mass[i], ri, 0.0, p.vx[i], p.vy[i], p.omega[i], 0.0, dt,
+                     nl.wall_shear[k], out.fx, out.fy, out.ti, out.tj, tally);
+        out.touching = true;
+      } else {
+        OverlapGeometry g;
+        if (wall_overlap(p, i, w, g, sc)) {
+          evaluate(law, g, 2.0 * ri, kn, p.mass[i], g.px - p.x[i], g.py - p.y[i], 0.0, 0.0, p.vx[i],
+                   p.vy[i], p.omega[i], 0.0, dt, nl.wall_shear[k], out.fx, out.fy, out.ti, out.tj,
+                   tally);
+          out.touching = true;
+        }
+      }
+    }
+    if (!out.touching) {
+      tally.dissipated_tangential += law.released(nl.wall_shear[k]);
+      nl.wall_shear[k] = 0.0;
+    }
+    return out;
+  }
+
+  // Called by every thread of the step's team (or by one thread outside a parallel region):
+  // the contacts are computed in chunks of kChunk particles (or wall entries), dealt to the
+  // threads dynamically, each chunk with its own energy tally; then one thread adds the forces
+  // in entry order and the tallies in chunk order. The chunks depend on N alone, so forces and
+  // ledger are the same for any thread count (and the forces those of one loop over the
+  // entries).
   static void run(System& s) {
     Particles& p = s.p_;
-    NeighborList& nl = s.nl_;
+    const NeighborList& nl = s.nl_;
     const L law = contact::make_law<L>(s.law_);
     const double kn = s.law_.kn;
     const std::size_t n = p.size();
     const double dt = s.force_dt_;
     const double gx = s.settings_.gravity_x, gy = s.settings_.gravity_y;
-    contact::Tally tally;
+    constexpr std::size_t kChunk = 64; // ~200 contacts: ~40 us of work, a deal costs ~0.1 us
+    std::vector<Result>& pairs = s.pair_results_;
+    std::vector<Result>& walls = s.wall_results_;
+    std::vector<System::BlockSums>& sums = s.chunk_sums_;
+    const std::size_t pair_chunks = (n + kChunk - 1) / kChunk;
+    const std::size_t wall_chunks = (nl.wall_particle.size() + kChunk - 1) / kChunk;
+#pragma omp single
+    {
+      pairs.resize(nl.other.size());
+      walls.resize(nl.wall_particle.size());
+      sums.assign(pair_chunks + wall_chunks, System::BlockSums{});
+    }
+    const long chunks = static_cast<long>(pair_chunks + wall_chunks);
+    // Each thread's own buffers, on its stack (with a thread_local scratch instead, two threads
+    // ran the hexagon lattice of bench_dem_polygons 1.1x faster than one, against 1.6x).
     OverlapScratch sc;
-    OverlapGeometry g;
+#pragma omp for schedule(dynamic, 1)
+    for (long cl = 0; cl < chunks; ++cl) {
+      const auto c = static_cast<std::size_t>(cl);
+      contact::Tally tally;
+      if (c < pair_chunks) {
+        for (std::size_t i = c * kChunk; i < std::min(n, (c + 1) * kChunk); ++i) {
+          bool have_i = false;
+          for (std::uint32_t e = nl.offset[i]; e < nl.offset[i + 1]; ++e) {
+            pairs[e] = pair(s, law, i, e, kn, dt, have_i, sc, tally);
+          }
+        }
+      } else {
+        const std::size_t w0 = (c - pair_chunks) * kChunk;
+        for (std::size_t k = w0; k < std::min(walls.size(), w0 + kChunk); ++k) {
+          walls[k] = wall(s, law, k, kn, dt, sc, tally);
+        }
+      }
+      System::BlockSums& sum = sums[c];
+      sum.en = tally.elastic_normal;
+      sum.et = tally.elastic_tangential;
+      sum.dn = tally.dissipated_normal;
+      sum.dtg = tally.dissipated_tangential;
+      sum.dr = tally.dissipated_rolling;
+    }
+#pragma omp single
+    scatter(s, gx, gy);
+  }
+
+  // The forces: gravity and the external force, then each entry's contact in entry order.
+  static void scatter(System& s, double gx, double gy) {
+    Particles& p = s.p_;
+    const NeighborList& nl = s.nl_;
+    const std::size_t n = p.size();
+    const std::vector<Result>& pairs = s.pair_results_;
+    const std::vector<Result>& walls = s.wall_results_;
     for (std::size_t i = 0; i < n; ++i) {
       p.fx[i] = p.mass[i] * gx;
       p.fy[i] = p.mass[i] * gy;
@@ -267,87 +400,36 @@ template <class L, bool Periodic> struct ForceKernel<PolygonScene<L>, Periodic, 
       }
     }
     for (std::size_t i = 0; i < n; ++i) {
-      const bool poly_i = p.shape[i] == ShapeKind::Polygon;
-      bool have_i = false;
       for (std::uint32_t e = nl.offset[i]; e < nl.offset[i + 1]; ++e) {
-        const std::uint32_t j = nl.other[e];
-        double sx = 0.0, sy = 0.0;
-        if constexpr (Periodic) {
-          sx = nl.shift_x(nl.image[e]);
-          sy = nl.shift_y(nl.image[e]);
+        const Result& r = pairs[e];
+        if (r.touching) {
+          const std::uint32_t j = nl.other[e];
+          p.fx[i] += r.fx;
+          p.fy[i] += r.fy;
+          p.torque[i] += r.ti;
+          p.fx[j] -= r.fx;
+          p.fy[j] -= r.fy;
+          p.torque[j] += r.tj;
         }
-        const double dx = p.x[i] - p.x[j] - sx, dy = p.y[i] - p.y[j] - sy;
-        const double rsum = p.radius[i] + p.radius[j];
-        const double r2 = dx * dx + dy * dy;
-        double cfx, cfy, cti, ctj;
-        bool touching = false;
-        if (r2 < rsum * rsum) {
-          if (!poly_i && p.shape[j] != ShapeKind::Polygon) {
-            const double r = std::sqrt(r2), nx = dx / r, ny = dy / r;
-            law.evaluate(nx, ny, rsum - r, p.radius[i] * p.radius[j] / rsum, nl.m_eff[e],
-                         p.radius[i], p.radius[j], p.vx[i] - p.vx[j], p.vy[i] - p.vy[j], p.omega[i],
-                         p.omega[j], dt, nl.shear[e], cfx, cfy, cti, ctj, tally);
-            touching = true;
-          } else {
-            if (!have_i) {
-              world_vertices(p, i, 0.0, 0.0, sc.ax, sc.ay);
-              have_i = true;
-            }
-            world_vertices(p, j, sx, sy, sc.bx, sc.by);
-            if (polygon_overlap(sc.ax.data(), sc.ay.data(), sc.ax.size(), sc.bx.data(),
-                                sc.by.data(), sc.bx.size(), dx, dy, g, sc)) {
-              evaluate(law, g, rsum, kn, nl.m_eff[e], g.px - p.x[i], g.py - p.y[i],
-                       g.px - p.x[j] - sx, g.py - p.y[j] - sy, p.vx[i] - p.vx[j], p.vy[i] - p.vy[j],
-                       p.omega[i], p.omega[j], dt, nl.shear[e], cfx, cfy, cti, ctj, tally);
-              touching = true;
-            }
-          }
-        }
-        if (!touching) {
-          tally.dissipated_tangential += law.released(nl.shear[e]);
-          nl.shear[e] = 0.0;
-          continue;
-        }
-        p.fx[i] += cfx;
-        p.fy[i] += cfy;
-        p.torque[i] += cti;
-        p.fx[j] -= cfx;
-        p.fy[j] -= cfy;
-        p.torque[j] += ctj;
       }
     }
-
-    for (std::size_t k = 0; k < nl.wall_particle.size(); ++k) {
-      const std::uint32_t i = nl.wall_particle[k];
-      const Wall& wall = s.walls_[nl.wall_index[k]];
-      double d, nx, ny, cfx, cfy, cti, ctj;
-      wall.closest(p.x[i], p.y[i], d, nx, ny);
-      const double ri = p.radius[i];
-      bool touching = false;
-      if (d < ri) {
-        if (p.shape[i] != ShapeKind::Polygon) {
-          law.evaluate(nx, ny, ri - d, ri, p.mass[i], ri, 0.0, p.vx[i], p.vy[i], p.omega[i], 0.0,
-                       dt, nl.wall_shear[k], cfx, cfy, cti, ctj, tally);
-          touching = true;
-        } else {
-          if (wall_overlap(p, i, wall, g, sc)) {
-            evaluate(law, g, 2.0 * ri, kn, p.mass[i], g.px - p.x[i], g.py - p.y[i], 0.0, 0.0,
-                     p.vx[i], p.vy[i], p.omega[i], 0.0, dt, nl.wall_shear[k], cfx, cfy, cti, ctj,
-                     tally);
-            touching = true;
-          }
-        }
+    for (std::size_t k = 0; k < walls.size(); ++k) {
+      const Result& r = walls[k];
+      if (r.touching) {
+        const std::uint32_t i = nl.wall_particle[k];
+        p.fx[i] += r.fx;
+        p.fy[i] += r.fy;
+        p.torque[i] += r.ti;
       }
-      if (!touching) {
-        tally.dissipated_tangential += law.released(nl.wall_shear[k]);
-        nl.wall_shear[k] = 0.0;
-        continue;
-      }
-      p.fx[i] += cfx;
-      p.fy[i] += cfy;
-      p.torque[i] += cti;
     }
-
+    contact::Tally tally;
+    for (const System::BlockSums& t : s.chunk_sums_) {
+      tally.elastic_normal += t.en;
+      tally.elastic_tangential += t.et;
+      tally.dissipated_normal += t.dn;
+      tally.dissipated_tangential += t.dtg;
+      tally.dissipated_rolling += t.dr;
+    }
     EnergyLedger& led = s.ledger_;
     led.elastic_normal = tally.elastic_normal;
     led.elastic_tangential = tally.elastic_tangential;
