@@ -9,7 +9,7 @@ project's own sweep (scripts/sand_study.py): the paper's trend and what the scen
   intact bonded state (C, no fluid), the hoop stress next to the hole follows the thick-walled
   cylinder, sigma_tt(r) = sigma_0 b^2 / (b^2 - a^2) (1 + a^2 / r^2), within 15 %.
 * The drawdown's ramp goes from no flow to its full value; every conservation check of case B passes
-  (the seepage identity closes to round-off).
+  (the seepage identity closes to round-off); the DEM's energy ledger closes in every run.
 """
 import json
 import os
@@ -105,6 +105,28 @@ class SandProduction(unittest.TestCase):
             spread = produced[weak].max() - produced[weak].min()
             self.assertLessEqual(produced[strong].mean(), produced[weak].mean() + spread,
                                  f"{strong} N against {weak} N: {produced}")
+
+    def test_energy_ledger_closes_in_every_run(self):
+        # The DEM's ledger (dem.h5 /energy, last row): kinetic + elastic against initial +
+        # work of the loads and the fluid - dissipated - removed. Measured |balance| <= 5.1e-3
+        # of the flows over these nine runs, bonds breaking and grains leaving included; 1e-2
+        # leaves room for another machine's round-off in the chaotic runs. Charging the
+        # constant rolling torque and Cundall damping other than as Verlet applies them left
+        # 0.86 of case B's flows unaccounted.
+        for strength in (A, B, C):
+            for seed in SEEDS:
+                with h5py.File(self.coupled / f"S{strength:g}_seed{seed}_every_window" / "dem.h5",
+                               "r") as f:
+                    e = {k: float(f["energy"][k][-1]) for k in f["energy"]}
+                lost = sum(v for k, v in e.items() if k.startswith("dissipated")) + e["removed"]
+                total = e["kinetic"] + e["elastic_normal"] + e["elastic_tangential"] + \
+                    e["elastic_bond"]
+                initial = total - e["balance"] - e["external_work"] + lost
+                scale = initial + abs(e["external_work"]) + lost
+                self.assertGreater(e["dissipated_rolling"], 0.0)
+                self.assertLess(abs(e["balance"]) / scale, 1e-2,
+                                f"{strength:g} N, seed {seed}: balance {e['balance']:.4g} J of "
+                                f"{scale:.4g} J")
 
     def stress(self, run):
         with h5py.File(run / "dem.h5", "r") as f:
