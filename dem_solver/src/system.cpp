@@ -495,9 +495,49 @@ void System::make_blocks() {
   while (nb < 16 && 2 * nb * 1024 <= n) {
     nb *= 2;
   }
+  // Borders where the blocks' work is equal, not their particle counts: a settled bed's pairs
+  // touch at the bottom and hardly at the top, and cell order puts the bottom first, so equal
+  // counts gave one of two threads 2.3x the other's pair work (19,800 discs, bench/dem_vs_lammps).
+  // The work of particle i: kParticle + its list entries + kTouch per entry touching now. The
+  // borders follow the state, never the thread count.
   block_start_.resize(nb + 1);
-  for (std::size_t b = 0; b <= nb; ++b) {
-    block_start_[b] = static_cast<std::uint32_t>(b * n / nb);
+  const std::vector<std::uint32_t>& off = nl_.offset;
+  block_start_[0] = 0;
+  block_start_[nb] = static_cast<std::uint32_t>(n);
+  if (off.size() == n + 1 && nb > 1) {
+    constexpr double kParticle = 2.0, kTouch = 6.0; // in list entries' worth (a distance test)
+    work_.resize(n + 1);
+    work_[0] = 0.0;
+    // Each particle's work in tasks of the step's team (this runs in its single), then summed.
+    const std::size_t chunk = 4096, n_chunks = (n + chunk - 1) / chunk;
+#pragma omp taskloop grainsize(1) default(shared) if (n_chunks > 1)
+    for (std::size_t c = 0; c < n_chunks; ++c) {
+      for (std::size_t i = c * chunk; i < std::min(n, (c + 1) * chunk); ++i) {
+        double w = kParticle + static_cast<double>(off[i + 1] - off[i]);
+        for (std::uint32_t e = off[i]; e < off[i + 1]; ++e) {
+          double dx, dy;
+          nl_.separation(p_, i, e, dx, dy);
+          const double rr = p_.radius[i] + p_.radius[nl_.other[e]];
+          w += dx * dx + dy * dy < rr * rr ? kTouch : 0.0;
+        }
+        work_[i + 1] = w;
+      }
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+      work_[i + 1] += work_[i];
+    }
+    std::size_t i = 0;
+    for (std::size_t b = 1; b < nb; ++b) {
+      const double target = work_[n] * static_cast<double>(b) / static_cast<double>(nb);
+      while (i < n && work_[i] < target) {
+        ++i;
+      }
+      block_start_[b] = static_cast<std::uint32_t>(i);
+    }
+  } else {
+    for (std::size_t b = 1; b < nb; ++b) {
+      block_start_[b] = static_cast<std::uint32_t>(b * n / nb);
+    }
   }
   if (far_.size() != nb * nb) {
     far_.clear();

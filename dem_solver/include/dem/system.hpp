@@ -265,6 +265,7 @@ private:
   // Fixed blocks of storage order (their number depends on N only), the unit of the threads'
   // static schedule and of every summation order: see force_kernel.cpp.
   std::vector<std::uint32_t> block_start_;
+  std::vector<double> work_; // the blocks' borders: each particle's work, summed (make_blocks)
   std::vector<std::vector<Far>> far_; // [source block * n_blocks + target block]
   std::vector<BlockSums> block_sums_;
   std::vector<Body> body_; // disc scenes only (kernel_team_), else empty
