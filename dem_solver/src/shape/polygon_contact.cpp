@@ -118,15 +118,27 @@ bool half_plane_overlap(const double* xi, const double* yi, std::size_t ni, doub
 
 void disc_polygon(double x, double y, double r, std::vector<double>& vx, std::vector<double>& vy) {
   constexpr int k = disc_polygon_vertices;
-  // Circumradius of the regular k-gon with the disc's area: pi r^2 = k/2 R^2 sin(2 pi / k).
-  const double big_r =
-      r * std::sqrt(2.0 * std::numbers::pi / (k * std::sin(2.0 * std::numbers::pi / k)));
+  // The unit k-gon and the area factor, once: the same values the per-call cos and sin gave
+  // (32 of each per disc-polygon pair, most of such a pair's cost).
+  struct Unit {
+    double c[k], s[k], area_factor;
+    Unit() {
+      for (int q = 0; q < k; ++q) {
+        const double t = 2.0 * std::numbers::pi * q / k;
+        c[q] = std::cos(t);
+        s[q] = std::sin(t);
+      }
+      // Circumradius of the regular k-gon with the disc's area: pi r^2 = k/2 R^2 sin(2 pi / k).
+      area_factor = std::sqrt(2.0 * std::numbers::pi / (k * std::sin(2.0 * std::numbers::pi / k)));
+    }
+  };
+  static const Unit unit;
+  const double big_r = r * unit.area_factor;
   vx.resize(k);
   vy.resize(k);
   for (int q = 0; q < k; ++q) {
-    const double t = 2.0 * std::numbers::pi * q / k;
-    vx[static_cast<std::size_t>(q)] = x + big_r * std::cos(t);
-    vy[static_cast<std::size_t>(q)] = y + big_r * std::sin(t);
+    vx[static_cast<std::size_t>(q)] = x + big_r * unit.c[q];
+    vy[static_cast<std::size_t>(q)] = y + big_r * unit.s[q];
   }
 }
 
