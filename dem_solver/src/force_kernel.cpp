@@ -228,12 +228,9 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
 };
 
 void System::combine_contact_sums() {
-  if (!kernel_team_) {
-    return; // the polygon kernel books its own figures
-  }
-  // Block order, so the ledger is thread-independent too.
+  // Block (or polygon chunk) order, so the ledger is thread-independent too.
   Tally t;
-  for (const BlockSums& u : block_sums_) {
+  for (const BlockSums& u : kernel_team_ ? block_sums_ : chunk_sums_) {
     t.elastic_normal += u.en;
     t.elastic_tangential += u.et;
     t.dissipated_normal += u.dn;

@@ -229,7 +229,7 @@ private:
   double kinetic_energy() const;
   void evaluate_forces();       // the contact kernel, then bonds and groups
   void evaluate_extra_forces(); // bonds and groups (one thread)
-  void combine_contact_sums();  // the disc kernels' per-block energy figures into the ledger
+  void combine_contact_sums();  // the kernels' per-block (per-chunk) energy figures into the ledger
   double block_disp2() const;   // m^2, largest squared displacement since the last build
   void remove_particles();      // sink and domain limit, then a neighbour rebuild
   void refresh_extra_indices();

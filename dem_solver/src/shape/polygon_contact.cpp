@@ -340,9 +340,9 @@ template <class L, bool Periodic> struct ForceKernel<PolygonScene<L>, Periodic, 
   // Called by every thread of the step's team (or by one thread outside a parallel region):
   // the contacts are computed in chunks of kChunk particles (or wall entries), dealt to the
   // threads dynamically, each chunk with its own energy tally; then one thread adds the forces
-  // in entry order and the tallies in chunk order. The chunks depend on N alone, so forces and
-  // ledger are the same for any thread count (and the forces those of one loop over the
-  // entries).
+  // in entry order (and System::combine_contact_sums the tallies in chunk order). The chunks depend
+  // on N alone, so forces and ledger are the same for any thread count (and the forces those of one
+  // loop over the entries).
   static void run(System& s) {
     Particles& p = s.p_;
     const NeighborList& nl = s.nl_;
@@ -364,8 +364,7 @@ template <class L, bool Periodic> struct ForceKernel<PolygonScene<L>, Periodic, 
       sums.assign(pair_chunks + wall_chunks, System::BlockSums{});
     }
     const long chunks = static_cast<long>(pair_chunks + wall_chunks);
-    // Each thread's own buffers, on its stack (with a thread_local scratch instead, two threads
-    // ran the hexagon lattice of bench_dem_polygons 1.1x faster than one, against 1.6x).
+    // Each thread's own buffers, on its stack (a thread_local scratch scaled to 1.1x, not 1.6x).
     OverlapScratch sc;
 #pragma omp for schedule(dynamic, 1)
     for (long cl = 0; cl < chunks; ++cl) {
@@ -396,6 +395,7 @@ template <class L, bool Periodic> struct ForceKernel<PolygonScene<L>, Periodic, 
   }
 
   // The forces: gravity and the external force, then each entry's contact in entry order.
+  // (The chunks' energy figures go to the ledger in System::combine_contact_sums.)
   static void scatter(System& s, double gx, double gy) {
     Particles& p = s.p_;
     const NeighborList& nl = s.nl_;
@@ -434,20 +434,6 @@ template <class L, bool Periodic> struct ForceKernel<PolygonScene<L>, Periodic, 
         p.torque[i] += r.ti;
       }
     }
-    contact::Tally tally;
-    for (const System::BlockSums& t : s.chunk_sums_) {
-      tally.elastic_normal += t.en;
-      tally.elastic_tangential += t.et;
-      tally.dissipated_normal += t.dn;
-      tally.dissipated_tangential += t.dtg;
-      tally.dissipated_rolling += t.dr;
-    }
-    EnergyLedger& led = s.ledger_;
-    led.elastic_normal = tally.elastic_normal;
-    led.elastic_tangential = tally.elastic_tangential;
-    led.dissipated_normal += tally.dissipated_normal;
-    led.dissipated_tangential += tally.dissipated_tangential;
-    led.dissipated_rolling += tally.dissipated_rolling;
   }
 };
 
