@@ -5,6 +5,7 @@
 //   flow_bench --sizes 1e4,1e5 --solvers direct,cg_amg,cg_jacobi --exchanges 4
 //   flow_bench --sizes 1e6 --solvers cg_amg --csv out/bench/flow.csv
 //   flow_bench --sizes 1e4,1e5,1e6 --solvers cg_amg,cg_gmg --refinements auto
+//   flow_bench --mesh graded.msh --solvers cg_gmg --rtol-only   # DOLFINx's stopping rule
 //
 // 1. mesh the radial_well geometry (r_w = 0.01 m, r_e = 0.1 m, graded) at ~N nodes, directly
 //    or (--refinements L) as a gmsh mesh with sizes x 2^L refined L times; every solver solves
@@ -58,6 +59,9 @@ struct Options {
   int refinements = 0;             // -1 = auto: the coarse mesh keeps >= ~600 nodes
   std::vector<std::string> meshes; // .msh files to run instead of the generated sizes
   bool cold = false; // every exchange a full re-solve: the preconditioner rebuilt, CG from zero
+  // Iterative solves stop at rtol alone, as DOLFINx's do: no flux-balance rule
+  // (SolverOptions::flux_balance, which a coupled run keeps at 1e-9).
+  bool rtol_only = false;
   std::string factorisation = "auto"; // direct: CHOLMOD's simplicial, supernodal or auto
 };
 
@@ -155,6 +159,8 @@ int main(int argc, char** argv) {
       o.meshes = split(value());
     } else if (a == "--cold") {
       o.cold = true;
+    } else if (a == "--rtol-only") {
+      o.rtol_only = true;
     } else if (a == "--factorisation") {
       o.factorisation = value();
     } else {
@@ -162,7 +168,7 @@ int main(int argc, char** argv) {
                    "usage: flow_bench [--sizes 1e4,1e5,1e6] [--solvers direct,cg_amg,cg_jacobi]\n"
                    "                  [--exchanges E] [--rtol R] [--csv FILE] [--direct-limit N]\n"
                    "                  [--mesh-cache DIR] [--refinements L|auto]\n"
-                   "                  [--mesh A.msh,B.msh] [--cold]\n"
+                   "                  [--mesh A.msh,B.msh] [--cold] [--rtol-only]\n"
                    "                  [--factorisation auto|simplicial|supernodal]\n");
       return a == "--help" ? 0 : 2;
     }
@@ -257,6 +263,9 @@ int main(int argc, char** argv) {
       c.solver.rtol = o.rtol;
       c.solver.max_iterations = 200000;
       c.solver.factorisation = o.factorisation;
+      if (o.rtol_only) {
+        c.solver.flux_balance = 0.0;
+      }
       if (o.cold) { // any change of k rebuilds; every solve starts from zero
         c.solver.amg_rebuild_tolerance = 0.0;
         c.solver.warm_start = false;

@@ -173,18 +173,26 @@ def main():
     for rep in range(a.repeat):
         for mode in modes:
             t0 = time.perf_counter()
-            cpp_csv = out / f"cpp_{mode}_{rep}.csv"
-            cmd = [str(bench), "--solvers", cpp_solvers, "--exchanges", str(a.exchanges),
-                   "--rtol", str(a.rtol), "--csv", str(cpp_csv), "--mesh-cache", str(cache),
-                   "--refinements", a.refinements]
-            cmd += ["--mesh", ",".join(files)] if files else ["--sizes", a.sizes]
-            if mode == "cold":
-                cmd.append("--cold")
-            subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+            # The ratio's C++ side stops at rtol alone, DOLFINx's rule; a second process runs
+            # cg_gmg with the flux-balance rule of a coupled run (boundary fluxes balanced to
+            # 1e-9), reported beside it as "cg_gmg+balance".
+            cpp = []
+            for label, extra, solvers in (("", ["--rtol-only"], cpp_solvers),
+                                          ("+balance", [], "cg_gmg")):
+                cpp_csv = out / f"cpp_{mode}{label.replace('+', '_')}_{rep}.csv"
+                cmd = [str(bench), "--solvers", solvers, "--exchanges", str(a.exchanges),
+                       "--rtol", str(a.rtol), "--csv", str(cpp_csv), "--mesh-cache", str(cache),
+                       "--refinements", a.refinements] + extra
+                cmd += ["--mesh", ",".join(files)] if files else ["--sizes", a.sizes]
+                if mode == "cold":
+                    cmd.append("--cold")
+                subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+                with open(cpp_csv) as f:
+                    for r in csv.DictReader(f):
+                        r["solver"] += label
+                        cpp.append(r)
             print(f"repeat {rep + 1}/{a.repeat} {mode}: C++ side done in "
                   f"{time.perf_counter() - t0:.1f} s", file=sys.stderr)
-            with open(cpp_csv) as f:
-                cpp = list(csv.DictReader(f))
             for target in dict.fromkeys(r["target_nodes"] for r in cpp):
                 levels = int(next(r["refinements"] for r in cpp if r["target_nodes"] == target))
                 t = int(float(target))
@@ -260,7 +268,7 @@ def main():
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
-    style = {("C++", "cg_gmg"): "D-", ("C++", "cg_sa"): "v-", ("C++", "cg_amg"): "o-", ("C++", "direct"): "s-", ("FEniCSx", "cg_amg"): "o--",
+    style = {("C++", "cg_gmg"): "D-", ("C++", "cg_gmg+balance"): "d:", ("C++", "cg_sa"): "v-", ("C++", "cg_amg"): "o-", ("C++", "direct"): "s-", ("FEniCSx", "cg_amg"): "o--",
              ("FEniCSx", "cg_amg_tuned"): "^--", ("FEniCSx", "direct"): "s--"}
     for mode in modes:
         for key, fmt in style.items():

@@ -10,14 +10,14 @@ namespace flow::kernels {
 /// r = b - A x (r may be null: the norm only) and returns ||r||^2, in one pass with no
 /// temporary vector.
 double residual_norm2(const SparseMatrix& a, const Eigen::VectorXd& b, const Eigen::VectorXd& x,
-                      Eigen::VectorXd* r) {
+                      Eigen::VectorXd* r, double* sum_out) {
   const int* outer = a.outerIndexPtr();
   const int* inner = a.innerIndexPtr();
   const double* v = a.valuePtr();
   const double* xd = x.data();
   const double* bd = b.data();
   double* rd = r != nullptr ? r->data() : nullptr;
-  double rr = 0.0;
+  double rr = 0.0, total = 0.0;
   const auto n = static_cast<int>(a.rows());
   for (int i = 0; i < n; ++i) {
     double sum = bd[i];
@@ -28,6 +28,10 @@ double residual_norm2(const SparseMatrix& a, const Eigen::VectorXd& b, const Eig
       rd[i] = sum;
     }
     rr += sum * sum;
+    total += sum;
+  }
+  if (sum_out != nullptr) {
+    *sum_out = total;
   }
   return rr;
 }
@@ -71,25 +75,28 @@ double multiply_and_dot(const SparseMatrix& a, const Eigen::VectorXd& p, Eigen::
   return pq;
 }
 
-/// x += alpha p, r -= alpha q, and returns r.r, in one pass.
+/// x += alpha p, r -= alpha q, and returns r.r (and the sum of r's entries in `sum`), in one
+/// pass.
 double update_and_norm2(double alpha, const Eigen::VectorXd& p, const Eigen::VectorXd& q,
-                        Eigen::VectorXd& x, Eigen::VectorXd& r) {
+                        Eigen::VectorXd& x, Eigen::VectorXd& r, double& sum) {
   const double* pd = p.data();
   const double* qd = q.data();
   double* xd = x.data();
   double* rd = r.data();
-  double rr = 0.0;
+  double rr = 0.0, total = 0.0;
   const Eigen::Index n = r.size();
   for (Eigen::Index i = 0; i < n; ++i) {
     xd[i] += alpha * pd[i];
     rd[i] -= alpha * qd[i];
     rr += rd[i] * rd[i];
+    total += rd[i];
   }
+  sum = total;
   return rr;
 }
 
 int pcg(const SparseMatrix& a, const Eigen::VectorXd& b, Eigen::VectorXd& x, double rtol,
-        int max_iterations,
+        double sum_target, int max_iterations,
         const std::function<double(const Eigen::VectorXd&, Eigen::VectorXd&)>& precond,
         double& residual, const std::string& method, PcgWorkspace& work) {
   const Eigen::Index n = b.size();
@@ -103,14 +110,21 @@ int pcg(const SparseMatrix& a, const Eigen::VectorXd& b, Eigen::VectorXd& x, dou
     return 0;
   }
   const double target = rtol * nb;
+  // The sum criterion (a Darcy solve's flux balance) is pursued down to a residual 1e3x below
+  // the target; past that the sum is round-off and the caller's own check decides.
+  auto converged = [&](double rn, double sum) {
+    return rn <= target &&
+           (!(sum_target > 0.0) || std::abs(sum) <= sum_target || rn <= 1e-3 * target);
+  };
   for (Eigen::VectorXd* v : {&work.r, &work.z, &work.p, &work.q}) {
     v->resize(n); // no-op after the first solve
   }
   Eigen::VectorXd &r = work.r, &z = work.z, &p = work.p, &q = work.q;
   int it = 0;
   for (int restart = 0; restart < 5; ++restart) {
-    double rn = std::sqrt(residual_norm2(a, b, x, &r));
-    if (rn <= target) {
+    double sum = 0.0;
+    double rn = std::sqrt(residual_norm2(a, b, x, &r, &sum));
+    if (converged(rn, sum)) {
       residual = rn / nb;
       return it;
     }
@@ -123,12 +137,12 @@ int pcg(const SparseMatrix& a, const Eigen::VectorXd& b, Eigen::VectorXd& x, dou
         throw SolverError(method + ": matrix or preconditioner not positive definite (p.Ap = " +
                           std::to_string(pq) + " at iteration " + std::to_string(it) + ")");
       }
-      rn = std::sqrt(update_and_norm2(rz / pq, p, q, x, r));
+      rn = std::sqrt(update_and_norm2(rz / pq, p, q, x, r, sum));
       if (!std::isfinite(rn)) {
         throw SolverError(method + ": residual became non-finite at iteration " +
                           std::to_string(it));
       }
-      if (rn <= target) {
+      if (converged(rn, sum)) {
         break;
       }
       const double rz_new = precond(r, z);

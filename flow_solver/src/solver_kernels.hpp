@@ -20,9 +20,10 @@ namespace flow::kernels {
 using coupler::Clock;
 using coupler::seconds_since;
 
-/// r = b - A x (r may be null: the norm only) and returns ||r||^2.
+/// r = b - A x (r may be null: the norm only) and returns ||r||^2; the sum of r's entries in
+/// *sum when given.
 double residual_norm2(const SparseMatrix& a, const Eigen::VectorXd& b, const Eigen::VectorXd& x,
-                      Eigen::VectorXd* r);
+                      Eigen::VectorXd* r, double* sum = nullptr);
 /// ||b - A x|| / ||b||.
 double relative_residual(const SparseMatrix& a, const Eigen::VectorXd& b, const Eigen::VectorXd& x);
 
@@ -32,11 +33,13 @@ struct PcgWorkspace {
   Eigen::VectorXd r, z, p, q;
 };
 
-/// Preconditioned CG from x (resized to zero if empty) until ||b - A x|| <= rtol ||b||;
-/// `precond(r, z)` applies M^-1 and returns r.z. Returns the iterations; throws SolverError
-/// (naming `method`) when it does not converge or the operator is not positive definite.
+/// Preconditioned CG from x (resized to zero if empty) until ||b - A x|| <= rtol ||b|| and,
+/// with sum_target > 0, |sum_i (b - A x)_i| <= sum_target (given up once ||b - A x|| is 1e3x
+/// below its target: round-off); `precond(r, z)` applies M^-1 and returns r.z. Returns the
+/// iterations; throws SolverError (naming `method`) when it does not converge or the operator
+/// is not positive definite.
 int pcg(const SparseMatrix& a, const Eigen::VectorXd& b, Eigen::VectorXd& x, double rtol,
-        int max_iterations,
+        double sum_target, int max_iterations,
         const std::function<double(const Eigen::VectorXd&, Eigen::VectorXd&)>& precond,
         double& residual, const std::string& method, PcgWorkspace& work);
 

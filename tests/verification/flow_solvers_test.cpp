@@ -134,6 +134,32 @@ TEST(FlowSolvers, AmgHierarchyIsReusedWhileKChangesLittle) {
   EXPECT_FALSE(rebuilt.solve.setup_reused);
 }
 
+// At rtol 1e-8 alone a warm solve leaves the boundary fluxes unbalanced by more than the
+// flux-balance rule's 1e-9; the project's own CG solvers meet the rule inside the same Krylov
+// run (the imbalance is -t times the sum of the free rows' residual), not by the restarted,
+// 100x tighter solves of compute_fluxes: no tightening on a warm exchange.
+TEST(FlowSolvers, FluxBalanceIsMetInsideTheWarmCgRun) {
+  for (const char* kind : {"cg_gmg", "cg_sa", "cg_jacobi"}) {
+    flow::FlowConfig c = config(kind);
+    c.solver.rtol = 1e-8;
+    flow::FlowConfig off = c;
+    off.solver.flux_balance = 0.0;
+    flow::DarcyModel with_rule(mesh(), c), without(mesh(), off);
+    for (flow::DarcyModel* m : {&with_rule, &without}) {
+      m->set_porosity(porosity(0.0));
+      m->solve();
+      m->set_porosity(porosity(0.3));
+    }
+    const auto plain = without.solve();
+    const auto ruled = with_rule.solve();
+    EXPECT_EQ(plain.tightened, 0) << kind;
+    EXPECT_GT(plain.mass_balance, c.solver.flux_balance) << kind << ": the scene needs the rule";
+    EXPECT_LE(ruled.mass_balance, c.solver.flux_balance) << kind;
+    EXPECT_EQ(ruled.tightened, 0) << kind << ": met by a restarted solve, not inside CG";
+    EXPECT_GE(ruled.solve.iterations, plain.solve.iterations) << kind;
+  }
+}
+
 /// A perforation mesh of about 3e4 unknowns (bench/flow's sizing rule).
 const coupler::CouplingMesh& fine_mesh() {
   static const coupler::CouplingMesh m = [] {

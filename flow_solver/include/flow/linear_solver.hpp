@@ -27,7 +27,9 @@
 ///                 the mesh has a hierarchy, else cg_sa.
 ///
 /// Convergence is checked on the true residual ||b - A x|| <= rtol ||b||; a solve that does
-/// not get there throws SolverError.
+/// not get there throws SolverError. The project's own CG loops can also require the sum of the
+/// residual's entries to be small (set_sum_target): the Darcy model's flux balance, met inside
+/// the same Krylov run instead of a restarted, tighter solve.
 
 #include "flow/darcy_system.hpp"
 
@@ -56,9 +58,16 @@ struct SolverOptions {
   /// Iterative solves start from the last solution (a coupled run's exchanges); false starts
   /// each from zero (bench/flow_vs_fenicsx --mode cold: the like-for-like full re-solve).
   bool warm_start = true;
+  /// Relative imbalance of the boundary fluxes an iterative Darcy solve goes on to (below the
+  /// fluid_mass check's default 1e-8: at rtol alone a solve can leave ~5e-8); 0 stops at rtol
+  /// alone (bench/flow_vs_fenicsx: the same stopping rule as DOLFINx's).
+  double flux_balance = 1e-9;
   /// direct: CHOLMOD's "simplicial" (no BLAS) or "supernodal" (dense blocks through the BLAS)
   /// factorisation, or "auto": by the size and the BLAS loaded (resolve_factorisation).
   std::string factorisation;
+  /// Set by the model per solve (LinearSolver::set_sum_target), not a case key: CG also goes on
+  /// until |sum_i (b - A x)_i| <= sum_target, the flux balance of a Darcy solve (0: off).
+  double sum_target = 0.0;
 };
 
 struct SolveStats {
@@ -90,6 +99,9 @@ public:
   virtual SolveStats solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) = 0;
   /// The relative residual an iterative solver stops at (a direct solver ignores it).
   virtual void set_rtol(double rtol) { (void)rtol; }
+  /// The project's own CG solvers (cg_gmg, cg_sa, cg_jacobi) also stop only once the sum of the
+  /// residual's entries is within `target` (0: off); the others ignore it.
+  virtual void set_sum_target(double target) { (void)target; }
   virtual bool iterative() const { return false; }
 };
 
