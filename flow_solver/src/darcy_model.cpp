@@ -108,13 +108,10 @@ void DarcyModel::solve_linear(DarcySolveReport& st) {
   if (!solver_options_.warm_start) {
     x_.setZero();
   }
-  // The imbalance of the boundary fluxes is -t sum_i r_i over the free rows (K 1 = 0), so
-  // CG can meet compute_fluxes' balance in the same run, judged on the last solve's flux
-  // scale (half the tolerance, as the scale moves between exchanges), instead of a restarted
-  // solve 100x tighter. compute_fluxes still checks the fluxes themselves.
-  solver_->set_sum_target(flux_scale_ > 0.0 ? 0.5 * solver_options_.flux_balance * flux_scale_ /
-                                                  system_.thickness()
-                                            : 0.0);
+  // The imbalance of the boundary fluxes is -t sum_i r_i over the free rows (K 1 = 0): the
+  // project's own CG keeps that sum at zero (deflation by the constant vector), so
+  // compute_fluxes finds them balanced without a tighter solve; it still checks.
+  solver_->set_balanced(solver_options_.flux_balance > 0.0);
   st.solve = solver_->solve(system_.rhs(), x_);
   system_.expand(x_, pressure_);
 }
@@ -127,7 +124,6 @@ double DarcyModel::flux_balance() {
     (q < 0.0 ? inflow : outflow) += std::abs(q);
   }
   const double scale = std::max({inflow, outflow, std::abs(system_.total_source())});
-  flux_scale_ = scale;
   return scale > 0.0 ? std::abs(sum) / scale : 0.0;
 }
 
@@ -136,10 +132,10 @@ void DarcyModel::compute_fluxes(DarcySolveReport& st) {
   // closed the mass balance.
   st.mass_balance = flux_balance();
   // A relative residual of rtol does not bound the flux where k spans many orders (a 1e8
-  // contrast left 4e-4 of the flux unbalanced at rtol 1e-10): where CG's own sum criterion
-  // (solve_linear) did not get there (the first solve, hypre's CG, a scale that moved), an
-  // iterative solve goes on, from where it stopped, with a 100x tighter residual until the
-  // boundary fluxes balance to solver.flux_balance or round-off stops it.
+  // contrast left 4e-4 of the flux unbalanced at rtol 1e-10): where the CG was not deflated
+  // (hypre's cg_amg) or round-off is left, an iterative solve goes on, from where it stopped, with
+  // a 100x tighter residual until the boundary fluxes balance to solver.flux_balance or round-off
+  // stops it.
   const double balance = solver_options_.flux_balance;
   if (!solver_->iterative() || !(balance > 0.0) || st.mass_balance <= balance) {
     return;

@@ -67,7 +67,7 @@ private:
 class CgGmgSolver final : public LinearSolver {
 public:
   void set_rtol(double rtol) override { options_.rtol = rtol; }
-  void set_sum_target(double target) override { options_.sum_target = target; }
+  void set_balanced(bool balanced) override { options_.balanced = balanced; }
   bool iterative() const override { return true; }
   /// `transfers` coarsest first (transfers.back() prolongs to the finest level); none: a mesh
   /// already as small as a coarsest level, solved by its factor.

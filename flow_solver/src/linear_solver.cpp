@@ -13,7 +13,7 @@ using namespace kernels;
 class CgJacobiSolver final : public LinearSolver {
 public:
   void set_rtol(double rtol) override { options_.rtol = rtol; }
-  void set_sum_target(double target) override { options_.sum_target = target; }
+  void set_balanced(bool balanced) override { options_.balanced = balanced; }
   bool iterative() const override { return true; }
   explicit CgJacobiSolver(const SolverOptions& o) : options_(o) {}
   std::string name() const override { return "cg_jacobi"; }
@@ -29,7 +29,7 @@ public:
     s.setup_seconds = setup_seconds_;
     const auto t0 = Clock::now();
     s.iterations = pcg(
-        *a_, b, x, options_.rtol, options_.sum_target, options_.max_iterations,
+        *a_, b, x, options_.rtol, options_.balanced, options_.max_iterations,
         [&](const Eigen::VectorXd& r, Eigen::VectorXd& z) {
           z = inv_diag_.cwiseProduct(r);
           return r.dot(z);

@@ -113,7 +113,7 @@ public:
       s.residual = relative_residual(a, b, x);
     } else {
       s.iterations = pcg(
-          a, b, x, o.rtol, o.sum_target, o.max_iterations,
+          a, b, x, o.rtol, o.balanced, o.max_iterations,
           [&](const Eigen::VectorXd& r, Eigen::VectorXd& z) { return vcycle(t, 0, r, z); },
           s.residual, who, work_);
     }

@@ -323,7 +323,7 @@ public:
   explicit CgSaSolver(const SolverOptions& o) : options_(o) {}
   std::string name() const override { return "cg_sa"; }
   void set_rtol(double rtol) override { options_.rtol = rtol; }
-  void set_sum_target(double target) override { options_.sum_target = target; }
+  void set_balanced(bool balanced) override { options_.balanced = balanced; }
   bool iterative() const override { return true; }
   bool wants_single_copy() const override { return true; }
   void update(const SparseMatrix& a, bool rebuild) override { update(a, rebuild, SingleCopy{}); }

@@ -10,7 +10,7 @@ namespace flow::kernels {
 /// r = b - A x (r may be null: the norm only) and returns ||r||^2, in one pass with no
 /// temporary vector.
 double residual_norm2(const SparseMatrix& a, const Eigen::VectorXd& b, const Eigen::VectorXd& x,
-                      Eigen::VectorXd* r, double* sum_out) {
+                      Eigen::VectorXd* r, double* sum_out, Ones* ones) {
   const int* outer = a.outerIndexPtr();
   const int* inner = a.innerIndexPtr();
   const double* v = a.valuePtr();
@@ -19,6 +19,11 @@ double residual_norm2(const SparseMatrix& a, const Eigen::VectorXd& b, const Eig
   double* rd = r != nullptr ? r->data() : nullptr;
   double rr = 0.0, total = 0.0;
   const auto n = static_cast<int>(a.rows());
+  if (ones != nullptr) {
+    ones->rows.clear();
+    ones->value.clear();
+    ones->total = ones->norm2 = 0.0;
+  }
   for (int i = 0; i < n; ++i) {
     double sum = bd[i];
     for (int k = outer[i]; k < outer[i + 1]; ++k) {
@@ -29,6 +34,21 @@ double residual_norm2(const SparseMatrix& a, const Eigen::VectorXd& b, const Eig
     }
     rr += sum * sum;
     total += sum;
+    if (ones != nullptr) {
+      // Row i of A 1. A stiffness row away from held values sums to zero; its round-off
+      // (~1e-16 of the diagonal) is dropped, so A 1 is exact and stored for those rows only.
+      double row = 0.0, diag = 0.0;
+      for (int k = outer[i]; k < outer[i + 1]; ++k) {
+        row += v[k];
+        diag = inner[k] == i ? v[k] : diag;
+      }
+      if (std::abs(row) > 1e-10 * std::abs(diag)) {
+        ones->rows.push_back(i);
+        ones->value.push_back(row);
+        ones->total += row;
+        ones->norm2 += row * row;
+      }
+    }
   }
   if (sum_out != nullptr) {
     *sum_out = total;
@@ -75,28 +95,34 @@ double multiply_and_dot(const SparseMatrix& a, const Eigen::VectorXd& p, Eigen::
   return pq;
 }
 
-/// x += alpha p, r -= alpha q, and returns r.r (and the sum of r's entries in `sum`), in one
-/// pass.
+/// x += alpha p, r -= alpha q, and returns r.r, in one pass.
 double update_and_norm2(double alpha, const Eigen::VectorXd& p, const Eigen::VectorXd& q,
-                        Eigen::VectorXd& x, Eigen::VectorXd& r, double& sum) {
+                        Eigen::VectorXd& x, Eigen::VectorXd& r) {
   const double* pd = p.data();
   const double* qd = q.data();
   double* xd = x.data();
   double* rd = r.data();
-  double rr = 0.0, total = 0.0;
+  double rr = 0.0;
   const Eigen::Index n = r.size();
   for (Eigen::Index i = 0; i < n; ++i) {
     xd[i] += alpha * pd[i];
     rd[i] -= alpha * qd[i];
     rr += rd[i] * rd[i];
-    total += rd[i];
   }
-  sum = total;
   return rr;
 }
 
+/// (A 1) . v over the rows where A 1 is not zero.
+double ones_dot(const Ones& ones, const Eigen::VectorXd& v) {
+  double d = 0.0;
+  for (std::size_t k = 0; k < ones.rows.size(); ++k) {
+    d += ones.value[k] * v[ones.rows[k]];
+  }
+  return d;
+}
+
 int pcg(const SparseMatrix& a, const Eigen::VectorXd& b, Eigen::VectorXd& x, double rtol,
-        double sum_target, int max_iterations,
+        bool balanced, int max_iterations,
         const std::function<double(const Eigen::VectorXd&, Eigen::VectorXd&)>& precond,
         double& residual, const std::string& method, PcgWorkspace& work) {
   const Eigen::Index n = b.size();
@@ -110,26 +136,39 @@ int pcg(const SparseMatrix& a, const Eigen::VectorXd& b, Eigen::VectorXd& x, dou
     return 0;
   }
   const double target = rtol * nb;
-  // The sum criterion (a Darcy solve's flux balance) is pursued down to a residual 1e3x below
-  // the target; past that the sum is round-off and the caller's own check decides.
-  auto converged = [&](double rn, double sum) {
-    return rn <= target &&
-           (!(sum_target > 0.0) || std::abs(sum) <= sum_target || rn <= 1e-3 * target);
-  };
   for (Eigen::VectorXd* v : {&work.r, &work.z, &work.p, &work.q}) {
     v->resize(n); // no-op after the first solve
   }
   Eigen::VectorXd &r = work.r, &z = work.z, &p = work.p, &q = work.q;
+  Ones& ones = work.ones;
+  // Deflation by the constant vector w = 1 (Saad et al., SIAM J. Sci. Comput. 21, 2000): x
+  // moves along w until 1.r = 0, and every search direction is made A-orthogonal to w, so
+  // 1.r stays zero at every iterate. For the Darcy block 1.r is the boundary fluxes'
+  // imbalance over the thickness, which then balances to round-off at the CG's own rtol.
+  // Its cost: a dot product over the rows next to held values per iteration.
+  bool deflate = balanced;
   int it = 0;
   for (int restart = 0; restart < 5; ++restart) {
     double sum = 0.0;
-    double rn = std::sqrt(residual_norm2(a, b, x, &r, &sum));
-    if (converged(rn, sum)) {
+    double rr = residual_norm2(a, b, x, &r, &sum, deflate && restart == 0 ? &ones : nullptr);
+    deflate = deflate && ones.total > 0.0;
+    if (deflate) { // x += c 1, r -= c A 1, with c such that 1.r = 0
+      const double c = sum / ones.total;
+      const double wr = ones_dot(ones, r);
+      x.array() += c;
+      for (std::size_t k = 0; k < ones.rows.size(); ++k) {
+        r[ones.rows[k]] -= c * ones.value[k];
+      }
+      rr = std::max(rr - 2.0 * c * wr + c * c * ones.norm2, 0.0);
+    }
+    double rn = std::sqrt(rr);
+    if (rn <= target) {
       residual = rn / nb;
       return it;
     }
     double rz = precond(r, z);
-    p = z;
+    const double mu0 = deflate ? ones_dot(ones, z) / ones.total : 0.0;
+    p = z.array() - mu0;
     while (it < max_iterations) {
       ++it;
       const double pq = multiply_and_dot(a, p, q);
@@ -137,16 +176,22 @@ int pcg(const SparseMatrix& a, const Eigen::VectorXd& b, Eigen::VectorXd& x, dou
         throw SolverError(method + ": matrix or preconditioner not positive definite (p.Ap = " +
                           std::to_string(pq) + " at iteration " + std::to_string(it) + ")");
       }
-      rn = std::sqrt(update_and_norm2(rz / pq, p, q, x, r, sum));
+      rn = std::sqrt(update_and_norm2(rz / pq, p, q, x, r));
       if (!std::isfinite(rn)) {
         throw SolverError(method + ": residual became non-finite at iteration " +
                           std::to_string(it));
       }
-      if (converged(rn, sum)) {
+      if (rn <= target) {
         break;
       }
       const double rz_new = precond(r, z);
-      p = z + (rz_new / rz) * p;
+      const double beta = rz_new / rz;
+      const double mu = deflate ? ones_dot(ones, z) / ones.total : 0.0;
+      double* pd = p.data();
+      const double* zd = z.data();
+      for (Eigen::Index i = 0; i < n; ++i) {
+        pd[i] = zd[i] + beta * pd[i] - mu;
+      }
       rz = rz_new;
     }
     if (it >= max_iterations) {

@@ -20,10 +20,18 @@ namespace flow::kernels {
 using coupler::Clock;
 using coupler::seconds_since;
 
+/// A 1 where it is not zero (the rows next to held values of a stiffness matrix), 1^T A 1 and
+/// ||A 1||^2: the deflation of CG by the constant vector.
+struct Ones {
+  std::vector<int> rows;
+  std::vector<double> value;
+  double total = 0.0, norm2 = 0.0;
+};
+
 /// r = b - A x (r may be null: the norm only) and returns ||r||^2; the sum of r's entries in
-/// *sum when given.
+/// *sum and A 1 in *ones when given.
 double residual_norm2(const SparseMatrix& a, const Eigen::VectorXd& b, const Eigen::VectorXd& x,
-                      Eigen::VectorXd* r, double* sum = nullptr);
+                      Eigen::VectorXd* r, double* sum = nullptr, Ones* ones = nullptr);
 /// ||b - A x|| / ||b||.
 double relative_residual(const SparseMatrix& a, const Eigen::VectorXd& b, const Eigen::VectorXd& x);
 
@@ -31,15 +39,16 @@ double relative_residual(const SparseMatrix& a, const Eigen::VectorXd& b, const 
 /// page-faulting) 35 MB per exchange is not free.
 struct PcgWorkspace {
   Eigen::VectorXd r, z, p, q;
+  Ones ones;
 };
 
-/// Preconditioned CG from x (resized to zero if empty) until ||b - A x|| <= rtol ||b|| and,
-/// with sum_target > 0, |sum_i (b - A x)_i| <= sum_target (given up once ||b - A x|| is 1e3x
-/// below its target: round-off); `precond(r, z)` applies M^-1 and returns r.z. Returns the
+/// Preconditioned CG from x (resized to zero if empty) until ||b - A x|| <= rtol ||b||;
+/// `balanced`: deflated by the constant vector, so sum_i (b - A x)_i = 0 at every iterate (the
+/// Darcy block's flux balance). `precond(r, z)` applies M^-1 and returns r.z. Returns the
 /// iterations; throws SolverError (naming `method`) when it does not converge or the operator
 /// is not positive definite.
 int pcg(const SparseMatrix& a, const Eigen::VectorXd& b, Eigen::VectorXd& x, double rtol,
-        double sum_target, int max_iterations,
+        bool balanced, int max_iterations,
         const std::function<double(const Eigen::VectorXd&, Eigen::VectorXd&)>& precond,
         double& residual, const std::string& method, PcgWorkspace& work);
 

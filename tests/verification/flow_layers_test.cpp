@@ -8,6 +8,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include <algorithm>
 #include <string>
 
@@ -80,13 +82,17 @@ TEST(FlowLayers, ContrastOf1e8AndACloggedBandWithEverySolver) {
         ASSERT_GT(k_hi / k_lo, 1e8); // the contrast the case asks for
       }
       const double expected = kWidth / (0.6 / k_hi + 0.4 / k_lo);
-      // The direct solve to round-off. An iterative one goes on until the boundary fluxes
-      // balance to 1e-9 (DarcyModel::solve); what remains is the low band's pressure, which a
-      // residual dominated by the high bands barely sees: measured 1.9e-7 (cg_amg) at 1e8 and
-      // 1.9e-5 / 3.8e-5 (cg_amg / cg_jacobi) at the clogged band's 1e10 (before the
-      // tightening: 3.6e-4 and 3.7 %). Bounds: 10x those.
+      // The direct solve to round-off. An iterative one balances the boundary fluxes (the
+      // project's CG deflated by the constant vector; cg_amg going on until they balance to
+      // 1e-9, DarcyModel::solve); what remains is the low band's pressure, which a residual
+      // dominated by the high bands barely sees: measured 1.9e-7 / 1.4e-7 (cg_amg / cg_jacobi)
+      // at 1e8 and 1.9e-5 / 1.3e-5 at the clogged band's 1e10, cg_sa and cg_gmg 3e-15 (without
+      // the balance: 3.6e-4 and 3.7 %). Bounds: 10x the largest.
       const double tol = solver == "direct" ? 1e-9 : phi_low > 0.0 ? 2e-6 : 4e-4;
-      EXPECT_NEAR(effective_k(c) / expected, 1.0, tol) << solver << " phi_low " << phi_low;
+      const double ratio = effective_k(c) / expected;
+      std::printf("%-9s phi_low %5.3f: effective k / series k - 1 = %9.2e\n", solver.c_str(),
+                  phi_low, ratio - 1.0);
+      EXPECT_NEAR(ratio, 1.0, tol) << solver << " phi_low " << phi_low;
     }
   }
 }

@@ -135,9 +135,10 @@ TEST(FlowSolvers, AmgHierarchyIsReusedWhileKChangesLittle) {
 }
 
 // At rtol 1e-8 alone a warm solve leaves the boundary fluxes unbalanced by more than the
-// flux-balance rule's 1e-9; the project's own CG solvers meet the rule inside the same Krylov
-// run (the imbalance is -t times the sum of the free rows' residual), not by the restarted,
-// 100x tighter solves of compute_fluxes: no tightening on a warm exchange.
+// flux-balance rule's 1e-9. The imbalance is -t times the sum of the free rows' residual, which
+// the project's own CG keeps at zero (deflation by the constant vector): the fluxes balance to
+// round-off at the same rtol, with no restarted, 100x tighter solve (compute_fluxes' fallback)
+// and no more iterations than the plain CG (one allowed: a different Krylov space).
 TEST(FlowSolvers, FluxBalanceIsMetInsideTheWarmCgRun) {
   for (const char* kind : {"cg_gmg", "cg_sa", "cg_jacobi"}) {
     flow::FlowConfig c = config(kind);
@@ -152,11 +153,14 @@ TEST(FlowSolvers, FluxBalanceIsMetInsideTheWarmCgRun) {
     }
     const auto plain = without.solve();
     const auto ruled = with_rule.solve();
+    std::printf("%-9s plain: %d its, imbalance %.2e; deflated: %d its, imbalance %.2e\n", kind,
+                plain.solve.iterations, plain.mass_balance, ruled.solve.iterations,
+                ruled.mass_balance);
     EXPECT_EQ(plain.tightened, 0) << kind;
     EXPECT_GT(plain.mass_balance, c.solver.flux_balance) << kind << ": the scene needs the rule";
-    EXPECT_LE(ruled.mass_balance, c.solver.flux_balance) << kind;
+    EXPECT_LT(ruled.mass_balance, 1e-3 * c.solver.flux_balance) << kind << ": not round-off";
     EXPECT_EQ(ruled.tightened, 0) << kind << ": met by a restarted solve, not inside CG";
-    EXPECT_GE(ruled.solve.iterations, plain.solve.iterations) << kind;
+    EXPECT_LE(ruled.solve.iterations, plain.solve.iterations + 1) << kind;
   }
 }
 

@@ -78,7 +78,6 @@ private:
   std::vector<double> k_next_;
   PermeabilityReport last_report_;
   Eigen::VectorXd x_;
-  double flux_scale_ = 0.0; // m^3/s, the larger of in- and outflow at the last balance (0: none)
   bool have_setup_ = false;
 };
 

@@ -85,7 +85,6 @@ public:
   std::vector<double> pressure_gradient(std::span<const double> pressure) const;
   /// Total load t * sum f (m^3/s), the source term of the mass balance.
   double total_source() const;
-  double thickness() const { return thickness_; } ///< m
 
 private:
   /// assemble_system's pass over K's rows; Single also writes single_copy().

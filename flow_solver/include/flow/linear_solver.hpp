@@ -27,9 +27,9 @@
 ///                 the mesh has a hierarchy, else cg_sa.
 ///
 /// Convergence is checked on the true residual ||b - A x|| <= rtol ||b||; a solve that does
-/// not get there throws SolverError. The project's own CG loops can also require the sum of the
-/// residual's entries to be small (set_sum_target): the Darcy model's flux balance, met inside
-/// the same Krylov run instead of a restarted, tighter solve.
+/// not get there throws SolverError. The project's own CG loops can also keep the sum of the
+/// residual's entries at zero (set_balanced: CG deflated by the constant vector), which is the
+/// Darcy model's flux balance, at no extra iterations.
 
 #include "flow/darcy_system.hpp"
 
@@ -65,9 +65,9 @@ struct SolverOptions {
   /// direct: CHOLMOD's "simplicial" (no BLAS) or "supernodal" (dense blocks through the BLAS)
   /// factorisation, or "auto": by the size and the BLAS loaded (resolve_factorisation).
   std::string factorisation;
-  /// Set by the model per solve (LinearSolver::set_sum_target), not a case key: CG also goes on
-  /// until |sum_i (b - A x)_i| <= sum_target, the flux balance of a Darcy solve (0: off).
-  double sum_target = 0.0;
+  /// Set by the model (LinearSolver::set_balanced), not a case key: the project's own CG keeps
+  /// sum_i (b - A x)_i at zero, the flux balance of a Darcy solve.
+  bool balanced = false;
 };
 
 struct SolveStats {
@@ -99,9 +99,9 @@ public:
   virtual SolveStats solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) = 0;
   /// The relative residual an iterative solver stops at (a direct solver ignores it).
   virtual void set_rtol(double rtol) { (void)rtol; }
-  /// The project's own CG solvers (cg_gmg, cg_sa, cg_jacobi) also stop only once the sum of the
-  /// residual's entries is within `target` (0: off); the others ignore it.
-  virtual void set_sum_target(double target) { (void)target; }
+  /// The project's own CG solvers (cg_gmg, cg_sa, cg_jacobi) keep the sum of the residual's
+  /// entries at zero (CG deflated by the constant vector); the others ignore it.
+  virtual void set_balanced(bool balanced) { (void)balanced; }
   virtual bool iterative() const { return false; }
 };
 
