@@ -134,8 +134,8 @@ void DarcyModel::compute_fluxes(DarcySolveReport& st) {
   // A relative residual of rtol does not bound the flux where k spans many orders (a 1e8
   // contrast left 4e-4 of the flux unbalanced at rtol 1e-10): where the CG was not deflated
   // (hypre's cg_amg) or round-off is left, an iterative solve goes on, from where it stopped, with
-  // a 100x tighter residual until the boundary fluxes balance to solver.flux_balance or round-off
-  // stops it.
+  // a 100x tighter residual until the boundary fluxes balance to SolverOptions::flux_balance or
+  // round-off stops it.
   const double balance = solver_options_.flux_balance;
   if (!solver_->iterative() || !(balance > 0.0) || st.mass_balance <= balance) {
     return;
