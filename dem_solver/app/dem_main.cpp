@@ -626,6 +626,8 @@ int run_cosim(const Options& o) {
   const auto since = [](Clock::time_point t0) {
     return std::chrono::duration<double>(Clock::now() - t0).count();
   };
+  std::size_t removals_counted = 0;
+  double n_sink = 0.0, n_out = 0.0, removed_area = 0.0;
   auto capture = [&](std::int64_t k, std::int64_t steps, bool final) {
     const auto t0 = Clock::now();
     dem::coupling::BoundaryState b;
@@ -644,8 +646,9 @@ int run_cosim(const Options& o) {
     b.shapes = dem::coupling::shapes_of(s.particles());
     b.ids = s.particles().id;
     // Inventory: n_initial = n_particles (in the domain now) + n_removed (the sink) + n_left.
-    double n_sink = 0.0, n_out = 0.0, removed_area = 0.0;
-    for (const dem::Removal& r : s.removals()) {
+    // The removals only grow: each is counted once, in order (the same sums as a full pass).
+    for (; removals_counted < s.removals().size(); ++removals_counted) {
+      const dem::Removal& r = s.removals()[removals_counted];
       if (r.reason == dem::RemovalReason::Sink) {
         n_sink += 1.0;
         removed_area += std::numbers::pi * r.radius * r.radius;
@@ -725,10 +728,12 @@ int run_cosim(const Options& o) {
       force_change = !had_force ? -1.0 : mag > 0.0 ? diff / mag : 0.0;
       had_force = true;
     }
-    double accel = 0.0; // the largest |F| / m, m/s^2
+    double accel2 = 0.0; // the largest (|F| / m)^2, (m/s^2)^2: one square root, not N hypot
     for (std::size_t i = 0; i < p.size(); ++i) {
-      accel = std::max(accel, std::hypot(f.fx[i], f.fy[i]) * p.inv_mass[i]);
+      const double im = p.inv_mass[i];
+      accel2 = std::max(accel2, (f.fx[i] * f.fx[i] + f.fy[i] * f.fy[i]) * (im * im));
     }
+    const double accel = std::sqrt(accel2);
     move_time = accel > 0.0 ? std::sqrt(2.0 * move_fraction * h_min / accel)
                             : std::numeric_limits<double>::infinity();
     s.set_external_forces(std::move(f.fx), std::move(f.fy));

@@ -107,8 +107,15 @@ public:
       : name_(name), type_(type), cols_(cols) {
     const int rank = cols > 0 ? 2 : 1;
     hsize_t dims[2] = {0, cols}, maxdims[2] = {H5S_UNLIMITED, cols};
-    // One window per chunk (capped at ~1 MiB) keeps each append a single chunk write.
-    hsize_t chunk[2] = {1, std::max<hsize_t>(1, std::min<hsize_t>(cols, 131072))};
+    // A field row (a value per triangle or node) is a chunk of its own (capped at ~1 MiB), so
+    // each append is one chunk write, and it bypasses the chunk cache: written when appended,
+    // not all at the next H5Fflush. Short rows (a participant's figures) share chunks of
+    // ~64 KiB: one chunk per window of those cost a B-tree insert each (9 ms at a flush of 227
+    // windows).
+    const hsize_t bytes = H5Tget_size(type) * std::max<hsize_t>(cols, 1);
+    const bool field = rank == 2 && bytes >= 16384;
+    hsize_t chunk[2] = {field ? 1 : std::max<hsize_t>(1, 65536 / bytes),
+                        std::max<hsize_t>(1, std::min<hsize_t>(cols, 131072))};
     if (rank == 1) {
       chunk[0] = 1024;
     }
@@ -118,8 +125,13 @@ public:
     if (fill) {
       H5Pset_fill_value(dcpl, type, fill);
     }
-    id_ = check(H5Dcreate2(loc, name.c_str(), type, space, H5P_DEFAULT, dcpl, H5P_DEFAULT),
+    const hid_t dapl = H5Pcreate(H5P_DATASET_ACCESS);
+    if (field) {
+      H5Pset_chunk_cache(dapl, 0, 0, 1.0);
+    }
+    id_ = check(H5Dcreate2(loc, name.c_str(), type, space, H5P_DEFAULT, dcpl, dapl),
                 "create dataset " + name);
+    H5Pclose(dapl);
     H5Pclose(dcpl);
     H5Sclose(space);
   }
@@ -513,6 +525,12 @@ void Recorder::record(const WindowRecord& w) {
   if (flush_interval_ <= 0.0) {
     flush();
   } else {
+    // The per-triangle and per-node rows are most of the bytes: written each window (a chunk
+    // each), so the flush at the interval is the small datasets' and never stalls a window by
+    // tens of ms (214 windows of a 2,258-triangle mesh took 29 ms in one flush).
+    for (auto* d : {&m.porosity, &m.pressure, &m.shadow_pressure}) {
+      d->flush();
+    }
     flush_if_due();
   }
 }
@@ -561,9 +579,14 @@ void Recorder::flush() {
   timing_flushed_ = timing_rows_;
   // The XDMF grows by a grid per row and is rewritten whole: after every row that is quadratic
   // in the windows (most of cosim's time at exchange_every = 1). At most twice a second, and
-  // at close(), keeps a live view current without that.
-  if (!xdmf_written_ || flush_time_ - xdmf_time_ >= std::chrono::milliseconds(500)) {
+  // no sooner than 50 rewrites' time after the last (a long run's file is MBs: its rewrites
+  // stay within 2 % of cosim's time), and at close(), keeps a live view current without that.
+  const auto since_xdmf = flush_time_ - xdmf_time_;
+  if (!xdmf_written_ ||
+      (since_xdmf >= std::chrono::milliseconds(500) && since_xdmf >= 50 * xdmf_seconds_)) {
+    const auto t0 = std::chrono::steady_clock::now();
     write_xdmf();
+    xdmf_seconds_ = std::chrono::steady_clock::now() - t0;
     xdmf_time_ = flush_time_;
     xdmf_written_ = true;
   }

@@ -147,7 +147,8 @@ private:
   bool shadow_;
   std::vector<double> times_;
   std::vector<bool> has_pressure_;
-  std::chrono::steady_clock::time_point xdmf_time_; ///< last XDMF rewrite during the run
+  std::chrono::steady_clock::time_point xdmf_time_;    ///< last XDMF rewrite during the run
+  std::chrono::steady_clock::duration xdmf_seconds_{}; ///< how long that rewrite took
   bool xdmf_written_ = false;
   double flush_interval_ = 0.0;                      ///< s
   std::chrono::steady_clock::time_point flush_time_; ///< last flush
