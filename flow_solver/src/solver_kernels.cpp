@@ -67,13 +67,6 @@ double relative_residual(const SparseMatrix& a, const Eigen::VectorXd& b,
   return nb > 0.0 ? nr / nb : nr;
 }
 
-/// Preconditioned CG on the true residual. `precond(r, z)` applies M^-1 and returns r.z (a
-/// preconditioner can form it while it writes z, saving a pass). The recursive
-/// residual drifts from the true one at tight tolerances, so after it converges the true
-/// residual is recomputed and CG restarted from there if it is still above the target.
-/// CG's four work vectors, kept by a solver across solves: at 1e6 unknowns allocating (and
-/// page-faulting) 35 MB per exchange is not free.
-
 /// q = A p and returns p.q: one pass over p and q instead of two (CG's vector work is
 /// bandwidth bound).
 double multiply_and_dot(const SparseMatrix& a, const Eigen::VectorXd& p, Eigen::VectorXd& q) {
@@ -121,6 +114,10 @@ double ones_dot(const Ones& ones, const Eigen::VectorXd& v) {
   return d;
 }
 
+/// Preconditioned CG on the true residual. `precond(r, z)` applies M^-1 and returns r.z (a
+/// preconditioner can form it while it writes z, saving a pass). The recursive residual
+/// drifts from the true one at tight tolerances, so after it converges the true residual is
+/// recomputed and CG restarted from there if it is still above the target.
 int pcg(const SparseMatrix& a, const Eigen::VectorXd& b, Eigen::VectorXd& x, double rtol,
         bool balanced, int max_iterations,
         const std::function<double(const Eigen::VectorXd&, Eigen::VectorXd&)>& precond,

@@ -75,8 +75,6 @@ struct Csr {
   std::vector<double> val;
 };
 
-/// Work arrays of the setup, kept across rebuilds: on this VM a fresh page costs more than
-/// the arithmetic done on it.
 /// Work arrays of galerkin(), kept across rebuilds (on this VM a fresh page costs more than
 /// the arithmetic done on it).
 struct GalerkinWork {
