@@ -107,11 +107,11 @@ public:
       : name_(name), type_(type), cols_(cols) {
     const int rank = cols > 0 ? 2 : 1;
     hsize_t dims[2] = {0, cols}, maxdims[2] = {H5S_UNLIMITED, cols};
-    // A field row (a value per triangle or node) is a chunk of its own (capped at ~1 MiB), so
-    // each append is one chunk write, and it bypasses the chunk cache: written when appended,
-    // not all at the next H5Fflush. Short rows (a participant's figures) share chunks of
-    // ~64 KiB: one chunk per window of those cost a B-tree insert each (9 ms at a flush of 227
-    // windows).
+    // A long row (>= 16 KiB: a field on a mesh of >= 2048 triangles or nodes) is a chunk of its
+    // own (capped at ~1 MiB), so each append is one chunk write, and it bypasses the chunk
+    // cache: written when appended, not all at the next H5Fflush. Shorter rows (a participant's
+    // figures, a small mesh's fields) share chunks of ~64 KiB: one chunk per window of those
+    // cost a B-tree insert each (9 ms at a flush of 227 windows).
     const hsize_t bytes = H5Tget_size(type) * std::max<hsize_t>(cols, 1);
     const bool field = rank == 2 && bytes >= 16384;
     hsize_t chunk[2] = {field ? 1 : std::max<hsize_t>(1, 65536 / bytes),
