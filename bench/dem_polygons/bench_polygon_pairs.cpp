@@ -5,9 +5,10 @@
 // orientations, the second placed at a random direction and a distance where the two overlap
 // by up to 1 % of the radius (the contacts a dense packing holds), or just apart. Each is timed
 // over the same list of pairs, repeated, on one thread:
-//   ours:  dem::polygon_overlap on world vertices (the overlap polygon by convex clipping, its
-//          area, centroid and chord: what the area-based force needs), plus placing the
-//          vertices in the world (what the kernel does per pair);
+//   ours:  dem::polygon_overlap on the two shapes' world views (the overlap polygon by convex
+//          clipping, its area, centroid and chord: what the area-based force needs), plus
+//          placing the vertices and edge normals in the world (what the kernel does once per
+//          grain and step, done here for both shapes of every pair);
 //   Box2D: b2CollidePolygons (separating axis, reference face, clipping: a manifold of up to
 //          two points with separations) from the shapes and their transforms.
 // Prints ns per pair for both, their ratio, and how often the two agree that a pair touches.
@@ -64,20 +65,34 @@ int main(int argc, char** argv) {
   std::vector<Pair> pairs(static_cast<std::size_t>(n_pairs));
   dem::OverlapGeometry g;
   dem::OverlapScratch s;
-  std::vector<double> ax(nv), ay(nv), bx(nv), by(nv);
+  // Body-frame unit inward normals of the edges (edge k runs from vertex k - 1 to k).
+  std::vector<double> lnx(nv), lny(nv);
+  for (int k = 0, l = nv - 1; k < nv; l = k++) {
+    const double ex = lx[k] - lx[l], ey = ly[k] - ly[l], e = std::hypot(ex, ey);
+    lnx[k] = -ey / e;
+    lny[k] = ex / e;
+  }
+  const double edge = 2.0 * r * std::sin(pi / nv);
+  std::vector<double> ax(nv), ay(nv), anx(nv), any(nv), bx(nv), by(nv), bnx(nv), bny(nv);
+  // What the kernel does once per grain and step (PolygonPoses): vertices and normals rotated.
   const auto place = [&](double cx, double cy, double a, std::vector<double>& wx,
-                         std::vector<double>& wy) {
+                         std::vector<double>& wy, std::vector<double>& wnx,
+                         std::vector<double>& wny) {
     const double c = std::cos(a), sn = std::sin(a);
     for (int k = 0; k < nv; ++k) {
       wx[k] = cx + c * lx[k] - sn * ly[k];
       wy[k] = cy + sn * lx[k] + c * ly[k];
+      wnx[k] = c * lnx[k] - sn * lny[k];
+      wny[k] = sn * lnx[k] + c * lny[k];
     }
+    return dem::ShapeView{
+        wx.data(), wy.data(), wnx.data(), wny.data(), static_cast<std::size_t>(nv),
+        cx,        cy,        r,          edge};
   };
   const auto overlaps = [&](const Pair& q) {
-    place(q.ax, q.ay, q.aa, ax, ay);
-    place(q.bx, q.by, q.ba, bx, by);
-    return dem::polygon_overlap(ax.data(), ay.data(), nv, bx.data(), by.data(), nv, q.ax - q.bx,
-                                q.ay - q.by, g, s);
+    const dem::ShapeView a = place(q.ax, q.ay, q.aa, ax, ay, anx, any);
+    const dem::ShapeView b = place(q.bx, q.by, q.ba, bx, by, bnx, bny);
+    return dem::polygon_overlap(a, b, q.ax - q.bx, q.ay - q.by, g, s);
   };
   for (auto& q : pairs) {
     q.ax = q.ay = 0.0;
@@ -134,7 +149,7 @@ int main(int argc, char** argv) {
   const double evals = static_cast<double>(n_pairs) * repeats;
   std::printf("polygon pairs: %d %d-gons (circumradius 1), %d repeats, one thread\n", n_pairs, nv,
               repeats);
-  std::printf("ours (world vertices + polygon_overlap: overlap area, centroid, chord): %.1f ns "
+  std::printf("ours (world poses + polygon_overlap: overlap area, centroid, chord): %.1f ns "
               "per pair, %ld touching\n",
               1e9 * ours / evals, ours_touch);
   std::printf("Box2D 2.4 b2CollidePolygons (manifold, float): %.1f ns per pair, %ld touching, %ld "

@@ -126,9 +126,17 @@ def wait_gone(pids, timeout=5.0):
     return [p for p in pids if not gone(p)]
 
 
-def participant_pids(out):
-    with open_record(out) as f:
-        return {n: int(g.attrs["pid"]) for n, g in f["participants"].items()}
+def participant_pids(out, timeout=5.0):
+    # The record is being written: a SWMR read can fail while cosim flushes; try again.
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            with open_record(out) as f:
+                return {n: int(g.attrs["pid"]) for n, g in f["participants"].items()}
+        except (OSError, KeyError):
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.05)
 
 
 def scripted_fields(mesh_xy, n_tri, k):

@@ -35,8 +35,37 @@ struct Polygon {
 /// Signed area (m^2, positive counter-clockwise) of the closed polygon (x[k], y[k]).
 double polygon_area(const double* x, const double* y, std::size_t n);
 /// Area (m^2) and centroid (m) in one pass; the centroid is the mean vertex for zero area.
-void polygon_area_centroid(const double* x, const double* y, std::size_t n, double& area,
-                           double& cx, double& cy);
+inline void polygon_area_centroid(const double* x, const double* y, std::size_t n, double& area,
+                                  double& cx, double& cy) {
+  area = cx = cy = 0.0;
+  if (n == 0) {
+    return;
+  }
+  // Relative to the first vertex, so a small polygon far from the origin keeps its digits.
+  const double x0 = x[0], y0 = y[0];
+  double a2 = 0.0, sx = 0.0, sy = 0.0;
+  for (std::size_t k = 1; k + 1 < n; ++k) {
+    const double ax = x[k] - x0, ay = y[k] - y0, bx = x[k + 1] - x0, by = y[k + 1] - y0;
+    const double c = ax * by - bx * ay;
+    a2 += c;
+    sx += c * (ax + bx);
+    sy += c * (ay + by);
+  }
+  area = 0.5 * a2;
+  if (a2 != 0.0) {
+    const double f = 1.0 / (3.0 * a2); // one division (inline: once per polygon contact)
+    cx = x0 + sx * f;
+    cy = y0 + sy * f;
+  } else {
+    for (std::size_t k = 0; k < n; ++k) {
+      cx += x[k];
+      cy += y[k];
+    }
+    cx /= static_cast<double>(n);
+    cy /= static_cast<double>(n);
+  }
+}
+
 /// Polar second moment of area about the origin, m^4 (counter-clockwise vertices).
 double polygon_second_moment(const double* x, const double* y, std::size_t n);
 

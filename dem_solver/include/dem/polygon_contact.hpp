@@ -19,6 +19,7 @@
 
 #include "dem/polygon.hpp"
 
+#include <cstdint>
 #include <vector>
 
 namespace dem {
@@ -37,8 +38,42 @@ struct OverlapGeometry {
 
 /// Reused buffers, so a contact loop does not allocate.
 struct OverlapScratch {
-  std::vector<double> ox, oy, tx, ty;
-  std::vector<double> ax, ay, bx, by; // world vertices of the two shapes
+  std::vector<double> ox, oy, tx, ty, dist; // the clipped polygon, the clip's distances
+  std::vector<int> otag, ttag, untagged;    // the line each clipped vertex's edge lies on
+  std::vector<double> ax, ay, bx, by;       // world vertices of the two shapes
+  std::vector<double> anx, any, bnx, bny;   // their edges' unit inward normals
+};
+
+/// A convex counter-clockwise polygon in the world frame, as the overlap needs it: vertices,
+/// the unit inward normal of each edge (edge k runs from vertex k - 1 to k; needed of the
+/// clipping shape only), a centre and a radius that bounds every vertex's distance from it
+/// (infinity: unknown), and the longest edge (the scale of the chord test's tolerance).
+struct ShapeView {
+  const double* x = nullptr;
+  const double* y = nullptr;
+  const double* nx = nullptr;
+  const double* ny = nullptr;
+  std::size_t n = 0;
+  double cx = 0.0, cy = 0.0, radius = 0.0; ///< m
+  double scale = 0.0;                      ///< m
+};
+
+/// Overlap of shape a with shape b (the clipping shape, whose normals it uses); (fdx, fdy) as
+/// below. Returns false when they do not overlap.
+bool polygon_overlap(const ShapeView& a, const ShapeView& b, double fdx, double fdy,
+                     OverlapGeometry& g, OverlapScratch& s);
+
+/// Every polygon particle's world vertices and edge normals at the current poses, computed
+/// once per force evaluation (one sine and cosine per grain, not per contact).
+struct PolygonPoses {
+  std::vector<std::uint32_t> start; ///< per particle: its first vertex (discs: none)
+  std::vector<std::uint32_t> shape; ///< per polygon particle: its index in Particles::polygons
+  std::vector<double> x, y, nx, ny; ///< per vertex
+  std::vector<std::uint32_t> shape_start; ///< per shape: its first body-frame normal
+  std::vector<double> body_nx, body_ny;   ///< per shape vertex: edge normals, body frame
+  std::vector<double> shape_scale;        ///< per shape: its longest edge, m
+  /// Recomputes the poses of every polygon of p; call by every thread of a team (or one).
+  void update(const Particles& p);
 };
 
 /// Overlap of two convex counter-clockwise polygons given by world vertices. (fdx, fdy) is a

@@ -9,6 +9,7 @@
 #include "dem/energy_ledger.hpp"
 #include "dem/neighbor_list.hpp"
 #include "dem/particles.hpp"
+#include "dem/polygon_contact.hpp"
 #include "dem/sink.hpp"
 #include "dem/wall.hpp"
 
@@ -277,6 +278,7 @@ private:
   };
   std::vector<ContactResult> pair_results_, wall_results_;
   std::vector<BlockSums> chunk_sums_;
+  PolygonPoses poses_; // the polygons' world vertices at this evaluation
   void make_blocks();
   void sync_bodies();           // body_ from p_
   void sync_particles();        // p_'s x, y, vx, vy, omega from body_ (after lazy kicks)

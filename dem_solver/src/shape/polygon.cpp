@@ -29,36 +29,6 @@ double polygon_area(const double* x, const double* y, std::size_t n) {
   return 0.5 * a;
 }
 
-void polygon_area_centroid(const double* x, const double* y, std::size_t n, double& area,
-                           double& cx, double& cy) {
-  area = cx = cy = 0.0;
-  if (n == 0) {
-    return;
-  }
-  // Relative to the first vertex, so a small polygon far from the origin keeps its digits.
-  const double x0 = x[0], y0 = y[0];
-  double a2 = 0.0, sx = 0.0, sy = 0.0;
-  for (std::size_t k = 1; k + 1 < n; ++k) {
-    const double ax = x[k] - x0, ay = y[k] - y0, bx = x[k + 1] - x0, by = y[k + 1] - y0;
-    const double c = ax * by - bx * ay;
-    a2 += c;
-    sx += c * (ax + bx);
-    sy += c * (ay + by);
-  }
-  area = 0.5 * a2;
-  if (a2 != 0.0) {
-    cx = x0 + sx / (3.0 * a2);
-    cy = y0 + sy / (3.0 * a2);
-  } else {
-    for (std::size_t k = 0; k < n; ++k) {
-      cx += x[k];
-      cy += y[k];
-    }
-    cx /= static_cast<double>(n);
-    cy /= static_cast<double>(n);
-  }
-}
-
 double polygon_second_moment(const double* x, const double* y, std::size_t n) {
   // Sum over the triangles (origin, v_l, v_k): c/12 (|v_l|^2 + v_l.v_k + |v_k|^2).
   double j = 0.0;

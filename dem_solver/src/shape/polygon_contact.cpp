@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 namespace dem {
@@ -43,22 +44,26 @@ double span(const double* x, const double* y, std::size_t n) {
   return d;
 }
 
-bool finish(const std::vector<double>& ox, const std::vector<double>& oy, double cx, double cy,
-            double fdx, double fdy, OverlapGeometry& g) {
-  if (ox.size() < 3) {
+// Area, centroid, normal and chord of the overlap polygon (ox, oy) of n vertices, given its
+// chord vector (cx, cy).
+bool finish(const double* ox, const double* oy, std::size_t n, double cx, double cy, double fdx,
+            double fdy, OverlapGeometry& g) {
+  if (n < 3) {
     return false;
   }
-  polygon_area_centroid(ox.data(), oy.data(), ox.size(), g.area, g.px, g.py);
+  polygon_area_centroid(ox, oy, n, g.area, g.px, g.py);
   if (!(g.area > 0.0)) {
     return false;
   }
-  const double len = std::hypot(cx, cy);
+  // Chords are a grain's size (1e-6..1 m): their squares neither overflow nor underflow.
+  const double len = std::sqrt(cx * cx + cy * cy);
   // No chord: one shape holds the other (a deep, abnormal overlap); push along the given
   // direction with the chord of a square of the overlap's area.
   if (len * len > 1e-12 * g.area) {
+    const double inv = 1.0 / len;
     g.chord = len;
-    g.nx = cx / len;
-    g.ny = cy / len;
+    g.nx = cx * inv;
+    g.ny = cy * inv;
   } else {
     const double f = std::hypot(fdx, fdy);
     g.chord = std::sqrt(g.area);
@@ -68,35 +73,117 @@ bool finish(const std::vector<double>& ox, const std::vector<double>& oy, double
   return true;
 }
 
+bool finish(const std::vector<double>& ox, const std::vector<double>& oy, double cx, double cy,
+            double fdx, double fdy, OverlapGeometry& g) {
+  return finish(ox.data(), oy.data(), ox.size(), cx, cy, fdx, fdy, g);
+}
+
+// Unit inward normals of the edges of a counter-clockwise polygon (edge k runs from vertex
+// k - 1 to k) and its longest edge.
+double edge_normals(const double* x, const double* y, std::size_t n, double* nx, double* ny) {
+  double scale = 0.0;
+  for (std::size_t k = 0, l = n - 1; k < n; l = k++) {
+    const double ex = x[k] - x[l], ey = y[k] - y[l], e = std::sqrt(ex * ex + ey * ey);
+    nx[k] = -ey / e;
+    ny[k] = ex / e;
+    scale = std::max(scale, e);
+  }
+  return scale;
+}
+
 } // namespace
+
+bool polygon_overlap(const ShapeView& a, const ShapeView& b, double fdx, double fdy,
+                     OverlapGeometry& g, OverlapScratch& s) {
+  // Sutherland-Hodgman of a by b's edge lines, each vertex tagged with the line its outgoing
+  // edge lies on (-1: a part of one of a's edges), so the chord vector is the sum over the
+  // tagged edges, with no search of b's lines afterwards.
+  const std::size_t cap = a.n + b.n + 1; // a convex clip adds at most one vertex per line
+  if (s.ox.size() < cap) {
+    for (auto* v : {&s.ox, &s.oy, &s.tx, &s.ty, &s.dist}) {
+      v->resize(cap);
+    }
+    s.otag.resize(cap);
+    s.ttag.resize(cap);
+    s.untagged.assign(cap, -1);
+  }
+  const double* cx = a.x;
+  const double* cy = a.y;
+  const int* ctag = s.untagged.data(); // a's own edges until the first clip
+  std::size_t n = a.n;
+  double* dist = s.dist.data();
+  // Far below any overlap depth that carries a force, far above round-off of the clipping.
+  const double tol = 1e-9 * b.scale;
+  bool to_o = true; // which buffer the next clip writes
+  for (std::size_t q = 0, l = b.n - 1; q < b.n; l = q++) {
+    const double x0 = b.x[l], y0 = b.y[l], nx = b.nx[q], ny = b.ny[q];
+    // a's bounding circle inside the half-plane: the line cannot cut a (most of b's lines).
+    if ((a.cx - x0) * nx + (a.cy - y0) * ny >= a.radius) {
+      continue;
+    }
+    double dmin = std::numeric_limits<double>::infinity();
+    for (std::size_t k = 0; k < n; ++k) {
+      const double d = (cx[k] - x0) * nx + (cy[k] - y0) * ny;
+      dist[k] = d;
+      dmin = std::min(dmin, d);
+    }
+    if (dmin > tol) {
+      continue; // the clip would copy a unchanged (and no edge of a lies on the line)
+    }
+    double* ox = to_o ? s.ox.data() : s.tx.data();
+    double* oy = to_o ? s.oy.data() : s.ty.data();
+    int* otag = to_o ? s.otag.data() : s.ttag.data();
+    std::size_t m = 0;
+    for (std::size_t k = 0, j = n - 1; k < n; j = k++) {
+      const double dj = dist[j], dk = dist[k];
+      const bool in_j = dj >= 0.0, in_k = dk >= 0.0;
+      if (in_j != in_k) { // the edge j -> k crosses the line
+        const double t = dj / (dj - dk);
+        ox[m] = cx[j] + t * (cx[k] - cx[j]);
+        oy[m] = cy[j] + t * (cy[k] - cy[j]);
+        otag[m++] = in_j ? static_cast<int>(q) : ctag[j]; // leaving: along the line
+      }
+      if (in_k) {
+        ox[m] = cx[k];
+        oy[m] = cy[k];
+        // An edge of a lying on the line (both ends on it) is a part of b's boundary too.
+        const std::size_t kn = k + 1 == n ? 0 : k + 1;
+        otag[m++] =
+            std::abs(dk) <= tol && std::abs(dist[kn]) <= tol ? static_cast<int>(q) : ctag[k];
+      }
+    }
+    if (m < 3) {
+      return false;
+    }
+    cx = ox;
+    cy = oy;
+    ctag = otag;
+    n = m;
+    to_o = !to_o;
+  }
+  // The chord vector: sum over the overlap's edges on b's boundary of (outward normal x
+  // length). Those edges run from one boundary crossing to the other, so its length is the
+  // chord's and it is perpendicular to the chord, pointing out of b.
+  double chx = 0.0, chy = 0.0;
+  for (std::size_t k = 0; k < n; ++k) {
+    if (ctag[k] >= 0) {
+      const std::size_t kn = k + 1 == n ? 0 : k + 1;
+      chx += cy[kn] - cy[k];
+      chy -= cx[kn] - cx[k];
+    }
+  }
+  return finish(cx, cy, n, chx, chy, fdx, fdy, g);
+}
 
 bool polygon_overlap(const double* xi, const double* yi, std::size_t ni, const double* xj,
                      const double* yj, std::size_t nj, double fdx, double fdy, OverlapGeometry& g,
                      OverlapScratch& s) {
-  clip_convex(xi, yi, ni, xj, yj, nj, s.ox, s.oy, s.tx, s.ty);
-  if (s.ox.size() < 3) {
-    return false;
-  }
-  // Lines of j's edges (inward unit normals), for the chord; tx/ty are free again.
-  double lnx[64], lny[64];
-  const std::size_t nl = std::min<std::size_t>(nj, 64);
-  double scale = 0.0;
-  for (std::size_t k = 0, l = nj - 1; k < nl; l = k++) {
-    const double ex = xj[k] - xj[l], ey = yj[k] - yj[l], e = std::hypot(ex, ey);
-    lnx[k] = -ey / e;
-    lny[k] = ex / e;
-    scale = std::max(scale, e);
-  }
-  // Lines run through vertex l = k - 1; pass the shifted start points.
-  double px[64], py[64];
-  for (std::size_t k = 0; k < nl; ++k) {
-    px[k] = xj[(k + nj - 1) % nj];
-    py[k] = yj[(k + nj - 1) % nj];
-  }
-  double cx, cy;
-  // Far below any overlap depth that carries a force, far above round-off of the clipping.
-  chord_vector(s.ox, s.oy, px, py, lnx, lny, nl, 1e-9 * scale, cx, cy);
-  return finish(s.ox, s.oy, cx, cy, fdx, fdy, g);
+  s.bnx.resize(nj);
+  s.bny.resize(nj);
+  ShapeView a{xi, yi, nullptr, nullptr, ni, 0.0, 0.0, std::numeric_limits<double>::infinity(), 0.0};
+  ShapeView b{xj, yj, s.bnx.data(), s.bny.data(), nj, 0.0, 0.0, 0.0, 0.0};
+  b.scale = edge_normals(xj, yj, nj, s.bnx.data(), s.bny.data());
+  return polygon_overlap(a, b, fdx, fdy, g, s);
 }
 
 bool half_plane_overlap(const double* xi, const double* yi, std::size_t ni, double x0, double y0,
@@ -196,6 +283,110 @@ void world_vertices(const Particles& p, std::size_t k, double sx, double sy,
   }
 }
 
+void PolygonPoses::update(const Particles& p) {
+  const std::size_t n = p.size();
+#pragma omp single
+  {
+    // Each shape's edge normals in its body frame (a few shapes), then the vertex ranges.
+    shape_start.resize(p.polygons.size() + 1);
+    std::size_t v = 0;
+    for (std::size_t s = 0; s < p.polygons.size(); ++s) {
+      shape_start[s] = static_cast<std::uint32_t>(v);
+      v += p.polygons[s].n_vertices();
+    }
+    shape_start[p.polygons.size()] = static_cast<std::uint32_t>(v);
+    body_nx.resize(v);
+    body_ny.resize(v);
+    shape_scale.resize(p.polygons.size());
+    for (std::size_t s = 0; s < p.polygons.size(); ++s) {
+      const Polygon& poly = p.polygons[s];
+      shape_scale[s] = edge_normals(poly.vx.data(), poly.vy.data(), poly.n_vertices(),
+                                    &body_nx[shape_start[s]], &body_ny[shape_start[s]]);
+    }
+    start.resize(n + 1);
+    shape.resize(n);
+    std::uint32_t u = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+      start[k] = u;
+      if (p.shape[k] == ShapeKind::Polygon) {
+        const Polygon* poly = p.polygon_at(k);
+        shape[k] = static_cast<std::uint32_t>(poly - p.polygons.data());
+        u += static_cast<std::uint32_t>(poly->n_vertices());
+      }
+    }
+    start[n] = u;
+    for (auto* a : {&x, &y, &nx, &ny}) {
+      a->resize(u);
+    }
+  }
+#pragma omp for schedule(static)
+  for (long kl = 0; kl < static_cast<long>(n); ++kl) {
+    const auto k = static_cast<std::size_t>(kl);
+    const std::size_t v0 = start[k], nv = start[k + 1] - v0;
+    if (nv == 0) {
+      continue;
+    }
+    const Polygon& poly = p.polygons[shape[k]];
+    const double* bnx = &body_nx[shape_start[shape[k]]];
+    const double* bny = &body_ny[shape_start[shape[k]]];
+    const double c = std::cos(p.theta[k]), sn = std::sin(p.theta[k]);
+    for (std::size_t q = 0; q < nv; ++q) {
+      x[v0 + q] = p.x[k] + c * poly.vx[q] - sn * poly.vy[q];
+      y[v0 + q] = p.y[k] + sn * poly.vx[q] + c * poly.vy[q];
+      nx[v0 + q] = c * bnx[q] - sn * bny[q];
+      ny[v0 + q] = sn * bnx[q] + c * bny[q];
+    }
+  }
+}
+
+namespace {
+
+// The view of particle k shifted by (sx, sy): its cached pose (copied only when shifted, a
+// periodic image), or a disc's area-equivalent polygon built in (vx, vy, vnx, vny).
+ShapeView particle_view(const Particles& p, const PolygonPoses& poses, std::size_t k, double sx,
+                        double sy, std::vector<double>& vx, std::vector<double>& vy,
+                        std::vector<double>& vnx, std::vector<double>& vny) {
+  ShapeView v;
+  v.cx = p.x[k] + sx;
+  v.cy = p.y[k] + sy;
+  const std::size_t v0 = poses.start[k], nv = poses.start[k + 1] - v0;
+  if (nv == 0) {
+    disc_polygon(v.cx, v.cy, p.radius[k], vx, vy);
+    vnx.resize(vx.size());
+    vny.resize(vx.size());
+    v.n = vx.size();
+    v.scale = edge_normals(vx.data(), vy.data(), v.n, vnx.data(), vny.data());
+    v.x = vx.data();
+    v.y = vy.data();
+    v.nx = vnx.data();
+    v.ny = vny.data();
+    // The 32-gon's vertices lie on its circumradius, a little beyond r.
+    v.radius = std::hypot(vx[0] - v.cx, vy[0] - v.cy) * (1.0 + 1e-12);
+    return v;
+  }
+  v.n = nv;
+  v.nx = &poses.nx[v0];
+  v.ny = &poses.ny[v0];
+  v.scale = poses.shape_scale[poses.shape[k]];
+  v.radius = p.radius[k];
+  if (sx == 0.0 && sy == 0.0) {
+    v.x = &poses.x[v0];
+    v.y = &poses.y[v0];
+  } else {
+    vx.resize(nv);
+    vy.resize(nv);
+    for (std::size_t q = 0; q < nv; ++q) {
+      vx[q] = poses.x[v0 + q] + sx;
+      vy[q] = poses.y[v0 + q] + sy;
+    }
+    v.x = vx.data();
+    v.y = vy.data();
+  }
+  return v;
+}
+
+} // namespace
+
 bool particle_overlap(const Particles& p, std::size_t i, std::size_t j, double sx, double sy,
                       OverlapGeometry& g, OverlapScratch& s, double grow_i) {
   world_vertices(p, i, 0.0, 0.0, s.ax, s.ay);
@@ -234,8 +425,9 @@ template <class L, bool Periodic> struct ForceKernel<PolygonScene<L>, Periodic, 
                        double& ti, double& tj, contact::Tally& tally) {
     const double nx = g.nx, ny = g.ny;
     const double depth = g.area / g.chord; // m, equivalent depth (exact for flat faces)
-    const double stiffness = kn * g.chord / l_c;
-    double fn = kn * g.area / l_c;
+    const double kn_lc = kn / l_c;
+    const double stiffness = kn_lc * g.chord;
+    double fn = kn_lc * g.area;
     tally.elastic_normal += 0.5 * fn * depth;
     // Velocity of i's material point at the contact relative to j's: v + w z x r.
     const double ux = dvx - wi * ryi + wj * ryj, uy = dvy + wi * rxi - wj * rxj;
@@ -260,9 +452,9 @@ template <class L, bool Periodic> struct ForceKernel<PolygonScene<L>, Periodic, 
 
   using Result = System::ContactResult; // of one pair or wall entry, scattered afterwards
 
-  // Pair entry e of particle i (`have_i`: sc.ax, sc.ay already hold i's world vertices).
+  // Pair entry e of particle i (`have_i`: vi is i's view already).
   static Result pair(System& s, const L& law, std::size_t i, std::uint32_t e, double kn, double dt,
-                     bool& have_i, OverlapScratch& sc, contact::Tally& tally) {
+                     bool& have_i, ShapeView& vi, OverlapScratch& sc, contact::Tally& tally) {
     const Particles& p = s.p_;
     NeighborList& nl = s.nl_; // a task writes its own entries' shear only
     const std::uint32_t j = nl.other[e];
@@ -284,13 +476,12 @@ template <class L, bool Periodic> struct ForceKernel<PolygonScene<L>, Periodic, 
         out.touching = true;
       } else {
         if (!have_i) {
-          world_vertices(p, i, 0.0, 0.0, sc.ax, sc.ay);
+          vi = particle_view(p, s.poses_, i, 0.0, 0.0, sc.ax, sc.ay, sc.anx, sc.any);
           have_i = true;
         }
-        world_vertices(p, j, sx, sy, sc.bx, sc.by);
+        const ShapeView vj = particle_view(p, s.poses_, j, sx, sy, sc.bx, sc.by, sc.bnx, sc.bny);
         OverlapGeometry g;
-        if (polygon_overlap(sc.ax.data(), sc.ay.data(), sc.ax.size(), sc.bx.data(), sc.by.data(),
-                            sc.bx.size(), dx, dy, g, sc)) {
+        if (polygon_overlap(vi, vj, dx, dy, g, sc)) {
           evaluate(law, g, rsum, kn, nl.m_eff[e], g.px - p.x[i], g.py - p.y[i], g.px - p.x[j] - sx,
                    g.py - p.y[j] - sy, p.vx[i] - p.vx[j], p.vy[i] - p.vy[j], p.omega[i], p.omega[j],
                    dt, nl.shear[e], out.fx, out.fy, out.ti, out.tj, tally);
@@ -357,6 +548,7 @@ template <class L, bool Periodic> struct ForceKernel<PolygonScene<L>, Periodic, 
     std::vector<System::BlockSums>& sums = s.chunk_sums_;
     const std::size_t pair_chunks = (n + kChunk - 1) / kChunk;
     const std::size_t wall_chunks = (nl.wall_particle.size() + kChunk - 1) / kChunk;
+    s.poses_.update(p);
 #pragma omp single
     {
       pairs.resize(nl.other.size());
@@ -373,8 +565,9 @@ template <class L, bool Periodic> struct ForceKernel<PolygonScene<L>, Periodic, 
       if (c < pair_chunks) {
         for (std::size_t i = c * kChunk; i < std::min(n, (c + 1) * kChunk); ++i) {
           bool have_i = false;
+          ShapeView vi;
           for (std::uint32_t e = nl.offset[i]; e < nl.offset[i + 1]; ++e) {
-            pairs[e] = pair(s, law, i, e, kn, dt, have_i, sc, tally);
+            pairs[e] = pair(s, law, i, e, kn, dt, have_i, vi, sc, tally);
           }
         }
       } else {
