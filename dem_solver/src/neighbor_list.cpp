@@ -68,9 +68,10 @@ Axis make_axis(bool periodic, double lo, double hi, const std::vector<double>& v
 }
 
 // Pieces of a build's loops: a fixed number for a size (not the thread count), so the list is
-// the same whatever runs them.
+// the same whatever runs them. ~512 particles each (~0.1 ms of work against ~1 us a task
+// costs): two threads taking 9 pieces of 2e4 particles could do no better than 9/5 = 1.8x.
 std::size_t chunk_count(std::size_t n) {
-  return std::clamp<std::size_t>(n / 2048, 1, 64);
+  return std::clamp<std::size_t>(n / 512, 1, 256);
 }
 
 // Runs f(c) for every chunk c as tasks: inside a parallel region (the System's step, where
@@ -221,10 +222,12 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
 
   // 4. Stable counting sort by cell (row-major), then reorder every particle array.
   cell_of_.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    cell_of_[i] =
-        static_cast<std::uint32_t>(cell_coord(ay, p.y[i]) * ax.n + cell_coord(ax, p.x[i]));
-  }
+  for_each_chunk(n_chunks, [&](std::size_t ch) {
+    for (std::size_t i = lo(ch); i < lo(ch + 1); ++i) {
+      cell_of_[i] =
+          static_cast<std::uint32_t>(cell_coord(ay, p.y[i]) * ax.n + cell_coord(ax, p.x[i]));
+    }
+  });
   cell_start_.assign(n_cells + 1, 0);
   for (std::size_t i = 0; i < n; ++i) {
     ++cell_start_[cell_of_[i] + 1];

@@ -466,22 +466,33 @@ void System::sync_bodies() {
     current_ = Current::Particles;
     return;
   }
-  body_.resize(p_.size());
+  const std::size_t n = p_.size();
+  body_.resize(n);
   current_ = Current::Both;
-  for (std::size_t i = 0; i < p_.size(); ++i) {
-    body_[i] = {p_.x[i],     p_.y[i],      p_.vx[i],       p_.vy[i],
-                p_.omega[i], p_.radius[i], p_.inv_mass[i], p_.mass[i]};
+  // In tasks: this runs in the step's single (a list build), where the team's other threads
+  // would wait.
+  const std::size_t chunk = 4096, n_chunks = (n + chunk - 1) / chunk;
+#pragma omp taskloop grainsize(1) default(shared) if (n_chunks > 1)
+  for (std::size_t c = 0; c < n_chunks; ++c) {
+    for (std::size_t i = c * chunk; i < std::min(n, (c + 1) * chunk); ++i) {
+      body_[i] = {p_.x[i],     p_.y[i],      p_.vx[i],       p_.vy[i],
+                  p_.omega[i], p_.radius[i], p_.inv_mass[i], p_.mass[i]};
+    }
   }
 }
 
 void System::sync_particles() {
-  for (std::size_t i = 0; i < p_.size(); ++i) {
-    const Body& b = body_[i];
-    p_.x[i] = b.x;
-    p_.y[i] = b.y;
-    p_.vx[i] = b.vx;
-    p_.vy[i] = b.vy;
-    p_.omega[i] = b.w;
+  const std::size_t n = p_.size(), chunk = 4096, n_chunks = (n + chunk - 1) / chunk;
+#pragma omp taskloop grainsize(1) default(shared) if (n_chunks > 1)
+  for (std::size_t c = 0; c < n_chunks; ++c) {
+    for (std::size_t i = c * chunk; i < std::min(n, (c + 1) * chunk); ++i) {
+      const Body& b = body_[i];
+      p_.x[i] = b.x;
+      p_.y[i] = b.y;
+      p_.vx[i] = b.vx;
+      p_.vy[i] = b.vy;
+      p_.omega[i] = b.w;
+    }
   }
   current_ = Current::Both;
 }
