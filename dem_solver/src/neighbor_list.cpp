@@ -68,10 +68,11 @@ Axis make_axis(bool periodic, double lo, double hi, const std::vector<double>& v
 }
 
 // Pieces of a build's loops: a fixed number for a size (not the thread count), so the list is
-// the same whatever runs them. ~512 particles each (~0.1 ms of work against ~1 us a task
-// costs): two threads taking 9 pieces of 2e4 particles could do no better than 9/5 = 1.8x.
+// the same whatever runs them. ~512 particles each (two threads taking 9 pieces of 2e4
+// particles could do no better than 9/5 = 1.8x), at most 64 (256 pieces of 1e5 particles
+// made the build slower on two threads).
 std::size_t chunk_count(std::size_t n) {
-  return std::clamp<std::size_t>(n / 512, 1, 256);
+  return std::clamp<std::size_t>(n / 512, 1, 64);
 }
 
 // Runs f(c) for every chunk c as tasks: inside a parallel region (the System's step, where
