@@ -439,7 +439,11 @@ void System::refresh() {
 System::Memory System::memory() const {
   Memory m;
   m.particles = p_.bytes();
-  m.bodies = body_.capacity() * sizeof(Body);
+  // The kernel's own records: the disc kernels' Body lines, or the polygon kernel's poses and
+  // per-entry results.
+  m.bodies = body_.capacity() * sizeof(Body) + poses_.bytes() +
+             (pair_results_.capacity() + wall_results_.capacity()) * sizeof(ContactResult) +
+             chunk_sums_.capacity() * sizeof(BlockSums);
   m.neighbor_list = nl_.bytes();
   m.bonds = bonds_.bonds.capacity() * sizeof(Bond);
   return m;

@@ -74,6 +74,7 @@ struct PolygonPoses {
   std::vector<double> shape_scale;        ///< per shape: its longest edge, m
   /// Recomputes the poses of every polygon of p; call by every thread of a team (or one).
   void update(const Particles& p);
+  std::size_t bytes() const; ///< what the arrays hold (their capacities)
 };
 
 /// Overlap of two convex counter-clockwise polygons given by world vertices. (fdx, fdy) is a

@@ -339,6 +339,15 @@ void PolygonPoses::update(const Particles& p) {
   }
 }
 
+std::size_t PolygonPoses::bytes() const {
+  std::size_t b =
+      (start.capacity() + shape.capacity() + shape_start.capacity()) * sizeof(std::uint32_t);
+  for (const auto* v : {&x, &y, &nx, &ny, &body_nx, &body_ny, &shape_scale}) {
+    b += v->capacity() * sizeof(double);
+  }
+  return b;
+}
+
 namespace {
 
 // The view of particle k shifted by (sx, sy): its cached pose (copied only when shifted, a
