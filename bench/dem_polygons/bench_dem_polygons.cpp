@@ -8,6 +8,9 @@
 // polygons run again on that many threads (the kernel's contacts as tasks of the team): the
 // speed-up, and whether the end state is bitwise the one-thread state.
 //
+// Then the hexagons again at random orientations on a wider lattice (the general case: vertex
+// to edge contacts, near pairs that do not touch): the cost per touching contact.
+//
 // Usage: bench_dem_polygons [nx] [ny] [steps] [threads]   defaults 100 100 200 1 (10,000 grains)
 
 #include "dem/superquadric.hpp"
@@ -18,6 +21,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <numbers>
+#include <random>
 #include <vector>
 
 namespace {
@@ -33,11 +37,17 @@ struct Figure {
   std::vector<double> state;     // x, y, theta, omega at the end, for the bitwise comparison
 };
 
-Figure run(bool polygons, int nx, int ny, int steps, int threads = 1) {
-  const double r_vertex = 1.0e-3;                               // m, hexagon circumradius
-  const double h = r_vertex * std::cos(std::numbers::pi / 6.0); // m, apothem
-  const double f = 0.995;                                       // lattice compression
-  const double dxl = 1.5 * r_vertex * f, dyl = 2.0 * h * f;     // m
+// `disordered`: the hexagons at random orientations on the lattice widened so that
+// neighbours' centres are 1.9 r apart (between the 1.73 r of two faces and the 2 r of two
+// vertices): a pair touches when the two supports along its line sum to more, ~half of them,
+// vertex to edge or vertex to vertex, up to 0.1 r deep.
+Figure run(bool polygons, int nx, int ny, int steps, int threads = 1, bool disordered = false) {
+  const double r_vertex = 1.0e-3;                                   // m, hexagon circumradius
+  const double h = r_vertex * std::cos(std::numbers::pi / 6.0);     // m, apothem
+  const double f = disordered ? 1.9 * r_vertex / (2.0 * h) : 0.995; // lattice scale
+  const double dxl = 1.5 * r_vertex * f, dyl = 2.0 * h * f;         // m
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> angle(0.0, 2.0 * std::numbers::pi);
   Particles p;
   if (polygons) {
     p.polygons.push_back(Superquadric{r_vertex, r_vertex, 2.0, 6, 0.0}.polygon());
@@ -47,7 +57,7 @@ Figure run(bool polygons, int nx, int ny, int steps, int threads = 1) {
     for (int j = 0; j < ny; ++j) {
       const double x = (i + 0.5) * dxl, y = (j + 0.25 + (i % 2 ? 0.5 : 0.0)) * dyl;
       if (polygons) {
-        p.add_polygon(id++, 0, x, y, 0.0, 2650.0, 1e-3);
+        p.add_polygon(id++, 0, x, y, disordered ? angle(rng) : 0.0, 2650.0, 1e-3);
       } else {
         p.add_disc(id++, x, y, h, 2650.0, 1e-3);
       }
@@ -120,6 +130,14 @@ int main(int argc, char** argv) {
               "%.3g)\n",
               disc_cost, poly_cost, poly_cost / disc_cost);
   (void)n;
+  // The general case: random orientations, most contacts vertex to edge, near pairs that do
+  // not touch still clipped (their cost is counted per touching contact).
+  const Figure mixed = run(true, nx, ny, steps, 1, true);
+  std::printf("disordered hexagons (random orientations, centres 1.9 r apart): touching pairs "
+              "%.0f of %.0f neighbour pairs, force time per touching contact %.3g ns, "
+              "particle-steps/s %.4g\n",
+              mixed.contacts, pairs, 1e9 * mixed.force_seconds / (mixed.contacts * steps),
+              mixed.particle_steps_per_s);
   if (threads > 1) {
     const Figure team = run(true, nx, ny, steps, threads);
     std::printf("polygons on %d threads: particle-steps/s %.4g, %.3gx one thread; end state "

@@ -72,7 +72,7 @@ int main(int argc, char** argv) {
     lnx[k] = -ey / e;
     lny[k] = ex / e;
   }
-  const double edge = 2.0 * r * std::sin(pi / nv);
+  const double edge = 2.0 * r * std::sin(pi / nv), inner = r * std::cos(pi / nv);
   std::vector<double> ax(nv), ay(nv), anx(nv), any(nv), bx(nv), by(nv), bnx(nv), bny(nv);
   // What the kernel does once per grain and step (PolygonPoses): vertices and normals rotated.
   const auto place = [&](double cx, double cy, double a, std::vector<double>& wx,
@@ -87,7 +87,7 @@ int main(int argc, char** argv) {
     }
     return dem::ShapeView{
         wx.data(), wy.data(), wnx.data(), wny.data(), static_cast<std::size_t>(nv),
-        cx,        cy,        r,          edge};
+        cx,        cy,        r,          edge,       inner};
   };
   const auto overlaps = [&](const Pair& q) {
     const dem::ShapeView a = place(q.ax, q.ay, q.aa, ax, ay, anx, any);

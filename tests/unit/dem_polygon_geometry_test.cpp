@@ -7,10 +7,13 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <random>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace {
 
@@ -159,6 +162,76 @@ TEST(DemPolygonGeometry, OverlapChordNormalAndCentroid) {
   EXPECT_NEAR(g.ny, -g2.ny, 1e-12);
   EXPECT_NEAR(g.area, g2.area, 1e-15);
   EXPECT_NEAR(g.chord, g2.chord, 1e-12);
+}
+
+// The kernel's shortcuts (lines whose half-plane holds the other's bounding circle skipped,
+// separating axes tried before any clip) against the plain clip of every line, and the area
+// against the independent clip_convex, on random near-touching pairs of superquadric polygons.
+TEST(DemPolygonGeometry, KernelShortcutsGiveThePlainClip) {
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  struct Placed {
+    std::vector<double> x, y, nx, ny;
+    ShapeView view;
+  };
+  const auto place = [](const Polygon& poly, double cx, double cy, double angle) {
+    Placed w;
+    const double c = std::cos(angle), sn = std::sin(angle);
+    const std::size_t n = poly.n_vertices();
+    for (std::size_t k = 0; k < n; ++k) {
+      w.x.push_back(cx + c * poly.vx[k] - sn * poly.vy[k]);
+      w.y.push_back(cy + sn * poly.vx[k] + c * poly.vy[k]);
+    }
+    double scale = 0.0;
+    for (std::size_t k = 0, l = n - 1; k < n; l = k++) {
+      const double ex = w.x[k] - w.x[l], ey = w.y[k] - w.y[l], e = std::hypot(ex, ey);
+      w.nx.push_back(-ey / e);
+      w.ny.push_back(ex / e);
+      scale = std::max(scale, e);
+    }
+    w.view = {w.x.data(), w.y.data(), w.nx.data(),          w.ny.data(), n,
+              cx,         cy,         poly.bounding_radius, scale};
+    return w;
+  };
+  OverlapScratch s;
+  std::vector<double> ox, oy, tx, ty;
+  int touching = 0, apart = 0;
+  for (int trial = 0; trial < 4000; ++trial) {
+    const auto shape = [&] {
+      const double a = 1e-3 * (0.5 + u(rng)), b = a * (0.5 + 0.5 * u(rng));
+      return Superquadric{a, b, 2.0 + 4.0 * u(rng), 3 + static_cast<int>(7.0 * u(rng)), u(rng)}
+          .polygon();
+    };
+    const Polygon pa = shape(), pb = shape();
+    const double dir = 2.0 * kPi * u(rng);
+    // Centres from 0.5 to 1.05 of the bounding radii's sum apart: deep, shallow and apart.
+    const double d = (0.5 + 0.55 * u(rng)) * (pa.bounding_radius + pb.bounding_radius);
+    const Placed a = place(pa, d * std::cos(dir), d * std::sin(dir), 2.0 * kPi * u(rng));
+    const Placed b = place(pb, 0.0, 0.0, 2.0 * kPi * u(rng));
+    OverlapGeometry fast, plain;
+    const bool hit_fast = polygon_overlap(a.view, b.view, a.view.cx, a.view.cy, fast, s);
+    const bool hit_plain = polygon_overlap(a.x.data(), a.y.data(), a.x.size(), b.x.data(),
+                                           b.y.data(), b.x.size(), a.view.cx, a.view.cy, plain, s);
+    ASSERT_EQ(hit_fast, hit_plain) << "trial " << trial;
+    clip_convex(a.x.data(), a.y.data(), a.x.size(), b.x.data(), b.y.data(), b.x.size(), ox, oy, tx,
+                ty);
+    const double clip_area = ox.size() >= 3 ? polygon_area(ox.data(), oy.data(), ox.size()) : 0.0;
+    const double scale = pa.area + pb.area; // round-off of areas of this size
+    if (!hit_fast) {
+      EXPECT_LE(clip_area, 1e-13 * scale) << "trial " << trial;
+      ++apart;
+      continue;
+    }
+    ++touching;
+    EXPECT_NEAR(fast.area, plain.area, 1e-13 * scale) << "trial " << trial;
+    EXPECT_NEAR(fast.area, clip_area, 1e-13 * scale) << "trial " << trial;
+    EXPECT_NEAR(fast.nx, plain.nx, 1e-9) << "trial " << trial;
+    EXPECT_NEAR(fast.ny, plain.ny, 1e-9) << "trial " << trial;
+    EXPECT_NEAR(fast.chord, plain.chord, 1e-9 * (pa.bounding_radius + pb.bounding_radius));
+  }
+  // Both kinds well represented (the draw puts about half the pairs apart).
+  EXPECT_GT(touching, 1000);
+  EXPECT_GT(apart, 500);
 }
 
 TEST(DemPolygonGeometry, DiscPolygonHasTheDiscArea) {

@@ -45,9 +45,10 @@ struct OverlapScratch {
 };
 
 /// A convex counter-clockwise polygon in the world frame, as the overlap needs it: vertices,
-/// the unit inward normal of each edge (edge k runs from vertex k - 1 to k; needed of the
-/// clipping shape only), a centre and a radius that bounds every vertex's distance from it
-/// (infinity: unknown), and the longest edge (the scale of the chord test's tolerance).
+/// the unit inward normal of each edge (edge k runs from vertex k - 1 to k), a centre, a
+/// radius that bounds every vertex's distance from it (infinity: unknown) and one of a circle
+/// inside (the pair surely overlaps when the centres are closer than the two), and the
+/// longest edge (the scale of the chord test's tolerance).
 struct ShapeView {
   const double* x = nullptr;
   const double* y = nullptr;
@@ -56,6 +57,7 @@ struct ShapeView {
   std::size_t n = 0;
   double cx = 0.0, cy = 0.0, radius = 0.0; ///< m
   double scale = 0.0;                      ///< m
+  double inner = 0.0; ///< m, a circle about the centre inside the shape (0: unknown)
 };
 
 /// Overlap of shape a with shape b (the clipping shape, whose normals it uses); (fdx, fdy) as
@@ -72,6 +74,7 @@ struct PolygonPoses {
   std::vector<std::uint32_t> shape_start; ///< per shape: its first body-frame normal
   std::vector<double> body_nx, body_ny;   ///< per shape vertex: edge normals, body frame
   std::vector<double> shape_scale;        ///< per shape: its longest edge, m
+  std::vector<double> shape_inner;        ///< per shape: its inscribed radius about the centroid, m
   /// Recomputes the poses of every polygon of p; call by every thread of a team (or one).
   void update(const Particles& p);
   std::size_t bytes() const; ///< what the arrays hold (their capacities)

@@ -91,6 +91,17 @@ double edge_normals(const double* x, const double* y, std::size_t n, double* nx,
   return scale;
 }
 
+// m, the radius of the largest circle about (cx, cy) inside the polygon: its least distance
+// to an edge line (unit inward normals nx, ny).
+double inner_radius(const double* x, const double* y, double cx, double cy, std::size_t n,
+                    const double* nx, const double* ny) {
+  double r = std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0, l = n - 1; k < n; l = k++) {
+    r = std::min(r, (cx - x[l]) * nx[k] + (cy - y[l]) * ny[k]);
+  }
+  return std::max(r, 0.0);
+}
+
 } // namespace
 
 bool polygon_overlap(const ShapeView& a, const ShapeView& b, double fdx, double fdy,
@@ -106,6 +117,42 @@ bool polygon_overlap(const ShapeView& a, const ShapeView& b, double fdx, double 
     s.otag.resize(cap);
     s.ttag.resize(cap);
     s.untagged.assign(cap, -1);
+  }
+  // Separating axes before any clip: most pairs of a dense list that do not touch (their
+  // bounding circles overlap, the shapes do not) are apart along the normal of the edge of
+  // either shape that faces the other, found for two dot products per vertex instead of a
+  // clip (random hexagons 1.9 r apart: 363 ns per touching contact instead of 519). Not tried
+  // when the inscribed circles overlap (the pair touches: a dense lattice would pay for it).
+  // Needs both centres and a's normals (a view from the kernel).
+  const double ux = a.cx - b.cx, uy = a.cy - b.cy; // from b to a
+  const double reach = a.inner + b.inner; // closer than that, the two inscribed circles overlap
+  if (a.radius < std::numeric_limits<double>::infinity() && b.radius > 0.0 && a.nx &&
+      ux * ux + uy * uy >= reach * reach) {
+    // The edge of `s` whose outward normal (-nx, -ny) points most along (dx, dy), and whether
+    // its line has every vertex of `o` outside it.
+    const auto facing_separates = [](const ShapeView& sh, const ShapeView& o, double dx,
+                                     double dy) {
+      std::size_t q = 0;
+      double best = std::numeric_limits<double>::infinity();
+      for (std::size_t k = 0; k < sh.n; ++k) {
+        const double c = sh.nx[k] * dx + sh.ny[k] * dy; // most negative: most facing
+        if (c < best) {
+          best = c;
+          q = k;
+        }
+      }
+      const std::size_t l = q == 0 ? sh.n - 1 : q - 1;
+      const double x0 = sh.x[l], y0 = sh.y[l], nx = sh.nx[q], ny = sh.ny[q];
+      for (std::size_t k = 0; k < o.n; ++k) {
+        if ((o.x[k] - x0) * nx + (o.y[k] - y0) * ny >= 0.0) {
+          return false;
+        }
+      }
+      return true;
+    };
+    if (facing_separates(b, a, ux, uy) || facing_separates(a, b, -ux, -uy)) {
+      return false;
+    }
   }
   const double* cx = a.x;
   const double* cy = a.y;
@@ -298,9 +345,12 @@ void PolygonPoses::update(const Particles& p) {
     body_nx.resize(v);
     body_ny.resize(v);
     shape_scale.resize(p.polygons.size());
+    shape_inner.resize(p.polygons.size());
     for (std::size_t s = 0; s < p.polygons.size(); ++s) {
       const Polygon& poly = p.polygons[s];
       shape_scale[s] = edge_normals(poly.vx.data(), poly.vy.data(), poly.n_vertices(),
+                                    &body_nx[shape_start[s]], &body_ny[shape_start[s]]);
+      shape_inner[s] = inner_radius(poly.vx.data(), poly.vy.data(), 0.0, 0.0, poly.n_vertices(),
                                     &body_nx[shape_start[s]], &body_ny[shape_start[s]]);
     }
     start.resize(n + 1);
@@ -342,7 +392,7 @@ void PolygonPoses::update(const Particles& p) {
 std::size_t PolygonPoses::bytes() const {
   std::size_t b =
       (start.capacity() + shape.capacity() + shape_start.capacity()) * sizeof(std::uint32_t);
-  for (const auto* v : {&x, &y, &nx, &ny, &body_nx, &body_ny, &shape_scale}) {
+  for (const auto* v : {&x, &y, &nx, &ny, &body_nx, &body_ny, &shape_scale, &shape_inner}) {
     b += v->capacity() * sizeof(double);
   }
   return b;
@@ -371,12 +421,14 @@ ShapeView particle_view(const Particles& p, const PolygonPoses& poses, std::size
     v.ny = vny.data();
     // The 32-gon's vertices lie on its circumradius, a little beyond r.
     v.radius = std::hypot(vx[0] - v.cx, vy[0] - v.cy) * (1.0 + 1e-12);
+    v.inner = inner_radius(v.x, v.y, v.cx, v.cy, v.n, v.nx, v.ny);
     return v;
   }
   v.n = nv;
   v.nx = &poses.nx[v0];
   v.ny = &poses.ny[v0];
   v.scale = poses.shape_scale[poses.shape[k]];
+  v.inner = poses.shape_inner[poses.shape[k]];
   v.radius = p.radius[k];
   if (sx == 0.0 && sy == 0.0) {
     v.x = &poses.x[v0];
