@@ -622,6 +622,9 @@ int run_cosim(const Options& o) {
   // the dem.h5 writes, the DEM's side of the hand-over (the state copied for the map, the
   // force put in place) and, pipelined, the wait for a force not yet there.
   double dem_seconds = 0.0, output_seconds = 0.0, handoff_seconds = 0.0, wait_seconds = 0.0;
+  // Pipelined: how long the DEM polls for a force not ready before it sleeps (ExchangeThread::
+  // take): the last window's length, the time the exchange had, at most 5 ms.
+  double last_window_seconds = 0.0;
   using Clock = std::chrono::steady_clock;
   const auto since = [](Clock::time_point t0) {
     return std::chrono::duration<double>(Clock::now() - t0).count();
@@ -675,6 +678,7 @@ int run_cosim(const Options& o) {
     } else { // the DEM waits through the whole exchange: its side of it is the DEM's I/O
       b.stats["stats.bookkeeping_seconds"] = handoff_seconds;
     }
+    last_window_seconds = dem_seconds + output_seconds;
     dem_seconds = output_seconds = handoff_seconds = wait_seconds = 0.0;
     return b;
   };
@@ -728,12 +732,22 @@ int run_cosim(const Options& o) {
       force_change = !had_force ? -1.0 : mag > 0.0 ? diff / mag : 0.0;
       had_force = true;
     }
-    double accel2 = 0.0; // the largest (|F| / m)^2, (m/s^2)^2: one square root, not N hypot
-    for (std::size_t i = 0; i < p.size(); ++i) {
-      const double im = p.inv_mass[i];
-      accel2 = std::max(accel2, (f.fx[i] * f.fx[i] + f.fy[i] * f.fy[i]) * (im * im));
+    // The largest (|F| / m)^2, (m/s^2)^2: one square root, not N hypot; four running maxima
+    // (a maximum is exact in any order) rather than one chain of dependent compares.
+    double lane[4] = {0.0, 0.0, 0.0, 0.0};
+    const std::size_t n = p.size(), n4 = n - n % 4;
+    for (std::size_t i = 0; i < n4; i += 4) {
+      for (std::size_t j = 0; j < 4; ++j) {
+        const double im = p.inv_mass[i + j], gx = f.fx[i + j], gy = f.fy[i + j];
+        const double a2 = (gx * gx + gy * gy) * (im * im);
+        lane[j] = a2 > lane[j] ? a2 : lane[j];
+      }
     }
-    const double accel = std::sqrt(accel2);
+    for (std::size_t i = n4; i < n; ++i) {
+      const double im = p.inv_mass[i];
+      lane[0] = std::max(lane[0], (f.fx[i] * f.fx[i] + f.fy[i] * f.fy[i]) * (im * im));
+    }
+    const double accel = std::sqrt(std::max(std::max(lane[0], lane[1]), std::max(lane[2], lane[3])));
     move_time = accel > 0.0 ? std::sqrt(2.0 * move_fraction * h_min / accel)
                             : std::numeric_limits<double>::infinity();
     s.set_external_forces(std::move(f.fx), std::move(f.fy));
@@ -825,7 +839,7 @@ int run_cosim(const Options& o) {
         worker->post(capture(k + 1, m, last));
         if (k >= 1 && !last) {
           const auto t_wait = Clock::now();
-          dem::coupling::WindowForce wf = worker->take();
+          dem::coupling::WindowForce wf = worker->take(std::min(last_window_seconds, 5e-3));
           wait_seconds += since(t_wait);
           if (wf.window != k) {
             throw std::logic_error("pipelined exchange: force of window " +

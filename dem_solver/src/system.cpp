@@ -965,10 +965,23 @@ void System::set_external_forces(std::vector<double> fx, std::vector<double> fy)
     throw InputError("external forces: " + std::to_string(fx.size()) + " values for " +
                      std::to_string(p_.size()) + " particles");
   }
-  // The current forces (which start the next kick) swap the old external force for the new.
-  for (std::size_t i = 0; i < p_.size(); ++i) {
-    p_.fx[i] += fx[i] - (p_.fx_ext.empty() ? 0.0 : p_.fx_ext[i]);
-    p_.fy[i] += fy[i] - (p_.fy_ext.empty() ? 0.0 : p_.fy_ext[i]);
+  // The current forces (which start the next kick) swap the old external force for the new
+  // (one branch for the array, not one per particle: the loop vectorises).
+  const std::size_t n = p_.size();
+  double* gx = p_.fx.data();
+  double* gy = p_.fy.data();
+  if (p_.fx_ext.empty()) {
+    for (std::size_t i = 0; i < n; ++i) {
+      gx[i] += fx[i];
+      gy[i] += fy[i];
+    }
+  } else {
+    const double* ox = p_.fx_ext.data();
+    const double* oy = p_.fy_ext.data();
+    for (std::size_t i = 0; i < n; ++i) {
+      gx[i] += fx[i] - ox[i];
+      gy[i] += fy[i] - oy[i];
+    }
   }
   p_.fx_ext = std::move(fx);
   p_.fy_ext = std::move(fy);

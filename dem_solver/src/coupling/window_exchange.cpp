@@ -2,6 +2,8 @@
 
 #include "coupler/participant.hpp"
 
+#include <sched.h>
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -131,7 +133,11 @@ void WindowExchange::restore(const std::map<std::string, double>& saved) {
 }
 
 ExchangeThread::ExchangeThread(WindowExchange& exchange)
-    : exchange_(exchange), thread_([this] { loop(); }) {}
+    : exchange_(exchange), may_poll_([] {
+        cpu_set_t set;
+        return sched_getaffinity(0, sizeof set, &set) != 0 || CPU_COUNT(&set) > 1;
+      }()),
+      thread_([this] { loop(); }) {}
 
 ExchangeThread::~ExchangeThread() {
   {
@@ -159,6 +165,7 @@ void ExchangeThread::loop() {
       }
       std::optional<WindowForce> f = exchange_.exchange(std::move(s));
       std::lock_guard lock(mutex_);
+      ++events_;
       if (!f) {
         done_ = true;
         wake_.notify_all();
@@ -170,6 +177,7 @@ void ExchangeThread::loop() {
   } catch (...) {
     std::lock_guard lock(mutex_);
     error_ = std::current_exception();
+    ++events_;
     wake_.notify_all();
   }
 }
@@ -189,9 +197,20 @@ void ExchangeThread::post(BoundaryState state) {
   wake_.notify_all();
 }
 
-WindowForce ExchangeThread::take() {
+WindowForce ExchangeThread::take(double spin_seconds) {
   std::unique_lock lock(mutex_);
-  wake_.wait(lock, [&] { return !forces_.empty() || error_ || done_; });
+  const auto ready = [&] { return !forces_.empty() || error_ || done_; };
+  if (!ready() && may_poll_ && spin_seconds > 0.0) {
+    const std::uint64_t seen = events_.load();
+    lock.unlock();
+    const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                             std::chrono::duration<double>(spin_seconds));
+    while (events_.load(std::memory_order_acquire) == seen && Clock::now() < deadline) {
+      std::this_thread::yield(); // whatever else is queued on this core runs first
+    }
+    lock.lock();
+  }
+  wake_.wait(lock, ready);
   if (forces_.empty()) {
     rethrow_locked();
     throw std::logic_error("exchange thread: the final state came before the force asked for");

@@ -12,6 +12,7 @@
 #include "coupler/message.hpp"
 #include "dem/coupling/porosity_map.hpp"
 
+#include <atomic>
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
@@ -86,6 +87,12 @@ private:
 /// Runs WindowExchange::exchange on its own thread, for the pipelined scheme. post() queues a
 /// state, take() waits for the next force; an error of the thread (cosim's BYE, a protocol
 /// error) is rethrown by the next post(), take() or finish().
+///
+/// take() first polls for up to `spin_seconds` (yielding the core at each look) and only then
+/// sleeps: a thread woken by the exchange thread is queued on the waker's core, where that
+/// thread goes on into the next map, and on a machine whose cores share no cache the
+/// scheduler may leave it there for milliseconds with the other core idle (perf sched on the
+/// 2-core bench machine: 1.7 ms). A poller stays on its own core and needs no wake-up.
 class ExchangeThread {
 public:
   explicit ExchangeThread(WindowExchange& exchange);
@@ -95,7 +102,9 @@ public:
   ExchangeThread& operator=(const ExchangeThread&) = delete;
 
   void post(BoundaryState state);
-  WindowForce take();
+  /// The next force; polls for at most `spin_seconds` (0: sleeps at once; so does a process
+  /// allowed a single core, where polling would hold up the exchange thread) before sleeping.
+  WindowForce take(double spin_seconds = 0.0);
   /// After the final state's post: waits until it is sent.
   void finish();
 
@@ -109,7 +118,9 @@ private:
   std::deque<WindowForce> forces_;
   std::exception_ptr error_;
   bool stop_ = false, done_ = false;
-  std::thread thread_; // last: starts once the rest is built
+  std::atomic<std::uint64_t> events_{0}; ///< forces, errors and the end, for take()'s polling
+  bool may_poll_ = true;                  ///< more than one core to run on
+  std::thread thread_;                    // last: starts once the rest is built
 };
 
 } // namespace dem::coupling
