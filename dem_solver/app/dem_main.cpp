@@ -747,7 +747,8 @@ int run_cosim(const Options& o) {
       const double im = p.inv_mass[i];
       lane[0] = std::max(lane[0], (f.fx[i] * f.fx[i] + f.fy[i] * f.fy[i]) * (im * im));
     }
-    const double accel = std::sqrt(std::max(std::max(lane[0], lane[1]), std::max(lane[2], lane[3])));
+    const double accel =
+        std::sqrt(std::max(std::max(lane[0], lane[1]), std::max(lane[2], lane[3])));
     move_time = accel > 0.0 ? std::sqrt(2.0 * move_fraction * h_min / accel)
                             : std::numeric_limits<double>::infinity();
     s.set_external_forces(std::move(f.fx), std::move(f.fy));

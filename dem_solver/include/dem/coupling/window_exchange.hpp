@@ -119,8 +119,8 @@ private:
   std::exception_ptr error_;
   bool stop_ = false, done_ = false;
   std::atomic<std::uint64_t> events_{0}; ///< forces, errors and the end, for take()'s polling
-  bool may_poll_ = true;                  ///< more than one core to run on
-  std::thread thread_;                    // last: starts once the rest is built
+  bool may_poll_ = true;                 ///< more than one core to run on
+  std::thread thread_;                   // last: starts once the rest is built
 };
 
 } // namespace dem::coupling
