@@ -31,7 +31,23 @@ TEST(CostSummary, StaggeredSharesAddUpToTheWall) {
                       "mapping 15.0 %, transport 5.0 %"),
             std::string::npos)
       << text;
-  EXPECT_EQ(text.find("pipelined"), std::string::npos) << text;
+  // Map + transport + fluid 25 % of the run, each exchange shorter than a DEM window.
+  EXPECT_NE(text.find("the DEM waited 25 % of the run for its exchanges"), std::string::npos)
+      << text;
+  EXPECT_NE(text.find("coupling.scheme = \"pipelined\""), std::string::npos) << text;
+}
+
+TEST(CostSummary, StaggeredSaysNothingOfPipeliningWhereItCannotHelp) {
+  RunSummary small = summary("staggered", 0.0); // the exchanges 15 % of the run
+  small.seconds.map = 0.1;
+  small.seconds.dem = 1.7;
+  EXPECT_EQ(cost_summary(small, true, true).find("pipelined"), std::string::npos);
+  RunSummary long_exchanges = summary("staggered", 0.0); // exchanges longer than the windows
+  long_exchanges.seconds.dem = 0.4;
+  long_exchanges.seconds.map = 1.4;
+  EXPECT_EQ(cost_summary(long_exchanges, true, true).find("pipelined"), std::string::npos);
+  EXPECT_EQ(cost_summary(summary("staggered", 0.0), false, true).find("pipelined"),
+            std::string::npos); // no DEM seconds: nothing to compare
 }
 
 TEST(CostSummary, PipelinedShowsTheDemPathThenWhatRanBesideIt) {

@@ -63,7 +63,21 @@ std::string cost_summary(const RunSummary& s, bool dem_timed, bool fluid_timed) 
                 pct(t.fluid, fluid_timed).c_str(), pct(t.map, dem_timed).c_str(),
                 pct(t.transport, dem_timed && fluid_timed).c_str(),
                 dem_timed && fluid_timed ? "" : " (a participant did not report its seconds)");
-  return out + buf;
+  out += buf;
+  // The DEM waited through every exchange: when those are a large share of the run and shorter
+  // than the DEM's own windows, pipelining would run them beside the steps (bench/coupling_cost:
+  // 30 % of a 1e4-grain run at exchange_every = 10, 1.7 % pipelined).
+  const double exchange = t.map + t.transport + t.fluid;
+  if (dem_timed && fluid_timed && exchange > 0.2 * t.wall && exchange < t.dem) {
+    std::snprintf(buf, sizeof buf,
+                  "\nthe DEM waited %.0f %% of the run for its exchanges, each shorter than a DEM "
+                  "window: coupling.scheme = \"pipelined\" runs them beside the steps, on a core "
+                  "the DEM leaves free (its fluid force then lags one more window, "
+                  "docs/COUPLING.md)",
+                  100.0 * exchange / t.wall);
+    out += buf;
+  }
+  return out;
 }
 
 /// What the windows carry from one to the next.
