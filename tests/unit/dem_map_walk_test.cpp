@@ -130,6 +130,50 @@ TEST(DemMapWalk, SmallGrainPiecesEqualBruteForceAndHintsChangeNothing) {
   EXPECT_EQ(hinted.totals_solid_area(), plain.totals_solid_area());
 }
 
+TEST(DemMapWalk, DiscsRoundAMeshNodeEqualTheWedgeFormulaPieceByPiece) {
+  // Discs of radius 0.15-0.35 h centred within 1.5 r of an interior node, most of them over it:
+  // cut by the fan's rays from the node (or walked, where they reach past the fan), each
+  // triangle's piece against the wedge formula, and every grain's pieces against its area.
+  const int n = 10;
+  const auto mesh = jittered_mesh(n, 1.0, 5);
+  const MeshLocator loc(mesh);
+  const auto areas = mesh.triangle_areas();
+  std::mt19937 rng(23);
+  std::uniform_real_distribution<double> ur(0.15 / n, 0.35 / n), unit(0.0, 1.0);
+  std::uniform_int_distribution<int> node(1, n - 1);
+  CouplingSettings cfg;
+  cfg.porosity_map = PorosityMethod::Exact;
+  int over_node = 0;
+  for (int k = 0; k < 2000; ++k) {
+    const int v = node(rng) * (n + 1) + node(rng); // an interior node of the grid
+    const double r = ur(rng), rho = 1.5 * r * std::sqrt(unit(rng)), phi = 2.0 * pi * unit(rng);
+    Shapes s;
+    s.x = {mesh.xy[2 * v] + rho * std::cos(phi)};
+    s.y = {mesh.xy[2 * v + 1] + rho * std::sin(phi)};
+    s.radius = {r};
+    over_node += rho < r;
+    const PorosityMap m = map_porosity(s, loc, areas, cfg);
+    const double disc = pi * r * r;
+    double sum = 0.0;
+    std::vector<double> got(mesh.n_triangles(), 0.0);
+    for (std::size_t q = 0; q < m.part_tri.size(); ++q) {
+      got[static_cast<std::size_t>(m.part_tri[q])] += m.part_area[q];
+      sum += m.part_area[q];
+    }
+    // Round-off of a grain's area: the formulas agree to tens of ulps of pi r^2 (the wedge
+    // formula's atan2 differences, the fan's asin). A disc near the square's side has a part
+    // outside the mesh.
+    double want_sum = 0.0;
+    for (std::size_t t = 0; t < mesh.n_triangles(); ++t) {
+      const double want = disc_triangle_area(s.x[0], s.y[0], r, tri_of(mesh, t));
+      want_sum += want;
+      ASSERT_NEAR(got[t], want, 1e-13 * disc) << "disc " << k << " triangle " << t;
+    }
+    EXPECT_NEAR(sum, want_sum, 1e-13 * disc) << "disc " << k;
+  }
+  EXPECT_GT(over_node, 600); // 44 % of the draws are over their node
+}
+
 TEST(DemMapWalk, DiscNearARightAngleIsTheDiscLessTwoSegments) {
   // One right triangle; a disc cut by both legs but clear of the corner and the hypotenuse:
   // pi r^2 - 2 (r^2 acos(d/r) - d sqrt(r^2 - d^2)), against the wedge formula.

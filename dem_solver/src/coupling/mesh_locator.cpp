@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <unordered_map>
 
 namespace dem::coupling {
@@ -72,6 +73,7 @@ MeshLocator::MeshLocator(const coupler::CouplingMesh& mesh) : mesh_(mesh) {
       }
     }
   }
+  build_fans();
   if (nt == 0) {
     start_.assign(2, 0);
     return;
@@ -117,6 +119,82 @@ MeshLocator::MeshLocator(const coupler::CouplingMesh& mesh) : mesh_(mesh) {
       items_.resize(count[nb]);
     }
   }
+}
+
+void MeshLocator::build_fans() {
+  const std::size_t nt = mesh_.n_triangles(), nn = mesh_.xy.size() / 2;
+  // One incident (triangle, slot) per node, then the fan walked counter-clockwise from it: in
+  // the triangle (v, a, b) the angle at v turns from v -> a to v -> b, and the next triangle
+  // round v is the one across the edge b -> v.
+  std::vector<std::int64_t> any(nn, -1);
+  for (std::size_t t = 0; t < nt; ++t) {
+    for (int k = 0; k < 3; ++k) {
+      any[static_cast<std::size_t>(mesh_.triangles[3 * t + k])] =
+          static_cast<std::int64_t>(3 * t + k);
+    }
+  }
+  fan_start_.assign(nn + 1, 0);
+  for (std::size_t v = 0; v < nn; ++v) {
+    fan_start_[v] = static_cast<std::uint32_t>(fan_tri_.size());
+    if (any[v] < 0) {
+      continue;
+    }
+    const auto t0 = static_cast<std::int32_t>(any[v] / 3);
+    const int k0 = static_cast<int>(any[v] % 3);
+    std::int32_t t = t0;
+    int k = k0;
+    const std::size_t first = fan_tri_.size();
+    bool closed = false;
+    for (std::size_t step = 0; step <= nt; ++step) {
+      fan_tri_.push_back(t);
+      fan_slot_.push_back(static_cast<std::uint8_t>(k));
+      const std::int32_t next = neighbour(t, (k + 2) % 3); // across b -> v
+      if (next < 0) {
+        break;
+      }
+      int kn = 0;
+      while (kn < 3 && mesh_.triangles[3 * static_cast<std::size_t>(next) + kn] !=
+                           static_cast<std::int32_t>(v)) {
+        ++kn;
+      }
+      if (kn == 3) {
+        break; // not a manifold fan
+      }
+      t = next;
+      k = kn;
+      if (t == t0) {
+        closed = k == k0;
+        break;
+      }
+    }
+    if (!closed) { // a boundary node (or a fan that does not close): no fan
+      fan_tri_.resize(first);
+      fan_slot_.resize(first);
+      continue;
+    }
+    double total = 0.0;
+    for (std::size_t i = first; i < fan_tri_.size(); ++i) {
+      const std::int32_t ft = fan_tri_[i];
+      const int fk = fan_slot_[i];
+      const double ox = vx(ft, fk), oy = vy(ft, fk);
+      const double ax = vx(ft, (fk + 1) % 3) - ox, ay = vy(ft, (fk + 1) % 3) - oy;
+      const double bx = vx(ft, (fk + 2) % 3) - ox, by = vy(ft, (fk + 2) % 3) - oy;
+      const double la = std::hypot(ax, ay);
+      fan_ray_.push_back(ax / la);
+      fan_ray_.push_back(ay / la);
+      fan_angle_.push_back(std::atan2(ax * by - ay * bx, ax * bx + ay * by));
+      total += fan_angle_.back();
+    }
+    // The angles round an interior node make a whole turn; a folded fan (an inverted triangle)
+    // does not, and gets no fan.
+    if (!(std::abs(total - 2.0 * std::numbers::pi) < 1e-9)) {
+      fan_tri_.resize(first);
+      fan_slot_.resize(first);
+      fan_ray_.resize(2 * first);
+      fan_angle_.resize(first);
+    }
+  }
+  fan_start_[nn] = static_cast<std::uint32_t>(fan_tri_.size());
 }
 
 std::int32_t MeshLocator::locate(double x, double y) const {

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <stdexcept>
 
@@ -311,6 +312,88 @@ int single_cut_edge(const MeshLocator& loc, std::int32_t t, double x, double y, 
   return edge;
 }
 
+// A disc near an interior mesh node V that stays inside V's fan (every fan triangle's edge
+// opposite V at least r from the centre): its pieces are the disc cut by the fan's rays from
+// V, each the disc's polar area about V between two rays. With u, w the centre's offset from V
+// across and along a ray, s = sqrt(r^2 - u^2), the area swept by the ray has the antiderivative
+//   V inside the disc:  r^2 psi / 2 + K,  K = (u w + u s + r^2 asin(u / r)) / 2,
+//   V outside it:       J = u s + r^2 atan2(u, s)   (the chord's two ends, rays that hit it),
+// psi the ray's angle. A piece is then (inside) r^2 / 2 times its angle at V, fixed by the mesh,
+// plus the difference of its two rays' K, or (outside) the difference of their J, with a whole
+// disc added where the wedge holds the direction straight away from the disc (J runs from
+// -pi r^2 / 2 to pi r^2 / 2 once round). One asin or atan2 per ray where the walk takes each
+// of the 3-8 triangles through the general formula; the pieces sum to the disc to round-off
+// (the K or J cancel in pairs). Inside only for V within 0.9 r of the centre (asin well
+// conditioned); returns -1 (nothing appended) where it does not apply.
+constexpr double kFanInside = 0.9;
+
+double fan_pieces(const MeshLocator& loc, std::int32_t t, double x, double y, double r,
+                  std::vector<std::int32_t>* tri, std::vector<double>* area) {
+  int kv = 0;
+  double c2 = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < 3; ++k) {
+    const double dx = x - loc.vx(t, k), dy = y - loc.vy(t, k);
+    if (dx * dx + dy * dy < c2) {
+      c2 = dx * dx + dy * dy, kv = k;
+    }
+  }
+  const double r2 = r * r;
+  const bool inside = c2 < kFanInside * kFanInside * r2;
+  if (!inside && !(c2 > r2)) {
+    return -1.0; // V close to the circle: the walk
+  }
+  const std::int32_t v = loc.node(t, kv);
+  const std::uint32_t b = loc.fan_begin(v), e = loc.fan_end(v);
+  if (b == e) {
+    return -1.0; // a node on the mesh boundary
+  }
+  for (std::uint32_t i = b; i < e; ++i) {
+    const double* line = loc.edge_lines(loc.fan_triangle(i)) + 3 * ((loc.fan_slot(i) + 1) % 3);
+    if (line[0] * x + line[1] * y + line[2] < r) {
+      return -1.0; // the disc reaches past the fan
+    }
+  }
+  const double px = x - loc.vx(t, kv), py = y - loc.vy(t, kv);
+  const double disc = std::numbers::pi * r2, half = 0.5 * disc;
+  struct Ray {
+    double u, f; // the centre's offset across the ray (m); K or J (m^2)
+  };
+  const auto ray = [&](std::uint32_t i) {
+    const double ex = loc.fan_ray_x(i), ey = loc.fan_ray_y(i);
+    const double u = px * ey - py * ex, w = px * ex + py * ey;
+    if (inside) {
+      const double sq = std::sqrt((r - u) * (r + u)); // |u| <= 0.9 r
+      return Ray{u, 0.5 * (u * w + u * sq + r2 * std::asin(u / r))};
+    }
+    if (w > 0.0 && std::abs(u) < r) { // the ray crosses the disc
+      const double sq = std::sqrt((r - u) * (r + u));
+      return Ray{u, u * sq + r2 * std::atan2(u, sq)};
+    }
+    return Ray{u, u > 0.0 ? half : -half}; // past the disc on one side or the other
+  };
+  const Ray first = ray(b);
+  Ray prev = first;
+  double sum = 0.0;
+  for (std::uint32_t i = b; i < e; ++i) {
+    const Ray next = i + 1 < e ? ray(i + 1) : first;
+    double a;
+    if (inside) {
+      a = 0.5 * r2 * loc.fan_angle(i) + (next.f - prev.f);
+    } else { // the wedge holds the direction away from the disc: J starts its turn again
+      a = (next.f - prev.f) + (prev.u > 0.0 && next.u <= 0.0 ? disc : 0.0);
+    }
+    a = std::clamp(a, 0.0, disc);
+    prev = next;
+    if (a > 0.0) {
+      sum += a;
+      if (tri) {
+        tri->push_back(loc.fan_triangle(i)), area->push_back(a);
+      }
+    }
+  }
+  return sum;
+}
+
 // Appends particle i's exact pieces (triangle, area > 0) to tri/area; returns their sum.
 // `centre` is the triangle holding the centre (-1 unknown or off the mesh).
 double exact_pieces(const Shapes& s, std::size_t i, const MeshLocator& loc, std::int32_t centre,
@@ -346,6 +429,9 @@ double exact_pieces(const Shapes& s, std::size_t i, const MeshLocator& loc, std:
         }
       }
       return sum;
+    }
+    if (const double in_fan = fan_pieces(loc, centre, x, y, r, tri, area); in_fan >= 0.0) {
+      return in_fan;
     }
     // Near a vertex: the triangles the disc reaches, walked across the edges it crosses. A
     // straight line from the centre to any point of the disc on the mesh crosses only such

@@ -57,14 +57,38 @@ public:
     return neighbours_[3 * static_cast<std::size_t>(t) + k];
   }
 
+  /// The mesh node at vertex k (0..2) of triangle t.
+  std::int32_t node(std::int32_t t, int k) const {
+    return mesh_.triangles[3 * static_cast<std::size_t>(t) + k];
+  }
+  /// The triangles around an interior node, counter-clockwise: fan entries [fan_begin(v),
+  /// fan_end(v)), empty for a node on the mesh boundary (whose fan does not close). Entry i is
+  /// triangle fan_triangle(i) with v at its vertex fan_slot(i); its angle at v runs from the
+  /// unit ray (fan_ray_x(i), fan_ray_y(i)) towards the next entry's ray (the last entry's to the
+  /// first's) and spans fan_angle(i) rad.
+  std::uint32_t fan_begin(std::int32_t v) const { return fan_start_[static_cast<std::size_t>(v)]; }
+  std::uint32_t fan_end(std::int32_t v) const {
+    return fan_start_[static_cast<std::size_t>(v) + 1];
+  }
+  std::int32_t fan_triangle(std::uint32_t i) const { return fan_tri_[i]; }
+  int fan_slot(std::uint32_t i) const { return fan_slot_[i]; }
+  double fan_ray_x(std::uint32_t i) const { return fan_ray_[2 * static_cast<std::size_t>(i)]; }
+  double fan_ray_y(std::uint32_t i) const { return fan_ray_[2 * static_cast<std::size_t>(i) + 1]; }
+  double fan_angle(std::uint32_t i) const { return fan_angle_[i]; }
+
 private:
+  void build_fans();
   const coupler::CouplingMesh& mesh_;
   std::vector<double> tri_xy_;           // 6 per triangle, counter-clockwise vertices
   std::vector<double> edge_lines_;       // 9 per triangle: see edge_lines()
   std::vector<double> edge_angles_;      // 3 per triangle: see edge_angles()
   std::vector<std::int32_t> neighbours_; // 3 per triangle: see neighbour()
-  double x0_ = 0, y0_ = 0;               // m, lower-left corner of the grid
-  double bw_ = 1, bh_ = 1;               // m, bucket size
+  std::vector<std::uint32_t> fan_start_; // CSR by node: see fan_begin()
+  std::vector<std::int32_t> fan_tri_;
+  std::vector<std::uint8_t> fan_slot_;
+  std::vector<double> fan_ray_, fan_angle_; // 2 and 1 per fan entry
+  double x0_ = 0, y0_ = 0;                  // m, lower-left corner of the grid
+  double bw_ = 1, bh_ = 1;                  // m, bucket size
   int nx_ = 1, ny_ = 1;
   std::vector<std::uint32_t> start_; // CSR: bucket b holds items_[start_[b] .. start_[b+1])
   std::vector<std::int32_t> items_;
