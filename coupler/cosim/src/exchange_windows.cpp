@@ -66,7 +66,7 @@ std::string cost_summary(const RunSummary& s, bool dem_timed, bool fluid_timed) 
   out += buf;
   // The DEM waited through every exchange: when those are a large share of the run and shorter
   // than the DEM's own windows, pipelining would run them beside the steps (bench/coupling_cost:
-  // 30 % of a 1e4-grain run at exchange_every = 10, 1.7 % pipelined).
+  // 28 % of a 1e4-grain run at exchange_every = 10, 1.7 % pipelined).
   const double exchange = t.map + t.transport + t.fluid;
   if (dem_timed && fluid_timed && exchange > 0.2 * t.wall && exchange < t.dem) {
     std::snprintf(buf, sizeof buf,
