@@ -732,23 +732,12 @@ int run_cosim(const Options& o) {
       force_change = !had_force ? -1.0 : mag > 0.0 ? diff / mag : 0.0;
       had_force = true;
     }
-    // The largest (|F| / m)^2, (m/s^2)^2: one square root, not N hypot; four running maxima
-    // (a maximum is exact in any order) rather than one chain of dependent compares.
-    double lane[4] = {0.0, 0.0, 0.0, 0.0};
-    const std::size_t n = p.size(), n4 = n - n % 4;
-    for (std::size_t i = 0; i < n4; i += 4) {
-      for (std::size_t j = 0; j < 4; ++j) {
-        const double im = p.inv_mass[i + j], gx = f.fx[i + j], gy = f.fy[i + j];
-        const double a2 = (gx * gx + gy * gy) * (im * im);
-        lane[j] = a2 > lane[j] ? a2 : lane[j];
-      }
-    }
-    for (std::size_t i = n4; i < n; ++i) {
+    double accel2 = 0.0; // the largest (|F| / m)^2, (m/s^2)^2: one square root, not N hypot
+    for (std::size_t i = 0; i < p.size(); ++i) {
       const double im = p.inv_mass[i];
-      lane[0] = std::max(lane[0], (f.fx[i] * f.fx[i] + f.fy[i] * f.fy[i]) * (im * im));
+      accel2 = std::max(accel2, (f.fx[i] * f.fx[i] + f.fy[i] * f.fy[i]) * (im * im));
     }
-    const double accel =
-        std::sqrt(std::max(std::max(lane[0], lane[1]), std::max(lane[2], lane[3])));
+    const double accel = std::sqrt(accel2);
     move_time = accel > 0.0 ? std::sqrt(2.0 * move_fraction * h_min / accel)
                             : std::numeric_limits<double>::infinity();
     s.set_external_forces(std::move(f.fx), std::move(f.fy));
