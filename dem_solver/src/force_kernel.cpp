@@ -113,8 +113,12 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
           const double r2 = dx * dx + dy * dy;
           if (r2 >= rsum * rsum) {
             if constexpr (L::tangential_type::active) {
-              tally.dissipated_tangential += law.released(shear[e]);
-              shear[e] = 0.0;
+              // Only the step a contact opens holds a displacement to release: the other open
+              // pairs (most of a loose bed's) neither book nor write.
+              if (shear[e] != 0.0) {
+                tally.dissipated_tangential += law.released(shear[e]);
+                shear[e] = 0.0;
+              }
             }
             if constexpr (dash) {
               double* d = dashpot + 2 * e;
@@ -193,8 +197,10 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
         s.walls_[nl.wall_index[k]].closest(b_i.x, b_i.y, d, nx, ny);
         const double ri = b_i.r;
         if (d >= ri) {
-          wt.dissipated_tangential += law.released(nl.wall_shear[k]);
-          nl.wall_shear[k] = 0.0;
+          if (nl.wall_shear[k] != 0.0) { // as for pairs: only in the step the contact opens
+            wt.dissipated_tangential += law.released(nl.wall_shear[k]);
+            nl.wall_shear[k] = 0.0;
+          }
           if constexpr (dash) {
             double* dp = wdash + 2 * k;
             if (dp[0] != 0.0 || dp[1] != 0.0) {
@@ -210,9 +216,10 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
           continue;
         }
         double cfx, cfy, cti, ctj;
-        law.evaluate(nx, ny, ri - d, ri, b_i.m, ri, 0.0, b_i.vx, b_i.vy, b_i.w, 0.0, dt,
-                     nl.wall_shear[k], cfx, cfy, cti, ctj, wt, dash ? wdash + 2 * k : nullptr,
-                     rolls ? &nl.wall_roll[k] : nullptr);
+        law.template evaluate<true>(nx, ny, ri - d, ri, b_i.m, ri, 0.0, b_i.vx, b_i.vy, b_i.w, 0.0,
+                                    dt, nl.wall_shear[k], cfx, cfy, cti, ctj, wt,
+                                    dash ? wdash + 2 * k : nullptr,
+                                    rolls ? &nl.wall_roll[k] : nullptr);
         fx[i] += cfx;
         fy[i] += cfy;
         tq[i] += cti;

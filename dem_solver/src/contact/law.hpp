@@ -3,6 +3,7 @@
 // evaluate() serves particle pairs and particle-wall contacts (wall: r_j = 0, w_j = 0).
 
 #include "contact/catalogue.hpp"
+#include "contact/rounding.hpp"
 #include "contact/tally.hpp"
 #include "dem/contact_law.hpp"
 
@@ -24,6 +25,8 @@ template <class Normal, class Damping, class Tangential, class Rolling> struct L
   /// `dashpot` (optional): the contact's last normal and tangential dashpot forces (N),
   /// updated; with it the dashpot dissipation is the integrator's (mean force times the drift).
   /// `roll`: the contact's last rolling torque (N m), updated; needed when Rolling::active.
+  /// Wall: the call is for a particle-wall contact (only the rounding of i's torque differs).
+  template <bool Wall = false>
   inline void evaluate(double nx, double ny, double delta, double r_eff, double m_eff, double ri,
                        double rj, double dvx, double dvy, double wi, double wj, double dt,
                        double& shear, double& fx, double& fy, double& ti, double& tj, Tally& tally,
@@ -53,10 +56,18 @@ template <class Normal, class Damping, class Tangential, class Rolling> struct L
                            tally.dissipated_tangential, dashpot ? dashpot + 1 : nullptr);
       fx -= ft * ny;
       fy += ft * nx;
-      ti = -ri * ft;
-      tj = -rj * ft;
-    }
-    if constexpr (Rolling::active) {
+      if constexpr (Rolling::active) {
+        const double m = rolling.torque(wi - wj, fn, r_eff, dt, tally.dissipated_rolling, *roll);
+        // Pinned (contact/rounding.hpp) as GCC compiled them when case B's outcomes were
+        // measured (cases/sand_production/README.md): i's torque fused at a pair, not at a
+        // wall; j's not. Left to the compiler, an edit elsewhere in a kernel moved them.
+        ti = Wall ? rounded(-ri * ft) + m : fused_multiply_add(-ri, ft, m);
+        tj = rounded(-rj * ft) - m;
+      } else {
+        ti = -ri * ft;
+        tj = -rj * ft;
+      }
+    } else if constexpr (Rolling::active) {
       const double m = rolling.torque(wi - wj, fn, r_eff, dt, tally.dissipated_rolling, *roll);
       ti += m;
       tj -= m;
