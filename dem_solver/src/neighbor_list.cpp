@@ -333,6 +333,7 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
   // The disc kernels divide the inverse masses instead of loading m_eff: only polygons use it.
   const bool polygons = p.has_polygons();
   m_eff.resize(polygons ? total : 0);
+  apart_edge.assign(polygons ? total : 0, 0);
 
   // 6. Join the chunks, and bring the history back, from the old list or by id pair.
   const auto by_key = [](const Saved& a, const Saved& b) { return a.key < b.key; };
@@ -485,8 +486,9 @@ template <class... V> std::size_t capacity_bytes(const V&... v) {
 } // namespace
 
 std::size_t NeighborList::bytes() const {
-  std::size_t b = capacity_bytes(offset, other, image, shear, m_eff, dashpot, roll, wall_particle,
-                                 wall_index, wall_shear, wall_dashpot, wall_roll, x_ref, y_ref);
+  std::size_t b =
+      capacity_bytes(offset, other, image, shear, m_eff, apart_edge, dashpot, roll, wall_particle,
+                     wall_index, wall_shear, wall_dashpot, wall_roll, x_ref, y_ref);
   b += capacity_bytes(cell_of_, cell_start_, perm_, count_, cell_members_, scratch_, old_index_,
                       old_offset_, old_other_, old_wall_start_, old_wall_index_, old_shear_,
                       old_dashpot_, old_roll_, old_wall_shear_, old_wall_dashpot_, old_wall_roll_,

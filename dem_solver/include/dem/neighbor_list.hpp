@@ -55,6 +55,9 @@ public:
   /// kg, effective mass 1/(1/m_i + 1/m_j) of each entry, filled only when there are polygons
   /// (their kernel loads it); the disc kernels divide instead, which costs less than the load.
   std::vector<double> m_eff;
+  /// With polygons, per entry: the edge that last proved the pair apart (polygon_overlap's
+  /// `apart`; 0 none). A hint for the next step's test, cleared at each build.
+  std::vector<std::uint16_t> apart_edge;
   /// N, the last normal and tangential dashpot forces of each entry (2 per entry), kept only
   /// when the law has a dashpot (build's keep_dashpot): the exact Verlet dissipation needs them.
   std::vector<double> dashpot;

@@ -61,9 +61,11 @@ struct ShapeView {
 };
 
 /// Overlap of shape a with shape b (the clipping shape, whose normals it uses); (fdx, fdy) as
-/// below. Returns false when they do not overlap.
+/// below. Returns false when they do not overlap. `apart` (optional, kept per pair between
+/// calls, 0 at first): the edge that last proved the pair apart, tried first and updated; it
+/// changes what a call costs, never what it returns.
 bool polygon_overlap(const ShapeView& a, const ShapeView& b, double fdx, double fdy,
-                     OverlapGeometry& g, OverlapScratch& s);
+                     OverlapGeometry& g, OverlapScratch& s, std::uint16_t* apart = nullptr);
 
 /// Every polygon particle's world vertices and edge normals at the current poses, computed
 /// once per force evaluation (one sine and cosine per grain, not per contact).
@@ -72,6 +74,7 @@ struct PolygonPoses {
   std::vector<std::uint32_t> shape; ///< per polygon particle: its index in Particles::polygons
   std::vector<double> x, y, nx, ny; ///< per vertex
   std::vector<std::uint32_t> shape_start; ///< per shape: its first body-frame normal
+  std::vector<double> body_x, body_y;     ///< per shape vertex: the vertices these were made of
   std::vector<double> body_nx, body_ny;   ///< per shape vertex: edge normals, body frame
   std::vector<double> shape_scale;        ///< per shape: its longest edge, m
   std::vector<double> shape_inner;        ///< per shape: its inscribed radius about the centroid, m

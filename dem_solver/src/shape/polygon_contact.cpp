@@ -105,7 +105,7 @@ double inner_radius(const double* x, const double* y, double cx, double cy, std:
 } // namespace
 
 bool polygon_overlap(const ShapeView& a, const ShapeView& b, double fdx, double fdy,
-                     OverlapGeometry& g, OverlapScratch& s) {
+                     OverlapGeometry& g, OverlapScratch& s, std::uint16_t* apart) {
   // Sutherland-Hodgman of a by b's edge lines, each vertex tagged with the line its outgoing
   // edge lies on (-1: a part of one of a's edges), so the chord vector is the sum over the
   // tagged edges, with no search of b's lines afterwards.
@@ -128,19 +128,8 @@ bool polygon_overlap(const ShapeView& a, const ShapeView& b, double fdx, double 
   const double reach = a.inner + b.inner; // closer than that, the two inscribed circles overlap
   if (a.radius < std::numeric_limits<double>::infinity() && b.radius > 0.0 && a.nx &&
       ux * ux + uy * uy >= reach * reach) {
-    // The edge of `s` whose outward normal (-nx, -ny) points most along (dx, dy), and whether
-    // its line has every vertex of `o` outside it.
-    const auto facing_separates = [](const ShapeView& sh, const ShapeView& o, double dx,
-                                     double dy) {
-      std::size_t q = 0;
-      double best = std::numeric_limits<double>::infinity();
-      for (std::size_t k = 0; k < sh.n; ++k) {
-        const double c = sh.nx[k] * dx + sh.ny[k] * dy; // most negative: most facing
-        if (c < best) {
-          best = c;
-          q = k;
-        }
-      }
+    // Whether edge q of `sh` has every vertex of `o` outside its line.
+    const auto edge_separates = [](const ShapeView& sh, std::size_t q, const ShapeView& o) {
       const std::size_t l = q == 0 ? sh.n - 1 : q - 1;
       const double x0 = sh.x[l], y0 = sh.y[l], nx = sh.nx[q], ny = sh.ny[q];
       for (std::size_t k = 0; k < o.n; ++k) {
@@ -150,9 +139,45 @@ bool polygon_overlap(const ShapeView& a, const ShapeView& b, double fdx, double 
       }
       return true;
     };
-    if (facing_separates(b, a, ux, uy) || facing_separates(a, b, -ux, -uy)) {
+    // The edge of `sh` whose outward normal (-nx, -ny) points most along (dx, dy).
+    const auto facing = [](const ShapeView& sh, double dx, double dy) {
+      std::size_t q = 0;
+      double best = std::numeric_limits<double>::infinity();
+      for (std::size_t k = 0; k < sh.n; ++k) {
+        const double c = sh.nx[k] * dx + sh.ny[k] * dy; // most negative: most facing
+        if (c < best) {
+          best = c;
+          q = k;
+        }
+      }
+      return q;
+    };
+    // The edge that proved the pair apart at its last evaluation (`apart`, kept per list
+    // entry: 1 + q for b's edge q, kOfA | (1 + q) for a's) most often still does: a near miss
+    // then costs one edge's test instead of the search for the facing edges.
+    constexpr std::uint16_t kOfA = 0x8000;
+    if (apart && *apart != 0) {
+      const bool of_a = (*apart & kOfA) != 0;
+      const std::size_t q = (*apart & ~kOfA) - 1u;
+      if (of_a ? q < a.n && edge_separates(a, q, b) : q < b.n && edge_separates(b, q, a)) {
+        return false;
+      }
+    }
+    if (const std::size_t q = facing(b, ux, uy); edge_separates(b, q, a)) {
+      if (apart) {
+        *apart = static_cast<std::uint16_t>(1 + q);
+      }
       return false;
     }
+    if (const std::size_t q = facing(a, -ux, -uy); edge_separates(a, q, b)) {
+      if (apart) {
+        *apart = static_cast<std::uint16_t>(kOfA | (1 + q));
+      }
+      return false;
+    }
+  }
+  if (apart) {
+    *apart = 0;
   }
   const double* cx = a.x;
   const double* cy = a.y;
@@ -334,24 +359,41 @@ void PolygonPoses::update(const Particles& p) {
   const std::size_t n = p.size();
 #pragma omp single
   {
-    // Each shape's edge normals in its body frame (a few shapes), then the vertex ranges.
-    shape_start.resize(p.polygons.size() + 1);
-    std::size_t v = 0;
-    for (std::size_t s = 0; s < p.polygons.size(); ++s) {
-      shape_start[s] = static_cast<std::uint32_t>(v);
-      v += p.polygons[s].n_vertices();
-    }
-    shape_start[p.polygons.size()] = static_cast<std::uint32_t>(v);
-    body_nx.resize(v);
-    body_ny.resize(v);
-    shape_scale.resize(p.polygons.size());
-    shape_inner.resize(p.polygons.size());
-    for (std::size_t s = 0; s < p.polygons.size(); ++s) {
+    // Each shape's edge normals in its body frame, longest edge and inscribed radius, from its
+    // vertices alone: computed again only when a shape changed (the packing grows them in
+    // place; a scene of grains each with its own shape has as many shapes as grains, and
+    // their square roots were a tenth of a polygon step), which a comparison with the
+    // vertices they were computed from finds for a read of them.
+    bool same = shape_start.size() == p.polygons.size() + 1;
+    for (std::size_t s = 0; same && s < p.polygons.size(); ++s) {
       const Polygon& poly = p.polygons[s];
-      shape_scale[s] = edge_normals(poly.vx.data(), poly.vy.data(), poly.n_vertices(),
-                                    &body_nx[shape_start[s]], &body_ny[shape_start[s]]);
-      shape_inner[s] = inner_radius(poly.vx.data(), poly.vy.data(), 0.0, 0.0, poly.n_vertices(),
-                                    &body_nx[shape_start[s]], &body_ny[shape_start[s]]);
+      const std::size_t v0 = shape_start[s];
+      same = shape_start[s + 1] - v0 == poly.n_vertices() &&
+             std::equal(poly.vx.begin(), poly.vx.end(), body_x.begin() + v0) &&
+             std::equal(poly.vy.begin(), poly.vy.end(), body_y.begin() + v0);
+    }
+    if (!same) {
+      shape_start.resize(p.polygons.size() + 1);
+      std::size_t v = 0;
+      for (std::size_t s = 0; s < p.polygons.size(); ++s) {
+        shape_start[s] = static_cast<std::uint32_t>(v);
+        v += p.polygons[s].n_vertices();
+      }
+      shape_start[p.polygons.size()] = static_cast<std::uint32_t>(v);
+      for (auto* a : {&body_x, &body_y, &body_nx, &body_ny}) {
+        a->resize(v);
+      }
+      shape_scale.resize(p.polygons.size());
+      shape_inner.resize(p.polygons.size());
+      for (std::size_t s = 0; s < p.polygons.size(); ++s) {
+        const Polygon& poly = p.polygons[s];
+        std::copy(poly.vx.begin(), poly.vx.end(), body_x.begin() + shape_start[s]);
+        std::copy(poly.vy.begin(), poly.vy.end(), body_y.begin() + shape_start[s]);
+        shape_scale[s] = edge_normals(poly.vx.data(), poly.vy.data(), poly.n_vertices(),
+                                      &body_nx[shape_start[s]], &body_ny[shape_start[s]]);
+        shape_inner[s] = inner_radius(poly.vx.data(), poly.vy.data(), 0.0, 0.0, poly.n_vertices(),
+                                      &body_nx[shape_start[s]], &body_ny[shape_start[s]]);
+      }
     }
     start.resize(n + 1);
     shape.resize(n);
@@ -392,7 +434,8 @@ void PolygonPoses::update(const Particles& p) {
 std::size_t PolygonPoses::bytes() const {
   std::size_t b =
       (start.capacity() + shape.capacity() + shape_start.capacity()) * sizeof(std::uint32_t);
-  for (const auto* v : {&x, &y, &nx, &ny, &body_nx, &body_ny, &shape_scale, &shape_inner}) {
+  for (const auto* v :
+       {&x, &y, &nx, &ny, &body_x, &body_y, &body_nx, &body_ny, &shape_scale, &shape_inner}) {
     b += v->capacity() * sizeof(double);
   }
   return b;
@@ -542,7 +585,7 @@ template <class L, bool Periodic> struct ForceKernel<PolygonScene<L>, Periodic, 
         }
         const ShapeView vj = particle_view(p, s.poses_, j, sx, sy, sc.bx, sc.by, sc.bnx, sc.bny);
         OverlapGeometry g;
-        if (polygon_overlap(vi, vj, dx, dy, g, sc)) {
+        if (polygon_overlap(vi, vj, dx, dy, g, sc, &nl.apart_edge[e])) {
           evaluate(law, g, rsum, kn, nl.m_eff[e], g.px - p.x[i], g.py - p.y[i], g.px - p.x[j] - sx,
                    g.py - p.y[j] - sy, p.vx[i] - p.vx[j], p.vy[i] - p.vy[j], p.omega[i], p.omega[j],
                    dt, nl.shear[e], out.fx, out.fy, out.ti, out.tj, tally);
