@@ -213,6 +213,40 @@ TEST(DemPolygonGeometry, KernelShortcutsGiveThePlainClip) {
     const bool hit_plain = polygon_overlap(a.x.data(), a.y.data(), a.x.size(), b.x.data(),
                                            b.y.data(), b.x.size(), a.view.cx, a.view.cy, plain, s);
     ASSERT_EQ(hit_fast, hit_plain) << "trial " << trial;
+    // The kept edge (`apart`) changes what a call costs, never what it returns: every value
+    // it can hold, those of the edges that do not separate and one past the ends included,
+    // gives the call without it bitwise, and a pair found apart leaves an edge that is
+    // tried first next time.
+    std::vector<std::uint16_t> hints{0};
+    for (std::uint16_t q = 1; q <= b.view.n + 1; ++q) {
+      hints.push_back(q);
+    }
+    for (std::uint16_t q = 1; q <= a.view.n + 1; ++q) {
+      hints.push_back(static_cast<std::uint16_t>(0x8000 | q));
+    }
+    for (const std::uint16_t h : hints) {
+      std::uint16_t kept = h;
+      OverlapGeometry hinted;
+      ASSERT_EQ(polygon_overlap(a.view, b.view, a.view.cx, a.view.cy, hinted, s, &kept), hit_fast)
+          << "trial " << trial << " hint " << h;
+      if (hit_fast) {
+        EXPECT_EQ(kept, 0) << "trial " << trial;
+        EXPECT_EQ(hinted.area, fast.area) << "trial " << trial << " hint " << h;
+        EXPECT_EQ(hinted.nx, fast.nx) << "trial " << trial << " hint " << h;
+        EXPECT_EQ(hinted.chord, fast.chord) << "trial " << trial << " hint " << h;
+      } else if (kept != h && kept != 0) { // found by the search: that edge separates them
+        const bool of_a = (kept & 0x8000) != 0;
+        const std::size_t q = (kept & 0x7fff) - 1u;
+        const Placed& sh = of_a ? a : b;
+        const Placed& o = of_a ? b : a;
+        ASSERT_LT(q, sh.view.n);
+        const std::size_t l = q == 0 ? sh.view.n - 1 : q - 1;
+        for (std::size_t k = 0; k < o.view.n; ++k) {
+          EXPECT_LT((o.x[k] - sh.x[l]) * sh.nx[q] + (o.y[k] - sh.y[l]) * sh.ny[q], 0.0)
+              << "trial " << trial;
+        }
+      }
+    }
     clip_convex(a.x.data(), a.y.data(), a.x.size(), b.x.data(), b.y.data(), b.x.size(), ox, oy, tx,
                 ty);
     const double clip_area = ox.size() >= 3 ? polygon_area(ox.data(), oy.data(), ox.size()) : 0.0;
