@@ -25,7 +25,9 @@ that was stopped goes on where it was. Writes DIR/study.csv (one row per run), D
 (produced sand against strength per fluid setting, the spread over seeds, and with --lab the
 virtual laboratory's predicted thresholds), DIR/production.png (produced grains and cavity
 radius against time per strength) and DIR/abc.png (the final states of A, B and C side by
-side, like the paper's Fig. 3).
+side, like the paper's Fig. 3). The runs of one seed and shape start from one packing and
+loading, built by the first of them and kept in DIR/scene_cache (dem_solver's scene cache,
+SANDCOSIM_SCENE_CACHE; remove the folder to build them again).
 """
 from __future__ import annotations
 
@@ -119,6 +121,10 @@ def run_one(study: dict, run: dict, out: Path, threads: int) -> dict:
             cmd = [bin_dir() / "cosim", "run", case, "--out", d, "--quiet", "--no-progress"]
         # The DEM's automatic thread count follows OpenMP's: the runs share the cores.
         env = {**os.environ, "OMP_NUM_THREADS": str(threads)}
+        # The runs of one seed and shape share their packing and its loading (dem_solver's
+        # scene cache: its key is the [dem] table without [dem.bonds], so the bond strengths
+        # and fluid couplings of a seed start from one scene, built by the first of them).
+        env.setdefault("SANDCOSIM_SCENE_CACHE", str(out / "scene_cache"))
         r = subprocess.run([str(x) for x in cmd], stdout=log, stderr=subprocess.STDOUT, env=env)
     seconds = time.monotonic() - t0
     if r.returncode != 0:

@@ -30,6 +30,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <gnu/libc-version.h>
 #include <iostream>
 #include <limits>
 #include <map>
@@ -106,22 +107,76 @@ Options parse(int argc, char** argv) {
   return o;
 }
 
-// Turns the case into a ready System (generating and saving the packing first if asked).
-dem::System build(dem::DemCase& d, const fs::path& out) {
+// The scene cache's file for this case, or empty: with SANDCOSIM_SCENE_CACHE=DIR set, a
+// generated packing (and its loading) is kept in DIR under a key made of the case's [dem]
+// table without [dem.bonds], this binary's bytes and the C library's version, and a run
+// whose key is there starts from it instead of building it (a sweep over bond strengths or
+// fluid couplings builds each scene once). `key` gets the key's text (the file holds it too).
+fs::path scene_cache_file(const coupler::Case& c, const dem::DemCase& d, std::string& key) {
+  const char* dir = std::getenv("SANDCOSIM_SCENE_CACHE");
+  if (!dir || !*dir || !d.packing) {
+    return {};
+  }
+  // FNV-1a, 64 bits: a name for the file; the key itself is compared on reading.
+  const auto fnv = [](const char* p, std::size_t n, std::uint64_t h) {
+    for (std::size_t k = 0; k < n; ++k) {
+      h = (h ^ static_cast<unsigned char>(p[k])) * 0x100000001b3ull;
+    }
+    return h;
+  };
+  constexpr std::uint64_t kBasis = 0xcbf29ce484222325ull;
+  std::ifstream exe("/proc/self/exe", std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(exe)), std::istreambuf_iterator<char>());
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%016llx",
+                static_cast<unsigned long long>(fnv(bytes.data(), bytes.size(), kBasis)));
+  key = std::string("dem_solver ") + buf + " (" + std::to_string(bytes.size()) + " bytes), glibc " +
+        gnu_get_libc_version() + "\n" + dem::scene_text(c);
+  std::snprintf(buf, sizeof buf, "%016llx",
+                static_cast<unsigned long long>(fnv(key.data(), key.size(), kBasis)));
+  fs::create_directories(dir);
+  return fs::path(dir) / (std::string("scene-") + buf + ".bin");
+}
+
+// "1.2 s" for a stage built here, or where it came from.
+std::string took(bool cached, double seconds) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1f s", seconds);
+  return cached ? std::string("from the scene cache") : std::string(buf);
+}
+
+// Turns the case into a ready System (generating and saving the packing first if asked, or
+// taking it from the scene cache: `cache` and `key` from scene_cache_file).
+dem::System build(dem::DemCase& d, const fs::path& out, const fs::path& cache = {},
+                  const std::string& key = {}) {
   std::optional<dem::ConfinedState> confined;
   if (d.packing) {
     const auto t0 = std::chrono::steady_clock::now();
+    std::optional<dem::BuiltScene> cached;
+    if (!cache.empty()) {
+      try {
+        cached = dem::read_scene(cache, key);
+      } catch (const std::exception& e) { // a cache is a convenience: build it again
+        std::fprintf(stderr, "dem_solver: warning: %s; building the scene again\n", e.what());
+      }
+    }
     dem::PackingResult pr =
-        dem::make_packing(*d.packing, d.law, d.settings, d.domain, d.walls, d.density);
+        cached ? std::move(cached->packing)
+               : dem::make_packing(*d.packing, d.law, d.settings, d.domain, d.walls, d.density);
     const double secs =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    dem::BuiltScene made; // what the cache keeps of a scene built here
+    if (!cache.empty() && !cached) {
+      made.packing = pr;
+    }
     d.particles = std::move(pr.particles);
     d.walls = std::move(pr.walls);
     std::fprintf(stderr,
-                 "dem_solver: packing of %zu grains (%zu polygons) settled in %lld steps (%.1f s), "
+                 "dem_solver: packing of %zu grains (%zu polygons) settled in %lld steps (%s), "
                  "solid fraction %.3f, kinetic energy per grain %.3g J\n",
                  d.particles.size(), d.particles.polygons.size(), static_cast<long long>(pr.steps),
-                 secs, pr.solid_fraction, pr.kinetic_per_particle);
+                 took(cached.has_value(), secs).c_str(), pr.solid_fraction,
+                 pr.kinetic_per_particle);
     // The overlap check guards states a user brings; a state this program made under load
     // overlaps by what the load asks for (F / kn), so only a broken one is refused here.
     d.settings.overlap_tolerance = std::max(d.settings.overlap_tolerance, 0.5);
@@ -132,17 +187,24 @@ dem::System build(dem::DemCase& d, const fs::path& out) {
     std::fprintf(stderr, "dem_solver: packing written to %s\n", file.c_str());
     if (d.confinement) {
       const auto t1 = std::chrono::steady_clock::now();
-      dem::PackingResult packed{d.particles, d.walls, 0, 0.0, 0.0};
-      confined = dem::confine(*d.packing, *d.confinement, packed, d.law, d.settings, d.domain);
+      if (cached && cached->confined) {
+        confined = std::move(cached->confined);
+      } else {
+        dem::PackingResult packed{d.particles, d.walls, 0, 0.0, 0.0};
+        confined = dem::confine(*d.packing, *d.confinement, packed, d.law, d.settings, d.domain);
+      }
       const dem::ConfinedState& cs = *confined;
-      std::fprintf(stderr,
-                   "dem_solver: loaded by %zu arcs (sigma_0 = %.4g Pa: %.4g N each on the ring's "
-                   "inner face b = %.4g m) in %lld steps (%.1f s), kinetic / elastic energy "
-                   "%.2e; the hole held by %zu grains\n",
-                   cs.groups.size(), d.confinement->stress, cs.arc_force, cs.boundary_radius,
-                   static_cast<long long>(cs.steps),
-                   std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count(),
-                   cs.kinetic / std::max(cs.elastic, 1e-300), cs.support.ids.size());
+      std::fprintf(
+          stderr,
+          "dem_solver: loaded by %zu arcs (sigma_0 = %.4g Pa: %.4g N each on the ring's "
+          "inner face b = %.4g m) in %lld steps (%s), kinetic / elastic energy "
+          "%.2e; the hole held by %zu grains\n",
+          cs.groups.size(), d.confinement->stress, cs.arc_force, cs.boundary_radius,
+          static_cast<long long>(cs.steps),
+          took(cached.has_value(),
+               std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count())
+              .c_str(),
+          cs.kinetic / std::max(cs.elastic, 1e-300), cs.support.ids.size());
       if (cs.outer_wall_force > 0.05 * cs.arc_force * static_cast<double>(cs.groups.size())) {
         std::fprintf(stderr,
                      "dem_solver: warning: the ring still rests on the outer wall with %.4g N "
@@ -173,6 +235,11 @@ dem::System build(dem::DemCase& d, const fs::path& out) {
       }
       d.particles = cs.particles;
       d.walls = cs.walls;
+    }
+    if (!cache.empty() && !cached) {
+      made.confined = confined;
+      dem::write_scene(cache, key, made);
+      std::fprintf(stderr, "dem_solver: scene kept in the cache as %s\n", cache.c_str());
     }
   }
   dem::System s(std::move(d.particles), d.walls, d.domain, d.law, d.settings);
@@ -368,7 +435,9 @@ int run_standalone(const Options& o) {
   }
   const long long steps = o.steps >= 0 ? o.steps : d.steps;
   fs::create_directories(o.out);
-  dem::System s = build(d, o.out);
+  std::string key;
+  const fs::path cache = scene_cache_file(c, d, key);
+  dem::System s = build(d, o.out, cache, key);
   dem::SnapshotFile file(fs::path(o.out) / "dem.h5");
   watch_stress(file, d);
   file.write(s, d.output_contacts);
@@ -531,7 +600,9 @@ int run_cosim(const Options& o) {
       if (!o.restart.empty()) {
         return resume(d, fs::path(o.restart) / "dem.ckpt", saved_exchange);
       }
-      return build(d, o.out);
+      std::string key;
+      const fs::path cache = scene_cache_file(c, d, key);
+      return build(d, o.out, cache, key);
     } catch (const std::exception& e) {
       coupling.send_error("bad_case", e.what());
       throw;

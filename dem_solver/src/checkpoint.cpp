@@ -5,6 +5,7 @@
 #include <fstream>
 #include <stdexcept>
 #include <type_traits>
+#include <unistd.h>
 
 namespace dem {
 namespace {
@@ -178,33 +179,144 @@ const NamedArray kParticleArrays[] = {{"x", &Particles::x},
                                       {"fx_ext", &Particles::fx_ext},
                                       {"fy_ext", &Particles::fy_ext}};
 
+// Every array of a Particles, its shapes included, under `prefix` (records "p.*" and
+// "polygon.*" of a checkpoint have no prefix).
+void put_particles(Writer& w, const std::string& prefix, const Particles& p) {
+  w.put(prefix + "p.id", p.id);
+  w.put(prefix + "p.shape", p.shape);
+  for (const NamedArray& a : kParticleArrays) {
+    w.put(prefix + "p." + a.name, p.*a.field);
+  }
+  w.put(prefix + "p.polygon_of_id", p.polygon_of_id);
+  w.put(prefix + "p.group_of_id", p.group_of_id);
+  w.put1(prefix + "p.n_polygons", static_cast<std::uint64_t>(p.polygons.size()));
+  for (std::size_t k = 0; k < p.polygons.size(); ++k) {
+    const Polygon& g = p.polygons[k];
+    const std::string n = prefix + "polygon." + std::to_string(k);
+    w.put(n + ".vx", g.vx);
+    w.put(n + ".vy", g.vy);
+    w.put(n + ".props", std::vector<double>{g.area, g.second_moment, g.bounding_radius});
+  }
+}
+
+Particles get_particles(const Reader& r, const std::string& prefix) {
+  Particles p;
+  p.id = r.get<std::int64_t>(prefix + "p.id");
+  p.shape = r.get<ShapeKind>(prefix + "p.shape");
+  for (const NamedArray& a : kParticleArrays) {
+    p.*a.field = r.get<double>(prefix + "p." + a.name);
+  }
+  p.polygon_of_id = r.get<std::int32_t>(prefix + "p.polygon_of_id");
+  p.group_of_id = r.get<std::int32_t>(prefix + "p.group_of_id");
+  const auto n_poly = r.get1<std::uint64_t>(prefix + "p.n_polygons");
+  p.polygons.resize(n_poly);
+  for (std::size_t k = 0; k < n_poly; ++k) {
+    Polygon& g = p.polygons[k];
+    const std::string n = prefix + "polygon." + std::to_string(k);
+    g.vx = r.get<double>(n + ".vx");
+    g.vy = r.get<double>(n + ".vy");
+    const auto props = r.get<double>(n + ".props");
+    if (props.size() != 3) {
+      throw std::runtime_error(r.where() + ": record '" + n + ".props' is not 3 values");
+    }
+    g.area = props[0];
+    g.second_moment = props[1];
+    g.bounding_radius = props[2];
+  }
+  return p;
+}
+
+void put_walls(Writer& w, const std::string& prefix, const std::vector<Wall>& walls) {
+  w.put(prefix + "wall.kind", column(walls, &Wall::kind));
+  w.put(prefix + "wall.x0", column(walls, &Wall::x0));
+  w.put(prefix + "wall.y0", column(walls, &Wall::y0));
+  w.put(prefix + "wall.x1", column(walls, &Wall::x1));
+  w.put(prefix + "wall.y1", column(walls, &Wall::y1));
+}
+
+std::vector<Wall> get_walls(const Reader& r, const std::string& prefix) {
+  const auto kind = r.get<Wall::Kind>(prefix + "wall.kind");
+  const auto x0 = r.get<double>(prefix + "wall.x0"), y0 = r.get<double>(prefix + "wall.y0"),
+             x1 = r.get<double>(prefix + "wall.x1"), y1 = r.get<double>(prefix + "wall.y1");
+  if (x0.size() != kind.size() || y0.size() != kind.size() || x1.size() != kind.size() ||
+      y1.size() != kind.size()) {
+    throw std::runtime_error(r.where() + ": the records of '" + prefix + "wall' differ in length");
+  }
+  std::vector<Wall> walls(kind.size());
+  for (std::size_t k = 0; k < kind.size(); ++k) {
+    walls[k].kind = kind[k];
+    walls[k].x0 = x0[k];
+    walls[k].y0 = y0[k];
+    walls[k].x1 = x1[k];
+    walls[k].y1 = y1[k];
+  }
+  return walls;
+}
+
+// The records of a file written by write_records. Throws std::runtime_error naming the file
+// and what is wrong (missing, another kind of file or format version, truncated).
+Reader read_records(const std::filesystem::path& path, const char* magic, std::size_t magic_size,
+                    std::uint32_t version, const char* what) {
+  const std::string where = path.string();
+  std::ifstream f(path, std::ios::binary);
+  if (!f) {
+    throw std::runtime_error(where + ": no such " + what + " file");
+  }
+  std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  const std::size_t head = magic_size + sizeof version;
+  if (bytes.size() < head || std::memcmp(bytes.data(), magic, magic_size) != 0) {
+    throw std::runtime_error(where + ": not a dem_solver " + what);
+  }
+  std::uint32_t v = 0;
+  std::memcpy(&v, bytes.data() + magic_size, sizeof v);
+  if (v != version) {
+    throw std::runtime_error(where + ": " + what + " format " + std::to_string(v) +
+                             ", this dem_solver reads format " + std::to_string(version));
+  }
+  return Reader(bytes.substr(head), where);
+}
+
+// A group's force, direction, ramp and travel from v[0..7] (the order both files write).
+void take_motion(BoundaryGroup& g, const std::vector<double>& v) {
+  g.force_x = v[0];
+  g.force_y = v[1];
+  g.dir_x = v[2];
+  g.dir_y = v[3];
+  g.radial_force = v[4];
+  g.ramp_time = v[5];
+  g.travel = v[6];
+  g.travelled = v[7];
+}
+
+// A file of named records: the magic, the format version, then the records (atomically: a
+// temporary file renamed).
+void write_records(const std::filesystem::path& path, const char* magic, std::size_t magic_size,
+                   std::uint32_t version, const Writer& w, const char* what) {
+  const std::filesystem::path tmp = path.string() + ".tmp" + std::to_string(::getpid());
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    if (!f) {
+      throw std::runtime_error(std::string("cannot write ") + what + " " + tmp.string());
+    }
+    f.write(magic, static_cast<std::streamsize>(magic_size));
+    f.write(reinterpret_cast<const char*>(&version), sizeof version);
+    f.write(w.bytes().data(), static_cast<std::streamsize>(w.bytes().size()));
+    if (!f.flush()) {
+      throw std::runtime_error(std::string("cannot write ") + what + " " + tmp.string() +
+                               " (disk full?)");
+    }
+  }
+  std::filesystem::rename(tmp, path);
+}
+
 } // namespace
 
 void write_checkpoint(const std::filesystem::path& path, const System& s,
                       const std::map<std::string, double>& extra) {
   const RunState st = s.state();
   Writer w;
-  const Particles& p = st.particles;
-  w.put("p.id", p.id);
-  w.put("p.shape", p.shape);
-  for (const NamedArray& a : kParticleArrays) {
-    w.put(std::string("p.") + a.name, p.*a.field);
-  }
-  w.put("p.polygon_of_id", p.polygon_of_id);
-  w.put("p.group_of_id", p.group_of_id);
-  w.put1("p.n_polygons", static_cast<std::uint64_t>(p.polygons.size()));
-  for (std::size_t k = 0; k < p.polygons.size(); ++k) {
-    const Polygon& g = p.polygons[k];
-    const std::string n = "polygon." + std::to_string(k);
-    w.put(n + ".vx", g.vx);
-    w.put(n + ".vy", g.vy);
-    w.put(n + ".props", std::vector<double>{g.area, g.second_moment, g.bounding_radius});
-  }
-  w.put("wall.kind", column(st.walls, &Wall::kind));
-  w.put("wall.x0", column(st.walls, &Wall::x0));
-  w.put("wall.y0", column(st.walls, &Wall::y0));
-  w.put("wall.x1", column(st.walls, &Wall::x1));
-  w.put("wall.y1", column(st.walls, &Wall::y1));
+  put_particles(w, "", st.particles);
+  put_walls(w, "", st.walls);
   put_history(w, "history.pair", st.pair_history);
   put_history(w, "history.wall", st.wall_history);
   w.put("bond.id_i", column(st.bonds, &Bond::id_i));
@@ -251,74 +363,15 @@ void write_checkpoint(const std::filesystem::path& path, const System& s,
     w.put1("extra." + k, v);
   }
 
-  const std::filesystem::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) {
-      throw std::runtime_error("cannot write checkpoint " + tmp.string());
-    }
-    f.write(kMagic, sizeof kMagic);
-    f.write(reinterpret_cast<const char*>(&kVersion), sizeof kVersion);
-    f.write(w.bytes().data(), static_cast<std::streamsize>(w.bytes().size()));
-    if (!f.flush()) {
-      throw std::runtime_error("cannot write checkpoint " + tmp.string() + " (disk full?)");
-    }
-  }
-  std::filesystem::rename(tmp, path);
+  write_records(path, kMagic, sizeof kMagic, kVersion, w, "checkpoint");
 }
 
 void read_checkpoint(const std::filesystem::path& path, RunState& st,
                      std::map<std::string, double>& extra) {
-  const std::string where = path.string();
-  std::ifstream f(path, std::ios::binary);
-  if (!f) {
-    throw std::runtime_error(where + ": no such checkpoint file");
-  }
-  std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  const std::size_t head = sizeof kMagic + sizeof kVersion;
-  if (bytes.size() < head || std::memcmp(bytes.data(), kMagic, sizeof kMagic) != 0) {
-    throw std::runtime_error(where + ": not a dem_solver checkpoint");
-  }
-  std::uint32_t version = 0;
-  std::memcpy(&version, bytes.data() + sizeof kMagic, sizeof version);
-  if (version != kVersion) {
-    throw std::runtime_error(where + ": checkpoint format " + std::to_string(version) +
-                             ", this dem_solver reads format " + std::to_string(kVersion));
-  }
-  const Reader r(bytes.substr(head), where);
-  Particles& p = st.particles;
-  p.id = r.get<std::int64_t>("p.id");
-  p.shape = r.get<ShapeKind>("p.shape");
-  for (const NamedArray& a : kParticleArrays) {
-    p.*a.field = r.get<double>(std::string("p.") + a.name);
-  }
-  p.polygon_of_id = r.get<std::int32_t>("p.polygon_of_id");
-  p.group_of_id = r.get<std::int32_t>("p.group_of_id");
-  const auto n_poly = r.get1<std::uint64_t>("p.n_polygons");
-  p.polygons.resize(n_poly);
-  for (std::size_t k = 0; k < n_poly; ++k) {
-    Polygon& g = p.polygons[k];
-    const std::string n = "polygon." + std::to_string(k);
-    g.vx = r.get<double>(n + ".vx");
-    g.vy = r.get<double>(n + ".vy");
-    const auto props = r.get<double>(n + ".props");
-    g.area = props.at(0);
-    g.second_moment = props.at(1);
-    g.bounding_radius = props.at(2);
-  }
-  {
-    const auto kind = r.get<Wall::Kind>("wall.kind");
-    const auto x0 = r.get<double>("wall.x0"), y0 = r.get<double>("wall.y0"),
-               x1 = r.get<double>("wall.x1"), y1 = r.get<double>("wall.y1");
-    st.walls.resize(kind.size());
-    for (std::size_t k = 0; k < kind.size(); ++k) {
-      st.walls[k].kind = kind[k];
-      st.walls[k].x0 = x0[k];
-      st.walls[k].y0 = y0[k];
-      st.walls[k].x1 = x1[k];
-      st.walls[k].y1 = y1[k];
-    }
-  }
+  const Reader r = read_records(path, kMagic, sizeof kMagic, kVersion, "checkpoint");
+  const std::string& where = r.where();
+  st.particles = get_particles(r, "");
+  st.walls = get_walls(r, "");
   st.pair_history = get_history(r, "history.pair");
   st.wall_history = get_history(r, "history.wall");
   {
@@ -351,14 +404,7 @@ void read_checkpoint(const std::filesystem::path& path, RunState& st,
       throw std::runtime_error(where + ": record '" + n + ".values' has " +
                                std::to_string(v.size()) + " values, expected 10");
     }
-    g.force_x = v[0];
-    g.force_y = v[1];
-    g.dir_x = v[2];
-    g.dir_y = v[3];
-    g.radial_force = v[4];
-    g.ramp_time = v[5];
-    g.travel = v[6];
-    g.travelled = v[7];
+    take_motion(g, v);
     g.region.angle_min = v[8];
     g.region.angle_max = v[9];
   }
@@ -392,6 +438,152 @@ void read_checkpoint(const std::filesystem::path& path, RunState& st,
   for (const std::string& n : r.names_with("extra.")) {
     extra[n.substr(6)] = r.get1<double>(n);
   }
+}
+
+namespace {
+
+constexpr char kSceneMagic[] = "SANDCOSIM-DEM-SCENE";
+constexpr std::uint32_t kSceneVersion = 1;
+
+// Every field of a group (a checkpoint's groups are set up; a scene's go to add_group).
+void put_groups(Writer& w, const std::string& prefix, const std::vector<BoundaryGroup>& groups) {
+  w.put1(prefix + "groups.n", static_cast<std::uint64_t>(groups.size()));
+  for (std::size_t k = 0; k < groups.size(); ++k) {
+    const BoundaryGroup& g = groups[k];
+    const Region& r = g.region;
+    const std::string n = prefix + "group." + std::to_string(k);
+    w.str(n + ".name", g.name);
+    w.put(n + ".ids", g.ids);
+    w.put(n + ".flags", std::vector<std::uint8_t>{static_cast<std::uint8_t>(g.by_region),
+                                                  static_cast<std::uint8_t>(r.kind)});
+    w.put(n + ".values",
+          std::vector<double>{g.force_x, g.force_y, g.dir_x, g.dir_y, g.radial_force, g.ramp_time,
+                              g.travel, g.travelled, r.xmin, r.xmax, r.ymin, r.ymax, r.cx, r.cy,
+                              r.r_min, r.r_max, r.angle_min, r.angle_max});
+  }
+}
+
+std::vector<BoundaryGroup> get_groups(const Reader& r, const std::string& prefix) {
+  std::vector<BoundaryGroup> groups(r.get1<std::uint64_t>(prefix + "groups.n"));
+  for (std::size_t k = 0; k < groups.size(); ++k) {
+    BoundaryGroup& g = groups[k];
+    const std::string n = prefix + "group." + std::to_string(k);
+    g.name = r.str(n + ".name");
+    g.ids = r.get<std::int64_t>(n + ".ids");
+    const auto f = r.get<std::uint8_t>(n + ".flags");
+    const auto v = r.get<double>(n + ".values");
+    if (f.size() != 2 || v.size() != 18) {
+      throw std::runtime_error(r.where() + ": records of '" + n + "' have the wrong length");
+    }
+    g.by_region = f[0] != 0;
+    g.region.kind = static_cast<Region::Kind>(f[1]);
+    take_motion(g, v);
+    g.region.xmin = v[8];
+    g.region.xmax = v[9];
+    g.region.ymin = v[10];
+    g.region.ymax = v[11];
+    g.region.cx = v[12];
+    g.region.cy = v[13];
+    g.region.r_min = v[14];
+    g.region.r_max = v[15];
+    g.region.angle_min = v[16];
+    g.region.angle_max = v[17];
+  }
+  return groups;
+}
+
+} // namespace
+
+void write_scene(const std::filesystem::path& path, const std::string& key,
+                 const BuiltScene& scene) {
+  Writer w;
+  w.str("key", key);
+  const PackingResult& pk = scene.packing;
+  put_particles(w, "packing.", pk.particles);
+  put_walls(w, "packing.", pk.walls);
+  w.put1("packing.steps", pk.steps);
+  w.put("packing.figures", std::vector<double>{pk.kinetic_per_particle, pk.solid_fraction});
+  w.put1("confined", static_cast<std::uint8_t>(scene.confined.has_value()));
+  if (scene.confined) {
+    const ConfinedState& c = *scene.confined;
+    put_particles(w, "confined.", c.particles);
+    put_walls(w, "confined.", c.walls);
+    put_groups(w, "confined.", c.groups);
+    w.put("confined.support.ids", c.support.ids);
+    w.put("confined.support.fx", c.support.fx);
+    w.put("confined.support.fy", c.support.fy);
+    w.put1("confined.support.release_time", c.support.release_time);
+    put_history(w, "confined.history", c.history);
+    w.put("confined.figures",
+          std::vector<double>{c.boundary_radius, c.arc_force, c.outer_wall_force, c.kinetic,
+                              c.elastic, c.largest_overlap});
+    w.put("confined.counts", std::vector<std::int64_t>{c.steps, c.overlap_id_i, c.overlap_id_j});
+    std::vector<double> rings;
+    for (const RingStress& q : c.stress) {
+      rings.insert(rings.end(),
+                   {q.r_min, q.r_max, q.radial, q.hoop, q.shear, static_cast<double>(q.grains)});
+    }
+    w.put("confined.stress", rings);
+  }
+  write_records(path, kSceneMagic, sizeof kSceneMagic, kSceneVersion, w, "scene");
+}
+
+std::optional<BuiltScene> read_scene(const std::filesystem::path& path, const std::string& key) {
+  if (!std::filesystem::exists(path)) {
+    return std::nullopt;
+  }
+  const Reader r = read_records(path, kSceneMagic, sizeof kSceneMagic, kSceneVersion, "scene");
+  if (r.str("key") != key) {
+    return std::nullopt; // another scene under the same name (a hash collision)
+  }
+  BuiltScene scene;
+  PackingResult& pk = scene.packing;
+  pk.particles = get_particles(r, "packing.");
+  pk.walls = get_walls(r, "packing.");
+  pk.steps = r.get1<std::int64_t>("packing.steps");
+  const auto pf = r.get<double>("packing.figures");
+  if (pf.size() != 2) {
+    throw std::runtime_error(r.where() + ": record 'packing.figures' is not 2 values");
+  }
+  pk.kinetic_per_particle = pf[0];
+  pk.solid_fraction = pf[1];
+  if (r.get1<std::uint8_t>("confined") != 0) {
+    ConfinedState& c = scene.confined.emplace();
+    c.particles = get_particles(r, "confined.");
+    c.walls = get_walls(r, "confined.");
+    c.groups = get_groups(r, "confined.");
+    c.support.ids = r.get<std::int64_t>("confined.support.ids");
+    c.support.fx = r.get<double>("confined.support.fx");
+    c.support.fy = r.get<double>("confined.support.fy");
+    c.support.release_time = r.get1<double>("confined.support.release_time");
+    c.history = get_history(r, "confined.history");
+    const auto f = r.get<double>("confined.figures");
+    const auto n = r.get<std::int64_t>("confined.counts");
+    const auto rings = r.get<double>("confined.stress");
+    if (f.size() != 6 || n.size() != 3 || rings.size() % 6 != 0) {
+      throw std::runtime_error(r.where() + ": the loaded state's figures have the wrong length");
+    }
+    c.boundary_radius = f[0];
+    c.arc_force = f[1];
+    c.outer_wall_force = f[2];
+    c.kinetic = f[3];
+    c.elastic = f[4];
+    c.largest_overlap = f[5];
+    c.steps = n[0];
+    c.overlap_id_i = n[1];
+    c.overlap_id_j = n[2];
+    for (std::size_t k = 0; k < rings.size(); k += 6) {
+      RingStress q;
+      q.r_min = rings[k];
+      q.r_max = rings[k + 1];
+      q.radial = rings[k + 2];
+      q.hoop = rings[k + 3];
+      q.shear = rings[k + 4];
+      q.grains = static_cast<std::size_t>(rings[k + 5]);
+      c.stress.push_back(q);
+    }
+  }
+  return scene;
 }
 
 } // namespace dem

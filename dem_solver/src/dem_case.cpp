@@ -457,4 +457,15 @@ DemCase read_dem_case(const coupler::Case& c) {
   return d;
 }
 
+std::string scene_text(const coupler::Case& c) {
+  toml::table dem;
+  if (const toml::table* t = c.table()["dem"].as_table()) {
+    dem = *t;
+  }
+  dem.erase("bonds");
+  std::ostringstream os;
+  os << toml::toml_formatter(dem); // a table's keys are ordered: the same text for any order
+  return os.str();
+}
+
 } // namespace dem

@@ -234,6 +234,76 @@ class Packing(unittest.TestCase):
         self.assertIn("120 particles", r.stderr)
 
 
+class SceneCache(unittest.TestCase):
+    """SANDCOSIM_SCENE_CACHE: a packing and its loading built once and reused by a case that
+    differs in [dem.bonds] only, bitwise the run that builds it; any other [dem] change, or an
+    unreadable file, builds it again (cases/sand_production: packing, loading, bonds)."""
+
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory()
+        self.dir = Path(self.tmp.name)
+        self.cache = self.dir / "cache"
+        self.base = (SOURCE / "cases" / "sand_production" / "case.toml").read_text()
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def case(self, name, strength=1700.0, seed=1):
+        text = self.base.replace("tensile_strength = 1700.0", f"tensile_strength = {strength}")
+        text = text.replace("\nseed = 1\n", f"\nseed = {seed}\n")
+        self.assertNotEqual(text == self.base, strength != 1700.0 or seed != 1)
+        path = self.dir / f"{name}.toml"
+        path.write_text(text)
+        return path
+
+    def run_case(self, case, out, cached=True):
+        env = dict(os.environ, OMP_NUM_THREADS="1")
+        if cached:
+            env["SANDCOSIM_SCENE_CACHE"] = str(self.cache)
+        else:
+            env.pop("SANDCOSIM_SCENE_CACHE", None)
+        r = subprocess.run([str(DEM), "--standalone", str(case), "--out", str(self.dir / out),
+                            "--steps", "400", "--threads", "1"],
+                           capture_output=True, text=True, timeout=300, env=env)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        return r.stderr
+
+    def assert_same_run(self, a, b):
+        with h5py.File(self.dir / a / "dem.h5", "r") as fa, \
+                h5py.File(self.dir / b / "dem.h5", "r") as fb:
+            names = []
+            fa.visititems(lambda n, o: names.append(n) if isinstance(o, h5py.Dataset) else None)
+            self.assertGreater(len(names), 50)
+            for n in names:
+                np.testing.assert_array_equal(fa[n][()], fb[n][()], err_msg=n)
+
+    def files(self):
+        return sorted(self.cache.glob("scene-*.bin"))
+
+    def test_reused_across_bond_strengths_bitwise_and_rebuilt_for_another_packing(self):
+        self.run_case(self.case("plain"), "plain", cached=False)
+        log = self.run_case(self.case("strong", strength=2500.0), "strong")  # builds, keeps
+        self.assertNotIn("from the scene cache", log)
+        self.assertIn("scene kept in the cache", log)
+        self.assertEqual(len(self.files()), 1)
+        log = self.run_case(self.case("again"), "again")  # B's strength: the kept scene
+        self.assertIn("settled in 8000 steps (from the scene cache)", log)
+        self.assertIn("loaded by 16 arcs", log)
+        self.assertEqual(len(self.files()), 1)
+        self.assert_same_run("plain", "again")
+        # Another seed is another scene.
+        log = self.run_case(self.case("seed2", seed=2), "seed2")
+        self.assertNotIn("from the scene cache", log)
+        self.assertEqual(len(self.files()), 2)
+        # A damaged file is reported and built again, with the same run.
+        for f in self.files():
+            f.write_bytes(f.read_bytes()[:1000])
+        log = self.run_case(self.case("damaged"), "damaged")
+        self.assertIn("truncated", log)
+        self.assertIn("building the scene again", log)
+        self.assert_same_run("plain", "damaged")
+
+
 class Participant(unittest.TestCase):
     def test_cosim_with_fake_fluid(self):
         cosim, fluid = BIN / "cosim", BIN / "fake_fluid"

@@ -12,11 +12,17 @@
 ///
 /// The file is a binary restart file of this build (like a LAMMPS restart file): a magic, a
 /// format version, then named records. dem.h5 stays the inspectable record of a run.
+///
+/// A scene file (write_scene / read_scene) holds a generated packing and its loading in the
+/// same record format (dem_solver's scene cache, docs/OUTPUT.md).
 
+#include "dem/confinement.hpp"
+#include "dem/packing.hpp"
 #include "dem/system.hpp"
 
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <string>
 
 namespace dem {
@@ -29,5 +35,21 @@ void write_checkpoint(const std::filesystem::path& path, const System& s,
 /// what is wrong (missing, another format version, truncated).
 void read_checkpoint(const std::filesystem::path& path, RunState& state,
                      std::map<std::string, double>& extra);
+
+/// A built scene: a generated packing and, when the case loads it, the loaded state
+/// (dem_solver's scene cache, for sweeps that start several runs from one scene).
+struct BuiltScene {
+  PackingResult packing;
+  std::optional<ConfinedState> confined;
+};
+
+/// Writes `scene` and the text `key` it was built from to `path` (same record format as a
+/// checkpoint, another magic; atomically).
+void write_scene(const std::filesystem::path& path, const std::string& key,
+                 const BuiltScene& scene);
+
+/// The scene in `path` if the file's key is `key`; nullopt if there is no such file or it was
+/// built from another key. Throws std::runtime_error naming the file when it is unreadable.
+std::optional<BuiltScene> read_scene(const std::filesystem::path& path, const std::string& key);
 
 } // namespace dem

@@ -43,4 +43,9 @@ struct DemCase {
 /// Reads everything but does not generate a packing (see make_packing).
 DemCase read_dem_case(const coupler::Case& c);
 
+/// The case's [dem] table without [dem.bonds], as text in a fixed key order: what a generated
+/// packing and its loading are built from (bonds are made after the loading), so two cases
+/// with the same text build the same scene with the same binary (dem_solver's scene cache).
+std::string scene_text(const coupler::Case& c);
+
 } // namespace dem
