@@ -127,6 +127,11 @@ fs::path scene_cache_file(const coupler::Case& c, const dem::DemCase& d, std::st
   constexpr std::uint64_t kBasis = 0xcbf29ce484222325ull;
   std::ifstream exe("/proc/self/exe", std::ios::binary);
   const std::string bytes((std::istreambuf_iterator<char>(exe)), std::istreambuf_iterator<char>());
+  if (bytes.empty()) { // without the binary in the key a scene of another build could be taken
+    std::fprintf(stderr, "dem_solver: warning: SANDCOSIM_SCENE_CACHE is set but /proc/self/exe "
+                         "cannot be read; the scene is built and not kept\n");
+    return {};
+  }
   char buf[32];
   std::snprintf(buf, sizeof buf, "%016llx",
                 static_cast<unsigned long long>(fnv(bytes.data(), bytes.size(), kBasis)));
