@@ -139,7 +139,15 @@ fs::path scene_cache_file(const coupler::Case& c, const dem::DemCase& d, std::st
         gnu_get_libc_version() + "\n" + dem::scene_text(c);
   std::snprintf(buf, sizeof buf, "%016llx",
                 static_cast<unsigned long long>(fnv(key.data(), key.size(), kBasis)));
-  fs::create_directories(dir);
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) {
+    std::fprintf(stderr,
+                 "dem_solver: warning: SANDCOSIM_SCENE_CACHE=%s: %s; the scene is built "
+                 "and not kept\n",
+                 dir, ec.message().c_str());
+    return {};
+  }
   return fs::path(dir) / (std::string("scene-") + buf + ".bin");
 }
 
@@ -243,8 +251,12 @@ dem::System build(dem::DemCase& d, const fs::path& out, const fs::path& cache = 
     }
     if (!cache.empty() && !cached) {
       made.confined = confined;
-      dem::write_scene(cache, key, made);
-      std::fprintf(stderr, "dem_solver: scene kept in the cache as %s\n", cache.c_str());
+      try {
+        dem::write_scene(cache, key, made);
+        std::fprintf(stderr, "dem_solver: scene kept in the cache as %s\n", cache.c_str());
+      } catch (const std::exception& e) { // the run goes on without keeping it
+        std::fprintf(stderr, "dem_solver: warning: the scene is not kept: %s\n", e.what());
+      }
     }
   }
   dem::System s(std::move(d.particles), d.walls, d.domain, d.law, d.settings);

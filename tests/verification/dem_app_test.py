@@ -302,6 +302,12 @@ class SceneCache(unittest.TestCase):
         self.assertIn("truncated", log)
         self.assertIn("building the scene again", log)
         self.assert_same_run("plain", "damaged")
+        # A cache that cannot be made (a file in its place) is reported; the run goes on.
+        self.cache = self.dir / "not_a_folder"
+        self.cache.write_text("")
+        log = self.run_case(self.case("nocache"), "nocache")
+        self.assertIn("the scene is built and not kept", log)
+        self.assert_same_run("plain", "nocache")
 
 
 class Participant(unittest.TestCase):
