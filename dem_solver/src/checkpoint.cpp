@@ -276,6 +276,22 @@ Reader read_records(const std::filesystem::path& path, const char* magic, std::s
   return Reader(bytes.substr(head), where);
 }
 
+void put_support(Writer& w, const std::string& prefix, const ReleasedSupport& s) {
+  w.put(prefix + "support.ids", s.ids);
+  w.put(prefix + "support.fx", s.fx);
+  w.put(prefix + "support.fy", s.fy);
+  w.put1(prefix + "support.release_time", s.release_time);
+}
+
+ReleasedSupport get_support(const Reader& r, const std::string& prefix) {
+  ReleasedSupport s;
+  s.ids = r.get<std::int64_t>(prefix + "support.ids");
+  s.fx = r.get<double>(prefix + "support.fx");
+  s.fy = r.get<double>(prefix + "support.fy");
+  s.release_time = r.get1<double>(prefix + "support.release_time");
+  return s;
+}
+
 // A group's force, direction, ramp and travel from v[0..7] (the order both files write).
 void take_motion(BoundaryGroup& g, const std::vector<double>& v) {
   g.force_x = v[0];
@@ -339,10 +355,7 @@ void write_checkpoint(const std::filesystem::path& path, const System& s,
           std::vector<double>{g.force_x, g.force_y, g.dir_x, g.dir_y, g.radial_force, g.ramp_time,
                               g.travel, g.travelled, g.region.angle_min, g.region.angle_max});
   }
-  w.put("support.ids", st.support.ids);
-  w.put("support.fx", st.support.fx);
-  w.put("support.fy", st.support.fy);
-  w.put1("support.release_time", st.support.release_time);
+  put_support(w, "", st.support);
   w.put("removal.time", column(st.removals, &Removal::time));
   w.put("removal.id", column(st.removals, &Removal::id));
   w.put("removal.mass", column(st.removals, &Removal::mass));
@@ -408,10 +421,7 @@ void read_checkpoint(const std::filesystem::path& path, RunState& st,
     g.region.angle_min = v[8];
     g.region.angle_max = v[9];
   }
-  st.support.ids = r.get<std::int64_t>("support.ids");
-  st.support.fx = r.get<double>("support.fx");
-  st.support.fy = r.get<double>("support.fy");
-  st.support.release_time = r.get1<double>("support.release_time");
+  st.support = get_support(r, "");
   {
     const auto t = r.get<double>("removal.time"), m = r.get<double>("removal.mass"),
                rad = r.get<double>("removal.radius");
@@ -509,10 +519,7 @@ void write_scene(const std::filesystem::path& path, const std::string& key,
     put_particles(w, "confined.", c.particles);
     put_walls(w, "confined.", c.walls);
     put_groups(w, "confined.", c.groups);
-    w.put("confined.support.ids", c.support.ids);
-    w.put("confined.support.fx", c.support.fx);
-    w.put("confined.support.fy", c.support.fy);
-    w.put1("confined.support.release_time", c.support.release_time);
+    put_support(w, "confined.", c.support);
     put_history(w, "confined.history", c.history);
     w.put("confined.figures",
           std::vector<double>{c.boundary_radius, c.arc_force, c.outer_wall_force, c.kinetic,
@@ -552,10 +559,7 @@ std::optional<BuiltScene> read_scene(const std::filesystem::path& path, const st
     c.particles = get_particles(r, "confined.");
     c.walls = get_walls(r, "confined.");
     c.groups = get_groups(r, "confined.");
-    c.support.ids = r.get<std::int64_t>("confined.support.ids");
-    c.support.fx = r.get<double>("confined.support.fx");
-    c.support.fy = r.get<double>("confined.support.fy");
-    c.support.release_time = r.get1<double>("confined.support.release_time");
+    c.support = get_support(r, "confined.");
     c.history = get_history(r, "confined.history");
     const auto f = r.get<double>("confined.figures");
     const auto n = r.get<std::int64_t>("confined.counts");

@@ -361,9 +361,9 @@ void PolygonPoses::update(const Particles& p) {
   {
     // Each shape's edge normals in its body frame, longest edge and inscribed radius, from its
     // vertices alone: computed again only when a shape changed (the packing grows them in
-    // place; a scene of grains each with its own shape has as many shapes as grains, and
-    // their square roots were a tenth of a polygon step), which a comparison with the
-    // vertices they were computed from finds for a read of them.
+    // place; a scene of grains each with its own shape has as many shapes as grains, whose
+    // square roots would be a tenth of a polygon step), which a comparison with the vertices
+    // they were computed from finds for a read of them.
     bool same = shape_start.size() == p.polygons.size() + 1;
     for (std::size_t s = 0; same && s < p.polygons.size(); ++s) {
       const Polygon& poly = p.polygons[s];
