@@ -1,6 +1,6 @@
 # tests/integration: cosim end to end with the test doubles (the scripted participant here and
 # the solver dummies of tests/protocol). One ctest test per group so each has its own timeout.
-foreach(group HundredWindows Faults DummyFaults Signals Setups)
+foreach(group HundredWindows Faults DummyFaults Signals Setups Warnings)
   sandcosim_add_python_test(cosim_${group} ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_cosim.py
                             integration 180 ${group})
 endforeach()

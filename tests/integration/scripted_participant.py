@@ -15,6 +15,8 @@ Fault options (window K counted in this participant's own loop):
   --garbage-at-window K  --bad-porosity-at-window K (NaN)  --wrong-hash  --wrong-solid-area
   --drop-force-at-window K (action_reaction becomes n/a)
   --step-seconds S (sleep per window)
+Log lines: --warn-at-window K [--warnings N] prints N warning lines and one that is not a
+warning to stderr (its log) at window K.
 """
 
 import argparse
@@ -75,6 +77,12 @@ def fluid_force(mesh, areas, phi, p):
 
 
 def fault(args, k, link):
+    if args.warn_at_window == k:
+        for i in range(args.warnings):
+            print("scripted_participant %s: warning: number %d at window %d" % (args.name, i, k),
+                  file=sys.stderr)
+        print("scripted_participant %s: a line that is no warning" % args.name, file=sys.stderr)
+        sys.stderr.flush()
     if args.crash_at_window == k:
         os.abort()
     if args.exit_at_window == k:
@@ -164,9 +172,10 @@ def main():
     ap.add_argument("--case")
     ap.add_argument("--out")
     ap.add_argument("--cells", type=int, default=4)
-    for opt in ("crash", "exit", "hang", "garbage", "bad-porosity"):
+    for opt in ("crash", "exit", "hang", "garbage", "bad-porosity", "warn"):
         ap.add_argument("--%s-at-window" % opt, type=int, default=-1)
     ap.add_argument("--exit-code", type=int, default=1)
+    ap.add_argument("--warnings", type=int, default=1)
     ap.add_argument("--wrong-hash", action="store_true")
     ap.add_argument("--wrong-solid-area", action="store_true")
     ap.add_argument("--drop-force-at-window", type=int, default=-1,

@@ -406,6 +406,45 @@ class Faults(CosimTestCase):
         self.assertEqual(stdout.count("solid_volume 9.9e-03 WARN"), 6)  # quiet, but warnings show
 
 
+class Warnings(CosimTestCase):
+    """A participant's warnings reach cosim's stderr while the run goes on, not only its log."""
+
+    def test_warnings_are_relayed_while_the_run_goes_on(self):
+        # The DEM sleeps 0.5 s in each window: after the fluid's warning at window 2 the run
+        # lasts 2 s more (windows 2-5), so a warning said as it comes precedes the end by well
+        # over 1 s, one said only at the end by a few ms.
+        case = write_case(self.dir, 6, fluid=(str(SCRIPTED), ["--warn-at-window", "2"]),
+                          dem=(str(SCRIPTED), ["--step-seconds", "0.5"]))
+        p = start_cosim(case, self.out)
+        try:
+            said = None
+            for line in p.stderr:
+                if line == "cosim: fluid: scripted_participant fluid: warning: number 0 at " \
+                           "window 2\n":
+                    said = time.monotonic()
+                    break
+            _, rest = p.communicate(timeout=60)
+            ended = time.monotonic()
+        finally:
+            kill_all([p])
+        self.assertEqual(p.returncode, 0, rest)
+        self.assertIsNotNone(said, "the warning was not relayed")
+        self.assertGreater(ended - said, 1.0, "the warning came only at the end of the run")
+        self.assertNotIn("no warning", rest)  # only the warnings are relayed
+        self.assertIn("a line that is no warning", (self.out / "fluid.log").read_text())
+
+    def test_a_flood_of_warnings_is_cut_after_twenty(self):
+        case = write_case(self.dir, 3, dem=(str(SCRIPTED), ["--warn-at-window", "1",
+                                                            "--warnings", "25"]))
+        rc, _, stderr = run_cosim(case, self.out, "--quiet")
+        self.assertEqual(rc, 0, stderr)
+        said = re.findall(r"^cosim: dem: scripted_participant dem: warning: number (\d+) at "
+                          r"window 1$", stderr, re.M)
+        self.assertEqual(said, [str(i) for i in range(20)])
+        self.assertIn("cosim: dem: more warnings in %s" % (self.out / "dem.log"), stderr)
+        self.assertEqual((self.out / "dem.log").read_text().count("warning: number"), 25)
+
+
 class DummyFaults(CosimTestCase):
     """The same faults injected through the solver dummies' own options."""
 

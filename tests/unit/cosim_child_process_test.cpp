@@ -67,6 +67,32 @@ TEST(CosimChildProcess, OutputGoesToTheLogFile) {
   fs::remove_all(d);
 }
 
+TEST(CosimChildProcess, NewLogLinesGivesEachFinishedLineOnce) {
+  const fs::path d = temp_dir("new_lines");
+  ChildProcess c("dem", "/bin/sh", {"-c", "printf 'one\\ntw'"}, d / "dem.log");
+  ASSERT_TRUE(c.wait_for(10.0));
+  EXPECT_EQ(c.new_log_lines(), std::vector<std::string>{"one"}); // "tw" is not finished
+  {
+    std::ofstream more(d / "dem.log", std::ios::app); // as the child would go on writing
+    more << "o\nthree\n";
+  }
+  EXPECT_EQ(c.new_log_lines(), (std::vector<std::string>{"two", "three"}));
+  EXPECT_TRUE(c.new_log_lines().empty());
+  fs::remove_all(d);
+}
+
+TEST(CosimChildProcess, NewLogLinesReadsABoundedChunkPerCall) {
+  const fs::path d = temp_dir("chunk");
+  ChildProcess c("dem", "/bin/sh", {"-c", "printf 'aaaa\\nbbbb\\ncccc\\n'"}, d / "dem.log");
+  ASSERT_TRUE(c.wait_for(10.0));
+  // 7 bytes a call: "aaaa\nbb", then "bb\ncccc", then "\n".
+  EXPECT_EQ(c.new_log_lines(7), std::vector<std::string>{"aaaa"});
+  EXPECT_EQ(c.new_log_lines(7), std::vector<std::string>{"bbbb"});
+  EXPECT_EQ(c.new_log_lines(7), std::vector<std::string>{"cccc"});
+  EXPECT_TRUE(c.new_log_lines(7).empty());
+  fs::remove_all(d);
+}
+
 TEST(CosimChildProcess, StopEndsAChildThatIgnoresNothing) {
   ChildProcess c("dem", "/bin/sleep", {"100"}, {});
   EXPECT_FALSE(c.poll());

@@ -1,5 +1,6 @@
 #include "coupler/cosim/child_process.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <csignal>
@@ -304,6 +305,29 @@ std::vector<std::string> ChildProcess::log_tail(std::size_t n) const {
     }
   }
   out.assign(lines.begin(), lines.end());
+  return out;
+}
+
+std::vector<std::string> ChildProcess::new_log_lines(std::size_t max_bytes) {
+  std::vector<std::string> out;
+  if (log_file_.empty() || max_bytes == 0) {
+    return out;
+  }
+  std::ifstream in(log_file_, std::ios::binary);
+  if (!in || !in.seekg(static_cast<std::streamoff>(log_read_))) {
+    return out;
+  }
+  std::string chunk(max_bytes, '\0');
+  in.read(chunk.data(), static_cast<std::streamsize>(max_bytes));
+  chunk.resize(static_cast<std::size_t>(in.gcount()));
+  log_read_ += chunk.size();
+  std::size_t from = 0;
+  for (std::size_t nl; (nl = chunk.find('\n', from)) != std::string::npos; from = nl + 1) {
+    out.push_back(log_partial_ + chunk.substr(from, nl - from));
+    log_partial_.clear();
+  }
+  // Kept for the next call, bounded: a line that never ends does not grow cosim's memory.
+  log_partial_ += chunk.substr(from, max_bytes - std::min(max_bytes, log_partial_.size()));
   return out;
 }
 

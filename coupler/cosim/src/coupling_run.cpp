@@ -138,6 +138,7 @@ int CouplingRun::run() {
   }
   try {
     shut_down(reason, code != kExitOk);
+    relay_warnings(true); // what the participants said as they ended
   } catch (const Stop& s) {
     say(s.message);
     if (code == kExitOk) {
@@ -261,6 +262,34 @@ void CouplingRun::start_participants() {
   }
 }
 
+// A participant's warnings (dem_solver's h/d of the mesh, its cores, a flow setting) land in
+// its log, which nobody reads while the run goes well: cosim says them as they come, the first
+// kMaxRelayedWarnings of each participant, so a warning that repeats does not bury the run.
+constexpr int kMaxRelayedWarnings = 20;
+
+void CouplingRun::relay_warnings(bool now) {
+  const auto t = Clock::now();
+  if (!now && t - last_relay_ < std::chrono::milliseconds(250)) {
+    return;
+  }
+  last_relay_ = t;
+  for (auto& [name, p] : peers_) {
+    if (!p->child || p->warnings_said > kMaxRelayedWarnings) {
+      continue;
+    }
+    for (const std::string& line : p->child->new_log_lines()) {
+      if (line.find("warning:") == std::string::npos) {
+        continue;
+      }
+      if (++p->warnings_said > kMaxRelayedWarnings) {
+        say(name + ": more warnings in " + p->child->log_file().string());
+        break;
+      }
+      say(name + ": " + line);
+    }
+  }
+}
+
 // Everything that can end a run while cosim waits: a signal, a dead or silent participant,
 // the startup deadline.
 void CouplingRun::check_health() {
@@ -351,6 +380,7 @@ Hub::Incoming CouplingRun::next_message(bool take_pending) {
   }
   while (true) {
     check_health();
+    relay_warnings(false);
     auto in = receive(50);
     for (const std::string& r : hub_->take_refusals()) {
       say(r);

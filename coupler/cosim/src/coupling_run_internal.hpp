@@ -24,6 +24,7 @@ struct CouplingRun::Peer {
   std::string fluid_force; ///< HELLO's capability.fluid_force (the DEM's force model), if any
   /// HELLO's capability.seepage_porosity_limit (the seepage factor's limit), if any
   std::optional<double> seepage_porosity_limit;
+  int warnings_said = 0; ///< of its warning lines relayed by cosim (kMaxRelayedWarnings)
 };
 
 } // namespace coupler::cosim

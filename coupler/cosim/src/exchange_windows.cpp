@@ -138,6 +138,7 @@ void CouplingRun::exchange_windows() {
     end_window(loop, x);
   }
   progress_->clear();
+  relay_warnings(true); // before the summary, which ends the run's lines
   recorder_->write_summary(loop.summary);
   // On stderr with cosim's other messages: stdout holds the window lines only.
   std::string lines = cost_summary(loop.summary, loop.dem_timed, loop.fluid_timed);

@@ -3,6 +3,7 @@
 /// file, its own process group (so a terminal's Ctrl-C reaches cosim only, and cosim decides),
 /// and PR_SET_PDEATHSIG so it dies with cosim even when cosim is killed with SIGKILL.
 
+#include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -68,6 +69,10 @@ public:
   std::optional<long> peak_rss_kib() const { return peak_rss_kib_; }
   /// The last `n` lines of the log file (empty without one).
   std::vector<std::string> log_tail(std::size_t n) const;
+  /// The log's lines completed since the last call (none without a log file), read from where
+  /// the last call stopped, at most `max_bytes` a call: cosim relays a participant's warnings
+  /// while it runs. A line not yet ended by a newline comes with a later call.
+  std::vector<std::string> new_log_lines(std::size_t max_bytes = 1u << 20);
 
 private:
   std::string name_;
@@ -75,6 +80,8 @@ private:
   pid_t pid_ = -1;
   std::optional<ExitStatus> status_;
   std::optional<long> peak_rss_kib_;
+  std::uintmax_t log_read_ = 0; ///< bytes of the log new_log_lines() has read
+  std::string log_partial_;     ///< the unfinished last line it has read
 };
 
 } // namespace coupler::cosim

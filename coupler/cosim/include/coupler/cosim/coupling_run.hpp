@@ -66,6 +66,9 @@ private:
   /// `take_pending`, one put aside earlier comes first.
   Hub::Incoming next_message(bool take_pending = true);
   void check_health();
+  /// Says each participant's new warning lines (from its log) on cosim's stderr; with
+  /// `now` false at most every quarter second (the log is read from where it was left).
+  void relay_warnings(bool now);
   [[noreturn]] void unexpected(const Hub::Incoming& in, const std::string& waiting_for);
   [[noreturn]] void fail_peer_error(const Hub::Incoming& in);
   [[noreturn]] void reject(const Hub::Incoming& in, const ProtocolError& e,
@@ -95,6 +98,7 @@ private:
   bool shutting_down_ = false;
   std::chrono::steady_clock::time_point startup_deadline_;
   bool startup_deadline_set_ = false;
+  std::chrono::steady_clock::time_point last_relay_{};
   std::optional<std::chrono::steady_clock::time_point>
       attach_deadline_; ///< attached participants' HELLO by then
 };
