@@ -15,6 +15,7 @@
 #include "coupler/participant.hpp"
 #include "dem/checkpoint.hpp"
 #include "dem/coupling/exchange_interval.hpp"
+#include "dem/coupling/mesh_locator.hpp"
 #include "dem/coupling/porosity_map.hpp"
 #include "dem/coupling/window_exchange.hpp"
 #include "dem/dem_case.hpp"
@@ -581,6 +582,62 @@ void warn_mesh_scale(const coupler::CouplingMesh& mesh, const dem::System& s) {
   }
 }
 
+// A grain wholly off the fluid mesh takes no fluid force and counts in no triangle's porosity
+// (dem_solver's totals.n_outside_mesh each window). At the start of a run that is mostly a
+// mesh and a packing that do not overlay (flow.mesh against dem.packing or dem.particles),
+// which would otherwise go on silently without the fluid there; a case whose mesh covers part
+// of the packing by design says dem.coupling.off_mesh = "allow".
+void check_grains_off_mesh(const coupler::Case& c, const coupler::CouplingMesh& mesh,
+                           const dem::System& s) {
+  const std::string mode = c.get_string("dem.coupling.off_mesh");
+  const dem::Particles& p = s.particles();
+  if (mode == "allow" || p.size() == 0 || mesh.n_triangles() == 0) {
+    return;
+  }
+  const dem::coupling::MeshLocator loc(mesh);
+  std::vector<std::int32_t> touched;
+  std::size_t off = 0;
+  double off_area = 0.0;
+  double gx0 = p.x[0], gx1 = p.x[0], gy0 = p.y[0], gy1 = p.y[0];
+  for (std::size_t k = 0; k < p.size(); ++k) {
+    gx0 = std::min(gx0, p.x[k]), gx1 = std::max(gx1, p.x[k]);
+    gy0 = std::min(gy0, p.y[k]), gy1 = std::max(gy1, p.y[k]);
+    // A polygon within its bounding circle (radius): off the mesh if that circle is.
+    loc.triangles_overlapping_disc(p.x[k], p.y[k], p.radius[k], touched);
+    if (!touched.empty()) {
+      continue;
+    }
+    ++off;
+    const dem::Polygon* poly = p.polygon_at(k);
+    off_area += poly ? poly->area : std::numbers::pi * p.radius[k] * p.radius[k];
+  }
+  if (off == 0) {
+    return;
+  }
+  double mx0 = mesh.xy[0], mx1 = mesh.xy[0], my0 = mesh.xy[1], my1 = mesh.xy[1];
+  for (std::size_t i = 0; i < mesh.n_nodes(); ++i) {
+    mx0 = std::min(mx0, mesh.xy[2 * i]), mx1 = std::max(mx1, mesh.xy[2 * i]);
+    my0 = std::min(my0, mesh.xy[2 * i + 1]), my1 = std::max(my1, mesh.xy[2 * i + 1]);
+  }
+  char buf[512];
+  std::snprintf(buf, sizeof buf,
+                "%zu of %zu grains (%.3g %% of the solid area) lie wholly off the fluid mesh at "
+                "t = %.6g s: they take no fluid force and count in no triangle's porosity. The "
+                "grains' centres span x %.4g..%.4g m, y %.4g..%.4g m; the mesh "
+                "(flow.mesh) x %.4g..%.4g m, y %.4g..%.4g m, with its holes",
+                off, p.size(), 100.0 * off_area / s.solid_area(), s.time(), gx0, gx1, gy0, gy1, mx0,
+                mx1, my0, my1);
+  if (mode == "refuse") {
+    throw coupler::CaseError(c.path().string(), c.line("dem.coupling.off_mesh"),
+                             "dem.coupling.off_mesh", "inconsistent",
+                             std::string("is \"refuse\" and ") + buf);
+  }
+  std::fprintf(stderr,
+               "dem_solver: warning: %s (dem.coupling.off_mesh = \"allow\" if the mesh covers "
+               "part of the packing by design)\n",
+               buf);
+}
+
 int run_cosim(const Options& o) {
   const coupler::Case c = coupler::Case::load(o.case_file);
   dem::DemCase d = dem::read_dem_case(c);
@@ -637,6 +694,14 @@ int run_cosim(const Options& o) {
   // on one thread beside them.
   map_cfg.threads = pipelined ? 1 : s.threads();
   warn_mesh_scale(mesh, s);
+  if (o.restart.empty()) { // a restart's grains may have left the mesh through its holes
+    try {
+      check_grains_off_mesh(c, mesh, s);
+    } catch (const std::exception& e) {
+      coupling.send_error("bad_case", e.what());
+      throw;
+    }
+  }
   // The smallest triangle's size (the side of the equilateral triangle of its area): the
   // scale of a porosity change, for the auto interval and the coupling-interval guide.
   const double h_min = [&] {

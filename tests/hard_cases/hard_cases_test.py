@@ -294,6 +294,31 @@ class HardCases(unittest.TestCase):
             counted = fields[-1, names.index(key)]
             print(f"\nhard_cases: {case.parent.name}: {key} = {counted:.0f}")
             self.assertGreater(counted, 100, key)
+            # The grains off the mesh are said at the start, on cosim's stderr (the DEM's
+            # warning relayed), as many as the first exchange's fluid force counts (in the
+            # POROSITY of window 1); the limit case has none.
+            said = re.search(r"^cosim: dem: dem_solver: warning: (\d+) of 1750 grains \(\S+ % of "
+                             r"the solid area\) lie wholly off the fluid mesh at t = 0 s", r.stderr,
+                             re.M)
+            if case is mesh:
+                self.assertIsNotNone(said, r.stderr[-2000:])
+                self.assertEqual(int(said.group(1)), fields[1, names.index(key)])
+            else:
+                self.assertIsNone(said, r.stderr[-2000:])
+        # Where the mesh must cover the packing, dem.coupling.off_mesh = "refuse" stops the
+        # run before its first step, naming the key; "allow" runs without the warning.
+        for mode in ("refuse", "allow"):
+            case = self.variant(SAND, "off_mesh_" + mode, {"flow.mesh.outer_radius": 0.02,
+                                                           "coupling.windows": 1,
+                                                           "dem.coupling.off_mesh": mode})
+            r = cosim(case, case.parent / "out")
+            if mode == "refuse":
+                self.assertEqual(r.returncode, 2, r.stderr[-2000:])
+                self.assertRegex(r.stderr, r"key 'dem.coupling.off_mesh': is \"refuse\" and \d+ of "
+                                           r"1750 grains .* lie wholly off the fluid mesh")
+            else:
+                self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+                self.assertNotIn("off the fluid mesh", r.stderr)
 
     def test_the_sink_cutting_the_initial_state_is_reported(self):
         # A sink of 8 mm in the 5 mm hole takes 150 bonded grains at set-up: said, with their
