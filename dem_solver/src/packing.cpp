@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <random>
 #include <unordered_map>
@@ -196,10 +197,33 @@ PackingResult make_packing(const PackingSpec& spec, const ContactLaw& law, Setti
     placed = place(spec, domain, scale0, rng, bound, xs, ys);
   }
   if (!placed) {
-    throw InputError("packing: cannot place " + std::to_string(spec.n) +
-                     " grains without overlap in the region; enlarge it (e.g. dem.domain.ymax "
-                     "for a gravity packing), lower dem.packing.n or use method = "
-                     "\"compression\"");
+    // What the grains would cover at full size: a random packing of discs jams at a solid
+    // fraction of about 0.82, so a region they overfill is named with the n that fits.
+    double solid = 0.0;
+    for (const double r : bound) {
+      solid += std::numbers::pi * r * r;
+    }
+    const double region = spec.region == PackingSpec::Region::Annulus
+                              ? std::numbers::pi * (spec.outer_radius * spec.outer_radius -
+                                                    spec.inner_radius * spec.inner_radius)
+                              : domain.lx() * domain.ly();
+    const double fraction = solid / region;
+    char buf[160];
+    std::snprintf(buf, sizeof buf, " (at full size they would cover %.3g of the region's %.3g m^2)",
+                  fraction, region);
+    std::string msg = "packing: cannot place " + std::to_string(spec.n) +
+                      " grains without overlap in the region" + buf + "; ";
+    if (grow && fraction > 0.8) {
+      msg += "compression reaches a solid fraction of about 0.8: lower dem.packing.n to about " +
+             std::to_string(std::llround(0.8 / fraction * static_cast<double>(spec.n))) +
+             " or enlarge the region";
+    } else if (grow) {
+      msg += "enlarge the region or lower dem.packing.n";
+    } else {
+      msg += "enlarge it (e.g. dem.domain.ymax for a gravity packing), lower dem.packing.n or "
+             "use method = \"compression\"";
+    }
+    throw InputError(msg);
   }
   if (spec.region == PackingSpec::Region::Annulus) {
     auto ring = annulus_walls(spec.center_x, spec.center_y, spec.inner_radius, spec.outer_radius,
