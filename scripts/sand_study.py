@@ -15,6 +15,9 @@ The study file (TOML) names the base case and the lists to cross:
     [shapes.discs]                      # optional: grain shapes to cross too, each a table of
     [shapes.polygons]                   #   the keys that make it ("dem.packing.polygon_fraction")
 
+Any other key, a strength that is not positive or a seed that is not an integer is refused
+before a run starts, naming the file, the key and the value.
+
 fluid: "off" runs the DEM alone for the same number of steps (dem_solver --standalone);
 "once" solves the flow once (the paper's setting, flow.update = "once"); "every_window"
 re-solves it at every exchange (the paper's future work). Each run lives in
@@ -60,9 +63,23 @@ def bin_dir() -> Path:
 def load_study(path: Path) -> dict:
     with open(path, "rb") as f:
         s = tomllib.load(f)
+    known = ("base", "strengths", "seeds", "fluid", "shapes", "set")
+    for key in s:
+        if key not in known:
+            sys.exit(f"sand_study: {path}: unknown key '{key}': expected one of {known}")
     for key in ("base", "strengths", "seeds", "fluid"):
         if key not in s:
             sys.exit(f"sand_study: {path}: missing key '{key}'")
+    for key, kind, ok, want in (("strengths", (int, float), lambda v: v > 0, "> 0 N"),
+                                ("seeds", int, lambda v: v >= 0, "an integer >= 0")):
+        values = s[key]
+        if not isinstance(values, list) or not values:
+            sys.exit(f"sand_study: {path}: key '{key}' must be a non-empty list")
+        for v in values:
+            if isinstance(v, bool) or not isinstance(v, kind) or not ok(v):
+                sys.exit(f"sand_study: {path}: key '{key}' = {v!r}: expected {want}")
+    if not isinstance(s["fluid"], list) or not s["fluid"]:
+        sys.exit(f"sand_study: {path}: key 'fluid' must be a non-empty list")
     for fl in s["fluid"]:
         if fl not in FLUIDS:
             sys.exit(f"sand_study: {path}: key 'fluid' = {fl!r}: expected one of {FLUIDS}")
