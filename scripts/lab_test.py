@@ -61,25 +61,47 @@ def crossing(strengths, values, level):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0].replace("\n", " "),
+                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     ap.add_argument("lab", type=Path, nargs="?",
-                    default=SOURCE / "cases" / "sand_production" / "lab.toml")
+                    default=SOURCE / "cases" / "sand_production" / "lab.toml",
+                    help="the laboratory case (a [dem.lab] table)")
     ap.add_argument("--case", type=Path, default=SOURCE / "cases" / "sand_production" / "case.toml",
                     help="the scene whose hole is predicted (a, b, sigma_0)")
-    ap.add_argument("--out", type=Path, default=Path("out/lab"))
-    ap.add_argument("--strengths", default="1000,1300,1700,2100,2500,3000,4000,6000")
-    ap.add_argument("--seeds", default="1,2,3")
-    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--out", type=Path, default=Path("out/lab"), help="output folder")
+    ap.add_argument("--strengths", default="1000,1300,1700,2100,2500,3000,4000,6000",
+                    help="bond strengths to test, N, comma-separated")
+    ap.add_argument("--seeds", default="1,2,3", help="packing seeds, comma-separated")
+    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="runs at once")
     a = ap.parse_args()
-    strengths = [float(s) for s in a.strengths.split(",")]
-    seeds = [int(s) for s in a.seeds.split(",")]
+    try:
+        strengths = [float(s) for s in a.strengths.split(",")]
+        seeds = [int(s) for s in a.seeds.split(",")]
+    except ValueError as e:
+        ap.error(f"--strengths takes numbers (N) and --seeds integers, comma-separated: {e}")
+    if not all(s > 0 for s in strengths):
+        ap.error(f"--strengths {a.strengths}: every strength must be > 0 N")
+    for path in (a.lab, a.case):
+        if not path.is_file():
+            ap.error(f"{path}: no such file")
     with open(a.case, "rb") as f:
         case = tomllib.load(f)
-    dem = case["dem"]
-    sigma0 = float(dem["confinement"]["stress"])
-    r_a = float(dem["packing"]["inner_radius"])
-    layer = float(dem["confinement"].get("layer", 2.5 * dem["packing"]["radius_max"]))
-    r_b = float(dem["packing"]["outer_radius"]) - layer
+    def key(dotted, default=None):  # the scene's hole: an annulus packing under a stress
+        v = case
+        for part in dotted.split("."):
+            if not isinstance(v, dict) or part not in v:
+                if default is not None:
+                    return default
+                ap.error(f"--case {a.case}: no key '{dotted}': the scene whose hole is predicted "
+                         "needs dem.packing.inner_radius, outer_radius, radius_max and "
+                         "dem.confinement.stress")
+            v = v[part]
+        return float(v)
+
+    sigma0 = key("dem.confinement.stress")
+    r_a = key("dem.packing.inner_radius")
+    layer = key("dem.confinement.layer", 2.5 * key("dem.packing.radius_max"))
+    r_b = key("dem.packing.outer_radius") - layer
     hoop = 2.0 * sigma0 * r_b ** 2 / (r_b ** 2 - r_a ** 2)
 
     a.out.mkdir(parents=True, exist_ok=True)
