@@ -627,15 +627,25 @@ void check_grains_off_mesh(const coupler::Case& c, const coupler::CouplingMesh& 
                 "(flow.mesh) x %.4g..%.4g m, y %.4g..%.4g m, with its holes",
                 off, p.size(), 100.0 * off_area / s.solid_area(), s.time(), gx0, gx1, gy0, gy1, mx0,
                 mx1, my0, my1);
+  std::string what = buf;
+  // A mesh written in mm (or the grains in mm) misses every grain by a factor of 1000.
+  const double grains = std::max(gx1 - gx0, gy1 - gy0);
+  const double ratio = grains > 0.0 ? std::max(mx1 - mx0, my1 - my0) / grains : 1.0;
+  if (ratio > 100.0 || ratio < 0.01) {
+    std::snprintf(buf, sizeof buf,
+                  "; the mesh is %.3g times the packing's size: both are read in m (a mesh "
+                  "drawn in mm is 1000 times too large)",
+                  ratio);
+    what += buf;
+  }
   if (mode == "refuse") {
     throw coupler::CaseError(c.path().string(), c.line("dem.coupling.off_mesh"),
-                             "dem.coupling.off_mesh", "inconsistent",
-                             std::string("is \"refuse\" and ") + buf);
+                             "dem.coupling.off_mesh", "inconsistent", "is \"refuse\" and " + what);
   }
   std::fprintf(stderr,
                "dem_solver: warning: %s (dem.coupling.off_mesh = \"allow\" if the mesh covers "
                "part of the packing by design)\n",
-               buf);
+               what.c_str());
 }
 
 int run_cosim(const Options& o) {

@@ -305,6 +305,18 @@ class HardCases(unittest.TestCase):
                 self.assertEqual(int(said.group(1)), fields[1, names.index(key)])
             else:
                 self.assertIsNone(said, r.stderr[-2000:])
+        # A perforation mesh drawn in mm (every length 1000 times): every grain is off it, and
+        # the warning says what the size ratio suggests.
+        case = self.variant(SAND, "mesh_in_mm", {"flow.mesh.outer_radius": 25.0,
+                                                 "flow.mesh.well_radius": 5.0,
+                                                 "flow.mesh.size_well": 2.5,
+                                                 "flow.mesh.size_outer": 3.5,
+                                                 "coupling.windows": 1})
+        r = cosim(case, case.parent / "out")
+        self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+        self.assertRegex(r.stderr, r"warning: 1750 of 1750 grains \(100 % of the solid area\) lie "
+                                   r"wholly off the fluid mesh .*; the mesh is 1\.\d+e\+03 times "
+                                   r"the packing's size: both are read in m")
         # Where the mesh must cover the packing, dem.coupling.off_mesh = "refuse" stops the
         # run before its first step, naming the key; "allow" runs without the warning.
         for mode in ("refuse", "allow"):
