@@ -8,6 +8,8 @@
 #include <cstring>
 #include <fstream>
 #include <stdexcept>
+#include <string_view>
+#include <utility>
 
 namespace dem {
 
@@ -25,6 +27,60 @@ void check(herr_t status, const std::string& what) {
   }
 }
 
+void write_units(hid_t set, const char* units) {
+  const hid_t t = H5Tcopy(H5T_C_S1);
+  H5Tset_size(t, std::strlen(units) + 1);
+  const hid_t space = H5Screate(H5S_SCALAR);
+  const hid_t attr = H5Acreate2(set, "units", t, space, H5P_DEFAULT, H5P_DEFAULT);
+  check(H5Awrite(attr, t, units), "units");
+  H5Aclose(attr);
+  H5Sclose(space);
+  H5Tclose(t);
+}
+
+// The unit of each dataset of dem.h5 by its name (docs/OUTPUT.md), kept as the attribute
+// `units` so h5py, HDFView and ParaView show it; none for ids, counts and codes.
+const char* units_of(std::string_view name) {
+  static const std::pair<std::string_view, const char*> kUnits[] = {{"time", "s"},
+                                                                    {"position", "m"},
+                                                                    {"velocity", "m/s"},
+                                                                    {"theta", "rad"},
+                                                                    {"omega", "rad/s"},
+                                                                    {"radius", "m"},
+                                                                    {"mass", "kg"},
+                                                                    {"fluid_force", "N"},
+                                                                    {"force", "N"},
+                                                                    {"fn", "N"},
+                                                                    {"ft", "N"},
+                                                                    {"point", "m"},
+                                                                    {"vertices", "m"},
+                                                                    {"area", "m^2"},
+                                                                    {"second_moment", "m^4"},
+                                                                    {"bounding_radius", "m"},
+                                                                    {"r_min", "m"},
+                                                                    {"r_max", "m"},
+                                                                    {"kinetic", "J"},
+                                                                    {"elastic_normal", "J"},
+                                                                    {"elastic_tangential", "J"},
+                                                                    {"elastic_bond", "J"},
+                                                                    {"dissipated_normal", "J"},
+                                                                    {"dissipated_tangential", "J"},
+                                                                    {"dissipated_rolling", "J"},
+                                                                    {"dissipated_local", "J"},
+                                                                    {"external_work", "J"},
+                                                                    {"removed", "J"},
+                                                                    {"balance", "J"}};
+  for (const auto& [n, u] : kUnits) {
+    if (n == name) {
+      return u;
+    }
+  }
+  if (name.starts_with("radial_") || name.starts_with("hoop_")) {
+    return "Pa"; // a ring's mean stress, compression positive
+  }
+  return nullptr;
+}
+
 void write_array(hid_t group, const char* name, hid_t type, const void* data, hsize_t n,
                  hsize_t cols = 1) {
   hsize_t dims[2] = {n, cols};
@@ -35,6 +91,9 @@ void write_array(hid_t group, const char* name, hid_t type, const void* data, hs
   }
   if (n > 0) {
     check(H5Dwrite(set, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), name);
+  }
+  if (const char* u = units_of(name)) {
+    write_units(set, u);
   }
   H5Dclose(set);
   H5Sclose(space);
@@ -61,6 +120,9 @@ void append(hid_t group, const char* name, double value) {
     set = H5Dcreate2(group, name, H5T_NATIVE_DOUBLE, space, H5P_DEFAULT, plist, H5P_DEFAULT);
     H5Pclose(plist);
     H5Sclose(space);
+    if (const char* u = units_of(name)) {
+      write_units(set, u);
+    }
   }
   hid_t space = H5Dget_space(set);
   hsize_t n;

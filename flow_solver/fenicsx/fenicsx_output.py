@@ -17,6 +17,10 @@ def write_h5(path, problem, porosity, permeability, pressure, stats, source):
         f["permeability"] = permeability
         f["pressure"] = pressure
         f["flux"] = problem.flux
+        # Units as attributes, as flow_solver's flow.h5 (docs/OUTPUT.md).
+        for name, units in (("xy", "m"), ("porosity", "1"), ("permeability", "m^2"),
+                            ("pressure", "Pa"), ("flux", "m^3/s")):
+            f[name].attrs["units"] = units
         f.attrs["tag_names"] = ",".join(cm.tag_names)
         f.attrs["mesh_hash"] = cm.hash_hex()
         f.attrs["mesh_source"] = source

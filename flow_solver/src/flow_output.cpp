@@ -4,6 +4,7 @@
 
 #include <fstream>
 #include <stdexcept>
+#include <utility>
 
 namespace flow {
 namespace {
@@ -95,6 +96,15 @@ void write_flow_output(const std::filesystem::path& dir, const coupler::Coupling
     h5.write("/velocity", f.velocity, 2, H5T_NATIVE_DOUBLE);
     h5.write("/flux", f.flux, 1, H5T_NATIVE_DOUBLE);
     h5.string_attr("/flux", "tag_names", tags);
+    // Units as attributes (docs/OUTPUT.md), for h5py, HDFView and ParaView.
+    for (const auto& [name, units] : {std::pair{"/mesh/xy", "m"},
+                                      {"/porosity", "1"},
+                                      {"/permeability", "m^2"},
+                                      {"/pressure", "Pa"},
+                                      {"/velocity", "m/s"},
+                                      {"/flux", "m^3/s"}}) {
+      h5.string_attr(name, "units", units);
+    }
     if (!f.end.empty()) {
       h5.string_attr("/", "end", f.end);
       h5.double_attr("/", "window", static_cast<double>(f.window));

@@ -74,7 +74,7 @@ template <class T> void write_scalar_attr(hid_t obj, const std::string& name, hi
 
 /// A fixed-size dataset written once, before SWMR starts.
 void write_fixed(hid_t loc, const std::string& name, hid_t mem_type, hid_t file_type,
-                 std::vector<hsize_t> dims, const void* data) {
+                 std::vector<hsize_t> dims, const void* data, const char* units = nullptr) {
   const hid_t s = H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr);
   const hid_t d =
       check(H5Dcreate2(loc, name.c_str(), file_type, s, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
@@ -86,8 +86,31 @@ void write_fixed(hid_t loc, const std::string& name, hid_t mem_type, hid_t file_
   if (n > 0) {
     check_status(H5Dwrite(d, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), "write " + name);
   }
+  if (units) {
+    write_string_attr(d, "units", units);
+  }
   H5Dclose(d);
   H5Sclose(s);
+}
+
+// The unit of a check's value and reference (docs/OUTPUT.md "/checks").
+const char* check_units(const std::string& check) {
+  if (check == "solid_volume" || check == "clamped_solid") {
+    return "m^2";
+  }
+  if (check == "fluid_mass") {
+    return "m^3/s";
+  }
+  if (check == "action_reaction" || check == "boundary_force") {
+    return "N";
+  }
+  if (check == "shadow_pressure") {
+    return "Pa";
+  }
+  if (check == "inventory") {
+    return "1"; // grains
+  }
+  return nullptr; // a check this table does not know yet: no attribute rather than a wrong one
 }
 
 std::vector<char> pack_names(const std::vector<std::string>& names) {
@@ -150,6 +173,12 @@ public:
     const auto* bytes = static_cast<const unsigned char*>(data);
     pending_.insert(pending_.end(), bytes, bytes + row_bytes());
     ++pending_rows_;
+  }
+  /// The attribute `units` (docs/OUTPUT.md's Unit column), for h5py, HDFView and ParaView.
+  void set_units(const char* units) {
+    if (id_ >= 0 && units) {
+      write_string_attr(id_, "units", units);
+    }
   }
   void flush() {
     if (id_ < 0 || pending_rows_ == 0) {
@@ -240,13 +269,13 @@ Recorder::Recorder(const fs::path& h5_file, const CouplingMesh& mesh, const RunI
   // 1. The mesh, as the fluid participant published it.
   const hid_t g_mesh = check(H5Gcreate2(f, "mesh", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "mesh");
   const hsize_t nn = n_nodes_, nt = n_triangles_, ne = mesh.edge_tags.size(), ntag = n_tags_;
-  write_fixed(g_mesh, "xy", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, {nn, 2}, mesh.xy.data());
+  write_fixed(g_mesh, "xy", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, {nn, 2}, mesh.xy.data(), "m");
   write_fixed(g_mesh, "triangles", H5T_NATIVE_INT32, H5T_STD_I32LE, {nt, 3}, mesh.triangles.data());
   write_fixed(g_mesh, "boundary_edges", H5T_NATIVE_INT32, H5T_STD_I32LE, {ne, 2},
               mesh.boundary_edges.data());
   write_fixed(g_mesh, "edge_tags", H5T_NATIVE_INT32, H5T_STD_I32LE, {ne}, mesh.edge_tags.data());
   const auto areas = mesh.triangle_areas();
-  write_fixed(g_mesh, "areas", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, {nt}, areas.data());
+  write_fixed(g_mesh, "areas", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, {nt}, areas.data(), "m^2");
   {
     const hid_t st = string_type(kNameLength);
     const auto buf = pack_names(mesh.tag_names);
@@ -280,6 +309,14 @@ Recorder::Recorder(const fs::path& h5_file, const CouplingMesh& mesh, const RunI
   }
   const int minus_one_int = -1;
   m.fluid_solved = RowDataset(g_win, "fluid_solved", H5T_NATIVE_INT, 0, &minus_one_int);
+  m.time.set_units("s");
+  m.porosity.set_units("1");
+  for (RowDataset* d : {&m.pressure, &m.shadow_pressure}) {
+    d->set_units("Pa");
+  }
+  for (RowDataset* d : {&m.flux, &m.shadow_flux}) {
+    d->set_units("m^3/s"); // thickness included, out of the domain > 0
+  }
   H5Gclose(g_win);
 
   // 2b. Cost of coupling: seconds per window, and the run's totals (written at the end into
@@ -300,6 +337,11 @@ Recorder::Recorder(const fs::path& h5_file, const CouplingMesh& mesh, const RunI
   m.t_wait = RowDataset(g_time, "wait", H5T_NATIVE_DOUBLE, 0, &kNaN);
   for (std::size_t i = 0; i < kSplitNames.size(); ++i) {
     m.t_split[i] = RowDataset(g_time, kSplitNames[i], H5T_NATIVE_DOUBLE, 0, &kNaN);
+    m.t_split[i].set_units("s");
+  }
+  for (RowDataset* d :
+       {&m.t_wall, &m.t_dem, &m.t_fluid, &m.t_map, &m.t_transport, &m.t_handoff, &m.t_wait}) {
+    d->set_units("s");
   }
   H5Gclose(g_time);
   const hid_t g_sum =
@@ -320,8 +362,11 @@ Recorder::Recorder(const fs::path& h5_file, const CouplingMesh& mesh, const RunI
   const std::int64_t minus_one_i64 = -1;
   m.summary_counts = fixed_nan("counts", H5T_NATIVE_INT64, 3, &minus_one_i64);
   m.summary_seconds = fixed_nan("seconds", H5T_NATIVE_DOUBLE, 5, &kNaN);
+  write_string_attr(m.summary_seconds, "units", "s");
   m.summary_shares = fixed_nan("shares", H5T_NATIVE_DOUBLE, 5, &kNaN);
+  write_string_attr(m.summary_shares, "units", "1");
   m.summary_split = fixed_nan("transport_split", H5T_NATIVE_DOUBLE, kSplitNames.size(), &kNaN);
+  write_string_attr(m.summary_split, "units", "s");
   {
     std::string cols;
     for (const char* n : kSplitNames) {
@@ -330,6 +375,7 @@ Recorder::Recorder(const fs::path& h5_file, const CouplingMesh& mesh, const RunI
     write_string_attr(m.summary_split, "columns", cols);
   }
   m.summary_dem_path = fixed_nan("dem_path", H5T_NATIVE_DOUBLE, 3, &kNaN);
+  write_string_attr(m.summary_dem_path, "units", "s");
   write_string_attr(m.summary_dem_path, "columns", "dem, handoff, wait");
   {
     std::string cols;
@@ -361,7 +407,13 @@ Recorder::Recorder(const fs::path& h5_file, const CouplingMesh& mesh, const RunI
     if (name == "action_reaction" || name == "boundary_force") {
       c.value_xy = RowDataset(g, "value_xy", H5T_NATIVE_DOUBLE, 2, &kNaN);
       c.reference_xy = RowDataset(g, "reference_xy", H5T_NATIVE_DOUBLE, 2, &kNaN);
+      c.value_xy.set_units("N");
+      c.reference_xy.set_units("N");
     }
+    const char* unit = check_units(name);
+    c.value.set_units(unit);
+    c.reference.set_units(unit);
+    c.rel_error.set_units("1");
     H5Gclose(g);
   }
   H5Gclose(g_chk);
