@@ -39,7 +39,7 @@ void write_units(hid_t set, const char* units) {
 }
 
 // The unit of each dataset of dem.h5 by its name (docs/OUTPUT.md), kept as the attribute
-// `units` so h5py, HDFView and ParaView show it; none for ids, counts and codes.
+// `units` so h5py and HDFView show it; none for ids, counts and codes.
 const char* units_of(std::string_view name) {
   static const std::pair<std::string_view, const char*> kUnits[] = {{"time", "s"},
                                                                     {"position", "m"},

@@ -96,7 +96,7 @@ void write_flow_output(const std::filesystem::path& dir, const coupler::Coupling
     h5.write("/velocity", f.velocity, 2, H5T_NATIVE_DOUBLE);
     h5.write("/flux", f.flux, 1, H5T_NATIVE_DOUBLE);
     h5.string_attr("/flux", "tag_names", tags);
-    // Units as attributes (docs/OUTPUT.md), for h5py, HDFView and ParaView.
+    // Units as attributes (docs/OUTPUT.md), for h5py and HDFView.
     for (const auto& [name, units] : {std::pair{"/mesh/xy", "m"},
                                       {"/porosity", "1"},
                                       {"/permeability", "m^2"},

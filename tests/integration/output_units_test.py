@@ -1,6 +1,6 @@
 """Every physical dataset a coupled run writes says its unit: the attribute `units` on each
 floating-point dataset of dem.h5, coupling.h5 and flow.h5 (case B, 3 windows), as
-docs/OUTPUT.md gives it, so h5py, HDFView and ParaView show it. Exceptions are named: the
+docs/OUTPUT.md gives it, so h5py and HDFView show it. Exceptions are named: the
 participants' figure tables (one column per figure, each its own unit, named in field_names)
 and energy/step (a count)."""
 import os

@@ -174,7 +174,7 @@ public:
     pending_.insert(pending_.end(), bytes, bytes + row_bytes());
     ++pending_rows_;
   }
-  /// The attribute `units` (docs/OUTPUT.md's Unit column), for h5py, HDFView and ParaView.
+  /// The attribute `units` (docs/OUTPUT.md's Unit column), for h5py and HDFView.
   void set_units(const char* units) {
     if (id_ >= 0 && units) {
       write_string_attr(id_, "units", units);
