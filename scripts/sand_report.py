@@ -177,10 +177,12 @@ def print_summary(run, s):
     if "bonds_intact" in s:
         print(f"  bonds broken      {s['bonds_broken_tensile']} tensile, "
               f"{s['bonds_broken_shear']} shear; {s['bonds_intact']} intact")
+    ring = s["ring_inner_face"] == s["ring_inner_face"]  # NaN: a scene without a loading ring
     print(f"  cavity radius     {1e3 * s['cavity_radius_initial']:.2f} mm at the start, "
           f"{1e3 * s['cavity_radius_end']:.2f} mm at the end (largest sector "
-          f"{1e3 * s['cavity_radius_end_max']:.2f} mm); the ring's inner face at "
-          f"{1e3 * s['ring_inner_face']:.2f} mm, {1e3 * s['ring_inner_face_end']:.2f} mm at the end"
+          f"{1e3 * s['cavity_radius_end_max']:.2f} mm)"
+          + (f"; the ring's inner face at {1e3 * s['ring_inner_face']:.2f} mm, "
+             f"{1e3 * s['ring_inner_face_end']:.2f} mm at the end" if ring else "")
           + (" - the cavity reached the ring (collapse)" if s["cavity_reached_ring"] else ""))
     if s["left_domain_grains"]:
         print(f"  left the domain   {s['left_domain_grains']} grains")
@@ -298,6 +300,18 @@ def plots(run, run_data, s, center, animation):
     return written
 
 
+def json_safe(v):
+    """v with every NaN or infinity as None (JSON's null: NaN is no JSON, strict readers refuse
+    it), e.g. the ring's face of a scene without a loading ring."""
+    if isinstance(v, dict):
+        return {k: json_safe(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [json_safe(x) for x in v]
+    if isinstance(v, float) and not np.isfinite(v):
+        return None
+    return v
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("run", type=Path, help="run folder (holds dem.h5)")
@@ -309,7 +323,7 @@ def main():
     center = np.array(a.center)
     data = read_run(a.run)
     s = summarise(data, center)
-    (a.run / "summary.json").write_text(json.dumps(s, indent=1))
+    (a.run / "summary.json").write_text(json.dumps(json_safe(s), indent=1, allow_nan=False))
     print_summary(a.run, s)
     if not a.no_plots:
         for p in plots(a.run, data, s, center, a.animation):
