@@ -22,3 +22,12 @@ target_link_libraries(sandcosim_dem_participant PUBLIC sandcosim_dem sandcosim_t
 add_executable(dem_solver app/dem_main.cpp)
 target_link_libraries(dem_solver PRIVATE sandcosim_dem_participant sandcosim_flags)
 add_subdirectory(lammps)
+# The disc kernel's arithmetic as written, so its two pair passes (one scalar, one with the
+# law vectorised) give the same bits: no multiply-add fused at the compiler's choice (GCC fuses
+# wherever it can by default, and where it can depends on the code around) and no straight-line
+# vectorising of one contact's arithmetic (GCC 12 turns its rotations into fused complex
+# multiply-adds even without contraction). std::sqrt vectorises only when it need not set
+# errno (its argument is a sum of squares).
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/force_kernel.cpp
+                            PROPERTIES COMPILE_OPTIONS
+                            "-ffp-contract=off;-fno-tree-slp-vectorize;-fno-math-errno")

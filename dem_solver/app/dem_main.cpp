@@ -524,6 +524,11 @@ int run_standalone(const Options& o) {
                   1e9 * neighbors / static_cast<double>(builds) /
                       static_cast<double>(s.particles().size()));
     }
+    if (s.kernel_steps > 0) {
+      std::printf(", vectorised pair pass in %.0f %% of steps",
+                  100.0 * static_cast<double>(s.vectorised_steps) /
+                      static_cast<double>(s.kernel_steps));
+    }
     std::printf(")");
     // The work per particle-step follows the contacts: the same scene at another size or
     // another moment can cost more per particle-step because more of its pairs touch.

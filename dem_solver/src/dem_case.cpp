@@ -222,6 +222,10 @@ DemCase read_dem_case(const coupler::Case& c) {
   d.settings.gravity_x = g[0];
   d.settings.gravity_y = g[1];
   d.settings.threads = static_cast<int>(c.get_i64("dem.threads"));
+  const std::string pass = c.get_string("dem.pair_pass"); // the schema checked the choice
+  d.settings.pair_pass = pass == "branching"    ? Settings::PairPass::Branching
+                         : pass == "vectorised" ? Settings::PairPass::Vectorised
+                                                : Settings::PairPass::Auto;
 
   d.domain.xmin = c.get_f64("dem.domain.xmin");
   d.domain.xmax = c.get_f64("dem.domain.xmax");

@@ -9,6 +9,15 @@
 // thread count: the trajectory is bitwise independent of it, with no atomics and no
 // per-entry force buffers. run() is called by every thread of a team (the step's one
 // parallel region) or by one thread outside any region: its loops are orphaned `omp for`s.
+//
+// A block's pairs go one of two ways (System::choose_pair_pass; Settings::pair_pass): the
+// branching pass tests each entry and evaluates the law where it touches; the vectorised pass
+// picks a chunk's touching entries without a branch, evaluates the law on them in SIMD lanes
+// (eight with AVX-512) into buffers, then books state, energy and forces in list order. Both do the
+// same arithmetic in the same order (this file is compiled with neither contraction nor
+// straight-line vectorising: dem_solver/CMakeLists.txt), so they give the same bits and
+// only their speed differs: the branch costs a bed whose contacts open and close at random a
+// misprediction per entry, the buffers cost a lattice whose branches predict.
 
 #include "contact/law.hpp"
 #include "dem/polygon_contact.hpp"
@@ -28,6 +37,45 @@ std::size_t block_of(const std::vector<std::uint32_t>& start, std::uint32_t j) {
          1;
 }
 
+// The pair pass runs over chunks of kChunk particles: their kept entries and the law's outputs
+// for them stay in the core's near caches between the chunk's three passes.
+constexpr std::uint32_t kChunk = 256;
+
+// The law's outputs for one chunk's kept entries, one array per figure.
+struct Outputs {
+  double *touch, *fx, *fy, *ti, *tj, *shear, *en, *dn, *et, *dtg, *dr, *roll, *d0, *d1;
+};
+constexpr std::size_t kOutputs = 14;
+
+// One thread's buffers for the chunk it works on; they grow to the largest chunk and stay
+// (no allocation in the step loop once a run's chunks have been seen).
+struct Scratch {
+  std::vector<std::uint32_t> entry, owner;
+  std::vector<double> sep_x, sep_y, out;
+  std::size_t capacity = 0;
+  void reserve(std::size_t n) {
+    if (n > capacity) {
+      capacity = 2 * n;
+      entry.resize(capacity);
+      owner.resize(capacity);
+      sep_x.resize(capacity);
+      sep_y.resize(capacity);
+      out.resize(kOutputs * capacity);
+    }
+  }
+  Outputs outputs() {
+    double* b = out.data();
+    const std::size_t c = capacity;
+    return {b,         b + c,     b + 2 * c, b + 3 * c,  b + 4 * c,  b + 5 * c,  b + 6 * c,
+            b + 7 * c, b + 8 * c, b + 9 * c, b + 10 * c, b + 11 * c, b + 12 * c, b + 13 * c};
+  }
+};
+
+Scratch& scratch() {
+  thread_local Scratch s; // the team's threads live as long as the process
+  return s;
+}
+
 } // namespace
 
 template <class L, bool Periodic, bool Team> struct ForceKernel {
@@ -35,14 +83,15 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
 
   static void run(System& s) {
     // One branch per step; inside, the dashpot booking is compiled in or out.
-    if (L::has_dashpot && s.keep_dashpot_) {
-      body<L::has_dashpot>(s);
+    const bool dash = L::has_dashpot && s.keep_dashpot_;
+    if (s.vector_pass_) {
+      dash ? body<L::has_dashpot, true>(s) : body<false, true>(s);
     } else {
-      body<false>(s);
+      dash ? body<L::has_dashpot, false>(s) : body<false, false>(s);
     }
   }
 
-  template <bool Dash> static void body(System& s) {
+  template <bool Dash, bool Vector> static void body(System& s) {
     Particles& p = s.p_;
     NeighborList& nl = s.nl_;
     const L law = contact::make_law<L>(s.law_);
@@ -86,8 +135,8 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
       // initialising loop over a block evicts the block's forces before the pair loop comes.
       const std::uint32_t reach = nl.reach();
       std::uint32_t ready = lo; // forces [lo, ready) are initialised
-      for (std::uint32_t i = lo; i < hi; ++i) {
-        for (const std::uint32_t end = std::min(hi, i + reach + 1); ready < end; ++ready) {
+      const auto start_forces_to = [&](std::uint32_t end) {
+        for (; ready < end; ++ready) {
           fx[ready] = bd[ready].m * gx;
           fy[ready] = bd[ready].m * gy;
           tq[ready] = 0.0;
@@ -96,70 +145,213 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
             fy[ready] += fye[ready];
           }
         }
-        const System::Body& b_i = bd[i];
-        const double xi = b_i.x, yi = b_i.y, ri = b_i.r, vxi = b_i.vx, vyi = b_i.vy, wi = b_i.w;
-        const double imi = b_i.im;
-        double fxi = 0.0, fyi = 0.0, ti = 0.0;
-        for (std::uint32_t e = off[i]; e < off[i + 1]; ++e) {
-          const std::uint32_t j = other[e];
-          const System::Body& b_j = bd[j];
-          double dx = xi - b_j.x, dy = yi - b_j.y;
-          if constexpr (Periodic) {
-            dx -= sx[image[e]];
-            dy -= sy[image[e]];
-          }
-          const double rj = b_j.r;
-          const double rsum = ri + rj;
-          const double r2 = dx * dx + dy * dy;
-          if (r2 >= rsum * rsum) {
-            if constexpr (L::tangential_type::active) {
-              // Only the step a contact opens holds a displacement to release: the other open
-              // pairs (most of a loose bed's) neither book nor write.
-              if (shear[e] != 0.0) {
-                tally.dissipated_tangential += law.released(shear[e]);
-                shear[e] = 0.0;
-              }
-            }
-            if constexpr (dash) {
-              double* d = dashpot + 2 * e;
-              if (d[0] != 0.0 || d[1] != 0.0) { // opened in this step's drift
-                const double r = std::sqrt(r2), nx = dx / r, ny = dy / r;
-                const double dvx = vxi - b_j.vx, dvy = vyi - b_j.vy;
-                law.opened(dvx * nx + dvy * ny, (nx * dvy - ny * dvx) - (wi * ri + b_j.w * rj), dt,
-                           d, tally);
-              }
-            }
-            if constexpr (rolls) {
-              if (roll[e] != 0.0) {
-                law.opened_rolling(wi - b_j.w, dt, roll[e], tally);
-              }
-            }
-            continue;
-          }
-          const double r = std::sqrt(r2);
-          const double inv_r = 1.0 / r;
-          const double nx = dx * inv_r, ny = dy * inv_r;
-          const double r_eff = ri * rj / rsum;
-          double cfx, cfy, cti, ctj;
-          // The effective mass from the inverse masses (the value the list once stored per
-          // entry): a division costs less than 8 bytes per entry and step from memory.
-          law.evaluate(nx, ny, rsum - r, r_eff, 1.0 / (imi + b_j.im), ri, rj, vxi - b_j.vx,
-                       vyi - b_j.vy, wi, b_j.w, dt, shear[e], cfx, cfy, cti, ctj, tally,
-                       dash ? dashpot + 2 * e : nullptr, rolls ? roll + e : nullptr);
-          fxi += cfx;
-          fyi += cfy;
-          ti += cti;
-          if (j >= lo && j < hi) {
-            fx[j] -= cfx;
-            fy[j] -= cfy;
-            tq[j] += ctj;
-          } else {
-            far[block_of(start, j)].push_back({j, -cfx, -cfy, ctj});
+      };
+      // j's share of a pair's force: straight into a particle of this block, else buffered.
+      const auto to_j = [&](std::uint32_t j, double cfx, double cfy, double ctj) {
+        if (j >= lo && j < hi) {
+          fx[j] -= cfx;
+          fy[j] -= cfy;
+          tq[j] += ctj;
+        } else {
+          far[block_of(start, j)].push_back({j, -cfx, -cfy, ctj});
+        }
+      };
+      // An entry that no longer touches: what its contact held is booked and cleared. Only
+      // the step a contact opens holds anything (the other open pairs, most of a loose bed's,
+      // neither book nor write).
+      const auto release = [&](std::uint32_t e, const System::Body& b_i, const System::Body& b_j,
+                               double dx, double dy, Tally& t) {
+        if constexpr (L::tangential_type::active) {
+          if (shear[e] != 0.0) {
+            t.dissipated_tangential += law.released(shear[e]);
+            shear[e] = 0.0;
           }
         }
-        fx[i] += fxi;
-        fy[i] += fyi;
-        tq[i] += ti;
+        if constexpr (dash) {
+          double* d = dashpot + 2 * e;
+          if (d[0] != 0.0 || d[1] != 0.0) { // opened in this step's drift
+            const double r = std::sqrt(dx * dx + dy * dy), nx = dx / r, ny = dy / r;
+            const double dvx = b_i.vx - b_j.vx, dvy = b_i.vy - b_j.vy;
+            law.opened(dvx * nx + dvy * ny, (nx * dvy - ny * dvx) - (b_i.w * b_i.r + b_j.w * b_j.r),
+                       dt, d, t);
+          }
+        }
+        if constexpr (rolls) {
+          if (roll[e] != 0.0) {
+            law.opened_rolling(b_i.w - b_j.w, dt, roll[e], t);
+          }
+        }
+      };
+      if constexpr (!Vector) {
+        for (std::uint32_t i = lo; i < hi; ++i) {
+          start_forces_to(std::min(hi, i + reach + 1));
+          const System::Body& b_i = bd[i];
+          const double xi = b_i.x, yi = b_i.y, ri = b_i.r, vxi = b_i.vx, vyi = b_i.vy, wi = b_i.w;
+          const double imi = b_i.im;
+          double fxi = 0.0, fyi = 0.0, ti = 0.0;
+          for (std::uint32_t e = off[i]; e < off[i + 1]; ++e) {
+            const std::uint32_t j = other[e];
+            const System::Body& b_j = bd[j];
+            double dx = xi - b_j.x, dy = yi - b_j.y;
+            if constexpr (Periodic) {
+              dx -= sx[image[e]];
+              dy -= sy[image[e]];
+            }
+            const double rj = b_j.r;
+            const double rsum = ri + rj;
+            const double r2 = dx * dx + dy * dy;
+            if (r2 >= rsum * rsum) {
+              release(e, b_i, b_j, dx, dy, tally);
+              continue;
+            }
+            const double r = std::sqrt(r2);
+            const double inv_r = 1.0 / r;
+            const double nx = dx * inv_r, ny = dy * inv_r;
+            const double r_eff = ri * rj / rsum;
+            double cfx, cfy, cti, ctj;
+            // The effective mass from the inverse masses (the value the list once stored per
+            // entry): a division costs less than 8 bytes per entry and step from memory.
+            law.evaluate(nx, ny, rsum - r, r_eff, 1.0 / (imi + b_j.im), ri, rj, vxi - b_j.vx,
+                         vyi - b_j.vy, wi, b_j.w, dt, shear[e], cfx, cfy, cti, ctj, tally,
+                         dash ? dashpot + 2 * e : nullptr, rolls ? roll + e : nullptr);
+            fxi += cfx;
+            fyi += cfy;
+            ti += cti;
+            to_j(j, cfx, cfy, ctj);
+          }
+          fx[i] += fxi;
+          fy[i] += fyi;
+          tq[i] += ti;
+        }
+      } else {
+        Scratch& sc = scratch();
+        for (std::uint32_t c0 = lo; c0 < hi; c0 += kChunk) {
+          const std::uint32_t c1 = std::min(hi, c0 + kChunk);
+          sc.reserve(off[c1] - off[c0]);
+          std::uint32_t* __restrict kept = sc.entry.data();
+          std::uint32_t* __restrict owner = sc.owner.data();
+          double* __restrict sep_x = sc.sep_x.data(); // i's centre less j's (periodic image)
+          double* __restrict sep_y = sc.sep_y.data();
+          std::uint32_t kept_end[kChunk]; // kept entries of particle c0 + k end at kept_end[k]
+
+          // 1a. The entries that need the law or a release (touching, or holding a history to
+          // book as the contact opens), kept in list order without a branch: a bed's pairs
+          // open and close from step to step, and a mispredicted test per entry costs more
+          // than the test.
+          std::uint32_t n = 0;
+          for (std::uint32_t i = c0; i < c1; ++i) {
+            const double xi = bd[i].x, yi = bd[i].y, ri = bd[i].r;
+            for (std::uint32_t e = off[i]; e < off[i + 1]; ++e) {
+              const System::Body& b_j = bd[other[e]];
+              double dx = xi - b_j.x, dy = yi - b_j.y;
+              if constexpr (Periodic) {
+                dx -= sx[image[e]];
+                dy -= sy[image[e]];
+              }
+              const double rsum = ri + b_j.r;
+              bool keep = dx * dx + dy * dy < rsum * rsum;
+              if constexpr (L::tangential_type::active) {
+                keep |= shear[e] != 0.0;
+              }
+              if constexpr (dash) {
+                keep |= (dashpot[2 * e] != 0.0) | (dashpot[2 * e + 1] != 0.0);
+              }
+              if constexpr (rolls) {
+                keep |= roll[e] != 0.0;
+              }
+              kept[n] = e;
+              owner[n] = i;
+              sep_x[n] = dx;
+              sep_y[n] = dy;
+              n += keep ? 1u : 0u;
+            }
+            kept_end[i - c0] = n;
+          }
+
+          // 1b. The law on every kept entry, lanes side by side (an open one's lane is computed
+          // and not used). Its arithmetic is as written (this file is compiled without
+          // contraction), so a lane gives the bits a scalar evaluation gives.
+          Outputs o = sc.outputs();
+#pragma omp simd
+          for (std::uint32_t q = 0; q < n; ++q) {
+            const std::uint32_t e = kept[q];
+            const System::Body& b_i = bd[owner[q]];
+            const System::Body& b_j = bd[other[e]];
+            const double dx = sep_x[q], dy = sep_y[q];
+            const double ri = b_i.r, rj = b_j.r;
+            const double rsum = ri + rj;
+            const double r2 = dx * dx + dy * dy;
+            o.touch[q] = r2 < rsum * rsum ? 1.0 : 0.0;
+            const double r = std::sqrt(r2);
+            const double inv_r = 1.0 / r;
+            const double nx = dx * inv_r, ny = dy * inv_r;
+            const double r_eff = ri * rj / rsum;
+            double cfx, cfy, cti, ctj;
+            Tally t;
+            double sh = shear[e];
+            double rl = rolls ? roll[e] : 0.0;
+            double dp[2] = {dash ? dashpot[2 * e] : 0.0, dash ? dashpot[2 * e + 1] : 0.0};
+            // The effective mass from the inverse masses (the value the list once stored per
+            // entry): a division costs less than 8 bytes per entry and step from memory.
+            law.evaluate(nx, ny, rsum - r, r_eff, 1.0 / (b_i.im + b_j.im), ri, rj, b_i.vx - b_j.vx,
+                         b_i.vy - b_j.vy, b_i.w, b_j.w, dt, sh, cfx, cfy, cti, ctj, t,
+                         dash ? dp : nullptr, rolls ? &rl : nullptr);
+            o.fx[q] = cfx;
+            o.fy[q] = cfy;
+            o.ti[q] = cti;
+            o.tj[q] = ctj;
+            o.shear[q] = sh;
+            o.en[q] = t.elastic_normal;
+            o.dn[q] = t.dissipated_normal;
+            o.et[q] = t.elastic_tangential;
+            o.dtg[q] = t.dissipated_tangential;
+            o.dr[q] = t.dissipated_rolling;
+            o.roll[q] = rl;
+            o.d0[q] = dp[0];
+            o.d1[q] = dp[1];
+          }
+
+          // 1c. In list order: the state, the energy figures and the forces, summed as one pass
+          // over the entries would sum them.
+          std::uint32_t k = 0;
+          for (std::uint32_t i = c0; i < c1; ++i) {
+            start_forces_to(std::min(hi, i + reach + 1));
+            double fxi = 0.0, fyi = 0.0, ti = 0.0;
+            for (; k < kept_end[i - c0]; ++k) {
+              const std::uint32_t e = kept[k];
+              const std::uint32_t j = other[e];
+              if (o.touch[k] == 0.0) {
+                release(e, bd[i], bd[j], sep_x[k], sep_y[k], tally);
+                continue;
+              }
+              shear[e] = o.shear[k];
+              tally.elastic_normal += o.en[k];
+              if constexpr (decltype(L::damping)::active) {
+                tally.dissipated_normal += o.dn[k];
+              }
+              if constexpr (L::tangential_type::active) {
+                tally.elastic_tangential += o.et[k];
+                tally.dissipated_tangential += o.dtg[k];
+              }
+              if constexpr (rolls) {
+                tally.dissipated_rolling += o.dr[k];
+                roll[e] = o.roll[k];
+              }
+              if constexpr (dash) {
+                dashpot[2 * e] = o.d0[k];
+                dashpot[2 * e + 1] = o.d1[k];
+              }
+              const double cfx = o.fx[k], cfy = o.fy[k], ctj = o.tj[k];
+              fxi += cfx;
+              fyi += cfy;
+              ti += o.ti[k];
+              to_j(j, cfx, cfy, ctj);
+            }
+            fx[i] += fxi;
+            fy[i] += fyi;
+            tq[i] += ti;
+          }
+        }
       }
       System::BlockSums& sum = s.block_sums_[static_cast<std::size_t>(b)];
       sum.en = tally.elastic_normal;

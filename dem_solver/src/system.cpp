@@ -831,6 +831,7 @@ void System::advance(bool synchronize, bool continuing) {
   // (when the scene has boundaries or a sink, or a particle moved half the skin),
   // compute_forces (then, after the region, combine_contact_sums and evaluate_extra_forces),
   // integrate_second_half (or fused into the next step's first).
+  choose_pair_pass();
 #pragma omp parallel num_threads(threads_) if (threads_ > 1)
   {
     integrate_first_half(fused, lazy); // ends with a barrier: every block's sums are in
@@ -864,6 +865,7 @@ void System::advance(bool synchronize, bool continuing) {
   const auto t3 = std::chrono::steady_clock::now();
   seconds_integrate += std::chrono::duration<double>(t1 - t0).count();
   seconds_forces += std::chrono::duration<double>(t3 - t2).count();
+  time_pair_pass(std::chrono::duration<double>(t3 - t2).count());
   time_ += dt_;
   ++step_;
   const bool check = settings_.energy_check_every > 0 && step_ % settings_.energy_check_every == 0;
@@ -882,6 +884,46 @@ void System::advance(bool synchronize, bool continuing) {
       sync_particles();
     }
     check_blowup();
+  }
+}
+
+// Under auto, a trial every kTunePeriod steps: kTrialSteps steps, the two passes alternating,
+// each pass's fastest step kept (a step the machine took the core from says nothing of the
+// pass). Both give the same bits, so the choice changes only the speed.
+constexpr std::int64_t kTunePeriod = 500;
+constexpr int kTrialSteps = 16;
+
+void System::choose_pair_pass() {
+  if (!kernel_team_) {
+    return;
+  }
+  if (settings_.pair_pass != Settings::PairPass::Auto) {
+    vector_pass_ = settings_.pair_pass == Settings::PairPass::Vectorised;
+    return;
+  }
+  if (trial_.left == 0 && step_ >= trial_.next) {
+    trial_.left = kTrialSteps;
+    trial_.seconds[0] = trial_.seconds[1] = std::numeric_limits<double>::infinity();
+  }
+  if (trial_.left > 0) {
+    vector_pass_ = trial_.left % 2 == 0;
+  }
+}
+
+void System::time_pair_pass(double kernel_seconds) {
+  if (!kernel_team_) {
+    return;
+  }
+  ++kernel_steps;
+  vectorised_steps += vector_pass_ ? 1 : 0;
+  if (trial_.left == 0) {
+    return;
+  }
+  double& best = trial_.seconds[vector_pass_ ? 1 : 0];
+  best = std::min(best, kernel_seconds);
+  if (--trial_.left == 0) {
+    vector_pass_ = trial_.seconds[1] <= trial_.seconds[0];
+    trial_.next = step_ + kTunePeriod;
   }
 }
 

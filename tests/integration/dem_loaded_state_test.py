@@ -23,8 +23,10 @@ from sandcosim.case_variant import write_variant  # noqa: E402
 class LoadedStateOverlap(unittest.TestCase):
     def test_deep_overlap_after_loading_warns_and_runs(self):
         with tempfile.TemporaryDirectory() as tmp:
+            # 7.5 sigma_0: the ring contracts so far that a grain ends the load wedged between
+            # two arcs' ends (how deep depends on the packing; 0.67 of its radius here).
             case = write_variant(SOURCE / "cases" / "sand_production" / "case.toml",
-                                 {"dem.confinement.stress": 8.0e6}, Path(tmp) / "case.toml")
+                                 {"dem.confinement.stress": 1.2e7}, Path(tmp) / "case.toml")
             out = Path(tmp) / "out"
             r = subprocess.run([str(BIN / "dem_solver"), "--standalone", str(case), "--out",
                                 str(out), "--steps", "10"], capture_output=True, text=True,

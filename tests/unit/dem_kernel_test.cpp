@@ -42,9 +42,12 @@ ContactLaw full_law() {
   return law;
 }
 
-System make(bool periodic, int threads, const ContactLaw& law) {
+System make(bool periodic, int threads, const ContactLaw& law,
+            Settings::PairPass pass = Settings::PairPass::Auto, bool exact = false) {
   const double a = 1e-3;
   Settings set;
+  set.pair_pass = pass;
+  set.exact_dissipation = exact;
   set.thickness = 1e-3;
   set.gravity_y = -9.81;
   set.threads = threads;
@@ -106,9 +109,9 @@ TEST(DemKernel, MatchesPlainReferenceHertzRestitution) {
   expect_matches_reference(s);
 }
 
-// Every combination of the sub-model lists (dem/contact_law.hpp), so a sub-model added to a
-// list is checked here without an edit: its compiled kernel against its plain form.
-TEST(DemKernel, EveryCombinationOfSubModelsMatchesPlainReference) {
+// Every combination of the sub-model lists (dem/contact_law.hpp), every parameter of every
+// sub-model set, so a sub-model added to a list is checked without an edit here.
+std::vector<ContactLaw> every_law() {
 #define DEM_MODEL_VALUE(e, name) e,
   using enum NormalModel;
   const std::vector<NormalModel> normals{DEM_NORMAL_MODELS(DEM_MODEL_VALUE)};
@@ -125,13 +128,12 @@ TEST(DemKernel, EveryCombinationOfSubModelsMatchesPlainReference) {
     return std::vector<RollingModel>{DEM_ROLLING_MODELS(DEM_MODEL_VALUE)};
   }();
 #undef DEM_MODEL_VALUE
-  ASSERT_GE(normals.size() * dampings.size() * tangentials.size() * rollings.size(), 24u);
-  std::size_t checked = 0;
+  std::vector<ContactLaw> laws;
   for (NormalModel n : normals) {
     for (DampingModel d : dampings) {
       for (TangentialModel t : tangentials) {
         for (RollingModel r : rollings) {
-          ContactLaw law = full_law(); // every parameter of every sub-model set
+          ContactLaw law = full_law();
           law.youngs_modulus = 1e8;
           law.poisson_ratio = 0.25;
           law.restitution = 0.4;
@@ -139,17 +141,88 @@ TEST(DemKernel, EveryCombinationOfSubModelsMatchesPlainReference) {
           law.damping = d;
           law.tangential = t;
           law.rolling = r;
-          SCOPED_TRACE(law.describe());
-          System s = make(checked % 2 == 0, 1, law);
-          s.setup();
-          s.run(100);
-          expect_matches_reference(s);
-          ++checked;
+          laws.push_back(law);
         }
       }
     }
   }
-  EXPECT_EQ(checked, normals.size() * dampings.size() * tangentials.size() * rollings.size());
+  EXPECT_EQ(laws.size(), normals.size() * dampings.size() * tangentials.size() * rollings.size());
+  return laws;
+}
+
+TEST(DemKernel, EveryCombinationOfSubModelsMatchesPlainReference) {
+  const std::vector<ContactLaw> laws = every_law();
+  ASSERT_GE(laws.size(), 24u);
+  for (std::size_t k = 0; k < laws.size(); ++k) {
+    SCOPED_TRACE(laws[k].describe());
+    System s = make(k % 2 == 0, 1, laws[k]);
+    s.setup();
+    s.run(100);
+    expect_matches_reference(s);
+  }
+}
+
+void expect_same_bits(const System& a, const System& b) {
+  const auto& p = a.particles();
+  const auto& q = b.particles();
+  ASSERT_EQ(p.size(), q.size());
+  const auto iq = q.index_of_ids();
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const std::size_t k = iq[p.id[i]];
+    EXPECT_EQ(p.x[i], q.x[k]) << "id " << p.id[i];
+    EXPECT_EQ(p.y[i], q.y[k]) << "id " << p.id[i];
+    EXPECT_EQ(p.vx[i], q.vx[k]) << "id " << p.id[i];
+    EXPECT_EQ(p.vy[i], q.vy[k]) << "id " << p.id[i];
+    EXPECT_EQ(p.omega[i], q.omega[k]) << "id " << p.id[i];
+  }
+  const EnergyLedger& la = a.ledger();
+  const EnergyLedger& lb = b.ledger();
+  EXPECT_EQ(la.kinetic, lb.kinetic);
+  EXPECT_EQ(la.elastic_normal, lb.elastic_normal);
+  EXPECT_EQ(la.elastic_tangential, lb.elastic_tangential);
+  EXPECT_EQ(la.dissipated_normal, lb.dissipated_normal);
+  EXPECT_EQ(la.dissipated_tangential, lb.dissipated_tangential);
+  EXPECT_EQ(la.dissipated_rolling, lb.dissipated_rolling);
+}
+
+// The branching and the vectorised pair pass (Settings::pair_pass) are one computation: every
+// combination of sub-models, with walls and periodic, with the exact dashpot booking and
+// without, gives the same bits, state and energy ledger, after contacts have opened, closed
+// and slid. (Fails if force_kernel.cpp is compiled with contraction or straight-line
+// vectorising: the passes then differ in the last bit within a few steps.)
+TEST(DemKernel, PairPassesGiveTheSameBits) {
+  for (const ContactLaw& law : every_law()) {
+    for (int variant = 0; variant < 4; ++variant) {
+      const bool periodic = variant % 2 == 1, exact = variant >= 2;
+      SCOPED_TRACE(law.describe() + (periodic ? " periodic" : " walls") +
+                   (exact ? " exact dissipation" : ""));
+      System a = make(periodic, 1, law, Settings::PairPass::Branching, exact);
+      System b = make(periodic, 1, law, Settings::PairPass::Vectorised, exact);
+      a.setup();
+      b.setup();
+      a.run(300);
+      b.run(300);
+      ASSERT_GT(a.disc_contacts(), 0u);
+      expect_same_bits(a, b);
+    }
+  }
+}
+
+// Auto switches between the passes as its trials decide (each pass's share of the steps is
+// counted) and still gives the bits of either one, on one thread and on two.
+TEST(DemKernel, AutoPairPassGivesTheSameBits) {
+  System one = make(true, 1, full_law(), Settings::PairPass::Branching);
+  one.setup();
+  one.run(1600);
+  for (int threads : {1, 2}) {
+    System a = make(true, threads, full_law(), Settings::PairPass::Auto);
+    a.setup();
+    a.run(1600);
+    EXPECT_EQ(a.kernel_steps, 1600);
+    EXPECT_GE(a.vectorised_steps, 16); // the four trials' vectorised steps at least
+    EXPECT_LE(a.vectorised_steps, 1600 - 16);
+    expect_same_bits(one, a);
+  }
 }
 
 TEST(DemKernel, ResultIsBitwiseIndependentOfThreadCount) {

@@ -53,6 +53,13 @@ struct Settings {
   /// c dt (delta v)^2 / 4 per step, second order in dt (2e-5 of the flows on the frictional
   /// settling test). The slider and Cundall damping are charged exactly either way.
   bool exact_dissipation = false;
+  /// The disc pair pass: both give the same bits (force_kernel.cpp), so only the speed
+  /// differs. Branching: one pass, a branch per list entry (fastest where contacts repeat
+  /// their pattern, a lattice). Vectorised: the touching entries picked without a branch, the
+  /// law on them several at a time (fastest where contacts open and close at random, a bed).
+  /// Auto: both timed side by side now and then in the run, the faster kept.
+  enum class PairPass { Auto, Branching, Vectorised };
+  PairPass pair_pass = PairPass::Auto;
 };
 
 /// The run was stopped because energy grew without a source (dt too large, or forced), a
@@ -212,6 +219,8 @@ public:
   };
   /// Seconds spent in each phase (neighbours, forces, integration) since setup.
   double seconds_neighbors = 0.0, seconds_forces = 0.0, seconds_integrate = 0.0;
+  /// Steps the disc kernel ran, and of them with the vectorised pair pass (Settings::pair_pass).
+  std::int64_t kernel_steps = 0, vectorised_steps = 0;
 
 private:
   void validate_input() const;
@@ -285,6 +294,16 @@ private:
   std::size_t cut_by_sink_ = 0; // grains the sink cut out of the initial state at setup
   double cut_mass_ = 0.0;       // kg, their mass
   void (*kernel_)(System&) = nullptr;
+  // The disc kernels' pair pass (Settings::pair_pass): which one the step runs, and under
+  // auto the trial that times both over interleaved steps every kTunePeriod steps.
+  bool vector_pass_ = true;
+  struct PassTrial {
+    std::int64_t next = 0;      // step at which the next trial starts
+    int left = 0;               // trial steps still to run (0: none under way)
+    double seconds[2] = {0, 0}; // kernel time of the branching [0] and vectorised [1] steps
+  } trial_;
+  void choose_pair_pass();                         // before a step's parallel region
+  void time_pair_pass(double kernel_seconds);      // after it
   std::chrono::steady_clock::time_point kick_end_; // for the phase timings
   bool kernel_team_ = false;                       // kernel_ runs as a team (else one thread)
   bool keep_dashpot_ = false; // the list keeps dashpot forces for the exact dissipation
