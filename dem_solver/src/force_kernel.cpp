@@ -302,13 +302,21 @@ template <class L, bool Periodic, bool Team> struct ForceKernel {
             o.tj[q] = ctj;
             o.shear[q] = sh;
             o.en[q] = t.elastic_normal;
-            o.dn[q] = t.dissipated_normal;
-            o.et[q] = t.elastic_tangential;
-            o.dtg[q] = t.dissipated_tangential;
-            o.dr[q] = t.dissipated_rolling;
-            o.roll[q] = rl;
-            o.d0[q] = dp[0];
-            o.d1[q] = dp[1];
+            if constexpr (decltype(L::damping)::active) {
+              o.dn[q] = t.dissipated_normal;
+            }
+            if constexpr (L::tangential_type::active) {
+              o.et[q] = t.elastic_tangential;
+              o.dtg[q] = t.dissipated_tangential;
+            }
+            if constexpr (rolls) {
+              o.dr[q] = t.dissipated_rolling;
+              o.roll[q] = rl;
+            }
+            if constexpr (dash) {
+              o.d0[q] = dp[0];
+              o.d1[q] = dp[1];
+            }
           }
 
           // 1c. In list order: the state, the energy figures and the forces, summed as one pass

@@ -276,8 +276,18 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
   chunks_.resize(n_chunks);
   for_each_chunk(n_chunks, [&](std::size_t ch) {
     Chunk& out = chunks_[ch];
-    out.other.clear();
-    out.image.clear();
+    // Each candidate is written and kept or overwritten without a branch: a bed's
+    // candidates pass the distance test at random, and a mispredicted test costs more than
+    // the write. `w` entries are kept; the buffers grow ahead of the writes.
+    std::size_t w = 0;
+    const auto room = [&](std::size_t more) {
+      if (w + more > out.other.size()) {
+        out.other.resize(2 * (w + more));
+      }
+      if (periodic && out.image.size() < out.other.size()) {
+        out.image.resize(out.other.size());
+      }
+    };
     for (std::size_t i = lo(ch); i < lo(ch + 1); ++i) {
       const int cx = static_cast<int>(cell_of_[i] % static_cast<std::uint32_t>(ax.n));
       const int cy = static_cast<int>(cell_of_[i] / static_cast<std::uint32_t>(ax.n));
@@ -305,25 +315,33 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
         if (s[0] == 0 && s[1] == 0) {
           first = (sort ? i : count_[i]) + 1;
         }
-        for (std::size_t k = first; k < cell_start_[c + 1]; ++k) {
+        const std::size_t end = cell_start_[c + 1];
+        room(end > first ? end - first : 0);
+        std::uint32_t* __restrict kept = out.other.data();
+        std::uint8_t* __restrict kept_image = periodic ? out.image.data() : nullptr;
+        for (std::size_t k = first; k < end; ++k) {
           const std::size_t j = member[k];
           const double dx = xi - p.x[j] - sx, dy = yi - p.y[j] - sy;
           const double reach = ri + p.radius[j] + skin;
-          if (dx * dx + dy * dy < reach * reach && !(grouped && p.apart(i, j))) {
-            out.other.push_back(static_cast<std::uint32_t>(j));
-            if (periodic) {
-              out.image.push_back(code);
-            }
+          bool keep = dx * dx + dy * dy < reach * reach;
+          if (grouped) {
+            keep = keep && !p.apart(i, j);
           }
+          kept[w] = static_cast<std::uint32_t>(j);
+          if (periodic) {
+            kept_image[w] = code;
+          }
+          w += keep ? 1 : 0;
         }
       }
-      offset[i + 1] = static_cast<std::uint32_t>(out.other.size()); // within the chunk
+      offset[i + 1] = static_cast<std::uint32_t>(w); // within the chunk
     }
+    out.kept = w;
   });
   std::size_t total = 0;
   for (auto& ch : chunks_) {
     ch.base = total;
-    total += ch.other.size();
+    total += ch.kept;
   }
   other.resize(total);
   image.resize(periodic ? total : 0);
@@ -340,9 +358,10 @@ void NeighborList::build(Particles& p, const Domain& domain, const std::vector<W
   for_each_chunk(n_chunks, [&](std::size_t ch) {
     Chunk& out = chunks_[ch];
     const auto base = static_cast<std::uint32_t>(out.base);
-    std::copy(out.other.begin(), out.other.end(), other.begin() + base);
+    const auto kept = static_cast<std::ptrdiff_t>(out.kept);
+    std::copy(out.other.begin(), out.other.begin() + kept, other.begin() + base);
     if (periodic) {
-      std::copy(out.image.begin(), out.image.end(), image.begin() + base);
+      std::copy(out.image.begin(), out.image.begin() + kept, image.begin() + base);
     }
     std::uint32_t far = 0;
     for (std::size_t i = lo(ch); i < lo(ch + 1); ++i) {

@@ -164,7 +164,7 @@ class SandProduction(unittest.TestCase):
               f" (ratio {ratio:.3f}); radial {radial[0, -1] / sigma0:.3f} against "
               f"{lame_radial / sigma0:.3f}")
         # 15 %: a bonded granular ring of ~200 grains is an elastic solid only on average, and
-        # its stiffness falls where the release unloads it (measured ratio 0.94 for seed 1).
+        # its stiffness falls where the release unloads it (measured ratios 0.88-1.05, seeds 1-3).
         self.assertLess(abs(ratio - 1.0), 0.15)
         # The release unloads the hole's wall: the radial stress there falls well below sigma_0.
         self.assertLess(radial[0, -1], 0.8 * sigma0)

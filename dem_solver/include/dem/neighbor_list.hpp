@@ -133,8 +133,9 @@ private:
   WallGrid wall_grid_;
   /// One piece of a build's particles: its entries, then joined in order.
   struct Chunk {
-    std::vector<std::uint32_t> other;
-    std::vector<std::uint8_t> image;
+    std::vector<std::uint32_t> other; // the first `kept` are the chunk's entries (the rest
+    std::vector<std::uint8_t> image;  // is room for the search's branch-free writes)
+    std::size_t kept = 0;
     std::vector<std::uint32_t> wall_particle, wall_index;
     std::vector<Saved> wall_history;
     std::size_t base = 0;    ///< its first entry in the joined list
