@@ -513,33 +513,59 @@ void System::make_blocks() {
   // Borders where the blocks' work is equal, not their particle counts: a settled bed's pairs
   // touch at the bottom and hardly at the top, and cell order puts the bottom first, so equal
   // counts gave one of two threads 2.3x the other's pair work (19,800 discs, bench/dem_vs_lammps).
-  // The work of particle i: kParticle + its list entries + kTouch per entry touching now. The
-  // borders follow the state, never the thread count.
+  // The work of particle i: kParticle + its list entries + k_touch per entry touching now. The
+  // borders follow the state, never the thread count (nor the timing: the pair pass auto
+  // picks changes the speed, never the borders), so neither do the sums.
   block_start_.resize(nb + 1);
   const std::vector<std::uint32_t>& off = nl_.offset;
   block_start_[0] = 0;
   block_start_[nb] = static_cast<std::uint32_t>(n);
   if (off.size() == n + 1 && nb > 1) {
-    constexpr double kParticle = 2.0, kTouch = 6.0; // in list entries' worth (a distance test)
+    constexpr double kParticle = 2.0; // in list entries' worth (a distance test)
     work_.resize(n + 1);
+    touch_.resize(n);
     work_[0] = 0.0;
     // Each particle's work in tasks of the step's team (this runs in its single), then summed.
     const std::size_t chunk = 4096, n_chunks = (n + chunk - 1) / chunk;
+    regular_.assign(n_chunks, 0);
 #pragma omp taskloop grainsize(1) default(shared) if (n_chunks > 1)
     for (std::size_t c = 0; c < n_chunks; ++c) {
+      std::uint64_t last = ~std::uint64_t{0}; // entry count and touching pattern of i - 1
+      std::size_t regular = 0;
       for (std::size_t i = c * chunk; i < std::min(n, (c + 1) * chunk); ++i) {
-        double w = kParticle + static_cast<double>(off[i + 1] - off[i]);
+        std::uint32_t touching = 0;
+        std::uint64_t pattern = std::uint64_t{off[i + 1] - off[i]} << 32;
         for (std::uint32_t e = off[i]; e < off[i + 1]; ++e) {
           double dx, dy;
           nl_.separation(p_, i, e, dx, dy);
           const double rr = p_.radius[i] + p_.radius[nl_.other[e]];
-          w += dx * dx + dy * dy < rr * rr ? kTouch : 0.0;
+          const std::uint32_t t = dx * dx + dy * dy < rr * rr ? 1 : 0;
+          touching += t;
+          pattern |= e - off[i] < 32 ? std::uint64_t{t} << (e - off[i]) : 0;
         }
-        work_[i + 1] = w;
+        regular += pattern == last ? 1 : 0;
+        last = pattern;
+        work_[i + 1] = kParticle + static_cast<double>(off[i + 1] - off[i]);
+        touch_[i] = touching;
       }
+      regular_[c] = regular;
     }
+    // What a touching entry costs depends on how well the branch predictor knows the
+    // pattern (and so on the pass auto picks): on a lattice, where most particles' pattern
+    // of touching entries is their predecessor's (57-78 % on the hex scene of
+    // bench/dem_vs_lammps), ~6 distance tests (the law and the forces after a predicted
+    // branch); where contacts touch at random (a bed: 9-10 % regular), ~2.5 in either pass
+    // (the +-20 % bed, 2e4 discs: with 6 the upper half's thread had 10 % more pair work and
+    // two threads ran 5 % slower). Between the two the share of regular particles decides,
+    // half or more counting as a lattice.
+    std::size_t regular = 0;
+    for (const std::size_t r : regular_) {
+      regular += r;
+    }
+    const double share = static_cast<double>(regular) / static_cast<double>(n);
+    const double k_touch = 2.5 + 3.5 * std::min(1.0, 2.0 * share);
     for (std::size_t i = 0; i < n; ++i) {
-      work_[i + 1] += work_[i];
+      work_[i + 1] += work_[i] + k_touch * static_cast<double>(touch_[i]);
     }
     std::size_t i = 0;
     for (std::size_t b = 1; b < nb; ++b) {
@@ -747,13 +773,16 @@ double System::block_disp2() const {
   return disp2;
 }
 
-void System::integrate_second_half() {
+void System::integrate_second_half(bool check, bool guard) {
   const auto t0 = std::chrono::steady_clock::now();
-  if (current_ == Current::Bodies) {
-    sync_particles();
-  }
+  // Block by block on the static schedule of the step's loops, so each thread kicks (and
+  // syncs, and checks) the particles whose lines its pair pass just left in its cache.
+  const bool sync = current_ == Current::Bodies;
+  const bool overlaps = guard && settings_.overlap_limit > 0.0;
   current_ = Current::Particles; // the kick below changes Particles' velocities only
   const double h = 0.5 * dt_, alpha = settings_.local_damping;
+  double* __restrict x = p_.x.data();
+  double* __restrict y = p_.y.data();
   double* __restrict vx = p_.vx.data();
   double* __restrict vy = p_.vy.data();
   double* __restrict w = p_.omega.data();
@@ -762,33 +791,72 @@ void System::integrate_second_half() {
   const double* __restrict tq = p_.torque.data();
   const double* __restrict im = p_.inv_mass.data();
   const double* __restrict ii = p_.inv_inertia.data();
+  const double* __restrict m = p_.mass.data();
+  const Body* __restrict bd = body_.data();
   const long nb = static_cast<long>(block_start_.size()) - 1;
-#pragma omp parallel for num_threads(threads_) schedule(static) if (threads_ > 1)
-  for (long b = 0; b < nb; ++b) {
-    const long lo = block_start_[static_cast<std::size_t>(b)];
-    const long hi = block_start_[static_cast<std::size_t>(b) + 1];
-    double local = 0.0;
-    if (alpha == 0.0) {
-      for (long i = lo; i < hi; ++i) {
-        vx[i] += h * fx[i] * im[i];
-        vy[i] += h * fy[i] * im[i];
-        w[i] += h * tq[i] * ii[i];
+  if (guard) {
+    block_scans_.assign(static_cast<std::size_t>(nb), BlowupScan{});
+  }
+#pragma omp parallel num_threads(threads_) if (threads_ > 1)
+  {
+#pragma omp for schedule(static)
+    for (long b = 0; b < nb; ++b) {
+      const long lo = block_start_[static_cast<std::size_t>(b)];
+      const long hi = block_start_[static_cast<std::size_t>(b) + 1];
+      if (sync) {
+        for (long i = lo; i < hi; ++i) {
+          x[i] = bd[i].x;
+          y[i] = bd[i].y;
+          vx[i] = bd[i].vx;
+          vy[i] = bd[i].vy;
+          w[i] = bd[i].w;
+        }
       }
-    } else {
-      for (long i = lo; i < hi; ++i) {
-        const double dfx = cundall(alpha, fx[i], vx[i]), dfy = cundall(alpha, fy[i], vy[i]),
-                     dtq = cundall(alpha, tq[i], w[i]);
-        const double ux = vx[i] + h * (fx[i] + dfx) * im[i], uy = vy[i] + h * (fy[i] + dfy) * im[i],
-                     uw = w[i] + h * (tq[i] + dtq) * ii[i];
-        local -= kick::local_share<true>(h, im[i], fx[i], dfx, vx[i]) +
-                 kick::local_share<true>(h, im[i], fy[i], dfy, vy[i]) +
-                 kick::local_share<true>(h, ii[i], tq[i], dtq, w[i]);
-        vx[i] = ux;
-        vy[i] = uy;
-        w[i] = uw;
+      double local = 0.0;
+      if (alpha == 0.0) {
+        for (long i = lo; i < hi; ++i) {
+          vx[i] += h * fx[i] * im[i];
+          vy[i] += h * fy[i] * im[i];
+          w[i] += h * tq[i] * ii[i];
+        }
+      } else {
+        for (long i = lo; i < hi; ++i) {
+          const double dfx = cundall(alpha, fx[i], vx[i]), dfy = cundall(alpha, fy[i], vy[i]),
+                       dtq = cundall(alpha, tq[i], w[i]);
+          const double ux = vx[i] + h * (fx[i] + dfx) * im[i],
+                       uy = vy[i] + h * (fy[i] + dfy) * im[i],
+                       uw = w[i] + h * (tq[i] + dtq) * ii[i];
+          local -= kick::local_share<true>(h, im[i], fx[i], dfx, vx[i]) +
+                   kick::local_share<true>(h, im[i], fy[i], dfy, vy[i]) +
+                   kick::local_share<true>(h, ii[i], tq[i], dtq, w[i]);
+          vx[i] = ux;
+          vy[i] = uy;
+          w[i] = uw;
+        }
+      }
+      BlockSums& sum = block_sums_[static_cast<std::size_t>(b)];
+      sum.local = local;
+      if (check) {
+        double e = 0.0;
+        for (long i = lo; i < hi; ++i) {
+          const double inertia = ii[i] > 0.0 ? 1.0 / ii[i] : 0.0;
+          e += 0.5 * m[i] * (vx[i] * vx[i] + vy[i] * vy[i]) + 0.5 * inertia * w[i] * w[i];
+        }
+        sum.kinetic = e;
+      }
+      if (guard) {
+        scan_velocities(static_cast<std::size_t>(lo), static_cast<std::size_t>(hi),
+                        block_scans_[static_cast<std::size_t>(b)]);
       }
     }
-    block_sums_[static_cast<std::size_t>(b)].local = local;
+    if (overlaps) { // after the loop's barrier: every block's positions are in Particles
+#pragma omp for schedule(static)
+      for (long b = 0; b < nb; ++b) {
+        scan_overlaps(block_start_[static_cast<std::size_t>(b)],
+                      block_start_[static_cast<std::size_t>(b) + 1],
+                      block_scans_[static_cast<std::size_t>(b)]);
+      }
+    }
   }
   if (alpha != 0.0) {
     for (const BlockSums& b : block_sums_) {
@@ -796,6 +864,20 @@ void System::integrate_second_half() {
     }
   }
   seconds_integrate += seconds_since(t0);
+  if (check) {
+    double kinetic = 0.0;
+    for (const BlockSums& b : block_sums_) { // block order: thread-independent
+      kinetic += b.kinetic;
+    }
+    check_energy(kinetic);
+  }
+  if (guard) {
+    BlowupScan all;
+    for (const BlowupScan& b : block_scans_) {
+      all.merge(b);
+    }
+    report_blowup(all);
+  }
 }
 
 void System::advance(bool synchronize, bool continuing) {
@@ -871,19 +953,10 @@ void System::advance(bool synchronize, bool continuing) {
   const bool check = settings_.energy_check_every > 0 && step_ % settings_.energy_check_every == 0;
   const bool guard = settings_.guard_every > 0 && step_ % settings_.guard_every == 0;
   if (synchronize || check || guard) {
-    integrate_second_half();
+    integrate_second_half(check, guard); // and the checks, on the kick's pass
     kick_pending_ = false;
   } else {
     kick_pending_ = true; // done by the next step's first pass
-  }
-  if (check) {
-    check_energy();
-  }
-  if (guard) {
-    if (current_ == Current::Bodies) {
-      sync_particles();
-    }
-    check_blowup();
   }
 }
 
@@ -927,23 +1000,27 @@ void System::time_pair_pass(double kernel_seconds) {
   }
 }
 
-void System::check_blowup() const {
-  // Runs where the energy check is off (a packing's growth, a ramped load) are guarded too.
-  for (std::size_t i = 0; i < p_.size(); ++i) {
+void System::BlowupScan::merge(const BlowupScan& later) {
+  if (bad == ~std::size_t{0}) {
+    bad = later.bad;
+  }
+  if (later.worst > worst) { // strictly: the first of equal overlaps, as one pass in order
+    worst = later.worst;
+    wi = later.wi;
+    wj = later.wj;
+  }
+}
+
+void System::scan_velocities(std::size_t lo, std::size_t hi, BlowupScan& s) const {
+  for (std::size_t i = lo; i < hi && s.bad == ~std::size_t{0}; ++i) {
     if (!std::isfinite(p_.vx[i]) || !std::isfinite(p_.vy[i]) || !std::isfinite(p_.omega[i])) {
-      throw InstabilityError(
-          "particle id " + std::to_string(p_.id[i]) + " has a non-finite velocity at step " +
-          std::to_string(step_) + " (t = " + message_number(time_) +
-          " s): the run blew up; dt/dt_crit = " + message_number(dt_ / dt_crit_) +
-          ": lower dt (dem.time.safety or dem.time.dt)." + " Run stopped.");
+      s.bad = i;
     }
   }
-  if (!(settings_.overlap_limit > 0.0)) {
-    return;
-  }
-  double worst = 0.0;
-  std::size_t wi = 0, wj = 0;
-  for (std::size_t i = 0; i < p_.size(); ++i) {
+}
+
+void System::scan_overlaps(std::size_t lo, std::size_t hi, BlowupScan& s) const {
+  for (std::size_t i = lo; i < hi; ++i) {
     if (p_.shape[i] != ShapeKind::Disc) {
       continue;
     }
@@ -956,17 +1033,37 @@ void System::check_blowup() const {
       nl_.separation(p_, i, e, dx, dy);
       const double f =
           (p_.radius[i] + p_.radius[j] - std::hypot(dx, dy)) / std::min(p_.radius[i], p_.radius[j]);
-      if (f > worst) {
-        worst = f;
-        wi = i;
-        wj = j;
+      if (f > s.worst) {
+        s.worst = f;
+        s.wi = i;
+        s.wj = j;
       }
     }
   }
-  if (worst > settings_.overlap_limit) {
+}
+
+void System::check_blowup() const {
+  // Runs where the energy check is off (a packing's growth, a ramped load) are guarded too.
+  BlowupScan s;
+  scan_velocities(0, p_.size(), s);
+  if (settings_.overlap_limit > 0.0) {
+    scan_overlaps(0, p_.size(), s);
+  }
+  report_blowup(s);
+}
+
+void System::report_blowup(const BlowupScan& s) const {
+  if (s.bad != ~std::size_t{0}) {
+    throw InstabilityError("particle id " + std::to_string(p_.id[s.bad]) +
+                           " has a non-finite velocity at step " + std::to_string(step_) +
+                           " (t = " + message_number(time_) +
+                           " s): the run blew up; dt/dt_crit = " + message_number(dt_ / dt_crit_) +
+                           ": lower dt (dem.time.safety or dem.time.dt)." + " Run stopped.");
+  }
+  if (settings_.overlap_limit > 0.0 && s.worst > settings_.overlap_limit) {
     throw InstabilityError(
-        "particles id " + std::to_string(p_.id[wi]) + " and " + std::to_string(p_.id[wj]) +
-        " overlap by " + message_number(worst) + " of the smaller radius at step " +
+        "particles id " + std::to_string(p_.id[s.wi]) + " and " + std::to_string(p_.id[s.wj]) +
+        " overlap by " + message_number(s.worst) + " of the smaller radius at step " +
         std::to_string(step_) + " (t = " + message_number(time_) +
         " s), beyond dem.time.overlap_limit = " + message_number(settings_.overlap_limit) +
         ": the contact law no longer describes them. The load is "
@@ -1052,7 +1149,12 @@ EnergyLedger System::ledger() const {
 }
 
 void System::check_energy() const {
-  const EnergyLedger l = ledger();
+  check_energy(kinetic_energy());
+}
+
+void System::check_energy(double kinetic) const {
+  EnergyLedger l = ledger_;
+  l.kinetic = kinetic;
   const double growth = l.balance() / l.scale();
   if (!std::isfinite(l.total()) || growth > growth_tolerance_) {
     throw InstabilityError(

@@ -192,21 +192,32 @@ TEST(DemResort, PolygonSceneIsIndependentOfStorageOrder) {
   EXPECT_LT(worst_position_gap(a, b), 1e-12);
 }
 
-TEST(DemResort, ManyBlocksAreBitwiseIndependentOfThreadCount) {
-  // Arrange: 4,200 discs, cut into 4 blocks: pairs across block borders and across both
-  // periodic seams go through the cross-block buffers.
+// 70 x 60 jittered discs of diameter ~a (id = 70 row + column), 4,200: System cuts them into 4
+// blocks. shift(row, column) moves a disc along x.
+template <class Shift> Particles jittered_70x60(double a, Shift shift) {
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
-  const double a = 1e-3;
   Particles p;
   std::int64_t id = 0;
   for (int j = 0; j < 60; ++j) {
     for (int i = 0; i < 70; ++i) {
-      p.add_disc(id++, (i + 0.5) * a + 0.003 * a * u(rng), (j + 0.5) * a + 0.003 * a * u(rng),
-                 0.5 * a * (1.0 + 0.004 * u(rng)), 2650.0, 1e-3, 0.05 * u(rng), 0.05 * u(rng),
-                 20.0 * u(rng));
+      p.add_disc(id++, (i + 0.5) * a + 0.003 * a * u(rng) + shift(j, i),
+                 (j + 0.5) * a + 0.003 * a * u(rng), 0.5 * a * (1.0 + 0.004 * u(rng)), 2650.0, 1e-3,
+                 0.05 * u(rng), 0.05 * u(rng), 20.0 * u(rng));
     }
   }
+  return p;
+}
+
+Particles jittered_70x60(double a) {
+  return jittered_70x60(a, [](int, int) { return 0.0; });
+}
+
+TEST(DemResort, ManyBlocksAreBitwiseIndependentOfThreadCount) {
+  // Arrange: 4,200 discs, cut into 4 blocks: pairs across block borders and across both
+  // periodic seams go through the cross-block buffers.
+  const double a = 1e-3;
+  const Particles p = jittered_70x60(a);
   ContactLaw law = frictional_law(1.0e4);
   law.rolling = RollingModel::Constant;
   law.mu_roll = 0.01;
@@ -250,6 +261,48 @@ TEST(DemResort, ManyBlocksAreBitwiseIndependentOfThreadCount) {
     EXPECT_EQ(la.dissipated_local, lb.dissipated_local);
     EXPECT_EQ(la.external_work, lb.external_work);
   }
+}
+
+// The blow-up guard scans block by block on the team's threads (System::second_half_blocks):
+// it must name the pair a one-pass scan names, the worst overlap, wherever the blocks cut.
+TEST(DemResort, TheBlockwiseGuardNamesTheWorstOverlapOnAnyThreadCount) {
+  // Arrange: the 4,200 discs of the test above (4 blocks) with two pairs pushed together,
+  // a lesser overlap low in the packing (an early block) and the worst high up (a later one).
+  const double a = 1e-3;
+  const Particles p = jittered_70x60(a, [a](int row, int column) {
+    if (column != 6 || (row != 10 && row != 50)) {
+      return 0.0;
+    }
+    return row == 10 ? -0.25 * a : -0.4 * a; // ~0.5 and ~0.8 of the radius into its left neighbour
+  });
+  ContactLaw law = frictional_law(1.0e4);
+  Settings st;
+  st.thickness = 1e-3;
+  st.skin = 0.02 * a;
+  st.overlap_tolerance = 1.0; // the pushed pairs are the point
+  st.overlap_limit = 0.3;
+  st.guard_every = 1;
+  const Domain dom{0.0, 70 * a, 0.0, 60 * a, true, true};
+  std::vector<std::string> messages;
+  for (int threads : {1, 2}) {
+    Settings s = st;
+    s.threads = threads;
+    System sys(p, std::vector<Wall>{}, dom, law, s);
+    sys.setup();
+    // Act
+    try {
+      sys.run(5);
+      ADD_FAILURE() << threads << " threads: the guard did not stop the run";
+    } catch (const InstabilityError& e) {
+      messages.emplace_back(e.what());
+    }
+  }
+
+  // Assert: ids 3505 and 3506 (row 50) by both, at the first step's end.
+  ASSERT_EQ(messages.size(), 2u);
+  EXPECT_NE(messages[0].find("particles id 3505 and 3506"), std::string::npos) << messages[0];
+  EXPECT_NE(messages[0].find("at step 1 "), std::string::npos) << messages[0];
+  EXPECT_EQ(messages[0], messages[1]);
 }
 
 } // namespace

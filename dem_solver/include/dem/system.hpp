@@ -204,6 +204,7 @@ public:
   struct alignas(64) BlockSums {                 // per-block partial sums, combined in block order
     double work = 0.0, local = 0.0, disp2 = 0.0; // integration: J, J, m^2
     double en = 0.0, et = 0.0, dn = 0.0, dtg = 0.0, dr = 0.0; // contacts: J (contact::Tally)
+    double kinetic = 0.0;                                     // J, at a checked step's end
   };
   /// What the disc kernels read of a particle, one cache line per particle: a copy of the
   /// Particles fields (which stay the primary storage), written by the kick/drift pass while
@@ -233,10 +234,25 @@ private:
   void integrate_first_half(bool fused, bool lazy); // kick (+ the fused pending one), drift
   void book_first_half(); // the kick's work and Cundall dissipation into the ledger (one thread)
   std::exception_ptr move_boundaries_and_update_neighbors(); // one thread; the error, if any
-  void compute_forces();             // the contact kernel: as a team, or one thread of it
-  void integrate_second_half();      // kick
+  void compute_forces(); // the contact kernel: as a team, or one thread of it
+  // The second half kick, with the checks due at this step's end (energy, blow-up guard) in
+  // the same pass over the blocks, on the threads that hold each block's data.
+  void integrate_second_half(bool check, bool guard);
   void update_neighbors(bool force); // rebuild when a particle moved half the skin (or force)
   double kinetic_energy() const;
+  void check_energy(double kinetic) const;
+  // What the blow-up guard finds in a range of particles: the first with a non-finite
+  // velocity, the first of the worst disc overlaps (as fractions of the smaller radius).
+  struct BlowupScan {
+    std::size_t bad = ~std::size_t{0};
+    double worst = 0.0;
+    std::size_t wi = 0, wj = 0;
+    void merge(const BlowupScan& later); // `later` covers the particles after this one's
+  };
+  void scan_velocities(std::size_t lo, std::size_t hi, BlowupScan& s) const;
+  void scan_overlaps(std::size_t lo, std::size_t hi, BlowupScan& s) const;
+  void report_blowup(const BlowupScan& s) const; // throws InstabilityError if it found any
+  std::vector<BlowupScan> block_scans_;
   void evaluate_forces();       // the contact kernel, then bonds and groups
   void evaluate_extra_forces(); // bonds and groups (one thread)
   void combine_contact_sums();  // the kernels' per-block (per-chunk) energy figures into the ledger
@@ -276,6 +292,8 @@ private:
   // static schedule and of every summation order: see force_kernel.cpp.
   std::vector<std::uint32_t> block_start_;
   std::vector<double> work_; // the blocks' borders: each particle's work, summed (make_blocks)
+  std::vector<std::uint32_t> touch_;  // make_blocks: each particle's touching entries
+  std::vector<std::size_t> regular_;  // make_blocks: per chunk, particles patterned as the last
   std::vector<std::vector<Far>> far_; // [source block * n_blocks + target block]
   std::vector<BlockSums> block_sums_;
   std::vector<Body> body_; // disc scenes only (kernel_team_), else empty
