@@ -402,6 +402,7 @@ void System::resume(RunState st) {
   support_ = std::move(st.support);
   bond_contacts_ = false; // the bonds are the state's, none are made
   bonds_.bonds = std::move(st.bonds);
+  bonds_.changed();
   bonds_.breaks = std::move(st.breaks);
   settings_.dt = st.dt;
   settings_.overlap_tolerance = std::max(settings_.overlap_tolerance, 1.0); // our own state
@@ -639,7 +640,8 @@ void System::evaluate_extra_forces() {
     const double lx = domain_.periodic_x ? domain_.lx() : 0.0;
     const double ly = domain_.periodic_y ? domain_.ly() : 0.0;
     double released = 0.0;
-    ledger_.elastic_bond = bonds_.add_forces(p_, force_dt_, time_ + force_dt_, lx, ly, released);
+    ledger_.elastic_bond =
+        bonds_.add_forces(p_, force_dt_, time_ + force_dt_, lx, ly, released, threads_);
     ledger_.removed += released; // a broken bond's stored energy leaves with it
   } else {
     ledger_.elastic_bond = 0.0;

@@ -6,6 +6,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <random>
+
 namespace {
 
 using namespace dem;
@@ -77,6 +80,87 @@ TEST(DemBondGraph, BondsFollowIdsThroughPermutationAndRemoval) {
   for (std::size_t k = 0; k < p.size(); ++k) {
     EXPECT_EQ(p.fx[k], 0.0);
   }
+}
+
+// A bonded lattice of 150 x 150 discs (~45,000 bonds: 10 chunks) pulled about at random, so
+// that bonds stretch, shear, turn and some break: the bond forces on two threads (each
+// particle's bonds summed in bond order through the per-particle lists) must be the one-thread
+// forces bit for bit, with the same breaks in the same order, the same energies and bonds.
+TEST(DemBondGraph, BondForcesOnTwoThreadsAreTheOneThreadBits) {
+  // Arrange
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const int side = 150;
+  const double a = 1e-3;
+  Particles p;
+  for (int j = 0; j < side; ++j) {
+    for (int i = 0; i < side; ++i) {
+      p.add_disc(j * side + i, i * a, j * a, 0.5 * a, 2650.0, 1e-3, 0.0, 0.0, 0.0);
+    }
+  }
+  BondSet set;
+  set.law = BondLaw{1e6, 1e6, 1e-3, 1e-3 * 1e6 * a, 2e-3 * 1e6 * a, 0.0}; // break near 1e-3 a
+  for (int j = 0; j < side; ++j) {
+    for (int i = 0; i < side; ++i) {
+      const auto k = static_cast<std::uint32_t>(j * side + i);
+      if (i + 1 < side) {
+        set.add(p, k, k + 1);
+      }
+      if (j + 1 < side) {
+        set.add(p, k, k + static_cast<std::uint32_t>(side));
+      }
+    }
+  }
+  for (std::size_t k = 0; k < p.size(); ++k) { // displacements ~ the breaking stretch
+    p.x[k] += 2e-3 * a * u(rng);
+    p.y[k] += 2e-3 * a * u(rng);
+    p.theta[k] = 0.05 * u(rng);
+    p.vx[k] = 1e-2 * u(rng);
+    p.vy[k] = 1e-2 * u(rng);
+    p.omega[k] = 10.0 * u(rng);
+  }
+  std::vector<Particles> state(2, p);
+  std::vector<BondSet> bonds(2, set);
+  std::vector<double> stored(2), released(2);
+
+  // Act: two evaluations each (the second after the first's breaks changed the bond lists)
+  for (int t = 0; t < 2; ++t) {
+    for (int pass = 0; pass < 2; ++pass) {
+      for (auto* f : {&state[t].fx, &state[t].fy, &state[t].torque}) {
+        f->assign(p.size(), 0.5);
+      }
+      stored[t] =
+          bonds[t].add_forces(state[t], 1e-7, 1e-7 * (pass + 1), 0.0, 0.0, released[t], t + 1);
+    }
+  }
+
+  // Assert
+  ASSERT_GT(bonds[0].breaks.size(), 10u);            // a test of the breaks too
+  ASSERT_LT(bonds[0].breaks.size(), set.size() / 2); // and of the intact bonds' forces
+  EXPECT_EQ(bonds[0].size(), bonds[1].size());
+  ASSERT_EQ(bonds[0].breaks.size(), bonds[1].breaks.size());
+  for (std::size_t b = 0; b < bonds[0].breaks.size(); ++b) {
+    const BondBreak &x = bonds[0].breaks[b], &y = bonds[1].breaks[b];
+    EXPECT_EQ(x.time, y.time);
+    EXPECT_EQ(x.id_i, y.id_i);
+    EXPECT_EQ(x.id_j, y.id_j);
+    EXPECT_EQ(x.mode, y.mode);
+    EXPECT_EQ(x.force, y.force);
+  }
+  for (std::size_t b = 0; b < bonds[0].size(); ++b) {
+    EXPECT_EQ(bonds[0].bonds[b].id_i, bonds[1].bonds[b].id_i);
+    EXPECT_EQ(bonds[0].bonds[b].shear, bonds[1].bonds[b].shear);
+  }
+  EXPECT_EQ(stored[0], stored[1]);
+  EXPECT_EQ(released[0], released[1]);
+  double fmax = 0.0;
+  for (std::size_t k = 0; k < p.size(); ++k) {
+    ASSERT_EQ(state[0].fx[k], state[1].fx[k]) << "particle " << k;
+    ASSERT_EQ(state[0].fy[k], state[1].fy[k]) << "particle " << k;
+    ASSERT_EQ(state[0].torque[k], state[1].torque[k]) << "particle " << k;
+    fmax = std::max(fmax, std::abs(state[0].fx[k] - 0.5));
+  }
+  EXPECT_GT(fmax, 0.1 * set.law.tensile_strength); // the bonds pulled
 }
 
 } // namespace

@@ -67,13 +67,33 @@ public:
   /// (0 = evaluate only), breaks overloaded bonds (logged at `time`), and returns the
   /// elastic energy still stored (J). `released` gets the energy of the bonds broken now.
   /// (lx, ly) > 0 are periodic lengths for the minimum image (0 = not periodic).
-  double add_forces(Particles& p, double dt, double time, double lx, double ly, double& released);
+  /// From 8,192 bonds up the bonds are evaluated in chunks of a fixed size, on `threads`
+  /// threads, and their forces added per particle in bond order: the same bits on any number
+  /// of threads. Fewer go through one loop, bond by bond.
+  double add_forces(Particles& p, double dt, double time, double lx, double ly, double& released,
+                    int threads = 1);
+  /// To be called after writing `bonds` directly: the per-particle bond lists are remade.
+  void changed() { graph_valid_ = false; }
   /// The critical time step of one bond between two of the lightest particles, s.
   /// The contact springs (kn_contact, kt_contact, N/m) act in parallel with the bond springs.
   double critical_time_step(double m_min, double inertia_min, double kn_contact,
                             double kt_contact) const;
   /// True if no stored bond names a particle that is not in `p` (or a wrong index).
   bool consistent(const Particles& p) const;
+
+private:
+  struct Pull { // what bond b does this step: its force on i (j gets the opposite), torques
+    double fx, fy, ti, tj;
+  };
+  std::vector<Pull> pull_;
+  std::vector<std::uint8_t> broke_; // 0 intact, 1 + BreakMode when it breaks this step
+  std::vector<double> chunk_stored_, chunk_released_;
+  std::vector<std::size_t> chunk_broken_;
+  // Each particle's bonds in bond order (2 b + 0 as i, 2 b + 1 as j), CSR over particles.
+  std::vector<std::uint32_t> graph_start_, graph_entry_;
+  bool graph_valid_ = false;
+  void make_graph(std::size_t n_particles);
+  double add_serial(Particles& p, double dt, double time, double lx, double ly, double& released);
 };
 
 const char* to_string(BreakMode m);
