@@ -805,7 +805,7 @@ void System::integrate_second_half(bool check, bool guard) {
     for (long b = 0; b < nb; ++b) {
       const long lo = block_start_[static_cast<std::size_t>(b)];
       const long hi = block_start_[static_cast<std::size_t>(b) + 1];
-      if (sync) {
+      if (sync) { // as sync_particles, with this loop's pointers
         for (long i = lo; i < hi; ++i) {
           x[i] = bd[i].x;
           y[i] = bd[i].y;
@@ -1044,16 +1044,6 @@ void System::scan_overlaps(std::size_t lo, std::size_t hi, BlowupScan& s) const 
   }
 }
 
-void System::check_blowup() const {
-  // Runs where the energy check is off (a packing's growth, a ramped load) are guarded too.
-  BlowupScan s;
-  scan_velocities(0, p_.size(), s);
-  if (settings_.overlap_limit > 0.0) {
-    scan_overlaps(0, p_.size(), s);
-  }
-  report_blowup(s);
-}
-
 void System::report_blowup(const BlowupScan& s) const {
   if (s.bad != ~std::size_t{0}) {
     throw InstabilityError("particle id " + std::to_string(p_.id[s.bad]) +
@@ -1148,10 +1138,6 @@ EnergyLedger System::ledger() const {
   EnergyLedger l = ledger_;
   l.kinetic = kinetic_energy();
   return l;
-}
-
-void System::check_energy() const {
-  check_energy(kinetic_energy());
 }
 
 void System::check_energy(double kinetic) const {

@@ -120,10 +120,6 @@ public:
   double dt_crit() const { return dt_crit_; } ///< s, single-contact critical step
   /// The ledger at the current step (kinetic energy is computed on the call).
   EnergyLedger ledger() const;
-  /// Throws InstabilityError when energy has grown past the tolerance without a source.
-  void check_energy() const;
-  /// Non-finite velocities or a disc overlap beyond settings.overlap_limit: InstabilityError.
-  void check_blowup() const;
   /// Grains the sink cut out of the initial state at setup (the perforation's own volume; not
   /// produced sand, not in the inventory), and their mass in kg.
   std::size_t cut_by_sink() const { return cut_by_sink_; }
@@ -240,6 +236,7 @@ private:
   void integrate_second_half(bool check, bool guard);
   void update_neighbors(bool force); // rebuild when a particle moved half the skin (or force)
   double kinetic_energy() const;
+  // InstabilityError when energy has grown past the tolerance without a source.
   void check_energy(double kinetic) const;
   // What the blow-up guard finds in a range of particles: the first with a non-finite
   // velocity, the first of the worst disc overlaps (as fractions of the smaller radius).
@@ -251,7 +248,8 @@ private:
   };
   void scan_velocities(std::size_t lo, std::size_t hi, BlowupScan& s) const;
   void scan_overlaps(std::size_t lo, std::size_t hi, BlowupScan& s) const;
-  void report_blowup(const BlowupScan& s) const; // throws InstabilityError if it found any
+  // InstabilityError for a non-finite velocity or an overlap beyond settings.overlap_limit.
+  void report_blowup(const BlowupScan& s) const;
   std::vector<BlowupScan> block_scans_;
   void evaluate_forces();       // the contact kernel, then bonds and groups
   void evaluate_extra_forces(); // bonds and groups (one thread)
